@@ -1,0 +1,64 @@
+cmake_minimum_required(VERSION 3.25)
+project(asparagus_perception LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+find_package(fastcdr REQUIRED)
+find_package(fastrtps 2.9 REQUIRED)
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d video)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Protobuf 3.21 REQUIRED)
+find_package(Ceres 2.1 REQUIRED)
+find_package(GTest REQUIRED)
+find_package(benchmark REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
+find_package(Threads REQUIRED)
+
+# Warnings as errors for our own code only (generated code is compiled without them).
+function(asparagus_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Werror)
+endfunction()
+
+# A static library of protobuf messages. Paths are relative to the calling folder; imports are
+# relative to the project root (import "common/config/dds.proto"), and so are the generated headers
+# ("common/config/rig.pb.h" in the build tree).
+function(asparagus_proto_library name)
+  set(srcs "")
+  foreach(proto IN LISTS ARGN)
+    get_filename_component(abs "${proto}" ABSOLUTE)
+    file(RELATIVE_PATH rel "${PROJECT_SOURCE_DIR}" "${abs}")
+    string(REGEX REPLACE "\\.proto$" "" stem "${rel}")
+    set(out_cc "${PROJECT_BINARY_DIR}/${stem}.pb.cc")
+    set(out_h "${PROJECT_BINARY_DIR}/${stem}.pb.h")
+    add_custom_command(OUTPUT "${out_cc}" "${out_h}"
+      COMMAND protobuf::protoc --proto_path=${PROJECT_SOURCE_DIR} --cpp_out=${PROJECT_BINARY_DIR} "${abs}"
+      DEPENDS "${abs}" protobuf::protoc
+      COMMENT "protoc ${rel}" VERBATIM)
+    list(APPEND srcs "${out_cc}")
+  endforeach()
+  add_library(${name} STATIC ${srcs})
+  target_include_directories(${name} SYSTEM PUBLIC ${PROJECT_BINARY_DIR})
+  target_link_libraries(${name} PUBLIC protobuf::libprotobuf)
+  if(NOT name STREQUAL "asparagus_config_proto")
+    target_link_libraries(${name} PUBLIC asparagus_config_proto)
+  endif()
+endfunction()
+
+enable_testing()
+include(GoogleTest)
+
+add_subdirectory(idl)
+add_subdirectory(common)
+add_subdirectory(sim)
+add_subdirectory(camera_node)
+add_subdirectory(fusion_node)
+add_subdirectory(tracker_node)
+add_subdirectory(calib_node)
+add_subdirectory(tests)

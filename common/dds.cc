@@ -1,0 +1,56 @@
+#include "common/dds.h"
+
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+
+namespace asparagus::dds {
+
+void LoadProfiles(const std::vector<std::string>& files) {
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  for (const std::string& f : files) {
+    if (factory->load_XML_profiles_file(f) != ReturnCode_t::RETCODE_OK) {
+      throw DdsError("cannot load the Fast DDS profiles file '" + f + "'");
+    }
+  }
+}
+
+std::string SourceQosProfilesFile() { return ASPARAGUS_SOURCE_DIR "/deploy/dds/qos.xml"; }
+
+Participant::Participant(uint32_t domain_id, const std::string& name) {
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  // Reading the default QoS from the factory (not copying PARTICIPANT_QOS_DEFAULT) keeps what the
+  // XML default profile says.
+  fdds::DomainParticipantQos qos;
+  factory->get_default_participant_qos(qos);
+  qos.name(name);
+  participant_ = factory->create_participant(domain_id, qos);
+  if (participant_ == nullptr) {
+    throw DdsError("cannot create a DDS participant '" + name + "' in domain " + std::to_string(domain_id));
+  }
+  publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+  subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+  if (publisher_ == nullptr || subscriber_ == nullptr) {
+    factory->delete_participant(participant_);
+    throw DdsError("cannot create the publisher or subscriber of participant '" + name + "'");
+  }
+}
+
+Participant::~Participant() {
+  participant_->delete_contained_entities();
+  fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+}
+
+fdds::Topic* Participant::GetTopic(const std::string& name, const fdds::TypeSupport& type) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto it = topics_.find(name);
+  if (it != topics_.end()) return it->second;
+  if (participant_->find_type(type.get_type_name()).empty() &&
+      type.register_type(participant_) != ReturnCode_t::RETCODE_OK) {
+    throw DdsError("cannot register type " + type.get_type_name());
+  }
+  fdds::Topic* topic = participant_->create_topic(name, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+  if (topic == nullptr) throw DdsError("cannot create topic " + name);
+  topics_[name] = topic;
+  return topic;
+}
+
+}  // namespace asparagus::dds

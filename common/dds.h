@@ -1,0 +1,155 @@
+// DDS plumbing for the node executables and the integration tests (never for the libraries):
+// RAII participants, typed writers and readers whose QoS come from the Fast DDS XML profiles in
+// deploy/dds/ (qos.xml for the topics; one transport file per kind of deployment).
+#pragma once
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include <atomic>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "common/log.h"
+
+namespace asparagus::dds {
+
+namespace fdds = eprosima::fastdds::dds;
+
+// A DDS entity that could not be created or configured; what() says which and why.
+class DdsError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Loads Fast DDS XML profile files into the process (QoS of the topics and the transport of the
+// participants). Call before creating any Participant; a file that does not load throws.
+void LoadProfiles(const std::vector<std::string>& files);
+
+// deploy/dds/qos.xml of the source tree, for tests.
+std::string SourceQosProfilesFile();
+
+// A DomainParticipant with one publisher and one subscriber; deletes every entity it created.
+class Participant {
+ public:
+  // Joins `domain_id` (0..232) with the default participant profile of the loaded XML files.
+  Participant(uint32_t domain_id, const std::string& name);
+  ~Participant();
+  Participant(const Participant&) = delete;
+  Participant& operator=(const Participant&) = delete;
+
+  fdds::DomainParticipant* get() const { return participant_; }
+  fdds::Publisher* publisher() const { return publisher_; }
+  fdds::Subscriber* subscriber() const { return subscriber_; }
+  // The topic `name` of type `type`, created on first use; the type is registered once.
+  fdds::Topic* GetTopic(const std::string& name, const fdds::TypeSupport& type);
+
+ private:
+  fdds::DomainParticipant* participant_ = nullptr;
+  fdds::Publisher* publisher_ = nullptr;
+  fdds::Subscriber* subscriber_ = nullptr;
+  std::mutex mutex_;
+  std::map<std::string, fdds::Topic*> topics_;
+};
+
+// Writer of one topic. `TopicT` is a descriptor from common/topics.h (type, name, QoS profile).
+template <class TopicT>
+class Writer {
+ public:
+  using Sample = typename TopicT::PubSubType::type;
+
+  explicit Writer(Participant& participant) : participant_(participant) {
+    fdds::Topic* topic = participant.GetTopic(TopicT::kName, fdds::TypeSupport(new typename TopicT::PubSubType()));
+    writer_ = participant.publisher()->create_datawriter_with_profile(topic, TopicT::kProfile);
+    if (writer_ == nullptr) {
+      throw DdsError(std::string("cannot create a writer of ") + TopicT::kName + " with QoS profile '" +
+                     TopicT::kProfile + "' (is deploy/dds/qos.xml loaded?)");
+    }
+  }
+  ~Writer() { participant_.publisher()->delete_datawriter(writer_); }
+  Writer(const Writer&) = delete;
+  Writer& operator=(const Writer&) = delete;
+
+  // False when the middleware refused the sample (for example a full reliable history).
+  bool Write(const Sample& sample) { return writer_->write(const_cast<Sample*>(&sample)); }
+  int MatchedReaders() const {
+    fdds::PublicationMatchedStatus status;
+    writer_->get_publication_matched_status(status);
+    return status.current_count;
+  }
+  fdds::DataWriter* get() const { return writer_; }
+
+ private:
+  Participant& participant_;
+  fdds::DataWriter* writer_ = nullptr;
+};
+
+// Reader of one topic, calling `on_sample` on the middleware's thread for every valid sample.
+// An exception from the callback is caught, counted and logged (throttled); it never reaches DDS.
+template <class TopicT>
+class Reader : private fdds::DataReaderListener {
+ public:
+  using Sample = typename TopicT::PubSubType::type;
+  using Callback = std::function<void(const Sample&, const fdds::SampleInfo&)>;
+
+  Reader(Participant& participant, Callback on_sample)
+      : participant_(participant), on_sample_(std::move(on_sample)) {
+    fdds::Topic* topic = participant.GetTopic(TopicT::kName, fdds::TypeSupport(new typename TopicT::PubSubType()));
+    reader_ = participant.subscriber()->create_datareader_with_profile(topic, TopicT::kProfile, this);
+    if (reader_ == nullptr) {
+      throw DdsError(std::string("cannot create a reader of ") + TopicT::kName + " with QoS profile '" +
+                     TopicT::kProfile + "' (is deploy/dds/qos.xml loaded?)");
+    }
+  }
+  ~Reader() override {
+    reader_->set_listener(nullptr);
+    participant_.subscriber()->delete_datareader(reader_);
+  }
+  Reader(const Reader&) = delete;
+  Reader& operator=(const Reader&) = delete;
+
+  int MatchedWriters() const {
+    fdds::SubscriptionMatchedStatus status;
+    reader_->get_subscription_matched_status(status);
+    return status.current_count;
+  }
+  uint64_t CallbackFailures() const { return failures_.load(); }
+
+ private:
+  void on_data_available(fdds::DataReader* reader) override {
+    Sample sample;
+    fdds::SampleInfo info;
+    while (reader->take_next_sample(&sample, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      try {
+        on_sample_(sample, info);
+      } catch (const std::exception& e) {
+        failures_.fetch_add(1);
+        uint64_t held = 0;
+        if (throttle_.Allow(MonotonicNow(), &held)) {
+          LogWarn(TopicT::kName, "sample handler failed: ", e.what(), " (", held, " more not shown)");
+        }
+      }
+    }
+  }
+
+  Participant& participant_;
+  Callback on_sample_;
+  fdds::DataReader* reader_ = nullptr;
+  std::atomic<uint64_t> failures_{0};
+  Throttle throttle_{kNsPerSecond};
+};
+
+}  // namespace asparagus::dds

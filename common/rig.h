@@ -1,0 +1,25 @@
+// The rig configuration (common/config/rig.proto): loading with its cross-field checks, and
+// conversion to the geometry types.
+#pragma once
+
+#include <string>
+
+#include "common/config/rig.pb.h"
+#include "common/geometry.h"
+
+namespace asparagus {
+
+class ConfigProblems;
+
+// Cross-field rules of a rig: unique camera ids, a source per camera, unit quaternions, a principal
+// point inside the image, ordered region and harvest-window bounds.
+void CheckRig(const config::Rig& rig, ConfigProblems& problems);
+// Loads and checks a rig file; throws ConfigError.
+config::Rig LoadRig(const std::string& path);
+
+CameraModel ToCameraModel(const config::Camera& camera);
+Pose3 ToPose(const config::Pose& pose);
+config::Pose ToConfigPose(const Pose3& pose);
+GroundGrid ToGroundGrid(const config::GroundRegion& region);
+
+}  // namespace asparagus
