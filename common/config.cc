@@ -57,7 +57,7 @@ struct ConfigProblems::Locations {
 
 ConfigProblems::ConfigProblems(std::string source, const pb::Message& root)
     : source_(std::move(source)), locations_(std::make_unique<Locations>()) {
-  locations_->messages[&root] = Location{"", 0, 0};
+  locations_->messages[&root] = Location{"", -1, -1};  // the file as a whole: no line
 }
 
 ConfigProblems::~ConfigProblems() = default;

@@ -1,1 +1,25 @@
-# tests
+# Tests of common/ and integration tests (several processes, real DDS, the simulator).
+# Tests of one library live beside it (<node>/test/).
+add_library(asparagus_test_support STATIC support/test_support.cc)
+target_link_libraries(asparagus_test_support PUBLIC asparagus_dds GTest::gtest)
+target_compile_definitions(asparagus_test_support PUBLIC ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+asparagus_warnings(asparagus_test_support)
+
+add_executable(common_test common/config_test.cc common/geometry_test.cc)
+target_link_libraries(common_test PRIVATE asparagus_common GTest::gtest_main)
+target_compile_definitions(common_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+asparagus_warnings(common_test)
+gtest_discover_tests(common_test)
+
+add_executable(messages_test common/messages_test.cc)
+target_link_libraries(messages_test PRIVATE asparagus_test_support GTest::gtest_main)
+asparagus_warnings(messages_test)
+gtest_discover_tests(messages_test PROPERTIES TIMEOUT 120)
+
+add_executable(config_check_test common/config_check_test.cc)
+target_link_libraries(config_check_test PRIVATE GTest::gtest_main)
+target_compile_definitions(config_check_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  CONFIG_CHECK_BINARY="$<TARGET_FILE:config_check>")
+add_dependencies(config_check_test config_check)
+asparagus_warnings(config_check_test)
+gtest_discover_tests(config_check_test)

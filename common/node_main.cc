@@ -1,0 +1,60 @@
+#include "common/node_main.h"
+
+#include <csignal>
+#include <cstdio>
+#include <exception>
+#include <mutex>
+#include <condition_variable>
+
+#include "common/config.h"
+
+namespace asparagus {
+namespace {
+
+std::mutex mutex;
+std::condition_variable cv;
+volatile std::sig_atomic_t signalled = 0;
+bool requested = false;
+
+void OnSignal(int) { signalled = 1; }
+
+}  // namespace
+
+bool ShutdownRequested() {
+  std::lock_guard<std::mutex> lock(mutex);
+  return requested || signalled;
+}
+
+void RequestShutdown() {
+  std::lock_guard<std::mutex> lock(mutex);
+  requested = true;
+  cv.notify_all();
+}
+
+bool WaitForShutdown(std::chrono::nanoseconds timeout) {
+  // A signal handler cannot notify a condition variable safely; poll the flag at a short period.
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  std::unique_lock<std::mutex> lock(mutex);
+  while (!requested && !signalled) {
+    const auto now = std::chrono::steady_clock::now();
+    if (now >= deadline) return false;
+    cv.wait_for(lock, std::min<std::chrono::nanoseconds>(deadline - now, std::chrono::milliseconds(20)));
+  }
+  return true;
+}
+
+int RunMain(const char* program, const std::function<int()>& body) {
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  try {
+    return body();
+  } catch (const ConfigError& e) {
+    std::fprintf(stderr, "%s: configuration rejected:\n%s", program, e.what());
+    return kConfigErrorExitCode;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: %s\n", program, e.what());
+    return 1;
+  }
+}
+
+}  // namespace asparagus

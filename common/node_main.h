@@ -1,0 +1,20 @@
+// The top of every executable: exceptions become exit codes with one clear message, and SIGINT /
+// SIGTERM become a shutdown request the main loop waits on.
+#pragma once
+
+#include <chrono>
+#include <functional>
+
+namespace asparagus {
+
+// Runs `body`; a ConfigError prints its report and returns kConfigErrorExitCode (2); any other
+// exception prints "<program>: <what>" and returns 1. Installs the SIGINT/SIGTERM handlers first.
+int RunMain(const char* program, const std::function<int()>& body);
+
+// True once SIGINT or SIGTERM arrived (or RequestShutdown was called).
+bool ShutdownRequested();
+void RequestShutdown();
+// Blocks until a shutdown is requested or `timeout` passes; true when shutdown was requested.
+bool WaitForShutdown(std::chrono::nanoseconds timeout);
+
+}  // namespace asparagus

@@ -1,0 +1,336 @@
+// Every message type of the contract, filled in every field, goes through real Fast DDS
+// participants (two per test, with the QoS profiles of deploy/dds/) and must arrive unchanged.
+#include <gtest/gtest.h>
+
+#include <chrono>
+
+#include "common/dds.h"
+#include "common/msg_conversions.h"
+#include "common/topics.h"
+#include "tests/support/test_support.h"
+
+namespace asparagus {
+namespace {
+
+using namespace std::chrono_literals;
+using testing::Latch;
+using testing::LoadSourceProfiles;
+using testing::TestDomainId;
+using testing::WaitUntil;
+
+std_msgs::msg::Header MakeHeader(int32_t sec, const std::string& frame) {
+  std_msgs::msg::Header h;
+  h.stamp().sec(sec);
+  h.stamp().nanosec(123456789);
+  h.frame_id(frame);
+  return h;
+}
+
+geometry_msgs::msg::Point MakePoint(double x, double y, double z) {
+  geometry_msgs::msg::Point p;
+  p.x(x);
+  p.y(y);
+  p.z(z);
+  return p;
+}
+
+geometry_msgs::msg::Pose MakePose(double k) {
+  geometry_msgs::msg::Pose p;
+  p.position(MakePoint(k, k + 1, k + 2));
+  p.orientation().x(0.1 * k);
+  p.orientation().y(0.2 * k);
+  p.orientation().z(0.3 * k);
+  p.orientation().w(0.4 * k);
+  return p;
+}
+
+// Publishes `sent` from one participant and returns what a second participant receives.
+template <class TopicT>
+typename TopicT::PubSubType::type RoundTrip(const typename TopicT::PubSubType::type& sent) {
+  using Sample = typename TopicT::PubSubType::type;
+  LoadSourceProfiles();
+  const uint32_t domain = TestDomainId();
+  dds::Participant publisher(domain, "test_publisher");
+  dds::Participant subscriber(domain, "test_subscriber");
+  Latch<Sample> got;
+  dds::Reader<TopicT> reader(subscriber, [&](const Sample& s, const auto&) { got.Set(s); });
+  dds::Writer<TopicT> writer(publisher);
+  EXPECT_TRUE(WaitUntil([&] { return writer.MatchedReaders() > 0 && reader.MatchedWriters() > 0; }, 10s))
+      << TopicT::kName << ": writer and reader did not match";
+  Sample received;
+  // Best-effort topics may drop a sample; resend until one arrives or the deadline passes.
+  bool arrived = false;
+  for (int attempt = 0; attempt < 100 && !arrived; ++attempt) {
+    EXPECT_TRUE(writer.Write(sent));
+    arrived = got.WaitFor(100ms, &received);
+  }
+  EXPECT_TRUE(arrived) << TopicT::kName << ": nothing received";
+  return received;
+}
+
+TEST(MessagesTest, GroundTileArrivesWithEveryField) {
+  asparagus_msgs::msg::GroundTile tile;
+  tile.header(MakeHeader(1700000000, "rig"));
+  tile.camera_id("cam1");
+  tile.frame_index(4242);
+  tile.calibration_version(7);
+  tile.region().origin_x_m(-0.5);
+  tile.region().origin_y_m(-0.4);
+  tile.region().resolution_m_per_px(0.001);
+  tile.region().width_px(1000);
+  tile.region().height_px(800);
+  tile.camera_position_rig(MakePoint(-0.3, 0.25, 0.62));
+  tile.data().resize(1000 * 800);
+  for (size_t i = 0; i < tile.data().size(); ++i) tile.data()[i] = static_cast<uint8_t>(i * 31 % 251);
+
+  const auto got = RoundTrip<topics::GroundTiles>(tile);
+  EXPECT_EQ(got.camera_id(), "cam1");
+  EXPECT_EQ(got.frame_index(), 4242u);
+  EXPECT_EQ(got.region().width_px(), 1000u);
+  EXPECT_DOUBLE_EQ(got.camera_position_rig().z(), 0.62);
+  ASSERT_EQ(got.data().size(), 800000u);
+  EXPECT_EQ(got.data()[799999], static_cast<uint8_t>(799999ull * 31 % 251));
+  EXPECT_TRUE(got == tile);
+}
+
+TEST(MessagesTest, GroundImageArrivesWithEveryField) {
+  sensor_msgs::msg::Image image;
+  image.header(MakeHeader(5, "rig"));
+  image.height(80);
+  image.width(100);
+  image.encoding("mono8");
+  image.is_bigendian(1);
+  image.step(100);
+  image.data().assign(8000, 0);
+  for (size_t i = 0; i < image.data().size(); ++i) image.data()[i] = static_cast<uint8_t>(i % 255);
+
+  const auto got = RoundTrip<topics::GroundImage>(image);
+  EXPECT_EQ(got.encoding(), "mono8");
+  EXPECT_EQ(got.step(), 100u);
+  EXPECT_TRUE(got == image);
+}
+
+TEST(MessagesTest, HypothesesArriveWithEveryField) {
+  asparagus_msgs::msg::HypothesisArray array;
+  array.header(MakeHeader(10, "rig"));
+  array.calibration_version(3);
+  array.camera_ids({"cam0", "cam1"});
+  for (int i = 0; i < 3; ++i) {
+    asparagus_msgs::msg::Hypothesis h;
+    h.base_rig(MakePoint(0.01 * i, -0.02 * i, 0));
+    h.base_covariance({1e-6 * (i + 1), 2e-7, 2e-7, 3e-6});
+    h.height_m(0.21 + 0.01 * i);
+    h.height_variance_m2(4e-5);
+    h.score(0.3 + i);
+    h.camera_ids({"cam0", "cam2"});
+    array.hypotheses().push_back(h);
+  }
+  const auto got = RoundTrip<topics::Hypotheses>(array);
+  ASSERT_EQ(got.hypotheses().size(), 3u);
+  EXPECT_DOUBLE_EQ(got.hypotheses()[2].height_m(), 0.23);
+  EXPECT_DOUBLE_EQ(got.hypotheses()[1].base_covariance()[3], 3e-6);
+  EXPECT_TRUE(got == array);
+}
+
+TEST(MessagesTest, TracksArriveWithEveryField) {
+  asparagus_msgs::msg::TrackArray array;
+  array.header(MakeHeader(11, "field"));
+  array.T_field_rig(MakePose(2));
+  asparagus_msgs::msg::Track t;
+  t.id(99);
+  t.state(asparagus_msgs::msg::Track_Constants::CONFIRMED);
+  t.base_field(MakePoint(3.1, 0.2, 0));
+  t.base_rig(MakePoint(0.1, 0.2, 0));
+  t.base_covariance({1, 2, 3, 4});
+  t.height_m(0.24);
+  t.height_variance_m2(1e-5);
+  t.associated_frames(12);
+  t.missed_frames(2);
+  t.decision(asparagus_msgs::msg::HarvestTarget_Constants::HARVEST);
+  array.tracks().push_back(t);
+
+  const auto got = RoundTrip<topics::Tracks>(array);
+  ASSERT_EQ(got.tracks().size(), 1u);
+  EXPECT_EQ(got.tracks()[0].id(), 99u);
+  EXPECT_EQ(got.tracks()[0].missed_frames(), 2u);
+  EXPECT_TRUE(got == array);
+}
+
+TEST(MessagesTest, HarvestTargetArrivesWithEveryField) {
+  asparagus_msgs::msg::HarvestTarget target;
+  target.header(MakeHeader(12, "rig"));
+  target.track_id(77);
+  target.decision(asparagus_msgs::msg::HarvestTarget_Constants::DISCARD);
+  target.cut_point_rig(MakePoint(-0.2, 0.05, 0.02));
+  target.cut_point_field(MakePoint(5.3, 0.05, 0.02));
+  target.height_m(0.27);
+  target.height_sigma_m(0.003);
+  target.base_covariance({1e-6, 0, 0, 1e-6});
+  target.expected_at_cutter(ToMsgTime(FromSeconds(12.5)));
+  target.uncertain(true);
+  target.reachable(true);
+
+  const auto got = RoundTrip<topics::HarvestTargets>(target);
+  EXPECT_EQ(got.decision(), asparagus_msgs::msg::HarvestTarget_Constants::DISCARD);
+  EXPECT_EQ(FromMsgTime(got.expected_at_cutter()), FromSeconds(12.5));
+  EXPECT_TRUE(got.uncertain());
+  EXPECT_TRUE(got == target);
+}
+
+asparagus_msgs::msg::RigCalibration MakeCalibration(uint32_t version) {
+  asparagus_msgs::msg::RigCalibration calib;
+  calib.header(MakeHeader(13, "rig"));
+  calib.version(version);
+  for (int i = 0; i < 3; ++i) {
+    asparagus_msgs::msg::CameraCalibration c;
+    c.camera_id("cam" + std::to_string(i));
+    c.width_px(2048);
+    c.height_px(1536);
+    c.fx_px(1800 + i);
+    c.fy_px(1801 + i);
+    c.cx_px(1024.5);
+    c.cy_px(768.25);
+    c.distortion({-0.1, 0.02, 0.001, -0.002, 0.0005});
+    c.T_rig_cam(MakePose(i + 1));
+    c.reprojection_rms_px(0.3 + i);
+    calib.cameras().push_back(c);
+  }
+  calib.ground_plane().frame_id("cam0");
+  calib.ground_plane().a(0.01);
+  calib.ground_plane().b(-0.02);
+  calib.ground_plane().c(0.61);
+  calib.ground_plane().residual_rms_m(0.0004);
+  calib.ground_plane().points_used(1234);
+  calib.reprojection_rms_px(0.41);
+  return calib;
+}
+
+TEST(MessagesTest, CalibrationArrivesWithEveryField) {
+  const auto calib = MakeCalibration(5);
+  const auto got = RoundTrip<topics::Calibration>(calib);
+  ASSERT_EQ(got.cameras().size(), 3u);
+  EXPECT_DOUBLE_EQ(got.cameras()[2].fx_px(), 1802);
+  EXPECT_EQ(got.ground_plane().points_used(), 1234u);
+  EXPECT_TRUE(got == calib);
+}
+
+TEST(MessagesTest, CalibFeaturesArriveWithEveryField) {
+  asparagus_msgs::msg::CalibFeatures features;
+  features.header(MakeHeader(14, "cam1"));
+  features.camera_id("cam1");
+  features.image_width_px(2048);
+  features.image_height_px(1536);
+  for (int i = 0; i < 50; ++i) {
+    asparagus_msgs::msg::Keypoint k;
+    k.x_px(10.5f + i);
+    k.y_px(20.25f + i);
+    k.size_px(31);
+    k.angle_rad(0.5f);
+    k.response(0.001f * i);
+    features.keypoints().push_back(k);
+  }
+  features.descriptor_type("orb");
+  features.descriptor_bytes(32);
+  features.descriptors().assign(50 * 32, 0);
+  for (size_t i = 0; i < features.descriptors().size(); ++i) features.descriptors()[i] = static_cast<uint8_t>(i);
+
+  const auto got = RoundTrip<topics::CalibFeatures>(features);
+  ASSERT_EQ(got.keypoints().size(), 50u);
+  EXPECT_FLOAT_EQ(got.keypoints()[49].x_px(), 59.5f);
+  EXPECT_EQ(got.descriptors().size(), 1600u);
+  EXPECT_TRUE(got == features);
+}
+
+TEST(MessagesTest, OdometryArrivesWithEveryField) {
+  geometry_msgs::msg::TwistWithCovarianceStamped odom;
+  odom.header(MakeHeader(15, "rig"));
+  odom.twist().twist().linear().x(1.5);
+  odom.twist().twist().linear().y(0.01);
+  odom.twist().twist().linear().z(-0.02);
+  odom.twist().twist().angular().x(0.001);
+  odom.twist().twist().angular().y(0.002);
+  odom.twist().twist().angular().z(0.003);
+  for (int i = 0; i < 36; ++i) odom.twist().covariance()[i] = 0.01 * i;
+
+  const auto got = RoundTrip<topics::Odometry>(odom);
+  EXPECT_DOUBLE_EQ(got.twist().twist().linear().x(), 1.5);
+  EXPECT_DOUBLE_EQ(got.twist().covariance()[35], 0.35);
+  EXPECT_TRUE(got == odom);
+}
+
+TEST(MessagesTest, DiagnosticsArriveWithEveryField) {
+  diagnostic_msgs::msg::DiagnosticArray array;
+  array.header(MakeHeader(16, ""));
+  diagnostic_msgs::msg::DiagnosticStatus status;
+  status.level(diagnostic_msgs::msg::DiagnosticStatus_Constants::WARN);
+  status.name("camera_node/cam1");
+  status.message("degraded: 2 dropped frames");
+  status.hardware_id("SIM-CAM-1");
+  diagnostic_msgs::msg::KeyValue kv;
+  kv.key("frame_rate_hz");
+  kv.value("54.9");
+  status.values().push_back(kv);
+  array.status().push_back(status);
+
+  const auto got = RoundTrip<topics::Diagnostics>(array);
+  ASSERT_EQ(got.status().size(), 1u);
+  EXPECT_EQ(got.status()[0].values()[0].value(), "54.9");
+  EXPECT_TRUE(got == array);
+}
+
+// The calibration is transient local: a reader that joins after the write still gets the last one.
+TEST(MessagesTest, LateJoinerGetsTheCurrentCalibration) {
+  LoadSourceProfiles();
+  const uint32_t domain = TestDomainId();
+  dds::Participant publisher(domain, "calib");
+  dds::Writer<topics::Calibration> writer(publisher);
+  ASSERT_TRUE(writer.Write(MakeCalibration(1)));
+  ASSERT_TRUE(writer.Write(MakeCalibration(2)));
+
+  dds::Participant late(domain, "late_joiner");
+  Latch<uint32_t> version;
+  int samples = 0;
+  dds::Reader<topics::Calibration> reader(late, [&](const auto& c, const auto&) {
+    ++samples;
+    version.Set(c.version());
+  });
+  uint32_t got = 0;
+  ASSERT_TRUE(version.WaitFor(10s, &got));
+  // Keep last 1: only the newest version is kept for late joiners.
+  EXPECT_EQ(got, 2u);
+  EXPECT_EQ(samples, 1);
+}
+
+// The XML profiles, not the library defaults, set the QoS of each endpoint.
+TEST(MessagesTest, QosComesFromTheXmlProfiles) {
+  LoadSourceProfiles();
+  dds::Participant participant(TestDomainId(), "qos");
+  dds::Writer<topics::HarvestTargets> targets(participant);
+  dds::Writer<topics::GroundTiles> tiles(participant);
+  namespace fdds = eprosima::fastdds::dds;
+  const fdds::DataWriterQos t = targets.get()->get_qos();
+  EXPECT_EQ(t.reliability().kind, fdds::RELIABLE_RELIABILITY_QOS);
+  EXPECT_EQ(t.durability().kind, fdds::TRANSIENT_LOCAL_DURABILITY_QOS);
+  EXPECT_EQ(t.history().depth, 256);
+  const fdds::DataWriterQos g = tiles.get()->get_qos();
+  EXPECT_EQ(g.reliability().kind, fdds::BEST_EFFORT_RELIABILITY_QOS);
+  EXPECT_EQ(g.history().kind, fdds::KEEP_LAST_HISTORY_QOS);
+  EXPECT_EQ(g.history().depth, 2);
+}
+
+TEST(MessagesTest, TypeNamesFollowRos2Conventions) {
+  EXPECT_EQ(asparagus_msgs::msg::GroundTilePubSubType().getName(), std::string("asparagus_msgs::msg::dds_::GroundTile_"));
+  EXPECT_EQ(sensor_msgs::msg::ImagePubSubType().getName(), std::string("sensor_msgs::msg::dds_::Image_"));
+  EXPECT_EQ(std::string(topics::Diagnostics::kName), "rt/diagnostics");
+}
+
+TEST(MessagesTest, TimeConversionKeepsNanosecondsAndNegativeStamps) {
+  EXPECT_EQ(FromMsgTime(ToMsgTime(1'700'000'000'123'456'789)), 1'700'000'000'123'456'789);
+  const auto t = ToMsgTime(-1);
+  EXPECT_EQ(t.sec(), -1);
+  EXPECT_EQ(t.nanosec(), 999'999'999u);
+  EXPECT_EQ(FromMsgTime(t), -1);
+}
+
+}  // namespace
+}  // namespace asparagus

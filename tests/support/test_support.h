@@ -1,0 +1,49 @@
+// Helpers for tests that use real DDS participants.
+#pragma once
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <mutex>
+#include <string>
+
+namespace asparagus::testing {
+
+// A DDS domain id (0..232) of this test process: derived from the process id and the running
+// test's name, so that concurrent test runs on one machine never see each other's samples.
+uint32_t TestDomainId();
+
+// Loads deploy/dds/qos.xml and deploy/dds/single_host.xml of the source tree, once per process.
+void LoadSourceProfiles();
+
+// A value set by one thread and awaited by another, with a deadline instead of a sleep.
+template <class T>
+class Latch {
+ public:
+  void Set(const T& value) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    value_ = value;
+    set_ = true;
+    cv_.notify_all();
+  }
+  // True when set before the deadline; *out receives the value.
+  bool WaitFor(std::chrono::milliseconds timeout, T* out) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    if (!cv_.wait_for(lock, timeout, [&] { return set_; })) return false;
+    *out = value_;
+    return true;
+  }
+
+ private:
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  bool set_ = false;
+  T value_{};
+};
+
+// Polls `condition` every `period` until it holds or `timeout` passes; true when it held.
+bool WaitUntil(const std::function<bool()>& condition, std::chrono::milliseconds timeout,
+               std::chrono::milliseconds period = std::chrono::milliseconds(5));
+
+}  // namespace asparagus::testing
