@@ -1,0 +1,16 @@
+# sim/gige: the simulator's GigE Vision cameras (Aravis fake cameras) and the in-process path.
+add_library(asparagus_sim_gige STATIC camera_server.cc frame_provider.cc)
+target_include_directories(asparagus_sim_gige PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(asparagus_sim_gige PUBLIC asparagus_common PkgConfig::ARAVIS
+  opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads)
+asparagus_warnings(asparagus_sim_gige)
+
+add_executable(sim_serve sim_serve.cc)
+target_link_libraries(sim_serve PRIVATE asparagus_sim_gige)
+asparagus_warnings(sim_serve)
+
+add_executable(sim_gige_rate sim_gige_rate.cc)
+target_link_libraries(sim_gige_rate PRIVATE asparagus_sim_gige)
+asparagus_warnings(sim_gige_rate)
+
+add_subdirectory(test)

@@ -1,0 +1,323 @@
+#include "sim/gige/camera_server.h"
+
+#include <arpa/inet.h>
+#include <ifaddrs.h>
+#include <netinet/in.h>
+#include <sched.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <stdexcept>
+
+#include "common/log.h"
+
+namespace asparagus::sim::gige {
+
+ArvPixelFormat ToArvPixelFormat(config::PixelFormat format) {
+  switch (format) {
+    case config::BAYER_RG8: return ARV_PIXEL_FORMAT_BAYER_RG_8;
+    case config::RGB8: return ARV_PIXEL_FORMAT_RGB_8_PACKED;
+    case config::MONO8: return ARV_PIXEL_FORMAT_MONO_8;
+    default: return 0;
+  }
+}
+
+int BytesPerPixel(config::PixelFormat format) { return format == config::RGB8 ? 3 : 1; }
+
+// The server's common trigger grid: trigger 0 at the first frame any of its cameras sends.
+struct TriggerClock {
+  explicit TriggerClock(double rate_hz) : period_ns(FromSeconds(1.0 / rate_hz)) {}
+  int64_t TriggerAt(TimeNs now_ns) {
+    TimeNs expected = kUnset;
+    start_ns.compare_exchange_strong(expected, now_ns);
+    const TimeNs since = now_ns - start_ns.load();
+    return (since + period_ns / 2) / period_ns;
+  }
+  static constexpr TimeNs kUnset = INT64_MIN;
+  const TimeNs period_ns;
+  std::atomic<TimeNs> start_ns{kUnset};
+};
+
+// The fill hook of one fake camera: picks the trigger, copies the frame (or the selected region of
+// it) into the outgoing buffer and stamps it.
+class CameraFeed {
+ public:
+  CameraFeed(int index, CameraSpec spec, FrameProvider* frames, TriggerClock* clock,
+             ServerOptions options)
+      : index_(index), spec_(std::move(spec)), frames_(frames), clock_(clock), options_(options) {}
+
+  const CameraSpec& spec() const { return spec_; }
+
+  // Power-on settings of a (new) fake camera, and the hook.
+  void Attach(ArvFakeCamera* fake) {
+    fake_ = fake;
+    arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_SENSOR_WIDTH, spec_.width_px);
+    arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_SENSOR_HEIGHT, spec_.height_px);
+    arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_WIDTH, spec_.width_px);
+    arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_HEIGHT, spec_.height_px);
+    arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_PIXEL_FORMAT,
+                                   ToArvPixelFormat(spec_.pixel_format));
+    arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US,
+                                   static_cast<guint32>(std::lround(1e6 / options_.rate_hz)));
+    arv_fake_camera_set_trigger_frequency(fake, options_.rate_hz);
+    last_fill_ns_ = INT64_MIN / 2;
+    arv_fake_camera_set_fill_pattern(fake, &CameraFeed::Fill, this);
+  }
+
+  ServedCameraStats Stats() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return stats_;
+  }
+  bool PastEnd() const { return past_end_.load(); }
+  bool Streamed() const { return streamed_.load(); }
+
+ private:
+  static void Fill(ArvBuffer* buffer, void* self, guint32, guint32, ArvPixelFormat format) {
+    static_cast<CameraFeed*>(self)->FillBuffer(buffer, format);
+  }
+
+  void FillBuffer(ArvBuffer* buffer, ArvPixelFormat format) {
+    const TimeNs now = MonotonicNow();
+    std::lock_guard<std::mutex> lock(mutex_);
+    streamed_ = true;
+    // A pause of several periods means the acquisition was restarted (maybe by a new client),
+    // which will take whatever frame id comes first.
+    if (now - last_fill_ns_ > 3 * clock_->period_ns) stream_has_frame_ = false;
+    last_fill_ns_ = now;
+
+    const int64_t k = clock_->TriggerAt(now);
+    const int64_t n = frames_->TriggerCount();
+    std::shared_ptr<const cv::Mat> frame;
+    TimeNs stamp = 0;
+    if (k < n || options_.loop) {
+      const int64_t t = k % n, lap = k / n;
+      const TimeNs lap_ns =
+          frames_->TriggerStamp(n - 1) - frames_->TriggerStamp(0) + clock_->period_ns;
+      stamp = frames_->TriggerStamp(t) + lap * lap_ns;
+      frame = frames_->Frame(index_, t);
+      stats_.last_trigger = k;
+      if (!frame) ++stats_.frames_dropped;
+    } else {
+      past_end_ = true;
+    }
+
+    guint32 width = 0, height = 0, x = 0, y = 0;
+    arv_fake_camera_read_register(fake_, ARV_FAKE_CAMERA_REGISTER_WIDTH, &width);
+    arv_fake_camera_read_register(fake_, ARV_FAKE_CAMERA_REGISTER_HEIGHT, &height);
+    arv_fake_camera_read_register(fake_, ARV_FAKE_CAMERA_REGISTER_X_OFFSET, &x);
+    arv_fake_camera_read_register(fake_, ARV_FAKE_CAMERA_REGISTER_Y_OFFSET, &y);
+    const int bpp = BytesPerPixel(spec_.pixel_format);
+    const size_t row_bytes = static_cast<size_t>(width) * bpp;
+    const size_t payload = arv_fake_camera_get_payload(fake_);
+    if (frame) {
+      const bool fits = format == ToArvPixelFormat(spec_.pixel_format) &&
+                        x + width <= static_cast<guint32>(frame->cols) &&
+                        y + height <= static_cast<guint32>(frame->rows) &&
+                        row_bytes * height <= payload;
+      if (!fits) {
+        if (stats_.format_mismatches++ == 0) {
+          LogWarn("sim_gige", "camera ", spec_.serial, ": client asked for pixel format 0x",
+                  std::hex, format, std::dec, " region ", width, "x", height, "+", x, "+", y,
+                  "; the frames are ", frame->cols, "x", frame->rows, " ",
+                  config::PixelFormat_Name(spec_.pixel_format), "; not sending");
+        }
+        frame.reset();
+      }
+    }
+
+    auto* data = static_cast<uint8_t*>(const_cast<void*>(arv_buffer_get_data(buffer, nullptr)));
+    if (!frame && !stream_has_frame_) {
+      // Nothing earlier to repeat: send black with this trigger's stamp.
+      std::memset(data, 0, std::min(payload, row_bytes * height));
+      ++stats_.black_frames;
+    } else if (!frame) {
+      arv_buffer_set_frame_id(buffer, frame_id_);  // a duplicate: the client discards it
+      return;
+    } else {
+      for (guint32 r = 0; r < height; ++r) {
+        std::memcpy(data + r * row_bytes, frame->ptr<uint8_t>(y + r) + x * bpp, row_bytes);
+      }
+      ++stats_.frames_sent;
+    }
+    arv_buffer_set_timestamp(buffer, static_cast<guint64>(stamp));
+    arv_buffer_set_frame_id(buffer, ++frame_id_);
+    stream_has_frame_ = true;
+  }
+
+  const int index_;
+  const CameraSpec spec_;
+  FrameProvider* const frames_;
+  TriggerClock* const clock_;
+  const ServerOptions options_;
+  ArvFakeCamera* fake_ = nullptr;
+  mutable std::mutex mutex_;
+  ServedCameraStats stats_;
+  guint64 frame_id_ = 0;
+  TimeNs last_fill_ns_ = 0;
+  bool stream_has_frame_ = false;
+  std::atomic<bool> past_end_{false};
+  std::atomic<bool> streamed_{false};
+};
+
+namespace {
+
+void CheckSpec(const CameraSpec& spec, const FrameProvider& frames, int index) {
+  const std::string name = "camera " + std::to_string(index) + " (serial '" + spec.serial + "')";
+  if (spec.serial.empty() || spec.serial.size() > 15) {
+    throw std::invalid_argument(name + ": serial must have 1 to 15 characters");
+  }
+  if (ToArvPixelFormat(spec.pixel_format) == 0) {
+    throw std::invalid_argument(name + ": pixel format must be BAYER_RG8, RGB8 or MONO8");
+  }
+  if (spec.width_px < 16 || spec.height_px < 16 || spec.width_px > 16384 ||
+      spec.height_px > 16384) {
+    throw std::invalid_argument(name + ": size must be 16..16384 px");
+  }
+  if (frames.TriggerCount() <= 0) throw std::invalid_argument("frame provider has no triggers");
+}
+
+void CheckOptions(const ServerOptions& options) {
+  if (!(options.rate_hz > 0 && options.rate_hz <= 1000)) {
+    throw std::invalid_argument("rate_hz must be in (0, 1000], got " +
+                                std::to_string(options.rate_hz));
+  }
+}
+
+}  // namespace
+
+bool IsLocalAddress(const std::string& address) {
+  in_addr wanted{};
+  if (inet_pton(AF_INET, address.c_str(), &wanted) != 1) return false;
+  ifaddrs* list = nullptr;
+  if (getifaddrs(&list) != 0) return false;
+  bool found = false;
+  for (ifaddrs* a = list; a != nullptr && !found; a = a->ifa_next) {
+    if (a->ifa_addr != nullptr && a->ifa_addr->sa_family == AF_INET) {
+      found = reinterpret_cast<sockaddr_in*>(a->ifa_addr)->sin_addr.s_addr == wanted.s_addr;
+    }
+  }
+  freeifaddrs(list);
+  return found;
+}
+
+bool EnterPrivateLoopback(int address_count, std::string* error) {
+  if (unshare(CLONE_NEWNET) != 0) {
+    *error = std::string("unshare(CLONE_NEWNET) failed: ") + std::strerror(errno) +
+             " (needs CAP_SYS_ADMIN)";
+    return false;
+  }
+  if (std::system("ip link set lo up") != 0) {
+    *error = "'ip link set lo up' failed in the new network namespace";
+    return false;
+  }
+  for (int i = 2; i <= address_count; ++i) {
+    const std::string cmd = "ip addr add 127.0.0." + std::to_string(i) + "/8 dev lo";
+    if (std::system(cmd.c_str()) != 0) {
+      *error = "'" + cmd + "' failed";
+      return false;
+    }
+  }
+  return true;
+}
+
+CameraServer::CameraServer(std::vector<CameraSpec> cameras, std::shared_ptr<FrameProvider> frames,
+                           ServerOptions options)
+    : frames_(std::move(frames)), options_(options) {
+  CheckOptions(options_);
+  if (!frames_) throw std::invalid_argument("CameraServer: no frame provider");
+  clock_ = std::make_unique<TriggerClock>(options_.rate_hz);
+  for (size_t i = 0; i < cameras.size(); ++i) {
+    CheckSpec(cameras[i], *frames_, static_cast<int>(i));
+    feeds_.push_back(std::make_unique<CameraFeed>(static_cast<int>(i), std::move(cameras[i]),
+                                                  frames_.get(), clock_.get(), options_));
+  }
+  cameras_.assign(feeds_.size(), nullptr);
+  try {
+    for (int i = 0; i < camera_count(); ++i) StartCamera(i);
+  } catch (...) {
+    for (int i = 0; i < camera_count(); ++i) StopCamera(i);
+    throw;
+  }
+}
+
+CameraServer::~CameraServer() {
+  for (int i = 0; i < camera_count(); ++i) StopCamera(i);
+}
+
+const CameraSpec& CameraServer::spec(int camera) const { return feeds_.at(camera)->spec(); }
+
+void CameraServer::StartCamera(int camera) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (cameras_.at(camera) != nullptr) return;
+  const CameraSpec& spec = feeds_[camera]->spec();
+  if (!IsLocalAddress(spec.address)) {
+    throw std::runtime_error("camera '" + spec.serial + "': address '" + spec.address +
+                             "' is not on a local interface (add it with `ip addr add " +
+                             spec.address + "/8 dev lo`, or run in a private namespace)");
+  }
+  ArvGvFakeCamera* gv = arv_gv_fake_camera_new(spec.address.c_str(), spec.serial.c_str());
+  if (gv == nullptr || !arv_gv_fake_camera_is_running(gv)) {
+    if (gv != nullptr) g_object_unref(gv);
+    throw std::runtime_error("camera '" + spec.serial + "': cannot serve GigE Vision on " +
+                             spec.address + ":3956 (port taken by another camera or program?)");
+  }
+  feeds_[camera]->Attach(arv_gv_fake_camera_get_fake_camera(gv));
+  cameras_[camera] = gv;
+}
+
+void CameraServer::StopCamera(int camera) {
+  ArvGvFakeCamera* gv = nullptr;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::swap(gv, cameras_.at(camera));
+  }
+  if (gv != nullptr) g_object_unref(gv);  // joins the camera's thread
+}
+
+bool CameraServer::IsRunning(int camera) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return cameras_.at(camera) != nullptr;
+}
+
+ServedCameraStats CameraServer::Stats(int camera) const { return feeds_.at(camera)->Stats(); }
+
+bool CameraServer::Finished() const {
+  if (options_.loop) return false;
+  bool any = false;
+  for (const auto& feed : feeds_) {
+    if (!feed->Streamed()) continue;
+    any = true;
+    if (!feed->PastEnd()) return false;
+  }
+  return any;
+}
+
+InProcessCamera::InProcessCamera(CameraSpec spec, std::shared_ptr<FrameProvider> frames,
+                                 int camera_index, ServerOptions options)
+    : frames_(std::move(frames)) {
+  CheckOptions(options);
+  if (!frames_) throw std::invalid_argument("InProcessCamera: no frame provider");
+  CheckSpec(spec, *frames_, camera_index);
+  clock_ = std::make_unique<TriggerClock>(options.rate_hz);
+  feed_ = std::make_unique<CameraFeed>(camera_index, std::move(spec), frames_.get(), clock_.get(),
+                                       options);
+  arv_enable_interface("Fake");
+  GError* error = nullptr;
+  camera_ = arv_camera_new("Fake_1", &error);
+  if (camera_ == nullptr) {
+    const std::string reason = error != nullptr ? error->message : "unknown error";
+    g_clear_error(&error);
+    throw std::runtime_error("InProcessCamera: cannot open Aravis device Fake_1: " + reason);
+  }
+  ArvDevice* device = arv_camera_get_device(camera_);
+  feed_->Attach(arv_fake_device_get_fake_camera(ARV_FAKE_DEVICE(device)));
+}
+
+InProcessCamera::~InProcessCamera() {
+  if (camera_ != nullptr) g_object_unref(camera_);
+}
+
+ServedCameraStats InProcessCamera::Stats() const { return feed_->Stats(); }
+
+}  // namespace asparagus::sim::gige
