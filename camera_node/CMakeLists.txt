@@ -1,2 +1,23 @@
 # camera_node: the library (algorithm; no DDS, files or clock) and the executable that wires it.
-asparagus_proto_library(camera_node_config_proto camera_node_config.proto)
+asparagus_proto_library(camera_node_config_proto camera_node_config.proto learned_model.proto)
+
+# asparagus_camera: decoding, probability maps and the ground warp (issue 4, paper procedures 1, 2).
+add_library(asparagus_camera STATIC decode.cc probability_map.cc ground_warp.cc camera_pipeline.cc)
+target_link_libraries(asparagus_camera PUBLIC asparagus_common camera_node_config_proto
+  opencv_core opencv_imgproc)
+asparagus_warnings(asparagus_camera)
+
+
+add_executable(camera_map tools/camera_map_main.cc)
+target_link_libraries(camera_map PRIVATE asparagus_camera opencv_imgcodecs)
+asparagus_warnings(camera_map)
+
+add_executable(camera_bench ${PROJECT_SOURCE_DIR}/tests/bench/camera_bench.cc)
+target_link_libraries(camera_bench PRIVATE asparagus_camera opencv_calib3d benchmark::benchmark)
+asparagus_warnings(camera_bench)
+
+add_executable(camera_test test/decode_test.cc test/probability_map_test.cc test/ground_warp_test.cc
+  test/pipeline_test.cc)
+target_link_libraries(camera_test PRIVATE asparagus_camera GTest::gtest_main)
+asparagus_warnings(camera_test)
+gtest_discover_tests(camera_test)

@@ -1,0 +1,70 @@
+#include "camera_node/camera_pipeline.h"
+
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+#include "camera_node/decode.h"
+#include "common/rig.h"
+
+namespace asparagus::camera {
+
+CameraCalibration NominalCalibration(const config::Rig& rig, const std::string& camera_id) {
+  for (const auto& camera : rig.camera()) {
+    if (camera.id() != camera_id) continue;
+    CameraCalibration c;
+    c.camera_id = camera_id;
+    c.model = ToCameraModel(camera);
+    c.T_rig_cam = ToPose(camera.t_rig_cam());
+    c.calibration_version = 0;
+    return c;
+  }
+  throw std::invalid_argument("rig has no camera '" + camera_id + "'");
+}
+
+CameraPipeline::CameraPipeline(ProbabilityMapper mapper, std::shared_ptr<const GroundWarp> warp)
+    : mapper_(std::move(mapper)) {
+  SetWarp(std::move(warp));
+}
+
+void CameraPipeline::SetWarp(std::shared_ptr<const GroundWarp> warp) {
+  if (!warp) throw std::invalid_argument("CameraPipeline: null ground warp");
+  if (warp->map_binning() != kMapBinning)
+    throw std::invalid_argument("CameraPipeline: ground warp built for binning " +
+                                std::to_string(warp->map_binning()) + ", needs " +
+                                std::to_string(kMapBinning));
+  const std::lock_guard<std::mutex> lock(warp_mutex_);
+  warp_ = std::move(warp);
+}
+
+std::shared_ptr<const GroundWarp> CameraPipeline::warp() const {
+  const std::lock_guard<std::mutex> lock(warp_mutex_);
+  return warp_;
+}
+
+Tile CameraPipeline::Process(const Frame& frame) {
+  const std::shared_ptr<const GroundWarp> warp = this->warp();
+  const CameraCalibration& calibration = warp->calibration();
+  if (frame.camera_id != calibration.camera_id)
+    throw std::invalid_argument("frame of camera '" + frame.camera_id +
+                                "' given to the pipeline of camera '" + calibration.camera_id + "'");
+  if (frame.raw.cols != calibration.model.width_px || frame.raw.rows != calibration.model.height_px)
+    throw std::invalid_argument(
+        "camera '" + frame.camera_id + "' frame " + std::to_string(frame.frame_index) + " is " +
+        std::to_string(frame.raw.cols) + "x" + std::to_string(frame.raw.rows) +
+        ", the calibration is for " + std::to_string(calibration.model.width_px) + "x" +
+        std::to_string(calibration.model.height_px));
+  mapper_.Compute(frame, map_);
+  Tile tile;
+  tile.camera_id = frame.camera_id;
+  tile.trigger_stamp_ns = frame.trigger_stamp_ns;
+  tile.frame_index = frame.frame_index;
+  tile.calibration_version = calibration.calibration_version;
+  tile.grid = warp->tile_grid();
+  tile.camera_position_rig = warp->camera_position_rig();
+  tile.working_threshold = mapper_.working_threshold();
+  warp->Apply(map_, tile.data);
+  return tile;
+}
+
+}  // namespace asparagus::camera

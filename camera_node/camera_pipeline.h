@@ -1,0 +1,50 @@
+// Frame to tile: decode, probability map and ground warp of one camera, the camera library's
+// entry point (no DDS, no files, no clock).
+#pragma once
+
+#include <opencv2/core/mat.hpp>
+
+#include <memory>
+#include <mutex>
+
+#include "camera_node/frame.h"
+#include "camera_node/ground_warp.h"
+#include "camera_node/probability_map.h"
+#include "camera_node/tile.h"
+
+namespace asparagus::camera {
+
+// The map is computed on the 2x2-binned image (decode.h): at the paper's 1 mm per tile pixel a
+// binned pixel is already about as large on the ground, so full resolution would only cost time.
+inline constexpr int kMapBinning = 2;
+
+// The nominal calibration of one camera of a rig config; throws std::invalid_argument when the
+// rig has no such camera.
+CameraCalibration NominalCalibration(const config::Rig& rig, const std::string& camera_id);
+
+class CameraPipeline {
+ public:
+  // `warp` must be built with kMapBinning for this camera.
+  CameraPipeline(ProbabilityMapper mapper, std::shared_ptr<const GroundWarp> warp);
+
+  // The tile of one frame (frame thread). Throws std::invalid_argument on a malformed frame or
+  // one whose size or camera differs from the calibration's.
+  Tile Process(const Frame& frame);
+
+  // Swaps in a warp built for a new calibration; safe from any thread while Process runs (the
+  // next frame uses it). Build it with GroundWarp::Build off the frame loop.
+  void SetWarp(std::shared_ptr<const GroundWarp> warp);
+  std::shared_ptr<const GroundWarp> warp() const;
+
+  // The binned probability map of the last frame (for features and diagnostics).
+  const cv::Mat& last_map() const { return map_; }
+  ProbabilityMapper& mapper() { return mapper_; }
+
+ private:
+  ProbabilityMapper mapper_;
+  mutable std::mutex warp_mutex_;  // held only to copy the pointer
+  std::shared_ptr<const GroundWarp> warp_;
+  cv::Mat map_;
+};
+
+}  // namespace asparagus::camera

@@ -1,0 +1,30 @@
+// Decoding of raw camera pixels (Frame::raw) into colour images.
+#pragma once
+
+#include <opencv2/core/mat.hpp>
+
+#include <cstdint>
+
+#include "camera_node/frame.h"
+
+namespace asparagus::camera {
+
+// Checks that `frame.raw` matches `frame.pixel_format` (type, non-empty, even size for the Bayer
+// mosaic and for binning); throws std::invalid_argument naming the camera and the problem.
+void CheckFrame(const Frame& frame);
+
+// Full-resolution RGB (CV_8UC3, R, G, B order). BAYER_RG8 (RGGB: R at (0, 0)) is demosaiced
+// bilinearly by OpenCV; MONO8 gives R = G = B. Throws like CheckFrame.
+cv::Mat DecodeRgb(const Frame& frame);
+
+// One row of the 2x2-binned image: pixel x of binned row y averages full-resolution pixels
+// (2x..2x+1, 2y..2y+1); for the RGGB mosaic that is R, the mean of both G, and B of one cell,
+// so no demosaicing is needed. The binned pixel's centre is at full-resolution pixel
+// (2x + 0.5, 2y + 0.5). `r`, `g`, `b` hold frame.raw.cols / 2 values each. No checks (hot path;
+// call CheckFrame once per frame).
+void BinRow(const Frame& frame, int y, uint8_t* r, uint8_t* g, uint8_t* b);
+
+// The whole binned image as RGB (CV_8UC3, raw.cols / 2 x raw.rows / 2). Throws like CheckFrame.
+cv::Mat BinRgb(const Frame& frame);
+
+}  // namespace asparagus::camera

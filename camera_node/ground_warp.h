@@ -1,0 +1,72 @@
+// Paper procedure 2: the backward warp of a probability map onto the ground plane.
+//
+// With P = K T_cam_rig and H = [p1 p2 p4] (common/geometry.h GroundToImageHomography), each tile
+// pixel's ground point maps to an undistorted pixel; the lens distortion is applied to that
+// point, so one remap resamples the distorted map directly and each tile pixel is computed once.
+// The maps are precomputed per calibration: build a new GroundWarp off the frame loop when the
+// calibration changes and swap it in (CameraPipeline::SetWarp).
+#pragma once
+
+#include <opencv2/core/mat.hpp>
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "common/geometry.h"
+
+namespace asparagus::camera {
+
+// One camera's calibration as the warp uses it.
+struct CameraCalibration {
+  std::string camera_id;
+  CameraModel model;  // full-resolution pixels of the raw frame
+  Pose3 T_rig_cam;    // camera pose in the rig frame; rig z = 0 is the ground
+  // 0: the nominal calibration of the rig config; otherwise the RigCalibration version.
+  uint32_t calibration_version = 0;
+};
+
+class GroundWarp {
+ public:
+  // Builds the maps for the map image of `map_binning` (1: full resolution; 2: the binned map of
+  // ProbabilityMapper::Compute) onto the part of `region` the camera sees: the smallest
+  // rectangle of region pixels (same origin lattice and resolution) holding every region pixel
+  // whose ground point is in front of the camera and inside its image. Throws
+  // std::invalid_argument on a bad model or region, or when the camera sees none of the region.
+  // Takes tens of milliseconds for a megapixel tile: call it off the frame loop.
+  static std::shared_ptr<const GroundWarp> Build(const CameraCalibration& calibration,
+                                                 const GroundGrid& region, int map_binning);
+
+  // Resamples `map` (CV_8UC1, the camera's size / map_binning) bilinearly into `tile`
+  // (CV_8UC1, tile_grid() size); pixels the camera does not see are 0. Throws
+  // std::invalid_argument on a map of the wrong size or type.
+  void Apply(const cv::Mat& map, cv::Mat& tile) const;
+
+  const CameraCalibration& calibration() const { return calibration_; }
+  const GroundGrid& tile_grid() const { return tile_grid_; }
+  int map_binning() const { return map_binning_; }
+  // The map-image position (pixel centres at integers) that tile pixel (u, v) samples; nullopt
+  // where the camera does not see it. For tests and diagnostics.
+  std::optional<Eigen::Vector2d> MapPosition(int u, int v) const;
+  // Camera optical centre in the rig frame, metres.
+  Eigen::Vector3d camera_position_rig() const { return calibration_.T_rig_cam.translation(); }
+
+ private:
+  GroundWarp() = default;
+  // The map-image position of a rig-frame ground point; nullopt when behind the camera or
+  // outside the image.
+  std::optional<Eigen::Vector2d> Project(const Eigen::Vector2d& ground_m) const;
+
+  CameraCalibration calibration_;
+  GroundGrid tile_grid_;
+  int map_binning_ = 2;
+  int map_width_ = 0, map_height_ = 0;
+  double max_radius2_ = 0;  // squared undistorted radius beyond which nothing is seen
+  Eigen::Matrix3d H_;  // ground (x, y, 1) -> homogeneous undistorted full-resolution pixel
+  cv::Mat xy_;         // CV_16SC2 integer source positions
+  cv::Mat fraction_;   // CV_16UC1 interpolation table index
+};
+
+}  // namespace asparagus::camera

@@ -1,0 +1,205 @@
+#include "camera_node/probability_map.h"
+
+#include <gtest/gtest.h>
+
+#include <opencv2/core.hpp>
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <random>
+
+namespace asparagus::camera {
+namespace {
+
+config::MapOptions Options(int stride = 1) {
+  config::MapOptions o;
+  o.set_pca_sample_stride(stride);
+  return o;
+}
+
+// The paper's map of a 4x2 image computed independently, in double: MATLAB rgb2ycbcr (rounded
+// to uint8), /255, ^1.5, population covariance, second-largest eigenvector (largest component
+// positive), map = 128 + 32 s / sigma.
+TEST(ProbabilityMap, PaperPcaMatchesHandComputedReference) {
+  const std::vector<cv::Vec3b> pixels = {{120, 90, 60}, {110, 85, 62}, {60, 140, 40},
+                                         {130, 100, 70}, {200, 180, 160}, {70, 150, 50},
+                                         {125, 95, 66}, {40, 40, 45}};
+  cv::Mat rgb(2, 4, CV_8UC3);
+  for (int i = 0; i < 8; ++i) rgb.at<cv::Vec3b>(i / 4, i % 4) = pixels[i];
+
+  std::vector<Eigen::Vector3d> f;
+  for (const auto& p : pixels) {
+    const double r = p[0] / 255.0, g = p[1] / 255.0, b = p[2] / 255.0;
+    const double y = std::round(16 + 65.481 * r + 128.553 * g + 24.966 * b);
+    const double cb = std::round(128 - 37.797 * r - 74.203 * g + 112 * b);
+    const double cr = std::round(128 + 112 * r - 93.786 * g - 18.214 * b);
+    f.emplace_back(std::pow(y / 255, 1.5), std::pow(cb / 255, 1.5), std::pow(cr / 255, 1.5));
+  }
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& v : f) mean += v / 8;
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& v : f) cov += (v - mean) * (v - mean).transpose() / 8;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+  Eigen::Vector3d axis = eig.eigenvectors().col(1);
+  Eigen::Index largest;
+  axis.cwiseAbs().maxCoeff(&largest);
+  if (axis(largest) < 0) axis = -axis;
+  const double sigma = std::sqrt(eig.eigenvalues()(1));
+
+  ProbabilityMapper mapper(config::PAPER_PCA, Options());
+  cv::Mat map;
+  mapper.ComputeRgb(rgb, map);
+  EXPECT_NEAR((mapper.pca_state().axis - axis).norm(), 0, 1e-9);
+  EXPECT_NEAR(mapper.pca_state().sigma, sigma, 1e-12);
+  for (int i = 0; i < 8; ++i) {
+    const double expected = std::clamp(128 + 32 * axis.dot(f[i] - mean) / sigma, 0.0, 255.0);
+    EXPECT_NEAR(map.at<uint8_t>(i / 4, i % 4), expected, 1.0) << "pixel " << i;
+  }
+}
+
+TEST(ProbabilityMap, ChromaIsTheFixedProjection) {
+  cv::Mat rgb(1, 2, CV_8UC3);
+  rgb.at<cv::Vec3b>(0, 0) = {100, 120, 90};   // -(Cb+Cr) = 16.85: 4 * (16.85 - 8) = 35.4
+  rgb.at<cv::Vec3b>(0, 1) = {128, 128, 128};  // grey: 0
+  ProbabilityMapper neg_cb_cr(config::CHROMA, Options());
+  cv::Mat map;
+  neg_cb_cr.ComputeRgb(rgb, map);
+  EXPECT_EQ(map.at<uint8_t>(0, 0), 35);
+  EXPECT_EQ(map.at<uint8_t>(0, 1), 0);
+
+  config::MapOptions o = Options();
+  o.set_chroma_projection(config::EXCESS_GREEN);
+  o.set_chroma_gain(2);
+  o.set_chroma_offset(10);
+  ProbabilityMapper exg(config::CHROMA, o);
+  exg.ComputeRgb(rgb, map);
+  EXPECT_EQ(map.at<uint8_t>(0, 0), 80);  // 2 * (240 - 190 - 10)
+}
+
+// Soil with a few green spears; `light` scales the colours (sun and shade), `tint` shifts them
+// toward blue-orange.
+cv::Mat Scene(double light, double tint, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> noise(0, 4);
+  cv::Mat rgb(60, 80, CV_8UC3);
+  for (int y = 0; y < rgb.rows; ++y)
+    for (int x = 0; x < rgb.cols; ++x) {
+      const bool spear = (x % 20 >= 9 && x % 20 <= 11) && y > 10;
+      const double shade = x < 40 ? 1.0 : 0.7;  // half the image in shade
+      double r = spear ? 70 : 120, g = spear ? 150 : 95, b = spear ? 40 : 70;
+      r = (r + tint) * light * shade + noise(rng);
+      g = g * light * shade + noise(rng);
+      b = (b - tint) * light * shade + noise(rng);
+      rgb.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uint8_t>(r),
+                                          cv::saturate_cast<uint8_t>(g),
+                                          cv::saturate_cast<uint8_t>(b));
+    }
+  return rgb;
+}
+
+double MeanWhere(const cv::Mat& map, bool spear) {
+  double sum = 0;
+  int n = 0;
+  for (int y = 11; y < map.rows; ++y)
+    for (int x = 0; x < map.cols; ++x)
+      if (((x % 20 >= 9 && x % 20 <= 11)) == spear) sum += map.at<uint8_t>(y, x), ++n;
+  return sum / n;
+}
+
+TEST(ProbabilityMap, GreenPcaIsOrientedTowardGreenAndSmoothed) {
+  ProbabilityMapper mapper(config::GREEN_PCA, Options());
+  cv::Mat map;
+  Eigen::Vector3d previous = Eigen::Vector3d::Zero();
+  for (int i = 0; i < 6; ++i) {
+    // Lighting alternates between frames; the smoothed axis must not follow it.
+    mapper.ComputeRgb(Scene(i % 2 ? 1.3 : 0.8, i % 2 ? 25 : -15, 7 + i), map);
+    const Eigen::Vector3d axis = mapper.pca_state().axis;
+    EXPECT_GT(axis.dot(Eigen::Vector3d(0, -1, -1).normalized()), 0.5) << "frame " << i;
+    if (i > 0) {
+      EXPECT_LT(std::acos(std::min(1.0, axis.dot(previous))), 0.2) << "frame " << i;
+    }
+    previous = axis;
+    EXPECT_GT(MeanWhere(map, true), MeanWhere(map, false) + 40) << "frame " << i;
+  }
+}
+
+config::LearnedModel HandModel() {
+  // Green chromaticity above about 0.45 means spear.
+  config::LearnedModel m;
+  for (const double w : {-12.0, 0.0, 27.0, 0.0, 0.0, 0.0, 0.0}) m.add_colour_weights(w);
+  m.set_ridge_half_width_px(4);
+  m.set_ridge_length_px(5);
+  m.set_colour_weight(0.5);
+  m.set_ridge_weight(1.0);
+  m.set_working_threshold(100);
+  return m;
+}
+
+TEST(ProbabilityMap, LearnedPrefersThinVerticalStructures) {
+  // A thin green stripe and a wide green patch of the same colour on soil.
+  cv::Mat rgb(40, 60, CV_8UC3, cv::Scalar(120, 95, 70));
+  rgb(cv::Rect(10, 5, 3, 30)).setTo(cv::Scalar(70, 150, 40));
+  rgb(cv::Rect(30, 5, 25, 30)).setTo(cv::Scalar(70, 150, 40));
+  const config::LearnedModel model = HandModel();
+  ProbabilityMapper mapper(config::LEARNED, Options(), &model);
+  cv::Mat map;
+  mapper.ComputeRgb(rgb, map);
+  EXPECT_EQ(mapper.working_threshold(), 100);
+  EXPECT_LT(map.at<uint8_t>(20, 2), 10);                         // soil
+  EXPECT_GT(map.at<uint8_t>(20, 11), 200);                       // stripe: colour + ridge
+  EXPECT_LT(map.at<uint8_t>(20, 42), map.at<uint8_t>(20, 11) - 80);  // patch: colour only
+}
+
+TEST(ProbabilityMap, RejectsMissingModelAndMethod) {
+  EXPECT_THROW(ProbabilityMapper(config::LEARNED, Options()), std::invalid_argument);
+  EXPECT_THROW(ProbabilityMapper(config::MAP_METHOD_UNSPECIFIED, Options()), std::invalid_argument);
+  config::LearnedModel model = HandModel();
+  model.set_ridge_length_px(4);
+  EXPECT_THROW(ProbabilityMapper(config::LEARNED, Options(), &model), std::invalid_argument);
+}
+
+// No flicker: two near-identical frames, the second with sensor noise of +-1 level and a small
+// patch (1% of the pixels) of darker soil, give the same map outside the patch to within a level,
+// and the same overall level, for every method; the same frames give bit-identical maps.
+TEST(ProbabilityMap, NearIdenticalFramesGiveNearIdenticalMaps) {
+  const cv::Mat a = Scene(1.0, 0, 3);
+  cv::Mat b = a.clone();
+  std::mt19937 rng(11);
+  for (auto it = b.begin<cv::Vec3b>(); it != b.end<cv::Vec3b>(); ++it)
+    for (int c = 0; c < 3; ++c)
+      (*it)[c] = cv::saturate_cast<uint8_t>((*it)[c] + static_cast<int>(rng() % 3) - 1);
+  const cv::Rect patch(2, 2, 8, 6);
+  b(patch).setTo(cv::Scalar(90, 70, 55));
+  cv::Mat outside(a.size(), CV_8UC1, cv::Scalar(255));
+  outside(cv::Rect(0, 0, 16, 12)).setTo(0);  // the patch and the ridge filter's reach
+  const config::LearnedModel model = HandModel();
+  for (const auto method : {config::PAPER_PCA, config::GREEN_PCA, config::CHROMA, config::LEARNED}) {
+    ProbabilityMapper mapper(method, Options(1), &model);
+    cv::Mat ma, mb, ma2, diff;
+    mapper.ComputeRgb(a, ma);
+    mapper.ComputeRgb(b, mb);
+    // Per-pixel noise passes through the map (amplified by the PCA's scaling); what must not
+    // change is the mapping itself, seen in the mean level and the noise-free comparison below.
+    EXPECT_NEAR(cv::mean(ma, outside)[0], cv::mean(mb, outside)[0], 0.5)
+        << config::MapMethod_Name(method);
+    ProbabilityMapper replay(method, Options(1), &model);
+    replay.ComputeRgb(a, ma2);
+    EXPECT_EQ(cv::countNonZero(ma != ma2), 0) << config::MapMethod_Name(method);
+  }
+  // Noise-free: only the patch differs; elsewhere the map stays within a level.
+  cv::Mat c = a.clone();
+  c(patch).setTo(cv::Scalar(90, 70, 55));
+  for (const auto method : {config::PAPER_PCA, config::GREEN_PCA, config::CHROMA, config::LEARNED}) {
+    ProbabilityMapper mapper(method, Options(1), &model);
+    cv::Mat ma, mc, diff;
+    mapper.ComputeRgb(a, ma);
+    mapper.ComputeRgb(c, mc);
+    cv::absdiff(ma, mc, diff);
+    double max_diff = 0;
+    cv::minMaxLoc(diff, nullptr, &max_diff, nullptr, nullptr, outside);
+    EXPECT_LE(max_diff, 1) << config::MapMethod_Name(method);
+  }
+}
+
+}  // namespace
+}  // namespace asparagus::camera

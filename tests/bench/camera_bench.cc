@@ -1,0 +1,150 @@
+// Frame-to-tile speed of the camera library (issue 4): decode + probability map + ground warp of
+// one BayerRG8 frame on one core, the fused chain of asparagus_camera beside the straightforward
+// chain of separate OpenCV calls (demosaic, colour conversion, float map, undistort, perspective
+// warp), so their ratio is measured in one run.
+//
+//   camera_bench [--benchmark_repetitions=5 --benchmark_report_aggregates_only=true]
+#include <benchmark/benchmark.h>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <Eigen/Core>
+#include <memory>
+#include <random>
+
+#include "camera_node/camera_pipeline.h"
+
+namespace asparagus::camera {
+namespace {
+
+// A camera 0.6 m above the ground, tilted 20 degrees, seeing about 0.7 m x 0.55 m: its tile at
+// 1 mm per pixel is what the node warps every frame.
+CameraCalibration BenchCalibration(int width, int height) {
+  CameraCalibration c;
+  c.camera_id = "cam0";
+  c.model.width_px = width;
+  c.model.height_px = height;
+  c.model.fx_px = c.model.fy_px = 0.95 * width;
+  c.model.cx_px = width / 2.0 - 3.5;
+  c.model.cy_px = height / 2.0 + 2.0;
+  c.model.distortion = {-0.2, 0.06, 0.0008, -0.0005, 0.0};
+  c.T_rig_cam = LookAt({0, 0, 0.6}, {0.218, 0, 0});
+  return c;
+}
+
+GroundGrid BenchRegion() {
+  GroundGrid g;
+  g.origin_x_m = -0.5;
+  g.origin_y_m = -0.6;
+  g.resolution_m_per_px = 0.001;
+  g.width_px = 1500;
+  g.height_px = 1200;
+  return g;
+}
+
+// Soil with noise and vertical green stripes, as an RGGB mosaic.
+Frame BenchFrame(int width, int height) {
+  Frame f;
+  f.camera_id = "cam0";
+  f.pixel_format = config::BAYER_RG8;
+  f.raw.create(height, width, CV_8UC1);
+  std::mt19937 rng(5);
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x) {
+      const bool spear = (x % 97) < 10;
+      const int channel = (y % 2 == 0) ? (x % 2 == 0 ? 0 : 1) : (x % 2 == 0 ? 1 : 2);
+      const int soil[3] = {120, 95, 70}, green[3] = {70, 160, 40};
+      f.raw.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(
+          (spear ? green : soil)[channel] + static_cast<int>(rng() % 21) - 10);
+    }
+  return f;
+}
+
+config::LearnedModel BenchModel() {
+  config::LearnedModel m;
+  for (const double w : {-12.0, 0.0, 27.0, 0.0, 0.0, 0.0, 0.0}) m.add_colour_weights(w);
+  m.set_ridge_half_width_px(6);
+  m.set_ridge_length_px(7);
+  m.set_colour_weight(0.6);
+  m.set_ridge_weight(1.0);
+  m.set_working_threshold(128);
+  return m;
+}
+
+void FrameToTile(benchmark::State& state, config::MapMethod method) {
+  const int width = static_cast<int>(state.range(0)), height = static_cast<int>(state.range(1));
+  const Frame frame = BenchFrame(width, height);
+  const config::LearnedModel model = BenchModel();
+  CameraPipeline pipeline(ProbabilityMapper(method, config::MapOptions(), &model),
+                          GroundWarp::Build(BenchCalibration(width, height), BenchRegion(),
+                                            kMapBinning));
+  Tile tile;
+  for (auto _ : state) {
+    tile = pipeline.Process(frame);
+    benchmark::DoNotOptimize(tile.data.data);
+  }
+  state.counters["tile_px"] = tile.data.total();
+}
+
+// The straightforward chain for CHROMA (-(Cb + Cr)): every step a separate full-resolution
+// OpenCV call, in float where the arithmetic is, then two resamplings.
+void StraightforwardChain(benchmark::State& state) {
+  const int width = static_cast<int>(state.range(0)), height = static_cast<int>(state.range(1));
+  const Frame frame = BenchFrame(width, height);
+  const CameraCalibration c = BenchCalibration(width, height);
+  const auto warp = GroundWarp::Build(c, BenchRegion(), kMapBinning);  // only for the tile grid
+  const GroundGrid& grid = warp->tile_grid();
+  cv::Mat K, distortion(1, 5, CV_64F);
+  const Eigen::Matrix3d k = c.model.K();
+  cv::Mat(3, 3, CV_64F, const_cast<double*>(k.data())).t().copyTo(K);
+  for (int i = 0; i < 5; ++i) distortion.at<double>(i) = c.model.distortion[i];
+  const Eigen::Matrix3d M = GroundToImageHomography(k, c.T_rig_cam) * grid.PixelToGround();
+  cv::Mat tile_to_image(3, 3, CV_64F);
+  for (int r = 0; r < 3; ++r)
+    for (int col = 0; col < 3; ++col) tile_to_image.at<double>(r, col) = M(r, col);
+  cv::Mat rgb, ycrcb, channels[3], cr, cb, chroma, map, undistorted, tile;
+  const double gain = 4, offset = 8;
+  for (auto _ : state) {
+    cv::cvtColor(frame.raw, rgb, cv::COLOR_BayerBG2RGB);
+    cv::cvtColor(rgb, ycrcb, cv::COLOR_RGB2YCrCb);
+    cv::split(ycrcb, channels);
+    channels[1].convertTo(cr, CV_32F);
+    channels[2].convertTo(cb, CV_32F);
+    cv::add(cr, cb, chroma);
+    chroma = 256.0 - chroma;  // -(Cb + Cr), grey at 0
+    chroma.convertTo(map, CV_8U, gain, -gain * offset);
+    cv::undistort(map, undistorted, K, distortion);
+    cv::warpPerspective(undistorted, tile, tile_to_image, cv::Size(grid.width_px, grid.height_px),
+                        cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT, 0);
+    benchmark::DoNotOptimize(tile.data);
+  }
+  state.counters["tile_px"] = tile.total();
+}
+
+void WarpBuild(benchmark::State& state) {
+  const int width = static_cast<int>(state.range(0)), height = static_cast<int>(state.range(1));
+  const CameraCalibration c = BenchCalibration(width, height);
+  for (auto _ : state) benchmark::DoNotOptimize(GroundWarp::Build(c, BenchRegion(), kMapBinning));
+}
+
+#define SIZES Args({2048, 1536})->Args({1280, 1024})->Unit(benchmark::kMillisecond)
+BENCHMARK_CAPTURE(FrameToTile, chroma, config::CHROMA)->SIZES;
+BENCHMARK_CAPTURE(FrameToTile, learned, config::LEARNED)->SIZES;
+BENCHMARK_CAPTURE(FrameToTile, green_pca, config::GREEN_PCA)->SIZES;
+BENCHMARK_CAPTURE(FrameToTile, paper_pca, config::PAPER_PCA)->SIZES;
+BENCHMARK(StraightforwardChain)->SIZES;
+BENCHMARK(WarpBuild)->SIZES;
+
+}  // namespace
+}  // namespace asparagus::camera
+
+int main(int argc, char** argv) {
+  cv::setNumThreads(0);  // one core: OpenCV's own threads off
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
