@@ -3,3 +3,11 @@ add_executable(config_check tools/config_check.cc)
 target_link_libraries(config_check PRIVATE asparagus_common camera_node_config_proto fusion_node_config_proto
   tracker_node_config_proto calib_node_config_proto)
 asparagus_warnings(config_check)
+
+asparagus_proto_library(supervisor_config_proto supervisor/supervisor_config.proto)
+add_library(asparagus_supervisor STATIC supervisor/supervisor.cc)
+target_link_libraries(asparagus_supervisor PUBLIC asparagus_common supervisor_config_proto)
+asparagus_warnings(asparagus_supervisor)
+add_executable(supervisor supervisor/supervisor_main.cc)
+target_link_libraries(supervisor PRIVATE asparagus_supervisor)
+asparagus_warnings(supervisor)

@@ -23,3 +23,8 @@ target_compile_definitions(config_check_test PRIVATE ASPARAGUS_SOURCE_DIR="${PRO
 add_dependencies(config_check_test config_check)
 asparagus_warnings(config_check_test)
 gtest_discover_tests(config_check_test)
+
+add_executable(supervisor_test deploy/supervisor_test.cc)
+target_link_libraries(supervisor_test PRIVATE asparagus_supervisor GTest::gtest_main)
+asparagus_warnings(supervisor_test)
+gtest_discover_tests(supervisor_test)

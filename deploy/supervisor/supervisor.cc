@@ -1,0 +1,181 @@
+#include "deploy/supervisor/supervisor.h"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <thread>
+
+#include "common/log.h"
+
+namespace asparagus::deploy {
+
+std::string DescribeExit(int status) {
+  if (WIFEXITED(status)) return "exit code " + std::to_string(WEXITSTATUS(status));
+  if (WIFSIGNALED(status)) {
+    return "killed by signal " + std::to_string(WTERMSIG(status)) + " (" + strsignal(WTERMSIG(status)) + ")";
+  }
+  return "status " + std::to_string(status);
+}
+
+Supervisor::Supervisor(config::SupervisorConfig config) : config_(std::move(config)) {
+  for (const auto& p : config_.process()) children_.push_back(Child{p});
+}
+
+Supervisor::~Supervisor() { StopAll(); }
+
+TimeNs Supervisor::Elapsed() const { return MonotonicNow() - start_ns_; }
+
+void Supervisor::Record(const std::string& process, const std::string& what) {
+  events_.push_back({Elapsed(), process, what});
+  LogInfo("supervisor", process, ": ", what);
+}
+
+void Supervisor::Start(Child& child) {
+  std::vector<std::string> args(child.spec.argv().begin(), child.spec.argv().end());
+  const pid_t pid = fork();
+  if (pid < 0) {
+    Record(child.spec.name(), std::string("cannot fork: ") + std::strerror(errno));
+    return;
+  }
+  if (pid == 0) {
+    // The child: its own process group, so a terminal's Ctrl-C reaches the supervisor only and the
+    // shutdown keeps its order; and it dies with the supervisor.
+    setpgid(0, 0);
+    prctl(PR_SET_PDEATHSIG, SIGTERM);
+    if (!child.spec.log_file().empty()) {
+      const int fd = open(child.spec.log_file().c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+      if (fd >= 0) {
+        dup2(fd, STDOUT_FILENO);
+        dup2(fd, STDERR_FILENO);
+        close(fd);
+      }
+    }
+    for (const std::string& kv : child.spec.env()) putenv(strdup(kv.c_str()));
+    std::vector<char*> argv;
+    for (std::string& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    execvp(argv[0], argv.data());
+    std::fprintf(stderr, "supervisor: cannot run %s: %s\n", argv[0], std::strerror(errno));
+    _exit(127);
+  }
+  child.pid = pid;
+  child.restart_at_ns = -1;
+  Record(child.spec.name(), "started (pid " + std::to_string(pid) + ")");
+}
+
+void Supervisor::OnExit(Child& child, int status) {
+  child.pid = -1;
+  Record(child.spec.name(), DescribeExit(status));
+  if (!child.spec.restart()) return;
+  const double backoff = std::min(config_.max_backoff_s(),
+                                  config_.restart_backoff_s() * std::pow(2.0, child.restarts));
+  child.restart_at_ns = Elapsed() + FromSeconds(backoff);
+}
+
+int Supervisor::Run(const std::function<bool()>& stop_requested) {
+  start_ns_ = MonotonicNow();
+  for (Child& c : children_) {
+    Start(c);
+    const TimeNs until = MonotonicNow() + FromSeconds(c.spec.start_delay_s());
+    while (MonotonicNow() < until && !stop_requested()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  int result = 130;
+  bool done = false;
+  while (!done && !stop_requested()) {
+    int status = 0;
+    pid_t pid;
+    while ((pid = waitpid(-1, &status, WNOHANG)) > 0) {
+      for (Child& c : children_) {
+        if (c.pid != pid) continue;
+        const bool is_done_process = c.spec.name() == config_.done_when_exits();
+        if (is_done_process) c.spec.set_restart(false);
+        OnExit(c, status);
+        if (is_done_process) {
+          done = true;
+          result = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+        }
+      }
+    }
+    for (Child& c : children_) {
+      if (!done && c.pid < 0 && c.restart_at_ns >= 0 && Elapsed() >= c.restart_at_ns) {
+        ++c.restarts;
+        Record(c.spec.name(), "restarting (restart " + std::to_string(c.restarts) + ")");
+        Start(c);
+      }
+    }
+    // Child exits are polled: a signal-driven wake-up would buy nothing at this time scale.
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  StopAll();
+  return result;
+}
+
+void Supervisor::StopAll() {
+  // Reverse start order: consumers stop before the producers they read from.
+  for (auto it = children_.rbegin(); it != children_.rend(); ++it) {
+    it->restart_at_ns = -1;
+    if (it->pid > 0) kill(it->pid, SIGINT);
+  }
+  const TimeNs deadline = MonotonicNow() + FromSeconds(config_.stop_timeout_s());
+  for (auto it = children_.rbegin(); it != children_.rend(); ++it) {
+    Child& c = *it;
+    while (c.pid > 0) {
+      int status = 0;
+      const pid_t r = waitpid(c.pid, &status, WNOHANG);
+      if (r == c.pid || (r < 0 && errno == ECHILD)) {
+        c.pid = -1;
+        Record(c.spec.name(), "stopped (" + DescribeExit(status) + ")");
+        break;
+      }
+      if (MonotonicNow() >= deadline) {
+        kill(c.pid, SIGKILL);
+        waitpid(c.pid, &status, 0);
+        c.pid = -1;
+        killed_any_ = true;
+        Record(c.spec.name(), "did not stop in time: killed");
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  }
+  if (killed_any_) {
+    // A killed Fast DDS participant leaves its shared-memory segments behind.
+    if (std::system("fastdds shm clean >/dev/null 2>&1") != 0) LogWarn("supervisor", "fastdds shm clean failed");
+    killed_any_ = false;
+  }
+}
+
+std::vector<std::pair<std::string, int>> Supervisor::Restarts() const {
+  std::vector<std::pair<std::string, int>> out;
+  for (const Child& c : children_) out.emplace_back(c.spec.name(), c.restarts);
+  return out;
+}
+
+std::string Supervisor::Summary() const {
+  std::string out;
+  for (const Child& c : children_) {
+    if (c.restarts == 0) continue;
+    out += "  " + c.spec.name() + ": restarted " + std::to_string(c.restarts) + " time(s);";
+    for (const Event& e : events_) {
+      if (e.process == c.spec.name() && e.what.rfind("started", 0) != 0 && e.what.rfind("restarting", 0) != 0 &&
+          e.what.rfind("stopped", 0) != 0) {
+        char at[32];
+        std::snprintf(at, sizeof at, " at %.1f s", ToSeconds(e.at_ns));
+        out += " " + e.what + at + ";";
+      }
+    }
+    out += "\n";
+  }
+  if (out.empty()) out = "  every process ran without a restart\n";
+  return out;
+}
+
+}  // namespace asparagus::deploy
