@@ -5,6 +5,7 @@
 #include <netinet/in.h>
 #include <sched.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -25,18 +26,22 @@ ArvPixelFormat ToArvPixelFormat(config::PixelFormat format) {
 
 int BytesPerPixel(config::PixelFormat format) { return format == config::RGB8 ? 3 : 1; }
 
-// The server's common trigger grid: trigger 0 at the first frame any of its cameras sends.
+// The server's common trigger grid. Aravis' fake cameras send at the multiples of their frame
+// period (whole microseconds) of the real-time clock, waking at or just after them, so the grid
+// index of "now" is the trigger being sent; trigger 0 is the first one any camera sends.
 struct TriggerClock {
-  explicit TriggerClock(double rate_hz) : period_ns(FromSeconds(1.0 / rate_hz)) {}
-  int64_t TriggerAt(TimeNs now_ns) {
-    TimeNs expected = kUnset;
-    start_ns.compare_exchange_strong(expected, now_ns);
-    const TimeNs since = now_ns - start_ns.load();
-    return (since + period_ns / 2) / period_ns;
+  explicit TriggerClock(double rate_hz)
+      : period_us(std::max<int64_t>(1, std::llround(1e6 / rate_hz))), period_ns(period_us * 1000) {}
+  int64_t TriggerAt(int64_t now_real_us) {
+    const int64_t grid = now_real_us / period_us;
+    int64_t expected = kUnset;
+    first_grid.compare_exchange_strong(expected, grid);
+    return grid - first_grid.load();
   }
-  static constexpr TimeNs kUnset = INT64_MIN;
+  static constexpr int64_t kUnset = INT64_MIN;
+  const int64_t period_us;
   const TimeNs period_ns;
-  std::atomic<TimeNs> start_ns{kUnset};
+  std::atomic<int64_t> first_grid{kUnset};
 };
 
 // The fill hook of one fake camera: picks the trigger, copies the frame (or the selected region of
@@ -59,8 +64,9 @@ class CameraFeed {
     arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_PIXEL_FORMAT,
                                    ToArvPixelFormat(spec_.pixel_format));
     arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US,
-                                   static_cast<guint32>(std::lround(1e6 / options_.rate_hz)));
-    arv_fake_camera_set_trigger_frequency(fake, options_.rate_hz);
+                                   static_cast<guint32>(clock_->period_us));
+    // In trigger mode the camera's period is 1e6 / frequency truncated: aim inside the microsecond.
+    arv_fake_camera_set_trigger_frequency(fake, 1e6 / (static_cast<double>(clock_->period_us) + 0.5));
     last_fill_ns_ = INT64_MIN / 2;
     arv_fake_camera_set_fill_pattern(fake, &CameraFeed::Fill, this);
   }
@@ -86,7 +92,7 @@ class CameraFeed {
     if (now - last_fill_ns_ > 3 * clock_->period_ns) stream_has_frame_ = false;
     last_fill_ns_ = now;
 
-    const int64_t k = clock_->TriggerAt(now);
+    const int64_t k = clock_->TriggerAt(g_get_real_time());
     const int64_t n = frames_->TriggerCount();
     std::shared_ptr<const cv::Mat> frame;
     TimeNs stamp = 0;
