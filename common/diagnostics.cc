@@ -1,0 +1,50 @@
+#include "common/diagnostics.h"
+
+#include <cstdio>
+
+#include "common/msg_conversions.h"
+
+namespace asparagus::dds {
+
+DiagnosticValues& DiagnosticValues::Add(const std::string& key, const std::string& value) {
+  values_.emplace_back(key, value);
+  return *this;
+}
+
+DiagnosticValues& DiagnosticValues::Add(const std::string& key, double value) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.9g", value);
+  return Add(key, std::string(text));
+}
+
+DiagnosticValues& DiagnosticValues::Add(const std::string& key, int64_t value) {
+  return Add(key, std::to_string(value));
+}
+
+DiagnosticValues& DiagnosticValues::Add(const std::string& key, uint64_t value) {
+  return Add(key, std::to_string(value));
+}
+
+DiagnosticsPublisher::DiagnosticsPublisher(Participant& participant, std::string name, std::string hardware_id)
+    : writer_(participant), name_(std::move(name)), hardware_id_(std::move(hardware_id)) {}
+
+void DiagnosticsPublisher::Publish(TimeNs stamp, Health level, const std::string& message,
+                                   const DiagnosticValues& values) {
+  diagnostic_msgs::msg::DiagnosticArray array;
+  array.header().stamp(ToMsgTime(stamp));
+  diagnostic_msgs::msg::DiagnosticStatus status;
+  status.level(static_cast<uint8_t>(level));
+  status.name(name_);
+  status.message(message);
+  status.hardware_id(hardware_id_);
+  for (const auto& [k, v] : values.values()) {
+    diagnostic_msgs::msg::KeyValue kv;
+    kv.key(k);
+    kv.value(v);
+    status.values().push_back(kv);
+  }
+  array.status().push_back(status);
+  writer_.Write(array);
+}
+
+}  // namespace asparagus::dds

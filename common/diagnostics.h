@@ -1,0 +1,41 @@
+// Publishing a node's health on rt/diagnostics as one diagnostic_msgs/DiagnosticStatus per node.
+#pragma once
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "common/dds.h"
+#include "common/time.h"
+#include "common/topics.h"
+
+namespace asparagus::dds {
+
+enum class Health : uint8_t { kOk = 0, kWarn = 1, kError = 2, kStale = 3 };
+
+// Key/value figures of one report; numbers are written with enough digits to be read back.
+class DiagnosticValues {
+ public:
+  DiagnosticValues& Add(const std::string& key, const std::string& value);
+  DiagnosticValues& Add(const std::string& key, double value);
+  DiagnosticValues& Add(const std::string& key, int64_t value);
+  DiagnosticValues& Add(const std::string& key, uint64_t value);
+  const std::vector<std::pair<std::string, std::string>>& values() const { return values_; }
+
+ private:
+  std::vector<std::pair<std::string, std::string>> values_;
+};
+
+class DiagnosticsPublisher {
+ public:
+  // `name` identifies the node ("camera_node/cam0"), `hardware_id` what it serves (a serial).
+  DiagnosticsPublisher(Participant& participant, std::string name, std::string hardware_id);
+  void Publish(TimeNs stamp, Health level, const std::string& message, const DiagnosticValues& values);
+
+ private:
+  Writer<topics::Diagnostics> writer_;
+  std::string name_;
+  std::string hardware_id_;
+};
+
+}  // namespace asparagus::dds
