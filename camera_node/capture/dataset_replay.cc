@@ -1,0 +1,132 @@
+#include "camera_node/capture/dataset_replay.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+#include "camera_node/capture/aravis_capture.h"
+
+namespace asparagus::camera {
+
+DatasetReplay::DatasetReplay(const config::Camera& camera, const std::string& dir, bool realtime)
+    : camera_(camera), realtime_(realtime) {
+  const std::string csv = dir + "/frames.csv";
+  std::ifstream in(csv);
+  if (!in) throw std::runtime_error(csv + ": cannot open (camera " + camera.id() + ")");
+  std::string line;
+  int index_col = -1, stamp_col = -1;
+  if (std::getline(in, line)) {
+    std::stringstream header(line);
+    std::string name;
+    for (int col = 0; std::getline(header, name, ','); ++col) {
+      while (!name.empty() && (name.back() == '\r' || name.back() == ' ')) name.pop_back();
+      if (name == "frame_index") index_col = col;
+      if (name == "trigger_stamp_ns") stamp_col = col;
+    }
+  }
+  if (index_col < 0 || stamp_col < 0) {
+    throw std::runtime_error(csv + ": header lacks frame_index or trigger_stamp_ns");
+  }
+  for (int line_no = 2; std::getline(in, line); ++line_no) {
+    if (line.empty() || line == "\r") continue;
+    std::stringstream cells(line);
+    std::string cell;
+    Row row{-1, 0, ""};
+    bool have_stamp = false;
+    for (int col = 0; std::getline(cells, cell, ','); ++col) {
+      try {
+        if (col == index_col) row.frame_index = std::stoll(cell);
+        if (col == stamp_col) row.trigger_stamp_ns = std::stoll(cell), have_stamp = true;
+      } catch (const std::exception&) {
+        throw std::runtime_error(csv + ":" + std::to_string(line_no) + ": not an integer: '" +
+                                 cell + "'");
+      }
+    }
+    if (row.frame_index < 0 || !have_stamp) {
+      throw std::runtime_error(csv + ":" + std::to_string(line_no) + ": missing frame_index or "
+                               "trigger_stamp_ns");
+    }
+    if (!rows_.empty() && row.trigger_stamp_ns <= rows_.back().trigger_stamp_ns) {
+      throw std::runtime_error(csv + ":" + std::to_string(line_no) +
+                               ": trigger_stamp_ns does not increase");
+    }
+    char name[32];
+    std::snprintf(name, sizeof name, "/%06lld.png", static_cast<long long>(row.frame_index));
+    const std::string png = dir + "/" + camera.id() + name;
+    if (std::ifstream(png)) row.png = png;
+    rows_.push_back(std::move(row));
+  }
+  status_.state = CaptureState::kStreaming;
+}
+
+std::optional<Frame> DatasetReplay::Next(TimeNs timeout_ns) {
+  while (status_.state == CaptureState::kStreaming) {
+    if (next_ >= rows_.size()) {
+      status_.state = CaptureState::kFinished;
+      break;
+    }
+    const Row& row = rows_[next_];
+    if (row.png.empty()) {
+      ++status_.dropped_frames;
+      ++next_;
+      continue;
+    }
+    if (realtime_) {
+      const TimeNs now = MonotonicNow();
+      if (start_ns_ < 0) start_ns_ = now;
+      const TimeNs due = start_ns_ + (row.trigger_stamp_ns - rows_.front().trigger_stamp_ns);
+      if (due > now + timeout_ns) {
+        std::this_thread::sleep_for(std::chrono::nanoseconds(timeout_ns));
+        return std::nullopt;
+      }
+      if (due > now) std::this_thread::sleep_for(std::chrono::nanoseconds(due - now));
+    }
+    cv::Mat image = cv::imread(row.png, cv::IMREAD_UNCHANGED);
+    const int channels = camera_.pixel_format() == config::RGB8 ? 3 : 1;
+    if (image.empty() || image.depth() != CV_8U || image.channels() != channels ||
+        image.cols != static_cast<int>(camera_.width_px()) ||
+        image.rows != static_cast<int>(camera_.height_px())) {
+      status_.state = CaptureState::kFailed;
+      ++status_.faults;
+      status_.last_error =
+          row.png + ": " +
+          (image.empty() ? std::string("not a readable image")
+                         : "is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) +
+                               " with " + std::to_string(image.channels()) +
+                               " channel(s); camera " + camera_.id() + " expects " +
+                               std::to_string(camera_.width_px()) + "x" +
+                               std::to_string(camera_.height_px()) + " " +
+                               config::PixelFormat_Name(camera_.pixel_format()));
+      return std::nullopt;
+    }
+    if (channels == 3) cv::cvtColor(image, image, cv::COLOR_BGR2RGB);  // OpenCV reads BGR
+    Frame frame;
+    frame.camera_id = camera_.id();
+    frame.trigger_stamp_ns = row.trigger_stamp_ns;
+    frame.frame_index = static_cast<uint64_t>(row.frame_index);
+    frame.pixel_format = camera_.pixel_format();
+    frame.raw = std::move(image);
+    ++status_.frames;
+    ++next_;
+    return frame;
+  }
+  return std::nullopt;
+}
+
+std::unique_ptr<FrameSource> OpenFrameSource(const config::Camera& camera,
+                                             const std::string& config_dir) {
+  if (camera.has_aravis()) return std::make_unique<AravisCapture>(camera);
+  if (camera.has_dataset()) {
+    const std::string& path = camera.dataset().path();
+    const std::string dir = !path.empty() && path[0] == '/' ? path : config_dir + "/" + path;
+    return std::make_unique<DatasetReplay>(camera, dir, camera.dataset().realtime());
+  }
+  throw std::invalid_argument("camera " + camera.id() + ": no source (aravis or dataset)");
+}
+
+}  // namespace asparagus::camera

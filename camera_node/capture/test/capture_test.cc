@@ -1,0 +1,227 @@
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+
+#include "camera_node/capture/aravis_capture.h"
+#include "camera_node/capture/dataset_replay.h"
+#include "sim/gige/camera_server.h"
+#include "sim/gige/test/gige_test_util.h"
+
+namespace asparagus::camera {
+namespace {
+
+using sim::gige::CameraServer;
+using sim::gige::testing::Fnv1a;
+using sim::gige::testing::RandomFrames;
+
+constexpr TimeNs kPeriod = 20'000'000;  // 50 Hz
+constexpr TimeNs kFirstStamp = 1'000'000'000;
+constexpr TimeNs kWait = 50'000'000;
+
+config::Camera AravisCamera(const std::string& serial, const std::string& address, int w, int h,
+                            config::PixelFormat format) {
+  config::Camera c;
+  c.set_id("cam0");
+  c.set_width_px(w);
+  c.set_height_px(h);
+  c.set_pixel_format(format);
+  if (!serial.empty()) c.mutable_aravis()->set_serial(serial);
+  if (!address.empty()) c.mutable_aravis()->set_address(address);
+  c.mutable_aravis()->set_frame_rate_hz(50);
+  c.mutable_aravis()->set_exposure_s(0.005);
+  c.mutable_aravis()->set_packet_size_bytes(8000);
+  c.mutable_aravis()->set_buffer_count(6);
+  return c;
+}
+
+AravisCaptureOptions FastFaults() {
+  AravisCaptureOptions o;
+  o.stall_timeout_ns = 300'000'000;
+  o.reconnect_initial_ns = 50'000'000;
+  o.reconnect_max_ns = 200'000'000;
+  return o;
+}
+
+// Pulls frames until `n` arrived or the deadline passed.
+std::vector<Frame> Take(FrameSource& source, size_t n, double deadline_s) {
+  std::vector<Frame> out;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(deadline_s);
+  while (out.size() < n && std::chrono::steady_clock::now() < end) {
+    if (auto f = source.Next(kWait)) out.push_back(std::move(*f));
+  }
+  return out;
+}
+
+// Pulls (and discards) frames until `done(status)` or the deadline passed.
+template <class Pred>
+bool WaitStatus(FrameSource& source, Pred done, double deadline_s) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(deadline_s);
+  while (std::chrono::steady_clock::now() < end) {
+    if (done(source.Status())) return true;
+    source.Next(kWait);
+  }
+  return done(source.Status());
+}
+
+int64_t TriggerOf(TimeNs stamp, int n) { return ((stamp - kFirstStamp) / kPeriod) % n; }
+
+TEST(AravisCapture, FramesFromAServedCameraHaveItsFormatSizeContentAndStamps) {
+  auto frames = RandomFrames(1, 8, 640, 480, CV_8UC3, kPeriod, kFirstStamp);
+  CameraServer server({{"CAPRGB", "127.0.0.2", 640, 480, config::RGB8}}, frames, {50.0, true});
+  AravisCapture capture(AravisCamera("", "127.0.0.2", 640, 480, config::RGB8), FastFaults());
+  const std::vector<Frame> got = Take(capture, 10, 10.0);
+  ASSERT_EQ(got.size(), 10u) << capture.Status().last_error;
+  for (const Frame& f : got) {
+    EXPECT_EQ(f.camera_id, "cam0");
+    EXPECT_EQ(f.pixel_format, config::RGB8);
+    ASSERT_EQ(f.raw.type(), CV_8UC3);
+    ASSERT_EQ(f.raw.size(), cv::Size(640, 480));
+    ASSERT_EQ((f.trigger_stamp_ns - kFirstStamp) % kPeriod, 0);
+    EXPECT_EQ(Fnv1a(f.raw), Fnv1a(*frames->Frame(0, TriggerOf(f.trigger_stamp_ns, 8))));
+  }
+  const CaptureStatus s = capture.Status();
+  EXPECT_EQ(s.state, CaptureState::kStreaming);
+  EXPECT_GE(s.frames, 10u);
+  EXPECT_EQ(s.incomplete_buffers, 0u);
+  EXPECT_EQ(s.reconnects, 0u);
+}
+
+TEST(AravisCapture, SelectsTheCameraBySerialAndTakesARegion) {
+  auto frames = RandomFrames(2, 4, 320, 240, CV_8UC1, kPeriod, kFirstStamp);
+  CameraServer server({{"OTHER", "127.0.0.3", 320, 240, config::BAYER_RG8},
+                       {"WANTED", "127.0.0.4", 320, 240, config::BAYER_RG8}},
+                      frames, {50.0, true});
+  config::Camera cfg = AravisCamera("WANTED", "", 160, 120, config::BAYER_RG8);
+  cfg.mutable_aravis()->set_offset_x_px(32);
+  cfg.mutable_aravis()->set_offset_y_px(16);
+  AravisCapture capture(cfg, FastFaults());
+  const std::vector<Frame> got = Take(capture, 3, 10.0);
+  ASSERT_EQ(got.size(), 3u) << capture.Status().last_error;
+  for (const Frame& f : got) {
+    ASSERT_EQ(f.raw.size(), cv::Size(160, 120));
+    const cv::Mat served = (*frames->Frame(1, TriggerOf(f.trigger_stamp_ns, 4)))(cv::Rect(32, 16, 160, 120));
+    EXPECT_EQ(Fnv1a(f.raw), Fnv1a(served));
+  }
+}
+
+TEST(AravisCapture, StoppedCameraIsReportedAndReconnectedWhenItComesBack) {
+  auto frames = RandomFrames(1, 4, 160, 120, CV_8UC1, kPeriod, kFirstStamp);
+  CameraServer server({{"FLAKY", "127.0.0.5", 160, 120, config::MONO8}}, frames, {50.0, true});
+  AravisCapture capture(AravisCamera("", "127.0.0.5", 160, 120, config::MONO8), FastFaults());
+  ASSERT_EQ(Take(capture, 5, 10.0).size(), 5u) << capture.Status().last_error;
+
+  server.StopCamera(0);
+  ASSERT_TRUE(WaitStatus(capture, [](const CaptureStatus& s) {
+    return s.state == CaptureState::kReconnecting;
+  }, 10.0));
+  const CaptureStatus down = capture.Status();
+  EXPECT_GE(down.faults, 1u);
+  EXPECT_NE(down.last_error.find("127.0.0.5"), std::string::npos) << down.last_error;
+  EXPECT_EQ(down.reconnects, 0u);
+
+  server.StartCamera(0);
+  ASSERT_TRUE(WaitStatus(capture, [](const CaptureStatus& s) {
+    return s.reconnects == 1 && s.state == CaptureState::kStreaming;
+  }, 15.0)) << capture.Status().last_error;
+  const uint64_t before = capture.Status().frames;
+  const std::vector<Frame> again = Take(capture, 5, 10.0);
+  ASSERT_EQ(again.size(), 5u);
+  EXPECT_GE(capture.Status().frames, before + 5);
+  EXPECT_EQ(Fnv1a(again.back().raw), Fnv1a(*frames->Frame(0, TriggerOf(again.back().trigger_stamp_ns, 4))));
+}
+
+TEST(AravisCapture, SettingTheCameraRefusesIsFatalAndNamed) {
+  auto frames = RandomFrames(1, 2, 160, 120, CV_8UC1, kPeriod);
+  CameraServer server({{"GAIN", "127.0.0.6", 160, 120, config::MONO8}}, frames, {50.0, true});
+  config::Camera cfg = AravisCamera("", "127.0.0.6", 160, 120, config::MONO8);
+  cfg.mutable_aravis()->set_gain_db(40);  // the simulated camera's gain goes to 10
+  AravisCapture capture(cfg, FastFaults());
+  ASSERT_TRUE(WaitStatus(capture, [](const CaptureStatus& s) {
+    return s.state == CaptureState::kFailed;
+  }, 10.0));
+  EXPECT_NE(capture.Status().last_error.find("gain 40"), std::string::npos)
+      << capture.Status().last_error;
+}
+
+TEST(AravisCapture, AbsentCameraKeepsTryingWithoutFrames) {
+  AravisCapture capture(AravisCamera("", "127.0.0.7", 160, 120, config::MONO8), FastFaults());
+  ASSERT_TRUE(WaitStatus(capture, [](const CaptureStatus& s) { return s.faults >= 2; }, 15.0));
+  EXPECT_EQ(capture.Status().state, CaptureState::kConnecting);
+  EXPECT_EQ(capture.Status().frames, 0u);
+  EXPECT_THROW(AravisCapture(config::Camera()), std::invalid_argument);
+}
+
+class ReplayDataset : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("capture_dataset_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_ / "cam0");
+    std::ofstream csv(dir_ / "frames.csv");
+    csv << "frame_index,trigger_stamp_ns,x_m,y_m,z_m,qw,qx,qy,qz\n";
+    for (int i = 0; i < 5; ++i) {
+      csv << 10 + i << "," << kFirstStamp + i * kPeriod << ",0,0,0,1,0,0,0\n";
+      if (i == 2) continue;  // dropped
+      char name[16];
+      std::snprintf(name, sizeof name, "%06d.png", 10 + i);
+      cv::imwrite((dir_ / "cam0" / name).string(), cv::Mat(48, 64, CV_8UC3, cv::Scalar(1, 2, i)));
+    }
+    camera_.set_id("cam0");
+    camera_.set_width_px(64);
+    camera_.set_height_px(48);
+    camera_.set_pixel_format(config::RGB8);
+    camera_.mutable_dataset()->set_path(dir_.filename().string());
+    camera_.mutable_dataset()->set_realtime(false);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::filesystem::path dir_;
+  config::Camera camera_;
+};
+
+TEST_F(ReplayDataset, GivesTheFramesAndStampsOfFramesCsv) {
+  auto source = OpenFrameSource(camera_, dir_.parent_path().string());
+  std::vector<Frame> got;
+  while (auto f = source->Next(kWait)) got.push_back(std::move(*f));
+  ASSERT_EQ(got.size(), 4u);
+  const int64_t rows[] = {0, 1, 3, 4};
+  for (size_t i = 0; i < got.size(); ++i) {
+    EXPECT_EQ(got[i].frame_index, static_cast<uint64_t>(10 + rows[i]));
+    EXPECT_EQ(got[i].trigger_stamp_ns, kFirstStamp + rows[i] * kPeriod);
+    EXPECT_EQ(got[i].pixel_format, config::RGB8);
+    EXPECT_EQ(got[i].raw.at<cv::Vec3b>(0, 0), cv::Vec3b(rows[i], 2, 1)) << "R, G, B";
+  }
+  EXPECT_EQ(source->Status().state, CaptureState::kFinished);
+  EXPECT_EQ(source->Status().dropped_frames, 1u);
+  EXPECT_EQ(source->Status().frames, 4u);
+}
+
+TEST_F(ReplayDataset, RealtimeKeepsTheRecordedSpacing) {
+  DatasetReplay replay(camera_, dir_.string(), true);
+  const auto start = std::chrono::steady_clock::now();
+  std::vector<Frame> got;
+  while (replay.Status().state == CaptureState::kStreaming) {
+    if (auto f = replay.Next(kWait)) got.push_back(std::move(*f));
+  }
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  ASSERT_EQ(got.size(), 4u);
+  EXPECT_GE(elapsed, ToSeconds(4 * kPeriod) * 0.98);  // last frame 4 periods after the first
+}
+
+TEST_F(ReplayDataset, WrongSizeIsFatalAndNamesTheFile) {
+  cv::imwrite((dir_ / "cam0" / "000011.png").string(), cv::Mat(10, 10, CV_8UC3));
+  DatasetReplay replay(camera_, dir_.string(), false);
+  ASSERT_TRUE(replay.Next(kWait).has_value());
+  EXPECT_FALSE(replay.Next(kWait).has_value());
+  EXPECT_EQ(replay.Status().state, CaptureState::kFailed);
+  EXPECT_NE(replay.Status().last_error.find("cam0/000011.png: is 10x10"), std::string::npos)
+      << replay.Status().last_error;
+  EXPECT_THROW(DatasetReplay(camera_, (dir_ / "nope").string(), false), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace asparagus::camera
