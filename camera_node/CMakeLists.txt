@@ -6,6 +6,8 @@ add_library(asparagus_camera STATIC decode.cc probability_map.cc ground_warp.cc 
 target_link_libraries(asparagus_camera PUBLIC asparagus_common camera_node_config_proto
   opencv_core opencv_imgproc)
 asparagus_warnings(asparagus_camera)
+# sqrt without errno vectorises (the PCA maps' gamma 1.5); nothing here reads errno.
+set_source_files_properties(probability_map.cc PROPERTIES COMPILE_OPTIONS -fno-math-errno)
 
 
 add_executable(camera_map tools/camera_map_main.cc)

@@ -54,6 +54,12 @@ Tile CameraPipeline::Process(const Frame& frame) {
         std::to_string(frame.raw.cols) + "x" + std::to_string(frame.raw.rows) +
         ", the calibration is for " + std::to_string(calibration.model.width_px) + "x" +
         std::to_string(calibration.model.height_px));
+  // One spare row lets the warp's vector gathers read past the last pixel.
+  const int map_rows = frame.raw.rows / kMapBinning, map_cols = frame.raw.cols / kMapBinning;
+  if (map_storage_.rows != map_rows + 1 || map_storage_.cols != map_cols) {
+    map_storage_.create(map_rows + 1, map_cols, CV_8UC1);
+    map_ = map_storage_.rowRange(0, map_rows);
+  }
   mapper_.Compute(frame, map_);
   Tile tile;
   tile.camera_id = frame.camera_id;

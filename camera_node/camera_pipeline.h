@@ -44,7 +44,7 @@ class CameraPipeline {
   ProbabilityMapper mapper_;
   mutable std::mutex warp_mutex_;  // held only to copy the pointer
   std::shared_ptr<const GroundWarp> warp_;
-  cv::Mat map_;
+  cv::Mat map_storage_, map_;
 };
 
 }  // namespace asparagus::camera

@@ -1,16 +1,71 @@
 #include "camera_node/ground_warp.h"
 
-#include <opencv2/imgproc.hpp>
+#include <immintrin.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 #include <string>
 
 namespace asparagus::camera {
 namespace {
 
-constexpr float kUnseen = -1000.f;  // map position outside any image: remap yields the border 0
+constexpr int kFractionBits = 5;  // bilinear weights in 1/32 px, as OpenCV's fixed-point remap
+constexpr int kFraction = 1 << kFractionBits;
+
+// One tile pixel from its 2x2 neighbourhood (top-left p, map row stride w).
+inline uint8_t Bilinear(const uint8_t* p, int w, uint16_t weight) {
+  const int fx = weight & 0xff, fy = weight >> 8;
+  const int top = p[0] * (kFraction - fx) + p[1] * fx;
+  const int bottom = p[w] * (kFraction - fx) + p[w + 1] * fx;
+  return static_cast<uint8_t>((top * kFraction + (bottom - top) * fy + (1 << (2 * kFractionBits - 1))) >>
+                              (2 * kFractionBits));
+}
+
+void SpanScalar(const uint8_t* m, int w, const int32_t* offset, const uint16_t* weight, int n,
+                uint8_t* out) {
+  for (int i = 0; i < n; ++i) out[i] = Bilinear(m + offset[i], w, weight[i]);
+}
+
+// Eight tile pixels per step with two gathers (the four neighbours are two byte pairs). Reads up
+// to 2 bytes past the bottom-right neighbour: callers guarantee them readable.
+__attribute__((target("avx2"))) void SpanAvx2(const uint8_t* m, int w, const int32_t* offset,
+                                               const uint16_t* weight, int n, uint8_t* out) {
+  const __m256i low_byte = _mm256_set1_epi32(0xff);
+  const __m256i round = _mm256_set1_epi32(1 << (2 * kFractionBits - 1));
+  const __m256i pick = _mm256_setr_epi8(0, 4, 8, 12, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1,
+                                        0, 4, 8, 12, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1);
+  int i = 0;
+  for (; i + 8 <= n; i += 8) {
+    const __m256i o = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(offset + i));
+    const __m256i t = _mm256_i32gather_epi32(reinterpret_cast<const int*>(m), o, 1);
+    const __m256i b = _mm256_i32gather_epi32(reinterpret_cast<const int*>(m + w), o, 1);
+    const __m256i wv =
+        _mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(weight + i)));
+    const __m256i fx = _mm256_and_si256(wv, low_byte);
+    const __m256i fy = _mm256_srli_epi32(wv, 8);
+    const __m256i p00 = _mm256_and_si256(t, low_byte);
+    const __m256i p01 = _mm256_and_si256(_mm256_srli_epi32(t, 8), low_byte);
+    const __m256i p10 = _mm256_and_si256(b, low_byte);
+    const __m256i p11 = _mm256_and_si256(_mm256_srli_epi32(b, 8), low_byte);
+    const __m256i top = _mm256_add_epi32(_mm256_slli_epi32(p00, kFractionBits),
+                                         _mm256_mullo_epi32(_mm256_sub_epi32(p01, p00), fx));
+    const __m256i bottom = _mm256_add_epi32(_mm256_slli_epi32(p10, kFractionBits),
+                                            _mm256_mullo_epi32(_mm256_sub_epi32(p11, p10), fx));
+    const __m256i v = _mm256_srli_epi32(
+        _mm256_add_epi32(_mm256_add_epi32(_mm256_slli_epi32(top, kFractionBits),
+                                          _mm256_mullo_epi32(_mm256_sub_epi32(bottom, top), fy)),
+                         round),
+        2 * kFractionBits);
+    const __m256i bytes = _mm256_shuffle_epi8(v, pick);
+    const uint32_t lo = static_cast<uint32_t>(_mm256_extract_epi32(bytes, 0));
+    const uint32_t hi = static_cast<uint32_t>(_mm256_extract_epi32(bytes, 4));
+    std::memcpy(out + i, &lo, 4);
+    std::memcpy(out + i + 4, &hi, 4);
+  }
+  SpanScalar(m, w, offset + i, weight + i, n - i, out + i);
+}
 
 }  // namespace
 
@@ -58,25 +113,44 @@ std::shared_ptr<const GroundWarp> GroundWarp::Build(const CameraCalibration& cal
   u0 = std::max(0, u0 - kStep), v0 = std::max(0, v0 - kStep);
   u1 = std::min(region.width_px - 1, u1 + kStep), v1 = std::min(region.height_px - 1, v1 + kStep);
 
-  cv::Mat positions(v1 - v0 + 1, u1 - u0 + 1, CV_32FC2, cv::Scalar(kUnseen, kUnseen));
+  struct Sample {
+    int u, v;
+    Eigen::Vector2d position;
+  };
+  std::vector<Sample> seen;
   int tu0 = u1 + 1, tv0 = v1 + 1, tu1 = -1, tv1 = -1;
-  for (int v = v0; v <= v1; ++v) {
-    auto* row = positions.ptr<cv::Vec2f>(v - v0);
+  for (int v = v0; v <= v1; ++v)
     for (int u = u0; u <= u1; ++u) {
       const auto p = warp->Project(region.ToGround({u, v}));
       if (!p) continue;
-      row[u - u0] = cv::Vec2f(static_cast<float>(p->x()), static_cast<float>(p->y()));
+      seen.push_back({u, v, *p});
       tu0 = std::min(tu0, u), tv0 = std::min(tv0, v), tu1 = std::max(tu1, u), tv1 = std::max(tv1, v);
     }
-  }
-  const cv::Mat tight =
-      positions(cv::Rect(tu0 - u0, tv0 - v0, tu1 - tu0 + 1, tv1 - tv0 + 1)).clone();
   warp->tile_grid_ = region;
   warp->tile_grid_.origin_x_m = region.origin_x_m + tu0 * region.resolution_m_per_px;
   warp->tile_grid_.origin_y_m = region.origin_y_m + tv0 * region.resolution_m_per_px;
-  warp->tile_grid_.width_px = tight.cols;
-  warp->tile_grid_.height_px = tight.rows;
-  cv::convertMaps(tight, cv::noArray(), warp->xy_, warp->fraction_, CV_16SC2);
+  warp->tile_grid_.width_px = tu1 - tu0 + 1;
+  warp->tile_grid_.height_px = tv1 - tv0 + 1;
+
+  // Positions are within [-0.5, size - 0.5]; the 2x2 neighbourhood is clamped into the map
+  // (replicating the border), so sampling never reads outside it.
+  const int w = warp->map_width_, h = warp->map_height_;
+  warp->offset_.reserve(seen.size());
+  warp->weight_.reserve(seen.size());
+  for (const Sample& s : seen) {
+    const double x = std::clamp(s.position.x(), 0.0, w - 1.0);
+    const double y = std::clamp(s.position.y(), 0.0, h - 1.0);
+    int ix = std::min(static_cast<int>(x), w - 2), iy = std::min(static_cast<int>(y), h - 2);
+    int fx = static_cast<int>(std::lround((x - ix) * kFraction));
+    int fy = static_cast<int>(std::lround((y - iy) * kFraction));
+    const int u = s.u - tu0, v = s.v - tv0;
+    auto& spans = warp->spans_;
+    if (spans.empty() || spans.back().v != v || spans.back().u1 != u)
+      spans.push_back({v, u, u, warp->offset_.size()});
+    spans.back().u1 = u + 1;
+    warp->offset_.push_back(iy * w + ix);
+    warp->weight_.push_back(static_cast<uint16_t>(fx | (fy << 8)));
+  }
   return warp;
 }
 
@@ -96,12 +170,15 @@ std::optional<Eigen::Vector2d> GroundWarp::Project(const Eigen::Vector2d& g) con
 }
 
 std::optional<Eigen::Vector2d> GroundWarp::MapPosition(int u, int v) const {
-  if (u < 0 || v < 0 || u >= xy_.cols || v >= xy_.rows) return std::nullopt;
-  const cv::Vec2s xy = xy_.at<cv::Vec2s>(v, u);
-  if (xy[0] <= kUnseen / 2) return std::nullopt;
-  const int f = fraction_.at<uint16_t>(v, u);
-  return Eigen::Vector2d(xy[0] + (f % cv::INTER_TAB_SIZE) / double(cv::INTER_TAB_SIZE),
-                         xy[1] + (f / cv::INTER_TAB_SIZE) / double(cv::INTER_TAB_SIZE));
+  const auto span = std::lower_bound(spans_.begin(), spans_.end(), std::make_pair(v, u),
+                                     [](const Span& s, const std::pair<int, int>& key) {
+                                       return std::make_pair(s.v, s.u1 - 1) < key;
+                                     });
+  if (span == spans_.end() || span->v != v || u < span->u0 || u >= span->u1) return std::nullopt;
+  const size_t i = span->first + static_cast<size_t>(u - span->u0);
+  const int x = offset_[i] % map_width_, y = offset_[i] / map_width_;
+  return Eigen::Vector2d(x + (weight_[i] & 0xff) / double(kFraction),
+                         y + (weight_[i] >> 8) / double(kFraction));
 }
 
 void GroundWarp::Apply(const cv::Mat& map, cv::Mat& tile) const {
@@ -111,7 +188,20 @@ void GroundWarp::Apply(const cv::Mat& map, cv::Mat& tile) const {
                                 std::to_string(map.rows) + " type " + std::to_string(map.type()) +
                                 ", expected " + std::to_string(map_width_) + "x" +
                                 std::to_string(map_height_) + " CV_8UC1");
-  cv::remap(map, tile, xy_, fraction_, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
+  // Offsets assume rows of map_width_ bytes.
+  const cv::Mat dense = map.isContinuous() ? map : map.clone();
+  tile.create(tile_grid_.height_px, tile_grid_.width_px, CV_8UC1);
+  tile.setTo(0);
+  const uint8_t* m = dense.ptr<uint8_t>();
+  const int w = map_width_;
+  // The gathers read 4 bytes at the bottom-right neighbour pair: 2 past the map's last pixel
+  // unless the allocation goes on (CameraPipeline pads its map by a row).
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  const bool padded = dense.datalimit - dense.data >= static_cast<ptrdiff_t>(dense.total()) + 4;
+  const auto span = avx2 && padded ? SpanAvx2 : SpanScalar;
+  for (const Span& s : spans_)
+    span(m, w, offset_.data() + s.first, weight_.data() + s.first, s.u1 - s.u0,
+         tile.ptr<uint8_t>(s.v) + s.u0);
 }
 
 }  // namespace asparagus::camera

@@ -14,6 +14,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "common/geometry.h"
 
@@ -65,8 +66,16 @@ class GroundWarp {
   int map_width_ = 0, map_height_ = 0;
   double max_radius2_ = 0;  // squared undistorted radius beyond which nothing is seen
   Eigen::Matrix3d H_;  // ground (x, y, 1) -> homogeneous undistorted full-resolution pixel
-  cv::Mat xy_;         // CV_16SC2 integer source positions
-  cv::Mat fraction_;   // CV_16UC1 interpolation table index
+  // Bilinear sampling, precomputed: tile row v's visible pixels u0..u1-1 read map pixel
+  // offset_[i] (top-left of the 2x2 neighbourhood) with weights fx, fy in 1/32 px packed as
+  // weight_[i] = fx | fy << 8, i running from first. Pixels outside every span are 0.
+  struct Span {
+    int v, u0, u1;
+    size_t first;
+  };
+  std::vector<Span> spans_;
+  std::vector<int32_t> offset_;
+  std::vector<uint16_t> weight_;
 };
 
 }  // namespace asparagus::camera

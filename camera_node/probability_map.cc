@@ -58,6 +58,24 @@ void PcaRow(const uint8_t* y, const uint8_t* cb, const uint8_t* cr, int n,
   }
 }
 
+// PcaRow for gamma 1.5 without lookups: (k / 255)^1.5 = t sqrt(t) vectorises, so the whole row
+// is computed in float lanes. scale = levels per unit projection; bias = 128 - scale a.mean.
+__attribute__((target_clones("avx2", "default"))) void PcaRowGamma15(
+    const uint8_t* r, const uint8_t* g, const uint8_t* b, int n, float a0, float a1, float a2,
+    float bias, uint8_t* out) {
+  constexpr float k = 1.0f / 255;
+  for (int x = 0; x < n; ++x) {
+    const int32_t R = r[x], G = g[x], B = b[x];
+    const float y = static_cast<float>((kYr * R + kYg * G + kYb * B + (16 << 16) + kHalf) >> 16) * k;
+    const float cb =
+        static_cast<float>((kCbr * R + kCbg * G + kCbb * B + (128 << 16) + kHalf) >> 16) * k;
+    const float cr =
+        static_cast<float>((kCrr * R + kCrg * G + kCrb * B + (128 << 16) + kHalf) >> 16) * k;
+    const float v = bias + a0 * y * std::sqrt(y) + a1 * cb * std::sqrt(cb) + a2 * cr * std::sqrt(cr);
+    out[x] = static_cast<uint8_t>(std::min(std::max(v + 0.5f, 0.0f), 255.0f));
+  }
+}
+
 void LutRow(const uint8_t* r, const uint8_t* g, const uint8_t* b, int n, const uint8_t* lut,
             uint8_t* out) {
   for (int x = 0; x < n; ++x) {
@@ -281,6 +299,17 @@ void ProbabilityMapper::Run(RowSource&& source, int w, int h, cv::Mat& map) {
     case config::PAPER_PCA:
     case config::GREEN_PCA:
       UpdatePca(source, w, h);
+      if (options_.pca_gamma() == 1.5) {
+        const double scale = kPcaLevelsPerSigma / pca_.sigma;
+        const float bias = static_cast<float>(128 - scale * pca_.axis.dot(pca_.mean));
+        const Eigen::Vector3f a = (scale * pca_.axis).cast<float>();
+        for (int y = 0; y < h; ++y) {
+          source(y, r_.data(), g_.data(), b_.data());
+          PcaRowGamma15(r_.data(), g_.data(), b_.data(), w, a(0), a(1), a(2), bias,
+                        map.ptr<uint8_t>(y));
+        }
+        break;
+      }
       for (int y = 0; y < h; ++y) {
         source(y, r_.data(), g_.data(), b_.data());
         YCbCrRow(r_.data(), g_.data(), b_.data(), w, t0_.data(), t1_.data(), t2_.data());

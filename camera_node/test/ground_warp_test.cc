@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "camera_node/test/test_scene.h"
@@ -83,6 +84,21 @@ TEST(GroundWarp, GroundPointLandsWithinOneMillimetre) {
     EXPECT_LT((found - g).norm(), 0.001) << "pixel " << px.transpose() << " error "
                                          << (found - g).norm() * 1000 << " mm";
   }
+}
+
+// The vector path (map padded by a row, as CameraPipeline allocates it) and the scalar path
+// give the same tile.
+TEST(GroundWarp, VectorAndScalarSamplingAgree) {
+  const auto warp = GroundWarp::Build(TestCalibration(), TestRegion(), 2);
+  cv::Mat storage(241, 320, CV_8UC1);
+  cv::randu(storage, 0, 256);
+  const cv::Mat padded = storage.rowRange(0, 240);
+  const cv::Mat tight = padded.clone();
+  cv::Mat a, b;
+  warp->Apply(padded, a);
+  warp->Apply(tight, b);
+  EXPECT_EQ(cv::countNonZero(a != b), 0);
+  EXPECT_GT(cv::countNonZero(a), a.total() / 2);
 }
 
 TEST(GroundWarp, RejectsBadInputs) {

@@ -96,9 +96,10 @@ void StraightforwardChain(benchmark::State& state) {
   const CameraCalibration c = BenchCalibration(width, height);
   const auto warp = GroundWarp::Build(c, BenchRegion(), kMapBinning);  // only for the tile grid
   const GroundGrid& grid = warp->tile_grid();
-  cv::Mat K, distortion(1, 5, CV_64F);
+  cv::Mat K(3, 3, CV_64F), distortion(1, 5, CV_64F);
   const Eigen::Matrix3d k = c.model.K();
-  cv::Mat(3, 3, CV_64F, const_cast<double*>(k.data())).t().copyTo(K);
+  for (int r = 0; r < 3; ++r)
+    for (int col = 0; col < 3; ++col) K.at<double>(r, col) = k(r, col);
   for (int i = 0; i < 5; ++i) distortion.at<double>(i) = c.model.distortion[i];
   const Eigen::Matrix3d M = GroundToImageHomography(k, c.T_rig_cam) * grid.PixelToGround();
   cv::Mat tile_to_image(3, 3, CV_64F);
@@ -123,6 +124,29 @@ void StraightforwardChain(benchmark::State& state) {
   state.counters["tile_px"] = tile.total();
 }
 
+// The two halves of the fused chain, to see where the time goes.
+void MapOnly(benchmark::State& state, config::MapMethod method) {
+  const Frame frame = BenchFrame(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
+  const config::LearnedModel model = BenchModel();
+  ProbabilityMapper mapper(method, config::MapOptions(), &model);
+  cv::Mat map;
+  for (auto _ : state) {
+    mapper.Compute(frame, map);
+    benchmark::DoNotOptimize(map.data);
+  }
+}
+
+void WarpOnly(benchmark::State& state) {
+  const int width = static_cast<int>(state.range(0)), height = static_cast<int>(state.range(1));
+  const auto warp = GroundWarp::Build(BenchCalibration(width, height), BenchRegion(), kMapBinning);
+  cv::Mat storage(height / 2 + 1, width / 2, CV_8UC1, cv::Scalar(100)), tile;
+  const cv::Mat map = storage.rowRange(0, height / 2);  // padded like CameraPipeline's
+  for (auto _ : state) {
+    warp->Apply(map, tile);
+    benchmark::DoNotOptimize(tile.data);
+  }
+}
+
 void WarpBuild(benchmark::State& state) {
   const int width = static_cast<int>(state.range(0)), height = static_cast<int>(state.range(1));
   const CameraCalibration c = BenchCalibration(width, height);
@@ -135,6 +159,10 @@ BENCHMARK_CAPTURE(FrameToTile, learned, config::LEARNED)->SIZES;
 BENCHMARK_CAPTURE(FrameToTile, green_pca, config::GREEN_PCA)->SIZES;
 BENCHMARK_CAPTURE(FrameToTile, paper_pca, config::PAPER_PCA)->SIZES;
 BENCHMARK(StraightforwardChain)->SIZES;
+BENCHMARK_CAPTURE(MapOnly, chroma, config::CHROMA)->SIZES;
+BENCHMARK_CAPTURE(MapOnly, learned, config::LEARNED)->SIZES;
+BENCHMARK_CAPTURE(MapOnly, green_pca, config::GREEN_PCA)->SIZES;
+BENCHMARK(WarpOnly)->SIZES;
 BENCHMARK(WarpBuild)->SIZES;
 
 }  // namespace
