@@ -23,3 +23,4 @@ add_executable(camera_test test/decode_test.cc test/probability_map_test.cc test
 target_link_libraries(camera_test PRIVATE asparagus_camera GTest::gtest_main)
 asparagus_warnings(camera_test)
 gtest_discover_tests(camera_test)
+add_subdirectory(capture)
