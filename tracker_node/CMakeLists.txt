@@ -1,2 +1,24 @@
 # tracker_node: the library (algorithm; no DDS, files or clock) and the executable that wires it.
 asparagus_proto_library(tracker_node_config_proto tracker_node_config.proto)
+
+# asparagus_tracker: ego-motion, Kalman tracks, association, decisions (issue 6, paper section 3.3).
+add_library(asparagus_tracker STATIC assignment.cc ego_motion.cc tracker.cc)
+target_link_libraries(asparagus_tracker PUBLIC asparagus_common tracker_node_config_proto
+  opencv_core opencv_imgproc opencv_video)
+asparagus_warnings(asparagus_tracker)
+
+# Test inputs: a ground-truth row of spears, the rig's motion, noisy hypotheses, textured images.
+add_library(asparagus_tracker_scenario STATIC test/scenario.cc)
+target_link_libraries(asparagus_tracker_scenario PUBLIC asparagus_tracker)
+asparagus_warnings(asparagus_tracker_scenario)
+
+add_executable(tracker_test test/assignment_test.cc test/ego_motion_test.cc test/tracker_test.cc
+  test/options_test.cc)
+target_link_libraries(tracker_test PRIVATE asparagus_tracker_scenario GTest::gtest_main)
+target_compile_definitions(tracker_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+asparagus_warnings(tracker_test)
+gtest_discover_tests(tracker_test)
+
+add_executable(tracker_bench ${PROJECT_SOURCE_DIR}/tests/bench/tracker_bench.cc)
+target_link_libraries(tracker_bench PRIVATE asparagus_tracker_scenario benchmark::benchmark)
+asparagus_warnings(tracker_bench)

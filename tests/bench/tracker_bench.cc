@@ -1,0 +1,93 @@
+// Issue 6 speed targets: one tracker step with 50 live tracks and 30 hypotheses (median <= 0.5 ms)
+// and LK ego-motion on a 1000x800 fused ground image (median <= 2 ms).
+// Run: build/tracker_node/tracker_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only
+#include <benchmark/benchmark.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include "tracker_node/ego_motion.h"
+#include "tracker_node/test/scenario.h"
+#include "tracker_node/tracker.h"
+
+namespace asparagus::tracker {
+namespace {
+
+// A tracker holding 50 live tracks (a dense bed: spears 1.8 cm apart along the row), fed one of
+// 30 hypotheses' frames per iteration; the rig moves back and forth by a frame so the set of
+// tracks stays the same.
+void BM_TrackerStep(benchmark::State& state) {
+  testing::ScenarioOptions s;
+  s.speed_m_s = 1.5;
+  s.frames = 200;
+  s.clutter_per_frame = 0;
+  s.detection_probability = 1;
+  std::vector<testing::SpearTruth> spears;
+  // 50 spears inside the view at frame 0: x in [-0.45, 0.45], two lines of 25.
+  for (int i = 0; i < 50; ++i) {
+    spears.push_back({i + 1, Eigen::Vector2d(-0.45 + 0.036 * (i / 2), i % 2 ? 0.15 : -0.15), 0.15 + 0.004 * i});
+  }
+  testing::Scenario scenario(s, spears);
+  TrackerOptions o;
+  o.max_missed_confirmed = 1000;
+  o.max_missed_tentative = 1000;
+  o.decision_height_sigma_m = 1e-9;  // keep every track undecided and alive
+  o.exit_margin_m = 0;
+  o.view_x_min_m = -10;
+  Tracker tracker(o);
+  StepInput in = scenario.Frame(0).input;
+  in.odometry.reset();
+  for (int k = 0; k < 5; ++k) {
+    tracker.Step(in);
+    in.stamp += 18'181'818;
+  }
+  // 30 of the 50 seen per step; nothing moves (zero odometry), so the step's work stays the same.
+  in.hypotheses.resize(30);
+  Odometry still;
+  still.velocity_m_s.setZero();
+  in.odometry = still;
+  size_t live = 0;
+  for (auto _ : state) {
+    const StepResult r = tracker.Step(in);
+    live = r.tracks.size();
+    benchmark::DoNotOptimize(r);
+    in.stamp += 18'181'818;
+  }
+  state.counters["tracks"] = static_cast<double>(live);
+  state.counters["hypotheses"] = static_cast<double>(in.hypotheses.size());
+}
+BENCHMARK(BM_TrackerStep)->Unit(benchmark::kMillisecond);
+
+void BM_EgoMotion(benchmark::State& state) {
+  const int w = 1000, h = 800;
+  const cv::Mat soil = testing::SoilTexture(5, w + 400, h + 100);
+  GroundGrid grid;
+  grid.width_px = w;
+  grid.height_px = h;
+  // Alternate two frames 36 mm apart (2 m/s at 55 Hz), with spear arms drawn on both.
+  std::vector<GroundImage> frames;
+  for (int i = 0; i < 2; ++i) {
+    cv::Mat image = soil(cv::Rect(36 * i, 0, w, h)).clone();
+    for (int s = 0; s < 10; ++s) {
+      const cv::Point p(100 + 80 * s, 200 + 40 * (s % 5));
+      cv::line(image, p, p + cv::Point(0, 250), cv::Scalar(240), 7);
+    }
+    frames.push_back({image, grid});
+  }
+  FlowEgoMotion flow(EgoMotionOptions{});
+  flow.Update(frames[0], Eigen::Vector2d::Zero());
+  int i = 1, inliers = 0;
+  for (auto _ : state) {
+    const Eigen::Vector2d predicted(i % 2 ? 0.036 : -0.036, 0);
+    const FlowResult r = flow.Update(frames[i % 2], predicted);
+    if (!r.ok) state.SkipWithError(r.failure.c_str());
+    inliers = r.inliers;
+    ++i;
+  }
+  state.counters["inliers"] = inliers;
+}
+BENCHMARK(BM_EgoMotion)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace asparagus::tracker
+
+BENCHMARK_MAIN();

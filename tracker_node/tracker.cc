@@ -1,0 +1,416 @@
+#include "tracker_node/tracker.h"
+
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include "common/config/rig.pb.h"
+#include "tracker_node/assignment.h"
+#include "tracker_node/tracker_node_config.pb.h"
+
+namespace asparagus::tracker {
+
+std::string TrackerOptions::Problems() const {
+  std::ostringstream out;
+  out << ego_motion.Problems();
+  auto positive = [&](const char* name, double v) {
+    if (!(v > 0) || !std::isfinite(v)) out << name << " must be > 0, is " << v << "\n";
+  };
+  auto non_negative = [&](const char* name, double v) {
+    if (!(v >= 0) || !std::isfinite(v)) out << name << " must be >= 0, is " << v << "\n";
+  };
+  positive("max_acceleration_m_s2", max_acceleration_m_s2);
+  if (confirm_frames < 1) out << "confirm_frames must be >= 1, is " << confirm_frames << "\n";
+  positive("decision_height_sigma_m", decision_height_sigma_m);
+  positive("gate_chi2", gate_chi2);
+  non_negative("process_position_sigma_m", process_position_sigma_m);
+  non_negative("process_height_sigma_m", process_height_sigma_m);
+  positive("max_position_sigma_m", max_position_sigma_m);
+  if (max_missed_tentative < 0) out << "max_missed_tentative must be >= 0\n";
+  if (max_missed_confirmed < 0) out << "max_missed_confirmed must be >= 0\n";
+  non_negative("exit_margin_m", exit_margin_m);
+  positive("max_score", max_score);
+  positive("harvest_min_m", harvest_min_m);
+  if (!(harvest_max_m > harvest_min_m)) out << "harvest_max_m must be greater than harvest_min_m\n";
+  non_negative("cut_height_m", cut_height_m);
+  positive("cycle_time_s", cycle_time_s);
+  if (!(view_x_max_m > view_x_min_m)) out << "view_x_max_m must be greater than view_x_min_m\n";
+  if (!std::isfinite(cutter_x_m)) out << "cutter_x_m must be finite\n";
+  return out.str();
+}
+
+TrackerOptions ToTrackerOptions(const config::TrackerNodeConfig& config, const config::Rig& rig) {
+  TrackerOptions o;
+  const config::EgoMotionConfig& e = config.ego_motion();
+  o.ego_motion.max_corners = static_cast<int>(e.max_corners());
+  o.ego_motion.corner_quality = e.corner_quality();
+  o.ego_motion.min_corner_distance_px = e.min_corner_distance_px();
+  o.ego_motion.window_px = static_cast<int>(e.window_px());
+  o.ego_motion.pyramid_levels = static_cast<int>(e.pyramid_levels());
+  o.ego_motion.spear_threshold = static_cast<int>(e.spear_threshold());
+  o.ego_motion.inlier_threshold_px = e.inlier_threshold_px();
+  o.ego_motion.min_inliers = static_cast<int>(e.min_inliers());
+  o.ego_motion.min_sigma_m = e.min_sigma_m();
+  o.max_acceleration_m_s2 = e.max_acceleration_m_s2();
+  switch (e.source()) {
+    case config::FUSE: o.motion_source = MotionSource::kFuse; break;
+    case config::PREFER_ODOMETRY: o.motion_source = MotionSource::kPreferOdometry; break;
+    case config::PREFER_FLOW: o.motion_source = MotionSource::kPreferFlow; break;
+    default: throw std::invalid_argument("tracker_node config: ego_motion.source must be FUSE, PREFER_ODOMETRY or PREFER_FLOW");
+  }
+  const config::TrackingConfig& t = config.tracking();
+  o.confirm_frames = static_cast<int>(config.confirm_frames());
+  o.decision_height_sigma_m = config.decision_height_sigma_m();
+  o.gate_chi2 = t.gate_chi2();
+  o.process_position_sigma_m = t.process_position_sigma_m();
+  o.process_height_sigma_m = t.process_height_sigma_m();
+  o.max_position_sigma_m = t.max_position_sigma_m();
+  o.max_missed_tentative = static_cast<int>(t.max_missed_tentative());
+  o.max_missed_confirmed = static_cast<int>(t.max_missed_confirmed());
+  o.exit_margin_m = t.exit_margin_m();
+  o.max_score = t.max_score();
+  o.harvest_min_m = rig.harvest_window().min_height_m();
+  o.harvest_max_m = rig.harvest_window().max_height_m();
+  o.cutter_x_m = rig.cutter().x_m();
+  o.cut_height_m = rig.cutter().cut_height_m();
+  o.cycle_time_s = rig.cutter().cycle_time_s();
+  o.view_x_min_m = rig.ground_region().x_min_m();
+  o.view_x_max_m = rig.ground_region().x_max_m();
+  return o;
+}
+
+namespace {
+
+std::string CheckHypothesis(const Hypothesis& h) {
+  if (!h.base_rig.allFinite()) return "base_rig is not finite";
+  if (!h.base_covariance.allFinite()) return "base_covariance is not finite";
+  const Eigen::Matrix2d& c = h.base_covariance;
+  if (std::abs(c(0, 1) - c(1, 0)) > 1e-9 * (std::abs(c(0, 0)) + std::abs(c(1, 1))) + 1e-18) {
+    return "base_covariance is not symmetric";
+  }
+  if (!(c(0, 0) > 0 && c(1, 1) > 0 && c.determinant() > 0)) return "base_covariance is not positive definite";
+  if (!std::isfinite(h.height_m)) return "height_m is not finite";
+  if (!(h.height_variance_m2 > 0) || !std::isfinite(h.height_variance_m2)) return "height_variance_m2 must be > 0";
+  if (!std::isfinite(h.score)) return "score is not finite";
+  return {};
+}
+
+double LargestEigenvalue(const Eigen::Matrix2d& m) {
+  const double mean = 0.5 * (m(0, 0) + m(1, 1));
+  const double half = 0.5 * (m(0, 0) - m(1, 1));
+  return mean + std::sqrt(half * half + m(0, 1) * m(1, 0));
+}
+
+Pose3 PlanarPose(const Eigen::Vector2d& t, double yaw) {
+  Pose3 pose = Pose3::Identity();
+  pose.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  pose.translation() = Eigen::Vector3d(t.x(), t.y(), 0);
+  return pose;
+}
+
+// Below this forward speed no time at the cutter can be given, m/s.
+constexpr double kMinForwardSpeed = 1e-3;
+
+}  // namespace
+
+Tracker::Tracker(const TrackerOptions& options) : options_(options), flow_([&] {
+  const std::string problems = options.Problems();
+  if (!problems.empty()) throw std::invalid_argument("Tracker options:\n" + problems);
+  return options.ego_motion;
+}()) {}
+
+EgoMotion Tracker::EstimateMotion(const StepInput& input, double dt) {
+  EgoMotion m;
+  const double floor2 = options_.ego_motion.min_sigma_m * options_.ego_motion.min_sigma_m;
+  PlanarMotion predicted;
+  predicted.translation_m = velocity_m_s_ * dt;
+  const double sigma_pred = options_.max_acceleration_m_s2 * dt * dt;
+  predicted.covariance_m2 = Eigen::Matrix2d::Identity() * (sigma_pred * sigma_pred + floor2);
+
+  std::optional<PlanarMotion> flow;
+  if (input.ground) {
+    // The flow spans the steps since the last image (more than one when images were dropped);
+    // subtract what those steps already applied.
+    m.flow = flow_.Update(*input.ground, since_image_m_ + predicted.translation_m);
+    if (m.flow.ok) {
+      PlanarMotion f = m.flow.motion;
+      f.translation_m -= since_image_m_;
+      flow = f;
+    }
+  }
+  std::optional<PlanarMotion> odometry;
+  if (input.odometry) {
+    PlanarMotion o;
+    o.translation_m = input.odometry->velocity_m_s * dt;
+    o.covariance_m2 = input.odometry->velocity_covariance * dt * dt + Eigen::Matrix2d::Identity() * floor2;
+    odometry = o;
+  }
+
+  switch (options_.motion_source) {
+    case MotionSource::kFuse:
+      if (flow && odometry) {
+        m.motion = FuseMotions(*flow, *odometry);
+      } else if (flow) {
+        m.motion = *flow;
+      } else if (odometry) {
+        m.motion = *odometry;
+      }
+      m.flow_ok = flow.has_value();
+      m.odometry_used = odometry.has_value();
+      break;
+    case MotionSource::kPreferOdometry:
+      if (odometry) {
+        m.motion = *odometry;
+        m.odometry_used = true;
+      } else if (flow) {
+        m.motion = *flow;
+        m.flow_ok = true;
+      }
+      break;
+    case MotionSource::kPreferFlow:
+      if (flow) {
+        m.motion = *flow;
+        m.flow_ok = true;
+      } else if (odometry) {
+        m.motion = *odometry;
+        m.odometry_used = true;
+      }
+      break;
+  }
+  if (!m.flow_ok && !m.odometry_used) {
+    m.motion = predicted;
+    m.predicted = true;
+  }
+  if (input.odometry && m.odometry_used) m.yaw_rad = input.odometry->yaw_rate_rad_s * dt;
+  if (dt > 0 && !m.predicted) velocity_m_s_ = m.motion.translation_m / dt;
+  since_image_m_ = input.ground ? Eigen::Vector2d::Zero() : Eigen::Vector2d(since_image_m_ + m.motion.translation_m);
+  m.velocity_m_s = velocity_m_s_;
+  return m;
+}
+
+Decision Tracker::Decide(double height_m) const {
+  if (height_m > options_.harvest_max_m) return Decision::kDiscard;
+  if (height_m > options_.harvest_min_m) return Decision::kHarvest;
+  return Decision::kLeave;
+}
+
+HarvestTarget Tracker::MakeTarget(const Track& track, TimeNs stamp, bool uncertain, const EgoMotion& motion) {
+  HarvestTarget t;
+  t.stamp = stamp;
+  t.track_id = track.id;
+  t.decision = Decide(track.x.z());
+  const Eigen::Vector3d base_field(track.x.x(), track.x.y(), 0);
+  t.cut_point_field = base_field + Eigen::Vector3d(0, 0, options_.cut_height_m);
+  t.cut_point_rig = T_field_rig_.inverse() * base_field + Eigen::Vector3d(0, 0, options_.cut_height_m);
+  t.height_m = track.x.z();
+  t.height_sigma_m = std::sqrt(track.P(2, 2));
+  const Eigen::Matrix2d R = T_field_rig_.linear().topLeftCorner<2, 2>();
+  t.base_covariance = R.transpose() * track.P.topLeftCorner<2, 2>() * R;
+  t.uncertain = uncertain;
+  t.frames_since_birth = track.age;
+
+  const double speed = motion.velocity_m_s.x();
+  if (speed > kMinForwardSpeed) {
+    t.expected_at_cutter = stamp + FromSeconds((t.cut_point_rig.x() - options_.cutter_x_m) / speed);
+  }
+  if (t.decision != Decision::kLeave) {
+    // Gaps along the direction of travel, in time at the current speed: one cutter needs a
+    // cycle per spear.
+    const Eigen::Vector2d heading = R.col(0);
+    const Eigen::Vector2d p = base_field.head<2>();
+    if (speed > kMinForwardSpeed) {
+      for (const Eigen::Vector2d& s : scheduled_cuts_field_) {
+        if (std::abs(heading.dot(p - s)) / speed < options_.cycle_time_s) t.reachable = false;
+      }
+    }
+    if (t.reachable) scheduled_cuts_field_.push_back(p);
+  }
+  return t;
+}
+
+StepResult Tracker::Step(const StepInput& input) {
+  if (last_stamp_ && input.stamp <= *last_stamp_) {
+    throw std::invalid_argument("Tracker::Step: stamp " + std::to_string(input.stamp) +
+                                " ns is not after the previous step's " + std::to_string(*last_stamp_) + " ns");
+  }
+  for (size_t i = 0; i < input.hypotheses.size(); ++i) {
+    const std::string problem = CheckHypothesis(input.hypotheses[i]);
+    if (!problem.empty()) {
+      throw std::invalid_argument("Tracker::Step: hypothesis " + std::to_string(i) + ": " + problem);
+    }
+  }
+  if (input.odometry && (!input.odometry->velocity_m_s.allFinite() || !input.odometry->velocity_covariance.allFinite() ||
+                         !std::isfinite(input.odometry->yaw_rate_rad_s))) {
+    throw std::invalid_argument("Tracker::Step: odometry has non-finite values");
+  }
+  if (input.ground) {
+    const GroundImage& g = *input.ground;
+    if (g.image.type() != CV_8UC1 || g.image.cols != g.grid.width_px || g.image.rows != g.grid.height_px) {
+      throw std::invalid_argument("Tracker::Step: the ground image must be CV_8UC1 and match its grid's size");
+    }
+  }
+
+  const double dt = last_stamp_ ? ToSeconds(input.stamp - *last_stamp_) : 0.0;
+  last_stamp_ = input.stamp;
+
+  StepResult result;
+  result.stamp = input.stamp;
+  result.ego_motion = EstimateMotion(input, dt);
+  const EgoMotion& motion = result.ego_motion;
+  T_field_rig_ = T_field_rig_ * PlanarPose(motion.motion.translation_m, motion.yaw_rad);
+  result.T_field_rig = T_field_rig_;
+  const Eigen::Matrix2d R = T_field_rig_.linear().topLeftCorner<2, 2>();
+  const Eigen::Vector2d t_field = T_field_rig_.translation().head<2>();
+  const Eigen::Matrix2d Rt = R.transpose();
+
+  // Predict: spears stand still in the field; the uncertainty of this step's ego-motion (the
+  // paper's Q_k) moves every track relative to the rig.
+  Eigen::Matrix3d Q = Eigen::Matrix3d::Zero();
+  Q.topLeftCorner<2, 2>() = R * motion.motion.covariance_m2 * Rt +
+                            Eigen::Matrix2d::Identity() * options_.process_position_sigma_m * options_.process_position_sigma_m;
+  Q(2, 2) = options_.process_height_sigma_m * options_.process_height_sigma_m;
+  for (Track& track : tracks_) {
+    track.P += Q;
+    ++track.age;
+  }
+
+  // Measurements in the field frame.
+  struct Measurement {
+    Eigen::Vector3d z;
+    Eigen::Matrix3d R;
+  };
+  std::vector<Measurement> measurements;
+  measurements.reserve(input.hypotheses.size());
+  for (const Hypothesis& h : input.hypotheses) {
+    if (h.score > options_.max_score) {
+      ++result.hypotheses_rejected;
+      continue;
+    }
+    Measurement m;
+    m.z.head<2>() = R * h.base_rig + t_field;
+    m.z.z() = h.height_m;
+    m.R.setZero();
+    m.R.topLeftCorner<2, 2>() = R * h.base_covariance * Rt;
+    m.R(2, 2) = h.height_variance_m2;
+    measurements.push_back(m);
+  }
+  result.hypotheses_used = static_cast<int>(measurements.size());
+
+  // Gated squared Mahalanobis distances, then one global assignment, so that two spears a few
+  // centimetres apart cannot trade hypotheses the way greedy nearest-neighbour would let them.
+  const int nt = static_cast<int>(tracks_.size());
+  const int nm = static_cast<int>(measurements.size());
+  const double inf = std::numeric_limits<double>::infinity();
+  Eigen::MatrixXd cost(nt, nm);
+  for (int i = 0; i < nt; ++i) {
+    for (int j = 0; j < nm; ++j) {
+      const Eigen::Vector3d y = measurements[j].z - tracks_[i].x;
+      const Eigen::Matrix3d S = tracks_[i].P + measurements[j].R;
+      // d^2 >= |y|^2 / trace(S): most pairs are rejected without solving.
+      if (y.squaredNorm() > options_.gate_chi2 * S.trace()) {
+        cost(i, j) = inf;
+        continue;
+      }
+      const double d2 = y.dot(S.inverse() * y);
+      cost(i, j) = d2 <= options_.gate_chi2 ? d2 : inf;
+    }
+  }
+  const std::vector<int> assignment = SolveAssignment(cost, options_.gate_chi2);
+  std::vector<char> used(nm, 0);
+  for (int i = 0; i < nt; ++i) {
+    Track& track = tracks_[i];
+    const int j = assignment[i];
+    if (j < 0) {
+      ++track.missed;
+      continue;
+    }
+    used[j] = 1;
+    const Measurement& m = measurements[j];
+    const Eigen::Matrix3d S = track.P + m.R;
+    const Eigen::Matrix3d K = track.P * S.inverse();
+    track.x += K * (m.z - track.x);
+    const Eigen::Matrix3d I_K = Eigen::Matrix3d::Identity() - K;
+    track.P = I_K * track.P * I_K.transpose() + K * m.R * K.transpose();  // Joseph form
+    ++track.associated;
+    track.missed = 0;
+  }
+
+  // Births: a hypothesis left over but inside some track's gate is a second view of that spear
+  // (a duplicate), not a new one.
+  const double birth_x_min = options_.view_x_min_m + options_.exit_margin_m;
+  for (int j = 0; j < nm; ++j) {
+    if (used[j]) continue;
+    bool duplicate = false;
+    for (int i = 0; i < nt && !duplicate; ++i) duplicate = std::isfinite(cost(i, j));
+    if (duplicate) continue;
+    const Eigen::Vector2d base_rig = Rt * (measurements[j].z.head<2>() - t_field);
+    if (base_rig.x() < birth_x_min) continue;
+    Track track;
+    track.id = next_id_++;
+    track.x = measurements[j].z;
+    track.P = measurements[j].R;
+    tracks_.push_back(track);
+    ++result.births;
+  }
+
+  // Confirmation, decisions, deletion.
+  std::vector<Track> kept;
+  kept.reserve(tracks_.size());
+  for (Track& track : tracks_) {
+    const Eigen::Vector2d base_rig = Rt * (track.x.head<2>() - t_field);
+    if (track.state == TrackState::kTentative && track.associated >= options_.confirm_frames) {
+      track.state = TrackState::kConfirmed;
+    }
+    if (track.state == TrackState::kConfirmed) {
+      const bool known = std::sqrt(track.P(2, 2)) < options_.decision_height_sigma_m;
+      const bool leaving = base_rig.x() < birth_x_min;
+      if (known || leaving) {
+        HarvestTarget target = MakeTarget(track, input.stamp, !known, motion);
+        track.decision = target.decision;
+        track.state = TrackState::kDecided;
+        result.targets.push_back(target);
+      }
+    }
+    bool remove = base_rig.x() < options_.view_x_min_m ||
+                  LargestEigenvalue(track.P.topLeftCorner<2, 2>()) >
+                      options_.max_position_sigma_m * options_.max_position_sigma_m;
+    // A decided track coasts until it leaves the view, so that its spear, seen again after an
+    // occlusion, does not start a second track and a second target.
+    if (track.state == TrackState::kTentative) remove = remove || track.missed > options_.max_missed_tentative;
+    if (track.state == TrackState::kConfirmed) remove = remove || track.missed > options_.max_missed_confirmed;
+    if (remove) {
+      ++result.deletions;
+    } else {
+      kept.push_back(track);
+    }
+  }
+  tracks_.swap(kept);
+
+  // Scheduled cuts well behind the cutter can no longer conflict with anything.
+  const Eigen::Vector2d heading = R.col(0);
+  std::vector<Eigen::Vector2d> pending;
+  for (const Eigen::Vector2d& s : scheduled_cuts_field_) {
+    if (heading.dot(s - t_field) > options_.cutter_x_m - 1.0) pending.push_back(s);
+  }
+  scheduled_cuts_field_.swap(pending);
+
+  result.tracks.reserve(tracks_.size());
+  for (const Track& track : tracks_) {
+    TrackReport r;
+    r.id = track.id;
+    r.state = track.state;
+    r.base_field = track.x.head<2>();
+    r.base_rig = Rt * (r.base_field - t_field);
+    r.base_covariance = track.P.topLeftCorner<2, 2>();
+    r.height_m = track.x.z();
+    r.height_variance_m2 = track.P(2, 2);
+    r.associated_frames = track.associated;
+    r.missed_frames = track.missed;
+    r.decision = track.decision;
+    result.tracks.push_back(r);
+  }
+  return result;
+}
+
+}  // namespace asparagus::tracker

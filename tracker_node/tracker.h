@@ -1,0 +1,184 @@
+// The spear tracker (issue 6, paper section 3.3 and Algorithm 1, procedure 4): ego-motion, one
+// Kalman filter per spear with state (x, y, l), global association, decisions and harvest targets.
+// Pure: time, hypotheses, images and odometry are inputs of Step; replays are bit-identical.
+//
+// Frames: hypotheses come in the rig frame (common/FRAMES.md); tracks live in the field frame,
+// whose origin and axes are the rig's at the first step; T_field_rig integrates the ego-motion.
+#pragma once
+
+#include <Eigen/Core>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "common/geometry.h"
+#include "common/time.h"
+#include "tracker_node/ego_motion.h"
+
+namespace asparagus::config {
+class TrackerNodeConfig;
+class Rig;
+}  // namespace asparagus::config
+
+namespace asparagus::tracker {
+
+// One spear hypothesis of one instant (fusion_node's asparagus_msgs::msg::Hypothesis).
+struct Hypothesis {
+  Eigen::Vector2d base_rig = Eigen::Vector2d::Zero();  // on the ground, rig frame, m
+  Eigen::Matrix2d base_covariance = Eigen::Matrix2d::Identity() * 1e-6;  // m^2, rig axes
+  double height_m = 0;             // along the stem
+  double height_variance_m2 = 1e-5;
+  double score = 0;                // paper eq. 2; lower is more spear-like
+  std::vector<std::string> camera_ids;
+};
+
+enum class MotionSource { kFuse = 1, kPreferOdometry = 2, kPreferFlow = 3 };
+
+// Values match asparagus_msgs::msg::HarvestTarget_Constants (0: not decided yet).
+enum class Decision : uint8_t { kNone = 0, kHarvest = 1, kDiscard = 2, kLeave = 3 };
+// Values match asparagus_msgs::msg::Track_Constants.
+enum class TrackState : uint8_t { kTentative = 0, kConfirmed = 1, kDecided = 2 };
+
+struct TrackerOptions {
+  EgoMotionOptions ego_motion;
+  MotionSource motion_source = MotionSource::kFuse;
+  // Sigma of a motion predicted from the last speed grows as max_acceleration * dt^2.
+  double max_acceleration_m_s2 = 5;
+
+  int confirm_frames = 3;                 // the paper's m_h
+  double decision_height_sigma_m = 0.002;
+  double gate_chi2 = 16.3;                // (x, y, l) innovation, 3 dof
+  double process_position_sigma_m = 2e-4; // per frame, on top of the ego-motion's
+  double process_height_sigma_m = 2e-4;   // per frame
+  double max_position_sigma_m = 0.02;
+  int max_missed_tentative = 1;
+  int max_missed_confirmed = 8;
+  double exit_margin_m = 0.03;
+  double max_score = 1e9;
+
+  // From the rig (config::Rig): the harvest window, the cutter, the ground region's x extent.
+  double harvest_min_m = 0.20;
+  double harvest_max_m = 0.25;
+  double cutter_x_m = -0.8;
+  double cut_height_m = 0.02;
+  double cycle_time_s = 0.3;
+  double view_x_min_m = -0.5;
+  double view_x_max_m = 0.5;
+
+  // Empty when usable, otherwise every problem, one per line.
+  std::string Problems() const;
+};
+
+// The options of a validated tracker_node config and its rig.
+TrackerOptions ToTrackerOptions(const config::TrackerNodeConfig& config, const config::Rig& rig);
+
+// Everything known at one trigger instant.
+struct StepInput {
+  TimeNs stamp = 0;  // trigger instant; strictly increasing from step to step
+  std::vector<Hypothesis> hypotheses;
+  // The fused ground image of this instant, for LK ego-motion; absent when not received.
+  std::optional<GroundImage> ground;
+  // The latest odometry, when the rig publishes it.
+  std::optional<Odometry> odometry;
+};
+
+// The motion used for one step (the paper's U_k and its covariance).
+struct EgoMotion {
+  PlanarMotion motion;       // in the previous rig frame
+  double yaw_rad = 0;        // from odometry only
+  bool flow_ok = false;
+  bool odometry_used = false;
+  bool predicted = false;    // neither flow nor odometry: constant speed
+  FlowResult flow;
+  Eigen::Vector2d velocity_m_s = Eigen::Vector2d::Zero();  // rig frame, after this step
+};
+
+struct TrackReport {
+  uint64_t id = 0;
+  TrackState state = TrackState::kTentative;
+  Eigen::Vector2d base_field = Eigen::Vector2d::Zero();  // m
+  Eigen::Vector2d base_rig = Eigen::Vector2d::Zero();    // m, at this step's instant
+  Eigen::Matrix2d base_covariance = Eigen::Matrix2d::Zero();  // m^2, field axes
+  double height_m = 0;
+  double height_variance_m2 = 0;
+  int associated_frames = 0;
+  int missed_frames = 0;
+  Decision decision = Decision::kNone;
+};
+
+// One decision about one spear, emitted once (asparagus_msgs::msg::HarvestTarget).
+struct HarvestTarget {
+  TimeNs stamp = 0;  // the instant of the step that decided
+  uint64_t track_id = 0;
+  Decision decision = Decision::kNone;
+  // Cut point: the base raised by the cut height, m.
+  Eigen::Vector3d cut_point_rig = Eigen::Vector3d::Zero();
+  Eigen::Vector3d cut_point_field = Eigen::Vector3d::Zero();
+  double height_m = 0;
+  double height_sigma_m = 0;
+  Eigen::Matrix2d base_covariance = Eigen::Matrix2d::Zero();  // m^2, rig axes
+  // When the cutter reaches the cut point at the current speed; nullopt when the rig is not
+  // moving forward (no time can be given).
+  std::optional<TimeNs> expected_at_cutter;
+  // The height was still uncertain when the spear reached the end of the view.
+  bool uncertain = false;
+  // False for a cut (harvest or discard) that comes less than one cycle after another scheduled
+  // cut: one cutter cannot do both. Always true for LEAVE.
+  bool reachable = true;
+  int frames_since_birth = 0;  // steps from the track's first hypothesis to this decision
+};
+
+struct StepResult {
+  TimeNs stamp = 0;
+  Pose3 T_field_rig = Pose3::Identity();
+  EgoMotion ego_motion;
+  std::vector<TrackReport> tracks;     // every live track after the step
+  std::vector<HarvestTarget> targets;  // decisions taken in this step
+  int hypotheses_used = 0;
+  int hypotheses_rejected = 0;  // score above max_score
+  int births = 0;
+  int deletions = 0;
+};
+
+class Tracker {
+ public:
+  // Throws std::invalid_argument listing the problems of `options`.
+  explicit Tracker(const TrackerOptions& options);
+
+  // One trigger instant. Throws std::invalid_argument, before changing any state, for a stamp not
+  // after the previous one or a hypothesis with non-finite values or a covariance that is not
+  // positive definite (naming the hypothesis and the problem).
+  StepResult Step(const StepInput& input);
+
+  const TrackerOptions& options() const { return options_; }
+  const Pose3& T_field_rig() const { return T_field_rig_; }
+
+ private:
+  struct Track {
+    uint64_t id;
+    Eigen::Vector3d x;  // base x, y (field), height l
+    Eigen::Matrix3d P;
+    TrackState state = TrackState::kTentative;
+    Decision decision = Decision::kNone;
+    int associated = 1;
+    int missed = 0;
+    int age = 0;  // steps since birth
+  };
+  EgoMotion EstimateMotion(const StepInput& input, double dt);
+  Decision Decide(double height_m) const;
+  HarvestTarget MakeTarget(const Track& track, TimeNs stamp, bool uncertain, const EgoMotion& motion);
+
+  TrackerOptions options_;
+  FlowEgoMotion flow_;
+  Pose3 T_field_rig_ = Pose3::Identity();
+  std::optional<TimeNs> last_stamp_;
+  Eigen::Vector2d velocity_m_s_ = Eigen::Vector2d::Zero();
+  // Motion applied by steps since the last ground image (dropped images), previous rig frame.
+  Eigen::Vector2d since_image_m_ = Eigen::Vector2d::Zero();
+  std::vector<Track> tracks_;
+  uint64_t next_id_ = 1;
+  // Field positions of the cuts scheduled so far (reachable harvest and discard targets).
+  std::vector<Eigen::Vector2d> scheduled_cuts_field_;
+};
+
+}  // namespace asparagus::tracker
