@@ -1,0 +1,106 @@
+#include "calib_node/calibration.h"
+
+#include <cmath>
+#include <set>
+
+#include <google/protobuf/text_format.h>
+
+#include "calib_node/calibration.pb.h"
+#include "common/config.h"
+#include "common/rig.h"
+
+namespace asparagus::calib {
+
+const CameraPose* Calibration::Find(const std::string& camera_id) const {
+  for (const CameraPose& c : cameras) {
+    if (c.camera_id == camera_id) return &c;
+  }
+  return nullptr;
+}
+
+Calibration NominalCalibration(const config::Rig& rig) {
+  Calibration out;
+  for (const config::Camera& camera : rig.camera()) {
+    CameraPose pose;
+    pose.camera_id = camera.id();
+    pose.T_rig_cam = ToPose(camera.t_rig_cam());
+    out.cameras.push_back(pose);
+  }
+  return out;
+}
+
+std::string SaveCalibration(const Calibration& c) {
+  asparagus::calib::proto::Calibration msg;
+  msg.set_version(c.version);
+  msg.set_stamp_ns(c.stamp_ns);
+  for (const CameraPose& camera : c.cameras) {
+    auto* out = msg.add_camera();
+    out->set_camera_id(camera.camera_id);
+    *out->mutable_t_rig_cam() = ToConfigPose(camera.T_rig_cam);
+    out->set_reprojection_rms_px(camera.reprojection_rms_px);
+    out->set_observations(static_cast<uint32_t>(camera.observations));
+  }
+  msg.mutable_ground_plane()->set_a(c.ground_plane.a);
+  msg.mutable_ground_plane()->set_b(c.ground_plane.b);
+  msg.mutable_ground_plane()->set_c(c.ground_plane.c);
+  auto* q = msg.mutable_quality();
+  q->set_reprojection_rms_px(c.quality.reprojection_rms_px);
+  q->set_plane_residual_mm(c.quality.plane_residual_mm);
+  q->set_points_used(static_cast<uint32_t>(c.quality.points_used));
+  q->set_ground_points(static_cast<uint32_t>(c.quality.ground_points));
+  std::string text;
+  google::protobuf::TextFormat::PrintToString(msg, &text);
+  return text;
+}
+
+Result<Calibration> LoadCalibration(const std::string& text, const std::string& source,
+                                    const config::Rig& rig) {
+  asparagus::calib::proto::Calibration msg;
+  try {
+    ParseConfig(text, source, &msg, [&](ConfigProblems& problems) {
+      std::set<std::string> seen;
+      for (const auto& camera : msg.camera()) {
+        if (!seen.insert(camera.camera_id()).second) {
+          problems.Add(camera, "camera_id", "camera '" + camera.camera_id() + "' appears twice");
+        }
+        bool known = false;
+        for (const auto& rc : rig.camera()) known = known || rc.id() == camera.camera_id();
+        if (!known) {
+          problems.Add(camera, "camera_id", "camera '" + camera.camera_id() + "' is not in the rig");
+        }
+        const auto& r = camera.t_rig_cam().rotation();
+        const double norm = std::sqrt(r.w() * r.w() + r.x() * r.x() + r.y() * r.y() + r.z() * r.z());
+        if (std::abs(norm - 1) > 1e-6) {
+          problems.Add(camera.t_rig_cam(), "rotation", "quaternion is not of unit norm");
+        }
+      }
+      for (const auto& rc : rig.camera()) {
+        if (!seen.count(rc.id())) {
+          problems.Add(msg, "camera", "rig camera '" + rc.id() + "' is missing");
+        }
+      }
+    });
+  } catch (const ConfigError& e) {
+    return Result<Calibration>::Failure(e.what());
+  }
+  Calibration c;
+  c.version = msg.version();
+  c.stamp_ns = msg.stamp_ns();
+  for (const auto& camera : msg.camera()) {
+    c.cameras.push_back({camera.camera_id(), ToPose(camera.t_rig_cam()),
+                         camera.reprojection_rms_px(), static_cast<int>(camera.observations())});
+  }
+  c.ground_plane = {msg.ground_plane().a(), msg.ground_plane().b(), msg.ground_plane().c()};
+  c.quality = {msg.quality().reprojection_rms_px(), msg.quality().plane_residual_mm(),
+               static_cast<int>(msg.quality().points_used()),
+               static_cast<int>(msg.quality().ground_points())};
+  return c;
+}
+
+std::pair<double, double> PoseDifference(const Pose3& a, const Pose3& b) {
+  const double dp = (a.translation() - b.translation()).norm();
+  const double dr = Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle();
+  return {dp, dr};
+}
+
+}  // namespace asparagus::calib

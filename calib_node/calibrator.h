@@ -1,0 +1,82 @@
+// The online calibrator: buffers the rig's features instant by instant, solves, checks, keeps the
+// last good calibration, and watches it for a knocked camera. Pure: time is the instants' stamps.
+//
+// Bounded recovery: a knocked camera is declared after `drift_confirm_instants` consecutive
+// suspect instants and re-solved alone from the instants since the first suspect one, as soon as
+// max(drift_confirm_instants, recovery_instants) of them are in: the corrected calibration comes
+// that many feature instants after the knock (plus one solve, well under a second for a few
+// instants). With features at 2 Hz and 2 instants: 1 s.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "calib_node/calib_node_config.pb.h"
+#include "calib_node/calibration.h"
+#include "calib_node/features.h"
+#include "calib_node/solver.h"
+#include "common/config/rig.pb.h"
+
+namespace asparagus::calib {
+
+struct Update {
+  enum class Kind {
+    kBuffered,  // nothing decided yet
+    kAccepted,  // a new calibration version: current() is it
+    kRejected,  // a solve failed or failed the checks: current() is unchanged; message says why
+  };
+  Kind kind = Kind::kBuffered;
+  std::string message;
+};
+
+struct Diagnostics {
+  std::string state;  // "calibrating", "monitoring" or "recovering <camera>"
+  std::string last_rejection;
+  int rejections = 0;
+  int accepted = 0;
+  int dropped_features = 0;            // camera messages of an instant that were unusable
+  std::string last_dropped_reason;
+  std::vector<PairError> last_epipolar;  // of the current calibration at the last instant
+};
+
+class Calibrator {
+ public:
+  // `start`: the persisted last good calibration, if any (else the rig's nominal, version 0).
+  // Throws std::invalid_argument when the options' scale cameras are not in the rig.
+  Calibrator(const config::Rig& rig, const config::CalibSolveOptions& options,
+             std::optional<Calibration> start = std::nullopt);
+
+  // One trigger instant of features (any subset of the cameras).
+  Update AddInstant(const InstantFeatures& instant);
+
+  const Calibration& current() const { return current_; }
+  const Diagnostics& diagnostics() const { return diagnostics_; }
+  // The camera being recovered, or -1.
+  int recovering() const { return recovering_; }
+
+ private:
+  Update SolveBuffered(int recover_camera);
+  std::optional<std::string> Check(const Solution& solution);
+  Update Reject(std::string reason);
+  void WatchDrift(const InstantFeatures& instant);
+
+  config::CalibSolveOptions options_;
+  RigCameras cameras_;
+  std::vector<Pose3> nominal_;
+  Eigen::Vector2d nominal_centroid_xy_ = Eigen::Vector2d::Zero();
+  int scale_a_ = 0, scale_b_ = 1;
+  double baseline_m_ = 0;
+  Calibration current_;
+  std::vector<InstantFeatures> buffer_;
+  // Drift watch: the suspect camera, its consecutive suspect instants, and those instants.
+  int suspect_ = -1;
+  std::vector<InstantFeatures> suspect_instants_;
+  int recovering_ = -1;
+  // A jump beyond a knock, waiting for agreeing solves.
+  std::optional<Solution> pending_;
+  int pending_count_ = 0;
+  Diagnostics diagnostics_;
+};
+
+}  // namespace asparagus::calib
