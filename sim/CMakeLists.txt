@@ -1,1 +1,35 @@
-# sim: the simulated asparagus bed (issue 3).
+# sim: the simulated asparagus bed (issue 3). See sim/README.md.
+asparagus_proto_library(asparagus_sim_proto sim.proto)
+
+# The simulator proper: scene, rig, motion, rendering. Pure (no files, no clock).
+add_library(asparagus_sim STATIC
+  board.cc motion.cc render.cc rig.cc scene.cc sequence.cc soil.cc truth.cc)
+target_link_libraries(asparagus_sim PUBLIC asparagus_common asparagus_sim_proto opencv_core
+  Threads::Threads)
+asparagus_warnings(asparagus_sim)
+
+# Datasets on disk (sim/README.md): writer and reader. Does files, so kept out of asparagus_sim.
+add_library(asparagus_sim_dataset STATIC dataset.cc)
+target_link_libraries(asparagus_sim_dataset PUBLIC asparagus_sim opencv_imgcodecs opencv_imgproc)
+asparagus_warnings(asparagus_sim_dataset)
+
+add_executable(sim_render sim_render_main.cc)
+target_link_libraries(sim_render PRIVATE asparagus_sim_dataset)
+asparagus_warnings(sim_render)
+
+add_executable(sim_test
+  test/board_test.cc test/dataset_test.cc test/geometry_test.cc test/motion_test.cc
+  test/render_test.cc test/rig_test.cc test/scene_test.cc)
+target_link_libraries(sim_test PRIVATE asparagus_sim_dataset opencv_imgproc opencv_calib3d
+  GTest::gtest_main)
+asparagus_warnings(sim_test)
+gtest_discover_tests(sim_test DISCOVERY_TIMEOUT 60)
+
+add_executable(sim_bench bench/sim_bench.cc)
+target_link_libraries(sim_bench PRIVATE asparagus_sim benchmark::benchmark)
+asparagus_warnings(sim_bench)
+
+# The GigE Vision server (another developer's part of issue 3).
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/gige/CMakeLists.txt)
+  add_subdirectory(gige)
+endif()

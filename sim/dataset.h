@@ -1,0 +1,70 @@
+// Datasets on disk in the format of sim/README.md: rig.pbtxt, frames.csv, truth.pbtxt and one
+// PNG folder per camera. The writer and the reader do files (the rest of the simulator does not).
+#pragma once
+
+#include <opencv2/core/mat.hpp>
+
+#include <cstdint>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "common/config/rig.pb.h"
+#include "common/geometry.h"
+#include "common/time.h"
+#include "sim/motion.h"
+#include "sim/render.h"
+#include "sim/sim.pb.h"
+
+namespace asparagus::sim {
+
+// Writes a dataset frame by frame. Errors (cannot create or write a file) throw
+// std::runtime_error naming the path.
+class DatasetWriter {
+ public:
+  // Creates `dir` and a folder per camera (and labels/ when `labels`), writes rig.pbtxt with
+  // every camera's source set to dataset { path: "." realtime: true }, opens frames.csv.
+  DatasetWriter(const std::string& dir, const config::Rig& rig, bool labels);
+  // Writes the delivered cameras' PNGs (images in rig order; an empty raw is a dropped frame, and
+  // writes no PNG) and the frame's row of frames.csv.
+  void WriteFrame(const FrameState& frame, const std::vector<CameraImage>& images);
+  // Writes truth.pbtxt and flushes frames.csv.
+  void Finish(const truth::Truth& truth);
+
+ private:
+  std::string dir_;
+  config::Rig rig_;
+  bool labels_;
+  std::ofstream csv_;
+};
+
+struct DatasetRow {
+  int64_t frame_index = 0;
+  TimeNs trigger_stamp_ns = 0;
+  Pose3 T_field_rig = Pose3::Identity();
+  uint32_t delivered_mask = 0;  // bit i: camera i (rig order) delivered
+};
+
+struct Dataset {
+  std::string dir;
+  config::Rig rig;
+  truth::Truth truth;  // empty when the dataset has no truth.pbtxt
+  std::vector<DatasetRow> rows;
+};
+
+// Reads rig.pbtxt (checked as any rig file), frames.csv and truth.pbtxt (optional). Throws
+// std::runtime_error (asparagus::ConfigError for the rig) naming the file and the problem.
+Dataset ReadDataset(const std::string& dir);
+
+// <dir>/<camera_id>/%06d.png and <dir>/<camera_id>/labels/%06d.png.
+std::string FramePath(const std::string& dir, const std::string& camera_id, int64_t frame_index);
+std::string LabelPath(const std::string& dir, const std::string& camera_id, int64_t frame_index);
+
+// The frame as the camera sent it (CV_8UC1 for BAYER_RG8 and MONO8, CV_8UC3 in R, G, B order for
+// RGB8), or an empty Mat when the PNG does not exist (dropped frame). Throws std::runtime_error
+// for an unreadable PNG or one whose size or channels do not match the rig's camera.
+cv::Mat ReadFrameImage(const Dataset& dataset, int camera, int64_t frame_index);
+// CV_16UC1 label image, or empty when absent.
+cv::Mat ReadLabelImage(const Dataset& dataset, int camera, int64_t frame_index);
+
+}  // namespace asparagus::sim

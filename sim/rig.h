@@ -1,0 +1,51 @@
+// The simulator's default rig: N cameras on an arc around one patch of ground, as in the paper.
+#pragma once
+
+#include <string>
+
+#include "common/config/rig.pb.h"
+
+namespace asparagus::sim {
+
+struct RigOptions {
+  int num_cameras = 3;  // 1..16
+  int width_px = 2048;
+  int height_px = 1536;
+  double frame_rate_hz = 55;
+  config::PixelFormat pixel_format = config::BAYER_RG8;
+  // Height of the optical centres above the ground.
+  double camera_height_m = 0.6;
+  // Horizontal distance of the optical centres from the patch centre (the rig origin).
+  double arc_radius_m = 0.45;
+  // Azimuth (rig frame, from +x toward +y) of the middle of the arc, and between neighbouring
+  // cameras: the viewing directions of neighbours differ by this much (the paper: 30-90 deg).
+  double arc_center_deg = -90;
+  double arc_step_deg = 60;
+  // Lens distortion k1, k2, p1, p2, k3 (the same lens on every camera).
+  double k1 = -0.08, k2 = 0.03, p1 = 4e-4, p2 = -3e-4, k3 = 0;
+  // The common ground patch (rig frame, centred on the origin) and its sampling; the focal length
+  // is chosen so that every camera sees the whole patch with `margin_px` to spare.
+  double region_length_x_m = 1.0;
+  double region_width_y_m = 0.8;
+  double resolution_m_per_px = 0.001;
+  double margin_px_fraction = 0.03;  // of the image half-size
+  // Harvest window and cutter (the paper: 20-25 cm, cut 2 cm above the ground).
+  double harvest_min_m = 0.20;
+  double harvest_max_m = 0.25;
+  double cutter_x_m = -0.8;
+  double cut_height_m = 0.02;
+  double cycle_time_s = 0.3;
+  // Camera ids are `<id_prefix><index>`; every camera's source is dataset { path: dataset_path }.
+  std::string id_prefix = "cam";
+  std::string dataset_path = ".";
+
+  // Empty when usable, otherwise every problem, one per line.
+  std::string Problems() const;
+};
+
+// The rig: cameras cam0..camN-1 on the arc, looking at the patch centre, with pinhole intrinsics
+// and the options' distortion; passes asparagus::CheckRig. Throws std::invalid_argument naming
+// the problem for unusable options.
+config::Rig DefaultRig(const RigOptions& options = {});
+
+}  // namespace asparagus::sim
