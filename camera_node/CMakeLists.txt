@@ -10,17 +10,23 @@ asparagus_warnings(asparagus_camera)
 set_source_files_properties(probability_map.cc PROPERTIES COMPILE_OPTIONS -fno-math-errno)
 
 
-add_executable(camera_map tools/camera_map_main.cc)
-target_link_libraries(camera_map PRIVATE asparagus_camera opencv_imgcodecs)
-asparagus_warnings(camera_map)
+# Tools (read files): the map of any image, training of LEARNED, the separation table.
+add_library(asparagus_camera_tools STATIC tools/evaluation.cc)
+target_link_libraries(asparagus_camera_tools PUBLIC asparagus_camera opencv_imgcodecs)
+asparagus_warnings(asparagus_camera_tools)
+foreach(tool camera_map camera_train camera_separation)
+  add_executable(${tool} tools/${tool}_main.cc)
+  target_link_libraries(${tool} PRIVATE asparagus_camera_tools)
+  asparagus_warnings(${tool})
+endforeach()
 
 add_executable(camera_bench ${PROJECT_SOURCE_DIR}/tests/bench/camera_bench.cc)
 target_link_libraries(camera_bench PRIVATE asparagus_camera opencv_calib3d benchmark::benchmark)
 asparagus_warnings(camera_bench)
 
 add_executable(camera_test test/decode_test.cc test/probability_map_test.cc test/ground_warp_test.cc
-  test/pipeline_test.cc)
-target_link_libraries(camera_test PRIVATE asparagus_camera GTest::gtest_main)
+  test/pipeline_test.cc test/evaluation_test.cc)
+target_link_libraries(camera_test PRIVATE asparagus_camera_tools GTest::gtest_main)
 asparagus_warnings(camera_test)
 gtest_discover_tests(camera_test)
 add_subdirectory(capture)

@@ -1,0 +1,117 @@
+#include "camera_node/tools/evaluation.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include "common/rig.h"
+
+namespace asparagus::camera {
+
+void Separation::Add(const cv::Mat& map, const cv::Mat& labels) {
+  CV_Assert(map.type() == CV_8UC1 && labels.type() == CV_8UC1 && map.size() == labels.size());
+  for (int y = 0; y < map.rows; ++y) {
+    const uint8_t* m = map.ptr<uint8_t>(y);
+    const uint8_t* l = labels.ptr<uint8_t>(y);
+    for (int x = 0; x < map.cols; ++x) {
+      if (l[x] == 1) spear[m[x]] += 1;
+      else if (l[x] == 0) background[m[x]] += 1;
+    }
+  }
+}
+
+double Separation::RocAuc() const {
+  double below = 0, total_spear = 0, total_background = 0, sum = 0;
+  for (int v = 0; v < 256; ++v) total_background += background[v];
+  for (int v = 0; v < 256; ++v) {
+    sum += spear[v] * (below + 0.5 * background[v]);
+    below += background[v];
+    total_spear += spear[v];
+  }
+  if (total_spear == 0 || total_background == 0) return std::numeric_limits<double>::quiet_NaN();
+  return sum / (total_spear * total_background);
+}
+
+double Separation::IoU(int threshold) const {
+  double tp = 0, fp = 0, fn = 0;
+  for (int v = 0; v < 256; ++v) {
+    if (v >= threshold) tp += spear[v], fp += background[v];
+    else fn += spear[v];
+  }
+  return tp + fp + fn > 0 ? tp / (tp + fp + fn) : 0;
+}
+
+int Separation::BestThreshold() const {
+  int best = 1;
+  for (int t = 1; t < 256; ++t)
+    if (IoU(t) > IoU(best)) best = t;
+  return best;
+}
+
+cv::Mat LabelsForMap(const cv::Mat& ids) {
+  CV_Assert(ids.type() == CV_16UC1 && ids.cols % 2 == 0 && ids.rows % 2 == 0);
+  cv::Mat out(ids.rows / 2, ids.cols / 2, CV_8UC1);
+  for (int y = 0; y < out.rows; ++y) {
+    const uint16_t* a = ids.ptr<uint16_t>(2 * y);
+    const uint16_t* b = ids.ptr<uint16_t>(2 * y + 1);
+    uint8_t* o = out.ptr<uint8_t>(y);
+    for (int x = 0; x < out.cols; ++x) {
+      const int n = (a[2 * x] > 0) + (a[2 * x + 1] > 0) + (b[2 * x] > 0) + (b[2 * x + 1] > 0);
+      o[x] = n == 4 ? 1 : n == 0 ? 0 : 255;
+    }
+  }
+  return out;
+}
+
+std::vector<LabelledFrame> ListLabelledFrames(const std::string& dir) {
+  const config::Rig rig = LoadRig(dir + "/rig.pbtxt");
+  std::ifstream csv(dir + "/frames.csv");
+  if (!csv) throw std::runtime_error(dir + "/frames.csv: cannot read");
+  std::vector<int64_t> indices;
+  std::string line;
+  std::getline(csv, line);  // header
+  while (std::getline(csv, line)) {
+    if (line.empty()) continue;
+    indices.push_back(std::stoll(line.substr(0, line.find(','))));
+  }
+  std::vector<LabelledFrame> out;
+  for (const auto& camera : rig.camera())
+    for (const int64_t i : indices) {
+      char name[32];
+      std::snprintf(name, sizeof name, "%06lld.png", static_cast<long long>(i));
+      LabelledFrame f{camera.id(), camera.pixel_format(), i,
+                      dir + "/" + camera.id() + "/" + name,
+                      dir + "/" + camera.id() + "/labels/" + name};
+      if (std::ifstream(f.label_path) && std::ifstream(f.image_path)) out.push_back(f);
+    }
+  return out;
+}
+
+Frame ReadFrame(const LabelledFrame& f) {
+  Frame frame;
+  frame.camera_id = f.camera_id;
+  frame.frame_index = static_cast<uint64_t>(f.frame_index);
+  frame.pixel_format = f.pixel_format;
+  if (f.pixel_format == config::RGB8) {
+    const cv::Mat bgr = cv::imread(f.image_path, cv::IMREAD_COLOR);
+    if (!bgr.empty()) cv::cvtColor(bgr, frame.raw, cv::COLOR_BGR2RGB);
+  } else {
+    frame.raw = cv::imread(f.image_path, cv::IMREAD_GRAYSCALE);
+  }
+  if (frame.raw.empty()) throw std::runtime_error(f.image_path + ": cannot read the frame");
+  return frame;
+}
+
+cv::Mat ReadLabelIds(const LabelledFrame& f) {
+  const cv::Mat ids = cv::imread(f.label_path, cv::IMREAD_UNCHANGED);
+  if (ids.empty() || ids.type() != CV_16UC1)
+    throw std::runtime_error(f.label_path + ": not a 16-bit single-channel label image");
+  return ids;
+}
+
+}  // namespace asparagus::camera

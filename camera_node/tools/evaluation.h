@@ -1,0 +1,51 @@
+// Evaluation of probability maps against label images, and reading of labelled frames of a
+// dataset (sim/README.md format). Tools only: these read files.
+#pragma once
+
+#include <opencv2/core/mat.hpp>
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "camera_node/frame.h"
+#include "common/config/rig.pb.h"
+
+namespace asparagus::camera {
+
+// Histograms of map levels over spear and background pixels.
+struct Separation {
+  std::array<double, 256> spear{};
+  std::array<double, 256> background{};
+
+  // `labels`: binned labels of LabelsForMap (1 spear, 0 background, other values ignored).
+  void Add(const cv::Mat& map, const cv::Mat& labels);
+  // Probability that a random spear pixel has a higher level than a random background pixel
+  // (ties count half); NaN without pixels of either class.
+  double RocAuc() const;
+  // Intersection over union of {level >= threshold} with the spear pixels.
+  double IoU(int threshold) const;
+  // The threshold of the best IoU.
+  int BestThreshold() const;
+};
+
+// Labels of a 16-bit object-id image at the map's binning: 1 where all four pixels of a 2x2
+// cell are objects, 0 where none is, 255 (ignored) on mixed cells.
+cv::Mat LabelsForMap(const cv::Mat& label_ids);
+
+struct LabelledFrame {
+  std::string camera_id;
+  config::PixelFormat pixel_format = config::PIXEL_FORMAT_UNSPECIFIED;
+  int64_t frame_index = 0;
+  std::string image_path, label_path;
+};
+
+// Every frame of a dataset with a label image, in camera then frame order. Throws
+// std::runtime_error naming the file when rig.pbtxt or frames.csv cannot be read.
+std::vector<LabelledFrame> ListLabelledFrames(const std::string& dataset_dir);
+// Reads the frame PNG as a Frame; throws std::runtime_error naming the file.
+Frame ReadFrame(const LabelledFrame& f);
+cv::Mat ReadLabelIds(const LabelledFrame& f);
+
+}  // namespace asparagus::camera
