@@ -1,2 +1,28 @@
 # fusion_node: the library (algorithm; no DDS, files or clock) and the executable that wires it.
 asparagus_proto_library(fusion_node_config_proto fusion_node_config.proto)
+
+# asparagus_fusion: tile synchronisation and hypothesis generation (issue 5, paper procedure 3).
+add_library(asparagus_fusion STATIC tile_sync.cc hypotheses.cc)
+target_link_libraries(asparagus_fusion PUBLIC asparagus_common fusion_node_config_proto
+  opencv_core opencv_imgproc)
+asparagus_warnings(asparagus_fusion)
+
+# Ground tiles rendered from exact geometry (rays against spear cylinders), for tests and the
+# benchmark.
+add_library(asparagus_fusion_test_scene STATIC test/ray_scene.cc)
+target_link_libraries(asparagus_fusion_test_scene PUBLIC asparagus_fusion)
+asparagus_warnings(asparagus_fusion_test_scene)
+
+add_executable(fusion_test test/tile_sync_test.cc test/hypotheses_test.cc)
+target_link_libraries(fusion_test PRIVATE asparagus_fusion_test_scene GTest::gtest_main)
+asparagus_warnings(fusion_test)
+gtest_discover_tests(fusion_test)
+
+add_executable(fusion_bench ${PROJECT_SOURCE_DIR}/tests/bench/fusion_bench.cc)
+target_link_libraries(fusion_bench PRIVATE asparagus_fusion_test_scene benchmark::benchmark)
+asparagus_warnings(fusion_bench)
+
+# Estimates mu_A, mu_l, sigma_l (fusion_node/README.md).
+add_executable(fusion_calibrate tools/fusion_calibrate_main.cc)
+target_link_libraries(fusion_calibrate PRIVATE asparagus_fusion_test_scene)
+asparagus_warnings(fusion_calibrate)

@@ -1,0 +1,129 @@
+// The fusion library's data: the cameras' ground tiles going in, the spear hypotheses coming out
+// (paper section 3.2, procedure 3). Frames: rig (common/FRAMES.md; z = 0 is the ground).
+#pragma once
+
+#include <opencv2/core/mat.hpp>
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "common/geometry.h"
+#include "common/time.h"
+
+namespace asparagus::fusion {
+
+// One camera's spear-probability map of one trigger instant on its part of the ground region
+// (the library's form of asparagus_msgs::msg::GroundTile; the executable converts it).
+struct GroundTile {
+  std::string camera_id;
+  // The trigger instant shared by all cameras of one instant.
+  TimeNs stamp_ns = 0;
+  // Version of the calibration the warp used (0: the nominal calibration of the rig config).
+  uint32_t calibration_version = 0;
+  // The part of the common ground region this tile covers: pixel (u, v) is at rig-frame ground
+  // point grid.ToGround(u, v); must lie on the region's lattice, inside it.
+  GroundGrid grid;
+  // Camera optical centre in the rig frame, metres (z: height above the ground, > 0).
+  Eigen::Vector3d camera_position_rig = Eigen::Vector3d::Zero();
+  // CV_8UC1, grid.height_px rows x grid.width_px columns; 0 = no spear, 255 = spear.
+  cv::Mat probability;
+};
+
+// Wraps the bytes of a GroundTile message as `probability` without copying: a rows x cols header
+// when the length matches, otherwise a 1 x length header, which TileSynchroniser then drops as a
+// size mismatch. `data` must outlive the tile (or clone it).
+cv::Mat WrapTileBytes(const std::vector<uint8_t>& data, uint32_t width_px, uint32_t height_px);
+
+// One camera's arm of a chicken foot: a blob of its tile with its moments (paper: area A,
+// centroid c, eccentricity e, least-squares line). Positions rig frame, metres.
+struct Arm {
+  int camera = 0;  // index into the instant's tiles
+  double area_m2 = 0;
+  Eigen::Vector2d centroid_m = Eigen::Vector2d::Zero();
+  // Unit direction of the least-squares line, pointing away from the camera's nadir.
+  Eigen::Vector2d axis = Eigen::Vector2d::UnitX();
+  // Angle of `axis` from +x toward +y, radians.
+  double orientation_rad = 0;
+  double eccentricity = 0;
+  // Signed extent of the blob along `axis` from the centroid (near < 0 < far), metres.
+  double near_m = 0;
+  double far_m = 0;
+  // The blob touches the tile's border: its far end (so its length) may be cut off.
+  bool truncated = false;
+  // Mean width (area / extent), metres.
+  double width_m = 0;
+  // Mean width over the width a solid strip of the blob's second moment across its line has
+  // (sqrt(12) sigma_minor): ~1 for a spear's arm, low for a sparse fan of weed blades.
+  double solidity = 0;
+  // Paper's blob score S = |1 - (e + A / mu_A) / 2| (0 best).
+  double score = 0;
+  // Angle between `axis` and the ray from the camera's nadir through the centroid, radians.
+  double ray_angle_rad = 0;
+  // Passes the per-arm gates (size, width, ray angle, score); only these form hypotheses.
+  bool usable = false;
+};
+
+// An upright (or leaning) spear's base found from the arms of two or more cameras.
+struct Hypothesis {
+  // Base on the ground, rig frame, metres, and its 2x2 covariance, m^2.
+  Eigen::Vector2d base_rig = Eigen::Vector2d::Zero();
+  Eigen::Matrix2d base_covariance_m2 = Eigen::Matrix2d::Zero();
+  // Height of the apex above the ground from the arms' lengths (h_i = l_i z_i / (d_i + l_i),
+  // inverse-variance combined), metres, and its variance, m^2.
+  double height_m = 0;
+  double height_variance_m2 = 0;
+  // Apex triangulated from the arms' far ends (rig frame, metres) and the stem length from the
+  // base to it: the height along the stem of a leaning spear.
+  Eigen::Vector3d tip_rig = Eigen::Vector3d::Zero();
+  double stem_length_m = 0;
+  // Mean blob score S of the arms (lower is more spear-like).
+  double score = 0;
+  // Paper's length t statistic.
+  double length_t = 0;
+  // Ids of the cameras whose arms form it, and the arms (indices into FusionResult::arms).
+  std::vector<std::string> camera_ids;
+  std::vector<int> arms;
+};
+
+// Why tiles were dropped; cumulative over a TileSynchroniser's life.
+struct SyncCounters {
+  uint64_t accepted = 0;
+  uint64_t late = 0;          // stamp of an instant already fused, or older
+  uint64_t duplicate = 0;     // a second tile of the same camera and instant
+  uint64_t out_of_order = 0;  // older than that camera's previous tile
+  uint64_t unknown_camera = 0;
+  uint64_t wrong_size = 0;    // probability not CV_8UC1 of the grid's size (incl. data length)
+  uint64_t bad_geometry = 0;  // NaN/inf or non-positive numbers, grid off the region's lattice
+  uint64_t unknown_calibration = 0;
+  uint64_t instants_complete = 0;
+  uint64_t instants_degraded = 0;  // fused with a camera missing
+
+  uint64_t dropped() const {
+    return late + duplicate + out_of_order + unknown_camera + wrong_size + bad_geometry +
+           unknown_calibration;
+  }
+};
+
+// The tiles of one trigger instant, ready to fuse.
+struct Instant {
+  TimeNs stamp_ns = 0;
+  std::vector<GroundTile> tiles;  // in the configured camera order, missing cameras left out
+  std::vector<std::string> missing_cameras;
+  bool degraded() const { return !missing_cameras.empty(); }
+};
+
+struct FusionResult {
+  TimeNs stamp_ns = 0;
+  std::vector<Hypothesis> hypotheses;
+  // Degraded mode: cameras with no tile for this instant.
+  std::vector<std::string> missing_cameras;
+  // Every blob found, usable or not (diagnostics, tests).
+  std::vector<Arm> arms;
+  // The paper's G: the saturating sum of the tiles over the whole region (CV_8UC1, region size);
+  // empty unless requested.
+  cv::Mat fused_image;
+};
+
+}  // namespace asparagus::fusion

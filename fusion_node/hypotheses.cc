@@ -1,0 +1,471 @@
+#include "fusion_node/hypotheses.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+namespace asparagus::fusion {
+
+std::string HypothesisOptions::Problems() const {
+  std::ostringstream out;
+  auto need = [&](bool ok, const char* what) {
+    if (!ok) out << what << "\n";
+  };
+  need(threshold >= 1 && threshold <= 255, "threshold must be in 1..255");
+  need(binning >= 1 && binning <= 4, "binning must be in 1..4");
+  need(closing_m >= 0, "closing_m must be >= 0");
+  need(min_arm_area_m2 > 0 && min_arm_length_m > 0 && min_arm_width_m >= 0,
+       "arm gates must be positive");
+  need(min_arm_solidity >= 0 && min_arm_solidity <= 2, "min_arm_solidity must be in [0, 2]");
+  need(max_ray_angle_rad > 0, "max_ray_angle_rad must be > 0");
+  need(typical_arm_area_m2 > 0 && arm_length_mean_m > 0 && arm_length_sigma_m > 0,
+       "mu_A, mu_l and sigma_l must be > 0");
+  need(max_score > 0 && max_length_t > 0, "max_score and max_length_t must be > 0");
+  need(base_before_near_m >= 0 && base_after_near_m >= 0 && max_line_distance_m > 0,
+       "base placement tolerances must be >= 0");
+  need(min_crossing_angle_rad > 0 && min_crossing_angle_rad < M_PI / 2,
+       "min_crossing_angle_rad must be in (0, pi/2)");
+  need(line_offset_sigma_m > 0 && line_angle_sigma_rad > 0, "line sigmas must be > 0");
+  need(max_apex_ray_distance_m > 0, "max_apex_ray_distance_m must be > 0");
+  need(max_base_sigma_m > 0 && arm_length_error_m > 0, "max_base_sigma_m, arm_length_error_m > 0");
+  return out.str();
+}
+
+HypothesisOptions ToHypothesisOptions(const config::FusionHypotheses& c) {
+  HypothesisOptions o;
+  o.threshold = static_cast<int>(c.threshold());
+  o.binning = static_cast<int>(c.binning());
+  o.closing_m = c.closing_diameter_m();
+  o.min_arm_area_m2 = c.min_arm_area_m2();
+  o.min_arm_length_m = c.min_arm_length_m();
+  o.min_arm_width_m = c.min_arm_width_m();
+  o.min_arm_solidity = c.min_arm_solidity();
+  o.max_ray_angle_rad = c.max_ray_angle_rad();
+  o.typical_arm_area_m2 = c.typical_arm_area_m2();
+  o.arm_length_mean_m = c.arm_length_mean_m();
+  o.arm_length_sigma_m = c.arm_length_sigma_m();
+  o.max_score = c.max_score();
+  o.max_length_t = c.max_length_t();
+  o.base_before_near_m = c.base_before_near_m();
+  o.base_after_near_m = c.base_after_near_m();
+  o.max_line_distance_m = c.max_line_distance_m();
+  o.min_crossing_angle_rad = c.min_crossing_angle_rad();
+  o.line_offset_sigma_m = c.line_offset_sigma_m();
+  o.line_angle_sigma_rad = c.line_angle_sigma_rad();
+  o.max_base_sigma_m = c.max_base_sigma_m();
+  o.arm_length_error_m = c.arm_length_error_m();
+  o.max_apex_ray_distance_m = c.max_apex_ray_distance_m();
+  const std::string problems = o.Problems();
+  if (!problems.empty()) throw std::invalid_argument("fusion hypotheses config: " + problems);
+  return o;
+}
+
+HypothesisFinder::HypothesisFinder(const HypothesisOptions& options, const GroundGrid& region)
+    : options_(options), region_(region) {
+  const std::string problems = options_.Problems();
+  if (!problems.empty()) throw std::invalid_argument("HypothesisOptions: " + problems);
+  if (!(region_.resolution_m_per_px > 0) || region_.width_px <= 0 || region_.height_px <= 0) {
+    throw std::invalid_argument("HypothesisFinder: empty region");
+  }
+  const double cell = region_.resolution_m_per_px * options_.binning;
+  const int k = static_cast<int>(std::lround(options_.closing_m / cell));
+  if (k >= 2) kernel_ = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k | 1, k | 1));
+}
+
+namespace {
+
+struct Moments {
+  double n = 0;  // binary pixel count
+  double w = 0, wx = 0, wy = 0, wxx = 0, wxy = 0, wyy = 0;
+  double near = 1e300, far = -1e300;
+  bool border = false;
+  int arm = -1;  // index into the result's arms, -1: dropped
+};
+
+double Cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
+
+}  // namespace
+
+void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<Arm>& arms) {
+  const int b = options_.binning;
+  const cv::Mat& p = tile.probability;
+  const int sw = p.cols / b, sh = p.rows / b;
+  if (sw < 1 || sh < 1) return;
+  if (b > 1) {
+    cv::resize(p(cv::Rect(0, 0, sw * b, sh * b)), small_, cv::Size(sw, sh), 0, 0, cv::INTER_AREA);
+  } else {
+    small_ = p;
+  }
+  cv::threshold(small_, binary_, options_.threshold - 1, 255, cv::THRESH_BINARY);
+  if (!kernel_.empty()) cv::morphologyEx(binary_, binary_, cv::MORPH_CLOSE, kernel_);
+  const int n = cv::connectedComponents(binary_, labels_, 8, CV_32S);
+  if (n <= 1) return;
+
+  std::vector<Moments> m(n);
+  for (int y = 0; y < sh; ++y) {
+    const int32_t* lab = labels_.ptr<int32_t>(y);
+    const uint8_t* val = small_.ptr<uint8_t>(y);
+    for (int x = 0; x < sw; ++x) {
+      if (lab[x] == 0) continue;
+      Moments& q = m[lab[x]];
+      const double w = val[x];
+      q.n += 1;
+      q.w += w;
+      q.wx += w * x;
+      q.wy += w * y;
+      q.wxx += w * x * x;
+      q.wxy += w * x * y;
+      q.wyy += w * y * y;
+    }
+  }
+
+  // Cell (x, y) of the reduced tile has its centre at tile pixel b x + (b - 1) / 2.
+  const double res = tile.grid.resolution_m_per_px;
+  const double cell = res * b;
+  const Eigen::Vector2d origin(tile.grid.origin_x_m + 0.5 * (b - 1) * res,
+                               tile.grid.origin_y_m + 0.5 * (b - 1) * res);
+  const Eigen::Vector2d nadir = tile.camera_position_rig.head<2>();
+  const double min_cells = options_.min_arm_area_m2 / (cell * cell);
+  struct Geometry {
+    Eigen::Vector2d c;  // centroid, cells
+    Eigen::Vector2d axis;
+    double sigma_minor_m;
+  };
+  std::vector<Geometry> geo(n);
+  bool any = false;
+  for (int l = 1; l < n; ++l) {
+    Moments& q = m[l];
+    if (q.n < min_cells || q.w <= 0) continue;
+    const Eigen::Vector2d c(q.wx / q.w, q.wy / q.w);
+    Eigen::Matrix2d cov;
+    cov(0, 0) = q.wxx / q.w - c.x() * c.x();
+    cov(0, 1) = cov(1, 0) = q.wxy / q.w - c.x() * c.y();
+    cov(1, 1) = q.wyy / q.w - c.y() * c.y();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(cov);
+    const double l_major = std::max(eig.eigenvalues()(1), 1e-12);
+    const double l_minor = std::clamp(eig.eigenvalues()(0), 0.0, l_major);
+    Eigen::Vector2d axis = eig.eigenvectors().col(1);
+    const Eigen::Vector2d c_m = origin + c * cell;
+    Eigen::Vector2d ray = c_m - nadir;
+    if (axis.dot(ray) < 0) axis = -axis;
+    Arm arm;
+    arm.camera = camera;
+    arm.area_m2 = q.n * cell * cell;
+    arm.centroid_m = c_m;
+    arm.axis = axis;
+    arm.orientation_rad = std::atan2(axis.y(), axis.x());
+    arm.eccentricity = std::sqrt(1.0 - l_minor / l_major);
+    arm.ray_angle_rad = ray.norm() > 1e-9 ? std::acos(std::clamp(axis.dot(ray.normalized()), -1.0, 1.0)) : M_PI;
+    arm.score = std::abs(1.0 - (arm.eccentricity + arm.area_m2 / options_.typical_arm_area_m2) / 2.0);
+    q.arm = static_cast<int>(arms.size());
+    geo[l] = {c, axis, std::sqrt(l_minor) * cell};
+    arms.push_back(arm);
+    any = true;
+  }
+  if (!any) return;
+
+  for (int y = 0; y < sh; ++y) {
+    const int32_t* lab = labels_.ptr<int32_t>(y);
+    for (int x = 0; x < sw; ++x) {
+      if (lab[x] == 0) continue;
+      Moments& q = m[lab[x]];
+      if (q.arm < 0) continue;
+      const Geometry& g = geo[lab[x]];
+      const double s = (x - g.c.x()) * g.axis.x() + (y - g.c.y()) * g.axis.y();
+      q.near = std::min(q.near, s);
+      q.far = std::max(q.far, s);
+      q.border = q.border || x == 0 || y == 0 || x == sw - 1 || y == sh - 1;
+    }
+  }
+  for (int l = 1; l < n; ++l) {
+    if (m[l].arm < 0) continue;
+    Arm& arm = arms[m[l].arm];
+    // The extremes are cell centres: the blob reaches half a cell further.
+    arm.near_m = (m[l].near - 0.5) * cell;
+    arm.far_m = (m[l].far + 0.5) * cell;
+    const double length = arm.far_m - arm.near_m;
+    arm.truncated = m[l].border;
+    arm.width_m = arm.area_m2 / length;
+    arm.solidity = arm.width_m / (std::sqrt(12.0) * geo[l].sigma_minor_m + 1e-12);
+    arm.usable = length >= options_.min_arm_length_m && arm.width_m >= options_.min_arm_width_m &&
+                 arm.solidity >= options_.min_arm_solidity &&
+                 arm.ray_angle_rad <= options_.max_ray_angle_rad;
+  }
+}
+
+namespace {
+
+// Whether `x` can be the base of the spear whose arm this is: on its line, at its near end.
+bool OnArm(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& o) {
+  const Eigen::Vector2d d = x - a.centroid_m;
+  const double s = d.dot(a.axis);
+  return std::abs(Cross(a.axis, d)) <= o.max_line_distance_m && s >= a.near_m - o.base_before_near_m &&
+         s <= a.near_m + o.base_after_near_m;
+}
+
+// Whether `x` can be the base of a spear whose arm merged into this blob behind a nearer spear
+// on the same ray from the camera: on its line, anywhere along it.
+bool InsideArm(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& o) {
+  const Eigen::Vector2d d = x - a.centroid_m;
+  const double s = d.dot(a.axis);
+  return std::abs(Cross(a.axis, d)) <= o.max_line_distance_m && s >= a.near_m && s <= a.far_m;
+}
+
+bool Intersect(const Arm& a, const Arm& b, double min_sin, Eigen::Vector2d* x) {
+  const double det = Cross(a.axis, b.axis);
+  if (std::abs(det) < min_sin) return false;
+  const double t = Cross(b.centroid_m - a.centroid_m, b.axis) / det;
+  *x = a.centroid_m + t * a.axis;
+  return true;
+}
+
+bool OnBlob(const GroundTile& tile, const Eigen::Vector2d& x, int threshold) {
+  const Eigen::Vector2d px = tile.grid.ToPixel(x);
+  const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+  for (int dv = -1; dv <= 1; ++dv) {
+    for (int du = -1; du <= 1; ++du) {
+      const int uu = u + du, vv = v + dv;
+      if (uu < 0 || vv < 0 || uu >= tile.probability.cols || vv >= tile.probability.rows) continue;
+      if (tile.probability.at<uint8_t>(vv, uu) >= threshold) return true;
+    }
+  }
+  return false;
+}
+
+struct Candidate {
+  std::vector<int> arms;
+  Hypothesis h;
+  double rank = 0;
+};
+
+}  // namespace
+
+FusionResult HypothesisFinder::Find(const Instant& instant) {
+  FusionResult result;
+  result.stamp_ns = instant.stamp_ns;
+  result.missing_cameras = instant.missing_cameras;
+  const HypothesisOptions& o = options_;
+  const int num_tiles = static_cast<int>(instant.tiles.size());
+  for (int i = 0; i < num_tiles; ++i) {
+    const GroundTile& t = instant.tiles[i];
+    if (t.probability.type() != CV_8UC1 || t.probability.rows != t.grid.height_px ||
+        t.probability.cols != t.grid.width_px || !(t.camera_position_rig.z() > 0)) {
+      throw std::invalid_argument("HypothesisFinder::Find: tile of camera '" + t.camera_id +
+                                  "' is malformed (check it with TileSynchroniser first)");
+    }
+    Segment(t, i, result.arms);
+  }
+  if (o.fused_image) {
+    result.fused_image = cv::Mat::zeros(region_.height_px, region_.width_px, CV_8UC1);
+    for (const GroundTile& t : instant.tiles) {
+      const Eigen::Vector2d at = region_.ToPixel(Eigen::Vector2d(t.grid.origin_x_m, t.grid.origin_y_m));
+      const cv::Rect roi(static_cast<int>(std::lround(at.x())), static_cast<int>(std::lround(at.y())),
+                         t.grid.width_px, t.grid.height_px);
+      const cv::Rect clipped = roi & cv::Rect(0, 0, region_.width_px, region_.height_px);
+      if (clipped.area() == 0) continue;
+      cv::Mat dst = result.fused_image(clipped);
+      cv::add(dst, t.probability(cv::Rect(clipped.tl() - roi.tl(), clipped.size())), dst);
+    }
+  }
+
+  const std::vector<Arm>& arms = result.arms;
+  const int na = static_cast<int>(arms.size());
+  std::vector<std::vector<int>> by_camera(num_tiles);
+  for (int a = 0; a < na; ++a) {
+    if (arms[a].usable) by_camera[arms[a].camera].push_back(a);
+  }
+  // Pairwise crossings where both arms can have their base.
+  const double min_sin = std::sin(o.min_crossing_angle_rad);
+  std::vector<int> edge(static_cast<size_t>(na) * na, -1);
+  std::vector<Eigen::Vector2d> crossing;
+  for (int ci = 0; ci < num_tiles; ++ci) {
+    for (int cj = ci + 1; cj < num_tiles; ++cj) {
+      for (int a : by_camera[ci]) {
+        for (int b : by_camera[cj]) {
+          Eigen::Vector2d x;
+          if (!Intersect(arms[a], arms[b], min_sin, &x)) continue;
+          if (!OnArm(arms[a], x, o) || !OnArm(arms[b], x, o)) continue;
+          edge[a * na + b] = edge[b * na + a] = static_cast<int>(crossing.size());
+          crossing.push_back(x);
+        }
+      }
+    }
+  }
+  if (crossing.empty()) return result;
+
+  // `merged`: the last arm of `set` is a blob this spear's arm merged into behind a nearer spear
+  // of the same camera ray; its line counts, its length (and score) do not.
+  auto evaluate = [&](const std::vector<int>& set, bool merged, Candidate* out) -> bool {
+    const int k = static_cast<int>(set.size());
+    const int k_own = merged ? k - 1 : k;  // arms whose near end is the base
+    std::vector<Eigen::Vector2d> corners;
+    for (int i = 0; i < k_own; ++i) {
+      for (int j = i + 1; j < k_own; ++j) {
+        Eigen::Vector2d x;
+        if (!Intersect(arms[set[i]], arms[set[j]], min_sin, &x)) return false;
+        corners.push_back(x);
+      }
+    }
+    Eigen::Vector2d mu = Eigen::Vector2d::Zero();
+    for (const auto& c : corners) mu += c;
+    mu /= static_cast<double>(corners.size());  // eq. 1 for a triangle
+    Eigen::Matrix2d info = Eigen::Matrix2d::Zero();
+    double score = 0, mean_length = 0;
+    bool on_blob = false;
+    std::vector<double> lengths(k);
+    for (int i = 0; i < k; ++i) {
+      const Arm& a = arms[set[i]];
+      if (i < k_own ? !OnArm(a, mu, o) : !InsideArm(a, mu, o)) return false;
+      const double s = (mu - a.centroid_m).dot(a.axis);
+      lengths[i] = a.far_m - s;
+      on_blob = on_blob || OnBlob(instant.tiles[a.camera], mu, o.threshold);
+      // A merged blob's line is a compromise of two arms: it confirms the base, not places it.
+      if (i >= k_own) continue;
+      const double sigma2 = o.line_offset_sigma_m * o.line_offset_sigma_m +
+                            s * s * o.line_angle_sigma_rad * o.line_angle_sigma_rad;
+      const Eigen::Vector2d normal(-a.axis.y(), a.axis.x());
+      info += normal * normal.transpose() / sigma2;
+      score += a.score;
+      mean_length += lengths[i];
+    }
+    score /= k_own;
+    mean_length /= k_own;
+    if (!on_blob || score >= o.max_score) return false;
+    const double t = std::abs(mean_length - o.arm_length_mean_m) / (o.arm_length_sigma_m / std::sqrt(k_own));
+    if (t >= o.max_length_t) return false;
+    Eigen::Matrix2d cov = info.inverse();
+    if (corners.size() >= 3) {
+      // Paper eq. 2 in SI units: the Steiner circumellipse (whose matrix is 2/3 of the corners'
+      // scatter about the centroid, semi-axes squared as eigenvalues) scaled by the mean score.
+      Eigen::Matrix2d steiner = Eigen::Matrix2d::Zero();
+      for (const auto& c : corners) steiner += (c - mu) * (c - mu).transpose();
+      cov += score * (2.0 / 3.0) * steiner;
+    }
+    const double max_var = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(cov).eigenvalues()(1);
+    if (!(max_var < o.max_base_sigma_m * o.max_base_sigma_m)) return false;
+
+    Hypothesis& h = out->h;
+    h.base_rig = mu;
+    h.base_covariance_m2 = cov;
+    h.score = score;
+    h.length_t = t;
+    // Similar triangles per camera, combined by inverse variance; the spread between cameras
+    // inflates the variance when it exceeds what the length error explains (Birge ratio). Arms
+    // cut off by the tile's border only give a lower bound: they count only when all are cut.
+    bool all_cut = true;
+    for (int i = 0; i < k_own; ++i) all_cut = all_cut && arms[set[i]].truncated;
+    double sw = 0, swh = 0;
+    std::vector<double> hs, ws;
+    std::vector<Eigen::Matrix3d> projs;
+    std::vector<Eigen::Vector3d> cams;
+    for (int i = 0; i < k_own; ++i) {
+      const Arm& a = arms[set[i]];
+      if (a.truncated && !all_cut) continue;
+      const Eigen::Vector3d& cam = instant.tiles[a.camera].camera_position_rig;
+      const double d = (mu - cam.head<2>()).norm();
+      const double l = std::max(lengths[i], 0.0);
+      const double z = cam.z();
+      hs.push_back(l * z / (d + l));
+      const double dh = z * d / ((d + l) * (d + l)) * o.arm_length_error_m;
+      ws.push_back(1.0 / (dh * dh));
+      sw += ws.back();
+      swh += ws.back() * hs.back();
+      const Eigen::Vector2d far = a.centroid_m + a.far_m * a.axis;
+      const Eigen::Vector3d dir = (Eigen::Vector3d(far.x(), far.y(), 0) - cam).normalized();
+      projs.push_back(Eigen::Matrix3d::Identity() - dir * dir.transpose());
+      cams.push_back(cam);
+    }
+    // An arm merged with a farther spear's on the same ray only gets longer, and its ray then
+    // misses the apex the others meet at: drop the tallest estimate until the rays agree.
+    std::vector<int> keep(hs.size());
+    for (size_t i = 0; i < hs.size(); ++i) keep[i] = static_cast<int>(i);
+    auto triangulate = [&]() {
+      Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+      for (int i : keep) {
+        A += projs[i];
+        rhs += projs[i] * cams[i];
+      }
+      return Eigen::Vector3d(A.ldlt().solve(rhs));
+    };
+    while (keep.size() >= 2) {
+      h.tip_rig = triangulate();
+      double worst = 0;
+      for (int i : keep) worst = std::max(worst, (projs[i] * (h.tip_rig - cams[i])).norm());
+      if (worst <= o.max_apex_ray_distance_m) break;
+      keep.erase(std::max_element(keep.begin(), keep.end(), [&](int x, int y) { return hs[x] < hs[y]; }));
+    }
+    sw = swh = 0;
+    for (int i : keep) {
+      sw += ws[i];
+      swh += ws[i] * hs[i];
+    }
+    h.height_m = swh / sw;
+    double chi2 = 0;
+    for (int i : keep) chi2 += ws[i] * (hs[i] - h.height_m) * (hs[i] - h.height_m);
+    const int kh = static_cast<int>(keep.size());
+    h.height_variance_m2 = (1.0 / sw) * std::max(1.0, kh > 1 ? chi2 / (kh - 1) : 1.0);
+    // A lower bound only: say so with a variance as large as the height itself.
+    if (all_cut) h.height_variance_m2 = std::max(h.height_variance_m2, h.height_m * h.height_m);
+    // One ray: the apex above the base, at the similar-triangles height.
+    if (kh < 2) h.tip_rig = Eigen::Vector3d(mu.x(), mu.y(), h.height_m);
+    h.stem_length_m = (h.tip_rig - Eigen::Vector3d(mu.x(), mu.y(), 0)).norm();
+    h.arms = set;
+    for (int i = 0; i < k; ++i) h.camera_ids.push_back(instant.tiles[arms[set[i]].camera].camera_id);
+    out->arms = set;
+    // More arms first (a merged arm counts half), then the tighter base.
+    out->rank = -1000.0 * (k_own + (merged ? 0.5 : 0.0)) + std::sqrt(max_var) / o.max_base_sigma_m + score;
+    return true;
+  };
+
+  std::vector<Candidate> candidates;
+  // Triangles (paper), one arm per camera.
+  for (int ci = 0; ci < num_tiles; ++ci) {
+    for (int cj = ci + 1; cj < num_tiles; ++cj) {
+      for (int ck = cj + 1; ck < num_tiles; ++ck) {
+        for (int a : by_camera[ci]) {
+          for (int b : by_camera[cj]) {
+            if (edge[a * na + b] < 0) continue;
+            for (int c : by_camera[ck]) {
+              if (edge[a * na + c] < 0 || edge[b * na + c] < 0) continue;
+              Candidate cand;
+              if (evaluate({a, b, c}, false, &cand)) candidates.push_back(std::move(cand));
+            }
+          }
+        }
+      }
+    }
+  }
+  // Pairs: a camera missing, or an arm lost or merged in a clump; with a third camera's blob
+  // into which this spear's arm merged when one is on the pair's crossing.
+  for (int a = 0; a < na; ++a) {
+    for (int b = a + 1; b < na; ++b) {
+      const int e = edge[a * na + b];
+      if (e < 0) continue;
+      Candidate cand;
+      if (evaluate({a, b}, false, &cand)) candidates.push_back(std::move(cand));
+      for (int c = 0; c < na; ++c) {
+        if (arms[c].camera == arms[a].camera || arms[c].camera == arms[b].camera) continue;
+        if (!arms[c].usable || edge[a * na + c] >= 0 || edge[b * na + c] >= 0) continue;
+        if (!InsideArm(arms[c], crossing[e], o)) continue;
+        Candidate merged;
+        if (evaluate({a, b, c}, true, &merged)) candidates.push_back(std::move(merged));
+      }
+    }
+  }
+  std::stable_sort(candidates.begin(), candidates.end(),
+                   [](const Candidate& x, const Candidate& y) { return x.rank < y.rank; });
+  std::vector<bool> used(na, false);
+  for (Candidate& c : candidates) {
+    if (std::any_of(c.arms.begin(), c.arms.end(), [&](int a) { return used[a]; })) continue;
+    for (int a : c.arms) used[a] = true;
+    result.hypotheses.push_back(std::move(c.h));
+  }
+  return result;
+}
+
+}  // namespace asparagus::fusion

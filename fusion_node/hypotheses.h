@@ -1,0 +1,96 @@
+// Paper section 3.2, procedure 3 (Hypothesis Generation), with the cameras kept apart.
+//
+// The paper sums the tiles and segments the sum, which merges the arms of different cameras
+// wherever they cross (every base is such a crossing). Here each tile is segmented on its own, so
+// every blob (arm) belongs to one camera, whose nadir it must point away from; a hypothesis takes
+// at most one arm per camera, its base must sit at the near end of each of its arms, and each arm
+// serves at most one accepted hypothesis. Triangles of three arms follow the paper (eq. 1, 2 and
+// the acceptance test); pairs of arms (a camera missing, or one arm merged in a clump) are
+// accepted too, with the covariance of the two lines' intersection.
+#pragma once
+
+#include <opencv2/core/mat.hpp>
+
+#include <string>
+#include <vector>
+
+#include "fusion_node/fusion_node_config.pb.h"
+#include "fusion_node/fusion_types.h"
+
+namespace asparagus::fusion {
+
+// Every length in metres, areas m^2, angles radians (rig frame).
+struct HypothesisOptions {
+  // Probability level counted as spear (camera_node's working threshold).
+  int threshold = 128;
+  // Segmentation works on tiles reduced by this factor (area averaging), for speed; moments use
+  // the averaged grey levels, so lines keep sub-pixel accuracy. 1..4.
+  int binning = 2;
+  // Diameter of the closing element (0: no closing).
+  double closing_m = 0.005;
+  // Arm gates.
+  double min_arm_area_m2 = 1.5e-4;
+  double min_arm_length_m = 0.03;
+  double min_arm_width_m = 0.004;
+  double min_arm_solidity = 0.5;
+  double max_ray_angle_rad = 0.7;
+  // Paper's constants: typical arm area mu_A and arm length mu_l, sigma_l (fusion_node/README.md
+  // says how to estimate them from the simulator).
+  double typical_arm_area_m2 = 3.4e-3;
+  double arm_length_mean_m = 0.208;
+  double arm_length_sigma_m = 0.106;
+  // Acceptance: mean score S (paper 0.6), length t statistic (paper 1).
+  double max_score = 0.6;
+  double max_length_t = 3.0;
+  // Geometry of a base on an arm: it lies between `base_before_near_m` before the arm's near end
+  // (toward the nadir) and `base_after_near_m` after it, within `max_line_distance_m` of every
+  // arm's line; two lines meet at no less than `min_crossing_angle_rad`.
+  double base_before_near_m = 0.006;
+  double base_after_near_m = 0.02;
+  double max_line_distance_m = 0.004;
+  double min_crossing_angle_rad = 0.2;
+  // Line uncertainty: offset at the centroid and direction, giving each line's perpendicular
+  // sigma at the base; the base covariance is the lines' intersection covariance plus the paper's
+  // Steiner circumellipse scaled by the mean score.
+  double line_offset_sigma_m = 0.0005;
+  double line_angle_sigma_rad = 0.004;
+  // Acceptance: largest standard deviation of the base covariance (the paper's ||Sigma|| < 1 in
+  // 1 mm pixels).
+  double max_base_sigma_m = 0.003;
+  // Uncertainty of an arm's length, for the height variance.
+  double arm_length_error_m = 0.003;
+  // The rays from the cameras through their arms' far ends meet at the apex within this; an arm
+  // whose ray misses by more (merged with a farther spear's) is left out of the height.
+  double max_apex_ray_distance_m = 0.006;
+  // Produce FusionResult::fused_image.
+  bool fused_image = false;
+
+  // Empty when usable; otherwise every problem, one per line.
+  std::string Problems() const;
+};
+
+// The options of a fusion_node config's `hypotheses` message; throws std::invalid_argument on
+// cross-field problems (the loader has checked each field's range).
+HypothesisOptions ToHypothesisOptions(const config::FusionHypotheses& config);
+
+class HypothesisFinder {
+ public:
+  // `region`: the common ground region (the fused image's grid). Throws std::invalid_argument on
+  // unusable options.
+  HypothesisFinder(const HypothesisOptions& options, const GroundGrid& region);
+
+  // Finds the hypotheses of one instant. Tiles must have passed TileSynchroniser's checks (throws
+  // std::invalid_argument otherwise). Not thread-safe (keeps work buffers).
+  FusionResult Find(const Instant& instant);
+
+  const HypothesisOptions& options() const { return options_; }
+
+ private:
+  void Segment(const GroundTile& tile, int camera, std::vector<Arm>& arms);
+
+  HypothesisOptions options_;
+  GroundGrid region_;
+  cv::Mat small_, binary_, labels_, kernel_;
+};
+
+}  // namespace asparagus::fusion

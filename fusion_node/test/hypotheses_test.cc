@@ -1,0 +1,261 @@
+// Hypothesis generation on tiles rendered from exact ray geometry (fusion_node/test/ray_scene.h).
+#include "fusion_node/hypotheses.h"
+
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+
+#include <cmath>
+#include <random>
+
+#include "fusion_node/test/ray_scene.h"
+
+namespace asparagus::fusion {
+namespace {
+
+using testing::ArcCameras;
+using testing::DefaultRegion;
+using testing::RenderInstant;
+using testing::Stem;
+
+// The nearest hypothesis to a point, or nullptr.
+const Hypothesis* Nearest(const FusionResult& r, const Eigen::Vector2d& p, double* distance) {
+  const Hypothesis* best = nullptr;
+  *distance = 1e9;
+  for (const Hypothesis& h : r.hypotheses) {
+    const double d = (h.base_rig - p).norm();
+    if (d < *distance) {
+      *distance = d;
+      best = &h;
+    }
+  }
+  return best;
+}
+
+// Seeded spears at least `spacing` apart inside the part of the region all cameras see well.
+std::vector<Stem> RandomSpears(int n, uint64_t seed, double spacing = 0.08) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> x(-0.35, 0.35), y(-0.2, 0.25), h(0.08, 0.3), r(0.004, 0.009);
+  std::vector<Stem> stems;
+  while (static_cast<int>(stems.size()) < n) {
+    const Eigen::Vector2d b(x(rng), y(rng));
+    bool far = true;
+    for (const Stem& s : stems) far = far && (s.base.head<2>() - b).norm() >= spacing;
+    if (far) stems.push_back(testing::UprightSpear(b, h(rng), r(rng)));
+  }
+  return stems;
+}
+
+class HypothesesTest : public ::testing::Test {
+ protected:
+  GroundGrid region_ = DefaultRegion();
+  std::vector<testing::RayCamera> cameras_ = ArcCameras();
+  HypothesisOptions options_;
+};
+
+TEST_F(HypothesesTest, OneUprightSpearGivesItsBaseAndHeight) {
+  const Eigen::Vector2d base(0.03, -0.02);
+  const Instant instant = RenderInstant(cameras_, {testing::UprightSpear(base, 0.22, 0.007)}, region_, 5);
+  HypothesisFinder finder(options_, region_);
+  const FusionResult r = finder.Find(instant);
+  ASSERT_EQ(r.hypotheses.size(), 1u);
+  const Hypothesis& h = r.hypotheses[0];
+  EXPECT_LT((h.base_rig - base).norm(), 0.001);
+  EXPECT_NEAR(h.height_m, 0.22, 0.005);
+  EXPECT_NEAR(h.stem_length_m, 0.22, 0.005);
+  EXPECT_NEAR(h.tip_rig.z(), 0.22, 0.005);
+  EXPECT_EQ(h.camera_ids, (std::vector<std::string>{"cam0", "cam1", "cam2"}));
+  EXPECT_GT(h.height_variance_m2, 0);
+  EXPECT_LT(h.base_covariance_m2.trace(), 0.002 * 0.002);
+  EXPECT_EQ(r.stamp_ns, 5);
+  EXPECT_TRUE(r.missing_cameras.empty());
+}
+
+// Whether every camera sees the spear's whole arm inside the region (else its length, and so the
+// height, is only a lower bound).
+bool ArmsInside(const Stem& s, const std::vector<testing::RayCamera>& cameras, const GroundGrid& region) {
+  for (const auto& c : cameras) {
+    const Eigen::Vector3d& p = c.position_rig;
+    const Eigen::Vector2d far = p.head<2>() + (s.tip.head<2>() - p.head<2>()) * p.z() / (p.z() - s.tip.z());
+    const Eigen::Vector2d px = region.ToPixel(far);
+    if (px.x() < 2 || px.y() < 2 || px.x() > region.width_px - 3 || px.y() > region.height_px - 3) return false;
+  }
+  return true;
+}
+
+struct SceneScore {
+  int found = 0;          // spears with a hypothesis within 2 mm of the base
+  int ghosts = 0;         // hypotheses farther than 5 mm from every base
+  int height_count = 0;   // found spears with whole arms, for the height RMSE
+  double height_rmse = 0;
+};
+
+SceneScore Score(const FusionResult& r, const std::vector<Stem>& stems,
+                 const std::vector<testing::RayCamera>& cameras, const GroundGrid& region) {
+  SceneScore score;
+  double se = 0;
+  for (const Stem& s : stems) {
+    double d = 0;
+    const Hypothesis* h = Nearest(r, s.base.head<2>(), &d);
+    if (h == nullptr || d >= 0.002) continue;
+    ++score.found;
+    if (!ArmsInside(s, cameras, region)) continue;
+    ++score.height_count;
+    se += (h->height_m - s.tip.z()) * (h->height_m - s.tip.z());
+  }
+  for (const Hypothesis& h : r.hypotheses) {
+    double best = 1e9;
+    for (const Stem& s : stems) best = std::min(best, (h.base_rig - s.base.head<2>()).norm());
+    if (best > 0.005) ++score.ghosts;
+  }
+  score.height_rmse = score.height_count > 0 ? std::sqrt(se / score.height_count) : 0;
+  return score;
+}
+
+TEST_F(HypothesesTest, SpreadSpearsEachGetOneHypothesisWithin2mm) {
+  HypothesisFinder finder(options_, region_);
+  int found = 0, total = 0, ghosts = 0;
+  double se = 0;
+  int height_count = 0;
+  for (uint64_t seed = 1; seed <= 5; ++seed) {
+    const std::vector<Stem> stems = RandomSpears(10, seed, 0.15);
+    const SceneScore s = Score(finder.Find(RenderInstant(cameras_, stems, region_, 0)), stems, cameras_, region_);
+    found += s.found;
+    ghosts += s.ghosts;
+    total += static_cast<int>(stems.size());
+    se += s.height_rmse * s.height_rmse * s.height_count;
+    height_count += s.height_count;
+  }
+  const double rmse = std::sqrt(se / height_count);
+  std::printf("spread: found %d / %d, %d ghosts, height RMSE %.2f mm over %d\n", found, total, ghosts,
+              rmse * 1000, height_count);
+  EXPECT_GE(found, total * 95 / 100);
+  EXPECT_EQ(ghosts, 0);
+  EXPECT_LT(rmse, 0.01);
+}
+
+// 20 spears 8 cm apart (the benchmark's density): arms of spears on one camera ray merge, so not
+// every spear can be found, but none may be invented.
+TEST_F(HypothesesTest, DenseSpearsGiveNoGhosts) {
+  const std::vector<Stem> stems = RandomSpears(20, 7);
+  HypothesisFinder finder(options_, region_);
+  const SceneScore s = Score(finder.Find(RenderInstant(cameras_, stems, region_, 0)), stems, cameras_, region_);
+  std::printf("dense: found %d / 20, %d ghosts, height RMSE %.2f mm over %d\n", s.found, s.ghosts,
+              s.height_rmse * 1000, s.height_count);
+  EXPECT_GE(s.found, 16);
+  EXPECT_EQ(s.ghosts, 0);
+  EXPECT_LT(s.height_rmse, 0.01);
+}
+
+TEST_F(HypothesesTest, MissingCameraStillFindsSpearsFromPairs) {
+  const std::vector<Stem> stems = RandomSpears(10, 11);
+  Instant instant = RenderInstant(cameras_, stems, region_, 0);
+  const Instant full = instant;
+  instant.tiles.erase(instant.tiles.begin() + 1);
+  instant.missing_cameras = {"cam1"};
+  HypothesisFinder finder(options_, region_);
+  const FusionResult r = finder.Find(instant);
+  const FusionResult r3 = finder.Find(full);
+  EXPECT_EQ(r.missing_cameras, std::vector<std::string>{"cam1"});
+  int found = 0;
+  for (const Stem& s : stems) {
+    double d = 0;
+    const Hypothesis* h = Nearest(r, s.base.head<2>(), &d);
+    if (h == nullptr || d >= 0.002) continue;
+    ++found;
+    EXPECT_EQ(h->camera_ids, (std::vector<std::string>{"cam0", "cam2"}));
+    double d3 = 0;
+    const Hypothesis* h3 = Nearest(r3, s.base.head<2>(), &d3);
+    ASSERT_NE(h3, nullptr);
+    // Two lines pin the base down less well than three.
+    EXPECT_GT(h->base_covariance_m2.trace(), h3->base_covariance_m2.trace() * 0.99);
+  }
+  EXPECT_GE(found, 9);
+  EXPECT_LE(r.hypotheses.size(), 10u);
+}
+
+TEST_F(HypothesesTest, ClumpOfTwoSpears4cmApartGivesTwoHypotheses) {
+  HypothesisFinder finder(options_, region_);
+  int right = 0;
+  const int trials = 12;
+  for (int i = 0; i < trials; ++i) {
+    const double az = i * M_PI / trials;
+    const Eigen::Vector2d centre(0.05 * std::cos(3 * az), 0.04 * std::sin(2 * az));
+    const Eigen::Vector2d half = 0.02 * Eigen::Vector2d(std::cos(az), std::sin(az));
+    const std::vector<Stem> stems = {testing::UprightSpear(centre - half, 0.2, 0.007),
+                                     testing::UprightSpear(centre + half, 0.24, 0.007)};
+    const FusionResult r = finder.Find(RenderInstant(cameras_, stems, region_, i));
+    int near = 0;
+    for (const Stem& s : stems) {
+      double d = 0;
+      if (Nearest(r, s.base.head<2>(), &d) != nullptr && d < 0.002) ++near;
+    }
+    if (r.hypotheses.size() == 2 && near == 2) ++right;
+    else std::printf("clump azimuth %.0f deg: %zu hypotheses, %d at a base\n", az * 180 / M_PI, r.hypotheses.size(), near);
+  }
+  EXPECT_EQ(right, trials);
+}
+
+TEST_F(HypothesesTest, LeaningSpearGivesItsBaseAndStemLength) {
+  HypothesisFinder finder(options_, region_);
+  for (int i = 0; i < 8; ++i) {
+    const double az = i * M_PI / 4;
+    const Eigen::Vector2d base(0.02, 0.03);
+    const Stem s = testing::LeaningSpear(base, 0.23, 0.3, az, 0.007);
+    const FusionResult r = finder.Find(RenderInstant(cameras_, {s}, region_, i));
+    double d = 0;
+    const Hypothesis* h = Nearest(r, base, &d);
+    ASSERT_NE(h, nullptr) << "lean azimuth " << az;
+    EXPECT_LT(d, 0.002) << "lean azimuth " << az;
+    EXPECT_NEAR(h->stem_length_m, 0.23, 0.01) << "lean azimuth " << az;
+    EXPECT_NEAR(h->tip_rig.z(), s.tip.z(), 0.01) << "lean azimuth " << az;
+    EXPECT_EQ(r.hypotheses.size(), 1u);
+  }
+}
+
+TEST_F(HypothesesTest, LyingSpearsAndWeedsGiveNoHypotheses) {
+  HypothesisFinder finder(options_, region_);
+  int with_hypotheses = 0;
+  const int trials = 20;
+  for (int i = 0; i < trials; ++i) {
+    std::vector<Stem> stems;
+    for (int k = 0; k < 4; ++k) {
+      const double az = 0.7 * i + 1.3 * k;
+      stems.push_back(testing::LyingSpear(Eigen::Vector2d(-0.3 + 0.15 * k, -0.15), 0.15 + 0.02 * k, az));
+      for (const Stem& b : testing::WeedTuft(Eigen::Vector2d(-0.3 + 0.15 * k, 0.12), 100 * i + k)) stems.push_back(b);
+    }
+    const FusionResult r = finder.Find(RenderInstant(cameras_, stems, region_, i));
+    if (!r.hypotheses.empty()) ++with_hypotheses;
+  }
+  EXPECT_EQ(with_hypotheses, 0);
+}
+
+TEST_F(HypothesesTest, FusedImageIsTheSaturatingSumOfTheTiles) {
+  options_.fused_image = true;
+  HypothesisFinder finder(options_, region_);
+  const Instant instant = RenderInstant(cameras_, RandomSpears(5, 3), region_, 0);
+  const FusionResult r = finder.Find(instant);
+  ASSERT_EQ(r.fused_image.size(), cv::Size(region_.width_px, region_.height_px));
+  cv::Mat sum = cv::Mat::zeros(r.fused_image.size(), CV_32S);
+  for (const GroundTile& t : instant.tiles) {
+    cv::Mat t32;
+    t.probability.convertTo(t32, CV_32S);
+    sum += t32;
+  }
+  cv::Mat expected;
+  cv::min(sum, 255, sum);
+  sum.convertTo(expected, CV_8U);
+  EXPECT_EQ(cv::norm(expected, r.fused_image, cv::NORM_INF), 0);
+}
+
+TEST_F(HypothesesTest, RejectsMalformedTilesAndOptions) {
+  HypothesisFinder finder(options_, region_);
+  Instant instant = RenderInstant(cameras_, {}, region_, 0);
+  instant.tiles[0].probability = cv::Mat::zeros(10, 10, CV_8UC1);
+  EXPECT_THROW(finder.Find(instant), std::invalid_argument);
+  HypothesisOptions bad;
+  bad.binning = 0;
+  EXPECT_THROW(HypothesisFinder(bad, region_), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace asparagus::fusion

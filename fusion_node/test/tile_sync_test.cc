@@ -1,0 +1,170 @@
+#include "fusion_node/tile_sync.h"
+
+#include <gtest/gtest.h>
+
+#include <limits>
+
+namespace asparagus::fusion {
+namespace {
+
+constexpr TimeNs kMs = 1'000'000;
+
+class TileSyncTest : public ::testing::Test {
+ protected:
+  TileSyncTest() {
+    options_.camera_ids = {"cam0", "cam1", "cam2"};
+    options_.region.origin_x_m = -0.05;
+    options_.region.origin_y_m = -0.04;
+    options_.region.resolution_m_per_px = 0.001;
+    options_.region.width_px = 100;
+    options_.region.height_px = 80;
+    options_.sync_wait_ns = 10 * kMs;
+    options_.max_pending = 3;
+  }
+  GroundTile Tile(const std::string& camera, TimeNs stamp) const {
+    GroundTile t;
+    t.camera_id = camera;
+    t.stamp_ns = stamp;
+    t.grid = options_.region;
+    t.grid.origin_x_m += 0.01;  // a sub-rectangle on the lattice
+    t.grid.width_px = 90;
+    t.camera_position_rig = Eigen::Vector3d(0, -0.45, 0.6);
+    t.probability = cv::Mat::zeros(t.grid.height_px, t.grid.width_px, CV_8UC1);
+    return t;
+  }
+  SyncOptions options_;
+};
+
+TEST_F(TileSyncTest, CompleteInstantIsReadyOnItsLastTile) {
+  TileSynchroniser sync(options_);
+  EXPECT_TRUE(sync.Add(Tile("cam2", 100), 0).empty());
+  EXPECT_TRUE(sync.Add(Tile("cam0", 100), 1).empty());
+  const auto ready = sync.Add(Tile("cam1", 100), 2);
+  ASSERT_EQ(ready.size(), 1u);
+  EXPECT_EQ(ready[0].stamp_ns, 100);
+  ASSERT_EQ(ready[0].tiles.size(), 3u);
+  EXPECT_EQ(ready[0].tiles[0].camera_id, "cam0");  // rig order
+  EXPECT_EQ(ready[0].tiles[2].camera_id, "cam2");
+  EXPECT_FALSE(ready[0].degraded());
+  EXPECT_EQ(sync.counters().instants_complete, 1u);
+  EXPECT_EQ(sync.pending(), 0u);
+}
+
+TEST_F(TileSyncTest, MissingCameraIsFusedDegradedAfterTheWait) {
+  TileSynchroniser sync(options_);
+  sync.Add(Tile("cam0", 100), 50 * kMs);
+  sync.Add(Tile("cam2", 100), 51 * kMs);
+  EXPECT_TRUE(sync.Poll(59 * kMs).empty());
+  const auto ready = sync.Poll(60 * kMs);  // first arrival + 10 ms
+  ASSERT_EQ(ready.size(), 1u);
+  EXPECT_EQ(ready[0].missing_cameras, std::vector<std::string>{"cam1"});
+  EXPECT_EQ(ready[0].tiles.size(), 2u);
+  EXPECT_EQ(sync.counters().instants_degraded, 1u);
+  // Its straggler is late.
+  EXPECT_TRUE(sync.Add(Tile("cam1", 100), 61 * kMs).empty());
+  EXPECT_EQ(sync.counters().late, 1u);
+}
+
+TEST_F(TileSyncTest, ACompleteNewerInstantFlushesOlderIncompleteOnes) {
+  TileSynchroniser sync(options_);
+  sync.Add(Tile("cam0", 100), 0);
+  sync.Add(Tile("cam1", 100), 0);
+  sync.Add(Tile("cam0", 200), 1);
+  sync.Add(Tile("cam1", 200), 1);
+  const auto ready = sync.Add(Tile("cam2", 200), 2);
+  ASSERT_EQ(ready.size(), 2u);
+  EXPECT_EQ(ready[0].stamp_ns, 100);
+  EXPECT_TRUE(ready[0].degraded());
+  EXPECT_EQ(ready[1].stamp_ns, 200);
+  EXPECT_FALSE(ready[1].degraded());
+}
+
+TEST_F(TileSyncTest, TooManyPendingInstantsFuseTheOldest) {
+  TileSynchroniser sync(options_);
+  sync.Add(Tile("cam0", 100), 0);
+  sync.Add(Tile("cam0", 200), 0);
+  sync.Add(Tile("cam0", 300), 0);
+  const auto ready = sync.Add(Tile("cam0", 400), 0);
+  ASSERT_EQ(ready.size(), 1u);
+  EXPECT_EQ(ready[0].stamp_ns, 100);
+  EXPECT_EQ(sync.pending(), 3u);
+}
+
+TEST_F(TileSyncTest, DuplicateAndOutOfOrderTilesAreDropped) {
+  TileSynchroniser sync(options_);
+  sync.Add(Tile("cam0", 200), 0);
+  sync.Add(Tile("cam0", 200), 0);
+  EXPECT_EQ(sync.counters().duplicate, 1u);
+  sync.Add(Tile("cam0", 100), 0);
+  EXPECT_EQ(sync.counters().out_of_order, 1u);
+  EXPECT_EQ(sync.counters().accepted, 1u);
+  EXPECT_EQ(sync.counters().dropped(), 2u);
+}
+
+TEST_F(TileSyncTest, MalformedTilesAreDroppedAndCounted) {
+  TileSynchroniser sync(options_);
+  GroundTile t = Tile("camX", 100);
+  sync.Add(t, 0);
+  EXPECT_EQ(sync.counters().unknown_camera, 1u);
+
+  t = Tile("cam0", 100);
+  t.probability = cv::Mat::zeros(80, 89, CV_8UC1);
+  sync.Add(t, 0);
+  EXPECT_EQ(sync.counters().wrong_size, 1u);
+  EXPECT_NE(sync.last_problem().find("cam0"), std::string::npos);
+
+  std::vector<uint8_t> bytes(90 * 80 - 1);
+  t = Tile("cam0", 100);
+  t.probability = WrapTileBytes(bytes, 90, 80);
+  sync.Add(t, 0);
+  EXPECT_EQ(sync.counters().wrong_size, 2u);
+  bytes.resize(90 * 80);
+  EXPECT_EQ(WrapTileBytes(bytes, 90, 80).size(), cv::Size(90, 80));
+
+  t = Tile("cam0", 100);
+  t.probability = cv::Mat::zeros(80, 90, CV_16UC1);
+  sync.Add(t, 0);
+  EXPECT_EQ(sync.counters().wrong_size, 3u);
+
+  t = Tile("cam0", 100);
+  t.camera_position_rig.x() = std::numeric_limits<double>::quiet_NaN();
+  sync.Add(t, 0);
+  t = Tile("cam0", 100);
+  t.grid.origin_x_m = std::numeric_limits<double>::infinity();
+  sync.Add(t, 0);
+  t = Tile("cam0", 100);
+  t.grid.origin_x_m += 0.0005;  // half a pixel off the lattice
+  sync.Add(t, 0);
+  t = Tile("cam0", 100);
+  t.grid.origin_x_m += 0.02;  // sticks out of the region
+  sync.Add(t, 0);
+  t = Tile("cam0", 100);
+  t.camera_position_rig.z() = -0.1;
+  sync.Add(t, 0);
+  EXPECT_EQ(sync.counters().bad_geometry, 5u);
+
+  t = Tile("cam0", 100);
+  t.calibration_version = 3;
+  sync.Add(t, 0);
+  EXPECT_EQ(sync.counters().unknown_calibration, 1u);
+  sync.AcceptCalibrationVersion("cam0", 3);
+  sync.Add(t, 0);
+  EXPECT_EQ(sync.counters().accepted, 1u);
+  EXPECT_EQ(sync.counters().dropped(), 10u);
+  EXPECT_EQ(sync.pending(), 1u);
+}
+
+TEST_F(TileSyncTest, RejectsUnusableOptions) {
+  SyncOptions o = options_;
+  o.camera_ids = {"a", "a"};
+  EXPECT_THROW(TileSynchroniser{o}, std::invalid_argument);
+  o = options_;
+  o.sync_wait_ns = 0;
+  EXPECT_THROW(TileSynchroniser{o}, std::invalid_argument);
+  o = options_;
+  o.camera_ids.clear();
+  EXPECT_THROW(TileSynchroniser{o}, std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace asparagus::fusion

@@ -1,0 +1,69 @@
+// Groups the cameras' ground tiles by trigger instant (issue 5, "Synchronisation"). A pure state
+// machine: the caller passes its clock in, so replays give the same instants.
+#pragma once
+
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "fusion_node/fusion_types.h"
+
+namespace asparagus::fusion {
+
+struct SyncOptions {
+  // The rig's cameras, in the order instants list their tiles; non-empty, unique.
+  std::vector<std::string> camera_ids;
+  // The common ground region; every tile must lie on its lattice, inside it.
+  GroundGrid region;
+  // How long after the first tile of an instant to wait for the others, ns (> 0).
+  TimeNs sync_wait_ns = 20'000'000;
+  // Instants held at once; the oldest is fused (degraded) when one more begins. >= 1.
+  int max_pending = 8;
+};
+
+class TileSynchroniser {
+ public:
+  // Throws std::invalid_argument naming the problem for unusable options.
+  explicit TileSynchroniser(SyncOptions options);
+
+  // Offers a tile received at `now_ns` (the caller's clock; any monotonic clock). Returns the
+  // instants that become ready, oldest first: its own when it completes the instant, and older
+  // incomplete ones that can no longer complete. A bad tile is dropped and counted, never thrown.
+  std::vector<Instant> Add(GroundTile tile, TimeNs now_ns);
+  // Returns, oldest first, the instants whose wait has run out by `now_ns` (degraded), and those
+  // older than them.
+  std::vector<Instant> Poll(TimeNs now_ns);
+
+  // Calibration versions accepted for a camera besides 0 (the nominal calibration); the node
+  // adds each version calib_node publishes. Unknown cameras are ignored.
+  void AcceptCalibrationVersion(const std::string& camera_id, uint32_t version);
+
+  const SyncCounters& counters() const { return counters_; }
+  // The reason the last tile was dropped (empty if none was), for throttled logging.
+  const std::string& last_problem() const { return last_problem_; }
+  size_t pending() const { return pending_.size(); }
+
+ private:
+  struct Pending {
+    TimeNs first_arrival_ns = 0;
+    std::vector<GroundTile> tiles;  // one slot per camera; empty probability = not arrived
+    std::vector<bool> present;
+    int count = 0;
+  };
+  bool Check(const GroundTile& tile, int* camera);
+  Instant Emit(std::map<TimeNs, Pending>::iterator it);
+  void Drop(uint64_t& counter, std::string reason);
+
+  SyncOptions options_;
+  std::map<std::string, int> camera_index_;
+  std::vector<std::set<uint32_t>> calibration_versions_;
+  std::vector<TimeNs> last_stamp_;  // per camera; INT64_MIN before its first tile
+  std::map<TimeNs, Pending> pending_;
+  bool fused_any_ = false;
+  TimeNs last_fused_ns_ = 0;
+  SyncCounters counters_;
+  std::string last_problem_;
+};
+
+}  // namespace asparagus::fusion

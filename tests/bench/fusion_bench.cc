@@ -1,0 +1,66 @@
+// One fusion step (issue 5 target: median <= 2 ms on one core): 3 tiles of 1000 x 800 (the
+// default rig's 1.0 m x 0.8 m at 1 mm) with 20 upright spears in view, rendered from exact ray
+// geometry (fusion_node/test/ray_scene.h).
+#include <benchmark/benchmark.h>
+#include <opencv2/core.hpp>
+
+#include <random>
+
+#include "fusion_node/hypotheses.h"
+#include "fusion_node/test/ray_scene.h"
+#include "fusion_node/tile_sync.h"
+
+namespace asparagus::fusion {
+namespace {
+
+Instant Scene() {
+  std::mt19937_64 rng(42);
+  std::uniform_real_distribution<double> x(-0.35, 0.35), y(-0.2, 0.25), h(0.08, 0.3), r(0.004, 0.009);
+  std::vector<testing::Stem> stems;
+  while (stems.size() < 20) {
+    const Eigen::Vector2d b(x(rng), y(rng));
+    bool far = true;
+    for (const auto& s : stems) far = far && (s.base.head<2>() - b).norm() >= 0.08;
+    if (far) stems.push_back(testing::UprightSpear(b, h(rng), r(rng)));
+  }
+  return testing::RenderInstant(testing::ArcCameras(), stems, testing::DefaultRegion(), 0);
+}
+
+void BM_FusionStep(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const Instant instant = Scene();
+  HypothesisOptions options;
+  options.fused_image = state.range(0) != 0;
+  HypothesisFinder finder(options, testing::DefaultRegion());
+  size_t found = 0;
+  for (auto _ : state) {
+    FusionResult r = finder.Find(instant);
+    found = r.hypotheses.size();
+    benchmark::DoNotOptimize(r);
+  }
+  state.counters["hypotheses"] = static_cast<double>(found);
+}
+BENCHMARK(BM_FusionStep)->Arg(0)->Arg(1)->ArgName("fused_image")->Unit(benchmark::kMillisecond);
+
+// Synchronisation of the three tiles of one instant (copies of the tile headers, not pixels).
+void BM_SyncInstant(benchmark::State& state) {
+  const Instant instant = Scene();
+  SyncOptions o;
+  o.camera_ids = {"cam0", "cam1", "cam2"};
+  o.region = testing::DefaultRegion();
+  TileSynchroniser sync(o);
+  TimeNs stamp = 0;
+  for (auto _ : state) {
+    stamp += 18'000'000;
+    for (GroundTile t : instant.tiles) {
+      t.stamp_ns = stamp;
+      benchmark::DoNotOptimize(sync.Add(std::move(t), stamp));
+    }
+  }
+}
+BENCHMARK(BM_SyncInstant);
+
+}  // namespace
+}  // namespace asparagus::fusion
+
+BENCHMARK_MAIN();
