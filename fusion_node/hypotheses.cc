@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <sstream>
 #include <stdexcept>
 
@@ -71,20 +72,29 @@ HypothesisFinder::HypothesisFinder(const HypothesisOptions& options, const Groun
   if (!(region_.resolution_m_per_px > 0) || region_.width_px <= 0 || region_.height_px <= 0) {
     throw std::invalid_argument("HypothesisFinder: empty region");
   }
-  const double cell = region_.resolution_m_per_px * options_.binning;
-  const int k = static_cast<int>(std::lround(options_.closing_m / cell));
-  if (k >= 2) kernel_ = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k | 1, k | 1));
+  // Gaps up to the closing diameter are bridged when linking runs (a closing's effect on
+  // connectivity, without its cost).
+  gap_cells_ = static_cast<int>(std::floor(options_.closing_m / (region_.resolution_m_per_px * options_.binning) + 1e-9));
 }
 
 namespace {
 
 struct Moments {
-  double n = 0;  // binary pixel count
+  double n = 0;  // binary cell count
   double w = 0, wx = 0, wy = 0, wxx = 0, wxy = 0, wyy = 0;
   double near = 1e300, far = -1e300;
   bool border = false;
   int arm = -1;  // index into the result's arms, -1: dropped
 };
+
+template <class Run>
+int Root(std::vector<Run>& runs, int i) {
+  while (runs[i].parent != i) {
+    runs[i].parent = runs[runs[i].parent].parent;
+    i = runs[i].parent;
+  }
+  return i;
+}
 
 double Cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 
@@ -100,27 +110,75 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
   } else {
     small_ = p;
   }
-  cv::threshold(small_, binary_, options_.threshold - 1, 255, cv::THRESH_BINARY);
-  if (!kernel_.empty()) cv::morphologyEx(binary_, binary_, cv::MORPH_CLOSE, kernel_);
-  const int n = cv::connectedComponents(binary_, labels_, 8, CV_32S);
-  if (n <= 1) return;
-
-  std::vector<Moments> m(n);
+  // Runs of cells at or above the threshold; the tile is mostly empty, so skip 8 cells at a time.
+  const uint8_t level = static_cast<uint8_t>(options_.threshold);
+  const int gap = gap_cells_;
+  runs_.clear();
+  row_start_.assign(sh + 1, 0);
   for (int y = 0; y < sh; ++y) {
-    const int32_t* lab = labels_.ptr<int32_t>(y);
-    const uint8_t* val = small_.ptr<uint8_t>(y);
-    for (int x = 0; x < sw; ++x) {
-      if (lab[x] == 0) continue;
-      Moments& q = m[lab[x]];
-      const double w = val[x];
-      q.n += 1;
-      q.w += w;
-      q.wx += w * x;
-      q.wy += w * y;
-      q.wxx += w * x * x;
-      q.wxy += w * x * y;
-      q.wyy += w * y * y;
+    row_start_[y] = static_cast<int>(runs_.size());
+    const uint8_t* row = small_.ptr<uint8_t>(y);
+    int x = 0;
+    while (x < sw) {
+      if (x + 8 <= sw) {
+        uint64_t word;
+        std::memcpy(&word, row + x, 8);
+        // Every byte below 128 when the threshold is above 127: nothing to find here.
+        if (word == 0 || (level > 127 && (word & 0x8080808080808080ull) == 0)) {
+          x += 8;
+          continue;
+        }
+      }
+      if (row[x] < level) {
+        ++x;
+        continue;
+      }
+      const int x0 = x;
+      while (x < sw && row[x] >= level) ++x;
+      const int id = static_cast<int>(runs_.size());
+      if (id > row_start_[y] && x0 - runs_.back().x1 <= gap) {
+        runs_.back().x1 = x;  // bridge a small gap within the row
+      } else {
+        runs_.push_back({y, x0, x, id});
+      }
     }
+  }
+  row_start_[sh] = static_cast<int>(runs_.size());
+  if (runs_.empty()) return;
+  // 8-connected (plus bridged gaps) union of runs with the rows above.
+  for (int y = 1; y < sh; ++y) {
+    for (int i = row_start_[y]; i < row_start_[y + 1]; ++i) {
+      for (int yy = std::max(0, y - 1 - gap); yy < y; ++yy) {
+        for (int j = row_start_[yy]; j < row_start_[yy + 1]; ++j) {
+          if (runs_[j].x0 > runs_[i].x1 + gap) break;
+          if (runs_[j].x1 + gap < runs_[i].x0) continue;
+          const int ri = Root(runs_, i), rj = Root(runs_, j);
+          if (ri != rj) runs_[std::max(ri, rj)].parent = std::min(ri, rj);
+        }
+      }
+    }
+  }
+  const int n = static_cast<int>(runs_.size());
+  std::vector<Moments> m(n);
+  for (int i = 0; i < n; ++i) {
+    const Run& r = runs_[i];
+    Moments& q = m[Root(runs_, i)];
+    const uint8_t* row = small_.ptr<uint8_t>(r.y);
+    double w = 0, wx = 0, wxx = 0;
+    for (int x = r.x0; x < r.x1; ++x) {
+      const double v = row[x];
+      w += v;
+      wx += v * x;
+      wxx += v * x * x;
+    }
+    q.n += r.x1 - r.x0;
+    q.w += w;
+    q.wx += wx;
+    q.wxx += wxx;
+    q.wy += w * r.y;
+    q.wxy += wx * r.y;
+    q.wyy += w * r.y * r.y;
+    q.border = q.border || r.x0 == 0 || r.x1 == sw || r.y == 0 || r.y == sh - 1;
   }
 
   // Cell (x, y) of the reduced tile has its centre at tile pixel b x + (b - 1) / 2.
@@ -137,9 +195,9 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
   };
   std::vector<Geometry> geo(n);
   bool any = false;
-  for (int l = 1; l < n; ++l) {
+  for (int l = 0; l < n; ++l) {
     Moments& q = m[l];
-    if (q.n < min_cells || q.w <= 0) continue;
+    if (runs_[l].parent != l || q.n < min_cells || q.w <= 0) continue;
     const Eigen::Vector2d c(q.wx / q.w, q.wy / q.w);
     Eigen::Matrix2d cov;
     cov(0, 0) = q.wxx / q.w - c.x() * c.x();
@@ -167,21 +225,20 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
     any = true;
   }
   if (!any) return;
-
-  for (int y = 0; y < sh; ++y) {
-    const int32_t* lab = labels_.ptr<int32_t>(y);
-    for (int x = 0; x < sw; ++x) {
-      if (lab[x] == 0) continue;
-      Moments& q = m[lab[x]];
-      if (q.arm < 0) continue;
-      const Geometry& g = geo[lab[x]];
-      const double s = (x - g.c.x()) * g.axis.x() + (y - g.c.y()) * g.axis.y();
-      q.near = std::min(q.near, s);
-      q.far = std::max(q.far, s);
-      q.border = q.border || x == 0 || y == 0 || x == sw - 1 || y == sh - 1;
-    }
+  // Extents along the line: linear in x along a run, so its end cells bound it.
+  for (int i = 0; i < n; ++i) {
+    const int l = Root(runs_, i);
+    Moments& q = m[l];
+    if (q.arm < 0) continue;
+    const Run& r = runs_[i];
+    const Geometry& g = geo[l];
+    const double dy = (r.y - g.c.y()) * g.axis.y();
+    const double s0 = (r.x0 - g.c.x()) * g.axis.x() + dy;
+    const double s1 = (r.x1 - 1 - g.c.x()) * g.axis.x() + dy;
+    q.near = std::min(q.near, std::min(s0, s1));
+    q.far = std::max(q.far, std::max(s0, s1));
   }
-  for (int l = 1; l < n; ++l) {
+  for (int l = 0; l < n; ++l) {
     if (m[l].arm < 0) continue;
     Arm& arm = arms[m[l].arm];
     // The extremes are cell centres: the blob reaches half a cell further.

@@ -90,7 +90,15 @@ class HypothesisFinder {
 
   HypothesisOptions options_;
   GroundGrid region_;
-  cv::Mat small_, binary_, labels_, kernel_;
+  // A horizontal run [x0, x1) of spear cells of row y (gaps bridged), with its union-find parent.
+  struct Run {
+    int y, x0, x1;
+    int parent;
+  };
+  cv::Mat small_;
+  std::vector<Run> runs_;
+  int gap_cells_ = 0;
+  std::vector<int> row_start_;
 };
 
 }  // namespace asparagus::fusion
