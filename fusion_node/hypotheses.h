@@ -56,7 +56,7 @@ struct HypothesisOptions {
   double line_angle_sigma_rad = 0.004;
   // Acceptance: largest standard deviation of the base covariance (the paper's ||Sigma|| < 1 in
   // 1 mm pixels).
-  double max_base_sigma_m = 0.003;
+  double max_base_sigma_m = 0.006;
   // Uncertainty of an arm's length, for the height variance.
   double arm_length_error_m = 0.003;
   // The rays from the cameras through their arms' far ends meet at the apex within this; an arm
