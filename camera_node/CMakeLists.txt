@@ -30,3 +30,12 @@ target_link_libraries(camera_test PRIVATE asparagus_camera_tools GTest::gtest_ma
 asparagus_warnings(camera_test)
 gtest_discover_tests(camera_test)
 add_subdirectory(capture)
+
+# Maps against simulator truth (renders a short labelled sequence with sim_render).
+add_executable(camera_sim_truth_test test/sim_truth_test.cc)
+target_link_libraries(camera_sim_truth_test PRIVATE asparagus_camera_tools GTest::gtest_main)
+target_compile_definitions(camera_sim_truth_test PRIVATE SIM_RENDER="$<TARGET_FILE:sim_render>"
+  MODEL_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models")
+add_dependencies(camera_sim_truth_test sim_render)
+asparagus_warnings(camera_sim_truth_test)
+gtest_discover_tests(camera_sim_truth_test)

@@ -183,7 +183,9 @@ ProbabilityMapper::ProbabilityMapper(config::MapMethod method, const config::Map
       }
       const double scale = options.chroma_gain() * 256;
       for (int i = 0; i < 3; ++i) chroma_weights_[i] = static_cast<int32_t>(std::lround(w[i] * scale));
-      chroma_offset_ = static_cast<int32_t>(std::lround(options.chroma_offset() * scale));
+      // Centred: level 128 at the offset, so both sides keep their order (no clipping of the
+      // background to one value, which would tie it for the ROC).
+      chroma_offset_ = static_cast<int32_t>(std::lround(options.chroma_offset() * scale - 128 * 256));
       break;
     }
     case config::LEARNED: {

@@ -43,7 +43,13 @@ Frame GreenDiscs(const std::vector<Eigen::Vector2d>& centres, double radius, uin
   return f;
 }
 
-ProbabilityMapper Chroma() { return ProbabilityMapper(config::CHROMA, config::MapOptions()); }
+// Soil maps to 0 (so the centroid sees only the discs), the green to 255.
+ProbabilityMapper Chroma() {
+  config::MapOptions o;
+  o.set_chroma_offset(18);
+  o.set_chroma_gain(8);
+  return ProbabilityMapper(config::CHROMA, o);
+}
 
 // The centroid of the tile around a ground point, as a ground point.
 Eigen::Vector2d CentroidNear(const Tile& tile, const Eigen::Vector2d& g, int half = 25) {

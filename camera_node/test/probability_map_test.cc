@@ -59,13 +59,13 @@ TEST(ProbabilityMap, PaperPcaMatchesHandComputedReference) {
 
 TEST(ProbabilityMap, ChromaIsTheFixedProjection) {
   cv::Mat rgb(1, 2, CV_8UC3);
-  rgb.at<cv::Vec3b>(0, 0) = {100, 120, 90};   // -(Cb+Cr) = 16.85: 4 * (16.85 - 8) = 35.4
-  rgb.at<cv::Vec3b>(0, 1) = {128, 128, 128};  // grey: 0
+  rgb.at<cv::Vec3b>(0, 0) = {100, 120, 90};   // -(Cb+Cr) = 16.85: 128 + 8 (16.85 - 5) = 222.8
+  rgb.at<cv::Vec3b>(0, 1) = {128, 128, 128};  // grey: 128 + 8 (0 - 5) = 88
   ProbabilityMapper neg_cb_cr(config::CHROMA, Options());
   cv::Mat map;
   neg_cb_cr.ComputeRgb(rgb, map);
-  EXPECT_EQ(map.at<uint8_t>(0, 0), 35);
-  EXPECT_EQ(map.at<uint8_t>(0, 1), 0);
+  EXPECT_EQ(map.at<uint8_t>(0, 0), 223);
+  EXPECT_EQ(map.at<uint8_t>(0, 1), 88);
 
   config::MapOptions o = Options();
   o.set_chroma_projection(config::EXCESS_GREEN);
@@ -73,7 +73,7 @@ TEST(ProbabilityMap, ChromaIsTheFixedProjection) {
   o.set_chroma_offset(10);
   ProbabilityMapper exg(config::CHROMA, o);
   exg.ComputeRgb(rgb, map);
-  EXPECT_EQ(map.at<uint8_t>(0, 0), 80);  // 2 * (240 - 190 - 10)
+  EXPECT_EQ(map.at<uint8_t>(0, 0), 208);  // 128 + 2 * (240 - 190 - 10)
 }
 
 // Soil with a few green spears; `light` scales the colours (sun and shade), `tint` shifts them

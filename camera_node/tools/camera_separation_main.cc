@@ -7,6 +7,7 @@
 // Maps are computed as the node does (binned frame, one mapper per camera fed in frame order,
 // so GREEN_PCA's smoothing acts) on up to --frames consecutive labelled frames per camera.
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <map>
 #include <string>
@@ -20,6 +21,10 @@ namespace {
 
 using namespace asparagus;
 using namespace asparagus::camera;
+
+// Excess green spans about twice the range of -(Cb + Cr) (README).
+double kExcessGreenOffset = 12, kExcessGreenGain = 4;
+double kNegCbCrGain = 8, kNegCbCrOffset = 5;
 
 struct Method {
   std::string name;
@@ -52,14 +57,20 @@ int main(int argc, char** argv) {
   }
   try {
     std::vector<Method> methods;
+    if (const char* e = std::getenv("CHROMA_TUNE")) {  // "gain,offset,exg_gain,exg_offset"
+      std::sscanf(e, "%lf,%lf,%lf,%lf", &kNegCbCrGain, &kNegCbCrOffset, &kExcessGreenGain,
+                  &kExcessGreenOffset);
+    }
     config::MapOptions o;
+    o.set_chroma_gain(kNegCbCrGain);
+    o.set_chroma_offset(kNegCbCrOffset);
     methods.push_back({"PAPER_PCA", config::PAPER_PCA, o});
     methods.push_back({"GREEN_PCA", config::GREEN_PCA, o});
     o.set_chroma_projection(config::NEG_CB_CR);
     methods.push_back({"CHROMA -(Cb+Cr)", config::CHROMA, o});
     o.set_chroma_projection(config::EXCESS_GREEN);
-    o.set_chroma_offset(16);
-    o.set_chroma_gain(1);
+    o.set_chroma_offset(kExcessGreenOffset);
+    o.set_chroma_gain(kExcessGreenGain);
     methods.push_back({"CHROMA 2g-r-b", config::CHROMA, o});
     config::LearnedModel model;
     if (!model_path.empty()) {
