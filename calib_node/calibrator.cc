@@ -230,7 +230,7 @@ std::optional<std::string> Calibrator::Check(const Solution& s) {
   bool agrees = pending_.has_value();
   for (size_t i = 0; agrees && i < s.cameras.size(); ++i) {
     const auto [dp, dr] = PoseDifference(s.cameras[i].T_rig_cam, pending_->cameras[i].T_rig_cam);
-    agrees = dp <= 0.1 * limit_m && dr <= 0.1 * limit_rad;
+    agrees = dp <= 0.5 * limit_m && dr <= 0.5 * limit_rad;
   }
   pending_count_ = agrees ? pending_count_ + 1 : 1;
   pending_ = s;

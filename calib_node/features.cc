@@ -15,8 +15,9 @@ CameraFeatures ExtractFeatures(const cv::Mat& grey, const std::string& camera_id
   const int cols = static_cast<int>(std::max(1u, options.grid_cols()));
   const int rows = static_cast<int>(std::max(1u, options.grid_rows()));
   const int max_keypoints = static_cast<int>(options.max_keypoints());
-  // Detect several times more than kept, so that weak cells still find their share.
-  auto orb = cv::ORB::create(4 * max_keypoints, 1.2f, static_cast<int>(options.pyramid_levels()),
+  // ORB keeps only its globally best keypoints; with a budget far above what is kept, weakly
+  // textured cells keep theirs and the grid does the culling.
+  auto orb = cv::ORB::create(100 * max_keypoints, 1.2f, static_cast<int>(options.pyramid_levels()),
                              31, 0, 2, cv::ORB::HARRIS_SCORE, 31,
                              static_cast<int>(options.fast_threshold()));
   std::vector<cv::KeyPoint> detected;

@@ -36,24 +36,46 @@ std::vector<std::pair<int, int>> MatchNormalised(const CameraFeatures& a,
                                                  const config::CalibSolveOptions& options) {
   std::vector<std::pair<int, int>> out;
   if (a.descriptors.rows < 2 || b.descriptors.rows < 2) return out;
-  cv::BFMatcher matcher(cv::NORM_HAMMING);
-  std::vector<std::vector<cv::DMatch>> ab, ba;
-  matcher.knnMatch(a.descriptors, b.descriptors, ab, 2);
-  matcher.knnMatch(b.descriptors, a.descriptors, ba, 2);
-  std::vector<int> best_ba(static_cast<size_t>(b.descriptors.rows), -1);
-  for (const auto& m : ba) {
-    if (m.size() == 2 && m[0].distance < options.match_ratio() * m[1].distance) {
-      best_ba[static_cast<size_t>(m[0].queryIdx)] = m[0].trainIdx;
+  // One distance matrix serves both directions of the mutual-best check.
+  cv::Mat dist;
+  cv::batchDistance(a.descriptors, b.descriptors, dist, CV_32S, cv::noArray(), cv::NORM_HAMMING);
+  const int rows = dist.rows, cols = dist.cols;
+  std::vector<int> best_in_col(static_cast<size_t>(cols), -1);
+  std::vector<int> col_best(static_cast<size_t>(cols), 1 << 30), col_second(static_cast<size_t>(cols), 1 << 30);
+  std::vector<int> best_in_row(static_cast<size_t>(rows), -1);
+  std::vector<bool> row_ok(static_cast<size_t>(rows), false);
+  for (int r = 0; r < rows; ++r) {
+    const int* d = dist.ptr<int>(r);
+    int best = 1 << 30, second = 1 << 30, arg = -1;
+    for (int c = 0; c < cols; ++c) {
+      if (d[c] < best) {
+        second = best;
+        best = d[c];
+        arg = c;
+      } else if (d[c] < second) {
+        second = d[c];
+      }
+      const size_t cu = static_cast<size_t>(c);
+      if (d[c] < col_best[cu]) {
+        col_second[cu] = col_best[cu];
+        col_best[cu] = d[c];
+        best_in_col[cu] = r;
+      } else if (d[c] < col_second[cu]) {
+        col_second[cu] = d[c];
+      }
     }
+    best_in_row[static_cast<size_t>(r)] = arg;
+    row_ok[static_cast<size_t>(r)] = arg >= 0 && best < options.match_ratio() * second;
   }
   std::vector<cv::Point2d> pa, pb;
   std::vector<std::pair<int, int>> candidates;
-  for (const auto& m : ab) {
-    if (m.size() != 2 || m[0].distance >= options.match_ratio() * m[1].distance) continue;
-    if (best_ba[static_cast<size_t>(m[0].trainIdx)] != m[0].queryIdx) continue;
-    candidates.emplace_back(m[0].queryIdx, m[0].trainIdx);
-    const Eigen::Vector2d& x = na[static_cast<size_t>(m[0].queryIdx)];
-    const Eigen::Vector2d& y = nb[static_cast<size_t>(m[0].trainIdx)];
+  for (int r = 0; r < rows; ++r) {
+    const int c = best_in_row[static_cast<size_t>(r)];
+    if (!row_ok[static_cast<size_t>(r)] || best_in_col[static_cast<size_t>(c)] != r) continue;
+    if (!(col_best[static_cast<size_t>(c)] < options.match_ratio() * col_second[static_cast<size_t>(c)])) continue;
+    candidates.emplace_back(r, c);
+    const Eigen::Vector2d& x = na[static_cast<size_t>(r)];
+    const Eigen::Vector2d& y = nb[static_cast<size_t>(c)];
     pa.emplace_back(x.x(), x.y());
     pb.emplace_back(y.x(), y.y());
   }

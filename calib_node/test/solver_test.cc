@@ -63,7 +63,7 @@ TEST(SolverTest, FullSolveFromPerturbedNominalReachesAccuracy) {
 TEST(SolverTest, TooFewFeaturesFailsWithReason) {
   const config::Rig truth = test::TrueRig();
   test::SceneOptions scene;
-  scene.ground_points = 60;
+  scene.ground_points_per_m = 20;
   scene.spear_points = 0;
   const auto solved = Solve(FullProblem(truth, truth), test::MakeInstants(truth, scene),
                             test::TestSolveOptions());

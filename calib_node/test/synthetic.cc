@@ -104,7 +104,7 @@ std::vector<InstantFeatures> MakeInstants(const config::Rig& truth, const SceneO
   // The field: ground points, and spears (vertical segments) with points along them.
   std::vector<Eigen::Vector3d> points;
   if (!o.spears_only) {
-    for (int i = 0; i < o.ground_points; ++i) points.emplace_back(ux(rng), uy(rng), 0);
+    for (int i = 0; i < static_cast<int>(o.ground_points_per_m * length_m); ++i) points.emplace_back(ux(rng), uy(rng), 0);
   }
   const int spears = std::max(1, o.spear_points / 10);
   for (int s = 0; s < spears; ++s) {

@@ -21,7 +21,7 @@ struct SceneOptions {
   int num_instants = 4;
   double speed_m_per_s = 1.5;
   double feature_rate_hz = 5;  // instants of features per second
-  int ground_points = 6000;    // over the whole travelled strip
+  double ground_points_per_m = 1500;  // along the travelled strip (1.1 m wide)
   int spear_points = 300;      // on spears 0.05..0.25 m tall
   int clutter_features = 60;   // per image, random descriptors (no 3D point)
   double pixel_noise_px = 0.3;
