@@ -1,9 +1,9 @@
 # asparagus_common: geometry, time, logging, configuration. No DDS, so node libraries can use it.
 asparagus_proto_library(asparagus_config_proto config/options.proto config/rig.proto config/dds.proto)
 
-add_library(asparagus_common STATIC config.cc geometry.cc log.cc node_main.cc rig.cc stats.cc time.cc)
+add_library(asparagus_common STATIC config.cc geometry.cc log.cc node_main.cc rig.cc stats.cc time.cc worker.cc)
 target_include_directories(asparagus_common PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(asparagus_common PUBLIC asparagus_config_proto Eigen3::Eigen)
+target_link_libraries(asparagus_common PUBLIC asparagus_config_proto Eigen3::Eigen Threads::Threads)
 asparagus_warnings(asparagus_common)
 
 # asparagus_dds: DDS helpers and message conversions, for node executables and tests only.
