@@ -39,3 +39,4 @@ target_compile_definitions(camera_sim_truth_test PRIVATE SIM_RENDER="$<TARGET_FI
 add_dependencies(camera_sim_truth_test sim_render)
 asparagus_warnings(camera_sim_truth_test)
 gtest_discover_tests(camera_sim_truth_test)
+add_subdirectory(node)

@@ -29,3 +29,11 @@ add_executable(supervisor_test deploy/supervisor_test.cc)
 target_link_libraries(supervisor_test PRIVATE asparagus_supervisor GTest::gtest_main)
 asparagus_warnings(supervisor_test)
 gtest_discover_tests(supervisor_test)
+
+add_executable(camera_node_test camera_node/camera_node_test.cc)
+target_link_libraries(camera_node_test PRIVATE asparagus_test_support asparagus_camera asparagus_sim
+  asparagus_sim_gige GTest::gtest)
+target_compile_definitions(camera_node_test PRIVATE CAMERA_NODE_BINARY="$<TARGET_FILE:camera_node>")
+add_dependencies(camera_node_test camera_node)
+asparagus_warnings(camera_node_test)
+gtest_discover_tests(camera_node_test PROPERTIES TIMEOUT 180)

@@ -7,6 +7,8 @@
 #include <functional>
 #include <mutex>
 #include <string>
+#include <sys/types.h>
+#include <vector>
 
 namespace asparagus::testing {
 
@@ -45,5 +47,38 @@ class Latch {
 // Polls `condition` every `period` until it holds or `timeout` passes; true when it held.
 bool WaitUntil(const std::function<bool()>& condition, std::chrono::milliseconds timeout,
                std::chrono::milliseconds period = std::chrono::milliseconds(5));
+
+// A program run by a test, stopped (SIGINT, then SIGKILL after a deadline) when destroyed.
+class ChildProcess {
+ public:
+  // Starts argv[0] (a path) with the arguments; output goes to `log_file` when given.
+  explicit ChildProcess(const std::vector<std::string>& argv, const std::string& log_file = "");
+  ~ChildProcess();
+  ChildProcess(const ChildProcess&) = delete;
+  ChildProcess& operator=(const ChildProcess&) = delete;
+  // Sends SIGINT and waits up to `timeout`; returns the wait status (-1 when it had to be killed).
+  int Stop(std::chrono::milliseconds timeout = std::chrono::milliseconds(10000));
+  // True while it runs; when it has exited, *status receives its wait status.
+  bool Running(int* status = nullptr);
+  pid_t pid() const { return pid_; }
+
+ private:
+  pid_t pid_ = -1;
+  int status_ = 0;
+  bool exited_ = false;
+};
+
+// A fresh temporary directory, removed with its contents when destroyed.
+class TempDir {
+ public:
+  TempDir();
+  ~TempDir();
+  const std::string& path() const { return path_; }
+  // Writes `text` to path()/name and returns the file's path.
+  std::string Write(const std::string& name, const std::string& text) const;
+
+ private:
+  std::string path_;
+};
 
 }  // namespace asparagus::testing

@@ -1,0 +1,249 @@
+// camera_node CONFIG: one camera's process. Captures frames (Aravis camera or dataset), turns each
+// into a ground-plane tile with the camera library and publishes it on rt/asparagus/ground_tiles;
+// follows rt/asparagus/calibration; sends sparse features for calib_node at a low rate; reports
+// on rt/diagnostics.
+#include <opencv2/imgproc.hpp>
+
+#include <atomic>
+#include <cstring>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+
+#include "calib_node/features.h"
+#include "camera_node/camera_pipeline.h"
+#include "camera_node/capture/capture.h"
+#include "camera_node/camera_node_config.pb.h"
+#include "camera_node/decode.h"
+#include "camera_node/learned_model.pb.h"
+#include "common/config.h"
+#include "common/dds.h"
+#include "common/diagnostics.h"
+#include "common/log.h"
+#include "common/msg_conversions.h"
+#include "common/node_main.h"
+#include "common/rig.h"
+#include "common/stats.h"
+#include "common/topics.h"
+#include "common/worker.h"
+
+namespace asparagus::camera {
+namespace {
+
+constexpr const char* kComponent = "camera_node";
+
+struct Setup {
+  config::CameraNodeConfig node;
+  config::Rig rig;
+  std::string rig_path;
+  const config::Camera* camera = nullptr;
+  std::optional<config::LearnedModel> model;
+};
+
+Setup LoadSetup(const std::string& path) {
+  Setup s;
+  s.node = LoadConfig<config::CameraNodeConfig>(path);
+  s.rig_path = ResolveConfigPath(path, s.node.rig_file());
+  s.rig = LoadRig(s.rig_path);
+  for (const auto& c : s.rig.camera()) {
+    if (c.id() == s.node.camera_id()) s.camera = &c;
+  }
+  if (s.camera == nullptr) {
+    std::string known;
+    for (const auto& c : s.rig.camera()) known += (known.empty() ? "" : ", ") + c.id();
+    throw ConfigError(path + ": camera_id: camera '" + s.node.camera_id() + "' is not in " + s.rig_path +
+                      " (it has: " + known + ")\n");
+  }
+  if (s.node.map_method() == config::LEARNED) {
+    if (!s.node.has_classifier_file()) throw ConfigError(path + ": classifier_file: required by map_method LEARNED\n");
+    s.model = LoadConfig<config::LearnedModel>(ResolveConfigPath(path, s.node.classifier_file()));
+  }
+  return s;
+}
+
+asparagus_msgs::msg::GroundTile ToMsg(const Tile& tile) {
+  asparagus_msgs::msg::GroundTile m;
+  m.header().stamp(ToMsgTime(tile.trigger_stamp_ns));
+  m.header().frame_id("rig");
+  m.camera_id(tile.camera_id);
+  m.frame_index(tile.frame_index);
+  m.calibration_version(tile.calibration_version);
+  m.region().origin_x_m(tile.grid.origin_x_m);
+  m.region().origin_y_m(tile.grid.origin_y_m);
+  m.region().resolution_m_per_px(tile.grid.resolution_m_per_px);
+  m.region().width_px(static_cast<uint32_t>(tile.grid.width_px));
+  m.region().height_px(static_cast<uint32_t>(tile.grid.height_px));
+  m.camera_position_rig(ToMsgPoint(tile.camera_position_rig));
+  const cv::Mat& d = tile.data;
+  m.data().resize(d.total());
+  for (int r = 0; r < d.rows; ++r) std::memcpy(m.data().data() + r * d.cols, d.ptr(r), d.cols);
+  return m;
+}
+
+asparagus_msgs::msg::CalibFeatures ToMsg(const calib::CameraFeatures& f) {
+  asparagus_msgs::msg::CalibFeatures m;
+  m.header().stamp(ToMsgTime(f.stamp_ns));
+  m.header().frame_id(f.camera_id);
+  m.camera_id(f.camera_id);
+  m.image_width_px(static_cast<uint32_t>(f.image_width_px));
+  m.image_height_px(static_cast<uint32_t>(f.image_height_px));
+  for (const calib::Keypoint& k : f.keypoints) {
+    asparagus_msgs::msg::Keypoint mk;
+    mk.x_px(k.x_px);
+    mk.y_px(k.y_px);
+    mk.size_px(k.size_px);
+    mk.angle_rad(k.angle_rad);
+    mk.response(k.response);
+    m.keypoints().push_back(mk);
+  }
+  m.descriptor_type("orb");
+  m.descriptor_bytes(static_cast<uint32_t>(f.descriptors.cols));
+  m.descriptors().resize(f.descriptors.total());
+  for (int r = 0; r < f.descriptors.rows; ++r) {
+    std::memcpy(m.descriptors().data() + r * f.descriptors.cols, f.descriptors.ptr(r), f.descriptors.cols);
+  }
+  return m;
+}
+
+// The calibration of this camera in a RigCalibration message; nullopt when the message has none.
+std::optional<CameraCalibration> FromMsg(const asparagus_msgs::msg::RigCalibration& msg, const std::string& id) {
+  for (const auto& c : msg.cameras()) {
+    if (c.camera_id() != id) continue;
+    CameraCalibration cal;
+    cal.camera_id = id;
+    cal.model = ToCameraModel(c);
+    cal.T_rig_cam = FromMsgPose(c.T_rig_cam());
+    cal.calibration_version = msg.version();
+    return cal;
+  }
+  return std::nullopt;
+}
+
+int Run(const std::string& config_path) {
+  const Setup setup = LoadSetup(config_path);
+  const std::string id = setup.node.camera_id();
+  std::vector<std::string> profiles;
+  for (const auto& f : setup.node.dds().profiles_file()) profiles.push_back(ResolveConfigPath(config_path, f));
+  dds::LoadProfiles(profiles);
+  dds::Participant participant(setup.node.dds().domain_id(), "camera_node/" + id);
+  dds::Writer<topics::GroundTiles> tiles(participant);
+  dds::Writer<topics::CalibFeatures> features(participant);
+  dds::DiagnosticsPublisher diagnostics(participant, "camera_node/" + id, id);
+
+  const GroundGrid region = ToGroundGrid(setup.rig.ground_region());
+  ProbabilityMapper mapper(setup.node.map_method(), setup.node.map_options(),
+                           setup.model ? &*setup.model : nullptr);
+  CameraPipeline pipeline(std::move(mapper),
+                          GroundWarp::Build(NominalCalibration(setup.rig, id), region, kMapBinning));
+
+  // A new calibration: the warp maps are rebuilt off the frame loop and swapped in.
+  LatestJobWorker warp_builder;
+  std::atomic<uint32_t> newest_version{0};
+  std::atomic<uint64_t> rejected_calibrations{0};
+  dds::Reader<topics::Calibration> calibration(participant, [&](const auto& msg, const auto&) {
+    if (msg.version() <= newest_version.load()) return;
+    std::optional<CameraCalibration> cal = FromMsg(msg, id);
+    if (!cal) {
+      rejected_calibrations += 1;
+      LogWarn(kComponent, "calibration version ", msg.version(), " has no camera '", id, "': ignored");
+      return;
+    }
+    newest_version = msg.version();
+    warp_builder.Post([&, cal = *cal] {
+      pipeline.SetWarp(GroundWarp::Build(cal, region, kMapBinning));
+      LogInfo(kComponent, "using calibration version ", cal.calibration_version);
+    });
+  });
+
+  LatestJobWorker feature_worker;
+  const config::CalibFeatureOptions feature_options;
+  const TimeNs feature_period = setup.node.features_rate_hz() > 0 ? FromSeconds(1 / setup.node.features_rate_hz()) : -1;
+  TimeNs next_features = 0;
+
+  std::unique_ptr<FrameSource> source =
+      OpenFrameSource(*setup.camera, std::filesystem::path(setup.rig_path).parent_path().string());
+  RecentPercentiles process_ms(2048), latency_ms(2048);
+  uint64_t published = 0, bad_frames = 0;
+  Throttle bad_frame_log(kNsPerSecond);
+  const TimeNs diagnostics_period = FromSeconds(1 / setup.node.diagnostics_rate_hz());
+  TimeNs next_diagnostics = MonotonicNow();
+  TimeNs window_start = MonotonicNow();
+  uint64_t window_frames = 0;
+  LogInfo(kComponent, id, ": started (", setup.rig.camera_size(), " cameras in the rig)");
+
+  while (!ShutdownRequested()) {
+    std::optional<Frame> frame = source->Next(FromSeconds(0.1));
+    const CaptureStatus status = source->Status();
+    if (frame) {
+      const TimeNs t0 = MonotonicNow();
+      try {
+        const Tile tile = pipeline.Process(*frame);
+        tiles.Write(ToMsg(tile));
+        ++published;
+        ++window_frames;
+        const TimeNs t1 = MonotonicNow();
+        process_ms.Add(ToSeconds(t1 - t0) * 1e3);
+        latency_ms.Add(ToSeconds(WallClockNow() - frame->trigger_stamp_ns) * 1e3);
+      } catch (const std::exception& e) {
+        ++bad_frames;
+        uint64_t held = 0;
+        if (bad_frame_log.Allow(MonotonicNow(), &held)) LogWarn(kComponent, "frame dropped: ", e.what());
+      }
+      if (feature_period > 0 && frame->trigger_stamp_ns >= next_features && !feature_worker.Busy()) {
+        next_features = frame->trigger_stamp_ns + feature_period;
+        feature_worker.Post([&, f = std::move(*frame)] {
+          cv::Mat grey;
+          cv::cvtColor(DecodeRgb(f), grey, cv::COLOR_RGB2GRAY);
+          features.Write(ToMsg(calib::ExtractFeatures(grey, f.camera_id, f.trigger_stamp_ns, feature_options)));
+        });
+      }
+    } else if (status.state == CaptureState::kFinished) {
+      LogInfo(kComponent, id, ": dataset finished after ", published, " tiles");
+      break;
+    } else if (status.state == CaptureState::kFailed) {
+      LogError(kComponent, id, ": capture failed: ", status.last_error);
+      return 1;
+    }
+    const TimeNs now = MonotonicNow();
+    if (now >= next_diagnostics) {
+      next_diagnostics = now + diagnostics_period;
+      const double rate = window_frames / std::max(1e-9, ToSeconds(now - window_start));
+      window_start = now;
+      window_frames = 0;
+      const bool streaming = status.state == CaptureState::kStreaming || status.state == CaptureState::kFinished;
+      dds::DiagnosticValues v;
+      v.Add("source_state", std::string(ToString(status.state)))
+          .Add("frame_rate_hz", rate)
+          .Add("tiles_published", published)
+          .Add("frames_bad", bad_frames)
+          .Add("frames_dropped", status.dropped_frames)
+          .Add("frames_late", status.overruns)
+          .Add("incomplete_buffers", status.incomplete_buffers)
+          .Add("reconnects", status.reconnects)
+          .Add("process_ms_p50", process_ms.Quantile(0.5))
+          .Add("process_ms_p99", process_ms.Quantile(0.99))
+          .Add("process_ms_max", process_ms.Max())
+          .Add("trigger_to_tile_ms_p50", latency_ms.Quantile(0.5))
+          .Add("trigger_to_tile_ms_p99", latency_ms.Quantile(0.99))
+          .Add("calibration_version", static_cast<uint64_t>(pipeline.warp()->calibration().calibration_version))
+          .Add("calibrations_rejected", rejected_calibrations.load());
+      diagnostics.Publish(WallClockNow(), streaming ? dds::Health::kOk : dds::Health::kWarn,
+                          streaming ? "streaming" : ToString(status.state) + std::string(": ") + status.last_error, v);
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+}  // namespace asparagus::camera
+
+int main(int argc, char** argv) {
+  return asparagus::RunMain("camera_node", [&]() -> int {
+    if (argc != 2) {
+      std::fprintf(stderr, "usage: camera_node CONFIG.pbtxt\n");
+      return 2;
+    }
+    return asparagus::camera::Run(argv[1]);
+  });
+}
