@@ -14,10 +14,10 @@
 namespace asparagus::tracker {
 
 struct EgoMotionOptions {
-  int max_corners = 300;
+  int max_corners = 150;
   double corner_quality = 0.01;
   double min_corner_distance_px = 12;
-  int window_px = 21;          // odd
+  int window_px = 17;          // odd
   int pyramid_levels = 3;
   int spear_threshold = 200;   // fused-image value from which a pixel is spear evidence
   double inlier_threshold_px = 1.0;
@@ -46,6 +46,7 @@ struct FlowResult {
   int corners = 0;   // detected in the earlier image, off spear pixels
   int tracked = 0;   // followed by LK into the later image
   int inliers = 0;   // agreeing with the median flow
+  bool used_phase_correlation = false;  // LK needed a coarse global seed
   std::string failure;  // why not ok
 };
 
@@ -66,8 +67,20 @@ class FlowEgoMotion {
   void Reset();
 
  private:
+  FlowResult Track(const std::vector<cv::Mat>& pyramid, const cv::Mat& image, double res,
+                   const Eigen::Vector2d& predicted_translation_m) const;
+  std::optional<Eigen::Vector2d> PhaseCorrelate(const std::vector<cv::Mat>& pyramid, double res) const;
+
+  void DetectCorners(const std::vector<cv::Mat>& pyramid, const cv::Mat& image);
+
+  struct Candidate {
+    float response;
+    int x, y;
+  };
   EgoMotionOptions options_;
-  std::vector<cv::Mat> previous_pyramid_;
+  std::vector<cv::Mat> previous_pyramid_, spare_pyramid_;
+  cv::Mat eigen_, near_spear_;
+  std::vector<Candidate> cell_best_, candidates_;
   std::vector<cv::Point2f> previous_corners_;
   GroundGrid previous_grid_;
   bool have_previous_ = false;

@@ -24,6 +24,7 @@ std::string TrackerOptions::Problems() const {
   if (confirm_frames < 1) out << "confirm_frames must be >= 1, is " << confirm_frames << "\n";
   positive("decision_height_sigma_m", decision_height_sigma_m);
   positive("gate_chi2", gate_chi2);
+  if (!(birth_gate_chi2 >= gate_chi2)) out << "birth_gate_chi2 must be >= gate_chi2, is " << birth_gate_chi2 << "\n";
   non_negative("process_position_sigma_m", process_position_sigma_m);
   non_negative("process_height_sigma_m", process_height_sigma_m);
   positive("max_position_sigma_m", max_position_sigma_m);
@@ -31,6 +32,7 @@ std::string TrackerOptions::Problems() const {
   if (max_missed_confirmed < 0) out << "max_missed_confirmed must be >= 0\n";
   non_negative("exit_margin_m", exit_margin_m);
   positive("max_score", max_score);
+  positive("speed_time_constant_s", speed_time_constant_s);
   positive("harvest_min_m", harvest_min_m);
   if (!(harvest_max_m > harvest_min_m)) out << "harvest_max_m must be greater than harvest_min_m\n";
   non_negative("cut_height_m", cut_height_m);
@@ -63,6 +65,7 @@ TrackerOptions ToTrackerOptions(const config::TrackerNodeConfig& config, const c
   o.confirm_frames = static_cast<int>(config.confirm_frames());
   o.decision_height_sigma_m = config.decision_height_sigma_m();
   o.gate_chi2 = t.gate_chi2();
+  o.birth_gate_chi2 = t.birth_gate_chi2();
   o.process_position_sigma_m = t.process_position_sigma_m();
   o.process_height_sigma_m = t.process_height_sigma_m();
   o.max_position_sigma_m = t.max_position_sigma_m();
@@ -70,6 +73,7 @@ TrackerOptions ToTrackerOptions(const config::TrackerNodeConfig& config, const c
   o.max_missed_confirmed = static_cast<int>(t.max_missed_confirmed());
   o.exit_margin_m = t.exit_margin_m();
   o.max_score = t.max_score();
+  o.speed_time_constant_s = t.speed_time_constant_s();
   o.harvest_min_m = rig.harvest_window().min_height_m();
   o.harvest_max_m = rig.harvest_window().max_height_m();
   o.cutter_x_m = rig.cutter().x_m();
@@ -183,7 +187,14 @@ EgoMotion Tracker::EstimateMotion(const StepInput& input, double dt) {
     m.predicted = true;
   }
   if (input.odometry && m.odometry_used) m.yaw_rad = input.odometry->yaw_rate_rad_s * dt;
-  if (dt > 0 && !m.predicted) velocity_m_s_ = m.motion.translation_m / dt;
+  if (dt > 0 && !m.predicted) {
+    // The first measured velocity is taken as it is; later ones are low-passed (odometry and
+    // flow jitter would otherwise move the time at the cutter by tens of milliseconds).
+    const Eigen::Vector2d v = m.motion.translation_m / dt;
+    const double alpha = have_velocity_ ? dt / (options_.speed_time_constant_s + dt) : 1.0;
+    velocity_m_s_ += alpha * (v - velocity_m_s_);
+    have_velocity_ = true;
+  }
   since_image_m_ = input.ground ? Eigen::Vector2d::Zero() : Eigen::Vector2d(since_image_m_ + m.motion.translation_m);
   m.velocity_m_s = velocity_m_s_;
   return m;
@@ -303,17 +314,17 @@ StepResult Tracker::Step(const StepInput& input) {
   const int nm = static_cast<int>(measurements.size());
   const double inf = std::numeric_limits<double>::infinity();
   Eigen::MatrixXd cost(nt, nm);
+  std::vector<char> near_track(nm, 0);  // within the birth gate of some track
   for (int i = 0; i < nt; ++i) {
     for (int j = 0; j < nm; ++j) {
+      cost(i, j) = inf;
       const Eigen::Vector3d y = measurements[j].z - tracks_[i].x;
       const Eigen::Matrix3d S = tracks_[i].P + measurements[j].R;
       // d^2 >= |y|^2 / trace(S): most pairs are rejected without solving.
-      if (y.squaredNorm() > options_.gate_chi2 * S.trace()) {
-        cost(i, j) = inf;
-        continue;
-      }
+      if (y.squaredNorm() > options_.birth_gate_chi2 * S.trace()) continue;
       const double d2 = y.dot(S.inverse() * y);
-      cost(i, j) = d2 <= options_.gate_chi2 ? d2 : inf;
+      if (d2 <= options_.birth_gate_chi2) near_track[j] = 1;
+      if (d2 <= options_.gate_chi2) cost(i, j) = d2;
     }
   }
   const std::vector<int> assignment = SolveAssignment(cost, options_.gate_chi2);
@@ -336,14 +347,11 @@ StepResult Tracker::Step(const StepInput& input) {
     track.missed = 0;
   }
 
-  // Births: a hypothesis left over but inside some track's gate is a second view of that spear
-  // (a duplicate), not a new one.
+  // Births: a hypothesis left over but near a track is a second view of that spear (a duplicate)
+  // or its noise tail, not a new one; a second track on one spear would give a second target.
   const double birth_x_min = options_.view_x_min_m + options_.exit_margin_m;
   for (int j = 0; j < nm; ++j) {
-    if (used[j]) continue;
-    bool duplicate = false;
-    for (int i = 0; i < nt && !duplicate; ++i) duplicate = std::isfinite(cost(i, j));
-    if (duplicate) continue;
+    if (used[j] || near_track[j]) continue;
     const Eigen::Vector2d base_rig = Rt * (measurements[j].z.head<2>() - t_field);
     if (base_rig.x() < birth_x_min) continue;
     Track track;

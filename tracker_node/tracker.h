@@ -48,6 +48,7 @@ struct TrackerOptions {
   int confirm_frames = 3;                 // the paper's m_h
   double decision_height_sigma_m = 0.002;
   double gate_chi2 = 16.3;                // (x, y, l) innovation, 3 dof
+  double birth_gate_chi2 = 40;            // no birth this close to a track
   double process_position_sigma_m = 2e-4; // per frame, on top of the ego-motion's
   double process_height_sigma_m = 2e-4;   // per frame
   double max_position_sigma_m = 0.02;
@@ -55,6 +56,7 @@ struct TrackerOptions {
   int max_missed_confirmed = 8;
   double exit_margin_m = 0.03;
   double max_score = 1e9;
+  double speed_time_constant_s = 0.1;     // low-pass of the rig velocity
 
   // From the rig (config::Rig): the harvest window, the cutter, the ground region's x extent.
   double harvest_min_m = 0.20;
@@ -90,7 +92,7 @@ struct EgoMotion {
   bool odometry_used = false;
   bool predicted = false;    // neither flow nor odometry: constant speed
   FlowResult flow;
-  Eigen::Vector2d velocity_m_s = Eigen::Vector2d::Zero();  // rig frame, after this step
+  Eigen::Vector2d velocity_m_s = Eigen::Vector2d::Zero();  // rig frame, low-passed, after this step
 };
 
 struct TrackReport {
@@ -173,6 +175,7 @@ class Tracker {
   Pose3 T_field_rig_ = Pose3::Identity();
   std::optional<TimeNs> last_stamp_;
   Eigen::Vector2d velocity_m_s_ = Eigen::Vector2d::Zero();
+  bool have_velocity_ = false;
   // Motion applied by steps since the last ground image (dropped images), previous rig frame.
   Eigen::Vector2d since_image_m_ = Eigen::Vector2d::Zero();
   std::vector<Track> tracks_;

@@ -28,11 +28,12 @@ void BM_TrackerStep(benchmark::State& state) {
   }
   testing::Scenario scenario(s, spears);
   TrackerOptions o;
-  o.max_missed_confirmed = 1000;
-  o.max_missed_tentative = 1000;
+  o.max_missed_confirmed = 1 << 30;
+  o.max_missed_tentative = 1 << 30;
   o.decision_height_sigma_m = 1e-9;  // keep every track undecided and alive
   o.exit_margin_m = 0;
   o.view_x_min_m = -10;
+  o.max_position_sigma_m = 1;
   Tracker tracker(o);
   StepInput in = scenario.Frame(0).input;
   in.odometry.reset();

@@ -26,14 +26,21 @@ std::vector<SpearTruth> RandomRow(uint64_t seed, int count, double x_start_m, do
 }
 
 cv::Mat SoilTexture(uint64_t seed, int width_px, int height_px) {
-  cv::Mat noise(height_px, width_px, CV_32F);
+  // Clods and grains at several scales, as soil has: fine grain for LK's precision, coarse
+  // structure for its upper pyramid levels.
   cv::RNG rng(seed);
-  rng.fill(noise, cv::RNG::UNIFORM, 0.0, 1.0);
-  cv::Mat smooth;
-  cv::GaussianBlur(noise, smooth, cv::Size(0, 0), 2.0);
+  cv::Mat sum = cv::Mat::zeros(height_px, width_px, CV_32F);
+  for (const auto& [sigma, weight] : {std::pair{1.5, 1.0}, std::pair{5.0, 1.0}, std::pair{16.0, 1.2}}) {
+    cv::Mat noise(height_px, width_px, CV_32F), smooth;
+    rng.fill(noise, cv::RNG::UNIFORM, 0.0, 1.0);
+    cv::GaussianBlur(noise, smooth, cv::Size(0, 0), sigma);
+    cv::Scalar mean, stddev;
+    cv::meanStdDev(smooth, mean, stddev);
+    sum += (smooth - mean[0]) * (weight / stddev[0]);
+  }
   cv::Mat out;
-  cv::normalize(smooth, smooth, 20, 180, cv::NORM_MINMAX);
-  smooth.convertTo(out, CV_8U);
+  cv::normalize(sum, sum, 20, 180, cv::NORM_MINMAX);
+  sum.convertTo(out, CV_8U);
   return out;
 }
 

@@ -139,7 +139,15 @@ Evaluation Evaluate(const Scenario& scenario, const TrackerOptions& o, const Out
       ++e.spears_without_target;
       continue;
     }
-    if (it->second.size() > 1) ++e.spears_with_several;
+    if (it->second.size() > 1) {
+      ++e.spears_with_several;
+      for (const Outcome::Target* t : it->second) {
+        std::printf("[%s] spear %d (x %.3f, y %.3f, height %.3f): target of track %llu at frame %d, height %.4f, "
+                    "error %.1f mm, first seen %d\n", name, s.id, s.base_field.x(), s.base_field.y(), s.height_m,
+                    static_cast<unsigned long long>(t->target.track_id), t->frame, t->target.height_m,
+                    t->cut_error_rig_m * 1e3, out.first_seen.at(s.id));
+      }
+    }
     const Outcome::Target& t = *it->second.front();
     const int latency = t.frame - out.first_seen.at(s.id);
     ++e.latency[latency];
