@@ -42,7 +42,13 @@ std::vector<Pose3> BoardPoses(const config::Rig& rig, const Board& board, int co
     Pose3 T_rig_board = Pose3::Identity();
     T_rig_board.linear() = R;
     T_rig_board.translation() = at - R * centre;
+    // Wholly above the ground (outline including the white border).
     bool ok = true;
+    for (double bx : {-2.0, board.inner_cols + 1.0}) {
+      for (double by : {-2.0, board.inner_rows + 1.0}) {
+        if ((T_rig_board * Eigen::Vector3d(bx * board.square_m, by * board.square_m, 0)).z() < 0.01) ok = false;
+      }
+    }
     for (size_t c = 0; c < models.size() && ok; ++c) {
       for (const Eigen::Vector3d& p : corners) {
         const auto px = models[c].Project(T_cam_rig[c] * (T_rig_board * p));

@@ -16,7 +16,8 @@ std::vector<Eigen::Vector3d> BoardCorners(const Board& board);
 
 // `count` board poses T_rig_board, face up over the patch (centre within 0.25 m x 0.2 m of the rig
 // origin, 0.05-0.3 m above the ground, tilted up to 35 degrees, any rotation about its normal),
-// each with every inner corner at least `margin_px` inside every camera's image. Deterministic in
+// each wholly above the ground and with every inner corner at least `margin_px` inside every camera's
+// image. Deterministic in
 // the seed. Throws std::runtime_error when no such pose is found (board too large for the rig).
 std::vector<Pose3> BoardPoses(const config::Rig& rig, const Board& board, int count, uint64_t seed,
                               double margin_px = 20);

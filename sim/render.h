@@ -67,7 +67,7 @@ struct SensorOptions {
 struct Board {
   int inner_cols = 9;
   int inner_rows = 6;
-  double square_m = 0.04;
+  double square_m = 0.05;
 };
 
 struct RenderOptions {

@@ -19,6 +19,7 @@ std::string RigOptions::Problems() const {
   if (!(arc_radius_m >= 0)) out << "arc_radius_m must be >= 0\n";
   if (!(region_length_x_m > 0) || !(region_width_y_m > 0)) out << "ground region must have a positive size\n";
   if (!(resolution_m_per_px > 0)) out << "resolution_m_per_px must be > 0\n";
+  if (!(full_view_fraction > 0 && full_view_fraction <= 1)) out << "full_view_fraction must be in (0, 1]\n";
   if (!(harvest_min_m > 0 && harvest_max_m > harvest_min_m)) out << "harvest window must satisfy 0 < min < max\n";
   if (pixel_format == config::PIXEL_FORMAT_UNSPECIFIED) out << "pixel_format must be given\n";
   return out.str();
@@ -40,13 +41,14 @@ config::Rig DefaultRig(const RigOptions& o) {
   CameraModel unit;
   unit.distortion = {o.k1, o.k2, o.p1, o.p2, o.k3};
   const double hx = 0.5 * o.region_length_x_m, hy = 0.5 * o.region_width_y_m;
+  const double fx = hx * o.full_view_fraction, fy = hy * o.full_view_fraction;
   const double half_w = 0.5 * (o.width_px - 1) * (1 - o.margin_px_fraction);
   const double half_h = 0.5 * (o.height_px - 1) * (1 - o.margin_px_fraction);
   double f = 1e9;
   for (const Pose3& T_rig_cam : poses) {
     for (int ix = -2; ix <= 2; ++ix) {
       for (int iy = -2; iy <= 2; ++iy) {
-        const Eigen::Vector3d p_cam = T_rig_cam.inverse() * Eigen::Vector3d(ix * hx / 2, iy * hy / 2, 0);
+        const Eigen::Vector3d p_cam = T_rig_cam.inverse() * Eigen::Vector3d(ix * fx / 2, iy * fy / 2, 0);
         if (p_cam.z() <= 0) throw std::invalid_argument("sim::DefaultRig: ground patch is behind a camera");
         const Eigen::Vector2d d = unit.Distort(p_cam.head<2>() / p_cam.z());
         if (std::abs(d.x()) > 1e-12) f = std::min(f, half_w / std::abs(d.x()));

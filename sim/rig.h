@@ -23,12 +23,16 @@ struct RigOptions {
   double arc_step_deg = 60;
   // Lens distortion k1, k2, p1, p2, k3 (the same lens on every camera).
   double k1 = -0.08, k2 = 0.03, p1 = 4e-4, p2 = -3e-4, k3 = 0;
-  // The common ground patch (rig frame, centred on the origin) and its sampling; the focal length
-  // is chosen so that every camera sees the whole patch with `margin_px` to spare.
+  // The common ground patch (rig frame, centred on the origin) and its sampling. The focal length
+  // (the same lens on every camera) is the longest at which every camera sees the central
+  // `full_view_fraction` of the patch (of each side) whole, with margin_px_fraction of the image
+  // half-size to spare; the rest of the patch is seen by some of the cameras. Seeing all of it from
+  // every camera would take a lens of over 120 degrees.
   double region_length_x_m = 1.0;
   double region_width_y_m = 0.8;
   double resolution_m_per_px = 0.001;
-  double margin_px_fraction = 0.03;  // of the image half-size
+  double full_view_fraction = 0.6;
+  double margin_px_fraction = 0.03;
   // Harvest window and cutter (the paper: 20-25 cm, cut 2 cm above the ground).
   double harvest_min_m = 0.20;
   double harvest_max_m = 0.25;
