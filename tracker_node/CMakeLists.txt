@@ -19,6 +19,13 @@ target_compile_definitions(tracker_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_
 asparagus_warnings(tracker_test)
 gtest_discover_tests(tracker_test)
 
+# The tracker on the simulator's ground truth (scenes, rig motion, harvest classes).
+add_executable(tracker_sim_test test/sim_truth_test.cc)
+target_link_libraries(tracker_sim_test PRIVATE asparagus_tracker asparagus_sim GTest::gtest_main)
+target_compile_definitions(tracker_sim_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+asparagus_warnings(tracker_sim_test)
+gtest_discover_tests(tracker_sim_test)
+
 add_executable(tracker_bench ${PROJECT_SOURCE_DIR}/tests/bench/tracker_bench.cc)
 target_link_libraries(tracker_bench PRIVATE asparagus_tracker_scenario benchmark::benchmark)
 asparagus_warnings(tracker_bench)
