@@ -14,7 +14,7 @@
 namespace asparagus::tracker {
 
 struct EgoMotionOptions {
-  int max_corners = 150;
+  int max_corners = 100;
   double corner_quality = 0.01;
   double min_corner_distance_px = 12;
   int window_px = 17;          // odd
