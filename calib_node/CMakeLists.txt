@@ -5,8 +5,8 @@ asparagus_proto_library(calib_node_calibration_proto calibration.proto)
 # asparagus_calib: features, structure from motion with bundle adjustment (Ceres), ground plane,
 # the online calibrator with its checks and drift watch, persistence, offline intrinsics.
 add_library(asparagus_calib STATIC
-  calibration.cc calibrator.cc features.cc ground_plane.cc intrinsics.cc solver.cc)
-target_link_libraries(asparagus_calib PUBLIC asparagus_common calib_node_config_proto
+  calibration.cc calibrator.cc ground_plane.cc intrinsics.cc solver.cc)
+target_link_libraries(asparagus_calib PUBLIC asparagus_common asparagus_features calib_node_config_proto
   calib_node_calibration_proto opencv_core opencv_features2d opencv_calib3d opencv_imgproc
   Ceres::ceres)
 asparagus_warnings(asparagus_calib)
@@ -18,7 +18,7 @@ asparagus_warnings(calib_intrinsics)
 
 add_executable(calib_test
   test/synthetic.cc test/calibration_test.cc test/ground_plane_test.cc test/solver_test.cc
-  test/calibrator_test.cc test/features_test.cc test/intrinsics_test.cc)
+  test/calibrator_test.cc test/intrinsics_test.cc)
 target_link_libraries(calib_test PRIVATE asparagus_calib GTest::gtest_main)
 asparagus_warnings(calib_test)
 gtest_discover_tests(calib_test DISCOVERY_TIMEOUT 60)

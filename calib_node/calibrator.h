@@ -14,7 +14,7 @@
 
 #include "calib_node/calib_node_config.pb.h"
 #include "calib_node/calibration.h"
-#include "calib_node/features.h"
+#include "common/features.h"
 #include "calib_node/solver.h"
 #include "common/config/rig.pb.h"
 

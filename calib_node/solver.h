@@ -11,7 +11,7 @@
 
 #include "calib_node/calib_node_config.pb.h"
 #include "calib_node/calibration.h"
-#include "calib_node/features.h"
+#include "common/features.h"
 #include "common/geometry.h"
 
 namespace asparagus::calib {

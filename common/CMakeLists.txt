@@ -1,5 +1,6 @@
 # asparagus_common: geometry, time, logging, configuration. No DDS, so node libraries can use it.
-asparagus_proto_library(asparagus_config_proto config/options.proto config/rig.proto config/dds.proto)
+asparagus_proto_library(asparagus_config_proto config/options.proto config/rig.proto config/dds.proto
+  config/features.proto)
 
 add_library(asparagus_common STATIC config.cc geometry.cc log.cc node_main.cc rig.cc stats.cc time.cc worker.cc)
 target_include_directories(asparagus_common PUBLIC ${PROJECT_SOURCE_DIR})
@@ -11,3 +12,8 @@ add_library(asparagus_dds STATIC dds.cc diagnostics.cc msg_conversions.cc)
 target_link_libraries(asparagus_dds PUBLIC asparagus_common asparagus_msgs fastrtps)
 target_compile_definitions(asparagus_dds PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(asparagus_dds)
+
+# asparagus_features: the sparse image features camera_node extracts and calib_node matches.
+add_library(asparagus_features STATIC features.cc)
+target_link_libraries(asparagus_features PUBLIC asparagus_common opencv_core opencv_features2d)
+asparagus_warnings(asparagus_features)

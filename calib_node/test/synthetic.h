@@ -9,7 +9,7 @@
 
 #include "calib_node/calib_node_config.pb.h"
 #include "calib_node/calibration.h"
-#include "calib_node/features.h"
+#include "common/features.h"
 #include "common/config/rig.pb.h"
 #include "common/geometry.h"
 

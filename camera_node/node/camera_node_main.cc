@@ -11,7 +11,7 @@
 #include <memory>
 #include <mutex>
 
-#include "calib_node/features.h"
+#include "common/features.h"
 #include "camera_node/camera_pipeline.h"
 #include "camera_node/capture/capture.h"
 #include "camera_node/camera_node_config.pb.h"
@@ -81,14 +81,14 @@ asparagus_msgs::msg::GroundTile ToMsg(const Tile& tile) {
   return m;
 }
 
-asparagus_msgs::msg::CalibFeatures ToMsg(const calib::CameraFeatures& f) {
+asparagus_msgs::msg::CalibFeatures ToMsg(const CameraFeatures& f) {
   asparagus_msgs::msg::CalibFeatures m;
   m.header().stamp(ToMsgTime(f.stamp_ns));
   m.header().frame_id(f.camera_id);
   m.camera_id(f.camera_id);
   m.image_width_px(static_cast<uint32_t>(f.image_width_px));
   m.image_height_px(static_cast<uint32_t>(f.image_height_px));
-  for (const calib::Keypoint& k : f.keypoints) {
+  for (const Keypoint& k : f.keypoints) {
     asparagus_msgs::msg::Keypoint mk;
     mk.x_px(k.x_px);
     mk.y_px(k.y_px);
@@ -157,7 +157,7 @@ int Run(const std::string& config_path) {
   });
 
   LatestJobWorker feature_worker;
-  const config::CalibFeatureOptions feature_options;
+  const config::CalibFeatureOptions& feature_options = setup.node.features();
   const TimeNs feature_period = setup.node.features_rate_hz() > 0 ? FromSeconds(1 / setup.node.features_rate_hz()) : -1;
   TimeNs next_features = 0;
 
@@ -195,7 +195,7 @@ int Run(const std::string& config_path) {
         feature_worker.Post([&, f = std::move(*frame)] {
           cv::Mat grey;
           cv::cvtColor(DecodeRgb(f), grey, cv::COLOR_RGB2GRAY);
-          features.Write(ToMsg(calib::ExtractFeatures(grey, f.camera_id, f.trigger_stamp_ns, feature_options)));
+          features.Write(ToMsg(ExtractFeatures(grey, f.camera_id, f.trigger_stamp_ns, feature_options)));
         });
       }
     } else if (status.state == CaptureState::kFinished) {

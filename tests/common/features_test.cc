@@ -1,10 +1,10 @@
-#include "calib_node/features.h"
+#include "common/features.h"
 
 #include <gtest/gtest.h>
 
 #include <opencv2/imgproc.hpp>
 
-namespace asparagus::calib {
+namespace asparagus {
 namespace {
 
 config::CalibFeatureOptions Options() {
@@ -56,4 +56,4 @@ TEST(FeaturesTest, RejectsColourImage) {
 }
 
 }  // namespace
-}  // namespace asparagus::calib
+}  // namespace asparagus

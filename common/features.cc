@@ -1,10 +1,10 @@
-#include "calib_node/features.h"
+#include "common/features.h"
 
 #include <algorithm>
 #include <opencv2/features2d.hpp>
 #include <stdexcept>
 
-namespace asparagus::calib {
+namespace asparagus {
 
 CameraFeatures ExtractFeatures(const cv::Mat& grey, const std::string& camera_id, TimeNs stamp_ns,
                                const config::CalibFeatureOptions& options) {
@@ -54,4 +54,4 @@ CameraFeatures ExtractFeatures(const cv::Mat& grey, const std::string& camera_id
   return out;
 }
 
-}  // namespace asparagus::calib
+}  // namespace asparagus

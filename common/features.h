@@ -7,10 +7,10 @@
 #include <string>
 #include <vector>
 
-#include "calib_node/calib_node_config.pb.h"
+#include "common/config/features.pb.h"
 #include "common/time.h"
 
-namespace asparagus::calib {
+namespace asparagus {
 
 struct Keypoint {
   // Position in the raw (distorted) image, pixels; the centre of the top-left pixel is (0, 0).
@@ -45,4 +45,4 @@ struct InstantFeatures {
 CameraFeatures ExtractFeatures(const cv::Mat& grey, const std::string& camera_id, TimeNs stamp_ns,
                                const config::CalibFeatureOptions& options);
 
-}  // namespace asparagus::calib
+}  // namespace asparagus
