@@ -553,6 +553,8 @@ void Renderer::Impl::Shade(const CameraData& cam, const Pose3& T_field_cam, cons
     board_o = T_field_board->translation();
   }
   const uint64_t noise_base = Hash(options.noise_seed, 0x6e6f697365ull, frame.index, camera);
+  // Angle subtended by one pixel (the largest, at the image centre).
+  const double pixel_angle = 1.0 / std::min(cam.model.fx_px, cam.model.fy_px);
 
   std::vector<int> here;
   for (int tx = 0; tx < tiles_x; ++tx) {
@@ -594,6 +596,34 @@ void Renderer::Impl::Shade(const CameraData& cam, const Pose3& T_field_cam, cons
         };
         float rgb[3] = {0, 0, 0};
         uint16_t label = 0;
+        if (!here.empty()) {
+          // Supersample only where a ray of this pixel may touch an object: the centre ray against
+          // the primitives grown by the pixel's footprint (a little more than half its diagonal).
+          const Vector3d d = R * Vector3d(x, y, 1);
+          const double reach = d.z() < 0 ? -o.z() / d.z() * d.norm() : 10.0;
+          const double grow = reach * pixel_angle;
+          bool near = false;
+          for (int obj : here) {
+            if (obj < 0) {
+              near = true;
+              break;
+            }
+            Hit probe;
+            for (int pi = object_prims[obj].first; pi < object_prims[obj].second && probe.prim < 0; ++pi) {
+              Prim g = prims[pi];
+              g.p0 -= grow * g.a;
+              g.length += 2 * grow;
+              g.r0 += grow * (1 + std::abs(g.slope));
+              g.cap0 = g.cap1 = true;
+              Intersect(g, o, d, pi, probe);
+            }
+            if (probe.prim >= 0) {
+              near = true;
+              break;
+            }
+          }
+          if (!near) here.clear();
+        }
         if (here.empty()) {
           Ground(o, R * Vector3d(x, y, 1), light, rgb);
         } else {

@@ -58,7 +58,7 @@ SoilSample Soil::At(double x, double y) const {
   const float wet = o_.wet_fraction > 0 ? Smoothstep(wet_threshold_ - 0.05f, wet_threshold_ + 0.05f, m) : 0.0f;
   const float cv = static_cast<float>(o_.colour_variation);
   const float hue = 0.5f + cv * (Noise(x, y, 0.8, s + 3) - 0.5f);
-  float rgb[3] = {0.47f + 0.05f * hue, 0.41f - 0.06f * hue, 0.34f - 0.10f * hue};
+  float rgb[3] = {0.45f + 0.05f * hue, 0.40f - 0.05f * hue, 0.34f - 0.08f * hue};
   const float bright = 1 + 0.5f * cv * (Noise(x, y, 0.3, s + 4) - 0.5f);
   const float tex = 0.4f * Noise(x, y, 0.06, s + 5) + 0.3f * Noise(x, y, 0.02, s + 6) +
                     0.2f * Noise(x, y, 0.007, s + 7) + 0.1f * Noise(x, y, 0.0025, s + 8);
@@ -75,15 +75,16 @@ SoilSample Soil::At(double x, double y) const {
     for (int dy = -1; dy <= 1; ++dy) {
       for (int dx = -1; dx <= 1; ++dx) {
         const uint32_t h = Lattice(c.ix + dx, c.iy + dy, s + 11);
+        if ((h & 0xFF) < 80) continue;  // not every cell holds a clod
         const double cx = c.x0 + (dx + Unit(h)) * size, cy = c.y0 + (dy + Unit(h * 747796405u + 1)) * size;
         const double r = size * (0.35 + 0.35 * Unit(h * 2891336453u + 7));
         const double ex = x - cx, ey = y - cy, d2 = ex * ex + ey * ey;
         if (d2 >= r * r) continue;
-        const double height = 0.25 * r * (1 - d2 / (r * r));
+        const double height = 0.175 * r * (1 - d2 / (r * r));
         if (height > best) {
           best = height;
-          sx = -0.5 * ex / r;
-          sy = -0.5 * ey / r;
+          sx = -0.35 * ex / r;
+          sy = -0.35 * ey / r;
         }
       }
     }
