@@ -385,14 +385,15 @@ void Renderer::Impl::Irradiance(const Vector3d& p, const Vector3d& n, const Fram
     }
   }
   float e[3] = {light.ambient[0], light.ambient[1], light.ambient[2]};
+  // Single precision is plenty for shading (positions stay double).
+  const Eigen::Vector3f nf = n.cast<float>();
   for (size_t k = 0; k < n_lamps; ++k) {
     const FrameLamp& lamp = light.lamps[k];
-    Vector3d l = lamp.position - p;
-    const double d2 = l.squaredNorm();
-    l /= std::sqrt(d2);
-    const double cos_in = n.dot(l), cos_emit = -lamp.down.dot(l);
+    const Eigen::Vector3f l = (lamp.position - p).cast<float>();
+    const float d2 = l.squaredNorm(), inv = 1.0f / std::sqrt(d2);
+    const float cos_in = nf.dot(l) * inv, cos_emit = -lamp.down.cast<float>().dot(l) * inv;
     if (cos_in <= 0 || cos_emit <= 0) continue;
-    const float f = static_cast<float>(vis[k] * cos_in * cos_emit / d2);
+    const float f = static_cast<float>(vis[k]) * cos_in * cos_emit / d2;
     for (int c = 0; c < 3; ++c) e[c] += f * lamp.rgb[c];
   }
   if (light.leak_rgb[1] > 0) {

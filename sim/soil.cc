@@ -23,8 +23,9 @@ inline float Smoothstep(float a, float b, float x) {
 }
 
 // Value noise in [0, 1) with features of size `cell_m`.
-float Noise(double x, double y, double cell_m, uint32_t layer) {
-  const double fx = x / cell_m, fy = y / cell_m;
+inline float Noise(double x, double y, double cell_m, uint32_t layer) {
+  const double inv = 1.0 / cell_m;  // constant-folded: cell_m is a literal at every call
+  const double fx = x * inv, fy = y * inv;
   const double flx = std::floor(fx), fly = std::floor(fy);
   const int64_t ix = static_cast<int64_t>(flx), iy = static_cast<int64_t>(fly);
   const float tx = Fade(static_cast<float>(fx - flx)), ty = Fade(static_cast<float>(fy - fly));
