@@ -17,10 +17,13 @@ std::string SourceQosProfilesFile() { return ASPARAGUS_SOURCE_DIR "/deploy/dds/q
 
 Participant::Participant(uint32_t domain_id, const std::string& name) {
   auto* factory = fdds::DomainParticipantFactory::get_instance();
-  // Reading the default QoS from the factory (not copying PARTICIPANT_QOS_DEFAULT) keeps what the
-  // XML default profile says.
+  // The transport file's profile, by name: the factory's default QoS does not follow files loaded
+  // after its first use, and would silently fall back to the built-in transports.
   fdds::DomainParticipantQos qos;
-  factory->get_default_participant_qos(qos);
+  if (factory->get_participant_qos_from_profile(kParticipantProfile, qos) != ReturnCode_t::RETCODE_OK) {
+    throw DdsError(std::string("no participant profile '") + kParticipantProfile +
+                   "' in the loaded Fast DDS XML files (load a transport file of deploy/dds/)");
+  }
   qos.name(name);
   participant_ = factory->create_participant(domain_id, qos);
   if (participant_ == nullptr) {

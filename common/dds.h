@@ -34,6 +34,9 @@ class DdsError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// The participant profile every transport file of deploy/dds/ defines.
+inline constexpr const char* kParticipantProfile = "asparagus_participant";
+
 // Loads Fast DDS XML profile files into the process (QoS of the topics and the transport of the
 // participants). Call before creating any Participant; a file that does not load throws.
 void LoadProfiles(const std::vector<std::string>& files);
@@ -44,7 +47,8 @@ std::string SourceQosProfilesFile();
 // A DomainParticipant with one publisher and one subscriber; deletes every entity it created.
 class Participant {
  public:
-  // Joins `domain_id` (0..232) with the default participant profile of the loaded XML files.
+  // Joins `domain_id` (0..232) with the participant profile kParticipantProfile of the loaded XML
+  // files (a transport file); throws DdsError when none is loaded.
   Participant(uint32_t domain_id, const std::string& name);
   ~Participant();
   Participant(const Participant&) = delete;

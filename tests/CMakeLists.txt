@@ -38,3 +38,11 @@ target_compile_definitions(camera_node_test PRIVATE CAMERA_NODE_BINARY="$<TARGET
 add_dependencies(camera_node_test camera_node)
 asparagus_warnings(camera_node_test)
 gtest_discover_tests(camera_node_test PROPERTIES TIMEOUT 180)
+
+add_executable(fusion_node_test fusion_node/fusion_node_test.cc)
+target_link_libraries(fusion_node_test PRIVATE asparagus_test_support asparagus_camera asparagus_fusion
+  asparagus_sim GTest::gtest_main)
+target_compile_definitions(fusion_node_test PRIVATE FUSION_NODE_BINARY="$<TARGET_FILE:fusion_node>")
+add_dependencies(fusion_node_test fusion_node)
+asparagus_warnings(fusion_node_test)
+gtest_discover_tests(fusion_node_test PROPERTIES TIMEOUT 120)

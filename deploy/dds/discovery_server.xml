@@ -14,7 +14,7 @@
         <receiveBufferSize>4194304</receiveBufferSize>
       </transport_descriptor>
     </transport_descriptors>
-    <participant profile_name="asparagus_discovery_client" is_default_profile="true">
+    <participant profile_name="asparagus_participant" is_default_profile="true">
       <rtps>
         <userTransports>
           <transport_id>udp</transport_id>

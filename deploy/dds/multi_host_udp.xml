@@ -13,7 +13,7 @@
         <receiveBufferSize>4194304</receiveBufferSize>
       </transport_descriptor>
     </transport_descriptors>
-    <participant profile_name="asparagus_multi_host_udp" is_default_profile="true">
+    <participant profile_name="asparagus_participant" is_default_profile="true">
       <rtps>
         <userTransports>
           <transport_id>udp</transport_id>

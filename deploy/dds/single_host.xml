@@ -18,7 +18,7 @@
         <receiveBufferSize>4194304</receiveBufferSize>
       </transport_descriptor>
     </transport_descriptors>
-    <participant profile_name="asparagus_single_host" is_default_profile="true">
+    <participant profile_name="asparagus_participant" is_default_profile="true">
       <rtps>
         <userTransports>
           <transport_id>shm</transport_id>

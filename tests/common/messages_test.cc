@@ -4,6 +4,8 @@
 
 #include <chrono>
 
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
+
 #include "common/dds.h"
 #include "common/msg_conversions.h"
 #include "common/topics.h"
@@ -316,6 +318,20 @@ TEST(MessagesTest, QosComesFromTheXmlProfiles) {
   EXPECT_EQ(g.reliability().kind, fdds::BEST_EFFORT_RELIABILITY_QOS);
   EXPECT_EQ(g.history().kind, fdds::KEEP_LAST_HISTORY_QOS);
   EXPECT_EQ(g.history().depth, 2);
+}
+
+// The transport file's participant profile is the one in use: shared memory with segments large
+// enough for whole tiles, not the library's built-in transports.
+TEST(MessagesTest, ParticipantUsesTheTransportOfTheXmlProfile) {
+  LoadSourceProfiles();
+  dds::Participant participant(TestDomainId(), "transport");
+  const auto qos = participant.get()->get_qos();
+  EXPECT_FALSE(qos.transport().use_builtin_transports);
+  ASSERT_EQ(qos.transport().user_transports.size(), 2u);
+  const auto* shm = dynamic_cast<const eprosima::fastdds::rtps::SharedMemTransportDescriptor*>(
+      qos.transport().user_transports[0].get());
+  ASSERT_NE(shm, nullptr);
+  EXPECT_EQ(shm->segment_size(), 33554432u);
 }
 
 TEST(MessagesTest, TypeNamesFollowRos2Conventions) {

@@ -1,0 +1,201 @@
+// fusion_node CONFIG: groups the cameras' tiles of each trigger instant (rt/asparagus/ground_tiles),
+// finds spear hypotheses with the fusion library and publishes them (rt/asparagus/hypotheses), with
+// the fused ground image (rt/asparagus/ground_image) and diagnostics (rt/diagnostics).
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <mutex>
+
+#include "common/config.h"
+#include "common/dds.h"
+#include "common/diagnostics.h"
+#include "common/log.h"
+#include "common/msg_conversions.h"
+#include "common/node_main.h"
+#include "common/rig.h"
+#include "common/stats.h"
+#include "common/topics.h"
+#include "fusion_node/fusion_node_config.pb.h"
+#include "fusion_node/hypotheses.h"
+#include "fusion_node/tile_sync.h"
+
+namespace asparagus::fusion {
+namespace {
+
+constexpr const char* kComponent = "fusion_node";
+
+GroundTile FromMsg(const asparagus_msgs::msg::GroundTile& m) {
+  GroundTile t;
+  t.camera_id = m.camera_id();
+  t.stamp_ns = FromMsgTime(m.header().stamp());
+  t.calibration_version = m.calibration_version();
+  t.grid.origin_x_m = m.region().origin_x_m();
+  t.grid.origin_y_m = m.region().origin_y_m();
+  t.grid.resolution_m_per_px = m.region().resolution_m_per_px();
+  t.grid.width_px = static_cast<int>(m.region().width_px());
+  t.grid.height_px = static_cast<int>(m.region().height_px());
+  t.camera_position_rig = FromMsgPoint(m.camera_position_rig());
+  // The sample lives only during the callback; the synchroniser keeps the tile.
+  t.probability = WrapTileBytes(m.data(), m.region().width_px(), m.region().height_px()).clone();
+  return t;
+}
+
+asparagus_msgs::msg::HypothesisArray ToMsg(const FusionResult& result, const Instant& instant) {
+  asparagus_msgs::msg::HypothesisArray m;
+  m.header().stamp(ToMsgTime(result.stamp_ns));
+  m.header().frame_id("rig");
+  uint32_t version = 0;
+  for (const GroundTile& t : instant.tiles) {
+    m.camera_ids().push_back(t.camera_id);
+    version = std::max(version, t.calibration_version);
+  }
+  m.calibration_version(version);
+  for (const Hypothesis& h : result.hypotheses) {
+    asparagus_msgs::msg::Hypothesis mh;
+    mh.base_rig(ToMsgPoint({h.base_rig.x(), h.base_rig.y(), 0}));
+    mh.base_covariance({h.base_covariance_m2(0, 0), h.base_covariance_m2(0, 1), h.base_covariance_m2(1, 0),
+                        h.base_covariance_m2(1, 1)});
+    mh.height_m(h.height_m);
+    mh.height_variance_m2(h.height_variance_m2);
+    mh.score(h.score);
+    mh.camera_ids(h.camera_ids);
+    m.hypotheses().push_back(mh);
+  }
+  return m;
+}
+
+sensor_msgs::msg::Image ToImage(const cv::Mat& image, TimeNs stamp) {
+  sensor_msgs::msg::Image m;
+  m.header().stamp(ToMsgTime(stamp));
+  m.header().frame_id("rig");
+  m.height(static_cast<uint32_t>(image.rows));
+  m.width(static_cast<uint32_t>(image.cols));
+  m.encoding("mono8");
+  m.is_bigendian(0);
+  m.step(static_cast<uint32_t>(image.cols));
+  m.data().resize(image.total());
+  for (int r = 0; r < image.rows; ++r) std::memcpy(m.data().data() + r * image.cols, image.ptr(r), image.cols);
+  return m;
+}
+
+int Run(const std::string& config_path) {
+  const auto config = LoadConfig<config::FusionNodeConfig>(config_path);
+  const config::Rig rig = LoadRig(ResolveConfigPath(config_path, config.rig_file()));
+  std::vector<std::string> profiles;
+  for (const auto& f : config.dds().profiles_file()) profiles.push_back(ResolveConfigPath(config_path, f));
+  dds::LoadProfiles(profiles);
+
+  SyncOptions sync_options;
+  for (const auto& c : rig.camera()) sync_options.camera_ids.push_back(c.id());
+  sync_options.region = ToGroundGrid(rig.ground_region());
+  sync_options.sync_wait_ns = FromSeconds(config.sync_wait_s());
+  sync_options.max_pending = static_cast<int>(config.max_pending_instants());
+  HypothesisOptions hypothesis_options = ToHypothesisOptions(config.hypotheses());
+  hypothesis_options.fused_image = config.ground_image_rate_hz() > 0;
+
+  std::mutex mutex;  // the synchroniser, the finder and the figures below
+  TileSynchroniser sync(sync_options);
+  HypothesisFinder finder(hypothesis_options, sync_options.region);
+  RecentPercentiles fuse_ms(2048), trigger_to_hypotheses_ms(2048);
+  uint64_t instants = 0, hypotheses = 0, degraded = 0;
+  std::string last_missing;
+  Throttle drop_log(kNsPerSecond);
+  uint64_t dropped_logged = 0;
+
+  dds::Participant participant(config.dds().domain_id(), "fusion_node");
+  dds::Writer<topics::Hypotheses> hypotheses_writer(participant);
+  dds::Writer<topics::GroundImage> image_writer(participant);
+  dds::DiagnosticsPublisher diagnostics(participant, "fusion_node", "central");
+  const TimeNs image_period = config.ground_image_rate_hz() > 0 ? FromSeconds(1 / config.ground_image_rate_hz()) : -1;
+  TimeNs next_image_stamp = 0;
+
+  // Under `mutex`: fuses the ready instants and publishes them.
+  auto publish = [&](std::vector<Instant> ready) {
+    for (const Instant& instant : ready) {
+      const TimeNs t0 = MonotonicNow();
+      FusionResult result = finder.Find(instant);
+      hypotheses_writer.Write(ToMsg(result, instant));
+      if (image_period > 0 && instant.stamp_ns >= next_image_stamp && !result.fused_image.empty()) {
+        next_image_stamp = instant.stamp_ns + image_period - image_period / 4;
+        image_writer.Write(ToImage(result.fused_image, instant.stamp_ns));
+      }
+      fuse_ms.Add(ToSeconds(MonotonicNow() - t0) * 1e3);
+      trigger_to_hypotheses_ms.Add(ToSeconds(WallClockNow() - instant.stamp_ns) * 1e3);
+      ++instants;
+      hypotheses += result.hypotheses.size();
+      if (instant.degraded()) {
+        ++degraded;
+        last_missing.clear();
+        for (const auto& id : instant.missing_cameras) last_missing += (last_missing.empty() ? "" : ",") + id;
+      }
+    }
+    const uint64_t dropped = sync.counters().dropped();
+    uint64_t held = 0;
+    if (dropped > dropped_logged && drop_log.Allow(MonotonicNow(), &held)) {
+      LogWarn(kComponent, "tile dropped: ", sync.last_problem(), " (", dropped - dropped_logged, " since last report)");
+      dropped_logged = dropped;
+    }
+  };
+
+  dds::Reader<topics::GroundTiles> tiles(participant, [&](const auto& msg, const auto&) {
+    GroundTile tile = FromMsg(msg);
+    std::lock_guard<std::mutex> lock(mutex);
+    publish(sync.Add(std::move(tile), MonotonicNow()));
+  });
+  dds::Reader<topics::Calibration> calibration(participant, [&](const auto& msg, const auto&) {
+    std::lock_guard<std::mutex> lock(mutex);
+    for (const auto& c : msg.cameras()) sync.AcceptCalibrationVersion(c.camera_id(), msg.version());
+    LogInfo(kComponent, "accepting calibration version ", msg.version());
+  });
+
+  LogInfo(kComponent, "started: ", sync_options.camera_ids.size(), " cameras, region ",
+          sync_options.region.width_px, "x", sync_options.region.height_px, " px");
+  const TimeNs diagnostics_period = FromSeconds(1 / config.diagnostics_rate_hz());
+  TimeNs next_diagnostics = MonotonicNow();
+  // Instants whose wait ran out are fused from here; a millisecond keeps the wait's resolution.
+  while (!WaitForShutdown(std::chrono::milliseconds(1))) {
+    std::lock_guard<std::mutex> lock(mutex);
+    publish(sync.Poll(MonotonicNow()));
+    const TimeNs now = MonotonicNow();
+    if (now < next_diagnostics) continue;
+    next_diagnostics = now + diagnostics_period;
+    const SyncCounters& c = sync.counters();
+    dds::DiagnosticValues v;
+    v.Add("instants", instants)
+        .Add("instants_degraded", c.instants_degraded)
+        .Add("hypotheses", hypotheses)
+        .Add("tiles_accepted", c.accepted)
+        .Add("tiles_dropped", c.dropped())
+        .Add("tiles_late", c.late)
+        .Add("tiles_duplicate", c.duplicate)
+        .Add("tiles_out_of_order", c.out_of_order)
+        .Add("tiles_unknown_camera", c.unknown_camera)
+        .Add("tiles_wrong_size", c.wrong_size)
+        .Add("tiles_bad_geometry", c.bad_geometry)
+        .Add("tiles_unknown_calibration", c.unknown_calibration)
+        .Add("fuse_ms_p50", fuse_ms.Quantile(0.5))
+        .Add("fuse_ms_p99", fuse_ms.Quantile(0.99))
+        .Add("fuse_ms_max", fuse_ms.Max())
+        .Add("trigger_to_hypotheses_ms_p50", trigger_to_hypotheses_ms.Quantile(0.5))
+        .Add("trigger_to_hypotheses_ms_p99", trigger_to_hypotheses_ms.Quantile(0.99))
+        .Add("trigger_to_hypotheses_ms_max", trigger_to_hypotheses_ms.Max());
+    const bool is_degraded = degraded > 0 && !last_missing.empty() && c.instants_degraded > 0;
+    diagnostics.Publish(WallClockNow(), is_degraded ? dds::Health::kWarn : dds::Health::kOk,
+                        is_degraded ? "degraded: last missing camera(s) " + last_missing : "fusing", v);
+    last_missing.clear();
+  }
+  return 0;
+}
+
+}  // namespace
+}  // namespace asparagus::fusion
+
+int main(int argc, char** argv) {
+  return asparagus::RunMain("fusion_node", [&]() -> int {
+    if (argc != 2) {
+      std::fprintf(stderr, "usage: fusion_node CONFIG.pbtxt\n");
+      return 2;
+    }
+    return asparagus::fusion::Run(argv[1]);
+  });
+}
