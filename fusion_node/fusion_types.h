@@ -40,6 +40,8 @@ cv::Mat WrapTileBytes(const std::vector<uint8_t>& data, uint32_t width_px, uint3
 // centroid c, eccentricity e, least-squares line). Positions rig frame, metres.
 struct Arm {
   int camera = 0;  // index into the instant's tiles
+  // The camera's optical centre, rig frame, metres (its tile's camera_position_rig).
+  Eigen::Vector3d camera_rig = Eigen::Vector3d::Zero();
   double area_m2 = 0;
   Eigen::Vector2d centroid_m = Eigen::Vector2d::Zero();
   // Unit direction of the least-squares line, pointing away from the camera's nadir.

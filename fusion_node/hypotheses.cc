@@ -26,6 +26,8 @@ std::string HypothesisOptions::Problems() const {
   need(typical_arm_area_m2 > 0 && arm_length_mean_m > 0 && arm_length_sigma_m > 0,
        "mu_A, mu_l and sigma_l must be > 0");
   need(max_score > 0 && max_length_t > 0, "max_score and max_length_t must be > 0");
+  need(unmarked_tip_fraction >= 0 && unmarked_tip_fraction < 0.5, "unmarked_tip_fraction must be in [0, 0.5)");
+  need(hidden_base_height_m >= 0 && hidden_base_height_m < 0.5, "hidden_base_height_m must be in [0, 0.5)");
   need(base_before_near_m >= 0 && base_after_near_m >= 0 && max_line_distance_m > 0,
        "base placement tolerances must be >= 0");
   need(min_crossing_angle_rad > 0 && min_crossing_angle_rad < M_PI / 2,
@@ -53,6 +55,8 @@ HypothesisOptions ToHypothesisOptions(const config::FusionHypotheses& c) {
   o.max_length_t = c.max_length_t();
   o.base_before_near_m = c.base_before_near_m();
   o.base_after_near_m = c.base_after_near_m();
+  o.hidden_base_height_m = c.hidden_base_height_m();
+  o.unmarked_tip_fraction = c.unmarked_tip_fraction();
   o.max_line_distance_m = c.max_line_distance_m();
   o.min_crossing_angle_rad = c.min_crossing_angle_rad();
   o.line_offset_sigma_m = c.line_offset_sigma_m();
@@ -212,6 +216,7 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
     if (axis.dot(ray) < 0) axis = -axis;
     Arm arm;
     arm.camera = camera;
+    arm.camera_rig = tile.camera_position_rig;
     arm.area_m2 = q.n * cell * cell;
     arm.centroid_m = c_m;
     arm.axis = axis;
@@ -256,12 +261,18 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
 
 namespace {
 
+// How much ground the unmarked lowest part of a stem based at `x` hides before the arm's near end.
+double HiddenBase(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& o) {
+  const double z = a.camera_rig.z(), h = std::min(o.hidden_base_height_m, 0.5 * z);
+  return h * (x - a.camera_rig.head<2>()).norm() / (z - h);
+}
+
 // Whether `x` can be the base of the spear whose arm this is: on its line, at its near end.
 bool OnArm(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& o) {
   const Eigen::Vector2d d = x - a.centroid_m;
   const double s = d.dot(a.axis);
-  return std::abs(Cross(a.axis, d)) <= o.max_line_distance_m && s >= a.near_m - o.base_before_near_m &&
-         s <= a.near_m + o.base_after_near_m;
+  return std::abs(Cross(a.axis, d)) <= o.max_line_distance_m &&
+         s >= a.near_m - o.base_before_near_m - HiddenBase(a, x, o) && s <= a.near_m + o.base_after_near_m;
 }
 
 // Whether `x` can be the base of a spear whose arm merged into this blob behind a nearer spear
@@ -379,7 +390,15 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
       if (i < k_own ? !OnArm(a, mu, o) : !InsideArm(a, mu, o)) return false;
       const double s = (mu - a.centroid_m).dot(a.axis);
       lengths[i] = a.far_m - s;
-      on_blob = on_blob || OnBlob(instant.tiles[a.camera], mu, o.threshold);
+      // The paper's "mean on a blob": spear cells at the base, or (an unmarked stem foot) along
+      // the arm's line within the hidden length after it.
+      if (!on_blob) {
+        const GroundTile& tile = instant.tiles[a.camera];
+        const double step = tile.grid.resolution_m_per_px;
+        const double reach = o.base_before_near_m + HiddenBase(a, mu, o);
+        for (double u = 0; u <= reach + 0.5 * step && !on_blob; u += step)
+          on_blob = OnBlob(tile, mu + u * a.axis, o.threshold);
+      }
       // A merged blob's line is a compromise of two arms: it confirms the base, not places it.
       if (i >= k_own) continue;
       const double sigma2 = o.line_offset_sigma_m * o.line_offset_sigma_m +
@@ -470,7 +489,14 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     if (all_cut) h.height_variance_m2 = std::max(h.height_variance_m2, h.height_m * h.height_m);
     // One ray: the apex above the base, at the similar-triangles height.
     if (kh < 2) h.tip_rig = Eigen::Vector3d(mu.x(), mu.y(), h.height_m);
-    h.stem_length_m = (h.tip_rig - Eigen::Vector3d(mu.x(), mu.y(), 0)).norm();
+    // The map misses the top of the stem (the head's bracts, often purple): the marked part is
+    // (1 - f) of the stem, so the apex lies that much further along it from the base.
+    const double unmarked = 1.0 / (1.0 - o.unmarked_tip_fraction);
+    const Eigen::Vector3d base3(mu.x(), mu.y(), 0);
+    h.tip_rig = base3 + unmarked * (h.tip_rig - base3);
+    h.height_m *= unmarked;
+    h.height_variance_m2 *= unmarked * unmarked;
+    h.stem_length_m = (h.tip_rig - base3).norm();
     h.arms = set;
     for (int i = 0; i < k; ++i) h.camera_ids.push_back(instant.tiles[arms[set[i]].camera].camera_id);
     out->arms = set;

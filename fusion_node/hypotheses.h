@@ -46,6 +46,10 @@ struct HypothesisOptions {
   // (toward the nadir) and `base_after_near_m` after it, within `max_line_distance_m` of every
   // arm's line; two lines meet at no less than `min_crossing_angle_rad`.
   double base_before_near_m = 0.006;
+  // The lowest part of a stem the map may not mark as spear (real and simulated spears are pale,
+  // often purple, near the ground; soil may cover it): a camera at height z, d from the base, sees
+  // it as up to h d / (z - h) more ground between the base and its arm's near end.
+  double hidden_base_height_m = 0.03;
   double base_after_near_m = 0.02;
   double max_line_distance_m = 0.004;
   double min_crossing_angle_rad = 0.2;
@@ -57,6 +61,10 @@ struct HypothesisOptions {
   // Acceptance: largest standard deviation of the base covariance (the paper's ||Sigma|| < 1 in
   // 1 mm pixels).
   double max_base_sigma_m = 0.006;
+  // Share of a stem's length at its top that the map does not mark (the head's bracts, often
+  // purple): heights and stem lengths are the marked part's over (1 - this). 0 for exact maps;
+  // fusion_calibrate estimates it for a map (fusion_node/README.md).
+  double unmarked_tip_fraction = 0;
   // Uncertainty of an arm's length, for the height variance.
   double arm_length_error_m = 0.003;
   // The rays from the cameras through their arms' far ends meet at the apex within this; an arm

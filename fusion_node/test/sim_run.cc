@@ -1,0 +1,268 @@
+#include "fusion_node/test/sim_run.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <stdexcept>
+
+#include "camera_node/camera_pipeline.h"
+#include "common/rig.h"
+#include "fusion_node/tile_sync.h"
+#include "sim/render.h"
+
+namespace asparagus::fusion::testing {
+
+namespace {
+
+bool Standing(sim::ObjectKind k) { return k == sim::ObjectKind::kUprightSpear || k == sim::ObjectKind::kLeaningSpear; }
+
+bool InRegion(const GroundGrid& g, const Eigen::Vector2d& p) {
+  const Eigen::Vector2d px = g.ToPixel(p);
+  return px.x() >= -0.5 && px.y() >= -0.5 && px.x() < g.width_px - 0.5 && px.y() < g.height_px - 0.5;
+}
+
+// Distance from p to the segment a-b (ground plane).
+double SegmentDistance(const Eigen::Vector2d& p, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  const Eigen::Vector2d ab = b - a;
+  const double t = ab.squaredNorm() > 0 ? std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
+  return (a + t * ab - p).norm();
+}
+
+const Hypothesis* Nearest(const FusionResult& r, const Eigen::Vector2d& p, double* distance) {
+  const Hypothesis* best = nullptr;
+  *distance = 1e9;
+  for (const Hypothesis& h : r.hypotheses) {
+    const double d = (h.base_rig - p).norm();
+    if (d < *distance) *distance = d, best = &h;
+  }
+  return best;
+}
+
+}  // namespace
+
+SimRun RunSimulation(const SimRunOptions& o) {
+  if (o.frame_stride < 1) throw std::invalid_argument("RunSimulation: frame_stride must be >= 1");
+  sim::SimOptions so = sim::PresetOptions(o.preset);
+  so.seed = o.seed;
+  so.rig.width_px = o.width_px;
+  so.rig.height_px = o.height_px;
+  so.num_frames = static_cast<int64_t>(o.num_frames) * o.frame_stride;
+  so.motion.speed_mps = o.speed_mps;
+  so.render.threads = o.render_threads;
+  SimRun run;
+  run.simulation = sim::MakeSimulation(so);
+  sim::Simulation& simulation = run.simulation;
+  if (o.objects) {
+    simulation.scene.objects = *o.objects;
+    for (size_t i = 0; i < simulation.scene.objects.size(); ++i)
+      simulation.scene.objects[i].id = static_cast<uint16_t>(i + 1);
+  }
+  const config::Rig& rig = simulation.rig;
+  const GroundGrid region = ToGroundGrid(rig.ground_region());
+  const int num_cameras = rig.camera_size();
+  const sim::Renderer renderer(simulation.scene, rig, so.render);
+
+  std::vector<std::unique_ptr<camera::CameraPipeline>> pipelines;
+  for (const auto& c : rig.camera()) {
+    pipelines.push_back(std::make_unique<camera::CameraPipeline>(
+        camera::ProbabilityMapper(o.method, config::MapOptions(), o.model),
+        camera::GroundWarp::Build(camera::NominalCalibration(rig, c.id()), region, camera::kMapBinning)));
+    run.models.push_back(ToCameraModel(c));
+  }
+  run.map_threshold = pipelines.front()->mapper().working_threshold();
+  for (size_t k = 0; k < simulation.frames.size(); k += static_cast<size_t>(o.frame_stride)) {
+    const sim::FrameState& f = simulation.frames[k];
+    std::vector<GroundTile> tiles(num_cameras);
+    for (int c = 0; c < num_cameras; ++c) {
+      tiles[c].camera_id = rig.camera(c).id();
+      if (!f.delivered[c]) continue;
+      const sim::CameraImage image = renderer.Render(f, c);
+      if (image.raw.empty()) continue;
+      camera::Frame frame;
+      frame.camera_id = rig.camera(c).id();
+      frame.trigger_stamp_ns = f.stamp_ns;
+      frame.frame_index = static_cast<uint64_t>(f.index);
+      frame.pixel_format = rig.camera(c).pixel_format();
+      frame.raw = image.raw;
+      camera::Tile tile = pipelines[c]->Process(frame);
+      GroundTile& t = tiles[c];
+      t.stamp_ns = tile.trigger_stamp_ns;
+      t.calibration_version = tile.calibration_version;
+      t.grid = tile.grid;
+      t.camera_position_rig = tile.camera_position_rig;
+      t.probability = tile.data;
+    }
+    run.rendered.push_back(&f);
+    run.tiles.push_back(std::move(tiles));
+  }
+  FuseRun(run, o.hypotheses, o.withheld_cameras, o.threshold_from_tiles);
+  return run;
+}
+
+void FuseRun(SimRun& run, HypothesisOptions ho, const std::vector<int>& withheld, bool threshold_from_tiles) {
+  const config::Rig& rig = run.simulation.rig;
+  const GroundGrid region = ToGroundGrid(rig.ground_region());
+  const int num_cameras = rig.camera_size();
+  SyncOptions sync;
+  sync.region = region;
+  for (const auto& c : rig.camera()) sync.camera_ids.push_back(c.id());
+  TileSynchroniser synchroniser(sync);
+  if (threshold_from_tiles) ho.threshold = run.map_threshold;
+  run.tile_threshold = ho.threshold;
+  HypothesisFinder finder(ho, region);
+  run.frames.clear();
+  for (size_t k = 0; k < run.rendered.size(); ++k) {
+    const sim::FrameState& f = *run.rendered[k];
+    std::vector<bool> delivered(num_cameras, false);
+    std::vector<Instant> ready;
+    for (int c = 0; c < num_cameras; ++c) {
+      const GroundTile& t = run.tiles[k][c];
+      if (t.probability.empty() || std::find(withheld.begin(), withheld.end(), c) != withheld.end()) continue;
+      delivered[c] = true;
+      for (Instant& i : synchroniser.Add(t, f.stamp_ns + 1'000'000 * (c + 1))) ready.push_back(std::move(i));
+    }
+    // The wait of this instant runs out (degraded when a camera is missing).
+    for (Instant& i : synchroniser.Poll(f.stamp_ns + 2 * sync.sync_wait_ns)) ready.push_back(std::move(i));
+    for (const Instant& instant : ready) {
+      if (instant.stamp_ns != f.stamp_ns)
+        throw std::logic_error("FuseRun: an instant other than the current frame's came out");
+      SimFrame out;
+      out.index = f.index;
+      out.result = finder.Find(instant);
+      const Pose3 T_rig_field = f.T_field_rig.inverse();
+      for (const sim::Object& obj : run.simulation.scene.objects) {
+        ObjectView v;
+        v.object = &obj;
+        v.base_rig = T_rig_field * obj.base_field;
+        v.tip_rig = T_rig_field * obj.tip_field;
+        if (!InRegion(region, v.base_rig.head<2>())) continue;
+        v.base_seen.assign(num_cameras, false);
+        v.arms_inside_region = true;
+        for (int c = 0; c < num_cameras; ++c) {
+          if (!delivered[c]) continue;
+          const auto px = run.models[c].Project(f.T_rig_cam[c].inverse() * v.base_rig);
+          if (!px || !run.models[c].InImage(*px)) continue;
+          v.base_seen[c] = true;
+          ++v.cameras_seeing;
+          // Where the ray from the camera through the tip meets the ground: the arm's far end.
+          const Eigen::Vector3d cam = f.T_rig_cam[c].translation();
+          if (v.tip_rig.z() >= cam.z() - 1e-3) {
+            v.arms_inside_region = false;
+            continue;
+          }
+          const Eigen::Vector3d far = cam + (v.tip_rig - cam) * (cam.z() / (cam.z() - v.tip_rig.z()));
+          v.arms_inside_region = v.arms_inside_region && InRegion(region, far.head<2>());
+        }
+        out.objects.push_back(v);
+      }
+      run.frames.push_back(std::move(out));
+    }
+  }
+  run.degraded_instants = synchroniser.counters().instants_degraded;
+}
+
+Figures Evaluate(const SimRun& run, const EvaluateOptions& eo) {
+  Figures f;
+  const GroundGrid region = ToGroundGrid(run.simulation.rig.ground_region());
+  const double x0 = region.origin_x_m + eo.edge_margin_m, y0 = region.origin_y_m + eo.edge_margin_m;
+  const double x1 = region.origin_x_m + (region.width_px - 1) * region.resolution_m_per_px - eo.edge_margin_m;
+  const double y1 = region.origin_y_m + (region.height_px - 1) * region.resolution_m_per_px - eo.edge_margin_m;
+  double base2 = 0, height2 = 0, stem2 = 0;
+  int base_n = 0;
+  for (const SimFrame& frame : run.frames) {
+    const FusionResult& r = frame.result;
+    for (const ObjectView& v : frame.objects) {
+      const sim::Object& obj = *v.object;
+      const Eigen::Vector2d base = v.base_rig.head<2>();
+      if (Standing(obj.kind)) {
+        if (v.cameras_seeing < 2 || obj.height_m < eo.min_height_m) continue;
+        if (base.x() < x0 || base.x() > x1 || base.y() < y0 || base.y() > y1) continue;
+        double d;
+        const Hypothesis* h = Nearest(r, base, &d);
+        const bool upright = obj.kind == sim::ObjectKind::kUprightSpear;
+        (upright ? f.upright_cases : f.leaning_cases) += 1;
+        if (d <= 0.002) (upright ? f.upright_within_2mm : f.leaning_within_2mm) += 1;
+        if (d > 0.005) continue;
+        (upright ? f.upright_within_5mm : f.leaning_within_5mm) += 1;
+        if (upright) {
+          base2 += d * d;
+          ++base_n;
+        }
+        if (!v.arms_inside_region) continue;
+        if (upright) {
+          height2 += (h->height_m - obj.height_m) * (h->height_m - obj.height_m);
+          ++f.height_cases;
+        } else {
+          stem2 += (h->stem_length_m - obj.length_m) * (h->stem_length_m - obj.length_m);
+          ++f.stem_length_cases;
+        }
+        continue;
+      }
+      ++f.clutter_cases;
+      bool hit = false;
+      for (const Hypothesis& h : r.hypotheses) {
+        if (SegmentDistance(h.base_rig, base, v.tip_rig.head<2>()) > 0.02) continue;
+        bool explained = false;
+        for (const ObjectView& s : frame.objects) {
+          explained = explained || (Standing(s.object->kind) && (s.base_rig.head<2>() - h.base_rig).norm() <= 0.01);
+        }
+        hit = hit || !explained;
+      }
+      f.clutter_with_hypothesis += hit;
+    }
+    for (const Hypothesis& h : r.hypotheses) {
+      ++f.hypotheses;
+      bool near = false;
+      for (const ObjectView& s : frame.objects) {
+        near = near || (Standing(s.object->kind) && (s.base_rig.head<2>() - h.base_rig).norm() <= 0.01);
+      }
+      f.false_hypotheses += !near;
+    }
+  }
+  f.upright_base_rmse_m = base_n ? std::sqrt(base2 / base_n) : 0;
+  f.height_rmse_m = f.height_cases ? std::sqrt(height2 / f.height_cases) : 0;
+  f.stem_length_rmse_m = f.stem_length_cases ? std::sqrt(stem2 / f.stem_length_cases) : 0;
+  return f;
+}
+
+std::string Figures::Summary() const {
+  char s[1024];
+  std::snprintf(s, sizeof s,
+                "upright seen by >=2 cameras: %d object-frames, within 2 mm %d (%.1f%%), within 5 mm %d "
+                "(%.1f%%), base RMSE %.2f mm; height RMSE %.2f mm (%d); leaning: %d, within 2 mm %d "
+                "(%.1f%%), 5 mm %d (%.1f%%), stem length RMSE %.2f mm (%d); clutter: %d object-frames, "
+                "with a hypothesis %d (%.2f%%); hypotheses %d, > 1 cm from any standing spear %d",
+                upright_cases, upright_within_2mm, 100.0 * UprightRate(), upright_within_5mm,
+                upright_cases ? 100.0 * upright_within_5mm / upright_cases : 0.0, upright_base_rmse_m * 1e3,
+                height_rmse_m * 1e3, height_cases, leaning_cases, leaning_within_2mm,
+                leaning_cases ? 100.0 * leaning_within_2mm / leaning_cases : 0.0, leaning_within_5mm,
+                leaning_cases ? 100.0 * leaning_within_5mm / leaning_cases : 0.0, stem_length_rmse_m * 1e3,
+                stem_length_cases, clutter_cases, clutter_with_hypothesis, 100.0 * ClutterRate(), hypotheses,
+                false_hypotheses);
+  return s;
+}
+
+std::vector<int> HypothesesAtClump(const SimRun& run, uint32_t clump_id, double radius_m) {
+  std::vector<int> counts;
+  for (const SimFrame& frame : run.frames) {
+    Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+    int n = 0, total = 0;
+    bool seen = true;
+    for (const sim::Object& obj : run.simulation.scene.objects) total += obj.clump_id == clump_id;
+    for (const ObjectView& v : frame.objects) {
+      if (v.object->clump_id != clump_id) continue;
+      centre += v.base_rig.head<2>();
+      ++n;
+      seen = seen && v.cameras_seeing >= 2;
+    }
+    if (n == 0 || n != total || !seen) continue;
+    centre /= n;
+    int k = 0;
+    for (const Hypothesis& h : frame.result.hypotheses) k += (h.base_rig - centre).norm() <= radius_m;
+    counts.push_back(k);
+  }
+  return counts;
+}
+
+}  // namespace asparagus::fusion::testing

@@ -1,0 +1,131 @@
+// Fusion end to end on simulated sequences (sim/): every camera's frames rendered, turned into
+// ground tiles by the real camera library (camera::CameraPipeline), grouped by TileSynchroniser,
+// fused by HypothesisFinder, and the hypotheses matched to the simulator's ground truth. For tests
+// (fusion_sim_truth_test) and fusion_calibrate. Nothing here reads files or the clock.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "camera_node/camera_node_config.pb.h"
+#include "camera_node/learned_model.pb.h"
+#include "fusion_node/hypotheses.h"
+#include "sim/scene.h"
+#include "sim/sequence.h"
+
+namespace asparagus::fusion::testing {
+
+struct SimRunOptions {
+  std::string preset = "lab";
+  uint64_t seed = 1;
+  // Camera image size (the simulator fits the focal length to it) and sequence length.
+  int width_px = 1024;
+  int height_px = 768;
+  int num_frames = 12;
+  // Renders every `frame_stride`-th trigger instant only (more bed, fewer renders).
+  int frame_stride = 1;
+  double speed_mps = 1.5;
+  // camera_node's map: the default (LEARNED) needs `model`.
+  config::MapMethod method = config::LEARNED;
+  const config::LearnedModel* model = nullptr;
+  HypothesisOptions hypotheses;
+  // Segment at the camera map's working threshold (what the deployed pair must agree on) instead
+  // of hypotheses.threshold.
+  bool threshold_from_tiles = true;
+  // Cameras (rig order) whose tiles are withheld: the synchroniser fuses degraded.
+  std::vector<int> withheld_cameras;
+  // Replaces the preset's scene objects (ids are renumbered 1..n), e.g. a built clump.
+  std::optional<std::vector<sim::Object>> objects;
+  int render_threads = 2;
+};
+
+// One scene object at one instant, rig frame (bumps tilt the rig: z of the base may differ from 0).
+struct ObjectView {
+  const sim::Object* object = nullptr;
+  Eigen::Vector3d base_rig = Eigen::Vector3d::Zero();
+  Eigen::Vector3d tip_rig = Eigen::Vector3d::Zero();
+  // Per camera (rig order): the base projects inside the image and the camera's tile reached
+  // fusion; and the whole object (tip too) projects inside the ground region from that camera.
+  std::vector<bool> base_seen;
+  int cameras_seeing = 0;
+  bool arms_inside_region = false;
+};
+
+struct SimFrame {
+  int64_t index = 0;
+  FusionResult result;
+  // Objects whose base is inside the ground region.
+  std::vector<ObjectView> objects;
+};
+
+struct SimRun {
+  sim::Simulation simulation;
+  // Rendered instants and their tiles (rig order; empty probability: dropped by the camera).
+  std::vector<const sim::FrameState*> rendered;
+  std::vector<std::vector<GroundTile>> tiles;
+  std::vector<CameraModel> models;
+  int map_threshold = 0;  // the camera map's working threshold
+  // Fused frames (FuseRun).
+  std::vector<SimFrame> frames;
+  int tile_threshold = 0;  // the threshold segmentation used
+  uint64_t degraded_instants = 0;
+};
+
+// Renders, maps, warps, synchronises and fuses. Throws std::invalid_argument for unusable options.
+SimRun RunSimulation(const SimRunOptions& options);
+// Fuses the run's tiles again (replacing run.frames): other hypothesis options, other cameras
+// withheld; `threshold_from_tiles` as in SimRunOptions.
+void FuseRun(SimRun& run, HypothesisOptions hypotheses, const std::vector<int>& withheld_cameras,
+             bool threshold_from_tiles = true);
+
+// What the "Done when" measures, over every frame of a run.
+struct Figures {
+  // Upright spears seen by >= 2 cameras: object-frames, and those with a hypothesis whose base is
+  // within 2 mm (and within 5 mm) of the true base.
+  int upright_cases = 0;
+  int upright_within_2mm = 0;
+  int upright_within_5mm = 0;
+  // Base error of the nearest hypothesis within 5 mm, RMSE.
+  double upright_base_rmse_m = 0;
+  // Height error (hypothesis height - true apex height) of the upright spears found within 5 mm
+  // whose arms all lie inside the region, RMSE, and how many.
+  double height_rmse_m = 0;
+  int height_cases = 0;
+  // Leaning spears seen by >= 2 cameras: found within 2 / 5 mm, and the error of the stem length.
+  int leaning_cases = 0;
+  int leaning_within_2mm = 0;
+  int leaning_within_5mm = 0;
+  double stem_length_rmse_m = 0;
+  int stem_length_cases = 0;
+  // Lying spears, weeds and fern stalks in the region: object-frames, and those with a
+  // hypothesis on them (within 2 cm of their body) that no standing spear explains (none within
+  // 1 cm of the hypothesis).
+  int clutter_cases = 0;
+  int clutter_with_hypothesis = 0;
+  // Hypotheses farther than 1 cm from every standing spear's base, and all hypotheses.
+  int false_hypotheses = 0;
+  int hypotheses = 0;
+
+  double UprightRate() const { return upright_cases ? double(upright_within_2mm) / upright_cases : 0; }
+  double ClutterRate() const { return clutter_cases ? double(clutter_with_hypothesis) / clutter_cases : 0; }
+  std::string Summary() const;
+};
+
+// Which standing spears count: at least this tall (the simulator's stems are pale in their lowest
+// 4.5 cm, so the map cannot see the shortest ones; they are left to grow anyway), with the base
+// at least this far inside the ground region's edge (arms leaving the region are short lines).
+struct EvaluateOptions {
+  double min_height_m = 0;
+  double edge_margin_m = 0;
+};
+
+Figures Evaluate(const SimRun& run, const EvaluateOptions& options = {});
+
+// Clump test: the number of hypotheses within `radius_m` of the centre of a clump's bases, per
+// frame in which every spear of the clump is seen by >= 2 cameras.
+std::vector<int> HypothesesAtClump(const SimRun& run, uint32_t clump_id, double radius_m);
+
+}  // namespace asparagus::fusion::testing

@@ -1,0 +1,136 @@
+// Fusion end to end against the simulator's ground truth (issue 5, "Done when"): sim renders
+// 3 cameras at 1024x768, camera_node's pipeline (default LEARNED map) makes the tiles, the
+// synchroniser groups them, the deployed hypothesis parameters fuse them (fusion_node/test/sim_run.h).
+// The bounds are the figures measured (fusion_node/README.md), a little below, so a regression
+// shows; where the issue's target is not reached the comment says so.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <memory>
+
+#include "common/config.h"
+#include "fusion_node/fusion_node_config.pb.h"
+#include "fusion_node/test/sim_run.h"
+
+namespace asparagus::fusion {
+namespace {
+
+using testing::Evaluate;
+using testing::Figures;
+using testing::SimRun;
+using testing::SimRunOptions;
+
+const config::LearnedModel& Model() {
+  static const auto model =
+      LoadConfig<config::LearnedModel>(ASPARAGUS_SOURCE_DIR "/camera_node/models/learned_sim.pbtxt");
+  return model;
+}
+
+HypothesisOptions Deployed() {
+  const auto config = LoadConfig<config::FusionNodeConfig>(ASPARAGUS_SOURCE_DIR "/deploy/config/fusion_node.pbtxt");
+  return ToHypothesisOptions(config.hypotheses());
+}
+
+SimRunOptions Options(const char* preset) {
+  SimRunOptions o;
+  o.preset = preset;
+  o.seed = 1;
+  o.width_px = 1024;
+  o.height_px = 768;
+  o.num_frames = 20;
+  o.frame_stride = 5;  // 20 renders over 1.4 m of bed
+  o.model = &Model();
+  o.hypotheses = Deployed();
+  return o;
+}
+
+// Spears the map can see (>= 8 cm: the simulator's lowest 4.5 cm of stem are pale) with the base
+// >= 3 cm inside the region.
+const testing::EvaluateOptions kCore{0.08, 0.03};
+
+// One lab render for every lab figure (ctest runs each test in its own process).
+const SimRun& Lab() {
+  static const SimRun run = testing::RunSimulation(Options("lab"));
+  return run;
+}
+
+void Print(const char* what, const Figures& f) { std::printf("[%s] %s\n", what, f.Summary().c_str()); }
+
+TEST(FusionSimTruth, LabUprightAndLeaningSpearsAndDegradedMode) {
+  const Figures all = Evaluate(Lab()), core = Evaluate(Lab(), kCore);
+  Print("lab all", all);
+  Print("lab core", core);
+  EXPECT_EQ(Lab().tile_threshold, 209);  // the LEARNED model's working threshold
+  // Measured 29/32 (90.6%): the issue's 95% is not reached; the 3 misses (3.2, 5.2, 8.8 mm off) all
+  // have their base within 6 cm of the region's x edges, where arms leave the region.
+  EXPECT_EQ(core.upright_cases, 32);
+  EXPECT_GE(core.upright_within_2mm, 29);
+  EXPECT_GE(all.upright_within_2mm, 29);  // of 33
+  EXPECT_LT(core.upright_base_rmse_m, 0.0012);
+  // Heights: measured RMSE 18.6 mm over 9; the 1 cm target is not reached. The map does not
+  // mark heads tinted purple, by a share of the stem that varies per spear; unmarked_tip_fraction
+  // corrects the median only.
+  EXPECT_GE(core.height_cases, 8);
+  EXPECT_LT(core.height_rmse_m, 0.025);
+  EXPECT_LE(all.false_hypotheses, 1);
+
+  // Leaning spears: measured 13/13 within 2 mm.
+  EXPECT_GE(core.leaning_cases, 12);
+  EXPECT_GE(core.leaning_within_2mm, core.leaning_cases - 1);
+
+  // Degraded mode: the middle camera's tiles withheld; the synchroniser fuses every instant
+  // degraded, hypotheses come from pairs.
+  SimRun run = Lab();
+  testing::FuseRun(run, Deployed(), {1});
+  EXPECT_EQ(run.degraded_instants, run.rendered.size());
+  const Figures degraded = Evaluate(run, kCore);
+  Print("lab cam1 withheld core", degraded);
+  for (const auto& f : run.frames) {
+    for (const Hypothesis& h : f.result.hypotheses) EXPECT_EQ(h.camera_ids.size(), 2u);
+    EXPECT_EQ(f.result.missing_cameras, std::vector<std::string>{"cam1"});
+  }
+  // Measured 26/29 (89.7%) of the spears both remaining cameras see.
+  EXPECT_GE(degraded.upright_cases, 28);
+  EXPECT_GE(degraded.upright_within_2mm, 0.85 * degraded.upright_cases);
+  EXPECT_EQ(degraded.false_hypotheses, 0);
+}
+
+TEST(FusionSimTruth, FarmFiguresAndClutter) {
+  const SimRun run = testing::RunSimulation(Options("farm"));
+  const Figures all = Evaluate(run), core = Evaluate(run, kCore);
+  Print("farm all", all);
+  Print("farm core", core);
+  // Lying spears, weeds and fern stalks: measured 0 of 101 object-frames with a hypothesis.
+  EXPECT_GT(all.clutter_cases, 80);
+  EXPECT_LT(all.ClutterRate(), 0.01);
+  // Measured 31/57 (54%) within 2 mm, 38 within 5 mm: far below lab (clumps, occlusion, wet
+  // soil, bumps that move the ground off the rig's z = 0).
+  EXPECT_GE(core.upright_within_2mm, 0.5 * core.upright_cases);
+  EXPECT_LE(all.false_hypotheses, 6);
+}
+
+// Two upright spears 4 cm apart (and a lone one for reference) on the lab soil: two hypotheses
+// at the clump, never one or four.
+TEST(FusionSimTruth, ClumpOfTwoSpearsFourCentimetresApart) {
+  SimRunOptions o = Options("lab");
+  o.num_frames = 8;
+  o.frame_stride = 3;
+  std::vector<sim::Object> objects;
+  sim::Object a = sim::MakeSpear(1, {0.22, 0.0, 0}, 0.22, 0.014, 0, 0);
+  sim::Object b = sim::MakeSpear(2, {0.22, 0.04, 0}, 0.24, 0.014, 0, 0);
+  a.clump_id = b.clump_id = 1;
+  objects = {a, b, sim::MakeSpear(3, {0.25, -0.2, 0}, 0.2, 0.012, 0, 0)};
+  o.objects = objects;
+  const SimRun run = testing::RunSimulation(o);
+  const std::vector<int> counts = testing::HypothesesAtClump(run, 1, 0.05);
+  int two = 0;
+  std::printf("[clump] hypotheses within 5 cm of the clump per frame:");
+  for (int k : counts) std::printf(" %d", k), two += k == 2;
+  std::printf("\n");
+  Print("clump", Evaluate(run));
+  ASSERT_GE(counts.size(), 6u);
+  EXPECT_EQ(two, static_cast<int>(counts.size()));
+}
+
+}  // namespace
+}  // namespace asparagus::fusion

@@ -1,0 +1,102 @@
+// The "Done when" figures on a simulated sequence, end to end through camera_node's
+// pipeline (fusion_node/test/sim_run.h), with the deployed hypothesis parameters.
+//
+//   fusion_sim_eval [--preset lab|farm] [--seed S] [--frames N] [--resolution WxH]
+//                   [--method LEARNED|CHROMA] [--withhold CAMERA_INDEX] [--speed MPS] [--stride K]
+//                   [--config fusion_node.pbtxt] [--model learned.pbtxt]
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include "common/config.h"
+#include "fusion_node/fusion_node_config.pb.h"
+#include "fusion_node/test/sim_run.h"
+
+using namespace asparagus;
+using namespace asparagus::fusion;
+
+int main(int argc, char** argv) {
+  testing::SimRunOptions o;
+  std::string config_path = ASPARAGUS_SOURCE_DIR "/deploy/config/fusion_node.pbtxt";
+  int verbose = 0;
+  std::string model_path = ASPARAGUS_SOURCE_DIR "/camera_node/models/learned_sim.pbtxt";
+  try {
+    for (int i = 1; i < argc; i += 2) {
+      const std::string k = argv[i];
+      if (i + 1 >= argc) throw std::invalid_argument(k + ": missing value");
+      const std::string v = argv[i + 1];
+      if (k == "--preset") o.preset = v;
+      else if (k == "--seed") o.seed = std::strtoull(v.c_str(), nullptr, 10);
+      else if (k == "--frames") o.num_frames = std::atoi(v.c_str());
+      else if (k == "--stride") o.frame_stride = std::atoi(v.c_str());
+      else if (k == "--speed") o.speed_mps = std::atof(v.c_str());
+      else if (k == "--resolution") {
+        if (std::sscanf(v.c_str(), "%dx%d", &o.width_px, &o.height_px) != 2)
+          throw std::invalid_argument("--resolution: expected WxH, got '" + v + "'");
+      } else if (k == "--method") {
+        if (v == "LEARNED") o.method = config::LEARNED;
+        else if (v == "CHROMA") o.method = config::CHROMA;
+        else throw std::invalid_argument("--method: LEARNED or CHROMA, got '" + v + "'");
+      } else if (k == "--withhold") o.withheld_cameras.push_back(std::atoi(v.c_str()));
+      else if (k == "--config") config_path = v;
+      else if (k == "--model") model_path = v;
+      else if (k == "--verbose") verbose = std::atoi(v.c_str());
+      else throw std::invalid_argument("unknown option " + k);
+    }
+    const auto config = LoadConfig<config::FusionNodeConfig>(config_path);
+    o.hypotheses = ToHypothesisOptions(config.hypotheses());
+    const auto model = LoadConfig<config::LearnedModel>(model_path);
+    o.model = &model;
+    const testing::SimRun run = testing::RunSimulation(o);
+    for (const testing::SimFrame& fr : run.frames) {
+      if (verbose != 2) break;
+      for (const testing::ObjectView& v : fr.objects) {
+        if (v.cameras_seeing < 2 || (v.object->kind != sim::ObjectKind::kUprightSpear && v.object->kind != sim::ObjectKind::kLeaningSpear)) continue;
+        double best = 1e9;
+        const Hypothesis* bh = nullptr;
+        for (const Hypothesis& h : fr.result.hypotheses)
+          if ((h.base_rig - v.base_rig.head<2>()).norm() < best) best = (h.base_rig - v.base_rig.head<2>()).norm(), bh = &h;
+        if (bh && best < 0.005 && v.arms_inside_region && std::abs(bh->height_m - v.object->height_m) > 0.01)
+          std::printf("HEIGHT frame %lld obj %d %s h %.3f got %.3f var %.2e cams %zu\n", static_cast<long long>(fr.index), v.object->id,
+                      sim::Name(v.object->kind), v.object->height_m, bh->height_m, bh->height_variance_m2, bh->camera_ids.size());
+        if (best > 0.002)
+          std::printf("MISS frame %lld obj %d %s base (%.4f %.4f) h %.3f seen %d nearest %.1f mm\n", static_cast<long long>(fr.index), v.object->id,
+                      sim::Name(v.object->kind), v.base_rig.x(), v.base_rig.y(), v.object->height_m, v.cameras_seeing, best * 1e3);
+      }
+    }
+    for (const testing::SimFrame& fr : run.frames) {
+      if (verbose != 1) break;
+      std::printf("frame %lld: %zu arms, %zu hypotheses\n", static_cast<long long>(fr.index), fr.result.arms.size(),
+                  fr.result.hypotheses.size());
+      for (const Arm& a : fr.result.arms)
+        std::printf("  arm cam%d c (%.4f %.4f) ax (%.4f %.4f) area %.2e len %.3f near %.3f w %.4f sol %.2f ray %.2f e %.2f S %.2f %s\n",
+                    a.camera, a.centroid_m.x(), a.centroid_m.y(), a.axis.x(), a.axis.y(), a.area_m2, a.far_m - a.near_m, a.near_m, a.width_m,
+                    a.solidity, a.ray_angle_rad, a.eccentricity, a.score, a.usable ? "usable" : "");
+      for (const Hypothesis& h : fr.result.hypotheses)
+        std::printf("  hyp (%.4f %.4f) h %.3f S %.2f t %.2f n %zu\n", h.base_rig.x(), h.base_rig.y(), h.height_m, h.score,
+                    h.length_t, h.camera_ids.size());
+      for (const Hypothesis& h : fr.result.hypotheses)
+        for (int ai : h.arms) {
+          const Arm& a = fr.result.arms[ai];
+          const double l = a.far_m - (h.base_rig - a.centroid_m).dot(a.axis);
+          const double d = (h.base_rig - a.camera_rig.head<2>()).norm(), z = a.camera_rig.z();
+          std::printf("    arm cam%d l %.4f d %.4f z %.3f h_i %.4f near_gap %.4f trunc %d\n", a.camera, l, d, z,
+                      l * z / (d + l), (h.base_rig - a.centroid_m).dot(a.axis) - a.near_m, a.truncated);
+        }
+      for (const testing::ObjectView& v : fr.objects)
+        std::printf("  obj %d %s base (%.4f %.4f) h %.3f seen %d inside %d\n", v.object->id, sim::Name(v.object->kind),
+                    v.base_rig.x(), v.base_rig.y(), v.object->height_m, v.cameras_seeing, v.arms_inside_region);
+    }
+    const testing::Figures f = testing::Evaluate(run);
+    const testing::Figures core = testing::Evaluate(run, {0.08, 0.03});
+    std::printf("%s seed %llu, %d frames %dx%d, threshold %d, degraded instants %llu\n%s\n", o.preset.c_str(),
+                static_cast<unsigned long long>(o.seed), o.num_frames, o.width_px, o.height_px, run.tile_threshold,
+                static_cast<unsigned long long>(run.degraded_instants), f.Summary().c_str());
+    std::printf("spears >= 8 cm tall, base >= 3 cm inside the region:\n%s\n", core.Summary().c_str());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "fusion_sim_eval: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
