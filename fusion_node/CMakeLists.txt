@@ -24,7 +24,8 @@ asparagus_warnings(fusion_bench)
 
 # Estimates mu_A, mu_l, sigma_l (fusion_node/README.md).
 add_executable(fusion_calibrate tools/fusion_calibrate_main.cc)
-target_link_libraries(fusion_calibrate PRIVATE asparagus_fusion_test_scene)
+target_link_libraries(fusion_calibrate PRIVATE asparagus_fusion_test_scene asparagus_fusion_sim)
+target_compile_definitions(fusion_calibrate PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(fusion_calibrate)
 
 # End to end on simulated sequences: sim renders, camera_node's pipeline maps and warps, fusion

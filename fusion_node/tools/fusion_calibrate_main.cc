@@ -3,9 +3,14 @@
 // `hypotheses` lines of a fusion_node config (fusion_node/README.md).
 //
 //   fusion_calibrate [--scenes N] [--seed S] [--min_height_m H] [--max_height_m H]
+//   fusion_calibrate --preset lab|farm [--seed S] [--frames N] [--stride K] [--resolution WxH]
 //
 // Scenes: upright spears rendered from exact ray geometry on the default rig
-// (fusion_node/test/ray_scene.h). An arm counts for a spear when the spear's true base lies at its
+// (fusion_node/test/ray_scene.h), or (--preset) a simulated sequence rendered by sim/ and mapped
+// by camera_node's pipeline with the LEARNED model (fusion_node/test/sim_run.h), the upright
+// spears of its truth at least --min_height_m tall; this mode also estimates
+// unmarked_tip_fraction (median of 1 - h / h_true over hypotheses within 2 mm of a base whose
+// arms lie inside the region, heights measured with the fraction 0). An arm counts for a spear when the spear's true base lies at its
 // near end (the hypothesis gates of the default options); its length is from the base to its far
 // end, as the acceptance test measures it.
 #include <cmath>
@@ -14,25 +19,111 @@
 #include <random>
 #include <string>
 
+#include <algorithm>
+#include <vector>
+
+#include "common/config.h"
+#include "fusion_node/fusion_node_config.pb.h"
 #include "fusion_node/hypotheses.h"
 #include "fusion_node/test/ray_scene.h"
+#include "fusion_node/test/sim_run.h"
 
 using namespace asparagus;
 using namespace asparagus::fusion;
+
+namespace {
+
+// The sim mode: arms of upright spears whose true base lies on the arm's line at its near end
+// (within the hidden stem foot allowance of the deployed config).
+int CalibrateOnSimulation(fusion::testing::SimRunOptions o, double min_h, double max_h) {
+  const auto config = LoadConfig<config::FusionNodeConfig>(ASPARAGUS_SOURCE_DIR "/deploy/config/fusion_node.pbtxt");
+  const auto model = LoadConfig<config::LearnedModel>(ASPARAGUS_SOURCE_DIR "/camera_node/models/learned_sim.pbtxt");
+  o.model = &model;
+  o.hypotheses = ToHypothesisOptions(config.hypotheses());
+  o.hypotheses.unmarked_tip_fraction = 0;
+  const fusion::testing::SimRun run = fusion::testing::RunSimulation(o);
+  double n = 0, sum_a = 0, sum_l = 0, sum_ll = 0;
+  std::vector<double> unmarked;
+  for (const auto& frame : run.frames) {
+    for (const auto& v : frame.objects) {
+      if (v.object->kind != sim::ObjectKind::kUprightSpear || v.object->height_m < min_h ||
+          v.object->height_m > max_h)
+        continue;
+      const Eigen::Vector2d base = v.base_rig.head<2>();
+      for (const Arm& a : frame.result.arms) {
+        if (!a.usable) continue;
+        const Eigen::Vector2d d = base - a.centroid_m;
+        const double along = d.dot(a.axis);
+        const double across = std::abs(a.axis.x() * d.y() - a.axis.y() * d.x());
+        const double z = a.camera_rig.z(), hh = o.hypotheses.hidden_base_height_m;
+        const double hidden = hh * (base - a.camera_rig.head<2>()).norm() / (z - hh);
+        if (across > 0.003 || along < a.near_m - o.hypotheses.base_before_near_m - hidden ||
+            along > a.near_m + 0.02)
+          continue;
+        const double l = a.far_m - along;
+        n += 1;
+        sum_a += a.area_m2;
+        sum_l += l;
+        sum_ll += l * l;
+      }
+      if (!v.arms_inside_region || v.cameras_seeing < 2) continue;
+      for (const Hypothesis& h : frame.result.hypotheses) {
+        if ((h.base_rig - base).norm() <= 0.002) unmarked.push_back(1.0 - h.height_m / v.object->height_m);
+      }
+    }
+  }
+  if (n < 2 || unmarked.empty()) {
+    std::fprintf(stderr, "fusion_calibrate: too few arms (%g) or heights (%zu) matched\n", n, unmarked.size());
+    return 1;
+  }
+  std::sort(unmarked.begin(), unmarked.end());
+  const double mu_l = sum_l / n;
+  std::printf("# fusion_calibrate: %s seed %llu, %d frames (stride %d) %dx%d, LEARNED map; %g arms of upright "
+              "spears %.2f..%.2f m tall; %zu heights (unmarked share %.3f..%.3f)\n",
+              o.preset.c_str(), static_cast<unsigned long long>(o.seed), o.num_frames, o.frame_stride, o.width_px,
+              o.height_px, n, min_h, max_h, unmarked.size(), unmarked.front(), unmarked.back());
+  std::printf("typical_arm_area_m2: %.6g\narm_length_mean_m: %.4g\narm_length_sigma_m: %.4g\n"
+              "unmarked_tip_fraction: %.3g\n",
+              sum_a / n, mu_l, std::sqrt(std::max(0.0, sum_ll / n - mu_l * mu_l)), unmarked[unmarked.size() / 2]);
+  return 0;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   int scenes = 10;
   uint64_t seed = 1;
   double min_h = 0.08, max_h = 0.30;
+  bool sim_mode = false;
+  fusion::testing::SimRunOptions sim;
+  sim.num_frames = 30;
+  sim.frame_stride = 5;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i];
-    if (k == "--scenes") scenes = std::atoi(argv[i + 1]);
+    if (k == "--preset") sim_mode = true, sim.preset = argv[i + 1];
+    else if (k == "--frames") sim.num_frames = std::atoi(argv[i + 1]);
+    else if (k == "--stride") sim.frame_stride = std::atoi(argv[i + 1]);
+    else if (k == "--resolution") {
+      if (std::sscanf(argv[i + 1], "%dx%d", &sim.width_px, &sim.height_px) != 2) {
+        std::fprintf(stderr, "fusion_calibrate: --resolution: expected WxH, got '%s'\n", argv[i + 1]);
+        return 2;
+      }
+    } else if (k == "--scenes") scenes = std::atoi(argv[i + 1]);
     else if (k == "--seed") seed = std::strtoull(argv[i + 1], nullptr, 10);
     else if (k == "--min_height_m") min_h = std::atof(argv[i + 1]);
     else if (k == "--max_height_m") max_h = std::atof(argv[i + 1]);
     else {
       std::fprintf(stderr, "fusion_calibrate: unknown option %s\n", k.c_str());
       return 2;
+    }
+  }
+  if (sim_mode) {
+    sim.seed = seed;
+    try {
+      return CalibrateOnSimulation(sim, min_h, max_h);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "fusion_calibrate: %s\n", e.what());
+      return 1;
     }
   }
   const GroundGrid region = testing::DefaultRegion();
