@@ -11,3 +11,11 @@ asparagus_warnings(asparagus_supervisor)
 add_executable(supervisor supervisor/supervisor_main.cc)
 target_link_libraries(supervisor PRIVATE asparagus_supervisor)
 asparagus_warnings(supervisor)
+
+# Evaluation against the simulator's truth, and the monitor of a running system.
+add_library(asparagus_eval STATIC eval/evaluation.cc)
+target_link_libraries(asparagus_eval PUBLIC asparagus_common asparagus_sim)
+asparagus_warnings(asparagus_eval)
+add_executable(monitor monitor/monitor_main.cc)
+target_link_libraries(monitor PRIVATE asparagus_eval asparagus_sim_dataset asparagus_dds opencv_imgproc opencv_imgcodecs)
+asparagus_warnings(monitor)

@@ -114,11 +114,13 @@ int Run(const std::string& config_path) {
     for (const Instant& instant : ready) {
       const TimeNs t0 = MonotonicNow();
       FusionResult result = finder.Find(instant);
-      hypotheses_writer.Write(ToMsg(result, instant));
+      // The image first: the tracker steps on the hypotheses and takes the image of their instant
+      // when it is already there.
       if (image_period > 0 && instant.stamp_ns >= next_image_stamp && !result.fused_image.empty()) {
         next_image_stamp = instant.stamp_ns + image_period - image_period / 4;
         image_writer.Write(ToImage(result.fused_image, instant.stamp_ns));
       }
+      hypotheses_writer.Write(ToMsg(result, instant));
       fuse_ms.Add(ToSeconds(MonotonicNow() - t0) * 1e3);
       trigger_to_hypotheses_ms.Add(ToSeconds(WallClockNow() - instant.stamp_ns) * 1e3);
       ++instants;

@@ -100,7 +100,8 @@ class CameraFeed {
       const int64_t t = k % n, lap = k / n;
       const TimeNs lap_ns =
           frames_->TriggerStamp(n - 1) - frames_->TriggerStamp(0) + clock_->period_ns;
-      stamp = frames_->TriggerStamp(t) + lap * lap_ns;
+      stamp = options_.wall_clock_stamps ? (clock_->first_grid.load() + k) * clock_->period_ns
+                                         : frames_->TriggerStamp(t) + lap * lap_ns;
       frame = frames_->Frame(index_, t);
       stats_.last_trigger = k;
       if (!frame) ++stats_.frames_dropped;
@@ -287,6 +288,14 @@ bool CameraServer::IsRunning(int camera) const {
 }
 
 ServedCameraStats CameraServer::Stats(int camera) const { return feeds_.at(camera)->Stats(); }
+
+std::optional<TimeNs> CameraServer::FirstTriggerStamp() const {
+  const int64_t first = clock_->first_grid.load();
+  if (first == TriggerClock::kUnset) return std::nullopt;
+  return first * clock_->period_ns;
+}
+
+TimeNs CameraServer::TriggerPeriod() const { return clock_->period_ns; }
 
 bool CameraServer::Finished() const {
   if (options_.loop) return false;

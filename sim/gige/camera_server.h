@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -45,6 +46,10 @@ struct ServerOptions {
   double rate_hz = 55.0;
   // After the last trigger, start again (stamps keep increasing by one period per trigger).
   bool loop = false;
+  // Stamp each frame with the wall-clock (CLOCK_REALTIME) time of its trigger instead of the
+  // provider's stamp, as a PTP-synchronised camera does, so that latency from the trigger can be
+  // measured; trigger k is stamped FirstTriggerStamp() + k * period.
+  bool wall_clock_stamps = false;
 };
 
 struct ServedCameraStats {
@@ -86,6 +91,10 @@ class CameraServer {
   ServedCameraStats Stats(int camera) const;
   // Without loop: every camera that streamed has gone past the last trigger.
   bool Finished() const;
+  // The wall-clock stamp of trigger 0 once the first frame was sent (wall_clock_stamps), ns.
+  std::optional<TimeNs> FirstTriggerStamp() const;
+  // The trigger period, ns.
+  TimeNs TriggerPeriod() const;
 
  private:
   std::shared_ptr<FrameProvider> frames_;

@@ -1,4 +1,7 @@
 // sim_serve <dataset> [--rate-hz R] [--loop] [--first-address A] [--max-frames N]
+//           [--wall-clock-stamps FILE]
+// sim_serve --print-rig <dataset> [--first-address A]: prints the dataset's rig with each camera's
+// source set to the GigE Vision camera sim_serve serves for it, for the nodes' configuration.
 // Serves a dataset's cameras as GigE Vision cameras (one address and serial per camera) until
 // Ctrl-C. See sim/gige/README.md.
 #include <arpa/inet.h>
@@ -8,10 +11,14 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <stdexcept>
 #include <string>
 #include <thread>
 
+#include <google/protobuf/text_format.h>
+
 #include "common/log.h"
+#include "common/rig.h"
 #include "sim/gige/camera_server.h"
 
 namespace {
@@ -23,9 +30,12 @@ int Usage(const char* why) {
   std::fprintf(stderr,
                "sim_serve: %s\n"
                "usage: sim_serve <dataset> [--rate-hz R] [--loop] [--first-address 127.0.0.2]\n"
-               "                 [--max-frames N]\n"
+               "                 [--max-frames N] [--wall-clock-stamps FILE]\n"
                "  Serves camera i of <dataset>/rig.pbtxt on first-address + i with serial = its\n"
-               "  id; the rate defaults to the rig's trigger_rate_hz.\n",
+               "  id; the rate defaults to the rig's trigger_rate_hz. With --wall-clock-stamps,\n"
+               "  frames carry the wall-clock time of their trigger, and FILE receives, once the\n"
+               "  first frame is sent, the lines first_trigger_stamp_ns, period_ns, triggers and\n"
+               "  frame_indices (the dataset frame of trigger k is frame_indices[k %% triggers]).\n",
                why);
   return 2;
 }
@@ -47,7 +57,9 @@ int main(int argc, char** argv) {
   std::string dataset, first_address = "127.0.0.2";
   double rate_hz = 0;
   bool loop = false;
+  bool print_rig = false;
   long long max_frames = 0;
+  std::string stamps_file;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     auto value = [&](const char* name) -> const char* {
@@ -57,6 +69,8 @@ int main(int argc, char** argv) {
     };
     if (arg == "--loop") {
       loop = true;
+    } else if (arg == "--print-rig") {
+      print_rig = true;
     } else if (arg == "--rate-hz") {
       const char* v = value("--rate-hz");
       if (v == nullptr) return Usage("--rate-hz needs a value");
@@ -70,6 +84,10 @@ int main(int argc, char** argv) {
       const char* v = value("--max-frames");
       if (v == nullptr || std::atoll(v) <= 0) return Usage("--max-frames needs a positive count");
       max_frames = std::atoll(v);
+    } else if (arg == "--wall-clock-stamps") {
+      const char* v = value("--wall-clock-stamps");
+      if (v == nullptr) return Usage("--wall-clock-stamps needs a file");
+      stamps_file = v;
     } else if (!arg.empty() && arg[0] == '-') {
       return Usage(("unknown option " + arg).c_str());
     } else if (dataset.empty()) {
@@ -81,11 +99,24 @@ int main(int argc, char** argv) {
   if (dataset.empty()) return Usage("no dataset given");
 
   try {
+    if (print_rig) {
+      config::Rig rig = LoadRig(dataset + "/rig.pbtxt");
+      for (int c = 0; c < rig.camera_size(); ++c) {
+        config::Camera* cam = rig.mutable_camera(c);
+        cam->mutable_aravis()->set_serial(cam->id());
+        cam->mutable_aravis()->set_address(AddressPlus(first_address, c));
+      }
+      std::string text;
+      google::protobuf::TextFormat::PrintToString(rig, &text);
+      std::printf("# The rig of %s, its cameras served by sim_serve.\n%s", dataset.c_str(), text.c_str());
+      return 0;
+    }
     LogInfo("sim_serve", "loading ", dataset);
     LoadedDataset loaded = LoadDataset(dataset, max_frames);
     ServerOptions options;
     options.rate_hz = rate_hz > 0 ? rate_hz : loaded.rig.trigger_rate_hz();
     options.loop = loop;
+    options.wall_clock_stamps = !stamps_file.empty();
     std::vector<CameraSpec> specs;
     for (int c = 0; c < loaded.rig.camera_size(); ++c) {
       const config::Camera& cam = loaded.rig.camera(c);
@@ -106,8 +137,24 @@ int main(int argc, char** argv) {
     }
     std::fflush(stdout);
     auto next_report = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    bool stamps_written = stamps_file.empty();
     while (!g_stop && !server.Finished()) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      std::this_thread::sleep_for(std::chrono::milliseconds(stamps_written ? 100 : 5));
+      if (!stamps_written && server.FirstTriggerStamp()) {
+        // Written whole under a temporary name, so that a reader never sees half of it.
+        const std::string tmp = stamps_file + ".tmp";
+        FILE* f = std::fopen(tmp.c_str(), "w");
+        if (f == nullptr) throw std::runtime_error("cannot write " + stamps_file);
+        std::fprintf(f, "first_trigger_stamp_ns %lld\nperiod_ns %lld\ntriggers %lld\nframe_indices",
+                     static_cast<long long>(*server.FirstTriggerStamp()),
+                     static_cast<long long>(server.TriggerPeriod()),
+                     static_cast<long long>(loaded.frames->TriggerCount()));
+        for (int64_t index : loaded.frame_indices) std::fprintf(f, " %lld", static_cast<long long>(index));
+        std::fprintf(f, "\n");
+        std::fclose(f);
+        std::rename(tmp.c_str(), stamps_file.c_str());
+        stamps_written = true;
+      }
       if (std::chrono::steady_clock::now() >= next_report) {
         next_report += std::chrono::seconds(10);
         for (int c = 0; c < server.camera_count(); ++c) {

@@ -1,0 +1,401 @@
+// monitor: watches a running system on the simulated bed and, at the end, compares its harvest
+// targets with the simulator's ground truth. Prints progress while the run goes on, then a summary
+// (decisions against the truth, latencies, each node's figures), and writes summary.txt,
+// evaluation.json and bed.png (the bed's ground image with hypotheses, tracks, covariance ellipses
+// and targets, like the paper's Fig. 5) into the output folder.
+//
+// monitor --dataset DIR --stamps FILE --domain N --profiles A.xml,B.xml --out DIR [--timeout-s S]
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <Eigen/Eigenvalues>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include "common/config.h"
+#include "common/dds.h"
+#include "common/log.h"
+#include "common/msg_conversions.h"
+#include "common/node_main.h"
+#include "common/rig.h"
+#include "common/stats.h"
+#include "common/topics.h"
+#include "deploy/eval/evaluation.h"
+#include "sim/dataset.h"
+
+namespace asparagus::eval {
+namespace {
+
+constexpr const char* kComponent = "monitor";
+
+struct Args {
+  std::string dataset, stamps, out;
+  uint32_t domain = 0;
+  std::vector<std::string> profiles;
+  double timeout_s = 600;
+};
+
+Args ParseArgs(int argc, char** argv) {
+  Args a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string k = argv[i];
+    if (i + 1 >= argc) throw ConfigError("monitor: " + k + " needs a value\n");
+    const std::string v = argv[++i];
+    if (k == "--dataset") a.dataset = v;
+    else if (k == "--stamps") a.stamps = v;
+    else if (k == "--out") a.out = v;
+    else if (k == "--domain") a.domain = static_cast<uint32_t>(std::stoul(v));
+    else if (k == "--timeout-s") a.timeout_s = std::stod(v);
+    else if (k == "--profiles") {
+      std::stringstream s(v);
+      for (std::string f; std::getline(s, f, ',');) a.profiles.push_back(f);
+    } else {
+      throw ConfigError("monitor: unknown option " + k + "\n");
+    }
+  }
+  if (a.dataset.empty() || a.stamps.empty() || a.out.empty() || a.profiles.empty()) {
+    throw ConfigError("usage: monitor --dataset DIR --stamps FILE --domain N --profiles A.xml,B.xml --out DIR\n");
+  }
+  return a;
+}
+
+// The trigger schedule sim_serve wrote (--wall-clock-stamps).
+struct Schedule {
+  TimeNs first_ns = 0, period_ns = 0;
+  int64_t triggers = 0;
+  std::vector<int64_t> frame_indices;
+  int64_t Trigger(TimeNs stamp) const { return (stamp - first_ns + period_ns / 2) / period_ns; }
+  int64_t Frame(TimeNs stamp) const {
+    const int64_t k = std::max<int64_t>(0, Trigger(stamp));
+    return frame_indices[static_cast<size_t>(k % triggers)];
+  }
+};
+
+std::optional<Schedule> ReadSchedule(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return std::nullopt;
+  Schedule s;
+  std::string key;
+  while (in >> key) {
+    if (key == "first_trigger_stamp_ns") in >> s.first_ns;
+    else if (key == "period_ns") in >> s.period_ns;
+    else if (key == "triggers") in >> s.triggers;
+    else if (key == "frame_indices") {
+      for (int64_t i = 0; i < s.triggers; ++i) {
+        int64_t f;
+        in >> f;
+        s.frame_indices.push_back(f);
+      }
+    }
+  }
+  if (s.period_ns <= 0 || s.triggers <= 0 || static_cast<int64_t>(s.frame_indices.size()) != s.triggers) {
+    throw std::runtime_error(path + ": malformed trigger schedule");
+  }
+  return s;
+}
+
+struct Observed {
+  std::mutex mutex;
+  std::vector<Target> targets;
+  std::vector<TimeNs> target_stamps;
+  std::map<int64_t, std::vector<Eigen::Vector2d>> hypotheses_rig;  // by dataset frame
+  uint64_t hypotheses = 0, instants = 0;
+  int64_t first_trigger = -1, last_trigger = -1;
+  RecentPercentiles trigger_to_hypotheses_ms{100000}, trigger_to_target_ms{100000};
+  struct TrackState {
+    Eigen::Vector2d base_field;  // tracker's field frame
+    Eigen::Matrix2d covariance;
+    int64_t frame;
+  };
+  std::map<uint64_t, TrackState> tracks;       // last state per track id
+  std::map<int64_t, Pose3> tracker_T_field_rig;  // by dataset frame
+  std::vector<std::pair<int64_t, cv::Mat>> images;  // (dataset frame, fused image), decimated
+  int64_t last_image_trigger = -100;
+  std::map<std::string, std::map<std::string, std::string>> node_figures;
+  std::map<std::string, std::string> node_messages;
+};
+
+cv::Scalar DecisionColour(int decision) {
+  switch (decision) {
+    case 1: return {60, 200, 60};   // harvest: green (BGR)
+    case 2: return {60, 60, 230};   // discard: red
+    case 3: return {40, 200, 230};  // leave: yellow
+    default: return {180, 180, 180};
+  }
+}
+
+// The bed in the truth's field frame at 2 mm per pixel, x to the right.
+void DrawBed(const sim::Dataset& dataset, const Schedule& schedule, Observed& o, const std::string& path) {
+  const GroundGrid region = ToGroundGrid(dataset.rig.ground_region());
+  const auto& frames = dataset.truth.frame();
+  std::map<int64_t, Pose3> truth_pose;
+  for (const auto& f : frames) truth_pose[f.frame_index()] = ToPose(f.t_field_rig());
+  const int64_t f0 = schedule.frame_indices.front(), f1 = schedule.frame_indices.back();
+  const double x0 = truth_pose[f0].translation().x() + region.origin_x_m;
+  const double x1 = truth_pose[f1].translation().x() + region.origin_x_m + region.width_px * region.resolution_m_per_px;
+  const double y0 = region.origin_y_m, y1 = region.origin_y_m + region.height_px * region.resolution_m_per_px;
+  const double res = 0.002;
+  const int W = static_cast<int>((x1 - x0) / res), H = static_cast<int>((y1 - y0) / res);
+  if (W <= 0 || H <= 0 || W > 20000) return;
+  // Field (x, y) -> canvas pixel: u = (x - x0) / res, v = (y1 - y) / res (y up on the picture).
+  auto px = [&](const Eigen::Vector2d& p) { return cv::Point2d((p.x() - x0) / res, (y1 - p.y()) / res); };
+  cv::Mat mosaic(H, W, CV_8UC1, cv::Scalar(0));
+  for (const auto& [frame, image] : o.images) {
+    const Pose3& T = truth_pose[frame];
+    // ground-image pixel -> rig (x, y) -> field (x, y) -> canvas.
+    const Eigen::Matrix3d A = region.PixelToGround();
+    Eigen::Matrix3d F = Eigen::Matrix3d::Identity();
+    F.topLeftCorner<2, 2>() = T.linear().topLeftCorner<2, 2>();
+    F.topRightCorner<2, 1>() = T.translation().head<2>();
+    Eigen::Matrix3d C;
+    C << 1 / res, 0, -x0 / res, 0, -1 / res, y1 / res, 0, 0, 1;
+    const Eigen::Matrix3d M = C * F * A;
+    cv::Mat affine = (cv::Mat_<double>(2, 3) << M(0, 0), M(0, 1), M(0, 2), M(1, 0), M(1, 1), M(1, 2));
+    cv::Mat warped(H, W, CV_8UC1, cv::Scalar(0));
+    cv::warpAffine(image, warped, affine, warped.size(), cv::INTER_AREA, cv::BORDER_CONSTANT, cv::Scalar(0));
+    cv::max(mosaic, warped, mosaic);
+  }
+  cv::Mat canvas;
+  cv::cvtColor(mosaic, canvas, cv::COLOR_GRAY2BGR);
+  canvas *= 0.7;
+  // Hypotheses (cyan dots).
+  for (const auto& [frame, points] : o.hypotheses_rig) {
+    const Pose3& T = truth_pose[frame];
+    for (const Eigen::Vector2d& p : points) {
+      const Eigen::Vector3d f = T * Eigen::Vector3d(p.x(), p.y(), 0);
+      cv::circle(canvas, px(f.head<2>()), 1, cv::Scalar(230, 220, 0), cv::FILLED);
+    }
+  }
+  // Tracks: 3-sigma covariance ellipses at their last state, mapped from the tracker's field frame
+  // to the truth's through the rig pose of the same frame.
+  for (const auto& [id, t] : o.tracks) {
+    if (!o.tracker_T_field_rig.count(t.frame)) continue;
+    const Pose3 T = truth_pose[t.frame] * o.tracker_T_field_rig[t.frame].inverse();
+    const Eigen::Vector3d f = T * Eigen::Vector3d(t.base_field.x(), t.base_field.y(), 0);
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(t.covariance);
+    const Eigen::Vector2d sd = es.eigenvalues().cwiseMax(0).cwiseSqrt() * 3 / res;
+    const double angle = std::atan2(es.eigenvectors()(1, 1), es.eigenvectors()(0, 1)) * 180 / M_PI;
+    cv::ellipse(canvas, px(f.head<2>()), cv::Size2d(std::max(2.0, sd(1)), std::max(2.0, sd(0))), -angle, 0, 360,
+                cv::Scalar(255, 120, 255), 1, cv::LINE_AA);
+  }
+  // Truth: standing spears as filled dots in their class colour, lying spears / weeds as crosses.
+  for (const auto& obj : dataset.truth.object()) {
+    const cv::Point2d p = px({obj.base_field_m().x(), obj.base_field_m().y()});
+    if (p.x < 0 || p.x >= W || p.y < 0 || p.y >= H) continue;
+    if (obj.harvest_class() == sim::truth::NEVER) {
+      cv::drawMarker(canvas, p, cv::Scalar(150, 150, 150), cv::MARKER_CROSS, 8, 1);
+    } else {
+      cv::circle(canvas, p, 3, DecisionColour(static_cast<int>(obj.harvest_class())), cv::FILLED, cv::LINE_AA);
+    }
+  }
+  // Targets: rings in the decision's colour.
+  for (const Target& t : o.targets) {
+    const Eigen::Vector3d f = truth_pose[t.frame_index] * t.cut_point_rig;
+    cv::circle(canvas, px(f.head<2>()), 9, DecisionColour(t.decision), 2, cv::LINE_AA);
+  }
+  cv::putText(canvas, "dots: truth (green harvest, red discard, yellow leave; x lying/weed)  rings: targets  "
+                      "cyan: hypotheses  magenta: track 3-sigma",
+              cv::Point(5, 14), cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  cv::imwrite(path, canvas);
+}
+
+std::string Figure(const Observed& o, const std::string& node, const std::string& key) {
+  auto n = o.node_figures.find(node);
+  if (n == o.node_figures.end()) return "-";
+  auto k = n->second.find(key);
+  return k == n->second.end() ? "-" : k->second;
+}
+
+int Run(const Args& args) {
+  const sim::Dataset dataset = sim::ReadDataset(args.dataset);
+  if (dataset.truth.object_size() == 0) throw std::runtime_error(args.dataset + ": the dataset has no ground truth");
+  const config::Rig& rig = dataset.rig;
+  dds::LoadProfiles(args.profiles);
+  dds::Participant participant(args.domain, "monitor");
+  Observed o;
+  std::optional<Schedule> schedule;
+  std::mutex schedule_mutex;
+  auto frame_of = [&](TimeNs stamp, int64_t* trigger) -> std::optional<int64_t> {
+    std::lock_guard<std::mutex> lock(schedule_mutex);
+    if (!schedule) return std::nullopt;
+    *trigger = schedule->Trigger(stamp);
+    if (*trigger < 0 || *trigger >= schedule->triggers) return std::nullopt;
+    return schedule->Frame(stamp);
+  };
+
+  dds::Reader<topics::HarvestTargets> targets(participant, [&](const auto& m, const auto&) {
+    const TimeNs stamp = FromMsgTime(m.header().stamp());
+    int64_t k = 0;
+    const auto frame = frame_of(stamp, &k);
+    if (!frame) return;
+    Target t;
+    t.track_id = m.track_id();
+    t.decision = m.decision();
+    t.cut_point_rig = FromMsgPoint(m.cut_point_rig());
+    t.height_m = m.height_m();
+    t.frame_index = *frame;
+    t.uncertain = m.uncertain();
+    t.reachable = m.reachable();
+    std::lock_guard<std::mutex> lock(o.mutex);
+    o.targets.push_back(t);
+    o.trigger_to_target_ms.Add(ToSeconds(WallClockNow() - stamp) * 1e3);
+  });
+  dds::Reader<topics::Hypotheses> hypotheses(participant, [&](const auto& m, const auto&) {
+    const TimeNs stamp = FromMsgTime(m.header().stamp());
+    int64_t k = 0;
+    const auto frame = frame_of(stamp, &k);
+    if (!frame) return;
+    std::lock_guard<std::mutex> lock(o.mutex);
+    auto& points = o.hypotheses_rig[*frame];
+    for (const auto& h : m.hypotheses()) points.emplace_back(h.base_rig().x(), h.base_rig().y());
+    o.hypotheses += m.hypotheses().size();
+    ++o.instants;
+    if (o.first_trigger < 0) o.first_trigger = k;
+    o.last_trigger = std::max(o.last_trigger, k);
+    o.trigger_to_hypotheses_ms.Add(ToSeconds(WallClockNow() - stamp) * 1e3);
+  });
+  dds::Reader<topics::Tracks> tracks(participant, [&](const auto& m, const auto&) {
+    int64_t k = 0;
+    const auto frame = frame_of(FromMsgTime(m.header().stamp()), &k);
+    if (!frame) return;
+    std::lock_guard<std::mutex> lock(o.mutex);
+    o.tracker_T_field_rig[*frame] = FromMsgPose(m.T_field_rig());
+    for (const auto& t : m.tracks()) {
+      const auto& c = t.base_covariance();
+      Eigen::Matrix2d cov;
+      cov << c[0], c[1], c[2], c[3];
+      o.tracks[t.id()] = {{t.base_field().x(), t.base_field().y()}, cov, *frame};
+    }
+  });
+  dds::Reader<topics::GroundImage> images(participant, [&](const auto& m, const auto&) {
+    int64_t k = 0;
+    const auto frame = frame_of(FromMsgTime(m.header().stamp()), &k);
+    if (!frame) return;
+    std::lock_guard<std::mutex> lock(o.mutex);
+    // Every 10th image is enough for the picture (the rig moves ~30 mm per frame over a 1 m view).
+    if (k < o.last_image_trigger + 10) return;
+    o.last_image_trigger = k;
+    o.images.emplace_back(*frame, cv::Mat(static_cast<int>(m.height()), static_cast<int>(m.width()), CV_8UC1,
+                                          const_cast<uint8_t*>(m.data().data())).clone());
+  });
+  dds::Reader<topics::Diagnostics> diagnostics(participant, [&](const auto& m, const auto&) {
+    std::lock_guard<std::mutex> lock(o.mutex);
+    for (const auto& s : m.status()) {
+      o.node_messages[s.name()] = s.message();
+      for (const auto& kv : s.values()) o.node_figures[s.name()][kv.key()] = kv.value();
+    }
+  });
+
+  const TimeNs start = MonotonicNow();
+  const TimeNs deadline = start + FromSeconds(args.timeout_s);
+  LogInfo(kComponent, "waiting for the cameras to start (", args.stamps, ")");
+  while (!schedule) {
+    if (ShutdownRequested()) return 130;
+    if (MonotonicNow() > deadline) throw std::runtime_error("no camera started within the timeout");
+    if (auto s = ReadSchedule(args.stamps)) {
+      std::lock_guard<std::mutex> lock(schedule_mutex);
+      schedule = s;
+    }
+    WaitForShutdown(std::chrono::milliseconds(20));
+  }
+  const double duration_s = ToSeconds(schedule->triggers * schedule->period_ns);
+  std::printf("Running the pipeline over %lld frames (%.1f s of bed at %.0f Hz)\n",
+              static_cast<long long>(schedule->triggers), duration_s, 1e9 / schedule->period_ns);
+  std::fflush(stdout);
+  const TimeNs end_of_data = schedule->first_ns + schedule->triggers * schedule->period_ns;
+  TimeNs last_progress = 0;
+  while (!ShutdownRequested()) {
+    WaitForShutdown(std::chrono::milliseconds(50));
+    const TimeNs now_wall = WallClockNow();
+    std::lock_guard<std::mutex> lock(o.mutex);
+    const bool all_in = o.last_trigger >= schedule->triggers - 1;
+    // The run is over when the last instant is in (plus a moment for its decisions), or when the
+    // data ended a while ago.
+    if ((all_in && now_wall > end_of_data + FromSeconds(0.5)) || now_wall > end_of_data + FromSeconds(5)) break;
+    if (MonotonicNow() > deadline) break;
+    if (MonotonicNow() - last_progress > kNsPerSecond) {
+      last_progress = MonotonicNow();
+      int d[4] = {0, 0, 0, 0};
+      for (const Target& t : o.targets) ++d[t.decision & 3];
+      std::printf("  t = %4.1f s  instants %4llu / %lld  hypotheses %6llu  tracks %4zu  targets %3zu (harvest %d, "
+                  "discard %d, leave %d)\n",
+                  ToSeconds(now_wall - schedule->first_ns), static_cast<unsigned long long>(o.instants),
+                  static_cast<long long>(schedule->triggers), static_cast<unsigned long long>(o.hypotheses),
+                  o.tracks.size(), o.targets.size(), d[1], d[2], d[3]);
+      std::fflush(stdout);
+    }
+  }
+
+  std::lock_guard<std::mutex> lock(o.mutex);
+  if (o.instants == 0) throw std::runtime_error("no hypotheses were received: the pipeline did not run");
+  Options options;
+  options.region = ToGroundGrid(rig.ground_region());
+  options.cut_height_m = rig.cutter().cut_height_m();
+  options.harvest_min_m = rig.harvest_window().min_height_m();
+  options.harvest_max_m = rig.harvest_window().max_height_m();
+  const int64_t first_frame = schedule->frame_indices[static_cast<size_t>(std::max<int64_t>(0, o.first_trigger))];
+  const int64_t last_frame = schedule->frame_indices[static_cast<size_t>(std::min(o.last_trigger, schedule->triggers - 1))];
+  const Result result = Evaluate(dataset.truth, o.targets, options, first_frame, last_frame);
+
+  std::ostringstream s;
+  char line[512];
+  s << "\n=== asparagus-perception: run summary ===\n";
+  std::snprintf(line, sizeof line, "Bed: %s (preset %s, seed %llu), %d cameras, %lld frames processed of %lld\n",
+                args.dataset.c_str(), dataset.truth.preset().c_str(),
+                static_cast<unsigned long long>(dataset.truth.seed()), rig.camera_size(),
+                static_cast<long long>(o.instants), static_cast<long long>(schedule->triggers));
+  s << line;
+  std::snprintf(line, sizeof line, "Spears that crossed the view: %d standing, %d lying spears and weeds\n",
+                result.expected_standing, result.expected_never);
+  s << line << "\nDecisions against the truth (spears that crossed the whole view):\n" << result.Table();
+  std::snprintf(line, sizeof line,
+                "\nLatency from the camera trigger (wall clock, this machine):\n"
+                "  to hypotheses on the wire: p50 %.1f ms, p99 %.1f ms, max %.1f ms\n"
+                "  to harvest targets:        p50 %.1f ms, p99 %.1f ms, max %.1f ms (from the trigger of the deciding "
+                "frame)\n",
+                o.trigger_to_hypotheses_ms.Quantile(0.5), o.trigger_to_hypotheses_ms.Quantile(0.99),
+                o.trigger_to_hypotheses_ms.Max(), o.trigger_to_target_ms.Quantile(0.5),
+                o.trigger_to_target_ms.Quantile(0.99), o.trigger_to_target_ms.Max());
+  s << line << "\nNodes:\n";
+  for (const auto& [name, figures] : o.node_figures) {
+    s << "  " << name << " [" << o.node_messages[name] << "]";
+    if (name.rfind("camera_node", 0) == 0) {
+      s << ": " << Figure(o, name, "frame_rate_hz") << " Hz, tiles " << Figure(o, name, "tiles_published")
+        << ", dropped " << Figure(o, name, "frames_dropped") << ", process p50 " << Figure(o, name, "process_ms_p50")
+        << " ms / p99 " << Figure(o, name, "process_ms_p99") << " ms, trigger->tile p50 "
+        << Figure(o, name, "trigger_to_tile_ms_p50") << " ms, calibration v" << Figure(o, name, "calibration_version");
+    } else if (name == "fusion_node") {
+      s << ": instants " << Figure(o, name, "instants") << " (degraded " << Figure(o, name, "instants_degraded")
+        << "), tiles dropped " << Figure(o, name, "tiles_dropped") << ", fuse p50 " << Figure(o, name, "fuse_ms_p50")
+        << " ms / p99 " << Figure(o, name, "fuse_ms_p99") << " ms";
+    } else if (name == "tracker_node") {
+      s << ": steps " << Figure(o, name, "steps") << " (" << Figure(o, name, "steps_with_image")
+        << " with image), targets " << Figure(o, name, "targets") << ", step p50 " << Figure(o, name, "step_ms_p50")
+        << " ms / p99 " << Figure(o, name, "step_ms_p99") << " ms";
+    } else {
+      for (const auto& [k, v] : figures) s << " " << k << "=" << v;
+    }
+    s << "\n";
+  }
+  std::filesystem::create_directories(args.out);
+  std::printf("%s", s.str().c_str());
+  std::ofstream(args.out + "/summary.txt") << s.str();
+  std::ofstream(args.out + "/evaluation.json") << result.Json() << "\n";
+  DrawBed(dataset, *schedule, o, args.out + "/bed.png");
+  std::printf("\nWrote %s/summary.txt, evaluation.json and bed.png\n", args.out.c_str());
+  return 0;
+}
+
+}  // namespace
+}  // namespace asparagus::eval
+
+int main(int argc, char** argv) {
+  return asparagus::RunMain("monitor", [&]() -> int { return asparagus::eval::Run(asparagus::eval::ParseArgs(argc, argv)); });
+}

@@ -1,0 +1,110 @@
+#!/usr/bin/env bash
+# The whole system on one machine, on the simulated bed: the simulator serves N GigE Vision
+# cameras, one camera_node per camera, fusion_node and tracker_node run as separate processes over
+# DDS under the supervisor, and the monitor ends the run with a summary and a picture of the bed.
+# Everything runs in a private network namespace (the simulated cameras need their own loopback
+# addresses, and no other program's DDS traffic can mix in). Needs root (or CAP_SYS_ADMIN).
+set -euo pipefail
+top=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+
+build=$top/build
+preset=lab
+speed=1.5
+cameras=3
+resolution=960x720
+length_m=3
+seed=1
+out=$top/out/run
+domain=42
+
+usage() {
+  cat <<USAGE
+usage: scripts/run.sh [options]     (deploy/run_system.sh --build DIR [options])
+  --preset lab|farm     simulated bed (default $preset)
+  --speed M_PER_S       rig speed, 0.3-2.5 (default $speed)
+  --cameras N           number of cameras (default $cameras)
+  --resolution WxH      camera resolution (default $resolution; the simulator renders about
+                        1.5 camera frames per second per core at 2048x1536, so the bed is
+                        rendered once beforehand and kept in out/datasets/)
+  --length-m M          stretch of bed to drive over (default $length_m)
+  --seed N              scene seed (default $seed)
+  --out DIR             where the configs, logs, summary and picture go (default out/run)
+USAGE
+}
+
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --build) build=$2; shift 2 ;;
+    --preset) preset=$2; shift 2 ;;
+    --speed) speed=$2; shift 2 ;;
+    --cameras) cameras=$2; shift 2 ;;
+    --resolution) resolution=$2; shift 2 ;;
+    --length-m) length_m=$2; shift 2 ;;
+    --seed) seed=$2; shift 2 ;;
+    --out) out=$2; shift 2 ;;
+    --help|-h) usage; exit 0 ;;
+    *) echo "run_system: unknown option $1" >&2; usage >&2; exit 2 ;;
+  esac
+done
+case "$resolution" in *x*) ;; *) echo "run_system: --resolution must be WxH, got '$resolution'" >&2; exit 2 ;; esac
+[ "$(id -u)" -eq 0 ] || { echo "run_system: needs root for its private network namespace" >&2; exit 2; }
+
+bin=$build/bin
+frames=$(awk -v l="$length_m" -v v="$speed" 'BEGIN { n = int(l / v * 55 + 0.5); if (n < 20) n = 20; print n }')
+dataset=$top/out/datasets/${preset}_seed${seed}_${speed}mps_${cameras}cam_${resolution}_${frames}f
+if [ ! -f "$dataset/truth.pbtxt" ]; then
+  echo "Rendering the simulated bed once: $preset, $length_m m at $speed m/s, $cameras cameras at $resolution ($frames frames)..."
+  rm -rf "$dataset"
+  "$bin/sim_render" --out="$dataset" --preset="$preset" --seed="$seed" --cameras="$cameras" \
+    --resolution="$resolution" --speed="$speed" --frames="$frames" --threads="$(nproc)"
+fi
+
+rm -rf "$out"
+mkdir -p "$out/config" "$out/logs"
+cfg=$out/config
+profiles="profiles_file: \"$top/deploy/dds/qos.xml\" profiles_file: \"$top/deploy/dds/single_host.xml\""
+"$bin/sim_serve" --print-rig "$dataset" > "$cfg/rig.pbtxt"
+ids=$(sed -n 's/^  id: "\(.*\)"$/\1/p' "$cfg/rig.pbtxt")
+
+# The nodes' configurations: the shipped ones with this run's rig, domain and single-host transport.
+for node in fusion_node tracker_node; do
+  sed -e "s|^rig_file: .*|rig_file: \"rig.pbtxt\"|" -e "s|^dds {.*|dds { domain_id: $domain $profiles }|" \
+    -e "s|^diagnostics_rate_hz: .*|diagnostics_rate_hz: 2|" "$top/deploy/config/$node.pbtxt" > "$cfg/$node.pbtxt"
+done
+# The learned map is the camera library's default; fusion segments at its working threshold.
+sed -i "s|^  threshold: .*|  threshold: 209|" "$cfg/fusion_node.pbtxt"
+supervised=""
+for id in $ids; do
+  sed -e "s|^rig_file: .*|rig_file: \"rig.pbtxt\"|" -e "s|^camera_id: .*|camera_id: \"$id\"|" \
+    -e "s|^dds {.*|dds { domain_id: $domain $profiles }|" -e "s|^map_method: .*|map_method: LEARNED|" \
+    -e "s|^diagnostics_rate_hz: .*|diagnostics_rate_hz: 2|" -e "s|^features_rate_hz: .*|features_rate_hz: 0|" \
+    "$top/deploy/config/camera_node.pbtxt" > "$cfg/camera_node-$id.pbtxt"
+  echo "classifier_file: \"$top/camera_node/models/learned_sim.pbtxt\"" >> "$cfg/camera_node-$id.pbtxt"
+  supervised+="process { name: \"camera_node/$id\" argv: [\"$bin/camera_node\", \"$cfg/camera_node-$id.pbtxt\"] restart: true log_file: \"$out/logs/camera_node-$id.log\" }
+"
+done
+for f in "$cfg"/*.pbtxt; do
+  case "$(basename "$f")" in
+    rig.pbtxt) "$bin/config_check" rig "$f" >/dev/null ;;
+    camera_node-*) "$bin/config_check" camera_node "$f" >/dev/null ;;
+    *) "$bin/config_check" "$(basename "$f" .pbtxt)" "$f" >/dev/null ;;
+  esac
+done
+
+cat > "$cfg/supervisor.pbtxt" <<SUP
+process { name: "sim_serve" argv: ["$bin/sim_serve", "$dataset", "--wall-clock-stamps", "$out/stamps.txt", "--loop"] restart: true log_file: "$out/logs/sim_serve.log" start_delay_s: 0.5 }
+process { name: "fusion_node" argv: ["$bin/fusion_node", "$cfg/fusion_node.pbtxt"] restart: true log_file: "$out/logs/fusion_node.log" }
+process { name: "tracker_node" argv: ["$bin/tracker_node", "$cfg/tracker_node.pbtxt"] restart: true log_file: "$out/logs/tracker_node.log" }
+$supervised
+process { name: "monitor" argv: ["$bin/monitor", "--dataset", "$dataset", "--stamps", "$out/stamps.txt", "--domain", "$domain", "--profiles", "$top/deploy/dds/qos.xml,$top/deploy/dds/single_host.xml", "--out", "$out"] restart: false }
+done_when_exits: "monitor"
+restart_backoff_s: 0.5
+max_backoff_s: 5
+stop_timeout_s: 15
+SUP
+
+addresses=""
+i=2
+for id in $ids; do addresses+="ip addr add 127.0.0.$i/32 dev lo; "; i=$((i + 1)); done
+echo "Starting the system (logs in $out/logs)"
+exec unshare --net bash -c "ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo; $addresses exec '$bin/supervisor' '$cfg/supervisor.pbtxt'"

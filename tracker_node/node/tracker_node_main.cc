@@ -1,0 +1,261 @@
+// tracker_node CONFIG: Kalman-tracks the hypotheses of each instant (rt/asparagus/hypotheses) with
+// ego-motion from the fused ground image (rt/asparagus/ground_image) and the vehicle's odometry
+// (rt/asparagus/odometry) when it is published; publishes the tracks (rt/asparagus/tracks) and
+// each decision once (rt/asparagus/harvest_targets).
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <limits>
+#include <map>
+#include <mutex>
+
+#include "common/config.h"
+#include "common/dds.h"
+#include "common/diagnostics.h"
+#include "common/log.h"
+#include "common/msg_conversions.h"
+#include "common/node_main.h"
+#include "common/rig.h"
+#include "common/stats.h"
+#include "common/topics.h"
+#include "tracker_node/tracker.h"
+#include "tracker_node/tracker_node_config.pb.h"
+
+namespace asparagus::tracker {
+namespace {
+
+constexpr const char* kComponent = "tracker_node";
+// Hypotheses wait this long for the fused image of their instant before the step runs without it.
+constexpr TimeNs kImageWaitNs = 5'000'000;
+// Odometry older than this (from the instant's stamp) is not used.
+constexpr TimeNs kOdometryMaxAgeNs = 200'000'000;
+
+std::vector<Hypothesis> FromMsg(const asparagus_msgs::msg::HypothesisArray& m) {
+  std::vector<Hypothesis> out;
+  for (const auto& h : m.hypotheses()) {
+    Hypothesis t;
+    t.base_rig = {h.base_rig().x(), h.base_rig().y()};
+    const auto& c = h.base_covariance();
+    t.base_covariance << c[0], c[1], c[2], c[3];
+    t.height_m = h.height_m();
+    t.height_variance_m2 = h.height_variance_m2();
+    t.score = h.score();
+    t.camera_ids = h.camera_ids();
+    out.push_back(std::move(t));
+  }
+  return out;
+}
+
+std::optional<GroundImage> FromMsg(const sensor_msgs::msg::Image& m, const GroundGrid& region) {
+  if (m.encoding() != "mono8" || m.width() != static_cast<uint32_t>(region.width_px) ||
+      m.height() != static_cast<uint32_t>(region.height_px) || m.step() != m.width() ||
+      m.data().size() != static_cast<size_t>(m.step()) * m.height()) {
+    return std::nullopt;
+  }
+  GroundImage g;
+  g.grid = region;
+  g.image = cv::Mat(static_cast<int>(m.height()), static_cast<int>(m.width()), CV_8UC1,
+                    const_cast<uint8_t*>(m.data().data()))
+                .clone();
+  return g;
+}
+
+Odometry FromMsg(const geometry_msgs::msg::TwistWithCovarianceStamped& m) {
+  Odometry o;
+  o.velocity_m_s = {m.twist().twist().linear().x(), m.twist().twist().linear().y()};
+  const auto& c = m.twist().covariance();
+  o.velocity_covariance << c[0], c[1], c[6], c[7];
+  o.yaw_rate_rad_s = m.twist().twist().angular().z();
+  o.yaw_rate_variance = c[35];
+  return o;
+}
+
+geometry_msgs::msg::Point Point2(const Eigen::Vector2d& p) { return ToMsgPoint({p.x(), p.y(), 0}); }
+
+std::array<double, 4> Covariance(const Eigen::Matrix2d& c) { return {c(0, 0), c(0, 1), c(1, 0), c(1, 1)}; }
+
+asparagus_msgs::msg::TrackArray ToMsg(const StepResult& r) {
+  asparagus_msgs::msg::TrackArray m;
+  m.header().stamp(ToMsgTime(r.stamp));
+  m.header().frame_id("field");
+  m.T_field_rig(ToMsgPose(r.T_field_rig));
+  for (const TrackReport& t : r.tracks) {
+    asparagus_msgs::msg::Track mt;
+    mt.id(t.id);
+    mt.state(static_cast<uint8_t>(t.state));
+    mt.base_field(Point2(t.base_field));
+    mt.base_rig(Point2(t.base_rig));
+    mt.base_covariance(Covariance(t.base_covariance));
+    mt.height_m(t.height_m);
+    mt.height_variance_m2(t.height_variance_m2);
+    mt.associated_frames(static_cast<uint32_t>(t.associated_frames));
+    mt.missed_frames(static_cast<uint32_t>(t.missed_frames));
+    mt.decision(static_cast<uint8_t>(t.decision));
+    m.tracks().push_back(mt);
+  }
+  return m;
+}
+
+asparagus_msgs::msg::HarvestTarget ToMsg(const HarvestTarget& t) {
+  asparagus_msgs::msg::HarvestTarget m;
+  m.header().stamp(ToMsgTime(t.stamp));
+  m.header().frame_id("rig");
+  m.track_id(t.track_id);
+  m.decision(static_cast<uint8_t>(t.decision));
+  m.cut_point_rig(ToMsgPoint(t.cut_point_rig));
+  m.cut_point_field(ToMsgPoint(t.cut_point_field));
+  m.height_m(t.height_m);
+  m.height_sigma_m(t.height_sigma_m);
+  m.base_covariance(Covariance(t.base_covariance));
+  // 0 when the rig is not moving toward the cutter (no expected time).
+  m.expected_at_cutter(ToMsgTime(t.expected_at_cutter.value_or(0)));
+  m.uncertain(t.uncertain);
+  m.reachable(t.reachable);
+  return m;
+}
+
+int Run(const std::string& config_path) {
+  const auto config = LoadConfig<config::TrackerNodeConfig>(config_path);
+  const config::Rig rig = LoadRig(ResolveConfigPath(config_path, config.rig_file()));
+  const TrackerOptions options = ToTrackerOptions(config, rig);
+  if (const std::string problems = options.Problems(); !problems.empty()) {
+    throw ConfigError(config_path + ": " + problems + "\n");
+  }
+  std::vector<std::string> profiles;
+  for (const auto& f : config.dds().profiles_file()) profiles.push_back(ResolveConfigPath(config_path, f));
+  dds::LoadProfiles(profiles);
+  const GroundGrid region = ToGroundGrid(rig.ground_region());
+
+  std::mutex mutex;  // everything below
+  Tracker tracker(options);
+  std::map<TimeNs, std::vector<Hypothesis>> pending;  // by stamp, waiting for their image
+  std::map<TimeNs, TimeNs> pending_since;             // stamp -> arrival (monotonic)
+  std::map<TimeNs, GroundImage> images;               // by stamp
+  std::optional<std::pair<TimeNs, Odometry>> odometry;
+  TimeNs last_step = std::numeric_limits<TimeNs>::min();
+  uint64_t steps = 0, targets = 0, late = 0, bad_images = 0, failed_steps = 0, with_image = 0;
+  uint64_t decisions[4] = {0, 0, 0, 0};
+  RecentPercentiles step_ms(2048), trigger_to_target_ms(1024);
+  Throttle warn_log(kNsPerSecond);
+
+  dds::Participant participant(config.dds().domain_id(), "tracker_node");
+  dds::Writer<topics::Tracks> tracks_writer(participant);
+  dds::Writer<topics::HarvestTargets> targets_writer(participant);
+  dds::DiagnosticsPublisher diagnostics(participant, "tracker_node", "central");
+
+  // Under `mutex`: runs the step of one instant.
+  auto step = [&](TimeNs stamp) {
+    StepInput input;
+    input.stamp = stamp;
+    input.hypotheses = std::move(pending[stamp]);
+    pending.erase(stamp);
+    pending_since.erase(stamp);
+    if (auto it = images.find(stamp); it != images.end()) {
+      input.ground = std::move(it->second);
+      ++with_image;
+    }
+    images.erase(images.begin(), images.upper_bound(stamp));
+    if (odometry && std::abs(stamp - odometry->first) < kOdometryMaxAgeNs) input.odometry = odometry->second;
+    const TimeNs t0 = MonotonicNow();
+    try {
+      const StepResult result = tracker.Step(input);
+      last_step = stamp;
+      ++steps;
+      step_ms.Add(ToSeconds(MonotonicNow() - t0) * 1e3);
+      for (const HarvestTarget& t : result.targets) {
+        targets_writer.Write(ToMsg(t));
+        ++targets;
+        ++decisions[static_cast<int>(t.decision) & 3];
+        trigger_to_target_ms.Add(ToSeconds(WallClockNow() - t.stamp) * 1e3);
+      }
+      tracks_writer.Write(ToMsg(result));
+    } catch (const std::exception& e) {
+      ++failed_steps;
+      uint64_t held = 0;
+      if (warn_log.Allow(MonotonicNow(), &held)) LogWarn(kComponent, "hypotheses dropped: ", e.what());
+    }
+  };
+  // Under `mutex`: steps every pending instant up to `stamp` in order.
+  auto step_through = [&](TimeNs stamp) {
+    while (!pending.empty() && pending.begin()->first <= stamp) step(pending.begin()->first);
+  };
+
+  dds::Reader<topics::GroundImage> image_reader(participant, [&](const auto& msg, const auto&) {
+    const TimeNs stamp = FromMsgTime(msg.header().stamp());
+    std::optional<GroundImage> image = FromMsg(msg, region);
+    std::lock_guard<std::mutex> lock(mutex);
+    if (!image) {
+      ++bad_images;
+      return;
+    }
+    if (stamp <= last_step) return;
+    images[stamp] = std::move(*image);
+    while (images.size() > 8) images.erase(images.begin());
+    if (pending.count(stamp)) step_through(stamp);
+  });
+  dds::Reader<topics::Hypotheses> hypotheses_reader(participant, [&](const auto& msg, const auto&) {
+    const TimeNs stamp = FromMsgTime(msg.header().stamp());
+    std::lock_guard<std::mutex> lock(mutex);
+    if (stamp <= last_step || pending.count(stamp)) {
+      ++late;
+      return;
+    }
+    pending[stamp] = FromMsg(msg);
+    pending_since[stamp] = MonotonicNow();
+    // A newer instant: the older ones will get no image any more.
+    if (images.count(stamp)) {
+      step_through(stamp);
+    } else if (pending.size() > 1) {
+      step_through(std::prev(pending.end(), 2)->first);
+    }
+  });
+  dds::Reader<topics::Odometry> odometry_reader(participant, [&](const auto& msg, const auto&) {
+    std::lock_guard<std::mutex> lock(mutex);
+    odometry = std::make_pair(FromMsgTime(msg.header().stamp()), FromMsg(msg));
+  });
+
+  LogInfo(kComponent, "started: harvest window ", options.harvest_min_m, "-", options.harvest_max_m,
+          " m, cutter at x = ", options.cutter_x_m, " m");
+  const TimeNs diagnostics_period = FromSeconds(1 / config.diagnostics_rate_hz());
+  TimeNs next_diagnostics = MonotonicNow();
+  while (!WaitForShutdown(std::chrono::milliseconds(1))) {
+    std::lock_guard<std::mutex> lock(mutex);
+    const TimeNs now = MonotonicNow();
+    while (!pending.empty() && now - pending_since[pending.begin()->first] > kImageWaitNs) {
+      step(pending.begin()->first);
+    }
+    if (now < next_diagnostics) continue;
+    next_diagnostics = now + diagnostics_period;
+    dds::DiagnosticValues v;
+    v.Add("steps", steps)
+        .Add("steps_with_image", with_image)
+        .Add("steps_failed", failed_steps)
+        .Add("hypotheses_late", late)
+        .Add("images_bad", bad_images)
+        .Add("targets", targets)
+        .Add("targets_harvest", decisions[1])
+        .Add("targets_discard", decisions[2])
+        .Add("targets_leave", decisions[3])
+        .Add("step_ms_p50", step_ms.Quantile(0.5))
+        .Add("step_ms_p99", step_ms.Quantile(0.99))
+        .Add("step_ms_max", step_ms.Max())
+        .Add("trigger_to_target_ms_p50", trigger_to_target_ms.Quantile(0.5))
+        .Add("trigger_to_target_ms_p99", trigger_to_target_ms.Quantile(0.99))
+        .Add("trigger_to_target_ms_max", trigger_to_target_ms.Max());
+    diagnostics.Publish(WallClockNow(), failed_steps > 0 ? dds::Health::kWarn : dds::Health::kOk, "tracking", v);
+  }
+  return 0;
+}
+
+}  // namespace
+}  // namespace asparagus::tracker
+
+int main(int argc, char** argv) {
+  return asparagus::RunMain("tracker_node", [&]() -> int {
+    if (argc != 2) {
+      std::fprintf(stderr, "usage: tracker_node CONFIG.pbtxt\n");
+      return 2;
+    }
+    return asparagus::tracker::Run(argv[1]);
+  });
+}
