@@ -22,3 +22,10 @@ add_executable(calib_test
 target_link_libraries(calib_test PRIVATE asparagus_calib GTest::gtest_main)
 asparagus_warnings(calib_test)
 gtest_discover_tests(calib_test DISCOVERY_TIMEOUT 60)
+
+# Against simulator truth: features of rendered images (sim presets lab, farm, calib).
+add_executable(calib_sim_test
+  test/synthetic.cc test/rendered.cc test/sim_calibration_test.cc)
+target_link_libraries(calib_sim_test PRIVATE asparagus_calib asparagus_sim opencv_imgcodecs GTest::gtest_main)
+asparagus_warnings(calib_sim_test)
+gtest_discover_tests(calib_sim_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

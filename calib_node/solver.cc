@@ -28,26 +28,128 @@ std::vector<Eigen::Vector2d> Normalise(const CameraFeatures& f, const CameraMode
 
 double FocalPx(const CameraModel& m) { return 0.5 * (m.fx_px + m.fy_px); }
 
-std::vector<std::pair<int, int>> MatchNormalised(const CameraFeatures& a,
-                                                 const std::vector<Eigen::Vector2d>& na,
-                                                 const CameraFeatures& b,
-                                                 const std::vector<Eigen::Vector2d>& nb,
-                                                 double focal_px,
-                                                 const config::CalibSolveOptions& options) {
-  std::vector<std::pair<int, int>> out;
-  if (a.descriptors.rows < 2 || b.descriptors.rows < 2) return out;
-  // One distance matrix serves both directions of the mutual-best check.
+constexpr int kMaxFineHamming = 100;
+
+// Matching within the wide window finds a few dozen matches per pair on soil: pairs with fewer
+// than min_pair_matches (down to 12) still count there.
+config::CalibSolveOptions CoarseOptions(const config::CalibSolveOptions& options) {
+  config::CalibSolveOptions coarse = options;
+  coarse.set_min_pair_matches(std::min(options.min_pair_matches(), 12u));
+  return coarse;
+}
+
+cv::Mat HammingDistances(const CameraFeatures& a, const CameraFeatures& b) {
   cv::Mat dist;
   cv::batchDistance(a.descriptors, b.descriptors, dist, CV_32S, cv::noArray(), cv::NORM_HAMMING);
+  return dist;
+}
+
+// Where, in the ground plane of the rig frame (z = 0), the ray of normalised point n of a camera
+// at T_rig_cam meets it; nullopt for rays at or above the horizon.
+std::optional<Eigen::Vector3d> GroundPoint(const Eigen::Vector2d& n, const Pose3& T_rig_cam) {
+  const Eigen::Vector3d ray = T_rig_cam.linear() * n.homogeneous();
+  const Eigen::Vector3d& o = T_rig_cam.translation();
+  if (ray.z() >= -1e-6 || o.z() <= 0) return std::nullopt;
+  return o + (-o.z() / ray.z()) * ray;
+}
+
+// The normalised coordinates in image b of the ground points seen at na in image a, the ground
+// having moved by shift_rig (rig frame) between the two images' instants; nullopt where the ray
+// misses the ground or the point is behind b.
+std::vector<std::optional<Eigen::Vector2d>> PredictOnGround(const std::vector<Eigen::Vector2d>& na,
+                                                            const Pose3& T_rig_a, const Pose3& T_rig_b,
+                                                            const Eigen::Vector2d& shift_rig) {
+  std::vector<std::optional<Eigen::Vector2d>> out(na.size());
+  const Pose3 T_b_rig = T_rig_b.inverse();
+  for (size_t i = 0; i < na.size(); ++i) {
+    const auto g = GroundPoint(na[i], T_rig_a);
+    if (!g) continue;
+    const Eigen::Vector3d p = T_b_rig * (*g + Eigen::Vector3d(shift_rig.x(), shift_rig.y(), 0));
+    if (p.z() > 0) out[i] = p.head<2>() / p.z();
+  }
+  return out;
+}
+
+// The ground's displacement (rig frame) between two images of one camera at different instants:
+// the mode, on a 1 cm grid, of the displacements of every keypoint's best descriptor match, both
+// put on the ground by the prior pose. Weak soil texture makes most best matches wrong, but they
+// scatter while the right ones agree. nullopt without a clear mode.
+std::optional<Eigen::Vector2d> GroundShift(const std::vector<Eigen::Vector2d>& na,
+                                           const std::vector<Eigen::Vector2d>& nb, const cv::Mat& dist,
+                                           const Pose3& T_rig_a, const Pose3& T_rig_b) {
+  constexpr double kBin = 0.01;
+  std::vector<Eigen::Vector2d> shifts;
+  std::map<std::pair<int, int>, int> votes;
+  for (int r = 0; r < dist.rows; ++r) {
+    const int* d = dist.ptr<int>(r);
+    const int c = static_cast<int>(std::min_element(d, d + dist.cols) - d);
+    const auto ga = GroundPoint(na[static_cast<size_t>(r)], T_rig_a);
+    const auto gb = GroundPoint(nb[static_cast<size_t>(c)], T_rig_b);
+    if (!ga || !gb) continue;
+    const Eigen::Vector2d s = (*gb - *ga).head<2>();
+    shifts.push_back(s);
+    ++votes[{static_cast<int>(std::floor(s.x() / kBin)), static_cast<int>(std::floor(s.y() / kBin))}];
+  }
+  int best = 0;
+  std::pair<int, int> peak{0, 0};
+  for (const auto& [bin, count] : votes) {
+    int sum = 0;
+    for (int dx = -1; dx <= 1; ++dx) {
+      for (int dy = -1; dy <= 1; ++dy) {
+        const auto it = votes.find({bin.first + dx, bin.second + dy});
+        if (it != votes.end()) sum += it->second;
+      }
+    }
+    if (sum > best) {
+      best = sum;
+      peak = bin;
+    }
+  }
+  // Random matches over a patch of about a square metre put ~shifts/10^4 votes in a 3 x 3 bin
+  // window; ask for several times that and at least 8.
+  if (best < std::max<int>(8, static_cast<int>(shifts.size() / 200))) return std::nullopt;
+  const Eigen::Vector2d centre((peak.first + 0.5) * kBin, (peak.second + 0.5) * kBin);
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  int n = 0;
+  for (const Eigen::Vector2d& s : shifts) {
+    if ((s - centre).norm() < 2 * kBin) {
+      sum += s;
+      ++n;
+    }
+  }
+  return n > 0 ? std::optional<Eigen::Vector2d>(sum / n) : std::nullopt;
+}
+
+// Mutual best matches with Lowe's ratio, then essential-matrix RANSAC. With `predicted` (one
+// entry per keypoint of a: its expected normalised position in b), only keypoints of b within
+// window_px of the prediction compete: the ratio test then separates a match from its few
+// neighbours instead of from the whole image of look-alike soil.
+std::vector<std::pair<int, int>> MatchNormalised(const cv::Mat& dist,
+                                                 const std::vector<Eigen::Vector2d>& na,
+                                                 const std::vector<Eigen::Vector2d>& nb,
+                                                 double focal_px,
+                                                 const std::vector<std::optional<Eigen::Vector2d>>* predicted,
+                                                 double window_px, const config::CalibSolveOptions& options) {
+  std::vector<std::pair<int, int>> out;
+  if (dist.rows < 2 || dist.cols < 2) return out;
+  const double window = window_px / focal_px;
+  // In a narrow window a keypoint often has one candidate, which passes the ratio test alone;
+  // a cap on the distance then keeps unrelated texture out (random ORB pairs differ by ~128 bits).
+  const int max_distance = predicted && window_px < 20 ? kMaxFineHamming : 256;
   const int rows = dist.rows, cols = dist.cols;
+  constexpr int kNone = 1 << 30;
   std::vector<int> best_in_col(static_cast<size_t>(cols), -1);
-  std::vector<int> col_best(static_cast<size_t>(cols), 1 << 30), col_second(static_cast<size_t>(cols), 1 << 30);
+  std::vector<int> col_best(static_cast<size_t>(cols), kNone), col_second(static_cast<size_t>(cols), kNone);
   std::vector<int> best_in_row(static_cast<size_t>(rows), -1);
   std::vector<bool> row_ok(static_cast<size_t>(rows), false);
   for (int r = 0; r < rows; ++r) {
     const int* d = dist.ptr<int>(r);
-    int best = 1 << 30, second = 1 << 30, arg = -1;
+    const std::optional<Eigen::Vector2d>* q = predicted ? &(*predicted)[static_cast<size_t>(r)] : nullptr;
+    if (q && !*q) continue;
+    int best = kNone, second = kNone, arg = -1;
     for (int c = 0; c < cols; ++c) {
+      if (q && (nb[static_cast<size_t>(c)] - **q).squaredNorm() > window * window) continue;
+      if (d[c] > max_distance) continue;
       if (d[c] < best) {
         second = best;
         best = d[c];
@@ -65,6 +167,7 @@ std::vector<std::pair<int, int>> MatchNormalised(const CameraFeatures& a,
       }
     }
     best_in_row[static_cast<size_t>(r)] = arg;
+    // A lone candidate in the window passes the ratio test (second stays kNone).
     row_ok[static_cast<size_t>(r)] = arg >= 0 && best < options.match_ratio() * second;
   }
   std::vector<cv::Point2d> pa, pb;
@@ -90,6 +193,25 @@ std::vector<std::pair<int, int>> MatchNormalised(const CameraFeatures& a,
   }
   if (out.size() < options.min_pair_matches()) out.clear();
   return out;
+}
+
+// Matches between two images under prior poses (the rig frame's ground at z = 0): guided by the
+// ground when the images are of one instant, or of one camera at two instants (after estimating
+// the ground's displacement); unguided otherwise.
+std::vector<std::pair<int, int>> MatchImages(const CameraFeatures& a, const std::vector<Eigen::Vector2d>& na,
+                                             const Pose3& T_rig_a, const CameraFeatures& b,
+                                             const std::vector<Eigen::Vector2d>& nb, const Pose3& T_rig_b,
+                                             bool same_instant, double focal_px, double window_px,
+                                             const config::CalibSolveOptions& options,
+                                             std::optional<Eigen::Vector2d>* ground_shift = nullptr) {
+  if (a.descriptors.rows < 2 || b.descriptors.rows < 2) return {};
+  const cv::Mat dist = HammingDistances(a, b);
+  std::optional<Eigen::Vector2d> shift = Eigen::Vector2d::Zero().eval();
+  if (!same_instant) shift = GroundShift(na, nb, dist, T_rig_a, T_rig_b);
+  if (ground_shift) *ground_shift = shift;
+  if (!shift) return MatchNormalised(dist, na, nb, focal_px, nullptr, window_px, options);
+  const auto predicted = PredictOnGround(na, T_rig_a, T_rig_b, *shift);
+  return MatchNormalised(dist, na, nb, focal_px, &predicted, window_px, options);
 }
 
 // Union-find over observation ids.
@@ -218,8 +340,9 @@ int RigCameras::Index(const std::string& id) const {
 std::vector<std::pair<int, int>> MatchPair(const CameraFeatures& a, const CameraModel& model_a,
                                            const CameraFeatures& b, const CameraModel& model_b,
                                            const config::CalibSolveOptions& options) {
-  return MatchNormalised(a, Normalise(a, model_a), b, Normalise(b, model_b),
-                         0.5 * (FocalPx(model_a) + FocalPx(model_b)), options);
+  if (a.descriptors.rows < 2 || b.descriptors.rows < 2) return {};
+  return MatchNormalised(HammingDistances(a, b), Normalise(a, model_a), Normalise(b, model_b),
+                         0.5 * (FocalPx(model_a) + FocalPx(model_b)), nullptr, 0, options);
 }
 
 std::vector<PairError> EpipolarErrors(const RigCameras& cameras,
@@ -227,6 +350,7 @@ std::vector<PairError> EpipolarErrors(const RigCameras& cameras,
                                       const InstantFeatures& instant,
                                       const config::CalibSolveOptions& options) {
   std::vector<PairError> out;
+  const config::CalibSolveOptions coarse = CoarseOptions(options);
   for (size_t i = 0; i < instant.cameras.size(); ++i) {
     for (size_t j = i + 1; j < instant.cameras.size(); ++j) {
       const CameraFeatures& fa = instant.cameras[i];
@@ -237,7 +361,11 @@ std::vector<PairError> EpipolarErrors(const RigCameras& cameras,
       const CameraModel& mb = cameras.models[static_cast<size_t>(b)];
       const auto na = Normalise(fa, ma), nb = Normalise(fb, mb);
       const double f = 0.5 * (FocalPx(ma) + FocalPx(mb));
-      const auto matches = MatchNormalised(fa, na, fb, nb, f, options);
+      // The wide window (a knock moves the features by degrees): few matches, as in the coarse
+      // pass of a solve, but a median of a dozen already tells a knock from noise.
+      const auto matches = MatchImages(fa, na, T_rig_cam[static_cast<size_t>(a)], fb, nb,
+                                       T_rig_cam[static_cast<size_t>(b)], true, f,
+                                       options.match_window_px(), coarse);
       if (matches.empty()) continue;
       // x_a^T E x_b = 0 with x_a = R x_b + t (T_a_b).
       const Pose3 T_a_b = T_rig_cam[static_cast<size_t>(a)].inverse() * T_rig_cam[static_cast<size_t>(b)];
@@ -261,8 +389,12 @@ std::vector<PairError> EpipolarErrors(const RigCameras& cameras,
   return out;
 }
 
-Result<Solution> Solve(const SolveProblem& problem, const std::vector<InstantFeatures>& instants,
-                       const config::CalibSolveOptions& options) {
+namespace {
+
+// One pass of matching (guided by the problem's prior within window_px), structure from motion
+// and bundle adjustment. `min_tracks`: fewer feature tracks fail the pass.
+Result<Solution> SolveOnce(const SolveProblem& problem, const std::vector<InstantFeatures>& instants,
+                           const config::CalibSolveOptions& options, double window_px, size_t min_tracks) {
   using R = Result<Solution>;
   const RigCameras& cams = problem.cameras;
   const int num_cameras = static_cast<int>(cams.ids.size());
@@ -295,13 +427,19 @@ Result<Solution> Solve(const SolveProblem& problem, const std::vector<InstantFea
   // Matches across cameras at one instant, and of each camera over successive instants.
   Disjoint sets(num_ids);
   std::vector<int> pair_matches(static_cast<size_t>(num_cameras * num_cameras), 0);
+  // Ground displacement from instant t to t + 1 seen by each camera, for posing instants that PnP
+  // cannot pose.
+  std::vector<std::vector<Eigen::Vector2d>> shifts(static_cast<size_t>(num_instants));
   auto match = [&](int t1, int c1, int t2, int c2) {
     const Image& a = images[static_cast<size_t>(t1)][static_cast<size_t>(c1)];
     const Image& b = images[static_cast<size_t>(t2)][static_cast<size_t>(c2)];
     if (!a.features || !b.features) return;
-    const auto m = MatchNormalised(*a.features, a.n, *b.features, b.n,
-                                   0.5 * (focal[static_cast<size_t>(c1)] + focal[static_cast<size_t>(c2)]),
-                                   options);
+    std::optional<Eigen::Vector2d> shift;
+    const auto m = MatchImages(*a.features, a.n, problem.prior_T_rig_cam[static_cast<size_t>(c1)],
+                               *b.features, b.n, problem.prior_T_rig_cam[static_cast<size_t>(c2)],
+                               t1 == t2, 0.5 * (focal[static_cast<size_t>(c1)] + focal[static_cast<size_t>(c2)]),
+                               window_px, options, &shift);
+    if (t1 != t2 && shift && m.size() >= options.min_pair_matches()) shifts[static_cast<size_t>(t1)].push_back(*shift);
     for (const auto& [i, j] : m) sets.Join(a.first_id + i, b.first_id + j);
     if (t1 == t2) pair_matches[static_cast<size_t>(c1 * num_cameras + c2)] += static_cast<int>(m.size());
   };
@@ -341,10 +479,10 @@ Result<Solution> Solve(const SolveProblem& problem, const std::vector<InstantFea
       tracks.push_back(std::move(track));
     }
   }
-  if (tracks.size() < options.min_points()) {
+  if (tracks.size() < min_tracks) {
     return R::Failure("only " + std::to_string(tracks.size()) + " feature tracks from " +
                       std::to_string(num_instants) + " instants (need " +
-                      std::to_string(options.min_points()) + ")");
+                      std::to_string(min_tracks) + ")");
   }
 
   // Starting poses: cameras from the prior, the first instant with features defines the world,
@@ -408,6 +546,16 @@ Result<Solution> Solve(const SolveProblem& problem, const std::vector<InstantFea
       const std::array<double, 6> p = {rvec.at<double>(0), rvec.at<double>(1), rvec.at<double>(2),
                                        tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2)};
       T_rig_world[static_cast<size_t>(t)] = T_cam_rig[static_cast<size_t>(c)].inverse() * FromParams(p);
+    }
+    if (best_inliers < 12 && T_rig_world[static_cast<size_t>(t - 1)] && !shifts[static_cast<size_t>(t - 1)].empty()) {
+      // The ground moved by the cameras' median shift (the rig's yaw change is negligible
+      // between instants); the bundle adjustment refines it.
+      auto& s = shifts[static_cast<size_t>(t - 1)];
+      std::sort(s.begin(), s.end(), [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() < b.x(); });
+      Pose3 T_next_prev = Pose3::Identity();
+      T_next_prev.translation().head<2>() = s[s.size() / 2];
+      T_rig_world[static_cast<size_t>(t)] = T_next_prev * *T_rig_world[static_cast<size_t>(t - 1)];
+      best_inliers = 12;
     }
     if (best_inliers >= 12) triangulate_all();
   }
@@ -577,6 +725,27 @@ Result<Solution> Solve(const SolveProblem& problem, const std::vector<InstantFea
     solution.T_rig_world.push_back(T_out_s * FromParams(rig_params[static_cast<size_t>(t)]));
   }
   return solution;
+}
+
+}  // namespace
+
+Result<Solution> Solve(const SolveProblem& problem, const std::vector<InstantFeatures>& instants,
+                       const config::CalibSolveOptions& options) {
+  // Coarse to fine: matches guided by the prior within match_window_px (wide enough for its
+  // error, so crowded with look-alike soil) give a first solution; matched again within a few
+  // pixels of where that solution puts them, most repeatable keypoints find their partner.
+  const size_t coarse_tracks = std::max<size_t>(20, options.min_points() / 10);
+  // Its matches are few, so pairs with fewer than min_pair_matches still count.
+  const config::CalibSolveOptions coarse_options = CoarseOptions(options);
+  const Result<Solution> coarse =
+      SolveOnce(problem, instants, coarse_options, options.match_window_px(), coarse_tracks);
+  if (!coarse.ok()) return coarse;
+  SolveProblem fine = problem;
+  for (size_t c = 0; c < problem.cameras.ids.size(); ++c) {
+    if (!problem.held.empty() && problem.held[c]) continue;
+    fine.prior_T_rig_cam[c] = coarse.value().cameras[c].T_rig_cam;
+  }
+  return SolveOnce(fine, instants, options, options.fine_match_window_px(), options.min_points());
 }
 
 }  // namespace asparagus::calib

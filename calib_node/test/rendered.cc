@@ -1,0 +1,96 @@
+#include "calib_node/test/rendered.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+
+#include "calib_node/test/synthetic.h"
+#include "common/config.h"
+#include "common/rig.h"
+#include "sim/render.h"
+#include "sim/sequence.h"
+
+namespace asparagus::calib::test {
+
+config::CalibFeatureOptions DeployedFeatureOptions() {
+  return ParseConfig<config::CalibFeatureOptions>(
+      "max_keypoints: 1500 grid_cols: 8 grid_rows: 6 fast_threshold: 10 pyramid_levels: 4",
+      "deployed feature options");
+}
+
+config::CalibSolveOptions RenderedSolveOptions(const config::Rig& truth) {
+  config::CalibSolveOptions o = TestSolveOptions();
+  // 8 instants at 5 Hz: 1.4 s, 2.1 m of travel at 1.5 m/s (with 4 the rig frame's yaw and the
+  // mean ground are a few tenths of a degree off).
+  o.set_instants_per_solve(8);
+  // Rendered soil gives ~150 points per instant where the synthetic scenes gave ~400: the knocked
+  // camera is re-solved from 3 instants, not 2.
+  o.set_recovery_instants(3);
+  o.set_baseline_m((ToPose(truth.camera(0).t_rig_cam()).translation() -
+                    ToPose(truth.camera(2).t_rig_cam()).translation()).norm());
+  return o;
+}
+
+Rendered RenderInstants(const RenderedOptions& o) {
+  sim::SimOptions s = sim::PresetOptions(o.preset);
+  s.seed = o.seed;
+  s.rig.width_px = o.width_px;
+  s.rig.height_px = o.height_px;
+  // camera_node turns every pixel format into grey before ExtractFeatures; MONO8 renders that grey.
+  s.rig.pixel_format = config::MONO8;
+  s.num_frames = static_cast<int64_t>(o.num_instants - 1) * o.frame_step + 1;
+  s.motion.speed_mps = o.speed_mps;
+  s.motion.knocks = o.knocks;
+  s.render.labels = o.objects_only;
+  s.render.threads = 2;
+  const sim::Simulation sim = sim::MakeSimulation(s);
+  const sim::Renderer renderer(sim.scene, sim.rig, s.render);
+  const config::CalibFeatureOptions feature_options = DeployedFeatureOptions();
+
+  Rendered out;
+  out.truth = sim.rig;
+  for (int i = 0; i < o.num_instants; ++i) {
+    const sim::FrameState& frame = sim.frames[static_cast<size_t>(i) * static_cast<size_t>(o.frame_step)];
+    InstantFeatures instant;
+    instant.stamp_ns = frame.stamp_ns;
+    for (int c = 0; c < sim.rig.camera_size(); ++c) {
+      if (std::find(o.silent.begin(), o.silent.end(), c) != o.silent.end()) continue;
+      const sim::CameraImage image = renderer.Render(frame, c);
+      if (o.keep_images) out.images.push_back(image.raw);
+      if (image.raw.empty()) continue;
+      CameraFeatures f = ExtractFeatures(image.raw, sim.rig.camera(c).id(), frame.stamp_ns, feature_options);
+      std::vector<int> keep;
+      for (int k = 0; k < static_cast<int>(f.keypoints.size()); ++k) {
+        const Keypoint& p = f.keypoints[static_cast<size_t>(k)];
+        if (o.objects_only) {
+          const int u = std::clamp(static_cast<int>(std::lround(p.x_px)), 0, image.labels.cols - 1);
+          const int v = std::clamp(static_cast<int>(std::lround(p.y_px)), 0, image.labels.rows - 1);
+          if (image.labels.at<uint16_t>(v, u) == 0) continue;
+        }
+        keep.push_back(k);
+      }
+      if (o.max_keypoints >= 0 && static_cast<int>(keep.size()) > o.max_keypoints) {
+        std::stable_sort(keep.begin(), keep.end(), [&](int a, int b) {
+          return f.keypoints[static_cast<size_t>(a)].response > f.keypoints[static_cast<size_t>(b)].response;
+        });
+        keep.resize(static_cast<size_t>(o.max_keypoints));
+      }
+      CameraFeatures kept = f;
+      kept.keypoints.clear();
+      kept.descriptors = cv::Mat(static_cast<int>(keep.size()), 32, CV_8UC1);
+      for (size_t r = 0; r < keep.size(); ++r) {
+        kept.keypoints.push_back(f.keypoints[static_cast<size_t>(keep[r])]);
+        f.descriptors.row(keep[r]).copyTo(kept.descriptors.row(static_cast<int>(r)));
+      }
+      instant.cameras.push_back(std::move(kept));
+    }
+    out.instants.push_back(std::move(instant));
+    out.true_T_rig_cam.push_back(frame.T_rig_cam);
+    out.time_s.push_back(frame.time_s);
+    out.T_field_rig.push_back(frame.T_field_rig);
+  }
+  return out;
+}
+
+}  // namespace asparagus::calib::test
