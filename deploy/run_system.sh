@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The whole system on one machine, on the simulated bed: the simulator serves N GigE Vision
 # cameras, one camera_node per camera, fusion_node and tracker_node run as separate processes over
-# DDS under the supervisor, and the monitor ends the run with a summary and a picture of the bed.
+# DDS under the supervisor (with the vehicle's odometry from the simulator), and the monitor ends the run with a summary and a picture of the bed.
 # Everything runs in a private network namespace (the simulated cameras need their own loopback
 # addresses, and no other program's DDS traffic can mix in). Needs root (or CAP_SYS_ADMIN).
 set -euo pipefail
@@ -93,6 +93,7 @@ done
 
 cat > "$cfg/supervisor.pbtxt" <<SUP
 process { name: "sim_serve" argv: ["$bin/sim_serve", "$dataset", "--wall-clock-stamps", "$out/stamps.txt", "--loop"] restart: true log_file: "$out/logs/sim_serve.log" start_delay_s: 0.5 }
+process { name: "sim_odometry" argv: ["$bin/sim_odometry", "--dataset", "$dataset", "--stamps", "$out/stamps.txt", "--domain", "$domain", "--profiles", "$top/deploy/dds/qos.xml,$top/deploy/dds/single_host.xml"] restart: true log_file: "$out/logs/sim_odometry.log" }
 process { name: "fusion_node" argv: ["$bin/fusion_node", "$cfg/fusion_node.pbtxt"] restart: true log_file: "$out/logs/fusion_node.log" }
 process { name: "tracker_node" argv: ["$bin/tracker_node", "$cfg/tracker_node.pbtxt"] restart: true log_file: "$out/logs/tracker_node.log" }
 $supervised

@@ -33,3 +33,8 @@ asparagus_warnings(sim_bench)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/gige/CMakeLists.txt)
   add_subdirectory(gige)
 endif()
+
+# The harvester's wheel odometry on the simulated bed, over DDS (for the main job).
+add_executable(sim_odometry tools/sim_odometry_main.cc)
+target_link_libraries(sim_odometry PRIVATE asparagus_sim_dataset asparagus_dds)
+asparagus_warnings(sim_odometry)
