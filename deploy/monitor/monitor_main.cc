@@ -108,6 +108,9 @@ struct Observed {
   std::map<int64_t, std::vector<Eigen::Vector2d>> hypotheses_rig;  // by dataset frame
   uint64_t hypotheses = 0, instants = 0;
   int64_t first_trigger = -1, last_trigger = -1;
+  // The first instant fused from every camera: cameras join a few frames apart at start, and the
+  // evaluation counts the spears that crossed the view after that.
+  int64_t first_full_trigger = -1;
   RecentPercentiles trigger_to_hypotheses_ms{100000}, trigger_to_target_ms{100000};
   struct TrackState {
     Eigen::Vector2d base_field;  // tracker's field frame
@@ -258,6 +261,7 @@ int Run(const Args& args) {
     o.hypotheses += m.hypotheses().size();
     ++o.instants;
     if (o.first_trigger < 0) o.first_trigger = k;
+    if (o.first_full_trigger < 0 && static_cast<int>(m.camera_ids().size()) == rig.camera_size()) o.first_full_trigger = k;
     o.last_trigger = std::max(o.last_trigger, k);
     o.trigger_to_hypotheses_ms.Add(ToSeconds(WallClockNow() - stamp) * 1e3);
   });
@@ -340,17 +344,21 @@ int Run(const Args& args) {
   options.cut_height_m = rig.cutter().cut_height_m();
   options.harvest_min_m = rig.harvest_window().min_height_m();
   options.harvest_max_m = rig.harvest_window().max_height_m();
-  const int64_t first_frame = schedule->frame_indices[static_cast<size_t>(std::max<int64_t>(0, o.first_trigger))];
+  if (o.first_full_trigger < 0) throw std::runtime_error("no instant was fused from every camera");
+  const int64_t first_frame = schedule->frame_indices[static_cast<size_t>(o.first_full_trigger)];
   const int64_t last_frame = schedule->frame_indices[static_cast<size_t>(std::min(o.last_trigger, schedule->triggers - 1))];
   const Result result = Evaluate(dataset.truth, o.targets, options, first_frame, last_frame);
 
   std::ostringstream s;
   char line[512];
   s << "\n=== asparagus-perception: run summary ===\n";
-  std::snprintf(line, sizeof line, "Bed: %s (preset %s, seed %llu), %d cameras, %lld frames processed of %lld\n",
+  std::snprintf(line, sizeof line,
+                "Bed: %s (preset %s, seed %llu), %d cameras, %lld frames processed of %lld (all cameras from frame "
+                "%lld)\n",
                 args.dataset.c_str(), dataset.truth.preset().c_str(),
                 static_cast<unsigned long long>(dataset.truth.seed()), rig.camera_size(),
-                static_cast<long long>(o.instants), static_cast<long long>(schedule->triggers));
+                static_cast<long long>(o.instants), static_cast<long long>(schedule->triggers),
+                static_cast<long long>(o.first_full_trigger));
   s << line;
   std::snprintf(line, sizeof line, "Spears that crossed the view: %d standing, %d lying spears and weeds\n",
                 result.expected_standing, result.expected_never);

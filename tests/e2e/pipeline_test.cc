@@ -1,0 +1,76 @@
+// The main job end to end (issue 9): deploy/run_system.sh renders a short stretch of the lab bed,
+// runs every process over DDS and the monitor compares the harvest targets with the truth. Asserts
+// the figures the pipeline reaches today (docs/EVALUATION.md), so that no change makes them worse
+// quietly, and that the run ends cleanly: no restarts, no shared memory left behind.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include "tests/support/test_support.h"
+
+namespace {
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// The number after "key": in a flat JSON text; NaN when absent.
+double JsonNumber(const std::string& json, const std::string& key) {
+  const std::regex re("\"" + key + "\": (-?[0-9.eE+-]+)");
+  std::smatch m;
+  return std::regex_search(json, m, re) ? std::stod(m[1]) : std::nan("");
+}
+
+// Shared-memory files of the run's DDS domain (42: ports 17900..18149).
+int DomainSegments() {
+  int n = 0;
+  for (const auto& e : std::filesystem::directory_iterator("/dev/shm")) {
+    const std::string name = e.path().filename().string();
+    if (std::regex_search(name, std::regex("fastrtps_port(179[0-9][0-9]|18[01][0-9][0-9])"))) ++n;
+  }
+  return n;
+}
+
+TEST(PipelineTest, ShortLabRunReachesTodaysFigures) {
+  asparagus::testing::TempDir dir;
+  const int segments_before = DomainSegments();
+  const std::string command = std::string("bash ") + ASPARAGUS_SOURCE_DIR "/deploy/run_system.sh --build " +
+                              ASPARAGUS_BINARY_DIR " --resolution 640x480 --length-m 3 --out " + dir.path() + " 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  std::string output;
+  std::array<char, 4096> buffer;
+  size_t n;
+  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) output.append(buffer.data(), n);
+  const int status = pclose(pipe);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << output;
+
+  EXPECT_NE(output.find("run summary"), std::string::npos) << output;
+  EXPECT_NE(output.find("every process ran without a restart"), std::string::npos) << output;
+  EXPECT_TRUE(std::filesystem::exists(dir.path() + "/bed.png"));
+  const std::string json = Slurp(dir.path() + "/evaluation.json");
+  ASSERT_FALSE(json.empty()) << output;
+
+  // Today (docs/EVALUATION.md): 5 spears cross the view; 4 of 4 decisions right away from the
+  // boundaries; base RMSE about 1 mm; height RMSE about 24 mm; up to 3 duplicate targets.
+  EXPECT_GE(JsonNumber(json, "expected_standing"), 4) << json;
+  EXPECT_GE(JsonNumber(json, "far_from_boundary_right"), 0.75 * JsonNumber(json, "far_from_boundary")) << json;
+  EXPECT_LE(JsonNumber(json, "unmatched_targets"), 1) << json;
+  EXPECT_EQ(JsonNumber(json, "targets_on_never"), 0) << json;
+  EXPECT_LE(JsonNumber(json, "base_rmse_mm"), 2.0) << json;
+  EXPECT_LE(JsonNumber(json, "height_rmse_mm"), 35.0) << json;
+  EXPECT_LE(JsonNumber(json, "duplicate_targets"), 4) << json;
+  EXPECT_EQ(DomainSegments(), segments_before) << "the run left shared-memory segments behind";
+}
+
+}  // namespace
