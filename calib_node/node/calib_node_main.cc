@@ -1,0 +1,493 @@
+// calib_node CONFIG: the rig's online calibration process (issue 7). Groups the cameras' sparse
+// features (rt/asparagus/calib_features) by trigger instant, feeds them to the calibration library
+// on a thread of its own, publishes every accepted calibration (rt/asparagus/calibration, reliable,
+// transient local, keep last 1), keeps the last good one on disk and reports on rt/diagnostics.
+//
+// Versions: only calibrations with version >= 1 are ever published, i.e. the one persisted by an
+// earlier run (republished at start, so late joiners get it) and the ones accepted since. Version
+// 0 is the rig config's nominal calibration, which every node already has from the rig config; to
+// publish it would announce a calibration that nobody computed.
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <cstring>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <sstream>
+#include <thread>
+
+#include "calib_node/calib_node_config.pb.h"
+#include "calib_node/calibration.h"
+#include "calib_node/calibrator.h"
+#include "common/config.h"
+#include "common/dds.h"
+#include "common/diagnostics.h"
+#include "common/features.h"
+#include "common/log.h"
+#include "common/msg_conversions.h"
+#include "common/node_main.h"
+#include "common/rig.h"
+#include "common/topics.h"
+
+namespace asparagus::calib {
+namespace {
+
+constexpr const char* kComponent = "calib_node";
+// How long an instant waits for the rest of the rig after its first camera's features arrived.
+// camera_node extracts features off its frame loop, which on a loaded 2-core machine takes up to a
+// few hundred milliseconds; an instant still missing a camera after this is fed as it is (the
+// calibrator names a camera that never sends).
+constexpr TimeNs kInstantWaitNs = 1'500'000'000;
+// Instants waiting for cameras, and complete instants waiting for the solve thread; beyond these
+// the oldest go first (counted), so a stalled solve can never grow memory.
+constexpr size_t kMaxPendingInstants = 16;
+constexpr size_t kMaxQueuedInstants = 64;
+
+// A malformed message's problem, or empty. Keypoints are checked because one NaN would poison
+// the undistortion and the bundle adjustment.
+std::string CheckFeatures(const asparagus_msgs::msg::CalibFeatures& m, const std::map<std::string, CameraModel>& models) {
+  const auto it = models.find(m.camera_id());
+  if (it == models.end()) return "unknown camera '" + m.camera_id() + "'";
+  const std::string who = "camera '" + m.camera_id() + "': ";
+  if (m.descriptor_type() != "orb" || m.descriptor_bytes() != 32) {
+    return who + "descriptors '" + m.descriptor_type() + "' of " + std::to_string(m.descriptor_bytes()) +
+           " bytes (need 'orb' of 32)";
+  }
+  if (m.descriptors().size() != m.keypoints().size() * m.descriptor_bytes()) {
+    return who + std::to_string(m.keypoints().size()) + " keypoints but " + std::to_string(m.descriptors().size()) +
+           " descriptor bytes (need " + std::to_string(m.keypoints().size() * m.descriptor_bytes()) + ")";
+  }
+  const CameraModel& model = it->second;
+  if (static_cast<int>(m.image_width_px()) != model.width_px || static_cast<int>(m.image_height_px()) != model.height_px) {
+    return who + "image " + std::to_string(m.image_width_px()) + "x" + std::to_string(m.image_height_px()) +
+           " differs from the rig config's " + std::to_string(model.width_px) + "x" + std::to_string(model.height_px);
+  }
+  for (size_t k = 0; k < m.keypoints().size(); ++k) {
+    const auto& p = m.keypoints()[k];
+    const bool finite = std::isfinite(p.x_px()) && std::isfinite(p.y_px()) && std::isfinite(p.size_px()) &&
+                        std::isfinite(p.angle_rad()) && std::isfinite(p.response());
+    const bool inside = p.x_px() >= -0.5f && p.y_px() >= -0.5f && p.x_px() <= model.width_px - 0.5f &&
+                        p.y_px() <= model.height_px - 0.5f;
+    if (!finite || !inside) {
+      return who + "keypoint " + std::to_string(k) + " at (" + std::to_string(p.x_px()) + ", " +
+             std::to_string(p.y_px()) + ") is " + (finite ? "outside the image" : "not finite");
+    }
+  }
+  return "";
+}
+
+CameraFeatures FromMsg(const asparagus_msgs::msg::CalibFeatures& m) {
+  CameraFeatures f;
+  f.camera_id = m.camera_id();
+  f.stamp_ns = FromMsgTime(m.header().stamp());
+  f.image_width_px = static_cast<int>(m.image_width_px());
+  f.image_height_px = static_cast<int>(m.image_height_px());
+  f.keypoints.reserve(m.keypoints().size());
+  for (const auto& k : m.keypoints()) f.keypoints.push_back({k.x_px(), k.y_px(), k.size_px(), k.angle_rad(), k.response()});
+  f.descriptors = cv::Mat(static_cast<int>(m.keypoints().size()), 32, CV_8UC1);
+  if (!m.descriptors().empty()) std::memcpy(f.descriptors.data, m.descriptors().data(), m.descriptors().size());
+  return f;
+}
+
+// Every camera's intrinsics come from the rig config (calib_node calibrates extrinsics only).
+asparagus_msgs::msg::RigCalibration ToMsg(const Calibration& c, const config::Rig& rig) {
+  asparagus_msgs::msg::RigCalibration m;
+  m.header().stamp(ToMsgTime(c.stamp_ns));
+  m.header().frame_id("rig");
+  m.version(c.version);
+  for (const config::Camera& camera : rig.camera()) {
+    const CameraPose* pose = c.Find(camera.id());
+    asparagus_msgs::msg::CameraCalibration mc;
+    mc.camera_id(camera.id());
+    mc.width_px(camera.width_px());
+    mc.height_px(camera.height_px());
+    mc.fx_px(camera.intrinsics().fx_px());
+    mc.fy_px(camera.intrinsics().fy_px());
+    mc.cx_px(camera.intrinsics().cx_px());
+    mc.cy_px(camera.intrinsics().cy_px());
+    for (int i = 0; i < 5; ++i) mc.distortion()[static_cast<size_t>(i)] = camera.intrinsics().distortion(i);
+    mc.T_rig_cam(ToMsgPose(pose->T_rig_cam));
+    mc.reprojection_rms_px(pose->reprojection_rms_px);
+    m.cameras().push_back(mc);
+  }
+  m.ground_plane().frame_id("rig");
+  m.ground_plane().a(c.ground_plane.a);
+  m.ground_plane().b(c.ground_plane.b);
+  m.ground_plane().c(c.ground_plane.c);
+  m.ground_plane().residual_rms_m(c.quality.plane_residual_mm * 1e-3);
+  m.ground_plane().points_used(static_cast<uint32_t>(c.quality.ground_points));
+  m.reprojection_rms_px(c.quality.reprojection_rms_px);
+  return m;
+}
+
+// The persisted calibration, if the file holds a usable one; *problem says why a present file was
+// not used (never fatal: the node then starts from the nominal calibration).
+std::optional<Calibration> LoadState(const std::string& path, const config::Rig& rig, std::string* problem) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return std::nullopt;
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  if (!in) {
+    *problem = path + ": cannot be read";
+    return std::nullopt;
+  }
+  Result<Calibration> loaded = LoadCalibration(text.str(), path, rig);
+  if (!loaded.ok()) {
+    *problem = loaded.reason();
+    return std::nullopt;
+  }
+  if (loaded.value().version == 0) {
+    *problem = path + ": holds version 0 (the nominal calibration), not a solved one";
+    return std::nullopt;
+  }
+  return loaded.value();
+}
+
+// Write to a temporary file in the same folder, flush it to the disk, rename over the old one: a
+// power cut (usual on a harvester) leaves the old or the new calibration, never half of one.
+// Returns the problem, or empty.
+std::string Persist(const std::string& path, const Calibration& calibration) {
+  std::error_code ec;
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  if (!parent.empty()) std::filesystem::create_directories(parent, ec);
+  const std::string tmp = path + ".tmp";
+  const std::string text = SaveCalibration(calibration);
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) return tmp + ": " + std::strerror(errno);
+  size_t written = 0;
+  while (written < text.size()) {
+    const ssize_t n = ::write(fd, text.data() + written, text.size() - written);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const std::string problem = tmp + ": " + std::strerror(errno);
+      ::close(fd);
+      return problem;
+    }
+    written += static_cast<size_t>(n);
+  }
+  const bool synced = ::fsync(fd) == 0;
+  const std::string sync_problem = synced ? "" : tmp + ": fsync: " + std::strerror(errno);
+  ::close(fd);
+  if (!synced) return sync_problem;
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) return path + ": rename: " + std::strerror(errno);
+  return "";
+}
+
+// Groups the cameras' features by trigger stamp. An instant is complete when every rig camera
+// sent; one still missing cameras kInstantWaitNs after its first features is released as it is.
+// Instants leave in stamp order; features of an instant older than the last released one are late.
+class InstantAssembler {
+ public:
+  enum class Added { kAccepted, kLate, kDuplicate };
+
+  explicit InstantAssembler(size_t num_cameras) : num_cameras_(num_cameras) {}
+
+  Added Add(CameraFeatures f, TimeNs now, std::vector<InstantFeatures>* ready) {
+    if (released_any_ && f.stamp_ns <= last_released_) return Added::kLate;
+    auto [it, fresh] = pending_.try_emplace(f.stamp_ns);
+    if (fresh) {
+      it->second.first_seen = now;
+      it->second.instant.stamp_ns = f.stamp_ns;
+    }
+    for (const CameraFeatures& c : it->second.instant.cameras) {
+      if (c.camera_id == f.camera_id) return Added::kDuplicate;
+    }
+    it->second.instant.cameras.push_back(std::move(f));
+    if (it->second.instant.cameras.size() == num_cameras_) {
+      // Each camera's features arrive in stamp order (one reliable writer each), so once every
+      // camera has sent this instant no older one can still complete.
+      ReleaseUpTo(it->first, ready);
+    }
+    while (pending_.size() > kMaxPendingInstants) Release(pending_.begin(), ready);
+    return Added::kAccepted;
+  }
+
+  // Releases the instants whose wait ran out.
+  void Poll(TimeNs now, std::vector<InstantFeatures>* ready) {
+    TimeNs last_due = 0;
+    bool due = false;
+    for (const auto& [stamp, p] : pending_) {
+      if (now - p.first_seen >= kInstantWaitNs) {
+        last_due = stamp;
+        due = true;
+      }
+    }
+    if (due) ReleaseUpTo(last_due, ready);
+  }
+
+  uint64_t complete() const { return complete_; }
+  uint64_t incomplete() const { return incomplete_; }
+
+ private:
+  struct Pending {
+    InstantFeatures instant;
+    TimeNs first_seen = 0;
+  };
+
+  void ReleaseUpTo(TimeNs stamp, std::vector<InstantFeatures>* ready) {
+    while (!pending_.empty() && pending_.begin()->first <= stamp) Release(pending_.begin(), ready);
+  }
+  void Release(std::map<TimeNs, Pending>::iterator it, std::vector<InstantFeatures>* ready) {
+    (it->second.instant.cameras.size() == num_cameras_ ? complete_ : incomplete_) += 1;
+    last_released_ = it->first;
+    released_any_ = true;
+    ready->push_back(std::move(it->second.instant));
+    pending_.erase(it);
+  }
+
+  size_t num_cameras_;
+  std::map<TimeNs, Pending> pending_;
+  TimeNs last_released_ = 0;
+  bool released_any_ = false;
+  uint64_t complete_ = 0, incomplete_ = 0;
+};
+
+// What the diagnostics report of the solve thread's work (copied out under a mutex).
+struct SolveStatus {
+  Diagnostics calibrator;
+  uint32_t version = 0;
+  Quality quality;
+  std::string last_result;  // the last solve's message (accepted or rejected)
+  bool last_rejected = false;
+  uint64_t instants_fed = 0;
+  uint64_t instants_skipped = 0;  // above the feed rate that solve_rate_hz allows
+  double last_solve_ms = 0;
+  std::string persist_problem;
+};
+
+int Run(const std::string& config_path) {
+  const auto config = LoadConfig<config::CalibNodeConfig>(config_path);
+  const config::Rig rig = LoadRig(ResolveConfigPath(config_path, config.rig_file()));
+  const std::string state_file = ResolveConfigPath(config_path, config.state_file());
+  std::map<std::string, CameraModel> models;
+  for (const config::Camera& c : rig.camera()) models[c.id()] = ToCameraModel(c);
+
+  std::string state_problem;
+  const std::optional<Calibration> persisted = LoadState(state_file, rig, &state_problem);
+  if (!state_problem.empty()) LogWarn(kComponent, "state file ignored, starting from the nominal calibration: ", state_problem);
+  std::optional<Calibrator> calibrator;
+  try {
+    calibrator.emplace(rig, config.solve(), persisted);
+  } catch (const std::invalid_argument& e) {
+    // Checked here because it relates the solve options to the rig file.
+    throw ConfigError(config_path + ": solve: " + e.what() + "\n");
+  }
+
+  std::vector<std::string> profiles;
+  for (const auto& f : config.dds().profiles_file()) profiles.push_back(ResolveConfigPath(config_path, f));
+  dds::LoadProfiles(profiles);
+  dds::Participant participant(config.dds().domain_id(), "calib_node");
+  dds::Writer<topics::Calibration> calibration_writer(participant);
+  dds::DiagnosticsPublisher diagnostics(participant, "calib_node", "central");
+
+  std::mutex status_mutex;
+  SolveStatus status;
+  auto snapshot = [&] {
+    status.calibrator = calibrator->diagnostics();
+    status.version = calibrator->current().version;
+    status.quality = calibrator->current().quality;
+  };
+  snapshot();
+  if (persisted) {
+    calibration_writer.Write(ToMsg(*persisted, rig));
+    LogInfo(kComponent, "published the persisted calibration version ", persisted->version, " from ", state_file);
+  } else if (state_problem.empty()) {
+    LogInfo(kComponent, "no state file ", state_file, ": calibrating from the nominal calibration (not published)");
+  }
+
+  // Complete instants, solved on their own thread so that the DDS callbacks never wait on Ceres.
+  std::mutex queue_mutex;
+  std::condition_variable queue_cv;
+  std::deque<InstantFeatures> queue;
+  bool stop = false;
+  uint64_t queue_overflow = 0;
+  auto enqueue = [&](std::vector<InstantFeatures> ready) {
+    if (ready.empty()) return;
+    {
+      std::lock_guard<std::mutex> lock(queue_mutex);
+      for (InstantFeatures& i : ready) {
+        if (queue.size() >= kMaxQueuedInstants) {
+          queue.pop_front();
+          ++queue_overflow;
+        }
+        queue.push_back(std::move(i));
+      }
+    }
+    queue_cv.notify_one();
+  };
+
+  // A solve takes instants_per_solve instants; instants closer in time than allows solves at
+  // solve_rate_hz are skipped (by trigger stamp, so a replay skips the same ones). The 10 % margin
+  // absorbs camera_node's frame-grid rounding of its feature period.
+  const TimeNs min_feed_interval =
+      FromSeconds(0.9 / (config.solve_rate_hz() * std::max(1u, config.solve().instants_per_solve())));
+  std::thread solver([&] {
+    std::optional<TimeNs> last_fed;
+    for (;;) {
+      InstantFeatures instant;
+      {
+        std::unique_lock<std::mutex> lock(queue_mutex);
+        queue_cv.wait(lock, [&] { return stop || !queue.empty(); });
+        if (stop) return;
+        instant = std::move(queue.front());
+        queue.pop_front();
+      }
+      if (last_fed && instant.stamp_ns - *last_fed < min_feed_interval) {
+        std::lock_guard<std::mutex> lock(status_mutex);
+        ++status.instants_skipped;
+        continue;
+      }
+      last_fed = instant.stamp_ns;
+      const TimeNs t0 = MonotonicNow();
+      const Update update = calibrator->AddInstant(instant);
+      const double solve_ms = ToSeconds(MonotonicNow() - t0) * 1e3;
+      std::string persist_problem;
+      if (update.kind == Update::Kind::kAccepted) {
+        const Calibration& current = calibrator->current();
+        calibration_writer.Write(ToMsg(current, rig));
+        LogInfo(kComponent, "published ", update.message, " (solve ", solve_ms, " ms)");
+        persist_problem = Persist(state_file, current);
+        if (!persist_problem.empty()) LogError(kComponent, "calibration not persisted: ", persist_problem);
+      } else if (update.kind == Update::Kind::kRejected) {
+        LogWarn(kComponent, update.message);
+      }
+      std::lock_guard<std::mutex> lock(status_mutex);
+      ++status.instants_fed;
+      snapshot();
+      if (update.kind != Update::Kind::kBuffered) {
+        status.last_result = update.message;
+        status.last_rejected = update.kind == Update::Kind::kRejected;
+        status.last_solve_ms = solve_ms;
+        if (update.kind == Update::Kind::kAccepted) status.persist_problem = persist_problem;
+      }
+    }
+  });
+  struct Joiner {
+    std::function<void()> f;
+    ~Joiner() { f(); }
+  } join_solver{[&] {
+    {
+      std::lock_guard<std::mutex> lock(queue_mutex);
+      stop = true;
+    }
+    queue_cv.notify_one();
+    solver.join();
+  }};
+
+  std::mutex assembler_mutex;  // the assembler and the counters below
+  InstantAssembler assembler(models.size());
+  uint64_t received = 0, dropped = 0, late = 0, duplicate = 0;
+  std::string last_dropped;
+  Throttle drop_log(kNsPerSecond);
+  dds::Reader<topics::CalibFeatures> features(participant, [&](const auto& msg, const auto&) {
+    const std::string problem = CheckFeatures(msg, models);
+    std::vector<InstantFeatures> ready;
+    {
+      std::lock_guard<std::mutex> lock(assembler_mutex);
+      ++received;
+      if (!problem.empty()) {
+        ++dropped;
+        last_dropped = problem;
+      } else {
+        const InstantAssembler::Added added = assembler.Add(FromMsg(msg), MonotonicNow(), &ready);
+        if (added == InstantAssembler::Added::kLate) ++late;
+        if (added == InstantAssembler::Added::kDuplicate) ++duplicate;
+      }
+    }
+    uint64_t held = 0;
+    if (!problem.empty() && drop_log.Allow(MonotonicNow(), &held)) {
+      LogWarn(kComponent, "features dropped: ", problem, " (", held, " more not shown)");
+    }
+    enqueue(std::move(ready));
+  });
+
+  LogInfo(kComponent, "started: ", models.size(), " cameras, state file ", state_file, ", current version ",
+          calibrator->current().version);
+  const TimeNs diagnostics_period = FromSeconds(1 / config.diagnostics_rate_hz());
+  TimeNs next_diagnostics = MonotonicNow();
+  while (!WaitForShutdown(std::chrono::milliseconds(10))) {
+    std::vector<InstantFeatures> ready;
+    dds::DiagnosticValues v;
+    {
+      std::lock_guard<std::mutex> lock(assembler_mutex);
+      assembler.Poll(MonotonicNow(), &ready);
+      v.Add("features_received", received)
+          .Add("features_dropped", dropped)
+          .Add("features_late", late)
+          .Add("features_duplicate", duplicate)
+          .Add("last_dropped_reason", last_dropped)
+          .Add("instants_complete", assembler.complete())
+          .Add("instants_incomplete", assembler.incomplete());
+    }
+    enqueue(std::move(ready));
+    const TimeNs now = MonotonicNow();
+    if (now < next_diagnostics) continue;
+    next_diagnostics = now + diagnostics_period;
+    SolveStatus s;
+    {
+      std::lock_guard<std::mutex> lock(status_mutex);
+      s = status;
+    }
+    {
+      std::lock_guard<std::mutex> lock(queue_mutex);
+      v.Add("instants_queue_overflow", queue_overflow);
+    }
+    v.Add("state", s.calibrator.state)
+        .Add("calibration_version", static_cast<uint64_t>(s.version))
+        .Add("accepted", static_cast<int64_t>(s.calibrator.accepted))
+        .Add("rejections", static_cast<int64_t>(s.calibrator.rejections))
+        .Add("last_rejection", s.calibrator.last_rejection)
+        .Add("last_result", s.last_result)
+        .Add("reprojection_rms_px", s.quality.reprojection_rms_px)
+        .Add("plane_residual_mm", s.quality.plane_residual_mm)
+        .Add("points_used", static_cast<int64_t>(s.quality.points_used))
+        .Add("ground_points", static_cast<int64_t>(s.quality.ground_points))
+        .Add("instants_fed", s.instants_fed)
+        .Add("instants_skipped_rate", s.instants_skipped)
+        .Add("features_dropped_by_calibrator", static_cast<int64_t>(s.calibrator.dropped_features))
+        .Add("last_solve_ms", s.last_solve_ms)
+        .Add("state_file", state_file)
+        .Add("state_file_problem", state_problem)
+        .Add("persist_problem", s.persist_problem);
+    double worst_epipolar_px = 0;
+    for (const PairError& e : s.calibrator.last_epipolar) worst_epipolar_px = std::max(worst_epipolar_px, e.median_px);
+    v.Add("worst_pair_epipolar_px", worst_epipolar_px);
+    dds::Health health = dds::Health::kOk;
+    std::string message = s.calibrator.state + ", calibration version " + std::to_string(s.version);
+    if (!s.persist_problem.empty()) {
+      health = dds::Health::kError;
+      message += "; not persisted: " + s.persist_problem;
+    } else if (s.last_rejected) {
+      health = dds::Health::kWarn;
+      message += "; " + s.last_result;
+    } else if (s.version == 0) {
+      health = dds::Health::kWarn;
+      message += " (nominal)";
+    }
+    diagnostics.Publish(WallClockNow(), health, message, v);
+  }
+  return 0;
+}
+
+}  // namespace
+}  // namespace asparagus::calib
+
+int main(int argc, char** argv) {
+  return asparagus::RunMain("calib_node", [&]() -> int {
+    if (argc != 2) {
+      std::fprintf(stderr, "usage: calib_node CONFIG.pbtxt\n");
+      return 2;
+    }
+    return asparagus::calib::Run(argv[1]);
+  });
+}
