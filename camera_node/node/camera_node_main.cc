@@ -232,6 +232,9 @@ int Run(const std::string& config_path) {
                           streaming ? "streaming" : ToString(status.state) + std::string(": ") + status.last_error, v);
     }
   }
+  // Closing a camera that stopped answering can take Aravis about 12 s; the process is ending, so
+  // the source is left to the operating system and the DDS entities are deleted cleanly below.
+  (void)source.release();
   return 0;
 }
 

@@ -338,13 +338,20 @@ int Run(const Args& args) {
   }
 
   std::lock_guard<std::mutex> lock(o.mutex);
+  if (o.instants == 0 && ShutdownRequested()) {
+    std::printf("Interrupted before the first hypotheses.\n");
+    return 130;
+  }
   if (o.instants == 0) throw std::runtime_error("no hypotheses were received: the pipeline did not run");
   Options options;
   options.region = ToGroundGrid(rig.ground_region());
   options.cut_height_m = rig.cutter().cut_height_m();
   options.harvest_min_m = rig.harvest_window().min_height_m();
   options.harvest_max_m = rig.harvest_window().max_height_m();
-  if (o.first_full_trigger < 0) throw std::runtime_error("no instant was fused from every camera");
+  if (o.first_full_trigger < 0) {
+    if (ShutdownRequested()) return 130;
+    throw std::runtime_error("no instant was fused from every camera");
+  }
   const int64_t first_frame = schedule->frame_indices[static_cast<size_t>(o.first_full_trigger)];
   const int64_t last_frame = schedule->frame_indices[static_cast<size_t>(std::min(o.last_trigger, schedule->triggers - 1))];
   const Result result = Evaluate(dataset.truth, o.targets, options, first_frame, last_frame);

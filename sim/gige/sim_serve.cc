@@ -97,6 +97,9 @@ int main(int argc, char** argv) {
     }
   }
   if (dataset.empty()) return Usage("no dataset given");
+  // Before loading, which can take seconds: an interrupt then still ends the program normally.
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
 
   try {
     if (print_rig) {
@@ -113,6 +116,7 @@ int main(int argc, char** argv) {
     }
     LogInfo("sim_serve", "loading ", dataset);
     LoadedDataset loaded = LoadDataset(dataset, max_frames);
+    if (g_stop) return 0;
     ServerOptions options;
     options.rate_hz = rate_hz > 0 ? rate_hz : loaded.rig.trigger_rate_hz();
     options.loop = loop;
@@ -124,8 +128,6 @@ int main(int argc, char** argv) {
                        cam.pixel_format()});
     }
     CameraServer server(specs, loaded.frames, options);
-    std::signal(SIGINT, OnSignal);
-    std::signal(SIGTERM, OnSignal);
     std::printf("serving %d camera(s), %lld trigger(s) at %.3f Hz%s\n", server.camera_count(),
                 static_cast<long long>(loaded.frames->TriggerCount()), options.rate_hz,
                 loop ? ", looping" : "");

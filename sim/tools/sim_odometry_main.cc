@@ -79,6 +79,7 @@ int Run(int argc, char** argv) {
     schedule = ReadSchedule(stamps);
     if (!schedule) WaitForShutdown(std::chrono::milliseconds(20));
   }
+  if (!schedule) return 0;  // stopped before the cameras started
   std::mt19937_64 rng(7);
   std::normal_distribution<double> gauss(0, noise);
   const double dt = ToSeconds(schedule->period_ns);

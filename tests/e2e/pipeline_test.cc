@@ -73,4 +73,27 @@ TEST(PipelineTest, ShortLabRunReachesTodaysFigures) {
   EXPECT_EQ(DomainSegments(), segments_before) << "the run left shared-memory segments behind";
 }
 
+// Ctrl-C in the middle of a run stops every process cleanly and leaves no shared memory behind.
+TEST(PipelineTest, InterruptStopsEveryProcessCleanly) {
+  asparagus::testing::TempDir dir;
+  const int segments_before = DomainSegments();
+  const std::string log = dir.path() + "/run.log";
+  asparagus::testing::ChildProcess run({"/bin/bash", ASPARAGUS_SOURCE_DIR "/deploy/run_system.sh", "--build",
+                                        ASPARAGUS_BINARY_DIR, "--resolution", "640x480", "--length-m", "3", "--out",
+                                        dir.path() + "/out"},
+                                       log);
+  // Interrupt once the pipeline is producing hypotheses.
+  ASSERT_TRUE(asparagus::testing::WaitUntil([&] { return Slurp(log).find("  t = ") != std::string::npos; },
+                                            std::chrono::seconds(300), std::chrono::milliseconds(50)))
+      << Slurp(log);
+  const int status = run.Stop(std::chrono::seconds(60));
+  const std::string output = Slurp(log);
+  ASSERT_NE(status, -1) << "the system did not stop within 60 s\n" << output;
+  EXPECT_EQ(output.find("did not stop in time"), std::string::npos) << output;
+  for (const char* node : {"camera_node/cam0", "camera_node/cam1", "camera_node/cam2", "fusion_node", "tracker_node"}) {
+    EXPECT_NE(output.find(std::string(node) + ": stopped (exit code 0)"), std::string::npos) << node << "\n" << output;
+  }
+  EXPECT_EQ(DomainSegments(), segments_before) << "the run left shared-memory segments behind";
+}
+
 }  // namespace
