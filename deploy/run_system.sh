@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The whole system on one machine, on the simulated bed: the simulator serves N GigE Vision
-# cameras, one camera_node per camera, fusion_node and tracker_node run as separate processes over
+# cameras, one camera_node per camera, fusion_node, tracker_node and calib_node run as separate processes over
 # DDS under the supervisor (with the vehicle's odometry from the simulator), and the monitor ends the run with a summary and a picture of the bed.
 # Everything runs in a private network namespace (the simulated cameras need their own loopback
 # addresses, and no other program's DDS traffic can mix in). Needs root (or CAP_SYS_ADMIN).
@@ -71,13 +71,19 @@ for node in fusion_node tracker_node; do
   sed -e "s|^rig_file: .*|rig_file: \"rig.pbtxt\"|" -e "s|^dds {.*|dds { domain_id: $domain $profiles }|" \
     -e "s|^diagnostics_rate_hz: .*|diagnostics_rate_hz: 2|" "$top/deploy/config/$node.pbtxt" > "$cfg/$node.pbtxt"
 done
+# calib_node keeps its state in the run's folder; features come at 5 Hz (the 2 Hz default gives
+# too few instants on a short stretch), and solve_rate_hz 2 lets every one of them in (the node
+# feeds at most solve_rate_hz * instants_per_solve instants per second).
+sed -e "s|^rig_file: .*|rig_file: \"rig.pbtxt\"|" -e "s|^dds {.*|dds { domain_id: $domain $profiles }|" \
+  -e "s|^diagnostics_rate_hz: .*|diagnostics_rate_hz: 2|" -e "s|^state_file: .*|state_file: \"$out/state/calibration.pbtxt\"|" \
+  -e "s|^solve_rate_hz: .*|solve_rate_hz: 2|" "$top/deploy/config/calib_node.pbtxt" > "$cfg/calib_node.pbtxt"
 # The learned map is the camera library's default; fusion segments at its working threshold.
 sed -i "s|^  threshold: .*|  threshold: 209|" "$cfg/fusion_node.pbtxt"
 supervised=""
 for id in $ids; do
   sed -e "s|^rig_file: .*|rig_file: \"rig.pbtxt\"|" -e "s|^camera_id: .*|camera_id: \"$id\"|" \
     -e "s|^dds {.*|dds { domain_id: $domain $profiles }|" -e "s|^map_method: .*|map_method: LEARNED|" \
-    -e "s|^diagnostics_rate_hz: .*|diagnostics_rate_hz: 2|" -e "s|^features_rate_hz: .*|features_rate_hz: 0|" \
+    -e "s|^diagnostics_rate_hz: .*|diagnostics_rate_hz: 2|" -e "s|^features_rate_hz: .*|features_rate_hz: 5|" \
     "$top/deploy/config/camera_node.pbtxt" > "$cfg/camera_node-$id.pbtxt"
   echo "classifier_file: \"$top/camera_node/models/learned_sim.pbtxt\"" >> "$cfg/camera_node-$id.pbtxt"
   supervised+="process { name: \"camera_node/$id\" argv: [\"$bin/camera_node\", \"$cfg/camera_node-$id.pbtxt\"] restart: true log_file: \"$out/logs/camera_node-$id.log\" }
@@ -96,6 +102,7 @@ process { name: "sim_serve" argv: ["$bin/sim_serve", "$dataset", "--wall-clock-s
 process { name: "sim_odometry" argv: ["$bin/sim_odometry", "--dataset", "$dataset", "--stamps", "$out/stamps.txt", "--domain", "$domain", "--profiles", "$top/deploy/dds/qos.xml,$top/deploy/dds/single_host.xml"] restart: true log_file: "$out/logs/sim_odometry.log" }
 process { name: "fusion_node" argv: ["$bin/fusion_node", "$cfg/fusion_node.pbtxt"] restart: true log_file: "$out/logs/fusion_node.log" }
 process { name: "tracker_node" argv: ["$bin/tracker_node", "$cfg/tracker_node.pbtxt"] restart: true log_file: "$out/logs/tracker_node.log" }
+process { name: "calib_node" argv: ["$bin/calib_node", "$cfg/calib_node.pbtxt"] restart: true log_file: "$out/logs/calib_node.log" }
 $supervised
 process { name: "monitor" argv: ["$bin/monitor", "--dataset", "$dataset", "--stamps", "$out/stamps.txt", "--domain", "$domain", "--profiles", "$top/deploy/dds/qos.xml,$top/deploy/dds/single_host.xml", "--out", "$out"] restart: false }
 done_when_exits: "monitor"

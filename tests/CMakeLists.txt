@@ -66,3 +66,5 @@ target_compile_definitions(calib_node_test PRIVATE CALIB_NODE_BINARY="$<TARGET_F
 add_dependencies(calib_node_test calib_node)
 asparagus_warnings(calib_node_test)
 gtest_discover_tests(calib_node_test PROPERTIES TIMEOUT 120)
+# run_system.sh runs calib_node too.
+add_dependencies(pipeline_test calib_node)

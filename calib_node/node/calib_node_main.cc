@@ -412,7 +412,7 @@ int Run(const std::string& config_path) {
   });
 
   LogInfo(kComponent, "started: ", models.size(), " cameras, state file ", state_file, ", current version ",
-          calibrator->current().version);
+          persisted ? persisted->version : 0u);
   const TimeNs diagnostics_period = FromSeconds(1 / config.diagnostics_rate_hz());
   TimeNs next_diagnostics = MonotonicNow();
   while (!WaitForShutdown(std::chrono::milliseconds(10))) {

@@ -159,7 +159,9 @@ int Run(const std::string& config_path) {
   LatestJobWorker feature_worker;
   const config::CalibFeatureOptions& feature_options = setup.node.features();
   const TimeNs feature_period = setup.node.features_rate_hz() > 0 ? FromSeconds(1 / setup.node.features_rate_hz()) : -1;
-  TimeNs next_features = 0;
+  // The first frame of each feature period of the trigger clock, so that every camera of the rig
+  // sends the same trigger instants (calib_node matches across cameras at one instant).
+  TimeNs last_feature_slot = -1;
 
   std::unique_ptr<FrameSource> source =
       OpenFrameSource(*setup.camera, std::filesystem::path(setup.rig_path).parent_path().string());
@@ -190,8 +192,8 @@ int Run(const std::string& config_path) {
         uint64_t held = 0;
         if (bad_frame_log.Allow(MonotonicNow(), &held)) LogWarn(kComponent, "frame dropped: ", e.what());
       }
-      if (feature_period > 0 && frame->trigger_stamp_ns >= next_features && !feature_worker.Busy()) {
-        next_features = frame->trigger_stamp_ns + feature_period;
+      if (feature_period > 0 && frame->trigger_stamp_ns / feature_period > last_feature_slot && !feature_worker.Busy()) {
+        last_feature_slot = frame->trigger_stamp_ns / feature_period;
         feature_worker.Post([&, f = std::move(*frame)] {
           cv::Mat grey;
           cv::cvtColor(DecodeRgb(f), grey, cv::COLOR_RGB2GRAY);
