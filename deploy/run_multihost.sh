@@ -285,6 +285,7 @@ serve_process() {
 # private /dev/shm and its own hostname, bounded by the run's timeout; output to
 # logs/supervisor-NAME.log.
 start_host() {
+  : > "$out/logs/supervisor-$2.log"
   timeout -s TERM -k 15 "$((timeout_s + 30))" ip netns exec "$1" \
     unshare --mount --uts --propagation private sh -c \
     'mount -t tmpfs -o size=512m,mode=1777 asparagus-shm /dev/shm && echo "$0" > /proc/sys/kernel/hostname && exec "$1" "$2"' \

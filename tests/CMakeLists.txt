@@ -68,3 +68,16 @@ asparagus_warnings(calib_node_test)
 gtest_discover_tests(calib_node_test PROPERTIES TIMEOUT 120)
 # run_system.sh runs calib_node too.
 add_dependencies(pipeline_test calib_node)
+
+# The system as several hosts in network namespaces against one host (deploy/run_multihost.sh).
+# One ctest entry for the whole binary: its tests share one rendered bed and one single-host
+# reference run (SetUpTestSuite), which gtest_discover_tests would repeat per test.
+add_executable(multihost_test multihost/multihost_test.cc)
+target_link_libraries(multihost_test PRIVATE protobuf::libprotobuf GTest::gtest_main)
+target_compile_definitions(multihost_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  ASPARAGUS_BUILD_DIR="${PROJECT_BINARY_DIR}")
+add_dependencies(multihost_test sim_render sim_serve sim_odometry camera_node fusion_node tracker_node monitor
+  supervisor config_check)
+asparagus_warnings(multihost_test)
+add_test(NAME multihost_test COMMAND multihost_test)
+set_tests_properties(multihost_test PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)
