@@ -86,7 +86,7 @@ for id in $ids; do
     -e "s|^diagnostics_rate_hz: .*|diagnostics_rate_hz: 2|" -e "s|^features_rate_hz: .*|features_rate_hz: 5|" \
     "$top/deploy/config/camera_node.pbtxt" > "$cfg/camera_node-$id.pbtxt"
   echo "classifier_file: \"$top/camera_node/models/learned_sim.pbtxt\"" >> "$cfg/camera_node-$id.pbtxt"
-  supervised+="process { name: \"camera_node/$id\" argv: [\"$bin/camera_node\", \"$cfg/camera_node-$id.pbtxt\"] restart: true log_file: \"$out/logs/camera_node-$id.log\" }
+  supervised+="process { name: \"camera_node/$id\" argv: [\"$bin/camera_node\", \"$cfg/camera_node-$id.pbtxt\"] restart: true log_file: \"$out/logs/camera_node-$id.log\" wait_for_file: \"$out/cameras.ready\" }
 "
 done
 for f in "$cfg"/*.pbtxt; do
@@ -98,7 +98,7 @@ for f in "$cfg"/*.pbtxt; do
 done
 
 cat > "$cfg/supervisor.pbtxt" <<SUP
-process { name: "sim_serve" argv: ["$bin/sim_serve", "$dataset", "--wall-clock-stamps", "$out/stamps.txt", "--loop"] restart: true log_file: "$out/logs/sim_serve.log" start_delay_s: 0.5 }
+process { name: "sim_serve" argv: ["$bin/sim_serve", "$dataset", "--wall-clock-stamps", "$out/stamps.txt", "--loop", "--ready-file", "$out/cameras.ready"] restart: true log_file: "$out/logs/sim_serve.log" }
 process { name: "sim_odometry" argv: ["$bin/sim_odometry", "--dataset", "$dataset", "--stamps", "$out/stamps.txt", "--domain", "$domain", "--profiles", "$top/deploy/dds/qos.xml,$top/deploy/dds/single_host.xml"] restart: true log_file: "$out/logs/sim_odometry.log" }
 process { name: "fusion_node" argv: ["$bin/fusion_node", "$cfg/fusion_node.pbtxt"] restart: true log_file: "$out/logs/fusion_node.log" }
 process { name: "tracker_node" argv: ["$bin/tracker_node", "$cfg/tracker_node.pbtxt"] restart: true log_file: "$out/logs/tracker_node.log" }

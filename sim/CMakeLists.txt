@@ -9,7 +9,7 @@ target_link_libraries(asparagus_sim PUBLIC asparagus_common asparagus_sim_proto 
 asparagus_warnings(asparagus_sim)
 
 # Datasets on disk (sim/README.md): writer and reader. Does files, so kept out of asparagus_sim.
-add_library(asparagus_sim_dataset STATIC dataset.cc)
+add_library(asparagus_sim_dataset STATIC dataset.cc trigger_schedule.cc)
 target_link_libraries(asparagus_sim_dataset PUBLIC asparagus_sim opencv_imgcodecs opencv_imgproc)
 asparagus_warnings(asparagus_sim_dataset)
 

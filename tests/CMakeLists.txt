@@ -40,7 +40,7 @@ asparagus_warnings(camera_node_test)
 gtest_discover_tests(camera_node_test PROPERTIES TIMEOUT 180)
 
 add_executable(fusion_node_test fusion_node/fusion_node_test.cc)
-target_link_libraries(fusion_node_test PRIVATE asparagus_test_support asparagus_camera asparagus_fusion
+target_link_libraries(fusion_node_test PRIVATE asparagus_test_support asparagus_camera_msgs asparagus_fusion
   asparagus_sim GTest::gtest_main)
 target_compile_definitions(fusion_node_test PRIVATE FUSION_NODE_BINARY="$<TARGET_FILE:fusion_node>")
 add_dependencies(fusion_node_test fusion_node)

@@ -29,6 +29,7 @@
 #include "common/topics.h"
 #include "deploy/eval/evaluation.h"
 #include "sim/dataset.h"
+#include "sim/trigger_schedule.h"
 
 namespace asparagus::eval {
 namespace {
@@ -66,39 +67,9 @@ Args ParseArgs(int argc, char** argv) {
   return a;
 }
 
-// The trigger schedule sim_serve wrote (--wall-clock-stamps).
-struct Schedule {
-  TimeNs first_ns = 0, period_ns = 0;
-  int64_t triggers = 0;
-  std::vector<int64_t> frame_indices;
-  int64_t Trigger(TimeNs stamp) const { return (stamp - first_ns + period_ns / 2) / period_ns; }
-  int64_t Frame(TimeNs stamp) const {
-    const int64_t k = std::max<int64_t>(0, Trigger(stamp));
-    return frame_indices[static_cast<size_t>(k % triggers)];
-  }
-};
-
-std::optional<Schedule> ReadSchedule(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return std::nullopt;
-  Schedule s;
-  std::string key;
-  while (in >> key) {
-    if (key == "first_trigger_stamp_ns") in >> s.first_ns;
-    else if (key == "period_ns") in >> s.period_ns;
-    else if (key == "triggers") in >> s.triggers;
-    else if (key == "frame_indices") {
-      for (int64_t i = 0; i < s.triggers; ++i) {
-        int64_t f;
-        in >> f;
-        s.frame_indices.push_back(f);
-      }
-    }
-  }
-  if (s.period_ns <= 0 || s.triggers <= 0 || static_cast<int64_t>(s.frame_indices.size()) != s.triggers) {
-    throw std::runtime_error(path + ": malformed trigger schedule");
-  }
-  return s;
+// The dataset frame a trigger of the schedule shows.
+int64_t FrameOf(const sim::TriggerSchedule& s, int64_t trigger) {
+  return s.frame_indices[static_cast<size_t>(std::max<int64_t>(0, trigger) % s.triggers())];
 }
 
 struct Observed {
@@ -108,8 +79,8 @@ struct Observed {
   std::map<int64_t, std::vector<Eigen::Vector2d>> hypotheses_rig;  // by dataset frame
   uint64_t hypotheses = 0, instants = 0;
   int64_t first_trigger = -1, last_trigger = -1;
-  // The first instant fused from every camera: cameras join a few frames apart at start, and the
-  // evaluation counts the spears that crossed the view after that.
+  // The first instant fused from every camera (reported: a loaded machine delays tiles past the
+  // fusion's wait).
   int64_t first_full_trigger = -1;
   RecentPercentiles trigger_to_hypotheses_ms{100000}, trigger_to_target_ms{100000};
   struct TrackState {
@@ -135,7 +106,7 @@ cv::Scalar DecisionColour(int decision) {
 }
 
 // The bed in the truth's field frame at 2 mm per pixel, x to the right.
-void DrawBed(const sim::Dataset& dataset, const Schedule& schedule, Observed& o, const std::string& path) {
+void DrawBed(const sim::Dataset& dataset, const sim::TriggerSchedule& schedule, Observed& o, const std::string& path) {
   const GroundGrid region = ToGroundGrid(dataset.rig.ground_region());
   const auto& frames = dataset.truth.frame();
   std::map<int64_t, Pose3> truth_pose;
@@ -223,14 +194,14 @@ int Run(const Args& args) {
   dds::LoadProfiles(args.profiles);
   dds::Participant participant(args.domain, "monitor");
   Observed o;
-  std::optional<Schedule> schedule;
+  std::optional<sim::TriggerSchedule> schedule;
   std::mutex schedule_mutex;
   auto frame_of = [&](TimeNs stamp, int64_t* trigger) -> std::optional<int64_t> {
     std::lock_guard<std::mutex> lock(schedule_mutex);
     if (!schedule) return std::nullopt;
     *trigger = schedule->Trigger(stamp);
-    if (*trigger < 0 || *trigger >= schedule->triggers) return std::nullopt;
-    return schedule->Frame(stamp);
+    if (*trigger < 0 || *trigger >= schedule->triggers()) return std::nullopt;
+    return FrameOf(*schedule, *trigger);
   };
 
   dds::Reader<topics::HarvestTargets> targets(participant, [&](const auto& m, const auto&) {
@@ -303,23 +274,23 @@ int Run(const Args& args) {
   while (!schedule) {
     if (ShutdownRequested()) return 130;
     if (MonotonicNow() > deadline) throw std::runtime_error("no camera started within the timeout");
-    if (auto s = ReadSchedule(args.stamps)) {
+    if (auto s = sim::ReadTriggerSchedule(args.stamps)) {
       std::lock_guard<std::mutex> lock(schedule_mutex);
       schedule = s;
     }
     WaitForShutdown(std::chrono::milliseconds(20));
   }
-  const double duration_s = ToSeconds(schedule->triggers * schedule->period_ns);
+  const double duration_s = ToSeconds(schedule->triggers() * schedule->period_ns);
   std::printf("Running the pipeline over %lld frames (%.1f s of bed at %.0f Hz)\n",
-              static_cast<long long>(schedule->triggers), duration_s, 1e9 / schedule->period_ns);
+              static_cast<long long>(schedule->triggers()), duration_s, 1e9 / schedule->period_ns);
   std::fflush(stdout);
-  const TimeNs end_of_data = schedule->first_ns + schedule->triggers * schedule->period_ns;
+  const TimeNs end_of_data = schedule->first_stamp_ns + schedule->triggers() * schedule->period_ns;
   TimeNs last_progress = 0;
   while (!ShutdownRequested()) {
     WaitForShutdown(std::chrono::milliseconds(50));
     const TimeNs now_wall = WallClockNow();
     std::lock_guard<std::mutex> lock(o.mutex);
-    const bool all_in = o.last_trigger >= schedule->triggers - 1;
+    const bool all_in = o.last_trigger >= schedule->triggers() - 1;
     // The run is over when the last instant is in (plus a moment for its decisions), or when the
     // data ended a while ago.
     if ((all_in && now_wall > end_of_data + FromSeconds(0.5)) || now_wall > end_of_data + FromSeconds(5)) break;
@@ -330,8 +301,8 @@ int Run(const Args& args) {
       for (const Target& t : o.targets) ++d[t.decision & 3];
       std::printf("  t = %4.1f s  instants %4llu / %lld  hypotheses %6llu  tracks %4zu  targets %3zu (harvest %d, "
                   "discard %d, leave %d)\n",
-                  ToSeconds(now_wall - schedule->first_ns), static_cast<unsigned long long>(o.instants),
-                  static_cast<long long>(schedule->triggers), static_cast<unsigned long long>(o.hypotheses),
+                  ToSeconds(now_wall - schedule->first_stamp_ns), static_cast<unsigned long long>(o.instants),
+                  static_cast<long long>(schedule->triggers()), static_cast<unsigned long long>(o.hypotheses),
                   o.tracks.size(), o.targets.size(), d[1], d[2], d[3]);
       std::fflush(stdout);
     }
@@ -348,12 +319,9 @@ int Run(const Args& args) {
   options.cut_height_m = rig.cutter().cut_height_m();
   options.harvest_min_m = rig.harvest_window().min_height_m();
   options.harvest_max_m = rig.harvest_window().max_height_m();
-  if (o.first_full_trigger < 0) {
-    if (ShutdownRequested()) return 130;
-    throw std::runtime_error("no instant was fused from every camera");
-  }
-  const int64_t first_frame = schedule->frame_indices[static_cast<size_t>(o.first_full_trigger)];
-  const int64_t last_frame = schedule->frame_indices[static_cast<size_t>(std::min(o.last_trigger, schedule->triggers - 1))];
+  // The cameras open together (sim_serve's ready file), so the run counts from its first instant.
+  const int64_t first_frame = FrameOf(*schedule, o.first_trigger);
+  const int64_t last_frame = schedule->frame_indices[static_cast<size_t>(std::min(o.last_trigger, schedule->triggers() - 1))];
   const Result result = Evaluate(dataset.truth, o.targets, options, first_frame, last_frame);
 
   std::ostringstream s;
@@ -364,7 +332,7 @@ int Run(const Args& args) {
                 "%lld)\n",
                 args.dataset.c_str(), dataset.truth.preset().c_str(),
                 static_cast<unsigned long long>(dataset.truth.seed()), rig.camera_size(),
-                static_cast<long long>(o.instants), static_cast<long long>(schedule->triggers),
+                static_cast<long long>(o.instants), static_cast<long long>(schedule->triggers()),
                 static_cast<long long>(o.first_full_trigger));
   s << line;
   std::snprintf(line, sizeof line, "Spears that crossed the view: %d standing, %d lying spears and weeds\n",

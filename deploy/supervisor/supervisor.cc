@@ -83,6 +83,14 @@ void Supervisor::OnExit(Child& child, int status) {
 int Supervisor::Run(const std::function<bool()>& stop_requested) {
   start_ns_ = MonotonicNow();
   for (Child& c : children_) {
+    if (c.spec.has_wait_for_file()) {
+      const TimeNs until = MonotonicNow() + FromSeconds(120);
+      while (access(c.spec.wait_for_file().c_str(), F_OK) != 0 && MonotonicNow() < until && !stop_requested()) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+      if (access(c.spec.wait_for_file().c_str(), F_OK) != 0) Record(c.spec.name(), "started without " + c.spec.wait_for_file());
+    }
+    if (stop_requested()) break;
     Start(c);
     const TimeNs until = MonotonicNow() + FromSeconds(c.spec.start_delay_s());
     while (MonotonicNow() < until && !stop_requested()) std::this_thread::sleep_for(std::chrono::milliseconds(10));

@@ -6,7 +6,7 @@ target_link_libraries(asparagus_sim_gige PUBLIC asparagus_common PkgConfig::ARAV
 asparagus_warnings(asparagus_sim_gige)
 
 add_executable(sim_serve sim_serve.cc)
-target_link_libraries(sim_serve PRIVATE asparagus_sim_gige)
+target_link_libraries(sim_serve PRIVATE asparagus_sim_gige asparagus_sim_dataset)
 asparagus_warnings(sim_serve)
 
 add_executable(sim_gige_rate sim_gige_rate.cc)

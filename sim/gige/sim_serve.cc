@@ -1,5 +1,5 @@
 // sim_serve <dataset> [--rate-hz R] [--loop] [--first-address A] [--max-frames N]
-//           [--wall-clock-stamps FILE]
+//           [--wall-clock-stamps FILE] [--ready-file FILE]
 // sim_serve --print-rig <dataset> [--first-address A]: prints the dataset's rig with each camera's
 // source set to the GigE Vision camera sim_serve serves for it, for the nodes' configuration.
 // Serves a dataset's cameras as GigE Vision cameras (one address and serial per camera) until
@@ -20,6 +20,7 @@
 #include "common/log.h"
 #include "common/rig.h"
 #include "sim/gige/camera_server.h"
+#include "sim/trigger_schedule.h"
 
 namespace {
 
@@ -30,7 +31,7 @@ int Usage(const char* why) {
   std::fprintf(stderr,
                "sim_serve: %s\n"
                "usage: sim_serve <dataset> [--rate-hz R] [--loop] [--first-address 127.0.0.2]\n"
-               "                 [--max-frames N] [--wall-clock-stamps FILE]\n"
+               "                 [--max-frames N] [--wall-clock-stamps FILE] [--ready-file FILE]\n"
                "  Serves camera i of <dataset>/rig.pbtxt on first-address + i with serial = its\n"
                "  id; the rate defaults to the rig's trigger_rate_hz. With --wall-clock-stamps,\n"
                "  frames carry the wall-clock time of their trigger, and FILE receives, once the\n"
@@ -59,7 +60,7 @@ int main(int argc, char** argv) {
   bool loop = false;
   bool print_rig = false;
   long long max_frames = 0;
-  std::string stamps_file;
+  std::string stamps_file, ready_file;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     auto value = [&](const char* name) -> const char* {
@@ -84,6 +85,10 @@ int main(int argc, char** argv) {
       const char* v = value("--max-frames");
       if (v == nullptr || std::atoll(v) <= 0) return Usage("--max-frames needs a positive count");
       max_frames = std::atoll(v);
+    } else if (arg == "--ready-file") {
+      const char* v = value("--ready-file");
+      if (v == nullptr) return Usage("--ready-file needs a file");
+      ready_file = v;
     } else if (arg == "--wall-clock-stamps") {
       const char* v = value("--wall-clock-stamps");
       if (v == nullptr) return Usage("--wall-clock-stamps needs a file");
@@ -138,23 +143,18 @@ int main(int argc, char** argv) {
                   config::PixelFormat_Name(s.pixel_format).c_str());
     }
     std::fflush(stdout);
+    // Every camera is listening: clients may open them now.
+    if (!ready_file.empty()) std::fclose(std::fopen(ready_file.c_str(), "w"));
     auto next_report = std::chrono::steady_clock::now() + std::chrono::seconds(10);
     bool stamps_written = stamps_file.empty();
     while (!g_stop && !server.Finished()) {
       std::this_thread::sleep_for(std::chrono::milliseconds(stamps_written ? 100 : 5));
       if (!stamps_written && server.FirstTriggerStamp()) {
-        // Written whole under a temporary name, so that a reader never sees half of it.
-        const std::string tmp = stamps_file + ".tmp";
-        FILE* f = std::fopen(tmp.c_str(), "w");
-        if (f == nullptr) throw std::runtime_error("cannot write " + stamps_file);
-        std::fprintf(f, "first_trigger_stamp_ns %lld\nperiod_ns %lld\ntriggers %lld\nframe_indices",
-                     static_cast<long long>(*server.FirstTriggerStamp()),
-                     static_cast<long long>(server.TriggerPeriod()),
-                     static_cast<long long>(loaded.frames->TriggerCount()));
-        for (int64_t index : loaded.frame_indices) std::fprintf(f, " %lld", static_cast<long long>(index));
-        std::fprintf(f, "\n");
-        std::fclose(f);
-        std::rename(tmp.c_str(), stamps_file.c_str());
+        sim::TriggerSchedule schedule;
+        schedule.first_stamp_ns = *server.FirstTriggerStamp();
+        schedule.period_ns = server.TriggerPeriod();
+        schedule.frame_indices = loaded.frame_indices;
+        sim::WriteTriggerSchedule(stamps_file, schedule);
         stamps_written = true;
       }
       if (std::chrono::steady_clock::now() >= next_report) {

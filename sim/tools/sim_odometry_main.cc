@@ -17,34 +17,10 @@
 #include "common/node_main.h"
 #include "common/topics.h"
 #include "sim/dataset.h"
+#include "sim/trigger_schedule.h"
 
 namespace asparagus::sim {
 namespace {
-
-struct Schedule {
-  TimeNs first_ns = 0, period_ns = 0;
-  int64_t triggers = 0;
-  std::vector<int64_t> frame_indices;
-};
-
-std::optional<Schedule> ReadSchedule(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return std::nullopt;
-  Schedule s;
-  std::string key;
-  while (in >> key) {
-    if (key == "first_trigger_stamp_ns") in >> s.first_ns;
-    else if (key == "period_ns") in >> s.period_ns;
-    else if (key == "triggers") in >> s.triggers;
-    else if (key == "frame_indices") {
-      for (int64_t i = 0, f; i < s.triggers && in >> f; ++i) s.frame_indices.push_back(f);
-    }
-  }
-  if (s.period_ns <= 0 || s.triggers < 2 || static_cast<int64_t>(s.frame_indices.size()) != s.triggers) {
-    throw std::runtime_error(path + ": malformed trigger schedule");
-  }
-  return s;
-}
 
 int Run(int argc, char** argv) {
   std::string dataset_dir, stamps;
@@ -74,23 +50,23 @@ int Run(int argc, char** argv) {
   dds::Participant participant(domain, "sim_odometry");
   dds::Writer<topics::Odometry> writer(participant);
 
-  std::optional<Schedule> schedule;
+  std::optional<TriggerSchedule> schedule;
   while (!schedule && !ShutdownRequested()) {
-    schedule = ReadSchedule(stamps);
+    schedule = ReadTriggerSchedule(stamps);
     if (!schedule) WaitForShutdown(std::chrono::milliseconds(20));
   }
   if (!schedule) return 0;  // stopped before the cameras started
   std::mt19937_64 rng(7);
   std::normal_distribution<double> gauss(0, noise);
   const double dt = ToSeconds(schedule->period_ns);
-  for (int64_t k = std::max<int64_t>(0, (WallClockNow() - schedule->first_ns) / schedule->period_ns); !ShutdownRequested(); ++k) {
-    const TimeNs stamp = schedule->first_ns + k * schedule->period_ns;
+  for (int64_t k = std::max<int64_t>(0, (WallClockNow() - schedule->first_stamp_ns) / schedule->period_ns); !ShutdownRequested(); ++k) {
+    const TimeNs stamp = schedule->first_stamp_ns + k * schedule->period_ns;
     // Paced to the trigger: odometry is a real-time sensor.
     const TimeNs wait = stamp - WallClockNow();
     if (wait > 0 && WaitForShutdown(std::chrono::nanoseconds(wait))) break;
-    const int64_t t = k % schedule->triggers;
-    const int64_t a = schedule->frame_indices[static_cast<size_t>(t == schedule->triggers - 1 ? t - 1 : t)];
-    const int64_t b = schedule->frame_indices[static_cast<size_t>(t == schedule->triggers - 1 ? t : t + 1)];
+    const int64_t t = k % schedule->triggers();
+    const int64_t a = schedule->frame_indices[static_cast<size_t>(t == schedule->triggers() - 1 ? t - 1 : t)];
+    const int64_t b = schedule->frame_indices[static_cast<size_t>(t == schedule->triggers() - 1 ? t : t + 1)];
     if (!pose.count(a) || !pose.count(b)) continue;
     const Pose3 delta = pose[a].inverse() * pose[b];  // motion in the rig frame of frame a
     const Eigen::Vector3d v = delta.translation() / (dt * static_cast<double>(b - a));

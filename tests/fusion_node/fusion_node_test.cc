@@ -13,6 +13,7 @@
 
 #include "camera_node/camera_pipeline.h"
 #include "camera_node/learned_model.pb.h"
+#include "camera_node/node/tile_msg.h"
 #include "common/config.h"
 #include "common/dds.h"
 #include "common/msg_conversions.h"
@@ -78,23 +79,6 @@ const Bed& LabBed() {
   return bed;
 }
 
-asparagus_msgs::msg::GroundTile ToMsg(const camera::Tile& tile) {
-  asparagus_msgs::msg::GroundTile m;
-  m.header().stamp(ToMsgTime(tile.trigger_stamp_ns));
-  m.header().frame_id("rig");
-  m.camera_id(tile.camera_id);
-  m.frame_index(tile.frame_index);
-  m.calibration_version(tile.calibration_version);
-  m.region().origin_x_m(tile.grid.origin_x_m);
-  m.region().origin_y_m(tile.grid.origin_y_m);
-  m.region().resolution_m_per_px(tile.grid.resolution_m_per_px);
-  m.region().width_px(static_cast<uint32_t>(tile.grid.width_px));
-  m.region().height_px(static_cast<uint32_t>(tile.grid.height_px));
-  m.camera_position_rig(ToMsgPoint(tile.camera_position_rig));
-  m.data().assign(tile.data.datastart, tile.data.dataend);
-  return m;
-}
-
 fusion::GroundTile ToFusion(const camera::Tile& t) {
   return {t.camera_id, t.trigger_stamp_ns, t.calibration_version, t.grid, t.camera_position_rig, t.data.clone()};
 }
@@ -148,7 +132,7 @@ class FusionNodeTest : public ::testing::Test {
         << "fusion_node did not join";
     // Samples written right after matching can be lost while the transport settles; send tiles of
     // an unknown camera until the node has counted one, so the tests start on a live path.
-    auto probe = ToMsg(LabBed().tiles[0][0]);
+    auto probe = camera::ToMsg(LabBed().tiles[0][0]);
     probe.camera_id("probe");
     ASSERT_TRUE(WaitUntil([&] {
       writers_[0]->Write(probe);
@@ -168,7 +152,7 @@ class FusionNodeTest : public ::testing::Test {
 
   // Each camera's tile through its own writer.
   void Send(const std::vector<camera::Tile>& tiles) {
-    for (size_t c = 0; c < tiles.size(); ++c) ASSERT_TRUE(writers_[c]->Write(ToMsg(tiles[c])));
+    for (size_t c = 0; c < tiles.size(); ++c) ASSERT_TRUE(writers_[c]->Write(camera::ToMsg(tiles[c])));
   }
   void Send(size_t camera, const asparagus_msgs::msg::GroundTile& tile) { ASSERT_TRUE(writers_[camera]->Write(tile)); }
 
@@ -179,7 +163,7 @@ class FusionNodeTest : public ::testing::Test {
     std::optional<asparagus_msgs::msg::HypothesisArray> out;
     const TimeNs stamp = tiles[0].trigger_stamp_ns;
     for (int attempt = 0; attempt < 40 && !out; ++attempt) {
-      for (size_t c = 0; c < cameras; ++c) Send(c, ToMsg(tiles[c]));
+      for (size_t c = 0; c < cameras; ++c) Send(c, camera::ToMsg(tiles[c]));
       out = Await(stamp, 500ms);
     }
     return out;
@@ -255,13 +239,13 @@ TEST_F(FusionNodeTest, WithheldCameraGivesADegradedInstant) {
 
 TEST_F(FusionNodeTest, MalformedTilesAreDroppedAndCounted) {
   const Bed& bed = LabBed();
-  auto short_data = ToMsg(bed.tiles[0][0]);
+  auto short_data = camera::ToMsg(bed.tiles[0][0]);
   short_data.data().resize(short_data.data().size() - 7);
-  auto nan_origin = ToMsg(bed.tiles[0][1]);
+  auto nan_origin = camera::ToMsg(bed.tiles[0][1]);
   nan_origin.region().origin_x_m(std::nan(""));
-  auto unknown_camera = ToMsg(bed.tiles[0][2]);
+  auto unknown_camera = camera::ToMsg(bed.tiles[0][2]);
   unknown_camera.camera_id("cam7");
-  auto unknown_version = ToMsg(bed.tiles[0][2]);
+  auto unknown_version = camera::ToMsg(bed.tiles[0][2]);
   unknown_version.calibration_version(42);
   Send(0, short_data);
   Send(1, nan_origin);
@@ -273,7 +257,7 @@ TEST_F(FusionNodeTest, MalformedTilesAreDroppedAndCounted) {
   }, 10s)) << "wrong_size " << Figure("tiles_wrong_size") << ", bad_geometry " << Figure("tiles_bad_geometry");
   // A good instant afterwards is fused as usual, and a repeated tile of it is a duplicate.
   const auto got = SendUntilFused(bed.tiles[1], 3);
-  Send(0, ToMsg(bed.tiles[1][0]));
+  Send(0, camera::ToMsg(bed.tiles[1][0]));
   ASSERT_TRUE(got.has_value());
   EXPECT_EQ(got->camera_ids().size(), 3u);
   EXPECT_TRUE(WaitUntil([&] { return Figure("tiles_duplicate") + Figure("tiles_late") >= 1; }, 10s));
