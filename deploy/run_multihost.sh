@@ -109,6 +109,7 @@ out=$(cd "$out" && pwd)
 
 # --- Addresses and namespaces (names carry this script's pid: concurrent runs never collide) ---
 tag=asp$$
+echo "namespaces: $tag-*"
 central_address=10.200.0.1
 host_address() { echo "10.200.0.$((11 + $1))"; }
 camera_address() { echo "10.201.0.$((1 + $1))"; }

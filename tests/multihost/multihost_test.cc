@@ -115,7 +115,10 @@ class MultiHostTest : public ::testing::Test {
     const auto& s = single_->evaluation;
     const auto& m = multi.evaluation;
     EXPECT_EQ(Number(m, "expected_standing"), Number(s, "expected_standing"));
-    EXPECT_NEAR(Number(m, "targets"), Number(s, "targets"), kTargetsTolerance);
+    // Duplicate targets (a track lost and found again) vary from run to run; the spears that got a
+    // target must not.
+    EXPECT_NEAR(Number(m, "targets") - Number(m, "duplicate_targets"),
+                Number(s, "targets") - Number(s, "duplicate_targets"), kTargetsTolerance);
     // Decisions per truth class: the spears of each class get the same decisions.
     double differing = 0;
     for (const char* truth : {"harvest", "discard", "leave", "never"}) {
