@@ -17,3 +17,8 @@ asparagus_warnings(asparagus_dds)
 add_library(asparagus_features STATIC features.cc)
 target_link_libraries(asparagus_features PUBLIC asparagus_common opencv_core opencv_features2d)
 asparagus_warnings(asparagus_features)
+
+# The features as DDS messages (camera_node sends them, calib_node reads them).
+add_library(asparagus_feature_msgs STATIC feature_msgs.cc)
+target_link_libraries(asparagus_feature_msgs PUBLIC asparagus_features asparagus_dds)
+asparagus_warnings(asparagus_feature_msgs)

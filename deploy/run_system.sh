@@ -71,7 +71,8 @@ for node in fusion_node tracker_node; do
   sed -e "s|^rig_file: .*|rig_file: \"rig.pbtxt\"|" -e "s|^dds {.*|dds { domain_id: $domain $profiles }|" \
     -e "s|^diagnostics_rate_hz: .*|diagnostics_rate_hz: 2|" "$top/deploy/config/$node.pbtxt" > "$cfg/$node.pbtxt"
 done
-# calib_node keeps its state in the run's folder; features come at 5 Hz (the 2 Hz default gives
+# calib_node runs at the lowest priority (its solves take seconds of CPU, the frame path must not
+# wait) and keeps its state in the run's folder; features come at 5 Hz (the 2 Hz default gives
 # too few instants on a short stretch), and solve_rate_hz 2 lets every one of them in (the node
 # feeds at most solve_rate_hz * instants_per_solve instants per second).
 sed -e "s|^rig_file: .*|rig_file: \"rig.pbtxt\"|" -e "s|^dds {.*|dds { domain_id: $domain $profiles }|" \
@@ -102,7 +103,7 @@ process { name: "sim_serve" argv: ["$bin/sim_serve", "$dataset", "--wall-clock-s
 process { name: "sim_odometry" argv: ["$bin/sim_odometry", "--dataset", "$dataset", "--stamps", "$out/stamps.txt", "--domain", "$domain", "--profiles", "$top/deploy/dds/qos.xml,$top/deploy/dds/single_host.xml"] restart: true log_file: "$out/logs/sim_odometry.log" }
 process { name: "fusion_node" argv: ["$bin/fusion_node", "$cfg/fusion_node.pbtxt"] restart: true log_file: "$out/logs/fusion_node.log" }
 process { name: "tracker_node" argv: ["$bin/tracker_node", "$cfg/tracker_node.pbtxt"] restart: true log_file: "$out/logs/tracker_node.log" }
-process { name: "calib_node" argv: ["$bin/calib_node", "$cfg/calib_node.pbtxt"] restart: true log_file: "$out/logs/calib_node.log" }
+process { name: "calib_node" argv: ["nice", "-n", "19", "$bin/calib_node", "$cfg/calib_node.pbtxt"] restart: true log_file: "$out/logs/calib_node.log" }
 $supervised
 process { name: "monitor" argv: ["$bin/monitor", "--dataset", "$dataset", "--stamps", "$out/stamps.txt", "--domain", "$domain", "--profiles", "$top/deploy/dds/qos.xml,$top/deploy/dds/single_host.xml", "--out", "$out"] restart: false }
 done_when_exits: "monitor"

@@ -30,6 +30,7 @@
 #include "calib_node/calibrator.h"
 #include "common/config.h"
 #include "common/dds.h"
+#include "common/feature_msgs.h"
 #include "common/diagnostics.h"
 #include "common/features.h"
 #include "common/log.h"
@@ -83,19 +84,6 @@ std::string CheckFeatures(const asparagus_msgs::msg::CalibFeatures& m, const std
     }
   }
   return "";
-}
-
-CameraFeatures FromMsg(const asparagus_msgs::msg::CalibFeatures& m) {
-  CameraFeatures f;
-  f.camera_id = m.camera_id();
-  f.stamp_ns = FromMsgTime(m.header().stamp());
-  f.image_width_px = static_cast<int>(m.image_width_px());
-  f.image_height_px = static_cast<int>(m.image_height_px());
-  f.keypoints.reserve(m.keypoints().size());
-  for (const auto& k : m.keypoints()) f.keypoints.push_back({k.x_px(), k.y_px(), k.size_px(), k.angle_rad(), k.response()});
-  f.descriptors = cv::Mat(static_cast<int>(m.keypoints().size()), 32, CV_8UC1);
-  if (!m.descriptors().empty()) std::memcpy(f.descriptors.data, m.descriptors().data(), m.descriptors().size());
-  return f;
 }
 
 // Every camera's intrinsics come from the rig config (calib_node calibrates extrinsics only).

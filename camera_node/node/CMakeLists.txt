@@ -4,6 +4,6 @@ target_link_libraries(asparagus_camera_msgs PUBLIC asparagus_camera asparagus_dd
 asparagus_warnings(asparagus_camera_msgs)
 
 add_executable(camera_node camera_node_main.cc)
-target_link_libraries(camera_node PRIVATE asparagus_camera_msgs asparagus_camera_capture asparagus_features
+target_link_libraries(camera_node PRIVATE asparagus_camera_msgs asparagus_camera_capture asparagus_feature_msgs
   opencv_imgproc)
 asparagus_warnings(camera_node)

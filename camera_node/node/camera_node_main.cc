@@ -11,7 +11,7 @@
 #include <memory>
 #include <mutex>
 
-#include "common/features.h"
+#include "common/feature_msgs.h"
 #include "camera_node/camera_pipeline.h"
 #include "camera_node/capture/capture.h"
 #include "camera_node/camera_node_config.pb.h"
@@ -61,31 +61,6 @@ Setup LoadSetup(const std::string& path) {
     s.model = LoadConfig<config::LearnedModel>(ResolveConfigPath(path, s.node.classifier_file()));
   }
   return s;
-}
-
-asparagus_msgs::msg::CalibFeatures ToMsg(const CameraFeatures& f) {
-  asparagus_msgs::msg::CalibFeatures m;
-  m.header().stamp(ToMsgTime(f.stamp_ns));
-  m.header().frame_id(f.camera_id);
-  m.camera_id(f.camera_id);
-  m.image_width_px(static_cast<uint32_t>(f.image_width_px));
-  m.image_height_px(static_cast<uint32_t>(f.image_height_px));
-  for (const Keypoint& k : f.keypoints) {
-    asparagus_msgs::msg::Keypoint mk;
-    mk.x_px(k.x_px);
-    mk.y_px(k.y_px);
-    mk.size_px(k.size_px);
-    mk.angle_rad(k.angle_rad);
-    mk.response(k.response);
-    m.keypoints().push_back(mk);
-  }
-  m.descriptor_type("orb");
-  m.descriptor_bytes(static_cast<uint32_t>(f.descriptors.cols));
-  m.descriptors().resize(f.descriptors.total());
-  for (int r = 0; r < f.descriptors.rows; ++r) {
-    std::memcpy(m.descriptors().data() + r * f.descriptors.cols, f.descriptors.ptr(r), f.descriptors.cols);
-  }
-  return m;
 }
 
 // The calibration of this camera in a RigCalibration message; nullopt when the message has none.

@@ -22,6 +22,7 @@
 #include "calib_node/test/rendered.h"
 #include "calib_node/test/synthetic.h"
 #include "common/dds.h"
+#include "common/feature_msgs.h"
 #include "common/msg_conversions.h"
 #include "common/rig.h"
 #include "common/topics.h"
@@ -68,29 +69,6 @@ const calib::test::Rendered& LabFeatures() {
     return calib::test::RenderInstants(ro);
   }();
   return r;
-}
-
-asparagus_msgs::msg::CalibFeatures ToMsg(const CameraFeatures& f) {
-  asparagus_msgs::msg::CalibFeatures m;
-  m.header().stamp(ToMsgTime(f.stamp_ns));
-  m.header().frame_id(f.camera_id);
-  m.camera_id(f.camera_id);
-  m.image_width_px(static_cast<uint32_t>(f.image_width_px));
-  m.image_height_px(static_cast<uint32_t>(f.image_height_px));
-  for (const Keypoint& k : f.keypoints) {
-    asparagus_msgs::msg::Keypoint mk;
-    mk.x_px(k.x_px);
-    mk.y_px(k.y_px);
-    mk.size_px(k.size_px);
-    mk.angle_rad(k.angle_rad);
-    mk.response(k.response);
-    m.keypoints().push_back(mk);
-  }
-  m.descriptor_type("orb");
-  m.descriptor_bytes(32);
-  const cv::Mat d = f.descriptors.isContinuous() ? f.descriptors : f.descriptors.clone();
-  m.descriptors().assign(d.datastart, d.dataend);
-  return m;
 }
 
 calib::Calibration FromMsg(const asparagus_msgs::msg::RigCalibration& m) {
