@@ -2,6 +2,8 @@
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 
+#include "common/config.h"
+
 namespace asparagus::dds {
 
 void LoadProfiles(const std::vector<std::string>& files) {
@@ -11,6 +13,12 @@ void LoadProfiles(const std::vector<std::string>& files) {
       throw DdsError("cannot load the Fast DDS profiles file '" + f + "'");
     }
   }
+}
+
+void LoadProfiles(const config::Dds& dds, const std::string& config_path) {
+  std::vector<std::string> files;
+  for (const std::string& f : dds.profiles_file()) files.push_back(ResolveConfigPath(config_path, f));
+  LoadProfiles(files);
 }
 
 std::string SourceQosProfilesFile() { return ASPARAGUS_SOURCE_DIR "/deploy/dds/qos.xml"; }

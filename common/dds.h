@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "common/config/dds.pb.h"
 #include "common/log.h"
 
 namespace asparagus::dds {
@@ -40,6 +41,8 @@ inline constexpr const char* kParticipantProfile = "asparagus_participant";
 // Loads Fast DDS XML profile files into the process (QoS of the topics and the transport of the
 // participants). Call before creating any Participant; a file that does not load throws.
 void LoadProfiles(const std::vector<std::string>& files);
+// The same for a node's `dds { profiles_file: ... }`, relative to its config file `config_path`.
+void LoadProfiles(const config::Dds& dds, const std::string& config_path);
 
 // deploy/dds/qos.xml of the source tree, for tests.
 std::string SourceQosProfilesFile();

@@ -57,4 +57,14 @@ int RunMain(const char* program, const std::function<int()>& body) {
   }
 }
 
+int RunNodeMain(int argc, char** argv, const char* program, int (*run)(const std::string& config_path)) {
+  return RunMain(program, [&]() -> int {
+    if (argc != 2) {
+      std::fprintf(stderr, "usage: %s CONFIG.pbtxt\n", program);
+      return kConfigErrorExitCode;
+    }
+    return run(argv[1]);
+  });
+}
+
 }  // namespace asparagus

@@ -4,12 +4,17 @@
 
 #include <chrono>
 #include <functional>
+#include <string>
 
 namespace asparagus {
 
 // Runs `body`; a ConfigError prints its report and returns kConfigErrorExitCode (2); any other
 // exception prints "<program>: <what>" and returns 1. Installs the SIGINT/SIGTERM handlers first.
 int RunMain(const char* program, const std::function<int()>& body);
+
+// The main of a node executable `program CONFIG.pbtxt`: RunMain around run(config path), with a
+// usage message (exit code 2) for a wrong argument count.
+int RunNodeMain(int argc, char** argv, const char* program, int (*run)(const std::string& config_path));
 
 // True once SIGINT or SIGTERM arrived (or RequestShutdown was called).
 bool ShutdownRequested();

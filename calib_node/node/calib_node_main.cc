@@ -271,9 +271,7 @@ int Run(const std::string& config_path) {
     throw ConfigError(config_path + ": solve: " + e.what() + "\n");
   }
 
-  std::vector<std::string> profiles;
-  for (const auto& f : config.dds().profiles_file()) profiles.push_back(ResolveConfigPath(config_path, f));
-  dds::LoadProfiles(profiles);
+  dds::LoadProfiles(config.dds(), config_path);
   dds::Participant participant(config.dds().domain_id(), "calib_node");
   dds::Writer<topics::Calibration> calibration_writer(participant);
   dds::DiagnosticsPublisher diagnostics(participant, "calib_node", "central");
@@ -471,11 +469,5 @@ int Run(const std::string& config_path) {
 }  // namespace asparagus::calib
 
 int main(int argc, char** argv) {
-  return asparagus::RunMain("calib_node", [&]() -> int {
-    if (argc != 2) {
-      std::fprintf(stderr, "usage: calib_node CONFIG.pbtxt\n");
-      return 2;
-    }
-    return asparagus::calib::Run(argv[1]);
-  });
+  return asparagus::RunNodeMain(argc, argv, "calib_node", &asparagus::calib::Run);
 }

@@ -80,9 +80,7 @@ std::optional<CameraCalibration> FromMsg(const asparagus_msgs::msg::RigCalibrati
 int Run(const std::string& config_path) {
   const Setup setup = LoadSetup(config_path);
   const std::string id = setup.node.camera_id();
-  std::vector<std::string> profiles;
-  for (const auto& f : setup.node.dds().profiles_file()) profiles.push_back(ResolveConfigPath(config_path, f));
-  dds::LoadProfiles(profiles);
+  dds::LoadProfiles(setup.node.dds(), config_path);
   dds::Participant participant(setup.node.dds().domain_id(), "camera_node/" + id);
   dds::Writer<topics::GroundTiles> tiles(participant);
   dds::Writer<topics::CalibFeatures> features(participant);
@@ -201,11 +199,5 @@ int Run(const std::string& config_path) {
 }  // namespace asparagus::camera
 
 int main(int argc, char** argv) {
-  return asparagus::RunMain("camera_node", [&]() -> int {
-    if (argc != 2) {
-      std::fprintf(stderr, "usage: camera_node CONFIG.pbtxt\n");
-      return 2;
-    }
-    return asparagus::camera::Run(argv[1]);
-  });
+  return asparagus::RunNodeMain(argc, argv, "camera_node", &asparagus::camera::Run);
 }

@@ -81,9 +81,7 @@ sensor_msgs::msg::Image ToImage(const cv::Mat& image, TimeNs stamp) {
 int Run(const std::string& config_path) {
   const auto config = LoadConfig<config::FusionNodeConfig>(config_path);
   const config::Rig rig = LoadRig(ResolveConfigPath(config_path, config.rig_file()));
-  std::vector<std::string> profiles;
-  for (const auto& f : config.dds().profiles_file()) profiles.push_back(ResolveConfigPath(config_path, f));
-  dds::LoadProfiles(profiles);
+  dds::LoadProfiles(config.dds(), config_path);
 
   SyncOptions sync_options;
   for (const auto& c : rig.camera()) sync_options.camera_ids.push_back(c.id());
@@ -193,11 +191,5 @@ int Run(const std::string& config_path) {
 }  // namespace asparagus::fusion
 
 int main(int argc, char** argv) {
-  return asparagus::RunMain("fusion_node", [&]() -> int {
-    if (argc != 2) {
-      std::fprintf(stderr, "usage: fusion_node CONFIG.pbtxt\n");
-      return 2;
-    }
-    return asparagus::fusion::Run(argv[1]);
-  });
+  return asparagus::RunNodeMain(argc, argv, "fusion_node", &asparagus::fusion::Run);
 }

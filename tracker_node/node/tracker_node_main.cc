@@ -121,9 +121,7 @@ int Run(const std::string& config_path) {
   if (const std::string problems = options.Problems(); !problems.empty()) {
     throw ConfigError(config_path + ": " + problems + "\n");
   }
-  std::vector<std::string> profiles;
-  for (const auto& f : config.dds().profiles_file()) profiles.push_back(ResolveConfigPath(config_path, f));
-  dds::LoadProfiles(profiles);
+  dds::LoadProfiles(config.dds(), config_path);
   const GroundGrid region = ToGroundGrid(rig.ground_region());
 
   std::mutex mutex;  // everything below
@@ -251,11 +249,5 @@ int Run(const std::string& config_path) {
 }  // namespace asparagus::tracker
 
 int main(int argc, char** argv) {
-  return asparagus::RunMain("tracker_node", [&]() -> int {
-    if (argc != 2) {
-      std::fprintf(stderr, "usage: tracker_node CONFIG.pbtxt\n");
-      return 2;
-    }
-    return asparagus::tracker::Run(argv[1]);
-  });
+  return asparagus::RunNodeMain(argc, argv, "tracker_node", &asparagus::tracker::Run);
 }
