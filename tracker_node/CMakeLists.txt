@@ -29,3 +29,9 @@ gtest_discover_tests(tracker_sim_test)
 add_executable(tracker_bench ${PROJECT_SOURCE_DIR}/tests/bench/tracker_bench.cc)
 target_link_libraries(tracker_bench PRIVATE asparagus_tracker_scenario benchmark::benchmark)
 asparagus_warnings(tracker_bench)
+
+# Ego-motion against the simulator's truth, per preset, speed and camera size.
+add_executable(tracker_ego_motion_eval tools/ego_motion_eval_main.cc)
+target_link_libraries(tracker_ego_motion_eval PRIVATE asparagus_tracker asparagus_fusion_sim opencv_imgcodecs)
+target_compile_definitions(tracker_ego_motion_eval PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+asparagus_warnings(tracker_ego_motion_eval)

@@ -10,58 +10,26 @@
 
 namespace asparagus::tracker {
 
-std::string EgoMotionOptions::Problems() const {
-  std::ostringstream out;
-  if (max_corners < 8) out << "max_corners must be >= 8, is " << max_corners << "\n";
-  if (!(corner_quality > 0 && corner_quality <= 1)) out << "corner_quality must be in (0, 1], is " << corner_quality << "\n";
-  if (!(min_corner_distance_px >= 1)) out << "min_corner_distance_px must be >= 1, is " << min_corner_distance_px << "\n";
-  if (window_px < 5 || window_px % 2 == 0) out << "window_px must be odd and >= 5, is " << window_px << "\n";
-  if (pyramid_levels < 0 || pyramid_levels > 6) out << "pyramid_levels must be in [0, 6], is " << pyramid_levels << "\n";
-  if (spear_threshold < 0 || spear_threshold > 255) out << "spear_threshold must be in [0, 255], is " << spear_threshold << "\n";
-  if (!(inlier_threshold_px > 0)) out << "inlier_threshold_px must be > 0, is " << inlier_threshold_px << "\n";
-  if (min_inliers < 3) out << "min_inliers must be >= 3, is " << min_inliers << "\n";
-  if (!(min_sigma_m > 0)) out << "min_sigma_m must be > 0, is " << min_sigma_m << "\n";
-  return out.str();
-}
-
-FlowEgoMotion::FlowEgoMotion(const EgoMotionOptions& options) : options_(options) {
-  const std::string problems = options.Problems();
-  if (!problems.empty()) throw std::invalid_argument("FlowEgoMotion options:\n" + problems);
-}
-
-void FlowEgoMotion::Reset() {
-  have_previous_ = false;
-  previous_pyramid_.clear();
-  previous_corners_.clear();
-}
-
 namespace {
+
+// Band of the working level that moves with the ground, working-level pixels: finer than the
+// inner sigma is mostly per-frame noise, coarser than the outer one holds the tiles' overlap
+// steps (fixed to the rig) more than soil.
+constexpr double kBandInnerSigma = 1.0;
+constexpr double kBandOuterSigma = 4.0;
+// Fused values below this are ground no camera covers.
+constexpr int kUncovered = 3;
+// Masked pixels grow by this much, working-level pixels (a spear's blurred rim, a head's halo).
+constexpr int kMaskMargin = 2;
+// A patch is used when at least this share of its window is unmasked, in both images.
+constexpr double kMinValidFraction = 0.9;
+// Band values map to 8 bits for LK as 128 + kLevelsPerSigma * value / sigma (masked and
+// outlying values are gone, so little clips).
+constexpr double kLevelsPerSigma = 40.0;
 
 bool SameGrid(const GroundGrid& a, const GroundGrid& b) {
   return a.width_px == b.width_px && a.height_px == b.height_px && a.origin_x_m == b.origin_x_m &&
          a.origin_y_m == b.origin_y_m && a.resolution_m_per_px == b.resolution_m_per_px;
-}
-
-// Spear pixels a window may hold before its corner is dropped: LK then still locks onto the soil
-// around, and the median rejects what the spear's edge drags along.
-constexpr double kMaxSpearFraction = 0.15;
-
-// True when the window of half-size `half` around `p` lies inside the image and at most
-// kMaxSpearFraction of it is above `threshold` (spear evidence moves with the spear's projection,
-// not with the ground).
-bool GroundWindow(const cv::Mat& image, const cv::Point2f& p, int half, int threshold) {
-  const int x = static_cast<int>(std::lround(p.x)) - half;
-  const int y = static_cast<int>(std::lround(p.y)) - half;
-  const int side = 2 * half + 1;
-  if (x < 0 || y < 0 || x + side > image.cols || y + side > image.rows) return false;
-  if (threshold >= 255) return true;
-  const int allowed = static_cast<int>(kMaxSpearFraction * side * side);
-  int spear = 0;
-  for (int r = y; r < y + side; ++r) {
-    const uint8_t* row = image.ptr<uint8_t>(r);
-    for (int c = x; c < x + side; ++c) spear += row[c] > threshold;
-  }
-  return spear <= allowed;
 }
 
 double Median(std::vector<double>& values) {
@@ -70,40 +38,213 @@ double Median(std::vector<double>& values) {
   return values[mid];
 }
 
+// Sum of the integral image `sum` over `r` (inside the image).
+int RectSum(const cv::Mat& sum, const cv::Rect& r) {
+  return sum.at<int>(r.y + r.height, r.x + r.width) - sum.at<int>(r.y, r.x + r.width) -
+         sum.at<int>(r.y + r.height, r.x) + sum.at<int>(r.y, r.x);
+}
+
+// The LK window centred at `p` lies inside `level` and is mostly unmasked.
+bool UsableWindow(const cv::Mat& valid_sum, const cv::Point2f& p, int window) {
+  const int half = window / 2;
+  const cv::Rect r(static_cast<int>(std::lround(p.x)) - half, static_cast<int>(std::lround(p.y)) - half, window, window);
+  if (r.x < 0 || r.y < 0 || r.x + r.width >= valid_sum.cols || r.y + r.height >= valid_sum.rows) return false;
+  return RectSum(valid_sum, r) >= kMinValidFraction * window * window;
+}
+
 }  // namespace
 
-FlowResult FlowEgoMotion::Track(const std::vector<cv::Mat>& pyramid, const cv::Mat& image, double res,
-                                const Eigen::Vector2d& predicted_translation_m) const {
-  FlowResult result;
+std::string EgoMotionOptions::Problems() const {
+  std::ostringstream out;
+  if (max_patches < 8) out << "max_patches must be >= 8, is " << max_patches << "\n";
+  if (!(texture_quality >= 0 && texture_quality <= 1)) out << "texture_quality must be in [0, 1], is " << texture_quality << "\n";
+  if (patch_spacing_px < 1) out << "patch_spacing_px must be >= 1, is " << patch_spacing_px << "\n";
+  if (window_px < 5 || window_px % 2 == 0) out << "window_px must be odd and >= 5, is " << window_px << "\n";
+  if (pyramid_levels < 0 || pyramid_levels > 6) out << "pyramid_levels must be in [0, 6], is " << pyramid_levels << "\n";
+  if (spear_threshold < 0 || spear_threshold > 255) out << "spear_threshold must be in [0, 255], is " << spear_threshold << "\n";
+  if (!(inlier_threshold_px > 0)) out << "inlier_threshold_px must be > 0, is " << inlier_threshold_px << "\n";
+  if (min_inliers < 3) out << "min_inliers must be >= 3, is " << min_inliers << "\n";
+  if (!(min_sigma_m > 0)) out << "min_sigma_m must be > 0, is " << min_sigma_m << "\n";
+  if (working_scale < 1 || working_scale > 16) out << "working_scale must be in [1, 16], is " << working_scale << "\n";
+  if (!(outlier_sigmas > 0)) out << "outlier_sigmas must be > 0, is " << outlier_sigmas << "\n";
+  if (!(sigma_inflation >= 1)) out << "sigma_inflation must be >= 1, is " << sigma_inflation << "\n";
+  return out.str();
+}
+
+FlowEgoMotion::FlowEgoMotion(const EgoMotionOptions& options) : options_(options) {
+  const std::string problems = options.Problems();
+  if (!problems.empty()) throw std::invalid_argument("FlowEgoMotion options:\n" + problems);
+  // Kernels cut at 2 sigma: a band-pass, not a measurement, and a third of the work.
+  inner_kernel_ = cv::getGaussianKernel(2 * static_cast<int>(std::ceil(2 * kBandInnerSigma)) + 1, kBandInnerSigma, CV_32F);
+  outer_kernel_ = cv::getGaussianKernel(2 * static_cast<int>(std::ceil(2 * kBandOuterSigma)) + 1, kBandOuterSigma, CV_32F);
+}
+
+void FlowEgoMotion::Shrink(const cv::Mat& whole, cv::Mat& out) {
+  // The mean of each working pixel's image pixels; halving twice takes OpenCV's fast path and is
+  // the same mean (six times faster than one quartering).
+  int s = options_.working_scale;
+  const cv::Size size(whole.cols / s, whole.rows / s);
+  const cv::Mat* in = &whole;
+  cv::Mat* buffers[2] = {&half_[0], &half_[1]};
+  int b = 0;
+  while (s % 2 == 0 && s > 2) {
+    cv::resize(*in, *buffers[b], cv::Size(in->cols / 2, in->rows / 2), 0, 0, cv::INTER_AREA);
+    in = buffers[b];
+    b ^= 1;
+    s /= 2;
+  }
+  cv::resize(*in, out, size, 0, 0, cv::INTER_AREA);
+}
+
+void FlowEgoMotion::Reset() {
+  have_previous_ = false;
+  patches_.clear();
+}
+
+void FlowEgoMotion::Prepare(const cv::Mat& image, Level& level) {
+  const int s = options_.working_scale;
+  const cv::Size size(image.cols / s, image.rows / s);
+  // Whole working pixels only: working pixel u then covers image pixels [u s, (u + 1) s).
+  const cv::Mat whole = image(cv::Rect(0, 0, size.width * s, size.height * s));
+  Shrink(whole, small_);
+  // Uncovered ground and spear evidence anywhere in a working pixel (an arm's projection moves
+  // faster than the ground).
+  cv::Mat& invalid = level.valid;
+  cv::compare(small_, kUncovered, invalid, cv::CMP_LT);
+  if (options_.spear_threshold < 255) {
+    cv::threshold(whole, spear_, options_.spear_threshold, 255, cv::THRESH_BINARY);
+    Shrink(spear_, small_spear_);
+    cv::threshold(small_spear_, small_spear_, 0, 255, cv::THRESH_BINARY);
+    cv::bitwise_or(invalid, small_spear_, invalid);
+  }
+  // Band-pass by normalised convolution over the rest: a spear's or the tiles' edge blurred into
+  // the soil around would move with the spear, or stay with the rig.
+  small_.convertTo(value_, CV_32F);
+  cv::compare(invalid, 0, weight_, cv::CMP_EQ);
+  weight_.convertTo(weight_, CV_32F, 1.0 / 255);
+  cv::multiply(value_, weight_, value_);
+  cv::sepFilter2D(value_, level.band, CV_32F, inner_kernel_, inner_kernel_);
+  cv::sepFilter2D(weight_, blur_, CV_32F, inner_kernel_, inner_kernel_);
+  cv::max(blur_, 1e-3, blur_);
+  cv::divide(level.band, blur_, level.band);
+  cv::sepFilter2D(value_, outer_, CV_32F, outer_kernel_, outer_kernel_);
+  cv::sepFilter2D(weight_, blur_, CV_32F, outer_kernel_, outer_kernel_);
+  // Where the weights are thin (beside a large masked area) the band is little but noise.
+  cv::compare(blur_, 0.5, thin_, cv::CMP_LT);
+  cv::bitwise_or(invalid, thin_, invalid);
+  cv::max(blur_, 1e-3, blur_);
+  cv::divide(outer_, blur_, outer_);
+  level.band -= outer_;
+
+  // Robust sigma of the band over the covered ground (a sample is enough), then its outliers:
+  // heads, weeds, tile edges, whatever stands out of the soil.
+  magnitudes_.clear();
+  for (int y = 0; y < size.height; y += 2) {
+    const float* b = level.band.ptr<float>(y);
+    const uint8_t* m = invalid.ptr<uint8_t>(y);
+    for (int x = y % 4 / 2; x < size.width; x += 2) {
+      if (!m[x]) magnitudes_.push_back(std::abs(b[x]));
+    }
+  }
+  double sigma = 0;
+  if (!magnitudes_.empty()) {
+    const size_t mid = magnitudes_.size() / 2;
+    std::nth_element(magnitudes_.begin(), magnitudes_.begin() + static_cast<long>(mid), magnitudes_.end());
+    sigma = 1.4826 * magnitudes_[mid];
+  }
+  if (sigma > 0) {
+    const float limit = static_cast<float>(options_.outlier_sigmas * sigma);
+    for (int y = 0; y < size.height; ++y) {
+      const float* b = level.band.ptr<float>(y);
+      uint8_t* m = invalid.ptr<uint8_t>(y);
+      for (int x = 0; x < size.width; ++x) m[x] = (m[x] || std::abs(b[x]) > limit) ? 255 : 0;
+    }
+  } else {
+    invalid.setTo(255);  // no texture at all
+  }
+  cv::dilate(invalid, invalid,
+             cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * kMaskMargin + 1, 2 * kMaskMargin + 1)));
+  level.band.setTo(0, invalid);
+  const double gain = sigma > 0 ? kLevelsPerSigma / sigma : 1.0;
+  level.band.convertTo(level.band8, CV_8U, gain, 128);
+  cv::compare(invalid, 0, level.valid, cv::CMP_EQ);  // 255 where usable
+  cv::threshold(level.valid, level.valid, 0, 1, cv::THRESH_BINARY);
+  cv::integral(level.valid, level.valid_sum, CV_32S);
   const cv::Size window(options_.window_px, options_.window_px);
-  const int half = options_.window_px / 2;
-  // Ground points move against the rig: a rig translation d shifts the image by -d.
-  const cv::Point2f predicted_px(static_cast<float>(-predicted_translation_m.x() / res),
-                                 static_cast<float>(-predicted_translation_m.y() / res));
-  std::vector<cv::Point2f> next(previous_corners_.size());
-  for (size_t i = 0; i < next.size(); ++i) next[i] = previous_corners_[i] + predicted_px;
+  cv::buildOpticalFlowPyramid(level.band8, level.pyramid, window, options_.pyramid_levels, true,
+                              cv::BORDER_REFLECT_101, cv::BORDER_CONSTANT, false);
+}
+
+void FlowEgoMotion::ChoosePatches(const Level& level) {
+  // Shi-Tomasi response of each whole window (the structure tensor summed over it): LK's
+  // precision in its weakest direction.
+  const cv::Mat& b = level.band8;
+  const int w = options_.window_px, half = w / 2, step = options_.patch_spacing_px;
+  cv::Sobel(b, gx_, CV_32F, 1, 0, 3, 1.0 / 8);
+  cv::Sobel(b, gy_, CV_32F, 0, 1, 3, 1.0 / 8);
+  const cv::Size box(w, w);
+  cv::multiply(gx_, gx_, product_);
+  cv::boxFilter(product_, sxx_, CV_32F, box, cv::Point(-1, -1), false);
+  cv::multiply(gy_, gy_, product_);
+  cv::boxFilter(product_, syy_, CV_32F, box, cv::Point(-1, -1), false);
+  cv::multiply(gx_, gy_, product_);
+  cv::boxFilter(product_, sxy_, CV_32F, box, cv::Point(-1, -1), false);
+  std::vector<Candidate>& candidates = candidates_;
+  candidates.clear();
+  double strongest = 0;
+  for (int y = half; y + half + 1 < b.rows; y += step) {
+    for (int x = half; x + half + 1 < b.cols; x += step) {
+      const cv::Point2f p(static_cast<float>(x), static_cast<float>(y));
+      if (!UsableWindow(level.valid_sum, p, w)) continue;
+      const double a = sxx_.at<float>(y, x), c = syy_.at<float>(y, x), d = sxy_.at<float>(y, x);
+      const double response = 0.5 * (a + c) - std::sqrt(0.25 * (a - c) * (a - c) + d * d);
+      candidates.push_back({response, p});
+      strongest = std::max(strongest, response);
+    }
+  }
+  const double floor = options_.texture_quality * strongest;
+  candidates.erase(std::remove_if(candidates.begin(), candidates.end(),
+                                  [&](const Candidate& c) { return !(c.response > floor && c.response > 0); }),
+                   candidates.end());
+  if (static_cast<int>(candidates.size()) > options_.max_patches) {
+    std::nth_element(candidates.begin(), candidates.begin() + options_.max_patches, candidates.end(),
+                     [](const Candidate& a, const Candidate& c) { return a.response > c.response; });
+    candidates.resize(static_cast<size_t>(options_.max_patches));
+  }
+  patches_.clear();
+  for (const Candidate& c : candidates) patches_.push_back(c.p);
+}
+
+FlowResult FlowEgoMotion::Track(const Level& current, double res, const cv::Point2f& seed_px) const {
+  FlowResult result;
+  result.patches = static_cast<int>(patches_.size());
+  const cv::Size window(options_.window_px, options_.window_px);
+  std::vector<cv::Point2f> next(patches_.size());
+  for (size_t i = 0; i < next.size(); ++i) next[i] = patches_[i] + seed_px;
   std::vector<uint8_t> status;
   std::vector<float> error;
-  cv::calcOpticalFlowPyrLK(previous_pyramid_, pyramid, previous_corners_, next, status, error, window,
+  cv::calcOpticalFlowPyrLK(previous_.pyramid, current.pyramid, patches_, next, status, error, window,
                            options_.pyramid_levels,
-                           cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 10, 0.02),
+                           cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 20, 0.03),
                            cv::OPTFLOW_USE_INITIAL_FLOW);
   std::vector<double> fx, fy;
   fx.reserve(next.size());
   fy.reserve(next.size());
   for (size_t i = 0; i < next.size(); ++i) {
-    if (!status[i] || !GroundWindow(image, next[i], half, options_.spear_threshold)) continue;
-    fx.push_back(next[i].x - previous_corners_[i].x);
-    fy.push_back(next[i].y - previous_corners_[i].y);
+    // The patch must land on usable ground too (not on a spear that moved over it, not out of
+    // the covered ground).
+    if (!status[i] || !UsableWindow(current.valid_sum, next[i], options_.window_px)) continue;
+    fx.push_back(next[i].x - patches_[i].x);
+    fy.push_back(next[i].y - patches_[i].y);
   }
-  result.corners = static_cast<int>(previous_corners_.size());
   result.tracked = static_cast<int>(fx.size());
   if (result.tracked < options_.min_inliers) {
-    result.failure = "only " + std::to_string(result.tracked) + " corners tracked";
+    result.failure = "only " + std::to_string(result.tracked) + " of " + std::to_string(result.patches) +
+                     " patches tracked onto usable ground";
     return result;
   }
-  // Median first (robust to half the corners on spears, shadows or weeds moving differently),
-  // then the mean and scatter of those near it.
+  // Median first (robust to patches on what moves otherwise: a spear's rim, a weed), then the
+  // mean and scatter of those near it.
   std::vector<double> sx = fx, sy = fy;
   const double mx = Median(sx), my = Median(sy);
   const double t2 = options_.inlier_threshold_px * options_.inlier_threshold_px;
@@ -116,7 +257,7 @@ FlowResult FlowEgoMotion::Track(const std::vector<cv::Mat>& pyramid, const cv::M
   result.inliers = static_cast<int>(inliers.size());
   if (result.inliers < options_.min_inliers) {
     result.failure = "only " + std::to_string(result.inliers) + " of " + std::to_string(result.tracked) +
-                     " tracked corners agree on one motion";
+                     " tracked patches agree on one motion";
     return result;
   }
   Eigen::Vector2d sum = Eigen::Vector2d::Zero();
@@ -124,32 +265,27 @@ FlowResult FlowEgoMotion::Track(const std::vector<cv::Mat>& pyramid, const cv::M
   const Eigen::Vector2d mean = sum / result.inliers;
   Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
   for (const auto& f : inliers) scatter += (f - mean) * (f - mean).transpose();
-  // Standard error of the mean, in metres; the floor covers what averaging cannot remove
-  // (interpolation bias, a slightly tilted ground).
-  const Eigen::Matrix2d cov_px = scatter / (static_cast<double>(result.inliers) * (result.inliers - 1));
+  // Standard error of the mean, inflated for the patches' shared errors, in metres; the floor
+  // covers what averaging cannot remove (a slightly tilted ground).
+  const double scale = res * options_.working_scale;
+  const double inflation2 = options_.sigma_inflation * options_.sigma_inflation;
+  const Eigen::Matrix2d cov_px = scatter * inflation2 / (static_cast<double>(result.inliers) * (result.inliers - 1));
   result.ok = true;
-  result.motion.translation_m = -mean * res;
+  // Ground points move against the rig: a rig translation d shifts the image by -d.
+  result.motion.translation_m = -mean * scale;
   result.motion.covariance_m2 =
-      cov_px * res * res + Eigen::Matrix2d::Identity() * options_.min_sigma_m * options_.min_sigma_m;
+      cov_px * scale * scale + Eigen::Matrix2d::Identity() * options_.min_sigma_m * options_.min_sigma_m;
   return result;
 }
 
-std::optional<Eigen::Vector2d> FlowEgoMotion::PhaseCorrelate(const std::vector<cv::Mat>& pyramid, double res) const {
-  // Level images sit at even indices (derivatives between them).
-  const int levels = static_cast<int>(std::min(previous_pyramid_.size(), pyramid.size()) / 2);
-  if (levels == 0) return std::nullopt;
-  const int level = std::min(2, levels - 1);
-  cv::Mat a, b;
-  previous_pyramid_[2 * level].convertTo(a, CV_32F);
-  pyramid[2 * level].convertTo(b, CV_32F);
-  if (a.size() != b.size()) return std::nullopt;
+std::optional<cv::Point2f> FlowEgoMotion::PhaseCorrelate(const Level& current) const {
+  if (previous_.band.size() != current.band.size()) return std::nullopt;
   cv::Mat window;
-  cv::createHanningWindow(window, a.size(), CV_32F);
+  cv::createHanningWindow(window, current.band.size(), CV_32F);
   double response = 0;
-  const cv::Point2d shift = cv::phaseCorrelate(a, b, window, &response);
+  const cv::Point2d shift = cv::phaseCorrelate(previous_.band, current.band, window, &response);
   if (!(response > 0.05)) return std::nullopt;
-  const double scale = std::ldexp(res, level);
-  return Eigen::Vector2d(-shift.x * scale, -shift.y * scale);
+  return cv::Point2f(static_cast<float>(shift.x), static_cast<float>(shift.y));
 }
 
 FlowResult FlowEgoMotion::Update(const GroundImage& current, const Eigen::Vector2d& predicted_translation_m) {
@@ -166,28 +302,33 @@ FlowResult FlowEgoMotion::Update(const GroundImage& current, const Eigen::Vector
   if (!(current.grid.resolution_m_per_px > 0)) {
     throw std::invalid_argument("FlowEgoMotion: the grid's resolution must be > 0");
   }
+  const int s = options_.working_scale;
+  const int min_side = options_.window_px + 2;
+  if (image.cols / s < min_side || image.rows / s < min_side) {
+    std::ostringstream out;
+    out << "FlowEgoMotion: the ground image (" << image.cols << "x" << image.rows << " px) is too small for a "
+        << options_.window_px << " px window at 1/" << s << " scale";
+    throw std::invalid_argument(out.str());
+  }
 
-  const cv::Size window(options_.window_px, options_.window_px);
-  // A copy, not a view of the caller's buffer: the pyramid serves again in the next call. The two
-  // pyramids' buffers are reused from frame to frame (fresh megabytes each frame cost more in
-  // page faults than the filtering).
-  std::vector<cv::Mat>& pyramid = spare_pyramid_;
-  cv::buildOpticalFlowPyramid(image, pyramid, window, options_.pyramid_levels, true, cv::BORDER_REFLECT_101,
-                              cv::BORDER_CONSTANT, false);
-
+  Prepare(image, current_);
+  const double res = current.grid.resolution_m_per_px;
   FlowResult result;
   if (!have_previous_ || !SameGrid(previous_grid_, current.grid)) {
     result.failure = "no previous ground image on the same grid";
-  } else if (previous_corners_.empty()) {
-    result.failure = "no corners in the previous ground image (no texture)";
+  } else if (patches_.empty()) {
+    result.failure = "no textured patch in the previous ground image (no texture)";
   } else {
-    result = Track(pyramid, image, current.grid.resolution_m_per_px, predicted_translation_m);
+    const double scale = res * s;
+    const cv::Point2f predicted_px(static_cast<float>(-predicted_translation_m.x() / scale),
+                                   static_cast<float>(-predicted_translation_m.y() / scale));
+    result = Track(current_, res, predicted_px);
     if (!result.ok) {
-      // LK seeded too far off (a jolt, a first frame at speed): a global phase correlation on a
-      // coarse level gives a seed within a pixel or two, then LK again.
-      const std::optional<Eigen::Vector2d> coarse = PhaseCorrelate(pyramid, current.grid.resolution_m_per_px);
+      // LK seeded too far off (a jolt, no speed known yet): a global phase correlation of the
+      // two working levels gives a seed within a pixel or two, then LK again.
+      const std::optional<cv::Point2f> coarse = PhaseCorrelate(current_);
       if (coarse) {
-        FlowResult retry = Track(pyramid, image, current.grid.resolution_m_per_px, *coarse);
+        FlowResult retry = Track(current_, res, *coarse);
         if (retry.ok) {
           retry.used_phase_correlation = true;
           result = retry;
@@ -198,60 +339,11 @@ FlowResult FlowEgoMotion::Update(const GroundImage& current, const Eigen::Vector
     }
   }
 
-  DetectCorners(pyramid, image);
-  std::swap(previous_pyramid_, spare_pyramid_);
+  std::swap(previous_, current_);
+  ChoosePatches(previous_);
   previous_grid_ = current.grid;
   have_previous_ = true;
   return result;
-}
-
-void FlowEgoMotion::DetectCorners(const std::vector<cv::Mat>& pyramid, const cv::Mat& image) {
-  // Shi-Tomasi response on the quarter-resolution level (a sixteenth of the work of the full
-  // image; LK then tracks the points at full resolution, where any textured point serves), the
-  // best one per cell of the minimum corner distance, away from spear pixels.
-  const int level = std::min(2, static_cast<int>(pyramid.size() / 2) - 1);
-  const cv::Mat& small = pyramid[2 * level];
-  const int scale = 1 << level;
-  cv::cornerMinEigenVal(small, eigen_, 3, 3);
-  // Pixels whose LK window would reach a spear: the strongest responses lie right beside the
-  // spears' edges, and taking them would leave their cells empty.
-  const bool spears = options_.spear_threshold < 255;
-  if (spears) {
-    cv::threshold(small, near_spear_, options_.spear_threshold, 255, cv::THRESH_BINARY);
-    const int reach = options_.window_px / (2 * scale) + 1;
-    cv::dilate(near_spear_, near_spear_, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * reach + 1, 2 * reach + 1)));
-  }
-  const int cell = std::max(2, static_cast<int>(options_.min_corner_distance_px / scale));
-  const int cells_x = (small.cols + cell - 1) / cell, cells_y = (small.rows + cell - 1) / cell;
-  cell_best_.assign(static_cast<size_t>(cells_x) * cells_y, Candidate{0.f, 0, 0});
-  float strongest = 0;
-  for (int y = 0; y < small.rows; ++y) {
-    const float* e = eigen_.ptr<float>(y);
-    const uint8_t* v = spears ? near_spear_.ptr<uint8_t>(y) : nullptr;
-    Candidate* row_cells = &cell_best_[static_cast<size_t>(y / cell) * cells_x];
-    for (int x = 0; x < small.cols; ++x) {
-      if (v && v[x]) continue;
-      Candidate& c = row_cells[x / cell];
-      if (e[x] > c.response) c = Candidate{e[x], x, y};
-      strongest = std::max(strongest, e[x]);
-    }
-  }
-  const float floor = static_cast<float>(options_.corner_quality) * strongest;
-  candidates_.clear();
-  for (const Candidate& c : cell_best_) {
-    if (c.response > floor && c.response > 0) candidates_.push_back(c);
-  }
-  if (static_cast<int>(candidates_.size()) > options_.max_corners) {
-    std::nth_element(candidates_.begin(), candidates_.begin() + options_.max_corners, candidates_.end(),
-                     [](const Candidate& a, const Candidate& b) { return a.response > b.response; });
-    candidates_.resize(options_.max_corners);
-  }
-  const int half = options_.window_px / 2;
-  previous_corners_.clear();
-  for (const Candidate& c : candidates_) {
-    const cv::Point2f p(static_cast<float>(c.x * scale), static_cast<float>(c.y * scale));
-    if (GroundWindow(image, p, half, options_.spear_threshold)) previous_corners_.push_back(p);
-  }
 }
 
 PlanarMotion FuseMotions(const PlanarMotion& a, const PlanarMotion& b) {

@@ -13,16 +13,29 @@
 
 namespace asparagus::tracker {
 
+// The fused ground image is a probability map: its soil holds only faint structure (the map's
+// response to soil colour, levels ~20-70 per camera) under per-frame sensor noise, and only the
+// structure coarser than ~4 mm moves rigidly with the ground. So the flow works on a working
+// level `working_scale` times coarser than the image, band-passed (difference of Gaussians), with
+// spear evidence, uncovered ground and any other outlier (tile edges, heads, weeds) masked out,
+// and LK follows square patches of it (not corners: the strongest corners of this image are tile
+// edges and spear arms, which do not move with the ground).
 struct EgoMotionOptions {
-  int max_corners = 100;
-  double corner_quality = 0.01;
-  double min_corner_distance_px = 12;
-  int window_px = 17;          // odd
-  int pyramid_levels = 3;
-  int spear_threshold = 200;   // fused-image value from which a pixel is spear evidence
-  double inlier_threshold_px = 1.0;
+  int max_patches = 220;           // followed per frame, the most textured first
+  double texture_quality = 0.01;   // a patch's Shi-Tomasi response relative to the best one
+  int patch_spacing_px = 7;        // between patch centres, working-level pixels
+  int window_px = 15;              // LK window side (odd), working-level pixels
+  int pyramid_levels = 2;          // above the working level (up to ~50 mm off the seed)
+  int spear_threshold = 200;       // fused-image value from which a pixel is spear evidence
+  double inlier_threshold_px = 1.0;  // from the median patch motion, working-level pixels
   int min_inliers = 12;
-  double min_sigma_m = 5e-5;   // floor of the per-frame flow sigma
+  double min_sigma_m = 5e-5;       // floor of the per-frame sigma
+  int working_scale = 4;           // image pixels per working-level pixel
+  // Band-passed values further than this many robust sigmas from zero are outliers (masked).
+  double outlier_sigmas = 3;
+  // The patches' errors are not independent (shared noise, the map's view dependence): the
+  // standard error of their mean is multiplied by this (measured on the simulated beds).
+  double sigma_inflation = 3;
   // Empty when usable, otherwise every problem, one per line.
   std::string Problems() const;
 };
@@ -43,45 +56,57 @@ struct PlanarMotion {
 struct FlowResult {
   bool ok = false;
   PlanarMotion motion;
-  int corners = 0;   // detected in the earlier image, off spear pixels
-  int tracked = 0;   // followed by LK into the later image
-  int inliers = 0;   // agreeing with the median flow
-  bool used_phase_correlation = false;  // LK needed a coarse global seed
+  int patches = 0;   // chosen in the earlier image: textured, on unmasked ground
+  int tracked = 0;   // followed by LK onto unmasked ground of the later image
+  int inliers = 0;   // agreeing with the median motion
+  bool used_phase_correlation = false;  // LK needed a global seed
   std::string failure;  // why not ok
 };
 
 // LK flow between the previous and the current fused ground image. Keeps the previous image's
-// pyramid and corners, so each frame's cost is one corner detection, one pyramid and one LK.
+// working level, pyramid and patches, so each frame's cost is one preparation and one LK.
 class FlowEgoMotion {
  public:
   // Throws std::invalid_argument listing the problems of `options`.
   explicit FlowEgoMotion(const EgoMotionOptions& options);
 
   // Motion of the rig from the image given in the previous call to this one. `predicted` (same
-  // convention) seeds LK so that 20-80 mm per frame stays within the pyramid's reach. Not ok on
-  // the first call, after a change of grid, or when fewer than min_inliers corners agree (low
-  // texture, a ground covered with spears). Throws std::invalid_argument for an image that is not
-  // CV_8UC1 or does not match its grid.
+  // convention) seeds LK; when LK fails from it (a jolt, no speed known yet) a phase correlation
+  // of the two working levels seeds it again. Not ok on the first call, after a change of grid,
+  // or when fewer than min_inliers patches agree (low texture, a ground covered with spears):
+  // the caller then falls back to odometry or prediction. Throws std::invalid_argument for an
+  // image that is not CV_8UC1 or does not match its grid.
   FlowResult Update(const GroundImage& current, const Eigen::Vector2d& predicted_translation_m);
   // Forgets the previous image (the next Update is a first call).
   void Reset();
 
  private:
-  FlowResult Track(const std::vector<cv::Mat>& pyramid, const cv::Mat& image, double res,
-                   const Eigen::Vector2d& predicted_translation_m) const;
-  std::optional<Eigen::Vector2d> PhaseCorrelate(const std::vector<cv::Mat>& pyramid, double res) const;
-
-  void DetectCorners(const std::vector<cv::Mat>& pyramid, const cv::Mat& image);
-
-  struct Candidate {
-    float response;
-    int x, y;
+  // The working level of one image.
+  struct Level {
+    cv::Mat band;     // CV_32F, band-passed, 0 where masked
+    cv::Mat band8;    // CV_8U, band * gain + 128: what LK follows
+    cv::Mat valid;    // CV_8U, 1 where usable ground
+    cv::Mat valid_sum;  // CV_32S integral of valid
+    std::vector<cv::Mat> pyramid;
   };
+  void Prepare(const cv::Mat& image, Level& level);
+  void Shrink(const cv::Mat& whole, cv::Mat& out);
+  void ChoosePatches(const Level& level);
+  FlowResult Track(const Level& current, double res, const cv::Point2f& seed_px) const;
+  std::optional<cv::Point2f> PhaseCorrelate(const Level& current) const;
+
   EgoMotionOptions options_;
-  std::vector<cv::Mat> previous_pyramid_, spare_pyramid_;
-  cv::Mat eigen_, near_spear_;
-  std::vector<Candidate> cell_best_, candidates_;
-  std::vector<cv::Point2f> previous_corners_;
+  Level previous_, current_;
+  cv::Mat small_, spear_, small_spear_, value_, weight_, blur_, outer_, thin_;
+  cv::Mat gx_, gy_, product_, sxx_, syy_, sxy_, inner_kernel_, outer_kernel_;
+  cv::Mat half_[2];
+  struct Candidate {
+    double response;
+    cv::Point2f p;
+  };
+  std::vector<Candidate> candidates_;
+  std::vector<float> magnitudes_;
+  std::vector<cv::Point2f> patches_;
   GroundGrid previous_grid_;
   bool have_previous_ = false;
 };

@@ -45,15 +45,18 @@ std::string TrackerOptions::Problems() const {
 TrackerOptions ToTrackerOptions(const config::TrackerNodeConfig& config, const config::Rig& rig) {
   TrackerOptions o;
   const config::EgoMotionConfig& e = config.ego_motion();
-  o.ego_motion.max_corners = static_cast<int>(e.max_corners());
-  o.ego_motion.corner_quality = e.corner_quality();
-  o.ego_motion.min_corner_distance_px = e.min_corner_distance_px();
+  o.ego_motion.max_patches = static_cast<int>(e.max_corners());
+  o.ego_motion.texture_quality = e.corner_quality();
+  o.ego_motion.patch_spacing_px = static_cast<int>(std::lround(e.min_corner_distance_px()));
   o.ego_motion.window_px = static_cast<int>(e.window_px());
   o.ego_motion.pyramid_levels = static_cast<int>(e.pyramid_levels());
   o.ego_motion.spear_threshold = static_cast<int>(e.spear_threshold());
   o.ego_motion.inlier_threshold_px = e.inlier_threshold_px();
   o.ego_motion.min_inliers = static_cast<int>(e.min_inliers());
   o.ego_motion.min_sigma_m = e.min_sigma_m();
+  o.ego_motion.working_scale = static_cast<int>(e.working_scale());
+  o.ego_motion.outlier_sigmas = e.outlier_sigmas();
+  o.ego_motion.sigma_inflation = e.sigma_inflation();
   o.max_acceleration_m_s2 = e.max_acceleration_m_s2();
   switch (e.source()) {
     case config::FUSE: o.motion_source = MotionSource::kFuse; break;

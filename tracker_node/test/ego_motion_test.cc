@@ -69,10 +69,10 @@ TEST_P(KnownShiftTest, RecoversTheShiftWithinAFifthOfAMillimetre) {
   // The stated sigma is small but not smaller than what the estimate achieved by much.
   EXPECT_LT(std::sqrt(r.motion.covariance_m2(0, 0)), 2e-4);
   EXPECT_GE(r.inliers, 50);
-  std::printf("motion (%.2f, %.2f) mm, %d spears: error (%.3f, %.3f) mm, sigma %.3f mm, %d/%d/%d corners\n",
+  std::printf("motion (%.2f, %.2f) mm, %d spears: error (%.3f, %.3f) mm, sigma %.3f mm, %d/%d/%d patches\n",
               c.motion_m.x() * 1e3, c.motion_m.y() * 1e3, c.spears, (r.motion.translation_m.x() - c.motion_m.x()) * 1e3,
               (r.motion.translation_m.y() - c.motion_m.y()) * 1e3, std::sqrt(r.motion.covariance_m2(0, 0)) * 1e3,
-              r.inliers, r.tracked, r.corners);
+              r.inliers, r.tracked, r.patches);
 }
 
 INSTANTIATE_TEST_SUITE_P(

@@ -217,7 +217,11 @@ TEST_P(TrackerSpeedTest, DecidesEverySpearOnce) {
     for (const auto& t : out.targets) harvest += t.spear_id == sp.id && t.target.decision == Decision::kHarvest;
     EXPECT_EQ(harvest, 1) << "spear " << sp.id << " height " << sp.height_m;
   }
-  EXPECT_LT(out.max_pose_error_m, c.images ? 0.005 : 0.01);
+  // The integrated pose drifts as a random walk of the per-frame errors. The flow works on a 4 mm
+  // working level (only that moves rigidly in a real fused image), so on this synthetic 1 mm grain
+  // it is a little less precise than full-resolution LK was: measured 5.6 mm (1.5 m/s) and 3.2 mm
+  // (2 m/s) over the run; odometry 7-9 mm.
+  EXPECT_LT(out.max_pose_error_m, c.images ? 0.007 : 0.01);
   EXPECT_LT(out.cutter_time_error_max_s, 0.01);
   std::printf("max error of the expected time at the cutter: %.2f ms\n", out.cutter_time_error_max_s * 1e3);
 }

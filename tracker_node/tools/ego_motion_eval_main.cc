@@ -1,0 +1,131 @@
+// Ego-motion from successive fused ground images against the simulator's truth (issue 6):
+// renders a preset at a speed and camera size (fusion_node/test/sim_run.h: sim -> camera
+// pipeline -> fusion), runs FlowEgoMotion over the fused images and prints the per-frame error
+// of the rig's translation (median, p95, max), the stated sigma against the error, and failures.
+// Usage: tracker_ego_motion_eval [--preset lab|farm] [--speed M_PER_S] [--size WxH] [--frames N]
+//        [--seed S] [--dump DIR] [--verbose]
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "common/config.h"
+#include "common/rig.h"
+#include "fusion_node/fusion_node_config.pb.h"
+#include "fusion_node/test/sim_run.h"
+#include "tracker_node/ego_motion.h"
+
+namespace {
+
+using namespace asparagus;
+
+double Quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5))];
+}
+
+int Usage(const char* why) {
+  std::fprintf(stderr, "tracker_ego_motion_eval: %s\nusage: tracker_ego_motion_eval [--preset lab|farm] "
+               "[--speed M_PER_S] [--size WxH] [--frames N] [--seed S] [--dump DIR] [--verbose]\n"
+               "  [--window PX] [--spacing PX] [--patches N] [--levels N] [--inlier PX] [--scale N]\n"
+               "  [--outlier SIGMAS] [--inflation F]   (EgoMotionOptions, defaults otherwise)\n", why);
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  fusion::testing::SimRunOptions o;
+  o.preset = "lab";
+  o.width_px = 640;
+  o.height_px = 480;
+  o.num_frames = 30;
+  std::string dump;
+  tracker::EgoMotionOptions flow_options;
+  bool verbose = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
+    const char* v = nullptr;
+    if (a == "--verbose") { verbose = true; continue; }
+    if (!(v = value())) return Usage(("missing value after " + a).c_str());
+    if (a == "--preset") o.preset = v;
+    else if (a == "--speed") o.speed_mps = std::atof(v);
+    else if (a == "--frames") o.num_frames = std::atoi(v);
+    else if (a == "--seed") o.seed = std::strtoull(v, nullptr, 10);
+    else if (a == "--dump") dump = v;
+    else if (a == "--window") flow_options.window_px = std::atoi(v);
+    else if (a == "--spacing") flow_options.patch_spacing_px = std::atoi(v);
+    else if (a == "--patches") flow_options.max_patches = std::atoi(v);
+    else if (a == "--levels") flow_options.pyramid_levels = std::atoi(v);
+    else if (a == "--inlier") flow_options.inlier_threshold_px = std::atof(v);
+    else if (a == "--scale") flow_options.working_scale = std::atoi(v);
+    else if (a == "--outlier") flow_options.outlier_sigmas = std::atof(v);
+    else if (a == "--inflation") flow_options.sigma_inflation = std::atof(v);
+    else if (a == "--size") {
+      if (std::sscanf(v, "%dx%d", &o.width_px, &o.height_px) != 2) return Usage("--size must be WxH");
+    } else return Usage(("unknown option " + a).c_str());
+  }
+  static const auto model =
+      LoadConfig<config::LearnedModel>(ASPARAGUS_SOURCE_DIR "/camera_node/models/learned_sim.pbtxt");
+  o.model = &model;
+  const auto fusion_config =
+      LoadConfig<config::FusionNodeConfig>(ASPARAGUS_SOURCE_DIR "/deploy/config/fusion_node.pbtxt");
+  o.hypotheses = fusion::ToHypothesisOptions(fusion_config.hypotheses());
+  o.hypotheses.fused_image = true;
+  const fusion::testing::SimRun run = fusion::testing::RunSimulation(o);
+  const GroundGrid grid = ToGroundGrid(run.simulation.rig.ground_region());
+
+  tracker::FlowEgoMotion flow{flow_options};
+  std::vector<double> errors, normalised;
+  int failures = 0, used = 0;
+  const sim::FrameState* previous = nullptr;
+  FILE* truth_csv = dump.empty() ? nullptr : std::fopen((dump + "/truth.csv").c_str(), "w");
+  for (const auto& frame : run.frames) {
+    const sim::FrameState& state = run.simulation.frames[static_cast<size_t>(frame.index)];
+    if (!dump.empty()) {
+      char name[64];
+      std::snprintf(name, sizeof name, "/%06lld.png", static_cast<long long>(frame.index));
+      cv::imwrite(dump + name, frame.result.fused_image);
+      const Pose3& T = state.T_field_rig;
+      const Eigen::Quaterniond q(T.linear());
+      std::fprintf(truth_csv, "%lld,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f", static_cast<long long>(frame.index),
+                   T.translation().x(), T.translation().y(), T.translation().z(), q.w(), q.x(), q.y(), q.z());
+      for (const Pose3& c : state.T_rig_cam)
+        std::fprintf(truth_csv, ",%.6f,%.6f,%.6f", c.translation().x(), c.translation().y(), c.translation().z());
+      std::fprintf(truth_csv, "\n");
+    }
+    Eigen::Vector2d truth = Eigen::Vector2d::Zero();
+    if (previous) truth = (previous->T_field_rig.inverse() * state.T_field_rig).translation().head<2>();
+    const tracker::FlowResult r = flow.Update({frame.result.fused_image, grid}, truth * 0 + Eigen::Vector2d(o.speed_mps / 55.0, 0));
+    if (previous) {
+      ++used;
+      if (!r.ok) {
+        ++failures;
+        if (verbose) std::printf("frame %lld: failed: %s\n", static_cast<long long>(frame.index), r.failure.c_str());
+      } else {
+        const Eigen::Vector2d e = r.motion.translation_m - truth;
+        errors.push_back(e.norm());
+        normalised.push_back(std::sqrt(e.dot(r.motion.covariance_m2.inverse() * e)));
+        if (verbose)
+          std::printf("frame %lld: truth (%.3f, %.3f) mm error (%.3f, %.3f) mm sigma (%.3f, %.3f) mm %d/%d/%d%s\n",
+                      static_cast<long long>(frame.index), truth.x() * 1e3, truth.y() * 1e3, e.x() * 1e3, e.y() * 1e3,
+                      std::sqrt(r.motion.covariance_m2(0, 0)) * 1e3, std::sqrt(r.motion.covariance_m2(1, 1)) * 1e3,
+                      r.inliers, r.tracked, r.patches, r.used_phase_correlation ? " (phase)" : "");
+      }
+    }
+    previous = &state;
+  }
+  if (truth_csv) std::fclose(truth_csv);
+  std::printf("%s %.2f m/s %dx%d: %d pairs, %d failed; error median %.3f mm, p95 %.3f mm, max %.3f mm; "
+              "Mahalanobis median %.2f, p95 %.2f\n",
+              o.preset.c_str(), o.speed_mps, o.width_px, o.height_px, used, failures, Quantile(errors, 0.5) * 1e3,
+              Quantile(errors, 0.95) * 1e3, Quantile(errors, 1.0) * 1e3, Quantile(normalised, 0.5),
+              Quantile(normalised, 0.95));
+  return 0;
+}
