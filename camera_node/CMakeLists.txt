@@ -12,7 +12,7 @@ set_source_files_properties(probability_map.cc PROPERTIES COMPILE_OPTIONS -fno-m
 
 # Tools (read files): the map of any image, training of LEARNED, the separation table.
 add_library(asparagus_camera_tools STATIC tools/evaluation.cc)
-target_link_libraries(asparagus_camera_tools PUBLIC asparagus_camera opencv_imgcodecs)
+target_link_libraries(asparagus_camera_tools PUBLIC asparagus_camera opencv_imgcodecs PRIVATE asparagus_sim_proto)
 asparagus_warnings(asparagus_camera_tools)
 foreach(tool camera_map camera_train camera_separation)
   add_executable(${tool} tools/${tool}_main.cc)

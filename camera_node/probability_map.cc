@@ -131,16 +131,44 @@ std::array<double, 7> LearnedFeatures(double r, double g, double b) {
 }
 
 double LearnedColourProbability(const config::LearnedModel& model, double r, double g, double b) {
-  const auto f = LearnedFeatures(r, g, b);
   double z = 0;
-  for (int i = 0; i < 7; ++i) z += model.colour_weights(i) * f[i];
+  if (model.colour_logits_size() > 0) {
+    constexpr int n = kColourTableBins;
+    constexpr double width = 256.0 / n;
+    int i0[3];
+    double t[3];
+    const double v[3] = {r, g, b};
+    for (int c = 0; c < 3; ++c) {
+      const double u = std::clamp(v[c] / width - 0.5, 0.0, n - 1.0);
+      i0[c] = std::min(static_cast<int>(u), n - 2);
+      t[c] = u - i0[c];
+    }
+    for (int corner = 0; corner < 8; ++corner) {
+      double w = 1;
+      int index = 0;
+      for (int c = 0; c < 3; ++c) {
+        const int bit = (corner >> c) & 1;
+        w *= bit ? t[c] : 1 - t[c];
+        index = index * n + i0[c] + bit;
+      }
+      z += w * model.colour_logits(index);
+    }
+  } else {
+    const auto f = LearnedFeatures(r, g, b);
+    for (int i = 0; i < 7; ++i) z += model.colour_weights(i) * f[i];
+  }
   return 1 / (1 + std::exp(-z));
 }
 
 void CheckLearnedModel(const config::LearnedModel& m) {
-  if (m.colour_weights_size() != 7)
-    throw std::invalid_argument("learned model: colour_weights has " +
-                                std::to_string(m.colour_weights_size()) + " values, needs 7");
+  constexpr int table_size = kColourTableBins * kColourTableBins * kColourTableBins;
+  const bool weights = m.colour_weights_size() == 7, table = m.colour_logits_size() == table_size;
+  if (weights == table || (m.colour_weights_size() != 0 && !weights) ||
+      (m.colour_logits_size() != 0 && !table))
+    throw std::invalid_argument("learned model: needs either 7 colour_weights or " +
+                                std::to_string(table_size) + " colour_logits, has " +
+                                std::to_string(m.colour_weights_size()) + " and " +
+                                std::to_string(m.colour_logits_size()));
   if (!m.has_ridge_half_width_px() || !m.has_ridge_length_px() || !m.has_colour_weight() ||
       !m.has_ridge_weight() || !m.has_working_threshold())
     throw std::invalid_argument("learned model: ridge_half_width_px, ridge_length_px, "

@@ -85,6 +85,8 @@ class ProbabilityMapper {
 
 // The LEARNED colour features of a binned pixel (learned_model.proto).
 std::array<double, 7> LearnedFeatures(double r, double g, double b);
+// Bins per channel of the learned model's colour table (learned_model.proto).
+constexpr int kColourTableBins = 32;
 // The colour probability of the learned model for one pixel, in [0, 1].
 double LearnedColourProbability(const config::LearnedModel& model, double r, double g, double b);
 

@@ -201,5 +201,52 @@ TEST(ProbabilityMap, NearIdenticalFramesGiveNearIdenticalMaps) {
   }
 }
 
+
+TEST(ProbabilityMap, ColourTableMarksSeparateColoursOfOneClass) {
+  // Two spear colours on either side of the soil's (green stems, purple heads), which the
+  // quadratic logistic cannot both hold; every other colour is background.
+  config::LearnedModel model = HandModel();
+  model.clear_colour_weights();
+  constexpr int n = kColourTableBins;
+  for (int i = 0; i < n * n * n; ++i) model.add_colour_logits(-8);
+  // A block of 3 x 3 x 3 bins around each colour, so that interpolation stays inside it.
+  auto mark = [&](int r, int g, int b) {
+    for (int dr = -1; dr <= 1; ++dr)
+      for (int dg = -1; dg <= 1; ++dg)
+        for (int db = -1; db <= 1; ++db)
+          model.set_colour_logits(((r / 8 + dr) * n + g / 8 + dg) * n + b / 8 + db, 8);
+  };
+  mark(76, 156, 44);   // green
+  mark(108, 68, 92);   // purple
+  EXPECT_NEAR(LearnedColourProbability(model, 76, 156, 44), 1.0, 1e-3);
+  EXPECT_NEAR(LearnedColourProbability(model, 108, 68, 92), 1.0, 1e-3);
+  EXPECT_NEAR(LearnedColourProbability(model, 124, 100, 76), 0.0, 1e-3);  // soil
+  // Half way between the centres of a marked bin and an unmarked one: the logit is their mean.
+  EXPECT_NEAR(LearnedColourProbability(model, 76 + 12, 156, 44), 0.5, 1e-3);
+  model.set_ridge_weight(0);
+  model.set_colour_weight(1);
+  model.set_ridge_length_px(1);
+  cv::Mat rgb(8, 8, CV_8UC3, cv::Scalar(124, 100, 76));
+  rgb(cv::Rect(0, 0, 4, 8)).setTo(cv::Scalar(76, 156, 44));
+  rgb(cv::Rect(4, 0, 2, 8)).setTo(cv::Scalar(108, 68, 92));
+  ProbabilityMapper mapper(config::LEARNED, Options(), &model);
+  cv::Mat map;
+  mapper.ComputeRgb(rgb, map);
+  EXPECT_GE(map.at<uint8_t>(4, 1), 240);
+  EXPECT_GE(map.at<uint8_t>(4, 4), 240);
+  EXPECT_LE(map.at<uint8_t>(4, 7), 5);
+}
+
+TEST(ProbabilityMap, RejectsAModelWithBothOrNeitherColourModel) {
+  config::LearnedModel model = HandModel();
+  for (int i = 0; i < kColourTableBins * kColourTableBins * kColourTableBins; ++i) model.add_colour_logits(0);
+  EXPECT_THROW(ProbabilityMapper(config::LEARNED, Options(), &model), std::invalid_argument);
+  model.clear_colour_weights();
+  model.mutable_colour_logits()->RemoveLast();
+  EXPECT_THROW(ProbabilityMapper(config::LEARNED, Options(), &model), std::invalid_argument);
+  model.clear_colour_logits();
+  EXPECT_THROW(ProbabilityMapper(config::LEARNED, Options(), &model), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace asparagus::camera

@@ -83,6 +83,8 @@ int main(int argc, char** argv) {
     for (const auto& [name, dir] : datasets) {
       std::map<std::string, std::vector<LabelledFrame>> by_camera;
       for (const auto& f : ListLabelledFrames(dir)) by_camera[f.camera_id].push_back(f);
+      // Standing spears against soil, weeds and fern; lying spears ignored (ObjectClasses).
+      const std::vector<uint8_t> classes = ObjectClasses(dir);
       for (const auto& m : methods) {
         Separation s;
         int working = 0;
@@ -92,7 +94,7 @@ int main(int argc, char** argv) {
           cv::Mat map;
           for (size_t k = 0; k < list.size() && k < static_cast<size_t>(frames); ++k) {
             mapper.Compute(ReadFrame(list[k]), map);
-            s.Add(map, LabelsForMap(ReadLabelIds(list[k])));
+            s.Add(map, LabelsForMap(ReadLabelIds(list[k]), &classes));
           }
         }
         char row[256];

@@ -2,11 +2,15 @@
 // images of simulator datasets (sim/README.md; render them with sim_render --labels).
 //
 //   camera_train --dataset DIR [--dataset DIR ...] -o model.pbtxt [--frames N] [--samples N]
-//                [--seed N]
+//                [--seed N] [--colour table|logistic]
 //
 // 1. Colour: a logistic regression on the chromaticity features of learned_model.proto, fitted by
 //    Newton's method (class-balanced, small L2) to up to --samples binned pixels per class drawn
 //    (seeded) from up to --frames labelled frames per camera and dataset.
+//    Or (--colour table, the default) a colour table: class-conditional histograms of all
+//    labelled binned pixels on the model's 32^3 RGB grid, smoothed by one [1 2 1] pass per axis,
+//    logit = log(p(colour | spear) / p(colour | background)) (class-balanced), clamped to
+//    [-8, 8]; colours seen fewer than twice count as background (-8).
 // 2. Shape: the ridge half width and length and the ridge weight are chosen on a grid by the
 //    best IoU over the same frames; the working threshold is the IoU-optimal one.
 // Deterministic for given datasets and seed.
@@ -15,6 +19,7 @@
 #include <Eigen/Dense>
 #include <cmath>
 #include <cstdio>
+#include <algorithm>
 #include <fstream>
 #include <map>
 #include <random>
@@ -39,9 +44,55 @@ struct Example {
 int Usage(const std::string& problem) {
   std::fprintf(stderr,
                "camera_train: %s\nusage: camera_train --dataset DIR [--dataset DIR ...] -o "
-               "model.pbtxt [--frames N] [--samples N] [--seed N]\n",
+               "model.pbtxt [--frames N] [--samples N] [--seed N] [--colour table|logistic]\n",
                problem.c_str());
   return 1;
+}
+
+// The colour table of learned_model.proto from every labelled pixel of the examples.
+std::vector<float> ColourTable(const std::vector<Example>& examples) {
+  constexpr int n = kColourTableBins, size = n * n * n;
+  constexpr int shift = 8 - 5;  // 256 / 32 levels per bin
+  static_assert(n == 32, "the bin shift assumes 32 bins");
+  std::vector<double> counts[2] = {std::vector<double>(size, 0), std::vector<double>(size, 0)};
+  double total[2] = {0, 0};
+  for (const auto& e : examples)
+    for (int y = 0; y < e.labels.rows; ++y)
+      for (int x = 0; x < e.labels.cols; ++x) {
+        const int l = e.labels.at<uint8_t>(y, x);
+        if (l > 1) continue;
+        const cv::Vec3b p = e.map_input.at<cv::Vec3b>(y, x);
+        counts[l][((p[0] >> shift) * n + (p[1] >> shift)) * n + (p[2] >> shift)] += 1;
+        total[l] += 1;
+      }
+  if (total[0] == 0 || total[1] == 0) throw std::runtime_error("the labels hold no spear or no background pixels");
+  const std::vector<double> raw = [&] {
+    std::vector<double> sum(size);
+    for (int i = 0; i < size; ++i) sum[i] = counts[0][i] + counts[1][i];
+    return sum;
+  }();
+  // Smooth: one [1 2 1] / 4 pass along each axis (edges repeat).
+  for (auto& c : counts) {
+    for (const int stride : {n * n, n, 1}) {
+      std::vector<double> out(size);
+      for (int i = 0; i < size; ++i) {
+        const int k = (i / stride) % n;
+        const double lo = c[k > 0 ? i - stride : i], hi = c[k < n - 1 ? i + stride : i];
+        out[i] = 0.25 * lo + 0.5 * c[i] + 0.25 * hi;
+      }
+      c.swap(out);
+    }
+  }
+  std::vector<float> logits(size);
+  for (int i = 0; i < size; ++i) {
+    double logit = -8;
+    if (raw[i] >= 2) {
+      const double p1 = (counts[1][i] + 0.05) / total[1], p0 = (counts[0][i] + 0.05) / total[0];
+      logit = std::clamp(std::log(p1 / p0), -8.0, 8.0);
+    }
+    logits[i] = static_cast<float>(std::round(logit * 100) / 100);  // a compact text file
+  }
+  return logits;
 }
 
 }  // namespace
@@ -51,6 +102,7 @@ int main(int argc, char** argv) {
   std::string output;
   int frames_per_camera = 12, samples = 100000;
   unsigned seed = 1;
+  bool table = true;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (i + 1 >= argc) return Usage(a + " needs a value");
@@ -60,6 +112,7 @@ int main(int argc, char** argv) {
     else if (a == "--frames") frames_per_camera = std::stoi(v);
     else if (a == "--samples") samples = std::stoi(v);
     else if (a == "--seed") seed = static_cast<unsigned>(std::stoul(v));
+    else if (a == "--colour" && (v == "table" || v == "logistic")) table = v == "table";
     else return Usage("unknown option " + a);
   }
   if (datasets.empty() || output.empty()) return Usage("--dataset and -o are required");
@@ -69,6 +122,7 @@ int main(int argc, char** argv) {
     for (const auto& dir : datasets) {
       provenance += " --dataset " + dir;
       const auto frames = ListLabelledFrames(dir);
+      const std::vector<uint8_t> classes = ObjectClasses(dir);
       // Up to frames_per_camera per camera, evenly spread over the sequence.
       std::map<std::string, std::vector<LabelledFrame>> by_camera;
       for (const auto& f : frames) by_camera[f.camera_id].push_back(f);
@@ -79,7 +133,7 @@ int main(int argc, char** argv) {
           Example e;
           e.frame = ReadFrame(f);
           e.map_input = BinRgb(e.frame);
-          e.labels = LabelsForMap(ReadLabelIds(f));
+          e.labels = LabelsForMap(ReadLabelIds(f), &classes);
           examples.push_back(std::move(e));
         }
       }
@@ -130,7 +184,13 @@ int main(int argc, char** argv) {
     }
 
     config::LearnedModel model;
-    for (int i = 0; i < 7; ++i) model.add_colour_weights(w(i));
+    if (table) {
+      provenance += " --colour table";
+      for (const float logit : ColourTable(examples)) model.add_colour_logits(logit);
+    } else {
+      provenance += " --colour logistic";
+      for (int i = 0; i < 7; ++i) model.add_colour_weights(w(i));
+    }
     model.set_colour_weight(1.0);
     model.set_working_threshold(128);
     model.set_trained_from(provenance);

@@ -9,7 +9,9 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "common/config.h"
 #include "common/rig.h"
+#include "sim/sim.pb.h"
 
 namespace asparagus::camera {
 
@@ -53,19 +55,47 @@ int Separation::BestThreshold() const {
   return best;
 }
 
-cv::Mat LabelsForMap(const cv::Mat& ids) {
+cv::Mat LabelsForMap(const cv::Mat& ids, const std::vector<uint8_t>* classes) {
   CV_Assert(ids.type() == CV_16UC1 && ids.cols % 2 == 0 && ids.rows % 2 == 0);
+  auto class_of = [&](uint16_t id) -> int {
+    if (id == 0) return 0;
+    if (!classes) return 1;
+    return id < classes->size() ? (*classes)[id] : 255;
+  };
   cv::Mat out(ids.rows / 2, ids.cols / 2, CV_8UC1);
   for (int y = 0; y < out.rows; ++y) {
     const uint16_t* a = ids.ptr<uint16_t>(2 * y);
     const uint16_t* b = ids.ptr<uint16_t>(2 * y + 1);
     uint8_t* o = out.ptr<uint8_t>(y);
     for (int x = 0; x < out.cols; ++x) {
-      const int n = (a[2 * x] > 0) + (a[2 * x + 1] > 0) + (b[2 * x] > 0) + (b[2 * x + 1] > 0);
-      o[x] = n == 4 ? 1 : n == 0 ? 0 : 255;
+      const int c = class_of(a[2 * x]);
+      const bool same = c == class_of(a[2 * x + 1]) && c == class_of(b[2 * x]) && c == class_of(b[2 * x + 1]);
+      o[x] = same ? static_cast<uint8_t>(c) : 255;
     }
   }
   return out;
+}
+
+std::vector<uint8_t> ObjectClasses(const std::string& dataset_dir) {
+  const std::string path = dataset_dir + "/truth.pbtxt";
+  const auto truth = LoadConfig<sim::truth::Truth>(path);
+  std::vector<uint8_t> classes;
+  for (const auto& object : truth.object()) {
+    if (object.id() >= classes.size()) classes.resize(object.id() + 1, 255);
+    switch (object.kind()) {
+      case sim::truth::UPRIGHT_SPEAR:
+      case sim::truth::LEANING_SPEAR:
+        classes[object.id()] = 1;
+        break;
+      case sim::truth::WEED:
+      case sim::truth::FERN_STALK:
+        classes[object.id()] = 0;
+        break;
+      default:
+        classes[object.id()] = 255;
+    }
+  }
+  return classes;
 }
 
 std::vector<LabelledFrame> ListLabelledFrames(const std::string& dir) {

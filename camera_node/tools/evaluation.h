@@ -31,8 +31,15 @@ struct Separation {
 };
 
 // Labels of a 16-bit object-id image at the map's binning: 1 where all four pixels of a 2x2
-// cell are objects, 0 where none is, 255 (ignored) on mixed cells.
-cv::Mat LabelsForMap(const cv::Mat& label_ids);
+// cell are objects, 0 where none is, 255 (ignored) on mixed cells. With `classes` (indexed by
+// object id, see ObjectClasses), a cell is 1 or 0 when its four pixels are all of that class.
+cv::Mat LabelsForMap(const cv::Mat& label_ids, const std::vector<uint8_t>* classes = nullptr);
+
+// The class of each object id of a dataset's truth.pbtxt, for LabelsForMap: 1 for standing
+// spears, 0 for weeds and fern stalks (what the map must not mark, as the soil), 255 (ignored)
+// for lying spears (a spear's colour, told apart only by shape, in fusion). Throws
+// std::runtime_error naming the file when it cannot be read.
+std::vector<uint8_t> ObjectClasses(const std::string& dataset_dir);
 
 struct LabelledFrame {
   std::string camera_id;
