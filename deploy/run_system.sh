@@ -79,7 +79,8 @@ sed -e "s|^rig_file: .*|rig_file: \"rig.pbtxt\"|" -e "s|^dds {.*|dds { domain_id
   -e "s|^diagnostics_rate_hz: .*|diagnostics_rate_hz: 2|" -e "s|^state_file: .*|state_file: \"$out/state/calibration.pbtxt\"|" \
   -e "s|^solve_rate_hz: .*|solve_rate_hz: 2|" "$top/deploy/config/calib_node.pbtxt" > "$cfg/calib_node.pbtxt"
 # The learned map is the camera library's default; fusion segments at its working threshold.
-sed -i "s|^  threshold: .*|  threshold: 209|" "$cfg/fusion_node.pbtxt"
+map_threshold=$(sed -n 's/^working_threshold: \([0-9]*\)$/\1/p' "$top/camera_node/models/learned_sim.pbtxt")
+sed -i "s|^  threshold: .*|  threshold: $map_threshold|" "$cfg/fusion_node.pbtxt"
 supervised=""
 for id in $ids; do
   sed -e "s|^rig_file: .*|rig_file: \"rig.pbtxt\"|" -e "s|^camera_id: .*|camera_id: \"$id\"|" \

@@ -34,6 +34,8 @@ std::string HypothesisOptions::Problems() const {
        "min_crossing_angle_rad must be in (0, pi/2)");
   need(line_offset_sigma_m > 0 && line_angle_sigma_rad > 0, "line sigmas must be > 0");
   need(max_apex_ray_distance_m > 0, "max_apex_ray_distance_m must be > 0");
+  need(tip_threshold_fraction >= 0 && tip_threshold_fraction <= 1 && tip_max_gap_m >= 0,
+       "tip_threshold_fraction must be in [0, 1] and tip_max_gap_m >= 0");
   need(max_base_sigma_m > 0 && arm_length_error_m > 0, "max_base_sigma_m, arm_length_error_m > 0");
   return out.str();
 }
@@ -64,6 +66,8 @@ HypothesisOptions ToHypothesisOptions(const config::FusionHypotheses& c) {
   o.max_base_sigma_m = c.max_base_sigma_m();
   o.arm_length_error_m = c.arm_length_error_m();
   o.max_apex_ray_distance_m = c.max_apex_ray_distance_m();
+  o.tip_threshold_fraction = c.tip_threshold_fraction();
+  o.tip_max_gap_m = c.tip_max_gap_m();
   const std::string problems = o.Problems();
   if (!problems.empty()) throw std::invalid_argument("fusion hypotheses config: " + problems);
   return o;
@@ -101,6 +105,43 @@ int Root(std::vector<Run>& runs, int i) {
 }
 
 double Cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
+
+// Moves the arm's far end out along its line while the tile's level there stays at or above the
+// tip threshold: the head and apex are marked more weakly than the stem. Samples every pixel on
+// the line and one pixel either side (the line is sub-pixel, the apex narrow); returns whether
+// the walk ran into the tile's edge (the arm is then cut off).
+bool FollowTip(const GroundTile& tile, const HypothesisOptions& o, Arm* arm) {
+  const double res = tile.grid.resolution_m_per_px;
+  const cv::Mat& p = tile.probability;
+  const Eigen::Vector2d normal(-arm->axis.y(), arm->axis.x());
+  const int max_gap = static_cast<int>(std::lround(o.tip_max_gap_m / res));
+  auto level = [&](const Eigen::Vector2d& x, bool* outside) {
+    const Eigen::Vector2d px = tile.grid.ToPixel(x);
+    const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+    if (u < 1 || v < 1 || u >= p.cols - 1 || v >= p.rows - 1) {
+      *outside = true;
+      return 0;
+    }
+    return static_cast<int>(p.at<uint8_t>(v, u));
+  };
+  const double level_sum = 3 * o.tip_threshold_fraction * o.threshold;
+  double last = arm->far_m;
+  int gap = 0;
+  bool outside = false;
+  for (double s = arm->far_m; gap <= max_gap; s += res) {
+    const Eigen::Vector2d x = arm->centroid_m + s * arm->axis;
+    const int sum = level(x, &outside) + level(x + res * normal, &outside) + level(x - res * normal, &outside);
+    if (outside) break;
+    if (sum >= level_sum) {
+      last = s + 0.5 * res;
+      gap = 0;
+    } else {
+      ++gap;
+    }
+  }
+  arm->far_m = std::max(arm->far_m, last);
+  return outside;
+}
 
 }  // namespace
 
@@ -249,8 +290,9 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
     // The extremes are cell centres: the blob reaches half a cell further.
     arm.near_m = (m[l].near - 0.5) * cell;
     arm.far_m = (m[l].far + 0.5) * cell;
-    const double length = arm.far_m - arm.near_m;
     arm.truncated = m[l].border;
+    if (options_.tip_threshold_fraction > 0 && FollowTip(tile, options_, &arm)) arm.truncated = true;
+    const double length = arm.far_m - arm.near_m;
     arm.width_m = arm.area_m2 / length;
     arm.solidity = arm.width_m / (std::sqrt(12.0) * geo[l].sigma_minor_m + 1e-12);
     arm.usable = length >= options_.min_arm_length_m && arm.width_m >= options_.min_arm_width_m &&

@@ -65,6 +65,12 @@ struct HypothesisOptions {
   // purple): heights and stem lengths are the marked part's over (1 - this). 0 for exact maps;
   // fusion_calibrate estimates it for a map (fusion_node/README.md).
   double unmarked_tip_fraction = 0;
+  // The head (bracts, often purple) and apex get a weaker map response than the stem: from the
+  // thresholded arm's far end, the arm is followed along its line while the tile's level on it
+  // stays at or above `tip_threshold_fraction` of `threshold` (0: off), bridging gaps up to
+  // `tip_max_gap_m`.
+  double tip_threshold_fraction = 0;
+  double tip_max_gap_m = 0.003;
   // Uncertainty of an arm's length, for the height variance.
   double arm_length_error_m = 0.003;
   // The rays from the cameras through their arms' far ends meet at the apex within this; an arm

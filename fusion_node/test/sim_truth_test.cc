@@ -60,18 +60,19 @@ TEST(FusionSimTruth, LabUprightAndLeaningSpearsAndDegradedMode) {
   const Figures all = Evaluate(Lab()), core = Evaluate(Lab(), kCore);
   Print("lab all", all);
   Print("lab core", core);
-  EXPECT_EQ(Lab().tile_threshold, 209);  // the LEARNED model's working threshold
-  // Measured 29/32 (90.6%): the issue's 95% is not reached; the 3 misses (3.2, 5.2, 8.8 mm off) all
-  // have their base within 6 cm of the region's x edges, where arms leave the region.
+  EXPECT_EQ(Lab().tile_threshold, 228);  // the LEARNED model's working threshold
+  // Measured 29/32 (90.6%), all 32 within 5 mm: the issue's 95% is not reached; two of the 3
+  // misses have their base within 6 cm of the region's x edges, where arms leave the region, the
+  // third's arm merged with a leaning spear's and pulled the triangle 4.5 mm.
   EXPECT_EQ(core.upright_cases, 32);
   EXPECT_GE(core.upright_within_2mm, 29);
   EXPECT_GE(all.upright_within_2mm, 29);  // of 33
-  EXPECT_LT(core.upright_base_rmse_m, 0.0012);
-  // Heights: measured RMSE 18.6 mm over 9; the 1 cm target is not reached. The map does not
-  // mark heads tinted purple, by a share of the stem that varies per spear; unmarked_tip_fraction
-  // corrects the median only.
+  EXPECT_EQ(core.upright_within_5mm, 32);
+  EXPECT_LT(core.upright_base_rmse_m, 0.0017);  // measured 1.47 mm (of the 32 within 5 mm)
+  // Heights: measured RMSE 1.59 mm over 9 (the issue asks 1 cm): the colour-table map marks
+  // purple heads and pale bases, and arms are followed through their weakly marked tips.
   EXPECT_GE(core.height_cases, 8);
-  EXPECT_LT(core.height_rmse_m, 0.025);
+  EXPECT_LT(core.height_rmse_m, 0.0025);
   EXPECT_LE(all.false_hypotheses, 1);
 
   // Leaning spears: measured 13/13 within 2 mm.
@@ -100,12 +101,14 @@ TEST(FusionSimTruth, FarmFiguresAndClutter) {
   const Figures all = Evaluate(run), core = Evaluate(run, kCore);
   Print("farm all", all);
   Print("farm core", core);
-  // Lying spears, weeds and fern stalks: measured 0 of 101 object-frames with a hypothesis.
+  // Lying spears, weeds and fern stalks: measured 1 of 101 object-frames with a hypothesis (a
+  // 5 cm weed tuft, as a short spear).
   EXPECT_GT(all.clutter_cases, 80);
   EXPECT_LT(all.ClutterRate(), 0.01);
-  // Measured 31/57 (54%) within 2 mm, 38 within 5 mm: far below lab (clumps, occlusion, wet
+  // Measured 29/57 (51%) within 2 mm, 36 within 5 mm, heights 2.6 mm RMSE: far below lab (clumps, occlusion, wet
   // soil, bumps that move the ground off the rig's z = 0).
   EXPECT_GE(core.upright_within_2mm, 0.5 * core.upright_cases);
+  EXPECT_LT(core.height_rmse_m, 0.004);
   EXPECT_LE(all.false_hypotheses, 6);
 }
 

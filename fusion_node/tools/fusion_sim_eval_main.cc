@@ -50,13 +50,35 @@ int main(int argc, char** argv) {
     o.model = &model;
     const testing::SimRun run = testing::RunSimulation(o);
     for (const testing::SimFrame& fr : run.frames) {
-      if (verbose != 2) break;
+      if (verbose != 2 && verbose != 3) break;
       for (const testing::ObjectView& v : fr.objects) {
+        const auto kind = v.object->kind;
+        if (kind == sim::ObjectKind::kLyingSpear || kind == sim::ObjectKind::kWeed || kind == sim::ObjectKind::kFernStalk) {
+          for (const Hypothesis& h : fr.result.hypotheses) {
+            const Eigen::Vector2d a = v.base_rig.head<2>(), b = v.tip_rig.head<2>();
+            const double t = std::clamp((h.base_rig - a).dot(b - a) / std::max((b - a).squaredNorm(), 1e-12), 0.0, 1.0);
+            if ((a + t * (b - a) - h.base_rig).norm() <= 0.02)
+              std::printf("CLUTTER frame %lld obj %d %s at (%.3f %.3f): hypothesis (%.3f %.3f) h %.3f cams %zu\n",
+                          static_cast<long long>(fr.index), v.object->id, sim::Name(kind), a.x(), a.y(), h.base_rig.x(),
+                          h.base_rig.y(), h.height_m, h.camera_ids.size());
+          }
+        }
         if (v.cameras_seeing < 2 || (v.object->kind != sim::ObjectKind::kUprightSpear && v.object->kind != sim::ObjectKind::kLeaningSpear)) continue;
         double best = 1e9;
         const Hypothesis* bh = nullptr;
         for (const Hypothesis& h : fr.result.hypotheses)
           if ((h.base_rig - v.base_rig.head<2>()).norm() < best) best = (h.base_rig - v.base_rig.head<2>()).norm(), bh = &h;
+        if (bh && best < 0.005 && v.arms_inside_region && verbose == 3) {
+          std::printf("H %s true %.4f got %.4f sigma %.4f:", sim::Name(v.object->kind), v.object->height_m, bh->height_m,
+                      std::sqrt(bh->height_variance_m2));
+          for (int ai : bh->arms) {
+            const Arm& a = fr.result.arms[ai];
+            const double l = a.far_m - (bh->base_rig - a.centroid_m).dot(a.axis);
+            const double d = (bh->base_rig - a.camera_rig.head<2>()).norm(), z = a.camera_rig.z();
+            std::printf(" cam%d %.4f%s", a.camera, l * z / (d + l), a.truncated ? "(cut)" : "");
+          }
+          std::printf("\n");
+        }
         if (bh && best < 0.005 && v.arms_inside_region && std::abs(bh->height_m - v.object->height_m) > 0.01)
           std::printf("HEIGHT frame %lld obj %d %s h %.3f got %.3f var %.2e cams %zu\n", static_cast<long long>(fr.index), v.object->id,
                       sim::Name(v.object->kind), v.object->height_m, bh->height_m, bh->height_variance_m2, bh->camera_ids.size());

@@ -221,7 +221,8 @@ TEST_F(FusionNodeTest, HypothesesOverDdsEqualTheLibrarysOnTheSameTiles) {
     for (size_t i = 0; i < expected.hypotheses.size(); ++i) {
       EXPECT_EQ(got->hypotheses()[i].base_rig().x(), expected.hypotheses[i].base_rig.x());
       EXPECT_EQ(got->hypotheses()[i].base_rig().y(), expected.hypotheses[i].base_rig.y());
-      EXPECT_EQ(got->hypotheses()[i].height_m(), expected.hypotheses[i].height_m);
+      // The message carries the height along the stem.
+      EXPECT_EQ(got->hypotheses()[i].height_m(), expected.hypotheses[i].stem_length_m);
     }
     total += static_cast<int>(expected.hypotheses.size());
   }
