@@ -96,6 +96,14 @@ std::string Result::Json() const {
     << ", \"base_rmse_mm\": " << base_rmse_mm << ", \"cut_point_rmse_mm\": " << cut_point_rmse_mm
     << ", \"height_rmse_mm\": " << height_rmse_mm << ", \"decision_delay_frames\": [";
   for (size_t i = 0; i < decision_delay_frames.size(); ++i) s << (i ? ", " : "") << decision_delay_frames[i];
+  s << "], \"matches\": [";
+  for (size_t i = 0; i < matches.size(); ++i) {
+    const Match& m = matches[i];
+    s << (i ? ", " : "") << "{\"track\": " << m.track_id << ", \"object\": " << m.object_id
+      << ", \"crossed\": " << (m.crossed ? "true" : "false") << ", \"decision\": \"" << kDecisionNames[m.decision >= 1 && m.decision <= 3 ? m.decision - 1 : 3]
+      << "\", \"uncertain\": " << (m.uncertain ? "true" : "false") << ", \"length_m\": " << m.length_m
+      << ", \"height_m\": " << m.height_m << ", \"base_error_mm\": " << 1e3 * m.base_error_m << "}";
+  }
   s << "]}";
   return s.str();
 }
@@ -170,6 +178,7 @@ Result Evaluate(const sim::truth::Truth& truth, const std::vector<Target>& targe
       cut_sq += best_d * best_d + dz * dz;
       height_sq += (t.height_m - o.length_m()) * (t.height_m - o.length_m());
       ++r.errors_counted;
+      r.matches.push_back({t.track_id, o.id(), expected[best].crossed, t.decision, t.uncertain, o.length_m(), t.height_m, best_d});
       if (expected[best].entered >= 0) r.decision_delay_frames.push_back(static_cast<int>(t.frame_index - expected[best].entered));
     }
   }

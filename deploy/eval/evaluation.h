@@ -55,6 +55,16 @@ struct Result {
   int errors_counted = 0;
   // Frames from the spear entering the region to its decision.
   std::vector<int> decision_delay_frames;
+  // Every target that matched a standing spear first, for a look at single errors.
+  struct Match {
+    uint64_t track_id = 0;
+    uint32_t object_id = 0;
+    bool crossed = false;  // the spear crossed the whole region (counted in the confusion matrix)
+    int decision = 0;
+    bool uncertain = false;
+    double length_m = 0, height_m = 0, base_error_m = 0;
+  };
+  std::vector<Match> matches;
   double HarvestRecall() const;     // harvestable spears with a harvest target
   double HarvestPrecision() const;  // harvest targets on harvestable spears
   double Recall(Class c) const;

@@ -61,14 +61,15 @@ TEST(PipelineTest, ShortLabRunReachesTodaysFigures) {
   const std::string json = Slurp(dir.path() + "/evaluation.json");
   ASSERT_FALSE(json.empty()) << output;
 
-  // Today (docs/EVALUATION.md): 5 spears cross the view; 4 of 4 decisions right away from the
-  // boundaries; base RMSE about 1 mm; height RMSE about 24 mm; up to 3 duplicate targets.
+  // Today (docs/EVALUATION.md): 6 spears cross the view; 4-5 of 5 decisions right away from the
+  // boundaries; base RMSE 1.4-2.0 mm; height RMSE 10-17 mm (single targets within 1-5 mm but
+  // for spears whose arms leave the region, when fusion is degraded by a loaded machine).
   EXPECT_GE(JsonNumber(json, "expected_standing"), 3) << json;
   EXPECT_GE(JsonNumber(json, "far_from_boundary_right"), 0.6 * JsonNumber(json, "far_from_boundary")) << json;
   EXPECT_LE(JsonNumber(json, "unmatched_targets"), 1) << json;
   EXPECT_EQ(JsonNumber(json, "targets_on_never"), 0) << json;
   EXPECT_LE(JsonNumber(json, "base_rmse_mm"), 2.0) << json;
-  EXPECT_LE(JsonNumber(json, "height_rmse_mm"), 35.0) << json;
+  EXPECT_LE(JsonNumber(json, "height_rmse_mm"), 25.0) << json;
   EXPECT_LE(JsonNumber(json, "duplicate_targets"), 4) << json;
   EXPECT_EQ(DomainSegments(), segments_before) << "the run left shared-memory segments behind";
 }
