@@ -16,12 +16,37 @@
 namespace asparagus::calib {
 namespace {
 
+// Where, in the full image, ORB found a keypoint. OpenCV's ORB scales the coordinates of a
+// keypoint found on pyramid level l by 1.2^l, but the level images are resized (each from the
+// previous, to round(size / 1.2^l), pixel centres aligned) so the true position differs: by
+// -0.1 px at level 1 up to about +-0.7 px across the image at level 3 on a 1024 px width. The
+// level shows in the keypoint's size (31 px patch times 1.2^l, common/features.cc); measured
+// against sim truth (lab preset), this took the mean cross-camera residual from -0.14 px to
+// 0.00 px, and the camera heights, all 0.8-2 mm low over six starts, to within 1.4 mm of both
+// signs. A keypoint whose size is not of that form is taken as it is.
+Eigen::Vector2d OrbPixel(const Keypoint& k, int width_px, int height_px) {
+  const double level_f = std::log(k.size_px / 31.0) / std::log(1.2);
+  const int level = static_cast<int>(std::lround(level_f));
+  if (level <= 0 || level > 16 || std::abs(level_f - level) > 0.05 || width_px <= 0 || height_px <= 0) {
+    return {k.x_px, k.y_px};
+  }
+  const float scale = std::pow(1.2f, static_cast<float>(level));  // ORB's float factor
+  double x = k.x_px / scale, y = k.y_px / scale;
+  auto level_size = [](int full, int l) { return l == 0 ? full : std::round(full / std::pow(1.2, l)); };
+  for (int l = level; l >= 1; --l) {
+    x = (x + 0.5) * (level_size(width_px, l - 1) / level_size(width_px, l)) - 0.5;
+    y = (y + 0.5) * (level_size(height_px, l - 1) / level_size(height_px, l)) - 0.5;
+  }
+  return {x, y};
+}
+
 // Undistorted normalised coordinates (x/z, y/z) of every keypoint.
 std::vector<Eigen::Vector2d> Normalise(const CameraFeatures& f, const CameraModel& m) {
   std::vector<Eigen::Vector2d> out;
   out.reserve(f.keypoints.size());
   for (const Keypoint& k : f.keypoints) {
-    out.push_back(m.Undistort({(k.x_px - m.cx_px) / m.fx_px, (k.y_px - m.cy_px) / m.fy_px}));
+    const Eigen::Vector2d px = OrbPixel(k, f.image_width_px, f.image_height_px);
+    out.push_back(m.Undistort({(px.x() - m.cx_px) / m.fx_px, (px.y() - m.cy_px) / m.fy_px}));
   }
   return out;
 }
@@ -394,7 +419,8 @@ namespace {
 // One pass of matching (guided by the problem's prior within window_px), structure from motion
 // and bundle adjustment. `min_tracks`: fewer feature tracks fail the pass.
 Result<Solution> SolveOnce(const SolveProblem& problem, const std::vector<InstantFeatures>& instants,
-                           const config::CalibSolveOptions& options, double window_px, size_t min_tracks) {
+                           const config::CalibSolveOptions& options, double window_px, size_t min_tracks,
+                           const std::vector<std::optional<Pose3>>* initial_T_rig_world = nullptr) {
   using R = Result<Solution>;
   const RigCameras& cams = problem.cameras;
   const int num_cameras = static_cast<int>(cams.ids.size());
@@ -517,8 +543,12 @@ Result<Solution> SolveOnce(const SolveProblem& problem, const std::vector<Instan
   }
   if (first < 0) return R::Failure("no camera sent features");
   T_rig_world[static_cast<size_t>(first)] = Pose3::Identity();
+  if (initial_T_rig_world && (*initial_T_rig_world)[static_cast<size_t>(first)]) {
+    for (int t = first; t < num_instants; ++t) T_rig_world[static_cast<size_t>(t)] = (*initial_T_rig_world)[static_cast<size_t>(t)];
+  }
   triangulate_all();
   for (int t = first + 1; t < num_instants; ++t) {
+    if (T_rig_world[static_cast<size_t>(t)]) continue;  // from the coarse pass
     int best_inliers = 0;
     for (int c = 0; c < num_cameras; ++c) {
       std::vector<cv::Point3d> object;
@@ -639,9 +669,11 @@ Result<Solution> SolveOnce(const SolveProblem& problem, const std::vector<Instan
   std::vector<double> sum_sq(static_cast<size_t>(num_cameras), 0);
   std::vector<int> count(static_cast<size_t>(num_cameras), 0);
   std::vector<Eigen::Vector3d> points;
+  std::vector<const Track*> point_tracks;
   for (const Track& track : tracks) {
     if (!track.valid) continue;
     points.push_back(track.p_world);
+    point_tracks.push_back(&track);
     for (const Observation& o : track.obs) {
       if (!o.kept || !T_rig_world[static_cast<size_t>(o.instant)]) continue;
       const Pose3 T_cam_world = FromParams(cam_params[static_cast<size_t>(o.camera)]) *
@@ -661,39 +693,88 @@ Result<Solution> SolveOnce(const SolveProblem& problem, const std::vector<Instan
   solution.quality.points_used = static_cast<int>(points.size());
   solution.quality.reprojection_rms_px = total ? std::sqrt(total_sq / total) : 0;
 
-  // Ground plane, in the world (fixed to the ground), then as seen from the rig on average.
-  const auto fit = FitGroundPlane(points, options.ground_inlier_mm() * 1e-3,
-                                  static_cast<int>(options.ground_ransac_iterations()));
-  if (!fit.ok()) return R::Failure(fit.reason());
-  solution.quality.ground_points = static_cast<int>(fit.value().inliers.size());
-  solution.quality.plane_residual_mm = fit.value().residual_rms_m * 1e3;
-  const GroundPlane& gw = fit.value().plane;
-  const Eigen::Vector3d n_world = Eigen::Vector3d(-gw.a, -gw.b, 1).normalized();
-  const double d_world = -gw.c * n_world.z();  // n . p + d = 0
+  // The ground as the rig saw it at each instant: RANSAC and least squares over the points
+  // observed then, in that instant's rig frame; the output ground is their mean. One plane
+  // through all the points in the world would suffer from the reconstruction's drift along the
+  // travel (temporal matches are its weakest links: over 16 instants on the farm preset only
+  // 59 % of the points fitted one 3 mm band), and a rotation error of one instant's pose would
+  // tilt the mean. Instants with too few points are left out (their pose rests on little).
+  constexpr size_t kMinInstantGroundPoints = 20;
+  std::vector<std::vector<int>> instant_points(static_cast<size_t>(num_instants));
+  for (size_t i = 0; i < point_tracks.size(); ++i) {
+    std::vector<bool> seen(static_cast<size_t>(num_instants), false);
+    for (const Observation& o : point_tracks[i]->obs) {
+      if (o.kept) seen[static_cast<size_t>(o.instant)] = true;
+    }
+    for (int t = 0; t < num_instants; ++t) {
+      if (seen[static_cast<size_t>(t)]) instant_points[static_cast<size_t>(t)].push_back(static_cast<int>(i));
+    }
+  }
   Eigen::Vector3d n_sum = Eigen::Vector3d::Zero();
   double d_sum = 0;
-  int posed = 0;
+  std::vector<bool> on_ground(points.size(), false);
+  double residual_sq = 0;
+  int residual_count = 0;
+  size_t most_seen = 0;
+  std::string ground_failure;
   for (int t = 0; t < num_instants; ++t) {
+    const std::vector<int>& seen = instant_points[static_cast<size_t>(t)];
     if (!T_rig_world[static_cast<size_t>(t)]) continue;
+    most_seen = std::max(most_seen, seen.size());
+    if (seen.size() < kMinInstantGroundPoints) continue;
     const Pose3 T = FromParams(rig_params[static_cast<size_t>(t)]);
-    const Eigen::Vector3d n_rig = T.linear() * n_world;
-    n_sum += n_rig;
-    d_sum += d_world - n_rig.dot(T.translation());
-    ++posed;
+    std::vector<Eigen::Vector3d> p_rig;
+    for (int i : seen) p_rig.push_back(T * points[static_cast<size_t>(i)]);
+    const auto fit = FitGroundPlane(p_rig, options.ground_inlier_mm() * 1e-3,
+                                    static_cast<int>(options.ground_ransac_iterations()));
+    if (!fit.ok()) {
+      ground_failure = fit.reason();
+      continue;
+    }
+    if (fit.value().inliers.size() < kMinInstantGroundPoints) {
+      ground_failure = "ground plane: at most " + std::to_string(fit.value().inliers.size()) + " of " +
+                       std::to_string(seen.size()) + " points of one instant on a plane (need " +
+                       std::to_string(kMinInstantGroundPoints) + ")";
+      continue;
+    }
+    const GroundPlane& g = fit.value().plane;
+    for (int k : fit.value().inliers) {
+      on_ground[static_cast<size_t>(seen[static_cast<size_t>(k)])] = true;
+      residual_sq += std::pow(PlaneDistance(g, p_rig[static_cast<size_t>(k)]), 2);
+      ++residual_count;
+    }
+    const Eigen::Vector3d n = Eigen::Vector3d(-g.a, -g.b, 1).normalized();
+    n_sum += n;
+    d_sum += -g.c * n.z();  // n . p + d = 0
     solution.posed_instants.push_back(t);
   }
+  if (solution.posed_instants.empty()) {
+    if (ground_failure.empty()) {
+      ground_failure = "ground plane: only " + std::to_string(most_seen) +
+                       " triangulated points at the best-seen instant (need " +
+                       std::to_string(kMinInstantGroundPoints) + ")";
+    }
+    return R::Failure(ground_failure);
+  }
+  solution.quality.ground_points = static_cast<int>(std::count(on_ground.begin(), on_ground.end(), true));
+  solution.quality.plane_residual_mm = std::sqrt(residual_sq / residual_count) * 1e3;
   const Eigen::Vector3d n_rig = n_sum.normalized();
   const double d_rig = d_sum / n_sum.norm();  // the mean plane, rescaled to a unit normal
   const GroundPlane plane_rig{-n_rig.x() / n_rig.z(), -n_rig.y() / n_rig.z(), -d_rig / n_rig.z()};
 
-  // The output rig frame.
+  // The output rig frame. Its x is the travel between the first and last posed instants, as
+  // seen from the rig on average over the posed instants (like the ground): seen from the first
+  // instant alone, its rotation error (0.08 deg of yaw measured on the lab preset) became the
+  // frame's.
   std::vector<Pose3> T_s_cam(static_cast<size_t>(num_cameras));
   for (int c = 0; c < num_cameras; ++c) T_s_cam[static_cast<size_t>(c)] = FromParams(cam_params[static_cast<size_t>(c)]).inverse();
-  const Pose3 T_world_first = FromParams(rig_params[static_cast<size_t>(first)]).inverse();
+  const Pose3 T_world_first = FromParams(rig_params[static_cast<size_t>(solution.posed_instants.front())]).inverse();
   const Pose3 T_world_last = FromParams(rig_params[static_cast<size_t>(solution.posed_instants.back())]).inverse();
-  const Eigen::Vector3d travel_s = T_world_first.linear().transpose() *
-                                   (T_world_last.translation() - T_world_first.translation());
-  solution.travel_m = travel_s.norm();
+  const Eigen::Vector3d travel_world = T_world_last.translation() - T_world_first.translation();
+  solution.travel_m = travel_world.norm();
+  Eigen::Vector3d travel_s = Eigen::Vector3d::Zero();
+  for (int t : solution.posed_instants) travel_s += FromParams(rig_params[static_cast<size_t>(t)]).linear() * travel_world;
+  travel_s /= static_cast<double>(solution.posed_instants.size());
   Pose3 T_out_s = Pose3::Identity();
   if (full) {
     const Pose3 T_g_s = GroundAlignment(plane_rig.a, plane_rig.b, plane_rig.c);
@@ -745,7 +826,14 @@ Result<Solution> Solve(const SolveProblem& problem, const std::vector<InstantFea
     if (!problem.held.empty() && problem.held[c]) continue;
     fine.prior_T_rig_cam[c] = coarse.value().cameras[c].T_rig_cam;
   }
-  return SolveOnce(fine, instants, options, options.fine_match_window_px(), options.min_points());
+  // The coarse pass's rig poses start the fine one: posed afresh by PnP, an instant whose
+  // temporal links are weak could settle apart from the others (measured: 3 of 8 instants lost
+  // their ground on one lab start).
+  std::vector<std::optional<Pose3>> initial(instants.size());
+  for (size_t k = 0; k < coarse.value().posed_instants.size(); ++k) {
+    initial[static_cast<size_t>(coarse.value().posed_instants[k])] = coarse.value().T_rig_world[k];
+  }
+  return SolveOnce(fine, instants, options, options.fine_match_window_px(), options.min_points(), &initial);
 }
 
 }  // namespace asparagus::calib

@@ -29,9 +29,10 @@ struct SolveProblem {
   std::vector<Pose3> prior_T_rig_cam;
   // Cameras held at their prior pose. None held: a full solve, whose metric scale comes from
   // `baseline_m` between cameras scale_a and scale_b and whose rig frame is then re-derived
-  // (z orthogonal to the fitted ground, x along the travel when the rig moved at least
-  // `min_heading_travel_m`, else the prior x projected on the ground; the in-ground origin such
-  // that the cameras' centroid keeps `centroid_xy_m`, the nominal rig's). Some held: they fix the
+  // (z orthogonal to the mean of the ground planes fitted at each instant in that instant's rig
+  // frame, x along the travel as seen from the rig on average over the instants when it moved at
+  // least `min_heading_travel_m`, else the prior x projected on the ground; the in-ground origin
+  // such that the cameras' centroid keeps `centroid_xy_m`, the nominal rig's). Some held: they fix the
   // scale and the rig frame, and only the others move (recovery of a knocked camera).
   std::vector<bool> held;
   int scale_a = 0;
@@ -42,10 +43,10 @@ struct SolveProblem {
 
 struct Solution {
   std::vector<CameraPose> cameras;  // rig-config order, T_rig_cam in the output rig frame
-  GroundPlane ground_plane;         // in the output rig frame
+  GroundPlane ground_plane;         // in the output rig frame: the mean of the instants' planes
   Quality quality;
-  // T_rig_world of every instant that could be posed (world: the rig at the first posed one),
-  // in the output rig frame; instants that could not be posed are absent from `posed_instants`.
+  // T_rig_world of every instant that could be posed and had a ground plane (world: fixed to the
+  // ground), in the output rig frame; the others are absent from `posed_instants`.
   std::vector<int> posed_instants;
   std::vector<Pose3> T_rig_world;
   double travel_m = 0;  // rig travel between the first and last posed instants

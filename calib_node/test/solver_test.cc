@@ -68,7 +68,9 @@ TEST(SolverTest, TooFewFeaturesFailsWithReason) {
   const auto solved = Solve(FullProblem(truth, truth), test::MakeInstants(truth, scene),
                             test::TestSolveOptions());
   ASSERT_FALSE(solved.ok());
-  EXPECT_NE(solved.reason().find("tracks"), std::string::npos) << solved.reason();
+  // ~40 ground points over 1.6 m: the coarse pass already has too few at any one instant.
+  EXPECT_NE(solved.reason().find("triangulated points at the best-seen instant (need 20)"), std::string::npos)
+      << solved.reason();
 }
 
 }  // namespace
