@@ -170,7 +170,9 @@ Update Calibrator::SolveBuffered(int recover_camera) {
   next.version = current_.version + 1;
   next.stamp_ns = stamp;
   next.cameras = s.cameras;
-  next.ground_plane = s.ground_plane;
+  // A knock moves one camera, not the ground under the held ones: the recovery's few instants
+  // would only add noise to the full solve's ground (measured: 0.20 deg, 1.6 mm from 3 instants).
+  next.ground_plane = recover_camera >= 0 ? current_.ground_plane : s.ground_plane;
   next.quality = s.quality;
   current_ = next;
   pending_.reset();
