@@ -6,7 +6,8 @@
 namespace asparagus::calib {
 
 Result<IntrinsicsEstimate> EstimateIntrinsics(const std::vector<cv::Mat>& images,
-                                              const Chessboard& board) {
+                                              const Chessboard& board,
+                                              const IntrinsicsOptions& options) {
   using R = Result<IntrinsicsEstimate>;
   if (images.empty()) return R::Failure("no images");
   const cv::Size size = images.front().size();
@@ -44,7 +45,8 @@ Result<IntrinsicsEstimate> EstimateIntrinsics(const std::vector<cv::Mat>& images
   }
   cv::Mat K, dist;
   std::vector<cv::Mat> rvecs, tvecs;
-  const double rms = cv::calibrateCamera(objects, corners, size, K, dist, rvecs, tvecs);
+  const double rms = cv::calibrateCamera(objects, corners, size, K, dist, rvecs, tvecs,
+                                       options.estimate_k3 ? 0 : cv::CALIB_FIX_K3);
   IntrinsicsEstimate out;
   out.model.width_px = size.width;
   out.model.height_px = size.height;

@@ -1,7 +1,7 @@
 // calib_intrinsics: a camera's intrinsics and distortion from chessboard images, written into a
 // rig config.
 //   calib_intrinsics --rig rig.pbtxt --camera cam0 --board 9x6 --square-m 0.025 --out new.pbtxt
-//                    image1.png image2.png ...
+//                    [--k3] image1.png image2.png ...
 #include <google/protobuf/text_format.h>
 
 #include <cstdio>
@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   using namespace asparagus;
   std::string rig_path, camera_id, out_path, board_text = "9x6";
   double square_m = 0.025;
+  calib::IntrinsicsOptions intrinsics_options;
   std::vector<std::string> image_paths;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
@@ -34,6 +35,7 @@ int main(int argc, char** argv) {
     else if (arg == "--out") out_path = value();
     else if (arg == "--board") board_text = value();
     else if (arg == "--square-m") square_m = std::stod(value());
+    else if (arg == "--k3") intrinsics_options.estimate_k3 = true;
     else if (!arg.empty() && arg[0] == '-') {
       std::cerr << "calib_intrinsics: unknown option " << arg << "\n";
       return 2;
@@ -41,7 +43,8 @@ int main(int argc, char** argv) {
   }
   if (rig_path.empty() || camera_id.empty() || out_path.empty() || image_paths.empty()) {
     std::cerr << "usage: calib_intrinsics --rig rig.pbtxt --camera ID --out out.pbtxt "
-                 "[--board COLSxROWS (inner corners, default 9x6)] [--square-m 0.025] images...\n";
+                 "[--board COLSxROWS (inner corners, default 9x6)] [--square-m 0.025] [--k3 (estimate k3; "
+                 "default k3 = 0)] images...\n";
     return 2;
   }
   calib::Chessboard board;
@@ -62,7 +65,7 @@ int main(int argc, char** argv) {
       }
       images.push_back(image);
     }
-    const auto estimate = calib::EstimateIntrinsics(images, board);
+    const auto estimate = calib::EstimateIntrinsics(images, board, intrinsics_options);
     if (!estimate.ok()) {
       std::cerr << "calib_intrinsics: " << estimate.reason() << "\n";
       return 1;
