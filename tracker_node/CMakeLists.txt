@@ -20,8 +20,9 @@ asparagus_warnings(tracker_test)
 gtest_discover_tests(tracker_test)
 
 # The tracker on the simulator's ground truth (scenes, rig motion, harvest classes).
-add_executable(tracker_sim_test test/sim_truth_test.cc)
-target_link_libraries(tracker_sim_test PRIVATE asparagus_tracker asparagus_sim GTest::gtest_main)
+# And the ego-motion on fused images of rendered sequences (fusion_node/test/sim_run.h).
+add_executable(tracker_sim_test test/sim_truth_test.cc test/ego_motion_sim_test.cc)
+target_link_libraries(tracker_sim_test PRIVATE asparagus_tracker asparagus_sim asparagus_fusion_sim GTest::gtest_main)
 target_compile_definitions(tracker_sim_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(tracker_sim_test)
 gtest_discover_tests(tracker_sim_test)

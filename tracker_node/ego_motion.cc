@@ -17,15 +17,13 @@ namespace {
 // steps (fixed to the rig) more than soil.
 constexpr double kBandInnerSigma = 1.0;
 constexpr double kBandOuterSigma = 4.0;
-// Fused values below this are ground no camera covers.
-constexpr int kUncovered = 3;
 // Masked pixels grow by this much, working-level pixels (a spear's blurred rim, a head's halo).
 constexpr int kMaskMargin = 2;
 // A patch is used when at least this share of its window is unmasked, in both images.
 constexpr double kMinValidFraction = 0.9;
-// Band values map to 8 bits for LK as 128 + kLevelsPerSigma * value / sigma (masked and
-// outlying values are gone, so little clips).
-constexpr double kLevelsPerSigma = 40.0;
+// Band values map to 8 bits for LK as 128 + kLevelsPerSigma * value / RMS (clipping at 8.5 RMS,
+// about where outliers are masked).
+constexpr double kLevelsPerSigma = 15.0;
 
 bool SameGrid(const GroundGrid& a, const GroundGrid& b) {
   return a.width_px == b.width_px && a.height_px == b.height_px && a.origin_x_m == b.origin_x_m &&
@@ -107,10 +105,12 @@ void FlowEgoMotion::Prepare(const cv::Mat& image, Level& level) {
   // Whole working pixels only: working pixel u then covers image pixels [u s, (u + 1) s).
   const cv::Mat whole = image(cv::Rect(0, 0, size.width * s, size.height * s));
   Shrink(whole, small_);
-  // Uncovered ground and spear evidence anywhere in a working pixel (an arm's projection moves
-  // faster than the ground).
+  // Spear evidence anywhere in a working pixel (an arm's projection moves faster than the
+  // ground). Uncovered ground is not told from black soil (both 0): patches there have no
+  // texture and are not chosen.
   cv::Mat& invalid = level.valid;
-  cv::compare(small_, kUncovered, invalid, cv::CMP_LT);
+  invalid.create(size, CV_8U);
+  invalid.setTo(0);
   if (options_.spear_threshold < 255) {
     cv::threshold(whole, spear_, options_.spear_threshold, 255, cv::THRESH_BINARY);
     Shrink(spear_, small_spear_);
@@ -136,22 +136,19 @@ void FlowEgoMotion::Prepare(const cv::Mat& image, Level& level) {
   cv::divide(outer_, blur_, outer_);
   level.band -= outer_;
 
-  // Robust sigma of the band over the covered ground (a sample is enough), then its outliers:
-  // heads, weeds, tile edges, whatever stands out of the soil.
-  magnitudes_.clear();
+  // RMS of the band over the unmasked ground, then its outliers: heads, weeds, whatever stands
+  // out of the soil. The RMS, not a median: the soil of a good map is mostly black with sparse
+  // specks, whose median is zero.
+  double sum2 = 0;
+  long count = 0;
   for (int y = 0; y < size.height; y += 2) {
     const float* b = level.band.ptr<float>(y);
     const uint8_t* m = invalid.ptr<uint8_t>(y);
     for (int x = y % 4 / 2; x < size.width; x += 2) {
-      if (!m[x]) magnitudes_.push_back(std::abs(b[x]));
+      if (!m[x]) sum2 += static_cast<double>(b[x]) * b[x], ++count;
     }
   }
-  double sigma = 0;
-  if (!magnitudes_.empty()) {
-    const size_t mid = magnitudes_.size() / 2;
-    std::nth_element(magnitudes_.begin(), magnitudes_.begin() + static_cast<long>(mid), magnitudes_.end());
-    sigma = 1.4826 * magnitudes_[mid];
-  }
+  const double sigma = count ? std::sqrt(sum2 / static_cast<double>(count)) : 0.0;
   if (sigma > 0) {
     const float limit = static_cast<float>(options_.outlier_sigmas * sigma);
     for (int y = 0; y < size.height; ++y) {
@@ -159,8 +156,6 @@ void FlowEgoMotion::Prepare(const cv::Mat& image, Level& level) {
       uint8_t* m = invalid.ptr<uint8_t>(y);
       for (int x = 0; x < size.width; ++x) m[x] = (m[x] || std::abs(b[x]) > limit) ? 255 : 0;
     }
-  } else {
-    invalid.setTo(255);  // no texture at all
   }
   cv::dilate(invalid, invalid,
              cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * kMaskMargin + 1, 2 * kMaskMargin + 1)));

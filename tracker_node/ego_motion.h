@@ -31,8 +31,8 @@ struct EgoMotionOptions {
   int min_inliers = 12;
   double min_sigma_m = 5e-5;       // floor of the per-frame sigma
   int working_scale = 4;           // image pixels per working-level pixel
-  // Band-passed values further than this many robust sigmas from zero are outliers (masked).
-  double outlier_sigmas = 3;
+  // Band-passed values further than this many RMS from zero are outliers (masked).
+  double outlier_sigmas = 8;
   // The patches' errors are not independent (shared noise, the map's view dependence): the
   // standard error of their mean is multiplied by this (measured on the simulated beds).
   double sigma_inflation = 3;
@@ -105,8 +105,7 @@ class FlowEgoMotion {
     cv::Point2f p;
   };
   std::vector<Candidate> candidates_;
-  std::vector<float> magnitudes_;
-  std::vector<cv::Point2f> patches_;
+    std::vector<cv::Point2f> patches_;
   GroundGrid previous_grid_;
   bool have_previous_ = false;
 };
