@@ -10,6 +10,7 @@
 #include <random>
 
 #include "common/config.h"
+#include "common/rig.h"
 #include "sim/sequence.h"
 #include "tracker_node/tracker.h"
 #include "tracker_node/tracker_node_config.pb.h"
@@ -40,6 +41,8 @@ TEST_P(SimTruthTest, DecisionsMatchTheHarvestClasses) {
   std::normal_distribution<double> n01(0, 1);
   const double base_sigma = 0.0015, height_sigma = 0.004;
   std::map<int, int> first_seen;
+  std::vector<CameraModel> cameras;
+  for (const auto& cam : simulation.rig.camera()) cameras.push_back(ToCameraModel(cam));
   struct Decided {
     int frame;
     HarvestTarget target;
@@ -63,6 +66,15 @@ TEST_P(SimTruthTest, DecisionsMatchTheHarvestClasses) {
       if (p.x() < region.x_min_m() || p.x() > region.x_max_m() || p.y() < region.y_min_m() || p.y() > region.y_max_m()) {
         continue;
       }
+      // Fusion needs the base in two cameras' images (two arms cross there); the decision delay
+      // counts from the first such frame.
+      int seeing = 0;
+      for (size_t cam = 0; cam < cameras.size(); ++cam) {
+        if (!f.delivered[cam]) continue;
+        const auto px = cameras[cam].Project(f.T_rig_cam[cam].inverse() * p);
+        seeing += px && cameras[cam].InImage(*px);
+      }
+      if (seeing < 2) continue;
       Hypothesis h;
       h.base_rig = p.head<2>() + base_sigma * Eigen::Vector2d(n01(rng), n01(rng));
       h.base_covariance = Eigen::Matrix2d::Identity() * base_sigma * base_sigma;
@@ -148,7 +160,7 @@ TEST_P(SimTruthTest, DecisionsMatchTheHarvestClasses) {
               several, false_targets);
   const char* names[3] = {"harvest", "discard", "leave  "};
   for (int i = 0; i < 3; ++i) std::printf("    %s %4d %4d %4d\n", names[i], confusion[i][0], confusion[i][1], confusion[i][2]);
-  std::printf("    frames from first hypothesis to decision:");
+  std::printf("    frames from the first frame seen by two cameras to the decision:");
   for (const auto& [frames, count] : latency) std::printf(" %d:%d", frames, count);
   std::printf("\n");
   EXPECT_GT(clear, 20);
