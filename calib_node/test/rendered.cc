@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <numeric>
 #include <stdexcept>
 
@@ -32,7 +33,27 @@ config::CalibSolveOptions RenderedSolveOptions(const config::Rig& truth) {
   return o;
 }
 
-Rendered RenderInstants(const RenderedOptions& o) {
+namespace {
+
+// The keypoints `keep` (indices, in that order) of f, with their descriptors.
+CameraFeatures Subset(const CameraFeatures& f, const std::vector<int>& keep) {
+  CameraFeatures out = f;
+  out.keypoints.clear();
+  out.descriptors = cv::Mat(static_cast<int>(keep.size()), 32, CV_8UC1);
+  for (size_t r = 0; r < keep.size(); ++r) {
+    out.keypoints.push_back(f.keypoints[static_cast<size_t>(keep[r])]);
+    f.descriptors.row(keep[r]).copyTo(out.descriptors.row(static_cast<int>(r)));
+  }
+  return out;
+}
+
+// Every camera's features, and per keypoint whether it lies on an object (label image).
+struct Full {
+  Rendered rendered;
+  std::vector<std::vector<std::vector<bool>>> on_object;  // [instant][camera in instant][keypoint]
+};
+
+Full RenderAll(const RenderedOptions& o) {
   sim::SimOptions s = sim::PresetOptions(o.preset);
   s.seed = o.seed;
   s.rig.width_px = o.width_px;
@@ -42,33 +63,69 @@ Rendered RenderInstants(const RenderedOptions& o) {
   s.num_frames = static_cast<int64_t>(o.num_instants - 1) * o.frame_step + 1;
   s.motion.speed_mps = o.speed_mps;
   s.motion.knocks = o.knocks;
-  s.render.labels = o.objects_only;
+  s.render.labels = true;
   s.render.threads = 2;
   const sim::Simulation sim = sim::MakeSimulation(s);
   const sim::Renderer renderer(sim.scene, sim.rig, s.render);
   const config::CalibFeatureOptions feature_options = DeployedFeatureOptions();
 
-  Rendered out;
+  Full full;
+  Rendered& out = full.rendered;
   out.truth = sim.rig;
   for (int i = 0; i < o.num_instants; ++i) {
     const sim::FrameState& frame = sim.frames[static_cast<size_t>(i) * static_cast<size_t>(o.frame_step)];
     InstantFeatures instant;
     instant.stamp_ns = frame.stamp_ns;
+    full.on_object.emplace_back();
     for (int c = 0; c < sim.rig.camera_size(); ++c) {
-      if (std::find(o.silent.begin(), o.silent.end(), c) != o.silent.end()) continue;
       const sim::CameraImage image = renderer.Render(frame, c);
       if (o.keep_images) out.images.push_back(image.raw);
       if (image.raw.empty()) continue;
       CameraFeatures f = ExtractFeatures(image.raw, sim.rig.camera(c).id(), frame.stamp_ns, feature_options);
+      std::vector<bool> on_object;
+      for (const Keypoint& p : f.keypoints) {
+        const int u = std::clamp(static_cast<int>(std::lround(p.x_px)), 0, image.labels.cols - 1);
+        const int v = std::clamp(static_cast<int>(std::lround(p.y_px)), 0, image.labels.rows - 1);
+        on_object.push_back(image.labels.at<uint16_t>(v, u) != 0);
+      }
+      full.on_object.back().push_back(std::move(on_object));
+      instant.cameras.push_back(std::move(f));
+    }
+    out.instants.push_back(std::move(instant));
+    out.true_T_rig_cam.push_back(frame.T_rig_cam);
+    out.time_s.push_back(frame.time_s);
+    out.T_field_rig.push_back(frame.T_field_rig);
+  }
+  return full;
+}
+
+}  // namespace
+
+Rendered RenderInstants(const RenderedOptions& o) {
+  // Several tests use the same sequence (without knocks) and thin it differently: rendered once
+  // per process, which keeps calib_sim_test's run time down.
+  static std::map<std::string, Full> cache;
+  const std::string key = o.preset + "/" + std::to_string(o.seed) + "/" + std::to_string(o.width_px) + "x" +
+                          std::to_string(o.height_px) + "/" + std::to_string(o.num_instants) + "/" +
+                          std::to_string(o.frame_step) + "/" + std::to_string(o.speed_mps);
+  const bool cacheable = o.knocks.empty() && !o.keep_images;
+  Full uncached;
+  if (!cacheable) uncached = RenderAll(o);
+  auto it = cache.find(key);
+  if (cacheable && it == cache.end()) it = cache.emplace(key, RenderAll(o)).first;
+  const Full& full = cacheable ? it->second : uncached;
+
+  Rendered out = full.rendered;
+  for (size_t i = 0; i < out.instants.size(); ++i) {
+    std::vector<CameraFeatures> kept;
+    for (size_t k = 0; k < out.instants[i].cameras.size(); ++k) {
+      const CameraFeatures& f = out.instants[i].cameras[k];
+      bool silent = false;
+      for (int c : o.silent) silent = silent || out.truth.camera(c).id() == f.camera_id;
+      if (silent) continue;
       std::vector<int> keep;
-      for (int k = 0; k < static_cast<int>(f.keypoints.size()); ++k) {
-        const Keypoint& p = f.keypoints[static_cast<size_t>(k)];
-        if (o.objects_only) {
-          const int u = std::clamp(static_cast<int>(std::lround(p.x_px)), 0, image.labels.cols - 1);
-          const int v = std::clamp(static_cast<int>(std::lround(p.y_px)), 0, image.labels.rows - 1);
-          if (image.labels.at<uint16_t>(v, u) == 0) continue;
-        }
-        keep.push_back(k);
+      for (int p = 0; p < static_cast<int>(f.keypoints.size()); ++p) {
+        if (!o.objects_only || full.on_object[i][k][static_cast<size_t>(p)]) keep.push_back(p);
       }
       if (o.max_keypoints >= 0 && static_cast<int>(keep.size()) > o.max_keypoints) {
         std::stable_sort(keep.begin(), keep.end(), [&](int a, int b) {
@@ -76,19 +133,9 @@ Rendered RenderInstants(const RenderedOptions& o) {
         });
         keep.resize(static_cast<size_t>(o.max_keypoints));
       }
-      CameraFeatures kept = f;
-      kept.keypoints.clear();
-      kept.descriptors = cv::Mat(static_cast<int>(keep.size()), 32, CV_8UC1);
-      for (size_t r = 0; r < keep.size(); ++r) {
-        kept.keypoints.push_back(f.keypoints[static_cast<size_t>(keep[r])]);
-        f.descriptors.row(keep[r]).copyTo(kept.descriptors.row(static_cast<int>(r)));
-      }
-      instant.cameras.push_back(std::move(kept));
+      kept.push_back(Subset(f, keep));
     }
-    out.instants.push_back(std::move(instant));
-    out.true_T_rig_cam.push_back(frame.T_rig_cam);
-    out.time_s.push_back(frame.time_s);
-    out.T_field_rig.push_back(frame.T_field_rig);
+    out.instants[i].cameras = std::move(kept);
   }
   return out;
 }
