@@ -264,8 +264,9 @@ TEST_F(CalibNodeTest, FirstCalibrationIsPublishedPersistedAndRepublishedAfterRes
   EXPECT_LT(first->reprojection_rms_px(), config_.solve().max_reprojection_rms_px());
   EXPECT_GE(first->ground_plane().points_used(), config_.solve().min_ground_points());
 
-  // Against the simulator truth, with calib_sim_test's limits for the lab preset (measured there:
-  // 0.73 mm, 0.119 deg, 0.090 deg, 0.56 mm; the node runs the same library on the same features).
+  // Against the simulator truth, with calib_sim_test's limits for the lab preset (measured there
+  // for this start, seed 3: 0.99 mm, 0.104 deg, 0.085 deg, 0.83 mm; the node runs the same library
+  // on the same features).
   const calib::Calibration got = FromMsg(*first);
   const calib::test::Errors e = calib::test::Compare(got, features.truth);
   std::printf("calib_node version 1: position %.3f mm, rotation %.4f deg, ground normal %.4f deg, height %.3f mm, "
@@ -273,7 +274,7 @@ TEST_F(CalibNodeTest, FirstCalibrationIsPublishedPersistedAndRepublishedAfterRes
               e.position_m * 1e3, e.rotation_rad / kDeg, e.normal_rad / kDeg, e.height_m * 1e3,
               first->reprojection_rms_px());
   EXPECT_LT(e.position_m, 0.002);
-  EXPECT_LT(e.rotation_rad, 0.15 * kDeg);
+  EXPECT_LT(e.rotation_rad, 0.115 * kDeg);
   EXPECT_LT(e.normal_rad, 0.1 * kDeg);
   EXPECT_LT(e.height_m, 0.001);
   ASSERT_TRUE(WaitUntil([&] { return Figure("calibration_version") == 1; }, 5s));
