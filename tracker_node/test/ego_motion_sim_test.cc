@@ -88,17 +88,18 @@ Errors Measure(const fusion::testing::SimRun& run, const char* name, bool seeded
   return e;
 }
 
-// Measured over 40 frames per case (tracker_node/README.md): lab median 0.4-0.5 mm, p95 ~1.0 mm;
-// farm (dense spears, weeds, bumps) median 0.5-0.6 mm, p95 ~1.2 mm; error/sigma median ~0.9-1.2
-// (a 2-D Gaussian's is 1.18: the covariance is honest, a little conservative).
+// Measured over 40 frames per case at 640x480 (tracker_node/README.md): median 0.35-0.50 mm, p95
+// 0.67-1.14 mm, max 1.5 mm; error/sigma median 1.2-1.3 (a 2-D Gaussian's is 1.18: the covariance
+// is honest). These runs (seed 3, 9 pairs): lab 0.36 / max 0.64 mm, farm 0.44 / 0.58 mm, no seed
+// 0.36 / 0.67 mm, dropped frame 0.58 / 1.04 mm.
 void ExpectAccurate(const Errors& e, double median_m, double max_m) {
   EXPECT_EQ(e.failed, 0);
   EXPECT_LT(Quantile(e.error_m, 0.5), median_m);
   EXPECT_LT(Quantile(e.error_m, 1.0), max_m);
   // Neither overconfident (the tracker would reject true hypotheses) nor uselessly wide.
-  EXPECT_GT(Quantile(e.mahalanobis, 0.5), 0.4);
-  EXPECT_LT(Quantile(e.mahalanobis, 0.5), 2.0);
-  EXPECT_LT(Quantile(e.mahalanobis, 1.0), 4.5);
+  EXPECT_GT(Quantile(e.mahalanobis, 0.5), 0.6);
+  EXPECT_LT(Quantile(e.mahalanobis, 0.5), 1.8);
+  EXPECT_LT(Quantile(e.mahalanobis, 1.0), 4.0);
 }
 
 // One render per preset for all tests (ctest runs each test in its own process, so each renders
@@ -113,22 +114,22 @@ const fusion::testing::SimRun& Farm() {
 }
 
 TEST(EgoMotionSim, LabAtOnePointFiveMetresPerSecond) {
-  ExpectAccurate(Measure(Lab(), "lab 1.5 m/s"), 0.0009, 0.002);
+  ExpectAccurate(Measure(Lab(), "lab 1.5 m/s"), 0.0006, 0.0012);
 }
 
 TEST(EgoMotionSim, FarmAtTwoMetresPerSecondAmongManySpears) {
-  ExpectAccurate(Measure(Farm(), "farm 2.0 m/s"), 0.0009, 0.0025);
+  ExpectAccurate(Measure(Farm(), "farm 2.0 m/s"), 0.0007, 0.0015);
 }
 
 // No speed known (the first frames of a run without odometry): seeded with zero while the rig
 // moves 27 mm per frame; LK's pyramid or the phase correlation finds it.
 TEST(EgoMotionSim, FindsTheMotionWithoutASeed) {
-  ExpectAccurate(Measure(Lab(), "lab 1.5 m/s, no seed", false), 0.0009, 0.002);
+  ExpectAccurate(Measure(Lab(), "lab 1.5 m/s, no seed", false), 0.0006, 0.0012);
 }
 
 // Every second frame dropped at 2 m/s: 73 mm between the images.
 TEST(EgoMotionSim, FollowsADroppedFrame) {
-  ExpectAccurate(Measure(Farm(), "farm 2.0 m/s, every 2nd frame", true, 2), 0.0013, 0.003);
+  ExpectAccurate(Measure(Farm(), "farm 2.0 m/s, every 2nd frame", true, 2), 0.0009, 0.0018);
 }
 
 // Ground covered by spear evidence everywhere (what a wall of fern would give): no usable patch,

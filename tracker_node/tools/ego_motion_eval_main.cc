@@ -3,7 +3,10 @@
 // pipeline -> fusion), runs FlowEgoMotion over the fused images and prints the per-frame error
 // of the rig's translation (median, p95, max), the stated sigma against the error, and failures.
 // Usage: tracker_ego_motion_eval [--preset lab|farm] [--speed M_PER_S] [--size WxH] [--frames N]
-//        [--seed S] [--dump DIR] [--verbose]
+//        [--seed S] [--dump DIR] [--verbose] [--window PX] [--spacing PX] [--patches N] [--levels N]
+//        [--inlier PX] [--scale N] [--outlier SIGMAS] [--inflation F]
+// --dump writes the fused images (%06d.png) and truth.csv (frame, rig pose in the field frame
+// x y z qw qx qy qz, each camera's position in the rig frame) to an existing folder.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -39,7 +42,7 @@ int Usage(const char* why) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+int Run(int argc, char** argv) {
   fusion::testing::SimRunOptions o;
   o.preset = "lab";
   o.width_px = 640;
@@ -78,14 +81,15 @@ int main(int argc, char** argv) {
       LoadConfig<config::FusionNodeConfig>(ASPARAGUS_SOURCE_DIR "/deploy/config/fusion_node.pbtxt");
   o.hypotheses = fusion::ToHypothesisOptions(fusion_config.hypotheses());
   o.hypotheses.fused_image = true;
+  tracker::FlowEgoMotion flow{flow_options};  // checks the options before the render
   const fusion::testing::SimRun run = fusion::testing::RunSimulation(o);
   const GroundGrid grid = ToGroundGrid(run.simulation.rig.ground_region());
 
-  tracker::FlowEgoMotion flow{flow_options};
   std::vector<double> errors, normalised;
   int failures = 0, used = 0;
   const sim::FrameState* previous = nullptr;
   FILE* truth_csv = dump.empty() ? nullptr : std::fopen((dump + "/truth.csv").c_str(), "w");
+  if (!dump.empty() && !truth_csv) return Usage(("cannot write " + dump + "/truth.csv (the folder must exist)").c_str());
   for (const auto& frame : run.frames) {
     const sim::FrameState& state = run.simulation.frames[static_cast<size_t>(frame.index)];
     if (!dump.empty()) {
@@ -102,7 +106,9 @@ int main(int argc, char** argv) {
     }
     Eigen::Vector2d truth = Eigen::Vector2d::Zero();
     if (previous) truth = (previous->T_field_rig.inverse() * state.T_field_rig).translation().head<2>();
-    const tracker::FlowResult r = flow.Update({frame.result.fused_image, grid}, truth * 0 + Eigen::Vector2d(o.speed_mps / 55.0, 0));
+    // Seeded as the tracker does at constant speed.
+    const double rate_hz = run.simulation.rig.trigger_rate_hz();
+    const tracker::FlowResult r = flow.Update({frame.result.fused_image, grid}, Eigen::Vector2d(o.speed_mps / rate_hz, 0));
     if (previous) {
       ++used;
       if (!r.ok) {
@@ -128,4 +134,13 @@ int main(int argc, char** argv) {
               Quantile(errors, 0.95) * 1e3, Quantile(errors, 1.0) * 1e3, Quantile(normalised, 0.5),
               Quantile(normalised, 0.95));
   return 0;
+}
+
+int main(int argc, char** argv) {
+  try {
+    return Run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "tracker_ego_motion_eval: %s\n", e.what());
+    return 2;
+  }
 }
