@@ -36,6 +36,7 @@ std::string HypothesisOptions::Problems() const {
   need(max_apex_ray_distance_m > 0, "max_apex_ray_distance_m must be > 0");
   need(tip_threshold_fraction >= 0 && tip_threshold_fraction <= 1 && tip_max_gap_m >= 0,
        "tip_threshold_fraction must be in [0, 1] and tip_max_gap_m >= 0");
+  need(max_corner_spread_m > 0, "max_corner_spread_m must be > 0");
   need(max_base_sigma_m > 0 && arm_length_error_m > 0, "max_base_sigma_m, arm_length_error_m > 0");
   return out.str();
 }
@@ -68,6 +69,7 @@ HypothesisOptions ToHypothesisOptions(const config::FusionHypotheses& c) {
   o.max_apex_ray_distance_m = c.max_apex_ray_distance_m();
   o.tip_threshold_fraction = c.tip_threshold_fraction();
   o.tip_max_gap_m = c.tip_max_gap_m();
+  o.max_corner_spread_m = c.max_corner_spread_m();
   const std::string problems = o.Problems();
   if (!problems.empty()) throw std::invalid_argument("fusion hypotheses config: " + problems);
   return o;
@@ -423,6 +425,11 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     Eigen::Vector2d mu = Eigen::Vector2d::Zero();
     for (const auto& c : corners) mu += c;
     mu /= static_cast<double>(corners.size());  // eq. 1 for a triangle
+    // Three lines that do not meet (one arm merged with another spear's, or cut short) pull the
+    // mean off the base: such a triangle ranks as a pair, so that the pair of its two good arms
+    // wins when there is one; it stays a candidate, so its arms form no ghost elsewhere.
+    bool spread = false;
+    for (const auto& c : corners) spread = spread || (c - mu).norm() > o.max_corner_spread_m;
     Eigen::Matrix2d info = Eigen::Matrix2d::Zero();
     double score = 0, mean_length = 0;
     bool on_blob = false;
@@ -543,7 +550,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     for (int i = 0; i < k; ++i) h.camera_ids.push_back(instant.tiles[arms[set[i]].camera].camera_id);
     out->arms = set;
     // More arms first (a merged arm counts half), then the tighter base.
-    out->rank = -1000.0 * (k_own + (merged ? 0.5 : 0.0)) + std::sqrt(max_var) / o.max_base_sigma_m + score;
+    out->rank = -1000.0 * (k_own - (spread ? 1.5 : 0.0) + (merged ? 0.5 : 0.0)) + std::sqrt(max_var) / o.max_base_sigma_m + score;
     return true;
   };
 

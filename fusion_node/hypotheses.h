@@ -53,6 +53,8 @@ struct HypothesisOptions {
   double base_after_near_m = 0.02;
   double max_line_distance_m = 0.004;
   double min_crossing_angle_rad = 0.2;
+  // A triangle's corners (the pairwise crossings) lie within this of their mean.
+  double max_corner_spread_m = 0.0025;
   // Line uncertainty: offset at the centroid and direction, giving each line's perpendicular
   // sigma at the base; the base covariance is the lines' intersection covariance plus the paper's
   // Steiner circumellipse scaled by the mean score.

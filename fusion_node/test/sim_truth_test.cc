@@ -61,14 +61,13 @@ TEST(FusionSimTruth, LabUprightAndLeaningSpearsAndDegradedMode) {
   Print("lab all", all);
   Print("lab core", core);
   EXPECT_EQ(Lab().tile_threshold, 228);  // the LEARNED model's working threshold
-  // Measured 29/32 (90.6%), all 32 within 5 mm: the issue's 95% is not reached; two of the 3
-  // misses have their base within 6 cm of the region's x edges, where arms leave the region, the
-  // third's arm merged with a leaning spear's and pulled the triangle 4.5 mm.
+  // Measured 30/32 (93.8%), all 32 within 5 mm: the issue's 95% is not reached; both misses
+  // have their base within 5 cm of the region's x edges, where arms leave the region.
   EXPECT_EQ(core.upright_cases, 32);
-  EXPECT_GE(core.upright_within_2mm, 29);
-  EXPECT_GE(all.upright_within_2mm, 29);  // of 33
+  EXPECT_GE(core.upright_within_2mm, 30);
+  EXPECT_GE(all.upright_within_2mm, 30);  // of 33
   EXPECT_EQ(core.upright_within_5mm, 32);
-  EXPECT_LT(core.upright_base_rmse_m, 0.0017);  // measured 1.47 mm (of the 32 within 5 mm)
+  EXPECT_LT(core.upright_base_rmse_m, 0.0014);  // measured 1.24 mm (of the 32 within 5 mm)
   // Heights: measured RMSE 1.59 mm over 9 (the issue asks 1 cm): the colour-table map marks
   // purple heads and pale bases, and arms are followed through their weakly marked tips.
   EXPECT_GE(core.height_cases, 8);
@@ -105,7 +104,7 @@ TEST(FusionSimTruth, FarmFiguresAndClutter) {
   // 5 cm weed tuft, as a short spear).
   EXPECT_GT(all.clutter_cases, 80);
   EXPECT_LT(all.ClutterRate(), 0.01);
-  // Measured 29/57 (51%) within 2 mm, 36 within 5 mm, heights 2.6 mm RMSE: far below lab (clumps, occlusion, wet
+  // Measured 30/57 (53%) within 2 mm, 37 within 5 mm, heights 2.5 mm RMSE: far below lab (clumps, occlusion, wet
   // soil, bumps that move the ground off the rig's z = 0).
   EXPECT_GE(core.upright_within_2mm, 0.5 * core.upright_cases);
   EXPECT_LT(core.height_rmse_m, 0.004);
