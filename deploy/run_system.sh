@@ -81,6 +81,10 @@ sed -e "s|^rig_file: .*|rig_file: \"rig.pbtxt\"|" -e "s|^dds {.*|dds { domain_id
 # The learned map is the camera library's default; fusion segments at its working threshold.
 map_threshold=$(sed -n 's/^working_threshold: \([0-9]*\)$/\1/p' "$top/camera_node/models/learned_sim.pbtxt")
 sed -i "s|^  threshold: .*|  threshold: $map_threshold|" "$cfg/fusion_node.pbtxt"
+# Three camera processes share this machine's cores with the rest: their tiles come later than
+# from camera computers, and a 20 ms wait fused a third of the instants without one (measured:
+# 27-42 of 86-132 degraded at 0.02 s, 17-18 of 117-136 at 0.05 s, latency no worse).
+sed -i "s|^sync_wait_s: .*|sync_wait_s: 0.05|" "$cfg/fusion_node.pbtxt"
 supervised=""
 for id in $ids; do
   sed -e "s|^rig_file: .*|rig_file: \"rig.pbtxt\"|" -e "s|^camera_id: .*|camera_id: \"$id\"|" \

@@ -89,6 +89,9 @@ TrackerOptions ToTrackerOptions(const config::TrackerNodeConfig& config, const c
 
 namespace {
 
+// The height variance of a measurement that says nothing about the height (m^2).
+constexpr double kUninformativeHeightVariance = 1.0;
+
 std::string CheckHypothesis(const Hypothesis& h) {
   if (!h.base_rig.allFinite()) return "base_rig is not finite";
   if (!h.base_covariance.allFinite()) return "base_covariance is not finite";
@@ -213,11 +216,13 @@ HarvestTarget Tracker::MakeTarget(const Track& track, TimeNs stamp, bool uncerta
   HarvestTarget t;
   t.stamp = stamp;
   t.track_id = track.id;
-  t.decision = Decide(track.x.z());
+  // A spear whose height was only ever bounded from below is at least as tall as the bound.
+  const double height = std::max(track.x.z(), track.height_floor_m);
+  t.decision = Decide(height);
   const Eigen::Vector3d base_field(track.x.x(), track.x.y(), 0);
   t.cut_point_field = base_field + Eigen::Vector3d(0, 0, options_.cut_height_m);
   t.cut_point_rig = T_field_rig_.inverse() * base_field + Eigen::Vector3d(0, 0, options_.cut_height_m);
-  t.height_m = track.x.z();
+  t.height_m = height;
   t.height_sigma_m = std::sqrt(track.P(2, 2));
   const Eigen::Matrix2d R = T_field_rig_.linear().topLeftCorner<2, 2>();
   t.base_covariance = R.transpose() * track.P.topLeftCorner<2, 2>() * R;
@@ -293,6 +298,7 @@ StepResult Tracker::Step(const StepInput& input) {
   struct Measurement {
     Eigen::Vector3d z;
     Eigen::Matrix3d R;
+    double height_floor_m = 0;  // a lower bound on the height, 0 when the height is measured
   };
   std::vector<Measurement> measurements;
   measurements.reserve(input.hypotheses.size());
@@ -307,6 +313,13 @@ StepResult Tracker::Step(const StepInput& input) {
     m.R.setZero();
     m.R.topLeftCorner<2, 2>() = R * h.base_covariance * Rt;
     m.R(2, 2) = h.height_variance_m2;
+    // fusion_node's mark of a height that is only a lower bound (every arm cut off by its tile):
+    // a variance as large as the height. Averaging such bounds would pull the height down, so
+    // they carry no height information and only raise the track's floor.
+    if (h.height_variance_m2 >= h.height_m * h.height_m) {
+      m.height_floor_m = h.height_m;
+      m.R(2, 2) = kUninformativeHeightVariance;
+    }
     measurements.push_back(m);
   }
   result.hypotheses_used = static_cast<int>(measurements.size());
@@ -346,6 +359,7 @@ StepResult Tracker::Step(const StepInput& input) {
     track.x += K * (m.z - track.x);
     const Eigen::Matrix3d I_K = Eigen::Matrix3d::Identity() - K;
     track.P = I_K * track.P * I_K.transpose() + K * m.R * K.transpose();  // Joseph form
+    track.height_floor_m = std::max(track.height_floor_m, m.height_floor_m);
     ++track.associated;
     track.missed = 0;
   }
@@ -361,6 +375,7 @@ StepResult Tracker::Step(const StepInput& input) {
     track.id = next_id_++;
     track.x = measurements[j].z;
     track.P = measurements[j].R;
+    track.height_floor_m = measurements[j].height_floor_m;
     tracks_.push_back(track);
     ++result.births;
   }

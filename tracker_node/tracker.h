@@ -165,6 +165,7 @@ class Tracker {
     int associated = 1;
     int missed = 0;
     int age = 0;  // steps since birth
+    double height_floor_m = 0;  // the largest lower bound on the height received
   };
   EgoMotion EstimateMotion(const StepInput& input, double dt);
   Decision Decide(double height_m) const;

@@ -364,6 +364,36 @@ TEST(TrackerTest, HeightNeverCertainIsDecidedAtTheEndOfTheViewAndFlagged) {
   EXPECT_GT(out.targets[0].target.height_sigma_m, 0.005);
 }
 
+// fusion_node marks a height that is only a lower bound (every arm cut off by its tile) with a
+// variance as large as the height. A spear only ever seen so must not be decided on the mean of
+// its bounds (the shortest arms pull it down), but on the largest bound.
+TEST(TrackerTest, LowerBoundsOnTheHeightRaiseItsFloorOnly) {
+  const std::vector<SpearTruth> row = {{1, {0.7, 0.0}, 0.28}};
+  ScenarioOptions s;
+  s.speed_m_s = 2.0;
+  s.frames = 60;
+  s.clutter_per_frame = 0;
+  Scenario scenario(s, row);
+  Tracker tracker(OptionsFor(s));
+  std::vector<HarvestTarget> targets;
+  double largest_bound = 0;
+  for (int k = 0; k < scenario.frames(); ++k) {
+    testing::ScenarioFrame f = scenario.Frame(k);
+    for (Hypothesis& h : f.input.hypotheses) {
+      h.height_m = std::min(0.05 + 0.01 * (k % 25), 0.26);  // arms cut at varying lengths
+      h.height_variance_m2 = h.height_m * h.height_m;
+      largest_bound = std::max(largest_bound, h.height_m);
+    }
+    const StepResult r = tracker.Step(f.input);
+    targets.insert(targets.end(), r.targets.begin(), r.targets.end());
+  }
+  ASSERT_EQ(targets.size(), 1u);
+  EXPECT_DOUBLE_EQ(largest_bound, 0.26);
+  EXPECT_DOUBLE_EQ(targets[0].height_m, 0.26);
+  EXPECT_EQ(targets[0].decision, Decision::kDiscard);
+  EXPECT_TRUE(targets[0].uncertain);
+}
+
 TEST(TrackerTest, ReplaysAreBitIdentical) {
   ScenarioOptions s;
   s.seed = 3;
