@@ -235,7 +235,9 @@ node_config() {  # node_config NODE HOST_DIR [camera id]: writes HOST_DIR/NODE[-
     -e "s|^diagnostics_rate_hz: .*|diagnostics_rate_hz: 2|" "$top/deploy/config/$1.pbtxt" > "$dst"
   case "$1" in
     fusion_node)  # the learned map's working threshold
-      sed -i "s|^  threshold: .*|  threshold: $(sed -n 's/^working_threshold: \([0-9]*\)$/\1/p' "$top/camera_node/models/learned_sim.pbtxt")|" "$dst" ;;
+      sed -i "s|^  threshold: .*|  threshold: $(sed -n 's/^working_threshold: \([0-9]*\)$/\1/p' "$top/camera_node/models/learned_sim.pbtxt")|" "$dst"
+      # The "hosts" share this machine's two cores: wait as long as the single-host main job.
+      sed -i "s|^sync_wait_s: .*|sync_wait_s: 0.05|" "$dst" ;;
     camera_node)
       sed -i -e "s|^camera_id: .*|camera_id: \"$3\"|" -e "s|^map_method: .*|map_method: LEARNED|" \
         -e "s|^features_rate_hz: .*|features_rate_hz: 0|" "$dst"
