@@ -534,7 +534,8 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     for (int i : keep) chi2 += ws[i] * (hs[i] - h.height_m) * (hs[i] - h.height_m);
     const int kh = static_cast<int>(keep.size());
     h.height_variance_m2 = (1.0 / sw) * std::max(1.0, kh > 1 ? chi2 / (kh - 1) : 1.0);
-    // A lower bound only: say so with a variance as large as the height itself.
+    // A lower bound only: flagged, and with a variance as large as the height itself.
+    h.height_is_lower_bound = all_cut;
     if (all_cut) h.height_variance_m2 = std::max(h.height_variance_m2, h.height_m * h.height_m);
     // One ray: the apex above the base, at the similar-triangles height.
     if (kh < 2) h.tip_rig = Eigen::Vector3d(mu.x(), mu.y(), h.height_m);
@@ -546,6 +547,8 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     h.height_m *= unmarked;
     h.height_variance_m2 *= unmarked * unmarked;
     h.stem_length_m = (h.tip_rig - base3).norm();
+    const double along = h.height_m > 0 ? h.stem_length_m / h.height_m : 1.0;
+    h.stem_length_variance_m2 = h.height_variance_m2 * along * along;
     h.arms = set;
     for (int i = 0; i < k; ++i) h.camera_ids.push_back(instant.tiles[arms[set[i]].camera].camera_id);
     out->arms = set;

@@ -313,10 +313,9 @@ StepResult Tracker::Step(const StepInput& input) {
     m.R.setZero();
     m.R.topLeftCorner<2, 2>() = R * h.base_covariance * Rt;
     m.R(2, 2) = h.height_variance_m2;
-    // fusion_node's mark of a height that is only a lower bound (every arm cut off by its tile):
-    // a variance as large as the height. Averaging such bounds would pull the height down, so
-    // they carry no height information and only raise the track's floor.
-    if (h.height_variance_m2 >= h.height_m * h.height_m) {
+    // Averaging lower bounds (arms cut off by their tiles) would pull the height down: they
+    // carry no height information and only raise the track's floor.
+    if (h.height_is_lower_bound) {
       m.height_floor_m = h.height_m;
       m.R(2, 2) = kUninformativeHeightVariance;
     }

@@ -28,6 +28,7 @@ struct Hypothesis {
   Eigen::Matrix2d base_covariance = Eigen::Matrix2d::Identity() * 1e-6;  // m^2, rig axes
   double height_m = 0;             // along the stem
   double height_variance_m2 = 1e-5;
+  bool height_is_lower_bound = false;  // height_m bounds the height from below only
   double score = 0;                // paper eq. 2; lower is more spear-like
   std::vector<std::string> camera_ids;
 };

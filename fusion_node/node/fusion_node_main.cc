@@ -55,11 +55,10 @@ asparagus_msgs::msg::HypothesisArray ToMsg(const FusionResult& result, const Ins
     mh.base_rig(ToMsgPoint({h.base_rig.x(), h.base_rig.y(), 0}));
     mh.base_covariance({h.base_covariance_m2(0, 0), h.base_covariance_m2(0, 1), h.base_covariance_m2(1, 0),
                         h.base_covariance_m2(1, 1)});
-    // The message's height is along the stem (what the harvest rule measures): for a leaning
-    // spear the triangulated apex's distance from the base, with the variance scaled alike.
-    const double along = h.height_m > 0 ? h.stem_length_m / h.height_m : 1.0;
+    // The message's height is along the stem: what the harvest rule measures.
     mh.height_m(h.stem_length_m);
-    mh.height_variance_m2(h.height_variance_m2 * along * along);
+    mh.height_variance_m2(h.stem_length_variance_m2);
+    mh.height_is_lower_bound(h.height_is_lower_bound);
     mh.score(h.score);
     mh.camera_ids(h.camera_ids);
     m.hypotheses().push_back(mh);

@@ -123,6 +123,7 @@ TEST(MessagesTest, HypothesesArriveWithEveryField) {
     h.base_covariance({1e-6 * (i + 1), 2e-7, 2e-7, 3e-6});
     h.height_m(0.21 + 0.01 * i);
     h.height_variance_m2(4e-5);
+    h.height_is_lower_bound(i == 1);
     h.score(0.3 + i);
     h.camera_ids({"cam0", "cam2"});
     array.hypotheses().push_back(h);
@@ -130,6 +131,8 @@ TEST(MessagesTest, HypothesesArriveWithEveryField) {
   const auto got = RoundTrip<topics::Hypotheses>(array);
   ASSERT_EQ(got.hypotheses().size(), 3u);
   EXPECT_DOUBLE_EQ(got.hypotheses()[2].height_m(), 0.23);
+  EXPECT_TRUE(got.hypotheses()[1].height_is_lower_bound());
+  EXPECT_FALSE(got.hypotheses()[2].height_is_lower_bound());
   EXPECT_DOUBLE_EQ(got.hypotheses()[1].base_covariance()[3], 3e-6);
   EXPECT_TRUE(got == array);
 }

@@ -223,6 +223,8 @@ TEST_F(FusionNodeTest, HypothesesOverDdsEqualTheLibrarysOnTheSameTiles) {
       EXPECT_EQ(got->hypotheses()[i].base_rig().y(), expected.hypotheses[i].base_rig.y());
       // The message carries the height along the stem.
       EXPECT_EQ(got->hypotheses()[i].height_m(), expected.hypotheses[i].stem_length_m);
+      EXPECT_EQ(got->hypotheses()[i].height_variance_m2(), expected.hypotheses[i].stem_length_variance_m2);
+      EXPECT_EQ(got->hypotheses()[i].height_is_lower_bound(), expected.hypotheses[i].height_is_lower_bound);
     }
     total += static_cast<int>(expected.hypotheses.size());
   }

@@ -39,6 +39,7 @@ std::vector<Hypothesis> FromMsg(const asparagus_msgs::msg::HypothesisArray& m) {
     t.base_covariance << c[0], c[1], c[2], c[3];
     t.height_m = h.height_m();
     t.height_variance_m2 = h.height_variance_m2();
+    t.height_is_lower_bound = h.height_is_lower_bound();
     t.score = h.score();
     t.camera_ids = h.camera_ids();
     out.push_back(std::move(t));

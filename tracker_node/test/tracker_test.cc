@@ -364,9 +364,8 @@ TEST(TrackerTest, HeightNeverCertainIsDecidedAtTheEndOfTheViewAndFlagged) {
   EXPECT_GT(out.targets[0].target.height_sigma_m, 0.005);
 }
 
-// fusion_node marks a height that is only a lower bound (every arm cut off by its tile) with a
-// variance as large as the height. A spear only ever seen so must not be decided on the mean of
-// its bounds (the shortest arms pull it down), but on the largest bound.
+// A spear whose height fusion only ever bounded from below (every arm cut off by its tile) must
+// not be decided on the mean of its bounds (the shortest arms pull it down), but on the largest.
 TEST(TrackerTest, LowerBoundsOnTheHeightRaiseItsFloorOnly) {
   const std::vector<SpearTruth> row = {{1, {0.7, 0.0}, 0.28}};
   ScenarioOptions s;
@@ -382,6 +381,7 @@ TEST(TrackerTest, LowerBoundsOnTheHeightRaiseItsFloorOnly) {
     for (Hypothesis& h : f.input.hypotheses) {
       h.height_m = std::min(0.05 + 0.01 * (k % 25), 0.26);  // arms cut at varying lengths
       h.height_variance_m2 = h.height_m * h.height_m;
+      h.height_is_lower_bound = true;
       largest_bound = std::max(largest_bound, h.height_m);
     }
     const StepResult r = tracker.Step(f.input);
