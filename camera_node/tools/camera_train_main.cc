@@ -49,6 +49,55 @@ int Usage(const std::string& problem) {
   return 1;
 }
 
+// The logistic colour model: Newton's method on the class-balanced logistic loss over up to
+// `samples` reservoir-sampled pixels per class.
+Eigen::VectorXd LogisticWeights(const std::vector<Example>& examples, int samples, unsigned seed) {
+  // Reservoir samples of each class.
+  std::mt19937 rng(seed);
+  std::vector<cv::Vec3b> classes[2];
+  double seen[2] = {0, 0};
+  for (const auto& e : examples)
+    for (int y = 0; y < e.labels.rows; ++y)
+      for (int x = 0; x < e.labels.cols; ++x) {
+        const int l = e.labels.at<uint8_t>(y, x);
+        if (l > 1) continue;
+        seen[l] += 1;
+        auto& c = classes[l];
+        if (c.size() < static_cast<size_t>(samples)) {
+          c.push_back(e.map_input.at<cv::Vec3b>(y, x));
+        } else {
+          const auto j = std::uniform_int_distribution<uint64_t>(0, static_cast<uint64_t>(seen[l]) - 1)(rng);
+          if (j < c.size()) c[j] = e.map_input.at<cv::Vec3b>(y, x);
+        }
+      }
+  if (classes[0].empty() || classes[1].empty())
+    throw std::runtime_error("the labels hold no spear or no background pixels");
+  std::printf("pixels: %.0f spear, %.0f background; fitting on %zu + %zu\n", seen[1], seen[0],
+              classes[1].size(), classes[0].size());
+
+  // Newton's method on the class-balanced logistic loss.
+  Eigen::VectorXd w = Eigen::VectorXd::Zero(7);
+  for (int iteration = 0; iteration < 25; ++iteration) {
+    Eigen::MatrixXd hessian = 1e-4 * Eigen::MatrixXd::Identity(7, 7);
+    Eigen::VectorXd gradient = 1e-4 * w;
+    for (int l = 0; l < 2; ++l) {
+      const double weight = 0.5 / static_cast<double>(classes[l].size());
+      for (const auto& p : classes[l]) {
+        const auto fa = LearnedFeatures(p[0], p[1], p[2]);
+        const Eigen::Map<const Eigen::Matrix<double, 7, 1>> f(fa.data());
+        const double prob = 1 / (1 + std::exp(-w.dot(f)));
+        gradient += weight * (prob - l) * f;
+        hessian += weight * prob * (1 - prob) * f * f.transpose();
+      }
+    }
+    const Eigen::VectorXd step = hessian.ldlt().solve(gradient);
+    w -= step;
+    if (step.norm() < 1e-8) break;
+  }
+
+  return w;
+}
+
 // The colour table of learned_model.proto from every labelled pixel of the examples.
 std::vector<float> ColourTable(const std::vector<Example>& examples) {
   constexpr int n = kColourTableBins, size = n * n * n;
@@ -66,11 +115,8 @@ std::vector<float> ColourTable(const std::vector<Example>& examples) {
         total[l] += 1;
       }
   if (total[0] == 0 || total[1] == 0) throw std::runtime_error("the labels hold no spear or no background pixels");
-  const std::vector<double> raw = [&] {
-    std::vector<double> sum(size);
-    for (int i = 0; i < size; ++i) sum[i] = counts[0][i] + counts[1][i];
-    return sum;
-  }();
+  std::vector<double> raw(size);  // before smoothing: which colours were seen at all
+  for (int i = 0; i < size; ++i) raw[i] = counts[0][i] + counts[1][i];
   // Smooth: one [1 2 1] / 4 pass along each axis (edges repeat).
   for (auto& c : counts) {
     for (const int stride : {n * n, n, 1}) {
@@ -140,55 +186,13 @@ int main(int argc, char** argv) {
     }
     if (examples.empty()) throw std::runtime_error("no labelled frames in the datasets");
 
-    // Reservoir samples of each class.
-    std::mt19937 rng(seed);
-    std::vector<cv::Vec3b> classes[2];
-    double seen[2] = {0, 0};
-    for (const auto& e : examples)
-      for (int y = 0; y < e.labels.rows; ++y)
-        for (int x = 0; x < e.labels.cols; ++x) {
-          const int l = e.labels.at<uint8_t>(y, x);
-          if (l > 1) continue;
-          seen[l] += 1;
-          auto& c = classes[l];
-          if (c.size() < static_cast<size_t>(samples)) {
-            c.push_back(e.map_input.at<cv::Vec3b>(y, x));
-          } else {
-            const auto j = std::uniform_int_distribution<uint64_t>(0, static_cast<uint64_t>(seen[l]) - 1)(rng);
-            if (j < c.size()) c[j] = e.map_input.at<cv::Vec3b>(y, x);
-          }
-        }
-    if (classes[0].empty() || classes[1].empty())
-      throw std::runtime_error("the labels hold no spear or no background pixels");
-    std::printf("pixels: %.0f spear, %.0f background; fitting on %zu + %zu\n", seen[1], seen[0],
-                classes[1].size(), classes[0].size());
-
-    // Newton's method on the class-balanced logistic loss.
-    Eigen::VectorXd w = Eigen::VectorXd::Zero(7);
-    for (int iteration = 0; iteration < 25; ++iteration) {
-      Eigen::MatrixXd hessian = 1e-4 * Eigen::MatrixXd::Identity(7, 7);
-      Eigen::VectorXd gradient = 1e-4 * w;
-      for (int l = 0; l < 2; ++l) {
-        const double weight = 0.5 / static_cast<double>(classes[l].size());
-        for (const auto& p : classes[l]) {
-          const auto fa = LearnedFeatures(p[0], p[1], p[2]);
-          const Eigen::Map<const Eigen::Matrix<double, 7, 1>> f(fa.data());
-          const double prob = 1 / (1 + std::exp(-w.dot(f)));
-          gradient += weight * (prob - l) * f;
-          hessian += weight * prob * (1 - prob) * f * f.transpose();
-        }
-      }
-      const Eigen::VectorXd step = hessian.ldlt().solve(gradient);
-      w -= step;
-      if (step.norm() < 1e-8) break;
-    }
-
     config::LearnedModel model;
     if (table) {
       provenance += " --colour table";
       for (const float logit : ColourTable(examples)) model.add_colour_logits(logit);
     } else {
       provenance += " --colour logistic";
+      const Eigen::VectorXd w = LogisticWeights(examples, samples, seed);
       for (int i = 0; i < 7; ++i) model.add_colour_weights(w(i));
     }
     model.set_colour_weight(1.0);
