@@ -25,6 +25,10 @@ DiagnosticValues& DiagnosticValues::Add(const std::string& key, uint64_t value) 
   return Add(key, std::to_string(value));
 }
 
+DiagnosticValues& DiagnosticValues::Add(const std::string& key, const RecentPercentiles& samples) {
+  return Add(key + "_p50", samples.Quantile(0.5)).Add(key + "_p99", samples.Quantile(0.99)).Add(key + "_max", samples.Max());
+}
+
 DiagnosticsPublisher::DiagnosticsPublisher(Participant& participant, std::string name, std::string hardware_id)
     : writer_(participant), name_(std::move(name)), hardware_id_(std::move(hardware_id)) {}
 

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "common/dds.h"
+#include "common/stats.h"
 #include "common/time.h"
 #include "common/topics.h"
 
@@ -20,6 +21,8 @@ class DiagnosticValues {
   DiagnosticValues& Add(const std::string& key, double value);
   DiagnosticValues& Add(const std::string& key, int64_t value);
   DiagnosticValues& Add(const std::string& key, uint64_t value);
+  // key_p50, key_p99 and key_max of a window of samples.
+  DiagnosticValues& Add(const std::string& key, const RecentPercentiles& samples);
   const std::vector<std::pair<std::string, std::string>>& values() const { return values_; }
 
  private:

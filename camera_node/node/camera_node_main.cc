@@ -178,11 +178,8 @@ int Run(const std::string& config_path) {
           .Add("frames_late", status.overruns)
           .Add("incomplete_buffers", status.incomplete_buffers)
           .Add("reconnects", status.reconnects)
-          .Add("process_ms_p50", process_ms.Quantile(0.5))
-          .Add("process_ms_p99", process_ms.Quantile(0.99))
-          .Add("process_ms_max", process_ms.Max())
-          .Add("trigger_to_tile_ms_p50", latency_ms.Quantile(0.5))
-          .Add("trigger_to_tile_ms_p99", latency_ms.Quantile(0.99))
+          .Add("process_ms", process_ms)
+          .Add("trigger_to_tile_ms", latency_ms)
           .Add("calibration_version", static_cast<uint64_t>(pipeline.warp()->calibration().calibration_version))
           .Add("calibrations_rejected", rejected_calibrations.load());
       diagnostics.Publish(WallClockNow(), streaming ? dds::Health::kOk : dds::Health::kWarn,

@@ -175,12 +175,8 @@ int Run(const std::string& config_path) {
         .Add("tiles_wrong_size", c.wrong_size)
         .Add("tiles_bad_geometry", c.bad_geometry)
         .Add("tiles_unknown_calibration", c.unknown_calibration)
-        .Add("fuse_ms_p50", fuse_ms.Quantile(0.5))
-        .Add("fuse_ms_p99", fuse_ms.Quantile(0.99))
-        .Add("fuse_ms_max", fuse_ms.Max())
-        .Add("trigger_to_hypotheses_ms_p50", trigger_to_hypotheses_ms.Quantile(0.5))
-        .Add("trigger_to_hypotheses_ms_p99", trigger_to_hypotheses_ms.Quantile(0.99))
-        .Add("trigger_to_hypotheses_ms_max", trigger_to_hypotheses_ms.Max());
+        .Add("fuse_ms", fuse_ms)
+        .Add("trigger_to_hypotheses_ms", trigger_to_hypotheses_ms);
     const bool is_degraded = degraded > 0 && !last_missing.empty() && c.instants_degraded > 0;
     diagnostics.Publish(WallClockNow(), is_degraded ? dds::Health::kWarn : dds::Health::kOk,
                         is_degraded ? "degraded: last missing camera(s) " + last_missing : "fusing", v);

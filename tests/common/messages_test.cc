@@ -7,6 +7,7 @@
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 
 #include "common/dds.h"
+#include "common/diagnostics.h"
 #include "common/msg_conversions.h"
 #include "common/topics.h"
 #include "tests/support/test_support.h"
@@ -281,6 +282,21 @@ TEST(MessagesTest, DiagnosticsArriveWithEveryField) {
   ASSERT_EQ(got.status().size(), 1u);
   EXPECT_EQ(got.status()[0].values()[0].value(), "54.9");
   EXPECT_TRUE(got == array);
+}
+
+// A window of samples goes into a report as its median, 99th percentile and maximum.
+TEST(MessagesTest, DiagnosticValuesOfAWindowOfSamples) {
+  RecentPercentiles step_ms(100);
+  for (int i = 1; i <= 100; ++i) step_ms.Add(i);
+  dds::DiagnosticValues v;
+  v.Add("step_ms", step_ms);
+  ASSERT_EQ(v.values().size(), 3u);
+  EXPECT_EQ(v.values()[0].first, "step_ms_p50");
+  EXPECT_DOUBLE_EQ(std::stod(v.values()[0].second), 50);
+  EXPECT_EQ(v.values()[1].first, "step_ms_p99");
+  EXPECT_DOUBLE_EQ(std::stod(v.values()[1].second), 99);
+  EXPECT_EQ(v.values()[2].first, "step_ms_max");
+  EXPECT_DOUBLE_EQ(std::stod(v.values()[2].second), 100);
 }
 
 // The calibration is transient local: a reader that joins after the write still gets the last one.

@@ -235,12 +235,8 @@ int Run(const std::string& config_path) {
         .Add("targets_harvest", decisions[1])
         .Add("targets_discard", decisions[2])
         .Add("targets_leave", decisions[3])
-        .Add("step_ms_p50", step_ms.Quantile(0.5))
-        .Add("step_ms_p99", step_ms.Quantile(0.99))
-        .Add("step_ms_max", step_ms.Max())
-        .Add("trigger_to_target_ms_p50", trigger_to_target_ms.Quantile(0.5))
-        .Add("trigger_to_target_ms_p99", trigger_to_target_ms.Quantile(0.99))
-        .Add("trigger_to_target_ms_max", trigger_to_target_ms.Max());
+        .Add("step_ms", step_ms)
+        .Add("trigger_to_target_ms", trigger_to_target_ms);
     diagnostics.Publish(WallClockNow(), failed_steps > 0 ? dds::Health::kWarn : dds::Health::kOk, "tracking", v);
   }
   return 0;
