@@ -36,7 +36,7 @@ std::string HypothesisOptions::Problems() const {
   need(max_apex_ray_distance_m > 0, "max_apex_ray_distance_m must be > 0");
   need(tip_threshold_fraction >= 0 && tip_threshold_fraction <= 1 && tip_max_gap_m >= 0,
        "tip_threshold_fraction must be in [0, 1] and tip_max_gap_m >= 0");
-  need(max_corner_spread_m > 0, "max_corner_spread_m must be > 0");
+  need(max_line_chi2 > 0, "max_line_chi2 must be > 0");
   need(max_base_sigma_m > 0 && arm_length_error_m > 0, "max_base_sigma_m, arm_length_error_m > 0");
   return out.str();
 }
@@ -69,7 +69,7 @@ HypothesisOptions ToHypothesisOptions(const config::FusionHypotheses& c) {
   o.max_apex_ray_distance_m = c.max_apex_ray_distance_m();
   o.tip_threshold_fraction = c.tip_threshold_fraction();
   o.tip_max_gap_m = c.tip_max_gap_m();
-  o.max_corner_spread_m = c.max_corner_spread_m();
+  o.max_line_chi2 = c.max_line_chi2();
   const std::string problems = o.Problems();
   if (!problems.empty()) throw std::invalid_argument("fusion hypotheses config: " + problems);
   return o;
@@ -95,6 +95,12 @@ struct Moments {
   double near = 1e300, far = -1e300;
   bool border = false;
   int arm = -1;  // index into the result's arms, -1: dropped
+};
+
+struct Geometry {
+  Eigen::Vector2d c;  // centroid, cells
+  Eigen::Vector2d axis;
+  double sigma_minor_m;
 };
 
 template <class Run>
@@ -143,6 +149,91 @@ bool FollowTip(const GroundTile& tile, const HypothesisOptions& o, Arm* arm) {
   }
   arm->far_m = std::max(arm->far_m, last);
   return outside;
+}
+
+// A blob cut off by the tile's edge ends in a slanted cut, which pulls its centroid sideways
+// and turns its axis: refits each such blob's line to the part before the cut (where the bar is
+// whole), so a spear near the region's edge keeps an unbiased arm. Cells are the reduced tile's
+// (`sw` x `sh`); `root[i]` is run i's blob.
+template <class Run>
+void RefitCutArms(const std::vector<Run>& runs, const std::vector<int>& root, const cv::Mat& small, int sw, int sh,
+                  const Eigen::Vector2d& origin, double cell, const Eigen::Vector2d& nadir,
+                  const std::vector<Moments>& m, std::vector<Geometry>* geo, std::vector<Arm>& arms) {
+  const int n = static_cast<int>(runs.size());
+  std::vector<double> far_cut(n, 1e300), near_cut(n, -1e300);
+  std::vector<char> refit(n, 0);
+  auto cell_s = [&](const Geometry& g, double x, int y) { return (x - g.c.x()) * g.axis.x() + (y - g.c.y()) * g.axis.y(); };
+  auto cut_at = [&](int l, double s) {
+    if (s > 0) far_cut[l] = std::min(far_cut[l], s);
+    else near_cut[l] = std::max(near_cut[l], s);
+  };
+  for (int i = 0; i < n; ++i) {
+    const int l = root[i];
+    if (m[l].arm < 0 || !m[l].border) continue;
+    refit[l] = 1;
+    const Run& r = runs[i];
+    const Geometry& g = (*geo)[l];
+    const double s0 = cell_s(g, r.x0, r.y), s1 = cell_s(g, r.x1 - 1, r.y);
+    if (r.y == 0 || r.y == sh - 1) {
+      cut_at(l, s0);
+      cut_at(l, s1);
+    }
+    if (r.x0 == 0) cut_at(l, s0);
+    if (r.x1 == sw) cut_at(l, s1);
+  }
+  std::vector<Moments> kept(n);
+  for (int i = 0; i < n; ++i) {
+    const int l = root[i];
+    if (!refit[l]) continue;
+    const Run& r = runs[i];
+    const Geometry& g = (*geo)[l];
+    // Keep a cell clear of the cut on either side.
+    const double lo = near_cut[l] + 1, hi = far_cut[l] - 1;
+    const double dy = (r.y - g.c.y()) * g.axis.y();
+    double x0 = r.x0, x1 = r.x1 - 1;
+    if (std::abs(g.axis.x()) > 1e-9) {
+      const double a = g.c.x() + (lo - dy) / g.axis.x(), b = g.c.x() + (hi - dy) / g.axis.x();
+      x0 = std::max(x0, std::ceil(std::min(a, b)));
+      x1 = std::min(x1, std::floor(std::max(a, b)));
+    } else if (dy < lo || dy > hi) {
+      continue;
+    }
+    Moments& q = kept[l];
+    const uint8_t* row = small.ptr<uint8_t>(r.y);
+    for (int x = static_cast<int>(x0); x <= static_cast<int>(x1); ++x) {
+      const double v = row[x];
+      q.n += 1;
+      q.w += v;
+      q.wx += v * x;
+      q.wy += v * r.y;
+      q.wxx += v * x * x;
+      q.wxy += v * x * r.y;
+      q.wyy += v * r.y * r.y;
+    }
+  }
+  for (int l = 0; l < n; ++l) {
+    const Moments& q = kept[l];
+    if (!refit[l] || q.w <= 0 || q.n < 0.25 * m[l].n) continue;
+    const Eigen::Vector2d c(q.wx / q.w, q.wy / q.w);
+    Eigen::Matrix2d cov;
+    cov(0, 0) = q.wxx / q.w - c.x() * c.x();
+    cov(0, 1) = cov(1, 0) = q.wxy / q.w - c.x() * c.y();
+    cov(1, 1) = q.wyy / q.w - c.y() * c.y();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(cov);
+    // A piece no longer than it is wide has no axis worth the name: keep the whole blob's.
+    if (eig.eigenvalues()(1) < 4 * std::max(eig.eigenvalues()(0), 0.0)) continue;
+    Geometry& g = (*geo)[l];
+    Eigen::Vector2d axis = eig.eigenvectors().col(1);
+    if (axis.dot(g.axis) < 0) axis = -axis;
+    g.c = c;
+    g.axis = axis;
+    Arm& arm = arms[m[l].arm];
+    arm.centroid_m = origin + c * cell;
+    arm.axis = axis;
+    arm.orientation_rad = std::atan2(axis.y(), axis.x());
+    const Eigen::Vector2d ray = arm.centroid_m - nadir;
+    arm.ray_angle_rad = ray.norm() > 1e-9 ? std::acos(std::clamp(axis.dot(ray.normalized()), -1.0, 1.0)) : M_PI;
+  }
 }
 
 }  // namespace
@@ -235,11 +326,6 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
                                tile.grid.origin_y_m + 0.5 * (b - 1) * res);
   const Eigen::Vector2d nadir = tile.camera_position_rig.head<2>();
   const double min_cells = options_.min_arm_area_m2 / (cell * cell);
-  struct Geometry {
-    Eigen::Vector2d c;  // centroid, cells
-    Eigen::Vector2d axis;
-    double sigma_minor_m;
-  };
   std::vector<Geometry> geo(n);
   bool any = false;
   for (int l = 0; l < n; ++l) {
@@ -273,6 +359,11 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
     any = true;
   }
   if (!any) return;
+  {
+    std::vector<int> root(n);
+    for (int i = 0; i < n; ++i) root[i] = Root(runs_, i);
+    RefitCutArms(runs_, root, small_, sw, sh, origin, cell, nadir, m, &geo, arms);
+  }
   // Extents along the line: linear in x along a run, so its end cells bound it.
   for (int i = 0; i < n; ++i) {
     const int l = Root(runs_, i);
@@ -325,6 +416,17 @@ bool InsideArm(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& 
   const Eigen::Vector2d d = x - a.centroid_m;
   const double s = d.dot(a.axis);
   return std::abs(Cross(a.axis, d)) <= o.max_line_distance_m && s >= a.near_m && s <= a.far_m;
+}
+
+// Variance of the arm's line across itself at `x`: the offset at the centroid plus the
+// direction's error over the lever to `x`. A line fitted to a bar of length L has a direction
+// variance in proportion to 1 / L^3; line_angle_sigma_rad is that of a mean-length arm.
+double LineVariance(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& o) {
+  const double s = (x - a.centroid_m).dot(a.axis);
+  const double length = std::max(a.far_m - a.near_m, 0.1 * o.arm_length_mean_m);
+  const double ratio = o.arm_length_mean_m / length;
+  const double angle2 = o.line_angle_sigma_rad * o.line_angle_sigma_rad * ratio * ratio * ratio;
+  return o.line_offset_sigma_m * o.line_offset_sigma_m + s * s * angle2;
 }
 
 bool Intersect(const Arm& a, const Arm& b, double min_sin, Eigen::Vector2d* x) {
@@ -425,11 +527,34 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     Eigen::Vector2d mu = Eigen::Vector2d::Zero();
     for (const auto& c : corners) mu += c;
     mu /= static_cast<double>(corners.size());  // eq. 1 for a triangle
-    // Three lines that do not meet (one arm merged with another spear's, or cut short) pull the
-    // mean off the base: such a triangle ranks as a pair, so that the pair of its two good arms
-    // wins when there is one; it stays a candidate, so its arms form no ghost elsewhere.
     bool spread = false;
-    for (const auto& c : corners) spread = spread || (c - mu).norm() > o.max_corner_spread_m;
+    const Eigen::Vector2d corner_mean = mu;
+    // The base where the lines meet best, each weighted by its perpendicular variance there: a
+    // short arm's direction is far less certain than a long one's, and eq. 1 weighs them alike.
+    for (int iteration = 0; iteration < 2; ++iteration) {
+      Eigen::Matrix2d a_sum = Eigen::Matrix2d::Zero();
+      Eigen::Vector2d b_sum = Eigen::Vector2d::Zero();
+      for (int i = 0; i < k_own; ++i) {
+        const Arm& a = arms[set[i]];
+        const Eigen::Vector2d normal(-a.axis.y(), a.axis.x());
+        const Eigen::Matrix2d nn = normal * normal.transpose() / LineVariance(a, mu, o);
+        a_sum += nn;
+        b_sum += nn * a.centroid_m;
+      }
+      mu = a_sum.ldlt().solve(b_sum);
+    }
+    // Lines that do not meet within their variances (one arm merged with another spear's) pull
+    // the base off: such a triangle ranks as a pair, so that the pair of its two good arms wins
+    // when there is one; it stays a candidate, so its arms form no ghost elsewhere.
+    if (k_own >= 3) {
+      double chi2 = 0;
+      for (int i = 0; i < k_own; ++i) {
+        const Arm& a = arms[set[i]];
+        const double d = Cross(a.axis, mu - a.centroid_m);
+        chi2 += d * d / LineVariance(a, mu, o);
+      }
+      spread = chi2 > o.max_line_chi2;
+    }
     Eigen::Matrix2d info = Eigen::Matrix2d::Zero();
     double score = 0, mean_length = 0;
     bool on_blob = false;
@@ -450,10 +575,8 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
       }
       // A merged blob's line is a compromise of two arms: it confirms the base, not places it.
       if (i >= k_own) continue;
-      const double sigma2 = o.line_offset_sigma_m * o.line_offset_sigma_m +
-                            s * s * o.line_angle_sigma_rad * o.line_angle_sigma_rad;
       const Eigen::Vector2d normal(-a.axis.y(), a.axis.x());
-      info += normal * normal.transpose() / sigma2;
+      info += normal * normal.transpose() / LineVariance(a, mu, o);
       score += a.score;
       mean_length += lengths[i];
     }
@@ -467,7 +590,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
       // Paper eq. 2 in SI units: the Steiner circumellipse (whose matrix is 2/3 of the corners'
       // scatter about the centroid, semi-axes squared as eigenvalues) scaled by the mean score.
       Eigen::Matrix2d steiner = Eigen::Matrix2d::Zero();
-      for (const auto& c : corners) steiner += (c - mu) * (c - mu).transpose();
+      for (const auto& c : corners) steiner += (c - corner_mean) * (c - corner_mean).transpose();
       cov += score * (2.0 / 3.0) * steiner;
     }
     const double max_var = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(cov).eigenvalues()(1);

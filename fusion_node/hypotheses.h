@@ -53,11 +53,13 @@ struct HypothesisOptions {
   double base_after_near_m = 0.02;
   double max_line_distance_m = 0.004;
   double min_crossing_angle_rad = 0.2;
-  // A triangle's corners (the pairwise crossings) lie within this of their mean.
-  double max_corner_spread_m = 0.0025;
-  // Line uncertainty: offset at the centroid and direction, giving each line's perpendicular
-  // sigma at the base; the base covariance is the lines' intersection covariance plus the paper's
-  // Steiner circumellipse scaled by the mean score.
+  // A triangle's lines meet: the sum of their squared distances from the base, each over its
+  // line's variance (chi-square, one degree of freedom for three lines), is at most this.
+  double max_line_chi2 = 9;
+  // Line uncertainty: offset at the centroid and direction (of an arm of arm_length_mean_m; it
+  // grows as length^-3/2), giving each line's perpendicular sigma at the base. The base is the
+  // lines' weighted least-squares meeting point, its covariance theirs plus the paper's Steiner
+  // circumellipse scaled by the mean score.
   double line_offset_sigma_m = 0.0005;
   double line_angle_sigma_rad = 0.004;
   // Acceptance: largest standard deviation of the base covariance (the paper's ||Sigma|| < 1 in

@@ -129,9 +129,9 @@ TEST_F(HypothesesTest, SpreadSpearsEachGetOneHypothesisWithin2mm) {
   std::printf("spread: found %d / %d, %d ghosts, height RMSE %.2f mm over %d\n", found, total, ghosts,
               rmse * 1000, height_count);
   EXPECT_GE(found, total * 95 / 100);
-  // Measured 1 (a pair 6.5 mm from a base, score 0.59) since a triangle whose corners spread
-  // more than max_corner_spread_m ranks as a pair: on the simulated beds that rule lifts lab
-  // spears within 2 mm from 90.6 % to 93.8 % (sim_truth_test).
+  // Measured 1 (a pair 6.5 mm from a base, score 0.59) since a triangle whose lines do not meet
+  // within their variances (max_line_chi2) ranks as a pair: on the simulated beds that rule
+  // lifts lab spears within 2 mm (sim_truth_test).
   EXPECT_LE(ghosts, 1);
   EXPECT_LT(rmse, 0.01);
 }

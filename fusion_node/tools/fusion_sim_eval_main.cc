@@ -9,6 +9,8 @@
 #include <cstdlib>
 #include <string>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "common/config.h"
 #include "fusion_node/fusion_node_config.pb.h"
 #include "fusion_node/test/sim_run.h"
@@ -20,6 +22,7 @@ int main(int argc, char** argv) {
   testing::SimRunOptions o;
   std::string config_path = ASPARAGUS_SOURCE_DIR "/deploy/config/fusion_node.pbtxt";
   int verbose = 0;
+  std::string dump_dir;
   std::string model_path = ASPARAGUS_SOURCE_DIR "/camera_node/models/learned_sim.pbtxt";
   try {
     for (int i = 1; i < argc; i += 2) {
@@ -42,6 +45,7 @@ int main(int argc, char** argv) {
       else if (k == "--config") config_path = v;
       else if (k == "--model") model_path = v;
       else if (k == "--verbose") verbose = std::atoi(v.c_str());
+      else if (k == "--dump") dump_dir = v;
       else throw std::invalid_argument("unknown option " + k);
     }
     const auto config = LoadConfig<config::FusionNodeConfig>(config_path);
@@ -49,6 +53,14 @@ int main(int argc, char** argv) {
     const auto model = LoadConfig<config::LearnedModel>(model_path);
     o.model = &model;
     const testing::SimRun run = testing::RunSimulation(o);
+    for (size_t k = 0; !dump_dir.empty() && k < run.tiles.size(); ++k)
+      for (const GroundTile& t : run.tiles[k]) {
+        if (t.probability.empty()) continue;
+        char name[256];
+        std::snprintf(name, sizeof name, "%s/%06lld_%s_%.4f_%.4f.png", dump_dir.c_str(),
+                      static_cast<long long>(run.rendered[k]->index), t.camera_id.c_str(), t.grid.origin_x_m, t.grid.origin_y_m);
+        cv::imwrite(name, t.probability);
+      }
     for (const testing::SimFrame& fr : run.frames) {
       if (verbose != 2 && verbose != 3) break;
       for (const testing::ObjectView& v : fr.objects) {
@@ -92,9 +104,10 @@ int main(int argc, char** argv) {
       std::printf("frame %lld: %zu arms, %zu hypotheses\n", static_cast<long long>(fr.index), fr.result.arms.size(),
                   fr.result.hypotheses.size());
       for (const Arm& a : fr.result.arms)
-        std::printf("  arm cam%d c (%.4f %.4f) ax (%.4f %.4f) area %.2e len %.3f near %.3f w %.4f sol %.2f ray %.2f e %.2f S %.2f %s\n",
+        std::printf("  arm cam%d c (%.4f %.4f) ax (%.4f %.4f) area %.2e len %.3f near %.3f w %.4f sol %.2f ray %.2f e %.2f S %.2f %s cut %d nadir (%.4f %.4f)\n",
                     a.camera, a.centroid_m.x(), a.centroid_m.y(), a.axis.x(), a.axis.y(), a.area_m2, a.far_m - a.near_m, a.near_m, a.width_m,
-                    a.solidity, a.ray_angle_rad, a.eccentricity, a.score, a.usable ? "usable" : "");
+                    a.solidity, a.ray_angle_rad, a.eccentricity, a.score, a.usable ? "usable" : "", a.truncated,
+                    a.camera_rig.x(), a.camera_rig.y());
       for (const Hypothesis& h : fr.result.hypotheses)
         std::printf("  hyp (%.4f %.4f) h %.3f S %.2f t %.2f n %zu\n", h.base_rig.x(), h.base_rig.y(), h.height_m, h.score,
                     h.length_t, h.camera_ids.size());
