@@ -616,7 +616,16 @@ Result<Solution> SolveOnce(const SolveProblem& problem, const std::vector<Instan
       }
     }
     if (residuals == 0) return R::Failure("no triangulated points to adjust");
-    ba.SetParameterBlockConstant(rig_params[static_cast<size_t>(first)].data());
+    // The world is the first instant's rig (or, when none of its points survived, the first
+    // instant that has some): held, or the problem has a free gauge. Ceres aborts on a block
+    // that is not in the problem.
+    for (int t = first; t < num_instants; ++t) {
+      double* block = rig_params[static_cast<size_t>(t)].data();
+      if (T_rig_world[static_cast<size_t>(t)] && ba.HasParameterBlock(block)) {
+        ba.SetParameterBlockConstant(block);
+        break;
+      }
+    }
     for (int c = 0; c < num_cameras; ++c) {
       double* block = cam_params[static_cast<size_t>(c)].data();
       if (!ba.HasParameterBlock(block)) continue;
