@@ -1,5 +1,7 @@
 #include "calib_node/calibrator.h"
 
+#include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -18,6 +20,36 @@ std::string Num(double v, int precision) {
 }
 
 constexpr double kDeg = M_PI / 180;
+
+// The mean of calibrations of one rig (same cameras, same order) in one rig frame.
+Calibration Mean(const std::vector<Calibration>& pool) {
+  Calibration mean = pool.back();
+  for (size_t c = 0; c < mean.cameras.size(); ++c) {
+    Eigen::Vector3d t = Eigen::Vector3d::Zero();
+    Eigen::Vector4d q = Eigen::Vector4d::Zero();
+    const Eigen::Quaterniond q0(pool.front().cameras[c].T_rig_cam.linear());
+    for (const Calibration& p : pool) {
+      t += p.cameras[c].T_rig_cam.translation();
+      Eigen::Quaterniond qp(p.cameras[c].T_rig_cam.linear());
+      if (qp.dot(q0) < 0) qp.coeffs() *= -1;
+      q += qp.coeffs();
+    }
+    mean.cameras[c].T_rig_cam.translation() = t / static_cast<double>(pool.size());
+    mean.cameras[c].T_rig_cam.linear() = Eigen::Quaterniond(q.normalized()).toRotationMatrix();
+  }
+  // Planes z = a x + b y + c: the mean unit normal and the mean height along it.
+  Eigen::Vector3d n = Eigen::Vector3d::Zero();
+  double d = 0;
+  for (const Calibration& p : pool) {
+    const Eigen::Vector3d np = Eigen::Vector3d(-p.ground_plane.a, -p.ground_plane.b, 1).normalized();
+    n += np;
+    d += p.ground_plane.c * np.z();
+  }
+  n.normalize();
+  d /= static_cast<double>(pool.size());
+  mean.ground_plane = {-n.x() / n.z(), -n.y() / n.z(), d / n.z()};
+  return mean;
+}
 
 }  // namespace
 
@@ -43,6 +75,7 @@ Calibrator::Calibrator(const config::Rig& rig, const config::CalibSolveOptions& 
                     : (nominal_[static_cast<size_t>(scale_a_)].translation() -
                        nominal_[static_cast<size_t>(scale_b_)].translation()).norm();
   current_ = start ? *start : NominalCalibration(rig);
+  if (current_.version > 0) pool_.push_back(current_);
   diagnostics_.state = current_.version == 0 ? "calibrating" : "monitoring";
 }
 
@@ -174,6 +207,15 @@ Update Calibrator::SolveBuffered(int recover_camera) {
   // would only add noise to the full solve's ground (measured: 0.20 deg, 1.6 mm from 3 instants).
   next.ground_plane = recover_camera >= 0 ? current_.ground_plane : s.ground_plane;
   next.quality = s.quality;
+  // The solves since a change of the rig (a knock, a sustained jump) are averaged.
+  if (recover_camera >= 0 || accepted_jump_) pool_.clear();
+  pool_.push_back(next);
+  while (pool_.size() > std::max(options_.average_solves(), 1u)) pool_.erase(pool_.begin());
+  if (pool_.size() > 1) {
+    const Calibration mean = Mean(pool_);
+    next.cameras = mean.cameras;
+    next.ground_plane = mean.ground_plane;
+  }
   current_ = next;
   pending_.reset();
   pending_count_ = 0;
@@ -184,10 +226,12 @@ Update Calibrator::SolveBuffered(int recover_camera) {
           "calibration " + std::to_string(next.version) + ": reprojection " +
               Num(s.quality.reprojection_rms_px, 2) + " px, plane " +
               Num(s.quality.plane_residual_mm, 2) + " mm, " + std::to_string(s.quality.points_used) +
-              " points (" + std::to_string(s.quality.ground_points) + " ground)"};
+              " points (" + std::to_string(s.quality.ground_points) + " ground)" +
+              (pool_.size() > 1 ? ", mean of " + std::to_string(pool_.size()) + " solves" : "")};
 }
 
 std::optional<std::string> Calibrator::Check(const Solution& s) {
+  accepted_jump_ = false;
   const Quality& q = s.quality;
   if (q.points_used < static_cast<int>(options_.min_points())) {
     return "only " + std::to_string(q.points_used) + " points (need " +
@@ -236,7 +280,10 @@ std::optional<std::string> Calibrator::Check(const Solution& s) {
   }
   pending_count_ = agrees ? pending_count_ + 1 : 1;
   pending_ = s;
-  if (pending_count_ >= static_cast<int>(options_.sustain_solves())) return std::nullopt;
+  if (pending_count_ >= static_cast<int>(options_.sustain_solves())) {
+    accepted_jump_ = true;
+    return std::nullopt;
+  }
   return jump + ", " + std::to_string(pending_count_) + " of " +
          std::to_string(options_.sustain_solves()) + " agreeing solves";
 }

@@ -6,6 +6,12 @@
 // max(drift_confirm_instants, recovery_instants) of them are in: the corrected calibration comes
 // that many feature instants after the knock (plus one solve, well under a second for a few
 // instants). With features at 2 Hz and 2 instants: 1 s.
+//
+// Averaging: each accepted full solve is expressed in the same rig frame (ground z = 0, x along
+// the travel, the cameras' centroid where the nominal rig puts it), so the published calibration
+// is the mean of the last `average_solves` of them (translations, rotations by the sign-aligned
+// quaternion mean, ground normals and heights); a recovery or a sustained jump restarts the mean
+// from that solve. A persisted start counts as one solve.
 #pragma once
 
 #include <optional>
@@ -76,6 +82,9 @@ class Calibrator {
   // A jump beyond a knock, waiting for agreeing solves.
   std::optional<Solution> pending_;
   int pending_count_ = 0;
+  bool accepted_jump_ = false;  // set by Check: the solution passed as a sustained jump
+  // The calibrations averaged into current_ (at most options_.average_solves()), oldest first.
+  std::vector<Calibration> pool_;
   Diagnostics diagnostics_;
 };
 
