@@ -60,7 +60,7 @@ gtest_discover_tests(pipeline_test PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 # calib_sim_test sequence) in, calibrations out, against the simulator truth.
 add_executable(calib_node_test calib_node/calib_node_test.cc
   ${PROJECT_SOURCE_DIR}/calib_node/test/rendered.cc ${PROJECT_SOURCE_DIR}/calib_node/test/synthetic.cc)
-target_link_libraries(calib_node_test PRIVATE asparagus_test_support asparagus_calib asparagus_feature_msgs asparagus_sim
+target_link_libraries(calib_node_test PRIVATE asparagus_test_support asparagus_calib asparagus_camera asparagus_feature_msgs asparagus_sim
   opencv_imgcodecs GTest::gtest_main)
 target_compile_definitions(calib_node_test PRIVATE CALIB_NODE_BINARY="$<TARGET_FILE:calib_node>")
 add_dependencies(calib_node_test calib_node)

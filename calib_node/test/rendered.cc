@@ -6,7 +6,10 @@
 #include <numeric>
 #include <stdexcept>
 
+#include <opencv2/imgproc.hpp>
+
 #include "calib_node/test/synthetic.h"
+#include "camera_node/decode.h"
 #include "common/config.h"
 #include "common/rig.h"
 #include "sim/render.h"
@@ -16,7 +19,7 @@ namespace asparagus::calib::test {
 
 config::CalibFeatureOptions DeployedFeatureOptions() {
   return ParseConfig<config::CalibFeatureOptions>(
-      "max_keypoints: 1500 grid_cols: 8 grid_rows: 6 fast_threshold: 10 pyramid_levels: 4",
+      "max_keypoints: 1500 grid_cols: 8 grid_rows: 6 fast_threshold: 5 pyramid_levels: 4",
       "deployed feature options");
 }
 
@@ -28,6 +31,10 @@ config::CalibSolveOptions RenderedSolveOptions(const config::Rig& truth) {
   // Rendered soil gives ~150 points per instant where the synthetic scenes gave ~400: the knocked
   // camera is re-solved from 3 instants, not 2.
   o.set_recovery_instants(3);
+  o.set_average_solves(3);
+  // On the farm's soil at 640 x 480 (3 mm pixels, weeds and clods) 57-59 % of the points lie in the
+  // 3 mm band of a ground plane.
+  o.set_min_ground_fraction(0.5);
   o.set_baseline_m((ToPose(truth.camera(0).t_rig_cam()).translation() -
                     ToPose(truth.camera(2).t_rig_cam()).translation()).norm());
   return o;
@@ -59,7 +66,7 @@ Full RenderAll(const RenderedOptions& o) {
   s.rig.width_px = o.width_px;
   s.rig.height_px = o.height_px;
   // camera_node turns every pixel format into grey before ExtractFeatures; MONO8 renders that grey.
-  s.rig.pixel_format = config::MONO8;
+  s.rig.pixel_format = o.bayer ? config::BAYER_RG8 : config::MONO8;
   s.num_frames = static_cast<int64_t>(o.num_instants - 1) * o.frame_step + 1;
   s.motion.speed_mps = o.speed_mps;
   s.motion.knocks = o.knocks;
@@ -81,7 +88,15 @@ Full RenderAll(const RenderedOptions& o) {
       const sim::CameraImage image = renderer.Render(frame, c);
       if (o.keep_images) out.images.push_back(image.raw);
       if (image.raw.empty()) continue;
-      CameraFeatures f = ExtractFeatures(image.raw, sim.rig.camera(c).id(), frame.stamp_ns, feature_options);
+      cv::Mat grey = image.raw;
+      if (o.bayer) {
+        camera::Frame raw;
+        raw.camera_id = sim.rig.camera(c).id();
+        raw.pixel_format = config::BAYER_RG8;
+        raw.raw = image.raw;
+        cv::cvtColor(camera::DecodeRgb(raw), grey, cv::COLOR_RGB2GRAY);
+      }
+      CameraFeatures f = ExtractFeatures(grey, sim.rig.camera(c).id(), frame.stamp_ns, feature_options);
       std::vector<bool> on_object;
       for (const Keypoint& p : f.keypoints) {
         const int u = std::clamp(static_cast<int>(std::lround(p.x_px)), 0, image.labels.cols - 1);
@@ -105,7 +120,7 @@ Rendered RenderInstants(const RenderedOptions& o) {
   // Several tests use the same sequence (without knocks) and thin it differently: rendered once
   // per process, which keeps calib_sim_test's run time down.
   static std::map<std::string, Full> cache;
-  const std::string key = o.preset + "/" + std::to_string(o.seed) + "/" + std::to_string(o.width_px) + "x" +
+  const std::string key = o.preset + (o.bayer ? "/bayer/" : "/mono/") + std::to_string(o.seed) + "/" + std::to_string(o.width_px) + "x" +
                           std::to_string(o.height_px) + "/" + std::to_string(o.num_instants) + "/" +
                           std::to_string(o.frame_step) + "/" + std::to_string(o.speed_mps);
   const bool cacheable = o.knocks.empty() && !o.keep_images;

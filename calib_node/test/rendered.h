@@ -36,6 +36,10 @@ struct RenderedOptions {
   // Keep at most this many keypoints per image (the strongest), -1: all.
   int max_keypoints = -1;
   bool keep_images = false;
+  // BAYER_RG8 frames turned grey as camera_node does (demosaic, then RGB to grey), as in the
+  // deployed system; else MONO8 renders of that grey (sharper: the sensor noise of every pixel
+  // stays, where demosaicing averages it with the neighbours').
+  bool bayer = false;
 };
 
 struct Rendered {

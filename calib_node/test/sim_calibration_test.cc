@@ -3,8 +3,9 @@
 // camera's recovery, bad inputs that must keep the last good calibration, and offline intrinsics
 // from the simulator's board sequence.
 //
-// Images: 1024 x 768 MONO8 (see test::RenderedOptions), features with the deployed camera_node
-// options, 5 Hz feature instants (every 11th frame at 55 Hz), rig at 1.5 m/s.
+// Images: 1024 x 768 BAYER_RG8 turned grey as camera_node does (see test::RenderedOptions),
+// features with the deployed camera_node options, 5 Hz feature instants (every 11th frame at
+// 55 Hz), rig at 1.5 m/s, calib_node's deployed solve options.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -37,17 +38,19 @@ Calibration TrueCalibration(const config::Rig& truth) {
   return c;
 }
 
-// The calibrator from the rig config displaced by up to 1.5 deg and 10 mm per camera, fed 8
-// instants: the first calibration, compared with the true rig; the worst of three starts (the
-// displacement's seed changes which keypoints match, and the result by up to a few hundredths
-// of a degree and a millimetre).
-test::Errors FirstCalibration(const std::string& preset) {
+// The calibrator from the rig config displaced by 1.5 deg and 10 mm per camera, fed 24 instants
+// at 5 Hz (three solves of 8, 6.9 m of bed at 1.5 m/s) of the deployed path: BAYER_RG8 frames at
+// 1024 x 768 turned grey as camera_node does, its feature options, calib_node's solve options (the
+// published calibration is the mean of the last 3 solves). Compared with the true rig after each
+// solve (printed); the worst of three starts after the third.
+test::Errors Calibrate(const std::string& preset) {
   test::RenderedOptions ro;
   ro.preset = preset;
-  ro.num_instants = 8;
+  ro.bayer = true;
+  ro.num_instants = 24;
   const test::Rendered r = test::RenderInstants(ro);
-  // The floor set by the rig's bumps: the truth's rig frame is the rig at rest, the solve can
-  // only find the mean ground under it over its instants.
+  // The floor set by the rig's bumps: the truth's rig frame is the rig at rest, the solves can
+  // only find the mean ground under it over their instants.
   Eigen::Vector3d n_mean = Eigen::Vector3d::Zero();
   for (const Pose3& T_field_rig : r.T_field_rig) n_mean += T_field_rig.linear().row(2).transpose();
   std::printf("%s: mean ground under the rig over the instants tilted %.4f deg\n", preset.c_str(),
@@ -55,12 +58,18 @@ test::Errors FirstCalibration(const std::string& preset) {
   test::Errors worst;
   for (uint32_t seed : {1u, 2u, 3u}) {
     Calibrator calibrator(test::PerturbedRig(r.truth, 1.5, 0.01, seed), test::RenderedSolveOptions(r.truth));
-    Update last;
-    for (const InstantFeatures& i : r.instants) last = calibrator.AddInstant(i);
-    EXPECT_EQ(last.kind, Kind::kAccepted) << "start " << seed << ": " << last.message;
-    EXPECT_EQ(calibrator.current().version, 1u);
+    int accepted = 0;
+    for (const InstantFeatures& i : r.instants) {
+      const Update u = calibrator.AddInstant(i);
+      if (u.kind == Kind::kBuffered) continue;
+      if (u.kind == Kind::kAccepted) ++accepted;
+      Print(preset + " start " + std::to_string(seed) + " version " + std::to_string(calibrator.current().version),
+            test::Compare(calibrator.current(), r.truth), u);
+    }
+    // Every solve accepted: the third version is the mean of three.
+    EXPECT_EQ(accepted, 3) << "start " << seed << ": " << calibrator.diagnostics().last_rejection;
+    EXPECT_EQ(calibrator.current().version, 3u);
     const test::Errors e = test::Compare(calibrator.current(), r.truth);
-    Print(preset + " start " + std::to_string(seed), e, last);
     worst.position_m = std::max(worst.position_m, e.position_m);
     worst.rotation_rad = std::max(worst.rotation_rad, e.rotation_rad);
     worst.normal_rad = std::max(worst.normal_rad, e.normal_rad);
@@ -72,27 +81,24 @@ test::Errors FirstCalibration(const std::string& preset) {
   return worst;
 }
 
-TEST(SimCalibrationTest, LabFirstCalibrationFromPerturbedNominal) {
-  const test::Errors e = FirstCalibration("lab");
-  // Measured (worst of 3 starts): 1.72 mm, 0.104 deg, 0.087 deg, 1.67 mm.
+TEST(SimCalibrationTest, LabCalibrationFromPerturbedNominal) {
+  const test::Errors e = Calibrate("lab");
+  // Measured (worst of 3 starts, version 3): 0.84 mm, 0.061 deg, 0.061 deg, 0.81 mm.
   EXPECT_LT(e.position_m, 0.002);
-  // Known shortfalls: orientation 0.104 deg against 0.1 deg and height 1.7 mm against 1 mm (the
-  // start of seed 1 gives 0.032 deg and 0.6 mm: the spread is that of the matched keypoints).
-  EXPECT_LT(e.rotation_rad, 0.115 * kDeg);
+  EXPECT_LT(e.rotation_rad, 0.1 * kDeg);
   EXPECT_LT(e.normal_rad, 0.1 * kDeg);
-  EXPECT_LT(e.height_m, 0.002);
+  EXPECT_LT(e.height_m, 0.001);
 }
 
-TEST(SimCalibrationTest, FarmFirstCalibrationFromPerturbedNominal) {
-  const test::Errors e = FirstCalibration("farm");
-  // Measured (worst of 3 starts): 1.63 mm, 0.123 deg, 0.122 deg, 1.62 mm. The bumps (0.7 deg,
-  // 5 mm peaks at 0.5-3 Hz) leave the mean ground of these 1.4 s tilted by 0.086 deg under the
-  // rig at rest (printed above), a floor for orientation and normal that only a longer average
-  // lowers: known shortfall against 0.1 deg and 1 mm.
+TEST(SimCalibrationTest, FarmCalibrationFromPerturbedNominal) {
+  const test::Errors e = Calibrate("farm");
+  // Measured (worst of 3 starts, version 3): 1.46 mm, 0.127 deg, 0.123 deg, 1.36 mm. Known
+  // shortfall against 0.1 deg and 1 mm: the farm's clutter leaves 900-1500 points per solve where
+  // the lab has 1700-1800, and the bumps' floor over the 24 instants is only 0.024 deg (printed).
   EXPECT_LT(e.position_m, 0.002);
-  EXPECT_LT(e.rotation_rad, 0.135 * kDeg);
-  EXPECT_LT(e.normal_rad, 0.135 * kDeg);
-  EXPECT_LT(e.height_m, 0.002);
+  EXPECT_LT(e.rotation_rad, 0.14 * kDeg);
+  EXPECT_LT(e.normal_rad, 0.14 * kDeg);
+  EXPECT_LT(e.height_m, 0.0015);
 }
 
 // Camera 1 knocked by 1 deg and 5 mm at 1.0 s, rig at 1.5 m/s, calibrator monitoring the true
@@ -102,6 +108,7 @@ TEST(SimCalibrationTest, FarmFirstCalibrationFromPerturbedNominal) {
 TEST(SimCalibrationTest, KnockedCameraIsRecoveredWithinBound) {
   test::RenderedOptions ro;
   ro.preset = "lab";
+  ro.bayer = true;
   ro.num_instants = 12;
   const double knock_s = 1.0;
   sim::Knock knock;
@@ -155,6 +162,7 @@ TEST(SimCalibrationTest, KnockedCameraIsRecoveredWithinBound) {
 constexpr int kBadInputInstants = 4;
 void ExpectKept(test::RenderedOptions ro, const std::string& reason_part) {
   ro.num_instants = kBadInputInstants;
+  ro.bayer = true;
   const test::Rendered r = test::RenderInstants(ro);
   config::CalibSolveOptions options = test::RenderedSolveOptions(r.truth);
   options.set_instants_per_solve(kBadInputInstants);

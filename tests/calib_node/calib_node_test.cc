@@ -4,7 +4,8 @@
 // gives no version and a reason; malformed features are dropped and counted; a bad state file is
 // reported and ignored; a bad config exits with code 2.
 //
-// Features: lab preset, 8 instants at 5 Hz rendered at 1024 x 768 MONO8 with the deployed feature
+// Features: lab preset, 8 instants at 5 Hz rendered at 1024 x 768 BAYER_RG8, turned grey as
+// camera_node does, with the deployed feature
 // options (calib_node/test/rendered.h, the sequence of calib_sim_test).
 #include <gtest/gtest.h>
 #include <google/protobuf/text_format.h>
@@ -46,7 +47,7 @@ const config::Rig& TrueRig() {
     sim::SimOptions s = sim::PresetOptions("lab");
     s.rig.width_px = calib::test::RenderedOptions().width_px;
     s.rig.height_px = calib::test::RenderedOptions().height_px;
-    s.rig.pixel_format = config::MONO8;
+    s.rig.pixel_format = config::BAYER_RG8;
     s.num_frames = 1;
     return sim::MakeSimulation(s).rig;
   }();
@@ -65,6 +66,7 @@ const calib::test::Rendered& LabFeatures() {
   static const calib::test::Rendered r = [] {
     calib::test::RenderedOptions ro;
     ro.preset = "lab";
+    ro.bayer = true;
     ro.num_instants = kInstants;
     return calib::test::RenderInstants(ro);
   }();
@@ -264,9 +266,9 @@ TEST_F(CalibNodeTest, FirstCalibrationIsPublishedPersistedAndRepublishedAfterRes
   EXPECT_LT(first->reprojection_rms_px(), config_.solve().max_reprojection_rms_px());
   EXPECT_GE(first->ground_plane().points_used(), config_.solve().min_ground_points());
 
-  // Against the simulator truth, with calib_sim_test's limits for the lab preset (measured there
-  // for this start, seed 3: 0.99 mm, 0.104 deg, 0.085 deg, 0.83 mm; the node runs the same library
-  // on the same features).
+  // Against the simulator truth, with issue 7's limits (measured in calib_sim_test for this start,
+  // seed 3, version 1 (one solve): 0.59 mm, 0.068 deg, 0.060 deg, 0.43 mm; the node runs the same
+  // library on the same features).
   const calib::Calibration got = FromMsg(*first);
   const calib::test::Errors e = calib::test::Compare(got, features.truth);
   std::printf("calib_node version 1: position %.3f mm, rotation %.4f deg, ground normal %.4f deg, height %.3f mm, "
@@ -274,7 +276,7 @@ TEST_F(CalibNodeTest, FirstCalibrationIsPublishedPersistedAndRepublishedAfterRes
               e.position_m * 1e3, e.rotation_rad / kDeg, e.normal_rad / kDeg, e.height_m * 1e3,
               first->reprojection_rms_px());
   EXPECT_LT(e.position_m, 0.002);
-  EXPECT_LT(e.rotation_rad, 0.115 * kDeg);
+  EXPECT_LT(e.rotation_rad, 0.1 * kDeg);
   EXPECT_LT(e.normal_rad, 0.1 * kDeg);
   EXPECT_LT(e.height_m, 0.001);
   ASSERT_TRUE(WaitUntil([&] { return Figure("calibration_version") == 1; }, 5s));
