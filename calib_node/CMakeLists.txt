@@ -16,6 +16,20 @@ add_executable(calib_intrinsics intrinsics_main.cc)
 target_link_libraries(calib_intrinsics PRIVATE asparagus_calib opencv_imgcodecs)
 asparagus_warnings(calib_intrinsics)
 
+# A rig config displaced as a field deployment starts from (end-to-end checks of the online
+# calibration in deploy/run_system.sh --rig-perturbation).
+add_executable(calib_perturb_rig perturb_rig_main.cc)
+target_link_libraries(calib_perturb_rig PRIVATE asparagus_common)
+asparagus_warnings(calib_perturb_rig)
+
+# The online calibration offline on a simulator dataset (the main job's bed) against its truth,
+# or a persisted calibration compared with it.
+add_executable(calib_dataset_eval dataset_eval_main.cc)
+target_link_libraries(calib_dataset_eval PRIVATE asparagus_calib asparagus_camera camera_node_config_proto
+  opencv_imgcodecs opencv_imgproc)
+target_compile_definitions(calib_dataset_eval PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+asparagus_warnings(calib_dataset_eval)
+
 add_executable(calib_test
   test/synthetic.cc test/calibration_test.cc test/ground_plane_test.cc test/solver_test.cc
   test/calibrator_test.cc test/instant_assembler_test.cc test/intrinsics_test.cc)
@@ -26,6 +40,7 @@ gtest_discover_tests(calib_test DISCOVERY_TIMEOUT 60)
 # Against simulator truth: features of rendered images (sim presets lab, farm, calib).
 add_executable(calib_sim_test
   test/synthetic.cc test/rendered.cc test/sim_calibration_test.cc)
-target_link_libraries(calib_sim_test PRIVATE asparagus_calib asparagus_sim opencv_imgcodecs GTest::gtest_main)
+target_link_libraries(calib_sim_test PRIVATE asparagus_calib asparagus_camera asparagus_sim opencv_imgcodecs
+  GTest::gtest_main)
 asparagus_warnings(calib_sim_test)
 gtest_discover_tests(calib_sim_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

@@ -16,6 +16,8 @@ length_m=3
 seed=1
 out=$top/out/run
 domain=42
+rig_perturbation=""
+calib_state=""
 
 usage() {
   cat <<USAGE
@@ -29,6 +31,11 @@ usage: scripts/run.sh [options]     (deploy/run_system.sh --build DIR [options])
   --length-m M          stretch of bed to drive over (default $length_m)
   --seed N              scene seed (default $seed)
   --out DIR             where the configs, logs, summary and picture go (default out/run)
+  --rig-perturbation S  the nodes start from the true rig with every camera displaced by 1.5 deg
+                        and 10 mm (seed S, calib_perturb_rig), as from the rig drawing; calib_node
+                        is given the measured cam0-cam2 baseline and corrects them
+  --calib-state FILE    calib_node's state file (default in --out, so a fresh start): a
+                        calibration persisted there by an earlier run is published at start
 USAGE
 }
 
@@ -42,6 +49,8 @@ while [ $# -gt 0 ]; do
     --length-m) length_m=$2; shift 2 ;;
     --seed) seed=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
+    --rig-perturbation) rig_perturbation=$2; shift 2 ;;
+    --calib-state) calib_state=$2; shift 2 ;;
     --help|-h) usage; exit 0 ;;
     *) echo "run_system: unknown option $1" >&2; usage >&2; exit 2 ;;
   esac
@@ -65,6 +74,13 @@ cfg=$out/config
 profiles="profiles_file: \"$top/deploy/dds/qos.xml\" profiles_file: \"$top/deploy/dds/single_host.xml\""
 "$bin/sim_serve" --print-rig "$dataset" > "$cfg/rig.pbtxt"
 ids=$(sed -n 's/^  id: "\(.*\)"$/\1/p' "$cfg/rig.pbtxt")
+calib_baseline=""
+if [ -n "$rig_perturbation" ]; then
+  mv "$cfg/rig.pbtxt" "$cfg/rig_true.pbtxt"
+  calib_baseline=$("$bin/calib_perturb_rig" --rig "$cfg/rig_true.pbtxt" --out "$cfg/rig.pbtxt" \
+    --seed "$rig_perturbation" --baseline cam0,cam2 | sed -n 's/^baseline_m //p')
+fi
+[ -n "$calib_state" ] || calib_state=$out/state/calibration.pbtxt
 
 # The nodes' configurations: the shipped ones with this run's rig, domain and single-host transport.
 for node in fusion_node tracker_node; do
@@ -76,8 +92,9 @@ done
 # too few instants on a short stretch), and solve_rate_hz 2 lets every one of them in (the node
 # feeds at most solve_rate_hz * instants_per_solve instants per second).
 sed -e "s|^rig_file: .*|rig_file: \"rig.pbtxt\"|" -e "s|^dds {.*|dds { domain_id: $domain $profiles }|" \
-  -e "s|^diagnostics_rate_hz: .*|diagnostics_rate_hz: 2|" -e "s|^state_file: .*|state_file: \"$out/state/calibration.pbtxt\"|" \
+  -e "s|^diagnostics_rate_hz: .*|diagnostics_rate_hz: 2|" -e "s|^state_file: .*|state_file: \"$calib_state\"|" \
   -e "s|^solve_rate_hz: .*|solve_rate_hz: 2|" "$top/deploy/config/calib_node.pbtxt" > "$cfg/calib_node.pbtxt"
+[ -z "$calib_baseline" ] || sed -i "s|^solve {|solve {\n  baseline_m: $calib_baseline|" "$cfg/calib_node.pbtxt"
 # The learned map is the camera library's default; fusion segments at its working threshold.
 map_threshold=$(sed -n 's/^working_threshold: \([0-9]*\)$/\1/p' "$top/camera_node/models/learned_sim.pbtxt")
 sed -i "s|^  threshold: .*|  threshold: $map_threshold|" "$cfg/fusion_node.pbtxt"
@@ -97,7 +114,7 @@ for id in $ids; do
 done
 for f in "$cfg"/*.pbtxt; do
   case "$(basename "$f")" in
-    rig.pbtxt) "$bin/config_check" rig "$f" >/dev/null ;;
+    rig.pbtxt|rig_true.pbtxt) "$bin/config_check" rig "$f" >/dev/null ;;
     camera_node-*) "$bin/config_check" camera_node "$f" >/dev/null ;;
     *) "$bin/config_check" "$(basename "$f" .pbtxt)" "$f" >/dev/null ;;
   esac
