@@ -65,6 +65,9 @@ struct Arm {
   double ray_angle_rad = 0;
   // Passes the per-arm gates (size, width, ray angle, score); only these form hypotheses.
   bool usable = false;
+  // One of the two lines of a blob that holds two spears' arms side by side (a clump): the index
+  // of the whole blob's arm, which a hypothesis cannot share with either; -1 for a whole blob.
+  int split_from = -1;
 };
 
 // An upright (or leaning) spear's base found from the arms of two or more cameras.

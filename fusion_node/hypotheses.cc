@@ -37,6 +37,8 @@ std::string HypothesisOptions::Problems() const {
   need(tip_threshold_fraction >= 0 && tip_threshold_fraction <= 1 && tip_max_gap_m >= 0,
        "tip_threshold_fraction must be in [0, 1] and tip_max_gap_m >= 0");
   need(max_line_chi2 > 0, "max_line_chi2 must be > 0");
+  need(split_min_width_m >= 0, "split_min_width_m must be >= 0");
+  need(split_max_sigma_ratio > 0 && split_max_sigma_ratio <= 1, "split_max_sigma_ratio must be in (0, 1]");
   need(max_base_sigma_m > 0 && arm_length_error_m > 0, "max_base_sigma_m, arm_length_error_m > 0");
   return out.str();
 }
@@ -51,6 +53,8 @@ HypothesisOptions ToHypothesisOptions(const config::FusionHypotheses& c) {
   o.min_arm_width_m = c.min_arm_width_m();
   o.min_arm_solidity = c.min_arm_solidity();
   o.max_ray_angle_rad = c.max_ray_angle_rad();
+  o.split_min_width_m = c.split_min_width_m();
+  o.split_max_sigma_ratio = c.split_max_sigma_ratio();
   o.typical_arm_area_m2 = c.typical_arm_area_m2();
   o.arm_length_mean_m = c.arm_length_mean_m();
   o.arm_length_sigma_m = c.arm_length_sigma_m();
@@ -359,11 +363,9 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
     any = true;
   }
   if (!any) return;
-  {
-    std::vector<int> root(n);
-    for (int i = 0; i < n; ++i) root[i] = Root(runs_, i);
-    RefitCutArms(runs_, root, small_, sw, sh, origin, cell, nadir, m, &geo, arms);
-  }
+  root_.resize(n);
+  for (int i = 0; i < n; ++i) root_[i] = Root(runs_, i);
+  RefitCutArms(runs_, root_, small_, sw, sh, origin, cell, nadir, m, &geo, arms);
   // Extents along the line: linear in x along a run, so its end cells bound it.
   for (int i = 0; i < n; ++i) {
     const int l = Root(runs_, i);
@@ -392,6 +394,170 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
                  arm.solidity >= options_.min_arm_solidity &&
                  arm.ray_angle_rad <= options_.max_ray_angle_rad;
   }
+  if (options_.split_min_width_m > 0) {
+    // Each blob's runs, in one list (counting sort by blob).
+    blob_start_.assign(n + 1, 0);
+    for (int i = 0; i < n; ++i) ++blob_start_[root_[i] + 1];
+    for (int l = 0; l < n; ++l) blob_start_[l + 1] += blob_start_[l];
+    blob_runs_.resize(n);
+    std::vector<int>& fill = blob_fill_;
+    fill.assign(blob_start_.begin(), blob_start_.end() - 1);
+    for (int i = 0; i < n; ++i) blob_runs_[fill[root_[i]]++] = i;
+    for (int l = 0; l < n; ++l) {
+      if (m[l].arm >= 0 && arms[m[l].arm].width_m >= options_.split_min_width_m) {
+        Split(tile, l, m[l].arm, geo[l].sigma_minor_m, arms);
+      }
+    }
+  }
+}
+
+// Two lines fitted to the blob's cells by alternating assignment and weighted PCA (k-lines),
+// started either side of the whole blob's line.
+void HypothesisFinder::Split(const GroundTile& tile, int root, int index, double sigma_minor_m, std::vector<Arm>& arms) {
+  const HypothesisOptions& o = options_;
+  const int b = o.binning;
+  const double res = tile.grid.resolution_m_per_px, cell = res * b;
+  const Eigen::Vector2d origin(tile.grid.origin_x_m + 0.5 * (b - 1) * res, tile.grid.origin_y_m + 0.5 * (b - 1) * res);
+  const Eigen::Vector2d nadir = tile.camera_position_rig.head<2>();
+  const int sw = small_.cols, sh = small_.rows;
+  const Arm& whole = arms[index];
+  const Eigen::Vector2d c0 = (whole.centroid_m - origin) / cell, axis0 = whole.axis;
+  const Eigen::Vector2d normal0(-axis0.y(), axis0.x());
+  // Gate, in closed form per run (cells counted, not weighted): the spread across the blob's own
+  // line of its two halves. A solid bar's halves give 0.50-0.53 of the whole's; nothing to split.
+  {
+    double n[2] = {0, 0}, sx[2] = {0, 0}, sy[2] = {0, 0}, sxx[2] = {0, 0}, sxy[2] = {0, 0}, syy[2] = {0, 0};
+    auto add = [&](int k, double y, double lo, double hi) {  // cells x in [lo, hi]
+      if (hi < lo) return;
+      const double m = hi - lo + 1, s1 = (lo + hi) * m / 2;
+      const double s2 = (hi * (hi + 1) * (2 * hi + 1) - (lo - 1) * lo * (2 * lo - 1)) / 6;
+      n[k] += m, sx[k] += s1, sy[k] += m * y, sxx[k] += s2, sxy[k] += s1 * y, syy[k] += m * y * y;
+    };
+    for (int i = blob_start_[root]; i < blob_start_[root + 1]; ++i) {
+      const Run& r = runs_[blob_runs_[i]];
+      const double x_lo = r.x0, x_hi = r.x1 - 1;
+      // t(x) = normal0 . ((x, y) - c0): the cells on its positive side form one interval.
+      const double t_at = normal0.y() * (r.y - c0.y()) - normal0.x() * c0.x();
+      if (std::abs(normal0.x()) < 1e-12) {
+        add(t_at >= 0 ? 0 : 1, r.y, x_lo, x_hi);
+        continue;
+      }
+      const double x_cut = -t_at / normal0.x();
+      const double below = std::min(x_hi, std::ceil(x_cut) - 1), above = std::max(x_lo, std::ceil(x_cut));
+      add(normal0.x() > 0 ? 1 : 0, r.y, x_lo, below);
+      add(normal0.x() > 0 ? 0 : 1, r.y, above, x_hi);
+    }
+    double ratio = 0, whole_var;
+    {
+      const double m = n[0] + n[1];
+      const Eigen::Vector2d c(( sx[0] + sx[1]) / m, (sy[0] + sy[1]) / m);
+      Eigen::Matrix2d cov;
+      cov << (sxx[0] + sxx[1]) / m - c.x() * c.x(), (sxy[0] + sxy[1]) / m - c.x() * c.y(), 0,
+          (syy[0] + syy[1]) / m - c.y() * c.y();
+      cov(1, 0) = cov(0, 1);
+      whole_var = std::max(Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(cov, Eigen::EigenvaluesOnly).eigenvalues()(0), 1e-12);
+    }
+    for (int k = 0; k < 2; ++k) {
+      if (n[k] < 1) return;
+      const Eigen::Vector2d c(sx[k] / n[k], sy[k] / n[k]);
+      Eigen::Matrix2d cov;
+      cov << sxx[k] / n[k] - c.x() * c.x(), sxy[k] / n[k] - c.x() * c.y(), 0, syy[k] / n[k] - c.y() * c.y();
+      cov(1, 0) = cov(0, 1);
+      const double v = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(cov, Eigen::EigenvaluesOnly).eigenvalues()(0);
+      ratio = std::max(ratio, std::sqrt(std::max(v, 0.0) / whole_var));
+    }
+    if (ratio > o.split_max_sigma_ratio && ratio < 0.535) return;
+  }
+  cells_.clear();
+  bool border = false;
+  for (int i = blob_start_[root]; i < blob_start_[root + 1]; ++i) {
+    const Run& r = runs_[blob_runs_[i]];
+    const uint8_t* row = small_.ptr<uint8_t>(r.y);
+    for (int x = r.x0; x < r.x1; ++x) cells_.emplace_back(x, r.y, row[x]);
+    border = border || r.x0 == 0 || r.x1 == sw || r.y == 0 || r.y == sh - 1;
+  }
+  const double offset = sigma_minor_m / cell;
+  Eigen::Vector2d c[2] = {c0 + offset * normal0, c0 - offset * normal0}, axis[2] = {axis0, axis0};
+  std::vector<uint8_t> side(cells_.size(), 2);
+  struct Fit {
+    double n = 0, w = 0;
+    Eigen::Vector2d c = Eigen::Vector2d::Zero();
+    Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
+  } fit[2];
+  for (int iteration = 0; iteration < 10; ++iteration) {
+    bool changed = false;
+    for (size_t i = 0; i < cells_.size(); ++i) {
+      const Eigen::Vector2d p = cells_[i].head<2>();
+      const uint8_t k = std::abs(Cross(axis[0], p - c[0])) <= std::abs(Cross(axis[1], p - c[1])) ? 0 : 1;
+      changed = changed || side[i] != k;
+      side[i] = k;
+    }
+    if (!changed) break;
+    fit[0] = fit[1] = Fit();
+    for (size_t i = 0; i < cells_.size(); ++i) {
+      Fit& f = fit[side[i]];
+      f.n += 1;
+      f.w += cells_[i].z();
+      f.c += cells_[i].z() * cells_[i].head<2>();
+    }
+    if (fit[0].w <= 0 || fit[1].w <= 0) return;
+    for (Fit& f : fit) f.c /= f.w;
+    for (size_t i = 0; i < cells_.size(); ++i) {
+      Fit& f = fit[side[i]];
+      const Eigen::Vector2d d = cells_[i].head<2>() - f.c;
+      f.cov += cells_[i].z() * d * d.transpose();
+    }
+    for (int k = 0; k < 2; ++k) {
+      fit[k].cov /= fit[k].w;
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(fit[k].cov);
+      c[k] = fit[k].c;
+      axis[k] = eig.eigenvectors().col(1);
+      if (axis[k].dot(axis0) < 0) axis[k] = -axis[k];
+    }
+  }
+  const double min_cells = o.min_arm_area_m2 / (cell * cell);
+  Arm part[2];
+  for (int k = 0; k < 2; ++k) {
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(fit[k].cov);
+    const double l_major = std::max(eig.eigenvalues()(1), 1e-12);
+    const double l_minor = std::clamp(eig.eigenvalues()(0), 0.0, l_major);
+    if (fit[k].n < min_cells || std::sqrt(l_minor) * cell > o.split_max_sigma_ratio * sigma_minor_m) return;
+    Arm& a = part[k];
+    a = whole;
+    a.split_from = index;
+    a.area_m2 = fit[k].n * cell * cell;
+    a.centroid_m = origin + c[k] * cell;
+    const Eigen::Vector2d ray = a.centroid_m - nadir;
+    a.axis = axis[k].dot(ray) < 0 ? Eigen::Vector2d(-axis[k]) : axis[k];
+    a.orientation_rad = std::atan2(a.axis.y(), a.axis.x());
+    a.eccentricity = std::sqrt(1.0 - l_minor / l_major);
+    a.ray_angle_rad = ray.norm() > 1e-9 ? std::acos(std::clamp(a.axis.dot(ray.normalized()), -1.0, 1.0)) : M_PI;
+    a.score = std::abs(1.0 - (a.eccentricity + a.area_m2 / o.typical_arm_area_m2) / 2.0);
+    // Extents: the line's cells contiguous from its centroid (the other arm's cells beyond this
+    // one's end may still be nearer to this line).
+    along_.clear();
+    for (size_t i = 0; i < cells_.size(); ++i) {
+      if (side[i] == k) along_.push_back((cells_[i].head<2>() - c[k]).dot(a.axis));
+    }
+    std::sort(along_.begin(), along_.end());
+    const double max_step = 1.5 + gap_cells_;
+    const size_t mid = std::lower_bound(along_.begin(), along_.end(), 0.0) - along_.begin();
+    size_t lo = std::min(mid, along_.size() - 1), hi = lo;
+    while (lo > 0 && along_[lo] - along_[lo - 1] <= max_step) --lo;
+    while (hi + 1 < along_.size() && along_[hi + 1] - along_[hi] <= max_step) ++hi;
+    const double near = along_[lo], far = along_[hi];
+    a.near_m = (near - 0.5) * cell;
+    a.far_m = (far + 0.5) * cell;
+    a.truncated = border;
+    if (o.tip_threshold_fraction > 0 && FollowTip(tile, o, &a)) a.truncated = true;
+    const double length = a.far_m - a.near_m;
+    a.width_m = a.area_m2 / length;
+    a.solidity = a.width_m / (std::sqrt(12.0 * l_minor) * cell + 1e-12);
+    a.usable = length >= o.min_arm_length_m && a.width_m >= o.min_arm_width_m && a.solidity >= o.min_arm_solidity &&
+               a.ray_angle_rad <= o.max_ray_angle_rad;
+  }
+  arms.push_back(part[0]);
+  arms.push_back(part[1]);
 }
 
 namespace {
@@ -717,10 +883,19 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
   }
   std::stable_sort(candidates.begin(), candidates.end(),
                    [](const Candidate& x, const Candidate& y) { return x.rank < y.rank; });
+  // A split blob's two lines exclude the whole blob's line, not each other.
   std::vector<bool> used(na, false);
+  std::vector<std::vector<int>> parts(na);
+  for (int a = 0; a < na; ++a) {
+    if (arms[a].split_from >= 0) parts[arms[a].split_from].push_back(a);
+  }
   for (Candidate& c : candidates) {
     if (std::any_of(c.arms.begin(), c.arms.end(), [&](int a) { return used[a]; })) continue;
-    for (int a : c.arms) used[a] = true;
+    for (int a : c.arms) {
+      used[a] = true;
+      if (arms[a].split_from >= 0) used[arms[a].split_from] = true;
+      for (int part : parts[a]) used[part] = true;
+    }
     result.hypotheses.push_back(std::move(c.h));
   }
   return result;

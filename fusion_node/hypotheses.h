@@ -34,6 +34,12 @@ struct HypothesisOptions {
   double min_arm_width_m = 0.004;
   double min_arm_solidity = 0.5;
   double max_ray_angle_rad = 0.7;
+  // Clumps: a blob at least this wide (mean width) is also tried as two lines side by side (two
+  // spears' arms merged); the two are kept, beside the whole blob, when each line's spread across
+  // itself is at most this share of the whole blob's (0.5 for a solid bar cut in two halves).
+  // 0 width: never tried.
+  double split_min_width_m = 0.014;
+  double split_max_sigma_ratio = 0.45;
   // Paper's constants: typical arm area mu_A and arm length mu_l, sigma_l (fusion_node/README.md
   // says how to estimate them from the simulator).
   double typical_arm_area_m2 = 3.4e-3;
@@ -105,6 +111,8 @@ class HypothesisFinder {
 
  private:
   void Segment(const GroundTile& tile, int camera, std::vector<Arm>& arms);
+  // Appends the two lines of a blob `arms[index]` that holds two arms side by side, if it does.
+  void Split(const GroundTile& tile, int root, int index, double sigma_minor_m, std::vector<Arm>& arms);
 
   HypothesisOptions options_;
   GroundGrid region_;
@@ -117,6 +125,10 @@ class HypothesisFinder {
   std::vector<Run> runs_;
   int gap_cells_ = 0;
   std::vector<int> row_start_;
+  std::vector<int> root_;  // each run's blob
+  std::vector<int> blob_start_, blob_runs_, blob_fill_;  // runs by blob (Split)
+  std::vector<Eigen::Vector3d> cells_;  // Split's work buffers: x, y (cells), level
+  std::vector<double> along_;
 };
 
 }  // namespace asparagus::fusion

@@ -198,6 +198,45 @@ TEST_F(HypothesesTest, ClumpOfTwoSpears4cmApartGivesTwoHypotheses) {
   EXPECT_EQ(right, trials);
 }
 
+// Spears 2.5 cm apart, 1.4 cm thick: across a camera's rays their arms merge into one blob (the
+// gap is bridged), whose line runs between the two bases; the blob is also split into two lines.
+TEST_F(HypothesesTest, ClumpOfTwoSpears25mmApartIsSplitIntoTwoArms) {
+  HypothesisOptions whole_only = options_;
+  whole_only.split_min_width_m = 0;
+  auto count = [&](const HypothesisOptions& o, int* splits) {
+    HypothesisFinder finder(o, region_);
+    int right = 0;
+    const int trials = 12;
+    for (int i = 0; i < trials; ++i) {
+      const double az = i * M_PI / trials;
+      const Eigen::Vector2d centre(0.05 * std::cos(3 * az), 0.04 * std::sin(2 * az));
+      const Eigen::Vector2d half = 0.0125 * Eigen::Vector2d(std::cos(az), std::sin(az));
+      const std::vector<Stem> stems = {testing::UprightSpear(centre - half, 0.2, 0.007),
+                                       testing::UprightSpear(centre + half, 0.24, 0.007)};
+      const FusionResult r = finder.Find(RenderInstant(cameras_, stems, region_, i));
+      for (const Arm& a : r.arms) *splits += a.split_from >= 0;
+      int near = 0;
+      for (const Stem& s : stems) {
+        double d = 0;
+        if (Nearest(r, s.base.head<2>(), &d) != nullptr && d < 0.002) ++near;
+      }
+      right += r.hypotheses.size() == 2 && near == 2;
+    }
+    return right;
+  };
+  int splits = 0, no_splits = 0;
+  const int with_split = count(options_, &splits), without = count(whole_only, &no_splits);
+  std::printf("clump 2.5 cm: both bases within 2 mm in %d / 12 with splitting (%d split lines), %d without\n",
+              with_split, splits, without);
+  // Measured 7 / 12 (14 split lines) and 1 / 12 without. Where the two arms touch along their
+  // whole length the blob is a solid bar twice as wide, which no spread test tells from one
+  // thick spear's: those stay whole.
+  EXPECT_EQ(no_splits, 0);
+  EXPECT_GT(splits, 0);
+  EXPECT_GE(with_split, 6);
+  EXPECT_GE(with_split, without + 4);
+}
+
 TEST_F(HypothesesTest, LeaningSpearGivesItsBaseAndStemLength) {
   HypothesisFinder finder(options_, region_);
   for (int i = 0; i < 8; ++i) {

@@ -104,10 +104,10 @@ TEST(FusionSimTruth, FarmFiguresAndClutter) {
   // 5 cm weed tuft, as a short spear).
   EXPECT_GT(all.clutter_cases, 80);
   EXPECT_LT(all.ClutterRate(), 0.01);
-  // Measured 31/57 (54%) within 2 mm, 36 within 5 mm, heights 2.5 mm RMSE: far below lab. Most
-  // misses are clumps whose spears stand 2-3 cm apart (their arms merge into one blob per camera),
-  // the rest occlusion, wet soil and bumps that move the ground off the rig's z = 0.
-  EXPECT_GE(core.upright_within_2mm, 0.5 * core.upright_cases);
+  // Measured 34/57 (60%) within 2 mm, 40 within 5 mm, heights 2.4 mm RMSE: far below lab. Most
+  // misses are clumps whose spears stand 2-3 cm apart (their arms merge into one solid blob per
+  // camera), the rest occlusion, wet soil and bumps that move the ground off the rig's z = 0.
+  EXPECT_GE(core.upright_within_2mm, 0.55 * core.upright_cases);
   EXPECT_LT(core.height_rmse_m, 0.004);
   EXPECT_LE(all.false_hypotheses, 6);
 }
@@ -133,6 +133,30 @@ TEST(FusionSimTruth, ClumpOfTwoSpearsFourCentimetresApart) {
   Print("clump", Evaluate(run));
   ASSERT_GE(counts.size(), 6u);
   EXPECT_EQ(two, static_cast<int>(counts.size()));
+}
+
+// Two upright spears 2.5 cm apart, 1.4 cm thick, side by side across the bed: from some cameras
+// their arms merge into one blob, which is split into two lines.
+TEST(FusionSimTruth, ClumpOfTwoSpears25MillimetresApart) {
+  SimRunOptions o = Options("lab");
+  o.num_frames = 8;
+  o.frame_stride = 3;
+  sim::Object a = sim::MakeSpear(1, {0.22, 0.0, 0}, 0.22, 0.014, 0, 0);
+  sim::Object b = sim::MakeSpear(2, {0.22, 0.025, 0}, 0.24, 0.014, 0, 0);
+  a.clump_id = b.clump_id = 1;
+  o.objects = std::vector<sim::Object>{a, b};
+  SimRun run = testing::RunSimulation(o);
+  const Figures split = Evaluate(run);
+  HypothesisOptions whole_only = Deployed();
+  whole_only.split_min_width_m = 0;
+  testing::FuseRun(run, whole_only, {});
+  const Figures whole = Evaluate(run);
+  Print("clump 2.5 cm", split);
+  Print("clump 2.5 cm, blobs never split", whole);
+  // Measured 12/16 within 2 mm (14 within 5 mm); 7/16 when blobs are never split.
+  EXPECT_EQ(split.upright_cases, 16);
+  EXPECT_GE(split.upright_within_2mm, 11);
+  EXPECT_GE(split.upright_within_2mm, whole.upright_within_2mm + 3);
 }
 
 }  // namespace
