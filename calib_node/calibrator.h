@@ -5,7 +5,7 @@
 // suspect instants and re-solved alone from the instants since the first suspect one, as soon as
 // max(drift_confirm_instants, recovery_instants) of them are in: the corrected calibration comes
 // that many feature instants after the knock (plus one solve, well under a second for a few
-// instants). With features at 2 Hz and 2 instants: 1 s.
+// instants). With the deployed 5 Hz features and 2 and 3 instants: 0.6 s.
 //
 // Averaging: each accepted full solve is expressed in the same rig frame (ground z = 0, x along
 // the travel, the cameras' centroid where the nominal rig puts it), so the published calibration

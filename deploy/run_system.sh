@@ -88,8 +88,8 @@ for node in fusion_node tracker_node; do
     -e "s|^diagnostics_rate_hz: .*|diagnostics_rate_hz: 2|" "$top/deploy/config/$node.pbtxt" > "$cfg/$node.pbtxt"
 done
 # calib_node runs at the lowest priority (its solves take seconds of CPU, the frame path must not
-# wait) and keeps its state in the run's folder; features come at 5 Hz (the 2 Hz default gives
-# too few instants on a short stretch), and solve_rate_hz 2 lets every one of them in (the node
+# wait) and keeps its state in the run's folder (or --calib-state); features come at 5 Hz (as
+# deployed: 2 Hz gives too little overlap), and solve_rate_hz 2 lets every one of them in (the node
 # feeds at most solve_rate_hz * instants_per_solve instants per second).
 sed -e "s|^rig_file: .*|rig_file: \"rig.pbtxt\"|" -e "s|^dds {.*|dds { domain_id: $domain $profiles }|" \
   -e "s|^diagnostics_rate_hz: .*|diagnostics_rate_hz: 2|" -e "s|^state_file: .*|state_file: \"$calib_state\"|" \
