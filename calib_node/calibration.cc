@@ -1,5 +1,7 @@
 #include "calib_node/calibration.h"
 
+#include <Eigen/Geometry>
+
 #include <cmath>
 #include <set>
 
@@ -102,5 +104,35 @@ std::pair<double, double> PoseDifference(const Pose3& a, const Pose3& b) {
   const double dr = Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle();
   return {dp, dr};
 }
+
+Calibration MeanCalibration(const std::vector<Calibration>& pool) {
+  Calibration mean = pool.back();
+  for (size_t c = 0; c < mean.cameras.size(); ++c) {
+    Eigen::Vector3d t = Eigen::Vector3d::Zero();
+    Eigen::Vector4d q = Eigen::Vector4d::Zero();
+    const Eigen::Quaterniond q0(pool.front().cameras[c].T_rig_cam.linear());
+    for (const Calibration& p : pool) {
+      t += p.cameras[c].T_rig_cam.translation();
+      Eigen::Quaterniond qp(p.cameras[c].T_rig_cam.linear());
+      if (qp.dot(q0) < 0) qp.coeffs() *= -1;
+      q += qp.coeffs();
+    }
+    mean.cameras[c].T_rig_cam.translation() = t / static_cast<double>(pool.size());
+    mean.cameras[c].T_rig_cam.linear() = Eigen::Quaterniond(q.normalized()).toRotationMatrix();
+  }
+  // Planes z = a x + b y + c: the mean unit normal and the mean height along it.
+  Eigen::Vector3d n = Eigen::Vector3d::Zero();
+  double d = 0;
+  for (const Calibration& p : pool) {
+    const Eigen::Vector3d np = Eigen::Vector3d(-p.ground_plane.a, -p.ground_plane.b, 1).normalized();
+    n += np;
+    d += p.ground_plane.c * np.z();
+  }
+  n.normalize();
+  d /= static_cast<double>(pool.size());
+  mean.ground_plane = {-n.x() / n.z(), -n.y() / n.z(), d / n.z()};
+  return mean;
+}
+
 
 }  // namespace asparagus::calib

@@ -73,6 +73,12 @@ std::string SaveCalibration(const Calibration& calibration);
 Result<Calibration> LoadCalibration(const std::string& text, const std::string& source,
                                     const config::Rig& rig);
 
+// The mean of calibrations of one rig in one rig frame (same cameras in the same order; at least
+// one): per camera the mean translation and the normalised sign-aligned quaternion mean; the
+// ground plane from the mean unit normal and the mean height along it. Version, stamp and quality
+// are the last one's.
+Calibration MeanCalibration(const std::vector<Calibration>& pool);
+
 // Position difference (metres) and rotation angle (radians) between two poses.
 std::pair<double, double> PoseDifference(const Pose3& a, const Pose3& b);
 

@@ -1,6 +1,5 @@
 #include "calib_node/calibrator.h"
 
-#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -20,36 +19,6 @@ std::string Num(double v, int precision) {
 }
 
 constexpr double kDeg = M_PI / 180;
-
-// The mean of calibrations of one rig (same cameras, same order) in one rig frame.
-Calibration Mean(const std::vector<Calibration>& pool) {
-  Calibration mean = pool.back();
-  for (size_t c = 0; c < mean.cameras.size(); ++c) {
-    Eigen::Vector3d t = Eigen::Vector3d::Zero();
-    Eigen::Vector4d q = Eigen::Vector4d::Zero();
-    const Eigen::Quaterniond q0(pool.front().cameras[c].T_rig_cam.linear());
-    for (const Calibration& p : pool) {
-      t += p.cameras[c].T_rig_cam.translation();
-      Eigen::Quaterniond qp(p.cameras[c].T_rig_cam.linear());
-      if (qp.dot(q0) < 0) qp.coeffs() *= -1;
-      q += qp.coeffs();
-    }
-    mean.cameras[c].T_rig_cam.translation() = t / static_cast<double>(pool.size());
-    mean.cameras[c].T_rig_cam.linear() = Eigen::Quaterniond(q.normalized()).toRotationMatrix();
-  }
-  // Planes z = a x + b y + c: the mean unit normal and the mean height along it.
-  Eigen::Vector3d n = Eigen::Vector3d::Zero();
-  double d = 0;
-  for (const Calibration& p : pool) {
-    const Eigen::Vector3d np = Eigen::Vector3d(-p.ground_plane.a, -p.ground_plane.b, 1).normalized();
-    n += np;
-    d += p.ground_plane.c * np.z();
-  }
-  n.normalize();
-  d /= static_cast<double>(pool.size());
-  mean.ground_plane = {-n.x() / n.z(), -n.y() / n.z(), d / n.z()};
-  return mean;
-}
 
 }  // namespace
 
@@ -212,7 +181,7 @@ Update Calibrator::SolveBuffered(int recover_camera) {
   pool_.push_back(next);
   while (pool_.size() > std::max(options_.average_solves(), 1u)) pool_.erase(pool_.begin());
   if (pool_.size() > 1) {
-    const Calibration mean = Mean(pool_);
+    const Calibration mean = MeanCalibration(pool_);
     next.cameras = mean.cameras;
     next.ground_plane = mean.ground_plane;
   }

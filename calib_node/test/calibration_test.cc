@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+
 #include "calib_node/test/synthetic.h"
 
 namespace asparagus::calib {
@@ -48,6 +50,32 @@ TEST(CalibrationTest, LoadNamesAnUnknownCameraAndBadText) {
   const auto garbage = LoadCalibration("version: x", "state.pbtxt", rig);
   ASSERT_FALSE(garbage.ok());
   EXPECT_NE(garbage.reason().find("state.pbtxt:1"), std::string::npos) << garbage.reason();
+}
+
+// The mean the calibrator publishes over its last solves: halfway between two calibrations.
+TEST(CalibrationTest, MeanOfTwoCalibrationsIsHalfway) {
+  const config::Rig rig = test::TrueRig();
+  Calibration a = NominalCalibration(rig), b = a;
+  a.version = 1;
+  b.version = 2;
+  b.cameras[0].T_rig_cam.translation() += Eigen::Vector3d(0.002, -0.004, 0.001);
+  b.cameras[0].T_rig_cam.linear() =
+      b.cameras[0].T_rig_cam.linear() * Eigen::AngleAxisd(0.004, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  a.ground_plane = {0.002, 0, 0.001};
+  b.ground_plane = {-0.002, 0.001, -0.003};
+  const Calibration m = MeanCalibration({a, b});
+  EXPECT_EQ(m.version, 2u);
+  const Eigen::Vector3d expected_t = a.cameras[0].T_rig_cam.translation() + Eigen::Vector3d(0.001, -0.002, 0.0005);
+  EXPECT_LT((m.cameras[0].T_rig_cam.translation() - expected_t).norm(), 1e-12);
+  const Eigen::Matrix3d expected_R =
+      a.cameras[0].T_rig_cam.linear() * Eigen::AngleAxisd(0.002, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  EXPECT_LT(Eigen::AngleAxisd(m.cameras[0].T_rig_cam.linear() * expected_R.transpose()).angle(), 1e-9);
+  EXPECT_TRUE(m.cameras[1].T_rig_cam.isApprox(a.cameras[1].T_rig_cam, 1e-12));
+  // Small tilts: the mean of the slopes and heights to second order.
+  EXPECT_NEAR(m.ground_plane.a, 0, 1e-8);
+  EXPECT_NEAR(m.ground_plane.b, 0.0005, 1e-8);
+  EXPECT_NEAR(m.ground_plane.c, -0.001, 1e-8);
+  EXPECT_DOUBLE_EQ(MeanCalibration({a}).ground_plane.c, a.ground_plane.c);
 }
 
 }  // namespace
