@@ -31,7 +31,7 @@ config::CalibSolveOptions RenderedSolveOptions(const config::Rig& truth) {
   // Rendered soil gives ~150 points per instant where the synthetic scenes gave ~400: the knocked
   // camera is re-solved from 3 instants, not 2.
   o.set_recovery_instants(3);
-  o.set_average_solves(3);
+  o.set_average_solves(5);
   // On the farm's soil at 640 x 480 (3 mm pixels, weeds and clods) 57-59 % of the points lie in the
   // 3 mm band of a ground plane.
   o.set_min_ground_fraction(0.5);
