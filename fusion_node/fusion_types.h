@@ -63,6 +63,9 @@ struct Arm {
   double score = 0;
   // Angle between `axis` and the ray from the camera's nadir through the centroid, radians.
   double ray_angle_rad = 0;
+  // Variance of `axis`'s direction, rad^2: the line fit's, narrowed by the upright prior when
+  // the arm agrees with it.
+  double angle_variance_rad2 = 0;
   // Passes the per-arm gates (size, width, ray angle, score); only these form hypotheses.
   bool usable = false;
   // One of the two lines of a blob that holds two spears' arms side by side (a clump): the index

@@ -37,6 +37,7 @@ std::string HypothesisOptions::Problems() const {
   need(tip_threshold_fraction >= 0 && tip_threshold_fraction <= 1 && tip_max_gap_m >= 0,
        "tip_threshold_fraction must be in [0, 1] and tip_max_gap_m >= 0");
   need(max_line_chi2 > 0, "max_line_chi2 must be > 0");
+  need(upright_ray_sigma_rad >= 0, "upright_ray_sigma_rad must be >= 0");
   need(split_min_width_m >= 0, "split_min_width_m must be >= 0");
   need(split_max_sigma_ratio > 0 && split_max_sigma_ratio <= 1, "split_max_sigma_ratio must be in (0, 1]");
   need(max_base_sigma_m > 0 && arm_length_error_m > 0, "max_base_sigma_m, arm_length_error_m > 0");
@@ -68,6 +69,7 @@ HypothesisOptions ToHypothesisOptions(const config::FusionHypotheses& c) {
   o.min_crossing_angle_rad = c.min_crossing_angle_rad();
   o.line_offset_sigma_m = c.line_offset_sigma_m();
   o.line_angle_sigma_rad = c.line_angle_sigma_rad();
+  o.upright_ray_sigma_rad = c.upright_ray_sigma_rad();
   o.max_base_sigma_m = c.max_base_sigma_m();
   o.arm_length_error_m = c.arm_length_error_m();
   o.max_apex_ray_distance_m = c.max_apex_ray_distance_m();
@@ -100,6 +102,28 @@ struct Moments {
   bool border = false;
   int arm = -1;  // index into the result's arms, -1: dropped
 };
+
+// Sets the arm's direction variance (a line fitted to a bar of length L has one in proportion to
+// 1 / L^3; line_angle_sigma_rad is that of a mean-length arm) and applies the upright prior.
+// Call with the blob's own extents (before the tip walk).
+void DirectionWithPrior(const Eigen::Vector2d& nadir, const HypothesisOptions& o, Arm* a) {
+  const double length = std::max(a->far_m - a->near_m, 0.1 * o.arm_length_mean_m);
+  const double ratio = o.arm_length_mean_m / length;
+  const double fit = o.line_angle_sigma_rad * o.line_angle_sigma_rad * ratio * ratio * ratio;
+  a->angle_variance_rad2 = fit;
+  const Eigen::Vector2d ray = a->centroid_m - nadir;
+  const double prior = o.upright_ray_sigma_rad * o.upright_ray_sigma_rad;
+  if (prior <= 0 || ray.norm() < 1e-9) return;
+  const Eigen::Vector2d r = ray.normalized();
+  const double delta = std::atan2(a->axis.x() * r.y() - a->axis.y() * r.x(), a->axis.dot(r));
+  if (delta * delta > 9 * (fit + prior)) return;
+  const double turn = delta * fit / (fit + prior);
+  const double c = std::cos(turn), s = std::sin(turn);
+  a->axis = Eigen::Vector2d(c * a->axis.x() - s * a->axis.y(), s * a->axis.x() + c * a->axis.y());
+  a->orientation_rad = std::atan2(a->axis.y(), a->axis.x());
+  a->ray_angle_rad = std::abs(delta - turn);
+  a->angle_variance_rad2 = fit * prior / (fit + prior);
+}
 
 struct Geometry {
   Eigen::Vector2d c;  // centroid, cells
@@ -385,6 +409,7 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
     // The extremes are cell centres: the blob reaches half a cell further.
     arm.near_m = (m[l].near - 0.5) * cell;
     arm.far_m = (m[l].far + 0.5) * cell;
+    DirectionWithPrior(nadir, options_, &arm);
     arm.truncated = m[l].border;
     if (options_.tip_threshold_fraction > 0 && FollowTip(tile, options_, &arm)) arm.truncated = true;
     const double length = arm.far_m - arm.near_m;
@@ -548,6 +573,7 @@ void HypothesisFinder::Split(const GroundTile& tile, int root, int index, double
     const double near = along_[lo], far = along_[hi];
     a.near_m = (near - 0.5) * cell;
     a.far_m = (far + 0.5) * cell;
+    DirectionWithPrior(nadir, o, &a);
     a.truncated = border;
     if (o.tip_threshold_fraction > 0 && FollowTip(tile, o, &a)) a.truncated = true;
     const double length = a.far_m - a.near_m;
@@ -589,10 +615,7 @@ bool InsideArm(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& 
 // variance in proportion to 1 / L^3; line_angle_sigma_rad is that of a mean-length arm.
 double LineVariance(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& o) {
   const double s = (x - a.centroid_m).dot(a.axis);
-  const double length = std::max(a.far_m - a.near_m, 0.1 * o.arm_length_mean_m);
-  const double ratio = o.arm_length_mean_m / length;
-  const double angle2 = o.line_angle_sigma_rad * o.line_angle_sigma_rad * ratio * ratio * ratio;
-  return o.line_offset_sigma_m * o.line_offset_sigma_m + s * s * angle2;
+  return o.line_offset_sigma_m * o.line_offset_sigma_m + s * s * a.angle_variance_rad2;
 }
 
 bool Intersect(const Arm& a, const Arm& b, double min_sin, Eigen::Vector2d* x) {

@@ -68,6 +68,11 @@ struct HypothesisOptions {
   // circumellipse scaled by the mean score.
   double line_offset_sigma_m = 0.0005;
   double line_angle_sigma_rad = 0.004;
+  // Upright prior: an upright spear's arm lies on the ray from its camera's nadir through the
+  // base, up to the lean of the stem (this sigma). An arm whose direction agrees with that ray
+  // within 3 sigma of both is turned toward it by their weights (a short arm's direction is
+  // mostly the ray's, a long one keeps its own); others (leaning spears) keep theirs. 0: off.
+  double upright_ray_sigma_rad = 0.02;
   // Acceptance: largest standard deviation of the base covariance (the paper's ||Sigma|| < 1 in
   // 1 mm pixels).
   double max_base_sigma_m = 0.006;

@@ -237,6 +237,39 @@ TEST_F(HypothesesTest, ClumpOfTwoSpears25mmApartIsSplitIntoTwoArms) {
   EXPECT_GE(with_split, without + 4);
 }
 
+// Spears 3-5 cm inside the region's x edges: their arms leave the tile after a few centimetres,
+// and a short arm's fitted direction is uncertain; the upright prior turns it toward its ray.
+TEST_F(HypothesesTest, UprightPriorPlacesSpearsAtTheRegionsEdge) {
+  HypothesisOptions no_prior = options_;
+  no_prior.upright_ray_sigma_rad = 0;
+  const double x_edge = region_.origin_x_m + region_.width_px * region_.resolution_m_per_px;
+  auto rms = [&](const HypothesisOptions& o) {
+    HypothesisFinder finder(o, region_);
+    double se = 0;
+    int n = 0;
+    for (int i = 0; i < 12; ++i) {
+      const double y = -0.25 + 0.045 * i, inset = 0.03 + 0.02 * ((i * 7) % 12) / 11.0;
+      const std::vector<Stem> stems = {testing::UprightSpear({region_.origin_x_m + inset, y}, 0.2 + 0.005 * i, 0.007),
+                                       testing::UprightSpear({x_edge - inset, -y}, 0.25 - 0.005 * i, 0.007)};
+      const FusionResult r = finder.Find(RenderInstant(cameras_, stems, region_, i));
+      for (const Stem& s : stems) {
+        double d = 0;
+        if (Nearest(r, s.base.head<2>(), &d) == nullptr || d > 0.01) continue;
+        se += d * d;
+        ++n;
+      }
+    }
+    std::printf("edge spears: %d found within 1 cm, base RMSE %.2f mm\n", n, std::sqrt(se / n) * 1000);
+    return std::sqrt(se / std::max(n, 1));
+  };
+  // Measured 0.09 mm with the prior, 0.14 mm without (the ray scene's spears stand exactly
+  // upright; on the simulated beds the prior lifts lab within 2 mm from 90.8 % to 92.7 % over
+  // seeds 1-6, see sim_truth_test and the README).
+  const double with_prior = rms(options_), without = rms(no_prior);
+  EXPECT_LT(with_prior, 0.0002);
+  EXPECT_LT(with_prior, 0.8 * without);
+}
+
 TEST_F(HypothesesTest, LeaningSpearGivesItsBaseAndStemLength) {
   HypothesisFinder finder(options_, region_);
   for (int i = 0; i < 8; ++i) {

@@ -61,13 +61,13 @@ TEST(FusionSimTruth, LabUprightAndLeaningSpearsAndDegradedMode) {
   Print("lab all", all);
   Print("lab core", core);
   EXPECT_EQ(Lab().tile_threshold, 228);  // the LEARNED model's working threshold
-  // The issue's goal, 95%: measured 31/32 (96.9%), all 32 within 5 mm. The miss (4.6 mm) has
+  // The issue's goal, 95%: measured 31/32 (96.9%), all 32 within 5 mm. The miss (3.5 mm) has
   // its base 5 cm from the region's x edge, where both its arms are cut to 5-8 cm.
   EXPECT_EQ(core.upright_cases, 32);
   EXPECT_GE(core.upright_within_2mm, 0.95 * core.upright_cases);
   EXPECT_GE(all.upright_within_2mm, 31);  // of 33
   EXPECT_EQ(core.upright_within_5mm, 32);
-  EXPECT_LT(core.upright_base_rmse_m, 0.0013);  // measured 1.14 mm (of the 32 within 5 mm)
+  EXPECT_LT(core.upright_base_rmse_m, 0.0011);  // measured 0.92 mm (of the 32 within 5 mm)
   // Heights: measured RMSE 1.59 mm over 9 (the issue asks 1 cm): the colour-table map marks
   // purple heads and pale bases, and arms are followed through their weakly marked tips.
   EXPECT_GE(core.height_cases, 8);
@@ -104,7 +104,7 @@ TEST(FusionSimTruth, FarmFiguresAndClutter) {
   // 5 cm weed tuft, as a short spear).
   EXPECT_GT(all.clutter_cases, 80);
   EXPECT_LT(all.ClutterRate(), 0.01);
-  // Measured 34/57 (60%) within 2 mm, 40 within 5 mm, heights 2.4 mm RMSE: far below lab. Most
+  // Measured 34/57 (60%) within 2 mm, 38 within 5 mm, heights 2.4 mm RMSE: far below lab. Most
   // misses are clumps whose spears stand 2-3 cm apart (their arms merge into one solid blob per
   // camera), the rest occlusion, wet soil and bumps that move the ground off the rig's z = 0.
   EXPECT_GE(core.upright_within_2mm, 0.55 * core.upright_cases);
