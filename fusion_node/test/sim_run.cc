@@ -226,6 +226,33 @@ Figures Evaluate(const SimRun& run, const EvaluateOptions& eo) {
   return f;
 }
 
+Figures Pool(const std::vector<Figures>& runs) {
+  Figures p;
+  double base_se = 0, height_se = 0, stem_se = 0;
+  for (const Figures& f : runs) {
+    p.upright_cases += f.upright_cases;
+    p.upright_within_2mm += f.upright_within_2mm;
+    p.upright_within_5mm += f.upright_within_5mm;
+    base_se += f.upright_base_rmse_m * f.upright_base_rmse_m * f.upright_within_5mm;
+    p.height_cases += f.height_cases;
+    height_se += f.height_rmse_m * f.height_rmse_m * f.height_cases;
+    p.leaning_cases += f.leaning_cases;
+    p.leaning_within_2mm += f.leaning_within_2mm;
+    p.leaning_within_5mm += f.leaning_within_5mm;
+    p.stem_length_cases += f.stem_length_cases;
+    stem_se += f.stem_length_rmse_m * f.stem_length_rmse_m * f.stem_length_cases;
+    p.clutter_cases += f.clutter_cases;
+    p.clutter_with_hypothesis += f.clutter_with_hypothesis;
+    p.false_hypotheses += f.false_hypotheses;
+    p.hypotheses += f.hypotheses;
+  }
+  auto rmse = [](double se, int n) { return n > 0 ? std::sqrt(se / n) : 0.0; };
+  p.upright_base_rmse_m = rmse(base_se, p.upright_within_5mm);
+  p.height_rmse_m = rmse(height_se, p.height_cases);
+  p.stem_length_rmse_m = rmse(stem_se, p.stem_length_cases);
+  return p;
+}
+
 std::string Figures::Summary() const {
   char s[1024];
   std::snprintf(s, sizeof s,

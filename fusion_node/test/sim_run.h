@@ -123,6 +123,8 @@ struct EvaluateOptions {
 };
 
 Figures Evaluate(const SimRun& run, const EvaluateOptions& options = {});
+// The figures of several runs as one: counts summed, each RMSE over all its cases.
+Figures Pool(const std::vector<Figures>& runs);
 
 // Clump test: the number of hypotheses within `radius_m` of the centre of a clump's bases, per
 // frame in which every spear of the clump is seen by >= 2 cameras.

@@ -3,7 +3,11 @@
 //
 //   fusion_sim_eval [--preset lab|farm] [--seed S] [--frames N] [--resolution WxH]
 //                   [--method LEARNED|CHROMA] [--withhold CAMERA_INDEX] [--speed MPS] [--stride K]
-//                   [--config fusion_node.pbtxt] [--model learned.pbtxt]
+//                   [--config fusion_node.pbtxt] [--model learned.pbtxt] [--seeds FIRST-LAST]
+//                   [--verbose 1|2|3] [--dump DIR]
+//
+// --seeds runs every seed of the range and prints each one's core figures and the pooled ones;
+// --dump writes every tile as DIR/<frame>_<camera>_<origin x>_<origin y>.png.
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -23,6 +27,7 @@ int main(int argc, char** argv) {
   std::string config_path = ASPARAGUS_SOURCE_DIR "/deploy/config/fusion_node.pbtxt";
   int verbose = 0;
   std::string dump_dir;
+  int first_seed = -1, last_seed = -1;
   std::string model_path = ASPARAGUS_SOURCE_DIR "/camera_node/models/learned_sim.pbtxt";
   try {
     for (int i = 1; i < argc; i += 2) {
@@ -46,12 +51,27 @@ int main(int argc, char** argv) {
       else if (k == "--model") model_path = v;
       else if (k == "--verbose") verbose = std::atoi(v.c_str());
       else if (k == "--dump") dump_dir = v;
+      else if (k == "--seeds") {
+        if (std::sscanf(v.c_str(), "%d-%d", &first_seed, &last_seed) != 2 || first_seed < 0 || last_seed < first_seed)
+          throw std::invalid_argument("--seeds: expected FIRST-LAST, got '" + v + "'");
+      }
       else throw std::invalid_argument("unknown option " + k);
     }
     const auto config = LoadConfig<config::FusionNodeConfig>(config_path);
     o.hypotheses = ToHypothesisOptions(config.hypotheses());
     const auto model = LoadConfig<config::LearnedModel>(model_path);
     o.model = &model;
+    if (first_seed >= 0) {
+      std::vector<testing::Figures> cores;
+      for (int seed = first_seed; seed <= last_seed; ++seed) {
+        o.seed = static_cast<uint64_t>(seed);
+        cores.push_back(testing::Evaluate(testing::RunSimulation(o), {0.08, 0.03}));
+        std::printf("%s seed %d (core): %s\n", o.preset.c_str(), seed, cores.back().Summary().c_str());
+      }
+      std::printf("%s seeds %d-%d pooled (core): %s\n", o.preset.c_str(), first_seed, last_seed,
+                  testing::Pool(cores).Summary().c_str());
+      return 0;
+    }
     const testing::SimRun run = testing::RunSimulation(o);
     for (size_t k = 0; !dump_dir.empty() && k < run.tiles.size(); ++k)
       for (const GroundTile& t : run.tiles[k]) {
