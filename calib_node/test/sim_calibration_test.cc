@@ -24,6 +24,10 @@ namespace {
 
 constexpr double kDeg = M_PI / 180;
 constexpr int kBoardViews = 20;
+// The deployed calib_node publishes the mean of the last 5 solves of 8 instants
+// (RenderedSolveOptions).
+constexpr int kSolves = 5;
+constexpr int kInstantsPerSolve = 8;
 using Kind = Update::Kind;
 
 void Print(const std::string& what, const test::Errors& e, const Update& u) {
@@ -38,18 +42,19 @@ Calibration TrueCalibration(const config::Rig& truth) {
   return c;
 }
 
-// The calibrator from the rig config displaced by 1.5 deg and 10 mm per camera, fed 24 instants
-// at 5 Hz (three solves of 8, 6.9 m of bed at 1.5 m/s) of the deployed path: BAYER_RG8 frames at
-// 1024 x 768 turned grey as camera_node does, its feature options, calib_node's solve options (the
-// published calibration is the mean of the last 5 solves, here of the 3 there are: the rendering
-// and solves of 40 instants would double the test's time). Compared with the true rig after each
-// solve (printed); the worst of three starts after the third.
+// The calibrator from the rig config displaced by 1.5 deg and 10 mm per camera, fed 40 instants
+// at 5 Hz (five solves of 8, 11.7 m of bed at 1.5 m/s) of the deployed path: BAYER_RG8 frames at
+// 1024 x 768 turned grey as camera_node does, its feature options, calib_node's deployed solve
+// options (the published calibration is the mean of the last 5 solves). The sequence is rendered
+// once and fed to three starts; compared with the true rig after each solve (printed), the worst
+// of the three starts after the fifth.
 test::Errors Calibrate(const std::string& preset) {
   test::RenderedOptions ro;
   ro.preset = preset;
   ro.bayer = true;
-  ro.num_instants = 24;
+  ro.num_instants = kSolves * kInstantsPerSolve;
   const test::Rendered r = test::RenderInstants(ro);
+  EXPECT_EQ(test::RenderedSolveOptions(r.truth).instants_per_solve(), kInstantsPerSolve);
   // The floor set by the rig's bumps: the truth's rig frame is the rig at rest, the solves can
   // only find the mean ground under it over their instants.
   Eigen::Vector3d n_mean = Eigen::Vector3d::Zero();
@@ -67,9 +72,9 @@ test::Errors Calibrate(const std::string& preset) {
       Print(preset + " start " + std::to_string(seed) + " version " + std::to_string(calibrator.current().version),
             test::Compare(calibrator.current(), r.truth), u);
     }
-    // Every solve accepted: the third version is the mean of the three.
-    EXPECT_EQ(accepted, 3) << "start " << seed << ": " << calibrator.diagnostics().last_rejection;
-    EXPECT_EQ(calibrator.current().version, 3u);
+    // Every solve accepted: the last version is the mean of them all.
+    EXPECT_EQ(accepted, kSolves) << "start " << seed << ": " << calibrator.diagnostics().last_rejection;
+    EXPECT_EQ(calibrator.current().version, static_cast<uint32_t>(kSolves));
     const test::Errors e = test::Compare(calibrator.current(), r.truth);
     worst.position_m = std::max(worst.position_m, e.position_m);
     worst.rotation_rad = std::max(worst.rotation_rad, e.rotation_rad);
@@ -84,7 +89,7 @@ test::Errors Calibrate(const std::string& preset) {
 
 TEST(SimCalibrationTest, LabCalibrationFromPerturbedNominal) {
   const test::Errors e = Calibrate("lab");
-  // Measured (worst of 3 starts, version 3): 0.84 mm, 0.061 deg, 0.061 deg, 0.81 mm.
+  // Measured (worst of 3 starts, version 5): 0.64 mm, 0.058 deg, 0.052 deg, 0.62 mm.
   EXPECT_LT(e.position_m, 0.002);
   EXPECT_LT(e.rotation_rad, 0.1 * kDeg);
   EXPECT_LT(e.normal_rad, 0.1 * kDeg);
@@ -93,15 +98,14 @@ TEST(SimCalibrationTest, LabCalibrationFromPerturbedNominal) {
 
 TEST(SimCalibrationTest, FarmCalibrationFromPerturbedNominal) {
   const test::Errors e = Calibrate("farm");
-  // Measured (worst of 3 starts, version 3): 1.46 mm, 0.127 deg, 0.123 deg, 1.36 mm. Short of
-  // 0.1 deg and 1 mm after 3 solves: the farm's clutter leaves 900-1500 points per solve where the
-  // lab has 1700-1800, and the bumps' floor over the 24 instants is only 0.024 deg (printed). The
-  // deployed mean of 5 solves (40 instants, measured with this function, not run here: double the
-  // time) gave 0.53 mm, 0.071 deg, 0.053 deg, 0.52 mm.
+  // Measured (worst of 3 starts, version 5): 0.53 mm, 0.071 deg, 0.053 deg, 0.52 mm. Single solves
+  // are not within the goals here (version 1: 1.17-1.55 mm, 0.12-0.16 deg): the farm's clutter
+  // leaves 900-1500 points per solve, and one solve's error is the noise of which soil keypoints
+  // matched over its 2 m of bed; the mean of five reaches them (version 3 still 1.54 mm on start 1).
   EXPECT_LT(e.position_m, 0.002);
-  EXPECT_LT(e.rotation_rad, 0.14 * kDeg);
-  EXPECT_LT(e.normal_rad, 0.14 * kDeg);
-  EXPECT_LT(e.height_m, 0.0015);
+  EXPECT_LT(e.rotation_rad, 0.1 * kDeg);
+  EXPECT_LT(e.normal_rad, 0.1 * kDeg);
+  EXPECT_LT(e.height_m, 0.001);
 }
 
 // Camera 1 knocked by 1 deg and 5 mm at 1.0 s, rig at 1.5 m/s, calibrator monitoring the true
