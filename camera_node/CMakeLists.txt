@@ -2,7 +2,8 @@
 asparagus_proto_library(camera_node_config_proto camera_node_config.proto learned_model.proto)
 
 # asparagus_camera: decoding, probability maps and the ground warp (issue 4, paper procedures 1, 2).
-add_library(asparagus_camera STATIC decode.cc probability_map.cc ground_warp.cc camera_pipeline.cc)
+add_library(asparagus_camera STATIC decode.cc probability_map.cc ground_warp.cc camera_pipeline.cc
+  feature_slots.cc)
 target_link_libraries(asparagus_camera PUBLIC asparagus_common camera_node_config_proto
   opencv_core opencv_imgproc)
 asparagus_warnings(asparagus_camera)
@@ -25,7 +26,7 @@ target_link_libraries(camera_bench PRIVATE asparagus_camera opencv_calib3d bench
 asparagus_warnings(camera_bench)
 
 add_executable(camera_test test/decode_test.cc test/probability_map_test.cc test/ground_warp_test.cc
-  test/pipeline_test.cc test/evaluation_test.cc)
+  test/pipeline_test.cc test/evaluation_test.cc test/feature_slots_test.cc)
 target_link_libraries(camera_test PRIVATE asparagus_camera_tools GTest::gtest_main)
 asparagus_warnings(camera_test)
 gtest_discover_tests(camera_test)

@@ -10,12 +10,14 @@
 #include <filesystem>
 #include <memory>
 #include <mutex>
+#include <optional>
 
 #include "common/feature_msgs.h"
 #include "camera_node/camera_pipeline.h"
 #include "camera_node/capture/capture.h"
 #include "camera_node/camera_node_config.pb.h"
 #include "camera_node/decode.h"
+#include "camera_node/feature_slots.h"
 #include "camera_node/learned_model.pb.h"
 #include "camera_node/node/tile_msg.h"
 #include "common/config.h"
@@ -113,10 +115,8 @@ int Run(const std::string& config_path) {
 
   LatestJobWorker feature_worker;
   const config::CalibFeatureOptions& feature_options = setup.node.features();
-  const TimeNs feature_period = setup.node.features_rate_hz() > 0 ? FromSeconds(1 / setup.node.features_rate_hz()) : -1;
-  // The first frame of each feature period of the trigger clock, so that every camera of the rig
-  // sends the same trigger instants (calib_node matches across cameras at one instant).
-  TimeNs last_feature_slot = -1;
+  std::optional<FeatureSlots> feature_slots;
+  if (setup.node.features_rate_hz() > 0) feature_slots.emplace(setup.node.features_rate_hz(), setup.rig.trigger_rate_hz());
 
   std::unique_ptr<FrameSource> source =
       OpenFrameSource(*setup.camera, std::filesystem::path(setup.rig_path).parent_path().string());
@@ -147,8 +147,7 @@ int Run(const std::string& config_path) {
         uint64_t held = 0;
         if (bad_frame_log.Allow(MonotonicNow(), &held)) LogWarn(kComponent, "frame dropped: ", e.what());
       }
-      if (feature_period > 0 && frame->trigger_stamp_ns / feature_period > last_feature_slot && !feature_worker.Busy()) {
-        last_feature_slot = frame->trigger_stamp_ns / feature_period;
+      if (feature_slots && feature_slots->Take(frame->trigger_stamp_ns, !feature_worker.Busy())) {
         feature_worker.Post([&, f = std::move(*frame)] {
           cv::Mat grey;
           cv::cvtColor(DecodeRgb(f), grey, cv::COLOR_RGB2GRAY);
@@ -181,7 +180,8 @@ int Run(const std::string& config_path) {
           .Add("process_ms", process_ms)
           .Add("trigger_to_tile_ms", latency_ms)
           .Add("calibration_version", static_cast<uint64_t>(pipeline.warp()->calibration().calibration_version))
-          .Add("calibrations_rejected", rejected_calibrations.load());
+          .Add("calibrations_rejected", rejected_calibrations.load())
+          .Add("feature_slots_skipped", feature_slots ? feature_slots->skipped() : uint64_t{0});
       diagnostics.Publish(WallClockNow(), streaming ? dds::Health::kOk : dds::Health::kWarn,
                           streaming ? "streaming" : ToString(status.state) + std::string(": ") + status.last_error, v);
     }
