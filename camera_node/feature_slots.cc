@@ -37,7 +37,9 @@ bool FeatureSlots::Take(TimeNs trigger_stamp_ns, bool worker_idle) {
   seen_any_ = true;
   last_slot_ = slot;
   // Exactly one trigger of a regular clock falls within one trigger period of the slot's start:
-  // the slot's first, whichever camera looks.
+  // the slot's first, whichever camera looks. A trigger clock a little slower than trigger_rate_hz
+  // (sim_serve's period is rounded to the microsecond: 182 ns long at 55 Hz) now and then leaves a
+  // slot's first trigger just past that window, and every camera skips that slot alike.
   const bool first_of_slot = trigger_stamp_ns - slot * period_ns_ < trigger_period_ns_;
   if (first_of_slot && worker_idle) return true;
   ++skipped_;
