@@ -89,7 +89,13 @@ int main(int argc, char** argv) {
           for (const Hypothesis& h : fr.result.hypotheses) {
             const Eigen::Vector2d a = v.base_rig.head<2>(), b = v.tip_rig.head<2>();
             const double t = std::clamp((h.base_rig - a).dot(b - a) / std::max((b - a).squaredNorm(), 1e-12), 0.0, 1.0);
-            if ((a + t * (b - a) - h.base_rig).norm() <= 0.02)
+            bool explained = false;  // as testing::Evaluate counts clutter
+            for (const testing::ObjectView& s : fr.objects) {
+              const auto sk = s.object->kind;
+              explained = explained || ((sk == sim::ObjectKind::kUprightSpear || sk == sim::ObjectKind::kLeaningSpear) &&
+                                        (s.base_rig.head<2>() - h.base_rig).norm() <= 0.01);
+            }
+            if ((a + t * (b - a) - h.base_rig).norm() <= 0.02 && !explained)
               std::printf("CLUTTER frame %lld obj %d %s at (%.3f %.3f): hypothesis (%.3f %.3f) h %.3f cams %zu\n",
                           static_cast<long long>(fr.index), v.object->id, sim::Name(kind), a.x(), a.y(), h.base_rig.x(),
                           h.base_rig.y(), h.height_m, h.camera_ids.size());
