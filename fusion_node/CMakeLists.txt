@@ -36,7 +36,7 @@ asparagus_warnings(asparagus_fusion_sim)
 
 # Figures of the issue's "Done when" for any preset, seed and size (fusion_node/README.md).
 add_executable(fusion_sim_eval tools/fusion_sim_eval_main.cc)
-target_link_libraries(fusion_sim_eval PRIVATE asparagus_fusion_sim opencv_imgcodecs)
+target_link_libraries(fusion_sim_eval PRIVATE asparagus_fusion_sim calib_node_calibration_proto opencv_imgcodecs)
 target_compile_definitions(fusion_sim_eval PRIVATE
   ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(fusion_sim_eval)

@@ -226,6 +226,7 @@ void RefitCutArms(const std::vector<Run>& runs, const std::vector<int>& root, co
     } else if (dy < lo || dy > hi) {
       continue;
     }
+    if (x0 > x1) continue;  // (also keeps huge bounds out of the int casts)
     Moments& q = kept[l];
     const uint8_t* row = small.ptr<uint8_t>(r.y);
     for (int x = static_cast<int>(x0); x <= static_cast<int>(x1); ++x) {
@@ -389,6 +390,7 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
   if (!any) return;
   root_.resize(n);
   for (int i = 0; i < n; ++i) root_[i] = Root(runs_, i);
+  const std::vector<Geometry> own = options_.split_min_width_m > 0 ? geo : std::vector<Geometry>();
   RefitCutArms(runs_, root_, small_, sw, sh, origin, cell, nadir, m, &geo, arms);
   // Extents along the line: linear in x along a run, so its end cells bound it.
   for (int i = 0; i < n; ++i) {
@@ -430,15 +432,20 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
     for (int i = 0; i < n; ++i) blob_runs_[fill[root_[i]]++] = i;
     for (int l = 0; l < n; ++l) {
       if (m[l].arm >= 0 && arms[m[l].arm].width_m >= options_.split_min_width_m) {
-        Split(tile, l, m[l].arm, geo[l].sigma_minor_m, arms);
+        Split(tile, l, m[l].arm, own[l].c, own[l].axis, own[l].sigma_minor_m, arms);
       }
     }
   }
 }
 
+// A solid bar cut along its own line gives halves spreading 0.50 of it; the wedge of a spear's
+// arm and cell rounding give up to 0.53 (measured on the ray scene's and the simulator's arms).
+constexpr double kSolidBarHalvesMaxRatio = 0.535;
+
 // Two lines fitted to the blob's cells by alternating assignment and weighted PCA (k-lines),
 // started either side of the whole blob's line.
-void HypothesisFinder::Split(const GroundTile& tile, int root, int index, double sigma_minor_m, std::vector<Arm>& arms) {
+void HypothesisFinder::Split(const GroundTile& tile, int blob, int index, const Eigen::Vector2d& c0,
+                             const Eigen::Vector2d& axis0, double sigma_minor_m, std::vector<Arm>& arms) {
   const HypothesisOptions& o = options_;
   const int b = o.binning;
   const double res = tile.grid.resolution_m_per_px, cell = res * b;
@@ -446,7 +453,6 @@ void HypothesisFinder::Split(const GroundTile& tile, int root, int index, double
   const Eigen::Vector2d nadir = tile.camera_position_rig.head<2>();
   const int sw = small_.cols, sh = small_.rows;
   const Arm& whole = arms[index];
-  const Eigen::Vector2d c0 = (whole.centroid_m - origin) / cell, axis0 = whole.axis;
   const Eigen::Vector2d normal0(-axis0.y(), axis0.x());
   // Gate, in closed form per run (cells counted, not weighted): the spread across the blob's own
   // line of its two halves. A solid bar's halves give 0.50-0.53 of the whole's; nothing to split.
@@ -458,7 +464,7 @@ void HypothesisFinder::Split(const GroundTile& tile, int root, int index, double
       const double s2 = (hi * (hi + 1) * (2 * hi + 1) - (lo - 1) * lo * (2 * lo - 1)) / 6;
       n[k] += m, sx[k] += s1, sy[k] += m * y, sxx[k] += s2, sxy[k] += s1 * y, syy[k] += m * y * y;
     };
-    for (int i = blob_start_[root]; i < blob_start_[root + 1]; ++i) {
+    for (int i = blob_start_[blob]; i < blob_start_[blob + 1]; ++i) {
       const Run& r = runs_[blob_runs_[i]];
       const double x_lo = r.x0, x_hi = r.x1 - 1;
       // t(x) = normal0 . ((x, y) - c0): the cells on its positive side form one interval.
@@ -491,15 +497,13 @@ void HypothesisFinder::Split(const GroundTile& tile, int root, int index, double
       const double v = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(cov, Eigen::EigenvaluesOnly).eigenvalues()(0);
       ratio = std::max(ratio, std::sqrt(std::max(v, 0.0) / whole_var));
     }
-    if (ratio > o.split_max_sigma_ratio && ratio < 0.535) return;
+    if (ratio > o.split_max_sigma_ratio && ratio < kSolidBarHalvesMaxRatio) return;
   }
   cells_.clear();
-  bool border = false;
-  for (int i = blob_start_[root]; i < blob_start_[root + 1]; ++i) {
+  for (int i = blob_start_[blob]; i < blob_start_[blob + 1]; ++i) {
     const Run& r = runs_[blob_runs_[i]];
     const uint8_t* row = small_.ptr<uint8_t>(r.y);
     for (int x = r.x0; x < r.x1; ++x) cells_.emplace_back(x, r.y, row[x]);
-    border = border || r.x0 == 0 || r.x1 == sw || r.y == 0 || r.y == sh - 1;
   }
   const double offset = sigma_minor_m / cell;
   Eigen::Vector2d c[2] = {c0 + offset * normal0, c0 - offset * normal0}, axis[2] = {axis0, axis0};
@@ -541,39 +545,74 @@ void HypothesisFinder::Split(const GroundTile& tile, int root, int index, double
     }
   }
   const double min_cells = o.min_arm_area_m2 / (cell * cell);
+  // A cell is "between" two cells of its line when the gap along it is at most this (cells): a
+  // diagonal step plus the bridged gap.
+  const double max_step = 1.5 + gap_cells_;
   Arm part[2];
   for (int k = 0; k < 2; ++k) {
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(fit[k].cov);
-    const double l_major = std::max(eig.eigenvalues()(1), 1e-12);
-    const double l_minor = std::clamp(eig.eigenvalues()(0), 0.0, l_major);
-    if (fit[k].n < min_cells || std::sqrt(l_minor) * cell > o.split_max_sigma_ratio * sigma_minor_m) return;
-    Arm& a = part[k];
-    a = whole;
-    a.split_from = index;
-    a.area_m2 = fit[k].n * cell * cell;
-    a.centroid_m = origin + c[k] * cell;
-    const Eigen::Vector2d ray = a.centroid_m - nadir;
-    a.axis = axis[k].dot(ray) < 0 ? Eigen::Vector2d(-axis[k]) : axis[k];
-    a.orientation_rad = std::atan2(a.axis.y(), a.axis.x());
-    a.eccentricity = std::sqrt(1.0 - l_minor / l_major);
-    a.ray_angle_rad = ray.norm() > 1e-9 ? std::acos(std::clamp(a.axis.dot(ray.normalized()), -1.0, 1.0)) : M_PI;
-    a.score = std::abs(1.0 - (a.eccentricity + a.area_m2 / o.typical_arm_area_m2) / 2.0);
-    // Extents: the line's cells contiguous from its centroid (the other arm's cells beyond this
-    // one's end may still be nearer to this line).
+    // The line's own cells: those contiguous along it from its centroid. The other arm's cells
+    // beyond this one's end may still be nearer to this line; they are not this arm's.
     along_.clear();
     for (size_t i = 0; i < cells_.size(); ++i) {
-      if (side[i] == k) along_.push_back((cells_[i].head<2>() - c[k]).dot(a.axis));
+      if (side[i] == k) along_.push_back((cells_[i].head<2>() - c[k]).dot(axis[k]));
     }
+    if (along_.empty()) return;
     std::sort(along_.begin(), along_.end());
-    const double max_step = 1.5 + gap_cells_;
     const size_t mid = std::lower_bound(along_.begin(), along_.end(), 0.0) - along_.begin();
     size_t lo = std::min(mid, along_.size() - 1), hi = lo;
     while (lo > 0 && along_[lo] - along_[lo - 1] <= max_step) --lo;
     while (hi + 1 < along_.size() && along_[hi + 1] - along_[hi] <= max_step) ++hi;
-    const double near = along_[lo], far = along_[hi];
+    const double s_lo = along_[lo], s_hi = along_[hi];
+    Fit f;
+    bool border = false;
+    for (size_t i = 0; i < cells_.size(); ++i) {
+      if (side[i] != k) continue;
+      const double s = (cells_[i].head<2>() - c[k]).dot(axis[k]);
+      if (s < s_lo || s > s_hi) continue;
+      f.n += 1;
+      f.w += cells_[i].z();
+      f.c += cells_[i].z() * cells_[i].head<2>();
+      const int x = static_cast<int>(cells_[i].x()), y = static_cast<int>(cells_[i].y());
+      border = border || x == 0 || x == sw - 1 || y == 0 || y == sh - 1;
+    }
+    if (f.n < min_cells || f.w <= 0) return;
+    f.c /= f.w;
+    for (size_t i = 0; i < cells_.size(); ++i) {
+      if (side[i] != k) continue;
+      const Eigen::Vector2d d = cells_[i].head<2>() - f.c;
+      const double s = (cells_[i].head<2>() - c[k]).dot(axis[k]);
+      if (s >= s_lo && s <= s_hi) f.cov += cells_[i].z() * d * d.transpose();
+    }
+    f.cov /= f.w;
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(f.cov);
+    const double l_major = std::max(eig.eigenvalues()(1), 1e-12);
+    const double l_minor = std::clamp(eig.eigenvalues()(0), 0.0, l_major);
+    if (std::sqrt(l_minor) * cell > o.split_max_sigma_ratio * sigma_minor_m) return;
+    Arm& a = part[k];
+    a = whole;
+    a.split_from = index;
+    a.area_m2 = f.n * cell * cell;
+    a.centroid_m = origin + f.c * cell;
+    const Eigen::Vector2d ray = a.centroid_m - nadir;
+    const Eigen::Vector2d major = eig.eigenvectors().col(1);
+    a.axis = major.dot(ray) < 0 ? Eigen::Vector2d(-major) : major;
+    a.orientation_rad = std::atan2(a.axis.y(), a.axis.x());
+    a.eccentricity = std::sqrt(1.0 - l_minor / l_major);
+    a.ray_angle_rad = ray.norm() > 1e-9 ? std::acos(std::clamp(a.axis.dot(ray.normalized()), -1.0, 1.0)) : M_PI;
+    a.score = std::abs(1.0 - (a.eccentricity + a.area_m2 / o.typical_arm_area_m2) / 2.0);
+    double near = 1e300, far = -1e300;
+    for (size_t i = 0; i < cells_.size(); ++i) {
+      if (side[i] != k) continue;
+      const double s_fit = (cells_[i].head<2>() - c[k]).dot(axis[k]);
+      if (s_fit < s_lo || s_fit > s_hi) continue;
+      const double s = (cells_[i].head<2>() - f.c).dot(a.axis);
+      near = std::min(near, s);
+      far = std::max(far, s);
+    }
     a.near_m = (near - 0.5) * cell;
     a.far_m = (far + 0.5) * cell;
     DirectionWithPrior(nadir, o, &a);
+    // Cut off only if this line's own cells reach the tile's edge (not its neighbour's).
     a.truncated = border;
     if (o.tip_threshold_fraction > 0 && FollowTip(tile, o, &a)) a.truncated = true;
     const double length = a.far_m - a.near_m;
@@ -611,8 +650,7 @@ bool InsideArm(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& 
 }
 
 // Variance of the arm's line across itself at `x`: the offset at the centroid plus the
-// direction's error over the lever to `x`. A line fitted to a bar of length L has a direction
-// variance in proportion to 1 / L^3; line_angle_sigma_rad is that of a mean-length arm.
+// direction's error (DirectionWithPrior) over the lever to `x`.
 double LineVariance(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& o) {
   const double s = (x - a.centroid_m).dot(a.axis);
   return o.line_offset_sigma_m * o.line_offset_sigma_m + s * s * a.angle_variance_rad2;

@@ -4,9 +4,11 @@
 // wherever they cross (every base is such a crossing). Here each tile is segmented on its own, so
 // every blob (arm) belongs to one camera, whose nadir it must point away from; a hypothesis takes
 // at most one arm per camera, its base must sit at the near end of each of its arms, and each arm
-// serves at most one accepted hypothesis. Triangles of three arms follow the paper (eq. 1, 2 and
-// the acceptance test); pairs of arms (a camera missing, or one arm merged in a clump) are
-// accepted too, with the covariance of the two lines' intersection.
+// serves at most one accepted hypothesis (a blob split into two lines, a clump, serves up to two,
+// one per line). Triangles of three arms follow the paper's eq. 2 and acceptance test, with the
+// base at the lines' weighted least-squares meeting point rather than eq. 1's mean of corners;
+// pairs of arms (a camera missing, or one arm merged in a clump) are accepted too, with the
+// covariance of the two lines' intersection.
 #pragma once
 
 #include <opencv2/core/mat.hpp>
@@ -116,8 +118,11 @@ class HypothesisFinder {
 
  private:
   void Segment(const GroundTile& tile, int camera, std::vector<Arm>& arms);
-  // Appends the two lines of a blob `arms[index]` that holds two arms side by side, if it does.
-  void Split(const GroundTile& tile, int root, int index, double sigma_minor_m, std::vector<Arm>& arms);
+  // Appends the two lines of blob `blob` (its arm: arms[index]) if it holds two arms side by
+  // side. `centroid` (reduced-tile cells), `axis` and `sigma_minor_m`: the blob's own line and
+  // spread across it, before any refit or prior.
+  void Split(const GroundTile& tile, int blob, int index, const Eigen::Vector2d& centroid, const Eigen::Vector2d& axis,
+             double sigma_minor_m, std::vector<Arm>& arms);
 
   HypothesisOptions options_;
   GroundGrid region_;

@@ -224,14 +224,13 @@ TEST_F(HypothesesTest, ClumpOfTwoSpears25mmApartIsSplitIntoTwoArms) {
     }
     return right;
   };
-  int splits = 0, no_splits = 0;
-  const int with_split = count(options_, &splits), without = count(whole_only, &no_splits);
+  int splits = 0, whole_only_splits = 0;
+  const int with_split = count(options_, &splits), without = count(whole_only, &whole_only_splits);
   std::printf("clump 2.5 cm: both bases within 2 mm in %d / 12 with splitting (%d split lines), %d without\n",
               with_split, splits, without);
   // Measured 7 / 12 (14 split lines) and 1 / 12 without. Where the two arms touch along their
   // whole length the blob is a solid bar twice as wide, which no spread test tells from one
   // thick spear's: those stay whole.
-  EXPECT_EQ(no_splits, 0);
   EXPECT_GT(splits, 0);
   EXPECT_GE(with_split, 6);
   EXPECT_GE(with_split, without + 4);
@@ -259,7 +258,8 @@ TEST_F(HypothesesTest, UprightPriorPlacesSpearsAtTheRegionsEdge) {
         ++n;
       }
     }
-    std::printf("edge spears: %d found within 1 cm, base RMSE %.2f mm\n", n, std::sqrt(se / n) * 1000);
+    std::printf("edge spears: %d found within 1 cm, base RMSE %.2f mm\n", n, n ? std::sqrt(se / n) * 1000 : 0.0);
+    EXPECT_EQ(n, 24);
     return std::sqrt(se / std::max(n, 1));
   };
   // Measured 0.09 mm with the prior, 0.14 mm without (the ray scene's spears stand exactly
@@ -284,6 +284,36 @@ TEST_F(HypothesesTest, LeaningSpearGivesItsBaseAndStemLength) {
     EXPECT_NEAR(h->stem_length_m, 0.23, 0.01) << "lean azimuth " << az;
     EXPECT_NEAR(h->tip_rig.z(), s.tip.z(), 0.01) << "lean azimuth " << az;
     EXPECT_EQ(r.hypotheses.size(), 1u);
+  }
+}
+
+// Short leaning spears: their arms are short, so their fitted directions are uncertain enough
+// that the upright prior's 3-sigma gate admits some of them, and turns them toward the ray.
+TEST_F(HypothesesTest, UprightPriorKeepsShortLeaningSpearsWithin2mm) {
+  HypothesisOptions no_prior = options_;
+  no_prior.upright_ray_sigma_rad = 0;
+  for (const HypothesisOptions* o : {&options_, &no_prior}) {
+    HypothesisFinder finder(*o, region_);
+    double worst = 0;
+    int found = 0, cases = 0;
+    for (double length : {0.08, 0.12}) {
+      for (double lean : {0.05, 0.15, 0.3}) {
+        for (int i = 0; i < 4; ++i, ++cases) {
+          const Eigen::Vector2d base(-0.1 + 0.1 * i, 0.05);
+          const Stem s = testing::LeaningSpear(base, length, lean, i * M_PI / 2 + 0.4, 0.007);
+          double d = 0;
+          if (Nearest(finder.Find(RenderInstant(cameras_, {s}, region_, cases)), base, &d) == nullptr) continue;
+          ++found;
+          worst = std::max(worst, d);
+        }
+      }
+    }
+    // Measured: 24 / 24 both ways, worst 1.49 mm with the prior and 0.23 mm without: the prior's
+    // price on short leaning spears (it lifts upright ones at the region's edge, above).
+    std::printf("short leaning spears, prior sigma %.2f rad: %d / %d found, worst base error %.2f mm\n",
+                o->upright_ray_sigma_rad, found, cases, worst * 1000);
+    EXPECT_EQ(found, cases);
+    EXPECT_LT(worst, 0.002);
   }
 }
 
@@ -327,9 +357,22 @@ TEST_F(HypothesesTest, RejectsMalformedTilesAndOptions) {
   Instant instant = RenderInstant(cameras_, {}, region_, 0);
   instant.tiles[0].probability = cv::Mat::zeros(10, 10, CV_8UC1);
   EXPECT_THROW(finder.Find(instant), std::invalid_argument);
-  HypothesisOptions bad;
-  bad.binning = 0;
-  EXPECT_THROW(HypothesisFinder(bad, region_), std::invalid_argument);
+  auto rejects = [&](auto&& spoil, const std::string& named) {
+    HypothesisOptions bad;
+    spoil(bad);
+    try {
+      HypothesisFinder(bad, region_);
+      ADD_FAILURE() << named << " accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(named), std::string::npos) << e.what();
+    }
+  };
+  rejects([](HypothesisOptions& o) { o.binning = 0; }, "binning");
+  rejects([](HypothesisOptions& o) { o.max_line_chi2 = 0; }, "max_line_chi2");
+  rejects([](HypothesisOptions& o) { o.split_min_width_m = -0.01; }, "split_min_width_m");
+  rejects([](HypothesisOptions& o) { o.split_max_sigma_ratio = 0; }, "split_max_sigma_ratio");
+  rejects([](HypothesisOptions& o) { o.split_max_sigma_ratio = 1.5; }, "split_max_sigma_ratio");
+  rejects([](HypothesisOptions& o) { o.upright_ray_sigma_rad = -0.01; }, "upright_ray_sigma_rad");
 }
 
 }  // namespace

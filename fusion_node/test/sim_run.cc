@@ -64,10 +64,16 @@ SimRun RunSimulation(const SimRunOptions& o) {
   const sim::Renderer renderer(simulation.scene, rig, so.render);
 
   std::vector<std::unique_ptr<camera::CameraPipeline>> pipelines;
+  for (const auto& [id, pose] : o.warp_T_rig_cam) {
+    if (std::none_of(rig.camera().begin(), rig.camera().end(), [&](const auto& c) { return c.id() == id; }))
+      throw std::invalid_argument("warp_T_rig_cam: the rig has no camera '" + id + "'");
+  }
   for (const auto& c : rig.camera()) {
+    camera::CameraCalibration calibration = camera::NominalCalibration(rig, c.id());
+    if (const auto it = o.warp_T_rig_cam.find(c.id()); it != o.warp_T_rig_cam.end()) calibration.T_rig_cam = it->second;
     pipelines.push_back(std::make_unique<camera::CameraPipeline>(
         camera::ProbabilityMapper(o.method, config::MapOptions(), o.model),
-        camera::GroundWarp::Build(camera::NominalCalibration(rig, c.id()), region, camera::kMapBinning)));
+        camera::GroundWarp::Build(calibration, region, camera::kMapBinning)));
     run.models.push_back(ToCameraModel(c));
   }
   run.map_threshold = pipelines.front()->mapper().working_threshold();

@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -39,6 +40,9 @@ struct SimRunOptions {
   std::vector<int> withheld_cameras;
   // Replaces the preset's scene objects (ids are renumbered 1..n), e.g. a built clump.
   std::optional<std::vector<sim::Object>> objects;
+  // Camera poses (by camera id) camera_node warps with instead of the rig's true ones, e.g. an
+  // online calibration; the truth the figures are scored against stays the simulator's.
+  std::map<std::string, Pose3> warp_T_rig_cam;
   int render_threads = 2;
 };
 

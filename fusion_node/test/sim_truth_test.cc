@@ -68,13 +68,13 @@ TEST(FusionSimTruth, LabUprightAndLeaningSpearsAndDegradedMode) {
   EXPECT_GE(all.upright_within_2mm, 31);  // of 33
   EXPECT_EQ(core.upright_within_5mm, 32);
   EXPECT_LT(core.upright_base_rmse_m, 0.0011);  // measured 0.92 mm (of the 32 within 5 mm)
-  // Heights: measured RMSE 1.59 mm over 9 (the issue asks 1 cm): the colour-table map marks
+  // Heights: measured RMSE 1.50 mm over 9 (the issue asks 1 cm): the colour-table map marks
   // purple heads and pale bases, and arms are followed through their weakly marked tips.
   EXPECT_GE(core.height_cases, 8);
   EXPECT_LT(core.height_rmse_m, 0.0025);
   EXPECT_LE(all.false_hypotheses, 1);
 
-  // Leaning spears: measured 13/13 within 2 mm.
+  // Leaning spears: measured 12/13 within 2 mm (13/13 before clumps were split).
   EXPECT_GE(core.leaning_cases, 12);
   EXPECT_GE(core.leaning_within_2mm, core.leaning_cases - 1);
 

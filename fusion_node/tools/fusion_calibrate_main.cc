@@ -51,7 +51,7 @@ int CalibrateOnSimulation(fusion::testing::SimRunOptions o, double min_h, double
         continue;
       const Eigen::Vector2d base = v.base_rig.head<2>();
       for (const Arm& a : frame.result.arms) {
-        if (!a.usable) continue;
+        if (!a.usable || a.split_from >= 0) continue;  // a clump's lines are not single arms
         const Eigen::Vector2d d = base - a.centroid_m;
         const double along = d.dot(a.axis);
         const double across = std::abs(a.axis.x() * d.y() - a.axis.y() * d.x());
@@ -143,7 +143,7 @@ int main(int argc, char** argv) {
     }
     const FusionResult result = finder.Find(testing::RenderInstant(cameras, stems, region, s));
     for (const Arm& a : result.arms) {
-      if (!a.usable) continue;
+      if (!a.usable || a.split_from >= 0) continue;  // a clump's lines are not single arms
       for (const auto& st : stems) {
         const Eigen::Vector2d d = st.base.head<2>() - a.centroid_m;
         const double along = d.dot(a.axis);

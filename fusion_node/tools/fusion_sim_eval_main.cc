@@ -4,18 +4,22 @@
 //   fusion_sim_eval [--preset lab|farm] [--seed S] [--frames N] [--resolution WxH]
 //                   [--method LEARNED|CHROMA] [--withhold CAMERA_INDEX] [--speed MPS] [--stride K]
 //                   [--config fusion_node.pbtxt] [--model learned.pbtxt] [--seeds FIRST-LAST]
-//                   [--verbose 1|2|3] [--dump DIR]
+//                   [--verbose 1|2|3] [--dump DIR] [--calibration FILE]
 //
 // --seeds runs every seed of the range and prints each one's core figures and the pooled ones;
-// --dump writes every tile as DIR/<frame>_<camera>_<origin x>_<origin y>.png.
+// --calibration FILE (calib_node's state file) makes camera_node warp with its camera poses
+// instead of the true ones; --dump writes every tile as DIR/<frame>_<camera>_<origin x>_<origin y>.png.
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <stdexcept>
 #include <string>
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "calib_node/calibration.pb.h"
 #include "common/config.h"
+#include "common/rig.h"
 #include "fusion_node/fusion_node_config.pb.h"
 #include "fusion_node/test/sim_run.h"
 
@@ -51,6 +55,10 @@ int main(int argc, char** argv) {
       else if (k == "--model") model_path = v;
       else if (k == "--verbose") verbose = std::atoi(v.c_str());
       else if (k == "--dump") dump_dir = v;
+      else if (k == "--calibration") {
+        const auto calibration = LoadConfig<calib::proto::Calibration>(v);
+        for (const auto& c : calibration.camera()) o.warp_T_rig_cam[c.camera_id()] = ToPose(c.t_rig_cam());
+      }
       else if (k == "--seeds") {
         if (std::sscanf(v.c_str(), "%d-%d", &first_seed, &last_seed) != 2 || first_seed < 0 || last_seed < first_seed)
           throw std::invalid_argument("--seeds: expected FIRST-LAST, got '" + v + "'");
@@ -79,7 +87,7 @@ int main(int argc, char** argv) {
         char name[256];
         std::snprintf(name, sizeof name, "%s/%06lld_%s_%.4f_%.4f.png", dump_dir.c_str(),
                       static_cast<long long>(run.rendered[k]->index), t.camera_id.c_str(), t.grid.origin_x_m, t.grid.origin_y_m);
-        cv::imwrite(name, t.probability);
+        if (!cv::imwrite(name, t.probability)) throw std::runtime_error(std::string("--dump: cannot write ") + name);
       }
     for (const testing::SimFrame& fr : run.frames) {
       if (verbose != 2 && verbose != 3) break;
