@@ -5,11 +5,13 @@
 // --compare FILE, compares a persisted calibration (calib_node's state file) with the truth
 // instead.
 //
-//   calib_dataset_eval --dataset DIR [--calib-config deploy/config/calib_node.pbtxt]
+//   calib_dataset_eval --dataset DIR [--calib-config deploy/config/calib_node.pbtxt] [--write PREFIX]
 //                      [--instants 8] [--step 11] [--first 0[,F2...]] [--seeds 1,2,3] [--baseline-m B]
 //
 // --instants per solve, every --step frames from frame --first; a list of firsts gives successive
-// solves (averaged as the config's average_solves says), each one's result printed.
+// solves (averaged as the config's average_solves says), each one's result printed. --write
+// PREFIX saves each start's last calibration as calib_node's state file PREFIX<seed>.pbtxt (for
+// fusion_sim_eval --calibration).
 //   calib_dataset_eval --dataset DIR --compare calibration.pbtxt [--rig the rig it was made for]
 #include <algorithm>
 #include <cstdio>
@@ -104,7 +106,7 @@ std::string Slurp(const std::string& path) {
 
 int main(int argc, char** argv) {
   std::string dataset, calib_config = ASPARAGUS_SOURCE_DIR "/deploy/config/calib_node.pbtxt", compare, rig_path;
-  std::string seeds_text = "1,2,3";
+  std::string seeds_text = "1,2,3", write_prefix;
   int instants = 8, step = 11, first = 0;
   std::string firsts_text = "0";
   double baseline_m = -1;
@@ -124,6 +126,7 @@ int main(int argc, char** argv) {
     else if (k == "--first") { firsts_text = v; first = std::atoi(v.c_str()); }
     else if (k == "--seeds") seeds_text = v;
     else if (k == "--baseline-m") baseline_m = std::atof(v.c_str());
+    else if (k == "--write") write_prefix = v;
     else {
       std::cerr << "calib_dataset_eval: unknown option " << k << "\n";
       return 2;
@@ -200,6 +203,13 @@ int main(int argc, char** argv) {
         if (last.kind == Update::Kind::kAccepted) {
           PrintErrors("start " + seed + " version " + std::to_string(calibrator.current().version), calibrator.current(), truth);
         }
+      }
+      if (!write_prefix.empty()) {
+        const std::string path = write_prefix + seed + ".pbtxt";
+        std::ofstream out(path);
+        out << SaveCalibration(calibrator.current());
+        if (!out) throw std::runtime_error("--write: cannot write " + path);
+        std::printf("start %u: version %u written to %s\n", s, calibrator.current().version, path.c_str());
       }
     }
   } catch (const std::exception& e) {
