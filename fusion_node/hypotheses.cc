@@ -101,7 +101,24 @@ struct Moments {
   double near = 1e300, far = -1e300;
   bool border = false;
   int arm = -1;  // index into the result's arms, -1: dropped
+
+  // Level-weighted centroid and covariance (cells); w > 0.
+  Eigen::Vector2d Centroid() const { return Eigen::Vector2d(wx / w, wy / w); }
+  Eigen::Matrix2d Covariance() const {
+    const Eigen::Vector2d c = Centroid();
+    Eigen::Matrix2d cov;
+    cov(0, 0) = wxx / w - c.x() * c.x();
+    cov(0, 1) = cov(1, 0) = wxy / w - c.x() * c.y();
+    cov(1, 1) = wyy / w - c.y() * c.y();
+    return cov;
+  }
 };
+
+// Angle between an arm's axis and the ray from its camera's nadir through its centroid.
+double RayAngle(const Eigen::Vector2d& axis, const Eigen::Vector2d& centroid, const Eigen::Vector2d& nadir) {
+  const Eigen::Vector2d ray = centroid - nadir;
+  return ray.norm() > 1e-9 ? std::acos(std::clamp(axis.dot(ray.normalized()), -1.0, 1.0)) : M_PI;
+}
 
 // Sets the arm's direction variance (a line fitted to a bar of length L has one in proportion to
 // 1 / L^3; line_angle_sigma_rad is that of a mean-length arm) and applies the upright prior.
@@ -243,12 +260,8 @@ void RefitCutArms(const std::vector<Run>& runs, const std::vector<int>& root, co
   for (int l = 0; l < n; ++l) {
     const Moments& q = kept[l];
     if (!refit[l] || q.w <= 0 || q.n < 0.25 * m[l].n) continue;
-    const Eigen::Vector2d c(q.wx / q.w, q.wy / q.w);
-    Eigen::Matrix2d cov;
-    cov(0, 0) = q.wxx / q.w - c.x() * c.x();
-    cov(0, 1) = cov(1, 0) = q.wxy / q.w - c.x() * c.y();
-    cov(1, 1) = q.wyy / q.w - c.y() * c.y();
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(cov);
+    const Eigen::Vector2d c = q.Centroid();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(q.Covariance());
     // A piece no longer than it is wide has no axis worth the name: keep the whole blob's.
     if (eig.eigenvalues()(1) < 4 * std::max(eig.eigenvalues()(0), 0.0)) continue;
     Geometry& g = (*geo)[l];
@@ -260,8 +273,7 @@ void RefitCutArms(const std::vector<Run>& runs, const std::vector<int>& root, co
     arm.centroid_m = origin + c * cell;
     arm.axis = axis;
     arm.orientation_rad = std::atan2(axis.y(), axis.x());
-    const Eigen::Vector2d ray = arm.centroid_m - nadir;
-    arm.ray_angle_rad = ray.norm() > 1e-9 ? std::acos(std::clamp(axis.dot(ray.normalized()), -1.0, 1.0)) : M_PI;
+    arm.ray_angle_rad = RayAngle(axis, arm.centroid_m, nadir);
   }
 }
 
@@ -360,18 +372,13 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
   for (int l = 0; l < n; ++l) {
     Moments& q = m[l];
     if (runs_[l].parent != l || q.n < min_cells || q.w <= 0) continue;
-    const Eigen::Vector2d c(q.wx / q.w, q.wy / q.w);
-    Eigen::Matrix2d cov;
-    cov(0, 0) = q.wxx / q.w - c.x() * c.x();
-    cov(0, 1) = cov(1, 0) = q.wxy / q.w - c.x() * c.y();
-    cov(1, 1) = q.wyy / q.w - c.y() * c.y();
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(cov);
+    const Eigen::Vector2d c = q.Centroid();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(q.Covariance());
     const double l_major = std::max(eig.eigenvalues()(1), 1e-12);
     const double l_minor = std::clamp(eig.eigenvalues()(0), 0.0, l_major);
     Eigen::Vector2d axis = eig.eigenvectors().col(1);
     const Eigen::Vector2d c_m = origin + c * cell;
-    Eigen::Vector2d ray = c_m - nadir;
-    if (axis.dot(ray) < 0) axis = -axis;
+    if (axis.dot(c_m - nadir) < 0) axis = -axis;
     Arm arm;
     arm.camera = camera;
     arm.camera_rig = tile.camera_position_rig;
@@ -380,7 +387,7 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
     arm.axis = axis;
     arm.orientation_rad = std::atan2(axis.y(), axis.x());
     arm.eccentricity = std::sqrt(1.0 - l_minor / l_major);
-    arm.ray_angle_rad = ray.norm() > 1e-9 ? std::acos(std::clamp(axis.dot(ray.normalized()), -1.0, 1.0)) : M_PI;
+    arm.ray_angle_rad = RayAngle(axis, c_m, nadir);
     arm.score = std::abs(1.0 - (arm.eccentricity + arm.area_m2 / options_.typical_arm_area_m2) / 2.0);
     q.arm = static_cast<int>(arms.size());
     geo[l] = {c, axis, std::sqrt(l_minor) * cell};
@@ -593,12 +600,11 @@ void HypothesisFinder::Split(const GroundTile& tile, int blob, int index, const 
     a.split_from = index;
     a.area_m2 = f.n * cell * cell;
     a.centroid_m = origin + f.c * cell;
-    const Eigen::Vector2d ray = a.centroid_m - nadir;
     const Eigen::Vector2d major = eig.eigenvectors().col(1);
-    a.axis = major.dot(ray) < 0 ? Eigen::Vector2d(-major) : major;
+    a.axis = major.dot(a.centroid_m - nadir) < 0 ? Eigen::Vector2d(-major) : major;
     a.orientation_rad = std::atan2(a.axis.y(), a.axis.x());
     a.eccentricity = std::sqrt(1.0 - l_minor / l_major);
-    a.ray_angle_rad = ray.norm() > 1e-9 ? std::acos(std::clamp(a.axis.dot(ray.normalized()), -1.0, 1.0)) : M_PI;
+    a.ray_angle_rad = RayAngle(a.axis, a.centroid_m, nadir);
     a.score = std::abs(1.0 - (a.eccentricity + a.area_m2 / o.typical_arm_area_m2) / 2.0);
     double near = 1e300, far = -1e300;
     for (size_t i = 0; i < cells_.size(); ++i) {
