@@ -19,7 +19,6 @@
 #include <iostream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -36,34 +35,6 @@ namespace {
 using namespace asparagus;
 using namespace asparagus::calib;
 constexpr double kDeg = M_PI / 180;
-
-Eigen::Vector3d RandomUnit(std::mt19937& rng) {
-  std::normal_distribution<double> g(0, 1);
-  return Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
-}
-
-// calib_perturb_rig's displacement (the same for a seed).
-config::Rig Perturbed(const config::Rig& truth, double rotation_deg, double translation_m, uint32_t seed) {
-  std::mt19937 rng(seed);
-  config::Rig out = truth;
-  std::vector<Eigen::Vector3d> shifts;
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (int i = 0; i < truth.camera_size(); ++i) {
-    shifts.push_back(translation_m * RandomUnit(rng));
-    mean += shifts.back();
-  }
-  mean /= truth.camera_size();
-  for (int i = 0; i < truth.camera_size(); ++i) {
-    Pose3 T = ToPose(truth.camera(i).t_rig_cam());
-    const Eigen::Vector3d aa = rotation_deg * kDeg * RandomUnit(rng);
-    T.linear() = T.linear() * Eigen::AngleAxisd(aa.norm(), aa.normalized()).toRotationMatrix();
-    Eigen::Vector3d shift = shifts[static_cast<size_t>(i)];
-    shift.head<2>() -= mean.head<2>();
-    T.translation() += shift;
-    *out.mutable_camera(i)->mutable_t_rig_cam() = ToConfigPose(T);
-  }
-  return out;
-}
 
 // Worst camera: position, orientation; the ground as each camera sees it (true: z = 0 of the
 // truth's rig frame): normal angle and height difference.
@@ -195,7 +166,7 @@ int main(int argc, char** argv) {
     std::string seed;
     while (std::getline(seeds, seed, ',')) {
       const uint32_t s = static_cast<uint32_t>(std::stoul(seed));
-      Calibrator calibrator(s == 0 ? truth : Perturbed(truth, 1.5, 0.01, s), options);
+      Calibrator calibrator(s == 0 ? truth : PerturbedRig(truth, 1.5, 0.01, s), options);
       for (const auto& features : stretches) {
         Update last;
         for (const InstantFeatures& i : features) last = calibrator.AddInstant(i);

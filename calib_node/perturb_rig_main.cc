@@ -10,7 +10,6 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
-#include <random>
 #include <string>
 
 #include "common/config.h"
@@ -19,11 +18,6 @@
 namespace {
 
 using namespace asparagus;
-
-Eigen::Vector3d RandomUnit(std::mt19937& rng) {
-  std::normal_distribution<double> g(0, 1);
-  return Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
-}
 
 int Index(const config::Rig& rig, const std::string& id) {
   for (int i = 0; i < rig.camera_size(); ++i) {
@@ -81,24 +75,7 @@ int main(int argc, char** argv) {
       std::printf("baseline_m %.6f\n", (ToPose(truth.camera(a).t_rig_cam()).translation() -
                                         ToPose(truth.camera(b).t_rig_cam()).translation()).norm());
     }
-    std::mt19937 rng(static_cast<uint32_t>(seed));
-    config::Rig out = truth;
-    std::vector<Eigen::Vector3d> shifts;
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    for (int i = 0; i < truth.camera_size(); ++i) {
-      shifts.push_back(translation_m * RandomUnit(rng));
-      mean += shifts.back();
-    }
-    mean /= truth.camera_size();
-    for (int i = 0; i < truth.camera_size(); ++i) {
-      Pose3 T = ToPose(truth.camera(i).t_rig_cam());
-      const Eigen::Vector3d axis_angle = rotation_deg * M_PI / 180 * RandomUnit(rng);
-      if (axis_angle.norm() > 0) T.linear() = T.linear() * Eigen::AngleAxisd(axis_angle.norm(), axis_angle.normalized()).toRotationMatrix();
-      Eigen::Vector3d shift = shifts[static_cast<size_t>(i)];
-      shift.head<2>() -= mean.head<2>();
-      T.translation() += shift;
-      *out.mutable_camera(i)->mutable_t_rig_cam() = ToConfigPose(T);
-    }
+    const config::Rig out = PerturbedRig(truth, rotation_deg, translation_m, static_cast<uint32_t>(seed));
     std::string text;
     google::protobuf::TextFormat::PrintToString(out, &text);
     std::ofstream file(out_path);

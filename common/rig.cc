@@ -1,6 +1,7 @@
 #include "common/rig.h"
 
 #include <cmath>
+#include <random>
 #include <set>
 
 #include "common/config.h"
@@ -90,6 +91,35 @@ GroundGrid ToGroundGrid(const config::GroundRegion& r) {
   g.width_px = static_cast<int>(std::lround((r.x_max_m() - r.x_min_m()) / r.resolution_m_per_px()));
   g.height_px = static_cast<int>(std::lround((r.y_max_m() - r.y_min_m()) / r.resolution_m_per_px()));
   return g;
+}
+
+config::Rig PerturbedRig(const config::Rig& truth, double rotation_deg, double translation_m, uint32_t seed) {
+  std::mt19937 rng(seed);
+  auto random_unit = [&rng]() {
+    std::normal_distribution<double> g(0, 1);
+    return Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+  };
+  config::Rig out = truth;
+  std::vector<Eigen::Vector3d> shifts;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (int i = 0; i < truth.camera_size(); ++i) {
+    shifts.push_back(translation_m * random_unit());
+    mean += shifts.back();
+  }
+  mean /= truth.camera_size();
+  for (int i = 0; i < truth.camera_size(); ++i) {
+    Pose3 T = ToPose(truth.camera(i).t_rig_cam());
+    constexpr double kDeg = M_PI / 180;
+    const Eigen::Vector3d axis_angle = rotation_deg * kDeg * random_unit();
+    if (axis_angle.norm() > 0) {
+      T.linear() = T.linear() * Eigen::AngleAxisd(axis_angle.norm(), axis_angle.normalized()).toRotationMatrix();
+    }
+    Eigen::Vector3d shift = shifts[static_cast<size_t>(i)];
+    shift.head<2>() -= mean.head<2>();
+    T.translation() += shift;
+    *out.mutable_camera(i)->mutable_t_rig_cam() = ToConfigPose(T);
+  }
+  return out;
 }
 
 }  // namespace asparagus

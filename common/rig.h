@@ -22,4 +22,10 @@ Pose3 ToPose(const config::Pose& pose);
 config::Pose ToConfigPose(const Pose3& pose);
 GroundGrid ToGroundGrid(const config::GroundRegion& region);
 
+// The rig config a field deployment starts from: each camera's pose displaced by `rotation_deg`
+// and `translation_m` in random directions (the same for a seed), with the in-ground mean of the
+// displacements removed (the rig origin is defined by the camera cluster as the drawing places
+// it). For tests and the online calibration's end-to-end checks.
+config::Rig PerturbedRig(const config::Rig& truth, double rotation_deg, double translation_m, uint32_t seed);
+
 }  // namespace asparagus

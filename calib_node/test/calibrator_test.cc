@@ -27,7 +27,7 @@ Calibration TrueCalibration(const config::Rig& truth) {
 
 TEST(CalibratorTest, FirstCalibrationFromPerturbedNominal) {
   const config::Rig truth = test::TrueRig();
-  Calibrator calibrator(test::PerturbedRig(truth, 1.5, 0.01, 3), Options(truth));
+  Calibrator calibrator(PerturbedRig(truth, 1.5, 0.01, 3), Options(truth));
   const auto instants = test::MakeInstants(truth, {});
   std::vector<Update> updates;
   for (const auto& i : instants) updates.push_back(calibrator.AddInstant(i));

@@ -63,7 +63,7 @@ test::Errors Calibrate(const std::string& preset) {
               std::acos(n_mean.normalized().z()) / kDeg);
   test::Errors worst;
   for (uint32_t seed : {1u, 2u, 3u}) {
-    Calibrator calibrator(test::PerturbedRig(r.truth, 1.5, 0.01, seed), test::RenderedSolveOptions(r.truth));
+    Calibrator calibrator(PerturbedRig(r.truth, 1.5, 0.01, seed), test::RenderedSolveOptions(r.truth));
     int accepted = 0;
     for (const InstantFeatures& i : r.instants) {
       const Update u = calibrator.AddInstant(i);

@@ -39,7 +39,7 @@ Calibration ToCalibration(const Solution& s) {
 
 TEST(SolverTest, FullSolveFromPerturbedNominalReachesAccuracy) {
   const config::Rig truth = test::TrueRig();
-  const config::Rig start = test::PerturbedRig(truth, 1.5, 0.01, 3);
+  const config::Rig start = PerturbedRig(truth, 1.5, 0.01, 3);
   test::SceneOptions scene;
   const auto instants = test::MakeInstants(truth, scene);
   const auto solved = Solve(FullProblem(start, truth), instants, test::TestSolveOptions());

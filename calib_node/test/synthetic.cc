@@ -56,28 +56,6 @@ config::Rig TrueRig(int width_px, int height_px) {
   return rig;
 }
 
-config::Rig PerturbedRig(const config::Rig& truth, double rotation_deg, double translation_m,
-                         uint32_t seed) {
-  std::mt19937 rng(seed);
-  config::Rig out = truth;
-  std::vector<Eigen::Vector3d> shifts;
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (int i = 0; i < truth.camera_size(); ++i) {
-    shifts.push_back(translation_m * RandomUnit(rng));
-    mean += shifts.back();
-  }
-  mean /= truth.camera_size();
-  for (int i = 0; i < truth.camera_size(); ++i) {
-    Pose3 T = ToPose(truth.camera(i).t_rig_cam());
-    T.linear() = T.linear() * SmallRotation(rotation_deg * kDeg * RandomUnit(rng));
-    Eigen::Vector3d shift = shifts[static_cast<size_t>(i)];
-    shift.head<2>() -= mean.head<2>();
-    T.translation() += shift;
-    *out.mutable_camera(i)->mutable_t_rig_cam() = ToConfigPose(T);
-  }
-  return out;
-}
-
 std::vector<Pose3> KnockedPoses(const config::Rig& truth, const SceneOptions& o) {
   std::vector<Pose3> poses;
   std::mt19937 rng(o.seed + 1000);

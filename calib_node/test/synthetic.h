@@ -46,12 +46,6 @@ struct SceneOptions {
 // looking at the origin; the TRUE poses.
 config::Rig TrueRig(int width_px = 1024, int height_px = 768);
 
-// The rig config a field deployment starts from: each camera displaced by up to `rotation_deg`
-// and `translation_m` (random direction), with the in-ground mean of the displacements removed
-// (the rig origin is defined by the camera cluster as the drawing places it).
-config::Rig PerturbedRig(const config::Rig& truth, double rotation_deg, double translation_m,
-                         uint32_t seed);
-
 // The true rig poses after the knock (for checking recovery).
 std::vector<Pose3> KnockedPoses(const config::Rig& truth, const SceneOptions& options);
 

@@ -57,7 +57,7 @@ const config::Rig& TrueRig() {
 // The rig config the node is given: as calib_sim_test, the truth displaced by up to 1.5 deg and
 // 10 mm per camera.
 const config::Rig& StartRig() {
-  static const config::Rig rig = calib::test::PerturbedRig(TrueRig(), 1.5, 0.01, 3);
+  static const config::Rig rig = PerturbedRig(TrueRig(), 1.5, 0.01, 3);
   return rig;
 }
 
