@@ -84,7 +84,8 @@ bool ArmsInside(const Stem& s, const std::vector<testing::RayCamera>& cameras, c
 
 struct SceneScore {
   int found = 0;          // spears with a hypothesis within 2 mm of the base
-  int ghosts = 0;         // hypotheses farther than 5 mm from every base
+  int ghosts = 0;         // hypotheses farther than 1 cm from every base (as Evaluate counts them)
+  int coarse = 0;         // hypotheses 5 mm - 1 cm from the nearest base
   int height_count = 0;   // found spears with whole arms, for the height RMSE
   double height_rmse = 0;
 };
@@ -105,7 +106,8 @@ SceneScore Score(const FusionResult& r, const std::vector<Stem>& stems,
   for (const Hypothesis& h : r.hypotheses) {
     double best = 1e9;
     for (const Stem& s : stems) best = std::min(best, (h.base_rig - s.base.head<2>()).norm());
-    if (best > 0.005) ++score.ghosts;
+    if (best > 0.01) ++score.ghosts;
+    else if (best > 0.005) ++score.coarse;
   }
   score.height_rmse = score.height_count > 0 ? std::sqrt(se / score.height_count) : 0;
   return score;
@@ -113,7 +115,7 @@ SceneScore Score(const FusionResult& r, const std::vector<Stem>& stems,
 
 TEST_F(HypothesesTest, SpreadSpearsEachGetOneHypothesisWithin2mm) {
   HypothesisFinder finder(options_, region_);
-  int found = 0, total = 0, ghosts = 0;
+  int found = 0, total = 0, ghosts = 0, coarse = 0;
   double se = 0;
   int height_count = 0;
   for (uint64_t seed = 1; seed <= 5; ++seed) {
@@ -121,19 +123,36 @@ TEST_F(HypothesesTest, SpreadSpearsEachGetOneHypothesisWithin2mm) {
     const SceneScore s = Score(finder.Find(RenderInstant(cameras_, stems, region_, 0)), stems, cameras_, region_);
     found += s.found;
     ghosts += s.ghosts;
+    coarse += s.coarse;
     total += static_cast<int>(stems.size());
     se += s.height_rmse * s.height_rmse * s.height_count;
     height_count += s.height_count;
   }
   const double rmse = std::sqrt(se / height_count);
-  std::printf("spread: found %d / %d, %d ghosts, height RMSE %.2f mm over %d\n", found, total, ghosts,
-              rmse * 1000, height_count);
+  std::printf("spread: found %d / %d, %d ghosts, %d 5-10 mm off, height RMSE %.2f mm over %d\n", found, total,
+              ghosts, coarse, rmse * 1000, height_count);
   EXPECT_GE(found, total * 95 / 100);
-  // Measured 1 (a pair 6.5 mm from a base, score 0.59) since a triangle whose lines do not meet
-  // within their variances (max_line_chi2) ranks as a pair: on the simulated beds that rule
-  // lifts lab spears within 2 mm (sim_truth_test).
-  EXPECT_LE(ghosts, 1);
+  EXPECT_EQ(ghosts, 0);
+  // Measured 2: spears 28-29 cm tall and 18 mm thick, 5.8 and 6.0 mm off (the second was not
+  // found at all while the size priors S and t applied to triangles whose lines meet).
+  EXPECT_LE(coarse, 2);
   EXPECT_LT(rmse, 0.01);
+}
+
+// Spears up to 40 cm under cameras 0.6 m high give arms far longer and larger than the typical
+// one: three rays meeting at the base need no size prior (S, t) to be believed.
+TEST_F(HypothesesTest, TallSpearsSeenByThreeCamerasAreFound) {
+  HypothesisFinder finder(options_, region_);
+  for (double height : {0.34, 0.37, 0.40}) {
+    const Eigen::Vector2d base(0.13, -0.19);
+    const FusionResult r = finder.Find(RenderInstant(cameras_, {testing::UprightSpear(base, height, 0.008)}, region_, 0));
+    double d = 0;
+    const Hypothesis* h = Nearest(r, base, &d);
+    ASSERT_NE(h, nullptr) << height;
+    EXPECT_EQ(h->arms.size(), 3u) << height;
+    EXPECT_LT(d, 0.001) << height;
+    EXPECT_NEAR(h->height_m, height, 0.005);
+  }
 }
 
 // 20 spears 8 cm apart (the benchmark's density): arms of spears on one camera ray merge, so not
@@ -142,10 +161,11 @@ TEST_F(HypothesesTest, DenseSpearsGiveNoGhosts) {
   const std::vector<Stem> stems = RandomSpears(20, 7);
   HypothesisFinder finder(options_, region_);
   const SceneScore s = Score(finder.Find(RenderInstant(cameras_, stems, region_, 0)), stems, cameras_, region_);
-  std::printf("dense: found %d / 20, %d ghosts, height RMSE %.2f mm over %d\n", s.found, s.ghosts,
-              s.height_rmse * 1000, s.height_count);
+  std::printf("dense: found %d / 20, %d ghosts, %d 5-10 mm off, height RMSE %.2f mm over %d\n", s.found, s.ghosts,
+              s.coarse, s.height_rmse * 1000, s.height_count);
   EXPECT_GE(s.found, 17);
-  EXPECT_LE(s.ghosts, 1);
+  EXPECT_EQ(s.ghosts, 0);
+  EXPECT_LE(s.coarse, 1);
   EXPECT_LT(s.height_rmse, 0.01);
 }
 

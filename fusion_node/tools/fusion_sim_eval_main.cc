@@ -89,8 +89,16 @@ int main(int argc, char** argv) {
                       static_cast<long long>(run.rendered[k]->index), t.camera_id.c_str(), t.grid.origin_x_m, t.grid.origin_y_m);
         if (!cv::imwrite(name, t.probability)) throw std::runtime_error(std::string("--dump: cannot write ") + name);
       }
+    // The core figures' filter (Evaluate with {0.08, 0.03}).
+    const GroundGrid region = ToGroundGrid(run.simulation.rig.ground_region());
+    auto InCore = [&](const testing::ObjectView& v) {
+      const double m = 0.03, x = v.base_rig.x(), y = v.base_rig.y();
+      return v.object->height_m >= 0.08 && x >= region.origin_x_m + m && y >= region.origin_y_m + m &&
+             x <= region.origin_x_m + (region.width_px - 1) * region.resolution_m_per_px - m &&
+             y <= region.origin_y_m + (region.height_px - 1) * region.resolution_m_per_px - m;
+    };
     for (const testing::SimFrame& fr : run.frames) {
-      if (verbose != 2 && verbose != 3) break;
+      if (verbose < 2) break;
       for (const testing::ObjectView& v : fr.objects) {
         const auto kind = v.object->kind;
         if (kind == sim::ObjectKind::kLyingSpear || kind == sim::ObjectKind::kWeed || kind == sim::ObjectKind::kFernStalk) {
@@ -114,6 +122,15 @@ int main(int argc, char** argv) {
         const Hypothesis* bh = nullptr;
         for (const Hypothesis& h : fr.result.hypotheses)
           if ((h.base_rig - v.base_rig.head<2>()).norm() < best) best = (h.base_rig - v.base_rig.head<2>()).norm(), bh = &h;
+        if (bh && best < 0.01 && verbose == 4 && InCore(v) && v.object->kind == sim::ObjectKind::kUprightSpear) {
+          for (int ai : bh->arms) {  // each line's own miss of the true base
+            const Arm& a = fr.result.arms[ai];
+            const Eigen::Vector2d d = v.base_rig.head<2>() - a.centroid_m;
+            std::printf("LINE h %.3f cam%d cut %d len %.3f w %.4f offset_mm %.2f ray %.3f base_err_mm %.2f n %zu\n", v.object->height_m,
+                        a.camera, a.truncated, a.far_m - a.near_m, a.width_m, (a.axis.x() * d.y() - a.axis.y() * d.x()) * 1e3,
+                        a.ray_angle_rad, best * 1e3, bh->arms.size());
+          }
+        }
         if (bh && best < 0.005 && v.arms_inside_region && verbose == 3) {
           std::printf("H %s true %.4f got %.4f sigma %.4f:", sim::Name(v.object->kind), v.object->height_m, bh->height_m,
                       std::sqrt(bh->height_variance_m2));
@@ -129,8 +146,9 @@ int main(int argc, char** argv) {
           std::printf("HEIGHT frame %lld obj %d %s h %.3f got %.3f var %.2e cams %zu\n", static_cast<long long>(fr.index), v.object->id,
                       sim::Name(v.object->kind), v.object->height_m, bh->height_m, bh->height_variance_m2, bh->camera_ids.size());
         if (best > 0.002)
-          std::printf("MISS frame %lld obj %d %s base (%.4f %.4f) h %.3f seen %d nearest %.1f mm\n", static_cast<long long>(fr.index), v.object->id,
-                      sim::Name(v.object->kind), v.base_rig.x(), v.base_rig.y(), v.object->height_m, v.cameras_seeing, best * 1e3);
+          std::printf("MISS frame %lld obj %d %s base (%.4f %.4f) h %.3f seen %d nearest %.1f mm%s\n", static_cast<long long>(fr.index), v.object->id,
+                      sim::Name(v.object->kind), v.base_rig.x(), v.base_rig.y(), v.object->height_m, v.cameras_seeing, best * 1e3,
+                      InCore(v) ? " core" : "");
       }
     }
     for (const testing::SimFrame& fr : run.frames) {
