@@ -126,9 +126,9 @@ int main(int argc, char** argv) {
           for (int ai : bh->arms) {  // each line's own miss of the true base
             const Arm& a = fr.result.arms[ai];
             const Eigen::Vector2d d = v.base_rig.head<2>() - a.centroid_m;
-            std::printf("LINE h %.3f cam%d cut %d len %.3f w %.4f offset_mm %.2f ray %.3f base_err_mm %.2f n %zu\n", v.object->height_m,
+            std::printf("LINE h %.3f cam%d cut %d len %.3f w %.4f offset_mm %.2f ray %.3f base_err_mm %.2f n %zu at %.3f %.3f\n", v.object->height_m,
                         a.camera, a.truncated, a.far_m - a.near_m, a.width_m, (a.axis.x() * d.y() - a.axis.y() * d.x()) * 1e3,
-                        a.ray_angle_rad, best * 1e3, bh->arms.size());
+                        a.ray_angle_rad, best * 1e3, bh->arms.size(), v.base_rig.x(), v.base_rig.y());
           }
         }
         if (bh && best < 0.005 && v.arms_inside_region && verbose == 3) {
