@@ -22,6 +22,8 @@ std::string HypothesisOptions::Problems() const {
   need(min_arm_area_m2 > 0 && min_arm_length_m > 0 && min_arm_width_m >= 0,
        "arm gates must be positive");
   need(min_arm_solidity >= 0 && min_arm_solidity <= 2, "min_arm_solidity must be in [0, 2]");
+  need(low_solidity >= 0 && low_solidity <= 2 && low_solidity_exponent >= 0,
+       "low_solidity must be in [0, 2] and low_solidity_exponent >= 0");
   need(max_ray_angle_rad > 0, "max_ray_angle_rad must be > 0");
   need(typical_arm_area_m2 > 0 && arm_length_mean_m > 0 && arm_length_sigma_m > 0,
        "mu_A, mu_l and sigma_l must be > 0");
@@ -53,6 +55,8 @@ HypothesisOptions ToHypothesisOptions(const config::FusionHypotheses& c) {
   o.min_arm_length_m = c.min_arm_length_m();
   o.min_arm_width_m = c.min_arm_width_m();
   o.min_arm_solidity = c.min_arm_solidity();
+  o.low_solidity = c.low_solidity();
+  o.low_solidity_exponent = c.low_solidity_exponent();
   o.max_ray_angle_rad = c.max_ray_angle_rad();
   o.split_min_width_m = c.split_min_width_m();
   o.split_max_sigma_ratio = c.split_max_sigma_ratio();
@@ -659,7 +663,9 @@ bool InsideArm(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& 
 // direction's error (DirectionWithPrior) over the lever to `x`.
 double LineVariance(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& o) {
   const double s = (x - a.centroid_m).dot(a.axis);
-  return o.line_offset_sigma_m * o.line_offset_sigma_m + s * s * a.angle_variance_rad2;
+  const double v = o.line_offset_sigma_m * o.line_offset_sigma_m + s * s * a.angle_variance_rad2;
+  if (!(a.solidity < o.low_solidity)) return v;
+  return v * std::pow(o.low_solidity / std::max(a.solidity, 0.1), o.low_solidity_exponent);
 }
 
 bool Intersect(const Arm& a, const Arm& b, double min_sin, Eigen::Vector2d* x) {

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <cmath>
 #include <random>
@@ -133,10 +134,40 @@ TEST_F(HypothesesTest, SpreadSpearsEachGetOneHypothesisWithin2mm) {
               ghosts, coarse, rmse * 1000, height_count);
   EXPECT_GE(found, total * 95 / 100);
   EXPECT_EQ(ghosts, 0);
-  // Measured 2: spears 28-29 cm tall and 18 mm thick, 5.8 and 6.0 mm off (the second was not
-  // found at all while the size priors S and t applied to triangles whose lines meet).
+  // Measured 2: spears 28-29 cm tall and 18 mm thick beside another spear's arm, 5.8 and 6.0 mm
+  // off (the second was not found at all while the size priors S and t applied to triangles
+  // whose lines meet).
   EXPECT_LE(coarse, 2);
   EXPECT_LT(rmse, 0.01);
+}
+
+// A leaf lying against the middle of one camera's arm makes that blob lopsided: its line misses
+// the base, and its solidity (0.75) says so. Weighed down by (0.9 / 0.75)^4, it pulls the base
+// a quarter less off (measured 1.42 mm, 1.90 mm weighed as its length says).
+TEST_F(HypothesesTest, ALopsidedBlobWeighsLessInTheBase) {
+  const Eigen::Vector2d base(0.03, -0.02);
+  Instant instant = RenderInstant(cameras_, {testing::UprightSpear(base, 0.22, 0.006)}, region_, 0);
+  GroundTile& tile = instant.tiles[1];
+  const Eigen::Vector2d along = (base - tile.camera_position_rig.head<2>()).normalized();
+  const Eigen::Vector2d across(-along.y(), along.x());
+  std::vector<cv::Point> leaf;
+  for (const auto& [s, t] : std::vector<std::pair<double, double>>{{0.09, 0.004}, {0.15, 0.004}, {0.15, 0.02}, {0.09, 0.02}}) {
+    const Eigen::Vector2d px = tile.grid.ToPixel(base + s * along + t * across);
+    leaf.emplace_back(static_cast<int>(std::lround(px.x())), static_cast<int>(std::lround(px.y())));
+  }
+  cv::fillConvexPoly(tile.probability, leaf, cv::Scalar(255));
+  HypothesisOptions plain = options_;
+  plain.low_solidity_exponent = 0;
+  double d_plain = 0, d = 0;
+  ASSERT_NE(Nearest(HypothesisFinder(plain, region_).Find(instant), base, &d_plain), nullptr);
+  const FusionResult r = HypothesisFinder(options_, region_).Find(instant);
+  const Hypothesis* h = Nearest(r, base, &d);
+  ASSERT_NE(h, nullptr);
+  std::printf("lopsided blob: base %.2f mm off weighed down, %.2f mm weighed as its length says\n", d * 1e3, d_plain * 1e3);
+  for (int a : h->arms) std::printf("  cam%d solidity %.2f\n", r.arms[a].camera, r.arms[a].solidity);
+  EXPECT_LT(r.arms[h->arms[1]].solidity, 0.8);
+  EXPECT_GT(d_plain, 0.0018);
+  EXPECT_LT(d, 0.0015);
 }
 
 // Spears up to 40 cm under cameras 0.6 m high give arms far longer and larger than the typical
@@ -393,6 +424,7 @@ TEST_F(HypothesesTest, RejectsMalformedTilesAndOptions) {
   rejects([](HypothesisOptions& o) { o.split_max_sigma_ratio = 0; }, "split_max_sigma_ratio");
   rejects([](HypothesisOptions& o) { o.split_max_sigma_ratio = 1.5; }, "split_max_sigma_ratio");
   rejects([](HypothesisOptions& o) { o.upright_ray_sigma_rad = -0.01; }, "upright_ray_sigma_rad");
+  rejects([](HypothesisOptions& o) { o.low_solidity_exponent = -1; }, "low_solidity_exponent");
 }
 
 }  // namespace
