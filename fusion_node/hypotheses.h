@@ -38,9 +38,10 @@ struct HypothesisOptions {
   // A blob less solid than low_solidity (two arms merged side by side or end to end, a leaf
   // against one) has a line less certain than its length says: its variance is multiplied by
   // (low_solidity / solidity)^low_solidity_exponent in the base point, its covariance and the
-  // max_line_chi2 test. (A clean wedge-shaped arm: 0.87-0.97.)
+  // max_line_chi2 test. (A clean wedge-shaped arm: 0.87-0.97.) Off (0) as deployed:
+  // fusion_node/README.md.
   double low_solidity = 0.9;
-  double low_solidity_exponent = 4;
+  double low_solidity_exponent = 0;
   double max_ray_angle_rad = 0.7;
   // Clumps: a blob at least this wide (mean width) is also tried as two lines side by side (two
   // spears' arms merged); the two are kept, beside the whole blob, when each line's spread across

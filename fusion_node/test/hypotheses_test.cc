@@ -156,11 +156,13 @@ TEST_F(HypothesesTest, ALopsidedBlobWeighsLessInTheBase) {
     leaf.emplace_back(static_cast<int>(std::lround(px.x())), static_cast<int>(std::lround(px.y())));
   }
   cv::fillConvexPoly(tile.probability, leaf, cv::Scalar(255));
-  HypothesisOptions plain = options_;
+  HypothesisOptions plain = options_, weighed = options_;
   plain.low_solidity_exponent = 0;
+  weighed.low_solidity = 0.9;
+  weighed.low_solidity_exponent = 4;
   double d_plain = 0, d = 0;
   ASSERT_NE(Nearest(HypothesisFinder(plain, region_).Find(instant), base, &d_plain), nullptr);
-  const FusionResult r = HypothesisFinder(options_, region_).Find(instant);
+  const FusionResult r = HypothesisFinder(weighed, region_).Find(instant);
   const Hypothesis* h = Nearest(r, base, &d);
   ASSERT_NE(h, nullptr);
   std::printf("lopsided blob: base %.2f mm off weighed down, %.2f mm weighed as its length says\n", d * 1e3, d_plain * 1e3);

@@ -67,7 +67,7 @@ TEST(FusionSimTruth, LabUprightAndLeaningSpearsAndDegradedMode) {
   EXPECT_GE(core.upright_within_2mm, 0.95 * core.upright_cases);
   EXPECT_GE(all.upright_within_2mm, 31);  // of 33
   EXPECT_EQ(core.upright_within_5mm, 32);
-  EXPECT_LT(core.upright_base_rmse_m, 0.0011);  // measured 0.95 mm (of the 32 within 5 mm)
+  EXPECT_LT(core.upright_base_rmse_m, 0.0011);  // measured 0.92 mm (of the 32 within 5 mm)
   // Heights: measured RMSE 1.50 mm over 9 (the issue asks 1 cm): the colour-table map marks
   // purple heads and pale bases, and arms are followed through their weakly marked tips.
   EXPECT_GE(core.height_cases, 8);
@@ -100,11 +100,11 @@ TEST(FusionSimTruth, FarmFiguresAndClutter) {
   const Figures all = Evaluate(run), core = Evaluate(run, kCore);
   Print("farm all", all);
   Print("farm core", core);
-  // Lying spears, weeds and fern stalks: measured 0 of 101 object-frames with a hypothesis (1,
-  // a 5 cm weed tuft as a short spear, before lines of low solidity were weighed down).
+  // Lying spears, weeds and fern stalks: measured 1 of 101 object-frames with a hypothesis (a
+  // 5 cm weed tuft, as a short spear).
   EXPECT_GT(all.clutter_cases, 80);
   EXPECT_LT(all.ClutterRate(), 0.01);
-  // Measured 35/57 (61%) within 2 mm, 37 within 5 mm, heights 2.6 mm RMSE: far below lab. Most
+  // Measured 34/57 (60%) within 2 mm, 38 within 5 mm, heights 2.4 mm RMSE: far below lab. Most
   // misses are clumps whose spears stand 2-3 cm apart (their arms merge into one solid blob per
   // camera), the rest occlusion, wet soil and bumps that move the ground off the rig's z = 0.
   EXPECT_GE(core.upright_within_2mm, 0.55 * core.upright_cases);
@@ -153,7 +153,7 @@ TEST(FusionSimTruth, ClumpOfTwoSpears25MillimetresApart) {
   const Figures whole = Evaluate(run);
   Print("clump 2.5 cm", split);
   Print("clump 2.5 cm, blobs never split", whole);
-  // Measured 13/16 within 2 mm (14 within 5 mm); 9/16 when blobs are never split.
+  // Measured 12/16 within 2 mm (14 within 5 mm); 7/16 when blobs are never split.
   EXPECT_EQ(split.upright_cases, 16);
   EXPECT_GE(split.upright_within_2mm, 11);
   EXPECT_GE(split.upright_within_2mm, whole.upright_within_2mm + 3);
