@@ -821,13 +821,9 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     }
     score /= k_own;
     mean_length /= k_own;
-    // S and t are priors on a typical arm's size; three rays that meet within their variances
-    // need none. Applied to them, the priors reject the spears taller than about 30 cm, whose
-    // arms reach 0.4-0.65 m under cameras 0.6 m high.
-    const bool by_geometry = k_own >= 3 && !spread;
-    if (!on_blob || (score >= o.max_score && !by_geometry)) return false;
+    if (!on_blob || score >= o.max_score) return false;
     const double t = std::abs(mean_length - o.arm_length_mean_m) / (o.arm_length_sigma_m / std::sqrt(k_own));
-    if (t >= o.max_length_t && !by_geometry) return false;
+    if (t >= o.max_length_t) return false;
     Eigen::Matrix2d cov = info.inverse();
     if (corners.size() >= 3) {
       // Paper eq. 2 in SI units: the Steiner circumellipse (whose matrix is 2/3 of the corners'

@@ -134,10 +134,8 @@ TEST_F(HypothesesTest, SpreadSpearsEachGetOneHypothesisWithin2mm) {
               ghosts, coarse, rmse * 1000, height_count);
   EXPECT_GE(found, total * 95 / 100);
   EXPECT_EQ(ghosts, 0);
-  // Measured 2: spears 28-29 cm tall and 18 mm thick beside another spear's arm, 5.8 and 6.0 mm
-  // off (the second was not found at all while the size priors S and t applied to triangles
-  // whose lines meet).
-  EXPECT_LE(coarse, 2);
+  // Measured 1, about 6 mm off: a spear 28-29 cm tall and 18 mm thick beside another's arm.
+  EXPECT_LE(coarse, 1);
   EXPECT_LT(rmse, 0.01);
 }
 
@@ -170,22 +168,6 @@ TEST_F(HypothesesTest, ALopsidedBlobWeighsLessInTheBase) {
   EXPECT_LT(r.arms[h->arms[1]].solidity, 0.8);
   EXPECT_GT(d_plain, 0.0018);
   EXPECT_LT(d, 0.0015);
-}
-
-// Spears up to 40 cm under cameras 0.6 m high give arms far longer and larger than the typical
-// one: three rays meeting at the base need no size prior (S, t) to be believed.
-TEST_F(HypothesesTest, TallSpearsSeenByThreeCamerasAreFound) {
-  HypothesisFinder finder(options_, region_);
-  for (double height : {0.34, 0.37, 0.40}) {
-    const Eigen::Vector2d base(0.13, -0.19);
-    const FusionResult r = finder.Find(RenderInstant(cameras_, {testing::UprightSpear(base, height, 0.008)}, region_, 0));
-    double d = 0;
-    const Hypothesis* h = Nearest(r, base, &d);
-    ASSERT_NE(h, nullptr) << height;
-    EXPECT_EQ(h->arms.size(), 3u) << height;
-    EXPECT_LT(d, 0.001) << height;
-    EXPECT_NEAR(h->height_m, height, 0.005);
-  }
 }
 
 // 20 spears 8 cm apart (the benchmark's density): arms of spears on one camera ray merge, so not
