@@ -664,7 +664,7 @@ bool InsideArm(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& 
 double LineVariance(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& o) {
   const double s = (x - a.centroid_m).dot(a.axis);
   const double v = o.line_offset_sigma_m * o.line_offset_sigma_m + s * s * a.angle_variance_rad2;
-  if (!(a.solidity < o.low_solidity)) return v;
+  if (o.low_solidity_exponent == 0 || !(a.solidity < o.low_solidity)) return v;
   return v * std::pow(o.low_solidity / std::max(a.solidity, 0.1), o.low_solidity_exponent);
 }
 

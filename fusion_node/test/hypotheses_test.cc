@@ -134,7 +134,8 @@ TEST_F(HypothesesTest, SpreadSpearsEachGetOneHypothesisWithin2mm) {
               ghosts, coarse, rmse * 1000, height_count);
   EXPECT_GE(found, total * 95 / 100);
   EXPECT_EQ(ghosts, 0);
-  // Measured 1, about 6 mm off: a spear 28-29 cm tall and 18 mm thick beside another's arm.
+  // Measured 1: a triangle 6.0 mm off a 28 cm, 18 mm thick spear beside another's arm (score
+  // 0.59, t 2.73).
   EXPECT_LE(coarse, 1);
   EXPECT_LT(rmse, 0.01);
 }

@@ -168,12 +168,18 @@ void FuseRun(SimRun& run, HypothesisOptions ho, const std::vector<int>& withheld
   run.degraded_instants = synchroniser.counters().instants_degraded;
 }
 
-Figures Evaluate(const SimRun& run, const EvaluateOptions& eo) {
-  Figures f;
+bool Counted(const SimRun& run, const ObjectView& v, const EvaluateOptions& eo) {
   const GroundGrid region = ToGroundGrid(run.simulation.rig.ground_region());
   const double x0 = region.origin_x_m + eo.edge_margin_m, y0 = region.origin_y_m + eo.edge_margin_m;
   const double x1 = region.origin_x_m + (region.width_px - 1) * region.resolution_m_per_px - eo.edge_margin_m;
   const double y1 = region.origin_y_m + (region.height_px - 1) * region.resolution_m_per_px - eo.edge_margin_m;
+  const double x = v.base_rig.x(), y = v.base_rig.y();
+  return Standing(v.object->kind) && v.cameras_seeing >= 2 && v.object->height_m >= eo.min_height_m && x >= x0 &&
+         x <= x1 && y >= y0 && y <= y1;
+}
+
+Figures Evaluate(const SimRun& run, const EvaluateOptions& eo) {
+  Figures f;
   double base2 = 0, height2 = 0, stem2 = 0;
   int base_n = 0;
   for (const SimFrame& frame : run.frames) {
@@ -182,8 +188,7 @@ Figures Evaluate(const SimRun& run, const EvaluateOptions& eo) {
       const sim::Object& obj = *v.object;
       const Eigen::Vector2d base = v.base_rig.head<2>();
       if (Standing(obj.kind)) {
-        if (v.cameras_seeing < 2 || obj.height_m < eo.min_height_m) continue;
-        if (base.x() < x0 || base.x() > x1 || base.y() < y0 || base.y() > y1) continue;
+        if (!Counted(run, v, eo)) continue;
         double d;
         const Hypothesis* h = Nearest(r, base, &d);
         const bool upright = obj.kind == sim::ObjectKind::kUprightSpear;

@@ -125,8 +125,12 @@ struct EvaluateOptions {
   double min_height_m = 0;
   double edge_margin_m = 0;
 };
+// The figures as the tests and tools quote them ("core").
+inline constexpr EvaluateOptions kCore{0.08, 0.03};
 
 Figures Evaluate(const SimRun& run, const EvaluateOptions& options = {});
+// Whether a standing spear's view counts in Evaluate's upright / leaning figures.
+bool Counted(const SimRun& run, const ObjectView& view, const EvaluateOptions& options);
 // The figures of several runs as one: counts summed, each RMSE over all its cases.
 Figures Pool(const std::vector<Figures>& runs);
 

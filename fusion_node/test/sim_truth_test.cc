@@ -46,7 +46,7 @@ SimRunOptions Options(const char* preset) {
 
 // Spears the map can see (>= 8 cm: the simulator's lowest 4.5 cm of stem are pale) with the base
 // >= 3 cm inside the region.
-const testing::EvaluateOptions kCore{0.08, 0.03};
+using testing::kCore;
 
 // One lab render for every lab figure (ctest runs each test in its own process).
 const SimRun& Lab() {

@@ -73,7 +73,7 @@ int main(int argc, char** argv) {
       std::vector<testing::Figures> cores;
       for (int seed = first_seed; seed <= last_seed; ++seed) {
         o.seed = static_cast<uint64_t>(seed);
-        cores.push_back(testing::Evaluate(testing::RunSimulation(o), {0.08, 0.03}));
+        cores.push_back(testing::Evaluate(testing::RunSimulation(o), testing::kCore));
         std::printf("%s seed %d (core): %s\n", o.preset.c_str(), seed, cores.back().Summary().c_str());
       }
       std::printf("%s seeds %d-%d pooled (core): %s\n", o.preset.c_str(), first_seed, last_seed,
@@ -89,14 +89,6 @@ int main(int argc, char** argv) {
                       static_cast<long long>(run.rendered[k]->index), t.camera_id.c_str(), t.grid.origin_x_m, t.grid.origin_y_m);
         if (!cv::imwrite(name, t.probability)) throw std::runtime_error(std::string("--dump: cannot write ") + name);
       }
-    // The core figures' filter (Evaluate with {0.08, 0.03}).
-    const GroundGrid region = ToGroundGrid(run.simulation.rig.ground_region());
-    auto InCore = [&](const testing::ObjectView& v) {
-      const double m = 0.03, x = v.base_rig.x(), y = v.base_rig.y();
-      return v.object->height_m >= 0.08 && x >= region.origin_x_m + m && y >= region.origin_y_m + m &&
-             x <= region.origin_x_m + (region.width_px - 1) * region.resolution_m_per_px - m &&
-             y <= region.origin_y_m + (region.height_px - 1) * region.resolution_m_per_px - m;
-    };
     for (const testing::SimFrame& fr : run.frames) {
       if (verbose < 2) break;
       for (const testing::ObjectView& v : fr.objects) {
@@ -122,7 +114,7 @@ int main(int argc, char** argv) {
         const Hypothesis* bh = nullptr;
         for (const Hypothesis& h : fr.result.hypotheses)
           if ((h.base_rig - v.base_rig.head<2>()).norm() < best) best = (h.base_rig - v.base_rig.head<2>()).norm(), bh = &h;
-        if (bh && best < 0.01 && verbose == 4 && InCore(v) && v.object->kind == sim::ObjectKind::kUprightSpear) {
+        if (bh && best < 0.01 && verbose == 4 && testing::Counted(run, v, testing::kCore) && v.object->kind == sim::ObjectKind::kUprightSpear) {
           for (int ai : bh->arms) {  // each line's own miss of the true base
             const Arm& a = fr.result.arms[ai];
             const Eigen::Vector2d d = v.base_rig.head<2>() - a.centroid_m;
@@ -148,7 +140,7 @@ int main(int argc, char** argv) {
         if (best > 0.002)
           std::printf("MISS frame %lld obj %d %s base (%.4f %.4f) h %.3f seen %d nearest %.1f mm%s\n", static_cast<long long>(fr.index), v.object->id,
                       sim::Name(v.object->kind), v.base_rig.x(), v.base_rig.y(), v.object->height_m, v.cameras_seeing, best * 1e3,
-                      InCore(v) ? " core" : "");
+                      testing::Counted(run, v, testing::kCore) ? " core" : "");
       }
     }
     for (const testing::SimFrame& fr : run.frames) {
@@ -176,7 +168,7 @@ int main(int argc, char** argv) {
                     v.base_rig.x(), v.base_rig.y(), v.object->height_m, v.cameras_seeing, v.arms_inside_region);
     }
     const testing::Figures f = testing::Evaluate(run);
-    const testing::Figures core = testing::Evaluate(run, {0.08, 0.03});
+    const testing::Figures core = testing::Evaluate(run, testing::kCore);
     std::printf("%s seed %llu, %d frames %dx%d, threshold %d, degraded instants %llu\n%s\n", o.preset.c_str(),
                 static_cast<unsigned long long>(o.seed), o.num_frames, o.width_px, o.height_px, run.tile_threshold,
                 static_cast<unsigned long long>(run.degraded_instants), f.Summary().c_str());
