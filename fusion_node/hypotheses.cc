@@ -821,9 +821,17 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     }
     score /= k_own;
     mean_length /= k_own;
-    if (!on_blob || score >= o.max_score) return false;
+    // S and t are priors on a typical arm's size. Spears over ~30 cm fail them by being large
+    // (arms 0.4-0.65 m): three rays that meet, each arm larger than typical, need neither. Short
+    // arms (a weed, a spear cut off at the region's edge) still face both.
+    bool oversize = k_own >= 3 && !spread && mean_length > o.arm_length_mean_m;
+    for (int i = 0; i < k_own && oversize; ++i) {
+      const Arm& a = arms[set[i]];
+      oversize = a.eccentricity + a.area_m2 / o.typical_arm_area_m2 > 2.0;
+    }
+    if (!on_blob || (score >= o.max_score && !oversize)) return false;
     const double t = std::abs(mean_length - o.arm_length_mean_m) / (o.arm_length_sigma_m / std::sqrt(k_own));
-    if (t >= o.max_length_t) return false;
+    if (t >= o.max_length_t && !oversize) return false;
     Eigen::Matrix2d cov = info.inverse();
     if (corners.size() >= 3) {
       // Paper eq. 2 in SI units: the Steiner circumellipse (whose matrix is 2/3 of the corners'

@@ -134,9 +134,9 @@ TEST_F(HypothesesTest, SpreadSpearsEachGetOneHypothesisWithin2mm) {
               ghosts, coarse, rmse * 1000, height_count);
   EXPECT_GE(found, total * 95 / 100);
   EXPECT_EQ(ghosts, 0);
-  // Measured 1: a triangle 6.0 mm off a 28 cm, 18 mm thick spear beside another's arm (score
-  // 0.59, t 2.73).
-  EXPECT_LE(coarse, 1);
+  // Measured 2: triangles 5.8 and 6.0 mm off spears 28-29 cm tall and 18 mm thick beside
+  // another spear's arm (one of them is found only as an oversized triangle, which skips S and t).
+  EXPECT_LE(coarse, 2);
   EXPECT_LT(rmse, 0.01);
 }
 
@@ -169,6 +169,22 @@ TEST_F(HypothesesTest, ALopsidedBlobWeighsLessInTheBase) {
   EXPECT_LT(r.arms[h->arms[1]].solidity, 0.8);
   EXPECT_GT(d_plain, 0.0018);
   EXPECT_LT(d, 0.0015);
+}
+
+// Spears up to 40 cm under cameras 0.6 m high give arms far longer and larger than the typical
+// one (here 0.36-0.67 m, cut off by the tile's edge): three rays meeting at the base, each arm
+// larger than typical, need no size prior (S, t) to be believed.
+TEST_F(HypothesesTest, TallSpearsSeenByThreeCamerasAreFound) {
+  HypothesisFinder finder(options_, region_);
+  for (double height : {0.34, 0.37, 0.40}) {
+    const Eigen::Vector2d base(0.13, -0.19);
+    const FusionResult r = finder.Find(RenderInstant(cameras_, {testing::UprightSpear(base, height, 0.008)}, region_, 0));
+    double d = 0;
+    const Hypothesis* h = Nearest(r, base, &d);
+    ASSERT_NE(h, nullptr) << height;
+    EXPECT_EQ(h->arms.size(), 3u) << height;
+    EXPECT_LT(d, 0.001) << height;
+  }
 }
 
 // 20 spears 8 cm apart (the benchmark's density): arms of spears on one camera ray merge, so not

@@ -4,8 +4,10 @@
 //   fusion_sim_eval [--preset lab|farm] [--seed S] [--frames N] [--resolution WxH]
 //                   [--method LEARNED|CHROMA] [--withhold CAMERA_INDEX] [--speed MPS] [--stride K]
 //                   [--config fusion_node.pbtxt] [--model learned.pbtxt] [--seeds FIRST-LAST]
-//                   [--verbose 1|2|3] [--dump DIR] [--calibration FILE]
+//                   [--verbose 1|2|3|4|5] [--dump DIR] [--calibration FILE]
 //
+// --verbose: 1 every arm; 2-5 misses and clutter, and 3 each camera's height, 4 each found
+// spear's lines' miss of its base, 5 the arms along each miss and clutter hypothesis;
 // --seeds runs every seed of the range and prints each one's core figures and the pooled ones;
 // --calibration FILE (calib_node's state file) makes camera_node warp with its camera poses
 // instead of the true ones; --dump writes every tile as DIR/<frame>_<camera>_<origin x>_<origin y>.png.
@@ -107,6 +109,13 @@ int main(int argc, char** argv) {
               std::printf("CLUTTER frame %lld obj %d %s at (%.3f %.3f): hypothesis (%.3f %.3f) h %.3f cams %zu\n",
                           static_cast<long long>(fr.index), v.object->id, sim::Name(kind), a.x(), a.y(), h.base_rig.x(),
                           h.base_rig.y(), h.height_m, h.camera_ids.size());
+            if ((a + t * (b - a) - h.base_rig).norm() <= 0.02 && !explained && verbose == 5)
+              for (int ai : h.arms) {
+                const Arm& m = fr.result.arms[ai];
+                std::printf("  ARM cam%d cut %d split %d near %.3f far %.3f area %.5f ecc %.3f score %.2f w %.4f sol %.2f ray %.3f\n",
+                            m.camera, m.truncated, m.split_from, m.near_m, m.far_m, m.area_m2, m.eccentricity, m.score,
+                            m.width_m, m.solidity, m.ray_angle_rad);
+              }
           }
         }
         if (v.cameras_seeing < 2 || (v.object->kind != sim::ObjectKind::kUprightSpear && v.object->kind != sim::ObjectKind::kLeaningSpear)) continue;
@@ -141,6 +150,16 @@ int main(int argc, char** argv) {
           std::printf("MISS frame %lld obj %d %s base (%.4f %.4f) h %.3f seen %d nearest %.1f mm%s\n", static_cast<long long>(fr.index), v.object->id,
                       sim::Name(v.object->kind), v.base_rig.x(), v.base_rig.y(), v.object->height_m, v.cameras_seeing, best * 1e3,
                       testing::Counted(run, v, testing::kCore) ? " core" : "");
+        if (best > 0.002 && verbose == 5) {
+          for (const Arm& a : fr.result.arms) {
+            const Eigen::Vector2d d = v.base_rig.head<2>() - a.centroid_m;
+            const double off = a.axis.x() * d.y() - a.axis.y() * d.x();
+            if (std::abs(off) > 0.01) continue;
+            std::printf("  ARM cam%d usable %d cut %d split %d off_mm %.2f base_at %.3f near %.3f far %.3f area %.5f ecc %.3f score %.2f w %.4f sol %.2f ray %.3f\n",
+                        a.camera, a.usable, a.truncated, a.split_from, off * 1e3, d.dot(a.axis), a.near_m, a.far_m, a.area_m2,
+                        a.eccentricity, a.score, a.width_m, a.solidity, a.ray_angle_rad);
+          }
+        }
       }
     }
     for (const testing::SimFrame& fr : run.frames) {
