@@ -109,13 +109,21 @@ int main(int argc, char** argv) {
               std::printf("CLUTTER frame %lld obj %d %s at (%.3f %.3f): hypothesis (%.3f %.3f) h %.3f cams %zu\n",
                           static_cast<long long>(fr.index), v.object->id, sim::Name(kind), a.x(), a.y(), h.base_rig.x(),
                           h.base_rig.y(), h.height_m, h.camera_ids.size());
-            if ((a + t * (b - a) - h.base_rig).norm() <= 0.02 && !explained && verbose == 5)
+            if ((a + t * (b - a) - h.base_rig).norm() <= 0.02 && !explained && verbose == 5) {
+              for (const testing::ObjectView& s : fr.objects) {
+                const auto sk = s.object->kind;
+                const double d = (s.base_rig.head<2>() - h.base_rig).norm();
+                if ((sk == sim::ObjectKind::kUprightSpear || sk == sim::ObjectKind::kLeaningSpear) && d < 0.05)
+                  std::printf("  NEAR obj %d %s base (%.3f %.3f) h %.3f, %.1f mm away\n", s.object->id, sim::Name(sk),
+                              s.base_rig.x(), s.base_rig.y(), s.object->height_m, d * 1e3);
+              }
               for (int ai : h.arms) {
                 const Arm& m = fr.result.arms[ai];
                 std::printf("  ARM cam%d cut %d split %d near %.3f far %.3f area %.5f ecc %.3f score %.2f w %.4f sol %.2f ray %.3f\n",
                             m.camera, m.truncated, m.split_from, m.near_m, m.far_m, m.area_m2, m.eccentricity, m.score,
                             m.width_m, m.solidity, m.ray_angle_rad);
               }
+            }
           }
         }
         if (v.cameras_seeing < 2 || (v.object->kind != sim::ObjectKind::kUprightSpear && v.object->kind != sim::ObjectKind::kLeaningSpear)) continue;
