@@ -22,6 +22,7 @@ std::string HypothesisOptions::Problems() const {
   need(min_arm_area_m2 > 0 && min_arm_length_m > 0 && min_arm_width_m >= 0,
        "arm gates must be positive");
   need(min_arm_solidity >= 0 && min_arm_solidity <= 2, "min_arm_solidity must be in [0, 2]");
+  need(min_pair_solidity >= 0 && min_pair_solidity <= 2, "min_pair_solidity must be in [0, 2]");
   need(low_solidity >= 0 && low_solidity <= 2 && low_solidity_exponent >= 0,
        "low_solidity must be in [0, 2] and low_solidity_exponent >= 0");
   need(max_ray_angle_rad > 0, "max_ray_angle_rad must be > 0");
@@ -55,6 +56,7 @@ HypothesisOptions ToHypothesisOptions(const config::FusionHypotheses& c) {
   o.min_arm_length_m = c.min_arm_length_m();
   o.min_arm_width_m = c.min_arm_width_m();
   o.min_arm_solidity = c.min_arm_solidity();
+  o.min_pair_solidity = c.min_pair_solidity();
   o.low_solidity = c.low_solidity();
   o.low_solidity_exponent = c.low_solidity_exponent();
   o.max_ray_angle_rad = c.max_ray_angle_rad();
@@ -703,6 +705,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
   result.missing_cameras = instant.missing_cameras;
   const HypothesisOptions& o = options_;
   const int num_tiles = static_cast<int>(instant.tiles.size());
+  const bool degraded = instant.degraded();
   for (int i = 0; i < num_tiles; ++i) {
     const GroundTile& t = instant.tiles[i];
     if (t.probability.type() != CV_8UC1 || t.probability.rows != t.grid.height_px ||
@@ -829,6 +832,11 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
       const Arm& a = arms[set[i]];
       oversize = a.eccentricity + a.area_m2 / o.typical_arm_area_m2 > 2.0;
     }
+    // Two lines always cross somewhere: with every camera there and no third line confirming
+    // the crossing, both blobs must look like a spear's arm (weed tufts pass S; their blobs are
+    // less solid). With a camera missing, pairs are the rule and keep the arm gates only.
+    if (k == 2 && !degraded && std::min(arms[set[0]].solidity, arms[set[1]].solidity) < o.min_pair_solidity)
+      return false;
     if (!on_blob || (score >= o.max_score && !oversize)) return false;
     const double t = std::abs(mean_length - o.arm_length_mean_m) / (o.arm_length_sigma_m / std::sqrt(k_own));
     if (t >= o.max_length_t && !oversize) return false;

@@ -35,6 +35,11 @@ struct HypothesisOptions {
   double min_arm_length_m = 0.03;
   double min_arm_width_m = 0.004;
   double min_arm_solidity = 0.5;
+  // With every camera in the instant, a pair of arms (no third line to confirm where they
+  // cross) needs both this solid: against the simulator, weed tufts' blobs in pairs measured
+  // 0.52-0.64 (one 0.73), spears' arms 0.66 and up. Not applied with a camera missing (pairs are
+  // then the rule), nor to a merged blob inside a pair's crossing.
+  double min_pair_solidity = 0.65;
   // A blob less solid than low_solidity (two arms merged side by side or end to end, a leaf
   // against one) has a line less certain than its length says: its variance is multiplied by
   // (low_solidity / solidity)^low_solidity_exponent in the base point, its covariance and the

@@ -386,6 +386,39 @@ TEST_F(HypothesesTest, LyingSpearsAndWeedsGiveNoHypotheses) {
   EXPECT_EQ(with_hypotheses, 0);
 }
 
+// Two lines always cross: tufts of thick blades (fans of blobs) give pairs of arms that pass the
+// paper's S; min_pair_solidity drops most of them (some tufts here also make triangles, which it
+// leaves alone).
+TEST_F(HypothesesTest, PairSolidityGateDropsPairsOfWeedFans) {
+  HypothesisOptions no_gate = options_;
+  no_gate.min_pair_solidity = 0;
+  auto count = [&](const HypothesisOptions& o) {
+    HypothesisFinder finder(o, region_);
+    int n = 0;
+    for (int i = 0; i < 40; ++i) {
+      std::vector<Stem> stems;
+      std::mt19937 rng(i);
+      std::uniform_real_distribution<double> u(0, 1);
+      for (int k = 0; k < 4; ++k) {
+        // As the simulator's tufts look at the map's resolution: 3-5 blades 5 mm thick.
+        const Eigen::Vector2d base(-0.3 + 0.15 * k, 0.12 - 0.08 * (i % 4));
+        const int blades = 3 + static_cast<int>(3 * u(rng));
+        for (int b = 0; b < blades; ++b) {
+          const Eigen::Vector2d at = base + 0.006 * Eigen::Vector2d(u(rng) - 0.5, u(rng) - 0.5);
+          stems.push_back(testing::LeaningSpear(at, 0.04 + 0.05 * u(rng), 0.3 + 0.7 * u(rng), 2 * M_PI * u(rng), 0.0025));
+        }
+      }
+      for (const Hypothesis& h : finder.Find(RenderInstant(cameras_, stems, region_, i)).hypotheses)
+        if (h.arms.size() == 2) ++n;
+    }
+    return n;
+  };
+  const int without = count(no_gate), with = count(options_);
+  std::printf("weed pair hypotheses: %d without the gate, %d with\n", without, with);
+  EXPECT_GE(without, 6);  // measured 8
+  EXPECT_LE(with, 2);     // measured 2
+}
+
 TEST_F(HypothesesTest, FusedImageIsTheSaturatingSumOfTheTiles) {
   options_.fused_image = true;
   HypothesisFinder finder(options_, region_);
