@@ -390,8 +390,9 @@ TEST_F(HypothesesTest, LyingSpearsAndWeedsGiveNoHypotheses) {
 // paper's S; min_pair_solidity drops most of them (some tufts here also make triangles, which it
 // leaves alone).
 TEST_F(HypothesesTest, PairSolidityGateDropsPairsOfWeedFans) {
-  HypothesisOptions no_gate = options_;
+  HypothesisOptions no_gate = options_, gate = options_;
   no_gate.min_pair_solidity = 0;
+  gate.min_pair_solidity = 0.65;
   auto count = [&](const HypothesisOptions& o) {
     HypothesisFinder finder(o, region_);
     int n = 0;
@@ -413,7 +414,7 @@ TEST_F(HypothesesTest, PairSolidityGateDropsPairsOfWeedFans) {
     }
     return n;
   };
-  const int without = count(no_gate), with = count(options_);
+  const int without = count(no_gate), with = count(gate);
   std::printf("weed pair hypotheses: %d without the gate, %d with\n", without, with);
   EXPECT_GE(without, 6);  // measured 8
   EXPECT_LE(with, 2);     // measured 2
