@@ -13,9 +13,9 @@
 
 namespace asparagus::fusion::testing {
 
-namespace {
-
 bool Standing(sim::ObjectKind k) { return k == sim::ObjectKind::kUprightSpear || k == sim::ObjectKind::kLeaningSpear; }
+
+namespace {
 
 bool InRegion(const GroundGrid& g, const Eigen::Vector2d& p) {
   const Eigen::Vector2d px = g.ToPixel(p);
@@ -39,7 +39,18 @@ const Hypothesis* Nearest(const FusionResult& r, const Eigen::Vector2d& p, doubl
   return best;
 }
 
+// A standing spear's base within 1 cm of the hypothesis.
+bool Explained(const SimFrame& frame, const Hypothesis& h) {
+  for (const ObjectView& s : frame.objects)
+    if (Standing(s.object->kind) && (s.base_rig.head<2>() - h.base_rig).norm() <= 0.01) return true;
+  return false;
+}
+
 }  // namespace
+
+bool OnClutter(const SimFrame& frame, const ObjectView& v, const Hypothesis& h) {
+  return SegmentDistance(h.base_rig, v.base_rig.head<2>(), v.tip_rig.head<2>()) <= 0.02 && !Explained(frame, h);
+}
 
 SimRun RunSimulation(const SimRunOptions& o) {
   if (o.frame_stride < 1) throw std::invalid_argument("RunSimulation: frame_stride must be >= 1");
@@ -211,24 +222,12 @@ Figures Evaluate(const SimRun& run, const EvaluateOptions& eo) {
         continue;
       }
       ++f.clutter_cases;
-      bool hit = false;
-      for (const Hypothesis& h : r.hypotheses) {
-        if (SegmentDistance(h.base_rig, base, v.tip_rig.head<2>()) > 0.02) continue;
-        bool explained = false;
-        for (const ObjectView& s : frame.objects) {
-          explained = explained || (Standing(s.object->kind) && (s.base_rig.head<2>() - h.base_rig).norm() <= 0.01);
-        }
-        hit = hit || !explained;
-      }
-      f.clutter_with_hypothesis += hit;
+      f.clutter_with_hypothesis +=
+          std::any_of(r.hypotheses.begin(), r.hypotheses.end(), [&](const Hypothesis& h) { return OnClutter(frame, v, h); });
     }
     for (const Hypothesis& h : r.hypotheses) {
       ++f.hypotheses;
-      bool near = false;
-      for (const ObjectView& s : frame.objects) {
-        near = near || (Standing(s.object->kind) && (s.base_rig.head<2>() - h.base_rig).norm() <= 0.01);
-      }
-      f.false_hypotheses += !near;
+      f.false_hypotheses += !Explained(frame, h);
     }
   }
   f.upright_base_rmse_m = base_n ? std::sqrt(base2 / base_n) : 0;

@@ -131,6 +131,11 @@ inline constexpr EvaluateOptions kCore{0.08, 0.03};
 Figures Evaluate(const SimRun& run, const EvaluateOptions& options = {});
 // Whether a standing spear's view counts in Evaluate's upright / leaning figures.
 bool Counted(const SimRun& run, const ObjectView& view, const EvaluateOptions& options);
+// An upright or a leaning spear (the others are clutter: lying spears, weeds, fern stalks).
+bool Standing(sim::ObjectKind kind);
+// Whether Evaluate counts `h` as a hypothesis on the clutter object of `view`: within 2 cm of its
+// body, and no standing spear's base within 1 cm of `h` to explain it.
+bool OnClutter(const SimFrame& frame, const ObjectView& view, const Hypothesis& h);
 // The figures of several runs as one: counts summed, each RMSE over all its cases.
 Figures Pool(const std::vector<Figures>& runs);
 

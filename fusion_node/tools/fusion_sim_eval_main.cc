@@ -91,42 +91,32 @@ int main(int argc, char** argv) {
                       static_cast<long long>(run.rendered[k]->index), t.camera_id.c_str(), t.grid.origin_x_m, t.grid.origin_y_m);
         if (!cv::imwrite(name, t.probability)) throw std::runtime_error(std::string("--dump: cannot write ") + name);
       }
+    auto print_arm = [](const Arm& a, const char* extra) {
+      std::printf("  ARM cam%d%s cut %d split %d near %.3f far %.3f area %.5f ecc %.3f score %.2f w %.4f sol %.2f ray %.3f\n",
+                  a.camera, extra, a.truncated, a.split_from, a.near_m, a.far_m, a.area_m2, a.eccentricity, a.score,
+                  a.width_m, a.solidity, a.ray_angle_rad);
+    };
     for (const testing::SimFrame& fr : run.frames) {
       if (verbose < 2) break;
       for (const testing::ObjectView& v : fr.objects) {
         const auto kind = v.object->kind;
-        if (kind == sim::ObjectKind::kLyingSpear || kind == sim::ObjectKind::kWeed || kind == sim::ObjectKind::kFernStalk) {
+        if (!testing::Standing(kind)) {
           for (const Hypothesis& h : fr.result.hypotheses) {
-            const Eigen::Vector2d a = v.base_rig.head<2>(), b = v.tip_rig.head<2>();
-            const double t = std::clamp((h.base_rig - a).dot(b - a) / std::max((b - a).squaredNorm(), 1e-12), 0.0, 1.0);
-            bool explained = false;  // as testing::Evaluate counts clutter
+            if (!testing::OnClutter(fr, v, h)) continue;
+            std::printf("CLUTTER frame %lld obj %d %s at (%.3f %.3f): hypothesis (%.3f %.3f) h %.3f cams %zu\n",
+                        static_cast<long long>(fr.index), v.object->id, sim::Name(kind), v.base_rig.x(), v.base_rig.y(),
+                        h.base_rig.x(), h.base_rig.y(), h.height_m, h.camera_ids.size());
+            if (verbose != 5) continue;
             for (const testing::ObjectView& s : fr.objects) {
-              const auto sk = s.object->kind;
-              explained = explained || ((sk == sim::ObjectKind::kUprightSpear || sk == sim::ObjectKind::kLeaningSpear) &&
-                                        (s.base_rig.head<2>() - h.base_rig).norm() <= 0.01);
+              const double d = (s.base_rig.head<2>() - h.base_rig).norm();
+              if (testing::Standing(s.object->kind) && d < 0.05)
+                std::printf("  NEAR obj %d %s base (%.3f %.3f) h %.3f, %.1f mm away\n", s.object->id,
+                            sim::Name(s.object->kind), s.base_rig.x(), s.base_rig.y(), s.object->height_m, d * 1e3);
             }
-            if ((a + t * (b - a) - h.base_rig).norm() <= 0.02 && !explained)
-              std::printf("CLUTTER frame %lld obj %d %s at (%.3f %.3f): hypothesis (%.3f %.3f) h %.3f cams %zu\n",
-                          static_cast<long long>(fr.index), v.object->id, sim::Name(kind), a.x(), a.y(), h.base_rig.x(),
-                          h.base_rig.y(), h.height_m, h.camera_ids.size());
-            if ((a + t * (b - a) - h.base_rig).norm() <= 0.02 && !explained && verbose == 5) {
-              for (const testing::ObjectView& s : fr.objects) {
-                const auto sk = s.object->kind;
-                const double d = (s.base_rig.head<2>() - h.base_rig).norm();
-                if ((sk == sim::ObjectKind::kUprightSpear || sk == sim::ObjectKind::kLeaningSpear) && d < 0.05)
-                  std::printf("  NEAR obj %d %s base (%.3f %.3f) h %.3f, %.1f mm away\n", s.object->id, sim::Name(sk),
-                              s.base_rig.x(), s.base_rig.y(), s.object->height_m, d * 1e3);
-              }
-              for (int ai : h.arms) {
-                const Arm& m = fr.result.arms[ai];
-                std::printf("  ARM cam%d cut %d split %d near %.3f far %.3f area %.5f ecc %.3f score %.2f w %.4f sol %.2f ray %.3f\n",
-                            m.camera, m.truncated, m.split_from, m.near_m, m.far_m, m.area_m2, m.eccentricity, m.score,
-                            m.width_m, m.solidity, m.ray_angle_rad);
-              }
-            }
+            for (int ai : h.arms) print_arm(fr.result.arms[ai], "");
           }
         }
-        if (v.cameras_seeing < 2 || (v.object->kind != sim::ObjectKind::kUprightSpear && v.object->kind != sim::ObjectKind::kLeaningSpear)) continue;
+        if (v.cameras_seeing < 2 || !testing::Standing(kind)) continue;
         double best = 1e9;
         const Hypothesis* bh = nullptr;
         for (const Hypothesis& h : fr.result.hypotheses)
@@ -159,13 +149,13 @@ int main(int argc, char** argv) {
                       sim::Name(v.object->kind), v.base_rig.x(), v.base_rig.y(), v.object->height_m, v.cameras_seeing, best * 1e3,
                       testing::Counted(run, v, testing::kCore) ? " core" : "");
         if (best > 0.002 && verbose == 5) {
-          for (const Arm& a : fr.result.arms) {
+          for (const Arm& a : fr.result.arms) {  // the arms whose line passes within 1 cm of the true base
             const Eigen::Vector2d d = v.base_rig.head<2>() - a.centroid_m;
             const double off = a.axis.x() * d.y() - a.axis.y() * d.x();
             if (std::abs(off) > 0.01) continue;
-            std::printf("  ARM cam%d usable %d cut %d split %d off_mm %.2f base_at %.3f near %.3f far %.3f area %.5f ecc %.3f score %.2f w %.4f sol %.2f ray %.3f\n",
-                        a.camera, a.usable, a.truncated, a.split_from, off * 1e3, d.dot(a.axis), a.near_m, a.far_m, a.area_m2,
-                        a.eccentricity, a.score, a.width_m, a.solidity, a.ray_angle_rad);
+            char where[96];
+            std::snprintf(where, sizeof where, " usable %d off_mm %.2f base_at %.3f", a.usable, off * 1e3, d.dot(a.axis));
+            print_arm(a, where);
           }
         }
       }
