@@ -67,7 +67,8 @@ class CameraFeed {
                                    static_cast<guint32>(clock_->period_us));
     // In trigger mode the camera's period is 1e6 / frequency truncated: aim inside the microsecond.
     arv_fake_camera_set_trigger_frequency(fake, 1e6 / (static_cast<double>(clock_->period_us) + 0.5));
-    last_fill_ns_ = INT64_MIN / 2;
+    stream_port_ = 0;
+    stream_has_frame_ = false;
     arv_fake_camera_set_fill_pattern(fake, &CameraFeed::Fill, this);
   }
 
@@ -79,18 +80,28 @@ class CameraFeed {
   bool Streamed() const { return streamed_.load(); }
 
  private:
+  guint16 StreamPort() const {
+    GSocketAddress* address = arv_fake_camera_get_stream_address(fake_);
+    const guint16 port = g_inet_socket_address_get_port(G_INET_SOCKET_ADDRESS(address));
+    g_object_unref(address);
+    return port;
+  }
+
   static void Fill(ArvBuffer* buffer, void* self, guint32, guint32, ArvPixelFormat format) {
     static_cast<CameraFeed*>(self)->FillBuffer(buffer, format);
   }
 
   void FillBuffer(ArvBuffer* buffer, ArvPixelFormat format) {
-    const TimeNs now = MonotonicNow();
     std::lock_guard<std::mutex> lock(mutex_);
     streamed_ = true;
-    // A pause of several periods means the acquisition was restarted (maybe by a new client),
-    // which will take whatever frame id comes first.
-    if (now - last_fill_ns_ > 3 * clock_->period_ns) stream_has_frame_ = false;
-    last_fill_ns_ = now;
+    // A new stream (a new client, or one reopened) has a new port and takes whatever frame id
+    // comes first, so a repeat is only discarded on the stream that had the original. A pause
+    // is not a sign of it: under load this thread can be late by several periods.
+    const guint16 port = StreamPort();
+    if (port != stream_port_) {
+      stream_port_ = port;
+      stream_has_frame_ = false;
+    }
 
     const int64_t k = clock_->TriggerAt(g_get_real_time());
     const int64_t n = frames_->TriggerCount();
@@ -161,7 +172,7 @@ class CameraFeed {
   mutable std::mutex mutex_;
   ServedCameraStats stats_;
   guint64 frame_id_ = 0;
-  TimeNs last_fill_ns_ = 0;
+  guint16 stream_port_ = 0;
   bool stream_has_frame_ = false;
   std::atomic<bool> past_end_{false};
   std::atomic<bool> streamed_{false};

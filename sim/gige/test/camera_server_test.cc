@@ -160,6 +160,45 @@ TEST(CameraServer, DroppedFrameNeverArrivesAndTheDatasetEndStopsTheStream) {
   EXPECT_TRUE(server.Finished());
 }
 
+// The camera's thread can be late by many periods on a loaded machine; past the end, a pause on
+// one stream must not be taken for a new client (which used to get a black frame stamped 0).
+TEST(CameraServer, PauseOnTheSameStreamPastTheEndSendsNothing) {
+  const int n = 3;
+  auto frames = RandomFrames(1, n, 64, 48, CV_8UC1, kPeriod, kFirstStamp);
+  CameraServer server({{"PAUSE", "127.0.0.7", 64, 48, config::MONO8}}, frames, {100.0, false});
+  ArvCamera* camera = Open("127.0.0.7");
+  ASSERT_NE(camera, nullptr);
+  ArvStream* stream = arv_camera_create_stream(camera, nullptr, nullptr, nullptr);
+  ASSERT_NE(stream, nullptr);
+  const gint payload = arv_camera_get_payload(camera, nullptr);
+  for (int i = 0; i < 4; ++i) arv_stream_push_buffer(stream, arv_buffer_new(payload, nullptr));
+  std::vector<TimeNs> stamps;
+  auto pop_until = [&](gint64 deadline_us, bool stop_at_end) {
+    while (g_get_monotonic_time() < deadline_us && !(stop_at_end && server.Finished())) {
+      ArvBuffer* b = arv_stream_timeout_pop_buffer(stream, 20000);
+      if (b == nullptr) continue;
+      if (arv_buffer_get_status(b) == ARV_BUFFER_STATUS_SUCCESS) {
+        stamps.push_back(static_cast<TimeNs>(arv_buffer_get_timestamp(b)));
+      }
+      arv_stream_push_buffer(stream, b);
+    }
+  };
+  arv_camera_start_acquisition(camera, nullptr);
+  pop_until(g_get_monotonic_time() + 3'000'000, true);
+  ASSERT_TRUE(server.Finished());
+  // The pause, ten periods long: the scenario, not a wait for something.
+  arv_camera_stop_acquisition(camera, nullptr);
+  g_usleep(100'000);
+  arv_camera_start_acquisition(camera, nullptr);
+  pop_until(g_get_monotonic_time() + 300'000, false);
+  arv_camera_stop_acquisition(camera, nullptr);
+  g_object_unref(stream);
+  g_object_unref(camera);
+  ASSERT_EQ(stamps.size(), static_cast<size_t>(n));
+  for (int t = 0; t < n; ++t) EXPECT_EQ(stamps[t], kFirstStamp + t * kPeriod) << t;
+  EXPECT_EQ(server.Stats(0).black_frames, 0u);
+}
+
 TEST(CameraServer, StoppedCameraVanishesAndComesBack) {
   auto frames = RandomFrames(1, 4, 64, 48, CV_8UC1, kPeriod);
   CameraServer server({{"STOP", "127.0.0.8", 64, 48, config::MONO8}}, frames, {kRate, true});
