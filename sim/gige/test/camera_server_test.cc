@@ -141,7 +141,9 @@ TEST(CameraServer, DroppedFrameNeverArrivesAndTheDatasetEndStopsTheStream) {
   for (int t = 0; t < n; ++t) {
     if (t != 5) frames->Set(0, t, cv::Mat(48, 64, CV_8UC1, cv::Scalar(t)));
   }
-  CameraServer server({{"DROP", "127.0.0.7", 64, 48, config::MONO8}}, frames, {100.0, false});
+  // At 25 Hz a camera thread late by less than a period (40 ms, as on a loaded machine) skips no
+  // trigger; at 100 Hz a run beside a busy process lost 2 of 11.
+  CameraServer server({{"DROP", "127.0.0.7", 64, 48, config::MONO8}}, frames, {25.0, false});
   ArvCamera* camera = Open("127.0.0.7");
   ASSERT_NE(camera, nullptr);
   // Asks for more than there are; the capture ends at its deadline.
@@ -156,6 +158,7 @@ TEST(CameraServer, DroppedFrameNeverArrivesAndTheDatasetEndStopsTheStream) {
   EXPECT_EQ(values.count(5), 0u);
   EXPECT_EQ(values.size(), got.size()) << "no frame twice";
   EXPECT_EQ(got.size(), static_cast<size_t>(n - 1));
+  EXPECT_EQ(server.Stats(0).frames_sent, static_cast<uint64_t>(n - 1));
   EXPECT_EQ(server.Stats(0).frames_dropped, 1u);
   EXPECT_TRUE(server.Finished());
 }
@@ -165,7 +168,7 @@ TEST(CameraServer, DroppedFrameNeverArrivesAndTheDatasetEndStopsTheStream) {
 TEST(CameraServer, PauseOnTheSameStreamPastTheEndSendsNothing) {
   const int n = 3;
   auto frames = RandomFrames(1, n, 64, 48, CV_8UC1, kPeriod, kFirstStamp);
-  CameraServer server({{"PAUSE", "127.0.0.7", 64, 48, config::MONO8}}, frames, {100.0, false});
+  CameraServer server({{"PAUSE", "127.0.0.7", 64, 48, config::MONO8}}, frames, {25.0, false});
   ArvCamera* camera = Open("127.0.0.7");
   ASSERT_NE(camera, nullptr);
   ArvStream* stream = arv_camera_create_stream(camera, nullptr, nullptr, nullptr);
@@ -188,7 +191,7 @@ TEST(CameraServer, PauseOnTheSameStreamPastTheEndSendsNothing) {
   ASSERT_TRUE(server.Finished());
   // The pause, ten periods long: the scenario, not a wait for something.
   arv_camera_stop_acquisition(camera, nullptr);
-  g_usleep(100'000);
+  g_usleep(400'000);
   arv_camera_start_acquisition(camera, nullptr);
   pop_until(g_get_monotonic_time() + 300'000, false);
   arv_camera_stop_acquisition(camera, nullptr);
