@@ -68,6 +68,7 @@ Tile CameraPipeline::Process(const Frame& frame) {
   tile.calibration_version = calibration.calibration_version;
   tile.grid = warp->tile_grid();
   tile.camera_position_rig = warp->camera_position_rig();
+  tile.footprint = warp->footprint();
   tile.working_threshold = mapper_.working_threshold();
   warp->Apply(map_, tile.data);
   return tile;

@@ -151,6 +151,10 @@ std::shared_ptr<const GroundWarp> GroundWarp::Build(const CameraCalibration& cal
     warp->offset_.push_back(iy * w + ix);
     warp->weight_.push_back(static_cast<uint16_t>(fx | (fy << 8)));
   }
+  for (const Span& s : warp->spans_) {
+    warp->footprint_.spans.push_back(
+        {static_cast<uint16_t>(s.v), static_cast<uint16_t>(s.u0), static_cast<uint16_t>(s.u1)});
+  }
   return warp;
 }
 

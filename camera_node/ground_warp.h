@@ -51,6 +51,8 @@ class GroundWarp {
   // The map-image position (pixel centres at integers) that tile pixel (u, v) samples; nullopt
   // where the camera does not see it. For tests and diagnostics.
   std::optional<Eigen::Vector2d> MapPosition(int u, int v) const;
+  // The tile pixels the camera sees (the rest of the tile is 0 for want of sight).
+  const TileFootprint& footprint() const { return footprint_; }
   // Camera optical centre in the rig frame, metres.
   Eigen::Vector3d camera_position_rig() const { return calibration_.T_rig_cam.translation(); }
 
@@ -62,6 +64,7 @@ class GroundWarp {
 
   CameraCalibration calibration_;
   GroundGrid tile_grid_;
+  TileFootprint footprint_;
   int map_binning_ = 2;
   int map_width_ = 0, map_height_ = 0;
   double max_radius2_ = 0;  // squared undistorted radius beyond which nothing is seen

@@ -28,6 +28,8 @@ struct Tile {
   // CV_8UC1, grid.height_px x grid.width_px; 0 = no spear, 255 = spear (camera_node/README.md);
   // 0 where the camera does not see the ground.
   cv::Mat data;
+  // The pixels of `data` the camera sees.
+  TileFootprint footprint;
   // The map's working threshold (level counted as spear).
   int working_threshold = 128;
 };

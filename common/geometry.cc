@@ -82,6 +82,22 @@ Eigen::Vector2d GroundGrid::ToPixel(const Eigen::Vector2d& g) const {
   return {(g.x() - origin_x_m) / resolution_m_per_px, (g.y() - origin_y_m) / resolution_m_per_px};
 }
 
+std::string TileFootprint::Problem(const GroundGrid& grid) const {
+  for (size_t i = 0; i < spans.size(); ++i) {
+    const PixelSpan& s = spans[i];
+    const std::string which = "footprint span " + std::to_string(i) + " (row " + std::to_string(s.v) +
+                              ", pixels " + std::to_string(s.begin) + ".." + std::to_string(s.end) + ")";
+    if (s.v >= grid.height_px || s.end > grid.width_px || s.begin >= s.end) {
+      return which + " is empty or outside the " + std::to_string(grid.width_px) + "x" +
+             std::to_string(grid.height_px) + " tile";
+    }
+    if (i > 0 && (s.v < spans[i - 1].v || (s.v == spans[i - 1].v && s.begin < spans[i - 1].end))) {
+      return which + " is out of order or overlaps the one before";
+    }
+  }
+  return "";
+}
+
 Pose3 LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
   const Eigen::Vector3d z = (target - eye).normalized();
   // Image x to the right of the view, image y pointing down (toward -z of the rig).

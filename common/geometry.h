@@ -8,7 +8,10 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>
+#include <cstdint>
 #include <optional>
+#include <string>
+#include <vector>
 
 namespace asparagus {
 
@@ -60,6 +63,24 @@ struct GroundGrid {
   Eigen::Matrix3d PixelToGround() const;
   Eigen::Vector2d ToGround(const Eigen::Vector2d& pixel) const;
   Eigen::Vector2d ToPixel(const Eigen::Vector2d& ground_m) const;
+};
+
+// Pixels begin <= u < end of row v of an image.
+struct PixelSpan {
+  uint16_t v = 0, begin = 0, end = 0;
+  bool operator==(const PixelSpan& o) const { return v == o.v && begin == o.begin && end == o.end; }
+};
+
+// The pixels of a tile (a GroundGrid's) that its camera sees, as spans in row order and left to
+// right (a lens's barrel distortion bows the footprint's edges inward: a row can have two).
+// Empty: every pixel. The rest of the tile is 0 for want of sight, not for want of a spear.
+struct TileFootprint {
+  std::vector<PixelSpan> spans;
+
+  bool whole() const { return spans.empty(); }
+  // Empty when it fits a tile of `grid` (spans inside it, non-empty, in order, not overlapping);
+  // otherwise the problem.
+  std::string Problem(const GroundGrid& grid) const;
 };
 
 // Quaternion-free helpers for tests and configs: a rotation that makes the camera look from

@@ -1,5 +1,6 @@
 #include "common/rig.h"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <set>
@@ -41,6 +42,10 @@ void CheckRig(const config::Rig& rig, ConfigProblems& problems) {
   const double cells = (g.x_max_m() - g.x_min_m()) * (g.y_max_m() - g.y_min_m()) /
                        (g.resolution_m_per_px() * g.resolution_m_per_px());
   if (cells > 64e6) problems.Add(g, "resolution_m_per_px", "ground image would exceed 64 Mpx");
+  const double longest = std::max(g.x_max_m() - g.x_min_m(), g.y_max_m() - g.y_min_m()) / g.resolution_m_per_px();
+  if (longest > 65535) {
+    problems.Add(g, "resolution_m_per_px", "ground image side would exceed 65535 px (tiles' footprints are 16-bit)");
+  }
   const config::HarvestWindow& w = rig.harvest_window();
   if (w.min_height_m() >= w.max_height_m()) problems.Add(w, "max_height_m", "must be greater than min_height_m");
 }

@@ -29,6 +29,8 @@ struct GroundTile {
   Eigen::Vector3d camera_position_rig = Eigen::Vector3d::Zero();
   // CV_8UC1, grid.height_px rows x grid.width_px columns; 0 = no spear, 255 = spear.
   cv::Mat probability;
+  // The pixels the camera sees; a blob reaching past them is cut off, as at the tile's border.
+  TileFootprint footprint;
 };
 
 // Wraps the bytes of a GroundTile message as `probability` without copying: a rows x cols header
@@ -52,7 +54,8 @@ struct Arm {
   // Signed extent of the blob along `axis` from the centroid (near < 0 < far), metres.
   double near_m = 0;
   double far_m = 0;
-  // The blob touches the tile's border: its far end (so its length) may be cut off.
+  // The blob touches the border of what its camera sees (its tile's footprint): its far end (so
+  // its length) may be cut off.
   bool truncated = false;
   // Mean width (area / extent), metres.
   double width_m = 0;
@@ -105,7 +108,8 @@ struct SyncCounters {
   uint64_t duplicate = 0;     // a second tile of the same camera and instant
   uint64_t out_of_order = 0;  // older than that camera's previous tile
   uint64_t unknown_camera = 0;
-  uint64_t wrong_size = 0;    // probability not CV_8UC1 of the grid's size (incl. data length)
+  uint64_t wrong_size = 0;    // probability not CV_8UC1 of the grid's size (incl. data length),
+                              // or a footprint that does not fit it
   uint64_t bad_geometry = 0;  // NaN/inf or non-positive numbers, grid off the region's lattice
   uint64_t unknown_calibration = 0;
   uint64_t instants_complete = 0;

@@ -99,6 +99,45 @@ HypothesisFinder::HypothesisFinder(const HypothesisOptions& options, const Groun
   gap_cells_ = static_cast<int>(std::floor(options_.closing_m / (region_.resolution_m_per_px * options_.binning) + 1e-9));
 }
 
+void HypothesisFinder::SeenCells::Set(const TileFootprint& f, int b, int sw, int sh) {
+  if (b == binning_ && sw == sw_ && sh == sh_ && f.spans == footprint_.spans) return;
+  footprint_ = f;
+  binning_ = b;
+  sw_ = sw;
+  sh_ = sh;
+  whole_.clear();
+  if (f.whole()) return;
+  whole_.assign(static_cast<size_t>(sw) * sh, 0);
+  std::vector<int> count;
+  size_t i = 0;
+  for (int y = 0; y < sh; ++y) {
+    // Cell x is seen whole when each of its b pixel rows has a span over its b columns.
+    count.assign(sw + 1, 0);
+    for (; i < f.spans.size() && f.spans[i].v < (y + 1) * b; ++i) {
+      const PixelSpan& s = f.spans[i];
+      if (s.v < y * b) continue;
+      const int x0 = (s.begin + b - 1) / b, x1 = std::min(sw, s.end / b);
+      if (x0 >= x1) continue;
+      ++count[x0];
+      --count[x1];
+    }
+    int rows = 0;
+    for (int x = 0; x < sw; ++x) {
+      rows += count[x];
+      whole_[static_cast<size_t>(y) * sw + x] = rows == b;
+    }
+  }
+}
+
+bool HypothesisFinder::SeenCells::CutAcross(int y, int x0, int x1) const {
+  if (y == 0 || y + 1 >= sh_) return true;
+  if (whole_.empty()) return false;
+  for (int x = x0; x < x1; ++x) {
+    if (!whole_[static_cast<size_t>(y - 1) * sw_ + x] || !whole_[static_cast<size_t>(y + 1) * sw_ + x]) return true;
+  }
+  return false;
+}
+
 namespace {
 
 struct Moments {
@@ -204,10 +243,10 @@ bool FollowTip(const GroundTile& tile, const HypothesisOptions& o, Arm* arm) {
 
 // A blob cut off by the tile's edge ends in a slanted cut, which pulls its centroid sideways
 // and turns its axis: refits each such blob's line to the part before the cut (where the bar is
-// whole), so a spear near the region's edge keeps an unbiased arm. Cells are the reduced tile's
-// (`sw` x `sh`); `root[i]` is run i's blob.
-template <class Run>
-void RefitCutArms(const std::vector<Run>& runs, const std::vector<int>& root, const cv::Mat& small, int sw, int sh,
+// whole), so a spear near the region's edge keeps an unbiased arm. Cells are the reduced tile's;
+// `seen` says which the camera sees; `root[i]` is run i's blob.
+template <class Run, class Seen>
+void RefitCutArms(const std::vector<Run>& runs, const std::vector<int>& root, const cv::Mat& small, const Seen& seen,
                   const Eigen::Vector2d& origin, double cell, const Eigen::Vector2d& nadir,
                   const std::vector<Moments>& m, std::vector<Geometry>* geo, std::vector<Arm>& arms) {
   const int n = static_cast<int>(runs.size());
@@ -225,12 +264,12 @@ void RefitCutArms(const std::vector<Run>& runs, const std::vector<int>& root, co
     const Run& r = runs[i];
     const Geometry& g = (*geo)[l];
     const double s0 = cell_s(g, r.x0, r.y), s1 = cell_s(g, r.x1 - 1, r.y);
-    if (r.y == 0 || r.y == sh - 1) {
+    if (seen.CutAcross(r.y, r.x0, r.x1)) {
       cut_at(l, s0);
       cut_at(l, s1);
     }
-    if (r.x0 == 0) cut_at(l, s0);
-    if (r.x1 == sw) cut_at(l, s1);
+    if (seen.CutLeft(r.y, r.x0)) cut_at(l, s0);
+    if (seen.CutRight(r.y, r.x1)) cut_at(l, s1);
   }
   std::vector<Moments> kept(n);
   for (int i = 0; i < n; ++i) {
@@ -290,6 +329,9 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
   const cv::Mat& p = tile.probability;
   const int sw = p.cols / b, sh = p.rows / b;
   if (sw < 1 || sh < 1) return;
+  if (seen_.size() <= static_cast<size_t>(camera)) seen_.resize(camera + 1);
+  seen_[camera].Set(tile.footprint, b, sw, sh);
+  const SeenCells& seen = seen_[camera];
   if (b > 1) {
     cv::resize(p(cv::Rect(0, 0, sw * b, sh * b)), small_, cv::Size(sw, sh), 0, 0, cv::INTER_AREA);
   } else {
@@ -363,7 +405,7 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
     q.wy += w * r.y;
     q.wxy += wx * r.y;
     q.wyy += w * r.y * r.y;
-    q.border = q.border || r.x0 == 0 || r.x1 == sw || r.y == 0 || r.y == sh - 1;
+    q.border = q.border || seen.Cut(r.y, r.x0, r.x1);
   }
 
   // Cell (x, y) of the reduced tile has its centre at tile pixel b x + (b - 1) / 2.
@@ -404,7 +446,7 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
   root_.resize(n);
   for (int i = 0; i < n; ++i) root_[i] = Root(runs_, i);
   const std::vector<Geometry> own = options_.split_min_width_m > 0 ? geo : std::vector<Geometry>();
-  RefitCutArms(runs_, root_, small_, sw, sh, origin, cell, nadir, m, &geo, arms);
+  RefitCutArms(runs_, root_, small_, seen, origin, cell, nadir, m, &geo, arms);
   // Extents along the line: linear in x along a run, so its end cells bound it.
   for (int i = 0; i < n; ++i) {
     const int l = Root(runs_, i);
@@ -445,7 +487,7 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
     for (int i = 0; i < n; ++i) blob_runs_[fill[root_[i]]++] = i;
     for (int l = 0; l < n; ++l) {
       if (m[l].arm >= 0 && arms[m[l].arm].width_m >= options_.split_min_width_m) {
-        Split(tile, l, m[l].arm, own[l].c, own[l].axis, own[l].sigma_minor_m, arms);
+        Split(tile, seen, l, m[l].arm, own[l].c, own[l].axis, own[l].sigma_minor_m, arms);
       }
     }
   }
@@ -457,14 +499,13 @@ constexpr double kSolidBarHalvesMaxRatio = 0.535;
 
 // Two lines fitted to the blob's cells by alternating assignment and weighted PCA (k-lines),
 // started either side of the whole blob's line.
-void HypothesisFinder::Split(const GroundTile& tile, int blob, int index, const Eigen::Vector2d& c0,
+void HypothesisFinder::Split(const GroundTile& tile, const SeenCells& seen, int blob, int index, const Eigen::Vector2d& c0,
                              const Eigen::Vector2d& axis0, double sigma_minor_m, std::vector<Arm>& arms) {
   const HypothesisOptions& o = options_;
   const int b = o.binning;
   const double res = tile.grid.resolution_m_per_px, cell = res * b;
   const Eigen::Vector2d origin(tile.grid.origin_x_m + 0.5 * (b - 1) * res, tile.grid.origin_y_m + 0.5 * (b - 1) * res);
   const Eigen::Vector2d nadir = tile.camera_position_rig.head<2>();
-  const int sw = small_.cols, sh = small_.rows;
   const Arm& whole = arms[index];
   const Eigen::Vector2d normal0(-axis0.y(), axis0.x());
   // Gate, in closed form per run (cells counted, not weighted): the spread across the blob's own
@@ -586,7 +627,7 @@ void HypothesisFinder::Split(const GroundTile& tile, int blob, int index, const 
       f.w += cells_[i].z();
       f.c += cells_[i].z() * cells_[i].head<2>();
       const int x = static_cast<int>(cells_[i].x()), y = static_cast<int>(cells_[i].y());
-      border = border || x == 0 || x == sw - 1 || y == 0 || y == sh - 1;
+      border = border || seen.Cut(y, x, x + 1);
     }
     if (f.n < min_cells || f.w <= 0) return;
     f.c /= f.w;

@@ -130,15 +130,39 @@ class HypothesisFinder {
   const HypothesisOptions& options() const { return options_; }
 
  private:
+  // The reduced tile's cells (Segment's) that the camera sees whole; a blob that touches any
+  // other cell, or the tile's border, is cut off by the edge of sight.
+  class SeenCells {
+   public:
+    // Recomputes only when the footprint or the size changed (a camera's is the same each
+    // instant until its calibration changes).
+    void Set(const TileFootprint& footprint, int binning, int sw, int sh);
+    bool Seen(int x, int y) const {
+      return x >= 0 && y >= 0 && x < sw_ && y < sh_ && (whole_.empty() || whole_[y * sw_ + x]);
+    }
+    // Cells x0..x1-1 of row y touch an unseen cell on their left (lower x), on their right, or
+    // above or below.
+    bool CutLeft(int y, int x0) const { return !Seen(x0 - 1, y) || !Seen(x0, y); }
+    bool CutRight(int y, int x1) const { return !Seen(x1, y) || !Seen(x1 - 1, y); }
+    bool CutAcross(int y, int x0, int x1) const;
+    bool Cut(int y, int x0, int x1) const { return CutLeft(y, x0) || CutRight(y, x1) || CutAcross(y, x0, x1); }
+
+   private:
+    TileFootprint footprint_;
+    int binning_ = 0, sw_ = 0, sh_ = 0;
+    std::vector<uint8_t> whole_;  // sw x sh, row-major, 1: seen whole; empty: every cell
+  };
+
   void Segment(const GroundTile& tile, int camera, std::vector<Arm>& arms);
   // Appends the two lines of blob `blob` (its arm: arms[index]) if it holds two arms side by
   // side. `centroid` (reduced-tile cells), `axis` and `sigma_minor_m`: the blob's own line and
   // spread across it, before any refit or prior.
-  void Split(const GroundTile& tile, int blob, int index, const Eigen::Vector2d& centroid, const Eigen::Vector2d& axis,
-             double sigma_minor_m, std::vector<Arm>& arms);
+  void Split(const GroundTile& tile, const SeenCells& seen, int blob, int index, const Eigen::Vector2d& centroid,
+             const Eigen::Vector2d& axis, double sigma_minor_m, std::vector<Arm>& arms);
 
   HypothesisOptions options_;
   GroundGrid region_;
+  std::vector<SeenCells> seen_;  // by the instant's tile index
   // A horizontal run [x0, x1) of spear cells of row y (gaps bridged), with its union-find parent.
   struct Run {
     int y, x0, x1;

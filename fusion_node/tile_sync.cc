@@ -93,6 +93,10 @@ bool TileSynchroniser::Check(const GroundTile& tile, int* camera) {
                                    std::to_string(p.total() * p.elemSize()) + ")");
     return false;
   }
+  if (const std::string problem = tile.footprint.Problem(g); !problem.empty()) {
+    Drop(counters_.wrong_size, who + problem);
+    return false;
+  }
   if (calibration_versions_[*camera].count(tile.calibration_version) == 0) {
     Drop(counters_.unknown_calibration,
          who + "unknown calibration version " + std::to_string(tile.calibration_version));

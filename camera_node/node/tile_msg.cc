@@ -22,6 +22,13 @@ asparagus_msgs::msg::GroundTile ToMsg(const Tile& tile) {
   const cv::Mat& d = tile.data;
   m.data().resize(d.total());
   for (int r = 0; r < d.rows; ++r) std::memcpy(m.data().data() + r * d.cols, d.ptr(r), d.cols);
+  m.seen().resize(tile.footprint.spans.size());
+  for (size_t i = 0; i < tile.footprint.spans.size(); ++i) {
+    const PixelSpan& s = tile.footprint.spans[i];
+    m.seen()[i].v(s.v);
+    m.seen()[i].begin(s.begin);
+    m.seen()[i].end(s.end);
+  }
   return m;
 }
 

@@ -37,6 +37,42 @@ TEST(GroundWarp, TileIsTheVisiblePartOfTheRegion) {
   EXPECT_EQ(warp->camera_position_rig(), c.T_rig_cam.translation());
 }
 
+// The footprint is the tile's pixels whose ground point the camera images (CameraModel::Project):
+// those inside its spans, and not those just outside them.
+TEST(GroundWarp, FootprintIsThePixelsTheCameraSees) {
+  const auto c = TestCalibration();
+  const auto warp = GroundWarp::Build(c, TestRegion(), 2);
+  const GroundGrid& t = warp->tile_grid();
+  const TileFootprint& f = warp->footprint();
+  ASSERT_EQ(f.Problem(t), "");
+  ASSERT_FALSE(f.whole());
+  const Pose3 T_cam_rig = c.T_rig_cam.inverse();
+  auto sees = [&](int u, int v) {
+    const Eigen::Vector2d g = t.ToGround({u, v});
+    const auto p = c.model.Project(T_cam_rig * Eigen::Vector3d(g.x(), g.y(), 0));
+    return p.has_value() && c.model.InImage(*p);
+  };
+  int edges_inside = 0;
+  for (size_t i = 0; i < f.spans.size(); i += 5) {
+    const PixelSpan& s = f.spans[i];
+    for (int u = s.begin; u < s.end; u += 13) EXPECT_TRUE(sees(u, s.v)) << u << ", " << s.v;
+    EXPECT_TRUE(sees(s.begin, s.v) && sees(s.end - 1, s.v)) << s.v;
+    if (s.begin > 0) {
+      EXPECT_FALSE(sees(s.begin - 1, s.v)) << s.v;
+      ++edges_inside;
+    }
+    if (s.end < t.width_px) {
+      EXPECT_FALSE(sees(s.end, s.v)) << s.v;
+      ++edges_inside;
+    }
+  }
+  EXPECT_GT(edges_inside, 0) << "the test camera's footprint should not fill its tile";
+  // The test lens's barrel distortion bows the footprint's near edge inward.
+  int split_rows = 0;
+  for (size_t i = 1; i < f.spans.size(); ++i) split_rows += f.spans[i - 1].v == f.spans[i].v;
+  EXPECT_GT(split_rows, 0);
+}
+
 // Each tile pixel samples the binned map where CameraModel::Project (with distortion) sees its
 // ground point, to the 1/32 px of OpenCV's fixed-point maps.
 TEST(GroundWarp, MapPositionsFollowTheDistortedProjection) {

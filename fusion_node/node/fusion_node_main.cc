@@ -37,6 +37,8 @@ GroundTile FromMsg(const asparagus_msgs::msg::GroundTile& m) {
   t.camera_position_rig = FromMsgPoint(m.camera_position_rig());
   // The sample lives only during the callback; the synchroniser keeps the tile.
   t.probability = WrapTileBytes(m.data(), m.region().width_px(), m.region().height_px()).clone();
+  t.footprint.spans.reserve(m.seen().size());
+  for (const auto& s : m.seen()) t.footprint.spans.push_back({s.v(), s.begin(), s.end()});
   return t;
 }
 

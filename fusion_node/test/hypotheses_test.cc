@@ -322,6 +322,51 @@ TEST_F(HypothesesTest, UprightPriorPlacesSpearsAtTheRegionsEdge) {
   EXPECT_LT(with_prior, 0.8 * without);
 }
 
+// A camera's footprint is not its tile's rectangle: the tile's pixels it does not see are 0. An
+// arm that runs out of sight there is cut as at the tile's border: its length bounds the height
+// from below only and its line is refitted before the cut.
+TEST_F(HypothesesTest, AnArmRunningOutOfItsCamerasSightIsCut) {
+  const Eigen::Vector2d base(0.03, -0.02);
+  const Instant full = RenderInstant(cameras_, {testing::UprightSpear(base, 0.22, 0.007)}, region_, 5);
+  // cam0 (at -150 degrees) sees its arm (0.27 m long, toward +x +y) only up to a slanted edge
+  // about 0.1 m from the base.
+  Instant cut = full;
+  GroundTile& t = cut.tiles[0];
+  ASSERT_EQ(t.camera_id, "cam0");
+  for (int v = 0; v < t.grid.height_px; ++v) {
+    const double y = t.grid.ToGround({0, v}).y();
+    const int end = std::clamp(static_cast<int>(std::lround(t.grid.ToPixel({0.12 - 0.4 * (y + 0.02), y}).x())), 0,
+                               t.grid.width_px);
+    if (end > 0) t.footprint.spans.push_back({static_cast<uint16_t>(v), 0, static_cast<uint16_t>(end)});
+    t.probability.row(v).colRange(end, t.grid.width_px).setTo(0);
+  }
+  Instant unflagged = cut;  // the same pixels, as if the camera saw the whole tile
+  unflagged.tiles[0].footprint = TileFootprint();
+
+  HypothesisFinder finder(options_, region_);
+  auto cam0_arm = [](const FusionResult& r) {
+    const Arm* best = nullptr;
+    for (const Arm& a : r.arms) {
+      if (a.camera == 0 && a.split_from < 0 && (!best || a.area_m2 > best->area_m2)) best = &a;
+    }
+    return best;
+  };
+  const FusionResult seen = finder.Find(cut);
+  const Arm* arm = cam0_arm(seen);
+  ASSERT_NE(arm, nullptr);
+  EXPECT_TRUE(arm->truncated);
+  EXPECT_LT(arm->far_m - arm->near_m, 0.16);
+  ASSERT_EQ(seen.hypotheses.size(), 1u);
+  const Hypothesis& h = seen.hypotheses[0];
+  EXPECT_LT((h.base_rig - base).norm(), 0.001);
+  EXPECT_NEAR(h.height_m, 0.22, 0.005);
+  EXPECT_FALSE(h.height_is_lower_bound);
+
+  const FusionResult blind = finder.Find(unflagged);
+  ASSERT_NE(cam0_arm(blind), nullptr);
+  EXPECT_FALSE(cam0_arm(blind)->truncated) << "the cut was taken for the arm's end";
+}
+
 TEST_F(HypothesesTest, LeaningSpearGivesItsBaseAndStemLength) {
   HypothesisFinder finder(options_, region_);
   for (int i = 0; i < 8; ++i) {

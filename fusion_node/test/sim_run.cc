@@ -109,6 +109,7 @@ SimRun RunSimulation(const SimRunOptions& o) {
       t.grid = tile.grid;
       t.camera_position_rig = tile.camera_position_rig;
       t.probability = tile.data;
+      t.footprint = tile.footprint;
     }
     run.rendered.push_back(&f);
     run.tiles.push_back(std::move(tiles));

@@ -127,6 +127,19 @@ TEST_F(TileSyncTest, MalformedTilesAreDroppedAndCounted) {
   EXPECT_EQ(sync.counters().wrong_size, 3u);
 
   t = Tile("cam0", 100);
+  t.footprint.spans = {{0, 0, 90}, {1, 0, 91}};  // past the tile's width
+  sync.Add(t, 0);
+  EXPECT_EQ(sync.counters().wrong_size, 4u);
+  EXPECT_NE(sync.last_problem().find("footprint span 1 (row 1, pixels 0..91) is empty or outside the 90x80 tile"),
+            std::string::npos)
+      << sync.last_problem();
+  t.footprint.spans = {{0, 0, 50}, {0, 40, 90}};
+  sync.Add(t, 0);
+  EXPECT_EQ(sync.counters().wrong_size, 5u);
+  EXPECT_NE(sync.last_problem().find("span 1 (row 0, pixels 40..90) is out of order or overlaps"), std::string::npos)
+      << sync.last_problem();
+
+  t = Tile("cam0", 100);
   t.camera_position_rig.x() = std::numeric_limits<double>::quiet_NaN();
   sync.Add(t, 0);
   t = Tile("cam0", 100);
@@ -150,7 +163,7 @@ TEST_F(TileSyncTest, MalformedTilesAreDroppedAndCounted) {
   sync.AcceptCalibrationVersion("cam0", 3);
   sync.Add(t, 0);
   EXPECT_EQ(sync.counters().accepted, 1u);
-  EXPECT_EQ(sync.counters().dropped(), 10u);
+  EXPECT_EQ(sync.counters().dropped(), 12u);
   EXPECT_EQ(sync.pending(), 1u);
 }
 

@@ -28,9 +28,18 @@ Instant Scene() {
 
 void BM_FusionStep(benchmark::State& state) {
   cv::setNumThreads(1);
-  const Instant instant = Scene();
+  Instant instant = Scene();
   HypothesisOptions options;
   options.fused_image = state.range(0) != 0;
+  // A camera's tile comes with its footprint, span by span: here every pixel, as the ray scene
+  // sees the whole region, so the cost is that of reading it.
+  if (state.range(1) != 0) {
+    for (GroundTile& t : instant.tiles) {
+      for (int v = 0; v < t.grid.height_px; ++v) {
+        t.footprint.spans.push_back({static_cast<uint16_t>(v), 0, static_cast<uint16_t>(t.grid.width_px)});
+      }
+    }
+  }
   HypothesisFinder finder(options, testing::DefaultRegion());
   size_t found = 0;
   for (auto _ : state) {
@@ -40,7 +49,12 @@ void BM_FusionStep(benchmark::State& state) {
   }
   state.counters["hypotheses"] = static_cast<double>(found);
 }
-BENCHMARK(BM_FusionStep)->Arg(0)->Arg(1)->ArgName("fused_image")->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FusionStep)
+    ->Args({0, 0})
+    ->Args({0, 1})
+    ->Args({1, 1})
+    ->ArgNames({"fused_image", "footprint"})
+    ->Unit(benchmark::kMillisecond);
 
 // Synchronisation of the three tiles of one instant (copies of the tile headers, not pixels).
 void BM_SyncInstant(benchmark::State& state) {

@@ -145,6 +145,13 @@ TEST(ConfigTest, EmptyGroundRegionIsRejected) {
   EXPECT_NE(e.find("ground_region.x_max_m: must be greater than x_min_m"), std::string::npos) << e;
 }
 
+TEST(ConfigTest, GroundRegionSideBeyond16BitsIsRejected) {
+  // 20 m x 0.2 m at 0.3 mm: 44 Mpx, under the size limit, but 66667 px long.
+  const std::string e = RigError(Replace(kValidRig, "x_min_m: -0.5 x_max_m: 0.5 y_min_m: -0.4 y_max_m: 0.4 resolution_m_per_px: 0.001",
+                                         "x_min_m: -10 x_max_m: 10 y_min_m: -0.1 y_max_m: 0.1 resolution_m_per_px: 0.0003"));
+  EXPECT_NE(e.find("ground image side would exceed 65535 px"), std::string::npos) << e;
+}
+
 TEST(ConfigTest, InvertedHarvestWindowIsRejected) {
   const std::string e = RigError(Replace(kValidRig, "max_height_m: 0.25", "max_height_m: 0.15"));
   EXPECT_NE(e.find("harvest_window.max_height_m: must be greater than min_height_m"), std::string::npos) << e;

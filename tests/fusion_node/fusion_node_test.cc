@@ -80,7 +80,8 @@ const Bed& LabBed() {
 }
 
 fusion::GroundTile ToFusion(const camera::Tile& t) {
-  return {t.camera_id, t.trigger_stamp_ns, t.calibration_version, t.grid, t.camera_position_rig, t.data.clone()};
+  return {t.camera_id, t.trigger_stamp_ns, t.calibration_version, t.grid, t.camera_position_rig, t.data.clone(),
+          t.footprint};
 }
 
 config::FusionNodeConfig ShippedFusionConfig() {
@@ -246,16 +247,20 @@ TEST_F(FusionNodeTest, MalformedTilesAreDroppedAndCounted) {
   short_data.data().resize(short_data.data().size() - 7);
   auto nan_origin = camera::ToMsg(bed.tiles[0][1]);
   nan_origin.region().origin_x_m(std::nan(""));
+  auto wide_footprint = camera::ToMsg(bed.tiles[0][1]);
+  ASSERT_FALSE(wide_footprint.seen().empty());
+  wide_footprint.seen().back().end(static_cast<uint16_t>(wide_footprint.region().width_px() + 1));
   auto unknown_camera = camera::ToMsg(bed.tiles[0][2]);
   unknown_camera.camera_id("cam7");
   auto unknown_version = camera::ToMsg(bed.tiles[0][2]);
   unknown_version.calibration_version(42);
   Send(0, short_data);
   Send(1, nan_origin);
+  Send(1, wide_footprint);
   Send(2, unknown_camera);
   Send(2, unknown_version);
   ASSERT_TRUE(WaitUntil([&] {
-    return Figure("tiles_wrong_size") >= 1 && Figure("tiles_bad_geometry") >= 1 &&
+    return Figure("tiles_wrong_size") >= 2 && Figure("tiles_bad_geometry") >= 1 &&
            Figure("tiles_unknown_camera") >= probes_ + 1 && Figure("tiles_unknown_calibration") >= 1;
   }, 10s)) << "wrong_size " << Figure("tiles_wrong_size") << ", bad_geometry " << Figure("tiles_bad_geometry");
   // A good instant afterwards is fused as usual, and a repeated tile of it is a duplicate.
