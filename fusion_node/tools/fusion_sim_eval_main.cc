@@ -113,7 +113,14 @@ int main(int argc, char** argv) {
                 std::printf("  NEAR obj %d %s base (%.3f %.3f) h %.3f, %.1f mm away\n", s.object->id,
                             sim::Name(s.object->kind), s.base_rig.x(), s.base_rig.y(), s.object->height_m, d * 1e3);
             }
-            for (int ai : h.arms) print_arm(fr.result.arms[ai], "");
+            for (int ai : h.arms) {  // where the hypothesis sits on each arm: past its near end, off its line
+              const Arm& a = fr.result.arms[ai];
+              const Eigen::Vector2d d = h.base_rig - a.centroid_m;
+              char where[96];
+              std::snprintf(where, sizeof where, " base_past_near_mm %.1f off_mm %.2f", (d.dot(a.axis) - a.near_m) * 1e3,
+                            (a.axis.x() * d.y() - a.axis.y() * d.x()) * 1e3);
+              print_arm(a, where);
+            }
           }
         }
         if (v.cameras_seeing < 2 || !testing::Standing(kind)) continue;
