@@ -90,7 +90,8 @@ struct Hypothesis {
   Eigen::Vector3d tip_rig = Eigen::Vector3d::Zero();
   double stem_length_m = 0;
   double stem_length_variance_m2 = 0;  // the height's, scaled to the stem
-  // Every arm was cut off by its tile's edge: height and stem length are lower bounds only.
+  // Every arm was cut off by its edge of sight (tile border or footprint): height and stem length
+  // are lower bounds only.
   bool height_is_lower_bound = false;
   // Mean blob score S of the arms (lower is more spear-like).
   double score = 0;

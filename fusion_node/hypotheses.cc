@@ -241,7 +241,7 @@ bool FollowTip(const GroundTile& tile, const HypothesisOptions& o, Arm* arm) {
   return outside;
 }
 
-// A blob cut off by the tile's edge ends in a slanted cut, which pulls its centroid sideways
+// A blob cut off by the edge of sight ends in a slanted cut, which pulls its centroid sideways
 // and turns its axis: refits each such blob's line to the part before the cut (where the bar is
 // whole), so a spear near the region's edge keeps an unbiased arm. Cells are the reduced tile's;
 // `seen` says which the camera sees; `root[i]` is run i's blob.
@@ -665,7 +665,7 @@ void HypothesisFinder::Split(const GroundTile& tile, const SeenCells& seen, int 
     a.near_m = (near - 0.5) * cell;
     a.far_m = (far + 0.5) * cell;
     DirectionWithPrior(nadir, o, &a);
-    // Cut off only if this line's own cells reach the tile's edge (not its neighbour's).
+    // Cut off only if this line's own cells reach the edge of sight (not its neighbour's).
     a.truncated = border;
     if (o.tip_threshold_fraction > 0 && FollowTip(tile, o, &a)) a.truncated = true;
     const double length = a.far_m - a.near_m;
@@ -899,7 +899,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     h.length_t = t;
     // Similar triangles per camera, combined by inverse variance; the spread between cameras
     // inflates the variance when it exceeds what the length error explains (Birge ratio). Arms
-    // cut off by the tile's border only give a lower bound: they count only when all are cut.
+    // cut off by the edge of sight only give a lower bound: they count only when all are cut.
     bool all_cut = true;
     for (int i = 0; i < k_own; ++i) all_cut = all_cut && arms[set[i]].truncated;
     double sw = 0, swh = 0;
