@@ -131,6 +131,12 @@ std::shared_ptr<const GroundWarp> GroundWarp::Build(const CameraCalibration& cal
   warp->tile_grid_.origin_y_m = region.origin_y_m + tv0 * region.resolution_m_per_px;
   warp->tile_grid_.width_px = tu1 - tu0 + 1;
   warp->tile_grid_.height_px = tv1 - tv0 + 1;
+  if (warp->tile_grid_.width_px > 65535 || warp->tile_grid_.height_px > 65535) {
+    throw std::invalid_argument("GroundWarp: camera '" + calibration.camera_id + "' sees a tile of " +
+                                std::to_string(warp->tile_grid_.width_px) + "x" +
+                                std::to_string(warp->tile_grid_.height_px) +
+                                " px; footprints are 16-bit (at most 65535 px a side)");
+  }
 
   // Positions are within [-0.5, size - 0.5]; the 2x2 neighbourhood is clamped into the map
   // (replicating the border), so sampling never reads outside it.

@@ -85,15 +85,17 @@ Eigen::Vector2d GroundGrid::ToPixel(const Eigen::Vector2d& g) const {
 std::string TileFootprint::Problem(const GroundGrid& grid) const {
   for (size_t i = 0; i < spans.size(); ++i) {
     const PixelSpan& s = spans[i];
+    const bool outside = s.v >= grid.height_px || s.end > grid.width_px || s.begin >= s.end;
+    const bool disordered =
+        i > 0 && (s.v < spans[i - 1].v || (s.v == spans[i - 1].v && s.begin < spans[i - 1].end));
+    if (!outside && !disordered) continue;
     const std::string which = "footprint span " + std::to_string(i) + " (row " + std::to_string(s.v) +
                               ", pixels " + std::to_string(s.begin) + ".." + std::to_string(s.end) + ")";
-    if (s.v >= grid.height_px || s.end > grid.width_px || s.begin >= s.end) {
+    if (outside) {
       return which + " is empty or outside the " + std::to_string(grid.width_px) + "x" +
              std::to_string(grid.height_px) + " tile";
     }
-    if (i > 0 && (s.v < spans[i - 1].v || (s.v == spans[i - 1].v && s.begin < spans[i - 1].end))) {
-      return which + " is out of order or overlaps the one before";
-    }
+    return which + " is out of order or overlaps the one before";
   }
   return "";
 }

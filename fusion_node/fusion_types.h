@@ -29,7 +29,8 @@ struct GroundTile {
   Eigen::Vector3d camera_position_rig = Eigen::Vector3d::Zero();
   // CV_8UC1, grid.height_px rows x grid.width_px columns; 0 = no spear, 255 = spear.
   cv::Mat probability;
-  // The pixels the camera sees; a blob reaching past them is cut off, as at the tile's border.
+  // The pixels the camera sees (empty: every pixel); a blob reaching past them is cut off, as at
+  // the tile's border.
   TileFootprint footprint;
 };
 

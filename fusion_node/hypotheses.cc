@@ -113,10 +113,13 @@ void HypothesisFinder::SeenCells::Set(const TileFootprint& f, int b, int sw, int
   for (int y = 0; y < sh; ++y) {
     // Cell x is seen whole when each of its b pixel rows has a span over its b columns.
     count.assign(sw + 1, 0);
-    for (; i < f.spans.size() && f.spans[i].v < (y + 1) * b; ++i) {
-      const PixelSpan& s = f.spans[i];
-      if (s.v < y * b) continue;
-      const int x0 = (s.begin + b - 1) / b, x1 = std::min(sw, s.end / b);
+    while (i < f.spans.size() && f.spans[i].v < (y + 1) * b) {
+      // Spans that touch in a row are one run of seen pixels.
+      const int v = f.spans[i].v, begin = f.spans[i].begin;
+      int end = f.spans[i].end;
+      for (++i; i < f.spans.size() && f.spans[i].v == v && f.spans[i].begin == end; ++i) end = f.spans[i].end;
+      if (v < y * b) continue;
+      const int x0 = (begin + b - 1) / b, x1 = std::min(sw, end / b);
       if (x0 >= x1) continue;
       ++count[x0];
       --count[x1];
@@ -132,8 +135,13 @@ void HypothesisFinder::SeenCells::Set(const TileFootprint& f, int b, int sw, int
 bool HypothesisFinder::SeenCells::CutAcross(int y, int x0, int x1) const {
   if (y == 0 || y + 1 >= sh_) return true;
   if (whole_.empty()) return false;
-  for (int x = x0; x < x1; ++x) {
+  // Blobs are 8-connected: the cells diagonal to the run's ends count, and so do the run's own
+  // (a run bridged across a gap between two spans of a row).
+  for (int x = std::max(0, x0 - 1); x < std::min(sw_, x1 + 1); ++x) {
     if (!whole_[static_cast<size_t>(y - 1) * sw_ + x] || !whole_[static_cast<size_t>(y + 1) * sw_ + x]) return true;
+  }
+  for (int x = x0; x < x1; ++x) {
+    if (!whole_[static_cast<size_t>(y) * sw_ + x]) return true;
   }
   return false;
 }
@@ -329,9 +337,8 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
   const cv::Mat& p = tile.probability;
   const int sw = p.cols / b, sh = p.rows / b;
   if (sw < 1 || sh < 1) return;
-  if (seen_.size() <= static_cast<size_t>(camera)) seen_.resize(camera + 1);
-  seen_[camera].Set(tile.footprint, b, sw, sh);
-  const SeenCells& seen = seen_[camera];
+  SeenCells& seen = seen_[tile.camera_id];
+  seen.Set(tile.footprint, b, sw, sh);
   if (b > 1) {
     cv::resize(p(cv::Rect(0, 0, sw * b, sh * b)), small_, cv::Size(sw, sh), 0, 0, cv::INTER_AREA);
   } else {
@@ -750,7 +757,8 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
   for (int i = 0; i < num_tiles; ++i) {
     const GroundTile& t = instant.tiles[i];
     if (t.probability.type() != CV_8UC1 || t.probability.rows != t.grid.height_px ||
-        t.probability.cols != t.grid.width_px || !(t.camera_position_rig.z() > 0)) {
+        t.probability.cols != t.grid.width_px || !(t.camera_position_rig.z() > 0) ||
+        !t.footprint.Problem(t.grid).empty()) {
       throw std::invalid_argument("HypothesisFinder::Find: tile of camera '" + t.camera_id +
                                   "' is malformed (check it with TileSynchroniser first)");
     }

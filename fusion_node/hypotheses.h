@@ -13,6 +13,7 @@
 
 #include <opencv2/core/mat.hpp>
 
+#include <map>
 #include <string>
 #include <vector>
 
@@ -162,7 +163,7 @@ class HypothesisFinder {
 
   HypothesisOptions options_;
   GroundGrid region_;
-  std::vector<SeenCells> seen_;  // by the instant's tile index
+  std::map<std::string, SeenCells> seen_;  // by camera id
   // A horizontal run [x0, x1) of spear cells of row y (gaps bridged), with its union-find parent.
   struct Run {
     int y, x0, x1;

@@ -324,7 +324,8 @@ TEST_F(HypothesesTest, UprightPriorPlacesSpearsAtTheRegionsEdge) {
 
 // A camera's footprint is not its tile's rectangle: the tile's pixels it does not see are 0. An
 // arm that runs out of sight there is cut as at the tile's border: its length bounds the height
-// from below only and its line is refitted before the cut.
+// from below only. (Its line is refitted before the cut too, but on this exact scene the upright
+// prior puts the line through the base either way: 0.01 mm against 0.03 mm.)
 TEST_F(HypothesesTest, AnArmRunningOutOfItsCamerasSightIsCut) {
   const Eigen::Vector2d base(0.03, -0.02);
   const Instant full = RenderInstant(cameras_, {testing::UprightSpear(base, 0.22, 0.007)}, region_, 5);
@@ -365,6 +366,25 @@ TEST_F(HypothesesTest, AnArmRunningOutOfItsCamerasSightIsCut) {
   const FusionResult blind = finder.Find(unflagged);
   ASSERT_NE(cam0_arm(blind), nullptr);
   EXPECT_FALSE(cam0_arm(blind)->truncated) << "the cut was taken for the arm's end";
+
+  // The same footprint as two touching spans a row, joined at an odd pixel (inside a cell) under
+  // the arm, is the same footprint.
+  Instant touching = cut;
+  TileFootprint& f = touching.tiles[0].footprint;
+  f.spans.clear();
+  const uint16_t mid = static_cast<uint16_t>(std::lround(t.grid.ToPixel({0.07, 0}).x()) | 1);
+  for (const PixelSpan& s : t.footprint.spans) {
+    if (mid <= s.begin || mid >= s.end) {
+      f.spans.push_back(s);
+      continue;
+    }
+    f.spans.push_back({s.v, s.begin, mid});
+    f.spans.push_back({s.v, mid, s.end});
+  }
+  const FusionResult same = finder.Find(touching);
+  ASSERT_EQ(same.hypotheses.size(), 1u);
+  EXPECT_EQ(same.hypotheses[0].base_rig, h.base_rig);
+  EXPECT_EQ(same.hypotheses[0].height_m, h.height_m);
 }
 
 TEST_F(HypothesesTest, LeaningSpearGivesItsBaseAndStemLength) {

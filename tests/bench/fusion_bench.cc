@@ -52,6 +52,7 @@ void BM_FusionStep(benchmark::State& state) {
 BENCHMARK(BM_FusionStep)
     ->Args({0, 0})
     ->Args({0, 1})
+    ->Args({1, 0})
     ->Args({1, 1})
     ->ArgNames({"fused_image", "footprint"})
     ->Unit(benchmark::kMillisecond);

@@ -85,6 +85,13 @@ TEST(MessagesTest, GroundTileArrivesWithEveryField) {
   tile.camera_position_rig(MakePoint(-0.3, 0.25, 0.62));
   tile.data().resize(1000 * 800);
   for (size_t i = 0; i < tile.data().size(); ++i) tile.data()[i] = static_cast<uint8_t>(i * 31 % 251);
+  tile.seen().resize(2);
+  tile.seen()[0].v(3);
+  tile.seen()[0].begin(10);
+  tile.seen()[0].end(400);
+  tile.seen()[1].v(3);
+  tile.seen()[1].begin(600);
+  tile.seen()[1].end(1000);
 
   const auto got = RoundTrip<topics::GroundTiles>(tile);
   EXPECT_EQ(got.camera_id(), "cam1");
@@ -93,6 +100,9 @@ TEST(MessagesTest, GroundTileArrivesWithEveryField) {
   EXPECT_DOUBLE_EQ(got.camera_position_rig().z(), 0.62);
   ASSERT_EQ(got.data().size(), 800000u);
   EXPECT_EQ(got.data()[799999], static_cast<uint8_t>(799999ull * 31 % 251));
+  ASSERT_EQ(got.seen().size(), 2u);
+  EXPECT_EQ(got.seen()[1].begin(), 600);
+  EXPECT_EQ(got.seen()[1].end(), 1000);
   EXPECT_TRUE(got == tile);
 }
 
