@@ -99,10 +99,16 @@ HypothesisFinder::HypothesisFinder(const HypothesisOptions& options, const Groun
   gap_cells_ = static_cast<int>(std::floor(options_.closing_m / (region_.resolution_m_per_px * options_.binning) + 1e-9));
 }
 
-void HypothesisFinder::SeenCells::Set(const TileFootprint& f, int b, int sw, int sh) {
-  if (b == binning_ && sw == sw_ && sh == sh_ && f.spans == footprint_.spans) return;
+void HypothesisFinder::SeenCells::Set(const TileFootprint& f, const GroundGrid& grid, int b) {
+  if (grid.width_px == width_px_ && grid.height_px == height_px_ && b == binning_ && f.spans == footprint_.spans) return;
+  if (const std::string problem = f.Problem(grid); !problem.empty()) {
+    throw std::invalid_argument("HypothesisFinder::Find: " + problem + " (check tiles with TileSynchroniser first)");
+  }
   footprint_ = f;
+  width_px_ = grid.width_px;
+  height_px_ = grid.height_px;
   binning_ = b;
+  const int sw = grid.width_px / b, sh = grid.height_px / b;
   sw_ = sw;
   sh_ = sh;
   whole_.clear();
@@ -335,10 +341,10 @@ void RefitCutArms(const std::vector<Run>& runs, const std::vector<int>& root, co
 void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<Arm>& arms) {
   const int b = options_.binning;
   const cv::Mat& p = tile.probability;
+  SeenCells& seen = seen_[tile.camera_id];
+  seen.Set(tile.footprint, tile.grid, b);
   const int sw = p.cols / b, sh = p.rows / b;
   if (sw < 1 || sh < 1) return;
-  SeenCells& seen = seen_[tile.camera_id];
-  seen.Set(tile.footprint, b, sw, sh);
   if (b > 1) {
     cv::resize(p(cv::Rect(0, 0, sw * b, sh * b)), small_, cv::Size(sw, sh), 0, 0, cv::INTER_AREA);
   } else {
@@ -757,8 +763,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
   for (int i = 0; i < num_tiles; ++i) {
     const GroundTile& t = instant.tiles[i];
     if (t.probability.type() != CV_8UC1 || t.probability.rows != t.grid.height_px ||
-        t.probability.cols != t.grid.width_px || !(t.camera_position_rig.z() > 0) ||
-        !t.footprint.Problem(t.grid).empty()) {
+        t.probability.cols != t.grid.width_px || !(t.camera_position_rig.z() > 0)) {
       throw std::invalid_argument("HypothesisFinder::Find: tile of camera '" + t.camera_id +
                                   "' is malformed (check it with TileSynchroniser first)");
     }

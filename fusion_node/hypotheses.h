@@ -135,9 +135,10 @@ class HypothesisFinder {
   // other cell, or the tile's border, is cut off by the edge of sight.
   class SeenCells {
    public:
-    // Recomputes only when the footprint or the size changed (a camera's is the same each
-    // instant until its calibration changes).
-    void Set(const TileFootprint& footprint, int binning, int sw, int sh);
+    // The cells of a tile of `grid` reduced by `binning`. Checks and recomputes only when the
+    // footprint or the grid's size changed (a camera's is the same each instant until its
+    // calibration changes); throws std::invalid_argument on a footprint that does not fit.
+    void Set(const TileFootprint& footprint, const GroundGrid& grid, int binning);
     bool Seen(int x, int y) const {
       return x >= 0 && y >= 0 && x < sw_ && y < sh_ && (whole_.empty() || whole_[y * sw_ + x]);
     }
@@ -150,7 +151,7 @@ class HypothesisFinder {
 
    private:
     TileFootprint footprint_;
-    int binning_ = 0, sw_ = 0, sh_ = 0;
+    int width_px_ = 0, height_px_ = 0, binning_ = 0, sw_ = 0, sh_ = 0;
     std::vector<uint8_t> whole_;  // sw x sh, row-major, 1: seen whole; empty: every cell
   };
 

@@ -508,6 +508,18 @@ TEST_F(HypothesesTest, RejectsMalformedTilesAndOptions) {
   Instant instant = RenderInstant(cameras_, {}, region_, 0);
   instant.tiles[0].probability = cv::Mat::zeros(10, 10, CV_8UC1);
   EXPECT_THROW(finder.Find(instant), std::invalid_argument);
+  // A footprint past its tile's width, after the same camera's good one was taken.
+  Instant spans = RenderInstant(cameras_, {}, region_, 1);
+  GroundTile& t = spans.tiles[1];
+  t.footprint.spans = {{0, 0, static_cast<uint16_t>(t.grid.width_px)}};
+  EXPECT_NO_THROW(finder.Find(spans));
+  t.footprint.spans[0].end += 1;
+  try {
+    finder.Find(spans);
+    ADD_FAILURE() << "a footprint past the tile accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("footprint span 0"), std::string::npos) << e.what();
+  }
   auto rejects = [&](auto&& spoil, const std::string& named) {
     HypothesisOptions bad;
     spoil(bad);
