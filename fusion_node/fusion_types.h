@@ -58,7 +58,8 @@ struct Arm {
   // The blob touches the border of what its camera sees (its tile's footprint): its far end (so
   // its length) may be cut off.
   bool truncated = false;
-  // Mean width (area / extent), metres.
+  // Mean width, metres: area over the extent along the line, the tip walk included (over the
+  // thresholded extent alone it tells weed tufts from spears worse: fusion_node/README.md).
   double width_m = 0;
   // Mean width over the width a solid strip of the blob's second moment across its line has
   // (sqrt(12) sigma_minor): ~1 for a spear's arm, low for a sparse fan of weed blades.

@@ -4,10 +4,12 @@
 //   fusion_sim_eval [--preset lab|farm] [--seed S] [--frames N] [--resolution WxH]
 //                   [--method LEARNED|CHROMA] [--withhold CAMERA_INDEX] [--speed MPS] [--stride K]
 //                   [--config fusion_node.pbtxt] [--model learned.pbtxt] [--seeds FIRST-LAST]
-//                   [--verbose 1|2|3|4|5] [--dump DIR] [--calibration FILE]
+//                   [--verbose 1|2|3|4|5|6] [--dump DIR] [--calibration FILE]
 //
-// --verbose: 1 every arm; 2-5 misses and clutter, and 3 each camera's height, 4 each found
-// spear's lines' miss of its base, 5 the arms along each miss and clutter hypothesis;
+// --verbose: 1 every arm; 2-6 misses and clutter, and 3 each camera's height, 4 each found
+// spear's lines' miss of its base, 5 the arms along each miss and clutter hypothesis, 6 the
+// base error of each core upright spear found within 5 mm (BASE frame obj dx_mm dy_mm x_m y_m
+// height_m arms cameras_seeing: the error field over the region);
 // --seeds runs every seed of the range and prints each one's core figures and the pooled ones;
 // --calibration FILE (calib_node's state file) makes camera_node warp with its camera poses
 // instead of the true ones; --dump writes every tile as DIR/<frame>_<camera>_<origin x>_<origin y>.png.
@@ -155,6 +157,12 @@ int main(int argc, char** argv) {
           std::printf("MISS frame %lld obj %d %s base (%.4f %.4f) h %.3f seen %d nearest %.1f mm%s\n", static_cast<long long>(fr.index), v.object->id,
                       sim::Name(v.object->kind), v.base_rig.x(), v.base_rig.y(), v.object->height_m, v.cameras_seeing, best * 1e3,
                       testing::Counted(run, v, testing::kCore) ? " core" : "");
+        if (bh && best < 0.005 && verbose == 6 && testing::Counted(run, v, testing::kCore) &&
+            v.object->kind == sim::ObjectKind::kUprightSpear) {
+          std::printf("BASE %lld %d %.3f %.3f %.4f %.4f %.3f %zu %d\n", static_cast<long long>(fr.index), v.object->id,
+                      (bh->base_rig.x() - v.base_rig.x()) * 1e3, (bh->base_rig.y() - v.base_rig.y()) * 1e3, v.base_rig.x(),
+                      v.base_rig.y(), v.object->height_m, bh->arms.size(), v.cameras_seeing);
+        }
         if (best > 0.002 && verbose == 5) {
           for (const Arm& a : fr.result.arms) {  // the arms whose line passes within 1 cm of the true base
             const Eigen::Vector2d d = v.base_rig.head<2>() - a.centroid_m;
