@@ -124,7 +124,6 @@ void HypothesisFinder::SeenCells::Set(const TileFootprint& f, const GroundGrid& 
       const int v = f.spans[i].v, begin = f.spans[i].begin;
       int end = f.spans[i].end;
       for (++i; i < f.spans.size() && f.spans[i].v == v && f.spans[i].begin == end; ++i) end = f.spans[i].end;
-      if (v < y * b) continue;
       const int x0 = (begin + b - 1) / b, x1 = std::min(sw, end / b);
       if (x0 >= x1) continue;
       ++count[x0];
