@@ -39,12 +39,15 @@ void CheckRig(const config::Rig& rig, ConfigProblems& problems) {
   const config::GroundRegion& g = rig.ground_region();
   if (g.x_min_m() >= g.x_max_m()) problems.Add(g, "x_max_m", "must be greater than x_min_m");
   if (g.y_min_m() >= g.y_max_m()) problems.Add(g, "y_max_m", "must be greater than y_min_m");
-  const double cells = (g.x_max_m() - g.x_min_m()) * (g.y_max_m() - g.y_min_m()) /
+  // Tiles span the region and its margin.
+  const double margin = 2 * g.tile_margin_m();
+  const double cells = (g.x_max_m() - g.x_min_m() + margin) * (g.y_max_m() - g.y_min_m() + margin) /
                        (g.resolution_m_per_px() * g.resolution_m_per_px());
-  if (cells > 64e6) problems.Add(g, "resolution_m_per_px", "ground image would exceed 64 Mpx");
-  const double longest = std::max(g.x_max_m() - g.x_min_m(), g.y_max_m() - g.y_min_m()) / g.resolution_m_per_px();
+  if (cells > 64e6) problems.Add(g, "resolution_m_per_px", "ground tiles (region and tile margin) would exceed 64 Mpx");
+  const double longest = (std::max(g.x_max_m() - g.x_min_m(), g.y_max_m() - g.y_min_m()) + margin) / g.resolution_m_per_px();
   if (longest > 65535) {
-    problems.Add(g, "resolution_m_per_px", "ground image side would exceed 65535 px (tiles' footprints are 16-bit)");
+    problems.Add(g, "resolution_m_per_px",
+                 "ground tile side (region and tile margin) would exceed 65535 px (tiles' footprints are 16-bit)");
   }
   const config::HarvestWindow& w = rig.harvest_window();
   if (w.min_height_m() >= w.max_height_m()) problems.Add(w, "max_height_m", "must be greater than min_height_m");
@@ -95,6 +98,16 @@ GroundGrid ToGroundGrid(const config::GroundRegion& r) {
   g.resolution_m_per_px = r.resolution_m_per_px();
   g.width_px = static_cast<int>(std::lround((r.x_max_m() - r.x_min_m()) / r.resolution_m_per_px()));
   g.height_px = static_cast<int>(std::lround((r.y_max_m() - r.y_min_m()) / r.resolution_m_per_px()));
+  return g;
+}
+
+GroundGrid ToTileGrid(const config::GroundRegion& r) {
+  GroundGrid g = ToGroundGrid(r);
+  const int m = static_cast<int>(std::lround(r.tile_margin_m() / r.resolution_m_per_px()));
+  g.origin_x_m -= m * g.resolution_m_per_px;
+  g.origin_y_m -= m * g.resolution_m_per_px;
+  g.width_px += 2 * m;
+  g.height_px += 2 * m;
   return g;
 }
 

@@ -21,6 +21,8 @@ CameraModel ToCameraModel(const config::Camera& camera);
 Pose3 ToPose(const config::Pose& pose);
 config::Pose ToConfigPose(const Pose3& pose);
 GroundGrid ToGroundGrid(const config::GroundRegion& region);
+// The grid the cameras' ground tiles lie on: the region's, grown by its tile margin on every side.
+GroundGrid ToTileGrid(const config::GroundRegion& region);
 
 // The rig config a field deployment starts from: each camera's pose displaced by `rotation_deg`
 // and `translation_m` in random directions (the same for a seed), with the in-ground mean of the

@@ -44,6 +44,7 @@ std::string HypothesisOptions::Problems() const {
   need(split_min_width_m >= 0, "split_min_width_m must be >= 0");
   need(split_max_sigma_ratio > 0 && split_max_sigma_ratio <= 1, "split_max_sigma_ratio must be in (0, 1]");
   need(max_base_sigma_m > 0 && arm_length_error_m > 0, "max_base_sigma_m, arm_length_error_m > 0");
+  need(max_near_end_misfit_m >= 0 && min_height_m >= 0, "max_near_end_misfit_m and min_height_m must be >= 0");
   return out.str();
 }
 
@@ -82,6 +83,8 @@ HypothesisOptions ToHypothesisOptions(const config::FusionHypotheses& c) {
   o.tip_threshold_fraction = c.tip_threshold_fraction();
   o.tip_max_gap_m = c.tip_max_gap_m();
   o.max_line_chi2 = c.max_line_chi2();
+  o.max_near_end_misfit_m = c.max_near_end_misfit_m();
+  o.min_height_m = c.min_height_m();
   const std::string problems = o.Problems();
   if (!problems.empty()) throw std::invalid_argument("fusion hypotheses config: " + problems);
   return o;
@@ -714,6 +717,36 @@ bool InsideArm(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& 
   return std::abs(Cross(a.axis, d)) <= o.max_line_distance_m && s >= a.near_m && s <= a.far_m;
 }
 
+// Whether the rays from two cameras through their arms' far ends meet, within `tolerance`, at
+// one apex. An arm cut off by the edge of sight (truncated) ends short of its apex: the other's
+// ray, seen from its camera, must then land on its line at or beyond the cut. Both cut: unknown,
+// so no.
+bool FarRaysMeet(const Arm& a, const Arm& b, double tolerance) {
+  const Arm* whole = &a;
+  const Arm* other = &b;
+  if (whole->truncated) std::swap(whole, other);
+  if (whole->truncated) return false;
+  auto ray = [](const Arm& x) {
+    const Eigen::Vector2d f = x.centroid_m + x.far_m * x.axis;
+    return Eigen::Vector3d(Eigen::Vector3d(f.x(), f.y(), 0) - x.camera_rig);
+  };
+  const Eigen::Vector3d dw = ray(*whole), dot = ray(*other);
+  const Eigen::Vector3d& cw = whole->camera_rig;
+  const Eigen::Vector3d& co = other->camera_rig;
+  if (!other->truncated) {
+    const Eigen::Vector3d n = dw.cross(dot);
+    return std::abs((co - cw).dot(n)) <= tolerance * n.norm();
+  }
+  // Where the whole arm's ray crosses the plane of the cut arm's camera and line.
+  const Eigen::Vector3d n = Eigen::Vector3d(other->axis.x(), other->axis.y(), 0).cross(dot);
+  const double t = n.dot(co - cw) / n.dot(dw);
+  if (!(t > 0 && t <= 1)) return false;
+  const Eigen::Vector3d x = cw + t * dw;
+  if (!(x.z() < co.z() - 1e-3)) return false;
+  const Eigen::Vector3d ground = co + (x - co) * (co.z() / (co.z() - x.z()));
+  return (ground.head<2>() - other->centroid_m).dot(other->axis) >= other->far_m - tolerance;
+}
+
 // Variance of the arm's line across itself at `x`: the offset at the centroid plus the
 // direction's error (DirectionWithPrior) over the lever to `x`.
 double LineVariance(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& o) {
@@ -751,6 +784,27 @@ struct Candidate {
 };
 
 }  // namespace
+
+// A hypothesis has 2-3 arms: a scan of the foot's height is cheap and needs no convexity.
+double NearEndMisfit(const std::vector<Arm>& arms, const std::vector<int>& set, int k, const Eigen::Vector2d& x,
+                     const HypothesisOptions& o) {
+  constexpr int kSteps = 30;  // 1 mm of foot height at the default 3 cm
+  double best = 1e300;
+  for (int j = 0; j <= kSteps; ++j) {
+    double lo = 1e300, hi = -1e300;
+    for (int i = 0; i < k; ++i) {
+      const Arm& a = arms[set[i]];
+      const double z = a.camera_rig.z(), h = std::min(o.hidden_base_height_m, 0.5 * z) * j / kSteps;
+      // The offset r this arm implies: its near end's distance past `x`, plus what the foot hides.
+      const double r = (x - a.centroid_m).dot(a.axis) - a.near_m + h * (x - a.camera_rig.head<2>()).norm() / (z - h);
+      lo = std::min(lo, r);
+      hi = std::max(hi, r);
+    }
+    const double r = std::clamp(0.5 * (lo + hi), -o.base_before_near_m, o.base_after_near_m);
+    best = std::min(best, std::max(hi - r, r - lo));
+  }
+  return best;
+}
 
 FusionResult HypothesisFinder::Find(const Instant& instant) {
   FusionResult result;
@@ -877,14 +931,22 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     }
     score /= k_own;
     mean_length /= k_own;
+    if (o.max_near_end_misfit_m > 0 && k_own >= 2 && NearEndMisfit(arms, set, k_own, mu, o) > o.max_near_end_misfit_m)
+      return false;
     // S and t are priors on a typical arm's size. Spears over ~30 cm fail them by being large
-    // (arms 0.4-0.65 m): three rays that meet, each arm larger than typical, need neither. Short
-    // arms (a weed, a spear cut off at the region's edge) still face both.
-    bool oversize = k_own >= 3 && !spread && mean_length > o.arm_length_mean_m;
+    // (arms 0.4-0.65 m): arms that meet (three lines within max_line_chi2, or two whose far-end
+    // rays meet, below), each larger than typical, need neither; with whole arms near the
+    // region's edge (tile_margin_m) a 27 cm spear's pair is already that large. Short arms (a weed, a spear cut off at the edge of
+    // sight) still face both.
+    bool oversize = !spread && mean_length > o.arm_length_mean_m;
     for (int i = 0; i < k_own && oversize; ++i) {
       const Arm& a = arms[set[i]];
       oversize = a.eccentricity + a.area_m2 / o.typical_arm_area_m2 > 2.0;
     }
+    // Two lines always cross; two rays in space seldom meet. A pair skips the priors only when
+    // the rays through its arms' far ends meet at one apex (two spears' arms merged in a clump
+    // make large blobs too, whose rays miss).
+    if (oversize && k_own == 2) oversize = FarRaysMeet(arms[set[0]], arms[set[1]], o.max_apex_ray_distance_m);
     // Two lines always cross somewhere: with every camera there and no third line confirming
     // the crossing, both blobs must look like a spear's arm (weed tufts pass S; their blobs are
     // less solid). With a camera missing, pairs are the rule and keep the arm gates only.
@@ -978,6 +1040,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     h.height_m *= unmarked;
     h.height_variance_m2 *= unmarked * unmarked;
     h.stem_length_m = (h.tip_rig - base3).norm();
+    if (!all_cut && h.height_m < o.min_height_m) return false;
     const double along = h.height_m > 0 ? h.stem_length_m / h.height_m : 1.0;
     h.stem_length_variance_m2 = h.height_variance_m2 * along * along;
     h.arms = set;
@@ -1038,6 +1101,10 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
       if (arms[a].split_from >= 0) used[arms[a].split_from] = true;
       for (int part : parts[a]) used[part] = true;
     }
+    // A spear standing in the tiles' margin beyond the region keeps its arms from serving
+    // another hypothesis; it is not reported, as spears are sought inside the region.
+    const Eigen::Vector2d px = region_.ToPixel(c.h.base_rig);
+    if (px.x() < -0.5 || px.y() < -0.5 || px.x() >= region_.width_px - 0.5 || px.y() >= region_.height_px - 0.5) continue;
     result.hypotheses.push_back(std::move(c.h));
   }
   return result;

@@ -73,6 +73,12 @@ struct HypothesisOptions {
   // it as up to h d / (z - h) more ground between the base and its arm's near end.
   double hidden_base_height_m = 0.03;
   double base_after_near_m = 0.02;
+  // The arms' near ends agree on one base: arm i's near end lies r - h d_i / (z_i - h) past it,
+  // for one r in [-base_before_near_m, base_after_near_m] (the stem's half-width and blur) and one
+  // h in [0, hidden_base_height_m] (its unmarked foot), each within this. Two arms of different
+  // spears in a clump crossing near both near ends do not (one reaches past the crossing, the
+  // other stops short of it). 0: off.
+  double max_near_end_misfit_m = 0;
   double max_line_distance_m = 0.004;
   double min_crossing_angle_rad = 0.2;
   // A triangle's lines meet: the sum of their squared distances from the base, each over its
@@ -92,6 +98,9 @@ struct HypothesisOptions {
   // Acceptance: largest standard deviation of the base covariance (the paper's ||Sigma|| < 1 in
   // 1 mm pixels).
   double max_base_sigma_m = 0.006;
+  // Lowest height of a hypothesis, unless the height is only a lower bound (every arm cut off by
+  // the edge of sight): simulated weed tufts paired as 2-3 cm stubs. 0: off.
+  double min_height_m = 0;
   // Share of a stem's length at its top that the map does not mark (the head's bracts, often
   // purple): heights and stem lengths are the marked part's over (1 - this). 0 for exact maps;
   // fusion_calibrate estimates it for a map (fusion_node/README.md).
@@ -118,10 +127,18 @@ struct HypothesisOptions {
 // cross-field problems (the loader has checked each field's range).
 HypothesisOptions ToHypothesisOptions(const config::FusionHypotheses& config);
 
+// How far the near ends of arms[set[0..k)] miss the one base `base`: the least, over the
+// unmarked foot's height h in [0, hidden_base_height_m], of the largest distance of an arm's
+// implied offset r (see max_near_end_misfit_m) from the one they share, with that shared r held
+// to [-base_before_near_m, base_after_near_m].
+double NearEndMisfit(const std::vector<Arm>& arms, const std::vector<int>& set, int k, const Eigen::Vector2d& base,
+                     const HypothesisOptions& o);
+
 class HypothesisFinder {
  public:
-  // `region`: the common ground region (the fused image's grid). Throws std::invalid_argument on
-  // unusable options.
+  // `region`: the common ground region, where bases are sought (tiles may reach beyond it, by
+  // the rig's tile margin) and the fused image's grid. Throws std::invalid_argument on unusable
+  // options.
   HypothesisFinder(const HypothesisOptions& options, const GroundGrid& region);
 
   // Finds the hypotheses of one instant. Tiles must have passed TileSynchroniser's checks (throws

@@ -19,6 +19,7 @@ std::string RigOptions::Problems() const {
   if (!(arc_radius_m >= 0)) out << "arc_radius_m must be >= 0\n";
   if (!(region_length_x_m > 0) || !(region_width_y_m > 0)) out << "ground region must have a positive size\n";
   if (!(resolution_m_per_px > 0)) out << "resolution_m_per_px must be > 0\n";
+  if (!(tile_margin_m >= 0 && tile_margin_m <= 1)) out << "tile_margin_m must be in [0, 1]\n";
   if (!(full_view_fraction > 0 && full_view_fraction <= 1)) out << "full_view_fraction must be in (0, 1]\n";
   if (!(harvest_min_m > 0 && harvest_max_m > harvest_min_m)) out << "harvest window must satisfy 0 < min < max\n";
   if (pixel_format == config::PIXEL_FORMAT_UNSPECIFIED) out << "pixel_format must be given\n";
@@ -81,6 +82,7 @@ config::Rig DefaultRig(const RigOptions& o) {
   g->set_y_min_m(-hy);
   g->set_y_max_m(hy);
   g->set_resolution_m_per_px(o.resolution_m_per_px);
+  g->set_tile_margin_m(o.tile_margin_m);
   rig.mutable_harvest_window()->set_min_height_m(o.harvest_min_m);
   rig.mutable_harvest_window()->set_max_height_m(o.harvest_max_m);
   rig.mutable_cutter()->set_x_m(o.cutter_x_m);

@@ -31,6 +31,8 @@ struct RigOptions {
   double region_length_x_m = 1.0;
   double region_width_y_m = 0.8;
   double resolution_m_per_px = 0.001;
+  // The ground tiles reach this far beyond the patch (config::GroundRegion::tile_margin_m).
+  double tile_margin_m = 0.1;
   double full_view_fraction = 0.6;
   double margin_px_fraction = 0.03;
   // Harvest window and cutter (the paper: 20-25 cm, cut 2 cm above the ground).

@@ -88,11 +88,11 @@ int Run(const std::string& config_path) {
   dds::Writer<topics::CalibFeatures> features(participant);
   dds::DiagnosticsPublisher diagnostics(participant, "camera_node/" + id, id);
 
-  const GroundGrid region = ToGroundGrid(setup.rig.ground_region());
+  const GroundGrid tile_grid = ToTileGrid(setup.rig.ground_region());
   ProbabilityMapper mapper(setup.node.map_method(), setup.node.map_options(),
                            setup.model ? &*setup.model : nullptr);
   CameraPipeline pipeline(std::move(mapper),
-                          GroundWarp::Build(NominalCalibration(setup.rig, id), region, kMapBinning));
+                          GroundWarp::Build(NominalCalibration(setup.rig, id), tile_grid, kMapBinning));
 
   // A new calibration: the warp maps are rebuilt off the frame loop and swapped in.
   LatestJobWorker warp_builder;
@@ -108,7 +108,7 @@ int Run(const std::string& config_path) {
     }
     newest_version = msg.version();
     warp_builder.Post([&, cal = *cal] {
-      pipeline.SetWarp(GroundWarp::Build(cal, region, kMapBinning));
+      pipeline.SetWarp(GroundWarp::Build(cal, tile_grid, kMapBinning));
       LogInfo(kComponent, "using calibration version ", cal.calibration_version);
     });
   });

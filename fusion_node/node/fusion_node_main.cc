@@ -89,7 +89,7 @@ int Run(const std::string& config_path) {
 
   SyncOptions sync_options;
   for (const auto& c : rig.camera()) sync_options.camera_ids.push_back(c.id());
-  sync_options.region = ToGroundGrid(rig.ground_region());
+  sync_options.region = ToTileGrid(rig.ground_region());
   sync_options.sync_wait_ns = FromSeconds(config.sync_wait_s());
   sync_options.max_pending = static_cast<int>(config.max_pending_instants());
   HypothesisOptions hypothesis_options = ToHypothesisOptions(config.hypotheses());
@@ -97,7 +97,7 @@ int Run(const std::string& config_path) {
 
   std::mutex mutex;  // the synchroniser, the finder and the figures below
   TileSynchroniser sync(sync_options);
-  HypothesisFinder finder(hypothesis_options, sync_options.region);
+  HypothesisFinder finder(hypothesis_options, ToGroundGrid(rig.ground_region()));
   RecentPercentiles fuse_ms(2048), trigger_to_hypotheses_ms(2048);
   uint64_t instants = 0, hypotheses = 0, degraded = 0;
   std::string last_missing;
@@ -152,7 +152,7 @@ int Run(const std::string& config_path) {
     LogInfo(kComponent, "accepting calibration version ", msg.version());
   });
 
-  LogInfo(kComponent, "started: ", sync_options.camera_ids.size(), " cameras, region ",
+  LogInfo(kComponent, "started: ", sync_options.camera_ids.size(), " cameras, tiles on a grid of ",
           sync_options.region.width_px, "x", sync_options.region.height_px, " px");
   const TimeNs diagnostics_period = FromSeconds(1 / config.diagnostics_rate_hz());
   TimeNs next_diagnostics = MonotonicNow();

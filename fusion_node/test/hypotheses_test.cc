@@ -387,6 +387,112 @@ TEST_F(HypothesesTest, AnArmRunningOutOfItsCamerasSightIsCut) {
   EXPECT_EQ(same.hypotheses[0].height_m, h.height_m);
 }
 
+// An arm of the camera at `camera` on the ray from its nadir through `base`, whose near end the
+// base lies `past_m` beyond (negative: short of it).
+Arm ArmThrough(const Eigen::Vector3d& camera, const Eigen::Vector2d& base, double past_m) {
+  Arm a;
+  a.camera_rig = camera;
+  a.axis = (base - camera.head<2>()).normalized();
+  a.centroid_m = base + 0.1 * a.axis;
+  a.near_m = -0.1 - past_m;
+  a.far_m = 0.1;
+  return a;
+}
+
+TEST_F(HypothesesTest, NearEndsOfOneSpearAgreeAndThoseOfAClumpGhostDoNot) {
+  HypothesisOptions o = options_;
+  o.base_before_near_m = 0.006;
+  o.base_after_near_m = 0.02;
+  o.hidden_base_height_m = 0.03;
+  const Eigen::Vector2d base(0.1, 0.05);
+  std::vector<Eigen::Vector3d> at;
+  for (const auto& c : cameras_) at.push_back(c.position_rig);
+  auto misfit = [&](const std::vector<Arm>& arms) {
+    std::vector<int> set(arms.size());
+    for (size_t i = 0; i < set.size(); ++i) set[i] = static_cast<int>(i);
+    return NearEndMisfit(arms, set, static_cast<int>(set.size()), base, o);
+  };
+  // A stem 5 mm in radius: each near end 5 mm short of the base.
+  EXPECT_NEAR(misfit({ArmThrough(at[0], base, 0.005), ArmThrough(at[1], base, 0.005), ArmThrough(at[2], base, 0.005)}),
+              0, 1e-12);
+  // Its lowest 2 cm unmarked: each camera sees 2 cm d / (z - 2 cm) more ground before its arm.
+  std::vector<Arm> foot;
+  for (const Eigen::Vector3d& c : at) {
+    const double d = (base - c.head<2>()).norm();
+    foot.push_back(ArmThrough(c, base, 0.005 - 0.02 * d / (c.z() - 0.02)));
+  }
+  EXPECT_NEAR(misfit(foot), 0, 1e-12);
+  // The farm clump ghost (seed 3, frame 20): one arm reaches 18.4 mm past the crossing, the other
+  // (the camera nearer it) stops 22.6 mm short of it. No foot height explains both; the shared
+  // offset is -2.1 mm, 20.5 mm from each.
+  Eigen::Vector3d near_camera = at[2], far_camera = at[1];
+  near_camera.head<2>() = base + 0.381 * (near_camera.head<2>() - base).normalized();
+  far_camera.head<2>() = base + 0.545 * (far_camera.head<2>() - base).normalized();
+  EXPECT_NEAR(misfit({ArmThrough(far_camera, base, 0.0184), ArmThrough(near_camera, base, -0.0226)}), 0.0205, 1e-9);
+}
+
+// Heights from the arms' lengths: a stub under min_height_m is dropped (it looks like a weed tuft
+// from every camera), unless its arms run out of sight, where its height is only a lower bound.
+TEST_F(HypothesesTest, StubsUnderTheMinimumHeightAreDroppedUnlessCut) {
+  HypothesisOptions gate = options_;
+  gate.min_height_m = 0.07;
+  HypothesisFinder with_gate(gate, region_), without(options_, region_);
+  const std::vector<Stem> stub = {testing::UprightSpear({0.03, -0.02}, 0.06, 0.006)};
+  const FusionResult all = without.Find(RenderInstant(cameras_, stub, region_, 1));
+  ASSERT_EQ(all.hypotheses.size(), 1u);
+  EXPECT_NEAR(all.hypotheses[0].height_m, 0.06, 0.005);
+  EXPECT_TRUE(with_gate.Find(RenderInstant(cameras_, stub, region_, 1)).hypotheses.empty());
+  const std::vector<Stem> taller = {testing::UprightSpear({0.03, -0.02}, 0.08, 0.006)};
+  EXPECT_EQ(with_gate.Find(RenderInstant(cameras_, taller, region_, 2)).hypotheses.size(), 1u);
+  // 2.5 cm from the region's far side in y, every camera's arm of a 6 cm stub runs out of the tile.
+  const double y_edge = region_.origin_y_m + (region_.height_px - 0.5) * region_.resolution_m_per_px;
+  const std::vector<Stem> cut = {testing::UprightSpear({0.0, y_edge - 0.025}, 0.06, 0.006)};
+  const FusionResult bound = without.Find(RenderInstant(cameras_, cut, region_, 3));
+  ASSERT_EQ(bound.hypotheses.size(), 1u);
+  ASSERT_TRUE(bound.hypotheses[0].height_is_lower_bound);
+  EXPECT_LT(bound.hypotheses[0].height_m, 0.05);
+  EXPECT_EQ(with_gate.Find(RenderInstant(cameras_, cut, region_, 3)).hypotheses.size(), 1u);
+}
+
+// The tiles reach tile_margin_m beyond the region (config::GroundRegion): a spear inside the
+// region near its edge keeps whole arms, so a true height; one standing in the margin is not
+// reported.
+TEST_F(HypothesesTest, TilesBeyondTheRegionKeepEdgeSpearsWholeAndReportOnlyTheRegion) {
+  GroundGrid tiles = region_;
+  const int margin_px = 100;
+  tiles.origin_x_m -= margin_px * tiles.resolution_m_per_px;
+  tiles.origin_y_m -= margin_px * tiles.resolution_m_per_px;
+  tiles.width_px += 2 * margin_px;
+  tiles.height_px += 2 * margin_px;
+  const Stem edge = testing::UprightSpear({0.44, -0.05}, 0.09, 0.006);
+  const Stem outside = testing::UprightSpear({0.55, 0.1}, 0.09, 0.006);
+  ASSERT_FALSE(ArmsInside(edge, cameras_, region_));
+  ASSERT_TRUE(ArmsInside(edge, cameras_, tiles));
+  HypothesisFinder finder(options_, region_);
+
+  auto cut_arms = [](const FusionResult& r) {
+    int n = 0;
+    for (int a : r.hypotheses.at(0).arms) n += r.arms[a].truncated;
+    return n;
+  };
+  // Tiles ending at the region's edge: cam0's and cam1's arms run out of them (the height rests
+  // on cam2's 3 cm arm alone).
+  const FusionResult cut = finder.Find(RenderInstant(cameras_, {edge, outside}, region_, 1));
+  ASSERT_EQ(cut.hypotheses.size(), 1u);
+  EXPECT_EQ(cut_arms(cut), 2);
+
+  const FusionResult whole = finder.Find(RenderInstant(cameras_, {edge, outside}, tiles, 1));
+  ASSERT_EQ(whole.hypotheses.size(), 1u) << "the spear in the margin is not reported";
+  const Hypothesis& h = whole.hypotheses[0];
+  EXPECT_LT((h.base_rig - edge.base.head<2>()).norm(), 0.001);
+  EXPECT_EQ(cut_arms(whole), 0);
+  EXPECT_FALSE(h.height_is_lower_bound);
+  EXPECT_NEAR(h.height_m, 0.09, 0.003);
+  EXPECT_EQ(h.camera_ids.size(), 3u);
+  std::printf("edge spear 9 cm: %.1f mm with tiles to the region's edge, %.1f mm with the margin\n",
+              cut.hypotheses[0].height_m * 1e3, h.height_m * 1e3);
+}
+
 TEST_F(HypothesesTest, LeaningSpearGivesItsBaseAndStemLength) {
   HypothesisFinder finder(options_, region_);
   for (int i = 0; i < 8; ++i) {

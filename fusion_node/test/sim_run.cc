@@ -70,7 +70,7 @@ SimRun RunSimulation(const SimRunOptions& o) {
       simulation.scene.objects[i].id = static_cast<uint16_t>(i + 1);
   }
   const config::Rig& rig = simulation.rig;
-  const GroundGrid region = ToGroundGrid(rig.ground_region());
+  const GroundGrid tile_grid = ToTileGrid(rig.ground_region());
   const int num_cameras = rig.camera_size();
   const sim::Renderer renderer(simulation.scene, rig, so.render);
 
@@ -84,7 +84,7 @@ SimRun RunSimulation(const SimRunOptions& o) {
     if (const auto it = o.warp_T_rig_cam.find(c.id()); it != o.warp_T_rig_cam.end()) calibration.T_rig_cam = it->second;
     pipelines.push_back(std::make_unique<camera::CameraPipeline>(
         camera::ProbabilityMapper(o.method, config::MapOptions(), o.model),
-        camera::GroundWarp::Build(calibration, region, camera::kMapBinning)));
+        camera::GroundWarp::Build(calibration, tile_grid, camera::kMapBinning)));
     run.models.push_back(ToCameraModel(c));
   }
   run.map_threshold = pipelines.front()->mapper().working_threshold();
@@ -123,7 +123,7 @@ void FuseRun(SimRun& run, HypothesisOptions ho, const std::vector<int>& withheld
   const GroundGrid region = ToGroundGrid(rig.ground_region());
   const int num_cameras = rig.camera_size();
   SyncOptions sync;
-  sync.region = region;
+  sync.region = ToTileGrid(rig.ground_region());
   for (const auto& c : rig.camera()) sync.camera_ids.push_back(c.id());
   TileSynchroniser synchroniser(sync);
   if (threshold_from_tiles) ho.threshold = run.map_threshold;

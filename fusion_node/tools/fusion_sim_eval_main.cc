@@ -4,12 +4,14 @@
 //   fusion_sim_eval [--preset lab|farm] [--seed S] [--frames N] [--resolution WxH]
 //                   [--method LEARNED|CHROMA] [--withhold CAMERA_INDEX] [--speed MPS] [--stride K]
 //                   [--config fusion_node.pbtxt] [--model learned.pbtxt] [--seeds FIRST-LAST]
-//                   [--verbose 1|2|3|4|5|6] [--dump DIR] [--calibration FILE]
+//                   [--verbose 1|2|3|4|5|6|7] [--dump DIR] [--calibration FILE]
 //
 // --verbose: 1 every arm; 2-6 misses and clutter, and 3 each camera's height, 4 each found
 // spear's lines' miss of its base, 5 the arms along each miss and clutter hypothesis, 6 the
 // base error of each core upright spear found within 5 mm (BASE frame obj dx_mm dy_mm x_m y_m
-// height_m arms cameras_seeing: the error field over the region);
+// height_m arms cameras_seeing: the error field over the region); 7 a GAP line per hypothesis:
+// its nearest standing spear (mm), whether it is on clutter, and per arm how far its base lies
+// past the arm's near end (`past`, mm; what max_near_end_misfit_m weighs);
 // --seeds runs every seed of the range and prints each one's core figures and the pooled ones;
 // --calibration FILE (calib_node's state file) makes camera_node warp with its camera poses
 // instead of the true ones; --dump writes every tile as DIR/<frame>_<camera>_<origin x>_<origin y>.png.
@@ -173,6 +175,28 @@ int main(int argc, char** argv) {
             print_arm(a, where);
           }
         }
+      }
+    }
+    for (const testing::SimFrame& fr : run.frames) {
+      if (verbose != 7) break;
+      for (const Hypothesis& h : fr.result.hypotheses) {
+        double nearest = 1e9;
+        const testing::ObjectView* spear = nullptr;
+        bool on_clutter = false;
+        for (const testing::ObjectView& v : fr.objects) {
+          const double d = (v.base_rig.head<2>() - h.base_rig).norm();
+          if (testing::Standing(v.object->kind) && d < nearest) nearest = d, spear = &v;
+          on_clutter = on_clutter || (!testing::Standing(v.object->kind) && testing::OnClutter(fr, v, h));
+        }
+        std::printf("GAP %lld %s %.1f clut %d n %zu h %.3f", static_cast<long long>(fr.index),
+                    spear ? sim::Name(spear->object->kind) : "none", nearest * 1e3, on_clutter, h.arms.size(), h.height_m);
+        for (int ai : h.arms) {
+          const Arm& a = fr.result.arms[ai];
+          const double past = (h.base_rig - a.centroid_m).dot(a.axis) - a.near_m;
+          std::printf(" | cam%d past %.1f d %.3f z %.3f cut %d sol %.2f", a.camera, past * 1e3,
+                      (h.base_rig - a.camera_rig.head<2>()).norm(), a.camera_rig.z(), a.truncated, a.solidity);
+        }
+        std::printf("\n");
       }
     }
     for (const testing::SimFrame& fr : run.frames) {

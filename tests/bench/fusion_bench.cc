@@ -1,6 +1,7 @@
 // One fusion step (issue 5 target: median <= 2 ms on one core): 3 tiles of 1000 x 800 (the
-// default rig's 1.0 m x 0.8 m at 1 mm) with 20 upright spears in view, rendered from exact ray
-// geometry (fusion_node/test/ray_scene.h).
+// default rig's 1.0 m x 0.8 m at 1 mm; margin/1: 1200 x 1000, the region and the deploy rig's
+// 0.1 m tile margin) with 20 upright spears in view, rendered from exact ray geometry
+// (fusion_node/test/ray_scene.h).
 #include <benchmark/benchmark.h>
 #include <opencv2/core.hpp>
 
@@ -13,7 +14,20 @@
 namespace asparagus::fusion {
 namespace {
 
-Instant Scene() {
+// The deploy rig's tiles reach 0.1 m beyond the region on every side (rig.pbtxt tile_margin_m):
+// 1200 x 1000.
+GroundGrid Tiles(bool margin) {
+  GroundGrid g = testing::DefaultRegion();
+  if (!margin) return g;
+  const int m = 100;
+  g.origin_x_m -= m * g.resolution_m_per_px;
+  g.origin_y_m -= m * g.resolution_m_per_px;
+  g.width_px += 2 * m;
+  g.height_px += 2 * m;
+  return g;
+}
+
+Instant Scene(bool margin) {
   std::mt19937_64 rng(42);
   std::uniform_real_distribution<double> x(-0.35, 0.35), y(-0.2, 0.25), h(0.08, 0.3), r(0.004, 0.009);
   std::vector<testing::Stem> stems;
@@ -23,12 +37,12 @@ Instant Scene() {
     for (const auto& s : stems) far = far && (s.base.head<2>() - b).norm() >= 0.08;
     if (far) stems.push_back(testing::UprightSpear(b, h(rng), r(rng)));
   }
-  return testing::RenderInstant(testing::ArcCameras(), stems, testing::DefaultRegion(), 0);
+  return testing::RenderInstant(testing::ArcCameras(), stems, Tiles(margin), 0);
 }
 
 void BM_FusionStep(benchmark::State& state) {
   cv::setNumThreads(1);
-  Instant instant = Scene();
+  Instant instant = Scene(state.range(2) != 0);
   HypothesisOptions options;
   options.fused_image = state.range(0) != 0;
   // A camera's tile comes with its footprint, span by span: here every pixel, as the ray scene
@@ -50,16 +64,17 @@ void BM_FusionStep(benchmark::State& state) {
   state.counters["hypotheses"] = static_cast<double>(found);
 }
 BENCHMARK(BM_FusionStep)
-    ->Args({0, 0})
-    ->Args({0, 1})
-    ->Args({1, 0})
-    ->Args({1, 1})
-    ->ArgNames({"fused_image", "footprint"})
+    ->Args({0, 0, 0})
+    ->Args({0, 1, 0})
+    ->Args({1, 0, 0})
+    ->Args({1, 1, 0})
+    ->Args({1, 1, 1})
+    ->ArgNames({"fused_image", "footprint", "margin"})
     ->Unit(benchmark::kMillisecond);
 
 // Synchronisation of the three tiles of one instant (copies of the tile headers, not pixels).
 void BM_SyncInstant(benchmark::State& state) {
-  const Instant instant = Scene();
+  const Instant instant = Scene(false);
   SyncOptions o;
   o.camera_ids = {"cam0", "cam1", "cam2"};
   o.region = testing::DefaultRegion();

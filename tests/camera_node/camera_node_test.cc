@@ -153,7 +153,7 @@ TEST_F(CameraNodeTest, TilesFromAGigECameraMatchTheLibraryBitForBit) {
   const config::Rig& rig = LabBed().simulation.rig;
   camera::CameraPipeline pipeline(
       camera::ProbabilityMapper(config::CHROMA, config::MapOptions()),
-      camera::GroundWarp::Build(camera::NominalCalibration(rig, "cam0"), ToGroundGrid(rig.ground_region()),
+      camera::GroundWarp::Build(camera::NominalCalibration(rig, "cam0"), ToTileGrid(rig.ground_region()),
                                 camera::kMapBinning));
   std::lock_guard<std::mutex> lock(got_.mutex);
   int compared = 0;

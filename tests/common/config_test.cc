@@ -149,7 +149,27 @@ TEST(ConfigTest, GroundRegionSideBeyond16BitsIsRejected) {
   // 20 m x 0.2 m at 0.3 mm: 44 Mpx, under the size limit, but 66667 px long.
   const std::string e = RigError(Replace(kValidRig, "x_min_m: -0.5 x_max_m: 0.5 y_min_m: -0.4 y_max_m: 0.4 resolution_m_per_px: 0.001",
                                          "x_min_m: -10 x_max_m: 10 y_min_m: -0.1 y_max_m: 0.1 resolution_m_per_px: 0.0003"));
-  EXPECT_NE(e.find("ground image side would exceed 65535 px"), std::string::npos) << e;
+  EXPECT_NE(e.find("ground tile side (region and tile margin) would exceed 65535 px"), std::string::npos) << e;
+}
+
+TEST(ConfigTest, TilesSpanTheRegionAndItsMargin) {
+  const config::Rig rig = ParseConfig<config::Rig>(
+      Replace(kValidRig, "resolution_m_per_px: 0.001", "resolution_m_per_px: 0.001 tile_margin_m: 0.1004"), "rig.pbtxt",
+      &CheckRig);
+  const GroundGrid region = ToGroundGrid(rig.ground_region()), tiles = ToTileGrid(rig.ground_region());
+  EXPECT_EQ(region.width_px, 1000);
+  EXPECT_EQ(tiles.width_px, 1200);  // the margin rounds to whole pixels, 100 on each side
+  EXPECT_EQ(tiles.height_px, 1000);
+  EXPECT_DOUBLE_EQ(tiles.origin_x_m, -0.6);
+  EXPECT_DOUBLE_EQ(tiles.origin_y_m, -0.5);
+  EXPECT_DOUBLE_EQ(tiles.resolution_m_per_px, 0.001);
+}
+
+TEST(ConfigTest, TileMarginBeyond16BitsIsRejected) {
+  // 13 m at 0.2 mm is 65000 px, within 16 bits; with its 0.5 m margins, 70000.
+  const std::string e = RigError(Replace(kValidRig, "x_min_m: -0.5 x_max_m: 0.5 y_min_m: -0.4 y_max_m: 0.4 resolution_m_per_px: 0.001",
+                                         "x_min_m: -6.5 x_max_m: 6.5 y_min_m: -0.1 y_max_m: 0.1 resolution_m_per_px: 0.0002 tile_margin_m: 0.5"));
+  EXPECT_NE(e.find("ground tile side (region and tile margin) would exceed 65535 px"), std::string::npos) << e;
 }
 
 TEST(ConfigTest, InvertedHarvestWindowIsRejected) {
