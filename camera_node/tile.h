@@ -20,8 +20,8 @@ struct Tile {
   uint64_t frame_index = 0;
   // Version of the calibration the warp used (0: nominal from the rig config).
   uint32_t calibration_version = 0;
-  // The part of the common ground region this tile covers (rig frame, z = 0): pixel (u, v) is at
-  // grid.ToGround(u, v); same lattice as the region.
+  // The part of the tile grid (the ground region and its tile margin) this tile covers (rig
+  // frame, z = 0): pixel (u, v) is at grid.ToGround(u, v); same lattice as the region.
   GroundGrid grid;
   // Camera optical centre in the rig frame, metres (z: height above the ground).
   Eigen::Vector3d camera_position_rig = Eigen::Vector3d::Zero();

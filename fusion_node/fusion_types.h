@@ -22,8 +22,9 @@ struct GroundTile {
   TimeNs stamp_ns = 0;
   // Version of the calibration the warp used (0: the nominal calibration of the rig config).
   uint32_t calibration_version = 0;
-  // The part of the common ground region this tile covers: pixel (u, v) is at rig-frame ground
-  // point grid.ToGround(u, v); must lie on the region's lattice, inside it.
+  // The part of the tile grid (the ground region and its tile margin) this tile covers: pixel
+  // (u, v) is at rig-frame ground point grid.ToGround(u, v); must lie on that grid's lattice,
+  // inside it.
   GroundGrid grid;
   // Camera optical centre in the rig frame, metres (z: height above the ground, > 0).
   Eigen::Vector3d camera_position_rig = Eigen::Vector3d::Zero();

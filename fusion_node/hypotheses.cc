@@ -735,6 +735,7 @@ bool FarRaysMeet(const Arm& a, const Arm& b, double tolerance) {
   const Eigen::Vector3d& co = other->camera_rig;
   if (!other->truncated) {
     const Eigen::Vector3d n = dw.cross(dot);
+    if (!(n.norm() > 1e-9 * dw.norm() * dot.norm())) return false;  // parallel: no one apex
     return std::abs((co - cw).dot(n)) <= tolerance * n.norm();
   }
   // Where the whole arm's ray crosses the plane of the cut arm's camera and line.
@@ -795,7 +796,7 @@ double NearEndMisfit(const std::vector<Arm>& arms, const std::vector<int>& set, 
     for (int i = 0; i < k; ++i) {
       const Arm& a = arms[set[i]];
       const double z = a.camera_rig.z(), h = std::min(o.hidden_base_height_m, 0.5 * z) * j / kSteps;
-      // The offset r this arm implies: its near end's distance past `x`, plus what the foot hides.
+      // The offset r this arm implies: how far `x` lies past its near end, plus what the foot hides.
       const double r = (x - a.centroid_m).dot(a.axis) - a.near_m + h * (x - a.camera_rig.head<2>()).norm() / (z - h);
       lo = std::min(lo, r);
       hi = std::max(hi, r);

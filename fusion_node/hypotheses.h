@@ -73,7 +73,7 @@ struct HypothesisOptions {
   // it as up to h d / (z - h) more ground between the base and its arm's near end.
   double hidden_base_height_m = 0.03;
   double base_after_near_m = 0.02;
-  // The arms' near ends agree on one base: arm i's near end lies r - h d_i / (z_i - h) past it,
+  // The arms' near ends agree on one base: it lies r - h d_i / (z_i - h) past arm i's near end,
   // for one r in [-base_before_near_m, base_after_near_m] (the stem's half-width and blur) and one
   // h in [0, hidden_base_height_m] (its unmarked foot), each within this. Two arms of different
   // spears in a clump crossing near both near ends do not (one reaches past the crossing, the

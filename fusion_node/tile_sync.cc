@@ -83,7 +83,7 @@ bool TileSynchroniser::Check(const GroundTile& tile, int* camera) {
   if (!OnLattice(u0) || !OnLattice(v0) || g.width_px <= 0 || g.height_px <= 0 ||
       std::lround(u0) < 0 || std::lround(v0) < 0 || std::lround(u0) + g.width_px > r.width_px ||
       std::lround(v0) + g.height_px > r.height_px) {
-    Drop(counters_.bad_geometry, who + "region off the common region's lattice or outside it");
+    Drop(counters_.bad_geometry, who + "region off the tile grid's lattice or outside it (the ground region and its tile margin)");
     return false;
   }
   const cv::Mat& p = tile.probability;

@@ -14,7 +14,8 @@ namespace asparagus::fusion {
 struct SyncOptions {
   // The rig's cameras, in the order instants list their tiles; non-empty, unique.
   std::vector<std::string> camera_ids;
-  // The common ground region; every tile must lie on its lattice, inside it.
+  // The tiles' grid (the rig's ground region grown by its tile margin: ToTileGrid); every tile
+  // must lie on its lattice, inside it.
   GroundGrid region;
   // How long after the first tile of an instant to wait for the others, ns (> 0).
   TimeNs sync_wait_ns = 20'000'000;

@@ -483,6 +483,8 @@ TEST_F(HypothesesTest, TilesBeyondTheRegionKeepEdgeSpearsWholeAndReportOnlyTheRe
 
   const FusionResult whole = finder.Find(RenderInstant(cameras_, {edge, outside}, tiles, 1));
   ASSERT_EQ(whole.hypotheses.size(), 1u) << "the spear in the margin is not reported";
+  // ... though it is there to be found, when the margin is searched too.
+  EXPECT_EQ(HypothesisFinder(options_, tiles).Find(RenderInstant(cameras_, {edge, outside}, tiles, 1)).hypotheses.size(), 2u);
   const Hypothesis& h = whole.hypotheses[0];
   EXPECT_LT((h.base_rig - edge.base.head<2>()).norm(), 0.001);
   EXPECT_EQ(cut_arms(whole), 0);

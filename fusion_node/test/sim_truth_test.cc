@@ -61,20 +61,20 @@ TEST(FusionSimTruth, LabUprightAndLeaningSpearsAndDegradedMode) {
   Print("lab all", all);
   Print("lab core", core);
   EXPECT_EQ(Lab().tile_threshold, 228);  // the LEARNED model's working threshold
-  // The issue's goal, 95%: measured 31/32 (96.9%), all 32 within 5 mm. The miss (3.5 mm) has
-  // its base 5 cm from the region's x edge, where both its arms are cut to 5-8 cm.
+  // The issue's goal, 95%: measured 31/32 (96.9%), all 32 within 5 mm. The miss (2.8 mm), a
+  // 17.3 cm spear 5 cm from the region's x edge, is seen by two cameras.
   EXPECT_EQ(core.upright_cases, 32);
   EXPECT_GE(core.upright_within_2mm, 0.95 * core.upright_cases);
   EXPECT_GE(all.upright_within_2mm, 31);  // of 33
   EXPECT_EQ(core.upright_within_5mm, 32);
-  EXPECT_LT(core.upright_base_rmse_m, 0.0011);  // measured 0.92 mm (of the 32 within 5 mm)
-  // Heights: measured RMSE 1.50 mm over 9 (the issue asks 1 cm): the colour-table map marks
+  EXPECT_LT(core.upright_base_rmse_m, 0.0011);  // measured 0.76 mm (of the 32 within 5 mm)
+  // Heights: measured RMSE 1.53 mm over 9 (the issue asks 1 cm): the colour-table map marks
   // purple heads and pale bases, and arms are followed through their weakly marked tips.
   EXPECT_GE(core.height_cases, 8);
   EXPECT_LT(core.height_rmse_m, 0.0025);
   EXPECT_LE(all.false_hypotheses, 1);
 
-  // Leaning spears: measured 12/13 within 2 mm (13/13 before clumps were split).
+  // Leaning spears: measured 13/13 within 2 mm.
   EXPECT_GE(core.leaning_cases, 12);
   EXPECT_GE(core.leaning_within_2mm, core.leaning_cases - 1);
 

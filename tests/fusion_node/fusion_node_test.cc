@@ -51,14 +51,14 @@ const Bed& LabBed() {
     options.render.aa_per_axis = 1;
     Bed b{sim::MakeSimulation(options), {}};
     sim::Renderer renderer(b.simulation.scene, b.simulation.rig, options.render);
-    const GroundGrid region = ToGroundGrid(b.simulation.rig.ground_region());
+    const GroundGrid tile_grid = ToTileGrid(b.simulation.rig.ground_region());
     // The default map of camera_node (LEARNED, the shipped model).
     const auto model = LoadConfig<config::LearnedModel>(ASPARAGUS_SOURCE_DIR "/camera_node/models/learned_sim.pbtxt");
     std::vector<std::unique_ptr<camera::CameraPipeline>> pipelines;
     for (const auto& cam : b.simulation.rig.camera()) {
       pipelines.push_back(std::make_unique<camera::CameraPipeline>(
           camera::ProbabilityMapper(config::LEARNED, config::MapOptions(), &model),
-          camera::GroundWarp::Build(camera::NominalCalibration(b.simulation.rig, cam.id()), region,
+          camera::GroundWarp::Build(camera::NominalCalibration(b.simulation.rig, cam.id()), tile_grid,
                                     camera::kMapBinning)));
     }
     for (int t = 0; t < kInstants; ++t) {
