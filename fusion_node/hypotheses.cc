@@ -937,8 +937,8 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     // S and t are priors on a typical arm's size. Spears over ~30 cm fail them by being large
     // (arms 0.4-0.65 m): arms that meet (three lines within max_line_chi2, or two whose far-end
     // rays meet, below), each larger than typical, need neither; with whole arms near the
-    // region's edge (tile_margin_m) a 27 cm spear's pair is already that large. Short arms (a weed, a spear cut off at the edge of
-    // sight) still face both.
+    // region's edge (tile_margin_m) a 27 cm spear's pair is already that large. Short arms (a
+    // weed, a spear cut off at the edge of sight) still face both.
     bool oversize = !spread && mean_length > o.arm_length_mean_m;
     for (int i = 0; i < k_own && oversize; ++i) {
       const Arm& a = arms[set[i]];
