@@ -4,6 +4,7 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <cstdlib>
 #include <cmath>
 #include <cstring>
 #include <sstream>
@@ -946,8 +947,15 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     }
     // Two lines always cross; two rays in space seldom meet. A pair skips the priors only when
     // the rays through its arms' far ends meet at one apex (two spears' arms merged in a clump
-    // make large blobs too, whose rays miss).
-    if (oversize && k_own == 2) oversize = FarRaysMeet(arms[set[0]], arms[set[1]], o.max_apex_ray_distance_m);
+    // make large blobs too, whose rays miss), or, when both arms run out of sight so that no
+    // apex shows, when both are solid (a merged blob is less solid than low_solidity): a tall
+    // spear near the edge of sight.
+    if (oversize && k_own == 2) {
+      const Arm& a = arms[set[0]];
+      const Arm& b = arms[set[1]];
+      oversize = a.truncated && b.truncated ? std::min(a.solidity, b.solidity) >= o.low_solidity
+                                            : FarRaysMeet(a, b, o.max_apex_ray_distance_m);
+    }
     // Two lines always cross somewhere: with every camera there and no third line confirming
     // the crossing, both blobs must look like a spear's arm (weed tufts pass S; their blobs are
     // less solid). With a camera missing, pairs are the rule and keep the arm gates only.

@@ -46,7 +46,8 @@ struct HypothesisOptions {
   // against one) has a line less certain than its length says: its variance is multiplied by
   // (low_solidity / solidity)^low_solidity_exponent in the base point, its covariance and the
   // max_line_chi2 test. (A clean wedge-shaped arm: 0.87-0.97.) Off (0) as deployed:
-  // fusion_node/README.md.
+  // fusion_node/README.md. A pair of oversized arms that both run out of sight (no apex to
+  // check) skips the size priors S and t only if both are at least low_solidity solid.
   double low_solidity = 0.9;
   double low_solidity_exponent = 0;
   double max_ray_angle_rad = 0.7;

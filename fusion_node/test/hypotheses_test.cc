@@ -495,6 +495,30 @@ TEST_F(HypothesesTest, TilesBeyondTheRegionKeepEdgeSpearsWholeAndReportOnlyTheRe
               cut.hypotheses[0].height_m * 1e3, h.height_m * 1e3);
 }
 
+// A tall spear seen by two cameras whose arms both run out of sight: both blobs are larger than
+// a typical arm (the paper's S fails them), and no apex shows to confirm the pair; solid arms
+// skip the size priors, blobs less solid than low_solidity (merged arms) do not.
+TEST_F(HypothesesTest, TallSpearWithBothArmsOutOfSightIsFoundFromAPair) {
+  const std::vector<testing::RayCamera> two = {cameras_[0], cameras_[2]};
+  const Eigen::Vector2d base(0.0, 0.1);
+  const Instant instant = RenderInstant(two, {testing::UprightSpear(base, 0.34, 0.008)}, region_, 1);
+  HypothesisFinder finder(options_, region_);
+  const FusionResult r = finder.Find(instant);
+  int cut_oversized = 0;
+  for (const Arm& a : r.arms) cut_oversized += a.truncated && a.eccentricity + a.area_m2 / options_.typical_arm_area_m2 > 2;
+  ASSERT_EQ(cut_oversized, 2);  // (measured: 0.495 m of each arm seen, S 1.13, solidity 0.93)
+  double d = 0;
+  const Hypothesis* h = Nearest(r, base, &d);
+  ASSERT_NE(h, nullptr);
+  EXPECT_EQ(r.hypotheses.size(), 1u);
+  EXPECT_LT(d, 0.002);
+  EXPECT_TRUE(h->height_is_lower_bound);
+
+  HypothesisOptions strict = options_;
+  strict.low_solidity = 1.2;  // above any blob's: as if both were merged arms
+  EXPECT_TRUE(HypothesisFinder(strict, region_).Find(instant).hypotheses.empty());
+}
+
 TEST_F(HypothesesTest, LeaningSpearGivesItsBaseAndStemLength) {
   HypothesisFinder finder(options_, region_);
   for (int i = 0; i < 8; ++i) {
