@@ -39,8 +39,8 @@ struct HypothesisOptions {
   // With every camera in the instant, a pair of arms (no third line to confirm where they
   // cross) needs both this solid: against the simulator, weed tufts' blobs in pairs measured
   // 0.52-0.64 (one 0.73), spears' arms 0.66 and up. Not applied with a camera missing (pairs are
-  // then the rule), nor to a merged blob inside a pair's crossing. 0.65 takes farm clutter from
-  // 6 to 3 of 259 object-frames; off (0) as deployed: fusion_node/README.md.
+  // then the rule), nor to a merged blob inside a pair's crossing. 0.65 as deployed: at 640x480
+  // farm clutter 9 -> 1 of 259 object-frames (fusion_node/README.md). 0: off.
   double min_pair_solidity = 0;
   // A blob less solid than low_solidity (two arms merged side by side or end to end, a leaf
   // against one) has a line less certain than its length says: its variance is multiplied by

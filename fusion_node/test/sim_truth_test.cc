@@ -104,7 +104,7 @@ TEST(FusionSimTruth, FarmFiguresAndClutter) {
   // before min_height_m: a 2.3 cm weed tuft, as a short spear).
   EXPECT_GT(all.clutter_cases, 80);
   EXPECT_LT(all.ClutterRate(), 0.01);
-  // Measured 33/57 (58%) within 2 mm, 41 within 5 mm: far below lab. Most misses are clumps whose
+  // Measured 34/57 (60%) within 2 mm, 41 within 5 mm: far below lab. Most misses are clumps whose
   // spears stand 2-3 cm apart (their arms merge into one solid blob per camera), the rest
   // occlusion, wet soil and bumps that move the ground off the rig's z = 0. Heights 7.9 mm RMSE
   // (13), 2.5 mm (12) before oversized pairs: a 23.8 cm spear 2 cm from a 26.4 cm one is measured,
@@ -155,7 +155,7 @@ TEST(FusionSimTruth, ClumpOfTwoSpears25MillimetresApart) {
   const Figures whole = Evaluate(run);
   Print("clump 2.5 cm", split);
   Print("clump 2.5 cm, blobs never split", whole);
-  // Measured 12/16 within 2 mm (14 within 5 mm); 7/16 when blobs are never split.
+  // Measured 12/16 within 2 mm (13 within 5 mm); 7/16 when blobs are never split.
   EXPECT_EQ(split.upright_cases, 16);
   EXPECT_GE(split.upright_within_2mm, 11);
   EXPECT_GE(split.upright_within_2mm, whole.upright_within_2mm + 3);
