@@ -82,6 +82,20 @@ Eigen::Vector2d GroundGrid::ToPixel(const Eigen::Vector2d& g) const {
   return {(g.x() - origin_x_m) / resolution_m_per_px, (g.y() - origin_y_m) / resolution_m_per_px};
 }
 
+GroundGrid GroundGrid::Grown(int m) const {
+  GroundGrid g = *this;
+  g.origin_x_m -= m * resolution_m_per_px;
+  g.origin_y_m -= m * resolution_m_per_px;
+  g.width_px += 2 * m;
+  g.height_px += 2 * m;
+  return g;
+}
+
+bool GroundGrid::Contains(const Eigen::Vector2d& ground_m) const {
+  const Eigen::Vector2d px = ToPixel(ground_m);
+  return px.x() >= -0.5 && px.y() >= -0.5 && px.x() < width_px - 0.5 && px.y() < height_px - 0.5;
+}
+
 std::string TileFootprint::Problem(const GroundGrid& grid) const {
   for (size_t i = 0; i < spans.size(); ++i) {
     const PixelSpan& s = spans[i];

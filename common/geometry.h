@@ -63,6 +63,11 @@ struct GroundGrid {
   Eigen::Matrix3d PixelToGround() const;
   Eigen::Vector2d ToGround(const Eigen::Vector2d& pixel) const;
   Eigen::Vector2d ToPixel(const Eigen::Vector2d& ground_m) const;
+  // The same pixels with `margin_px` more on every side.
+  GroundGrid Grown(int margin_px) const;
+  // Whether the ground point lies in one of the grid's pixels (each spans half a pixel either
+  // side of its centre).
+  bool Contains(const Eigen::Vector2d& ground_m) const;
 };
 
 // Pixels begin <= u < end of row v of an image.

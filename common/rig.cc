@@ -102,13 +102,7 @@ GroundGrid ToGroundGrid(const config::GroundRegion& r) {
 }
 
 GroundGrid ToTileGrid(const config::GroundRegion& r) {
-  GroundGrid g = ToGroundGrid(r);
-  const int m = static_cast<int>(std::lround(r.tile_margin_m() / r.resolution_m_per_px()));
-  g.origin_x_m -= m * g.resolution_m_per_px;
-  g.origin_y_m -= m * g.resolution_m_per_px;
-  g.width_px += 2 * m;
-  g.height_px += 2 * m;
-  return g;
+  return ToGroundGrid(r).Grown(static_cast<int>(std::lround(r.tile_margin_m() / r.resolution_m_per_px())));
 }
 
 config::Rig PerturbedRig(const config::Rig& truth, double rotation_deg, double translation_m, uint32_t seed) {

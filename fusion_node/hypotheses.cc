@@ -1112,8 +1112,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     }
     // A spear standing in the tiles' margin beyond the region keeps its arms from serving
     // another hypothesis; it is not reported, as spears are sought inside the region.
-    const Eigen::Vector2d px = region_.ToPixel(c.h.base_rig);
-    if (px.x() < -0.5 || px.y() < -0.5 || px.x() >= region_.width_px - 0.5 || px.y() >= region_.height_px - 0.5) continue;
+    if (!region_.Contains(c.h.base_rig)) continue;
     result.hypotheses.push_back(std::move(c.h));
   }
   return result;

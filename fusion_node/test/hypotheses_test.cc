@@ -458,12 +458,7 @@ TEST_F(HypothesesTest, StubsUnderTheMinimumHeightAreDroppedUnlessCut) {
 // region near its edge keeps whole arms, so a true height; one standing in the margin is not
 // reported.
 TEST_F(HypothesesTest, TilesBeyondTheRegionKeepEdgeSpearsWholeAndReportOnlyTheRegion) {
-  GroundGrid tiles = region_;
-  const int margin_px = 100;
-  tiles.origin_x_m -= margin_px * tiles.resolution_m_per_px;
-  tiles.origin_y_m -= margin_px * tiles.resolution_m_per_px;
-  tiles.width_px += 2 * margin_px;
-  tiles.height_px += 2 * margin_px;
+  const GroundGrid tiles = region_.Grown(100);
   const Stem edge = testing::UprightSpear({0.44, -0.05}, 0.09, 0.006);
   const Stem outside = testing::UprightSpear({0.55, 0.1}, 0.09, 0.006);
   ASSERT_FALSE(ArmsInside(edge, cameras_, region_));

@@ -17,11 +17,6 @@ bool Standing(sim::ObjectKind k) { return k == sim::ObjectKind::kUprightSpear ||
 
 namespace {
 
-bool InRegion(const GroundGrid& g, const Eigen::Vector2d& p) {
-  const Eigen::Vector2d px = g.ToPixel(p);
-  return px.x() >= -0.5 && px.y() >= -0.5 && px.x() < g.width_px - 0.5 && px.y() < g.height_px - 0.5;
-}
-
 // Distance from p to the segment a-b (ground plane).
 double SegmentDistance(const Eigen::Vector2d& p, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
   const Eigen::Vector2d ab = b - a;
@@ -154,7 +149,7 @@ void FuseRun(SimRun& run, HypothesisOptions ho, const std::vector<int>& withheld
         v.object = &obj;
         v.base_rig = T_rig_field * obj.base_field;
         v.tip_rig = T_rig_field * obj.tip_field;
-        if (!InRegion(region, v.base_rig.head<2>())) continue;
+        if (!region.Contains(v.base_rig.head<2>())) continue;
         v.base_seen.assign(num_cameras, false);
         v.arms_inside_region = true;
         for (int c = 0; c < num_cameras; ++c) {
@@ -170,7 +165,7 @@ void FuseRun(SimRun& run, HypothesisOptions ho, const std::vector<int>& withheld
             continue;
           }
           const Eigen::Vector3d far = cam + (v.tip_rig - cam) * (cam.z() / (cam.z() - v.tip_rig.z()));
-          v.arms_inside_region = v.arms_inside_region && InRegion(region, far.head<2>());
+          v.arms_inside_region = v.arms_inside_region && region.Contains(far.head<2>());
         }
         out.objects.push_back(v);
       }

@@ -16,16 +16,7 @@ namespace {
 
 // The deploy rig's tiles reach 0.1 m beyond the region on every side (rig.pbtxt tile_margin_m):
 // 1200 x 1000.
-GroundGrid Tiles(bool margin) {
-  GroundGrid g = testing::DefaultRegion();
-  if (!margin) return g;
-  const int m = 100;
-  g.origin_x_m -= m * g.resolution_m_per_px;
-  g.origin_y_m -= m * g.resolution_m_per_px;
-  g.width_px += 2 * m;
-  g.height_px += 2 * m;
-  return g;
-}
+GroundGrid Tiles(bool margin) { return testing::DefaultRegion().Grown(margin ? 100 : 0); }
 
 Instant Scene(bool margin) {
   std::mt19937_64 rng(42);

@@ -77,5 +77,22 @@ TEST(GeometryTest, GroundGridMapsPixelCentres) {
   EXPECT_NEAR(m.y(), 0.399, 1e-12);
 }
 
+TEST(GeometryTest, GroundGridGrowsByWholePixelsAndContainsHalfAPixelPastItsCentres) {
+  const GroundGrid g{-0.5, -0.4, 0.001, 1000, 800};
+  const GroundGrid grown = g.Grown(100);
+  EXPECT_EQ(grown.width_px, 1200);
+  EXPECT_EQ(grown.height_px, 1000);
+  EXPECT_NEAR((grown.ToPixel(g.ToGround({0, 0})) - Eigen::Vector2d(100, 100)).norm(), 0, 1e-9);
+  EXPECT_NEAR(grown.ToGround({1199, 999}).x(), 0.599, 1e-12);
+  // Pixel 0's centre is at x = -0.5: the grid reaches from -0.5005 to 0.4995 (half-open).
+  EXPECT_TRUE(g.Contains({-0.50049, 0.0}));
+  EXPECT_FALSE(g.Contains({-0.50051, 0.0}));
+  EXPECT_TRUE(g.Contains({0.49949, 0.39949}));
+  EXPECT_FALSE(g.Contains({0.49951, 0.0}));
+  EXPECT_FALSE(g.Contains({0.0, 0.39951}));
+  EXPECT_FALSE(g.Contains({0.0, -0.40051}));
+  EXPECT_TRUE(grown.Contains({0.55, -0.45}));
+}
+
 }  // namespace
 }  // namespace asparagus
