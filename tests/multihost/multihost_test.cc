@@ -131,7 +131,10 @@ class MultiHostTest : public ::testing::Test {
     // A spear decided differently moves one count out of a cell and into another.
     EXPECT_LE(differing / 2, kDecisionTolerance) << "single:\n" << Tail(single_->output, 40) << "\nmulti:\n"
                                                  << Tail(multi.output, 40);
-    EXPECT_NEAR(Number(m, "base_rmse_mm"), Number(s, "base_rmse_mm"), 0.5);
+    // Which frames a track saw depends on when each camera began streaming, so base errors
+    // move from run to run on one host too: single-host runs of this bed measured 1.13-1.93 mm,
+    // one spear alone (object 11) at 1.6 or 4.5 mm, which moves the RMSE by 0.7 mm.
+    EXPECT_NEAR(Number(m, "base_rmse_mm"), Number(s, "base_rmse_mm"), 1.0);
     // The run's namespaces (and with them its links and addresses) are gone.
     ASSERT_FALSE(multi.namespaces.empty());
     FILE* list = popen("ip netns list", "r");
