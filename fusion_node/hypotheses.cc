@@ -4,7 +4,6 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
-#include <cstdlib>
 #include <cmath>
 #include <cstring>
 #include <sstream>
@@ -720,8 +719,8 @@ bool InsideArm(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& 
 
 // Whether the rays from two cameras through their arms' far ends meet, within `tolerance`, at
 // one apex. An arm cut off by the edge of sight (truncated) ends short of its apex: the other's
-// ray, seen from its camera, must then land on its line at or beyond the cut. Both cut: unknown,
-// so no.
+// ray, seen from its camera, must then land on its line at or beyond the cut. Both cut: no apex
+// shows, so no (Find judges such a pair by its arms' solidity instead).
 bool FarRaysMeet(const Arm& a, const Arm& b, double tolerance) {
   const Arm* whole = &a;
   const Arm* other = &b;
