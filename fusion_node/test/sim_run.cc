@@ -6,6 +6,8 @@
 #include <memory>
 #include <stdexcept>
 
+#include <opencv2/imgproc.hpp>
+
 #include "camera_node/camera_pipeline.h"
 #include "common/rig.h"
 #include "fusion_node/tile_sync.h"
@@ -56,6 +58,7 @@ SimRun RunSimulation(const SimRunOptions& o) {
   so.num_frames = static_cast<int64_t>(o.num_frames) * o.frame_stride;
   so.motion.speed_mps = o.speed_mps;
   so.render.threads = o.render_threads;
+  so.render.labels = o.label_maps;
   SimRun run;
   run.simulation = sim::MakeSimulation(so);
   sim::Simulation& simulation = run.simulation;
@@ -83,6 +86,12 @@ SimRun RunSimulation(const SimRunOptions& o) {
     run.models.push_back(ToCameraModel(c));
   }
   run.map_threshold = pipelines.front()->mapper().working_threshold();
+  std::vector<bool> spear_label;
+  for (const sim::Object& obj : simulation.scene.objects) {
+    if (obj.id >= spear_label.size()) spear_label.resize(obj.id + 1, false);
+    spear_label[obj.id] = Standing(obj.kind) || obj.kind == sim::ObjectKind::kLyingSpear;
+  }
+  cv::Mat label_mask, label_map;
   for (size_t k = 0; k < simulation.frames.size(); k += static_cast<size_t>(o.frame_stride)) {
     const sim::FrameState& f = simulation.frames[k];
     std::vector<GroundTile> tiles(num_cameras);
@@ -98,6 +107,17 @@ SimRun RunSimulation(const SimRunOptions& o) {
       frame.pixel_format = rig.camera(c).pixel_format();
       frame.raw = image.raw;
       camera::Tile tile = pipelines[c]->Process(frame);
+      if (o.label_maps) {
+        label_mask.create(image.labels.size(), CV_8UC1);
+        for (int v = 0; v < label_mask.rows; ++v) {
+          const uint16_t* in = image.labels.ptr<uint16_t>(v);
+          uint8_t* out = label_mask.ptr<uint8_t>(v);
+          for (int u = 0; u < label_mask.cols; ++u) out[u] = in[u] < spear_label.size() && spear_label[in[u]] ? 255 : 0;
+        }
+        const int b = camera::kMapBinning;
+        cv::resize(label_mask, label_map, cv::Size(label_mask.cols / b, label_mask.rows / b), 0, 0, cv::INTER_AREA);
+        pipelines[c]->warp()->Apply(label_map, tile.data);
+      }
       GroundTile& t = tiles[c];
       t.stamp_ns = tile.trigger_stamp_ns;
       t.calibration_version = tile.calibration_version;

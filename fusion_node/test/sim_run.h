@@ -32,6 +32,9 @@ struct SimRunOptions {
   // camera_node's map: the default (LEARNED) needs `model`.
   config::MapMethod method = config::LEARNED;
   const config::LearnedModel* model = nullptr;
+  // Replaces camera_node's map by the renderer's label image: 255 on every spear (upright,
+  // leaning, lying), 0 elsewhere, binned like the map. What fusion reaches with a perfect map.
+  bool label_maps = false;
   HypothesisOptions hypotheses;
   // Segment at the camera map's working threshold (what the deployed pair must agree on) instead
   // of hypotheses.threshold.

@@ -95,6 +95,21 @@ TEST(FusionSimTruth, LabUprightAndLeaningSpearsAndDegradedMode) {
   EXPECT_EQ(degraded.false_hypotheses, 0);
 }
 
+// The renderer's label image as the map (SimRunOptions::label_maps) separates what fusion's
+// geometry loses from what the map does: on this bed every upright is then found, far closer.
+TEST(FusionSimTruth, WithAPerfectMapLabBasesAreWithinHalfAMillimetre) {
+  SimRunOptions o = Options("lab");
+  o.label_maps = true;
+  const Figures core = Evaluate(testing::RunSimulation(o), kCore);
+  Print("lab label maps core", core);
+  // Measured 32/32 within 2 mm, base RMSE 0.27 mm; camera_node's map gives 31/32 and 0.76 mm
+  // on the same frames (LabUprightAndLeaningSpearsAndDegradedMode).
+  EXPECT_EQ(core.upright_cases, 32);
+  EXPECT_EQ(core.upright_within_2mm, core.upright_cases);
+  EXPECT_LT(core.upright_base_rmse_m, 0.0005);
+  EXPECT_EQ(core.false_hypotheses, 0);
+}
+
 TEST(FusionSimTruth, FarmFiguresAndClutter) {
   const SimRun run = testing::RunSimulation(Options("farm"));
   const Figures all = Evaluate(run), core = Evaluate(run, kCore);

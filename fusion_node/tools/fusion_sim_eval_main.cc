@@ -2,7 +2,7 @@
 // pipeline (fusion_node/test/sim_run.h), with the deployed hypothesis parameters.
 //
 //   fusion_sim_eval [--preset lab|farm] [--seed S] [--frames N] [--resolution WxH]
-//                   [--method LEARNED|CHROMA] [--withhold CAMERA_INDEX] [--speed MPS] [--stride K]
+//                   [--method LEARNED|CHROMA|LABELS] [--withhold CAMERA_INDEX] [--speed MPS] [--stride K]
 //                   [--config fusion_node.pbtxt] [--model learned.pbtxt] [--seeds FIRST-LAST]
 //                   [--verbose 1|2|3|4|5|6|7] [--dump DIR] [--calibration FILE]
 //
@@ -12,6 +12,8 @@
 // height_m arms cameras_seeing: the error field over the region); 7 a GAP line per hypothesis:
 // its nearest standing spear (mm), whether it is on clutter, and per arm how far its base lies
 // past the arm's near end (`past`, mm; what max_near_end_misfit_m weighs);
+// --method LABELS fuses the renderer's label image (every spear 255) in place of camera_node's
+// map: what fusion reaches with a perfect map;
 // --seeds runs every seed of the range and prints each one's core figures and the pooled ones;
 // --calibration FILE (calib_node's state file) makes camera_node warp with its camera poses
 // instead of the true ones; --dump writes every tile as DIR/<frame>_<camera>_<origin x>_<origin y>.png.
@@ -55,7 +57,8 @@ int main(int argc, char** argv) {
       } else if (k == "--method") {
         if (v == "LEARNED") o.method = config::LEARNED;
         else if (v == "CHROMA") o.method = config::CHROMA;
-        else throw std::invalid_argument("--method: LEARNED or CHROMA, got '" + v + "'");
+        else if (v == "LABELS") o.label_maps = true;
+        else throw std::invalid_argument("--method: LEARNED, CHROMA or LABELS, got '" + v + "'");
       } else if (k == "--withhold") o.withheld_cameras.push_back(std::atoi(v.c_str()));
       else if (k == "--config") config_path = v;
       else if (k == "--model") model_path = v;
