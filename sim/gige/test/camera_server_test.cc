@@ -176,8 +176,11 @@ TEST(CameraServer, PauseOnTheSameStreamPastTheEndSendsNothing) {
   const gint payload = arv_camera_get_payload(camera, nullptr);
   for (int i = 0; i < 4; ++i) arv_stream_push_buffer(stream, arv_buffer_new(payload, nullptr));
   std::vector<TimeNs> stamps;
+  // Stops at the deadline or, with `stop_at_end`, once every frame has arrived and the server
+  // is past its end (Finished() alone can come before the last frame is popped).
   auto pop_until = [&](gint64 deadline_us, bool stop_at_end) {
-    while (g_get_monotonic_time() < deadline_us && !(stop_at_end && server.Finished())) {
+    while (g_get_monotonic_time() < deadline_us &&
+           !(stop_at_end && stamps.size() >= static_cast<size_t>(n) && server.Finished())) {
       ArvBuffer* b = arv_stream_timeout_pop_buffer(stream, 20000);
       if (b == nullptr) continue;
       if (arv_buffer_get_status(b) == ARV_BUFFER_STATUS_SUCCESS) {
