@@ -60,18 +60,20 @@ TEST(PipelineTest, ShortLabRunReachesTodaysFigures) {
   EXPECT_TRUE(std::filesystem::exists(dir.path() + "/bed.png"));
   const std::string json = Slurp(dir.path() + "/evaluation.json");
   ASSERT_FALSE(json.empty()) << output;
+  // What a failure prints: the figures and every node's summary (the run's folder is removed).
+  const std::string context = json + "\n" + Slurp(dir.path() + "/summary.txt");
 
   // Today (docs/EVALUATION.md): 6 spears cross the view; 4-5 of 5 decisions right away from the
   // boundaries; base RMSE 1.4-2.1 mm (spears seen only in part at the run's end: 2-3 mm);
   // height RMSE 5-17 mm (single targets within 1-5 mm but for spears whose arms leave the
   // region, when fusion is degraded by a loaded machine).
-  EXPECT_GE(JsonNumber(json, "expected_standing"), 3) << json;
-  EXPECT_GE(JsonNumber(json, "far_from_boundary_right"), 0.6 * JsonNumber(json, "far_from_boundary")) << json;
-  EXPECT_LE(JsonNumber(json, "unmatched_targets"), 1) << json;
-  EXPECT_EQ(JsonNumber(json, "targets_on_never"), 0) << json;
-  EXPECT_LE(JsonNumber(json, "base_rmse_mm"), 2.5) << json;
-  EXPECT_LE(JsonNumber(json, "height_rmse_mm"), 25.0) << json;
-  EXPECT_LE(JsonNumber(json, "duplicate_targets"), 4) << json;
+  EXPECT_GE(JsonNumber(json, "expected_standing"), 3) << context;
+  EXPECT_GE(JsonNumber(json, "far_from_boundary_right"), 0.6 * JsonNumber(json, "far_from_boundary")) << context;
+  EXPECT_LE(JsonNumber(json, "unmatched_targets"), 1) << context;
+  EXPECT_EQ(JsonNumber(json, "targets_on_never"), 0) << context;
+  EXPECT_LE(JsonNumber(json, "base_rmse_mm"), 2.5) << context;
+  EXPECT_LE(JsonNumber(json, "height_rmse_mm"), 25.0) << context;
+  EXPECT_LE(JsonNumber(json, "duplicate_targets"), 4) << context;
   EXPECT_EQ(DomainSegments(), segments_before) << "the run left shared-memory segments behind";
 }
 
