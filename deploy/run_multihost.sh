@@ -282,7 +282,7 @@ camera_process() {  # camera_process HOST_DIR INDEX
 }
 serve_process() {
   proc sim_serve true "$out/logs/sim_serve.log" "$bin/sim_serve" "$dataset" --first-address "$first_camera" \
-    --wall-clock-stamps "$stamps" --loop ${rate_hz:+--rate-hz "$rate_hz"}
+    --wall-clock-stamps "$stamps" --loop --start-together ${rate_hz:+--rate-hz "$rate_hz"}
 }
 
 # start_host NS NAME SUPERVISOR_CONFIG: the host's supervisor in the host's namespace, with a

@@ -18,6 +18,7 @@ out=$top/out/run
 domain=42
 rig_perturbation=""
 calib_state=""
+rate_hz=""
 
 usage() {
   cat <<USAGE
@@ -29,6 +30,8 @@ usage: scripts/run.sh [options]     (deploy/run_system.sh --build DIR [options])
                         1.5 camera frames per second per core at 2048x1536, so the bed is
                         rendered once beforehand and kept in out/datasets/)
   --length-m M          stretch of bed to drive over (default $length_m)
+  --rate-hz R           trigger rate the cameras are served at (default: the rig's, 55 Hz); the
+                        bed then passes at speed * R / rig rate, with the same frames
   --seed N              scene seed (default $seed)
   --out DIR             where the configs, logs, summary and picture go (default out/run)
   --rig-perturbation S  the nodes start from the true rig with every camera displaced by 1.5 deg
@@ -51,11 +54,18 @@ while [ $# -gt 0 ]; do
     --out) out=$2; shift 2 ;;
     --rig-perturbation) rig_perturbation=$2; shift 2 ;;
     --calib-state) calib_state=$2; shift 2 ;;
+    --rate-hz) rate_hz=$2; shift 2 ;;
     --help|-h) usage; exit 0 ;;
     *) echo "run_system: unknown option $1" >&2; usage >&2; exit 2 ;;
   esac
 done
 case "$resolution" in *x*) ;; *) echo "run_system: --resolution must be WxH, got '$resolution'" >&2; exit 2 ;; esac
+serve_rate=""
+if [ -n "$rate_hz" ]; then
+  [[ "$rate_hz" =~ ^[0-9]+(\.[0-9]+)?$ ]] && awk -v r="$rate_hz" 'BEGIN { exit !(r > 0 && r <= 1000) }' ||
+    { echo "run_system: --rate-hz must be a rate in (0, 1000] Hz, got '$rate_hz'" >&2; exit 2; }
+  serve_rate=", \"--rate-hz\", \"$rate_hz\""
+fi
 [ "$(id -u)" -eq 0 ] || { echo "run_system: needs root for its private network namespace" >&2; exit 2; }
 
 bin=$build/bin
@@ -121,7 +131,7 @@ for f in "$cfg"/*.pbtxt; do
 done
 
 cat > "$cfg/supervisor.pbtxt" <<SUP
-process { name: "sim_serve" argv: ["$bin/sim_serve", "$dataset", "--wall-clock-stamps", "$out/stamps.txt", "--loop", "--ready-file", "$out/cameras.ready"] restart: true log_file: "$out/logs/sim_serve.log" }
+process { name: "sim_serve" argv: ["$bin/sim_serve", "$dataset", "--wall-clock-stamps", "$out/stamps.txt", "--loop", "--start-together", "--ready-file", "$out/cameras.ready"$serve_rate] restart: true log_file: "$out/logs/sim_serve.log" }
 process { name: "sim_odometry" argv: ["$bin/sim_odometry", "--dataset", "$dataset", "--stamps", "$out/stamps.txt", "--domain", "$domain", "--profiles", "$top/deploy/dds/qos.xml,$top/deploy/dds/single_host.xml"] restart: true log_file: "$out/logs/sim_odometry.log" }
 process { name: "fusion_node" argv: ["$bin/fusion_node", "$cfg/fusion_node.pbtxt"] restart: true log_file: "$out/logs/fusion_node.log" }
 process { name: "tracker_node" argv: ["$bin/tracker_node", "$cfg/tracker_node.pbtxt"] restart: true log_file: "$out/logs/tracker_node.log" }

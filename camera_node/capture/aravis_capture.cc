@@ -339,7 +339,13 @@ void AravisCapture::Run() {
       size_t size = 0;
       const void* data = arv_buffer_get_data(buffer, &size);
       const int type = format == config::RGB8 ? CV_8UC3 : CV_8UC1;
-      if (format != camera_.pixel_format() || w != static_cast<int>(camera_.width_px()) ||
+      if (arv_buffer_get_timestamp(buffer) == 0) {
+        // Not taken at a trigger instant (a camera armed but not yet triggered): fusion could
+        // not group it with the other cameras' frames. The camera is alive all the same.
+        last_frame_ns = MonotonicNow();
+        std::lock_guard<std::mutex> lock(mutex_);
+        ++status_.unstamped_frames;
+      } else if (format != camera_.pixel_format() || w != static_cast<int>(camera_.width_px()) ||
           h != static_cast<int>(camera_.height_px()) ||
           size < static_cast<size_t>(w) * h * CV_ELEM_SIZE(type)) {
         std::lock_guard<std::mutex> lock(mutex_);

@@ -29,6 +29,7 @@ struct CaptureStatus {
   uint64_t frames = 0;              // delivered to the consumer's queue
   uint64_t incomplete_buffers = 0;  // Aravis buffers with missing packets, timeouts, errors
   uint64_t dropped_frames = 0;      // trigger periods without a frame (gaps in the stamps)
+  uint64_t unstamped_frames = 0;    // frames stamped 0 (an untriggered camera): no instant, dropped
   uint64_t underruns = 0;           // Aravis had no free buffer for a frame
   uint64_t overruns = 0;            // frames discarded because the consumer lagged
   uint64_t reconnects = 0;          // successful re-openings after a fault

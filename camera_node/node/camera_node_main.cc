@@ -176,6 +176,7 @@ int Run(const std::string& config_path) {
           .Add("frames_dropped", status.dropped_frames)
           .Add("frames_late", status.overruns)
           .Add("incomplete_buffers", status.incomplete_buffers)
+          .Add("frames_unstamped", status.unstamped_frames)
           .Add("reconnects", status.reconnects)
           .Add("process_ms", process_ms)
           .Add("trigger_to_tile_ms", latency_ms)

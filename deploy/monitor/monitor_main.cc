@@ -319,7 +319,7 @@ int Run(const Args& args) {
   options.cut_height_m = rig.cutter().cut_height_m();
   options.harvest_min_m = rig.harvest_window().min_height_m();
   options.harvest_max_m = rig.harvest_window().max_height_m();
-  // The cameras open together (sim_serve's ready file), so the run counts from its first instant.
+  // Trigger 0 waits for every camera (sim_serve --start-together), so the run counts from its first instant.
   const int64_t first_frame = FrameOf(*schedule, o.first_trigger);
   const int64_t last_frame = schedule->frame_indices[static_cast<size_t>(std::min(o.last_trigger, schedule->triggers() - 1))];
   const Result result = Evaluate(dataset.truth, o.targets, options, first_frame, last_frame);

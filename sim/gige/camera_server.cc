@@ -28,19 +28,49 @@ int BytesPerPixel(config::PixelFormat format) { return format == config::RGB8 ? 
 
 // The server's common trigger grid. Aravis' fake cameras send at the multiples of their frame
 // period (whole microseconds) of the real-time clock, waking at or just after them, so the grid
-// index of "now" is the trigger being sent; trigger 0 is the first one any camera sends.
+// index of "now" is the trigger being sent. Trigger 0 is the first one any camera sends, or with
+// start_together a few periods after the last camera started streaming: far enough ahead that
+// every camera's thread, each waking on its own at the grid, reaches it.
 struct TriggerClock {
-  explicit TriggerClock(double rate_hz)
-      : period_us(std::max<int64_t>(1, std::llround(1e6 / rate_hz))), period_ns(period_us * 1000) {}
-  int64_t TriggerAt(int64_t now_real_us) {
+  TriggerClock(const ServerOptions& options, int cameras)
+      : period_us(std::max<int64_t>(1, std::llround(1e6 / options.rate_hz))),
+        period_ns(period_us * 1000),
+        cameras(cameras),
+        wait_for(options.start_together ? cameras : 1),
+        wait_timeout_us(std::llround(options.start_together_timeout_s * 1e6)),
+        lead(options.start_together ? kStartLeadPeriods : 0) {}
+  // A camera's first frame request.
+  void CameraStreams(int64_t now_real_us) {
+    int64_t unset = kUnset;
+    first_streaming_us.compare_exchange_strong(unset, now_real_us);
+    ++streaming;
+  }
+  // The trigger to send now; none before trigger 0.
+  std::optional<int64_t> TriggerAt(int64_t now_real_us) {
     const int64_t grid = now_real_us / period_us;
-    int64_t expected = kUnset;
-    first_grid.compare_exchange_strong(expected, grid);
-    return grid - first_grid.load();
+    if (first_grid.load() == kUnset) {
+      const int n = streaming.load();
+      const bool timed_out = now_real_us - first_streaming_us.load() >= wait_timeout_us;
+      if (n < wait_for && !timed_out) return std::nullopt;
+      int64_t expected = kUnset;
+      if (first_grid.compare_exchange_strong(expected, grid + lead) && n < wait_for) {
+        LogWarn("sim_gige", "trigger 0 after waiting ", wait_timeout_us / 1e6, " s with ", n, " of ",
+                cameras, " cameras streaming");
+      }
+    }
+    const int64_t k = grid - first_grid.load();
+    if (k < 0) return std::nullopt;
+    return k;
   }
   static constexpr int64_t kUnset = INT64_MIN;
+  // 5 periods (90 ms at 55 Hz): a camera thread late by less still sends trigger 0.
+  static constexpr int64_t kStartLeadPeriods = 5;
   const int64_t period_us;
   const TimeNs period_ns;
+  const int cameras, wait_for;
+  const int64_t wait_timeout_us, lead;
+  std::atomic<int> streaming{0};
+  std::atomic<int64_t> first_streaming_us{kUnset};
   std::atomic<int64_t> first_grid{kUnset};
 };
 
@@ -93,7 +123,8 @@ class CameraFeed {
 
   void FillBuffer(ArvBuffer* buffer, ArvPixelFormat format) {
     std::lock_guard<std::mutex> lock(mutex_);
-    streamed_ = true;
+    const int64_t now_us = g_get_real_time();
+    if (!streamed_.exchange(true)) clock_->CameraStreams(now_us);
     // A new stream (a new client, or one reopened) has a new port and takes whatever frame id
     // comes first, so a repeat is only discarded on the stream that had the original. A pause
     // is not a sign of it: under load this thread can be late by several periods.
@@ -103,7 +134,12 @@ class CameraFeed {
       stream_has_frame_ = false;
     }
 
-    const int64_t k = clock_->TriggerAt(g_get_real_time());
+    const std::optional<int64_t> trigger = clock_->TriggerAt(now_us);
+    if (!trigger) {
+      SendUntriggered(buffer);
+      return;
+    }
+    const int64_t k = *trigger;
     const int64_t n = frames_->TriggerCount();
     std::shared_ptr<const cv::Mat> frame;
     TimeNs stamp = 0;
@@ -163,6 +199,18 @@ class CameraFeed {
     stream_has_frame_ = true;
   }
 
+  // Black, stamped 0, a new frame id: the client receives it (and can tell it carries no
+  // trigger), so it sees the camera alive while trigger 0 waits.
+  void SendUntriggered(ArvBuffer* buffer) {
+    // The buffer is the payload's size (its received size is not set yet).
+    std::memset(const_cast<void*>(arv_buffer_get_data(buffer, nullptr)), 0,
+                arv_fake_camera_get_payload(fake_));
+    arv_buffer_set_timestamp(buffer, 0);
+    arv_buffer_set_frame_id(buffer, ++frame_id_);
+    stream_has_frame_ = true;
+    ++stats_.untriggered_frames;
+  }
+
   const int index_;
   const CameraSpec spec_;
   FrameProvider* const frames_;
@@ -199,6 +247,10 @@ void CheckOptions(const ServerOptions& options) {
   if (!(options.rate_hz > 0 && options.rate_hz <= 1000)) {
     throw std::invalid_argument("rate_hz must be in (0, 1000], got " +
                                 std::to_string(options.rate_hz));
+  }
+  if (!(options.start_together_timeout_s > 0 && options.start_together_timeout_s <= 3600)) {
+    throw std::invalid_argument("start_together_timeout_s must be in (0, 3600], got " +
+                                std::to_string(options.start_together_timeout_s));
   }
 }
 
@@ -244,7 +296,7 @@ CameraServer::CameraServer(std::vector<CameraSpec> cameras, std::shared_ptr<Fram
     : frames_(std::move(frames)), options_(options) {
   CheckOptions(options_);
   if (!frames_) throw std::invalid_argument("CameraServer: no frame provider");
-  clock_ = std::make_unique<TriggerClock>(options_.rate_hz);
+  clock_ = std::make_unique<TriggerClock>(options_, static_cast<int>(cameras.size()));
   for (size_t i = 0; i < cameras.size(); ++i) {
     CheckSpec(cameras[i], *frames_, static_cast<int>(i));
     feeds_.push_back(std::make_unique<CameraFeed>(static_cast<int>(i), std::move(cameras[i]),
@@ -325,7 +377,7 @@ InProcessCamera::InProcessCamera(CameraSpec spec, std::shared_ptr<FrameProvider>
   CheckOptions(options);
   if (!frames_) throw std::invalid_argument("InProcessCamera: no frame provider");
   CheckSpec(spec, *frames_, camera_index);
-  clock_ = std::make_unique<TriggerClock>(options.rate_hz);
+  clock_ = std::make_unique<TriggerClock>(options, 1);
   feed_ = std::make_unique<CameraFeed>(camera_index, std::move(spec), frames_.get(), clock_.get(),
                                        options);
   arv_enable_interface("Fake");

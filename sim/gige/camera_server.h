@@ -2,9 +2,10 @@
 // GVSP on its own address) streaming a FrameProvider's frames at the rig's trigger rate, and the
 // same through Aravis' in-process "Fake" interface for unit tests.
 //
-// Trigger instants: the first frame any camera of a server sends is trigger 0; later frames take
-// the trigger nearest to (now - first) / period, so cameras that started streaming at different
-// times still send the frames of one instant together, like a hardware-triggered rig. Each frame's
+// Trigger instants: the first frame any camera of a server sends is trigger 0 (or, with
+// start_together, a trigger shortly after every camera streams); later frames take the trigger
+// nearest to (now - first) / period, so cameras that started streaming at different times still
+// send the frames of one instant together, like a hardware-triggered rig. Each frame's
 // GVSP timestamp is the provider's trigger stamp (ns), so a client recovers the common trigger
 // instant exactly; the GVSP frame id is the camera's own counter (1, 2, ...).
 // A trigger for which the camera has no frame (dropped, or the dataset ended without --loop) is
@@ -50,6 +51,14 @@ struct ServerOptions {
   // provider's stamp, as a PTP-synchronised camera does, so that latency from the trigger can be
   // measured; trigger k is stamped FirstTriggerStamp() + k * period.
   bool wall_clock_stamps = false;
+  // Trigger 0 waits until every camera of the server streams (a client started acquisition), as
+  // a trigger generator switched on once the rig is up, so that every camera sees the bed from its
+  // first trigger however long its client took to start. Meanwhile a streaming camera sends black
+  // frames stamped 0, as an untriggered camera with no time to give (clients drop them; GigE
+  // cannot leave a stream's first frame out here). Past `start_together_timeout_s` after the
+  // first camera streamed, trigger 0 comes with the cameras that stream (with a warning).
+  bool start_together = false;
+  double start_together_timeout_s = 10.0;
 };
 
 struct ServedCameraStats {
@@ -60,6 +69,8 @@ struct ServedCameraStats {
   uint64_t format_mismatches = 0;
   // A stream's first frame had no frame behind it: sent black (GigE cannot omit it here).
   uint64_t black_frames = 0;
+  // Black frames stamped 0 sent while trigger 0 waited for the other cameras (start_together).
+  uint64_t untriggered_frames = 0;
   int64_t last_trigger = -1;
 };
 

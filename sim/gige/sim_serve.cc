@@ -1,5 +1,5 @@
 // sim_serve <dataset> [--rate-hz R] [--loop] [--first-address A] [--max-frames N]
-//           [--wall-clock-stamps FILE] [--ready-file FILE]
+//           [--wall-clock-stamps FILE] [--ready-file FILE] [--start-together]
 // sim_serve --print-rig <dataset> [--first-address A]: prints the dataset's rig with each camera's
 // source set to the GigE Vision camera sim_serve serves for it, for the nodes' configuration.
 // Serves a dataset's cameras as GigE Vision cameras (one address and serial per camera) until
@@ -32,11 +32,14 @@ int Usage(const char* why) {
                "sim_serve: %s\n"
                "usage: sim_serve <dataset> [--rate-hz R] [--loop] [--first-address 127.0.0.2]\n"
                "                 [--max-frames N] [--wall-clock-stamps FILE] [--ready-file FILE]\n"
+               "                 [--start-together]\n"
                "  Serves camera i of <dataset>/rig.pbtxt on first-address + i with serial = its\n"
                "  id; the rate defaults to the rig's trigger_rate_hz. With --wall-clock-stamps,\n"
                "  frames carry the wall-clock time of their trigger, and FILE receives, once the\n"
                "  first frame is sent, the lines first_trigger_stamp_ns, period_ns, triggers and\n"
-               "  frame_indices (the dataset frame of trigger k is frame_indices[k %% triggers]).\n",
+               "  frame_indices (the dataset frame of trigger k is frame_indices[k %% triggers]).\n"
+               "  With --start-together, trigger 0 waits until every camera streams (at most 10 s);\n"
+               "  until then the cameras send black frames stamped 0.\n",
                why);
   return 2;
 }
@@ -58,6 +61,7 @@ int main(int argc, char** argv) {
   std::string dataset, first_address = "127.0.0.2";
   double rate_hz = 0;
   bool loop = false;
+  bool start_together = false;
   bool print_rig = false;
   long long max_frames = 0;
   std::string stamps_file, ready_file;
@@ -70,6 +74,8 @@ int main(int argc, char** argv) {
     };
     if (arg == "--loop") {
       loop = true;
+    } else if (arg == "--start-together") {
+      start_together = true;
     } else if (arg == "--print-rig") {
       print_rig = true;
     } else if (arg == "--rate-hz") {
@@ -125,6 +131,7 @@ int main(int argc, char** argv) {
     ServerOptions options;
     options.rate_hz = rate_hz > 0 ? rate_hz : loaded.rig.trigger_rate_hz();
     options.loop = loop;
+    options.start_together = start_together;
     options.wall_clock_stamps = !stamps_file.empty();
     std::vector<CameraSpec> specs;
     for (int c = 0; c < loaded.rig.camera_size(); ++c) {

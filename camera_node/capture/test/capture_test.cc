@@ -89,6 +89,37 @@ TEST(AravisCapture, FramesFromAServedCameraHaveItsFormatSizeContentAndStamps) {
   EXPECT_EQ(s.reconnects, 0u);
 }
 
+// The rig's cameras triggered together from the first instant however late each client starts
+// (sim_serve --start-together): alone, a camera streams untriggered frames, stamped 0, which are
+// dropped but keep it from being taken for stalled; once both stream, each one's first frame is
+// trigger 0.
+TEST(AravisCapture, UntriggeredFramesAreDroppedAndBothCamerasStartAtTriggerZero) {
+  auto frames = RandomFrames(2, 20, 160, 120, CV_8UC1, kPeriod, kFirstStamp);
+  sim::gige::ServerOptions options{50.0, true};
+  options.start_together = true;
+  CameraServer server({{"TOGA", "127.0.0.2", 160, 120, config::MONO8},
+                       {"TOGB", "127.0.0.3", 160, 120, config::MONO8}},
+                      frames, options);
+  AravisCapture a(AravisCamera("", "127.0.0.2", 160, 120, config::MONO8), FastFaults());
+  // 20 periods: longer than the stall timeout (300 ms).
+  ASSERT_TRUE(WaitStatus(a, [](const CaptureStatus& s) { return s.unstamped_frames >= 20; }, 10.0))
+      << a.Status().last_error;
+  EXPECT_EQ(a.Status().frames, 0u);
+  EXPECT_EQ(a.Status().reconnects, 0u);
+  EXPECT_EQ(a.Status().faults, 0u);
+
+  AravisCapture b(AravisCamera("", "127.0.0.3", 160, 120, config::MONO8), FastFaults());
+  const std::vector<Frame> first_a = Take(a, 1, 10.0);
+  const std::vector<Frame> first_b = Take(b, 1, 10.0);
+  ASSERT_EQ(first_a.size(), 1u) << a.Status().last_error;
+  ASSERT_EQ(first_b.size(), 1u) << b.Status().last_error;
+  EXPECT_EQ(first_a[0].trigger_stamp_ns, kFirstStamp);
+  EXPECT_EQ(first_b[0].trigger_stamp_ns, kFirstStamp);
+  EXPECT_EQ(Fnv1a(first_a[0].raw), Fnv1a(*frames->Frame(0, 0)));
+  EXPECT_EQ(Fnv1a(first_b[0].raw), Fnv1a(*frames->Frame(1, 0)));
+  EXPECT_EQ(a.Status().reconnects, 0u);
+}
+
 TEST(AravisCapture, SelectsTheCameraBySerialAndTakesARegion) {
   auto frames = RandomFrames(2, 4, 320, 240, CV_8UC1, kPeriod, kFirstStamp);
   CameraServer server({{"OTHER", "127.0.0.3", 320, 240, config::BAYER_RG8},

@@ -4,6 +4,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -205,6 +206,40 @@ TEST(CameraServer, PauseOnTheSameStreamPastTheEndSendsNothing) {
   EXPECT_EQ(server.Stats(0).black_frames, 0u);
 }
 
+// start_together with a camera whose client never comes: the one that streams sends untriggered
+// frames (black, stamped 0) until the timeout, then the bed from trigger 0.
+TEST(CameraServer, StartTogetherWaitsForTheOtherCamerasUntilItsTimeout) {
+  const int n = 20;
+  auto frames = RandomFrames(2, n, 64, 48, CV_8UC1, kPeriod, kFirstStamp);
+  ServerOptions options{kRate, true};
+  options.start_together = true;
+  options.start_together_timeout_s = 0.3;
+  CameraServer server({{"WAIT0", "127.0.0.2", 64, 48, config::MONO8},
+                       {"WAIT1", "127.0.0.3", 64, 48, config::MONO8}},
+                      frames, options);
+  ArvCamera* camera = Open("127.0.0.2");
+  ASSERT_NE(camera, nullptr);
+  const std::vector<Received> got = Capture(camera, 30, 5.0);
+  g_object_unref(camera);
+  ASSERT_EQ(got.size(), 30u);
+  size_t untriggered = 0;
+  while (untriggered < got.size() && got[untriggered].stamp_ns == 0) ++untriggered;
+  // 0.3 s at 50 Hz, and the lead to trigger 0.
+  EXPECT_GE(untriggered, 10u);
+  EXPECT_LE(untriggered, 25u);
+  for (size_t i = 0; i < untriggered; ++i) {
+    EXPECT_TRUE(std::all_of(got[i].data.begin(), got[i].data.end(), [](uint8_t v) { return v == 0; })) << i;
+  }
+  ASSERT_LT(untriggered, got.size());
+  EXPECT_EQ(got[untriggered].stamp_ns, kFirstStamp) << "the first triggered frame is trigger 0";
+  EXPECT_EQ(Fnv1a(got[untriggered].data.data(), got[untriggered].data.size()), Fnv1a(*frames->Frame(0, 0)));
+  for (size_t i = untriggered + 1; i < got.size(); ++i) {
+    EXPECT_GT(got[i].stamp_ns, got[i - 1].stamp_ns) << i;
+  }
+  EXPECT_EQ(server.Stats(0).untriggered_frames, untriggered);
+  ASSERT_TRUE(server.FirstTriggerStamp().has_value());
+}
+
 TEST(CameraServer, StoppedCameraVanishesAndComesBack) {
   auto frames = RandomFrames(1, 4, 64, 48, CV_8UC1, kPeriod);
   CameraServer server({{"STOP", "127.0.0.8", 64, 48, config::MONO8}}, frames, {kRate, true});
@@ -234,6 +269,10 @@ TEST(CameraServer, AddressNotOnAnInterfaceIsAClearError) {
   EXPECT_THROW(CameraServer({{"", "127.0.0.2", 64, 48, config::MONO8}}, frames, {kRate, true}),
                std::invalid_argument);
   EXPECT_THROW(CameraServer({{"X", "127.0.0.2", 64, 48, config::MONO8}}, frames, {0.0, true}),
+               std::invalid_argument);
+  ServerOptions no_timeout{kRate, true};
+  no_timeout.start_together_timeout_s = 0;
+  EXPECT_THROW(CameraServer({{"X", "127.0.0.2", 64, 48, config::MONO8}}, frames, no_timeout),
                std::invalid_argument);
 }
 
