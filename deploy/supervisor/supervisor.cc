@@ -80,46 +80,58 @@ void Supervisor::OnExit(Child& child, int status) {
   child.restart_at_ns = Elapsed() + FromSeconds(backoff);
 }
 
+bool Supervisor::Supervise(int* result) {
+  int status = 0;
+  pid_t pid;
+  bool done = false;
+  while ((pid = waitpid(-1, &status, WNOHANG)) > 0) {
+    for (Child& c : children_) {
+      if (c.pid != pid) continue;
+      const bool is_done_process = c.spec.name() == config_.done_when_exits();
+      if (is_done_process) c.spec.set_restart(false);
+      OnExit(c, status);
+      if (is_done_process) {
+        done = true;
+        *result = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      }
+    }
+  }
+  for (Child& c : children_) {
+    if (!done && c.pid < 0 && c.restart_at_ns >= 0 && Elapsed() >= c.restart_at_ns) {
+      ++c.restarts;
+      Record(c.spec.name(), "restarting (restart " + std::to_string(c.restarts) + ")");
+      Start(c);
+    }
+  }
+  return done;
+}
+
 int Supervisor::Run(const std::function<bool()>& stop_requested) {
   start_ns_ = MonotonicNow();
-  for (Child& c : children_) {
-    if (c.spec.has_wait_for_file()) {
-      const TimeNs until = MonotonicNow() + FromSeconds(120);
-      while (access(c.spec.wait_for_file().c_str(), F_OK) != 0 && MonotonicNow() < until && !stop_requested()) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(10));
-      }
-      if (access(c.spec.wait_for_file().c_str(), F_OK) != 0) Record(c.spec.name(), "started without " + c.spec.wait_for_file());
-    }
-    if (stop_requested()) break;
-    Start(c);
-    const TimeNs until = MonotonicNow() + FromSeconds(c.spec.start_delay_s());
-    while (MonotonicNow() < until && !stop_requested()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
   int result = 130;
   bool done = false;
+  // Child exits are polled: a signal-driven wake-up would buy nothing at this time scale. While
+  // a process waits for its file or start delay, the started ones are supervised all the same:
+  // the one that should write the file may have died.
+  auto wait = [&](TimeNs until, const std::function<bool()>& ready) {
+    while (!ready() && MonotonicNow() < until && !done && !stop_requested()) {
+      done = Supervise(&result);
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  };
+  for (Child& c : children_) {
+    if (c.spec.has_wait_for_file()) {
+      const std::string& file = c.spec.wait_for_file();
+      wait(MonotonicNow() + FromSeconds(120), [&] { return access(file.c_str(), F_OK) == 0; });
+      if (done || stop_requested()) break;
+      if (access(file.c_str(), F_OK) != 0) Record(c.spec.name(), "started without " + file);
+    }
+    if (done || stop_requested()) break;
+    Start(c);
+    wait(MonotonicNow() + FromSeconds(c.spec.start_delay_s()), [] { return false; });
+  }
   while (!done && !stop_requested()) {
-    int status = 0;
-    pid_t pid;
-    while ((pid = waitpid(-1, &status, WNOHANG)) > 0) {
-      for (Child& c : children_) {
-        if (c.pid != pid) continue;
-        const bool is_done_process = c.spec.name() == config_.done_when_exits();
-        if (is_done_process) c.spec.set_restart(false);
-        OnExit(c, status);
-        if (is_done_process) {
-          done = true;
-          result = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-        }
-      }
-    }
-    for (Child& c : children_) {
-      if (!done && c.pid < 0 && c.restart_at_ns >= 0 && Elapsed() >= c.restart_at_ns) {
-        ++c.restarts;
-        Record(c.spec.name(), "restarting (restart " + std::to_string(c.restarts) + ")");
-        Start(c);
-      }
-    }
-    // Child exits are polled: a signal-driven wake-up would buy nothing at this time scale.
+    done = Supervise(&result);
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   StopAll();

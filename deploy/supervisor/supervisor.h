@@ -49,6 +49,9 @@ class Supervisor {
 
   void Start(Child& child);
   void OnExit(Child& child, int status);
+  // Reaps exited processes and restarts those due; true once the done process exited (its
+  // exit status in `result`).
+  bool Supervise(int* result);
   void StopAll();
   void Record(const std::string& process, const std::string& what);
   TimeNs Elapsed() const;

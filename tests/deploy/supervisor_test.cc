@@ -60,6 +60,29 @@ TEST_F(SupervisorTest, RestartsADyingProcessUntilTheDoneProcessExits) {
   EXPECT_NE(supervisor.Summary().find("exit code 3"), std::string::npos) << supervisor.Summary();
 }
 
+// The process that should write another's wait_for_file may die first: it is restarted during
+// the wait (the start used to wait 120 s per waiting process without noticing).
+TEST_F(SupervisorTest, ProcessesAreSupervisedWhileAnotherWaitsForItsFile) {
+  const std::string starts = (dir_ / "starts").string(), ready = (dir_ / "ready").string();
+  // The writer dies twice, and on its third start writes the file and stays.
+  const std::string text = R"(
+    process { name: "writer" restart: true
+              argv: ["sh", "-c", "echo x >> )" + starts + R"(; [ $(wc -l < )" + starts + R"() -ge 3 ] || exit 3; touch )" + ready + R"(; exec sleep 30"] }
+    process { name: "waiter" wait_for_file: ")" + ready + R"(" argv: ["sh", "-c", "exit 7"] restart: false }
+    done_when_exits: "waiter"
+    restart_backoff_s: 0.01
+    max_backoff_s: 0.05
+    stop_timeout_s: 5
+  )";
+  Supervisor supervisor(Parse(text));
+  EXPECT_EQ(supervisor.Run([] { return false; }), 7);
+  EXPECT_EQ(CountLines(starts), 3);
+  EXPECT_EQ(supervisor.Restarts()[0].second, 2);
+  for (const auto& e : supervisor.events()) {
+    EXPECT_EQ(e.what.find("started without"), std::string::npos) << e.process << ": " << e.what;
+  }
+}
+
 TEST_F(SupervisorTest, StopRequestStopsEveryProcess) {
   const std::string ready = (dir_ / "ready").string();
   const std::string text = R"(
