@@ -44,8 +44,12 @@ int DomainSegments() {
 TEST(PipelineTest, ShortLabRunReachesTodaysFigures) {
   asparagus::testing::TempDir dir;
   const int segments_before = DomainSegments();
+  // At half the rig's trigger rate: at 55 Hz the whole system needs about both cores of a 2-core
+  // machine, so that cameras' tiles arrive late and instants go degraded at random (run to run,
+  // 20-60 of ~110 instants), and so do the figures. At 27.5 Hz 4 of ~120 are.
   const std::string command = std::string("bash ") + ASPARAGUS_SOURCE_DIR "/deploy/run_system.sh --build " +
-                              ASPARAGUS_BINARY_DIR " --resolution 640x480 --length-m 3 --out " + dir.path() + " 2>&1";
+                              ASPARAGUS_BINARY_DIR " --resolution 640x480 --length-m 3 --rate-hz 27.5 --out " +
+                              dir.path() + " 2>&1";
   FILE* pipe = popen(command.c_str(), "r");
   ASSERT_NE(pipe, nullptr);
   std::string output;
@@ -63,10 +67,9 @@ TEST(PipelineTest, ShortLabRunReachesTodaysFigures) {
   // What a failure prints: the figures and every node's summary (the run's folder is removed).
   const std::string context = json + "\n" + Slurp(dir.path() + "/summary.txt");
 
-  // Today (docs/EVALUATION.md): 6 spears cross the view; 4-5 of 5 decisions right away from the
-  // boundaries; base RMSE 1.4-2.1 mm (spears seen only in part at the run's end: 2-3 mm);
-  // height RMSE 5-17 mm (single targets within 1-5 mm but for spears whose arms leave the
-  // region, when fusion is degraded by a loaded machine).
+  // Today, over 21 idle runs at 27.5 Hz: 6 spears cross the view; 5 of 5 decisions right away
+  // from the boundaries; base RMSE 1.2-1.9 mm; height RMSE 12.3-12.4 mm, nearly all of it one
+  // 28.2 cm spear measured at 31.3 cm. Beside two busy loops (10 runs, all passed): 9.0-12.8 mm.
   EXPECT_GE(JsonNumber(json, "expected_standing"), 3) << context;
   EXPECT_GE(JsonNumber(json, "far_from_boundary_right"), 0.6 * JsonNumber(json, "far_from_boundary")) << context;
   EXPECT_LE(JsonNumber(json, "unmatched_targets"), 1) << context;
