@@ -125,7 +125,9 @@ TEST(CameraServer, CamerasSendTheFramesOfOneTriggerInstantTogether) {
   g_object_unref(b);
   ASSERT_EQ(first.size(), 5u);
   ASSERT_EQ(second.size(), 5u);
-  EXPECT_GT(second.front().stamp_ns, first.back().stamp_ns);
+  // Not necessarily later than a's last: on a loaded machine both cameras' threads wake late,
+  // and b's first can fall in the very period of a's last (seen once: 1080000000 twice).
+  EXPECT_GE(second.front().stamp_ns, first.back().stamp_ns);
   for (const Received& r : second) {
     EXPECT_EQ((r.stamp_ns - kFirstStamp) % kPeriod, 0);
     EXPECT_EQ(Fnv1a(r.data.data(), r.data.size()), Fnv1a(*frames->Frame(1, TriggerOf(r.stamp_ns, 50))));
