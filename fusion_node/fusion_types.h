@@ -92,7 +92,8 @@ struct Hypothesis {
   // base to it: the height along the stem of a leaning spear.
   Eigen::Vector3d tip_rig = Eigen::Vector3d::Zero();
   double stem_length_m = 0;
-  double stem_length_variance_m2 = 0;  // the height's, scaled to the stem
+  // From the apex's rays when two or more meet; with one, the height's and the unseen lean's.
+  double stem_length_variance_m2 = 0;
   // Every arm was cut off by its edge of sight (tile border or footprint): height and stem length
   // are lower bounds only.
   bool height_is_lower_bound = false;

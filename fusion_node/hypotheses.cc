@@ -45,6 +45,7 @@ std::string HypothesisOptions::Problems() const {
   need(split_max_sigma_ratio > 0 && split_max_sigma_ratio <= 1, "split_max_sigma_ratio must be in (0, 1]");
   need(max_base_sigma_m > 0 && arm_length_error_m > 0, "max_base_sigma_m, arm_length_error_m > 0");
   need(max_near_end_misfit_m >= 0 && min_height_m >= 0, "max_near_end_misfit_m and min_height_m must be >= 0");
+  need(stem_lean_sigma_rad >= 0, "stem_lean_sigma_rad must be >= 0");
   return out.str();
 }
 
@@ -72,6 +73,7 @@ HypothesisOptions ToHypothesisOptions(const config::FusionHypotheses& c) {
   o.base_after_near_m = c.base_after_near_m();
   o.hidden_base_height_m = c.hidden_base_height_m();
   o.unmarked_tip_fraction = c.unmarked_tip_fraction();
+  o.stem_lean_sigma_rad = c.stem_lean_sigma_rad();
   o.max_line_distance_m = c.max_line_distance_m();
   o.min_crossing_angle_rad = c.min_crossing_angle_rad();
   o.line_offset_sigma_m = c.line_offset_sigma_m();
@@ -1038,19 +1040,46 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     // A lower bound only: flagged, and with a variance as large as the height itself.
     h.height_is_lower_bound = all_cut;
     if (all_cut) h.height_variance_m2 = std::max(h.height_variance_m2, h.height_m * h.height_m);
-    // One ray: the apex above the base, at the similar-triangles height.
-    if (kh < 2) h.tip_rig = Eigen::Vector3d(mu.x(), mu.y(), h.height_m);
+    const Eigen::Vector3d base3(mu.x(), mu.y(), 0);
+    double stem_variance = h.height_variance_m2;
+    if (kh >= 2) {
+      // The apex's covariance from its rays: a far end off by the length error moves its ray, at
+      // the apex's height, by that error times (z - h) / z. Per-camera similar triangles disagree
+      // on a leaning spear however well its rays meet, so their spread does not enter here.
+      Eigen::Matrix3d ray_info = Eigen::Matrix3d::Zero();
+      double chi2_rays = 0;
+      for (int i : keep) {
+        const double z = cams[i].z();
+        const double s = o.arm_length_error_m * std::max(0.1, (z - h.tip_rig.z()) / z);
+        ray_info += projs[i] / (s * s);
+        chi2_rays += (projs[i] * (h.tip_rig - cams[i])).squaredNorm() / (s * s);
+      }
+      const int dof = 2 * kh - 3;
+      const Eigen::Matrix3d tip_cov = ray_info.inverse() * std::max(1.0, chi2_rays / dof);
+      const Eigen::Vector3d u = (h.tip_rig - base3).normalized();
+      stem_variance = u.dot(tip_cov * u) + u.head<2>().dot(cov * u.head<2>());
+    } else {
+      // One ray: the apex straight above the base, at the similar-triangles height; a lean
+      // along the ray, which it cannot see, changes that height by about h lean (z - h) / d.
+      h.tip_rig = Eigen::Vector3d(mu.x(), mu.y(), h.height_m);
+      double lean_factor = 0;  // (z - h) / d of the camera the height came from
+      for (int i : keep) {
+        const double d = std::max((mu - cams[i].head<2>()).norm(), 0.05);
+        lean_factor = std::max(0.0, cams[i].z() - h.height_m) / d;
+      }
+      const double lean = h.height_m * o.stem_lean_sigma_rad * lean_factor;
+      stem_variance += lean * lean;
+    }
     // The map misses the top of the stem (the head's bracts, often purple): the marked part is
     // (1 - f) of the stem, so the apex lies that much further along it from the base.
     const double unmarked = 1.0 / (1.0 - o.unmarked_tip_fraction);
-    const Eigen::Vector3d base3(mu.x(), mu.y(), 0);
     h.tip_rig = base3 + unmarked * (h.tip_rig - base3);
     h.height_m *= unmarked;
     h.height_variance_m2 *= unmarked * unmarked;
     h.stem_length_m = (h.tip_rig - base3).norm();
     if (!all_cut && h.height_m < o.min_height_m) return false;
-    const double along = h.height_m > 0 ? h.stem_length_m / h.height_m : 1.0;
-    h.stem_length_variance_m2 = h.height_variance_m2 * along * along;
+    h.stem_length_variance_m2 = stem_variance * unmarked * unmarked;
+    if (all_cut) h.stem_length_variance_m2 = std::max(h.stem_length_variance_m2, h.stem_length_m * h.stem_length_m);
     h.arms = set;
     for (int i = 0; i < k; ++i) h.camera_ids.push_back(instant.tiles[arms[set[i]].camera].camera_id);
     out->arms = set;

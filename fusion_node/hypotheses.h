@@ -112,8 +112,12 @@ struct HypothesisOptions {
   // `tip_max_gap_m`.
   double tip_threshold_fraction = 0;
   double tip_max_gap_m = 0.003;
-  // Uncertainty of an arm's length, for the height variance.
+  // Uncertainty of an arm's length, for the height variance (and, at its far end, of the ray to
+  // the apex, for the stem length's).
   double arm_length_error_m = 0.003;
+  // The lean one ray cannot see (stem_lean_sigma_rad in the config): with a single whole arm the
+  // apex is taken straight above the base, with this much more stem length variance.
+  double stem_lean_sigma_rad = 0.1;
   // The rays from the cameras through their arms' far ends meet at the apex within this; an arm
   // whose ray misses by more (merged with a farther spear's) is left out of the height.
   double max_apex_ray_distance_m = 0.006;

@@ -71,6 +71,22 @@ TEST_F(HypothesesTest, OneUprightSpearGivesItsBaseAndHeight) {
   EXPECT_TRUE(r.missing_cameras.empty());
 }
 
+// A leaning spear's per-camera similar-triangles heights disagree (each assumes an upright
+// stem), but its rays still meet at the apex: the stem length is triangulated, and its variance
+// must be the rays' (the tracker weighs frames by it), not the cameras' disagreement.
+TEST_F(HypothesesTest, LeaningSpearsStemIsTriangulatedWithTheVarianceOfItsRays) {
+  const Eigen::Vector2d base(0.02, 0.03);
+  const Instant instant = RenderInstant(cameras_, {testing::LeaningSpear(base, 0.28, 0.28, 2.6)}, region_, 5);
+  HypothesisFinder finder(options_, region_);
+  const FusionResult r = finder.Find(instant);
+  ASSERT_EQ(r.hypotheses.size(), 1u);
+  const Hypothesis& h = r.hypotheses[0];
+  EXPECT_LT((h.base_rig - base).norm(), 0.002);
+  EXPECT_NEAR(h.stem_length_m, 0.28, 0.005);
+  EXPECT_GT(std::sqrt(h.height_variance_m2), 0.01) << "the cameras' similar triangles disagree";
+  EXPECT_LT(std::sqrt(h.stem_length_variance_m2), 0.004);
+}
+
 // Whether every camera sees the spear's whole arm inside the region (else its length, and so the
 // height, is only a lower bound).
 bool ArmsInside(const Stem& s, const std::vector<testing::RayCamera>& cameras, const GroundGrid& region) {

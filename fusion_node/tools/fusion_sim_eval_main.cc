@@ -4,7 +4,7 @@
 //   fusion_sim_eval [--preset lab|farm] [--seed S] [--frames N] [--resolution WxH]
 //                   [--method LEARNED|CHROMA|LABELS] [--withhold CAMERA_INDEX] [--speed MPS] [--stride K]
 //                   [--config fusion_node.pbtxt] [--model learned.pbtxt] [--seeds FIRST-LAST]
-//                   [--verbose 1|2|3|4|5|6|7] [--dump DIR] [--calibration FILE]
+//                   [--verbose 1|2|3|4|5|6|7|8] [--dump DIR] [--calibration FILE]
 //
 // --verbose: 1 every arm; 2-6 misses and clutter, and 3 each camera's height, 4 each found
 // spear's lines' miss of its base, 5 the arms along each miss and clutter hypothesis, 6 the
@@ -12,6 +12,8 @@
 // height_m arms cameras_seeing: the error field over the region); 7 a GAP line per hypothesis:
 // its nearest standing spear (mm), whether it is on clutter, and per arm how far its base lies
 // past the arm's near end (`past`, mm; what max_near_end_misfit_m weighs);
+// 8 a STEM line per leaning spear found within 5 mm: its true and measured stem length and
+// the sigma the tracker weighs it by;
 // --method LABELS fuses the renderer's label image (every spear 255) in place of camera_node's
 // map: what fusion reaches with a perfect map;
 // --seeds runs every seed of the range and prints each one's core figures and the pooled ones;
@@ -158,6 +160,9 @@ int main(int argc, char** argv) {
         if (bh && best < 0.005 && v.arms_inside_region && std::abs(bh->height_m - v.object->height_m) > 0.01)
           std::printf("HEIGHT frame %lld obj %d %s h %.3f got %.3f var %.2e cams %zu\n", static_cast<long long>(fr.index), v.object->id,
                       sim::Name(v.object->kind), v.object->height_m, bh->height_m, bh->height_variance_m2, bh->camera_ids.size());
+        if (bh && best < 0.005 && verbose == 8 && v.object->kind == sim::ObjectKind::kLeaningSpear)
+          std::printf("STEM frame %lld obj %d base_err_mm %.2f len %.4f got %.4f sigma %.4f h %.4f arms %zu lb %d\n", static_cast<long long>(fr.index), v.object->id, best * 1e3,
+                      v.object->length_m, bh->stem_length_m, std::sqrt(bh->stem_length_variance_m2), bh->height_m, bh->arms.size(), bh->height_is_lower_bound);
         if (best > 0.002)
           std::printf("MISS frame %lld obj %d %s base (%.4f %.4f) h %.3f seen %d nearest %.1f mm%s\n", static_cast<long long>(fr.index), v.object->id,
                       sim::Name(v.object->kind), v.base_rig.x(), v.base_rig.y(), v.object->height_m, v.cameras_seeing, best * 1e3,
