@@ -67,9 +67,10 @@ TEST(PipelineTest, ShortLabRunReachesTodaysFigures) {
   // What a failure prints: the figures and every node's summary (the run's folder is removed).
   const std::string context = json + "\n" + Slurp(dir.path() + "/summary.txt");
 
-  // Today, over 21 idle runs at 27.5 Hz: 6 spears cross the view; 5 of 5 decisions right away
-  // from the boundaries; base RMSE 1.2-1.9 mm; height RMSE 12.3-12.4 mm, nearly all of it one
-  // 28.2 cm spear measured at 31.3 cm. Beside two busy loops (10 runs, all passed): 9.0-12.8 mm.
+  // Today, at 27.5 Hz: 6 spears cross the view; 5 of 5 decisions right away from the
+  // boundaries; base RMSE 0.9-1.0 mm; height RMSE 2.2 mm (3 runs). Before 5d2a51b (a leaning
+  // spear's one-ray stems outweighed its triangulated ones), over 21 idle runs: base RMSE
+  // 1.2-1.9 mm, height RMSE 12.3-12.4 mm; beside two busy loops (10 runs): 9.0-12.8 mm.
   EXPECT_GE(JsonNumber(json, "expected_standing"), 3) << context;
   EXPECT_GE(JsonNumber(json, "far_from_boundary_right"), 0.6 * JsonNumber(json, "far_from_boundary")) << context;
   EXPECT_LE(JsonNumber(json, "unmatched_targets"), 1) << context;
