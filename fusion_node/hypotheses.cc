@@ -1056,8 +1056,11 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
       }
       const int dof = 2 * kh - 3;
       const Eigen::Matrix3d tip_cov = ray_info.inverse() * std::max(1.0, chi2_rays / dof);
-      const Eigen::Vector3d u = (h.tip_rig - base3).normalized();
-      stem_variance = u.dot(tip_cov * u) + u.head<2>().dot(cov * u.head<2>());
+      const Eigen::Vector3d stem = h.tip_rig - base3;
+      const Eigen::Vector3d u = stem.norm() > 1e-6 ? Eigen::Vector3d(stem.normalized()) : Eigen::Vector3d::UnitZ();
+      const double v = u.dot(tip_cov * u) + u.head<2>().dot(cov * u.head<2>());
+      // Rays too close to parallel to place the apex: the similar triangles' variance stands.
+      if (std::isfinite(v) && v > 0) stem_variance = v;
     } else {
       // One ray: the apex straight above the base, at the similar-triangles height; a lean
       // along the ray, which it cannot see, changes that height by about h lean (z - h) / d.
