@@ -1065,12 +1065,9 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
       // One ray: the apex straight above the base, at the similar-triangles height; a lean
       // along the ray, which it cannot see, changes that height by about h lean (z - h) / d.
       h.tip_rig = Eigen::Vector3d(mu.x(), mu.y(), h.height_m);
-      double lean_factor = 0;  // (z - h) / d of the camera the height came from
-      for (int i : keep) {
-        const double d = std::max((mu - cams[i].head<2>()).norm(), 0.05);
-        lean_factor = std::max(0.0, cams[i].z() - h.height_m) / d;
-      }
-      const double lean = h.height_m * o.stem_lean_sigma_rad * lean_factor;
+      const Eigen::Vector3d& cam = cams[keep[0]];  // the camera the height came from
+      const double d = std::max((mu - cam.head<2>()).norm(), 0.05);
+      const double lean = h.height_m * o.stem_lean_sigma_rad * std::max(0.0, cam.z() - h.height_m) / d;
       stem_variance += lean * lean;
     }
     // The map misses the top of the stem (the head's bracts, often purple): the marked part is

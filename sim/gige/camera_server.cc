@@ -134,16 +134,13 @@ class CameraFeed {
       stream_has_frame_ = false;
     }
 
+    // None before trigger 0 (start_together): the frame goes out black, stamped 0.
     const std::optional<int64_t> trigger = clock_->TriggerAt(now_us);
-    if (!trigger) {
-      SendUntriggered(buffer);
-      return;
-    }
-    const int64_t k = *trigger;
+    const int64_t k = trigger.value_or(0);
     const int64_t n = frames_->TriggerCount();
     std::shared_ptr<const cv::Mat> frame;
     TimeNs stamp = 0;
-    if (k < n || options_.loop) {
+    if (trigger && (k < n || options_.loop)) {
       const int64_t t = k % n, lap = k / n;
       const TimeNs lap_ns =
           frames_->TriggerStamp(n - 1) - frames_->TriggerStamp(0) + clock_->period_ns;
@@ -152,7 +149,7 @@ class CameraFeed {
       frame = frames_->Frame(index_, t);
       stats_.last_trigger = k;
       if (!frame) ++stats_.frames_dropped;
-    } else {
+    } else if (trigger) {
       past_end_ = true;
     }
 
@@ -181,10 +178,12 @@ class CameraFeed {
     }
 
     auto* data = static_cast<uint8_t*>(const_cast<void*>(arv_buffer_get_data(buffer, nullptr)));
-    if (!frame && !stream_has_frame_) {
-      // Nothing earlier to repeat: send black with this trigger's stamp.
+    if (!frame && (!stream_has_frame_ || !trigger)) {
+      // Nothing earlier to repeat: send black with this trigger's stamp. Untriggered, with a new
+      // frame id too, so that the client receives it (and can tell it carries no trigger) and
+      // sees the camera alive while trigger 0 waits.
       std::memset(data, 0, std::min(payload, row_bytes * height));
-      ++stats_.black_frames;
+      ++(trigger ? stats_.black_frames : stats_.untriggered_frames);
     } else if (!frame) {
       arv_buffer_set_frame_id(buffer, frame_id_);  // a duplicate: the client discards it
       return;
@@ -197,18 +196,6 @@ class CameraFeed {
     arv_buffer_set_timestamp(buffer, static_cast<guint64>(stamp));
     arv_buffer_set_frame_id(buffer, ++frame_id_);
     stream_has_frame_ = true;
-  }
-
-  // Black, stamped 0, a new frame id: the client receives it (and can tell it carries no
-  // trigger), so it sees the camera alive while trigger 0 waits.
-  void SendUntriggered(ArvBuffer* buffer) {
-    // The buffer is the payload's size (its received size is not set yet).
-    std::memset(const_cast<void*>(arv_buffer_get_data(buffer, nullptr)), 0,
-                arv_fake_camera_get_payload(fake_));
-    arv_buffer_set_timestamp(buffer, 0);
-    arv_buffer_set_frame_id(buffer, ++frame_id_);
-    stream_has_frame_ = true;
-    ++stats_.untriggered_frames;
   }
 
   const int index_;
