@@ -77,6 +77,9 @@ struct Arm {
   // One of the two lines of a blob that holds two spears' arms side by side (a clump): the index
   // of the whole blob's arm, which a hypothesis cannot share with either; -1 for a whole blob.
   int split_from = -1;
+  // The blob holds this arm and, beyond it, another object's end to end: its line is its near
+  // part's (HypothesisOptions::near_part_length_m), and its far end is not this arm's.
+  bool end_merged = false;
 };
 
 // An upright (or leaning) spear's base found from the arms of two or more cameras.

@@ -46,6 +46,8 @@ std::string HypothesisOptions::Problems() const {
   need(max_base_sigma_m > 0 && arm_length_error_m > 0, "max_base_sigma_m, arm_length_error_m > 0");
   need(max_near_end_misfit_m >= 0 && min_height_m >= 0, "max_near_end_misfit_m and min_height_m must be >= 0");
   need(stem_lean_sigma_rad >= 0, "stem_lean_sigma_rad must be >= 0");
+  need(near_part_length_m >= 0 && near_part_max_offset_m > 0,
+       "near_part_length_m must be >= 0 and near_part_max_offset_m > 0");
   return out.str();
 }
 
@@ -87,6 +89,8 @@ HypothesisOptions ToHypothesisOptions(const config::FusionHypotheses& c) {
   o.max_line_chi2 = c.max_line_chi2();
   o.max_near_end_misfit_m = c.max_near_end_misfit_m();
   o.min_height_m = c.min_height_m();
+  o.near_part_length_m = c.near_part_length_m();
+  o.near_part_max_offset_m = c.near_part_max_offset_m();
   const std::string problems = o.Problems();
   if (!problems.empty()) throw std::invalid_argument("fusion hypotheses config: " + problems);
   return o;
@@ -165,6 +169,16 @@ struct Moments {
   bool border = false;
   int arm = -1;  // index into the result's arms, -1: dropped
 
+  // One cell (x, y) of level v.
+  void Add(double x, double y, double v) {
+    n += 1;
+    w += v;
+    wx += v * x;
+    wy += v * y;
+    wxx += v * x * x;
+    wxy += v * x * y;
+    wyy += v * y * y;
+  }
   // Level-weighted centroid and covariance (cells); w > 0.
   Eigen::Vector2d Centroid() const { return Eigen::Vector2d(wx / w, wy / w); }
   Eigen::Matrix2d Covariance() const {
@@ -186,8 +200,8 @@ double RayAngle(const Eigen::Vector2d& axis, const Eigen::Vector2d& centroid, co
 // Sets the arm's direction variance (a line fitted to a bar of length L has one in proportion to
 // 1 / L^3; line_angle_sigma_rad is that of a mean-length arm) and applies the upright prior.
 // Call with the blob's own extents (before the tip walk).
-void DirectionWithPrior(const Eigen::Vector2d& nadir, const HypothesisOptions& o, Arm* a) {
-  const double length = std::max(a->far_m - a->near_m, 0.1 * o.arm_length_mean_m);
+void DirectionWithPrior(const Eigen::Vector2d& nadir, const HypothesisOptions& o, double fit_length_m, Arm* a) {
+  const double length = std::max(fit_length_m > 0 ? fit_length_m : a->far_m - a->near_m, 0.1 * o.arm_length_mean_m);
   const double ratio = o.arm_length_mean_m / length;
   const double fit = o.line_angle_sigma_rad * o.line_angle_sigma_rad * ratio * ratio * ratio;
   a->angle_variance_rad2 = fit;
@@ -209,6 +223,7 @@ struct Geometry {
   Eigen::Vector2d c;  // centroid, cells
   Eigen::Vector2d axis;
   double sigma_minor_m;
+  double fit_length = 0;  // cells along the line its fit saw; 0: the whole blob
 };
 
 template <class Run>
@@ -257,6 +272,23 @@ bool FollowTip(const GroundTile& tile, const HypothesisOptions& o, Arm* arm) {
   }
   arm->far_m = std::max(arm->far_m, last);
   return outside;
+}
+
+// Refits the blob's line (and its arm's) to the cells of `q`, part of the blob; returns false,
+// keeping the whole blob's, when that part is no longer than it is wide (no axis worth the name).
+bool RefitLine(const Moments& q, const Eigen::Vector2d& origin, double cell, const Eigen::Vector2d& nadir,
+               Geometry* g, Arm* arm) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(q.Covariance());
+  if (eig.eigenvalues()(1) < 4 * std::max(eig.eigenvalues()(0), 0.0)) return false;
+  Eigen::Vector2d axis = eig.eigenvectors().col(1);
+  if (axis.dot(g->axis) < 0) axis = -axis;
+  g->c = q.Centroid();
+  g->axis = axis;
+  arm->centroid_m = origin + g->c * cell;
+  arm->axis = axis;
+  arm->orientation_rad = std::atan2(axis.y(), axis.x());
+  arm->ray_angle_rad = RayAngle(axis, arm->centroid_m, nadir);
+  return true;
 }
 
 // A blob cut off by the edge of sight ends in a slanted cut, which pulls its centroid sideways
@@ -310,33 +342,62 @@ void RefitCutArms(const std::vector<Run>& runs, const std::vector<int>& root, co
     Moments& q = kept[l];
     const uint8_t* row = small.ptr<uint8_t>(r.y);
     for (int x = static_cast<int>(x0); x <= static_cast<int>(x1); ++x) {
-      const double v = row[x];
-      q.n += 1;
-      q.w += v;
-      q.wx += v * x;
-      q.wy += v * r.y;
-      q.wxx += v * x * x;
-      q.wxy += v * x * r.y;
-      q.wyy += v * r.y * r.y;
+      q.Add(x, r.y, row[x]);
     }
   }
   for (int l = 0; l < n; ++l) {
     const Moments& q = kept[l];
     if (!refit[l] || q.w <= 0 || q.n < 0.25 * m[l].n) continue;
-    const Eigen::Vector2d c = q.Centroid();
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(q.Covariance());
-    // A piece no longer than it is wide has no axis worth the name: keep the whole blob's.
-    if (eig.eigenvalues()(1) < 4 * std::max(eig.eigenvalues()(0), 0.0)) continue;
+    RefitLine(q, origin, cell, nadir, &(*geo)[l], &arms[m[l].arm]);
+  }
+}
+
+// Refits the line of a blob holding two arms end to end (HypothesisOptions::near_part_length_m)
+// to its near part, the nearer arm's alone; a short fit, whose direction leans on the upright
+// prior (Geometry::fit_length).
+template <class Run>
+void RefitMergedNearEnds(const std::vector<Run>& runs, const std::vector<int>& root, const cv::Mat& small,
+                         const Eigen::Vector2d& origin, double cell, const Eigen::Vector2d& nadir,
+                         const HypothesisOptions& o, const std::vector<Moments>& m, std::vector<Geometry>* geo,
+                         std::vector<Arm>& arms) {
+  const int n = static_cast<int>(runs.size());
+  std::vector<double> s_min(n, 1e300), s_max(n, -1e300);
+  auto along = [&](const Geometry& g, int x, int y) { return (x - g.c.x()) * g.axis.x() + (y - g.c.y()) * g.axis.y(); };
+  for (int i = 0; i < n; ++i) {
+    const int l = root[i];
+    if (m[l].arm < 0) continue;
+    const Run& r = runs[i];
+    const Geometry& g = (*geo)[l];
+    for (int x : {r.x0, r.x1 - 1}) {
+      const double s = along(g, x, r.y);
+      s_min[l] = std::min(s_min[l], s);
+      s_max[l] = std::max(s_max[l], s);
+    }
+  }
+  const double part = o.near_part_length_m / cell;
+  std::vector<Moments> near(n);
+  for (int i = 0; i < n; ++i) {
+    const int l = root[i];
+    if (m[l].arm < 0 || s_max[l] - s_min[l] < 3 * part) continue;
+    const Run& r = runs[i];
+    const Geometry& g = (*geo)[l];
+    const uint8_t* row = small.ptr<uint8_t>(r.y);
+    Moments& q = near[l];
+    for (int x = r.x0; x < r.x1; ++x) {
+      if (along(g, x, r.y) > s_min[l] + part) continue;
+      q.Add(x, r.y, row[x]);
+    }
+  }
+  for (int l = 0; l < n; ++l) {
+    const Moments& q = near[l];
+    if (q.w <= 0 || q.n < 8) continue;
     Geometry& g = (*geo)[l];
-    Eigen::Vector2d axis = eig.eigenvectors().col(1);
-    if (axis.dot(g.axis) < 0) axis = -axis;
-    g.c = c;
-    g.axis = axis;
+    const Eigen::Vector2d d = q.Centroid() - g.c;
+    if (std::abs(g.axis.x() * d.y() - g.axis.y() * d.x()) * cell <= o.near_part_max_offset_m) continue;
     Arm& arm = arms[m[l].arm];
-    arm.centroid_m = origin + c * cell;
-    arm.axis = axis;
-    arm.orientation_rad = std::atan2(axis.y(), axis.x());
-    arm.ray_angle_rad = RayAngle(axis, arm.centroid_m, nadir);
+    if (!RefitLine(q, origin, cell, nadir, &g, &arm)) continue;
+    g.fit_length = part;
+    arm.end_merged = true;
   }
 }
 
@@ -464,6 +525,8 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
   for (int i = 0; i < n; ++i) root_[i] = Root(runs_, i);
   const std::vector<Geometry> own = options_.split_min_width_m > 0 ? geo : std::vector<Geometry>();
   RefitCutArms(runs_, root_, small_, seen, origin, cell, nadir, m, &geo, arms);
+  if (options_.near_part_length_m > 0)
+    RefitMergedNearEnds(runs_, root_, small_, origin, cell, nadir, options_, m, &geo, arms);
   // Extents along the line: linear in x along a run, so its end cells bound it.
   for (int i = 0; i < n; ++i) {
     const int l = Root(runs_, i);
@@ -483,7 +546,7 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
     // The extremes are cell centres: the blob reaches half a cell further.
     arm.near_m = (m[l].near - 0.5) * cell;
     arm.far_m = (m[l].far + 0.5) * cell;
-    DirectionWithPrior(nadir, options_, &arm);
+    DirectionWithPrior(nadir, options_, geo[l].fit_length * cell, &arm);
     arm.truncated = m[l].border;
     if (options_.tip_threshold_fraction > 0 && FollowTip(tile, options_, &arm)) arm.truncated = true;
     const double length = arm.far_m - arm.near_m;
@@ -681,7 +744,7 @@ void HypothesisFinder::Split(const GroundTile& tile, const SeenCells& seen, int 
     }
     a.near_m = (near - 0.5) * cell;
     a.far_m = (far + 0.5) * cell;
-    DirectionWithPrior(nadir, o, &a);
+    DirectionWithPrior(nadir, o, 0, &a);
     // Cut off only if this line's own cells reach the edge of sight (not its neighbour's).
     a.truncated = border;
     if (o.tip_threshold_fraction > 0 && FollowTip(tile, o, &a)) a.truncated = true;
@@ -984,8 +1047,11 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     // Similar triangles per camera, combined by inverse variance; the spread between cameras
     // inflates the variance when it exceeds what the length error explains (Birge ratio). Arms
     // cut off by the edge of sight only give a lower bound: they count only when all are cut.
-    bool all_cut = true;
-    for (int i = 0; i < k_own; ++i) all_cut = all_cut && arms[set[i]].truncated;
+    bool all_cut = true, any_clean = false;
+    for (int i = 0; i < k_own; ++i) {
+      all_cut = all_cut && arms[set[i]].truncated;
+      any_clean = any_clean || (!arms[set[i]].truncated && !arms[set[i]].end_merged);
+    }
     double sw = 0, swh = 0;
     std::vector<double> hs, ws;
     std::vector<Eigen::Matrix3d> projs;
@@ -993,6 +1059,8 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     for (int i = 0; i < k_own; ++i) {
       const Arm& a = arms[set[i]];
       if (a.truncated && !all_cut) continue;
+      // A blob merged end to end reaches past this spear's apex (to the farther object's end).
+      if (a.end_merged && any_clean) continue;
       const Eigen::Vector3d& cam = instant.tiles[a.camera].camera_position_rig;
       const double d = (mu - cam.head<2>()).norm();
       const double l = std::max(lengths[i], 0.0);
@@ -1039,7 +1107,10 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     h.height_variance_m2 = (1.0 / sw) * std::max(1.0, kh > 1 ? chi2 / (kh - 1) : 1.0);
     // A lower bound only: flagged, and with a variance as large as the height itself.
     h.height_is_lower_bound = all_cut;
-    if (all_cut) h.height_variance_m2 = std::max(h.height_variance_m2, h.height_m * h.height_m);
+    // Every whole arm merged end to end with a farther object's: each reaches past the apex, so
+    // the height is at most an upper bound, held as loosely as a lower bound.
+    const bool bound = all_cut || !any_clean;
+    if (bound) h.height_variance_m2 = std::max(h.height_variance_m2, h.height_m * h.height_m);
     const Eigen::Vector3d base3(mu.x(), mu.y(), 0);
     double stem_variance = h.height_variance_m2;
     if (kh >= 2) {
@@ -1079,7 +1150,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     h.stem_length_m = (h.tip_rig - base3).norm();
     if (!all_cut && h.height_m < o.min_height_m) return false;
     h.stem_length_variance_m2 = stem_variance * unmarked * unmarked;
-    if (all_cut) h.stem_length_variance_m2 = std::max(h.stem_length_variance_m2, h.stem_length_m * h.stem_length_m);
+    if (bound) h.stem_length_variance_m2 = std::max(h.stem_length_variance_m2, h.stem_length_m * h.stem_length_m);
     h.arms = set;
     for (int i = 0; i < k; ++i) h.camera_ids.push_back(instant.tiles[arms[set[i]].camera].camera_id);
     out->arms = set;

@@ -57,6 +57,11 @@ struct HypothesisOptions {
   // 0 width: never tried.
   double split_min_width_m = 0.014;
   double split_max_sigma_ratio = 0.45;
+  // Arms merged end to end (a farther spear's, a leaf's, on about the same camera ray): a blob
+  // whose whole line misses the centroid of its first `near_part_length_m` by more than
+  // `near_part_max_offset_m` has its line refit to that part (Arm::end_merged). 0 length: off.
+  double near_part_length_m = 0.05;
+  double near_part_max_offset_m = 0.001;
   // Paper's constants: typical arm area mu_A and arm length mu_l, sigma_l (fusion_node/README.md
   // says how to estimate them from the simulator).
   double typical_arm_area_m2 = 3.4e-3;

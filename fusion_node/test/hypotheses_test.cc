@@ -103,7 +103,7 @@ struct SceneScore {
   int found = 0;          // spears with a hypothesis within 2 mm of the base
   int ghosts = 0;         // hypotheses farther than 1 cm from every base (as Evaluate counts them)
   int coarse = 0;         // hypotheses 5 mm - 1 cm from the nearest base
-  int height_count = 0;   // found spears with whole arms, for the height RMSE
+  int height_count = 0;   // found spears with whole arms and a measured height, for its RMSE
   double height_rmse = 0;
 };
 
@@ -116,7 +116,8 @@ SceneScore Score(const FusionResult& r, const std::vector<Stem>& stems,
     const Hypothesis* h = Nearest(r, s.base.head<2>(), &d);
     if (h == nullptr || d >= 0.002) continue;
     ++score.found;
-    if (!ArmsInside(s, cameras, region)) continue;
+    // A height given as a bound only (sigma as large as itself) is no measurement.
+    if (!ArmsInside(s, cameras, region) || h->height_variance_m2 >= h->height_m * h->height_m) continue;
     ++score.height_count;
     se += (h->height_m - s.tip.z()) * (h->height_m - s.tip.z());
   }
@@ -171,7 +172,10 @@ TEST_F(HypothesesTest, ALopsidedBlobWeighsLessInTheBase) {
     leaf.emplace_back(static_cast<int>(std::lround(px.x())), static_cast<int>(std::lround(px.y())));
   }
   cv::fillConvexPoly(tile.probability, leaf, cv::Scalar(255));
-  HypothesisOptions plain = options_, weighed = options_;
+  // The leaf lies beyond the blob's near part: the near-part refit alone would also mend it.
+  HypothesisOptions plain = options_;
+  plain.near_part_length_m = 0;
+  HypothesisOptions weighed = plain;
   plain.low_solidity_exponent = 0;
   weighed.low_solidity = 0.9;
   weighed.low_solidity_exponent = 4;
@@ -204,16 +208,18 @@ TEST_F(HypothesesTest, TallSpearsSeenByThreeCamerasAreFound) {
 }
 
 // 20 spears 8 cm apart (the benchmark's density): arms of spears on one camera ray merge, so not
-// every spear can be found. Known limit: a merged blob can place one hypothesis 5+ mm off.
+// every spear can be found. Before the near-part refit (near_part_length_m): 17 found, one
+// hypothesis 5-10 mm off; now 18 and none (one with every arm merged end to end, whose height is a
+// bound only).
 TEST_F(HypothesesTest, DenseSpearsGiveNoGhosts) {
   const std::vector<Stem> stems = RandomSpears(20, 7);
   HypothesisFinder finder(options_, region_);
   const SceneScore s = Score(finder.Find(RenderInstant(cameras_, stems, region_, 0)), stems, cameras_, region_);
   std::printf("dense: found %d / 20, %d ghosts, %d 5-10 mm off, height RMSE %.2f mm over %d\n", s.found, s.ghosts,
               s.coarse, s.height_rmse * 1000, s.height_count);
-  EXPECT_GE(s.found, 17);
+  EXPECT_GE(s.found, 18);
   EXPECT_EQ(s.ghosts, 0);
-  EXPECT_LE(s.coarse, 1);
+  EXPECT_EQ(s.coarse, 0);
   EXPECT_LT(s.height_rmse, 0.01);
 }
 
@@ -302,6 +308,36 @@ TEST_F(HypothesesTest, ClumpOfTwoSpears25mmApartIsSplitIntoTwoArms) {
   EXPECT_GT(splits, 0);
   EXPECT_GE(with_split, 6);
   EXPECT_GE(with_split, without + 4);
+}
+
+// A farther spear standing at the end of a nearer one's arm, a few millimetres off its ray: in
+// that camera both arms merge end to end into one blob, whose whole line runs between the two
+// and misses the nearer base. The line is refit to the blob's near part, the nearer arm's alone.
+TEST_F(HypothesesTest, ArmsMergedEndToEndKeepTheNearerSpearsLine) {
+  HypothesisFinder finder(options_, region_);
+  const Eigen::Vector3d& cam = cameras_[1].position_rig;  // (0, -0.45, 0.6)
+  int within = 0;
+  const int trials = 8;
+  for (int i = 0; i < trials; ++i) {
+    const double x = -0.1 + 0.025 * i;
+    const Eigen::Vector2d near_base(x, -0.05);
+    const double h = 0.2;
+    const Eigen::Vector2d ray = (near_base - cam.head<2>()).normalized();
+    const double arm = h * (near_base - cam.head<2>()).norm() / (cam.z() - h);
+    // 5 mm short of the nearer arm's end and 5 mm to its side, alternating.
+    const Eigen::Vector2d far_base = near_base + (arm - 0.005) * ray + (i % 2 ? 0.005 : -0.005) * Eigen::Vector2d(-ray.y(), ray.x());
+    const std::vector<Stem> stems = {testing::UprightSpear(near_base, h, 0.006), testing::UprightSpear(far_base, 0.15, 0.006)};
+    const FusionResult r = finder.Find(RenderInstant(cameras_, stems, region_, i));
+    // The scene is what it means to be: camera 1 sees one blob holding both arms.
+    int merged = 0;
+    for (const Arm& a : r.arms) merged += a.camera == 1 && a.far_m - a.near_m > arm + 0.1;
+    EXPECT_EQ(merged, 1) << "trial " << i;
+    double d = 0;
+    if (Nearest(r, near_base, &d) != nullptr && d < 0.0007) ++within;
+    else std::printf("end-to-end trial %d: nearer base %.2f mm off\n", i, d * 1e3);
+  }
+  // Measured: every nearer base within 0.4 mm; with the whole blob's line, 1.28-1.35 mm off.
+  EXPECT_EQ(within, trials);
 }
 
 // Spears 3-5 cm inside the region's x edges: their arms leave the tile after a few centimetres,
@@ -678,6 +714,8 @@ TEST_F(HypothesesTest, RejectsMalformedTilesAndOptions) {
   rejects([](HypothesisOptions& o) { o.split_min_width_m = -0.01; }, "split_min_width_m");
   rejects([](HypothesisOptions& o) { o.split_max_sigma_ratio = 0; }, "split_max_sigma_ratio");
   rejects([](HypothesisOptions& o) { o.split_max_sigma_ratio = 1.5; }, "split_max_sigma_ratio");
+  rejects([](HypothesisOptions& o) { o.near_part_length_m = -0.01; }, "near_part_length_m");
+  rejects([](HypothesisOptions& o) { o.near_part_max_offset_m = 0; }, "near_part_max_offset_m");
   rejects([](HypothesisOptions& o) { o.upright_ray_sigma_rad = -0.01; }, "upright_ray_sigma_rad");
   rejects([](HypothesisOptions& o) { o.low_solidity_exponent = -1; }, "low_solidity_exponent");
 }
