@@ -847,6 +847,7 @@ struct Candidate {
   std::vector<int> arms;
   Hypothesis h;
   double rank = 0;
+  bool merged = false;  // the last arm is a blob this spear's arm merged into (its line only)
 };
 
 }  // namespace
@@ -1154,6 +1155,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     h.arms = set;
     for (int i = 0; i < k; ++i) h.camera_ids.push_back(instant.tiles[arms[set[i]].camera].camera_id);
     out->arms = set;
+    out->merged = merged;
     // More arms first (a merged arm counts half), then the tighter base.
     out->rank = -1000.0 * (k_own - (spread ? 1.5 : 0.0) + (merged ? 0.5 : 0.0)) + std::sqrt(max_var) / o.max_base_sigma_m + score;
     return true;
@@ -1202,9 +1204,16 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
   for (int a = 0; a < na; ++a) {
     if (arms[a].split_from >= 0) parts[arms[a].split_from].push_back(a);
   }
+  // A blob into which a farther spear's arm merged serves that spear as its merged line and,
+  // once more, the spear at its own near end.
+  std::vector<bool> used_merged(na, false);
   for (Candidate& c : candidates) {
-    if (std::any_of(c.arms.begin(), c.arms.end(), [&](int a) { return used[a]; })) continue;
-    for (int a : c.arms) {
+    const int k_own = static_cast<int>(c.arms.size()) - (c.merged ? 1 : 0);
+    if (std::any_of(c.arms.begin(), c.arms.begin() + k_own, [&](int a) { return used[a]; })) continue;
+    if (c.merged && used_merged[c.arms.back()]) continue;
+    if (c.merged) used_merged[c.arms.back()] = true;
+    for (int i = 0; i < k_own; ++i) {
+      const int a = c.arms[i];
       used[a] = true;
       if (arms[a].split_from >= 0) used[arms[a].split_from] = true;
       for (int part : parts[a]) used[part] = true;

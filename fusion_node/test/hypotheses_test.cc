@@ -340,6 +340,36 @@ TEST_F(HypothesesTest, ArmsMergedEndToEndKeepTheNearerSpearsLine) {
   EXPECT_EQ(within, trials);
 }
 
+// A spear standing on a nearer one's arm in camera 1: that blob holds both arms, and is the
+// farther spear's merged third line. With the nearer spear's arm in camera 0 lost (blanked here;
+// in the simulator, merged into a third spear's blob), the blob is also the nearer spear's own
+// arm, in its only pair: it must serve both.
+TEST_F(HypothesesTest, ABlobServesTheSpearMergedIntoItAndItsOwn) {
+  const Eigen::Vector2d near_base(0.0, -0.05), far_base(0.0, 0.01);  // on camera 1's ray (+y)
+  Instant instant = RenderInstant(cameras_, {testing::UprightSpear(near_base, 0.2, 0.006),
+                                             testing::UprightSpear(far_base, 0.22, 0.006)}, region_, 0);
+  GroundTile& tile = instant.tiles[0];
+  const Eigen::Vector2d along = (near_base - tile.camera_position_rig.head<2>()).normalized();
+  const Eigen::Vector2d across(-along.y(), along.x());
+  std::vector<cv::Point> arm;
+  for (const auto& [s, t] : std::vector<std::pair<double, double>>{{-0.02, -0.02}, {0.3, -0.02}, {0.3, 0.02}, {-0.02, 0.02}}) {
+    const Eigen::Vector2d px = tile.grid.ToPixel(near_base + s * along + t * across);
+    arm.emplace_back(static_cast<int>(std::lround(px.x())), static_cast<int>(std::lround(px.y())));
+  }
+  cv::fillConvexPoly(tile.probability, arm, cv::Scalar(0));
+  const FusionResult r = HypothesisFinder(options_, region_).Find(instant);
+  double d_near = 0, d_far = 0;
+  const Hypothesis* near = Nearest(r, near_base, &d_near);
+  const Hypothesis* far = Nearest(r, far_base, &d_far);
+  ASSERT_NE(near, nullptr);
+  ASSERT_NE(far, nullptr);
+  EXPECT_NE(near, far);
+  EXPECT_LT(d_near, 0.001);
+  EXPECT_LT(d_far, 0.001);
+  EXPECT_EQ(near->camera_ids, (std::vector<std::string>{"cam1", "cam2"}));
+  EXPECT_EQ(far->camera_ids, (std::vector<std::string>{"cam0", "cam2", "cam1"}));
+}
+
 // Spears 3-5 cm inside the region's x edges: their arms leave the tile after a few centimetres,
 // and a short arm's fitted direction is uncertain; the upright prior turns it toward its ray.
 TEST_F(HypothesesTest, UprightPriorPlacesSpearsAtTheRegionsEdge) {
