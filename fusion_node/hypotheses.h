@@ -5,8 +5,10 @@
 // every blob (arm) belongs to one camera, whose nadir it must point away from; a hypothesis takes
 // at most one arm per camera, its base must sit at the near end of each of its arms, and each arm
 // serves at most one accepted hypothesis (a blob split into two lines, a clump, serves up to two,
-// one per line). Triangles of three arms follow the paper's eq. 2 and acceptance test, with the
-// base at the lines' weighted least-squares meeting point rather than eq. 1's mean of corners;
+// one per line; a blob into which a farther spear's arm merged serves that spear's hypothesis as
+// its merged line, and one more as its own arm). Triangles of three arms follow the paper's eq. 2
+// and acceptance test, with the base at the lines' weighted least-squares meeting point rather
+// than eq. 1's mean of corners;
 // pairs of arms (a camera missing, or one arm merged in a clump) are accepted too, with the
 // covariance of the two lines' intersection.
 #pragma once
