@@ -274,6 +274,9 @@ bool FollowTip(const GroundTile& tile, const HypothesisOptions& o, Arm* arm) {
   return outside;
 }
 
+// Where cell (x, y) lies along the blob's line, from its centroid (cells).
+double Along(const Geometry& g, double x, double y) { return (x - g.c.x()) * g.axis.x() + (y - g.c.y()) * g.axis.y(); }
+
 // Refits the blob's line (and its arm's) to the cells of `q`, part of the blob; returns false,
 // keeping the whole blob's, when that part is no longer than it is wide (no axis worth the name).
 bool RefitLine(const Moments& q, const Eigen::Vector2d& origin, double cell, const Eigen::Vector2d& nadir,
@@ -302,7 +305,6 @@ void RefitCutArms(const std::vector<Run>& runs, const std::vector<int>& root, co
   const int n = static_cast<int>(runs.size());
   std::vector<double> far_cut(n, 1e300), near_cut(n, -1e300);
   std::vector<char> refit(n, 0);
-  auto cell_s = [&](const Geometry& g, double x, int y) { return (x - g.c.x()) * g.axis.x() + (y - g.c.y()) * g.axis.y(); };
   auto cut_at = [&](int l, double s) {
     if (s > 0) far_cut[l] = std::min(far_cut[l], s);
     else near_cut[l] = std::max(near_cut[l], s);
@@ -313,7 +315,7 @@ void RefitCutArms(const std::vector<Run>& runs, const std::vector<int>& root, co
     refit[l] = 1;
     const Run& r = runs[i];
     const Geometry& g = (*geo)[l];
-    const double s0 = cell_s(g, r.x0, r.y), s1 = cell_s(g, r.x1 - 1, r.y);
+    const double s0 = Along(g, r.x0, r.y), s1 = Along(g, r.x1 - 1, r.y);
     if (seen.CutAcross(r.y, r.x0, r.x1)) {
       cut_at(l, s0);
       cut_at(l, s1);
@@ -362,14 +364,13 @@ void RefitMergedNearEnds(const std::vector<Run>& runs, const std::vector<int>& r
                          std::vector<Arm>& arms) {
   const int n = static_cast<int>(runs.size());
   std::vector<double> s_min(n, 1e300), s_max(n, -1e300);
-  auto along = [&](const Geometry& g, int x, int y) { return (x - g.c.x()) * g.axis.x() + (y - g.c.y()) * g.axis.y(); };
   for (int i = 0; i < n; ++i) {
     const int l = root[i];
     if (m[l].arm < 0) continue;
     const Run& r = runs[i];
     const Geometry& g = (*geo)[l];
     for (int x : {r.x0, r.x1 - 1}) {
-      const double s = along(g, x, r.y);
+      const double s = Along(g, x, r.y);
       s_min[l] = std::min(s_min[l], s);
       s_max[l] = std::max(s_max[l], s);
     }
@@ -384,7 +385,7 @@ void RefitMergedNearEnds(const std::vector<Run>& runs, const std::vector<int>& r
     const uint8_t* row = small.ptr<uint8_t>(r.y);
     Moments& q = near[l];
     for (int x = r.x0; x < r.x1; ++x) {
-      if (along(g, x, r.y) > s_min[l] + part) continue;
+      if (Along(g, x, r.y) > s_min[l] + part) continue;
       q.Add(x, r.y, row[x]);
     }
   }
@@ -1110,7 +1111,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     h.height_is_lower_bound = all_cut;
     // Every whole arm merged end to end with a farther object's: each reaches past the apex, so
     // the height is at most an upper bound, held as loosely as a lower bound.
-    const bool bound = all_cut || !any_clean;
+    const bool bound = !any_clean;  // (every arm cut off is such a bound too)
     if (bound) h.height_variance_m2 = std::max(h.height_variance_m2, h.height_m * h.height_m);
     const Eigen::Vector3d base3(mu.x(), mu.y(), 0);
     double stem_variance = h.height_variance_m2;

@@ -157,21 +157,27 @@ TEST_F(HypothesesTest, SpreadSpearsEachGetOneHypothesisWithin2mm) {
   EXPECT_LT(rmse, 0.01);
 }
 
+// Paints `level` over the quadrilateral of (along, across) offsets from `base`, along the ray
+// from the tile's camera nadir through it (metres): a leaf against an arm, or an arm erased.
+void PaintAlongRay(GroundTile& tile, const Eigen::Vector2d& base, const std::vector<std::pair<double, double>>& corners,
+                   int level) {
+  const Eigen::Vector2d along = (base - tile.camera_position_rig.head<2>()).normalized();
+  const Eigen::Vector2d across(-along.y(), along.x());
+  std::vector<cv::Point> polygon;
+  for (const auto& [s, t] : corners) {
+    const Eigen::Vector2d px = tile.grid.ToPixel(base + s * along + t * across);
+    polygon.emplace_back(static_cast<int>(std::lround(px.x())), static_cast<int>(std::lround(px.y())));
+  }
+  cv::fillConvexPoly(tile.probability, polygon, cv::Scalar(level));
+}
+
 // A leaf lying against the middle of one camera's arm makes that blob lopsided: its line misses
 // the base, and its solidity (0.75) says so. Weighed down by (0.9 / 0.75)^4, it pulls the base
 // a quarter less off (measured 1.42 mm, 1.90 mm weighed as its length says).
 TEST_F(HypothesesTest, ALopsidedBlobWeighsLessInTheBase) {
   const Eigen::Vector2d base(0.03, -0.02);
   Instant instant = RenderInstant(cameras_, {testing::UprightSpear(base, 0.22, 0.006)}, region_, 0);
-  GroundTile& tile = instant.tiles[1];
-  const Eigen::Vector2d along = (base - tile.camera_position_rig.head<2>()).normalized();
-  const Eigen::Vector2d across(-along.y(), along.x());
-  std::vector<cv::Point> leaf;
-  for (const auto& [s, t] : std::vector<std::pair<double, double>>{{0.09, 0.004}, {0.15, 0.004}, {0.15, 0.02}, {0.09, 0.02}}) {
-    const Eigen::Vector2d px = tile.grid.ToPixel(base + s * along + t * across);
-    leaf.emplace_back(static_cast<int>(std::lround(px.x())), static_cast<int>(std::lround(px.y())));
-  }
-  cv::fillConvexPoly(tile.probability, leaf, cv::Scalar(255));
+  PaintAlongRay(instant.tiles[1], base, {{0.09, 0.004}, {0.15, 0.004}, {0.15, 0.02}, {0.09, 0.02}}, 255);
   // The leaf lies beyond the blob's near part: the near-part refit alone would also mend it.
   HypothesisOptions plain = options_;
   plain.near_part_length_m = 0;
@@ -348,15 +354,7 @@ TEST_F(HypothesesTest, ABlobServesTheSpearMergedIntoItAndItsOwn) {
   const Eigen::Vector2d near_base(0.0, -0.05), far_base(0.0, 0.01);  // on camera 1's ray (+y)
   Instant instant = RenderInstant(cameras_, {testing::UprightSpear(near_base, 0.2, 0.006),
                                              testing::UprightSpear(far_base, 0.22, 0.006)}, region_, 0);
-  GroundTile& tile = instant.tiles[0];
-  const Eigen::Vector2d along = (near_base - tile.camera_position_rig.head<2>()).normalized();
-  const Eigen::Vector2d across(-along.y(), along.x());
-  std::vector<cv::Point> arm;
-  for (const auto& [s, t] : std::vector<std::pair<double, double>>{{-0.02, -0.02}, {0.3, -0.02}, {0.3, 0.02}, {-0.02, 0.02}}) {
-    const Eigen::Vector2d px = tile.grid.ToPixel(near_base + s * along + t * across);
-    arm.emplace_back(static_cast<int>(std::lround(px.x())), static_cast<int>(std::lround(px.y())));
-  }
-  cv::fillConvexPoly(tile.probability, arm, cv::Scalar(0));
+  PaintAlongRay(instant.tiles[0], near_base, {{-0.02, -0.02}, {0.3, -0.02}, {0.3, 0.02}, {-0.02, 0.02}}, 0);
   const FusionResult r = HypothesisFinder(options_, region_).Find(instant);
   double d_near = 0, d_far = 0;
   const Hypothesis* near = Nearest(r, near_base, &d_near);
