@@ -1015,12 +1015,20 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     // the rays through its arms' far ends meet at one apex (two spears' arms merged in a clump
     // make large blobs too, whose rays miss), or, when both arms run out of sight so that no
     // apex shows, when both are solid (a merged blob is less solid than low_solidity): a tall
-    // spear near the edge of sight.
+    // spear near the edge of sight. Or when its merged third line passes through the crossing
+    // within its variance, as a triangle's lines meet, and that blob is solid: two arms end to
+    // end on one ray, not side by side.
     if (oversize && k_own == 2) {
       const Arm& a = arms[set[0]];
       const Arm& b = arms[set[1]];
-      oversize = a.truncated && b.truncated ? std::min(a.solidity, b.solidity) >= o.low_solidity
-                                            : FarRaysMeet(a, b, o.max_apex_ray_distance_m);
+      if (merged) {
+        const Arm& m = arms[set[2]];
+        const double d = Cross(m.axis, mu - m.centroid_m);
+        oversize = m.solidity >= o.low_solidity && d * d / LineVariance(m, mu, o) <= o.max_line_chi2;
+      } else {
+        oversize = a.truncated && b.truncated ? std::min(a.solidity, b.solidity) >= o.low_solidity
+                                              : FarRaysMeet(a, b, o.max_apex_ray_distance_m);
+      }
     }
     // Two lines always cross somewhere: with every camera there and no third line confirming
     // the crossing, both blobs must look like a spear's arm (weed tufts pass S; their blobs are

@@ -49,7 +49,8 @@ struct HypothesisOptions {
   // (low_solidity / solidity)^low_solidity_exponent in the base point, its covariance and the
   // max_line_chi2 test. (A clean wedge-shaped arm: 0.87-0.97.) Off (0) as deployed:
   // fusion_node/README.md. A pair of oversized arms that both run out of sight (no apex to
-  // check) skips the size priors S and t only if both are at least low_solidity solid.
+  // check) skips the size priors S and t only if both are at least low_solidity solid; a pair
+  // whose merged third line passes through its crossing, only if that blob is.
   double low_solidity = 0.9;
   double low_solidity_exponent = 0;
   double max_ray_angle_rad = 0.7;

@@ -213,6 +213,33 @@ TEST_F(HypothesesTest, TallSpearsSeenByThreeCamerasAreFound) {
   }
 }
 
+// A tall spear (34 cm) behind a nearer one on camera 1's ray: that camera sees one blob for both,
+// so the tall spear has two own arms, both larger than typical and cut off by the tile's edge, and
+// camera 1's blob as its merged third line. A leaf on camera 0's arm makes that arm less solid
+// than a pair of cut arms needs to skip the size priors; the third line through the crossing
+// confirms the base as a triangle's would, and the priors are skipped (lab seed 8's 33.6 cm
+// spear at 2048x1536, 4.8 cm behind a 26.3 cm one, was lost so in 4 of 20 frames). Not when
+// the merged blob is itself lopsided (arms side by side in a clump, as farm seed 3's ghost was).
+TEST_F(HypothesesTest, ATallSpearWhoseThirdLineMergedIsFound) {
+  const Eigen::Vector2d near_base(0.0, -0.1), far_base(0.0, -0.05);  // on camera 1's ray (+y)
+  Instant instant = RenderInstant(cameras_, {testing::UprightSpear(near_base, 0.2, 0.006),
+                                             testing::UprightSpear(far_base, 0.34, 0.006)}, region_, 0);
+  PaintAlongRay(instant.tiles[0], far_base, {{0.12, 0.003}, {0.2, 0.003}, {0.2, 0.02}, {0.12, 0.02}}, 255);
+  const FusionResult r = HypothesisFinder(options_, region_).Find(instant);
+  double d = 0;
+  const Hypothesis* far = Nearest(r, far_base, &d);
+  ASSERT_NE(far, nullptr);
+  EXPECT_LT(d, 0.001);
+  EXPECT_EQ(far->camera_ids, (std::vector<std::string>{"cam0", "cam2", "cam1"}));
+  EXPECT_LT(r.arms[far->arms[0]].solidity, options_.low_solidity);
+  EXPECT_GE(r.arms[far->arms[2]].solidity, options_.low_solidity);
+
+  PaintAlongRay(instant.tiles[1], far_base, {{0.1, 0.003}, {0.2, 0.003}, {0.2, 0.02}, {0.1, 0.02}}, 255);
+  const FusionResult lopsided = HypothesisFinder(options_, region_).Find(instant);
+  ASSERT_NE(Nearest(lopsided, far_base, &d), nullptr);
+  EXPECT_GT(d, 0.01);
+}
+
 // 20 spears 8 cm apart (the benchmark's density): arms of spears on one camera ray merge, so not
 // every spear can be found. Before the near-part refit (near_part_length_m): 17 found, one
 // hypothesis 5-10 mm off; now 18 and none (one with every arm merged end to end, whose height is a
