@@ -1018,17 +1018,15 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     // spear near the edge of sight. Or when its merged third line passes through the crossing
     // within its variance, as a triangle's lines meet, and that blob is solid: two arms end to
     // end on one ray, not side by side.
-    if (oversize && k_own == 2) {
+    if (oversize && k_own == 2 && merged) {
+      const Arm& m = arms[set[2]];
+      const double d = Cross(m.axis, mu - m.centroid_m);
+      oversize = m.solidity >= o.low_solidity && d * d / LineVariance(m, mu, o) <= o.max_line_chi2;
+    } else if (oversize && k_own == 2) {
       const Arm& a = arms[set[0]];
       const Arm& b = arms[set[1]];
-      if (merged) {
-        const Arm& m = arms[set[2]];
-        const double d = Cross(m.axis, mu - m.centroid_m);
-        oversize = m.solidity >= o.low_solidity && d * d / LineVariance(m, mu, o) <= o.max_line_chi2;
-      } else {
-        oversize = a.truncated && b.truncated ? std::min(a.solidity, b.solidity) >= o.low_solidity
-                                              : FarRaysMeet(a, b, o.max_apex_ray_distance_m);
-      }
+      oversize = a.truncated && b.truncated ? std::min(a.solidity, b.solidity) >= o.low_solidity
+                                            : FarRaysMeet(a, b, o.max_apex_ray_distance_m);
     }
     // Two lines always cross somewhere: with every camera there and no third line confirming
     // the crossing, both blobs must look like a spear's arm (weed tufts pass S; their blobs are
