@@ -823,6 +823,12 @@ double LineVariance(const Arm& a, const Eigen::Vector2d& x, const HypothesisOpti
   return v * std::pow(o.low_solidity / std::max(a.solidity, 0.1), o.low_solidity_exponent);
 }
 
+// The arm's line's squared distance from `x` in its own variance there (one degree of freedom).
+double LineChi2(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& o) {
+  const double d = Cross(a.axis, x - a.centroid_m);
+  return d * d / LineVariance(a, x, o);
+}
+
 bool Intersect(const Arm& a, const Arm& b, double min_sin, Eigen::Vector2d* x) {
   const double det = Cross(a.axis, b.axis);
   if (std::abs(det) < min_sin) return false;
@@ -965,11 +971,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     // when there is one; it stays a candidate, so its arms form no ghost elsewhere.
     if (k_own >= 3) {
       double chi2 = 0;
-      for (int i = 0; i < k_own; ++i) {
-        const Arm& a = arms[set[i]];
-        const double d = Cross(a.axis, mu - a.centroid_m);
-        chi2 += d * d / LineVariance(a, mu, o);
-      }
+      for (int i = 0; i < k_own; ++i) chi2 += LineChi2(arms[set[i]], mu, o);
       spread = chi2 > o.max_line_chi2;
     }
     Eigen::Matrix2d info = Eigen::Matrix2d::Zero();
@@ -1020,8 +1022,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     // end on one ray, not side by side.
     if (oversize && k_own == 2 && merged) {
       const Arm& m = arms[set[2]];
-      const double d = Cross(m.axis, mu - m.centroid_m);
-      oversize = m.solidity >= o.low_solidity && d * d / LineVariance(m, mu, o) <= o.max_line_chi2;
+      oversize = m.solidity >= o.low_solidity && LineChi2(m, mu, o) <= o.max_line_chi2;
     } else if (oversize && k_own == 2) {
       const Arm& a = arms[set[0]];
       const Arm& b = arms[set[1]];
