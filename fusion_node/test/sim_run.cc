@@ -221,6 +221,14 @@ Figures Evaluate(const SimRun& run, const EvaluateOptions& eo) {
         const bool upright = obj.kind == sim::ObjectKind::kUprightSpear;
         (upright ? f.upright_cases : f.leaning_cases) += 1;
         if (d <= 0.002) (upright ? f.upright_within_2mm : f.leaning_within_2mm) += 1;
+        if (upright && std::any_of(run.simulation.scene.objects.begin(), run.simulation.scene.objects.end(),
+                                   [&](const sim::Object& o) {
+                                     return &o != &obj && Standing(o.kind) &&
+                                            (o.base_field - obj.base_field).norm() < kCloseSpearM;
+                                   })) {
+          ++f.upright_close_cases;
+          f.upright_close_within_2mm += d <= 0.002;
+        }
         if (d > 0.005) continue;
         (upright ? f.upright_within_5mm : f.leaning_within_5mm) += 1;
         if (upright) {
@@ -259,6 +267,8 @@ Figures Pool(const std::vector<Figures>& runs) {
     p.upright_cases += f.upright_cases;
     p.upright_within_2mm += f.upright_within_2mm;
     p.upright_within_5mm += f.upright_within_5mm;
+    p.upright_close_cases += f.upright_close_cases;
+    p.upright_close_within_2mm += f.upright_close_within_2mm;
     base_se += f.upright_base_rmse_m * f.upright_base_rmse_m * f.upright_within_5mm;
     p.height_cases += f.height_cases;
     height_se += f.height_rmse_m * f.height_rmse_m * f.height_cases;
@@ -283,12 +293,14 @@ std::string Figures::Summary() const {
   char s[1024];
   std::snprintf(s, sizeof s,
                 "upright seen by >=2 cameras: %d object-frames, within 2 mm %d (%.1f%%), within 5 mm %d "
-                "(%.1f%%), base RMSE %.2f mm; height RMSE %.2f mm (%d); leaning: %d, within 2 mm %d "
-                "(%.1f%%), 5 mm %d (%.1f%%), stem length RMSE %.2f mm (%d); clutter: %d object-frames, "
-                "with a hypothesis %d (%.2f%%); hypotheses %d, > 1 cm from any standing spear %d",
+                "(%.1f%%) (another spear within %.0f cm: %d, within 2 mm %d), base RMSE %.2f mm; "
+                "height RMSE %.2f mm (%d); leaning: %d, within 2 mm %d (%.1f%%), 5 mm %d (%.1f%%), stem "
+                "length RMSE %.2f mm (%d); clutter: %d object-frames, with a hypothesis %d (%.2f%%); "
+                "hypotheses %d, > 1 cm from any standing spear %d",
                 upright_cases, upright_within_2mm, 100.0 * UprightRate(), upright_within_5mm,
-                upright_cases ? 100.0 * upright_within_5mm / upright_cases : 0.0, upright_base_rmse_m * 1e3,
-                height_rmse_m * 1e3, height_cases, leaning_cases, leaning_within_2mm,
+                upright_cases ? 100.0 * upright_within_5mm / upright_cases : 0.0, kCloseSpearM * 100,
+                upright_close_cases, upright_close_within_2mm, upright_base_rmse_m * 1e3, height_rmse_m * 1e3,
+                height_cases, leaning_cases, leaning_within_2mm,
                 leaning_cases ? 100.0 * leaning_within_2mm / leaning_cases : 0.0, leaning_within_5mm,
                 leaning_cases ? 100.0 * leaning_within_5mm / leaning_cases : 0.0, stem_length_rmse_m * 1e3,
                 stem_length_cases, clutter_cases, clutter_with_hypothesis, 100.0 * ClutterRate(), hypotheses,

@@ -95,6 +95,10 @@ struct Figures {
   int upright_cases = 0;
   int upright_within_2mm = 0;
   int upright_within_5mm = 0;
+  // Of those, the ones with another standing spear's base closer than kCloseSpearM (closer than
+  // the clumps): one camera's arms of the two merge, side by side or end to end.
+  int upright_close_cases = 0;
+  int upright_close_within_2mm = 0;
   // Base error of the nearest hypothesis within 5 mm, RMSE.
   double upright_base_rmse_m = 0;
   // Height error (hypothesis height - true apex height) of the upright spears found within 5 mm
@@ -120,6 +124,9 @@ struct Figures {
   double ClutterRate() const { return clutter_cases ? double(clutter_with_hypothesis) / clutter_cases : 0; }
   std::string Summary() const;
 };
+
+// The clump spacing: spears closer than this are counted apart in Figures.
+inline constexpr double kCloseSpearM = 0.04;
 
 // Which standing spears count: at least this tall (the simulator's stems are pale in their lowest
 // 4.5 cm, so the map cannot see the shortest ones; they are left to grow anyway), with the base

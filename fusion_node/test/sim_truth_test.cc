@@ -170,8 +170,10 @@ TEST(FusionSimTruth, ClumpOfTwoSpears25MillimetresApart) {
   const Figures whole = Evaluate(run);
   Print("clump 2.5 cm", split);
   Print("clump 2.5 cm, blobs never split", whole);
-  // Measured 12/16 within 2 mm (13 within 5 mm); 7/16 when blobs are never split.
+  // Measured 13/16 within 2 mm (13 within 5 mm); 8/16 when blobs are never split.
   EXPECT_EQ(split.upright_cases, 16);
+  EXPECT_EQ(split.upright_close_cases, 16);  // each spear has the other within kCloseSpearM
+  EXPECT_EQ(split.upright_close_within_2mm, split.upright_within_2mm);
   EXPECT_GE(split.upright_within_2mm, 11);
   EXPECT_GE(split.upright_within_2mm, whole.upright_within_2mm + 3);
 }
