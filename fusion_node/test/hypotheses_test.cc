@@ -244,9 +244,9 @@ TEST_F(HypothesesTest, ATallSpearWhoseThirdLineMergedIsFound) {
 // A 37 cm spear's wide arm whose map is marked in two strips (camera 1: a dark wedge down its
 // middle) splits into halves 3.8 mm either side of the base. A half is half the area, so its
 // triangle's S is smaller; over max_score S only says the arms are large, which the size
-// exemption accepted, and the whole's tighter base must win. Line sigmas as loose as a cut arm's
-// at 2048x1536 (lab seed 22: 1.5 mm at the base) let the halves' triangle through; before, it
-// won, 2.5 mm off.
+// exemption accepted, and the whole's tighter base must win. Lines as loose as lab seed 22's cut
+// arms at 2048x1536 (about 1.5 mm across at the base) let the halves' triangle through; before,
+// it won, 2.5 mm off.
 TEST_F(HypothesesTest, ASplitBlobsHalvesDoNotOutrankTheWhole) {
   const Eigen::Vector2d base(-0.2, -0.05);
   Instant instant = RenderInstant(cameras_, {testing::UprightSpear(base, 0.37, 0.008)}, region_, 0);
@@ -254,7 +254,9 @@ TEST_F(HypothesesTest, ASplitBlobsHalvesDoNotOutrankTheWhole) {
   HypothesisOptions loose = options_;
   loose.line_offset_sigma_m = 0.0015;
   const FusionResult r = HypothesisFinder(loose, region_).Find(instant);
-  EXPECT_EQ(std::count_if(r.arms.begin(), r.arms.end(), [](const Arm& a) { return a.camera == 1 && a.split_from >= 0; }), 2);
+  EXPECT_EQ(std::count_if(r.arms.begin(), r.arms.end(),
+                          [](const Arm& a) { return a.camera == 1 && a.split_from >= 0; }),
+            2);
   double d = 0;
   const Hypothesis* h = Nearest(r, base, &d);
   ASSERT_NE(h, nullptr);
