@@ -1165,8 +1165,8 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     out->arms = set;
     out->merged = merged;
     // More arms first (a merged arm counts half), then the tighter base. S over max_score only
-    // says the arms are large, which `oversize` accepted: a blob split into halves would
-    // otherwise outrank its whole (smaller halves, smaller S) however far off their lines lie.
+    // says the arms are large, which `oversize` accepted: uncapped, a blob's halves (smaller, so
+    // smaller S) outranked its whole by more than their looser base cost.
     out->rank = -1000.0 * (k_own - (spread ? 1.5 : 0.0) + (merged ? 0.5 : 0.0)) + std::sqrt(max_var) / o.max_base_sigma_m +
                 std::min(score, o.max_score);
     return true;

@@ -209,6 +209,18 @@ Figures Evaluate(const SimRun& run, const EvaluateOptions& eo) {
   Figures f;
   double base2 = 0, height2 = 0, stem2 = 0;
   int base_n = 0;
+  // The scene does not move: which spears have another standing spear's base within
+  // kCloseSpearM is known once for the run (by index in the scene).
+  const std::vector<sim::Object>& objects = run.simulation.scene.objects;
+  std::vector<bool> close(objects.size(), false);
+  for (size_t i = 0; i < objects.size(); ++i) {
+    for (size_t j = i + 1; j < objects.size(); ++j) {
+      if (Standing(objects[i].kind) && Standing(objects[j].kind) &&
+          (objects[i].base_field - objects[j].base_field).norm() < kCloseSpearM) {
+        close[i] = close[j] = true;
+      }
+    }
+  }
   for (const SimFrame& frame : run.frames) {
     const FusionResult& r = frame.result;
     for (const ObjectView& v : frame.objects) {
@@ -221,11 +233,7 @@ Figures Evaluate(const SimRun& run, const EvaluateOptions& eo) {
         const bool upright = obj.kind == sim::ObjectKind::kUprightSpear;
         (upright ? f.upright_cases : f.leaning_cases) += 1;
         if (d <= 0.002) (upright ? f.upright_within_2mm : f.leaning_within_2mm) += 1;
-        if (upright && std::any_of(run.simulation.scene.objects.begin(), run.simulation.scene.objects.end(),
-                                   [&](const sim::Object& o) {
-                                     return &o != &obj && Standing(o.kind) &&
-                                            (o.base_field - obj.base_field).norm() < kCloseSpearM;
-                                   })) {
+        if (upright && close[&obj - objects.data()]) {
           ++f.upright_close_cases;
           f.upright_close_within_2mm += d <= 0.002;
         }
