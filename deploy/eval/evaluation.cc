@@ -94,7 +94,8 @@ std::string Result::Json() const {
     << ", \"unmatched_targets\": " << unmatched_targets << ", \"targets_on_never\": " << targets_on_never
     << ", \"far_from_boundary\": " << far_from_boundary << ", \"far_from_boundary_right\": " << far_from_boundary_right
     << ", \"base_rmse_mm\": " << base_rmse_mm << ", \"cut_point_rmse_mm\": " << cut_point_rmse_mm
-    << ", \"height_rmse_mm\": " << height_rmse_mm << ", \"decision_delay_frames\": [";
+    << ", \"height_rmse_mm\": " << height_rmse_mm << ", \"instants\": " << instants << ", \"triggers\": " << triggers
+    << ", \"decision_delay_frames\": [";
   for (size_t i = 0; i < decision_delay_frames.size(); ++i) s << (i ? ", " : "") << decision_delay_frames[i];
   s << "], \"matches\": [";
   for (size_t i = 0; i < matches.size(); ++i) {

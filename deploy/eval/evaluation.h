@@ -65,6 +65,9 @@ struct Result {
     double length_m = 0, height_m = 0, base_error_m = 0;
   };
   std::vector<Match> matches;
+  // Of the run's triggers, the instants whose hypotheses reached the evaluation. Set by the caller,
+  // which alone sees the wire: far fewer than the triggers means the machine did not keep up.
+  int64_t instants = 0, triggers = 0;
   double HarvestRecall() const;     // harvestable spears with a harvest target
   double HarvestPrecision() const;  // harvest targets on harvestable spears
   double Recall(Class c) const;

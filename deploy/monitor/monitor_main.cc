@@ -322,7 +322,9 @@ int Run(const Args& args) {
   // Trigger 0 waits for every camera (sim_serve --start-together), so the run counts from its first instant.
   const int64_t first_frame = FrameOf(*schedule, o.first_trigger);
   const int64_t last_frame = schedule->frame_indices[static_cast<size_t>(std::min(o.last_trigger, schedule->triggers() - 1))];
-  const Result result = Evaluate(dataset.truth, o.targets, options, first_frame, last_frame);
+  Result result = Evaluate(dataset.truth, o.targets, options, first_frame, last_frame);
+  result.instants = static_cast<int64_t>(o.instants);
+  result.triggers = schedule->triggers();
 
   std::ostringstream s;
   char line[512];
