@@ -132,10 +132,17 @@ class CameraFeed {
     if (port != stream_port_) {
       stream_port_ = port;
       stream_has_frame_ = false;
+      stream_armed_ = false;
     }
 
     // None before trigger 0 (start_together): the frame goes out black, stamped 0.
-    const std::optional<int64_t> trigger = clock_->TriggerAt(now_us);
+    std::optional<int64_t> trigger = clock_->TriggerAt(now_us);
+    // A stream that was sending untriggered frames when trigger 0 came starts with trigger 0
+    // however late this thread wakes after it (sent late, as a triggered camera's frame can be):
+    // Aravis 0.8's fake camera thread, waking just past a frame instant, polls for 100 ms (its
+    // poll timeout is computed unsigned and wraps), and would miss several triggers.
+    if (trigger && stream_armed_) trigger = 0;
+    stream_armed_ = !trigger;
     const int64_t k = trigger.value_or(0);
     const int64_t n = frames_->TriggerCount();
     std::shared_ptr<const cv::Mat> frame;
@@ -209,6 +216,7 @@ class CameraFeed {
   guint64 frame_id_ = 0;
   guint16 stream_port_ = 0;
   bool stream_has_frame_ = false;
+  bool stream_armed_ = false;  // this stream sent untriggered frames and no triggered one yet
   std::atomic<bool> past_end_{false};
   std::atomic<bool> streamed_{false};
 };
