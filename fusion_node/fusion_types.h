@@ -62,8 +62,9 @@ struct Arm {
   // Mean width, metres: area over the extent along the line, the tip walk included (over the
   // thresholded extent alone it tells weed tufts from spears worse: fusion_node/README.md).
   double width_m = 0;
-  // Mean width over the width a solid strip of the blob's second moment across its line has
-  // (sqrt(12) sigma_minor): ~1 for a spear's arm, low for a sparse fan of weed blades.
+  // Mean width over the thresholded extent (where the area and the spread come from, the walked
+  // tip not included) over the width a solid strip of the blob's second moment across its line
+  // has (sqrt(12) sigma_minor): ~1 for a spear's arm, low for a sparse fan of weed blades.
   double solidity = 0;
   // Paper's blob score S = |1 - (e + A / mu_A) / 2| (0 best).
   double score = 0;

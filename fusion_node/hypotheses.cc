@@ -39,6 +39,9 @@ std::string HypothesisOptions::Problems() const {
   need(max_apex_ray_distance_m > 0, "max_apex_ray_distance_m must be > 0");
   need(tip_threshold_fraction >= 0 && tip_threshold_fraction <= 1 && tip_max_gap_m >= 0,
        "tip_threshold_fraction must be in [0, 1] and tip_max_gap_m >= 0");
+  need(tip_head_threshold_fraction >= 0 && tip_head_threshold_fraction <= tip_threshold_fraction &&
+           tip_head_min_length_m >= 0,
+       "tip_head_threshold_fraction must be in [0, tip_threshold_fraction] and tip_head_min_length_m >= 0");
   need(max_line_chi2 > 0, "max_line_chi2 must be > 0");
   need(upright_ray_sigma_rad >= 0, "upright_ray_sigma_rad must be >= 0");
   need(split_min_width_m >= 0, "split_min_width_m must be >= 0");
@@ -86,6 +89,8 @@ HypothesisOptions ToHypothesisOptions(const config::FusionHypotheses& c) {
   o.max_apex_ray_distance_m = c.max_apex_ray_distance_m();
   o.tip_threshold_fraction = c.tip_threshold_fraction();
   o.tip_max_gap_m = c.tip_max_gap_m();
+  o.tip_head_threshold_fraction = c.tip_head_threshold_fraction();
+  o.tip_head_min_length_m = c.tip_head_min_length_m();
   o.max_line_chi2 = c.max_line_chi2();
   o.max_near_end_misfit_m = c.max_near_end_misfit_m();
   o.min_height_m = c.min_height_m();
@@ -237,10 +242,17 @@ int Root(std::vector<Run>& runs, int i) {
 
 double Cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 
+// The blob's mean width (area over its thresholded extent, where its area and second moment
+// come from; not the walked tip's) over a solid strip's of its spread across its line.
+double Solidity(double area_m2, double length_m, double sigma_minor_m) {
+  return area_m2 / length_m / (std::sqrt(12.0) * sigma_minor_m + 1e-12);
+}
+
 // Moves the arm's far end out along its line while the tile's level there stays at or above the
 // tip threshold: the head and apex are marked more weakly than the stem. Samples every pixel on
 // the line and one pixel either side (the line is sub-pixel, the apex narrow); returns whether
-// the walk ran into the tile's edge (the arm is then cut off).
+// the walk ran into the tile's edge (the arm is then cut off). A second, lower level follows a
+// head marked more weakly still, when it reaches a head's length further.
 bool FollowTip(const GroundTile& tile, const HypothesisOptions& o, Arm* arm) {
   const double res = tile.grid.resolution_m_per_px;
   const cv::Mat& p = tile.probability;
@@ -255,20 +267,31 @@ bool FollowTip(const GroundTile& tile, const HypothesisOptions& o, Arm* arm) {
     }
     return static_cast<int>(p.at<uint8_t>(v, u));
   };
-  const double level_sum = 3 * o.tip_threshold_fraction * o.threshold;
-  double last = arm->far_m;
-  int gap = 0;
-  bool outside = false;
-  for (double s = arm->far_m; gap <= max_gap; s += res) {
-    const Eigen::Vector2d x = arm->centroid_m + s * arm->axis;
-    const int sum = level(x, &outside) + level(x + res * normal, &outside) + level(x - res * normal, &outside);
-    if (outside) break;
-    if (sum >= level_sum) {
-      last = s + 0.5 * res;
-      gap = 0;
-    } else {
-      ++gap;
+  // The far end of a walk at `fraction` of the threshold, and whether it left the tile.
+  auto walk = [&](double fraction, bool* outside) {
+    const double level_sum = 3 * fraction * o.threshold;
+    double last = arm->far_m;
+    int gap = 0;
+    *outside = false;
+    for (double s = arm->far_m; gap <= max_gap; s += res) {
+      const Eigen::Vector2d x = arm->centroid_m + s * arm->axis;
+      const int sum = level(x, outside) + level(x + res * normal, outside) + level(x - res * normal, outside);
+      if (*outside) break;
+      if (sum >= level_sum) {
+        last = s + 0.5 * res;
+        gap = 0;
+      } else {
+        ++gap;
+      }
     }
+    return last;
+  };
+  bool outside = false;
+  double last = walk(o.tip_threshold_fraction, &outside);
+  if (o.tip_head_threshold_fraction > 0) {
+    bool head_outside = false;
+    const double head = walk(o.tip_head_threshold_fraction, &head_outside);
+    if (head >= last + o.tip_head_min_length_m) last = head, outside = head_outside;
   }
   arm->far_m = std::max(arm->far_m, last);
   return outside;
@@ -549,10 +572,11 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
     arm.far_m = (m[l].far + 0.5) * cell;
     DirectionWithPrior(nadir, options_, geo[l].fit_length * cell, &arm);
     arm.truncated = m[l].border;
+    const double blob_length = arm.far_m - arm.near_m;
     if (options_.tip_threshold_fraction > 0 && FollowTip(tile, options_, &arm)) arm.truncated = true;
     const double length = arm.far_m - arm.near_m;
     arm.width_m = arm.area_m2 / length;
-    arm.solidity = arm.width_m / (std::sqrt(12.0) * geo[l].sigma_minor_m + 1e-12);
+    arm.solidity = Solidity(arm.area_m2, blob_length, geo[l].sigma_minor_m);
     arm.usable = length >= options_.min_arm_length_m && arm.width_m >= options_.min_arm_width_m &&
                  arm.solidity >= options_.min_arm_solidity &&
                  arm.ray_angle_rad <= options_.max_ray_angle_rad;
@@ -748,10 +772,11 @@ void HypothesisFinder::Split(const GroundTile& tile, const SeenCells& seen, int 
     DirectionWithPrior(nadir, o, 0, &a);
     // Cut off only if this line's own cells reach the edge of sight (not its neighbour's).
     a.truncated = border;
+    const double blob_length = a.far_m - a.near_m;
     if (o.tip_threshold_fraction > 0 && FollowTip(tile, o, &a)) a.truncated = true;
     const double length = a.far_m - a.near_m;
     a.width_m = a.area_m2 / length;
-    a.solidity = a.width_m / (std::sqrt(12.0 * l_minor) * cell + 1e-12);
+    a.solidity = Solidity(a.area_m2, blob_length, std::sqrt(l_minor) * cell);
     a.usable = length >= o.min_arm_length_m && a.width_m >= o.min_arm_width_m && a.solidity >= o.min_arm_solidity &&
                a.ray_angle_rad <= o.max_ray_angle_rad;
   }

@@ -120,6 +120,13 @@ struct HypothesisOptions {
   // `tip_max_gap_m`.
   double tip_threshold_fraction = 0;
   double tip_max_gap_m = 0.003;
+  // A head marked more weakly still (the map run at a finer resolution than it was trained at:
+  // lab 2048x1536 heads at 70-100 of 255, threshold 228): the arm is also followed at
+  // `tip_head_threshold_fraction` (0: not), and that walk wins when it reaches at least
+  // `tip_head_min_length_m` further (a head is centimetres long; a blur tail past the apex, which
+  // a lower level would also follow, a few pixels).
+  double tip_head_threshold_fraction = 0;
+  double tip_head_min_length_m = 0.015;
   // Uncertainty of an arm's length, for the height variance (and, at its far end, of the ray to
   // the apex, for the stem length's).
   double arm_length_error_m = 0.003;

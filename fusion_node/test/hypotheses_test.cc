@@ -266,6 +266,89 @@ TEST_F(HypothesesTest, ASplitBlobsHalvesDoNotOutrankTheWhole) {
   EXPECT_EQ(r.arms[h->arms[1]].split_from, -1);
 }
 
+// The map marks a spear's head more weakly than its stem (lab 2048x1536: levels 70-100 against
+// the stem's 255, threshold 228), so the tip walk carries the arm past the thresholded blob. The
+// walked tip is not part of the blob's area or spread, so it must not make the blob look less
+// solid: before, a 22 cm spear's arms here fell from solidity 1.0 to 0.70, under a pair's gate (0.65
+// as deployed) with little more to lose.
+TEST_F(HypothesesTest, TheWalkedTipLeavesTheArmsSolidity) {
+  const Eigen::Vector2d base(0.03, -0.02);
+  Instant instant = RenderInstant(cameras_, {testing::UprightSpear(base, 0.22, 0.007)}, region_, 0);
+  for (GroundTile& tile : instant.tiles) {  // the top 5 cm of the stem: l z / (d + l) >= 0.17 m
+    const double d = (base - tile.camera_position_rig.head<2>()).norm(), z = tile.camera_position_rig.z();
+    PaintAlongRay(tile, base, {{0.17 * d / (z - 0.17), -0.02}, {0.6, -0.02}, {0.6, 0.02}, {0.17 * d / (z - 0.17), 0.02}},
+                  0);
+  }
+  const FusionResult cut = HypothesisFinder(options_, region_).Find(instant);
+  // The head, marked at 60 % of the threshold: the walk (at half of it) follows it to the apex.
+  instant = RenderInstant(cameras_, {testing::UprightSpear(base, 0.22, 0.007)}, region_, 0);
+  for (GroundTile& tile : instant.tiles) {
+    cv::Mat weak = tile.probability.clone();
+    const double d = (base - tile.camera_position_rig.head<2>()).norm(), z = tile.camera_position_rig.z();
+    PaintAlongRay(tile, base, {{0.17 * d / (z - 0.17), -0.02}, {0.6, -0.02}, {0.6, 0.02}, {0.17 * d / (z - 0.17), 0.02}},
+                  0);
+    cv::Mat head = (weak > 0) & (tile.probability == 0);
+    tile.probability.setTo(cv::Scalar(static_cast<int>(0.6 * options_.threshold)), head);
+  }
+  HypothesisOptions walk = options_;
+  walk.tip_threshold_fraction = 0.5;
+  const FusionResult walked = HypothesisFinder(walk, region_).Find(instant);
+  double d = 0;
+  const Hypothesis* h = Nearest(walked, base, &d);
+  ASSERT_NE(h, nullptr);
+  EXPECT_NEAR(h->height_m, 0.22, 0.005);
+  ASSERT_EQ(cut.arms.size(), walked.arms.size());
+  for (size_t i = 0; i < cut.arms.size(); ++i) {
+    EXPECT_GT(walked.arms[i].far_m, cut.arms[i].far_m + 0.02) << i;
+    EXPECT_NEAR(walked.arms[i].solidity, cut.arms[i].solidity, 0.01) << i;
+  }
+}
+
+// At the rig's 2048x1536 the map marks heads at 70-100 of 255 (threshold 228), below the walk's
+// 0.53: the lower head level follows a head, which is centimetres long, but not a blur tail of a
+// few millimetres past the apex, which at 1024x768 it would follow too (heights 2.3 -> 3.0 mm
+// RMSE on lab seeds 1-6 when the lower level alone was used).
+TEST_F(HypothesesTest, AWeakHeadIsFollowedAndAShortBlurTailIsNot) {
+  const Eigen::Vector2d base(0.03, -0.02);
+  HypothesisOptions walk = options_;
+  walk.tip_threshold_fraction = 0.53;
+  walk.tip_head_threshold_fraction = 0.33;
+  walk.tip_head_min_length_m = 0.015;
+  const int weak = static_cast<int>(0.4 * walk.threshold);
+  // The top 5 cm of the stem at `weak`.
+  Instant head = RenderInstant(cameras_, {testing::UprightSpear(base, 0.22, 0.007)}, region_, 0);
+  for (GroundTile& tile : head.tiles) {
+    const cv::Mat marked = tile.probability > 0;
+    const double d = (base - tile.camera_position_rig.head<2>()).norm(), z = tile.camera_position_rig.z();
+    PaintAlongRay(tile, base, {{0.17 * d / (z - 0.17), -0.02}, {0.6, -0.02}, {0.6, 0.02}, {0.17 * d / (z - 0.17), 0.02}},
+                  0);
+    tile.probability.setTo(cv::Scalar(weak), marked & (tile.probability == 0));
+  }
+  // A 12 mm tail at `weak` past each arm's apex, as wide as the stem (a blur tail is shorter).
+  Instant tail = RenderInstant(cameras_, {testing::UprightSpear(base, 0.22, 0.007)}, region_, 0);
+  for (GroundTile& tile : tail.tiles) {
+    const double d = (base - tile.camera_position_rig.head<2>()).norm(), z = tile.camera_position_rig.z();
+    const double apex = 0.22 * d / (z - 0.22);
+    PaintAlongRay(tile, base, {{apex, -0.005}, {apex + 0.012, -0.005}, {apex + 0.012, 0.005}, {apex, 0.005}}, weak);
+  }
+  for (const auto& [instant, name] : {std::pair{&head, "head"}, std::pair{&tail, "tail"}}) {
+    double d = 0;
+    const Hypothesis* h = Nearest(HypothesisFinder(walk, region_).Find(*instant), base, &d);
+    ASSERT_NE(h, nullptr) << name;
+    EXPECT_NEAR(h->height_m, 0.22, 0.004) << name;
+  }
+  HypothesisOptions high = walk, low = walk;
+  high.tip_head_threshold_fraction = 0;
+  low.tip_head_min_length_m = 0;
+  double d = 0;
+  const Hypothesis* h = Nearest(HypothesisFinder(high, region_).Find(head), base, &d);
+  ASSERT_NE(h, nullptr);
+  EXPECT_LT(h->height_m, 0.2);  // the head's 5 cm not followed
+  h = Nearest(HypothesisFinder(low, region_).Find(tail), base, &d);
+  ASSERT_NE(h, nullptr);
+  EXPECT_GT(h->height_m, 0.225);  // the tail followed
+}
+
 // 20 spears 8 cm apart (the benchmark's density): arms of spears on one camera ray merge, so not
 // every spear can be found. Before the near-part refit (near_part_length_m): 17 found, one
 // hypothesis 5-10 mm off; now 18 and none (one with every arm merged end to end, whose height is a
