@@ -68,9 +68,9 @@ TEST(PipelineTest, ShortLabRunReachesTodaysFigures) {
   // CI: all three cameras skipped the same ~72 triggers, and 65 of 110 instants were fused) cuts
   // the run short of the bed and of its spears. Such a run says nothing of the figures: it is run
   // again, once, and a second one fails the test.
-  std::string output, json, context;
+  std::string out, output, json, context;
   for (int attempt = 1; attempt <= 2; ++attempt) {
-    const std::string out = dir.path() + "/run" + std::to_string(attempt);
+    out = dir.path() + "/run" + std::to_string(attempt);
     int status = 0;
     std::tie(status, output) = RunShortLab(out);
     ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << output;
@@ -85,6 +85,9 @@ TEST(PipelineTest, ShortLabRunReachesTodaysFigures) {
                 attempt < 2 ? " Running again." : "");
     ASSERT_LT(attempt, 2) << "two runs in a row fused fewer than 80% of the instants\n" << context;
   }
+  EXPECT_NE(output.find("run summary"), std::string::npos) << output;
+  EXPECT_NE(output.find("every process ran without a restart"), std::string::npos) << output;
+  EXPECT_TRUE(std::filesystem::exists(out + "/bed.png"));
 
   // Today, at 27.5 Hz: 6 spears cross the view; 5 of 5 decisions right away from the
   // boundaries; base RMSE 0.9-1.0 mm; height RMSE 2.2 mm (3 runs). Before 5d2a51b (a leaning
