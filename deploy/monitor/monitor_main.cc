@@ -334,7 +334,7 @@ int Run(const Args& args) {
                 "%lld)\n",
                 args.dataset.c_str(), dataset.truth.preset().c_str(),
                 static_cast<unsigned long long>(dataset.truth.seed()), rig.camera_size(),
-                static_cast<long long>(o.instants), static_cast<long long>(schedule->triggers()),
+                static_cast<long long>(result.instants), static_cast<long long>(result.triggers),
                 static_cast<long long>(o.first_full_trigger));
   s << line;
   std::snprintf(line, sizeof line, "Spears that crossed the view: %d standing, %d lying spears and weeds\n",

@@ -172,6 +172,18 @@ void PaintAlongRay(GroundTile& tile, const Eigen::Vector2d& base, const std::vec
   cv::fillConvexPoly(tile.probability, polygon, cv::Scalar(level));
 }
 
+// Sets the top of an upright spear at `base`, above `from_m`, to `level` in every tile (0: erased):
+// its marked cells beyond from_m d / (z - from_m) along each camera's ray.
+void MarkStemAbove(Instant& instant, const Eigen::Vector2d& base, double from_m, int level) {
+  for (GroundTile& tile : instant.tiles) {
+    const cv::Mat marked = tile.probability > 0;
+    const double d = (base - tile.camera_position_rig.head<2>()).norm(), z = tile.camera_position_rig.z();
+    const double s = from_m * d / (z - from_m);
+    PaintAlongRay(tile, base, {{s, -0.02}, {0.6, -0.02}, {0.6, 0.02}, {s, 0.02}}, 0);
+    tile.probability.setTo(cv::Scalar(level), marked & (tile.probability == 0));
+  }
+}
+
 // A leaf lying against the middle of one camera's arm makes that blob lopsided: its line misses
 // the base, and its solidity (0.75) says so. Weighed down by (0.9 / 0.75)^4, it pulls the base
 // a quarter less off (measured 1.42 mm, 1.90 mm weighed as its length says).
@@ -274,22 +286,11 @@ TEST_F(HypothesesTest, ASplitBlobsHalvesDoNotOutrankTheWhole) {
 TEST_F(HypothesesTest, TheWalkedTipLeavesTheArmsSolidity) {
   const Eigen::Vector2d base(0.03, -0.02);
   Instant instant = RenderInstant(cameras_, {testing::UprightSpear(base, 0.22, 0.007)}, region_, 0);
-  for (GroundTile& tile : instant.tiles) {  // the top 5 cm of the stem: l z / (d + l) >= 0.17 m
-    const double d = (base - tile.camera_position_rig.head<2>()).norm(), z = tile.camera_position_rig.z();
-    PaintAlongRay(tile, base, {{0.17 * d / (z - 0.17), -0.02}, {0.6, -0.02}, {0.6, 0.02}, {0.17 * d / (z - 0.17), 0.02}},
-                  0);
-  }
+  MarkStemAbove(instant, base, 0.17, 0);  // the top 5 cm
   const FusionResult cut = HypothesisFinder(options_, region_).Find(instant);
   // The head, marked at 60 % of the threshold: the walk (at half of it) follows it to the apex.
   instant = RenderInstant(cameras_, {testing::UprightSpear(base, 0.22, 0.007)}, region_, 0);
-  for (GroundTile& tile : instant.tiles) {
-    cv::Mat weak = tile.probability.clone();
-    const double d = (base - tile.camera_position_rig.head<2>()).norm(), z = tile.camera_position_rig.z();
-    PaintAlongRay(tile, base, {{0.17 * d / (z - 0.17), -0.02}, {0.6, -0.02}, {0.6, 0.02}, {0.17 * d / (z - 0.17), 0.02}},
-                  0);
-    cv::Mat head = (weak > 0) & (tile.probability == 0);
-    tile.probability.setTo(cv::Scalar(static_cast<int>(0.6 * options_.threshold)), head);
-  }
+  MarkStemAbove(instant, base, 0.17, static_cast<int>(0.6 * options_.threshold));
   HypothesisOptions walk = options_;
   walk.tip_threshold_fraction = 0.5;
   const FusionResult walked = HypothesisFinder(walk, region_).Find(instant);
@@ -317,13 +318,7 @@ TEST_F(HypothesesTest, AWeakHeadIsFollowedAndAShortBlurTailIsNot) {
   const int weak = static_cast<int>(0.4 * walk.threshold);
   // The top 5 cm of the stem at `weak`.
   Instant head = RenderInstant(cameras_, {testing::UprightSpear(base, 0.22, 0.007)}, region_, 0);
-  for (GroundTile& tile : head.tiles) {
-    const cv::Mat marked = tile.probability > 0;
-    const double d = (base - tile.camera_position_rig.head<2>()).norm(), z = tile.camera_position_rig.z();
-    PaintAlongRay(tile, base, {{0.17 * d / (z - 0.17), -0.02}, {0.6, -0.02}, {0.6, 0.02}, {0.17 * d / (z - 0.17), 0.02}},
-                  0);
-    tile.probability.setTo(cv::Scalar(weak), marked & (tile.probability == 0));
-  }
+  MarkStemAbove(head, base, 0.17, weak);
   // A 12 mm tail at `weak` past each arm's apex, as wide as the stem (a blur tail is shorter).
   Instant tail = RenderInstant(cameras_, {testing::UprightSpear(base, 0.22, 0.007)}, region_, 0);
   for (GroundTile& tile : tail.tiles) {
