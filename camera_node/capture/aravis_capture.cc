@@ -1,18 +1,15 @@
 #include "camera_node/capture/aravis_capture.h"
 
 #include <arv.h>
-#include <dirent.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <cstdlib>
 #include <cstring>
 #include <stdexcept>
 
+#include "camera_node/capture/gige_stream.h"
 #include "common/log.h"
 
 namespace asparagus::camera {
@@ -55,26 +52,6 @@ void Check(GError*& error, const std::string& what) {
   const std::string message = what + ": " + error->message;
   g_clear_error(&error);
   throw Error(message);
-}
-
-// Sets SO_RCVBUF of this process's UDP socket bound to `port`.
-void SetReceiveBuffer(guint16 port, int bytes) {
-  DIR* dir = opendir("/proc/self/fd");
-  if (dir == nullptr) return;
-  while (const dirent* entry = readdir(dir)) {
-    const int fd = std::atoi(entry->d_name);
-    if (fd <= 2 || fd == dirfd(dir)) continue;
-    sockaddr_in address{};
-    socklen_t length = sizeof address;
-    int type = 0;
-    socklen_t type_length = sizeof type;
-    if (getsockname(fd, reinterpret_cast<sockaddr*>(&address), &length) == 0 &&
-        address.sin_family == AF_INET && ntohs(address.sin_port) == port &&
-        getsockopt(fd, SOL_SOCKET, SO_TYPE, &type, &type_length) == 0 && type == SOCK_DGRAM) {
-      setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &bytes, sizeof bytes);
-    }
-  }
-  closedir(dir);
 }
 
 }  // namespace
@@ -202,33 +179,8 @@ struct AravisCapture::Device {
       Check<SettingError>(error, "packet size " + std::to_string(src.packet_size_bytes()));
     }
 
-    if (arv_camera_is_gv_device(camera)) {
-      // Receive on an ordinary UDP socket, bound to the stream's own port. Given CAP_NET_RAW,
-      // Aravis 0.8 would use a packet socket, which takes every IP packet of the host from its
-      // creation until its filter (camera address, stream port) is attached: a frame of another
-      // camera streaming meanwhile becomes this stream's first, and its frame id makes the stream
-      // discard the camera's own first frames (lower ids) as late ones.
-      arv_camera_gv_set_stream_options(camera, ARV_GV_STREAM_OPTION_PACKET_SOCKET_DISABLED);
-    }
-    stream = arv_camera_create_stream(camera, nullptr, nullptr, &error);
+    stream = OpenStream(camera, src.has_buffer_count() ? src.buffer_count() : 8, &error);
     Check<std::runtime_error>(error, "cannot create the stream");
-    const gint payload = arv_camera_get_payload(camera, &error);
-    Check<std::runtime_error>(error, "reading the payload size");
-    const unsigned buffers = src.has_buffer_count() ? src.buffer_count() : 8;
-    if (ARV_IS_GV_STREAM(stream)) {
-      // A frame comes as a burst of packets: let the socket hold as many frames as the buffer
-      // pool (the kernel caps SO_RCVBUF at net.core.rmem_max), not the default ~200 kB. Aravis
-      // applies this at the first frame's leader, late for the first frame's burst: apply it to
-      // the stream's socket (the UDP socket bound to its port) now as well.
-      const int rcvbuf =
-          static_cast<int>(std::min<int64_t>(int64_t{payload} * buffers, G_MAXINT / 2));
-      g_object_set(stream, "socket-buffer", ARV_GV_STREAM_SOCKET_BUFFER_FIXED, "socket-buffer-size",
-                   rcvbuf, nullptr);
-      SetReceiveBuffer(arv_gv_stream_get_port(ARV_GV_STREAM(stream)), rcvbuf);
-    }
-    for (unsigned i = 0; i < buffers; ++i) {
-      arv_stream_push_buffer(stream, arv_buffer_new(static_cast<size_t>(payload), nullptr));
-    }
     arv_camera_start_acquisition(camera, &error);
     Check<std::runtime_error>(error, "cannot start the acquisition");
   }

@@ -10,7 +10,7 @@ target_link_libraries(sim_serve PRIVATE asparagus_sim_gige asparagus_sim_dataset
 asparagus_warnings(sim_serve)
 
 add_executable(sim_gige_rate sim_gige_rate.cc)
-target_link_libraries(sim_gige_rate PRIVATE asparagus_sim_gige)
+target_link_libraries(sim_gige_rate PRIVATE asparagus_sim_gige asparagus_gige_stream)
 asparagus_warnings(sim_gige_rate)
 
 add_subdirectory(test)

@@ -14,6 +14,7 @@
 #include <string>
 #include <thread>
 
+#include "camera_node/capture/gige_stream.h"
 #include "sim/gige/camera_server.h"
 
 using namespace asparagus;
@@ -101,14 +102,10 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "packet size %d: %s\n", packet_size, error->message);
         return 1;
       }
-      clients[c].stream = arv_camera_create_stream(clients[c].camera, nullptr, nullptr, &error);
+      clients[c].stream = camera::OpenStream(clients[c].camera, 16, &error);
       if (clients[c].stream == nullptr) {
         std::fprintf(stderr, "stream %s: %s\n", specs[c].address.c_str(), error->message);
         return 1;
-      }
-      const gint payload = arv_camera_get_payload(clients[c].camera, nullptr);
-      for (int b = 0; b < 16; ++b) {
-        arv_stream_push_buffer(clients[c].stream, arv_buffer_new(payload, nullptr));
       }
     }
     for (auto& cl : clients) arv_camera_start_acquisition(cl.camera, nullptr);

@@ -174,10 +174,8 @@ TEST(CameraServer, PauseOnTheSameStreamPastTheEndSendsNothing) {
   CameraServer server({{"PAUSE", "127.0.0.7", 64, 48, config::MONO8}}, frames, {25.0, false});
   ArvCamera* camera = Open("127.0.0.7");
   ASSERT_NE(camera, nullptr);
-  ArvStream* stream = arv_camera_create_stream(camera, nullptr, nullptr, nullptr);
+  ArvStream* stream = camera::OpenStream(camera, 4, nullptr);
   ASSERT_NE(stream, nullptr);
-  const gint payload = arv_camera_get_payload(camera, nullptr);
-  for (int i = 0; i < 4; ++i) arv_stream_push_buffer(stream, arv_buffer_new(payload, nullptr));
   std::vector<TimeNs> stamps;
   // Stops at the deadline or, with `stop_at_end`, once every frame has arrived and the server
   // is past its end (Finished() alone can come before the last frame is popped).

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "camera_node/capture/gige_stream.h"
 #include "sim/gige/frame_provider.h"
 
 namespace asparagus::sim::gige::testing {
@@ -56,13 +57,12 @@ struct Received {
 inline std::vector<Received> Capture(ArvCamera* camera, int count, double deadline_s) {
   std::vector<Received> out;
   GError* error = nullptr;
-  ArvStream* stream = arv_camera_create_stream(camera, nullptr, nullptr, &error);
+  size_t payload = 0;
+  ArvStream* stream = camera::OpenStream(camera, 8, &error, &payload);
   if (stream == nullptr) {
     g_clear_error(&error);
     return out;
   }
-  const gint payload = arv_camera_get_payload(camera, nullptr);
-  for (int i = 0; i < 8; ++i) arv_stream_push_buffer(stream, arv_buffer_new(payload, nullptr));
   arv_camera_start_acquisition(camera, nullptr);
   const gint64 end_us = g_get_monotonic_time() + static_cast<gint64>(deadline_s * 1e6);
   while (static_cast<int>(out.size()) < count && g_get_monotonic_time() < end_us) {
@@ -71,7 +71,7 @@ inline std::vector<Received> Capture(ArvCamera* camera, int count, double deadli
     size_t size = 0;
     const auto* d = static_cast<const uint8_t*>(arv_buffer_get_data(b, &size));
     // The in-process fake stream fills the buffer without setting its received size.
-    if (size == 0) size = static_cast<size_t>(payload);
+    if (size == 0) size = payload;
     out.push_back({arv_buffer_get_status(b), static_cast<TimeNs>(arv_buffer_get_timestamp(b)),
                    arv_buffer_get_frame_id(b), arv_buffer_get_image_pixel_format(b),
                    arv_buffer_get_image_width(b), arv_buffer_get_image_height(b),
