@@ -99,6 +99,8 @@ class CameraFeed {
     arv_fake_camera_set_trigger_frequency(fake, 1e6 / (static_cast<double>(clock_->period_us) + 0.5));
     stream_port_ = 0;
     stream_has_frame_ = false;
+    stream_last_trigger_ = -1;
+    saved_period_us_ = 0;
     arv_fake_camera_set_fill_pattern(fake, &CameraFeed::Fill, this);
   }
 
@@ -117,6 +119,30 @@ class CameraFeed {
     return port;
   }
 
+  // While behind the grid the fake camera wakes at half its frame period (it reads the register
+  // before each wait), then at the period it had again. Free-running only (a client's
+  // TriggerMode changes which period the camera waits for). The halves include the period's
+  // multiples, so the camera wakes on the grid again once caught up.
+  void CatchUp(bool behind) {
+    guint32 mode = 0;
+    arv_fake_camera_read_register(fake_, ARV_FAKE_CAMERA_REGISTER_TRIGGER_MODE, &mode);
+    if (mode != 0 || behind == (saved_period_us_ != 0)) return;
+    if (behind) {
+      arv_fake_camera_read_register(fake_, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US,
+                                    &saved_period_us_);
+      if (saved_period_us_ < 2) {
+        saved_period_us_ = 0;
+        return;
+      }
+      arv_fake_camera_write_register(fake_, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US,
+                                     saved_period_us_ / 2);
+    } else {
+      arv_fake_camera_write_register(fake_, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US,
+                                     saved_period_us_);
+      saved_period_us_ = 0;
+    }
+  }
+
   static void Fill(ArvBuffer* buffer, void* self, guint32, guint32, ArvPixelFormat format) {
     static_cast<CameraFeed*>(self)->FillBuffer(buffer, format);
   }
@@ -133,21 +159,44 @@ class CameraFeed {
       stream_port_ = port;
       stream_has_frame_ = false;
       stream_armed_ = false;
+      stream_last_trigger_ = -1;
     }
 
     // None before trigger 0 (start_together): the frame goes out black, stamped 0.
-    std::optional<int64_t> trigger = clock_->TriggerAt(now_us);
+    const std::optional<int64_t> due = clock_->TriggerAt(now_us);
+    std::optional<int64_t> trigger = due;
     // A stream that was sending untriggered frames when trigger 0 came starts with trigger 0
     // however late this thread wakes after it (sent late, as a triggered camera's frame can be):
     // Aravis 0.8's fake camera thread, waking just past a frame instant, polls for 100 ms (its
     // poll timeout is computed unsigned and wraps), and would miss several triggers.
     if (trigger && stream_armed_) trigger = 0;
     stream_armed_ = !trigger;
+    // A stream gets its triggers in order. This thread can wake a period or more late (load, or
+    // the 100 ms poll above): it then sends the trigger after the last one sent, late, instead of
+    // skipping the ones between, and wakes twice per period until it has caught up with the grid.
+    // Behind by more than kMaxCatchUpUs (a pause of the stream, a process stopped), it skips to
+    // the grid (counted as triggers_skipped).
+    bool repeat = false;  // no trigger since the last one sent (the clock went back)
+    if (trigger && stream_last_trigger_ >= 0) {
+      const int64_t behind = *trigger - (stream_last_trigger_ + 1);
+      if (behind < 0) {
+        repeat = true;
+      } else if (behind > 0 && behind * clock_->period_us <= kMaxCatchUpUs) {
+        trigger = stream_last_trigger_ + 1;
+        ++stats_.triggers_sent_late;
+      } else if (behind > 0) {
+        stats_.triggers_skipped += static_cast<uint64_t>(behind);
+      }
+    }
+    if (trigger && !repeat) {
+      CatchUp(*trigger < *due);
+      stream_last_trigger_ = *trigger;
+    }
     const int64_t k = trigger.value_or(0);
     const int64_t n = frames_->TriggerCount();
     std::shared_ptr<const cv::Mat> frame;
     TimeNs stamp = 0;
-    if (trigger && (k < n || options_.loop)) {
+    if (trigger && !repeat && (k < n || options_.loop)) {
       const int64_t t = k % n, lap = k / n;
       const TimeNs lap_ns =
           frames_->TriggerStamp(n - 1) - frames_->TriggerStamp(0) + clock_->period_ns;
@@ -156,7 +205,7 @@ class CameraFeed {
       frame = frames_->Frame(index_, t);
       stats_.last_trigger = k;
       if (!frame) ++stats_.frames_dropped;
-    } else if (trigger) {
+    } else if (trigger && !repeat) {
       past_end_ = true;
     }
 
@@ -185,7 +234,7 @@ class CameraFeed {
     }
 
     auto* data = static_cast<uint8_t*>(const_cast<void*>(arv_buffer_get_data(buffer, nullptr)));
-    if (!frame && (!stream_has_frame_ || !trigger)) {
+    if (!frame && (!stream_has_frame_ || !trigger) && !repeat) {
       // Nothing earlier to repeat: send black with this trigger's stamp. Untriggered, with a new
       // frame id too, so that the client receives it (and can tell it carries no trigger) and
       // sees the camera alive while trigger 0 waits.
@@ -217,6 +266,10 @@ class CameraFeed {
   guint16 stream_port_ = 0;
   bool stream_has_frame_ = false;
   bool stream_armed_ = false;  // this stream sent untriggered frames and no triggered one yet
+  int64_t stream_last_trigger_ = -1;  // the last trigger this stream was sent (or dropped)
+  guint32 saved_period_us_ = 0;       // the frame period while catching up at half of it, or 0
+  // ~2.5 times Aravis' 100 ms oversleep: later than that is a pause, not a late thread.
+  static constexpr int64_t kMaxCatchUpUs = 250'000;
   std::atomic<bool> past_end_{false};
   std::atomic<bool> streamed_{false};
 };

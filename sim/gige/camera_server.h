@@ -8,6 +8,10 @@
 // send the frames of one instant together, like a hardware-triggered rig. Each frame's
 // GVSP timestamp is the provider's trigger stamp (ns), so a client recovers the common trigger
 // instant exactly; the GVSP frame id is the camera's own counter (1, 2, ...).
+// A stream gets every trigger once, in order: when the camera's thread wakes a period or more
+// late (Aravis 0.8's fake camera thread can oversleep 100 ms; a loaded machine) it sends the
+// triggers it missed, late, waking at half its period (AcquisitionFrameRate reads double
+// meanwhile) until it is back on the grid; more than 250 ms behind, it skips to the grid.
 // A trigger for which the camera has no frame (dropped, or the dataset ended without --loop) is
 // sent with the previous frame id, which an Aravis client discards as a duplicate: the frame never
 // arrives, as with a real dropped frame.
@@ -71,6 +75,10 @@ struct ServedCameraStats {
   uint64_t black_frames = 0;
   // Black frames stamped 0 sent while trigger 0 waited for the other cameras (start_together).
   uint64_t untriggered_frames = 0;
+  // Triggers sent (or dropped) late because the camera's thread woke a period or more after them,
+  // and triggers never sent because it was more than 250 ms behind (a paused stream).
+  uint64_t triggers_sent_late = 0;
+  uint64_t triggers_skipped = 0;
   int64_t last_trigger = -1;
 };
 

@@ -166,6 +166,49 @@ TEST(CameraServer, DroppedFrameNeverArrivesAndTheDatasetEndStopsTheStream) {
   EXPECT_TRUE(server.Finished());
 }
 
+// Frames of InMemoryFrames; the camera's thread, asking for trigger `late_trigger`, is held there
+// for `hold_us`, as a thread that wakes late (Aravis' 100 ms poll, a busy machine).
+class LateThreadFrames : public FrameProvider {
+ public:
+  LateThreadFrames(std::shared_ptr<InMemoryFrames> frames, int64_t late_trigger, gulong hold_us)
+      : frames_(std::move(frames)), late_trigger_(late_trigger), hold_us_(hold_us) {}
+  int64_t TriggerCount() const override { return frames_->TriggerCount(); }
+  TimeNs TriggerStamp(int64_t t) const override { return frames_->TriggerStamp(t); }
+  std::shared_ptr<const cv::Mat> Frame(int camera, int64_t trigger) override {
+    if (trigger == late_trigger_) g_usleep(hold_us_);  // the scenario, not a wait for something
+    return frames_->Frame(camera, trigger);
+  }
+
+ private:
+  std::shared_ptr<InMemoryFrames> frames_;
+  const int64_t late_trigger_;
+  const gulong hold_us_;
+};
+
+// A thread late by 3.25 periods sends the triggers it overslept, late and in order, then is back
+// on the grid; none is skipped (it used to send 7 after 3, so a late wake lost triggers and
+// DroppedFrameNeverArrives... saw 10 of 11 frames sent).
+TEST(CameraServer, LateCameraThreadSendsEveryTriggerInOrder) {
+  const int n = 14;
+  auto memory = RandomFrames(1, n, 64, 48, CV_8UC1, 2 * kPeriod, kFirstStamp);
+  auto frames = std::make_shared<LateThreadFrames>(memory, 3, 130'000);
+  CameraServer server({{"LATE", "127.0.0.7", 64, 48, config::MONO8}}, frames, {25.0, false});
+  ArvCamera* camera = Open("127.0.0.7");
+  ASSERT_NE(camera, nullptr);
+  const std::vector<Received> got = Capture(camera, n, 5.0);  // returns once n frames arrived
+  g_object_unref(camera);
+  ASSERT_EQ(got.size(), static_cast<size_t>(n));
+  for (int t = 0; t < n; ++t) {
+    ASSERT_EQ(got[t].status, ARV_BUFFER_STATUS_SUCCESS) << t;
+    EXPECT_EQ(got[t].stamp_ns, kFirstStamp + t * 2 * kPeriod) << t;
+    EXPECT_EQ(Fnv1a(got[t].data.data(), got[t].data.size()), Fnv1a(*memory->Frame(0, t))) << t;
+  }
+  const ServedCameraStats stats = server.Stats(0);
+  EXPECT_EQ(stats.triggers_skipped, 0u);
+  EXPECT_GE(stats.triggers_sent_late, 3u);
+  EXPECT_EQ(stats.frames_sent, static_cast<uint64_t>(n));
+}
+
 // The camera's thread can be late by many periods on a loaded machine; past the end, a pause on
 // one stream must not be taken for a new client (which used to get a black frame stamped 0).
 TEST(CameraServer, PauseOnTheSameStreamPastTheEndSendsNothing) {
