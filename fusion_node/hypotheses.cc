@@ -801,11 +801,14 @@ bool OnArm(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& o) {
 }
 
 // Whether `x` can be the base of a spear whose arm merged into this blob behind a nearer spear
-// on the same ray from the camera: on its line, anywhere along it.
+// on the same ray from the camera: on its line, anywhere along it. A blob refit to its near part
+// (end_merged) has the nearer spear's line, which the farther base can lie beside (lab: 5-9 mm):
+// there, on the blob, within half its width of that line.
 bool InsideArm(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& o) {
   const Eigen::Vector2d d = x - a.centroid_m;
   const double s = d.dot(a.axis);
-  return std::abs(Cross(a.axis, d)) <= o.max_line_distance_m && s >= a.near_m && s <= a.far_m;
+  const double across = a.end_merged ? std::max(o.max_line_distance_m, 0.5 * a.width_m) : o.max_line_distance_m;
+  return std::abs(Cross(a.axis, d)) <= across && s >= a.near_m && s <= a.far_m;
 }
 
 // Whether the rays from two cameras through their arms' far ends meet, within `tolerance`, at
@@ -1044,10 +1047,11 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     // apex shows, when both are solid (a merged blob is less solid than low_solidity): a tall
     // spear near the edge of sight. Or when its merged third line passes through the crossing
     // within its variance, as a triangle's lines meet, and that blob is solid: two arms end to
-    // end on one ray, not side by side.
+    // end on one ray, not side by side. A blob refit to its near part has the nearer spear's
+    // line; that the crossing lies on the blob (InsideArm, above) is then what it confirms.
     if (oversize && k_own == 2 && merged) {
       const Arm& m = arms[set[2]];
-      oversize = m.solidity >= o.low_solidity && LineChi2(m, mu, o) <= o.max_line_chi2;
+      oversize = m.solidity >= o.low_solidity && (m.end_merged || LineChi2(m, mu, o) <= o.max_line_chi2);
     } else if (oversize && k_own == 2) {
       const Arm& a = arms[set[0]];
       const Arm& b = arms[set[1]];

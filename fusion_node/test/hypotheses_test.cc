@@ -253,6 +253,34 @@ TEST_F(HypothesesTest, ATallSpearWhoseThirdLineMergedIsFound) {
   EXPECT_GT(d, 0.01);
 }
 
+// The same tall spear 6 mm to the side of camera 1's ray through the nearer one: camera 1's blob
+// still holds both, but its line is refit to its near part, the nearer spear's (end_merged), and
+// passes the farther base 6 mm off, wider than max_line_distance_m. The base lies on the blob,
+// which is what such a blob confirms as a merged third line. A blade fanning off camera 0's arm
+// (solidity 0.56) fails the pair gate. Lab seed 15's 33.6 cm spear at 2048x1536, its base 7.5 mm
+// beside such a line and camera 2's arm 0.59 solid, was lost so.
+TEST_F(HypothesesTest, AMergedBlobConfirmsABaseBesideItsNearPartsLine) {
+  const Eigen::Vector2d near_base(0.0, -0.1), far_base(0.006, -0.05);
+  Instant instant = RenderInstant(cameras_, {testing::UprightSpear(near_base, 0.2, 0.006),
+                                             testing::UprightSpear(far_base, 0.34, 0.006)}, region_, 0);
+  PaintAlongRay(instant.tiles[0], far_base, {{0.03, 0.003}, {0.2, 0.05}, {0.2, 0.056}, {0.03, 0.006}}, 255);
+  HypothesisOptions gated = options_;
+  gated.min_pair_solidity = 0.65;  // as deployed
+  const FusionResult r = HypothesisFinder(gated, region_).Find(instant);
+  double d = 0;
+  const Hypothesis* far = Nearest(r, far_base, &d);
+  ASSERT_NE(far, nullptr);
+  EXPECT_LT(d, 0.001);
+  ASSERT_EQ(far->camera_ids, (std::vector<std::string>{"cam0", "cam2", "cam1"}));
+  EXPECT_LT(r.arms[far->arms[0]].solidity, gated.min_pair_solidity);
+  const Arm& merged = r.arms[far->arms[2]];
+  EXPECT_TRUE(merged.end_merged);
+  const Eigen::Vector2d off = far_base - merged.centroid_m;
+  EXPECT_GT(std::abs(merged.axis.x() * off.y() - merged.axis.y() * off.x()), gated.max_line_distance_m);
+  ASSERT_NE(Nearest(r, near_base, &d), nullptr);
+  EXPECT_LT(d, 0.001);
+}
+
 // A 37 cm spear's wide arm whose map is marked in two strips (camera 1: a dark wedge down its
 // middle) splits into halves 3.8 mm either side of the base. A half is half the area, so its
 // triangle's S is smaller; over max_score S only says the arms are large, which the size

@@ -101,8 +101,8 @@ int main(int argc, char** argv) {
         if (!cv::imwrite(name, t.probability)) throw std::runtime_error(std::string("--dump: cannot write ") + name);
       }
     auto print_arm = [](const Arm& a, const char* extra) {
-      std::printf("  ARM cam%d%s cut %d split %d near %.3f far %.3f area %.5f ecc %.3f score %.2f w %.4f sol %.2f ray %.3f\n",
-                  a.camera, extra, a.truncated, a.split_from, a.near_m, a.far_m, a.area_m2, a.eccentricity, a.score,
+      std::printf("  ARM cam%d%s cut %d merged %d split %d near %.3f far %.3f area %.5f ecc %.3f score %.2f w %.4f sol %.2f ray %.3f\n",
+                  a.camera, extra, a.truncated, a.end_merged, a.split_from, a.near_m, a.far_m, a.area_m2, a.eccentricity, a.score,
                   a.width_m, a.solidity, a.ray_angle_rad);
     };
     for (const testing::SimFrame& fr : run.frames) {
