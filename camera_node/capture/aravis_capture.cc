@@ -180,7 +180,7 @@ struct AravisCapture::Device {
     }
 
     stream = OpenStream(camera, src.has_buffer_count() ? src.buffer_count() : 8, &error);
-    Check<std::runtime_error>(error, "cannot create the stream");
+    Check<std::runtime_error>(error, "cannot open the stream");
     arv_camera_start_acquisition(camera, &error);
     Check<std::runtime_error>(error, "cannot start the acquisition");
   }

@@ -41,6 +41,11 @@ ArvStream* OpenStream(ArvCamera* camera, unsigned buffer_count, GError** error,
   }
   GError* local = nullptr;
   const gint payload = arv_camera_get_payload(camera, &local);
+  if (local == nullptr && (payload <= 0 || buffer_count == 0)) {
+    // A stream without buffers, or of empty ones, would open and never deliver a frame.
+    local = g_error_new(ARV_DEVICE_ERROR, ARV_DEVICE_ERROR_UNKNOWN,
+                        "cannot stream %u buffers of a %d-byte payload", buffer_count, payload);
+  }
   ArvStream* stream = nullptr;
   if (local == nullptr) stream = arv_camera_create_stream(camera, nullptr, nullptr, &local);
   if (stream == nullptr) {

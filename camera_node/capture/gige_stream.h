@@ -17,9 +17,10 @@ namespace asparagus::camera {
 // socket (which Aravis 0.8 uses given CAP_NET_RAW, and which takes every IP packet of the host
 // until its filter is attached: another camera's frame became the new stream's first), and the
 // socket's receive buffer holds the whole pool (capped by net.core.rmem_max) from the start, not
-// only from the first frame's leader. Null with *error set (when `error` is not null) on failure.
+// only from the first frame's leader. Null with *error set (when `error` is not null) on failure,
+// also for no buffers or an empty payload.
 // `payload_bytes`, when not null, receives the payload size.
 ArvStream* OpenStream(ArvCamera* camera, unsigned buffer_count, GError** error,
-                      size_t* payload_bytes = nullptr);
+                      std::size_t* payload_bytes = nullptr);
 
 }  // namespace asparagus::camera

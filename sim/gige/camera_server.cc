@@ -119,28 +119,41 @@ class CameraFeed {
     return port;
   }
 
-  // While behind the grid the fake camera wakes at half its frame period (it reads the register
-  // before each wait), then at the period it had again. Free-running only (a client's
-  // TriggerMode changes which period the camera waits for). The halves include the period's
-  // multiples, so the camera wakes on the grid again once caught up.
-  void CatchUp(bool behind) {
-    guint32 mode = 0;
+  // Whether a late stream can catch up: free-running at the server's own frame period. A client
+  // that switched TriggerMode on (the camera then waits for the trigger frequency) or chose its
+  // own period keeps its setting, and a late wake skips to the grid as it would on a camera.
+  bool CanCatchUp() const {
+    guint32 mode = 0, period = 0;
     arv_fake_camera_read_register(fake_, ARV_FAKE_CAMERA_REGISTER_TRIGGER_MODE, &mode);
-    if (mode != 0 || behind == (saved_period_us_ != 0)) return;
-    if (behind) {
-      arv_fake_camera_read_register(fake_, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US,
-                                    &saved_period_us_);
-      if (saved_period_us_ < 2) {
-        saved_period_us_ = 0;
-        return;
-      }
-      arv_fake_camera_write_register(fake_, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US,
-                                     saved_period_us_ / 2);
-    } else {
+    arv_fake_camera_read_register(fake_, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US, &period);
+    const guint32 own = static_cast<guint32>(clock_->period_us);
+    return mode == 0 && (saved_period_us_ != 0 ? period == saved_period_us_ / 2 : period == own);
+  }
+
+  // While behind the grid the fake camera wakes at half its frame period (it reads the register
+  // before each wait), then at its period again, which puts it back on its grid.
+  void CatchUp(bool behind) {
+    if (behind == (saved_period_us_ != 0)) return;
+    if (!behind) return RestorePeriod();
+    saved_period_us_ = static_cast<guint32>(clock_->period_us);
+    if (saved_period_us_ < 2) {
+      saved_period_us_ = 0;
+      return;
+    }
+    arv_fake_camera_write_register(fake_, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US,
+                                   saved_period_us_ / 2);
+  }
+
+  // Undoes CatchUp's halving, unless a client has written the period since.
+  void RestorePeriod() {
+    if (saved_period_us_ == 0) return;
+    guint32 period = 0;
+    arv_fake_camera_read_register(fake_, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US, &period);
+    if (period == saved_period_us_ / 2) {
       arv_fake_camera_write_register(fake_, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US,
                                      saved_period_us_);
-      saved_period_us_ = 0;
     }
+    saved_period_us_ = 0;
   }
 
   static void Fill(ArvBuffer* buffer, void* self, guint32, guint32, ArvPixelFormat format) {
@@ -160,6 +173,7 @@ class CameraFeed {
       stream_has_frame_ = false;
       stream_armed_ = false;
       stream_last_trigger_ = -1;
+      RestorePeriod();  // a stream that stopped while catching up
     }
 
     // None before trigger 0 (start_together): the frame goes out black, stamped 0.
@@ -174,14 +188,15 @@ class CameraFeed {
     // A stream gets its triggers in order. This thread can wake a period or more late (load, or
     // the 100 ms poll above): it then sends the trigger after the last one sent, late, instead of
     // skipping the ones between, and wakes twice per period until it has caught up with the grid.
-    // Behind by more than kMaxCatchUpUs (a pause of the stream, a process stopped), it skips to
-    // the grid (counted as triggers_skipped).
-    bool repeat = false;  // no trigger since the last one sent (the clock went back)
+    // Behind by more than kMaxCatchUpUs (a pause of the stream, a process stopped), or when it
+    // cannot catch up (CanCatchUp), it skips to the grid (counted as triggers_skipped).
+    const bool in_order = CanCatchUp();
+    bool repeat = false;  // no trigger since the last one sent: a wake within the same period
     if (trigger && stream_last_trigger_ >= 0) {
       const int64_t behind = *trigger - (stream_last_trigger_ + 1);
       if (behind < 0) {
         repeat = true;
-      } else if (behind > 0 && behind * clock_->period_us <= kMaxCatchUpUs) {
+      } else if (behind > 0 && in_order && behind * clock_->period_us <= kMaxCatchUpUs) {
         trigger = stream_last_trigger_ + 1;
         ++stats_.triggers_sent_late;
       } else if (behind > 0) {
@@ -189,7 +204,11 @@ class CameraFeed {
       }
     }
     if (trigger && !repeat) {
-      CatchUp(*trigger < *due);
+      if (in_order) {
+        CatchUp(*trigger < *due);
+      } else {
+        RestorePeriod();
+      }
       stream_last_trigger_ = *trigger;
     }
     const int64_t k = trigger.value_or(0);

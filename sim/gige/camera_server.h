@@ -46,8 +46,9 @@ struct CameraSpec {
 };
 
 struct ServerOptions {
-  // The common trigger rate, Hz (> 0). Set as the cameras' AcquisitionFrameRate; a client that
-  // changes it gets frames repeated or skipped, the trigger instants stay the server's.
+  // The common trigger rate, Hz (> 0). Set as the cameras' AcquisitionFrameRate; the trigger
+  // instants stay the server's: a client that sets a higher rate gets each trigger once (the
+  // wakes between send duplicates, which it discards), one that sets a lower rate skips triggers.
   double rate_hz = 55.0;
   // After the last trigger, start again (stamps keep increasing by one period per trigger).
   bool loop = false;
@@ -75,8 +76,10 @@ struct ServedCameraStats {
   uint64_t black_frames = 0;
   // Black frames stamped 0 sent while trigger 0 waited for the other cameras (start_together).
   uint64_t untriggered_frames = 0;
-  // Triggers sent (or dropped) late because the camera's thread woke a period or more after them,
-  // and triggers never sent because it was more than 250 ms behind (a paused stream).
+  // Triggers taken late because the camera's thread woke a period or more after them (sent, or
+  // counted as dropped or past the end like any other), free-running at the server's period only;
+  // and triggers never taken: more than 250 ms behind (a paused stream), or late in trigger mode
+  // or at a client's own rate, where the camera skips to the grid.
   uint64_t triggers_sent_late = 0;
   uint64_t triggers_skipped = 0;
   int64_t last_trigger = -1;

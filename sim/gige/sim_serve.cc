@@ -169,8 +169,10 @@ int main(int argc, char** argv) {
         for (int c = 0; c < server.camera_count(); ++c) {
           const ServedCameraStats st = server.Stats(c);
           LogInfo("sim_serve", server.spec(c).serial, ": sent ", st.frames_sent, ", dropped ",
-                  st.frames_dropped, ", format mismatches ", st.format_mismatches,
-                  ", trigger ", st.last_trigger);
+                  st.frames_dropped, ", format mismatches ", st.format_mismatches, ", black ",
+                  st.black_frames, ", untriggered ", st.untriggered_frames, ", late ",
+                  st.triggers_sent_late, ", skipped ", st.triggers_skipped, ", trigger ",
+                  st.last_trigger);
         }
       }
     }
