@@ -802,7 +802,7 @@ bool OnArm(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& o) {
 
 // Whether `x` can be the base of a spear whose arm merged into this blob behind a nearer spear
 // on the same ray from the camera: on its line, anywhere along it. A blob refit to its near part
-// (end_merged) has the nearer spear's line, which the farther base can lie beside (lab: 5-9 mm):
+// (end_merged) has the nearer spear's line, which the farther base can lie beside (lab: 7.5 mm to over 1 cm):
 // there, on the blob, within half its width of that line.
 bool InsideArm(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& o) {
   const Eigen::Vector2d d = x - a.centroid_m;
