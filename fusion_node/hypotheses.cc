@@ -242,12 +242,6 @@ int Root(std::vector<Run>& runs, int i) {
 
 double Cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 
-// The blob's mean width (area over its thresholded extent, where its area and second moment
-// come from; not the walked tip's) over a solid strip's of its spread across its line.
-double Solidity(double area_m2, double length_m, double sigma_minor_m) {
-  return area_m2 / length_m / (std::sqrt(12.0) * sigma_minor_m + 1e-12);
-}
-
 // Moves the arm's far end out along its line while the tile's level there stays at or above the
 // tip threshold: the head and apex are marked more weakly than the stem. Samples every pixel on
 // the line and one pixel either side (the line is sub-pixel, the apex narrow); returns whether
@@ -295,6 +289,19 @@ bool FollowTip(const GroundTile& tile, const HypothesisOptions& o, Arm* arm) {
   }
   arm->far_m = std::max(arm->far_m, last);
   return outside;
+}
+
+// An arm's extent and direction are set: walks its tip, then its width, solidity and the per-arm
+// gates. The solidity is over the thresholded extent, where its area and `sigma_minor_m` (its
+// spread across the line) come from, not the walked tip's; the width over the whole.
+void FinishArm(const GroundTile& tile, const HypothesisOptions& o, double sigma_minor_m, Arm* arm) {
+  const double blob_length = arm->far_m - arm->near_m;
+  if (o.tip_threshold_fraction > 0 && FollowTip(tile, o, arm)) arm->truncated = true;
+  const double length = arm->far_m - arm->near_m;
+  arm->width_m = arm->area_m2 / length;
+  arm->solidity = arm->area_m2 / blob_length / (std::sqrt(12.0) * sigma_minor_m + 1e-12);
+  arm->usable = length >= o.min_arm_length_m && arm->width_m >= o.min_arm_width_m &&
+                arm->solidity >= o.min_arm_solidity && arm->ray_angle_rad <= o.max_ray_angle_rad;
 }
 
 // Where cell (x, y) lies along the blob's line, from its centroid (cells).
@@ -572,14 +579,7 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
     arm.far_m = (m[l].far + 0.5) * cell;
     DirectionWithPrior(nadir, options_, geo[l].fit_length * cell, &arm);
     arm.truncated = m[l].border;
-    const double blob_length = arm.far_m - arm.near_m;
-    if (options_.tip_threshold_fraction > 0 && FollowTip(tile, options_, &arm)) arm.truncated = true;
-    const double length = arm.far_m - arm.near_m;
-    arm.width_m = arm.area_m2 / length;
-    arm.solidity = Solidity(arm.area_m2, blob_length, geo[l].sigma_minor_m);
-    arm.usable = length >= options_.min_arm_length_m && arm.width_m >= options_.min_arm_width_m &&
-                 arm.solidity >= options_.min_arm_solidity &&
-                 arm.ray_angle_rad <= options_.max_ray_angle_rad;
+    FinishArm(tile, options_, geo[l].sigma_minor_m, &arm);
   }
   if (options_.split_min_width_m > 0) {
     // Each blob's runs, in one list (counting sort by blob).
@@ -772,13 +772,7 @@ void HypothesisFinder::Split(const GroundTile& tile, const SeenCells& seen, int 
     DirectionWithPrior(nadir, o, 0, &a);
     // Cut off only if this line's own cells reach the edge of sight (not its neighbour's).
     a.truncated = border;
-    const double blob_length = a.far_m - a.near_m;
-    if (o.tip_threshold_fraction > 0 && FollowTip(tile, o, &a)) a.truncated = true;
-    const double length = a.far_m - a.near_m;
-    a.width_m = a.area_m2 / length;
-    a.solidity = Solidity(a.area_m2, blob_length, std::sqrt(l_minor) * cell);
-    a.usable = length >= o.min_arm_length_m && a.width_m >= o.min_arm_width_m && a.solidity >= o.min_arm_solidity &&
-               a.ray_angle_rad <= o.max_ray_angle_rad;
+    FinishArm(tile, o, std::sqrt(l_minor) * cell, &a);
   }
   arms.push_back(part[0]);
   arms.push_back(part[1]);
