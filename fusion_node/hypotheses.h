@@ -108,7 +108,8 @@ struct HypothesisOptions {
   // 1 mm pixels).
   double max_base_sigma_m = 0.006;
   // Lowest height of a hypothesis, unless the height is only a lower bound (every arm cut off by
-  // the edge of sight): simulated weed tufts paired as 2-3 cm stubs. 0: off.
+  // the edge of sight): simulated weed tufts paired as 2-3 cm stubs (and, at 640x480, as 4.5 cm
+  // triangles: deployed 0.05). 0: off.
   double min_height_m = 0;
   // Share of a stem's length at its top that the map does not mark (the head's bracts, often
   // purple): heights and stem lengths are the marked part's over (1 - this). 0 for exact maps;

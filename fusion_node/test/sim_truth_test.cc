@@ -129,6 +129,20 @@ TEST(FusionSimTruth, FarmFiguresAndClutter) {
   EXPECT_LE(all.false_hypotheses, 6);
 }
 
+// At 640x480 a weed tuft's blobs are coarse enough to pass the arm gates: farm seed 3's tuft
+// (frame 85) forms a triangle measured 4.5 cm tall, under min_height_m 0.05 (at 0.04 it was a
+// hypothesis: 1 of 77 clutter object-frames, and 3 of 259 over seeds 1-3, over the 1 % goal).
+TEST(FusionSimTruth, FarmWeedTuftAt640x480IsNoSpear) {
+  SimRunOptions o = Options("farm");
+  o.seed = 3;
+  o.width_px = 640;
+  o.height_px = 480;
+  const Figures all = Evaluate(testing::RunSimulation(o));
+  Print("farm seed 3 640x480 all", all);
+  EXPECT_EQ(all.clutter_cases, 77);
+  EXPECT_EQ(all.clutter_with_hypothesis, 0);
+}
+
 // Two upright spears 4 cm apart (and a lone one for reference) on the lab soil: two hypotheses
 // at the clump, never one or four.
 TEST(FusionSimTruth, ClumpOfTwoSpearsFourCentimetresApart) {
