@@ -997,7 +997,15 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
       spread = chi2 > o.max_line_chi2;
     }
     Eigen::Matrix2d info = Eigen::Matrix2d::Zero();
-    double score = 0, mean_length = 0;
+    // S and t weigh the size of the spear's own arms. A blob refit to its near part (end_merged)
+    // is the nearer spear's arm, but its area and length are also the farther object's: beside a
+    // clean arm, its size is not weighed. The rank keeps every own arm's S, so such a pair does
+    // not outrank one of clean arms (lab seed 3's clump at 2048x1536 swapped its pairs so).
+    int sized = 0;
+    for (int i = 0; i < k_own; ++i) sized += !arms[set[i]].end_merged;
+    const bool skip_merged_size = sized > 0;
+    if (!skip_merged_size) sized = k_own;
+    double score = 0, rank_score = 0, mean_length = 0;
     bool on_blob = false;
     std::vector<double> lengths(k);
     for (int i = 0; i < k; ++i) {
@@ -1018,11 +1026,14 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
       if (i >= k_own) continue;
       const Eigen::Vector2d normal(-a.axis.y(), a.axis.x());
       info += normal * normal.transpose() / LineVariance(a, mu, o);
+      rank_score += a.score;
+      if (skip_merged_size && a.end_merged) continue;
       score += a.score;
       mean_length += lengths[i];
     }
-    score /= k_own;
-    mean_length /= k_own;
+    score /= sized;
+    rank_score /= k_own;
+    mean_length /= sized;
     if (o.max_near_end_misfit_m > 0 && k_own >= 2 && NearEndMisfit(arms, set, k_own, mu, o) > o.max_near_end_misfit_m)
       return false;
     // S and t are priors on a typical arm's size. Spears over ~30 cm fail them by being large
@@ -1058,7 +1069,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     if (k == 2 && !degraded && std::min(arms[set[0]].solidity, arms[set[1]].solidity) < o.min_pair_solidity)
       return false;
     if (!on_blob || (score >= o.max_score && !oversize)) return false;
-    const double t = std::abs(mean_length - o.arm_length_mean_m) / (o.arm_length_sigma_m / std::sqrt(k_own));
+    const double t = std::abs(mean_length - o.arm_length_mean_m) / (o.arm_length_sigma_m / std::sqrt(sized));
     if (t >= o.max_length_t && !oversize) return false;
     Eigen::Matrix2d cov = info.inverse();
     if (corners.size() >= 3) {
@@ -1191,7 +1202,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     // says the arms are large, which `oversize` accepted: uncapped, a blob's halves (smaller, so
     // smaller S) outranked its whole by more than their looser base cost.
     out->rank = -1000.0 * (k_own - (spread ? 1.5 : 0.0) + (merged ? 0.5 : 0.0)) + std::sqrt(max_var) / o.max_base_sigma_m +
-                std::min(score, o.max_score);
+                std::min(rank_score, o.max_score);
     return true;
   };
 

@@ -70,7 +70,8 @@ struct HypothesisOptions {
   double typical_arm_area_m2 = 3.4e-3;
   double arm_length_mean_m = 0.208;
   double arm_length_sigma_m = 0.106;
-  // Acceptance: mean score S (paper 0.6), length t statistic (paper 1).
+  // Acceptance: mean score S (paper 0.6), length t statistic (paper 1), over the own arms that
+  // are not end-merged (Arm::end_merged: their size is also a farther object's) if any.
   double max_score = 0.6;
   double max_length_t = 3.0;
   // Geometry of a base on an arm: it lies between `base_before_near_m` before the arm's near end

@@ -281,6 +281,28 @@ TEST_F(HypothesesTest, AMergedBlobConfirmsABaseBesideItsNearPartsLine) {
   EXPECT_LT(d, 0.001);
 }
 
+// A blob refit to its near part (end_merged) is the nearer spear's arm, but its area and length
+// are its own and the farther object's (here a broad leaf along camera 1's ray, beside the
+// spear's line): they say nothing of the spear's size, so the size priors S and t weigh only the
+// arms that are the spear's alone. Camera 2's arm is lost. Before, the leaf's S sank the pair.
+// Lab seed 29's 20.4 cm spear at 2048x1536 (camera 1's blob 0.53 m long, S 0.96) was lost so.
+TEST_F(HypothesesTest, AnEndMergedBlobsSizeDoesNotSinkItsNearSpearsPair) {
+  const Eigen::Vector2d base(0.0, -0.1);
+  Instant instant = RenderInstant(cameras_, {testing::UprightSpear(base, 0.2, 0.006)}, region_, 0);
+  PaintAlongRay(instant.tiles[1], base, {{0.06, -0.006}, {0.45, -0.006}, {0.45, 0.024}, {0.06, 0.024}}, 255);
+  PaintAlongRay(instant.tiles[2], base, {{-0.03, -0.03}, {0.4, -0.03}, {0.4, 0.03}, {-0.03, 0.03}}, 0);
+  const FusionResult r = HypothesisFinder(options_, region_).Find(instant);
+  double d = 0;
+  const Hypothesis* h = Nearest(r, base, &d);
+  ASSERT_NE(h, nullptr);
+  EXPECT_LT(d, 0.001);
+  ASSERT_EQ(h->camera_ids, (std::vector<std::string>{"cam0", "cam1"}));
+  const Arm& merged = r.arms[h->arms[1]];
+  EXPECT_TRUE(merged.end_merged);
+  EXPECT_GT(0.5 * (r.arms[h->arms[0]].score + merged.score), options_.max_score);
+  EXPECT_NEAR(h->height_m, 0.2, 0.005);
+}
+
 // A 37 cm spear's wide arm whose map is marked in two strips (camera 1: a dark wedge down its
 // middle) splits into halves 3.8 mm either side of the base. A half is half the area, so its
 // triangle's S is smaller; over max_score S only says the arms are large, which the size
