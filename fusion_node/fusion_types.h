@@ -101,7 +101,8 @@ struct Hypothesis {
   // Every arm was cut off by its edge of sight (tile border or footprint): height and stem length
   // are lower bounds only.
   bool height_is_lower_bound = false;
-  // Mean blob score S of the arms (lower is more spear-like).
+  // Mean blob score S of the arms (lower is more spear-like); beside an arm that is not
+  // end-merged, an end-merged blob's is left out (its size is also a farther object's).
   double score = 0;
   // Paper's length t statistic.
   double length_t = 0;

@@ -998,9 +998,11 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     }
     Eigen::Matrix2d info = Eigen::Matrix2d::Zero();
     // S and t weigh the size of the spear's own arms. A blob refit to its near part (end_merged)
-    // is the nearer spear's arm, but its area and length are also the farther object's: beside a
-    // clean arm, its size is not weighed. The rank keeps every own arm's S, so such a pair does
-    // not outrank one of clean arms (lab seed 3's clump at 2048x1536 swapped its pairs so).
+    // is the nearer spear's arm, but its area and length are also the farther object's: beside an
+    // arm that is not end-merged, its size is not weighed (in S, t, the mean length that makes a
+    // pair oversize, and the S that scales the Steiner ellipse). The rank's S term keeps every own
+    // arm's, so such a pair does not outrank one without (lab seed 3's clump at 2048x1536 swapped
+    // its pairs so). `oversize` still asks every own arm to be large: a merged blob is.
     int sized = 0;
     for (int i = 0; i < k_own; ++i) sized += !arms[set[i]].end_merged;
     const bool skip_merged_size = sized > 0;

@@ -291,15 +291,23 @@ TEST_F(HypothesesTest, AnEndMergedBlobsSizeDoesNotSinkItsNearSpearsPair) {
   Instant instant = RenderInstant(cameras_, {testing::UprightSpear(base, 0.2, 0.006)}, region_, 0);
   PaintAlongRay(instant.tiles[1], base, {{0.06, -0.006}, {0.45, -0.006}, {0.45, 0.024}, {0.06, 0.024}}, 255);
   PaintAlongRay(instant.tiles[2], base, {{-0.03, -0.03}, {0.4, -0.03}, {0.4, 0.03}, {-0.03, 0.03}}, 0);
-  const FusionResult r = HypothesisFinder(options_, region_).Find(instant);
+  HypothesisOptions gated = options_;
+  gated.min_pair_solidity = 0.65;  // as deployed
+  const FusionResult r = HypothesisFinder(gated, region_).Find(instant);
   double d = 0;
   const Hypothesis* h = Nearest(r, base, &d);
   ASSERT_NE(h, nullptr);
   EXPECT_LT(d, 0.001);
   ASSERT_EQ(h->camera_ids, (std::vector<std::string>{"cam0", "cam1"}));
+  const Arm& own = r.arms[h->arms[0]];
   const Arm& merged = r.arms[h->arms[1]];
   EXPECT_TRUE(merged.end_merged);
-  EXPECT_GT(0.5 * (r.arms[h->arms[0]].score + merged.score), options_.max_score);
+  EXPECT_FALSE(own.end_merged);
+  EXPECT_GT(0.5 * (own.score + merged.score), gated.max_score);
+  // Accepted on the priors of camera 0's arm alone, not exempt from them as oversized.
+  EXPECT_DOUBLE_EQ(h->score, own.score);
+  EXPECT_LT(h->score, gated.max_score);
+  EXPECT_LT(h->length_t, gated.max_length_t);
   EXPECT_NEAR(h->height_m, 0.2, 0.005);
 }
 

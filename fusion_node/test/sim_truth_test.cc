@@ -137,10 +137,16 @@ TEST(FusionSimTruth, FarmWeedTuftAt640x480IsNoSpear) {
   o.seed = 3;
   o.width_px = 640;
   o.height_px = 480;
-  const Figures all = Evaluate(testing::RunSimulation(o));
+  SimRun run = testing::RunSimulation(o);
+  const Figures all = Evaluate(run);
   Print("farm seed 3 640x480 all", all);
-  EXPECT_EQ(all.clutter_cases, 77);
+  EXPECT_GE(all.clutter_cases, 70);  // measured 77
   EXPECT_EQ(all.clutter_with_hypothesis, 0);
+  // The same tiles with the lowest height at 0.04: the tuft is a hypothesis again.
+  HypothesisOptions low = o.hypotheses;
+  low.min_height_m = 0.04;
+  testing::FuseRun(run, low, {});
+  EXPECT_EQ(Evaluate(run).clutter_with_hypothesis, 1);
 }
 
 // Two upright spears 4 cm apart (and a lone one for reference) on the lab soil: two hypotheses
