@@ -1003,10 +1003,10 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     // pair oversize, and the S that scales the Steiner ellipse). The rank's S term keeps every own
     // arm's, so such a pair does not outrank one without (lab seed 3's clump at 2048x1536 swapped
     // its pairs so). `oversize` still asks every own arm to be large: a merged blob is.
-    int sized = 0;
-    for (int i = 0; i < k_own; ++i) sized += !arms[set[i]].end_merged;
-    const bool skip_merged_size = sized > 0;
-    if (!skip_merged_size) sized = k_own;
+    int whole = 0;  // own arms not end-merged
+    for (int i = 0; i < k_own; ++i) whole += !arms[set[i]].end_merged;
+    const bool skip_merged_size = whole > 0;
+    const int sized = skip_merged_size ? whole : k_own;
     double score = 0, rank_score = 0, mean_length = 0;
     bool on_blob = false;
     std::vector<double> lengths(k);

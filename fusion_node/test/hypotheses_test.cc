@@ -52,6 +52,12 @@ class HypothesesTest : public ::testing::Test {
   GroundGrid region_ = DefaultRegion();
   std::vector<testing::RayCamera> cameras_ = ArcCameras();
   HypothesisOptions options_;
+  // options_ with the pair gate as deployed (deploy/config/fusion_node.pbtxt).
+  HypothesisOptions PairGated() const {
+    HypothesisOptions o = options_;
+    o.min_pair_solidity = 0.65;
+    return o;
+  }
 };
 
 TEST_F(HypothesesTest, OneUprightSpearGivesItsBaseAndHeight) {
@@ -264,8 +270,7 @@ TEST_F(HypothesesTest, AMergedBlobConfirmsABaseBesideItsNearPartsLine) {
   Instant instant = RenderInstant(cameras_, {testing::UprightSpear(near_base, 0.2, 0.006),
                                              testing::UprightSpear(far_base, 0.34, 0.006)}, region_, 0);
   PaintAlongRay(instant.tiles[0], far_base, {{0.03, 0.003}, {0.2, 0.05}, {0.2, 0.056}, {0.03, 0.006}}, 255);
-  HypothesisOptions gated = options_;
-  gated.min_pair_solidity = 0.65;  // as deployed
+  const HypothesisOptions gated = PairGated();
   const FusionResult r = HypothesisFinder(gated, region_).Find(instant);
   double d = 0;
   const Hypothesis* far = Nearest(r, far_base, &d);
@@ -291,8 +296,7 @@ TEST_F(HypothesesTest, AnEndMergedBlobsSizeDoesNotSinkItsNearSpearsPair) {
   Instant instant = RenderInstant(cameras_, {testing::UprightSpear(base, 0.2, 0.006)}, region_, 0);
   PaintAlongRay(instant.tiles[1], base, {{0.06, -0.006}, {0.45, -0.006}, {0.45, 0.024}, {0.06, 0.024}}, 255);
   PaintAlongRay(instant.tiles[2], base, {{-0.03, -0.03}, {0.4, -0.03}, {0.4, 0.03}, {-0.03, 0.03}}, 0);
-  HypothesisOptions gated = options_;
-  gated.min_pair_solidity = 0.65;  // as deployed
+  const HypothesisOptions gated = PairGated();
   const FusionResult r = HypothesisFinder(gated, region_).Find(instant);
   double d = 0;
   const Hypothesis* h = Nearest(r, base, &d);
@@ -851,9 +855,9 @@ TEST_F(HypothesesTest, LyingSpearsAndWeedsGiveNoHypotheses) {
 // paper's S; min_pair_solidity drops most of them (some tufts here also make triangles, which it
 // leaves alone).
 TEST_F(HypothesesTest, PairSolidityGateDropsPairsOfWeedFans) {
-  HypothesisOptions no_gate = options_, gate = options_;
+  HypothesisOptions no_gate = options_;
   no_gate.min_pair_solidity = 0;
-  gate.min_pair_solidity = 0.65;
+  const HypothesisOptions gate = PairGated();
   auto count = [&](const HypothesisOptions& o) {
     HypothesisFinder finder(o, region_);
     int n = 0;
