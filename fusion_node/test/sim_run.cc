@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <memory>
 #include <stdexcept>
+#include <string>
 
 #include <opencv2/imgproc.hpp>
 
@@ -92,8 +93,18 @@ SimRun RunSimulation(const SimRunOptions& o) {
     spear_label[obj.id] = Standing(obj.kind) || obj.kind == sim::ObjectKind::kLyingSpear;
   }
   cv::Mat label_mask, label_map;
+  const size_t num_rendered = (simulation.frames.size() + o.frame_stride - 1) / o.frame_stride;
+  if (o.tiles && (o.tiles->size() != num_rendered ||
+                  std::any_of(o.tiles->begin(), o.tiles->end(), [&](const auto& t) { return int(t.size()) != num_cameras; })))
+    throw std::invalid_argument("RunSimulation: the given tiles are not those of these options (" +
+                                std::to_string(o.tiles->size()) + " instants, expected " + std::to_string(num_rendered) + ")");
   for (size_t k = 0; k < simulation.frames.size(); k += static_cast<size_t>(o.frame_stride)) {
     const sim::FrameState& f = simulation.frames[k];
+    if (o.tiles) {
+      run.rendered.push_back(&f);
+      run.tiles.push_back((*o.tiles)[run.tiles.size()]);
+      continue;
+    }
     std::vector<GroundTile> tiles(num_cameras);
     for (int c = 0; c < num_cameras; ++c) {
       tiles[c].camera_id = rig.camera(c).id();

@@ -47,6 +47,9 @@ struct SimRunOptions {
   // online calibration; the truth the figures are scored against stays the simulator's.
   std::map<std::string, Pose3> warp_T_rig_cam;
   int render_threads = 2;
+  // The tiles of an earlier run with the same options (SimRun::tiles): rendering and mapping are
+  // skipped, the rest runs as usual. Must hold one entry per rendered instant.
+  const std::vector<std::vector<GroundTile>>* tiles = nullptr;
 };
 
 // One scene object at one instant, rig frame (bumps tilt the rig: z of the base may differ from 0).

@@ -18,10 +18,15 @@
 // map: what fusion reaches with a perfect map;
 // --seeds runs every seed of the range and prints each one's core figures and the pooled ones;
 // --calibration FILE (calib_node's state file) makes camera_node warp with its camera poses
-// instead of the true ones; --dump writes every tile as DIR/<frame>_<camera>_<origin x>_<origin y>.png.
+// instead of the true ones; --dump writes every tile as DIR/<frame>_<camera>_<origin x>_<origin y>.png;
+// --tile-cache DIR keeps each run's tiles in DIR (one file per preset, seed, resolution, frames,
+// stride, speed, map and calibration) and fuses those of a file already there instead of rendering
+// again: for measuring fusion changes. Nothing checks that the simulator or camera_node are those
+// that wrote the file; empty DIR when either changes.
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <stdexcept>
 #include <string>
 
@@ -36,11 +41,109 @@
 using namespace asparagus;
 using namespace asparagus::fusion;
 
+namespace {
+
+// --tile-cache: a run's tiles in one binary file, the probability maps as PNG.
+template <typename T>
+void Put(std::ostream& out, const T& v) {
+  out.write(reinterpret_cast<const char*>(&v), sizeof v);
+}
+template <typename T>
+T Get(std::istream& in) {
+  T v{};
+  if (!in.read(reinterpret_cast<char*>(&v), sizeof v)) throw std::runtime_error("--tile-cache: truncated file");
+  return v;
+}
+void PutBytes(std::ostream& out, const std::string& s) {
+  Put(out, static_cast<uint64_t>(s.size()));
+  out.write(s.data(), static_cast<std::streamsize>(s.size()));
+}
+std::string GetBytes(std::istream& in) {
+  std::string s(Get<uint64_t>(in), '\0');
+  if (!in.read(s.data(), static_cast<std::streamsize>(s.size()))) throw std::runtime_error("--tile-cache: truncated file");
+  return s;
+}
+
+void WriteTiles(const std::string& path, const std::string& key, const std::vector<std::vector<GroundTile>>& tiles) {
+  const std::string partial = path + ".partial";
+  {
+    std::ofstream out(partial, std::ios::binary);
+    PutBytes(out, key);
+    Put(out, static_cast<uint64_t>(tiles.size()));
+    for (const auto& instant : tiles) {
+      Put(out, static_cast<uint64_t>(instant.size()));
+      for (const GroundTile& t : instant) {
+        PutBytes(out, t.camera_id);
+        Put(out, t.stamp_ns);
+        Put(out, t.calibration_version);
+        Put(out, t.grid.origin_x_m), Put(out, t.grid.origin_y_m), Put(out, t.grid.resolution_m_per_px);
+        Put(out, t.grid.width_px), Put(out, t.grid.height_px);
+        for (int i = 0; i < 3; ++i) Put(out, t.camera_position_rig[i]);
+        std::vector<uint8_t> png;
+        if (!t.probability.empty() && !cv::imencode(".png", t.probability, png))
+          throw std::runtime_error("--tile-cache: cannot encode a tile");
+        PutBytes(out, std::string(png.begin(), png.end()));
+        Put(out, static_cast<uint64_t>(t.footprint.spans.size()));
+        for (const PixelSpan& s : t.footprint.spans) Put(out, s.v), Put(out, s.begin), Put(out, s.end);
+      }
+    }
+    if (!out) throw std::runtime_error("--tile-cache: cannot write " + partial);
+  }
+  if (std::rename(partial.c_str(), path.c_str()) != 0) throw std::runtime_error("--tile-cache: cannot rename " + partial);
+}
+
+// False when there is no such file; throws when it is not one of `key`'s.
+bool ReadTiles(const std::string& path, const std::string& key, std::vector<std::vector<GroundTile>>* tiles) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return false;
+  if (GetBytes(in) != key) throw std::runtime_error("--tile-cache: " + path + " holds another run's tiles");
+  tiles->resize(Get<uint64_t>(in));
+  for (auto& instant : *tiles) {
+    instant.resize(Get<uint64_t>(in));
+    for (GroundTile& t : instant) {
+      t.camera_id = GetBytes(in);
+      t.stamp_ns = Get<TimeNs>(in);
+      t.calibration_version = Get<uint32_t>(in);
+      t.grid.origin_x_m = Get<double>(in), t.grid.origin_y_m = Get<double>(in);
+      t.grid.resolution_m_per_px = Get<double>(in);
+      t.grid.width_px = Get<int>(in), t.grid.height_px = Get<int>(in);
+      for (int i = 0; i < 3; ++i) t.camera_position_rig[i] = Get<double>(in);
+      const std::string png = GetBytes(in);
+      if (!png.empty()) {
+        t.probability = cv::imdecode(std::vector<uint8_t>(png.begin(), png.end()), cv::IMREAD_UNCHANGED);
+        if (t.probability.empty()) throw std::runtime_error("--tile-cache: a tile of " + path + " does not decode");
+      }
+      t.footprint.spans.resize(Get<uint64_t>(in));
+      for (PixelSpan& s : t.footprint.spans) s.v = Get<uint16_t>(in), s.begin = Get<uint16_t>(in), s.end = Get<uint16_t>(in);
+    }
+  }
+  return true;
+}
+
+// RunSimulation, with the tiles from `cache_dir` when a run of the same options left them there.
+testing::SimRun Run(testing::SimRunOptions o, const std::string& cache_dir, const std::string& tile_key) {
+  if (cache_dir.empty()) return testing::RunSimulation(o);
+  char name[512];
+  std::snprintf(name, sizeof name, "%s/%s_%llu_%dx%d_%d_%d.tiles", cache_dir.c_str(), o.preset.c_str(),
+                static_cast<unsigned long long>(o.seed), o.width_px, o.height_px, o.num_frames, o.frame_stride);
+  const std::string key = tile_key + " seed " + std::to_string(o.seed);
+  std::vector<std::vector<GroundTile>> tiles;
+  if (ReadTiles(name, key, &tiles)) {
+    o.tiles = &tiles;
+    return testing::RunSimulation(o);
+  }
+  testing::SimRun run = testing::RunSimulation(o);
+  WriteTiles(name, key, run.tiles);
+  return run;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   testing::SimRunOptions o;
   std::string config_path = ASPARAGUS_SOURCE_DIR "/deploy/config/fusion_node.pbtxt";
   int verbose = 0;
-  std::string dump_dir;
+  std::string dump_dir, cache_dir, calibration_path;
   int first_seed = -1, last_seed = -1;
   std::string model_path = ASPARAGUS_SOURCE_DIR "/camera_node/models/learned_sim.pbtxt";
   try {
@@ -66,7 +169,9 @@ int main(int argc, char** argv) {
       else if (k == "--model") model_path = v;
       else if (k == "--verbose") verbose = std::atoi(v.c_str());
       else if (k == "--dump") dump_dir = v;
+      else if (k == "--tile-cache") cache_dir = v;
       else if (k == "--calibration") {
+        calibration_path = v;
         const auto calibration = LoadConfig<calib::proto::Calibration>(v);
         for (const auto& c : calibration.camera()) o.warp_T_rig_cam[c.camera_id()] = ToPose(c.t_rig_cam());
       }
@@ -80,18 +185,23 @@ int main(int argc, char** argv) {
     o.hypotheses = ToHypothesisOptions(config.hypotheses());
     const auto model = LoadConfig<config::LearnedModel>(model_path);
     o.model = &model;
+    // Everything but the seed that the tiles depend on (the fusion config does not).
+    char tile_key[1024];
+    std::snprintf(tile_key, sizeof tile_key, "preset %s %dx%d frames %d stride %d speed %.6g method %d labels %d model %s calibration %s",
+                  o.preset.c_str(), o.width_px, o.height_px, o.num_frames, o.frame_stride, o.speed_mps, static_cast<int>(o.method),
+                  o.label_maps, model_path.c_str(), calibration_path.c_str());
     if (first_seed >= 0) {
       std::vector<testing::Figures> cores;
       for (int seed = first_seed; seed <= last_seed; ++seed) {
         o.seed = static_cast<uint64_t>(seed);
-        cores.push_back(testing::Evaluate(testing::RunSimulation(o), testing::kCore));
+        cores.push_back(testing::Evaluate(Run(o, cache_dir, tile_key), testing::kCore));
         std::printf("%s seed %d (core): %s\n", o.preset.c_str(), seed, cores.back().Summary().c_str());
       }
       std::printf("%s seeds %d-%d pooled (core): %s\n", o.preset.c_str(), first_seed, last_seed,
                   testing::Pool(cores).Summary().c_str());
       return 0;
     }
-    const testing::SimRun run = testing::RunSimulation(o);
+    const testing::SimRun run = Run(o, cache_dir, tile_key);
     for (size_t k = 0; !dump_dir.empty() && k < run.tiles.size(); ++k)
       for (const GroundTile& t : run.tiles[k]) {
         if (t.probability.empty()) continue;
