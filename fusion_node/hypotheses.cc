@@ -961,14 +961,16 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
   auto evaluate = [&](const std::vector<int>& set, bool merged, Candidate* out) -> bool {
     const int k = static_cast<int>(set.size());
     const int k_own = merged ? k - 1 : k;  // arms whose near end is the base
+    // A triangle may have one pair of lines that do not cross (two cameras facing each other
+    // across the spear see its arms on one line); the third crosses both.
     std::vector<Eigen::Vector2d> corners;
     for (int i = 0; i < k_own; ++i) {
       for (int j = i + 1; j < k_own; ++j) {
         Eigen::Vector2d x;
-        if (!Intersect(arms[set[i]], arms[set[j]], min_sin, &x)) return false;
-        corners.push_back(x);
+        if (Intersect(arms[set[i]], arms[set[j]], min_sin, &x)) corners.push_back(x);
       }
     }
+    if (static_cast<int>(corners.size()) < (k_own == 3 ? 2 : 1)) return false;
     Eigen::Vector2d mu = Eigen::Vector2d::Zero();
     for (const auto& c : corners) mu += c;
     mu /= static_cast<double>(corners.size());  // eq. 1 for a triangle
@@ -1077,6 +1079,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     if (corners.size() >= 3) {
       // Paper eq. 2 in SI units: the Steiner circumellipse (whose matrix is 2/3 of the corners'
       // scatter about the centroid, semi-axes squared as eigenvalues) scaled by the mean score.
+      // (Two corners, two lines on one: no triangle, the lines' covariance alone.)
       Eigen::Matrix2d steiner = Eigen::Matrix2d::Zero();
       for (const auto& c : corners) steiner += (c - corner_mean) * (c - corner_mean).transpose();
       cov += score * (2.0 / 3.0) * steiner;
@@ -1209,15 +1212,21 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
   };
 
   std::vector<Candidate> candidates;
+  auto parallel = [&](int a, int b) { return std::abs(Cross(arms[a].axis, arms[b].axis)) < min_sin; };
   // Triangles (paper), one arm per camera.
   for (int ci = 0; ci < num_tiles; ++ci) {
     for (int cj = ci + 1; cj < num_tiles; ++cj) {
       for (int ck = cj + 1; ck < num_tiles; ++ck) {
         for (int a : by_camera[ci]) {
           for (int b : by_camera[cj]) {
-            if (edge[a * na + b] < 0) continue;
+            const bool ab = edge[a * na + b] >= 0;
+            if (!ab && !parallel(a, b)) continue;
             for (int c : by_camera[ck]) {
-              if (edge[a * na + c] < 0 || edge[b * na + c] < 0) continue;
+              // Crossings where each arm can have its base; one pair may be two arms on one line
+              // instead (cameras facing each other across the spear), which evaluate places by
+              // the third.
+              const bool ac = edge[a * na + c] >= 0, bc = edge[b * na + c] >= 0;
+              if (ab + ac + bc < 2 || (!ac && !parallel(a, c)) || (!bc && !parallel(b, c))) continue;
               Candidate cand;
               if (evaluate({a, b, c}, false, &cand)) candidates.push_back(std::move(cand));
             }
