@@ -20,13 +20,14 @@
 // --calibration FILE (calib_node's state file) makes camera_node warp with its camera poses
 // instead of the true ones; --dump writes every tile as DIR/<frame>_<camera>_<origin x>_<origin y>.png;
 // --tile-cache DIR keeps each run's tiles in DIR (one file per preset, seed, resolution, frames,
-// stride, speed, map and calibration) and fuses those of a file already there instead of rendering
+// stride, speed, map, model and calibration file) and fuses those of a file already there instead of rendering
 // again: for measuring fusion changes. Nothing checks that the simulator or camera_node are those
 // that wrote the file; empty DIR when either changes.
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <stdexcept>
 #include <string>
 
@@ -123,9 +124,12 @@ bool ReadTiles(const std::string& path, const std::string& key, std::vector<std:
 // RunSimulation, with the tiles from `cache_dir` when a run of the same options left them there.
 testing::SimRun Run(testing::SimRunOptions o, const std::string& cache_dir, const std::string& tile_key) {
   if (cache_dir.empty()) return testing::RunSimulation(o);
+  // The key's hash tells runs of other maps, models or calibrations apart; the key in the file
+  // tells a collision.
   char name[512];
-  std::snprintf(name, sizeof name, "%s/%s_%llu_%dx%d_%d_%d.tiles", cache_dir.c_str(), o.preset.c_str(),
-                static_cast<unsigned long long>(o.seed), o.width_px, o.height_px, o.num_frames, o.frame_stride);
+  std::snprintf(name, sizeof name, "%s/%s_%llu_%dx%d_%d_%d_%016zx.tiles", cache_dir.c_str(), o.preset.c_str(),
+                static_cast<unsigned long long>(o.seed), o.width_px, o.height_px, o.num_frames, o.frame_stride,
+                std::hash<std::string>{}(tile_key));
   const std::string key = tile_key + " seed " + std::to_string(o.seed);
   std::vector<std::vector<GroundTile>> tiles;
   if (ReadTiles(name, key, &tiles)) {
