@@ -851,9 +851,12 @@ double LineChi2(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions&
   return d * d / LineVariance(a, x, o);
 }
 
+// Whether two arms' lines cross at under the angle whose sine is `min_sin` (Intersect's test).
+bool Parallel(const Arm& a, const Arm& b, double min_sin) { return std::abs(Cross(a.axis, b.axis)) < min_sin; }
+
 bool Intersect(const Arm& a, const Arm& b, double min_sin, Eigen::Vector2d* x) {
+  if (Parallel(a, b, min_sin)) return false;
   const double det = Cross(a.axis, b.axis);
-  if (std::abs(det) < min_sin) return false;
   const double t = Cross(b.centroid_m - a.centroid_m, b.axis) / det;
   *x = a.centroid_m + t * a.axis;
   return true;
@@ -1212,7 +1215,6 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
   };
 
   std::vector<Candidate> candidates;
-  auto parallel = [&](int a, int b) { return std::abs(Cross(arms[a].axis, arms[b].axis)) < min_sin; };
   // Triangles (paper), one arm per camera.
   for (int ci = 0; ci < num_tiles; ++ci) {
     for (int cj = ci + 1; cj < num_tiles; ++cj) {
@@ -1220,13 +1222,15 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
         for (int a : by_camera[ci]) {
           for (int b : by_camera[cj]) {
             const bool ab = edge[a * na + b] >= 0;
-            if (!ab && !parallel(a, b)) continue;
+            if (!ab && !Parallel(arms[a], arms[b], min_sin)) continue;
             for (int c : by_camera[ck]) {
               // Crossings where each arm can have its base; one pair may be two arms on one line
               // instead (cameras facing each other across the spear), which evaluate places by
               // the third.
               const bool ac = edge[a * na + c] >= 0, bc = edge[b * na + c] >= 0;
-              if (ab + ac + bc < 2 || (!ac && !parallel(a, c)) || (!bc && !parallel(b, c))) continue;
+              if (ab + ac + bc < 2 || (!ac && !Parallel(arms[a], arms[c], min_sin)) ||
+                  (!bc && !Parallel(arms[b], arms[c], min_sin)))
+                continue;
               Candidate cand;
               if (evaluate({a, b, c}, false, &cand)) candidates.push_back(std::move(cand));
             }

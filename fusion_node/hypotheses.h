@@ -76,7 +76,8 @@ struct HypothesisOptions {
   double max_length_t = 3.0;
   // Geometry of a base on an arm: it lies between `base_before_near_m` before the arm's near end
   // (toward the nadir) and `base_after_near_m` after it, within `max_line_distance_m` of every
-  // arm's line; two lines meet at no less than `min_crossing_angle_rad`.
+  // arm's line; two lines meet at no less than `min_crossing_angle_rad` (a triangle may have one
+  // pair that does not: two cameras facing each other across the spear see its arms on one line).
   double base_before_near_m = 0.006;
   // The lowest part of a stem the map may not mark as spear (real and simulated spears are pale,
   // often purple, near the ground; soil may cover it): a camera at height z, d from the base, sees

@@ -233,10 +233,10 @@ TEST_F(HypothesesTest, TallSpearsSeenByThreeCamerasAreFound) {
 }
 
 // A spear on the line between cameras 0 and 2 (the rig's cameras 0 and 2 face each other across
-// y = -0.225): their arms lie on one line, pointing apart from the base, and cross nowhere.
-// Camera 1's arm crosses both, so the three still make one hypothesis, placed by all three lines
-// (before, only pairs with camera 1's arm: lab seeds 8 and 11 at 2048x1536 lost such spears, off
-// by 2-4 mm or to the pair gate).
+// y = -0.225): their arms lie on one line, pointing apart from the base, and cross at under
+// min_crossing_angle_rad. Camera 1's arm crosses both, so the three still make one hypothesis,
+// placed by all three lines (before, only pairs with camera 1's arm: lab seeds 8 and 11 at
+// 2048x1536 lost such spears, off by 2-4 mm or to the pair gate).
 TEST_F(HypothesesTest, ASpearBetweenTwoCamerasFacingEachOtherGetsAllThreeArms) {
   const Eigen::Vector2d base(0.06, -0.23);
   const Instant instant = RenderInstant(cameras_, {testing::UprightSpear(base, 0.22, 0.007)}, region_, 0);
@@ -244,7 +244,11 @@ TEST_F(HypothesesTest, ASpearBetweenTwoCamerasFacingEachOtherGetsAllThreeArms) {
   double d = 0;
   const Hypothesis* h = Nearest(r, base, &d);
   ASSERT_NE(h, nullptr);
-  EXPECT_EQ(h->camera_ids, (std::vector<std::string>{"cam0", "cam1", "cam2"}));
+  ASSERT_EQ(h->camera_ids, (std::vector<std::string>{"cam0", "cam1", "cam2"}));
+  const Arm& a0 = r.arms[h->arms[0]];
+  const Arm& a2 = r.arms[h->arms[2]];
+  EXPECT_LT(std::abs(a0.axis.x() * a2.axis.y() - a0.axis.y() * a2.axis.x()), std::sin(options_.min_crossing_angle_rad));
+  EXPECT_LT(a0.axis.dot(a2.axis), 0);  // pointing apart
   EXPECT_LT(d, 0.001);
   EXPECT_NEAR(h->height_m, 0.22, 0.005);
   EXPECT_EQ(r.hypotheses.size(), 1u);

@@ -21,17 +21,21 @@
 // instead of the true ones; --dump writes every tile as DIR/<frame>_<camera>_<origin x>_<origin y>.png;
 // --tile-cache DIR keeps each run's tiles in DIR (one file per preset, seed, resolution, frames,
 // stride, speed, map, model and calibration file) and fuses those of a file already there instead of rendering
-// again: for measuring fusion changes. Nothing checks that the simulator or camera_node are those
-// that wrote the file; empty DIR when either changes.
+// again: for measuring fusion changes. Nothing checks that the simulator, camera_node or the
+// model and calibration files (known by path) are those that wrote the file; empty DIR when any
+// changes.
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <functional>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 
 #include <opencv2/imgcodecs.hpp>
+#include <unistd.h>
 
 #include "calib_node/calibration.pb.h"
 #include "common/config.h"
@@ -44,31 +48,66 @@ using namespace asparagus::fusion;
 
 namespace {
 
-// --tile-cache: a run's tiles in one binary file, the probability maps as PNG.
+// --tile-cache: a run's tiles in one binary file, the probability maps as PNG. Every field is
+// written and read through the same type (decltype), and every length is checked against the
+// bytes left in the file before anything is allocated.
+const std::string kTileFileMagic = "asparagus-perception tiles 1";
+
 template <typename T>
 void Put(std::ostream& out, const T& v) {
   out.write(reinterpret_cast<const char*>(&v), sizeof v);
-}
-template <typename T>
-T Get(std::istream& in) {
-  T v{};
-  if (!in.read(reinterpret_cast<char*>(&v), sizeof v)) throw std::runtime_error("--tile-cache: truncated file");
-  return v;
 }
 void PutBytes(std::ostream& out, const std::string& s) {
   Put(out, static_cast<uint64_t>(s.size()));
   out.write(s.data(), static_cast<std::streamsize>(s.size()));
 }
-std::string GetBytes(std::istream& in) {
-  std::string s(Get<uint64_t>(in), '\0');
-  if (!in.read(s.data(), static_cast<std::streamsize>(s.size()))) throw std::runtime_error("--tile-cache: truncated file");
-  return s;
-}
+
+class TileFileReader {
+ public:
+  TileFileReader(std::ifstream& in, const std::string& path) : in_(in), path_(path) {
+    in_.seekg(0, std::ios::end);
+    left_ = static_cast<uint64_t>(in_.tellg());
+    in_.seekg(0);
+  }
+  template <typename T>
+  void Get(T* v) {
+    Need(sizeof *v);
+    in_.read(reinterpret_cast<char*>(v), sizeof *v);
+  }
+  std::string GetBytes() {
+    uint64_t n = 0;
+    Get(&n);
+    Need(n);
+    std::string s(n, '\0');
+    in_.read(s.data(), static_cast<std::streamsize>(n));
+    return s;
+  }
+  // A count of items each at least `item_bytes` long.
+  uint64_t GetCount(uint64_t item_bytes) {
+    uint64_t n = 0;
+    Get(&n);
+    if (n > left_ / item_bytes) Fail("a count larger than the file");
+    return n;
+  }
+  [[noreturn]] void Fail(const std::string& what) const {
+    throw std::runtime_error("--tile-cache: " + path_ + ": " + what + " (not a tile file of this version: delete it)");
+  }
+
+ private:
+  void Need(uint64_t n) {
+    if (n > left_ || !in_) Fail("truncated");
+    left_ -= n;
+  }
+  std::ifstream& in_;
+  std::string path_;
+  uint64_t left_ = 0;
+};
 
 void WriteTiles(const std::string& path, const std::string& key, const std::vector<std::vector<GroundTile>>& tiles) {
-  const std::string partial = path + ".partial";
-  {
+  const std::string partial = path + ".partial." + std::to_string(getpid());
+  try {
     std::ofstream out(partial, std::ios::binary);
+    PutBytes(out, kTileFileMagic);
     PutBytes(out, key);
     Put(out, static_cast<uint64_t>(tiles.size()));
     for (const auto& instant : tiles) {
@@ -88,56 +127,63 @@ void WriteTiles(const std::string& path, const std::string& key, const std::vect
         for (const PixelSpan& s : t.footprint.spans) Put(out, s.v), Put(out, s.begin), Put(out, s.end);
       }
     }
-    if (!out) throw std::runtime_error("--tile-cache: cannot write " + partial);
+    out.close();
+    if (out.fail()) throw std::runtime_error("--tile-cache: cannot write " + partial);
+    if (std::rename(partial.c_str(), path.c_str()) != 0) throw std::runtime_error("--tile-cache: cannot rename " + partial);
+  } catch (...) {
+    std::remove(partial.c_str());
+    throw;
   }
-  if (std::rename(partial.c_str(), path.c_str()) != 0) throw std::runtime_error("--tile-cache: cannot rename " + partial);
 }
 
 // False when there is no such file; throws when it is not one of `key`'s.
 bool ReadTiles(const std::string& path, const std::string& key, std::vector<std::vector<GroundTile>>* tiles) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return false;
-  if (GetBytes(in) != key) throw std::runtime_error("--tile-cache: " + path + " holds another run's tiles");
-  tiles->resize(Get<uint64_t>(in));
+  TileFileReader r(in, path);
+  if (r.GetBytes() != kTileFileMagic) r.Fail("no tile file header");
+  if (r.GetBytes() != key) r.Fail("the tiles of another run");
+  tiles->resize(r.GetCount(sizeof(uint64_t)));
   for (auto& instant : *tiles) {
-    instant.resize(Get<uint64_t>(in));
+    instant.resize(r.GetCount(sizeof(uint64_t)));
     for (GroundTile& t : instant) {
-      t.camera_id = GetBytes(in);
-      t.stamp_ns = Get<TimeNs>(in);
-      t.calibration_version = Get<uint32_t>(in);
-      t.grid.origin_x_m = Get<double>(in), t.grid.origin_y_m = Get<double>(in);
-      t.grid.resolution_m_per_px = Get<double>(in);
-      t.grid.width_px = Get<int>(in), t.grid.height_px = Get<int>(in);
-      for (int i = 0; i < 3; ++i) t.camera_position_rig[i] = Get<double>(in);
-      const std::string png = GetBytes(in);
+      t.camera_id = r.GetBytes();
+      r.Get(&t.stamp_ns);
+      r.Get(&t.calibration_version);
+      r.Get(&t.grid.origin_x_m), r.Get(&t.grid.origin_y_m), r.Get(&t.grid.resolution_m_per_px);
+      r.Get(&t.grid.width_px), r.Get(&t.grid.height_px);
+      for (int i = 0; i < 3; ++i) r.Get(&t.camera_position_rig[i]);
+      const std::string png = r.GetBytes();
       if (!png.empty()) {
         t.probability = cv::imdecode(std::vector<uint8_t>(png.begin(), png.end()), cv::IMREAD_UNCHANGED);
-        if (t.probability.empty()) throw std::runtime_error("--tile-cache: a tile of " + path + " does not decode");
+        if (t.probability.empty()) r.Fail("a tile that does not decode");
       }
-      t.footprint.spans.resize(Get<uint64_t>(in));
-      for (PixelSpan& s : t.footprint.spans) s.v = Get<uint16_t>(in), s.begin = Get<uint16_t>(in), s.end = Get<uint16_t>(in);
+      t.footprint.spans.resize(r.GetCount(3 * sizeof(uint16_t)));
+      for (PixelSpan& s : t.footprint.spans) r.Get(&s.v), r.Get(&s.begin), r.Get(&s.end);
     }
   }
   return true;
 }
 
-// RunSimulation, with the tiles from `cache_dir` when a run of the same options left them there.
-testing::SimRun Run(testing::SimRunOptions o, const std::string& cache_dir, const std::string& tile_key) {
+// RunSimulation, with the tiles from `cache_dir` when a run of the same simulation options
+// (`sim_key`, all but the seed) left them there; otherwise it leaves them.
+testing::SimRun RunWithTileCache(testing::SimRunOptions o, const std::string& cache_dir, const std::string& sim_key) {
   if (cache_dir.empty()) return testing::RunSimulation(o);
   // The key's hash tells runs of other maps, models or calibrations apart; the key in the file
   // tells a collision.
-  char name[512];
-  std::snprintf(name, sizeof name, "%s/%s_%llu_%dx%d_%d_%d_%016zx.tiles", cache_dir.c_str(), o.preset.c_str(),
-                static_cast<unsigned long long>(o.seed), o.width_px, o.height_px, o.num_frames, o.frame_stride,
-                std::hash<std::string>{}(tile_key));
-  const std::string key = tile_key + " seed " + std::to_string(o.seed);
+  char hash[32];
+  std::snprintf(hash, sizeof hash, "%016zx", std::hash<std::string>{}(sim_key));
+  const std::string path = cache_dir + "/" + o.preset + "_" + std::to_string(o.seed) + "_" + std::to_string(o.width_px) +
+                           "x" + std::to_string(o.height_px) + "_" + std::to_string(o.num_frames) + "_" +
+                           std::to_string(o.frame_stride) + "_" + hash + ".tiles";
+  const std::string run_key = sim_key + " seed " + std::to_string(o.seed);
   std::vector<std::vector<GroundTile>> tiles;
-  if (ReadTiles(name, key, &tiles)) {
+  if (ReadTiles(path, run_key, &tiles)) {
     o.tiles = &tiles;
     return testing::RunSimulation(o);
   }
   testing::SimRun run = testing::RunSimulation(o);
-  WriteTiles(name, key, run.tiles);
+  WriteTiles(path, run_key, run.tiles);
   return run;
 }
 
@@ -190,22 +236,24 @@ int main(int argc, char** argv) {
     const auto model = LoadConfig<config::LearnedModel>(model_path);
     o.model = &model;
     // Everything but the seed that the tiles depend on (the fusion config does not).
-    char tile_key[1024];
-    std::snprintf(tile_key, sizeof tile_key, "preset %s %dx%d frames %d stride %d speed %.6g method %d labels %d model %s calibration %s",
-                  o.preset.c_str(), o.width_px, o.height_px, o.num_frames, o.frame_stride, o.speed_mps, static_cast<int>(o.method),
-                  o.label_maps, model_path.c_str(), calibration_path.c_str());
+    std::ostringstream sim_key;
+    sim_key << "preset " << o.preset << " " << o.width_px << "x" << o.height_px << " frames " << o.num_frames << " stride "
+            << o.frame_stride << " speed " << o.speed_mps << " method " << static_cast<int>(o.method) << " labels "
+            << o.label_maps << " model " << model_path << " calibration " << calibration_path;
+    if (!cache_dir.empty() && !std::filesystem::is_directory(cache_dir))
+      throw std::invalid_argument("--tile-cache: " + cache_dir + " is not a directory");
     if (first_seed >= 0) {
       std::vector<testing::Figures> cores;
       for (int seed = first_seed; seed <= last_seed; ++seed) {
         o.seed = static_cast<uint64_t>(seed);
-        cores.push_back(testing::Evaluate(Run(o, cache_dir, tile_key), testing::kCore));
+        cores.push_back(testing::Evaluate(RunWithTileCache(o, cache_dir, sim_key.str()), testing::kCore));
         std::printf("%s seed %d (core): %s\n", o.preset.c_str(), seed, cores.back().Summary().c_str());
       }
       std::printf("%s seeds %d-%d pooled (core): %s\n", o.preset.c_str(), first_seed, last_seed,
                   testing::Pool(cores).Summary().c_str());
       return 0;
     }
-    const testing::SimRun run = Run(o, cache_dir, tile_key);
+    const testing::SimRun run = RunWithTileCache(o, cache_dir, sim_key.str());
     for (size_t k = 0; !dump_dir.empty() && k < run.tiles.size(); ++k)
       for (const GroundTile& t : run.tiles[k]) {
         if (t.probability.empty()) continue;
