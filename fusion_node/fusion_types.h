@@ -81,6 +81,9 @@ struct Arm {
   // The blob holds this arm and, beyond it, another object's end to end: its line is its near
   // part's (HypothesisOptions::near_part_length_m), and its far end is not this arm's.
   bool end_merged = false;
+  // Not a blob: camera `camera`'s line through another camera's arm's base, fitted to a window of
+  // the blob there (HypothesisOptions::window_length_m); never usable on its own.
+  bool window = false;
 };
 
 // An upright (or leaning) spear's base found from the arms of two or more cameras.

@@ -49,6 +49,9 @@ std::string HypothesisOptions::Problems() const {
   need(max_base_sigma_m > 0 && arm_length_error_m > 0, "max_base_sigma_m, arm_length_error_m > 0");
   need(max_near_end_misfit_m >= 0 && min_height_m >= 0, "max_near_end_misfit_m and min_height_m must be >= 0");
   need(stem_lean_sigma_rad >= 0, "stem_lean_sigma_rad must be >= 0");
+  need(window_length_m >= 0 && window_half_width_m > 0 && window_min_coverage >= 0 && window_min_coverage <= 1 &&
+           window_max_sigma_m > 0 && window_max_slope > 0,
+       "window_length_m must be >= 0, window_min_coverage in [0, 1], the other window gates > 0");
   need(near_part_length_m >= 0 && near_part_max_offset_m > 0,
        "near_part_length_m must be >= 0 and near_part_max_offset_m > 0");
   return out.str();
@@ -87,6 +90,11 @@ HypothesisOptions ToHypothesisOptions(const config::FusionHypotheses& c) {
   o.max_base_sigma_m = c.max_base_sigma_m();
   o.arm_length_error_m = c.arm_length_error_m();
   o.max_apex_ray_distance_m = c.max_apex_ray_distance_m();
+  o.window_length_m = c.window_length_m();
+  o.window_half_width_m = c.window_half_width_m();
+  o.window_min_coverage = c.window_min_coverage();
+  o.window_max_sigma_m = c.window_max_sigma_m();
+  o.window_max_slope = c.window_max_slope();
   o.tip_threshold_fraction = c.tip_threshold_fraction();
   o.tip_max_gap_m = c.tip_max_gap_m();
   o.tip_head_threshold_fraction = c.tip_head_threshold_fraction();
@@ -875,6 +883,75 @@ bool OnBlob(const GroundTile& tile, const Eigen::Vector2d& x, int threshold) {
   return false;
 }
 
+// Camera `tile`'s line through the base of `own` (another camera's arm), from the tile's spear
+// cells in a window along the camera's ray past the base (HypothesisOptions::window_length_m);
+// false when they do not make one bar along the ray. The base is where own's line meets that
+// line: both are refined together.
+bool WindowLine(const GroundTile& tile, int camera, const Arm& own, const HypothesisOptions& o, Arm* out) {
+  const Eigen::Vector2d nadir = tile.camera_position_rig.head<2>();
+  const double step = tile.grid.resolution_m_per_px;
+  const double min_sin = std::sin(o.min_crossing_angle_rad);
+  Eigen::Vector2d x = own.centroid_m + own.near_m * own.axis;
+  if (!OnBlob(tile, x, o.threshold)) return false;
+  Eigen::Vector2d ray = Eigen::Vector2d::UnitX(), centre = x;
+  for (int iteration = 0; iteration < 3; ++iteration) {
+    ray = (x - nadir).normalized();
+    const Eigen::Vector2d across(-ray.y(), ray.x());
+    double w = 0, wt = 0, wtt = 0, ws = 0, wss = 0, wst = 0;
+    const int rows = static_cast<int>(std::floor((o.window_length_m - 0.003) / step + 1e-9)) + 1;
+    const int may_miss = rows - static_cast<int>(std::ceil(o.window_min_coverage * rows - 1e-9));
+    int covered = 0, missed = 0;
+    for (int row = 0; row < rows; ++row) {
+      const double s = 0.003 + row * step;
+      bool any = false;
+      for (double t = -o.window_half_width_m; t <= o.window_half_width_m + 1e-9; t += step) {
+        const Eigen::Vector2d px = tile.grid.ToPixel(x + s * ray + t * across);
+        const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+        if (u < 0 || v < 0 || u >= tile.probability.cols || v >= tile.probability.rows) continue;
+        const int level = tile.probability.at<uint8_t>(v, u);
+        if (level < o.threshold) continue;
+        any = true;
+        w += level, wt += level * t, wtt += level * t * t;
+        ws += level * s, wss += level * s * s, wst += level * s * t;
+      }
+      covered += any;
+      if (!any && ++missed > may_miss) return false;  // the cells cannot cover enough of it
+    }
+    if (w <= 0 || covered < o.window_min_coverage * rows) return false;
+    const double mt = wt / w, ms = ws / w;
+    const double vt = wtt / w - mt * mt, vs = wss / w - ms * ms, cst = wst / w - ms * mt;
+    if (!(vs > 0) || std::sqrt(std::max(vt, 0.0)) > o.window_max_sigma_m || std::abs(cst / vs) > o.window_max_slope)
+      return false;
+    centre = x + mt * across;
+    const double det = Cross(own.axis, ray);
+    if (std::abs(det) < min_sin) return false;
+    x = own.centroid_m + Cross(centre - own.centroid_m, ray) / det * own.axis;
+  }
+  Arm& a = *out;
+  a = Arm();
+  a.camera = camera;
+  a.camera_rig = tile.camera_position_rig;
+  a.axis = (x - nadir).normalized();
+  const double half = 0.5 * o.window_length_m;
+  a.centroid_m = x + half * a.axis;
+  a.orientation_rad = std::atan2(a.axis.y(), a.axis.x());
+  a.near_m = -half;
+  a.far_m = half;
+  // Its size is the arm's own (S and t weigh the spear's arm: as an end-merged blob's, it is
+  // left out of them beside that arm); solid as the window's gates found it.
+  a.area_m2 = own.area_m2;
+  a.eccentricity = own.eccentricity;
+  a.score = own.score;
+  a.width_m = own.width_m;
+  a.solidity = 1;
+  a.truncated = true;
+  a.end_merged = true;
+  a.window = true;
+  // Along the ray (the upright prior's direction, and its uncertainty).
+  a.angle_variance_rad2 = o.upright_ray_sigma_rad * o.upright_ray_sigma_rad;
+  return true;
+}
+
 struct Candidate {
   std::vector<int> arms;
   Hypothesis h;
@@ -935,7 +1012,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
   }
 
   const std::vector<Arm>& arms = result.arms;
-  const int na = static_cast<int>(arms.size());
+  int na = static_cast<int>(arms.size());
   std::vector<std::vector<int>> by_camera(num_tiles);
   for (int a = 0; a < na; ++a) {
     if (arms[a].usable) by_camera[arms[a].camera].push_back(a);
@@ -957,7 +1034,34 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
       }
     }
   }
-  if (crossing.empty()) return result;
+  // Window lines (HypothesisOptions::window_length_m), for an arm with no crossing at its base
+  // with any arm of that camera: (own arm, window line) pairs.
+  std::vector<std::pair<int, int>> windows;
+  if (o.window_length_m > 0) {
+    const int blobs = na;
+    for (int own = 0; own < blobs; ++own) {
+      const Arm a = arms[own];
+      if (!a.usable || a.split_from >= 0 || a.end_merged) continue;
+      for (int j = 0; j < num_tiles; ++j) {
+        if (j == a.camera ||
+            std::any_of(by_camera[j].begin(), by_camera[j].end(), [&](int b) { return edge[own * blobs + b] >= 0; }))
+          continue;
+        Arm line;
+        if (!WindowLine(instant.tiles[j], j, a, o, &line)) continue;
+        windows.emplace_back(own, static_cast<int>(result.arms.size()));
+        result.arms.push_back(line);
+      }
+    }
+    if (!windows.empty()) {  // the crossings' table, for every arm
+      const int all = static_cast<int>(arms.size());
+      std::vector<int> wider(static_cast<size_t>(all) * all, -1);
+      for (int a = 0; a < blobs; ++a)
+        std::copy(edge.begin() + a * blobs, edge.begin() + (a + 1) * blobs, wider.begin() + a * all);
+      edge.swap(wider);
+      na = all;
+    }
+  }
+  if (crossing.empty() && windows.empty()) return result;
 
   // `merged`: the last arm of `set` is a blob this spear's arm merged into behind a nearer spear
   // of the same camera ray; its line counts, its length (and score) do not.
@@ -1110,6 +1214,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     for (int i = 0; i < k_own; ++i) {
       const Arm& a = arms[set[i]];
       if (a.truncated && !all_cut) continue;
+      if (a.window) continue;  // a window line has no far end
       // A blob merged end to end reaches past this spear's apex (to the farther object's end).
       if (a.end_merged && any_clean) continue;
       const Eigen::Vector3d& cam = instant.tiles[a.camera].camera_position_rig;
@@ -1160,7 +1265,10 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     h.height_is_lower_bound = all_cut;
     // Every whole arm merged end to end with a farther object's: each reaches past the apex, so
     // the height is at most an upper bound, held as loosely as a lower bound.
-    const bool bound = !any_clean;  // (every arm cut off is such a bound too)
+    // A window line's pair has one far end, the arm's, which no other ray checks (it may run on
+    // into a farther object's): its height is held as loosely as a bound too.
+    const bool window = std::any_of(set.begin(), set.end(), [&](int i) { return arms[i].window; });
+    const bool bound = !any_clean || window;  // (every arm cut off is such a bound too)
     if (bound) h.height_variance_m2 = std::max(h.height_variance_m2, h.height_m * h.height_m);
     const Eigen::Vector3d base3(mu.x(), mu.y(), 0);
     double stem_variance = h.height_variance_m2;
@@ -1206,10 +1314,12 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     for (int i = 0; i < k; ++i) h.camera_ids.push_back(instant.tiles[arms[set[i]].camera].camera_id);
     out->arms = set;
     out->merged = merged;
-    // More arms first (a merged arm counts half), then the tighter base. S over max_score only
+    // More arms first (a merged arm counts half, a window line's pair below every other pair),
+    // then the tighter base. S over max_score only
     // says the arms are large, which `oversize` accepted: uncapped, a blob's halves (smaller, so
     // smaller S) outranked its whole by more than their looser base cost.
-    out->rank = -1000.0 * (k_own - (spread ? 1.5 : 0.0) + (merged ? 0.5 : 0.0)) + std::sqrt(max_var) / o.max_base_sigma_m +
+    out->rank = -1000.0 * (k_own - (spread ? 1.5 : 0.0) + (merged ? 0.5 : 0.0) - (window ? 0.7 : 0.0)) +
+                std::sqrt(max_var) / o.max_base_sigma_m +
                 std::min(rank_score, o.max_score);
     return true;
   };
@@ -1255,6 +1365,10 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
         if (evaluate({a, b, c}, true, &merged)) candidates.push_back(std::move(merged));
       }
     }
+  }
+  for (const auto& [own, line] : windows) {
+    Candidate cand;
+    if (evaluate({own, line}, false, &cand)) candidates.push_back(std::move(cand));
   }
   std::stable_sort(candidates.begin(), candidates.end(),
                    [](const Candidate& x, const Candidate& y) { return x.rank < y.rank; });

@@ -254,6 +254,40 @@ TEST_F(HypothesesTest, ASpearBetweenTwoCamerasFacingEachOtherGetsAllThreeArms) {
   EXPECT_EQ(r.hypotheses.size(), 1u);
 }
 
+// A spear behind a nearer one on camera 1's ray, whose arm in camera 2 is lost: its only arm of
+// its own is camera 0's, whose near end lies on camera 1's blob of both. That camera's line
+// through the base, from the blob's cells past it (window_length_m), makes the pair. Lab seeds
+// 15, 21, 29 and 30 at 2048x1536 lost such spears (no candidate within 8 mm of the base).
+TEST_F(HypothesesTest, ASpearWithOneArmOnAnotherCamerasMergedBlobIsFoundFromAWindowLine) {
+  const Eigen::Vector2d near_base(0.0, -0.1), far_base(0.0, -0.05);  // on camera 1's ray (+y)
+  Instant instant = RenderInstant(cameras_, {testing::UprightSpear(near_base, 0.2, 0.006),
+                                             testing::UprightSpear(far_base, 0.25, 0.006)}, region_, 0);
+  PaintAlongRay(instant.tiles[2], far_base, {{-0.01, -0.012}, {0.4, -0.012}, {0.4, 0.012}, {-0.01, 0.012}}, 0);
+  HypothesisOptions o = PairGated();
+  double d = 0;
+  const FusionResult before = HypothesisFinder(o, region_).Find(instant);
+  ASSERT_NE(Nearest(before, near_base, &d), nullptr);
+  EXPECT_LT(d, 0.001);
+  ASSERT_NE(Nearest(before, far_base, &d), nullptr);
+  EXPECT_GT(d, 0.01);
+  o.window_length_m = 0.04;
+  const FusionResult r = HypothesisFinder(o, region_).Find(instant);
+  const Hypothesis* far = Nearest(r, far_base, &d);
+  ASSERT_NE(far, nullptr);
+  EXPECT_LT(d, 0.001);
+  ASSERT_EQ(far->camera_ids, (std::vector<std::string>{"cam0", "cam1"}));
+  EXPECT_TRUE(r.arms[far->arms[1]].window);
+  EXPECT_NEAR(far->height_m, 0.25, 0.01);  // camera 0's arm alone
+  EXPECT_GE(far->height_variance_m2, far->height_m * far->height_m);  // unchecked by a second ray
+  ASSERT_NE(Nearest(r, near_base, &d), nullptr);
+  EXPECT_LT(d, 0.001);
+  // Camera 1's blob there a bar across its ray (a lying spear) instead: no line.
+  PaintAlongRay(instant.tiles[1], far_base, {{-0.01, -0.012}, {0.4, -0.012}, {0.4, 0.012}, {-0.01, 0.012}}, 0);
+  PaintAlongRay(instant.tiles[1], far_base, {{-0.004, -0.1}, {0.006, -0.1}, {0.006, 0.1}, {-0.004, 0.1}}, 255);
+  const FusionResult across = HypothesisFinder(o, region_).Find(instant);
+  EXPECT_TRUE(Nearest(across, far_base, &d) == nullptr || d > 0.01);
+}
+
 // A tall spear (34 cm) behind a nearer one on camera 1's ray: that camera sees one blob for both,
 // so the tall spear has two own arms, both larger than typical and cut off by the tile's edge, and
 // camera 1's blob as its merged third line. A leaf on camera 0's arm makes that arm less solid

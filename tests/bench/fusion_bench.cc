@@ -36,6 +36,8 @@ void BM_FusionStep(benchmark::State& state) {
   Instant instant = Scene(state.range(2) != 0);
   HypothesisOptions options;
   options.fused_image = state.range(0) != 0;
+  // Window lines as deployed (deploy/config/fusion_node.pbtxt).
+  if (state.range(3) != 0) options.window_length_m = 0.04;
   // A camera's tile comes with its footprint, span by span: here every pixel, as the ray scene
   // sees the whole region, so the cost is that of reading it.
   if (state.range(1) != 0) {
@@ -55,12 +57,13 @@ void BM_FusionStep(benchmark::State& state) {
   state.counters["hypotheses"] = static_cast<double>(found);
 }
 BENCHMARK(BM_FusionStep)
-    ->Args({0, 0, 0})
-    ->Args({0, 1, 0})
-    ->Args({1, 0, 0})
-    ->Args({1, 1, 0})
-    ->Args({1, 1, 1})
-    ->ArgNames({"fused_image", "footprint", "margin"})
+    ->Args({0, 0, 0, 0})
+    ->Args({0, 1, 0, 0})
+    ->Args({1, 0, 0, 0})
+    ->Args({1, 1, 0, 0})
+    ->Args({1, 1, 1, 0})
+    ->Args({1, 1, 1, 1})
+    ->ArgNames({"fused_image", "footprint", "margin", "window"})
     ->Unit(benchmark::kMillisecond);
 
 // Synchronisation of the three tiles of one instant (copies of the tile headers, not pixels).
