@@ -147,8 +147,8 @@ struct FusionResult {
   std::vector<Hypothesis> hypotheses;
   // Degraded mode: cameras with no tile for this instant.
   std::vector<std::string> missing_cameras;
-  // Every blob found, usable or not, and the two lines of each blob split as a clump (diagnostics,
-  // tests).
+  // Every blob found, usable or not, the two lines of each blob split as a clump, and the window
+  // lines (Arm::window, not blobs) (diagnostics, tests).
   std::vector<Arm> arms;
   // The paper's G: the saturating sum of the tiles over the whole region (CV_8UC1, region size);
   // empty unless requested.

@@ -1171,8 +1171,10 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     } else if (oversize && k_own == 2) {
       const Arm& a = arms[set[0]];
       const Arm& b = arms[set[1]];
-      oversize = a.truncated && b.truncated ? std::min(a.solidity, b.solidity) >= o.low_solidity
-                                            : FarRaysMeet(a, b, o.max_apex_ray_distance_m);
+      // A window line has no far end of its own, so no ray checks the arm's: no exemption.
+      oversize = a.window || b.window ? false
+                 : a.truncated && b.truncated ? std::min(a.solidity, b.solidity) >= o.low_solidity
+                                              : FarRaysMeet(a, b, o.max_apex_ray_distance_m);
     }
     // Two lines always cross somewhere: with every camera there and no third line confirming
     // the crossing, both blobs must look like a spear's arm (weed tufts pass S; their blobs are

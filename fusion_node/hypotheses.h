@@ -141,14 +141,14 @@ struct HypothesisOptions {
   double max_apex_ray_distance_m = 0.006;
   // A spear with one arm of its own whose base lies on another camera's blob (a nearer object's
   // arm merged with its own there) and crosses no arm of that camera there: that camera's line is
-  // taken from the blob's cells (sampled every pixel) in a window
-  // `window_length_m` long from the base along the camera's ray (starting 3 mm past it),
-  // `window_half_width_m` either side, when they cover at least `window_min_coverage` of its
+  // taken from the blob's cells (sampled every pixel) in a window from 3 mm past the base to
+  // `window_length_m` along the camera's ray, `window_half_width_m` either side, when they cover at least `window_min_coverage` of its
   // length, spread across the ray by at most `window_max_sigma_m` and run along it within
   // `window_max_slope` (one bar along the ray, not a lying spear across it nor two arms side by
-  // side). The arm and that line (Arm::window) make a pair that ranks below every other
-  // pair; the height is the arm's alone. Not for an arm merged end to end itself (its far end is
-  // not its spear's: no height). 0 length: off.
+  // side). The arm and that line (Arm::window) make a pair that ranks below every other pair
+  // and faces the size priors S and t whatever its size; the height is the arm's alone, held as
+  // loosely as a bound. Not for an arm merged end to end itself (its far end is not its
+  // spear's: no height). 0 length: off.
   double window_length_m = 0;
   double window_half_width_m = 0.012;
   double window_min_coverage = 0.9;
