@@ -1317,9 +1317,9 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     out->arms = set;
     out->merged = merged;
     // More arms first (a merged arm counts half, a window line's pair below every other pair),
-    // then the tighter base. S over max_score only
-    // says the arms are large, which `oversize` accepted: uncapped, a blob's halves (smaller, so
-    // smaller S) outranked its whole by more than their looser base cost.
+    // then the tighter base. S over max_score only says the arms are large, which `oversize`
+    // accepted: uncapped, a blob's halves (smaller, so smaller S) outranked its whole by more than
+    // their looser base cost.
     out->rank = -1000.0 * (k_own - (spread ? 1.5 : 0.0) + (merged ? 0.5 : 0.0) - (window ? 0.7 : 0.0)) +
                 std::sqrt(max_var) / o.max_base_sigma_m +
                 std::min(rank_score, o.max_score);
