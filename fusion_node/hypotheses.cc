@@ -893,14 +893,14 @@ bool WindowLine(const GroundTile& tile, int camera, const Arm& own, const Hypoth
   const double min_sin = std::sin(o.min_crossing_angle_rad);
   Eigen::Vector2d x = own.centroid_m + own.near_m * own.axis;
   if (!OnBlob(tile, x, o.threshold)) return false;
-  Eigen::Vector2d ray = Eigen::Vector2d::UnitX(), centre = x;
+  // Rows of the window (one per pixel along the ray) that may hold no spear cell.
+  const int rows = static_cast<int>(std::floor((o.window_length_m - 0.003) / step + 1e-9)) + 1;
+  const int may_miss = rows - static_cast<int>(std::ceil(o.window_min_coverage * rows - 1e-9));
   for (int iteration = 0; iteration < 3; ++iteration) {
-    ray = (x - nadir).normalized();
+    const Eigen::Vector2d ray = (x - nadir).normalized();
     const Eigen::Vector2d across(-ray.y(), ray.x());
     double w = 0, wt = 0, wtt = 0, ws = 0, wss = 0, wst = 0;
-    const int rows = static_cast<int>(std::floor((o.window_length_m - 0.003) / step + 1e-9)) + 1;
-    const int may_miss = rows - static_cast<int>(std::ceil(o.window_min_coverage * rows - 1e-9));
-    int covered = 0, missed = 0;
+    int missed = 0;
     for (int row = 0; row < rows; ++row) {
       const double s = 0.003 + row * step;
       bool any = false;
@@ -914,15 +914,14 @@ bool WindowLine(const GroundTile& tile, int camera, const Arm& own, const Hypoth
         w += level, wt += level * t, wtt += level * t * t;
         ws += level * s, wss += level * s * s, wst += level * s * t;
       }
-      covered += any;
       if (!any && ++missed > may_miss) return false;  // the cells cannot cover enough of it
     }
-    if (w <= 0 || covered < o.window_min_coverage * rows) return false;
+    if (w <= 0) return false;
     const double mt = wt / w, ms = ws / w;
     const double vt = wtt / w - mt * mt, vs = wss / w - ms * ms, cst = wst / w - ms * mt;
     if (!(vs > 0) || std::sqrt(std::max(vt, 0.0)) > o.window_max_sigma_m || std::abs(cst / vs) > o.window_max_slope)
       return false;
-    centre = x + mt * across;
+    const Eigen::Vector2d centre = x + mt * across;
     const double det = Cross(own.axis, ray);
     if (std::abs(det) < min_sin) return false;
     x = own.centroid_m + Cross(centre - own.centroid_m, ray) / det * own.axis;
