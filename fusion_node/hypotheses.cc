@@ -50,8 +50,10 @@ std::string HypothesisOptions::Problems() const {
   need(max_near_end_misfit_m >= 0 && min_height_m >= 0, "max_near_end_misfit_m and min_height_m must be >= 0");
   need(stem_lean_sigma_rad >= 0, "stem_lean_sigma_rad must be >= 0");
   need(window_length_m >= 0 && window_half_width_m > 0 && window_min_coverage >= 0 && window_min_coverage <= 1 &&
-           window_max_sigma_m > 0 && window_max_slope > 0,
-       "window_length_m must be >= 0, window_min_coverage in [0, 1], the other window gates > 0");
+           window_max_width_ratio > 0 && window_max_slope > 0 && window_min_height_ratio >= 0 &&
+           window_min_height_ratio <= 1,
+       "window_length_m must be >= 0, window_min_coverage and window_min_height_ratio in [0, 1], the other "
+       "window gates > 0");
   need(near_part_length_m >= 0 && near_part_max_offset_m > 0,
        "near_part_length_m must be >= 0 and near_part_max_offset_m > 0");
   return out.str();
@@ -93,8 +95,9 @@ HypothesisOptions ToHypothesisOptions(const config::FusionHypotheses& c) {
   o.window_length_m = c.window_length_m();
   o.window_half_width_m = c.window_half_width_m();
   o.window_min_coverage = c.window_min_coverage();
-  o.window_max_sigma_m = c.window_max_sigma_m();
+  o.window_max_width_ratio = c.window_max_width_ratio();
   o.window_max_slope = c.window_max_slope();
+  o.window_min_height_ratio = c.window_min_height_ratio();
   o.tip_threshold_fraction = c.tip_threshold_fraction();
   o.tip_max_gap_m = c.tip_max_gap_m();
   o.tip_head_threshold_fraction = c.tip_head_threshold_fraction();
@@ -886,13 +889,20 @@ bool OnBlob(const GroundTile& tile, const Eigen::Vector2d& x, int threshold) {
 // Camera `tile`'s line through the base of `own` (another camera's arm), from the tile's spear
 // cells in a window along the camera's ray past the base (HypothesisOptions::window_length_m);
 // false when they do not make one bar along the ray. The base is where own's line meets that
-// line: both are refined together.
+// line: both are refined together, from the point of own's line on the blob nearest its near end.
 bool WindowLine(const GroundTile& tile, int camera, const Arm& own, const HypothesisOptions& o, Arm* out) {
   const Eigen::Vector2d nadir = tile.camera_position_rig.head<2>();
   const double step = tile.grid.resolution_m_per_px;
   const double min_sin = std::sin(o.min_crossing_angle_rad);
-  Eigen::Vector2d x = own.centroid_m + own.near_m * own.axis;
-  if (!OnBlob(tile, x, o.threshold)) return false;
+  const int reach = static_cast<int>(std::lround(0.5 * own.width_m / step));
+  Eigen::Vector2d x;
+  int k = 0;
+  for (; k <= 2 * reach; ++k) {  // 0, +1, -1, +2, -2, ... pixels along own's line
+    const double s = own.near_m + (k % 2 ? 1 : -1) * ((k + 1) / 2) * step;
+    x = own.centroid_m + s * own.axis;
+    if (OnBlob(tile, x, o.threshold)) break;
+  }
+  if (k > 2 * reach) return false;
   // Rows of the window (one per pixel along the ray) that may hold no spear cell.
   const int rows = static_cast<int>(std::floor((o.window_length_m - 0.003) / step + 1e-9)) + 1;
   const int may_miss = rows - static_cast<int>(std::ceil(o.window_min_coverage * rows - 1e-9));
@@ -919,7 +929,8 @@ bool WindowLine(const GroundTile& tile, int camera, const Arm& own, const Hypoth
     if (w <= 0) return false;
     const double mt = wt / w, ms = ws / w;
     const double vt = wtt / w - mt * mt, vs = wss / w - ms * ms, cst = wst / w - ms * mt;
-    if (!(vs > 0) || std::sqrt(std::max(vt, 0.0)) > o.window_max_sigma_m || std::abs(cst / vs) > o.window_max_slope)
+    const double max_sigma = o.window_max_width_ratio * own.width_m / std::sqrt(12.0);  // a solid bar's
+    if (!(vs > 0) || std::sqrt(std::max(vt, 0.0)) > max_sigma || std::abs(cst / vs) > o.window_max_slope)
       return false;
     const Eigen::Vector2d centre = x + mt * across;
     const double det = Cross(own.axis, ray);
@@ -949,6 +960,16 @@ bool WindowLine(const GroundTile& tile, int camera, const Arm& own, const Hypoth
   // Along the ray (the upright prior's direction, and its uncertainty).
   a.angle_variance_rad2 = o.upright_ray_sigma_rad * o.upright_ray_sigma_rad;
   return true;
+}
+
+// How far past the base a window line's cells run along its ray: the window, then walked on as
+// an arm's tip is (with that walk off, to where the thresholded cells end); -1 when they run into
+// the tile's edge (no bound).
+double WindowExtent(const GroundTile& tile, const HypothesisOptions& o, const Arm& line) {
+  HypothesisOptions walk = o;
+  if (walk.tip_threshold_fraction <= 0) walk.tip_threshold_fraction = 1;
+  Arm walked = line;
+  return FollowTip(tile, walk, &walked) ? -1.0 : walked.far_m - walked.near_m;
 }
 
 struct Candidate {
@@ -1269,6 +1290,15 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     // A window line's pair has one far end, the arm's, which no other ray checks (it may run on
     // into a farther object's): its height is held as loosely as a bound too.
     const bool window = std::any_of(set.begin(), set.end(), [&](int i) { return arms[i].window; });
+    // Its line's cells, walked on along the ray, end past the tip of a spear that tall, unless
+    // the arm ran on so: far short of it (window_min_height_ratio), the pair is dropped.
+    for (int i : set) {
+      if (!arms[i].window || o.window_min_height_ratio <= 0) continue;
+      const GroundTile& tile = instant.tiles[arms[i].camera];
+      const double l = WindowExtent(tile, o, arms[i]);
+      const double d = (mu - tile.camera_position_rig.head<2>()).norm(), z = tile.camera_position_rig.z();
+      if (l >= 0 && l * z / (d + l) < o.window_min_height_ratio * h.height_m) return false;
+    }
     const bool bound = !any_clean || window;  // (every arm cut off is such a bound too)
     if (bound) h.height_variance_m2 = std::max(h.height_variance_m2, h.height_m * h.height_m);
     const Eigen::Vector3d base3(mu.x(), mu.y(), 0);

@@ -288,6 +288,74 @@ TEST_F(HypothesesTest, ASpearWithOneArmOnAnotherCamerasMergedBlobIsFoundFromAWin
   EXPECT_TRUE(Nearest(across, far_base, &d) == nullptr || d > 0.01);
 }
 
+// The same two spears, the farther one 19 mm thick: camera 1's cells in the window spread across
+// its ray as a bar that wide does (sigma 5.5 mm), which is one bar still, being no wider than
+// camera 0's arm of it (window_max_width_ratio; a fixed 5 mm limit lost such spears: lab seeds 21,
+// 22 and 26 at 2048x1536, farm seeds 1, 2 and 5).
+TEST_F(HypothesesTest, AThickSpearsWindowLineIsOneBarAsWideAsItsArm) {
+  const Eigen::Vector2d near_base(0.0, -0.1), far_base(0.0, -0.05);
+  Instant instant = RenderInstant(cameras_, {testing::UprightSpear(near_base, 0.2, 0.006),
+                                             testing::UprightSpear(far_base, 0.25, 0.0095)}, region_, 0);
+  PaintAlongRay(instant.tiles[2], far_base, {{-0.015, -0.016}, {0.4, -0.016}, {0.4, 0.016}, {-0.015, 0.016}}, 0);
+  HypothesisOptions o = PairGated();
+  o.window_length_m = 0.04;
+  const FusionResult r = HypothesisFinder(o, region_).Find(instant);
+  double d = 0;
+  const Hypothesis* far = Nearest(r, far_base, &d);
+  ASSERT_NE(far, nullptr);
+  EXPECT_LT(d, 0.001);
+  ASSERT_EQ(far->camera_ids, (std::vector<std::string>{"cam0", "cam1"}));
+  EXPECT_TRUE(r.arms[far->arms[1]].window);
+  EXPECT_NEAR(far->height_m, 0.25, 0.01);
+}
+
+// The window starts where the arm's line meets the other camera's blob near the arm's near end,
+// not at that end: a spear's near end lies about its radius before the base, where the other
+// camera's blob may not reach (here a notch in camera 1's blob there, on camera 0's side; lab
+// seed 21 and farm seeds 2, 3 and 5 at 2048x1536 lost such spears).
+TEST_F(HypothesesTest, AWindowLineStartsWhereTheArmsLineMeetsTheBlob) {
+  const Eigen::Vector2d near_base(0.0, -0.1), far_base(0.0, -0.05);
+  Instant instant = RenderInstant(cameras_, {testing::UprightSpear(near_base, 0.2, 0.006),
+                                             testing::UprightSpear(far_base, 0.25, 0.006)}, region_, 0);
+  PaintAlongRay(instant.tiles[2], far_base, {{-0.01, -0.012}, {0.4, -0.012}, {0.4, 0.012}, {-0.01, 0.012}}, 0);
+  PaintAlongRay(instant.tiles[1], far_base, {{-0.012, 0}, {-0.001, 0}, {-0.001, 0.012}, {-0.012, 0.012}}, 0);
+  HypothesisOptions o = PairGated();
+  o.window_length_m = 0.04;
+  const FusionResult r = HypothesisFinder(o, region_).Find(instant);
+  double d = 0;
+  const Hypothesis* far = Nearest(r, far_base, &d);
+  ASSERT_NE(far, nullptr);
+  EXPECT_LT(d, 0.001);
+  ASSERT_EQ(far->camera_ids, (std::vector<std::string>{"cam0", "cam1"}));
+  EXPECT_TRUE(r.arms[far->arms[1]].window);
+}
+
+// A window line's pair is dropped when the blob's cells along the window's ray end far short of
+// the arm's height (window_min_height_ratio): here camera 1's cells beyond 5 cm past the base are
+// gone, as if camera 0's arm ran on into a farther object's. Lab seed 25's 11.7 cm spear at
+// 2048x1536, in front of two taller ones on camera 0's ray, was so given 28.1 cm.
+TEST_F(HypothesesTest, AWindowLinesPairIsDroppedWhenTheBlobEndsShortOfTheArmsHeight) {
+  const Eigen::Vector2d near_base(0.0, -0.1), far_base(0.0, -0.05);
+  Instant instant = RenderInstant(cameras_, {testing::UprightSpear(near_base, 0.2, 0.006),
+                                             testing::UprightSpear(far_base, 0.25, 0.006)}, region_, 0);
+  PaintAlongRay(instant.tiles[2], far_base, {{-0.01, -0.012}, {0.4, -0.012}, {0.4, 0.012}, {-0.01, 0.012}}, 0);
+  PaintAlongRay(instant.tiles[1], far_base, {{0.05, -0.02}, {0.4, -0.02}, {0.4, 0.02}, {0.05, 0.02}}, 0);
+  HypothesisOptions o = PairGated();
+  o.window_length_m = 0.04;
+  o.window_min_height_ratio = 0;
+  double d = 0;
+  const FusionResult unchecked = HypothesisFinder(o, region_).Find(instant);
+  const Hypothesis* far = Nearest(unchecked, far_base, &d);
+  ASSERT_NE(far, nullptr);
+  EXPECT_LT(d, 0.001);
+  EXPECT_TRUE(unchecked.arms[far->arms[1]].window);
+  EXPECT_NEAR(far->height_m, 0.25, 0.01);  // camera 0's arm
+  // Camera 1's cells run 5 cm past the base: a spear of 0.05 * 0.6 / (0.30 + 0.05) = 8.6 cm there.
+  o.window_min_height_ratio = 0.5;
+  const FusionResult r = HypothesisFinder(o, region_).Find(instant);
+  EXPECT_TRUE(Nearest(r, far_base, &d) == nullptr || d > 0.01);
+}
+
 // A tall spear (34 cm) behind a nearer one on camera 1's ray: that camera sees one blob for both,
 // so the tall spear has two own arms, both larger than typical and cut off by the tile's edge, and
 // camera 1's blob as its merged third line. A leaf on camera 0's arm makes that arm less solid
