@@ -162,6 +162,15 @@ void HypothesisFinder::SeenCells::Set(const TileFootprint& f, const GroundGrid& 
   }
 }
 
+bool HypothesisFinder::SeenCells::SeenAround(const GroundGrid& grid, const Eigen::Vector2d& x) const {
+  const Eigen::Vector2d px = grid.ToPixel(x);
+  const int cx = static_cast<int>(std::lround(px.x())) / binning_, cy = static_cast<int>(std::lround(px.y())) / binning_;
+  for (int dy = -1; dy <= 1; ++dy)
+    for (int dx = -1; dx <= 1; ++dx)
+      if (!Seen(cx + dx, cy + dy)) return false;
+  return true;
+}
+
 bool HypothesisFinder::SeenCells::CutAcross(int y, int x0, int x1) const {
   if (y == 0 || y + 1 >= sh_) return true;
   if (whole_.empty()) return false;
@@ -929,7 +938,9 @@ bool WindowLine(const GroundTile& tile, int camera, const Arm& own, const Hypoth
     if (w <= 0) return false;
     const double mt = wt / w, ms = ws / w;
     const double vt = wtt / w - mt * mt, vs = wss / w - ms * ms, cst = wst / w - ms * mt;
-    const double max_sigma = o.window_max_width_ratio * own.width_m / std::sqrt(12.0);  // a solid bar's
+    // A solid bar's, and at most the window's own width (cells piled at its edges are two bars).
+    const double max_sigma =
+        std::min(o.window_max_width_ratio * own.width_m, 2 * o.window_half_width_m) / std::sqrt(12.0);
     if (!(vs > 0) || std::sqrt(std::max(vt, 0.0)) > max_sigma || std::abs(cst / vs) > o.window_max_slope)
       return false;
     const Eigen::Vector2d centre = x + mt * across;
@@ -962,9 +973,9 @@ bool WindowLine(const GroundTile& tile, int camera, const Arm& own, const Hypoth
   return true;
 }
 
-// How far past the base a window line's cells run along its ray: the window, then walked on as
-// an arm's tip is (with that walk off, to where the thresholded cells end); -1 when they run into
-// the tile's edge (no bound).
+// How far past the base a window line's cells run along its ray: the window (at least its whole
+// length), then walked on as an arm's tip is (with that walk off, at the threshold); -1 when they
+// run into the tile's border.
 double WindowExtent(const GroundTile& tile, const HypothesisOptions& o, const Arm& line) {
   HypothesisOptions walk = o;
   if (walk.tip_threshold_fraction <= 0) walk.tip_threshold_fraction = 1;
@@ -1290,14 +1301,19 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     // A window line's pair has one far end, the arm's, which no other ray checks (it may run on
     // into a farther object's): its height is held as loosely as a bound too.
     const bool window = std::any_of(set.begin(), set.end(), [&](int i) { return arms[i].window; });
-    // Its line's cells, walked on along the ray, end past the tip of a spear that tall, unless
-    // the arm ran on so: far short of it (window_min_height_ratio), the pair is dropped.
+    // The window line's cells along its ray run at least to the tip of the arm's spear (further
+    // when merged there). Ending far short of it (window_min_height_ratio), in sight, they say
+    // the arm ran on into a farther object's: the pair is dropped.
     for (int i : set) {
       if (!arms[i].window || o.window_min_height_ratio <= 0) continue;
       const GroundTile& tile = instant.tiles[arms[i].camera];
-      const double l = WindowExtent(tile, o, arms[i]);
+      const double l = WindowExtent(tile, o, arms[i]);  // from the line's near end, the base
+      const Arm& line = arms[i];
+      const Eigen::Vector2d beyond =
+          line.centroid_m + (line.near_m + l + 2 * tile.grid.resolution_m_per_px) * line.axis;
+      if (l < 0 || !seen_.at(tile.camera_id).SeenAround(tile.grid, beyond)) continue;  // out of sight: no bound
       const double d = (mu - tile.camera_position_rig.head<2>()).norm(), z = tile.camera_position_rig.z();
-      if (l >= 0 && l * z / (d + l) < o.window_min_height_ratio * h.height_m) return false;
+      if (l * z / (d + l) < o.window_min_height_ratio * h.height_m) return false;
     }
     const bool bound = !any_clean || window;  // (every arm cut off is such a bound too)
     if (bound) h.height_variance_m2 = std::max(h.height_variance_m2, h.height_m * h.height_m);

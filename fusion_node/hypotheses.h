@@ -151,9 +151,11 @@ struct HypothesisOptions {
   // base lies about a radius from it). The arm and that line (Arm::window) make a pair that
   // ranks below every other pair and faces the size priors S and t whatever its size; the
   // height is the arm's alone, held as loosely as a bound, and the pair is dropped when the
-  // blob's cells along the ray, walked on from the window as an arm's tip is, end short of the
-  // length a spear of `window_min_height_ratio` of that height has there (the arm ran on into a farther object's, undetected). Not for an arm
-  // merged end to end itself (its far end is not its spear's: no height). 0 length: off.
+  // blob's cells along the ray, walked on from the window as an arm's tip is, end in sight short
+  // of the length a spear of `window_min_height_ratio` of that height has there (the arm ran on
+  // into a farther object's, undetected). The spread allowed is at most that of cells filling
+  // the window's width. Not for an arm merged end to end itself (its far end is not its spear's:
+  // no height). 0 length: off.
   double window_length_m = 0;
   double window_half_width_m = 0.012;
   double window_min_coverage = 0.9;
@@ -208,6 +210,8 @@ class HypothesisFinder {
     bool CutLeft(int y, int x0) const { return !Seen(x0 - 1, y) || !Seen(x0, y); }
     bool CutRight(int y, int x1) const { return !Seen(x1, y) || !Seen(x1 - 1, y); }
     bool CutAcross(int y, int x0, int x1) const;
+    // The cell holding ground point `x` of a tile of `grid`, and its 8 neighbours, are seen.
+    bool SeenAround(const GroundGrid& grid, const Eigen::Vector2d& x) const;
     bool Cut(int y, int x0, int x1) const { return CutLeft(y, x0) || CutRight(y, x1) || CutAcross(y, x0, x1); }
 
    private:

@@ -307,6 +307,20 @@ TEST_F(HypothesesTest, AThickSpearsWindowLineIsOneBarAsWideAsItsArm) {
   ASSERT_EQ(far->camera_ids, (std::vector<std::string>{"cam0", "cam1"}));
   EXPECT_TRUE(r.arms[far->arms[1]].window);
   EXPECT_NEAR(far->height_m, 0.25, 0.01);
+  // Camera 1's cells there two bars at the window's edges instead, none between (sigma 9.6 mm,
+  // more than a window-wide bar's 6.9 mm), with a dot where the window starts (camera 0's arm's
+  // near end): no line, however wide the ratio lets it be.
+  const Arm& own = r.arms[far->arms[0]];
+  const Eigen::Vector2d start = own.centroid_m + own.near_m * own.axis;
+  PaintAlongRay(instant.tiles[1], start, {{-0.02, -0.02}, {0.4, -0.02}, {0.4, 0.02}, {-0.02, 0.02}}, 0);
+  PaintAlongRay(instant.tiles[1], start, {{-0.001, -0.001}, {0.001, -0.001}, {0.001, 0.001}, {-0.001, 0.001}}, 255);
+  PaintAlongRay(instant.tiles[1], start, {{0.002, -0.012}, {0.4, -0.012}, {0.4, -0.007}, {0.002, -0.007}}, 255);
+  PaintAlongRay(instant.tiles[1], start, {{0.002, 0.007}, {0.4, 0.007}, {0.4, 0.012}, {0.002, 0.012}}, 255);
+  o.window_max_width_ratio = 10;
+  const FusionResult bars = HypothesisFinder(o, region_).Find(instant);
+  EXPECT_TRUE(std::none_of(bars.arms.begin(), bars.arms.end(), [&](const Arm& a) {
+    return a.window && a.camera == 1 && (a.centroid_m + a.near_m * a.axis - far_base).norm() < 0.015;
+  }));
 }
 
 // The window starts where the arm's line meets the other camera's blob near the arm's near end,
@@ -350,10 +364,20 @@ TEST_F(HypothesesTest, AWindowLinesPairIsDroppedWhenTheBlobEndsShortOfTheArmsHei
   EXPECT_LT(d, 0.001);
   EXPECT_TRUE(unchecked.arms[far->arms[1]].window);
   EXPECT_NEAR(far->height_m, 0.25, 0.01);  // camera 0's arm
-  // Camera 1's cells run 5 cm past the base: a spear of 0.05 * 0.6 / (0.30 + 0.05) = 8.6 cm there.
+  // Camera 1's cells run 5 cm past the base: a spear of 0.05 * 0.6 / (0.40 + 0.05) = 6.7 cm there.
   o.window_min_height_ratio = 0.5;
   const FusionResult r = HypothesisFinder(o, region_).Find(instant);
   EXPECT_TRUE(Nearest(r, far_base, &d) == nullptr || d > 0.01);
+  // Camera 1 seeing no further than where its cells end (its footprint's edge there): they bound
+  // nothing, and the pair stands.
+  GroundTile& t = instant.tiles[1];
+  for (int v = 0; v < t.grid.height_px; ++v) {
+    if (t.grid.ToGround({0, v}).y() < far_base.y() + 0.05)
+      t.footprint.spans.push_back({static_cast<uint16_t>(v), 0, static_cast<uint16_t>(t.grid.width_px)});
+  }
+  const FusionResult sight = HypothesisFinder(o, region_).Find(instant);
+  ASSERT_NE(Nearest(sight, far_base, &d), nullptr);
+  EXPECT_LT(d, 0.001);
 }
 
 // A tall spear (34 cm) behind a nearer one on camera 1's ray: that camera sees one blob for both,

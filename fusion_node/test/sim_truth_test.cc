@@ -119,13 +119,14 @@ TEST(FusionSimTruth, FarmFiguresAndClutter) {
   // before min_height_m: a 2.3 cm weed tuft, as a short spear).
   EXPECT_GT(all.clutter_cases, 80);
   EXPECT_LT(all.ClutterRate(), 0.01);
-  // Measured 34/57 (60%) within 2 mm, 41 within 5 mm: far below lab. Most misses are clumps whose
-  // spears stand 2-3 cm apart (their arms merge into one solid blob per camera), the rest
-  // occlusion, wet soil and bumps that move the ground off the rig's z = 0. Heights 7.9 mm RMSE
-  // (13), 2.5 mm (12) before oversized pairs: a 23.8 cm spear 2 cm from a 26.4 cm one is measured,
-  // in one frame, as the pair of their merged arms, with the taller one's height (fusion_node/README.md).
-  // 9.3 mm (14) since window lines as wide as their arm (2026-12-22): that 23.8 cm spear, found
-  // in frame 15 from one arm and a window line, measured 25.9 cm, held as loosely as a bound.
+  // Measured 38/57 (67%) within 2 mm, 42 within 5 mm (34 and 41 when first written): far below
+  // lab. Most misses are clumps whose spears stand 2-3 cm apart (their arms merge into one solid
+  // blob per camera), the rest occlusion, wet soil and bumps that move the ground off the rig's
+  // z = 0. Heights 7.9 mm RMSE (13), 2.5 mm (12) before oversized pairs: a 23.8 cm spear 2 cm from
+  // a 26.4 cm one is measured, in one frame, as the pair of their merged arms, with the taller
+  // one's height (fusion_node/README.md). 9.3 mm (14) since window lines as wide as their arm
+  // (2026-12-22): that 23.8 cm spear, found in frame 15 from one arm and a window line, measured
+  // 25.9 cm, held as loosely as a bound.
   EXPECT_GE(core.upright_within_2mm, 0.55 * core.upright_cases);
   EXPECT_LT(core.height_rmse_m, 0.0095);
   EXPECT_LE(all.false_hypotheses, 6);
