@@ -254,15 +254,43 @@ TEST_F(HypothesesTest, ASpearBetweenTwoCamerasFacingEachOtherGetsAllThreeArms) {
   EXPECT_EQ(r.hypotheses.size(), 1u);
 }
 
+// Two spears on camera 1's ray: a 20 cm one at (0, -0.1) and, 5 cm behind it, a 25 cm one of
+// radius `far_radius` whose arm in camera 2 is erased.
+const Eigen::Vector2d kNearBase(0.0, -0.1), kFarBase(0.0, -0.05);
+Instant BehindOnCameraOnesRay(const std::vector<testing::RayCamera>& cameras, const GroundGrid& region,
+                              double far_radius) {
+  Instant instant = RenderInstant(cameras, {testing::UprightSpear(kNearBase, 0.2, 0.006),
+                                            testing::UprightSpear(kFarBase, 0.25, far_radius)}, region, 0);
+  const double w = far_radius + 0.006;
+  PaintAlongRay(instant.tiles[2], kFarBase, {{-w + 0.002, -w}, {0.4, -w}, {0.4, w}, {-w + 0.002, w}}, 0);
+  return instant;
+}
+
+// The hypothesis at `base` (within 1 mm) from camera 0's arm and camera 1's window line, or
+// nullptr with a failure.
+const Hypothesis* ExpectWindowPair(const FusionResult& r, const Eigen::Vector2d& base) {
+  double d = 0;
+  const Hypothesis* h = Nearest(r, base, &d);
+  if (h == nullptr) {
+    ADD_FAILURE() << "no hypothesis";
+    return nullptr;
+  }
+  EXPECT_LT(d, 0.001);
+  if (h->camera_ids != std::vector<std::string>{"cam0", "cam1"}) {
+    ADD_FAILURE() << "not camera 0's and camera 1's: " << h->camera_ids.size() << " cameras";
+    return nullptr;
+  }
+  EXPECT_TRUE(r.arms[h->arms[1]].window);
+  return h;
+}
+
 // A spear behind a nearer one on camera 1's ray, whose arm in camera 2 is lost: its only arm of
 // its own is camera 0's, whose near end lies on camera 1's blob of both. That camera's line
 // through the base, from the blob's cells past it (window_length_m), makes the pair. Lab seeds
 // 15, 21, 29 and 30 at 2048x1536 lost such spears (no candidate within 8 mm of the base).
 TEST_F(HypothesesTest, ASpearWithOneArmOnAnotherCamerasMergedBlobIsFoundFromAWindowLine) {
-  const Eigen::Vector2d near_base(0.0, -0.1), far_base(0.0, -0.05);  // on camera 1's ray (+y)
-  Instant instant = RenderInstant(cameras_, {testing::UprightSpear(near_base, 0.2, 0.006),
-                                             testing::UprightSpear(far_base, 0.25, 0.006)}, region_, 0);
-  PaintAlongRay(instant.tiles[2], far_base, {{-0.01, -0.012}, {0.4, -0.012}, {0.4, 0.012}, {-0.01, 0.012}}, 0);
+  const Eigen::Vector2d near_base = kNearBase, far_base = kFarBase;
+  Instant instant = BehindOnCameraOnesRay(cameras_, region_, 0.006);
   HypothesisOptions o = PairGated();
   double d = 0;
   const FusionResult before = HypothesisFinder(o, region_).Find(instant);
@@ -272,11 +300,8 @@ TEST_F(HypothesesTest, ASpearWithOneArmOnAnotherCamerasMergedBlobIsFoundFromAWin
   EXPECT_GT(d, 0.01);
   o.window_length_m = 0.04;
   const FusionResult r = HypothesisFinder(o, region_).Find(instant);
-  const Hypothesis* far = Nearest(r, far_base, &d);
+  const Hypothesis* far = ExpectWindowPair(r, far_base);
   ASSERT_NE(far, nullptr);
-  EXPECT_LT(d, 0.001);
-  ASSERT_EQ(far->camera_ids, (std::vector<std::string>{"cam0", "cam1"}));
-  EXPECT_TRUE(r.arms[far->arms[1]].window);
   EXPECT_NEAR(far->height_m, 0.25, 0.01);  // camera 0's arm alone
   EXPECT_GE(far->height_variance_m2, far->height_m * far->height_m);  // unchecked by a second ray
   ASSERT_NE(Nearest(r, near_base, &d), nullptr);
@@ -293,19 +318,12 @@ TEST_F(HypothesesTest, ASpearWithOneArmOnAnotherCamerasMergedBlobIsFoundFromAWin
 // camera 0's arm of it (window_max_width_ratio; a fixed 5 mm limit lost such spears: lab seeds 21,
 // 22 and 26 at 2048x1536, farm seeds 1, 2 and 5).
 TEST_F(HypothesesTest, AThickSpearsWindowLineIsOneBarAsWideAsItsArm) {
-  const Eigen::Vector2d near_base(0.0, -0.1), far_base(0.0, -0.05);
-  Instant instant = RenderInstant(cameras_, {testing::UprightSpear(near_base, 0.2, 0.006),
-                                             testing::UprightSpear(far_base, 0.25, 0.0095)}, region_, 0);
-  PaintAlongRay(instant.tiles[2], far_base, {{-0.015, -0.016}, {0.4, -0.016}, {0.4, 0.016}, {-0.015, 0.016}}, 0);
+  Instant instant = BehindOnCameraOnesRay(cameras_, region_, 0.0095);
   HypothesisOptions o = PairGated();
   o.window_length_m = 0.04;
   const FusionResult r = HypothesisFinder(o, region_).Find(instant);
-  double d = 0;
-  const Hypothesis* far = Nearest(r, far_base, &d);
+  const Hypothesis* far = ExpectWindowPair(r, kFarBase);
   ASSERT_NE(far, nullptr);
-  EXPECT_LT(d, 0.001);
-  ASSERT_EQ(far->camera_ids, (std::vector<std::string>{"cam0", "cam1"}));
-  EXPECT_TRUE(r.arms[far->arms[1]].window);
   EXPECT_NEAR(far->height_m, 0.25, 0.01);
   // Camera 1's cells there two bars at the window's edges instead, none between (sigma 9.6 mm,
   // more than a window-wide bar's 6.9 mm), with a dot where the window starts (camera 0's arm's
@@ -319,7 +337,7 @@ TEST_F(HypothesesTest, AThickSpearsWindowLineIsOneBarAsWideAsItsArm) {
   o.window_max_width_ratio = 10;
   const FusionResult bars = HypothesisFinder(o, region_).Find(instant);
   EXPECT_TRUE(std::none_of(bars.arms.begin(), bars.arms.end(), [&](const Arm& a) {
-    return a.window && a.camera == 1 && (a.centroid_m + a.near_m * a.axis - far_base).norm() < 0.015;
+    return a.window && a.camera == 1 && (a.centroid_m + a.near_m * a.axis - kFarBase).norm() < 0.015;
   }));
 }
 
@@ -328,20 +346,11 @@ TEST_F(HypothesesTest, AThickSpearsWindowLineIsOneBarAsWideAsItsArm) {
 // camera's blob may not reach (here a notch in camera 1's blob there, on camera 0's side; lab
 // seed 21 and farm seeds 2, 3 and 5 at 2048x1536 lost such spears).
 TEST_F(HypothesesTest, AWindowLineStartsWhereTheArmsLineMeetsTheBlob) {
-  const Eigen::Vector2d near_base(0.0, -0.1), far_base(0.0, -0.05);
-  Instant instant = RenderInstant(cameras_, {testing::UprightSpear(near_base, 0.2, 0.006),
-                                             testing::UprightSpear(far_base, 0.25, 0.006)}, region_, 0);
-  PaintAlongRay(instant.tiles[2], far_base, {{-0.01, -0.012}, {0.4, -0.012}, {0.4, 0.012}, {-0.01, 0.012}}, 0);
-  PaintAlongRay(instant.tiles[1], far_base, {{-0.012, 0}, {-0.001, 0}, {-0.001, 0.012}, {-0.012, 0.012}}, 0);
+  Instant instant = BehindOnCameraOnesRay(cameras_, region_, 0.006);
+  PaintAlongRay(instant.tiles[1], kFarBase, {{-0.012, 0}, {-0.001, 0}, {-0.001, 0.012}, {-0.012, 0.012}}, 0);
   HypothesisOptions o = PairGated();
   o.window_length_m = 0.04;
-  const FusionResult r = HypothesisFinder(o, region_).Find(instant);
-  double d = 0;
-  const Hypothesis* far = Nearest(r, far_base, &d);
-  ASSERT_NE(far, nullptr);
-  EXPECT_LT(d, 0.001);
-  ASSERT_EQ(far->camera_ids, (std::vector<std::string>{"cam0", "cam1"}));
-  EXPECT_TRUE(r.arms[far->arms[1]].window);
+  EXPECT_NE(ExpectWindowPair(HypothesisFinder(o, region_).Find(instant), kFarBase), nullptr);
 }
 
 // A window line's pair is dropped when the blob's cells along the window's ray end far short of
@@ -349,20 +358,16 @@ TEST_F(HypothesesTest, AWindowLineStartsWhereTheArmsLineMeetsTheBlob) {
 // gone, as if camera 0's arm ran on into a farther object's. Lab seed 25's 11.7 cm spear at
 // 2048x1536, in front of two taller ones on camera 0's ray, was so given 28.1 cm.
 TEST_F(HypothesesTest, AWindowLinesPairIsDroppedWhenTheBlobEndsShortOfTheArmsHeight) {
-  const Eigen::Vector2d near_base(0.0, -0.1), far_base(0.0, -0.05);
-  Instant instant = RenderInstant(cameras_, {testing::UprightSpear(near_base, 0.2, 0.006),
-                                             testing::UprightSpear(far_base, 0.25, 0.006)}, region_, 0);
-  PaintAlongRay(instant.tiles[2], far_base, {{-0.01, -0.012}, {0.4, -0.012}, {0.4, 0.012}, {-0.01, 0.012}}, 0);
+  const Eigen::Vector2d far_base = kFarBase;
+  Instant instant = BehindOnCameraOnesRay(cameras_, region_, 0.006);
   PaintAlongRay(instant.tiles[1], far_base, {{0.05, -0.02}, {0.4, -0.02}, {0.4, 0.02}, {0.05, 0.02}}, 0);
   HypothesisOptions o = PairGated();
   o.window_length_m = 0.04;
   o.window_min_height_ratio = 0;
   double d = 0;
   const FusionResult unchecked = HypothesisFinder(o, region_).Find(instant);
-  const Hypothesis* far = Nearest(unchecked, far_base, &d);
+  const Hypothesis* far = ExpectWindowPair(unchecked, far_base);
   ASSERT_NE(far, nullptr);
-  EXPECT_LT(d, 0.001);
-  EXPECT_TRUE(unchecked.arms[far->arms[1]].window);
   EXPECT_NEAR(far->height_m, 0.25, 0.01);  // camera 0's arm
   // Camera 1's cells run 5 cm past the base: a spear of 0.05 * 0.6 / (0.40 + 0.05) = 6.7 cm there.
   o.window_min_height_ratio = 0.5;
@@ -375,9 +380,7 @@ TEST_F(HypothesesTest, AWindowLinesPairIsDroppedWhenTheBlobEndsShortOfTheArmsHei
     if (t.grid.ToGround({0, v}).y() < far_base.y() + 0.05)
       t.footprint.spans.push_back({static_cast<uint16_t>(v), 0, static_cast<uint16_t>(t.grid.width_px)});
   }
-  const FusionResult sight = HypothesisFinder(o, region_).Find(instant);
-  ASSERT_NE(Nearest(sight, far_base, &d), nullptr);
-  EXPECT_LT(d, 0.001);
+  EXPECT_NE(ExpectWindowPair(HypothesisFinder(o, region_).Find(instant), far_base), nullptr);
 }
 
 // A tall spear (34 cm) behind a nearer one on camera 1's ray: that camera sees one blob for both,
