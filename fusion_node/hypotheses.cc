@@ -1305,10 +1305,10 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     // when merged there). Ending far short of it (window_min_height_ratio), in sight, they say
     // the arm ran on into a farther object's: the pair is dropped.
     for (int i : set) {
-      if (!arms[i].window || o.window_min_height_ratio <= 0) continue;
-      const GroundTile& tile = instant.tiles[arms[i].camera];
-      const double l = WindowExtent(tile, o, arms[i]);  // from the line's near end, the base
       const Arm& line = arms[i];
+      if (!line.window || o.window_min_height_ratio <= 0) continue;
+      const GroundTile& tile = instant.tiles[line.camera];
+      const double l = WindowExtent(tile, o, line);  // from the line's near end, the base
       const Eigen::Vector2d beyond =
           line.centroid_m + (line.near_m + l + 2 * tile.grid.resolution_m_per_px) * line.axis;
       if (l < 0 || !seen_.at(tile.camera_id).SeenAround(tile.grid, beyond)) continue;  // out of sight: no bound

@@ -139,23 +139,22 @@ struct HypothesisOptions {
   // The rays from the cameras through their arms' far ends meet at the apex within this; an arm
   // whose ray misses by more (merged with a farther spear's) is left out of the height.
   double max_apex_ray_distance_m = 0.006;
-  // A spear with one arm of its own whose base lies on another camera's blob (a nearer object's
-  // arm merged with its own there) and crosses no arm of that camera there: that camera's line is
-  // taken from the blob's cells (sampled every pixel) in a window from 3 mm past the base to
-  // `window_length_m` along the camera's ray, `window_half_width_m` either side, when they cover
-  // at least `window_min_coverage` of its length, spread across the ray no more than a solid bar
-  // `window_max_width_ratio` times the arm's width does (the spear seen from another side, with
-  // a neighbour's cells at the window's edge), and run along it within `window_max_slope` (one
-  // bar along the ray, not a lying spear across it nor two arms side by side). The window
-  // starts where the arm's line meets the blob within half the arm's width of its near end (the
-  // base lies about a radius from it). The arm and that line (Arm::window) make a pair that
-  // ranks below every other pair and faces the size priors S and t whatever its size; the
-  // height is the arm's alone, held as loosely as a bound, and the pair is dropped when the
-  // blob's cells along the ray, walked on from the window as an arm's tip is, end in sight short
-  // of the length a spear of `window_min_height_ratio` of that height has there (the arm ran on
-  // into a farther object's, undetected). The spread allowed is at most that of cells filling
-  // the window's width. Not for an arm merged end to end itself (its far end is not its spear's:
-  // no height). 0 length: off.
+  // A spear with one arm of its own whose base lies on another camera's blob (a nearer object's arm
+  // merged with its own there) and crosses no arm of that camera there: that camera's line is taken
+  // from the blob's cells (sampled every pixel) in a window from 3 mm past the base to
+  // `window_length_m` along the camera's ray, `window_half_width_m` either side, when they cover at
+  // least `window_min_coverage` of its length, spread across the ray no more than a solid bar
+  // `window_max_width_ratio` times the arm's width does (the spear seen from another side, with a
+  // neighbour's cells at the window's edge) and no more than cells filling the window's width do,
+  // and run along it within `window_max_slope` (one bar along the ray, not a lying spear across it
+  // nor two arms side by side). The window starts where the arm's line meets the blob within half
+  // the arm's width of its near end (the base lies about a radius from it). The arm and that line
+  // (Arm::window) make a pair that ranks below every other pair and faces the size priors S and t
+  // whatever its size; the height is the arm's alone, held as loosely as a bound, and the pair is
+  // dropped when the blob's cells along the ray, walked on from the window as an arm's tip is, end
+  // in sight short of the length a spear of `window_min_height_ratio` of that height has there (the
+  // arm ran on into a farther object's, undetected). Not for an arm merged end to end itself (its
+  // far end is not its spear's: no height). 0 length: off.
   double window_length_m = 0;
   double window_half_width_m = 0.012;
   double window_min_coverage = 0.9;
