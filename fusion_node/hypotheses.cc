@@ -915,6 +915,10 @@ bool WindowLine(const GroundTile& tile, int camera, const Arm& own, const Hypoth
   // Rows of the window (one per pixel along the ray) that may hold no spear cell.
   const int rows = static_cast<int>(std::floor((o.window_length_m - 0.003) / step + 1e-9)) + 1;
   const int may_miss = rows - static_cast<int>(std::ceil(o.window_min_coverage * rows - 1e-9));
+  // A solid bar's as wide as the arm times the ratio, and at most the window's own (cells piled
+  // at its edges are two bars).
+  const double max_sigma =
+      std::min(o.window_max_width_ratio * own.width_m, 2 * o.window_half_width_m) / std::sqrt(12.0);
   for (int iteration = 0; iteration < 3; ++iteration) {
     const Eigen::Vector2d ray = (x - nadir).normalized();
     const Eigen::Vector2d across(-ray.y(), ray.x());
@@ -938,9 +942,6 @@ bool WindowLine(const GroundTile& tile, int camera, const Arm& own, const Hypoth
     if (w <= 0) return false;
     const double mt = wt / w, ms = ws / w;
     const double vt = wtt / w - mt * mt, vs = wss / w - ms * ms, cst = wst / w - ms * mt;
-    // A solid bar's, and at most the window's own width (cells piled at its edges are two bars).
-    const double max_sigma =
-        std::min(o.window_max_width_ratio * own.width_m, 2 * o.window_half_width_m) / std::sqrt(12.0);
     if (!(vs > 0) || std::sqrt(std::max(vt, 0.0)) > max_sigma || std::abs(cst / vs) > o.window_max_slope)
       return false;
     const Eigen::Vector2d centre = x + mt * across;
@@ -1071,7 +1072,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
   if (o.window_length_m > 0) {
     const int blobs = na;
     for (int own = 0; own < blobs; ++own) {
-      const Arm a = arms[own];
+      const Arm a = arms[own];  // a copy: the window lines pushed below may move result.arms
       if (!a.usable || a.split_from >= 0 || a.end_merged) continue;
       for (int j = 0; j < num_tiles; ++j) {
         if (j == a.camera ||
