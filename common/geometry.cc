@@ -78,10 +78,6 @@ Eigen::Vector2d GroundGrid::ToGround(const Eigen::Vector2d& p) const {
   return {origin_x_m + p.x() * resolution_m_per_px, origin_y_m + p.y() * resolution_m_per_px};
 }
 
-Eigen::Vector2d GroundGrid::ToPixel(const Eigen::Vector2d& g) const {
-  return {(g.x() - origin_x_m) / resolution_m_per_px, (g.y() - origin_y_m) / resolution_m_per_px};
-}
-
 GroundGrid GroundGrid::Grown(int m) const {
   GroundGrid g = *this;
   g.origin_x_m -= m * resolution_m_per_px;

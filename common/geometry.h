@@ -8,7 +8,9 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>
+#include <cmath>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -62,12 +64,30 @@ struct GroundGrid {
   // Maps homogeneous ground-image pixels (u, v, 1) to ground points (x, y, 1), metres.
   Eigen::Matrix3d PixelToGround() const;
   Eigen::Vector2d ToGround(const Eigen::Vector2d& pixel) const;
-  Eigen::Vector2d ToPixel(const Eigen::Vector2d& ground_m) const;
+  // Inline: fusion samples tiles at millions of ground points a second.
+  Eigen::Vector2d ToPixel(const Eigen::Vector2d& ground_m) const {
+    return {(ground_m.x() - origin_x_m) / resolution_m_per_px, (ground_m.y() - origin_y_m) / resolution_m_per_px};
+  }
+  // The pixel whose square holds the ground point, ties away from zero (std::lround's rounding of
+  // ToPixel); a point more than 2^30 pixels off gives one outside every image.
+  Eigen::Vector2i NearestPixel(const Eigen::Vector2d& ground_m) const {
+    const Eigen::Vector2d p = ToPixel(ground_m);
+    return {RoundToPixel(p.x()), RoundToPixel(p.y())};
+  }
   // The same pixels with `margin_px` more on every side.
   GroundGrid Grown(int margin_px) const;
   // Whether the ground point lies in one of the grid's pixels (each spans half a pixel either
   // side of its centre).
   bool Contains(const Eigen::Vector2d& ground_m) const;
+
+ private:
+  // std::lround without its library call (exact: v - trunc(v) is exact); NaN gives INT_MIN.
+  static int RoundToPixel(double v) {
+    if (!(std::abs(v) < 1073741824.0)) return std::numeric_limits<int>::min();
+    const int i = static_cast<int>(v);
+    const double f = v - i;
+    return i + (f >= 0.5) - (f <= -0.5);
+  }
 };
 
 // Pixels begin <= u < end of row v of an image.

@@ -1,11 +1,11 @@
 #include "fusion_node/hypotheses.h"
 
+#include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <sstream>
 #include <stdexcept>
 
@@ -139,6 +139,8 @@ void HypothesisFinder::SeenCells::Set(const TileFootprint& f, const GroundGrid& 
   whole_.clear();
   if (f.whole()) return;
   whole_.assign(static_cast<size_t>(sw) * sh, 0);
+  row_lo_.assign(sh, 0);
+  row_hi_.assign(sh, 0);
   std::vector<int> count;
   size_t i = 0;
   for (int y = 0; y < sh; ++y) {
@@ -154,17 +156,25 @@ void HypothesisFinder::SeenCells::Set(const TileFootprint& f, const GroundGrid& 
       ++count[x0];
       --count[x1];
     }
-    int rows = 0;
+    int rows = 0, seen = 0, lo = sw, hi = 0;
     for (int x = 0; x < sw; ++x) {
       rows += count[x];
-      whole_[static_cast<size_t>(y) * sw + x] = rows == b;
+      const bool whole = rows == b;
+      whole_[static_cast<size_t>(y) * sw + x] = whole;
+      if (!whole) continue;
+      ++seen;
+      lo = std::min(lo, x);
+      hi = x + 1;
     }
+    if (seen == 0) lo = hi = 0;
+    row_lo_[y] = seen == hi - lo ? lo : -1;
+    row_hi_[y] = hi;
   }
 }
 
 bool HypothesisFinder::SeenCells::SeenAround(const GroundGrid& grid, const Eigen::Vector2d& x) const {
-  const Eigen::Vector2d px = grid.ToPixel(x);
-  const int cx = static_cast<int>(std::lround(px.x())) / binning_, cy = static_cast<int>(std::lround(px.y())) / binning_;
+  const Eigen::Vector2i px = grid.NearestPixel(x);
+  const int cx = px.x() / binning_, cy = px.y() / binning_;
   for (int dy = -1; dy <= 1; ++dy)
     for (int dx = -1; dx <= 1; ++dx)
       if (!Seen(cx + dx, cy + dy)) return false;
@@ -174,15 +184,17 @@ bool HypothesisFinder::SeenCells::SeenAround(const GroundGrid& grid, const Eigen
 bool HypothesisFinder::SeenCells::CutAcross(int y, int x0, int x1) const {
   if (y == 0 || y + 1 >= sh_) return true;
   if (whole_.empty()) return false;
+  auto all_seen = [&](int row, int begin, int end) {
+    if (row_lo_[row] >= 0) return row_lo_[row] <= begin && end <= row_hi_[row];
+    for (int x = begin; x < end; ++x) {
+      if (!whole_[static_cast<size_t>(row) * sw_ + x]) return false;
+    }
+    return true;
+  };
   // Blobs are 8-connected: the cells diagonal to the run's ends count, and so do the run's own
   // (a run bridged across a gap between two spans of a row).
-  for (int x = std::max(0, x0 - 1); x < std::min(sw_, x1 + 1); ++x) {
-    if (!whole_[static_cast<size_t>(y - 1) * sw_ + x] || !whole_[static_cast<size_t>(y + 1) * sw_ + x]) return true;
-  }
-  for (int x = x0; x < x1; ++x) {
-    if (!whole_[static_cast<size_t>(y) * sw_ + x]) return true;
-  }
-  return false;
+  const int begin = std::max(0, x0 - 1), end = std::min(sw_, x1 + 1);
+  return !all_seen(y - 1, begin, end) || !all_seen(y + 1, begin, end) || !all_seen(y, x0, x1);
 }
 
 namespace {
@@ -273,8 +285,8 @@ bool FollowTip(const GroundTile& tile, const HypothesisOptions& o, Arm* arm) {
   const Eigen::Vector2d normal(-arm->axis.y(), arm->axis.x());
   const int max_gap = static_cast<int>(std::lround(o.tip_max_gap_m / res));
   auto level = [&](const Eigen::Vector2d& x, bool* outside) {
-    const Eigen::Vector2d px = tile.grid.ToPixel(x);
-    const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+    const Eigen::Vector2i px = tile.grid.NearestPixel(x);
+    const int u = px.x(), v = px.y();
     if (u < 1 || v < 1 || u >= p.cols - 1 || v >= p.rows - 1) {
       *outside = true;
       return 0;
@@ -466,8 +478,10 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
   } else {
     small_ = p;
   }
-  // Runs of cells at or above the threshold; the tile is mostly empty, so skip 8 cells at a time.
+  // Runs of cells at or above the threshold; the tile is mostly empty, so look 16 cells at a time
+  // for the next run's start.
   const uint8_t level = static_cast<uint8_t>(options_.threshold);
+  const cv::v_uint8x16 at_level = cv::v_setall_u8(level);
   const int gap = gap_cells_;
   runs_.clear();
   row_start_.assign(sh + 1, 0);
@@ -476,16 +490,14 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
     const uint8_t* row = small_.ptr<uint8_t>(y);
     int x = 0;
     while (x < sw) {
-      if (x + 8 <= sw) {
-        uint64_t word;
-        std::memcpy(&word, row + x, 8);
-        // Every byte below 128 when the threshold is above 127: nothing to find here.
-        if (word == 0 || (level > 127 && (word & 0x8080808080808080ull) == 0)) {
-          x += 8;
+      if (x + 16 <= sw) {
+        const cv::v_uint8x16 hit = cv::v_load(row + x) >= at_level;
+        if (!cv::v_check_any(hit)) {
+          x += 16;
           continue;
         }
-      }
-      if (row[x] < level) {
+        x += cv::v_scan_forward(hit);
+      } else if (row[x] < level) {
         ++x;
         continue;
       }
@@ -883,8 +895,8 @@ bool Intersect(const Arm& a, const Arm& b, double min_sin, Eigen::Vector2d* x) {
 }
 
 bool OnBlob(const GroundTile& tile, const Eigen::Vector2d& x, int threshold) {
-  const Eigen::Vector2d px = tile.grid.ToPixel(x);
-  const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+  const Eigen::Vector2i px = tile.grid.NearestPixel(x);
+  const int u = px.x(), v = px.y();
   for (int dv = -1; dv <= 1; ++dv) {
     for (int du = -1; du <= 1; ++du) {
       const int uu = u + du, vv = v + dv;
@@ -928,8 +940,8 @@ bool WindowLine(const GroundTile& tile, int camera, const Arm& own, const Hypoth
       const double s = 0.003 + row * step;
       bool any = false;
       for (double t = -o.window_half_width_m; t <= o.window_half_width_m + 1e-9; t += step) {
-        const Eigen::Vector2d px = tile.grid.ToPixel(x + s * ray + t * across);
-        const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+        const Eigen::Vector2i px = tile.grid.NearestPixel(x + s * ray + t * across);
+        const int u = px.x(), v = px.y();
         if (u < 0 || v < 0 || u >= tile.probability.cols || v >= tile.probability.rows) continue;
         const int level = tile.probability.at<uint8_t>(v, u);
         if (level < o.threshold) continue;
@@ -1033,9 +1045,8 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
   if (o.fused_image) {
     result.fused_image = cv::Mat::zeros(region_.height_px, region_.width_px, CV_8UC1);
     for (const GroundTile& t : instant.tiles) {
-      const Eigen::Vector2d at = region_.ToPixel(Eigen::Vector2d(t.grid.origin_x_m, t.grid.origin_y_m));
-      const cv::Rect roi(static_cast<int>(std::lround(at.x())), static_cast<int>(std::lround(at.y())),
-                         t.grid.width_px, t.grid.height_px);
+      const Eigen::Vector2i at = region_.NearestPixel(Eigen::Vector2d(t.grid.origin_x_m, t.grid.origin_y_m));
+      const cv::Rect roi(at.x(), at.y(), t.grid.width_px, t.grid.height_px);
       const cv::Rect clipped = roi & cv::Rect(0, 0, region_.width_px, region_.height_px);
       if (clipped.area() == 0) continue;
       cv::Mat dst = result.fused_image(clipped);

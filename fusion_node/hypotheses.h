@@ -217,6 +217,9 @@ class HypothesisFinder {
     TileFootprint footprint_;
     int width_px_ = 0, height_px_ = 0, binning_ = 0, sw_ = 0, sh_ = 0;
     std::vector<uint8_t> whole_;  // sw x sh, row-major, 1: seen whole; empty: every cell
+    // Per row with whole_: its seen cells are [lo, hi) (a footprint's rows mostly are one span);
+    // lo -1: they are not one interval.
+    std::vector<int> row_lo_, row_hi_;
   };
 
   void Segment(const GroundTile& tile, int camera, std::vector<Arm>& arms);
