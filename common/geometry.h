@@ -10,7 +10,6 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
-#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -52,6 +51,15 @@ Eigen::Matrix3d GroundToImageHomography(const Eigen::Matrix3d& K, const Pose3& T
 // plane point below f's origin (along the normal); g's x axis is f's x axis projected on the plane.
 Pose3 GroundAlignment(double a, double b, double c);
 
+// std::lround's rounding (ties away from zero) without its library call, for pixel indices: exact,
+// as v - trunc(v) is; -2^30, outside every image (and safe to offset), for NaN or beyond 2^30.
+inline int RoundToPixel(double v) {
+  if (!(std::abs(v) < 1073741824.0)) return -1073741824;
+  const int i = static_cast<int>(v);
+  const double f = v - i;
+  return i + (f >= 0.5) - (f <= -0.5);
+}
+
 // The sampling of a ground rectangle as an image: pixel (u, v) has its centre at
 // x = origin_x_m + u * resolution, y = origin_y_m + v * resolution (rig frame, z = 0).
 struct GroundGrid {
@@ -68,8 +76,7 @@ struct GroundGrid {
   Eigen::Vector2d ToPixel(const Eigen::Vector2d& ground_m) const {
     return {(ground_m.x() - origin_x_m) / resolution_m_per_px, (ground_m.y() - origin_y_m) / resolution_m_per_px};
   }
-  // The pixel whose square holds the ground point, ties away from zero (std::lround's rounding of
-  // ToPixel); a point more than 2^30 pixels off gives one outside every image.
+  // The pixel whose square holds the ground point (RoundToPixel of ToPixel).
   Eigen::Vector2i NearestPixel(const Eigen::Vector2d& ground_m) const {
     const Eigen::Vector2d p = ToPixel(ground_m);
     return {RoundToPixel(p.x()), RoundToPixel(p.y())};
@@ -79,15 +86,6 @@ struct GroundGrid {
   // Whether the ground point lies in one of the grid's pixels (each spans half a pixel either
   // side of its centre).
   bool Contains(const Eigen::Vector2d& ground_m) const;
-
- private:
-  // std::lround without its library call (exact: v - trunc(v) is exact); NaN gives INT_MIN.
-  static int RoundToPixel(double v) {
-    if (!(std::abs(v) < 1073741824.0)) return std::numeric_limits<int>::min();
-    const int i = static_cast<int>(v);
-    const double f = v - i;
-    return i + (f >= 0.5) - (f <= -0.5);
-  }
 };
 
 // Pixels begin <= u < end of row v of an image.

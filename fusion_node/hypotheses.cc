@@ -931,21 +931,27 @@ bool WindowLine(const GroundTile& tile, int camera, const Arm& own, const Hypoth
   // at its edges are two bars).
   const double max_sigma =
       std::min(o.window_max_width_ratio * own.width_m, 2 * o.window_half_width_m) / std::sqrt(12.0);
+  // Samples across the ray every pixel, out to the half width either side.
+  const int half_samples = static_cast<int>(std::floor(o.window_half_width_m / step + 1e-9));
   for (int iteration = 0; iteration < 3; ++iteration) {
     const Eigen::Vector2d ray = (x - nadir).normalized();
     const Eigen::Vector2d across(-ray.y(), ray.x());
     double w = 0, wt = 0, wtt = 0, ws = 0, wss = 0, wst = 0;
     int missed = 0;
+    // In pixels: one step along the ray per row, one across per sample.
+    const Eigen::Vector2d start = tile.grid.ToPixel(x);
     for (int row = 0; row < rows; ++row) {
       const double s = 0.003 + row * step;
+      const Eigen::Vector2d on_ray = start + (s / step) * ray;
       bool any = false;
-      for (double t = -o.window_half_width_m; t <= o.window_half_width_m + 1e-9; t += step) {
-        const Eigen::Vector2i px = tile.grid.NearestPixel(x + s * ray + t * across);
-        const int u = px.x(), v = px.y();
+      for (int j = -half_samples; j <= half_samples; ++j) {
+        const Eigen::Vector2d p = on_ray + j * across;
+        const int u = RoundToPixel(p.x()), v = RoundToPixel(p.y());
         if (u < 0 || v < 0 || u >= tile.probability.cols || v >= tile.probability.rows) continue;
         const int level = tile.probability.at<uint8_t>(v, u);
         if (level < o.threshold) continue;
         any = true;
+        const double t = j * step;
         w += level, wt += level * t, wtt += level * t * t;
         ws += level * s, wss += level * s * s, wst += level * s * t;
       }
