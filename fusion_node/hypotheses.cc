@@ -698,7 +698,8 @@ void HypothesisFinder::Split(const GroundTile& tile, const SeenCells& seen, int 
   }
   const double offset = sigma_minor_m / cell;
   Eigen::Vector2d c[2] = {c0 + offset * normal0, c0 - offset * normal0}, axis[2] = {axis0, axis0};
-  std::vector<uint8_t> side(cells_.size(), 2);
+  std::vector<uint8_t>& side = side_;
+  side.assign(cells_.size(), 2);
   struct Fit {
     double n = 0, w = 0;
     Eigen::Vector2d c = Eigen::Vector2d::Zero();
@@ -706,20 +707,18 @@ void HypothesisFinder::Split(const GroundTile& tile, const SeenCells& seen, int 
   } fit[2];
   for (int iteration = 0; iteration < 10; ++iteration) {
     bool changed = false;
+    fit[0] = fit[1] = Fit();
     for (size_t i = 0; i < cells_.size(); ++i) {
       const Eigen::Vector2d p = cells_[i].head<2>();
       const uint8_t k = std::abs(Cross(axis[0], p - c[0])) <= std::abs(Cross(axis[1], p - c[1])) ? 0 : 1;
       changed = changed || side[i] != k;
       side[i] = k;
-    }
-    if (!changed) break;
-    fit[0] = fit[1] = Fit();
-    for (size_t i = 0; i < cells_.size(); ++i) {
-      Fit& f = fit[side[i]];
+      Fit& f = fit[k];
       f.n += 1;
       f.w += cells_[i].z();
-      f.c += cells_[i].z() * cells_[i].head<2>();
+      f.c += cells_[i].z() * p;
     }
+    if (!changed) break;
     if (fit[0].w <= 0 || fit[1].w <= 0) return;
     for (Fit& f : fit) f.c /= f.w;
     for (size_t i = 0; i < cells_.size(); ++i) {

@@ -245,6 +245,7 @@ class HypothesisFinder {
   std::vector<int> blob_start_, blob_runs_, blob_fill_;  // runs by blob (Split)
   std::vector<Eigen::Vector3d> cells_;  // Split's work buffers: x, y (cells), level
   std::vector<double> along_;
+  std::vector<uint8_t> side_;
 };
 
 }  // namespace asparagus::fusion
