@@ -20,6 +20,7 @@ gtest_discover_tests(fusion_test)
 
 add_executable(fusion_bench ${PROJECT_SOURCE_DIR}/tests/bench/fusion_bench.cc)
 target_link_libraries(fusion_bench PRIVATE asparagus_fusion_test_scene benchmark::benchmark)
+target_compile_definitions(fusion_bench PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(fusion_bench)
 
 # Estimates mu_A, mu_l, sigma_l (fusion_node/README.md).

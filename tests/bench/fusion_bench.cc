@@ -7,6 +7,7 @@
 
 #include <random>
 
+#include "common/config.h"
 #include "fusion_node/hypotheses.h"
 #include "fusion_node/test/ray_scene.h"
 #include "fusion_node/tile_sync.h"
@@ -34,10 +35,14 @@ Instant Scene(bool margin) {
 void BM_FusionStep(benchmark::State& state) {
   cv::setNumThreads(1);
   Instant instant = Scene(state.range(2) != 0);
-  HypothesisOptions options;
+  // deployed/1: the hypotheses block of deploy/config/fusion_node.pbtxt (window lines, tip walk,
+  // near-end and pair gates on); 0: the library's defaults.
+  HypothesisOptions options =
+      state.range(3) != 0
+          ? ToHypothesisOptions(
+                LoadConfig<config::FusionNodeConfig>(ASPARAGUS_SOURCE_DIR "/deploy/config/fusion_node.pbtxt").hypotheses())
+          : HypothesisOptions();
   options.fused_image = state.range(0) != 0;
-  // Window lines as deployed (deploy/config/fusion_node.pbtxt).
-  if (state.range(3) != 0) options.window_length_m = 0.04;
   // A camera's tile comes with its footprint, span by span: here every pixel, as the ray scene
   // sees the whole region, so the cost is that of reading it.
   if (state.range(1) != 0) {
@@ -47,23 +52,30 @@ void BM_FusionStep(benchmark::State& state) {
       }
     }
   }
+  // cold/1: the step reads tiles it has not read for 11 steps (12 copies, 43 MB with the margin),
+  // as a node's tiles arrive fresh each instant; 0: the same tiles, warm in the caches.
+  std::vector<Instant> copies(state.range(4) != 0 ? 12 : 1, instant);
+  for (Instant& copy : copies) {
+    for (GroundTile& t : copy.tiles) t.probability = t.probability.clone();
+  }
   HypothesisFinder finder(options, testing::DefaultRegion());
-  size_t found = 0;
+  size_t found = 0, step = 0;
   for (auto _ : state) {
-    FusionResult r = finder.Find(instant);
+    FusionResult r = finder.Find(copies[step++ % copies.size()]);
     found = r.hypotheses.size();
     benchmark::DoNotOptimize(r);
   }
   state.counters["hypotheses"] = static_cast<double>(found);
 }
 BENCHMARK(BM_FusionStep)
-    ->Args({0, 0, 0, 0})
-    ->Args({0, 1, 0, 0})
-    ->Args({1, 0, 0, 0})
-    ->Args({1, 1, 0, 0})
-    ->Args({1, 1, 1, 0})
-    ->Args({1, 1, 1, 1})
-    ->ArgNames({"fused_image", "footprint", "margin", "window"})
+    ->Args({0, 0, 0, 0, 0})
+    ->Args({0, 1, 0, 0, 0})
+    ->Args({1, 0, 0, 0, 0})
+    ->Args({1, 1, 0, 0, 0})
+    ->Args({1, 1, 1, 0, 0})
+    ->Args({1, 1, 1, 1, 0})
+    ->Args({1, 1, 1, 1, 1})
+    ->ArgNames({"fused_image", "footprint", "margin", "deployed", "cold"})
     ->Unit(benchmark::kMillisecond);
 
 // Synchronisation of the three tiles of one instant (copies of the tile headers, not pixels).
