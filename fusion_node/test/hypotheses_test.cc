@@ -811,6 +811,45 @@ TEST_F(HypothesesTest, AnArmRunningOutOfItsCamerasSightIsCut) {
   EXPECT_EQ(same.hypotheses[0].height_m, h.height_m);
 }
 
+// A footprint with a hole (rows of two spans): unseen cells in the row past an arm's tip cut the
+// arm (its last row's cells touch them only across rows); the same hole 1.5 cm further on does
+// not. cam1 is straight below the base (-y): its arm runs along +y.
+TEST_F(HypothesesTest, AnUnseenHoleAtAnArmsTipCutsItAndOneFurtherOnDoesNot) {
+  const Instant full = RenderInstant(cameras_, {testing::UprightSpear({0.0, -0.02}, 0.22, 0.007)}, region_, 5);
+  HypothesisFinder finder(options_, region_);
+  auto cam1_arm = [](const FusionResult& r) {
+    const Arm* best = nullptr;
+    for (const Arm& a : r.arms) {
+      if (a.camera == 1 && a.split_from < 0 && (!best || a.area_m2 > best->area_m2)) best = &a;
+    }
+    return best;
+  };
+  const FusionResult whole = finder.Find(full);
+  ASSERT_NE(cam1_arm(whole), nullptr);
+  const Arm arm = *cam1_arm(whole);
+  ASSERT_FALSE(arm.truncated);
+  ASSERT_GT(arm.axis.y(), 0.999);
+  auto cut_with_hole = [&](double past_tip_m) {
+    Instant holed = full;
+    GroundTile& t = holed.tiles[1];
+    const Eigen::Vector2i tip = t.grid.NearestPixel(arm.centroid_m + (arm.far_m + past_tip_m) * arm.axis);
+    for (int v = 0; v < t.grid.height_px; ++v) {
+      const auto row = static_cast<uint16_t>(v), width = static_cast<uint16_t>(t.grid.width_px);
+      if (v <= tip.y() || v > tip.y() + 6) {
+        t.footprint.spans.push_back({row, 0, width});
+        continue;
+      }
+      t.footprint.spans.push_back({row, 0, static_cast<uint16_t>(tip.x() - 12)});
+      t.footprint.spans.push_back({row, static_cast<uint16_t>(tip.x() + 12), width});
+    }
+    const Arm* a = cam1_arm(finder.Find(holed));
+    EXPECT_NE(a, nullptr);
+    return a && a->truncated;
+  };
+  EXPECT_TRUE(cut_with_hole(0.0));
+  EXPECT_FALSE(cut_with_hole(0.015));
+}
+
 // An arm of the camera at `camera` on the ray from its nadir through `base`, whose near end the
 // base lies `past_m` beyond (negative: short of it).
 Arm ArmThrough(const Eigen::Vector3d& camera, const Eigen::Vector2d& base, double past_m) {

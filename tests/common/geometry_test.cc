@@ -1,5 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
+
 #include "common/geometry.h"
 
 namespace asparagus {
@@ -75,6 +78,21 @@ TEST(GeometryTest, GroundGridMapsPixelCentres) {
   const Eigen::Vector3d m = g.PixelToGround() * Eigen::Vector3d(999, 799, 1);
   EXPECT_NEAR(m.x(), 0.499, 1e-12);
   EXPECT_NEAR(m.y(), 0.399, 1e-12);
+}
+
+TEST(GeometryTest, RoundToPixelRoundsAsLroundAndSendsNonFiniteValuesOutside) {
+  for (double v : {0.0, 0.49999999999999994, 0.5, 1.5, 2.5, -0.5, -0.49999999999999994, -1.5, -2.5, 799.4999,
+                   799.5, -1e-300, 1073741823.4}) {
+    EXPECT_EQ(RoundToPixel(v), std::lround(v)) << v;
+  }
+  EXPECT_EQ(RoundToPixel(std::nan("")), -1073741824);
+  EXPECT_EQ(RoundToPixel(1e20), -1073741824);
+  EXPECT_EQ(RoundToPixel(-std::numeric_limits<double>::infinity()), -1073741824);
+  // Pixel 0's square reaches half a pixel either side of its centre at x = -0.5.
+  const GroundGrid g{-0.5, -0.4, 0.001, 1000, 800};
+  EXPECT_EQ(g.NearestPixel({-0.50049, -0.4}), Eigen::Vector2i(0, 0));
+  EXPECT_EQ(g.NearestPixel({-0.50051, -0.4}), Eigen::Vector2i(-1, 0));
+  EXPECT_EQ(g.NearestPixel({0.0123, 0.0}), Eigen::Vector2i(512, 400));
 }
 
 TEST(GeometryTest, GroundGridGrowsByWholePixelsAndContainsHalfAPixelPastItsCentres) {
