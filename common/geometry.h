@@ -76,7 +76,8 @@ struct GroundGrid {
   Eigen::Vector2d ToPixel(const Eigen::Vector2d& ground_m) const {
     return {(ground_m.x() - origin_x_m) / resolution_m_per_px, (ground_m.y() - origin_y_m) / resolution_m_per_px};
   }
-  // The pixel whose square holds the ground point (RoundToPixel of ToPixel).
+  // The pixel nearest the ground point, ties away from zero (RoundToPixel of ToPixel): a point
+  // exactly half a pixel before pixel 0 gives -1, though Contains counts it in.
   Eigen::Vector2i NearestPixel(const Eigen::Vector2d& ground_m) const {
     const Eigen::Vector2d p = ToPixel(ground_m);
     return {RoundToPixel(p.x()), RoundToPixel(p.y())};

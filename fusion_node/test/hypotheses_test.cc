@@ -832,6 +832,7 @@ TEST_F(HypothesesTest, AnUnseenHoleAtAnArmsTipCutsItAndOneFurtherOnDoesNot) {
   auto cut_with_hole = [&](double past_tip_m) {
     Instant holed = full;
     GroundTile& t = holed.tiles[1];
+    EXPECT_EQ(t.camera_id, "cam1");
     const Eigen::Vector2i tip = t.grid.NearestPixel(arm.centroid_m + (arm.far_m + past_tip_m) * arm.axis);
     for (int v = 0; v < t.grid.height_px; ++v) {
       const auto row = static_cast<uint16_t>(v), width = static_cast<uint16_t>(t.grid.width_px);
