@@ -750,6 +750,15 @@ TEST_F(HypothesesTest, UprightPriorPlacesSpearsAtTheRegionsEdge) {
 // arm that runs out of sight there is cut as at the tile's border: its length bounds the height
 // from below only. (Its line is refitted before the cut too, but on this exact scene the upright
 // prior puts the line through the base either way: 0.01 mm against 0.03 mm.)
+// Camera `camera`'s largest arm that is a whole blob (not one of a split's lines), or nullptr.
+const Arm* LargestWholeArm(const FusionResult& r, int camera) {
+  const Arm* best = nullptr;
+  for (const Arm& a : r.arms) {
+    if (a.camera == camera && a.split_from < 0 && (!best || a.area_m2 > best->area_m2)) best = &a;
+  }
+  return best;
+}
+
 TEST_F(HypothesesTest, AnArmRunningOutOfItsCamerasSightIsCut) {
   const Eigen::Vector2d base(0.03, -0.02);
   const Instant full = RenderInstant(cameras_, {testing::UprightSpear(base, 0.22, 0.007)}, region_, 5);
@@ -769,13 +778,7 @@ TEST_F(HypothesesTest, AnArmRunningOutOfItsCamerasSightIsCut) {
   unflagged.tiles[0].footprint = TileFootprint();
 
   HypothesisFinder finder(options_, region_);
-  auto cam0_arm = [](const FusionResult& r) {
-    const Arm* best = nullptr;
-    for (const Arm& a : r.arms) {
-      if (a.camera == 0 && a.split_from < 0 && (!best || a.area_m2 > best->area_m2)) best = &a;
-    }
-    return best;
-  };
+  auto cam0_arm = [](const FusionResult& r) { return LargestWholeArm(r, 0); };
   const FusionResult seen = finder.Find(cut);
   const Arm* arm = cam0_arm(seen);
   ASSERT_NE(arm, nullptr);
@@ -817,13 +820,7 @@ TEST_F(HypothesesTest, AnArmRunningOutOfItsCamerasSightIsCut) {
 TEST_F(HypothesesTest, AnUnseenHoleAtAnArmsTipCutsItAndOneFurtherOnDoesNot) {
   const Instant full = RenderInstant(cameras_, {testing::UprightSpear({0.0, -0.02}, 0.22, 0.007)}, region_, 5);
   HypothesisFinder finder(options_, region_);
-  auto cam1_arm = [](const FusionResult& r) {
-    const Arm* best = nullptr;
-    for (const Arm& a : r.arms) {
-      if (a.camera == 1 && a.split_from < 0 && (!best || a.area_m2 > best->area_m2)) best = &a;
-    }
-    return best;
-  };
+  auto cam1_arm = [](const FusionResult& r) { return LargestWholeArm(r, 1); };
   const FusionResult whole = finder.Find(full);
   ASSERT_NE(cam1_arm(whole), nullptr);
   const Arm arm = *cam1_arm(whole);
