@@ -274,6 +274,10 @@ int Root(std::vector<Run>& runs, int i) {
 
 double Cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 
+// Similar triangles: the height of an upright spear whose arm is `l` long, its base `d` from the
+// nadir of a camera at height `z`.
+double HeightFromArm(double l, double d, double z) { return l * z / (d + l); }
+
 // Moves the arm's far end out along its line while the tile's level there stays at or above the
 // tip threshold: the head and apex are marked more weakly than the stem. Samples every pixel on
 // the line and one pixel either side (the line is sub-pixel, the apex narrow); returns whether
@@ -1271,7 +1275,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
       const double d = (mu - cam.head<2>()).norm();
       const double l = std::max(lengths[i], 0.0);
       const double z = cam.z();
-      hs.push_back(l * z / (d + l));
+      hs.push_back(HeightFromArm(l, d, z));
       const double dh = z * d / ((d + l) * (d + l)) * o.arm_length_error_m;
       ws.push_back(1.0 / (dh * dh));
       sw += ws.back();
@@ -1330,7 +1334,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
           line.centroid_m + (line.near_m + l + 2 * tile.grid.resolution_m_per_px) * line.axis;
       if (l < 0 || !seen_.at(tile.camera_id).SeenAround(tile.grid, beyond)) continue;  // out of sight: no bound
       const double d = (mu - tile.camera_position_rig.head<2>()).norm(), z = tile.camera_position_rig.z();
-      if (l * z / (d + l) < o.window_min_height_ratio * h.height_m) return false;
+      if (HeightFromArm(l, d, z) < o.window_min_height_ratio * h.height_m) return false;
     }
     const bool bound = !any_clean || window;  // (every arm cut off is such a bound too)
     if (bound) h.height_variance_m2 = std::max(h.height_variance_m2, h.height_m * h.height_m);

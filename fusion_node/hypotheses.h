@@ -142,9 +142,9 @@ struct HypothesisOptions {
   // A spear with one arm of its own whose base lies on another camera's blob (a nearer object's arm
   // merged with its own there) and crosses no arm of that camera there: that camera's line is taken
   // from the blob's cells (sampled every pixel, on the ray and whole pixels either side of it) in a
-  // window from 3 mm past the base to `window_length_m` along the camera's ray, `window_half_width_m`
-  // either side (rounded down to whole pixels), when they cover at
-  // least `window_min_coverage` of its length, spread across the ray no more than a solid bar
+  // window from 3 mm past the base to `window_length_m` along the camera's ray,
+  // `window_half_width_m` either side (rounded down to whole pixels), when they cover at least
+  // `window_min_coverage` of its length, spread across the ray no more than a solid bar
   // `window_max_width_ratio` times the arm's width does (the spear seen from another side, with a
   // neighbour's cells at the window's edge) and no more than cells filling the window's width do,
   // and run along it within `window_max_slope` (one bar along the ray, not a lying spear across it

@@ -746,10 +746,6 @@ TEST_F(HypothesesTest, UprightPriorPlacesSpearsAtTheRegionsEdge) {
   EXPECT_LT(with_prior, 0.8 * without);
 }
 
-// A camera's footprint is not its tile's rectangle: the tile's pixels it does not see are 0. An
-// arm that runs out of sight there is cut as at the tile's border: its length bounds the height
-// from below only. (Its line is refitted before the cut too, but on this exact scene the upright
-// prior puts the line through the base either way: 0.01 mm against 0.03 mm.)
 // Camera `camera`'s largest arm that is a whole blob (not one of a split's lines), or nullptr.
 const Arm* LargestWholeArm(const FusionResult& r, int camera) {
   const Arm* best = nullptr;
@@ -759,6 +755,10 @@ const Arm* LargestWholeArm(const FusionResult& r, int camera) {
   return best;
 }
 
+// A camera's footprint is not its tile's rectangle: the tile's pixels it does not see are 0. An
+// arm that runs out of sight there is cut as at the tile's border: its length bounds the height
+// from below only. (Its line is refitted before the cut too, but on this exact scene the upright
+// prior puts the line through the base either way: 0.01 mm against 0.03 mm.)
 TEST_F(HypothesesTest, AnArmRunningOutOfItsCamerasSightIsCut) {
   const Eigen::Vector2d base(0.03, -0.02);
   const Instant full = RenderInstant(cameras_, {testing::UprightSpear(base, 0.22, 0.007)}, region_, 5);
@@ -778,9 +778,8 @@ TEST_F(HypothesesTest, AnArmRunningOutOfItsCamerasSightIsCut) {
   unflagged.tiles[0].footprint = TileFootprint();
 
   HypothesisFinder finder(options_, region_);
-  auto cam0_arm = [](const FusionResult& r) { return LargestWholeArm(r, 0); };
   const FusionResult seen = finder.Find(cut);
-  const Arm* arm = cam0_arm(seen);
+  const Arm* arm = LargestWholeArm(seen, 0);
   ASSERT_NE(arm, nullptr);
   EXPECT_TRUE(arm->truncated);
   EXPECT_LT(arm->far_m - arm->near_m, 0.16);
@@ -791,8 +790,8 @@ TEST_F(HypothesesTest, AnArmRunningOutOfItsCamerasSightIsCut) {
   EXPECT_FALSE(h.height_is_lower_bound);
 
   const FusionResult blind = finder.Find(unflagged);
-  ASSERT_NE(cam0_arm(blind), nullptr);
-  EXPECT_FALSE(cam0_arm(blind)->truncated) << "the cut was taken for the arm's end";
+  ASSERT_NE(LargestWholeArm(blind, 0), nullptr);
+  EXPECT_FALSE(LargestWholeArm(blind, 0)->truncated) << "the cut was taken for the arm's end";
 
   // The same footprint as two touching spans a row, joined at an odd pixel (inside a cell) under
   // the arm, is the same footprint.
@@ -820,10 +819,9 @@ TEST_F(HypothesesTest, AnArmRunningOutOfItsCamerasSightIsCut) {
 TEST_F(HypothesesTest, AnUnseenHoleAtAnArmsTipCutsItAndOneFurtherOnDoesNot) {
   const Instant full = RenderInstant(cameras_, {testing::UprightSpear({0.0, -0.02}, 0.22, 0.007)}, region_, 5);
   HypothesisFinder finder(options_, region_);
-  auto cam1_arm = [](const FusionResult& r) { return LargestWholeArm(r, 1); };
   const FusionResult whole = finder.Find(full);
-  ASSERT_NE(cam1_arm(whole), nullptr);
-  const Arm arm = *cam1_arm(whole);
+  ASSERT_NE(LargestWholeArm(whole, 1), nullptr);
+  const Arm arm = *LargestWholeArm(whole, 1);
   ASSERT_FALSE(arm.truncated);
   ASSERT_GT(arm.axis.y(), 0.999);
   auto cut_with_hole = [&](double past_tip_m) {
@@ -840,7 +838,7 @@ TEST_F(HypothesesTest, AnUnseenHoleAtAnArmsTipCutsItAndOneFurtherOnDoesNot) {
       t.footprint.spans.push_back({row, 0, static_cast<uint16_t>(tip.x() - 12)});
       t.footprint.spans.push_back({row, static_cast<uint16_t>(tip.x() + 12), width});
     }
-    const Arm* a = cam1_arm(finder.Find(holed));
+    const Arm* a = LargestWholeArm(finder.Find(holed), 1);
     EXPECT_NE(a, nullptr);
     return a && a->truncated;
   };
