@@ -1,88 +1,65 @@
-// Groups the cameras' features of one trigger instant for the calibrator (pure: the caller's
-// clock is an argument).
+// Groups the cameras' features of one trigger instant for the calibrator, with the common
+// StampJoiner (pure: the caller's clock is an argument).
 #pragma once
 
 #include <cstdint>
-#include <map>
+#include <string>
 #include <vector>
 
 #include "common/features.h"
+#include "common/stamp_joiner.h"
 #include "common/time.h"
 
 namespace asparagus::calib {
 
-// Groups the cameras' features by trigger stamp. An instant is complete when every rig camera
-// sent; one still missing cameras wait_ns_ after its first features is released as it is.
-// Instants leave in stamp order; features of an instant older than the last released one are late.
+// An instant is complete when every rig camera sent. REALTIME: one still missing cameras wait_ns
+// after its first features goes on as it is; LOCKSTEP: it waits. Instants leave in stamp order,
+// each listing its cameras in rig order; features of an instant older than one gone on are late.
 class InstantAssembler {
  public:
-  enum class Added { kAccepted, kLate, kDuplicate };
+  enum class Added { kAccepted, kLate, kDuplicate, kUnknownCamera };
 
-  // `wait_ns`: how long an instant waits for the rest of the rig; `max_pending`: instants held at
-  // once (the oldest goes first beyond it).
-  InstantAssembler(size_t num_cameras, TimeNs wait_ns, size_t max_pending)
-      : num_cameras_(num_cameras), wait_ns_(wait_ns), max_pending_(max_pending) {}
+  // `max_pending`: instants held at once (the oldest goes first beyond it).
+  InstantAssembler(std::vector<std::string> camera_ids, config::Pacing pacing, TimeNs wait_ns, int max_pending)
+      : joiner_(JoinOptions{std::move(camera_ids), pacing, wait_ns, max_pending}) {}
 
   Added Add(CameraFeatures f, TimeNs now, std::vector<InstantFeatures>* ready) {
-    if (released_any_ && f.stamp_ns <= last_released_) return Added::kLate;
-    auto [it, fresh] = pending_.try_emplace(f.stamp_ns);
-    if (fresh) {
-      it->second.first_seen = now;
-      it->second.instant.stamp_ns = f.stamp_ns;
+    StampJoiner<CameraFeatures>::Ready joined;
+    const TimeNs stamp = f.stamp_ns;
+    const int camera = joiner_.SourceIndex(f.camera_id);
+    const JoinAdded added = joiner_.Add(camera, stamp, std::move(f), now, &joined);
+    Collect(std::move(joined), ready);
+    switch (added) {
+      case JoinAdded::kAccepted: return Added::kAccepted;
+      case JoinAdded::kDuplicate: return Added::kDuplicate;
+      case JoinAdded::kUnknownSource: return Added::kUnknownCamera;
+      default: return Added::kLate;
     }
-    for (const CameraFeatures& c : it->second.instant.cameras) {
-      if (c.camera_id == f.camera_id) return Added::kDuplicate;
-    }
-    it->second.instant.cameras.push_back(std::move(f));
-    if (it->second.instant.cameras.size() == num_cameras_) {
-      // Each camera's features arrive in stamp order (one reliable writer each), so once every
-      // camera has sent this instant no older one can still complete.
-      ReleaseUpTo(it->first, ready);
-    }
-    while (pending_.size() > max_pending_) Release(pending_.begin(), ready);
-    return Added::kAccepted;
   }
 
-  // Releases the instants whose wait ran out.
+  // Releases the instants whose wait ran out (REALTIME).
   void Poll(TimeNs now, std::vector<InstantFeatures>* ready) {
-    TimeNs last_due = 0;
-    bool due = false;
-    for (const auto& [stamp, p] : pending_) {
-      if (now - p.first_seen >= wait_ns_) {
-        last_due = stamp;
-        due = true;
-      }
-    }
-    if (due) ReleaseUpTo(last_due, ready);
+    StampJoiner<CameraFeatures>::Ready joined;
+    joiner_.Poll(now, &joined);
+    Collect(std::move(joined), ready);
   }
 
-  uint64_t complete() const { return complete_; }
-  uint64_t incomplete() const { return incomplete_; }
+  uint64_t complete() const { return joiner_.complete(); }
+  uint64_t incomplete() const { return joiner_.incomplete(); }
 
  private:
-  struct Pending {
-    InstantFeatures instant;
-    TimeNs first_seen = 0;
-  };
-
-  void ReleaseUpTo(TimeNs stamp, std::vector<InstantFeatures>* ready) {
-    while (!pending_.empty() && pending_.begin()->first <= stamp) Release(pending_.begin(), ready);
-  }
-  void Release(std::map<TimeNs, Pending>::iterator it, std::vector<InstantFeatures>* ready) {
-    (it->second.instant.cameras.size() == num_cameras_ ? complete_ : incomplete_) += 1;
-    last_released_ = it->first;
-    released_any_ = true;
-    ready->push_back(std::move(it->second.instant));
-    pending_.erase(it);
+  static void Collect(StampJoiner<CameraFeatures>::Ready joined, std::vector<InstantFeatures>* ready) {
+    for (Joined<CameraFeatures>& j : joined) {
+      InstantFeatures instant;
+      instant.stamp_ns = j.stamp_ns;
+      for (auto& camera : j.parts) {
+        if (camera) instant.cameras.push_back(std::move(*camera));
+      }
+      ready->push_back(std::move(instant));
+    }
   }
 
-  size_t num_cameras_;
-  TimeNs wait_ns_;
-  size_t max_pending_;
-  std::map<TimeNs, Pending> pending_;
-  TimeNs last_released_ = 0;
-  bool released_any_ = false;
-  uint64_t complete_ = 0, incomplete_ = 0;
+  StampJoiner<CameraFeatures> joiner_;
 };
 
 }  // namespace asparagus::calib

@@ -27,14 +27,19 @@ CameraPipeline::CameraPipeline(ProbabilityMapper mapper, std::shared_ptr<const G
   SetWarp(std::move(warp));
 }
 
-void CameraPipeline::SetWarp(std::shared_ptr<const GroundWarp> warp) {
+void CameraPipeline::SetWarp(std::shared_ptr<const GroundWarp> warp, TimeNs apply_from_ns) {
   if (!warp) throw std::invalid_argument("CameraPipeline: null ground warp");
   if (warp->map_binning() != kMapBinning)
     throw std::invalid_argument("CameraPipeline: ground warp built for binning " +
                                 std::to_string(warp->map_binning()) + ", needs " +
                                 std::to_string(kMapBinning));
   const std::lock_guard<std::mutex> lock(warp_mutex_);
-  warp_ = std::move(warp);
+  if (!warp_) {
+    warp_ = std::move(warp);
+    return;
+  }
+  next_warp_ = std::move(warp);
+  next_from_ns_ = apply_from_ns;
 }
 
 std::shared_ptr<const GroundWarp> CameraPipeline::warp() const {
@@ -42,8 +47,14 @@ std::shared_ptr<const GroundWarp> CameraPipeline::warp() const {
   return warp_;
 }
 
+std::shared_ptr<const GroundWarp> CameraPipeline::WarpFor(TimeNs stamp_ns) {
+  const std::lock_guard<std::mutex> lock(warp_mutex_);
+  if (next_warp_ && stamp_ns >= next_from_ns_) warp_ = std::move(next_warp_);
+  return warp_;
+}
+
 Tile CameraPipeline::Process(const Frame& frame) {
-  const std::shared_ptr<const GroundWarp> warp = this->warp();
+  const std::shared_ptr<const GroundWarp> warp = WarpFor(frame.trigger_stamp_ns);
   const CameraCalibration& calibration = warp->calibration();
   if (frame.camera_id != calibration.camera_id)
     throw std::invalid_argument("frame of camera '" + frame.camera_id +

@@ -31,9 +31,10 @@ class CameraPipeline {
   // one whose size or camera differs from the calibration's.
   Tile Process(const Frame& frame);
 
-  // Swaps in a warp built for a new calibration; safe from any thread while Process runs (the
-  // next frame uses it). Build it with GroundWarp::Build off the frame loop.
-  void SetWarp(std::shared_ptr<const GroundWarp> warp);
+  // Swaps in a warp built for a new calibration, for the frames stamped `apply_from_ns` and later
+  // (RigCalibration.apply_from; 0: the next frame); safe from any thread while Process runs.
+  // Build it with GroundWarp::Build off the frame loop. A newer warp replaces one still waiting.
+  void SetWarp(std::shared_ptr<const GroundWarp> warp, TimeNs apply_from_ns = 0);
   std::shared_ptr<const GroundWarp> warp() const;
 
   // The binned probability map of the last frame (for features and diagnostics).
@@ -41,9 +42,14 @@ class CameraPipeline {
   ProbabilityMapper& mapper() { return mapper_; }
 
  private:
+  // The warp of a frame stamped `stamp_ns`: the waiting one once its time has come.
+  std::shared_ptr<const GroundWarp> WarpFor(TimeNs stamp_ns);
+
   ProbabilityMapper mapper_;
-  mutable std::mutex warp_mutex_;  // held only to copy the pointer
+  mutable std::mutex warp_mutex_;  // held only to copy the pointers
   std::shared_ptr<const GroundWarp> warp_;
+  std::shared_ptr<const GroundWarp> next_warp_;  // from next_from_ns_ on
+  TimeNs next_from_ns_ = 0;
   cv::Mat map_storage_, map_;
 };
 

@@ -1,14 +1,16 @@
 # asparagus_common: geometry, time, logging, configuration. No DDS, so node libraries can use it.
 asparagus_proto_library(asparagus_config_proto config/options.proto config/rig.proto config/dds.proto
-  config/features.proto)
+  config/features.proto
+  config/pacing.proto)
 
-add_library(asparagus_common STATIC config.cc geometry.cc log.cc node_main.cc rig.cc stats.cc time.cc worker.cc)
+add_library(asparagus_common STATIC config.cc geometry.cc lockstep.cc log.cc node_main.cc rig.cc stats.cc time.cc
+  worker.cc)
 target_include_directories(asparagus_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(asparagus_common PUBLIC asparagus_config_proto Eigen3::Eigen Threads::Threads)
 asparagus_warnings(asparagus_common)
 
 # asparagus_dds: DDS helpers and message conversions, for node executables and tests only.
-add_library(asparagus_dds STATIC dds.cc diagnostics.cc msg_conversions.cc)
+add_library(asparagus_dds STATIC dds.cc diagnostics.cc msg_conversions.cc progress.cc)
 target_link_libraries(asparagus_dds PUBLIC asparagus_common asparagus_msgs fastrtps)
 target_compile_definitions(asparagus_dds PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(asparagus_dds)

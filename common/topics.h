@@ -6,8 +6,10 @@
 #include "asparagus_msgs/msg/GroundTilePubSubTypes.h"
 #include "asparagus_msgs/msg/HarvestTargetPubSubTypes.h"
 #include "asparagus_msgs/msg/HypothesisArrayPubSubTypes.h"
+#include "asparagus_msgs/msg/ProgressPubSubTypes.h"
 #include "asparagus_msgs/msg/RigCalibrationPubSubTypes.h"
 #include "asparagus_msgs/msg/TrackArrayPubSubTypes.h"
+#include "asparagus_msgs/msg/TriggerPubSubTypes.h"
 #include "diagnostic_msgs/msg/DiagnosticArrayPubSubTypes.h"
 #include "geometry_msgs/msg/TwistWithCovarianceStampedPubSubTypes.h"
 #include "sensor_msgs/msg/ImagePubSubTypes.h"
@@ -29,6 +31,8 @@ ASPARAGUS_TOPIC(HarvestTargets, asparagus_msgs::msg::HarvestTargetPubSubType, "r
 ASPARAGUS_TOPIC(Calibration, asparagus_msgs::msg::RigCalibrationPubSubType, "rt/asparagus/calibration", "calibration");
 ASPARAGUS_TOPIC(CalibFeatures, asparagus_msgs::msg::CalibFeaturesPubSubType, "rt/asparagus/calib_features", "calib_features");
 ASPARAGUS_TOPIC(Odometry, geometry_msgs::msg::TwistWithCovarianceStampedPubSubType, "rt/asparagus/odometry", "odometry");
+ASPARAGUS_TOPIC(Progress, asparagus_msgs::msg::ProgressPubSubType, "rt/asparagus/progress", "progress");
+ASPARAGUS_TOPIC(Triggers, asparagus_msgs::msg::TriggerPubSubType, "rt/asparagus/triggers", "triggers");
 ASPARAGUS_TOPIC(Diagnostics, diagnostic_msgs::msg::DiagnosticArrayPubSubType, "rt/diagnostics", "diagnostics");
 
 #undef ASPARAGUS_TOPIC

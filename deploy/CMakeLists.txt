@@ -1,7 +1,7 @@
 # Deployment tools: configuration checks for integrators.
 add_executable(config_check tools/config_check.cc)
 target_link_libraries(config_check PRIVATE asparagus_common camera_node_config_proto fusion_node_config_proto
-  tracker_node_config_proto calib_node_config_proto)
+  tracker_node_config_proto calib_node_config_proto asparagus_sim_dataset)
 asparagus_warnings(config_check)
 
 asparagus_proto_library(supervisor_config_proto supervisor/supervisor_config.proto)

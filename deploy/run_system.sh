@@ -19,6 +19,9 @@ domain=42
 rig_perturbation=""
 calib_state=""
 rate_hz=""
+pace=realtime
+dataset=""
+odometry=on
 
 usage() {
   cat <<USAGE
@@ -39,6 +42,19 @@ usage: scripts/run.sh [options]     (deploy/run_system.sh --build DIR [options])
                         is given the measured cam0-cam2 baseline and corrects them
   --calib-state FILE    calib_node's state file (default in --out, so a fresh start): a
                         calibration persisted there by an earlier run is published at start
+  --pace realtime|lockstep
+                        realtime (default): the cameras trigger on the wall clock, as on the
+                        harvester, and the latencies are measured; lockstep: each trigger fires
+                        once every process has finished the one before, so the outputs do not
+                        depend on the machine's load (deploy/README.md, "Pacing")
+  --dataset DIR         run on this dataset (sim/README.md's format, any renderer or recording)
+                        instead of rendering one; --preset, --seed, --speed, --cameras,
+                        --resolution and --length-m then do not apply
+  --odometry on|off|slip|worn
+                        the wheel odometry sim_odometry publishes: on (default: noise, 5-20 ms
+                        late, 50 Hz), off (no odometry: the tracker's flow alone), slip (on, plus
+                        wheel-slip bursts of 5-20 % for 0.2-1 s, one every 2 s on average), worn
+                        (on, plus a scale error of +2 % and a bias of 0.01 m/s)
 USAGE
 }
 
@@ -55,11 +71,22 @@ while [ $# -gt 0 ]; do
     --rig-perturbation) rig_perturbation=$2; shift 2 ;;
     --calib-state) calib_state=$2; shift 2 ;;
     --rate-hz) rate_hz=$2; shift 2 ;;
+    --pace) pace=$2; shift 2 ;;
+    --dataset) dataset=$2; shift 2 ;;
+    --odometry) odometry=$2; shift 2 ;;
     --help|-h) usage; exit 0 ;;
     *) echo "run_system: unknown option $1" >&2; usage >&2; exit 2 ;;
   esac
 done
 case "$resolution" in *x*) ;; *) echo "run_system: --resolution must be WxH, got '$resolution'" >&2; exit 2 ;; esac
+case "$pace" in realtime|lockstep) ;; *) echo "run_system: --pace must be realtime or lockstep, got '$pace'" >&2; exit 2 ;; esac
+case "$odometry" in
+  on) odometry_args="" ;;
+  off) odometry_args="" ;;
+  slip) odometry_args=', "--slip-bursts-per-s", "0.5"' ;;
+  worn) odometry_args=', "--scale-error", "0.02", "--bias-m-s", "0.01"' ;;
+  *) echo "run_system: --odometry must be on, off, slip or worn, got '$odometry'" >&2; exit 2 ;;
+esac
 serve_rate=""
 if [ -n "$rate_hz" ]; then
   [[ "$rate_hz" =~ ^[0-9]+(\.[0-9]+)?$ ]] && awk -v r="$rate_hz" 'BEGIN { exit !(r > 0 && r <= 1000) }' ||
@@ -69,20 +96,25 @@ fi
 [ "$(id -u)" -eq 0 ] || { echo "run_system: needs root for its private network namespace" >&2; exit 2; }
 
 bin=$build/bin
-frames=$(awk -v l="$length_m" -v v="$speed" 'BEGIN { n = int(l / v * 55 + 0.5); if (n < 20) n = 20; print n }')
-dataset=$top/out/datasets/${preset}_seed${seed}_${speed}mps_${cameras}cam_${resolution}_${frames}f
-if [ ! -f "$dataset/truth.pbtxt" ]; then
-  echo "Rendering the simulated bed once: $preset, $length_m m at $speed m/s, $cameras cameras at $resolution ($frames frames)..."
-  rm -rf "$dataset"
-  "$bin/sim_render" --out="$dataset" --preset="$preset" --seed="$seed" --cameras="$cameras" \
-    --resolution="$resolution" --speed="$speed" --frames="$frames" --threads="$(nproc)"
+if [ -n "$dataset" ]; then
+  # Before any process starts: a dataset another renderer or a recording made is checked whole.
+  "$bin/config_check" dataset "$dataset" >/dev/null || exit 2
+else
+  frames=$(awk -v l="$length_m" -v v="$speed" 'BEGIN { n = int(l / v * 55 + 0.5); if (n < 20) n = 20; print n }')
+  dataset=$top/out/datasets/${preset}_seed${seed}_${speed}mps_${cameras}cam_${resolution}_${frames}f
+  if [ ! -f "$dataset/truth.pbtxt" ]; then
+    echo "Rendering the simulated bed once: $preset, $length_m m at $speed m/s, $cameras cameras at $resolution ($frames frames)..."
+    rm -rf "$dataset"
+    "$bin/sim_render" --out="$dataset" --preset="$preset" --seed="$seed" --cameras="$cameras" \
+      --resolution="$resolution" --speed="$speed" --frames="$frames" --threads="$(nproc)"
+  fi
 fi
 
 rm -rf "$out"
 mkdir -p "$out/config" "$out/logs"
 cfg=$out/config
 profiles="profiles_file: \"$top/deploy/dds/qos.xml\" profiles_file: \"$top/deploy/dds/single_host.xml\""
-"$bin/sim_serve" --print-rig "$dataset" > "$cfg/rig.pbtxt"
+"$bin/sim_serve" --print-rig --pace "$pace" "$dataset" > "$cfg/rig.pbtxt"
 ids=$(sed -n 's/^  id: "\(.*\)"$/\1/p' "$cfg/rig.pbtxt")
 calib_baseline=""
 if [ -n "$rig_perturbation" ]; then
@@ -112,6 +144,11 @@ sed -i "s|^  threshold: .*|  threshold: $map_threshold|" "$cfg/fusion_node.pbtxt
 # from camera computers, and a 20 ms wait fused a third of the instants without one (measured:
 # 27-42 of 86-132 degraded at 0.02 s, 17-18 of 117-136 at 0.05 s, latency no worse).
 sed -i "s|^sync_wait_s: .*|sync_wait_s: 0.05|" "$cfg/fusion_node.pbtxt"
+# Lockstep: every node waits for every input of every instant (deploy/README.md, "Pacing").
+if [ "$pace" = lockstep ]; then
+  for f in "$cfg"/fusion_node.pbtxt "$cfg"/tracker_node.pbtxt "$cfg"/calib_node.pbtxt; do echo "pacing: LOCKSTEP" >> "$f"; done
+fi
+[ "$odometry" = off ] || echo "odometry_node: \"sim_odometry\"" >> "$cfg/tracker_node.pbtxt"
 supervised=""
 for id in $ids; do
   sed -e "s|^rig_file: .*|rig_file: \"rig.pbtxt\"|" -e "s|^camera_id: .*|camera_id: \"$id\"|" \
@@ -119,6 +156,7 @@ for id in $ids; do
     -e "s|^diagnostics_rate_hz: .*|diagnostics_rate_hz: 2|" -e "s|^features_rate_hz: .*|features_rate_hz: 5|" \
     "$top/deploy/config/camera_node.pbtxt" > "$cfg/camera_node-$id.pbtxt"
   echo "classifier_file: \"$top/camera_node/models/learned_sim.pbtxt\"" >> "$cfg/camera_node-$id.pbtxt"
+  [ "$pace" = realtime ] || echo "pacing: LOCKSTEP" >> "$cfg/camera_node-$id.pbtxt"
   supervised+="process { name: \"camera_node/$id\" argv: [\"$bin/camera_node\", \"$cfg/camera_node-$id.pbtxt\"] restart: true log_file: \"$out/logs/camera_node-$id.log\" wait_for_file: \"$out/cameras.ready\" }
 "
 done
@@ -130,14 +168,23 @@ for f in "$cfg"/*.pbtxt; do
   esac
 done
 
+dds_args="\"--domain\", \"$domain\", \"--profiles\", \"$top/deploy/dds/qos.xml,$top/deploy/dds/single_host.xml\""
+if [ "$pace" = lockstep ]; then
+  serve_args="\"--pace\", \"lockstep\", $dds_args, \"--lockstep-calib\", \"--lockstep-wait\", \"monitor\""
+  [ "$odometry" = off ] || serve_args+=", \"--lockstep-odometry\", \"sim_odometry\""
+else
+  serve_args="\"--wall-clock-stamps\", \"$out/stamps.txt\", \"--loop\", \"--start-together\"$serve_rate"
+fi
+odometry_process=""
+[ "$odometry" = off ] || odometry_process="process { name: \"sim_odometry\" argv: [\"$bin/sim_odometry\", \"--dataset\", \"$dataset\", \"--stamps\", \"$out/stamps.txt\", \"--pace\", \"$pace\", $dds_args$odometry_args] restart: true log_file: \"$out/logs/sim_odometry.log\" }"
 cat > "$cfg/supervisor.pbtxt" <<SUP
-process { name: "sim_serve" argv: ["$bin/sim_serve", "$dataset", "--wall-clock-stamps", "$out/stamps.txt", "--loop", "--start-together", "--ready-file", "$out/cameras.ready"$serve_rate] restart: true log_file: "$out/logs/sim_serve.log" }
-process { name: "sim_odometry" argv: ["$bin/sim_odometry", "--dataset", "$dataset", "--stamps", "$out/stamps.txt", "--domain", "$domain", "--profiles", "$top/deploy/dds/qos.xml,$top/deploy/dds/single_host.xml"] restart: true log_file: "$out/logs/sim_odometry.log" }
+process { name: "sim_serve" argv: ["$bin/sim_serve", "$dataset", $serve_args, "--ready-file", "$out/cameras.ready"] restart: true log_file: "$out/logs/sim_serve.log" }
+$odometry_process
 process { name: "fusion_node" argv: ["$bin/fusion_node", "$cfg/fusion_node.pbtxt"] restart: true log_file: "$out/logs/fusion_node.log" }
 process { name: "tracker_node" argv: ["$bin/tracker_node", "$cfg/tracker_node.pbtxt"] restart: true log_file: "$out/logs/tracker_node.log" }
 process { name: "calib_node" argv: ["nice", "-n", "19", "$bin/calib_node", "$cfg/calib_node.pbtxt"] restart: true log_file: "$out/logs/calib_node.log" }
 $supervised
-process { name: "monitor" argv: ["$bin/monitor", "--dataset", "$dataset", "--stamps", "$out/stamps.txt", "--domain", "$domain", "--profiles", "$top/deploy/dds/qos.xml,$top/deploy/dds/single_host.xml", "--out", "$out"] restart: false }
+process { name: "monitor" argv: ["$bin/monitor", "--dataset", "$dataset", "--stamps", "$out/stamps.txt", "--pace", "$pace", $dds_args, "--out", "$out"] restart: false }
 done_when_exits: "monitor"
 restart_backoff_s: 0.5
 max_backoff_s: 5

@@ -24,28 +24,32 @@ bool OnLattice(double x) { return std::abs(x - std::round(x)) < 1e-3; }
 
 }  // namespace
 
-TileSynchroniser::TileSynchroniser(SyncOptions options) : options_(std::move(options)) {
-  if (options_.camera_ids.empty()) throw std::invalid_argument("SyncOptions: no cameras");
-  for (size_t i = 0; i < options_.camera_ids.size(); ++i) {
-    if (!camera_index_.emplace(options_.camera_ids[i], static_cast<int>(i)).second) {
-      throw std::invalid_argument("SyncOptions: camera id '" + options_.camera_ids[i] +
-                                  "' appears twice");
-    }
-  }
+namespace {
+
+JoinOptions ToJoinOptions(const SyncOptions& o) {
+  JoinOptions j;
+  j.sources = o.camera_ids;
+  j.pacing = o.pacing;
+  j.wait_ns = o.sync_wait_ns;
+  j.max_pending = o.max_pending;
+  return j;
+}
+
+}  // namespace
+
+TileSynchroniser::TileSynchroniser(SyncOptions options)
+    : options_(std::move(options)), joiner_(ToJoinOptions(options_)) {
   const GroundGrid& r = options_.region;
   if (!(r.resolution_m_per_px > 0) || r.width_px <= 0 || r.height_px <= 0 ||
       !Finite(r.origin_x_m) || !Finite(r.origin_y_m)) {
     throw std::invalid_argument("SyncOptions: the region must have a positive size and resolution");
   }
-  if (options_.sync_wait_ns <= 0) throw std::invalid_argument("SyncOptions: sync_wait_ns must be > 0");
-  if (options_.max_pending < 1) throw std::invalid_argument("SyncOptions: max_pending must be >= 1");
   calibration_versions_.assign(options_.camera_ids.size(), std::set<uint32_t>{0});
-  last_stamp_.assign(options_.camera_ids.size(), std::numeric_limits<TimeNs>::min());
 }
 
 void TileSynchroniser::AcceptCalibrationVersion(const std::string& camera_id, uint32_t version) {
-  const auto it = camera_index_.find(camera_id);
-  if (it != camera_index_.end()) calibration_versions_[it->second].insert(version);
+  const int camera = joiner_.SourceIndex(camera_id);
+  if (camera >= 0) calibration_versions_[camera].insert(version);
 }
 
 void TileSynchroniser::Drop(uint64_t& counter, std::string reason) {
@@ -56,12 +60,11 @@ void TileSynchroniser::Drop(uint64_t& counter, std::string reason) {
 bool TileSynchroniser::Check(const GroundTile& tile, int* camera) {
   const std::string who = "tile of camera '" + tile.camera_id + "' at " +
                           std::to_string(tile.stamp_ns) + " ns: ";
-  const auto it = camera_index_.find(tile.camera_id);
-  if (it == camera_index_.end()) {
+  *camera = joiner_.SourceIndex(tile.camera_id);
+  if (*camera < 0) {
     Drop(counters_.unknown_camera, who + "camera not in the rig");
     return false;
   }
-  *camera = it->second;
   const GroundGrid& g = tile.grid;
   const GroundGrid& r = options_.region;
   const Eigen::Vector3d& c = tile.camera_position_rig;
@@ -105,85 +108,52 @@ bool TileSynchroniser::Check(const GroundTile& tile, int* camera) {
   return true;
 }
 
-Instant TileSynchroniser::Emit(std::map<TimeNs, Pending>::iterator it) {
-  Instant instant;
-  instant.stamp_ns = it->first;
-  Pending& p = it->second;
-  for (size_t i = 0; i < p.tiles.size(); ++i) {
-    if (p.present[i]) {
-      instant.tiles.push_back(std::move(p.tiles[i]));
-    } else {
-      instant.missing_cameras.push_back(options_.camera_ids[i]);
+std::vector<Instant> TileSynchroniser::ToInstants(StampJoiner<GroundTile>::Ready joined) {
+  std::vector<Instant> instants;
+  for (Joined<GroundTile>& j : joined) {
+    Instant instant;
+    instant.stamp_ns = j.stamp_ns;
+    for (auto& tile : j.parts) {
+      if (tile) instant.tiles.push_back(std::move(*tile));
     }
+    for (int camera : j.missing) instant.missing_cameras.push_back(options_.camera_ids[camera]);
+    ++(instant.degraded() ? counters_.instants_degraded : counters_.instants_complete);
+    instants.push_back(std::move(instant));
   }
-  ++(instant.degraded() ? counters_.instants_degraded : counters_.instants_complete);
-  fused_any_ = true;
-  last_fused_ns_ = it->first;
-  pending_.erase(it);
-  return instant;
+  return instants;
 }
 
 std::vector<Instant> TileSynchroniser::Add(GroundTile tile, TimeNs now_ns) {
-  std::vector<Instant> ready;
+  StampJoiner<GroundTile>::Ready ready;
   int camera = -1;
-  if (!Check(tile, &camera)) return ready;
+  if (!Check(tile, &camera)) return {};
+  const std::string who = "tile of camera '" + tile.camera_id + "' at " + std::to_string(tile.stamp_ns) + " ns: ";
   const TimeNs stamp = tile.stamp_ns;
-  if (fused_any_ && stamp <= last_fused_ns_) {
-    Drop(counters_.late, "tile of camera '" + tile.camera_id + "' at " + std::to_string(stamp) +
-                             " ns: its instant was already fused");
-    return ready;
+  switch (joiner_.Add(camera, stamp, std::move(tile), now_ns, &ready)) {
+    case JoinAdded::kAccepted: ++counters_.accepted; break;
+    case JoinAdded::kLate: Drop(counters_.late, who + "its instant was already fused"); break;
+    case JoinAdded::kDuplicate: Drop(counters_.duplicate, who + "duplicate"); break;
+    case JoinAdded::kOutOfOrder: Drop(counters_.out_of_order, who + "older than its previous tile"); break;
+    case JoinAdded::kUnknownSource: Drop(counters_.unknown_camera, who + "camera not in the rig"); break;
   }
-  auto it = pending_.find(stamp);
-  if (it != pending_.end() && it->second.present[camera]) {
-    Drop(counters_.duplicate, "tile of camera '" + tile.camera_id + "' at " +
-                                  std::to_string(stamp) + " ns: duplicate");
-    return ready;
-  }
-  if (stamp < last_stamp_[camera]) {
-    Drop(counters_.out_of_order, "tile of camera '" + tile.camera_id + "' at " +
-                                     std::to_string(stamp) + " ns: older than its previous tile");
-    return ready;
-  }
-  if (it == pending_.end()) {
-    if (static_cast<int>(pending_.size()) >= options_.max_pending) {
-      ready.push_back(Emit(pending_.begin()));
-      if (stamp <= last_fused_ns_) {  // older than every pending instant
-        Drop(counters_.late, "tile of camera '" + tile.camera_id + "' at " +
-                                 std::to_string(stamp) + " ns: older than all pending instants");
-        return ready;
-      }
-    }
-    Pending p;
-    p.first_arrival_ns = now_ns;
-    p.tiles.resize(options_.camera_ids.size());
-    p.present.assign(options_.camera_ids.size(), false);
-    it = pending_.emplace(stamp, std::move(p)).first;
-  }
-  last_stamp_[camera] = stamp;
-  ++counters_.accepted;
-  Pending& p = it->second;
-  p.tiles[camera] = std::move(tile);
-  p.present[camera] = true;
-  ++p.count;
-  if (p.count == static_cast<int>(options_.camera_ids.size())) {
-    // Cameras deliver in stamp order, so older incomplete instants can no longer complete.
-    while (pending_.begin() != it) ready.push_back(Emit(pending_.begin()));
-    ready.push_back(Emit(it));
-  }
-  return ready;
+  return ToInstants(std::move(ready));
 }
 
 std::vector<Instant> TileSynchroniser::Poll(TimeNs now_ns) {
-  std::vector<Instant> ready;
-  // The newest expired instant; everything older goes with it to keep the output in order.
-  auto last_expired = pending_.end();
-  for (auto it = pending_.begin(); it != pending_.end(); ++it) {
-    if (now_ns - it->second.first_arrival_ns >= options_.sync_wait_ns) last_expired = it;
+  StampJoiner<GroundTile>::Ready ready;
+  joiner_.Poll(now_ns, &ready);
+  return ToInstants(std::move(ready));
+}
+
+std::vector<Instant> TileSynchroniser::Expect(TimeNs stamp_ns, const std::vector<std::string>& camera_ids) {
+  std::vector<bool> delivers(options_.camera_ids.size(), false);
+  for (const std::string& id : camera_ids) {
+    const int camera = joiner_.SourceIndex(id);
+    if (camera >= 0) delivers[camera] = true;
   }
-  if (last_expired == pending_.end()) return ready;
-  const TimeNs until = last_expired->first;
-  while (!pending_.empty() && pending_.begin()->first <= until) ready.push_back(Emit(pending_.begin()));
-  return ready;
+  StampJoiner<GroundTile>::Ready ready;
+  joiner_.Expect(stamp_ns, delivers, &ready);
+  return ToInstants(std::move(ready));
 }
 
 }  // namespace asparagus::fusion

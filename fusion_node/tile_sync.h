@@ -1,12 +1,13 @@
-// Groups the cameras' ground tiles by trigger instant (issue 5, "Synchronisation"). A pure state
-// machine: the caller passes its clock in, so replays give the same instants.
+// Groups the cameras' ground tiles by trigger instant (issue 5, "Synchronisation"): checks each
+// tile, then joins them with the common StampJoiner. A pure state machine: the caller passes its
+// clock in, so replays give the same instants.
 #pragma once
 
-#include <map>
 #include <set>
 #include <string>
 #include <vector>
 
+#include "common/stamp_joiner.h"
 #include "fusion_node/fusion_types.h"
 
 namespace asparagus::fusion {
@@ -17,7 +18,10 @@ struct SyncOptions {
   // The tiles' grid (the rig's ground region grown by its tile margin: ToTileGrid); every tile
   // must lie on its lattice, inside it.
   GroundGrid region;
-  // How long after the first tile of an instant to wait for the others, ns (> 0).
+  // REALTIME: how long after the first tile of an instant to wait for the others, ns (> 0).
+  // LOCKSTEP: every tile of an instant is waited for (every camera, or the ones the trigger
+  // source announced).
+  config::Pacing pacing = config::REALTIME;
   TimeNs sync_wait_ns = 20'000'000;
   // Instants held at once; the oldest is fused (degraded) when one more begins. >= 1.
   int max_pending = 8;
@@ -35,6 +39,9 @@ class TileSynchroniser {
   // Returns, oldest first, the instants whose wait has run out by `now_ns` (degraded), and those
   // older than them.
   std::vector<Instant> Poll(TimeNs now_ns);
+  // The trigger source's announcement of instant `stamp_ns`: the cameras that deliver a tile of
+  // it; the others are not waited for. Unknown camera ids are ignored.
+  std::vector<Instant> Expect(TimeNs stamp_ns, const std::vector<std::string>& camera_ids);
 
   // Calibration versions accepted for a camera besides 0 (the nominal calibration); the node
   // adds each version calib_node publishes. Unknown cameras are ignored.
@@ -43,26 +50,16 @@ class TileSynchroniser {
   const SyncCounters& counters() const { return counters_; }
   // The reason the last tile was dropped (empty if none was), for throttled logging.
   const std::string& last_problem() const { return last_problem_; }
-  size_t pending() const { return pending_.size(); }
+  size_t pending() const { return joiner_.pending(); }
 
  private:
-  struct Pending {
-    TimeNs first_arrival_ns = 0;
-    std::vector<GroundTile> tiles;  // one slot per camera; empty probability = not arrived
-    std::vector<bool> present;
-    int count = 0;
-  };
   bool Check(const GroundTile& tile, int* camera);
-  Instant Emit(std::map<TimeNs, Pending>::iterator it);
+  std::vector<Instant> ToInstants(StampJoiner<GroundTile>::Ready joined);
   void Drop(uint64_t& counter, std::string reason);
 
   SyncOptions options_;
-  std::map<std::string, int> camera_index_;
+  StampJoiner<GroundTile> joiner_;
   std::vector<std::set<uint32_t>> calibration_versions_;
-  std::vector<TimeNs> last_stamp_;  // per camera; INT64_MIN before its first tile
-  std::map<TimeNs, Pending> pending_;
-  bool fused_any_ = false;
-  TimeNs last_fused_ns_ = 0;
   SyncCounters counters_;
   std::string last_problem_;
 };

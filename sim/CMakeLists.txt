@@ -3,7 +3,7 @@ asparagus_proto_library(asparagus_sim_proto sim.proto)
 
 # The simulator proper: scene, rig, motion, rendering. Pure (no files, no clock).
 add_library(asparagus_sim STATIC
-  board.cc motion.cc render.cc rig.cc scene.cc sequence.cc soil.cc truth.cc)
+  board.cc motion.cc odometry.cc render.cc rig.cc scene.cc sequence.cc soil.cc truth.cc)
 target_link_libraries(asparagus_sim PUBLIC asparagus_common asparagus_sim_proto opencv_core
   Threads::Threads)
 asparagus_warnings(asparagus_sim)

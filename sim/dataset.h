@@ -53,8 +53,14 @@ struct Dataset {
 };
 
 // Reads rig.pbtxt (checked as any rig file), frames.csv and truth.pbtxt (optional). Throws
-// std::runtime_error (asparagus::ConfigError for the rig) naming the file and the problem.
+// asparagus::ConfigError listing every problem, each naming the file (and line): a missing file, a
+// frames.csv without a needed column, a cell that is not a number, stamps or frame indices that do
+// not increase, a pose that is not one, a truth file that does not parse.
 Dataset ReadDataset(const std::string& dir);
+// ReadDataset, then what a run needs beyond it: a truth with objects and the rig's pose at every
+// frame, the PNG of every delivered frame with the rig's size and channels (from its header), and
+// every camera seeing part of the ground region. Throws asparagus::ConfigError listing every problem.
+void CheckDataset(const std::string& dir);
 
 // <dir>/<camera_id>/%06d.png and <dir>/<camera_id>/labels/%06d.png.
 std::string FramePath(const std::string& dir, const std::string& camera_id, int64_t frame_index);

@@ -13,14 +13,17 @@
 namespace asparagus::sim {
 
 struct TriggerSchedule {
-  TimeNs first_stamp_ns = 0;  // wall-clock stamp of trigger 0
+  TimeNs first_stamp_ns = 0;  // stamp of trigger 0 (wall clock in realtime pacing)
   TimeNs period_ns = 0;
   std::vector<int64_t> frame_indices;  // dataset frame of trigger k is frame_indices[k % size]
+  // Lockstep pacing: trigger k is stamped stamps[k], the dataset's own stamp (no laps).
+  bool lockstep = false;
+  std::vector<TimeNs> stamps;
 
   int64_t triggers() const { return static_cast<int64_t>(frame_indices.size()); }
   // The trigger nearest to `stamp` (may be negative or beyond the first lap).
-  int64_t Trigger(TimeNs stamp) const { return (stamp - first_stamp_ns + period_ns / 2) / period_ns; }
-  TimeNs Stamp(int64_t trigger) const { return first_stamp_ns + trigger * period_ns; }
+  int64_t Trigger(TimeNs stamp) const;
+  TimeNs Stamp(int64_t trigger) const;
 };
 
 // Writes the schedule to `path` atomically (a temporary file renamed); throws std::runtime_error.

@@ -2,7 +2,7 @@
 asparagus_proto_library(tracker_node_config_proto tracker_node_config.proto)
 
 # asparagus_tracker: ego-motion, Kalman tracks, association, decisions (issue 6, paper section 3.3).
-add_library(asparagus_tracker STATIC assignment.cc ego_motion.cc tracker.cc)
+add_library(asparagus_tracker STATIC assignment.cc ego_motion.cc step_inputs.cc tracker.cc)
 target_link_libraries(asparagus_tracker PUBLIC asparagus_common tracker_node_config_proto
   opencv_core opencv_imgproc opencv_video)
 asparagus_warnings(asparagus_tracker)

@@ -37,6 +37,7 @@
 #include "common/log.h"
 #include "common/msg_conversions.h"
 #include "common/node_main.h"
+#include "common/progress.h"
 #include "common/rig.h"
 #include "common/topics.h"
 
@@ -44,15 +45,6 @@ namespace asparagus::calib {
 namespace {
 
 constexpr const char* kComponent = "calib_node";
-// How long an instant waits for the rest of the rig after its first camera's features arrived.
-// camera_node extracts features off its frame loop, which on a loaded 2-core machine takes up to a
-// few hundred milliseconds; an instant still missing a camera after this is fed as it is (the
-// calibrator names a camera that never sends).
-constexpr TimeNs kInstantWaitNs = 1'500'000'000;
-// Instants waiting for cameras, and complete instants waiting for the solve thread; beyond these
-// the oldest go first (counted), so a stalled solve can never grow memory.
-constexpr size_t kMaxPendingInstants = 16;
-constexpr size_t kMaxQueuedInstants = 64;
 
 // A malformed message's problem, or empty. Keypoints are checked because one NaN would poison
 // the undistortion and the bundle adjustment.
@@ -88,11 +80,13 @@ std::string CheckFeatures(const asparagus_msgs::msg::CalibFeatures& m, const std
 }
 
 // Every camera's intrinsics come from the rig config (calib_node calibrates extrinsics only).
-asparagus_msgs::msg::RigCalibration ToMsg(const Calibration& c, const config::Rig& rig) {
+// `apply_from`: the first trigger instant it applies to.
+asparagus_msgs::msg::RigCalibration ToMsg(const Calibration& c, const config::Rig& rig, TimeNs apply_from) {
   asparagus_msgs::msg::RigCalibration m;
   m.header().stamp(ToMsgTime(c.stamp_ns));
   m.header().frame_id("rig");
   m.version(c.version);
+  m.apply_from(ToMsgTime(apply_from));
   for (const config::Camera& camera : rig.camera()) {
     const CameraPose* pose = c.Find(camera.id());
     asparagus_msgs::msg::CameraCalibration mc;
@@ -207,6 +201,8 @@ int Run(const std::string& config_path) {
   dds::Participant participant(config.dds().domain_id(), "calib_node");
   dds::Writer<topics::Calibration> calibration_writer(participant);
   dds::DiagnosticsPublisher diagnostics(participant, "calib_node", "central");
+  dds::ProgressPublisher progress_publisher(participant, "calib_node");
+  const TimeNs apply_delay = FromSeconds(config.apply_delay_s());
 
   std::mutex status_mutex;
   SolveStatus status;
@@ -217,11 +213,18 @@ int Run(const std::string& config_path) {
   };
   snapshot();
   if (persisted) {
-    calibration_writer.Write(ToMsg(*persisted, rig));
+    calibration_writer.Write(ToMsg(*persisted, rig, 0));
     LogInfo(kComponent, "published the persisted calibration version ", persisted->version, " from ", state_file);
   } else if (state_problem.empty()) {
     LogInfo(kComponent, "no state file ", state_file, ": calibrating from the nominal calibration (not published)");
   }
+
+  // What the progress reports (under status_mutex): the last instant through the solver, feature
+  // messages consumed (through the solver, or dropped), calibrations published.
+  NodeProgress progress;
+  progress.calibration_version = status.version;
+  progress.outputs = persisted ? 1 : 0;
+  auto publish_progress = [&] { progress_publisher.Publish(progress); };
 
   // Complete instants, solved on their own thread so that the DDS callbacks never wait on Ceres.
   std::mutex queue_mutex;
@@ -234,7 +237,11 @@ int Run(const std::string& config_path) {
     {
       std::lock_guard<std::mutex> lock(queue_mutex);
       for (InstantFeatures& i : ready) {
-        if (queue.size() >= kMaxQueuedInstants) {
+        if (queue.size() >= config.max_queued_instants()) {
+          {
+            std::lock_guard<std::mutex> status_lock(status_mutex);
+            progress.inputs += queue.front().cameras.size();
+          }
           queue.pop_front();
           ++queue_overflow;
         }
@@ -263,6 +270,9 @@ int Run(const std::string& config_path) {
       if (last_fed && instant.stamp_ns - *last_fed < min_feed_interval) {
         std::lock_guard<std::mutex> lock(status_mutex);
         ++status.instants_skipped;
+        progress.stamp_ns = instant.stamp_ns;
+        progress.inputs += instant.cameras.size();
+        publish_progress();
         continue;
       }
       last_fed = instant.stamp_ns;
@@ -272,7 +282,7 @@ int Run(const std::string& config_path) {
       std::string persist_problem;
       if (update.kind == Update::Kind::kAccepted) {
         const Calibration& current = calibrator->current();
-        calibration_writer.Write(ToMsg(current, rig));
+        calibration_writer.Write(ToMsg(current, rig, instant.stamp_ns + apply_delay));
         LogInfo(kComponent, "published ", update.message, " (solve ", solve_ms, " ms)");
         persist_problem = Persist(state_file, current);
         if (!persist_problem.empty()) LogError(kComponent, "calibration not persisted: ", persist_problem);
@@ -282,6 +292,11 @@ int Run(const std::string& config_path) {
       std::lock_guard<std::mutex> lock(status_mutex);
       ++status.instants_fed;
       snapshot();
+      progress.stamp_ns = instant.stamp_ns;
+      progress.inputs += instant.cameras.size();
+      progress.calibration_version = status.version;
+      if (update.kind == Update::Kind::kAccepted) ++progress.outputs;
+      publish_progress();
       if (update.kind != Update::Kind::kBuffered) {
         status.last_result = update.message;
         status.last_rejected = update.kind == Update::Kind::kRejected;
@@ -303,7 +318,10 @@ int Run(const std::string& config_path) {
   }};
 
   std::mutex assembler_mutex;  // the assembler and the counters below
-  InstantAssembler assembler(models.size(), kInstantWaitNs, kMaxPendingInstants);
+  std::vector<std::string> camera_ids;
+  for (const config::Camera& c : rig.camera()) camera_ids.push_back(c.id());
+  InstantAssembler assembler(camera_ids, config.pacing(), FromSeconds(config.instant_wait_s()),
+                             static_cast<int>(config.max_pending_instants()));
   uint64_t received = 0, dropped = 0, late = 0, duplicate = 0;
   std::string last_dropped;
   Throttle drop_log(kNsPerSecond);
@@ -313,6 +331,7 @@ int Run(const std::string& config_path) {
     {
       std::lock_guard<std::mutex> lock(assembler_mutex);
       ++received;
+      bool consumed = true;  // refused here: no instant will carry it through the solver
       if (!problem.empty()) {
         ++dropped;
         last_dropped = problem;
@@ -320,6 +339,12 @@ int Run(const std::string& config_path) {
         const InstantAssembler::Added added = assembler.Add(FromMsg(msg), MonotonicNow(), &ready);
         if (added == InstantAssembler::Added::kLate) ++late;
         if (added == InstantAssembler::Added::kDuplicate) ++duplicate;
+        consumed = added != InstantAssembler::Added::kAccepted;
+      }
+      if (consumed) {
+        std::lock_guard<std::mutex> status_lock(status_mutex);
+        ++progress.inputs;
+        publish_progress();
       }
     }
     uint64_t held = 0;
@@ -329,6 +354,15 @@ int Run(const std::string& config_path) {
     enqueue(std::move(ready));
   });
 
+  if (config.pacing() == config::LOCKSTEP &&
+      !dds::WaitUntilMatched([&] { return features.MatchedWriters() >= rig.camera_size(); }, kComponent,
+                             "every camera's features writer (lockstep)")) {
+    return 0;
+  }
+  {
+    std::lock_guard<std::mutex> lock(status_mutex);
+    publish_progress();
+  }
   LogInfo(kComponent, "started: ", models.size(), " cameras, state file ", state_file, ", current version ",
           persisted ? persisted->version : 0u);
   const TimeNs diagnostics_period = FromSeconds(1 / config.diagnostics_rate_hz());

@@ -13,7 +13,7 @@ CameraFeatures Features(const std::string& camera, TimeNs stamp) {
 }
 
 TEST(InstantAssemblerTest, CompleteInstantIsReleasedAtOnceWithOlderIncompleteOnes) {
-  InstantAssembler a(2, 1000, 8);
+  InstantAssembler a({"cam0", "cam1"}, config::REALTIME, 1000, 8);
   std::vector<InstantFeatures> ready;
   EXPECT_EQ(a.Add(Features("cam0", 10), 0, &ready), InstantAssembler::Added::kAccepted);
   EXPECT_EQ(a.Add(Features("cam0", 20), 1, &ready), InstantAssembler::Added::kAccepted);
@@ -29,7 +29,7 @@ TEST(InstantAssemblerTest, CompleteInstantIsReleasedAtOnceWithOlderIncompleteOne
 }
 
 TEST(InstantAssemblerTest, LateAndDuplicateFeaturesAreRefused) {
-  InstantAssembler a(2, 1000, 8);
+  InstantAssembler a({"cam0", "cam1"}, config::REALTIME, 1000, 8);
   std::vector<InstantFeatures> ready;
   a.Add(Features("cam0", 10), 0, &ready);
   EXPECT_EQ(a.Add(Features("cam0", 10), 0, &ready), InstantAssembler::Added::kDuplicate);
@@ -39,7 +39,7 @@ TEST(InstantAssemblerTest, LateAndDuplicateFeaturesAreRefused) {
 }
 
 TEST(InstantAssemblerTest, WaitRunningOutReleasesTheIncompleteInstant) {
-  InstantAssembler a(3, 1000, 8);
+  InstantAssembler a({"cam0", "cam1", "cam2"}, config::REALTIME, 1000, 8);
   std::vector<InstantFeatures> ready;
   a.Add(Features("cam0", 10), 0, &ready);
   a.Poll(999, &ready);
@@ -50,12 +50,26 @@ TEST(InstantAssemblerTest, WaitRunningOutReleasesTheIncompleteInstant) {
 }
 
 TEST(InstantAssemblerTest, PendingInstantsAreBounded) {
-  InstantAssembler a(2, 1000, 3);
+  InstantAssembler a({"cam0", "cam1"}, config::REALTIME, 1000, 3);
   std::vector<InstantFeatures> ready;
   for (TimeNs t = 1; t <= 5; ++t) a.Add(Features("cam0", t), 0, &ready);
   ASSERT_EQ(ready.size(), 2u);  // the two oldest, to keep 3
   EXPECT_EQ(ready[0].stamp_ns, 1);
   EXPECT_EQ(ready[1].stamp_ns, 2);
+}
+
+TEST(InstantAssemblerTest, LockstepWaitsForEveryCameraAndListsThemInRigOrder) {
+  InstantAssembler a({"cam0", "cam1"}, config::LOCKSTEP, 1000, 8);
+  std::vector<InstantFeatures> ready;
+  a.Add(Features("cam1", 10), 0, &ready);
+  a.Poll(1'000'000'000, &ready);
+  EXPECT_TRUE(ready.empty());
+  EXPECT_EQ(a.Add(Features("cam9", 10), 0, &ready), InstantAssembler::Added::kUnknownCamera);
+  a.Add(Features("cam0", 10), 0, &ready);
+  ASSERT_EQ(ready.size(), 1u);
+  ASSERT_EQ(ready[0].cameras.size(), 2u);
+  EXPECT_EQ(ready[0].cameras[0].camera_id, "cam0");
+  EXPECT_EQ(ready[0].cameras[1].camera_id, "cam1");
 }
 
 }  // namespace

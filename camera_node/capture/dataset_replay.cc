@@ -120,7 +120,11 @@ std::optional<Frame> DatasetReplay::Next(TimeNs timeout_ns) {
 
 std::unique_ptr<FrameSource> OpenFrameSource(const config::Camera& camera,
                                              const std::string& config_dir) {
-  if (camera.has_aravis()) return std::make_unique<AravisCapture>(camera);
+  if (camera.has_aravis()) {
+    AravisCaptureOptions options;
+    options.stall_timeout_ns = FromSeconds(camera.aravis().stall_timeout_s());
+    return std::make_unique<AravisCapture>(camera, options);
+  }
   if (camera.has_dataset()) {
     const std::string& path = camera.dataset().path();
     const std::string dir = !path.empty() && path[0] == '/' ? path : config_dir + "/" + path;

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -26,6 +27,7 @@
 #include "common/log.h"
 #include "common/msg_conversions.h"
 #include "common/node_main.h"
+#include "common/progress.h"
 #include "common/rig.h"
 #include "common/stats.h"
 #include "common/topics.h"
@@ -94,10 +96,26 @@ int Run(const std::string& config_path) {
   CameraPipeline pipeline(std::move(mapper),
                           GroundWarp::Build(NominalCalibration(setup.rig, id), tile_grid, kMapBinning));
 
-  // A new calibration: the warp maps are rebuilt off the frame loop and swapped in.
+  const bool lockstep = setup.node.pacing() == config::LOCKSTEP;
+  dds::ProgressPublisher progress_publisher(participant, "camera_node/" + id);
+  std::mutex progress_mutex;
+  NodeProgress progress;  // calibration_version: the newest warp built; outputs: features sent
+  auto publish_progress = [&](const std::function<void(NodeProgress&)>& update) {
+    std::lock_guard<std::mutex> lock(progress_mutex);
+    update(progress);
+    progress_publisher.Publish(progress);
+  };
+
+  // A new calibration: its warp maps are built off the frame loop (in lockstep before the node
+  // reports having it) and taken from the frame its calibration applies to.
   LatestJobWorker warp_builder;
   std::atomic<uint32_t> newest_version{0};
   std::atomic<uint64_t> rejected_calibrations{0};
+  auto build_warp = [&](const CameraCalibration& cal, TimeNs apply_from) {
+    pipeline.SetWarp(GroundWarp::Build(cal, tile_grid, kMapBinning), apply_from);
+    LogInfo(kComponent, "calibration version ", cal.calibration_version, " ready, for frames from ", apply_from, " ns");
+    publish_progress([&](NodeProgress& p) { p.calibration_version = cal.calibration_version; });
+  };
   dds::Reader<topics::Calibration> calibration(participant, [&](const auto& msg, const auto&) {
     if (msg.version() <= newest_version.load()) return;
     std::optional<CameraCalibration> cal = FromMsg(msg, id);
@@ -107,16 +125,21 @@ int Run(const std::string& config_path) {
       return;
     }
     newest_version = msg.version();
-    warp_builder.Post([&, cal = *cal] {
-      pipeline.SetWarp(GroundWarp::Build(cal, tile_grid, kMapBinning));
-      LogInfo(kComponent, "using calibration version ", cal.calibration_version);
-    });
+    const TimeNs apply_from = FromMsgTime(msg.apply_from());
+    if (lockstep) return build_warp(*cal, apply_from);
+    warp_builder.Post([&, cal = *cal, apply_from] { build_warp(cal, apply_from); });
   });
 
   LatestJobWorker feature_worker;
   const config::CalibFeatureOptions& feature_options = setup.node.features();
   std::optional<FeatureSlots> feature_slots;
   if (setup.node.features_rate_hz() > 0) feature_slots.emplace(setup.node.features_rate_hz(), setup.rig.trigger_rate_hz());
+  auto send_features = [&](const Frame& f) {
+    cv::Mat grey;
+    cv::cvtColor(DecodeRgb(f), grey, cv::COLOR_RGB2GRAY);
+    features.Write(ToMsg(ExtractFeatures(grey, f.camera_id, f.trigger_stamp_ns, feature_options)));
+    publish_progress([](NodeProgress& p) { ++p.outputs; });
+  };
 
   std::unique_ptr<FrameSource> source =
       OpenFrameSource(*setup.camera, std::filesystem::path(setup.rig_path).parent_path().string());
@@ -127,6 +150,10 @@ int Run(const std::string& config_path) {
   TimeNs next_diagnostics = MonotonicNow();
   TimeNs window_start = MonotonicNow();
   uint64_t window_frames = 0;
+  if (lockstep && !dds::WaitUntilMatched([&] { return tiles.MatchedReaders() >= 1; }, kComponent, "fusion's tile reader (lockstep)")) {
+    return 0;
+  }
+  publish_progress([](NodeProgress&) {});
   LogInfo(kComponent, id, ": started (", setup.rig.camera_size(), " cameras in the rig)");
 
   while (!ShutdownRequested()) {
@@ -147,13 +174,15 @@ int Run(const std::string& config_path) {
         uint64_t held = 0;
         if (bad_frame_log.Allow(MonotonicNow(), &held)) LogWarn(kComponent, "frame dropped: ", e.what());
       }
-      if (feature_slots && feature_slots->Take(frame->trigger_stamp_ns, !feature_worker.Busy())) {
-        feature_worker.Post([&, f = std::move(*frame)] {
-          cv::Mat grey;
-          cv::cvtColor(DecodeRgb(f), grey, cv::COLOR_RGB2GRAY);
-          features.Write(ToMsg(ExtractFeatures(grey, f.camera_id, f.trigger_stamp_ns, feature_options)));
-        });
+      const TimeNs stamp = frame->trigger_stamp_ns;
+      if (feature_slots && feature_slots->Take(stamp, lockstep || !feature_worker.Busy())) {
+        if (lockstep) {
+          send_features(*frame);
+        } else {
+          feature_worker.Post([&, f = std::move(*frame)] { send_features(f); });
+        }
       }
+      publish_progress([&](NodeProgress& p) { p.stamp_ns = stamp; });
     } else if (status.state == CaptureState::kFinished) {
       LogInfo(kComponent, id, ": dataset finished after ", published, " tiles");
       break;

@@ -95,6 +95,7 @@ std::string Result::Json() const {
     << ", \"far_from_boundary\": " << far_from_boundary << ", \"far_from_boundary_right\": " << far_from_boundary_right
     << ", \"base_rmse_mm\": " << base_rmse_mm << ", \"cut_point_rmse_mm\": " << cut_point_rmse_mm
     << ", \"height_rmse_mm\": " << height_rmse_mm << ", \"instants\": " << instants << ", \"triggers\": " << triggers
+    << ", \"pacing\": \"" << pacing << "\", \"lockstep_stalls\": " << lockstep_stalls
     << ", \"decision_delay_frames\": [";
   for (size_t i = 0; i < decision_delay_frames.size(); ++i) s << (i ? ", " : "") << decision_delay_frames[i];
   s << "], \"matches\": [";

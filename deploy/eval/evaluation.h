@@ -68,6 +68,10 @@ struct Result {
   // Of the run's triggers, the instants whose hypotheses reached the evaluation. Set by the caller,
   // which alone sees the wire: far fewer than the triggers means the machine did not keep up.
   int64_t instants = 0, triggers = 0;
+  // The run's pacing ("realtime" or "lockstep") and, in lockstep, the triggers fired before every
+  // process had finished the one before (a run with stalls is not a lockstep run).
+  std::string pacing = "realtime";
+  int64_t lockstep_stalls = 0;
   double HarvestRecall() const;     // harvestable spears with a harvest target
   double HarvestPrecision() const;  // harvest targets on harvestable spears
   double Recall(Class c) const;

@@ -5,6 +5,10 @@
 // and targets, like the paper's Fig. 5) into the output folder.
 //
 // monitor --dataset DIR --stamps FILE --domain N --profiles A.xml,B.xml --out DIR [--timeout-s S]
+//         [--pace realtime|lockstep]
+// In lockstep pacing (deploy/README.md, "Pacing") it reports itself up on rt/asparagus/progress once
+// its readers have found the pipeline's writers, and ends the run once the tracker has finished the
+// last trigger and every target it published has arrived.
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -24,6 +28,7 @@
 #include "common/log.h"
 #include "common/msg_conversions.h"
 #include "common/node_main.h"
+#include "common/progress.h"
 #include "common/rig.h"
 #include "common/stats.h"
 #include "common/topics.h"
@@ -41,6 +46,7 @@ struct Args {
   uint32_t domain = 0;
   std::vector<std::string> profiles;
   double timeout_s = 600;
+  bool lockstep = false;
 };
 
 Args ParseArgs(int argc, char** argv) {
@@ -54,6 +60,7 @@ Args ParseArgs(int argc, char** argv) {
     else if (k == "--out") a.out = v;
     else if (k == "--domain") a.domain = static_cast<uint32_t>(std::stoul(v));
     else if (k == "--timeout-s") a.timeout_s = std::stod(v);
+    else if (k == "--pace" && (v == "realtime" || v == "lockstep")) a.lockstep = v == "lockstep";
     else if (k == "--profiles") {
       std::stringstream s(v);
       for (std::string f; std::getline(s, f, ',');) a.profiles.push_back(f);
@@ -94,6 +101,7 @@ struct Observed {
   int64_t last_image_trigger = -100;
   std::map<std::string, std::map<std::string, std::string>> node_figures;
   std::map<std::string, std::string> node_messages;
+  NodeProgress tracker;  // the tracker's progress: the last instant stepped, targets published
 };
 
 cv::Scalar DecisionColour(int decision) {
@@ -260,6 +268,11 @@ int Run(const Args& args) {
     o.images.emplace_back(*frame, cv::Mat(static_cast<int>(m.height()), static_cast<int>(m.width()), CV_8UC1,
                                           const_cast<uint8_t*>(m.data().data())).clone());
   });
+  dds::Reader<topics::Progress> progress(participant, [&](const auto& m, const auto&) {
+    if (m.node() != "tracker_node") return;
+    std::lock_guard<std::mutex> lock(o.mutex);
+    o.tracker = dds::FromMsg(m);
+  });
   dds::Reader<topics::Diagnostics> diagnostics(participant, [&](const auto& m, const auto&) {
     std::lock_guard<std::mutex> lock(o.mutex);
     for (const auto& s : m.status()) {
@@ -267,6 +280,28 @@ int Run(const Args& args) {
       for (const auto& kv : s.values()) o.node_figures[s.name()][kv.key()] = kv.value();
     }
   });
+
+  if (args.lockstep) {
+    // Lockstep triggers carry the dataset's own stamps, one lap.
+    sim::TriggerSchedule s;
+    s.lockstep = true;
+    for (const sim::DatasetRow& r : dataset.rows) {
+      s.frame_indices.push_back(r.frame_index);
+      s.stamps.push_back(r.trigger_stamp_ns);
+    }
+    s.first_stamp_ns = s.stamps.front();
+    s.period_ns = FromSeconds(1 / rig.trigger_rate_hz());
+    std::lock_guard<std::mutex> lock(schedule_mutex);
+    schedule = s;
+  }
+  if (args.lockstep &&
+      !dds::WaitUntilMatched(
+          [&] { return targets.MatchedWriters() >= 1 && hypotheses.MatchedWriters() >= 1 && tracks.MatchedWriters() >= 1; },
+          kComponent, "the tracker's and fusion's writers (lockstep)")) {
+    return 130;
+  }
+  dds::ProgressPublisher monitor_progress(participant, "monitor");
+  monitor_progress.Publish(NodeProgress{});
 
   const TimeNs start = MonotonicNow();
   const TimeNs deadline = start + FromSeconds(args.timeout_s);
@@ -285,15 +320,22 @@ int Run(const Args& args) {
               static_cast<long long>(schedule->triggers()), duration_s, 1e9 / schedule->period_ns);
   std::fflush(stdout);
   const TimeNs end_of_data = schedule->first_stamp_ns + schedule->triggers() * schedule->period_ns;
+  const TimeNs last_stamp = schedule->Stamp(schedule->triggers() - 1);
   TimeNs last_progress = 0;
   while (!ShutdownRequested()) {
     WaitForShutdown(std::chrono::milliseconds(50));
     const TimeNs now_wall = WallClockNow();
     std::lock_guard<std::mutex> lock(o.mutex);
-    const bool all_in = o.last_trigger >= schedule->triggers() - 1;
-    // The run is over when the last instant is in (plus a moment for its decisions), or when the
-    // data ended a while ago.
-    if ((all_in && now_wall > end_of_data + FromSeconds(0.5)) || now_wall > end_of_data + FromSeconds(5)) break;
+    if (schedule->lockstep) {
+      // Every instant stepped, every target in, and the trigger source's last report.
+      const bool source_done = Figure(o, "sim_serve", "triggers_fired") == std::to_string(schedule->triggers());
+      if (o.tracker.stamp_ns >= last_stamp && o.targets.size() >= o.tracker.outputs && source_done) break;
+    } else {
+      const bool all_in = o.last_trigger >= schedule->triggers() - 1;
+      // The run is over when the last instant is in (plus a moment for its decisions), or when the
+      // data ended a while ago.
+      if ((all_in && now_wall > end_of_data + FromSeconds(0.5)) || now_wall > end_of_data + FromSeconds(5)) break;
+    }
     if (MonotonicNow() > deadline) break;
     if (MonotonicNow() - last_progress > kNsPerSecond) {
       last_progress = MonotonicNow();
@@ -301,7 +343,7 @@ int Run(const Args& args) {
       for (const Target& t : o.targets) ++d[t.decision & 3];
       std::printf("  t = %4.1f s  instants %4llu / %lld  hypotheses %6llu  tracks %4zu  targets %3zu (harvest %d, "
                   "discard %d, leave %d)\n",
-                  ToSeconds(now_wall - schedule->first_stamp_ns), static_cast<unsigned long long>(o.instants),
+                  ToSeconds(MonotonicNow() - start), static_cast<unsigned long long>(o.instants),
                   static_cast<long long>(schedule->triggers()), static_cast<unsigned long long>(o.hypotheses),
                   o.tracks.size(), o.targets.size(), d[1], d[2], d[3]);
       std::fflush(stdout);
@@ -323,8 +365,12 @@ int Run(const Args& args) {
   const int64_t first_frame = FrameOf(*schedule, o.first_trigger);
   const int64_t last_frame = schedule->frame_indices[static_cast<size_t>(std::min(o.last_trigger, schedule->triggers() - 1))];
   Result result = Evaluate(dataset.truth, o.targets, options, first_frame, last_frame);
-  result.instants = static_cast<int64_t>(o.instants);
+  // In lockstep every instant reaches the tracker; the monitor's own reader of the best-effort
+  // hypotheses may have missed the first ones.
+  result.instants = schedule->lockstep ? static_cast<int64_t>(o.tracker.inputs) : static_cast<int64_t>(o.instants);
   result.triggers = schedule->triggers();
+  result.pacing = schedule->lockstep ? "lockstep" : "realtime";
+  if (schedule->lockstep) result.lockstep_stalls = std::atoll(Figure(o, "sim_serve", "lockstep_stalls").c_str());
 
   std::ostringstream s;
   char line[512];
@@ -337,10 +383,22 @@ int Run(const Args& args) {
                 static_cast<long long>(result.instants), static_cast<long long>(result.triggers),
                 static_cast<long long>(o.first_full_trigger));
   s << line;
+  if (schedule->lockstep) {
+    std::snprintf(line, sizeof line,
+                  "Pacing: lockstep (each trigger fired once every process had finished the one before; %lld "
+                  "stall(s))\n",
+                  static_cast<long long>(result.lockstep_stalls));
+  } else {
+    std::snprintf(line, sizeof line, "Pacing: realtime (the cameras triggered on the wall clock)\n");
+  }
+  s << line;
   std::snprintf(line, sizeof line, "Spears that crossed the view: %d standing, %d lying spears and weeds\n",
                 result.expected_standing, result.expected_never);
   s << line << "\nDecisions against the truth (spears that crossed the whole view):\n" << result.Table();
-  std::snprintf(line, sizeof line,
+  if (schedule->lockstep) {
+    std::snprintf(line, sizeof line, "\nLatency: not measured in lockstep pacing (the stamps are the dataset's)\n");
+  } else {
+    std::snprintf(line, sizeof line,
                 "\nLatency from the camera trigger (wall clock, this machine):\n"
                 "  to hypotheses on the wire: p50 %.1f ms, p99 %.1f ms, max %.1f ms\n"
                 "  to harvest targets:        p50 %.1f ms, p99 %.1f ms, max %.1f ms (from the trigger of the deciding "
@@ -348,6 +406,7 @@ int Run(const Args& args) {
                 o.trigger_to_hypotheses_ms.Quantile(0.5), o.trigger_to_hypotheses_ms.Quantile(0.99),
                 o.trigger_to_hypotheses_ms.Max(), o.trigger_to_target_ms.Quantile(0.5),
                 o.trigger_to_target_ms.Quantile(0.99), o.trigger_to_target_ms.Max());
+  }
   s << line << "\nNodes:\n";
   for (const auto& [name, figures] : o.node_figures) {
     s << "  " << name << " [" << o.node_messages[name] << "]";

@@ -1,5 +1,6 @@
 // Checks a configuration file before it is deployed: `config_check KIND FILE`, KIND one of rig,
-// camera_node, fusion_node, tracker_node, calib_node. A node config's rig_file is checked too.
+// camera_node, fusion_node, tracker_node, calib_node; a node config's rig_file is checked too. Or a
+// dataset folder before a run: `config_check dataset DIR` (sim/README.md's format, sim::CheckDataset).
 // Exit 0 when valid, 2 with every problem listed when not.
 #include <cstdio>
 #include <string>
@@ -10,6 +11,7 @@
 #include "common/node_main.h"
 #include "common/rig.h"
 #include "fusion_node/fusion_node_config.pb.h"
+#include "sim/dataset.h"
 #include "tracker_node/tracker_node_config.pb.h"
 
 namespace {
@@ -25,8 +27,14 @@ int CheckNode(const std::string& path) {
 
 int main(int argc, char** argv) {
   return asparagus::RunMain("config_check", [&]() -> int {
+    const char* usage = "usage: config_check rig|camera_node|fusion_node|tracker_node|calib_node FILE\n"
+                        "       config_check dataset DIR\n";
+    if (argc == 2 && (std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h")) {
+      std::printf("%s", usage);
+      return 0;
+    }
     if (argc != 3) {
-      std::fprintf(stderr, "usage: config_check rig|camera_node|fusion_node|tracker_node|calib_node FILE\n");
+      std::fprintf(stderr, "%s", usage);
       return 2;
     }
     const std::string kind = argv[1], path = argv[2];
@@ -35,6 +43,7 @@ int main(int argc, char** argv) {
     else if (kind == "fusion_node") CheckNode<asparagus::config::FusionNodeConfig>(path);
     else if (kind == "tracker_node") CheckNode<asparagus::config::TrackerNodeConfig>(path);
     else if (kind == "calib_node") CheckNode<asparagus::config::CalibNodeConfig>(path);
+    else if (kind == "dataset") asparagus::sim::CheckDataset(path);
     else {
       std::fprintf(stderr, "config_check: unknown kind '%s'\n", kind.c_str());
       return 2;

@@ -12,6 +12,7 @@
 #include "common/log.h"
 #include "common/msg_conversions.h"
 #include "common/node_main.h"
+#include "common/progress.h"
 #include "common/rig.h"
 #include "common/stats.h"
 #include "common/topics.h"
@@ -42,10 +43,11 @@ GroundTile FromMsg(const asparagus_msgs::msg::GroundTile& m) {
   return t;
 }
 
-asparagus_msgs::msg::HypothesisArray ToMsg(const FusionResult& result, const Instant& instant) {
+asparagus_msgs::msg::HypothesisArray ToMsg(const FusionResult& result, const Instant& instant, bool image_published) {
   asparagus_msgs::msg::HypothesisArray m;
   m.header().stamp(ToMsgTime(result.stamp_ns));
   m.header().frame_id("rig");
+  m.ground_image_published(image_published);
   uint32_t version = 0;
   for (const GroundTile& t : instant.tiles) {
     m.camera_ids().push_back(t.camera_id);
@@ -90,6 +92,7 @@ int Run(const std::string& config_path) {
   SyncOptions sync_options;
   for (const auto& c : rig.camera()) sync_options.camera_ids.push_back(c.id());
   sync_options.region = ToTileGrid(rig.ground_region());
+  sync_options.pacing = config.pacing();
   sync_options.sync_wait_ns = FromSeconds(config.sync_wait_s());
   sync_options.max_pending = static_cast<int>(config.max_pending_instants());
   HypothesisOptions hypothesis_options = ToHypothesisOptions(config.hypotheses());
@@ -108,6 +111,8 @@ int Run(const std::string& config_path) {
   dds::Writer<topics::Hypotheses> hypotheses_writer(participant);
   dds::Writer<topics::GroundImage> image_writer(participant);
   dds::DiagnosticsPublisher diagnostics(participant, "fusion_node", "central");
+  dds::ProgressPublisher progress_publisher(participant, "fusion_node");
+  NodeProgress progress;  // under `mutex`
   const TimeNs image_period = config.ground_image_rate_hz() > 0 ? FromSeconds(1 / config.ground_image_rate_hz()) : -1;
   TimeNs next_image_stamp = 0;
 
@@ -116,13 +121,17 @@ int Run(const std::string& config_path) {
     for (const Instant& instant : ready) {
       const TimeNs t0 = MonotonicNow();
       FusionResult result = finder.Find(instant);
-      // The image first: the tracker steps on the hypotheses and takes the image of their instant
-      // when it is already there.
-      if (image_period > 0 && instant.stamp_ns >= next_image_stamp && !result.fused_image.empty()) {
+      // The image first: the tracker steps on the hypotheses, waiting for their instant's image when
+      // they say it was sent.
+      const bool send_image = image_period > 0 && instant.stamp_ns >= next_image_stamp && !result.fused_image.empty();
+      if (send_image) {
         next_image_stamp = instant.stamp_ns + image_period - image_period / 4;
         image_writer.Write(ToImage(result.fused_image, instant.stamp_ns));
       }
-      hypotheses_writer.Write(ToMsg(result, instant));
+      hypotheses_writer.Write(ToMsg(result, instant, send_image));
+      progress.stamp_ns = instant.stamp_ns;
+      ++progress.outputs;
+      progress_publisher.Publish(progress);
       fuse_ms.Add(ToSeconds(MonotonicNow() - t0) * 1e3);
       trigger_to_hypotheses_ms.Add(ToSeconds(WallClockNow() - instant.stamp_ns) * 1e3);
       ++instants;
@@ -146,11 +155,31 @@ int Run(const std::string& config_path) {
     std::lock_guard<std::mutex> lock(mutex);
     publish(sync.Add(std::move(tile), MonotonicNow()));
   });
+  dds::Reader<topics::Triggers> triggers(participant, [&](const auto& msg, const auto&) {
+    std::lock_guard<std::mutex> lock(mutex);
+    publish(sync.Expect(FromMsgTime(msg.header().stamp()), msg.camera_ids()));
+  });
   dds::Reader<topics::Calibration> calibration(participant, [&](const auto& msg, const auto&) {
     std::lock_guard<std::mutex> lock(mutex);
     for (const auto& c : msg.cameras()) sync.AcceptCalibrationVersion(c.camera_id(), msg.version());
     LogInfo(kComponent, "accepting calibration version ", msg.version());
+    progress.calibration_version = std::max(progress.calibration_version, msg.version());
+    progress_publisher.Publish(progress);
   });
+  const int cameras = static_cast<int>(sync_options.camera_ids.size());
+  if (config.pacing() == config::LOCKSTEP &&
+      !dds::WaitUntilMatched(
+          [&] {
+            return tiles.MatchedWriters() >= cameras && triggers.MatchedWriters() >= 1 &&
+                   hypotheses_writer.MatchedReaders() >= 1 && (image_period <= 0 || image_writer.MatchedReaders() >= 1);
+          },
+          kComponent, "every camera's tile writer, the trigger source and the tracker's readers (lockstep)")) {
+    return 0;
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    progress_publisher.Publish(progress);
+  }
 
   LogInfo(kComponent, "started: ", sync_options.camera_ids.size(), " cameras, tiles on a grid of ",
           sync_options.region.width_px, "x", sync_options.region.height_px, " px");

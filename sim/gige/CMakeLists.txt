@@ -5,8 +5,13 @@ target_link_libraries(asparagus_sim_gige PUBLIC asparagus_common PkgConfig::ARAV
   opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads)
 asparagus_warnings(asparagus_sim_gige)
 
+# The trigger generator of lockstep pacing, for sim_serve (DDS).
+add_library(asparagus_lockstep_trigger STATIC lockstep_trigger.cc)
+target_link_libraries(asparagus_lockstep_trigger PUBLIC asparagus_sim_gige asparagus_dds)
+asparagus_warnings(asparagus_lockstep_trigger)
+
 add_executable(sim_serve sim_serve.cc)
-target_link_libraries(sim_serve PRIVATE asparagus_sim_gige asparagus_sim_dataset)
+target_link_libraries(sim_serve PRIVATE asparagus_lockstep_trigger asparagus_sim_dataset)
 asparagus_warnings(sim_serve)
 
 add_executable(sim_gige_rate sim_gige_rate.cc)

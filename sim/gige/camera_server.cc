@@ -72,6 +72,7 @@ struct TriggerClock {
   std::atomic<int> streaming{0};
   std::atomic<int64_t> first_streaming_us{kUnset};
   std::atomic<int64_t> first_grid{kUnset};
+  std::atomic<int64_t> released{-1};  // lockstep: the newest trigger released
 };
 
 // The fill hook of one fake camera: picks the trigger, copies the frame (or the selected region of
@@ -157,7 +158,110 @@ class CameraFeed {
   }
 
   static void Fill(ArvBuffer* buffer, void* self, guint32, guint32, ArvPixelFormat format) {
-    static_cast<CameraFeed*>(self)->FillBuffer(buffer, format);
+    auto* feed = static_cast<CameraFeed*>(self);
+    if (feed->options_.lockstep) {
+      feed->FillLockstep(buffer, format);
+    } else {
+      feed->FillBuffer(buffer, format);
+    }
+  }
+
+  // Lockstep: the camera waits for the server's software trigger (Release), whatever mode a
+  // client left it in; polled every millisecond.
+  void EnsureSoftwareTrigger() {
+    guint32 mode = 0, source = 0;
+    arv_fake_camera_read_register(fake_, ARV_FAKE_CAMERA_REGISTER_TRIGGER_MODE, &mode);
+    arv_fake_camera_read_register(fake_, ARV_FAKE_CAMERA_REGISTER_TRIGGER_SOURCE, &source);
+    if (mode == 1 && source == kSoftwareTriggerSource) return;
+    arv_fake_camera_write_register(fake_, ARV_FAKE_CAMERA_REGISTER_TRIGGER_MODE, 1);
+    arv_fake_camera_write_register(fake_, ARV_FAKE_CAMERA_REGISTER_TRIGGER_SOURCE, kSoftwareTriggerSource);
+    arv_fake_camera_set_trigger_frequency(fake_, 1000.0);
+  }
+
+  // A stream gets every released trigger once, in order, from the newest released when it began.
+  void FillLockstep(ArvBuffer* buffer, ArvPixelFormat format) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!streamed_.exchange(true)) clock_->CameraStreams(g_get_real_time());
+    const guint16 port = StreamPort();
+    if (port != stream_port_) {
+      stream_port_ = port;
+      stream_has_frame_ = false;
+      stream_last_trigger_ = -1;
+    }
+    EnsureSoftwareTrigger();
+    const int64_t released = clock_->released.load();
+    const int64_t next = stream_last_trigger_ < 0 ? released : stream_last_trigger_ + 1;
+    std::shared_ptr<const cv::Mat> frame;
+    if (released >= 0 && next <= released) {
+      stream_last_trigger_ = next;
+      stats_.last_trigger = next;
+      if (next >= frames_->TriggerCount()) {
+        past_end_ = true;
+      } else {
+        frame = Fitting(frames_->Frame(index_, next), format);
+        if (!frame) ++stats_.frames_dropped;
+      }
+    }
+    if (frame) return Send(buffer, *frame, frames_->TriggerStamp(next));
+    if (!stream_has_frame_) return SendBlack(buffer, 0);  // shows the client its camera is alive
+    arv_buffer_set_frame_id(buffer, frame_id_);  // a duplicate: the client discards it
+  }
+
+  // The frame, or null when it cannot fill the region and pixel format the client asked for.
+  std::shared_ptr<const cv::Mat> Fitting(std::shared_ptr<const cv::Mat> frame, ArvPixelFormat format) {
+    if (!frame) return frame;
+    const Region r = ClientRegion();
+    const bool fits = format == ToArvPixelFormat(spec_.pixel_format) && r.x + r.width <= static_cast<guint32>(frame->cols) &&
+                      r.y + r.height <= static_cast<guint32>(frame->rows) &&
+                      static_cast<size_t>(r.width) * BytesPerPixel(spec_.pixel_format) * r.height <=
+                          arv_fake_camera_get_payload(fake_);
+    if (fits) return frame;
+    if (stats_.format_mismatches++ == 0) {
+      LogWarn("sim_gige", "camera ", spec_.serial, ": client asked for pixel format 0x", std::hex, format, std::dec,
+              " region ", r.width, "x", r.height, "+", r.x, "+", r.y, "; the frames are ", frame->cols, "x",
+              frame->rows, " ", config::PixelFormat_Name(spec_.pixel_format), "; not sending");
+    }
+    return nullptr;
+  }
+
+  struct Region {
+    guint32 width = 0, height = 0, x = 0, y = 0;
+  };
+  Region ClientRegion() const {
+    Region r;
+    arv_fake_camera_read_register(fake_, ARV_FAKE_CAMERA_REGISTER_WIDTH, &r.width);
+    arv_fake_camera_read_register(fake_, ARV_FAKE_CAMERA_REGISTER_HEIGHT, &r.height);
+    arv_fake_camera_read_register(fake_, ARV_FAKE_CAMERA_REGISTER_X_OFFSET, &r.x);
+    arv_fake_camera_read_register(fake_, ARV_FAKE_CAMERA_REGISTER_Y_OFFSET, &r.y);
+    return r;
+  }
+
+  void Send(ArvBuffer* buffer, const cv::Mat& frame, TimeNs stamp) {
+    const Region r = ClientRegion();
+    const size_t row_bytes = static_cast<size_t>(r.width) * BytesPerPixel(spec_.pixel_format);
+    auto* data = static_cast<uint8_t*>(const_cast<void*>(arv_buffer_get_data(buffer, nullptr)));
+    for (guint32 row = 0; row < r.height; ++row) {
+      std::memcpy(data + row * row_bytes, frame.ptr<uint8_t>(r.y + row) + r.x * BytesPerPixel(spec_.pixel_format),
+                  row_bytes);
+    }
+    ++stats_.frames_sent;
+    Stamp(buffer, stamp);
+  }
+
+  // Black, untriggered when `stamp` is 0.
+  void SendBlack(ArvBuffer* buffer, TimeNs stamp) {
+    const Region r = ClientRegion();
+    const size_t bytes = static_cast<size_t>(r.width) * BytesPerPixel(spec_.pixel_format) * r.height;
+    auto* data = static_cast<uint8_t*>(const_cast<void*>(arv_buffer_get_data(buffer, nullptr)));
+    std::memset(data, 0, std::min(arv_fake_camera_get_payload(fake_), bytes));
+    ++(stamp != 0 ? stats_.black_frames : stats_.untriggered_frames);
+    Stamp(buffer, stamp);
+  }
+
+  void Stamp(ArvBuffer* buffer, TimeNs stamp) {
+    arv_buffer_set_timestamp(buffer, static_cast<guint64>(stamp));
+    arv_buffer_set_frame_id(buffer, ++frame_id_);
+    stream_has_frame_ = true;
   }
 
   void FillBuffer(ArvBuffer* buffer, ArvPixelFormat format) {
@@ -289,6 +393,8 @@ class CameraFeed {
   guint32 saved_period_us_ = 0;       // the frame period while catching up at half of it, or 0
   // ~2.5 times Aravis' 100 ms oversleep: later than that is a pause, not a late thread.
   static constexpr int64_t kMaxCatchUpUs = 250'000;
+  // The fake camera's TriggerSource value of "Software".
+  static constexpr guint32 kSoftwareTriggerSource = 1;
   std::atomic<bool> past_end_{false};
   std::atomic<bool> streamed_{false};
 };
@@ -426,6 +532,28 @@ std::optional<TimeNs> CameraServer::FirstTriggerStamp() const {
 }
 
 TimeNs CameraServer::TriggerPeriod() const { return clock_->period_ns; }
+
+void CameraServer::Release(int64_t trigger) {
+  clock_->released = trigger;
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (ArvGvFakeCamera* gv : cameras_) {
+    if (gv == nullptr) continue;
+    arv_fake_camera_write_register(arv_gv_fake_camera_get_fake_camera(gv), ARV_FAKE_CAMERA_REGISTER_TRIGGER_SOFTWARE, 1);
+  }
+}
+
+bool CameraServer::AllStreamed() const {
+  for (const auto& feed : feeds_) {
+    if (!feed->Streamed()) return false;
+  }
+  return true;
+}
+
+std::vector<bool> CameraServer::Delivers(int64_t trigger) const {
+  std::vector<bool> delivers;
+  for (int c = 0; c < camera_count(); ++c) delivers.push_back(frames_->Frame(c, trigger) != nullptr);
+  return delivers;
+}
 
 bool CameraServer::Finished() const {
   if (options_.loop) return false;

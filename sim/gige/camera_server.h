@@ -64,6 +64,12 @@ struct ServerOptions {
   // first camera streamed, trigger 0 comes with the cameras that stream (with a warning).
   bool start_together = false;
   double start_together_timeout_s = 10.0;
+  // Lockstep pacing: the cameras are triggered by Release(k) alone, as by a trigger generator
+  // that waits for the slowest process (deploy/README.md, "Pacing"): each stream gets trigger k
+  // once, within about a millisecond of Release(k) (the cameras run in software-trigger mode), a
+  // new stream starting at the newest released trigger. Frames carry the provider's stamps, and
+  // there are no laps. rate_hz only sets the cameras' AcquisitionFrameRate.
+  bool lockstep = false;
 };
 
 struct ServedCameraStats {
@@ -117,6 +123,12 @@ class CameraServer {
   std::optional<TimeNs> FirstTriggerStamp() const;
   // The trigger period, ns.
   TimeNs TriggerPeriod() const;
+  // Lockstep: triggers the cameras for `trigger` (0, 1, 2, ... in order).
+  void Release(int64_t trigger);
+  // Every camera has had a client streaming.
+  bool AllStreamed() const;
+  // Of the cameras, the ones that have a frame of `trigger` (the others drop it).
+  std::vector<bool> Delivers(int64_t trigger) const;
 
  private:
   std::shared_ptr<FrameProvider> frames_;

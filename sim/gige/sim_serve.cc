@@ -1,9 +1,7 @@
-// sim_serve <dataset> [--rate-hz R] [--loop] [--first-address A] [--max-frames N]
-//           [--wall-clock-stamps FILE] [--ready-file FILE] [--start-together]
-// sim_serve --print-rig <dataset> [--first-address A]: prints the dataset's rig with each camera's
-// source set to the GigE Vision camera sim_serve serves for it, for the nodes' configuration.
-// Serves a dataset's cameras as GigE Vision cameras (one address and serial per camera) until
-// Ctrl-C. See sim/gige/README.md.
+// sim_serve <dataset> [options]: serves a dataset's cameras as GigE Vision cameras (one address
+// and serial per camera) until Ctrl-C, in realtime or lockstep pacing. sim_serve --print-rig
+// <dataset>: prints the dataset's rig with each camera's source set to the GigE Vision camera
+// sim_serve serves for it, for the nodes' configuration. See sim/gige/README.md; --help.
 #include <arpa/inet.h>
 
 #include <atomic>
@@ -12,36 +10,58 @@
 #include <cstdio>
 #include <cstdlib>
 #include <stdexcept>
+#include <sstream>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <google/protobuf/text_format.h>
 
 #include "common/log.h"
+#include "common/node_main.h"
 #include "common/rig.h"
 #include "sim/gige/camera_server.h"
+#include "sim/gige/lockstep_trigger.h"
 #include "sim/trigger_schedule.h"
 
 namespace {
 
-std::atomic<bool> g_stop{false};
-void OnSignal(int) { g_stop = true; }
 
-int Usage(const char* why) {
-  std::fprintf(stderr,
-               "sim_serve: %s\n"
-               "usage: sim_serve <dataset> [--rate-hz R] [--loop] [--first-address 127.0.0.2]\n"
-               "                 [--max-frames N] [--wall-clock-stamps FILE] [--ready-file FILE]\n"
-               "                 [--start-together]\n"
-               "  Serves camera i of <dataset>/rig.pbtxt on first-address + i with serial = its\n"
-               "  id; the rate defaults to the rig's trigger_rate_hz. With --wall-clock-stamps,\n"
-               "  frames carry the wall-clock time of their trigger, and FILE receives, once the\n"
-               "  first frame is sent, the lines first_trigger_stamp_ns, period_ns, triggers and\n"
-               "  frame_indices (the dataset frame of trigger k is frame_indices[k %% triggers]).\n"
-               "  With --start-together, trigger 0 waits until every camera streams (at most 10 s);\n"
-               "  until then the cameras send black frames stamped 0.\n",
-               why);
+constexpr const char* kUsage =
+    "usage: sim_serve <dataset> [--rate-hz R] [--loop] [--first-address 127.0.0.2]\n"
+    "                 [--max-frames N] [--wall-clock-stamps FILE] [--ready-file FILE]\n"
+    "                 [--start-together] [--pace realtime|lockstep] [lockstep options]\n"
+    "       sim_serve --print-rig <dataset> [--first-address A] [--pace realtime|lockstep]\n"
+    "  Serves camera i of <dataset>/rig.pbtxt on first-address + i with serial = its\n"
+    "  id; the rate defaults to the rig's trigger_rate_hz. With --wall-clock-stamps,\n"
+    "  frames carry the wall-clock time of their trigger, and FILE receives, once the\n"
+    "  first frame is sent, the lines first_trigger_stamp_ns, period_ns, triggers,\n"
+    "  frame_indices (the dataset frame of trigger k is frame_indices[k % triggers]),\n"
+    "  pacing, and in lockstep the stamps of the triggers.\n"
+    "  With --start-together, trigger 0 waits until every camera streams (at most 10 s);\n"
+    "  until then the cameras send black frames stamped 0.\n"
+    "  --pace lockstep: trigger k+1 fires only once every process has finished trigger k\n"
+    "  (rt/asparagus/progress; deploy/README.md, \"Pacing\"); frames carry the dataset's stamps;\n"
+    "  no laps. Lockstep options:\n"
+    "    --domain N --profiles A.xml,B.xml   the DDS domain and Fast DDS XML files (required)\n"
+    "    --lockstep-calib                    calib_node takes features and publishes calibrations\n"
+    "    --lockstep-odometry NAME            NAME publishes odometry up to each trigger\n"
+    "    --lockstep-wait A,B                 further processes to wait for before trigger 0\n"
+    "    --stall-timeout-s S                 a trigger waiting longer fires anyway (default 60)\n"
+    "  With --print-rig, --pace lockstep sets each camera's stall_timeout_s to an hour.\n";
+
+int Usage(const std::string& why) {
+  std::fprintf(stderr, "sim_serve: %s\n%s", why.c_str(), kUsage);
   return 2;
+}
+
+std::vector<std::string> SplitList(const std::string& text) {
+  std::vector<std::string> items;
+  std::stringstream s(text);
+  for (std::string item; std::getline(s, item, ',');) {
+    if (!item.empty()) items.push_back(item);
+  }
+  return items;
 }
 
 std::string AddressPlus(const std::string& first, int i) {
@@ -55,7 +75,7 @@ std::string AddressPlus(const std::string& first, int i) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+static int Serve(int argc, char** argv) {
   using namespace asparagus;
   using namespace asparagus::sim::gige;
   std::string dataset, first_address = "127.0.0.2";
@@ -65,6 +85,9 @@ int main(int argc, char** argv) {
   bool print_rig = false;
   long long max_frames = 0;
   std::string stamps_file, ready_file;
+  bool lockstep = false;
+  bool have_domain = false;
+  LockstepTriggerOptions lockstep_options;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     auto value = [&](const char* name) -> const char* {
@@ -72,7 +95,10 @@ int main(int argc, char** argv) {
       (void)name;
       return argv[++i];
     };
-    if (arg == "--loop") {
+    if (arg == "--help" || arg == "-h") {
+      std::printf("%s", kUsage);
+      return 0;
+    } else if (arg == "--loop") {
       loop = true;
     } else if (arg == "--start-together") {
       start_together = true;
@@ -99,8 +125,37 @@ int main(int argc, char** argv) {
       const char* v = value("--wall-clock-stamps");
       if (v == nullptr) return Usage("--wall-clock-stamps needs a file");
       stamps_file = v;
+    } else if (arg == "--pace") {
+      const char* v = value("--pace");
+      if (v == nullptr || (std::string(v) != "realtime" && std::string(v) != "lockstep")) {
+        return Usage("--pace needs realtime or lockstep");
+      }
+      lockstep = std::string(v) == "lockstep";
+    } else if (arg == "--domain") {
+      const char* v = value("--domain");
+      if (v == nullptr || std::atoll(v) < 0 || std::atoll(v) > 232) return Usage("--domain needs a DDS domain id 0..232");
+      lockstep_options.domain_id = static_cast<uint32_t>(std::atoll(v));
+      have_domain = true;
+    } else if (arg == "--profiles") {
+      const char* v = value("--profiles");
+      if (v == nullptr || SplitList(v).empty()) return Usage("--profiles needs Fast DDS XML files, comma-separated");
+      lockstep_options.profiles = SplitList(v);
+    } else if (arg == "--lockstep-calib") {
+      lockstep_options.calib_node = true;
+    } else if (arg == "--lockstep-odometry") {
+      const char* v = value("--lockstep-odometry");
+      if (v == nullptr || *v == '\0') return Usage("--lockstep-odometry needs a process name");
+      lockstep_options.odometry_node = v;
+    } else if (arg == "--lockstep-wait") {
+      const char* v = value("--lockstep-wait");
+      if (v == nullptr) return Usage("--lockstep-wait needs process names, comma-separated");
+      lockstep_options.ready_nodes = SplitList(v);
+    } else if (arg == "--stall-timeout-s") {
+      const char* v = value("--stall-timeout-s");
+      if (v == nullptr || !(std::atof(v) > 0)) return Usage("--stall-timeout-s needs a positive time");
+      lockstep_options.stall_timeout_s = std::atof(v);
     } else if (!arg.empty() && arg[0] == '-') {
-      return Usage(("unknown option " + arg).c_str());
+      return Usage("unknown option " + arg);
     } else if (dataset.empty()) {
       dataset = arg;
     } else {
@@ -108,9 +163,10 @@ int main(int argc, char** argv) {
     }
   }
   if (dataset.empty()) return Usage("no dataset given");
-  // Before loading, which can take seconds: an interrupt then still ends the program normally.
-  std::signal(SIGINT, OnSignal);
-  std::signal(SIGTERM, OnSignal);
+  if (lockstep && !print_rig && (!have_domain || lockstep_options.profiles.empty())) {
+    return Usage("--pace lockstep needs --domain and --profiles");
+  }
+  if (lockstep && loop) return Usage("--loop and --pace lockstep exclude each other (lockstep has no laps)");
 
   try {
     if (print_rig) {
@@ -119,6 +175,8 @@ int main(int argc, char** argv) {
         config::Camera* cam = rig.mutable_camera(c);
         cam->mutable_aravis()->set_serial(cam->id());
         cam->mutable_aravis()->set_address(AddressPlus(first_address, c));
+        // A lockstep trigger can wait as long as the slowest process takes.
+        if (lockstep) cam->mutable_aravis()->set_stall_timeout_s(3600);
       }
       std::string text;
       google::protobuf::TextFormat::PrintToString(rig, &text);
@@ -127,12 +185,13 @@ int main(int argc, char** argv) {
     }
     LogInfo("sim_serve", "loading ", dataset);
     LoadedDataset loaded = LoadDataset(dataset, max_frames);
-    if (g_stop) return 0;
+    if (ShutdownRequested()) return 0;
     ServerOptions options;
     options.rate_hz = rate_hz > 0 ? rate_hz : loaded.rig.trigger_rate_hz();
     options.loop = loop;
     options.start_together = start_together;
-    options.wall_clock_stamps = !stamps_file.empty();
+    options.wall_clock_stamps = !stamps_file.empty() && !lockstep;
+    options.lockstep = lockstep;
     std::vector<CameraSpec> specs;
     for (int c = 0; c < loaded.rig.camera_size(); ++c) {
       const config::Camera& cam = loaded.rig.camera(c);
@@ -152,9 +211,25 @@ int main(int argc, char** argv) {
     std::fflush(stdout);
     // Every camera is listening: clients may open them now.
     if (!ready_file.empty()) std::fclose(std::fopen(ready_file.c_str(), "w"));
+    if (lockstep) {
+      for (int c = 0; c < server.camera_count(); ++c) lockstep_options.camera_ids.push_back(server.spec(c).serial);
+      const LockstepTriggerReport report = DriveLockstep(server, *loaded.frames, lockstep_options, [&] {
+        if (stamps_file.empty()) return;
+        sim::TriggerSchedule schedule;
+        schedule.lockstep = true;
+        schedule.frame_indices = loaded.frame_indices;
+        for (int64_t k = 0; k < loaded.frames->TriggerCount(); ++k) schedule.stamps.push_back(loaded.frames->TriggerStamp(k));
+        schedule.first_stamp_ns = schedule.stamps.front();
+        schedule.period_ns = server.TriggerPeriod();
+        sim::WriteTriggerSchedule(stamps_file, schedule);
+      });
+      std::printf("lockstep: fired %lld trigger(s), %lld stall(s)\n", static_cast<long long>(report.triggers),
+                  static_cast<long long>(report.stalls));
+      return 0;
+    }
     auto next_report = std::chrono::steady_clock::now() + std::chrono::seconds(10);
     bool stamps_written = stamps_file.empty();
-    while (!g_stop && !server.Finished()) {
+    while (!ShutdownRequested() && !server.Finished()) {
       std::this_thread::sleep_for(std::chrono::milliseconds(stamps_written ? 100 : 5));
       if (!stamps_written && server.FirstTriggerStamp()) {
         sim::TriggerSchedule schedule;
@@ -176,10 +251,14 @@ int main(int argc, char** argv) {
         }
       }
     }
-    std::printf("%s\n", g_stop ? "stopped" : "dataset finished");
+    std::printf("%s\n", ShutdownRequested() ? "stopped" : "dataset finished");
   } catch (const std::exception& e) {
     std::fprintf(stderr, "sim_serve: %s\n", e.what());
     return 1;
   }
   return 0;
+}
+
+int main(int argc, char** argv) {
+  return asparagus::RunMain("sim_serve", [&] { return Serve(argc, argv); });
 }

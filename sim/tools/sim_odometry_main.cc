@@ -1,88 +1,170 @@
-// sim_odometry: the harvester's wheel odometry on the simulated bed. At every trigger of a running
-// sim_serve (its --wall-clock-stamps schedule) it publishes the rig's true velocity, in the rig
-// frame, with seeded noise, on rt/asparagus/odometry.
-//
-// sim_odometry --dataset DIR --stamps FILE --domain N --profiles A.xml,B.xml [--noise-m-s 0.01]
+// sim_odometry: the harvester's wheel odometry on the simulated bed (sim/odometry.h) on
+// rt/asparagus/odometry: the rig's true velocity at the encoder's own rate, late, with a scale
+// error, a bias, noise and wheel-slip bursts, each an option. Realtime pacing: each sample is
+// published when it arrives, on the trigger schedule of a running sim_serve (its
+// --wall-clock-stamps file), lap after lap. Lockstep pacing: at each trigger sim_serve announces
+// (rt/asparagus/triggers), the samples that have arrived by then, and then its progress
+// (rt/asparagus/progress, "sim_odometry"), which tracker_node waits for. --help lists the options.
 #include <cmath>
 #include <cstdio>
-#include <fstream>
+#include <cstdlib>
+#include <tuple>
 #include <map>
-#include <random>
+#include <mutex>
 #include <sstream>
-#include <thread>
 
 #include "common/config.h"
 #include "common/dds.h"
 #include "common/msg_conversions.h"
 #include "common/node_main.h"
+#include "common/progress.h"
 #include "common/topics.h"
 #include "sim/dataset.h"
+#include "sim/odometry.h"
 #include "sim/trigger_schedule.h"
 
 namespace asparagus::sim {
 namespace {
 
-int Run(int argc, char** argv) {
-  std::string dataset_dir, stamps;
+constexpr const char* kUsage =
+    "usage: sim_odometry --dataset DIR --stamps FILE --domain N --profiles A.xml,B.xml\n"
+    "                    [--pace realtime|lockstep] [--rate-hz 50] [--latency-s 0.005:0.02]\n"
+    "                    [--noise-m-s 0.01] [--scale-error 0] [--bias-m-s 0]\n"
+    "                    [--slip-bursts-per-s 0] [--slip 0.05:0.2] [--slip-duration-s 0.2:1]\n"
+    "                    [--seed 7]\n"
+    "  --scale-error E: the encoder reads (1 + E) times the speed (a worn wheel: +-0.02).\n"
+    "  Slip bursts come as a Poisson process; in each the wheels over-read by a fraction drawn\n"
+    "  from --slip for a time drawn from --slip-duration-s.\n";
+
+struct Args {
+  std::string dataset, stamps;
   uint32_t domain = 0;
   std::vector<std::string> profiles;
-  double noise = 0.01;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string k = argv[i], v = argv[i + 1];
-    if (k == "--dataset") dataset_dir = v;
-    else if (k == "--stamps") stamps = v;
-    else if (k == "--domain") domain = static_cast<uint32_t>(std::stoul(v));
-    else if (k == "--noise-m-s") noise = std::stod(v);
-    else if (k == "--profiles") {
-      std::stringstream s(v);
-      for (std::string f; std::getline(s, f, ',');) profiles.push_back(f);
-    } else {
-      throw ConfigError("sim_odometry: unknown option " + k + "\n");
+  bool lockstep = false;
+  OdometryModel model;
+};
+
+std::pair<double, double> Range(const std::string& text, const std::string& option) {
+  const size_t colon = text.find(':');
+  if (colon == std::string::npos) throw ConfigError("sim_odometry: " + option + " needs MIN:MAX, got '" + text + "'\n");
+  return {std::stod(text.substr(0, colon)), std::stod(text.substr(colon + 1))};
+}
+
+Args ParseArgs(int argc, char** argv) {
+  Args a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string k = argv[i];
+    if (k == "--help" || k == "-h") {
+      std::printf("%s", kUsage);
+      std::exit(0);
+    }
+    if (i + 1 >= argc) throw ConfigError("sim_odometry: " + k + " needs a value\n" + kUsage);
+    const std::string v = argv[++i];
+    try {
+      if (k == "--dataset") a.dataset = v;
+      else if (k == "--stamps") a.stamps = v;
+      else if (k == "--domain") a.domain = static_cast<uint32_t>(std::stoul(v));
+      else if (k == "--pace" && (v == "realtime" || v == "lockstep")) a.lockstep = v == "lockstep";
+      else if (k == "--rate-hz") a.model.rate_hz = std::stod(v);
+      else if (k == "--latency-s") std::tie(a.model.latency_min_s, a.model.latency_max_s) = Range(v, k);
+      else if (k == "--noise-m-s") a.model.noise_m_s = std::stod(v);
+      else if (k == "--scale-error") a.model.scale_error = std::stod(v);
+      else if (k == "--bias-m-s") a.model.bias_m_s = std::stod(v);
+      else if (k == "--slip-bursts-per-s") a.model.slip_bursts_per_s = std::stod(v);
+      else if (k == "--slip") std::tie(a.model.slip_min, a.model.slip_max) = Range(v, k);
+      else if (k == "--slip-duration-s") std::tie(a.model.slip_min_s, a.model.slip_max_s) = Range(v, k);
+      else if (k == "--seed") a.model.seed = std::stoull(v);
+      else if (k == "--profiles") {
+        std::stringstream s(v);
+        for (std::string f; std::getline(s, f, ',');) a.profiles.push_back(f);
+      } else {
+        throw ConfigError("sim_odometry: unknown option " + k + " " + v + "\n" + kUsage);
+      }
+    } catch (const std::logic_error&) {
+      throw ConfigError("sim_odometry: " + k + ": not a number: '" + v + "'\n");
     }
   }
-  if (dataset_dir.empty() || stamps.empty() || profiles.empty()) {
-    throw ConfigError("usage: sim_odometry --dataset DIR --stamps FILE --domain N --profiles A.xml,B.xml\n");
-  }
-  const Dataset dataset = ReadDataset(dataset_dir);
-  std::map<int64_t, Pose3> pose;
-  for (const DatasetRow& r : dataset.rows) pose[r.frame_index] = r.T_field_rig;
-  dds::LoadProfiles(profiles);
-  dds::Participant participant(domain, "sim_odometry");
-  dds::Writer<topics::Odometry> writer(participant);
+  if (a.dataset.empty() || a.stamps.empty() || a.profiles.empty()) throw ConfigError(std::string("sim_odometry: ") + kUsage);
+  if (const std::string p = a.model.Problems(); !p.empty()) throw ConfigError("sim_odometry: " + p);
+  return a;
+}
 
+geometry_msgs::msg::TwistWithCovarianceStamped ToMsg(const OdometrySample& s, TimeNs stamp) {
+  geometry_msgs::msg::TwistWithCovarianceStamped m;
+  m.header().stamp(ToMsgTime(stamp));
+  m.header().frame_id("rig");
+  m.twist().twist().linear().x(s.velocity_m_s.x());
+  m.twist().twist().linear().y(s.velocity_m_s.y());
+  m.twist().twist().angular().z(s.yaw_rate_rad_s);
+  m.twist().covariance()[0] = s.velocity_variance;
+  m.twist().covariance()[7] = s.velocity_variance;
+  m.twist().covariance()[14] = s.velocity_variance;
+  m.twist().covariance()[35] = 1e-4;
+  return m;
+}
+
+// Lap after lap of the schedule, each sample at its arrival on the wall clock.
+void PublishRealtime(const std::vector<OdometrySample>& samples, const TriggerSchedule& schedule, TimeNs dataset_t0,
+                     dds::Writer<topics::Odometry>& writer) {
+  const TimeNs lap = schedule.triggers() * schedule.period_ns;
+  for (int64_t l = std::max<int64_t>(0, (WallClockNow() - schedule.first_stamp_ns) / lap); !ShutdownRequested(); ++l) {
+    const TimeNs offset = schedule.first_stamp_ns + l * lap - dataset_t0;
+    for (const OdometrySample& s : samples) {
+      if (s.stamp_ns - dataset_t0 >= lap) break;  // beyond the triggers served
+      const TimeNs wait = s.arrival_ns + offset - WallClockNow();
+      if (wait < 0) continue;
+      if (WaitForShutdown(std::chrono::nanoseconds(wait))) return;
+      writer.Write(ToMsg(s, s.stamp_ns + offset));
+    }
+  }
+}
+
+// At each announced trigger, what has arrived by then, then the progress.
+void PublishLockstep(const std::vector<OdometrySample>& samples, dds::Participant& participant,
+                     dds::Writer<topics::Odometry>& writer) {
+  dds::ProgressPublisher progress(participant, "sim_odometry");
+  std::mutex mutex;
+  size_t next = 0;
+  NodeProgress state;
+  dds::Reader<topics::Triggers> triggers(participant, [&](const auto& msg, const auto&) {
+    const TimeNs stamp = FromMsgTime(msg.header().stamp());
+    std::lock_guard<std::mutex> lock(mutex);
+    for (; next < samples.size() && samples[next].arrival_ns <= stamp; ++next) {
+      writer.Write(ToMsg(samples[next], samples[next].stamp_ns));
+    }
+    state.stamp_ns = std::max(state.stamp_ns, stamp);
+    progress.Publish(state);
+  });
+  if (!dds::WaitUntilMatched([&] { return triggers.MatchedWriters() >= 1 && writer.MatchedReaders() >= 1; },
+                             "sim_odometry", "the trigger source and the tracker's reader (lockstep)")) {
+    return;
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    progress.Publish(state);
+  }
+  while (!WaitForShutdown(std::chrono::milliseconds(100))) {
+  }
+}
+
+int Run(const Args& args) {
+  const Dataset dataset = ReadDataset(args.dataset);
+  std::vector<std::pair<TimeNs, Pose3>> poses;
+  for (const DatasetRow& r : dataset.rows) poses.emplace_back(r.trigger_stamp_ns, r.T_field_rig);
+  const std::vector<OdometrySample> samples = SimulateOdometry(poses, args.model);
+  dds::LoadProfiles(args.profiles);
+  dds::Participant participant(args.domain, "sim_odometry");
+  dds::Writer<topics::Odometry> writer(participant);
+  if (args.lockstep) {
+    PublishLockstep(samples, participant, writer);
+    return 0;
+  }
   std::optional<TriggerSchedule> schedule;
   while (!schedule && !ShutdownRequested()) {
-    schedule = ReadTriggerSchedule(stamps);
+    schedule = ReadTriggerSchedule(args.stamps);
     if (!schedule) WaitForShutdown(std::chrono::milliseconds(20));
   }
-  if (!schedule) return 0;  // stopped before the cameras started
-  std::mt19937_64 rng(7);
-  std::normal_distribution<double> gauss(0, noise);
-  const double dt = ToSeconds(schedule->period_ns);
-  for (int64_t k = std::max<int64_t>(0, (WallClockNow() - schedule->first_stamp_ns) / schedule->period_ns); !ShutdownRequested(); ++k) {
-    const TimeNs stamp = schedule->first_stamp_ns + k * schedule->period_ns;
-    // Paced to the trigger: odometry is a real-time sensor.
-    const TimeNs wait = stamp - WallClockNow();
-    if (wait > 0 && WaitForShutdown(std::chrono::nanoseconds(wait))) break;
-    const int64_t t = k % schedule->triggers();
-    const int64_t a = schedule->frame_indices[static_cast<size_t>(t == schedule->triggers() - 1 ? t - 1 : t)];
-    const int64_t b = schedule->frame_indices[static_cast<size_t>(t == schedule->triggers() - 1 ? t : t + 1)];
-    if (!pose.count(a) || !pose.count(b)) continue;
-    const Pose3 delta = pose[a].inverse() * pose[b];  // motion in the rig frame of frame a
-    const Eigen::Vector3d v = delta.translation() / (dt * static_cast<double>(b - a));
-    const double yaw_rate = std::atan2(delta.linear()(1, 0), delta.linear()(0, 0)) / (dt * static_cast<double>(b - a));
-    geometry_msgs::msg::TwistWithCovarianceStamped m;
-    m.header().stamp(ToMsgTime(stamp));
-    m.header().frame_id("rig");
-    m.twist().twist().linear().x(v.x() + gauss(rng));
-    m.twist().twist().linear().y(v.y() + gauss(rng));
-    m.twist().twist().angular().z(yaw_rate);
-    m.twist().covariance()[0] = noise * noise;
-    m.twist().covariance()[7] = noise * noise;
-    m.twist().covariance()[14] = noise * noise;
-    m.twist().covariance()[35] = 1e-4;
-    writer.Write(m);
-  }
+  if (schedule) PublishRealtime(samples, *schedule, poses.front().first, writer);
   return 0;
 }
 
@@ -90,5 +172,5 @@ int Run(int argc, char** argv) {
 }  // namespace asparagus::sim
 
 int main(int argc, char** argv) {
-  return asparagus::RunMain("sim_odometry", [&]() -> int { return asparagus::sim::Run(argc, argv); });
+  return asparagus::RunMain("sim_odometry", [&]() -> int { return asparagus::sim::Run(asparagus::sim::ParseArgs(argc, argv)); });
 }

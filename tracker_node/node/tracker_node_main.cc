@@ -15,9 +15,11 @@
 #include "common/log.h"
 #include "common/msg_conversions.h"
 #include "common/node_main.h"
+#include "common/progress.h"
 #include "common/rig.h"
 #include "common/stats.h"
 #include "common/topics.h"
+#include "tracker_node/step_inputs.h"
 #include "tracker_node/tracker.h"
 #include "tracker_node/tracker_node_config.pb.h"
 
@@ -25,10 +27,6 @@ namespace asparagus::tracker {
 namespace {
 
 constexpr const char* kComponent = "tracker_node";
-// Hypotheses wait this long for the fused image of their instant before the step runs without it.
-constexpr TimeNs kImageWaitNs = 5'000'000;
-// Odometry older than this (from the instant's stamp) is not used.
-constexpr TimeNs kOdometryMaxAgeNs = 200'000'000;
 
 std::vector<Hypothesis> FromMsg(const asparagus_msgs::msg::HypothesisArray& m) {
   std::vector<Hypothesis> out;
@@ -127,12 +125,14 @@ int Run(const std::string& config_path) {
 
   std::mutex mutex;  // everything below
   Tracker tracker(options);
-  std::map<TimeNs, std::vector<Hypothesis>> pending;  // by stamp, waiting for their image
-  std::map<TimeNs, TimeNs> pending_since;             // stamp -> arrival (monotonic)
-  std::map<TimeNs, GroundImage> images;               // by stamp
-  std::optional<std::pair<TimeNs, Odometry>> odometry;
-  TimeNs last_step = std::numeric_limits<TimeNs>::min();
-  uint64_t steps = 0, targets = 0, late = 0, bad_images = 0, failed_steps = 0, with_image = 0;
+  StepInputOptions input_options;
+  input_options.pacing = config.pacing();
+  input_options.image_wait_ns = FromSeconds(config.image_wait_s());
+  input_options.odometry_max_age_ns = FromSeconds(config.odometry_max_age_s());
+  input_options.wait_for_odometry = !config.odometry_node().empty();
+  input_options.max_pending = static_cast<int>(config.max_pending_instants());
+  StepInputs inputs(input_options);
+  uint64_t steps = 0, targets = 0, bad_images = 0, failed_steps = 0, with_image = 0;
   uint64_t decisions[4] = {0, 0, 0, 0};
   RecentPercentiles step_ms(2048), trigger_to_target_ms(1024);
   Throttle warn_log(kNsPerSecond);
@@ -141,24 +141,15 @@ int Run(const std::string& config_path) {
   dds::Writer<topics::Tracks> tracks_writer(participant);
   dds::Writer<topics::HarvestTargets> targets_writer(participant);
   dds::DiagnosticsPublisher diagnostics(participant, "tracker_node", "central");
+  dds::ProgressPublisher progress_publisher(participant, "tracker_node");
+  NodeProgress progress;
 
   // Under `mutex`: runs the step of one instant.
-  auto step = [&](TimeNs stamp) {
-    StepInput input;
-    input.stamp = stamp;
-    input.hypotheses = std::move(pending[stamp]);
-    pending.erase(stamp);
-    pending_since.erase(stamp);
-    if (auto it = images.find(stamp); it != images.end()) {
-      input.ground = std::move(it->second);
-      ++with_image;
-    }
-    images.erase(images.begin(), images.upper_bound(stamp));
-    if (odometry && std::abs(stamp - odometry->first) < kOdometryMaxAgeNs) input.odometry = odometry->second;
+  auto step = [&](const StepInput& input) {
+    if (input.ground) ++with_image;
     const TimeNs t0 = MonotonicNow();
     try {
       const StepResult result = tracker.Step(input);
-      last_step = stamp;
       ++steps;
       step_ms.Add(ToSeconds(MonotonicNow() - t0) * 1e3);
       for (const HarvestTarget& t : result.targets) {
@@ -173,10 +164,13 @@ int Run(const std::string& config_path) {
       uint64_t held = 0;
       if (warn_log.Allow(MonotonicNow(), &held)) LogWarn(kComponent, "hypotheses dropped: ", e.what());
     }
+    progress.stamp_ns = input.stamp;
+    ++progress.inputs;
+    progress.outputs = targets;
+    progress_publisher.Publish(progress);
   };
-  // Under `mutex`: steps every pending instant up to `stamp` in order.
-  auto step_through = [&](TimeNs stamp) {
-    while (!pending.empty() && pending.begin()->first <= stamp) step(pending.begin()->first);
+  auto step_all = [&](std::vector<StepInput> ready) {
+    for (const StepInput& input : ready) step(input);
   };
 
   dds::Reader<topics::GroundImage> image_reader(participant, [&](const auto& msg, const auto&) {
@@ -187,31 +181,41 @@ int Run(const std::string& config_path) {
       ++bad_images;
       return;
     }
-    if (stamp <= last_step) return;
-    images[stamp] = std::move(*image);
-    while (images.size() > 8) images.erase(images.begin());
-    if (pending.count(stamp)) step_through(stamp);
+    std::vector<StepInput> ready;
+    inputs.AddImage(stamp, std::move(*image), MonotonicNow(), &ready);
+    step_all(std::move(ready));
   });
   dds::Reader<topics::Hypotheses> hypotheses_reader(participant, [&](const auto& msg, const auto&) {
     const TimeNs stamp = FromMsgTime(msg.header().stamp());
     std::lock_guard<std::mutex> lock(mutex);
-    if (stamp <= last_step || pending.count(stamp)) {
-      ++late;
-      return;
-    }
-    pending[stamp] = FromMsg(msg);
-    pending_since[stamp] = MonotonicNow();
-    // A newer instant: the older ones will get no image any more.
-    if (images.count(stamp)) {
-      step_through(stamp);
-    } else if (pending.size() > 1) {
-      step_through(std::prev(pending.end(), 2)->first);
-    }
+    std::vector<StepInput> ready;
+    inputs.AddHypotheses(stamp, FromMsg(msg), msg.ground_image_published(), MonotonicNow(), &ready);
+    step_all(std::move(ready));
   });
   dds::Reader<topics::Odometry> odometry_reader(participant, [&](const auto& msg, const auto&) {
     std::lock_guard<std::mutex> lock(mutex);
-    odometry = std::make_pair(FromMsgTime(msg.header().stamp()), FromMsg(msg));
+    inputs.AddOdometry(FromMsgTime(msg.header().stamp()), FromMsg(msg));
   });
+  dds::Reader<topics::Progress> progress_reader(participant, [&](const auto& msg, const auto&) {
+    if (msg.node() != config.odometry_node()) return;
+    std::lock_guard<std::mutex> lock(mutex);
+    std::vector<StepInput> ready;
+    inputs.OdometryPublishedThrough(FromMsgTime(msg.header().stamp()), &ready);
+    step_all(std::move(ready));
+  });
+  if (config.pacing() == config::LOCKSTEP &&
+      !dds::WaitUntilMatched(
+          [&] {
+            return hypotheses_reader.MatchedWriters() >= 1 && image_reader.MatchedWriters() >= 1 &&
+                   (config.odometry_node().empty() || odometry_reader.MatchedWriters() >= 1);
+          },
+          kComponent, "the writers of hypotheses, ground images and odometry (lockstep)")) {
+    return 0;
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    progress_publisher.Publish(progress);
+  }
 
   LogInfo(kComponent, "started: harvest window ", options.harvest_min_m, "-", options.harvest_max_m,
           " m, cutter at x = ", options.cutter_x_m, " m");
@@ -220,17 +224,18 @@ int Run(const std::string& config_path) {
   while (!WaitForShutdown(std::chrono::milliseconds(1))) {
     std::lock_guard<std::mutex> lock(mutex);
     const TimeNs now = MonotonicNow();
-    while (!pending.empty() && now - pending_since[pending.begin()->first] > kImageWaitNs) {
-      step(pending.begin()->first);
-    }
+    std::vector<StepInput> ready;
+    inputs.Poll(now, &ready);
+    step_all(std::move(ready));
     if (now < next_diagnostics) continue;
     next_diagnostics = now + diagnostics_period;
     dds::DiagnosticValues v;
     v.Add("steps", steps)
         .Add("steps_with_image", with_image)
         .Add("steps_failed", failed_steps)
-        .Add("hypotheses_late", late)
+        .Add("hypotheses_late", inputs.late_hypotheses())
         .Add("images_bad", bad_images)
+        .Add("images_unused", inputs.unused_images())
         .Add("targets", targets)
         .Add("targets_harvest", decisions[1])
         .Add("targets_discard", decisions[2])

@@ -1,0 +1,96 @@
+#include "tracker_node/step_inputs.h"
+
+#include <stdexcept>
+
+namespace asparagus::tracker {
+namespace {
+
+constexpr int kHypotheses = 0, kImage = 1;
+// Odometry samples kept: a second's worth at the 50 Hz of a wheel encoder.
+constexpr size_t kOdometryKept = 64;
+
+JoinOptions ToJoinOptions(const StepInputOptions& o) {
+  JoinOptions j;
+  j.sources = {"hypotheses", "ground_image"};
+  j.pacing = o.pacing;
+  j.wait_ns = o.image_wait_ns;
+  j.max_pending = o.max_pending;
+  return j;
+}
+
+}  // namespace
+
+StepInputs::StepInputs(StepInputOptions options) : options_(options), joiner_(ToJoinOptions(options)) {
+  if (options_.odometry_max_age_ns <= 0) throw std::invalid_argument("StepInputOptions: odometry_max_age_ns must be > 0");
+}
+
+void StepInputs::AddHypotheses(TimeNs stamp, std::vector<Hypothesis> hypotheses, bool image_published, TimeNs now,
+                               std::vector<StepInput>* ready) {
+  StampJoiner<Part>::Ready joined;
+  Part part;
+  part.hypotheses = std::move(hypotheses);
+  if (joiner_.Add(kHypotheses, stamp, std::move(part), now, &joined) != JoinAdded::kAccepted) ++late_hypotheses_;
+  else joiner_.Expect(stamp, {true, image_published}, &joined);
+  Collect(std::move(joined), ready);
+}
+
+void StepInputs::AddImage(TimeNs stamp, GroundImage image, TimeNs now, std::vector<StepInput>* ready) {
+  StampJoiner<Part>::Ready joined;
+  Part part;
+  part.image = std::move(image);
+  if (joiner_.Add(kImage, stamp, std::move(part), now, &joined) != JoinAdded::kAccepted) ++unused_images_;
+  Collect(std::move(joined), ready);
+}
+
+void StepInputs::AddOdometry(TimeNs stamp, const Odometry& odometry) {
+  if (!odometry_.empty() && stamp <= odometry_.back().first) return;  // not newer than the last: dropped
+  odometry_.emplace_back(stamp, odometry);
+  while (odometry_.size() > kOdometryKept) odometry_.pop_front();
+}
+
+void StepInputs::OdometryPublishedThrough(TimeNs stamp, std::vector<StepInput>* ready) {
+  if (!odometry_through_ || stamp > *odometry_through_) odometry_through_ = stamp;
+  Release(ready);
+}
+
+void StepInputs::Poll(TimeNs now, std::vector<StepInput>* ready) {
+  StampJoiner<Part>::Ready joined;
+  joiner_.Poll(now, &joined);
+  Collect(std::move(joined), ready);
+}
+
+void StepInputs::Collect(StampJoiner<Part>::Ready joined, std::vector<StepInput>* ready) {
+  for (Joined<Part>& j : joined) {
+    if (!j.parts[kHypotheses]) {  // an image alone: nothing to step
+      ++unused_images_;
+      continue;
+    }
+    StepInput input;
+    input.stamp = j.stamp_ns;
+    input.hypotheses = std::move(j.parts[kHypotheses]->hypotheses);
+    if (j.parts[kImage]) input.ground = std::move(j.parts[kImage]->image);
+    held_.push_back(std::move(input));
+  }
+  Release(ready);
+}
+
+void StepInputs::Release(std::vector<StepInput>* ready) {
+  const bool wait = options_.pacing == config::LOCKSTEP && options_.wait_for_odometry;
+  while (!held_.empty() && (!wait || (odometry_through_ && *odometry_through_ >= held_.front().stamp))) {
+    StepInput input = std::move(held_.front());
+    held_.pop_front();
+    input.odometry = OdometryAt(input.stamp);
+    ready->push_back(std::move(input));
+  }
+}
+
+std::optional<Odometry> StepInputs::OdometryAt(TimeNs stamp) const {
+  for (auto it = odometry_.rbegin(); it != odometry_.rend(); ++it) {
+    if (it->first > stamp) continue;
+    if (stamp - it->first > options_.odometry_max_age_ns) return std::nullopt;
+    return it->second;
+  }
+  return std::nullopt;
+}
+
+}  // namespace asparagus::tracker

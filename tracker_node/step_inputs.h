@@ -1,0 +1,66 @@
+// Joins what one tracker step needs: an instant's hypotheses, its fused ground image when fusion
+// sent one, and the odometry at its stamp (pure: the caller's clock is an argument). The instants
+// come out as StepInputs in stamp order.
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <optional>
+#include <utility>
+#include <vector>
+
+#include "common/stamp_joiner.h"
+#include "tracker_node/tracker.h"
+
+namespace asparagus::tracker {
+
+struct StepInputOptions {
+  config::Pacing pacing = config::REALTIME;
+  // REALTIME: how long hypotheses wait for their instant's image (> 0).
+  TimeNs image_wait_ns = 5'000'000;
+  // Odometry older than this before the instant's stamp is not used (> 0).
+  TimeNs odometry_max_age_ns = 200'000'000;
+  // LOCKSTEP: an instant waits until the odometry source reports it has published everything up
+  // to the instant's stamp (OdometryPublishedThrough).
+  bool wait_for_odometry = false;
+  // Instants held at once waiting for their parts (>= 1).
+  int max_pending = 8;
+};
+
+class StepInputs {
+ public:
+  // Throws std::invalid_argument naming the unusable option.
+  explicit StepInputs(StepInputOptions options);
+
+  // Each appends the instants that become ready to step to *ready, oldest first.
+  void AddHypotheses(TimeNs stamp, std::vector<Hypothesis> hypotheses, bool image_published, TimeNs now,
+                     std::vector<StepInput>* ready);
+  void AddImage(TimeNs stamp, GroundImage image, TimeNs now, std::vector<StepInput>* ready);
+  void AddOdometry(TimeNs stamp, const Odometry& odometry);
+  void OdometryPublishedThrough(TimeNs stamp, std::vector<StepInput>* ready);
+  // REALTIME: the instants whose image wait ran out.
+  void Poll(TimeNs now, std::vector<StepInput>* ready);
+
+  // Hypotheses of an instant already stepped (or a duplicate): dropped.
+  uint64_t late_hypotheses() const { return late_hypotheses_; }
+  // Images that no hypotheses came for (or came after their instant was stepped).
+  uint64_t unused_images() const { return unused_images_; }
+
+ private:
+  struct Part {
+    std::vector<Hypothesis> hypotheses;
+    std::optional<GroundImage> image;
+  };
+  void Collect(StampJoiner<Part>::Ready joined, std::vector<StepInput>* ready);
+  void Release(std::vector<StepInput>* ready);
+  std::optional<Odometry> OdometryAt(TimeNs stamp) const;
+
+  StepInputOptions options_;
+  StampJoiner<Part> joiner_;
+  std::deque<StepInput> held_;  // joined, waiting for the odometry (LOCKSTEP)
+  std::deque<std::pair<TimeNs, Odometry>> odometry_;  // by stamp, the last few
+  std::optional<TimeNs> odometry_through_;
+  uint64_t late_hypotheses_ = 0, unused_images_ = 0;
+};
+
+}  // namespace asparagus::tracker
