@@ -18,7 +18,7 @@ target_link_libraries(sim_render PRIVATE asparagus_sim_dataset)
 asparagus_warnings(sim_render)
 
 add_executable(sim_test
-  test/board_test.cc test/dataset_test.cc test/geometry_test.cc test/motion_test.cc
+  test/board_test.cc test/dataset_test.cc test/geometry_test.cc test/motion_test.cc test/odometry_test.cc
   test/render_test.cc test/rig_test.cc test/scene_test.cc)
 target_link_libraries(sim_test PRIVATE asparagus_sim_dataset opencv_imgproc opencv_calib3d
   GTest::gtest_main)

@@ -6,7 +6,7 @@ target_compile_definitions(asparagus_test_support PUBLIC ASPARAGUS_SOURCE_DIR="$
 asparagus_warnings(asparagus_test_support)
 
 add_executable(common_test common/config_test.cc common/features_test.cc common/geometry_test.cc
-  common/stamp_joiner_test.cc
+  common/lockstep_test.cc common/stamp_joiner_test.cc
   common/stats_test.cc common/worker_test.cc)
 target_link_libraries(common_test PRIVATE asparagus_common asparagus_features asparagus_test_support
   GTest::gtest_main opencv_imgproc)

@@ -12,7 +12,7 @@ add_library(asparagus_tracker_scenario STATIC test/scenario.cc)
 target_link_libraries(asparagus_tracker_scenario PUBLIC asparagus_tracker)
 asparagus_warnings(asparagus_tracker_scenario)
 
-add_executable(tracker_test test/assignment_test.cc test/ego_motion_test.cc test/tracker_test.cc
+add_executable(tracker_test test/assignment_test.cc test/ego_motion_test.cc test/step_inputs_test.cc test/tracker_test.cc
   test/options_test.cc)
 target_link_libraries(tracker_test PRIVATE asparagus_tracker_scenario GTest::gtest_main)
 target_compile_definitions(tracker_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -2,8 +2,14 @@
 
 #include <gtest/gtest.h>
 
-#include <filesystem>
+#include <google/protobuf/text_format.h>
 
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "common/config.h"
+#include "common/rig.h"
 #include "sim/sequence.h"
 #include "sim/test/test_util.h"
 #include "sim/truth.h"
@@ -78,6 +84,102 @@ TEST(Dataset, MissingFilesAreNamed) {
   } catch (const std::exception& e) {
     EXPECT_NE(std::string(e.what()).find("rig.pbtxt"), std::string::npos) << e.what();
   }
+  fs::remove_all(dir);
+}
+
+// A small rendered dataset (2 cameras, 96x72, 4 frames) that CheckDataset accepts.
+std::string SmallDataset(const std::string& name) {
+  SimOptions o = PresetOptions("farm");
+  o.rig.num_cameras = 2;
+  o.rig.width_px = 96;
+  o.rig.height_px = 72;
+  o.num_frames = 4;
+  const Simulation sim = MakeSimulation(o);
+  const Renderer renderer(sim.scene, sim.rig, o.render);
+  const std::string dir = TempDir(name);
+  DatasetWriter writer(dir, sim.rig, false);
+  for (const FrameState& f : sim.frames) writer.WriteFrame(f, renderer.RenderAll(f));
+  writer.Finish(MakeTruth(sim));
+  return dir;
+}
+
+std::string Problems(const std::string& dir) {
+  try {
+    CheckDataset(dir);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+void Replace(const std::string& path, const std::string& from, const std::string& to) {
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string s = text.str();
+  const size_t at = s.find(from);
+  ASSERT_NE(at, std::string::npos) << from << " not in " << path;
+  s.replace(at, from.size(), to);
+  std::ofstream(path) << s;
+}
+
+// Each bad file of a dataset a user brings is named with its line and problem.
+TEST(Dataset, CheckNamesEveryProblemWithItsFileAndLine) {
+  const std::string dir = SmallDataset("check");
+  EXPECT_EQ(Problems(dir), "");
+  const std::string csv = dir + "/frames.csv";
+  {
+    std::ifstream in(csv);
+    std::string header, row1, row2;
+    std::getline(in, header);
+    std::getline(in, row1);
+    std::getline(in, row2);
+    std::string rest((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    // Row 2 (line 3) loses its second cell's number; row 3 (line 4) repeats row 1's stamp.
+    const size_t comma = row2.find(',');
+    row2 = row2.substr(0, comma + 1) + "12x" + row2.substr(row2.find(',', comma + 1));
+    std::ofstream(csv) << header << "\n" << row1 << "\n" << row2 << "\n" << rest;
+  }
+  fs::remove(FramePath(dir, "cam1", 3));
+  std::string p = Problems(dir);
+  EXPECT_NE(p.find(csv + ":3: column 'trigger_stamp_ns': not a number: '12x'"), std::string::npos) << p;
+  EXPECT_NE(p.find(FramePath(dir, "cam1", 3) + ": missing: frames.csv delivers frame 3 of camera 'cam1'"),
+            std::string::npos)
+      << p;
+  // A header without a needed column.
+  Replace(csv, "qw,", "qq,");
+  p = Problems(dir);
+  EXPECT_NE(p.find(csv + ":1: no column 'qw' in the header"), std::string::npos) << p;
+  fs::remove_all(dir);
+}
+
+TEST(Dataset, CheckWantsTruthWithObjectsAndCamerasThatSeeTheRegion) {
+  const std::string dir = SmallDataset("truth");
+  // A truth without objects, and a camera turned away from the ground (T_rig_cam flipped).
+  {
+    truth::Truth truth;
+    ParseConfig([&] {
+      std::ifstream in(dir + "/truth.pbtxt");
+      std::stringstream s;
+      s << in.rdbuf();
+      return s.str();
+    }(), "truth", &truth);
+    truth.clear_object();
+    std::string text;
+    google::protobuf::TextFormat::PrintToString(truth, &text);
+    std::ofstream(dir + "/truth.pbtxt") << text;
+  }
+  config::Rig rig = LoadRig(dir + "/rig.pbtxt");
+  rig.mutable_camera(1)->mutable_t_rig_cam()->mutable_translation_m()->set_x(100);
+  std::string text;
+  google::protobuf::TextFormat::PrintToString(rig, &text);
+  std::ofstream(dir + "/rig.pbtxt") << text;
+  const std::string p = Problems(dir);
+  EXPECT_NE(p.find(dir + "/truth.pbtxt: no objects"), std::string::npos) << p;
+  EXPECT_NE(p.find(dir + "/rig.pbtxt: camera 'cam1' does not see the ground region"), std::string::npos) << p;
+  EXPECT_EQ(p.find("'cam0' does not see"), std::string::npos) << p;
+  fs::remove(dir + "/truth.pbtxt");
+  EXPECT_NE(Problems(dir).find("truth.pbtxt: missing"), std::string::npos);
   fs::remove_all(dir);
 }
 

@@ -7,7 +7,9 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <set>
+#include <utility>
 
 #include "sim/gige/test/gige_test_util.h"
 
@@ -281,6 +283,76 @@ TEST(CameraServer, StartTogetherWaitsForTheOtherCamerasUntilItsTimeout) {
   }
   EXPECT_EQ(server.Stats(0).untriggered_frames, untriggered);
   ASSERT_TRUE(server.FirstTriggerStamp().has_value());
+}
+
+// Lockstep: every released trigger arrives once, carrying the provider's stamp, within about a
+// millisecond of its release; nothing comes between releases; a dropped frame never arrives; a new
+// stream starts at the newest released trigger.
+TEST(CameraServer, LockstepSendsEachReleasedTriggerOnceAndNothingElse) {
+  const int n = 8;
+  std::vector<TimeNs> stamps;
+  for (int t = 0; t < n; ++t) stamps.push_back(kFirstStamp + t * kPeriod + t * t);  // irregular
+  auto frames = std::make_shared<InMemoryFrames>(1, stamps);
+  for (int t = 0; t < n; ++t) {
+    if (t != 3) frames->Set(0, t, cv::Mat(48, 64, CV_8UC1, cv::Scalar(t)));
+  }
+  ServerOptions options{kRate, false};
+  options.lockstep = true;
+  CameraServer server({{"STEP", "127.0.0.8", 64, 48, config::MONO8}}, frames, options);
+  EXPECT_EQ(server.Delivers(2), std::vector<bool>{true});
+  EXPECT_EQ(server.Delivers(3), std::vector<bool>{false});
+  ArvCamera* camera = Open("127.0.0.8");
+  ASSERT_NE(camera, nullptr);
+  GError* error = nullptr;
+  ArvStream* stream = camera::OpenStream(camera, 8, &error);
+  ASSERT_NE(stream, nullptr);
+  arv_camera_start_acquisition(camera, nullptr);
+  auto pop = [&](gint64 timeout_us) -> std::optional<std::pair<TimeNs, int>> {
+    ArvBuffer* b = arv_stream_timeout_pop_buffer(stream, timeout_us);
+    if (b == nullptr) return std::nullopt;
+    const auto stamp = static_cast<TimeNs>(arv_buffer_get_timestamp(b));
+    const int value = static_cast<const uint8_t*>(arv_buffer_get_data(b, nullptr))[0];
+    arv_stream_push_buffer(stream, b);
+    return std::make_pair(stamp, value);
+  };
+  // Before any release: one untriggered frame (stamp 0) shows the camera alive, then nothing.
+  const auto first = pop(2'000'000);
+  ASSERT_TRUE(first);
+  EXPECT_EQ(first->first, 0);
+  EXPECT_TRUE(server.AllStreamed());
+  EXPECT_FALSE(pop(200'000)) << "a frame without a release";
+  for (int t = 0; t < n; ++t) {
+    server.Release(t);
+    const auto got = pop(t == 3 ? 200'000 : 2'000'000);
+    if (t == 3) {
+      EXPECT_FALSE(got) << "the dropped frame arrived";
+      continue;
+    }
+    ASSERT_TRUE(got) << "trigger " << t;
+    EXPECT_EQ(got->first, stamps[t]);
+    EXPECT_EQ(got->second, t);
+    EXPECT_FALSE(pop(50'000)) << "trigger " << t << " twice";
+  }
+  arv_camera_stop_acquisition(camera, nullptr);
+  g_object_unref(stream);
+  g_object_unref(camera);
+  EXPECT_EQ(server.Stats(0).frames_sent, static_cast<uint64_t>(n - 1));
+  EXPECT_EQ(server.Stats(0).frames_dropped, 1u);
+
+  // A new client's stream starts at the newest released trigger (a restarted camera node gets
+  // the frame its predecessor may have lost). It clears the triggers, as camera_node does.
+  camera = Open("127.0.0.8");
+  ASSERT_NE(camera, nullptr);
+  arv_camera_clear_triggers(camera, nullptr);
+  stream = camera::OpenStream(camera, 8, &error);
+  ASSERT_NE(stream, nullptr);
+  arv_camera_start_acquisition(camera, nullptr);
+  const auto again = pop(2'000'000);
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->first, stamps[n - 1]);
+  arv_camera_stop_acquisition(camera, nullptr);
+  g_object_unref(stream);
+  g_object_unref(camera);
 }
 
 TEST(CameraServer, StoppedCameraVanishesAndComesBack) {

@@ -1,0 +1,100 @@
+#include "tracker_node/step_inputs.h"
+
+#include <gtest/gtest.h>
+
+namespace asparagus::tracker {
+namespace {
+
+StepInputOptions Options(config::Pacing pacing, bool wait_for_odometry = false) {
+  StepInputOptions o;
+  o.pacing = pacing;
+  o.image_wait_ns = 5'000'000;
+  o.odometry_max_age_ns = 200'000'000;
+  o.wait_for_odometry = wait_for_odometry;
+  return o;
+}
+
+std::vector<Hypothesis> One() { return std::vector<Hypothesis>(1); }
+
+GroundImage Image() {
+  GroundImage g;
+  g.image = cv::Mat(8, 8, CV_8UC1, cv::Scalar(7));
+  return g;
+}
+
+Odometry Speed(double v) {
+  Odometry o;
+  o.velocity_m_s = {v, 0};
+  return o;
+}
+
+TEST(StepInputsTest, HypothesesWithoutAnImageGoAtOnceWithOneTheyWaitForIt) {
+  StepInputs in(Options(config::LOCKSTEP));
+  std::vector<StepInput> ready;
+  in.AddHypotheses(10, One(), false, 0, &ready);
+  ASSERT_EQ(ready.size(), 1u);
+  EXPECT_FALSE(ready[0].ground);
+  in.AddHypotheses(20, One(), true, 0, &ready);
+  in.Poll(1'000'000'000, &ready);
+  EXPECT_EQ(ready.size(), 1u) << "lockstep waits for the image";
+  in.AddImage(20, Image(), 0, &ready);
+  ASSERT_EQ(ready.size(), 2u);
+  ASSERT_TRUE(ready[1].ground);
+  EXPECT_EQ(ready[1].ground->image.at<uint8_t>(0, 0), 7);
+}
+
+TEST(StepInputsTest, RealtimeStepsWithoutTheImageOnceItsWaitRanOut) {
+  StepInputs in(Options(config::REALTIME));
+  std::vector<StepInput> ready;
+  in.AddImage(10, Image(), 0, &ready);  // the image first, as fusion sends it
+  in.AddHypotheses(10, One(), true, 1, &ready);
+  ASSERT_EQ(ready.size(), 1u);
+  EXPECT_TRUE(ready[0].ground);
+  in.AddHypotheses(20, One(), true, 100, &ready);
+  in.Poll(100 + 4'999'999, &ready);
+  EXPECT_EQ(ready.size(), 1u);
+  in.Poll(100 + 5'000'000, &ready);
+  ASSERT_EQ(ready.size(), 2u);
+  EXPECT_FALSE(ready[1].ground);
+  in.AddHypotheses(20, One(), true, 0, &ready);
+  EXPECT_EQ(in.late_hypotheses(), 1u);
+  in.AddImage(20, Image(), 0, &ready);
+  EXPECT_EQ(in.unused_images(), 1u);
+}
+
+TEST(StepInputsTest, TheOdometryAtAnInstantIsTheNewestNotAfterIt) {
+  StepInputs in(Options(config::REALTIME));
+  std::vector<StepInput> ready;
+  in.AddOdometry(100, Speed(1));
+  in.AddOdometry(200, Speed(2));
+  in.AddOdometry(300, Speed(3));
+  in.AddOdometry(250, Speed(9));  // older than the last: dropped
+  in.AddHypotheses(250, One(), false, 0, &ready);
+  ASSERT_EQ(ready.size(), 1u);
+  ASSERT_TRUE(ready[0].odometry);
+  EXPECT_EQ(ready[0].odometry->velocity_m_s.x(), 2);
+  // Older than the maximum age: none.
+  in.AddHypotheses(300 + 200'000'001, One(), false, 0, &ready);
+  ASSERT_EQ(ready.size(), 2u);
+  EXPECT_FALSE(ready[1].odometry);
+}
+
+TEST(StepInputsTest, LockstepWaitsForTheOdometrySourcesProgress) {
+  StepInputs in(Options(config::LOCKSTEP, true));
+  std::vector<StepInput> ready;
+  in.AddHypotheses(10, One(), false, 0, &ready);
+  in.AddHypotheses(20, One(), false, 0, &ready);
+  EXPECT_TRUE(ready.empty());
+  in.AddOdometry(15, Speed(1.5));
+  in.OdometryPublishedThrough(10, &ready);
+  ASSERT_EQ(ready.size(), 1u);
+  EXPECT_FALSE(ready[0].odometry) << "the sample at 15 is after the instant at 10";
+  in.OdometryPublishedThrough(20, &ready);
+  ASSERT_EQ(ready.size(), 2u);
+  ASSERT_TRUE(ready[1].odometry);
+  EXPECT_EQ(ready[1].odometry->velocity_m_s.x(), 1.5);
+  EXPECT_THROW(StepInputs(StepInputOptions{config::REALTIME, 0, 1, false, 8}), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace asparagus::tracker
