@@ -32,6 +32,7 @@ single_host=0
 domain=42
 timeout_s=120
 rate_hz=""
+pace=realtime
 
 usage() {
   cat <<USAGE
@@ -50,6 +51,10 @@ usage: deploy/run_multihost.sh [options]
   --length-m M          stretch of bed (default $length_m)
   --seed N              scene seed (default $seed)
   --rate-hz R           trigger rate sim_serve serves the bed at (default: the rig's, 55 Hz)
+  --pace realtime|lockstep
+                        lockstep: each trigger fires once every process on every host has
+                        finished the one before (deploy/README.md, "Pacing"); sim_serve then
+                        joins the hosts' network to hear their progress
   --domain N            DDS domain id (default $domain)
   --timeout-s S         bound on the run after the render (default $timeout_s)
   --out DIR             configs per host, logs, summary.txt, evaluation.json, bed.png
@@ -72,6 +77,7 @@ while [ $# -gt 0 ]; do
     --seed) seed=$2; shift 2 ;;
     --domain) domain=$2; shift 2 ;;
     --rate-hz) rate_hz=$2; shift 2 ;;
+    --pace) pace=$2; shift 2 ;;
     --timeout-s) timeout_s=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
     --help|-h) usage; exit 0 ;;
@@ -80,6 +86,7 @@ while [ $# -gt 0 ]; do
 done
 case "$resolution" in *x*) ;; *) die "--resolution must be WxH, got '$resolution'" ;; esac
 case "$discovery" in multicast|server) ;; *) die "--discovery must be multicast or server, got '$discovery'" ;; esac
+case "$pace" in realtime|lockstep) ;; *) die "--pace must be realtime or lockstep, got '$pace'" ;; esac
 case "$cameras" in [1-9]|[1-8][0-9]) ;; *) die "--cameras must be 1..89, got '$cameras'" ;; esac
 [ "$(id -u)" -eq 0 ] || die "needs root for network namespaces"
 for tool in ip unshare mount timeout; do command -v $tool >/dev/null || die "needs '$tool' (iproute2, util-linux, coreutils)"; done
@@ -91,7 +98,7 @@ if [ "$discovery" = server ]; then command -v fast-discovery-server >/dev/null |
 
 # The bed, rendered once (into a temporary name, so an interrupted render is never reused).
 frames=$(awk -v l="$length_m" -v v="$speed" 'BEGIN { n = int(l / v * 55 + 0.5); if (n < 20) n = 20; print n }')
-[ -n "$dataset" ] || dataset=$top/out/datasets/${preset}_seed${seed}_${speed}mps_${cameras}cam_${resolution}_${frames}f
+[ -n "$dataset" ] || dataset=$top/out/datasets/${preset}_seed${seed}_${speed}mps_${cameras}cam_${resolution}_${frames}f_$("$bin/sim_render" --version)
 if [ ! -f "$dataset/truth.pbtxt" ]; then
   echo "Rendering the simulated bed: $preset, $length_m m at $speed m/s, $cameras cameras at $resolution ($frames frames)..."
   rm -rf "$dataset.rendering"
@@ -111,6 +118,7 @@ out=$(cd "$out" && pwd)
 tag=asp$$
 echo "namespaces: $tag-*"
 central_address=10.200.0.1
+trigger_address=10.200.0.100  # sim_serve's link to the hosts' network (lockstep only)
 host_address() { echo "10.200.0.$((11 + $1))"; }
 camera_address() { echo "10.201.0.$((1 + $1))"; }
 link_address() { echo "10.201.0.$((101 + $1))"; }
@@ -201,6 +209,14 @@ else
     ip -n "$ns_cameras" route add "$(link_address $i)/32" dev "gv$i"
   done
   first_camera=$(camera_address 0)
+  if [ "$pace" = lockstep ]; then
+    # The trigger generator hears every host's progress over the vehicle's network.
+    veth "$ns_cameras" eth0 "$ns_switch" p-trigger
+    ip -n "$ns_switch" link set p-trigger master br0
+    ip -n "$ns_cameras" addr add "$trigger_address/24" dev eth0
+    ip -n "$ns_cameras" route add 224.0.0.0/4 dev eth0
+    raise_socket_buffers "$ns_cameras"
+  fi
 fi
 
 # --- Configuration, one folder per host (what /etc/asparagus holds on that computer) ---
@@ -218,7 +234,7 @@ profiles="profiles_file: \"$top/deploy/dds/qos.xml\" profiles_file: \"$transport
 profiles_arg=$top/deploy/dds/qos.xml,$transport
 
 rig=$out/rig.pbtxt
-"$bin/sim_serve" --print-rig "$dataset" --first-address "$first_camera" > "$rig"
+"$bin/sim_serve" --print-rig --pace "$pace" "$dataset" --first-address "$first_camera" > "$rig"
 ids=($(sed -n 's/^  id: "\(.*\)"$/\1/p' "$rig"))
 [ "${#ids[@]}" -eq "$cameras" ] || die "$dataset has ${#ids[@]} cameras, --cameras says $cameras"
 if [ "$single_host" -eq 0 ]; then
@@ -233,11 +249,14 @@ node_config() {  # node_config NODE HOST_DIR [camera id]: writes HOST_DIR/NODE[-
   cp "$rig" "$2/rig.pbtxt"
   sed -e "s|^rig_file: .*|rig_file: \"rig.pbtxt\"|" -e "s|^dds {.*|dds { domain_id: $domain $profiles }|" \
     -e "s|^diagnostics_rate_hz: .*|diagnostics_rate_hz: 2|" "$top/deploy/config/$1.pbtxt" > "$dst"
+  [ "$pace" = realtime ] || echo "pacing: LOCKSTEP" >> "$dst"
   case "$1" in
     fusion_node)  # the learned map's working threshold
       sed -i "s|^  threshold: .*|  threshold: $(sed -n 's/^working_threshold: \([0-9]*\)$/\1/p' "$top/camera_node/models/learned_sim.pbtxt")|" "$dst"
       # The "hosts" share this machine's two cores: wait as long as the single-host main job.
       sed -i "s|^sync_wait_s: .*|sync_wait_s: 0.05|" "$dst" ;;
+    tracker_node)
+      echo "odometry_node: \"sim_odometry\"" >> "$dst" ;;
     camera_node)
       sed -i -e "s|^camera_id: .*|camera_id: \"$3\"|" -e "s|^map_method: .*|map_method: LEARNED|" \
         -e "s|^features_rate_hz: .*|features_rate_hz: 0|" "$dst"
@@ -268,21 +287,27 @@ central_processes() {  # the central computer's processes, into the supervisor c
       "$(command -v fast-discovery-server)" -i 0 -l "$central_address" -p 11811
   fi
   proc sim_odometry true "$out/logs/sim_odometry.log" "$bin/sim_odometry" --dataset "$dataset" --stamps "$stamps" \
-    --domain "$domain" --profiles "$profiles_arg"
+    --domain "$domain" --profiles "$profiles_arg" --pace "$pace"
   proc fusion_node true "$out/logs/fusion_node.log" "$bin/fusion_node" "$dir/fusion_node.pbtxt"
   proc tracker_node true "$out/logs/tracker_node.log" "$bin/tracker_node" "$dir/tracker_node.pbtxt"
 }
 monitor_process() {
   proc monitor false "" "$bin/monitor" --dataset "$dataset" --stamps "$stamps" --domain "$domain" \
-    --profiles "$profiles_arg" --out "$out" --timeout-s "$timeout_s"
+    --profiles "$profiles_arg" --out "$out" --timeout-s "$timeout_s" --pace "$pace"
 }
 camera_process() {  # camera_process HOST_DIR INDEX
   proc "camera_node/${ids[$2]}" true "$out/logs/camera_node-${ids[$2]}.log" "$bin/camera_node" \
     "$1/camera_node-${ids[$2]}.pbtxt"
 }
 serve_process() {
-  proc sim_serve true "$out/logs/sim_serve.log" "$bin/sim_serve" "$dataset" --first-address "$first_camera" \
-    --wall-clock-stamps "$stamps" --loop --start-together ${rate_hz:+--rate-hz "$rate_hz"}
+  if [ "$pace" = lockstep ]; then
+    proc sim_serve true "$out/logs/sim_serve.log" "$bin/sim_serve" "$dataset" --first-address "$first_camera" \
+      --pace lockstep --domain "$domain" --profiles "$profiles_arg" --lockstep-odometry sim_odometry \
+      --lockstep-wait monitor
+  else
+    proc sim_serve true "$out/logs/sim_serve.log" "$bin/sim_serve" "$dataset" --first-address "$first_camera" \
+      --wall-clock-stamps "$stamps" --loop --start-together ${rate_hz:+--rate-hz "$rate_hz"}
+  fi
 }
 
 # start_host NS NAME SUPERVISOR_CONFIG: the host's supervisor in the host's namespace, with a

@@ -101,7 +101,8 @@ if [ -n "$dataset" ]; then
   "$bin/config_check" dataset "$dataset" >/dev/null || exit 2
 else
   frames=$(awk -v l="$length_m" -v v="$speed" 'BEGIN { n = int(l / v * 55 + 0.5); if (n < 20) n = 20; print n }')
-  dataset=$top/out/datasets/${preset}_seed${seed}_${speed}mps_${cameras}cam_${resolution}_${frames}f
+  # Cached under the simulator's version: rendered again when the simulator changes.
+  dataset=$top/out/datasets/${preset}_seed${seed}_${speed}mps_${cameras}cam_${resolution}_${frames}f_$("$bin/sim_render" --version)
   if [ ! -f "$dataset/truth.pbtxt" ]; then
     echo "Rendering the simulated bed once: $preset, $length_m m at $speed m/s, $cameras cameras at $resolution ($frames frames)..."
     rm -rf "$dataset"

@@ -13,7 +13,17 @@ add_library(asparagus_sim_dataset STATIC dataset.cc trigger_schedule.cc)
 target_link_libraries(asparagus_sim_dataset PUBLIC asparagus_sim opencv_imgcodecs opencv_imgproc)
 asparagus_warnings(asparagus_sim_dataset)
 
-add_executable(sim_render sim_render_main.cc)
+# The simulator's version: a hash of every source that shapes a rendered dataset.
+file(GLOB sim_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc ${CMAKE_CURRENT_SOURCE_DIR}/*.h
+  ${CMAKE_CURRENT_SOURCE_DIR}/*.proto)
+list(SORT sim_sources)
+add_custom_command(OUTPUT ${PROJECT_BINARY_DIR}/sim/sim_version.h
+  COMMAND ${CMAKE_COMMAND} -DNAME=ASPARAGUS_SIM_VERSION "-DFILES=${sim_sources}"
+          -DOUT=${PROJECT_BINARY_DIR}/sim/sim_version.h -P ${PROJECT_SOURCE_DIR}/cmake/hash_sources.cmake
+  DEPENDS ${sim_sources} ${PROJECT_SOURCE_DIR}/cmake/hash_sources.cmake
+  COMMENT "sim: hashing the simulator's sources" VERBATIM)
+add_executable(sim_render sim_render_main.cc ${PROJECT_BINARY_DIR}/sim/sim_version.h)
+target_include_directories(sim_render PRIVATE ${PROJECT_BINARY_DIR})
 target_link_libraries(sim_render PRIVATE asparagus_sim_dataset)
 asparagus_warnings(sim_render)
 

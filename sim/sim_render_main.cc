@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "sim/dataset.h"
+#include "sim/sim_version.h"
 #include "sim/sequence.h"
 #include "sim/truth.h"
 
@@ -43,6 +44,8 @@ Renders a simulated asparagus bed seen by the rig's cameras to a dataset (sim/RE
   --aa=N                    supersampling per axis near object edges (default 3)
   --labels                  also write 16-bit label images
   --threads=N               render threads (default: all cores; output does not depend on it)
+  --version                 a hash of the simulator's sources: datasets cached under it are
+                            rendered again when the simulator changes
 )";
 
 std::vector<std::string> Split(const std::string& s, char sep) {
@@ -66,6 +69,10 @@ int Run(int argc, char** argv) {
     std::string a = argv[i];
     if (a == "--help" || a == "-h") {
       std::fputs(kUsage, stdout);
+      return 0;
+    }
+    if (a == "--version") {
+      std::printf("%s\n", ASPARAGUS_SIM_VERSION);
       return 0;
     }
     if (a.rfind("--", 0) != 0) throw std::invalid_argument("unexpected argument '" + a + "' (see --help)");

@@ -109,6 +109,18 @@ TEST(CameraPipeline, RebuildsTheWarpWhenTheCalibrationChanges) {
   EXPECT_EQ(old_warp->calibration().calibration_version, 0u);  // still usable by its holders
 }
 
+// A calibration applies from its apply_from stamp on: earlier frames keep the warp they had, and a
+// newer warp waiting replaces an older one.
+TEST(CameraPipeline, ANewWarpAppliesFromItsStampOn) {
+  CameraPipeline pipeline(Chroma(), GroundWarp::Build(TestCalibration(), TestRegion(), kMapBinning));
+  const Frame f1 = GreenDiscs({}, 1, 1), f2 = GreenDiscs({}, 1, 2), f3 = GreenDiscs({}, 1, 3);
+  pipeline.SetWarp(GroundWarp::Build(TestCalibration(0.01, 4), TestRegion(), kMapBinning), f3.trigger_stamp_ns);
+  pipeline.SetWarp(GroundWarp::Build(TestCalibration(0.02, 5), TestRegion(), kMapBinning), f2.trigger_stamp_ns);
+  EXPECT_EQ(pipeline.Process(f1).calibration_version, 0u);
+  EXPECT_EQ(pipeline.Process(f2).calibration_version, 5u);
+  EXPECT_EQ(pipeline.Process(f3).calibration_version, 5u);
+}
+
 TEST(CameraPipeline, RejectsFramesOfAnotherCameraOrSize) {
   CameraPipeline pipeline(Chroma(), GroundWarp::Build(TestCalibration(), TestRegion(), kMapBinning));
   Frame other = GreenDiscs({}, 1, 0);

@@ -221,7 +221,7 @@ int Run(const Args& args) {
     t.track_id = m.track_id();
     t.decision = m.decision();
     t.cut_point_rig = FromMsgPoint(m.cut_point_rig());
-    t.height_m = m.height_m();
+    t.stem_length_m = m.height_m();
     t.frame_index = *frame;
     t.uncertain = m.uncertain();
     t.reachable = m.reachable();
@@ -364,13 +364,14 @@ int Run(const Args& args) {
   // Trigger 0 waits for every camera (sim_serve --start-together), so the run counts from its first instant.
   const int64_t first_frame = FrameOf(*schedule, o.first_trigger);
   const int64_t last_frame = schedule->frame_indices[static_cast<size_t>(std::min(o.last_trigger, schedule->triggers() - 1))];
-  Result result = Evaluate(dataset.truth, o.targets, options, first_frame, last_frame);
+  Evaluation result = Evaluate(dataset.truth, o.targets, options, first_frame, last_frame);
   // In lockstep every instant reaches the tracker; the monitor's own reader of the best-effort
   // hypotheses may have missed the first ones.
-  result.instants = schedule->lockstep ? static_cast<int64_t>(o.tracker.inputs) : static_cast<int64_t>(o.instants);
-  result.triggers = schedule->triggers();
-  result.pacing = schedule->lockstep ? "lockstep" : "realtime";
-  if (schedule->lockstep) result.lockstep_stalls = std::atoll(Figure(o, "sim_serve", "lockstep_stalls").c_str());
+  result.set_instants(static_cast<int32_t>(schedule->lockstep ? o.tracker.inputs : o.instants));
+  result.set_triggers(static_cast<int32_t>(schedule->triggers()));
+  result.set_pacing(schedule->lockstep ? "lockstep" : "realtime");
+  result.set_dataset(args.dataset);
+  if (schedule->lockstep) result.set_lockstep_stalls(std::atoi(Figure(o, "sim_serve", "lockstep_stalls").c_str()));
 
   std::ostringstream s;
   char line[512];
@@ -380,21 +381,21 @@ int Run(const Args& args) {
                 "%lld)\n",
                 args.dataset.c_str(), dataset.truth.preset().c_str(),
                 static_cast<unsigned long long>(dataset.truth.seed()), rig.camera_size(),
-                static_cast<long long>(result.instants), static_cast<long long>(result.triggers),
+                static_cast<long long>(result.instants()), static_cast<long long>(result.triggers()),
                 static_cast<long long>(o.first_full_trigger));
   s << line;
   if (schedule->lockstep) {
     std::snprintf(line, sizeof line,
                   "Pacing: lockstep (each trigger fired once every process had finished the one before; %lld "
                   "stall(s))\n",
-                  static_cast<long long>(result.lockstep_stalls));
+                  static_cast<long long>(result.lockstep_stalls()));
   } else {
     std::snprintf(line, sizeof line, "Pacing: realtime (the cameras triggered on the wall clock)\n");
   }
   s << line;
   std::snprintf(line, sizeof line, "Spears that crossed the view: %d standing, %d lying spears and weeds\n",
-                result.expected_standing, result.expected_never);
-  s << line << "\nDecisions against the truth (spears that crossed the whole view):\n" << result.Table();
+                result.expected_standing(), result.expected_never());
+  s << line << "\nDecisions against the truth (spears that crossed the whole view):\n" << Table(result);
   if (schedule->lockstep) {
     std::snprintf(line, sizeof line, "\nLatency: not measured in lockstep pacing (the stamps are the dataset's)\n");
   } else {
@@ -422,7 +423,11 @@ int Run(const Args& args) {
     } else if (name == "tracker_node") {
       s << ": steps " << Figure(o, name, "steps") << " (" << Figure(o, name, "steps_with_image")
         << " with image), targets " << Figure(o, name, "targets") << ", step p50 " << Figure(o, name, "step_ms_p50")
-        << " ms / p99 " << Figure(o, name, "step_ms_p99") << " ms";
+        << " ms / p99 " << Figure(o, name, "step_ms_p99") << " ms; motion from flow " << Figure(o, name, "motion_from_flow")
+        << ", odometry " << Figure(o, name, "motion_from_odometry") << ", predicted " << Figure(o, name, "motion_predicted")
+        << "; flow failed " << Figure(o, name, "flow_failed") << ", inliers p50 " << Figure(o, name, "flow_inliers_p50")
+        << " of " << Figure(o, name, "flow_patches_p50") << " patches, sigma p50 " << Figure(o, name, "flow_sigma_mm_p50")
+        << " mm, flow - odometry p50 " << Figure(o, name, "flow_minus_odometry_mm_p50") << " mm";
     } else {
       for (const auto& [k, v] : figures) s << " " << k << "=" << v;
     }
@@ -431,9 +436,10 @@ int Run(const Args& args) {
   std::filesystem::create_directories(args.out);
   std::printf("%s", s.str().c_str());
   std::ofstream(args.out + "/summary.txt") << s.str();
-  std::ofstream(args.out + "/evaluation.json") << result.Json() << "\n";
+  std::ofstream(args.out + "/evaluation.json") << ToJson(result) << "\n";
+  WriteTargets(args.out + "/targets.csv", o.targets);
   DrawBed(dataset, *schedule, o, args.out + "/bed.png");
-  std::printf("\nWrote %s/summary.txt, evaluation.json and bed.png\n", args.out.c_str());
+  std::printf("\nWrote %s/summary.txt, evaluation.json, targets.csv and bed.png\n", args.out.c_str());
   return 0;
 }
 

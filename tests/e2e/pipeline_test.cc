@@ -16,9 +16,22 @@
 #include <tuple>
 #include <utility>
 
+#include "common/rig.h"
+#include "deploy/eval/evaluation.h"
+#include "sim/dataset.h"
 #include "tests/support/test_support.h"
 
 namespace {
+
+// The CI gate's figures with their margins. Measured (farm seed 1, 3 m, 640x480, lockstep, at
+// 78ba01f): 10 standing spears and 8 lying spears / weeds crossing, 6 of 7 right away from the
+// boundaries, base RMSE 2.29 mm, stem length RMSE 29.4 mm, no duplicate, 1 target off any object.
+constexpr int kFarmGateStanding = 8;
+constexpr double kFarmGateRight = 0.6;
+constexpr double kFarmGateBaseRmseMm = 3.5;
+constexpr double kFarmGateStemRmseMm = 45;
+constexpr int kFarmGateDuplicates = 3;
+constexpr int kFarmGateUnmatched = 2;
 
 std::string Slurp(const std::string& path) {
   std::ifstream in(path);
@@ -44,14 +57,10 @@ int DomainSegments() {
   return n;
 }
 
-// One run of the main job on 3 m of the lab bed into `out`: its exit status and output.
-std::pair<int, std::string> RunShortLab(const std::string& out) {
-  // At half the rig's trigger rate: at 55 Hz the whole system needs about both cores of a 2-core
-  // machine, so that cameras' tiles arrive late and instants go degraded at random (run to run,
-  // 20-60 of ~110 instants), and so do the figures. At 27.5 Hz 4 of ~120 are.
+// One run of the main job into `out` with `options`: its exit status and output.
+std::pair<int, std::string> RunMainJob(const std::string& options, const std::string& out) {
   const std::string command = std::string("bash ") + ASPARAGUS_SOURCE_DIR "/deploy/run_system.sh --build " +
-                              ASPARAGUS_BINARY_DIR " --resolution 640x480 --length-m 3 --rate-hz 27.5 --out " +
-                              out + " 2>&1";
+                              ASPARAGUS_BINARY_DIR " " + options + " --out " + out + " 2>&1";
   FILE* pipe = popen(command.c_str(), "r");
   if (pipe == nullptr) return {-1, "popen failed: " + command};
   std::string output;
@@ -59,6 +68,26 @@ std::pair<int, std::string> RunShortLab(const std::string& out) {
   size_t n;
   while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) output.append(buffer.data(), n);
   return {pclose(pipe), output};
+}
+
+// One realtime run of the main job on 3 m of the lab bed into `out`: its exit status and output.
+std::pair<int, std::string> RunShortLab(const std::string& out) {
+  // At half the rig's trigger rate: at 55 Hz the whole system needs about both cores of a 2-core
+  // machine, so that cameras' tiles arrive late and instants go degraded at random (run to run,
+  // 20-60 of ~110 instants), and so do the figures. At 27.5 Hz 4 of ~120 are.
+  return RunMainJob("--resolution 640x480 --length-m 3 --rate-hz 27.5", out);
+}
+
+// The CI gate's clutter guard: no harvest target on a lying spear, weed or fern. It means
+// something only on a bed where they cross the view.
+::testing::AssertionResult NoTargetOnClutter(const asparagus::eval::Evaluation& e) {
+  if (e.expected_never() < 3) {
+    return ::testing::AssertionFailure() << "only " << e.expected_never() << " lying spears / weeds crossed the view";
+  }
+  if (e.targets_on_never() != 0) {
+    return ::testing::AssertionFailure() << e.targets_on_never() << " target(s) on lying spears / weeds";
+  }
+  return ::testing::AssertionSuccess();
 }
 
 TEST(PipelineTest, ShortLabRunReachesTodaysFigures) {
@@ -98,9 +127,79 @@ TEST(PipelineTest, ShortLabRunReachesTodaysFigures) {
   EXPECT_LE(JsonNumber(json, "unmatched_targets"), 1) << context;
   EXPECT_EQ(JsonNumber(json, "targets_on_never"), 0) << context;
   EXPECT_LE(JsonNumber(json, "base_rmse_mm"), 2.5) << context;
-  EXPECT_LE(JsonNumber(json, "height_rmse_mm"), 25.0) << context;
+  EXPECT_LE(JsonNumber(json, "stem_length_rmse_mm"), 25.0) << context;
   EXPECT_LE(JsonNumber(json, "duplicate_targets"), 4) << context;
   EXPECT_EQ(DomainSegments(), segments_before) << "the run left shared-memory segments behind";
+}
+
+// Lockstep pacing (deploy/README.md): every trigger fires once every process has finished the one
+// before, so two runs of one bed give the same outputs, byte for byte, whatever the machine does.
+TEST(PipelineTest, LockstepRunsOfOneBedGiveTheSameEvaluation) {
+  asparagus::testing::TempDir dir;
+  const std::string options = "--pace lockstep --resolution 640x480 --length-m 3";
+  std::string json[2], targets[2];
+  for (int run = 0; run < 2; ++run) {
+    const std::string out = dir.path() + "/run" + std::to_string(run);
+    const auto [status, output] = RunMainJob(options, out);
+    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << output;
+    json[run] = Slurp(out + "/evaluation.json");
+    targets[run] = Slurp(out + "/targets.csv");
+    ASSERT_FALSE(json[run].empty()) << output;
+    EXPECT_NE(output.find("Pacing: lockstep"), std::string::npos) << output;
+    EXPECT_NE(json[run].find("\"pacing\": \"lockstep\""), std::string::npos) << json[run];
+    EXPECT_EQ(JsonNumber(json[run], "lockstep_stalls"), 0) << output;
+    EXPECT_GE(JsonNumber(json[run], "targets"), 3) << json[run];
+  }
+  EXPECT_EQ(json[0], json[1]);
+  EXPECT_EQ(targets[0], targets[1]);
+}
+
+// The CI gate on a cluttered farm bed, in lockstep: today's figures with a margin, and no target on
+// a lying spear or weed, on a bed where at least 3 of them cross the view. The guard is then shown
+// to fail: the run's own targets plus one on a lying spear, scored again, break it.
+TEST(PipelineTest, ClutteredFarmBedInLockstepReachesTodaysFiguresWithNoTargetOnClutter) {
+  asparagus::testing::TempDir dir;
+  const std::string out = dir.path() + "/farm";
+  const auto [status, output] = RunMainJob("--pace lockstep --preset farm --resolution 640x480 --length-m 3", out);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << output;
+  const asparagus::eval::Evaluation e = asparagus::eval::ReadEvaluation(out + "/evaluation.json");
+  const std::string context = Slurp(out + "/summary.txt");
+  EXPECT_EQ(e.lockstep_stalls(), 0) << context;
+  EXPECT_TRUE(NoTargetOnClutter(e)) << context;
+  // Today (farm seed 1, 3 m, 640x480, lockstep): see kFarmGate* below for the figures and margins.
+  EXPECT_GE(e.expected_standing(), kFarmGateStanding) << context;
+  EXPECT_GE(e.far_from_boundary_right(), kFarmGateRight * e.far_from_boundary()) << context;
+  EXPECT_LE(e.base_rmse_mm(), kFarmGateBaseRmseMm) << context;
+  EXPECT_LE(e.stem_length_rmse_mm(), kFarmGateStemRmseMm) << context;
+  EXPECT_LE(e.duplicate_targets(), kFarmGateDuplicates) << context;
+  EXPECT_LE(e.unmatched_targets(), kFarmGateUnmatched) << context;
+
+  // The guard fails on a target put on a lying spear: at a crossed one's base, halfway through.
+  const asparagus::sim::Dataset dataset = asparagus::sim::ReadDataset(e.dataset());
+  std::vector<asparagus::eval::Target> targets = asparagus::eval::ReadTargets(out + "/targets.csv");
+  const int64_t frame = (e.first_frame() + e.last_frame()) / 2;
+  asparagus::Pose3 T_field_rig = asparagus::Pose3::Identity();
+  for (const auto& f : dataset.truth.frame()) {
+    if (f.frame_index() == frame) T_field_rig = asparagus::ToPose(f.t_field_rig());
+  }
+  for (const auto& x : e.crossed()) {
+    if (x.truth() != "never") continue;
+    for (const auto& o : dataset.truth.object()) {
+      if (o.id() != x.object()) continue;
+      asparagus::eval::Target fake;
+      fake.decision = 1;
+      fake.frame_index = frame;
+      fake.cut_point_rig = T_field_rig.inverse() * Eigen::Vector3d(o.base_field_m().x(), o.base_field_m().y(), 0.02);
+      targets.push_back(fake);
+    }
+    break;
+  }
+  asparagus::eval::Options options;
+  options.region = asparagus::ToGroundGrid(dataset.rig.ground_region());
+  const asparagus::eval::Evaluation tampered =
+      asparagus::eval::Evaluate(dataset.truth, targets, options, e.first_frame(), e.last_frame());
+  EXPECT_EQ(tampered.targets_on_never(), e.targets_on_never() + 1);
+  EXPECT_FALSE(NoTargetOnClutter(tampered)) << "the clutter guard cannot fail";
 }
 
 // Ctrl-C in the middle of a run stops every process cleanly and leaves no shared memory behind.

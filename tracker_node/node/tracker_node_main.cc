@@ -135,6 +135,11 @@ int Run(const std::string& config_path) {
   uint64_t steps = 0, targets = 0, bad_images = 0, failed_steps = 0, with_image = 0;
   uint64_t decisions[4] = {0, 0, 0, 0};
   RecentPercentiles step_ms(2048), trigger_to_target_ms(1024);
+  // The ego-motion's health: which source moved the tracks, and how well the flow held.
+  uint64_t flow_used = 0, odometry_used = 0, predicted = 0, flow_failed = 0;
+  RecentPercentiles flow_patches(512), flow_tracked(512), flow_inliers(512), flow_sigma_mm(512), flow_vs_odometry_mm(512);
+  std::string last_flow_failure;
+  std::optional<TimeNs> last_image_stamp;
   Throttle warn_log(kNsPerSecond);
 
   dds::Participant participant(config.dds().domain_id(), "tracker_node");
@@ -151,6 +156,27 @@ int Run(const std::string& config_path) {
     try {
       const StepResult result = tracker.Step(input);
       ++steps;
+      const EgoMotion& m = result.ego_motion;
+      flow_used += m.flow_ok;
+      odometry_used += m.odometry_used;
+      predicted += m.predicted;
+      if (input.ground) {
+        flow_patches.Add(m.flow.patches);
+        flow_tracked.Add(m.flow.tracked);
+        flow_inliers.Add(m.flow.inliers);
+        if (m.flow.ok) {
+          flow_sigma_mm.Add(1e3 * std::sqrt(m.flow.motion.covariance_m2.trace()));
+          // The flow's motion is since the previous image; the odometry's over the same time.
+          if (input.odometry && last_image_stamp) {
+            const double dt = ToSeconds(input.stamp - *last_image_stamp);
+            flow_vs_odometry_mm.Add(1e3 * (m.flow.motion.translation_m - input.odometry->velocity_m_s * dt).norm());
+          }
+        } else {
+          ++flow_failed;
+          last_flow_failure = m.flow.failure;
+        }
+        last_image_stamp = input.stamp;
+      }
       step_ms.Add(ToSeconds(MonotonicNow() - t0) * 1e3);
       for (const HarvestTarget& t : result.targets) {
         targets_writer.Write(ToMsg(t));
@@ -240,6 +266,16 @@ int Run(const std::string& config_path) {
         .Add("targets_harvest", decisions[1])
         .Add("targets_discard", decisions[2])
         .Add("targets_leave", decisions[3])
+        .Add("motion_from_flow", flow_used)
+        .Add("motion_from_odometry", odometry_used)
+        .Add("motion_predicted", predicted)
+        .Add("flow_failed", flow_failed)
+        .Add("flow_last_failure", last_flow_failure)
+        .Add("flow_patches", flow_patches)
+        .Add("flow_tracked", flow_tracked)
+        .Add("flow_inliers", flow_inliers)
+        .Add("flow_sigma_mm", flow_sigma_mm)
+        .Add("flow_minus_odometry_mm", flow_vs_odometry_mm)
         .Add("step_ms", step_ms)
         .Add("trigger_to_target_ms", trigger_to_target_ms);
     diagnostics.Publish(WallClockNow(), failed_steps > 0 ? dds::Health::kWarn : dds::Health::kOk, "tracking", v);
