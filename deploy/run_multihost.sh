@@ -346,6 +346,8 @@ mkdir -p "$central_dir"
 node_config fusion_node "$central_dir"
 node_config tracker_node "$central_dir"
 {
+  # Lockstep on one host: the trigger source shares the nodes' /dev/shm (their DDS is shared memory).
+  [ "$single_host" -eq 0 ] || [ "$pace" = realtime ] || serve_process
   central_processes "$central_dir"
   [ "$single_host" -eq 0 ] || for ((i = 0; i < cameras; i++)); do
     node_config camera_node "$central_dir" "${ids[$i]}"
@@ -363,8 +365,10 @@ done
 if [ "$single_host" -eq 1 ]; then
   echo "Single host: $cameras cameras, shared memory (logs in $out/logs)"
   # The cameras in the same network namespace; the nodes share one /dev/shm.
-  start_host "$ns_single" cameras "$hosts_dir/cameras/supervisor.pbtxt"
-  wait_for "$out/logs/sim_serve.log" "serving $cameras camera(s)" sim_serve
+  if [ "$pace" = realtime ]; then
+    start_host "$ns_single" cameras "$hosts_dir/cameras/supervisor.pbtxt"
+    wait_for "$out/logs/sim_serve.log" "serving $cameras camera(s)" sim_serve
+  fi
   start_host "$ns_single" host "$central_dir/supervisor.pbtxt"
   done_pid=${pids[-1]}
 else

@@ -1,9 +1,10 @@
 // The system as several onboard computers (issue 8): deploy/run_multihost.sh runs it once on one
 // host (shared memory, the reference) and then as one network namespace per camera computer and
 // one for the central computer, over UDP only, with multicast discovery and with a discovery
-// server. Each run's monitor scores the harvest targets against the simulator's truth
-// (evaluation.json); the multi-host runs must score as the single-host run does. The bed is
-// rendered once (small: 640x480, 2 m of lab bed, 3 cameras). Needs root (network namespaces).
+// server. The runs are in lockstep pacing (deploy/README.md), so the transport alone differs: the
+// multi-host runs' harvest targets and evaluation.json must be the single-host run's, byte for
+// byte. The bed is rendered once (small: 640x480, 3 m of lab bed, 3 cameras). Needs root
+// (network namespaces).
 #include <gtest/gtest.h>
 #include <google/protobuf/struct.pb.h>
 #include <google/protobuf/util/json_util.h>
@@ -21,9 +22,17 @@ namespace {
 
 namespace fs = std::filesystem;
 
+std::string Slurp(const fs::path& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
 struct ScriptRun {
   int exit_code = -1;
   std::string output;
+  std::string evaluation_json, targets_csv;
   std::string namespaces;  // the "asp<pid>-" prefix of the run's namespaces
   google::protobuf::Struct evaluation;
   bool has_evaluation = false;
@@ -54,27 +63,16 @@ ScriptRun RunScript(const std::string& options, const fs::path& dir) {
   if (ns != std::string::npos) {
     run.namespaces = run.output.substr(ns + 12, run.output.find('*', ns) - ns - 12);
   }
-  std::ifstream in(dir / "evaluation.json");
-  if (in) {
-    std::stringstream json;
-    json << in.rdbuf();
-    run.has_evaluation = google::protobuf::util::JsonStringToMessage(json.str(), &run.evaluation).ok();
-  }
+  run.evaluation_json = Slurp(dir / "evaluation.json");
+  run.targets_csv = Slurp(dir / "targets.csv");
+  run.has_evaluation = !run.evaluation_json.empty() &&
+                       google::protobuf::util::JsonStringToMessage(run.evaluation_json, &run.evaluation).ok();
   return run;
 }
 
 double Number(const google::protobuf::Struct& s, const std::string& key) {
   auto it = s.fields().find(key);
   return it == s.fields().end() ? -1e9 : it->second.number_value();
-}
-
-// confusion[truth][decision] of evaluation.json.
-double Confusion(const google::protobuf::Struct& s, const std::string& truth, const std::string& decision) {
-  auto c = s.fields().find("confusion");
-  if (c == s.fields().end()) return -1e9;
-  auto t = c->second.struct_value().fields().find(truth);
-  if (t == c->second.struct_value().fields().end()) return -1e9;
-  return Number(t->second.struct_value(), decision);
 }
 
 class MultiHostTest : public ::testing::Test {
@@ -105,36 +103,17 @@ class MultiHostTest : public ::testing::Test {
   }
   static std::string Options() {
     return "--dataset " + (*dir_ / "bed").string() +
-           " --preset lab --resolution 640x480 --length-m 3 --cameras 3 --speed 1.5 --rate-hz 27.5 --timeout-s 60";
+           " --preset lab --resolution 640x480 --length-m 3 --cameras 3 --speed 1.5 --pace lockstep --timeout-s 120";
   }
 
-  // The multi-host run's harvest targets come out as the single host's.
+  // The multi-host run's harvest targets and evaluation are the single host's, byte for byte.
   void ExpectSameTargets(const ScriptRun& multi) {
     ASSERT_EQ(multi.exit_code, 0) << "multi-host run failed:\n" << Tail(multi.output, 60);
     ASSERT_TRUE(multi.has_evaluation) << "no evaluation.json from the multi-host run";
-    const auto& s = single_->evaluation;
-    const auto& m = multi.evaluation;
-    EXPECT_EQ(Number(m, "expected_standing"), Number(s, "expected_standing"));
-    // Duplicate targets (a track lost and found again) vary from run to run; the spears that got a
-    // target must not.
-    EXPECT_NEAR(Number(m, "targets") - Number(m, "duplicate_targets"),
-                Number(s, "targets") - Number(s, "duplicate_targets"), kTargetsTolerance);
-    // Decisions per truth class: the spears of each class get the same decisions.
-    double differing = 0;
-    for (const char* truth : {"harvest", "discard", "leave", "never"}) {
-      for (const char* decision : {"harvest", "discard", "leave", "none"}) {
-        const double a = Confusion(s, truth, decision), b = Confusion(m, truth, decision);
-        ASSERT_GT(a, -1) << "evaluation.json has no confusion." << truth << "." << decision;
-        differing += std::abs(a - b);
-      }
-    }
-    // A spear decided differently moves one count out of a cell and into another.
-    EXPECT_LE(differing / 2, kDecisionTolerance) << "single:\n" << Tail(single_->output, 40) << "\nmulti:\n"
-                                                 << Tail(multi.output, 40);
-    // Which frames a track saw depends on when each camera began streaming, so base errors
-    // move from run to run on one host too: single-host runs of this bed measured 1.13-1.93 mm,
-    // one spear alone (object 11) at 1.6 or 4.5 mm, which moves the RMSE by 0.7 mm.
-    EXPECT_NEAR(Number(m, "base_rmse_mm"), Number(s, "base_rmse_mm"), 1.0);
+    EXPECT_EQ(Number(multi.evaluation, "lockstep_stalls"), 0) << Tail(multi.output, 60);
+    EXPECT_EQ(multi.targets_csv, single_->targets_csv) << "single:\n" << Tail(single_->output, 40) << "\nmulti:\n"
+                                                       << Tail(multi.output, 40);
+    EXPECT_EQ(multi.evaluation_json, single_->evaluation_json);
     // The run's namespaces (and with them its links and addresses) are gone.
     ASSERT_FALSE(multi.namespaces.empty());
     FILE* list = popen("ip netns list", "r");
@@ -146,8 +125,6 @@ class MultiHostTest : public ::testing::Test {
     pclose(list);
   }
 
-  static constexpr double kTargetsTolerance = 1;
-  static constexpr double kDecisionTolerance = 1;
   static fs::path* dir_;
   static ScriptRun* single_;
 };
