@@ -53,7 +53,7 @@ std::shared_ptr<const GroundWarp> CameraPipeline::WarpFor(TimeNs stamp_ns) {
   return warp_;
 }
 
-Tile CameraPipeline::Process(const Frame& frame) {
+GroundTile CameraPipeline::Process(const Frame& frame) {
   const std::shared_ptr<const GroundWarp> warp = WarpFor(frame.trigger_stamp_ns);
   const CameraCalibration& calibration = warp->calibration();
   if (frame.camera_id != calibration.camera_id)
@@ -72,7 +72,7 @@ Tile CameraPipeline::Process(const Frame& frame) {
     map_ = map_storage_.rowRange(0, map_rows);
   }
   mapper_.Compute(frame, map_);
-  Tile tile;
+  GroundTile tile;
   tile.camera_id = frame.camera_id;
   tile.trigger_stamp_ns = frame.trigger_stamp_ns;
   tile.frame_index = frame.frame_index;
@@ -80,8 +80,8 @@ Tile CameraPipeline::Process(const Frame& frame) {
   tile.grid = warp->tile_grid();
   tile.camera_position_rig = warp->camera_position_rig();
   tile.footprint = warp->footprint();
-  tile.working_threshold = mapper_.working_threshold();
-  warp->Apply(map_, tile.data);
+  tile.working_threshold = static_cast<uint8_t>(mapper_.working_threshold());
+  warp->Apply(map_, tile.probability);
   return tile;
 }
 

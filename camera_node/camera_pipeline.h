@@ -10,7 +10,7 @@
 #include "camera_node/frame.h"
 #include "camera_node/ground_warp.h"
 #include "camera_node/probability_map.h"
-#include "camera_node/tile.h"
+#include "common/ground_tile.h"
 
 namespace asparagus::camera {
 
@@ -29,7 +29,7 @@ class CameraPipeline {
 
   // The tile of one frame (frame thread). Throws std::invalid_argument on a malformed frame or
   // one whose size or camera differs from the calibration's.
-  Tile Process(const Frame& frame);
+  GroundTile Process(const Frame& frame);
 
   // Swaps in a warp built for a new calibration, for the frames stamped `apply_from_ns` and later
   // (RigCalibration.apply_from; 0: the next frame); safe from any thread while Process runs.

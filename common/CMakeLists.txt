@@ -10,8 +10,8 @@ target_link_libraries(asparagus_common PUBLIC asparagus_config_proto Eigen3::Eig
 asparagus_warnings(asparagus_common)
 
 # asparagus_dds: DDS helpers and message conversions, for node executables and tests only.
-add_library(asparagus_dds STATIC dds.cc diagnostics.cc msg_conversions.cc progress.cc)
-target_link_libraries(asparagus_dds PUBLIC asparagus_common asparagus_msgs fastrtps)
+add_library(asparagus_dds STATIC contract_msgs.cc dds.cc diagnostics.cc msg_conversions.cc progress.cc)
+target_link_libraries(asparagus_dds PUBLIC asparagus_common asparagus_msgs fastrtps opencv_core)
 target_compile_definitions(asparagus_dds PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(asparagus_dds)
 

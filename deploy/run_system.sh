@@ -2,8 +2,9 @@
 # The whole system on one machine, on the simulated bed: the simulator serves N GigE Vision
 # cameras, one camera_node per camera, fusion_node, tracker_node and calib_node run as separate processes over
 # DDS under the supervisor (with the vehicle's odometry from the simulator), and the monitor ends the run with a summary and a picture of the bed.
-# Everything runs in a private network namespace (the simulated cameras need their own loopback
-# addresses, and no other program's DDS traffic can mix in). Needs root (or CAP_SYS_ADMIN).
+# Everything runs in a private network namespace with a private /dev/shm (the simulated cameras need
+# their own loopback addresses, and no other run's DDS traffic can mix in, not even through Fast
+# DDS's shared memory). Needs root (or CAP_SYS_ADMIN).
 set -euo pipefail
 top=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 
@@ -138,9 +139,6 @@ sed -e "s|^rig_file: .*|rig_file: \"rig.pbtxt\"|" -e "s|^dds {.*|dds { domain_id
   -e "s|^diagnostics_rate_hz: .*|diagnostics_rate_hz: 2|" -e "s|^state_file: .*|state_file: \"$calib_state\"|" \
   -e "s|^solve_rate_hz: .*|solve_rate_hz: 2|" "$top/deploy/config/calib_node.pbtxt" > "$cfg/calib_node.pbtxt"
 [ -z "$calib_baseline" ] || sed -i "s|^solve {|solve {\n  baseline_m: $calib_baseline|" "$cfg/calib_node.pbtxt"
-# The learned map is the camera library's default; fusion segments at its working threshold.
-map_threshold=$(sed -n 's/^working_threshold: \([0-9]*\)$/\1/p' "$top/camera_node/models/learned_sim.pbtxt")
-sed -i "s|^  threshold: .*|  threshold: $map_threshold|" "$cfg/fusion_node.pbtxt"
 # Three camera processes share this machine's cores with the rest: their tiles come later than
 # from camera computers, and a 20 ms wait fused a third of the instants without one (measured:
 # 27-42 of 86-132 degraded at 0.02 s, 17-18 of 117-136 at 0.05 s, latency no worse).
@@ -196,4 +194,6 @@ addresses=""
 i=2
 for id in $ids; do addresses+="ip addr add 127.0.0.$i/32 dev lo; "; i=$((i + 1)); done
 echo "Starting the system (logs in $out/logs)"
-exec unshare --net bash -c "ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo; $addresses exec '$bin/supervisor' '$cfg/supervisor.pbtxt'"
+# A private /dev/shm as well: Fast DDS's shared memory would otherwise join runs of the same domain
+# on this machine across network namespaces.
+exec unshare --net --mount --propagation private bash -c "mount -t tmpfs -o size=2g,mode=1777 asparagus-shm /dev/shm && ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo; $addresses exec '$bin/supervisor' '$cfg/supervisor.pbtxt'"

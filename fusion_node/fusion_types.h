@@ -10,35 +10,11 @@
 #include <vector>
 
 #include "common/geometry.h"
+#include "common/ground_tile.h"
+#include "common/hypothesis.h"
 #include "common/time.h"
 
 namespace asparagus::fusion {
-
-// One camera's spear-probability map of one trigger instant on its part of the ground region
-// (the library's form of asparagus_msgs::msg::GroundTile; the executable converts it).
-struct GroundTile {
-  std::string camera_id;
-  // The trigger instant shared by all cameras of one instant.
-  TimeNs stamp_ns = 0;
-  // Version of the calibration the warp used (0: the nominal calibration of the rig config).
-  uint32_t calibration_version = 0;
-  // The part of the tile grid (the ground region and its tile margin) this tile covers: pixel
-  // (u, v) is at rig-frame ground point grid.ToGround(u, v); must lie on that grid's lattice,
-  // inside it.
-  GroundGrid grid;
-  // Camera optical centre in the rig frame, metres (z: height above the ground, > 0).
-  Eigen::Vector3d camera_position_rig = Eigen::Vector3d::Zero();
-  // CV_8UC1, grid.height_px rows x grid.width_px columns; 0 = no spear, 255 = spear.
-  cv::Mat probability;
-  // The pixels the camera sees (empty: every pixel); a blob reaching past them is cut off, as at
-  // the tile's border.
-  TileFootprint footprint;
-};
-
-// Wraps the bytes of a GroundTile message as `probability` without copying: a rows x cols header
-// when the length matches, otherwise a 1 x length header, which TileSynchroniser then drops as a
-// size mismatch. `data` must outlive the tile (or clone it).
-cv::Mat WrapTileBytes(const std::vector<uint8_t>& data, uint32_t width_px, uint32_t height_px);
 
 // One camera's arm of a chicken foot: a blob of its tile with its moments (paper: area A,
 // centroid c, eccentricity e, least-squares line). Positions rig frame, metres.
@@ -86,31 +62,21 @@ struct Arm {
   bool window = false;
 };
 
-// An upright (or leaning) spear's base found from the arms of two or more cameras.
-struct Hypothesis {
-  // Base on the ground, rig frame, metres, and its 2x2 covariance, m^2.
-  Eigen::Vector2d base_rig = Eigen::Vector2d::Zero();
-  Eigen::Matrix2d base_covariance_m2 = Eigen::Matrix2d::Zero();
+// An upright (or leaning) spear's base found from the arms of two or more cameras: the contract
+// (common/hypothesis.h: base, stem length, score, cameras), and what fusion knows beside it.
+struct Hypothesis : asparagus::Hypothesis {
   // Height of the apex above the ground from the arms' lengths (h_i = l_i z_i / (d_i + l_i),
   // inverse-variance combined), metres, and its variance, m^2.
   double height_m = 0;
   double height_variance_m2 = 0;
-  // Apex triangulated from the arms' far ends (rig frame, metres) and the stem length from the
-  // base to it: the height along the stem of a leaning spear.
+  // Apex triangulated from the arms' far ends (rig frame, metres); the stem length runs from the
+  // base to it (the height along the stem of a leaning spear). Its variance comes from the apex's
+  // rays when two or more meet; with one, from the height's and the unseen lean's.
   Eigen::Vector3d tip_rig = Eigen::Vector3d::Zero();
-  double stem_length_m = 0;
-  // From the apex's rays when two or more meet; with one, the height's and the unseen lean's.
-  double stem_length_variance_m2 = 0;
-  // Every arm was cut off by its edge of sight (tile border or footprint): height and stem length
-  // are lower bounds only.
-  bool height_is_lower_bound = false;
-  // Mean blob score S of the arms (lower is more spear-like); beside an arm that is not
-  // end-merged, an end-merged blob's is left out (its size is also a farther object's).
-  double score = 0;
   // Paper's length t statistic.
   double length_t = 0;
-  // Ids of the cameras whose arms form it, and the arms (indices into FusionResult::arms).
-  std::vector<std::string> camera_ids;
+  // The arms (indices into FusionResult::arms). The score leaves out an end-merged blob's beside
+  // an arm that is not end-merged (its size is also a farther object's).
   std::vector<int> arms;
 };
 

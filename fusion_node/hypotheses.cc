@@ -16,7 +16,6 @@ std::string HypothesisOptions::Problems() const {
   auto need = [&](bool ok, const char* what) {
     if (!ok) out << what << "\n";
   };
-  need(threshold >= 1 && threshold <= 255, "threshold must be in 1..255");
   need(binning >= 1 && binning <= 4, "binning must be in 1..4");
   need(closing_m >= 0, "closing_m must be >= 0");
   need(min_arm_area_m2 > 0 && min_arm_length_m > 0 && min_arm_width_m >= 0,
@@ -61,7 +60,6 @@ std::string HypothesisOptions::Problems() const {
 
 HypothesisOptions ToHypothesisOptions(const config::FusionHypotheses& c) {
   HypothesisOptions o;
-  o.threshold = static_cast<int>(c.threshold());
   o.binning = static_cast<int>(c.binning());
   o.closing_m = c.closing_diameter_m();
   o.min_arm_area_m2 = c.min_arm_area_m2();
@@ -299,7 +297,7 @@ bool FollowTip(const GroundTile& tile, const HypothesisOptions& o, Arm* arm) {
   };
   // The far end of a walk at `fraction` of the threshold, and whether it left the tile.
   auto walk = [&](double fraction, bool* outside) {
-    const double level_sum = 3 * fraction * o.threshold;
+    const double level_sum = 3 * fraction * tile.working_threshold;
     double last = arm->far_m;
     int gap = 0;
     *outside = false;
@@ -484,7 +482,7 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
   }
   // Runs of cells at or above the threshold; the tile is mostly empty, so look 16 cells at a time
   // for the next run's start.
-  const uint8_t level = static_cast<uint8_t>(options_.threshold);
+  const uint8_t level = tile.working_threshold;
   const cv::v_uint8x16 at_level = cv::v_setall_u8(level);
   const int gap = gap_cells_;
   runs_.clear();
@@ -924,7 +922,7 @@ bool WindowLine(const GroundTile& tile, int camera, const Arm& own, const Hypoth
   for (; k <= 2 * reach; ++k) {  // 0, +1, -1, +2, -2, ... pixels along own's line
     const double s = own.near_m + (k % 2 ? 1 : -1) * ((k + 1) / 2) * step;
     x = own.centroid_m + s * own.axis;
-    if (OnBlob(tile, x, o.threshold)) break;
+    if (OnBlob(tile, x, tile.working_threshold)) break;
   }
   if (k > 2 * reach) return false;
   // Rows of the window (one per pixel along the ray) that may hold no spear cell.
@@ -952,7 +950,7 @@ bool WindowLine(const GroundTile& tile, int camera, const Arm& own, const Hypoth
         const int u = RoundToPixel(p.x()), v = RoundToPixel(p.y());
         if (u < 0 || v < 0 || u >= tile.probability.cols || v >= tile.probability.rows) continue;
         const int level = tile.probability.at<uint8_t>(v, u);
-        if (level < o.threshold) continue;
+        if (level < tile.working_threshold) continue;
         any = true;
         const double t = j * step;
         w += level, wt += level * t, wtt += level * t * t;
@@ -1183,7 +1181,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
         const double step = tile.grid.resolution_m_per_px;
         const double reach = o.base_before_near_m + HiddenBase(a, mu, o);
         for (double u = 0; u <= reach + 0.5 * step && !on_blob; u += step)
-          on_blob = OnBlob(tile, mu + u * a.axis, o.threshold);
+          on_blob = OnBlob(tile, mu + u * a.axis, tile.working_threshold);
       }
       // A merged blob's line is a compromise of two arms: it confirms the base, not places it.
       if (i >= k_own) continue;
@@ -1316,7 +1314,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     const int kh = static_cast<int>(keep.size());
     h.height_variance_m2 = (1.0 / sw) * std::max(1.0, kh > 1 ? chi2 / (kh - 1) : 1.0);
     // A lower bound only: flagged, and with a variance as large as the height itself.
-    h.height_is_lower_bound = all_cut;
+    h.stem_length_is_lower_bound = all_cut;
     // Every whole arm merged end to end with a farther object's: each reaches past the apex, so
     // the height is at most an upper bound, held as loosely as a lower bound.
     // A window line's pair has one far end, the arm's, which no other ray checks (it may run on

@@ -26,8 +26,6 @@ namespace asparagus::fusion {
 
 // Every length in metres, areas m^2, angles radians (rig frame).
 struct HypothesisOptions {
-  // Probability level counted as spear (camera_node's working threshold).
-  int threshold = 128;
   // Segmentation works on tiles reduced by this factor (area averaging), for speed; moments use
   // the averaged grey levels, so lines keep sub-pixel accuracy. 1..4.
   int binning = 2;
@@ -119,7 +117,7 @@ struct HypothesisOptions {
   double unmarked_tip_fraction = 0;
   // The head (bracts, often purple) and apex get a weaker map response than the stem: from the
   // thresholded arm's far end, the arm is followed along its line while the tile's level on it
-  // stays at or above `tip_threshold_fraction` of `threshold` (0: off), bridging gaps up to
+  // stays at or above `tip_threshold_fraction` of the tile's working threshold (0: off), bridging gaps up to
   // `tip_max_gap_m`.
   double tip_threshold_fraction = 0;
   double tip_max_gap_m = 0.003;

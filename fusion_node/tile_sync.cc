@@ -6,15 +6,6 @@
 
 namespace asparagus::fusion {
 
-cv::Mat WrapTileBytes(const std::vector<uint8_t>& data, uint32_t width_px, uint32_t height_px) {
-  auto* bytes = const_cast<uint8_t*>(data.data());
-  if (data.empty()) return cv::Mat();
-  if (static_cast<uint64_t>(width_px) * height_px == data.size()) {
-    return cv::Mat(static_cast<int>(height_px), static_cast<int>(width_px), CV_8UC1, bytes);
-  }
-  return cv::Mat(1, static_cast<int>(data.size()), CV_8UC1, bytes);
-}
-
 namespace {
 
 bool Finite(double x) { return std::isfinite(x); }
@@ -59,7 +50,7 @@ void TileSynchroniser::Drop(uint64_t& counter, std::string reason) {
 
 bool TileSynchroniser::Check(const GroundTile& tile, int* camera) {
   const std::string who = "tile of camera '" + tile.camera_id + "' at " +
-                          std::to_string(tile.stamp_ns) + " ns: ";
+                          std::to_string(tile.trigger_stamp_ns) + " ns: ";
   *camera = joiner_.SourceIndex(tile.camera_id);
   if (*camera < 0) {
     Drop(counters_.unknown_camera, who + "camera not in the rig");
@@ -127,8 +118,8 @@ std::vector<Instant> TileSynchroniser::Add(GroundTile tile, TimeNs now_ns) {
   StampJoiner<GroundTile>::Ready ready;
   int camera = -1;
   if (!Check(tile, &camera)) return {};
-  const std::string who = "tile of camera '" + tile.camera_id + "' at " + std::to_string(tile.stamp_ns) + " ns: ";
-  const TimeNs stamp = tile.stamp_ns;
+  const std::string who = "tile of camera '" + tile.camera_id + "' at " + std::to_string(tile.trigger_stamp_ns) + " ns: ";
+  const TimeNs stamp = tile.trigger_stamp_ns;
   switch (joiner_.Add(camera, stamp, std::move(tile), now_ns, &ready)) {
     case JoinAdded::kAccepted: ++counters_.accepted; break;
     case JoinAdded::kLate: Drop(counters_.late, who + "its instant was already fused"); break;

@@ -14,6 +14,11 @@ target_compile_definitions(common_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_S
 asparagus_warnings(common_test)
 gtest_discover_tests(common_test)
 
+add_executable(contract_msgs_test common/contract_msgs_test.cc)
+target_link_libraries(contract_msgs_test PRIVATE asparagus_dds GTest::gtest_main)
+asparagus_warnings(contract_msgs_test)
+gtest_discover_tests(contract_msgs_test)
+
 add_executable(messages_test common/messages_test.cc)
 target_link_libraries(messages_test PRIVATE asparagus_test_support GTest::gtest_main)
 asparagus_warnings(messages_test)
@@ -41,7 +46,7 @@ asparagus_warnings(camera_node_test)
 gtest_discover_tests(camera_node_test PROPERTIES TIMEOUT 180)
 
 add_executable(fusion_node_test fusion_node/fusion_node_test.cc)
-target_link_libraries(fusion_node_test PRIVATE asparagus_test_support asparagus_camera_msgs asparagus_fusion
+target_link_libraries(fusion_node_test PRIVATE asparagus_test_support asparagus_camera asparagus_fusion
   asparagus_sim GTest::gtest_main)
 target_compile_definitions(fusion_node_test PRIVATE FUSION_NODE_BINARY="$<TARGET_FILE:fusion_node>")
 add_dependencies(fusion_node_test fusion_node)

@@ -42,14 +42,18 @@ void StepInputs::AddImage(TimeNs stamp, GroundImage image, TimeNs now, std::vect
   Collect(std::move(joined), ready);
 }
 
-void StepInputs::AddOdometry(TimeNs stamp, const Odometry& odometry) {
-  if (!odometry_.empty() && stamp <= odometry_.back().first) return;  // not newer than the last: dropped
-  odometry_.emplace_back(stamp, odometry);
-  while (odometry_.size() > kOdometryKept) odometry_.pop_front();
+void StepInputs::AddOdometry(TimeNs stamp, const Odometry& odometry, std::vector<StepInput>* ready) {
+  ++odometry_received_;
+  if (odometry_.empty() || stamp > odometry_.back().first) {  // one not newer than the last is dropped
+    odometry_.emplace_back(stamp, odometry);
+    while (odometry_.size() > kOdometryKept) odometry_.pop_front();
+  }
+  Release(ready);
 }
 
-void StepInputs::OdometryPublishedThrough(TimeNs stamp, std::vector<StepInput>* ready) {
+void StepInputs::OdometryPublishedThrough(TimeNs stamp, uint64_t samples, std::vector<StepInput>* ready) {
   if (!odometry_through_ || stamp > *odometry_through_) odometry_through_ = stamp;
+  odometry_published_ = std::max(odometry_published_, samples);
   Release(ready);
 }
 
@@ -76,7 +80,9 @@ void StepInputs::Collect(StampJoiner<Part>::Ready joined, std::vector<StepInput>
 
 void StepInputs::Release(std::vector<StepInput>* ready) {
   const bool wait = options_.pacing == config::LOCKSTEP && options_.wait_for_odometry;
-  while (!held_.empty() && (!wait || (odometry_through_ && *odometry_through_ >= held_.front().stamp))) {
+  // The source's progress and its samples travel on two topics: either may come first.
+  const bool all_in = odometry_received_ >= odometry_published_;
+  while (!held_.empty() && (!wait || (all_in && odometry_through_ && *odometry_through_ >= held_.front().stamp))) {
     StepInput input = std::move(held_.front());
     held_.pop_front();
     input.odometry = OdometryAt(input.stamp);

@@ -21,7 +21,8 @@ struct StepInputOptions {
   // Odometry older than this before the instant's stamp is not used (> 0).
   TimeNs odometry_max_age_ns = 200'000'000;
   // LOCKSTEP: an instant waits until the odometry source reports it has published everything up
-  // to the instant's stamp (OdometryPublishedThrough).
+  // to the instant's stamp, and every sample it published by then has arrived
+  // (OdometryPublishedThrough).
   bool wait_for_odometry = false;
   // Instants held at once waiting for their parts (>= 1).
   int max_pending = 8;
@@ -36,8 +37,9 @@ class StepInputs {
   void AddHypotheses(TimeNs stamp, std::vector<Hypothesis> hypotheses, bool image_published, TimeNs now,
                      std::vector<StepInput>* ready);
   void AddImage(TimeNs stamp, GroundImage image, TimeNs now, std::vector<StepInput>* ready);
-  void AddOdometry(TimeNs stamp, const Odometry& odometry);
-  void OdometryPublishedThrough(TimeNs stamp, std::vector<StepInput>* ready);
+  void AddOdometry(TimeNs stamp, const Odometry& odometry, std::vector<StepInput>* ready);
+  // The odometry source's progress: everything up to `stamp` published, `samples` in all.
+  void OdometryPublishedThrough(TimeNs stamp, uint64_t samples, std::vector<StepInput>* ready);
   // REALTIME: the instants whose image wait ran out.
   void Poll(TimeNs now, std::vector<StepInput>* ready);
 
@@ -60,6 +62,7 @@ class StepInputs {
   std::deque<StepInput> held_;  // joined, waiting for the odometry (LOCKSTEP)
   std::deque<std::pair<TimeNs, Odometry>> odometry_;  // by stamp, the last few
   std::optional<TimeNs> odometry_through_;
+  uint64_t odometry_published_ = 0, odometry_received_ = 0;
   uint64_t late_hypotheses_ = 0, unused_images_ = 0;
 };
 

@@ -94,14 +94,14 @@ constexpr double kUninformativeHeightVariance = 1.0;
 
 std::string CheckHypothesis(const Hypothesis& h) {
   if (!h.base_rig.allFinite()) return "base_rig is not finite";
-  if (!h.base_covariance.allFinite()) return "base_covariance is not finite";
-  const Eigen::Matrix2d& c = h.base_covariance;
+  if (!h.base_covariance_m2.allFinite()) return "base_covariance_m2 is not finite";
+  const Eigen::Matrix2d& c = h.base_covariance_m2;
   if (std::abs(c(0, 1) - c(1, 0)) > 1e-9 * (std::abs(c(0, 0)) + std::abs(c(1, 1))) + 1e-18) {
     return "base_covariance is not symmetric";
   }
   if (!(c(0, 0) > 0 && c(1, 1) > 0 && c.determinant() > 0)) return "base_covariance is not positive definite";
-  if (!std::isfinite(h.height_m)) return "height_m is not finite";
-  if (!(h.height_variance_m2 > 0) || !std::isfinite(h.height_variance_m2)) return "height_variance_m2 must be > 0";
+  if (!std::isfinite(h.stem_length_m)) return "stem_length_m is not finite";
+  if (!(h.stem_length_variance_m2 > 0) || !std::isfinite(h.stem_length_variance_m2)) return "stem_length_variance_m2 must be > 0";
   if (!std::isfinite(h.score)) return "score is not finite";
   return {};
 }
@@ -212,9 +212,9 @@ Decision Tracker::Decide(double height_m) const {
   return Decision::kLeave;
 }
 
-HarvestTarget Tracker::MakeTarget(const Track& track, TimeNs stamp, bool uncertain, const EgoMotion& motion) {
+HarvestTarget Tracker::MakeTarget(const KalmanTrack& track, TimeNs stamp, bool uncertain, const EgoMotion& motion) {
   HarvestTarget t;
-  t.stamp = stamp;
+  t.trigger_stamp_ns = stamp;
   t.track_id = track.id;
   // A spear whose height was only ever bounded from below is at least as tall as the bound.
   const double height = std::max(track.x.z(), track.height_floor_m);
@@ -222,16 +222,15 @@ HarvestTarget Tracker::MakeTarget(const Track& track, TimeNs stamp, bool uncerta
   const Eigen::Vector3d base_field(track.x.x(), track.x.y(), 0);
   t.cut_point_field = base_field + Eigen::Vector3d(0, 0, options_.cut_height_m);
   t.cut_point_rig = T_field_rig_.inverse() * base_field + Eigen::Vector3d(0, 0, options_.cut_height_m);
-  t.height_m = height;
-  t.height_sigma_m = std::sqrt(track.P(2, 2));
+  t.stem_length_m = height;
+  t.stem_length_sigma_m = std::sqrt(track.P(2, 2));
   const Eigen::Matrix2d R = T_field_rig_.linear().topLeftCorner<2, 2>();
-  t.base_covariance = R.transpose() * track.P.topLeftCorner<2, 2>() * R;
+  t.base_covariance_m2 = R.transpose() * track.P.topLeftCorner<2, 2>() * R;
   t.uncertain = uncertain;
-  t.frames_since_birth = track.age;
 
   const double speed = motion.velocity_m_s.x();
   if (speed > kMinForwardSpeed) {
-    t.expected_at_cutter = stamp + FromSeconds((t.cut_point_rig.x() - options_.cutter_x_m) / speed);
+    t.expected_at_cutter_ns = stamp + FromSeconds((t.cut_point_rig.x() - options_.cutter_x_m) / speed);
   }
   if (t.decision != Decision::kLeave) {
     // Gaps along the direction of travel, in time at the current speed: one cutter needs a
@@ -289,7 +288,7 @@ StepResult Tracker::Step(const StepInput& input) {
   Q.topLeftCorner<2, 2>() = R * motion.motion.covariance_m2 * Rt +
                             Eigen::Matrix2d::Identity() * options_.process_position_sigma_m * options_.process_position_sigma_m;
   Q(2, 2) = options_.process_height_sigma_m * options_.process_height_sigma_m;
-  for (Track& track : tracks_) {
+  for (KalmanTrack& track : tracks_) {
     track.P += Q;
     ++track.age;
   }
@@ -309,14 +308,14 @@ StepResult Tracker::Step(const StepInput& input) {
     }
     Measurement m;
     m.z.head<2>() = R * h.base_rig + t_field;
-    m.z.z() = h.height_m;
+    m.z.z() = h.stem_length_m;
     m.R.setZero();
-    m.R.topLeftCorner<2, 2>() = R * h.base_covariance * Rt;
-    m.R(2, 2) = h.height_variance_m2;
+    m.R.topLeftCorner<2, 2>() = R * h.base_covariance_m2 * Rt;
+    m.R(2, 2) = h.stem_length_variance_m2;
     // Averaging lower bounds (arms cut off by their tiles) would pull the height down: they
     // carry no height information and only raise the track's floor.
-    if (h.height_is_lower_bound) {
-      m.height_floor_m = h.height_m;
+    if (h.stem_length_is_lower_bound) {
+      m.height_floor_m = h.stem_length_m;
       m.R(2, 2) = kUninformativeHeightVariance;
     }
     measurements.push_back(m);
@@ -345,7 +344,7 @@ StepResult Tracker::Step(const StepInput& input) {
   const std::vector<int> assignment = SolveAssignment(cost, options_.gate_chi2);
   std::vector<char> used(nm, 0);
   for (int i = 0; i < nt; ++i) {
-    Track& track = tracks_[i];
+    KalmanTrack& track = tracks_[i];
     const int j = assignment[i];
     if (j < 0) {
       ++track.missed;
@@ -370,7 +369,7 @@ StepResult Tracker::Step(const StepInput& input) {
     if (used[j] || near_track[j]) continue;
     const Eigen::Vector2d base_rig = Rt * (measurements[j].z.head<2>() - t_field);
     if (base_rig.x() < birth_x_min) continue;
-    Track track;
+    KalmanTrack track;
     track.id = next_id_++;
     track.x = measurements[j].z;
     track.P = measurements[j].R;
@@ -380,9 +379,9 @@ StepResult Tracker::Step(const StepInput& input) {
   }
 
   // Confirmation, decisions, deletion.
-  std::vector<Track> kept;
+  std::vector<KalmanTrack> kept;
   kept.reserve(tracks_.size());
-  for (Track& track : tracks_) {
+  for (KalmanTrack& track : tracks_) {
     const Eigen::Vector2d base_rig = Rt * (track.x.head<2>() - t_field);
     if (track.state == TrackState::kTentative && track.associated >= options_.confirm_frames) {
       track.state = TrackState::kConfirmed;
@@ -421,15 +420,15 @@ StepResult Tracker::Step(const StepInput& input) {
   scheduled_cuts_field_.swap(pending);
 
   result.tracks.reserve(tracks_.size());
-  for (const Track& track : tracks_) {
-    TrackReport r;
+  for (const KalmanTrack& track : tracks_) {
+    Track r;
     r.id = track.id;
     r.state = track.state;
     r.base_field = track.x.head<2>();
     r.base_rig = Rt * (r.base_field - t_field);
-    r.base_covariance = track.P.topLeftCorner<2, 2>();
-    r.height_m = track.x.z();
-    r.height_variance_m2 = track.P(2, 2);
+    r.base_covariance_m2 = track.P.topLeftCorner<2, 2>();
+    r.stem_length_m = track.x.z();
+    r.stem_length_variance_m2 = track.P(2, 2);
     r.associated_frames = track.associated;
     r.missed_frames = track.missed;
     r.decision = track.decision;

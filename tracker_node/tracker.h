@@ -12,7 +12,10 @@
 #include <vector>
 
 #include "common/geometry.h"
+#include "common/harvest_target.h"
+#include "common/hypothesis.h"
 #include "common/time.h"
+#include "common/track.h"
 #include "tracker_node/ego_motion.h"
 
 namespace asparagus::config {
@@ -22,23 +25,8 @@ class Rig;
 
 namespace asparagus::tracker {
 
-// One spear hypothesis of one instant (fusion_node's asparagus_msgs::msg::Hypothesis).
-struct Hypothesis {
-  Eigen::Vector2d base_rig = Eigen::Vector2d::Zero();  // on the ground, rig frame, m
-  Eigen::Matrix2d base_covariance = Eigen::Matrix2d::Identity() * 1e-6;  // m^2, rig axes
-  double height_m = 0;             // along the stem
-  double height_variance_m2 = 1e-5;
-  bool height_is_lower_bound = false;  // height_m bounds the height from below only
-  double score = 0;                // paper eq. 2; lower is more spear-like
-  std::vector<std::string> camera_ids;
-};
-
 enum class MotionSource { kFuse = 1, kPreferOdometry = 2, kPreferFlow = 3 };
 
-// Values match asparagus_msgs::msg::HarvestTarget_Constants (0: not decided yet).
-enum class Decision : uint8_t { kNone = 0, kHarvest = 1, kDiscard = 2, kLeave = 3 };
-// Values match asparagus_msgs::msg::Track_Constants.
-enum class TrackState : uint8_t { kTentative = 0, kConfirmed = 1, kDecided = 2 };
 
 struct TrackerOptions {
   EgoMotionOptions ego_motion;
@@ -96,46 +84,11 @@ struct EgoMotion {
   Eigen::Vector2d velocity_m_s = Eigen::Vector2d::Zero();  // rig frame, low-passed, after this step
 };
 
-struct TrackReport {
-  uint64_t id = 0;
-  TrackState state = TrackState::kTentative;
-  Eigen::Vector2d base_field = Eigen::Vector2d::Zero();  // m
-  Eigen::Vector2d base_rig = Eigen::Vector2d::Zero();    // m, at this step's instant
-  Eigen::Matrix2d base_covariance = Eigen::Matrix2d::Zero();  // m^2, field axes
-  double height_m = 0;
-  double height_variance_m2 = 0;
-  int associated_frames = 0;
-  int missed_frames = 0;
-  Decision decision = Decision::kNone;
-};
-
-// One decision about one spear, emitted once (asparagus_msgs::msg::HarvestTarget).
-struct HarvestTarget {
-  TimeNs stamp = 0;  // the instant of the step that decided
-  uint64_t track_id = 0;
-  Decision decision = Decision::kNone;
-  // Cut point: the base raised by the cut height, m.
-  Eigen::Vector3d cut_point_rig = Eigen::Vector3d::Zero();
-  Eigen::Vector3d cut_point_field = Eigen::Vector3d::Zero();
-  double height_m = 0;
-  double height_sigma_m = 0;
-  Eigen::Matrix2d base_covariance = Eigen::Matrix2d::Zero();  // m^2, rig axes
-  // When the cutter reaches the cut point at the current speed; nullopt when the rig is not
-  // moving forward (no time can be given).
-  std::optional<TimeNs> expected_at_cutter;
-  // The height was still uncertain when the spear reached the end of the view.
-  bool uncertain = false;
-  // False for a cut (harvest or discard) that comes less than one cycle after another scheduled
-  // cut: one cutter cannot do both. Always true for LEAVE.
-  bool reachable = true;
-  int frames_since_birth = 0;  // steps from the track's first hypothesis to this decision
-};
-
 struct StepResult {
   TimeNs stamp = 0;
   Pose3 T_field_rig = Pose3::Identity();
   EgoMotion ego_motion;
-  std::vector<TrackReport> tracks;     // every live track after the step
+  std::vector<Track> tracks;           // every live track after the step
   std::vector<HarvestTarget> targets;  // decisions taken in this step
   int hypotheses_used = 0;
   int hypotheses_rejected = 0;  // score above max_score
@@ -157,7 +110,7 @@ class Tracker {
   const Pose3& T_field_rig() const { return T_field_rig_; }
 
  private:
-  struct Track {
+  struct KalmanTrack {
     uint64_t id;
     Eigen::Vector3d x;  // base x, y (field), height l
     Eigen::Matrix3d P;
@@ -170,7 +123,7 @@ class Tracker {
   };
   EgoMotion EstimateMotion(const StepInput& input, double dt);
   Decision Decide(double height_m) const;
-  HarvestTarget MakeTarget(const Track& track, TimeNs stamp, bool uncertain, const EgoMotion& motion);
+  HarvestTarget MakeTarget(const KalmanTrack& track, TimeNs stamp, bool uncertain, const EgoMotion& motion);
 
   TrackerOptions options_;
   FlowEgoMotion flow_;
@@ -180,7 +133,7 @@ class Tracker {
   bool have_velocity_ = false;
   // Motion applied by steps since the last ground image (dropped images), previous rig frame.
   Eigen::Vector2d since_image_m_ = Eigen::Vector2d::Zero();
-  std::vector<Track> tracks_;
+  std::vector<KalmanTrack> tracks_;
   uint64_t next_id_ = 1;
   // Field positions of the cuts scheduled so far (reachable harvest and discard targets).
   std::vector<Eigen::Vector2d> scheduled_cuts_field_;

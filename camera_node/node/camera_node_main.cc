@@ -20,8 +20,8 @@
 #include "camera_node/decode.h"
 #include "camera_node/feature_slots.h"
 #include "camera_node/learned_model.pb.h"
-#include "camera_node/node/tile_msg.h"
 #include "common/config.h"
+#include "common/contract_msgs.h"
 #include "common/dds.h"
 #include "common/diagnostics.h"
 #include "common/log.h"
@@ -162,7 +162,7 @@ int Run(const std::string& config_path) {
     if (frame) {
       const TimeNs t0 = MonotonicNow();
       try {
-        const Tile tile = pipeline.Process(*frame);
+        const GroundTile tile = pipeline.Process(*frame);
         tiles.Write(ToMsg(tile));
         ++published;
         ++window_frames;

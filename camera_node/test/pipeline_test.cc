@@ -52,11 +52,11 @@ ProbabilityMapper Chroma() {
 }
 
 // The centroid of the tile around a ground point, as a ground point.
-Eigen::Vector2d CentroidNear(const Tile& tile, const Eigen::Vector2d& g, int half = 25) {
+Eigen::Vector2d CentroidNear(const GroundTile& tile, const Eigen::Vector2d& g, int half = 25) {
   const Eigen::Vector2d uv = tile.grid.ToPixel(g);
   const cv::Rect window(static_cast<int>(uv.x()) - half, static_cast<int>(uv.y()) - half,
                         2 * half + 1, 2 * half + 1);
-  const cv::Mat patch = tile.data(window & cv::Rect(0, 0, tile.data.cols, tile.data.rows));
+  const cv::Mat patch = tile.probability(window & cv::Rect(0, 0, tile.probability.cols, tile.probability.rows));
   const cv::Moments m = cv::moments(patch);
   return tile.grid.ToGround({window.x + m.m10 / m.m00, window.y + m.m01 / m.m00});
 }
@@ -68,14 +68,14 @@ TEST(CameraPipeline, GroundPointsLandWithinOneMillimetre) {
   CameraPipeline pipeline(Chroma(), GroundWarp::Build(c, TestRegion(), kMapBinning));
   const std::vector<Eigen::Vector2d> pixels = {{22, 22},   {617, 22},  {22, 457}, {617, 457},
                                                {320, 240}, {160, 120}, {480, 360}};
-  const Tile tile = pipeline.Process(GreenDiscs(pixels, 6, 3));
+  const GroundTile tile = pipeline.Process(GreenDiscs(pixels, 6, 3));
   EXPECT_EQ(tile.camera_id, "cam0");
   EXPECT_EQ(tile.frame_index, 3u);
   EXPECT_EQ(tile.trigger_stamp_ns, 1'054'545'454);
   EXPECT_EQ(tile.calibration_version, 0u);
-  EXPECT_EQ(tile.data.cols, tile.grid.width_px);
-  EXPECT_EQ(tile.data.rows, tile.grid.height_px);
-  EXPECT_EQ(tile.working_threshold, 128);
+  EXPECT_EQ(tile.probability.cols, tile.grid.width_px);
+  EXPECT_EQ(tile.probability.rows, tile.grid.height_px);
+  EXPECT_EQ(tile.working_threshold, 128u);
   for (const auto& px : pixels) {
     const Eigen::Vector2d g = GroundPointAt(c, px);
     const Eigen::Vector2d found = CentroidNear(tile, g);
@@ -90,7 +90,7 @@ TEST(CameraPipeline, RebuildsTheWarpWhenTheCalibrationChanges) {
   const auto nominal = TestCalibration();
   CameraPipeline pipeline(Chroma(), GroundWarp::Build(nominal, TestRegion(), kMapBinning));
   const Frame frame = GreenDiscs({{300, 200}}, 6, 1);
-  const Tile before = pipeline.Process(frame);
+  const GroundTile before = pipeline.Process(frame);
 
   const auto moved = TestCalibration(0.03, 7);
   std::shared_ptr<const GroundWarp> rebuilt;
@@ -98,7 +98,7 @@ TEST(CameraPipeline, RebuildsTheWarpWhenTheCalibrationChanges) {
   builder.join();
   const auto old_warp = pipeline.warp();
   pipeline.SetWarp(rebuilt);
-  const Tile after = pipeline.Process(frame);
+  const GroundTile after = pipeline.Process(frame);
 
   EXPECT_EQ(before.calibration_version, 0u);
   EXPECT_EQ(after.calibration_version, 7u);

@@ -24,6 +24,7 @@
 #include <thread>
 
 #include "common/config.h"
+#include "common/contract_msgs.h"
 #include "common/dds.h"
 #include "common/log.h"
 #include "common/msg_conversions.h"
@@ -213,18 +214,19 @@ int Run(const Args& args) {
   };
 
   dds::Reader<topics::HarvestTargets> targets(participant, [&](const auto& m, const auto&) {
-    const TimeNs stamp = FromMsgTime(m.header().stamp());
+    const HarvestTarget target = FromMsg(m);
     int64_t k = 0;
-    const auto frame = frame_of(stamp, &k);
+    const auto frame = frame_of(target.trigger_stamp_ns, &k);
     if (!frame) return;
     Target t;
-    t.track_id = m.track_id();
-    t.decision = m.decision();
-    t.cut_point_rig = FromMsgPoint(m.cut_point_rig());
-    t.stem_length_m = m.height_m();
+    t.track_id = target.track_id;
+    t.decision = static_cast<int>(target.decision);
+    t.cut_point_rig = target.cut_point_rig;
+    t.stem_length_m = target.stem_length_m;
     t.frame_index = *frame;
-    t.uncertain = m.uncertain();
-    t.reachable = m.reachable();
+    t.uncertain = target.uncertain;
+    t.reachable = target.reachable;
+    const TimeNs stamp = target.trigger_stamp_ns;
     std::lock_guard<std::mutex> lock(o.mutex);
     o.targets.push_back(t);
     o.trigger_to_target_ms.Add(ToSeconds(WallClockNow() - stamp) * 1e3);

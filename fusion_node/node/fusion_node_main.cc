@@ -7,6 +7,7 @@
 #include <mutex>
 
 #include "common/config.h"
+#include "common/contract_msgs.h"
 #include "common/dds.h"
 #include "common/diagnostics.h"
 #include "common/log.h"
@@ -25,49 +26,17 @@ namespace {
 
 constexpr const char* kComponent = "fusion_node";
 
-GroundTile FromMsg(const asparagus_msgs::msg::GroundTile& m) {
-  GroundTile t;
-  t.camera_id = m.camera_id();
-  t.stamp_ns = FromMsgTime(m.header().stamp());
-  t.calibration_version = m.calibration_version();
-  t.grid.origin_x_m = m.region().origin_x_m();
-  t.grid.origin_y_m = m.region().origin_y_m();
-  t.grid.resolution_m_per_px = m.region().resolution_m_per_px();
-  t.grid.width_px = static_cast<int>(m.region().width_px());
-  t.grid.height_px = static_cast<int>(m.region().height_px());
-  t.camera_position_rig = FromMsgPoint(m.camera_position_rig());
-  // The sample lives only during the callback; the synchroniser keeps the tile.
-  t.probability = WrapTileBytes(m.data(), m.region().width_px(), m.region().height_px()).clone();
-  t.footprint.spans.reserve(m.seen().size());
-  for (const auto& s : m.seen()) t.footprint.spans.push_back({s.v(), s.begin(), s.end()});
-  return t;
-}
-
-asparagus_msgs::msg::HypothesisArray ToMsg(const FusionResult& result, const Instant& instant, bool image_published) {
-  asparagus_msgs::msg::HypothesisArray m;
-  m.header().stamp(ToMsgTime(result.stamp_ns));
-  m.header().frame_id("rig");
-  m.ground_image_published(image_published);
-  uint32_t version = 0;
+// The contract of an instant's result: its hypotheses as the tracker takes them.
+HypothesisArray ToContract(const FusionResult& result, const Instant& instant, bool image_published) {
+  HypothesisArray a;
+  a.trigger_stamp_ns = result.stamp_ns;
   for (const GroundTile& t : instant.tiles) {
-    m.camera_ids().push_back(t.camera_id);
-    version = std::max(version, t.calibration_version);
+    a.camera_ids.push_back(t.camera_id);
+    a.calibration_version = std::max(a.calibration_version, t.calibration_version);
   }
-  m.calibration_version(version);
-  for (const Hypothesis& h : result.hypotheses) {
-    asparagus_msgs::msg::Hypothesis mh;
-    mh.base_rig(ToMsgPoint({h.base_rig.x(), h.base_rig.y(), 0}));
-    mh.base_covariance({h.base_covariance_m2(0, 0), h.base_covariance_m2(0, 1), h.base_covariance_m2(1, 0),
-                        h.base_covariance_m2(1, 1)});
-    // The message's height is along the stem: what the harvest rule measures.
-    mh.height_m(h.stem_length_m);
-    mh.height_variance_m2(h.stem_length_variance_m2);
-    mh.height_is_lower_bound(h.height_is_lower_bound);
-    mh.score(h.score);
-    mh.camera_ids(h.camera_ids);
-    m.hypotheses().push_back(mh);
-  }
-  return m;
+  a.hypotheses.assign(result.hypotheses.begin(), result.hypotheses.end());
+  a.ground_image_published = image_published;
+  return a;
 }
 
 sensor_msgs::msg::Image ToImage(const cv::Mat& image, TimeNs stamp) {
@@ -128,7 +97,7 @@ int Run(const std::string& config_path) {
         next_image_stamp = instant.stamp_ns + image_period - image_period / 4;
         image_writer.Write(ToImage(result.fused_image, instant.stamp_ns));
       }
-      hypotheses_writer.Write(ToMsg(result, instant, send_image));
+      hypotheses_writer.Write(ToMsg(ToContract(result, instant, send_image)));
       progress.stamp_ns = instant.stamp_ns;
       ++progress.outputs;
       progress_publisher.Publish(progress);
@@ -151,7 +120,7 @@ int Run(const std::string& config_path) {
   };
 
   dds::Reader<topics::GroundTiles> tiles(participant, [&](const auto& msg, const auto&) {
-    GroundTile tile = FromMsg(msg);
+    GroundTile tile = FromMsg(msg);  // copies the sample's bytes: the synchroniser keeps the tile
     std::lock_guard<std::mutex> lock(mutex);
     publish(sync.Add(std::move(tile), MonotonicNow()));
   });

@@ -503,7 +503,7 @@ TEST_F(HypothesesTest, TheWalkedTipLeavesTheArmsSolidity) {
   const FusionResult cut = HypothesisFinder(options_, region_).Find(instant);
   // The head, marked at 60 % of the threshold: the walk (at half of it) follows it to the apex.
   instant = RenderInstant(cameras_, {testing::UprightSpear(base, 0.22, 0.007)}, region_, 0);
-  MarkStemAbove(instant, base, 0.17, static_cast<int>(0.6 * options_.threshold));
+  MarkStemAbove(instant, base, 0.17, static_cast<int>(0.6 * GroundTile{}.working_threshold));
   HypothesisOptions walk = options_;
   walk.tip_threshold_fraction = 0.5;
   const FusionResult walked = HypothesisFinder(walk, region_).Find(instant);
@@ -528,7 +528,7 @@ TEST_F(HypothesesTest, AWeakHeadIsFollowedAndAShortBlurTailIsNot) {
   walk.tip_threshold_fraction = 0.53;
   walk.tip_head_threshold_fraction = 0.33;
   walk.tip_head_min_length_m = 0.015;
-  const int weak = static_cast<int>(0.4 * walk.threshold);
+  const int weak = static_cast<int>(0.4 * GroundTile{}.working_threshold);
   // The top 5 cm of the stem at `weak`.
   Instant head = RenderInstant(cameras_, {testing::UprightSpear(base, 0.22, 0.007)}, region_, 0);
   MarkStemAbove(head, base, 0.17, weak);
@@ -787,7 +787,7 @@ TEST_F(HypothesesTest, AnArmRunningOutOfItsCamerasSightIsCut) {
   const Hypothesis& h = seen.hypotheses[0];
   EXPECT_LT((h.base_rig - base).norm(), 0.001);
   EXPECT_NEAR(h.height_m, 0.22, 0.005);
-  EXPECT_FALSE(h.height_is_lower_bound);
+  EXPECT_FALSE(h.stem_length_is_lower_bound);
 
   const FusionResult blind = finder.Find(unflagged);
   ASSERT_NE(LargestWholeArm(blind, 0), nullptr);
@@ -908,7 +908,7 @@ TEST_F(HypothesesTest, StubsUnderTheMinimumHeightAreDroppedUnlessCut) {
   const std::vector<Stem> cut = {testing::UprightSpear({0.0, y_edge - 0.025}, 0.06, 0.006)};
   const FusionResult bound = without.Find(RenderInstant(cameras_, cut, region_, 3));
   ASSERT_EQ(bound.hypotheses.size(), 1u);
-  ASSERT_TRUE(bound.hypotheses[0].height_is_lower_bound);
+  ASSERT_TRUE(bound.hypotheses[0].stem_length_is_lower_bound);
   EXPECT_LT(bound.hypotheses[0].height_m, 0.05);
   EXPECT_EQ(with_gate.Find(RenderInstant(cameras_, cut, region_, 3)).hypotheses.size(), 1u);
 }
@@ -942,7 +942,7 @@ TEST_F(HypothesesTest, TilesBeyondTheRegionKeepEdgeSpearsWholeAndReportOnlyTheRe
   const Hypothesis& h = whole.hypotheses[0];
   EXPECT_LT((h.base_rig - edge.base.head<2>()).norm(), 0.001);
   EXPECT_EQ(cut_arms(whole), 0);
-  EXPECT_FALSE(h.height_is_lower_bound);
+  EXPECT_FALSE(h.stem_length_is_lower_bound);
   EXPECT_NEAR(h.height_m, 0.09, 0.003);
   EXPECT_EQ(h.camera_ids.size(), 3u);
   std::printf("edge spear 9 cm: %.1f mm with tiles to the region's edge, %.1f mm with the margin\n",
@@ -966,7 +966,7 @@ TEST_F(HypothesesTest, TallSpearWithBothArmsOutOfSightIsFoundFromAPair) {
   ASSERT_NE(h, nullptr);
   EXPECT_EQ(r.hypotheses.size(), 1u);
   EXPECT_LT(d, 0.002);
-  EXPECT_TRUE(h->height_is_lower_bound);
+  EXPECT_TRUE(h->stem_length_is_lower_bound);
 
   HypothesisOptions strict = options_;
   strict.low_solidity = 1.2;  // above any blob's: as if both were merged arms

@@ -103,7 +103,7 @@ GroundTile RenderTile(const RayCamera& camera, const std::vector<Stem>& stems,
                       const GroundGrid& region, TimeNs stamp_ns) {
   GroundTile tile;
   tile.camera_id = camera.id;
-  tile.stamp_ns = stamp_ns;
+  tile.trigger_stamp_ns = stamp_ns;
   tile.grid = region;
   tile.camera_position_rig = camera.position_rig;
   tile.probability = cv::Mat::zeros(region.height_px, region.width_px, CV_8UC1);

@@ -86,7 +86,6 @@ SimRun RunSimulation(const SimRunOptions& o) {
         camera::GroundWarp::Build(calibration, tile_grid, camera::kMapBinning)));
     run.models.push_back(ToCameraModel(c));
   }
-  run.map_threshold = pipelines.front()->mapper().working_threshold();
   std::vector<bool> spear_label;
   for (const sim::Object& obj : simulation.scene.objects) {
     if (obj.id >= spear_label.size()) spear_label.resize(obj.id + 1, false);
@@ -117,7 +116,7 @@ SimRun RunSimulation(const SimRunOptions& o) {
       frame.frame_index = static_cast<uint64_t>(f.index);
       frame.pixel_format = rig.camera(c).pixel_format();
       frame.raw = image.raw;
-      camera::Tile tile = pipelines[c]->Process(frame);
+      GroundTile tile = pipelines[c]->Process(frame);
       if (o.label_maps) {
         label_mask.create(image.labels.size(), CV_8UC1);
         for (int v = 0; v < label_mask.rows; ++v) {
@@ -127,24 +126,18 @@ SimRun RunSimulation(const SimRunOptions& o) {
         }
         const int b = camera::kMapBinning;
         cv::resize(label_mask, label_map, cv::Size(label_mask.cols / b, label_mask.rows / b), 0, 0, cv::INTER_AREA);
-        pipelines[c]->warp()->Apply(label_map, tile.data);
+        pipelines[c]->warp()->Apply(label_map, tile.probability);
       }
-      GroundTile& t = tiles[c];
-      t.stamp_ns = tile.trigger_stamp_ns;
-      t.calibration_version = tile.calibration_version;
-      t.grid = tile.grid;
-      t.camera_position_rig = tile.camera_position_rig;
-      t.probability = tile.data;
-      t.footprint = tile.footprint;
+      tiles[c] = std::move(tile);
     }
     run.rendered.push_back(&f);
     run.tiles.push_back(std::move(tiles));
   }
-  FuseRun(run, o.hypotheses, o.withheld_cameras, o.threshold_from_tiles);
+  FuseRun(run, o.hypotheses, o.withheld_cameras);
   return run;
 }
 
-void FuseRun(SimRun& run, HypothesisOptions ho, const std::vector<int>& withheld, bool threshold_from_tiles) {
+void FuseRun(SimRun& run, const HypothesisOptions& ho, const std::vector<int>& withheld) {
   const config::Rig& rig = run.simulation.rig;
   const GroundGrid region = ToGroundGrid(rig.ground_region());
   const int num_cameras = rig.camera_size();
@@ -152,8 +145,12 @@ void FuseRun(SimRun& run, HypothesisOptions ho, const std::vector<int>& withheld
   sync.region = ToTileGrid(rig.ground_region());
   for (const auto& c : rig.camera()) sync.camera_ids.push_back(c.id());
   TileSynchroniser synchroniser(sync);
-  if (threshold_from_tiles) ho.threshold = run.map_threshold;
-  run.tile_threshold = ho.threshold;
+  run.tile_threshold = 0;
+  for (const auto& instant : run.tiles) {
+    for (const GroundTile& t : instant) {
+      if (!t.probability.empty() && run.tile_threshold == 0) run.tile_threshold = t.working_threshold;
+    }
+  }
   HypothesisFinder finder(ho, region);
   run.frames.clear();
   for (size_t k = 0; k < run.rendered.size(); ++k) {

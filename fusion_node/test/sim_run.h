@@ -36,9 +36,6 @@ struct SimRunOptions {
   // leaning, lying), 0 elsewhere, binned like the map. What fusion reaches with a perfect map.
   bool label_maps = false;
   HypothesisOptions hypotheses;
-  // Segment at the camera map's working threshold (what the deployed pair must agree on) instead
-  // of hypotheses.threshold.
-  bool threshold_from_tiles = true;
   // Cameras (rig order) whose tiles are withheld: the synchroniser fuses degraded.
   std::vector<int> withheld_cameras;
   // Replaces the preset's scene objects (ids are renumbered 1..n), e.g. a built clump.
@@ -77,19 +74,17 @@ struct SimRun {
   std::vector<const sim::FrameState*> rendered;
   std::vector<std::vector<GroundTile>> tiles;
   std::vector<CameraModel> models;
-  int map_threshold = 0;  // the camera map's working threshold
   // Fused frames (FuseRun).
   std::vector<SimFrame> frames;
-  int tile_threshold = 0;  // the threshold segmentation used
+  int tile_threshold = 0;  // the tiles' working threshold, which segmentation used
   uint64_t degraded_instants = 0;
 };
 
 // Renders, maps, warps, synchronises and fuses. Throws std::invalid_argument for unusable options.
 SimRun RunSimulation(const SimRunOptions& options);
 // Fuses the run's tiles again (replacing run.frames): other hypothesis options, other cameras
-// withheld; `threshold_from_tiles` as in SimRunOptions.
-void FuseRun(SimRun& run, HypothesisOptions hypotheses, const std::vector<int>& withheld_cameras,
-             bool threshold_from_tiles = true);
+// withheld.
+void FuseRun(SimRun& run, const HypothesisOptions& hypotheses, const std::vector<int>& withheld_cameras);
 
 // What the "Done when" measures, over every frame of a run.
 struct Figures {

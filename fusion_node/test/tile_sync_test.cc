@@ -24,7 +24,7 @@ class TileSyncTest : public ::testing::Test {
   GroundTile Tile(const std::string& camera, TimeNs stamp) const {
     GroundTile t;
     t.camera_id = camera;
-    t.stamp_ns = stamp;
+    t.trigger_stamp_ns = stamp;
     t.grid = options_.region;
     t.grid.origin_x_m += 0.01;  // a sub-rectangle on the lattice
     t.grid.width_px = 90;
@@ -113,13 +113,11 @@ TEST_F(TileSyncTest, MalformedTilesAreDroppedAndCounted) {
   EXPECT_EQ(sync.counters().wrong_size, 1u);
   EXPECT_NE(sync.last_problem().find("cam0"), std::string::npos);
 
-  std::vector<uint8_t> bytes(90 * 80 - 1);
+  // A message whose data is one byte short (FromMsg makes it a 1 x length image).
   t = Tile("cam0", 100);
-  t.probability = WrapTileBytes(bytes, 90, 80);
+  t.probability = cv::Mat::zeros(1, 90 * 80 - 1, CV_8UC1);
   sync.Add(t, 0);
   EXPECT_EQ(sync.counters().wrong_size, 2u);
-  bytes.resize(90 * 80);
-  EXPECT_EQ(WrapTileBytes(bytes, 90, 80).size(), cv::Size(90, 80));
 
   t = Tile("cam0", 100);
   t.probability = cv::Mat::zeros(80, 90, CV_16UC1);

@@ -67,7 +67,7 @@ int CalibrateOnSimulation(fusion::testing::SimRunOptions o, double min_h, double
         sum_ll += l * l;
       }
       if (!v.arms_inside_region || v.cameras_seeing < 2) continue;
-      for (const Hypothesis& h : frame.result.hypotheses) {
+      for (const fusion::Hypothesis& h : frame.result.hypotheses) {
         if ((h.base_rig - base).norm() <= 0.002) unmarked.push_back(1.0 - h.height_m / v.object->height_m);
       }
     }

@@ -51,7 +51,7 @@ namespace {
 // --tile-cache: a run's tiles in one binary file, the probability maps as PNG. Every field is
 // written and read through the same type (decltype), and every length is checked against the
 // bytes left in the file before anything is allocated.
-const std::string kTileFileMagic = "asparagus-perception tiles 1";
+const std::string kTileFileMagic = "asparagus-perception tiles 2";
 
 template <typename T>
 void Put(std::ostream& out, const T& v) {
@@ -114,7 +114,7 @@ void WriteTiles(const std::string& path, const std::string& key, const std::vect
       Put(out, static_cast<uint64_t>(instant.size()));
       for (const GroundTile& t : instant) {
         PutBytes(out, t.camera_id);
-        Put(out, t.stamp_ns);
+        Put(out, t.trigger_stamp_ns);
         Put(out, t.calibration_version);
         Put(out, t.grid.origin_x_m), Put(out, t.grid.origin_y_m), Put(out, t.grid.resolution_m_per_px);
         Put(out, t.grid.width_px), Put(out, t.grid.height_px);
@@ -125,6 +125,7 @@ void WriteTiles(const std::string& path, const std::string& key, const std::vect
         PutBytes(out, std::string(png.begin(), png.end()));
         Put(out, static_cast<uint64_t>(t.footprint.spans.size()));
         for (const PixelSpan& s : t.footprint.spans) Put(out, s.v), Put(out, s.begin), Put(out, s.end);
+        Put(out, t.working_threshold);
       }
     }
     out.close();
@@ -148,7 +149,7 @@ bool ReadTiles(const std::string& path, const std::string& key, std::vector<std:
     instant.resize(r.GetCount(sizeof(uint64_t)));
     for (GroundTile& t : instant) {
       t.camera_id = r.GetBytes();
-      r.Get(&t.stamp_ns);
+      r.Get(&t.trigger_stamp_ns);
       r.Get(&t.calibration_version);
       r.Get(&t.grid.origin_x_m), r.Get(&t.grid.origin_y_m), r.Get(&t.grid.resolution_m_per_px);
       r.Get(&t.grid.width_px), r.Get(&t.grid.height_px);
@@ -160,6 +161,7 @@ bool ReadTiles(const std::string& path, const std::string& key, std::vector<std:
       }
       t.footprint.spans.resize(r.GetCount(3 * sizeof(uint16_t)));
       for (PixelSpan& s : t.footprint.spans) r.Get(&s.v), r.Get(&s.begin), r.Get(&s.end);
+      r.Get(&t.working_threshold);
     }
   }
   return true;
@@ -272,7 +274,7 @@ int main(int argc, char** argv) {
       for (const testing::ObjectView& v : fr.objects) {
         const auto kind = v.object->kind;
         if (!testing::Standing(kind)) {
-          for (const Hypothesis& h : fr.result.hypotheses) {
+          for (const fusion::Hypothesis& h : fr.result.hypotheses) {
             if (!testing::OnClutter(fr, v, h)) continue;
             std::printf("CLUTTER frame %lld obj %d %s at (%.3f %.3f): hypothesis (%.3f %.3f) h %.3f cams %zu\n",
                         static_cast<long long>(fr.index), v.object->id, sim::Name(kind), v.base_rig.x(), v.base_rig.y(),
@@ -296,8 +298,8 @@ int main(int argc, char** argv) {
         }
         if (v.cameras_seeing < 2 || !testing::Standing(kind)) continue;
         double best = 1e9;
-        const Hypothesis* bh = nullptr;
-        for (const Hypothesis& h : fr.result.hypotheses)
+        const fusion::Hypothesis* bh = nullptr;
+        for (const fusion::Hypothesis& h : fr.result.hypotheses)
           if ((h.base_rig - v.base_rig.head<2>()).norm() < best) best = (h.base_rig - v.base_rig.head<2>()).norm(), bh = &h;
         if (bh && best < 0.01 && verbose == 4 && testing::Counted(run, v, testing::kCore) && v.object->kind == sim::ObjectKind::kUprightSpear) {
           for (int ai : bh->arms) {  // each line's own miss of the true base
@@ -324,7 +326,7 @@ int main(int argc, char** argv) {
                       sim::Name(v.object->kind), v.object->height_m, bh->height_m, bh->height_variance_m2, bh->camera_ids.size());
         if (bh && best < 0.005 && verbose == 8 && v.object->kind == sim::ObjectKind::kLeaningSpear)
           std::printf("STEM frame %lld obj %d base_err_mm %.2f len %.4f got %.4f sigma %.4f h %.4f arms %zu lb %d\n", static_cast<long long>(fr.index), v.object->id, best * 1e3,
-                      v.object->length_m, bh->stem_length_m, std::sqrt(bh->stem_length_variance_m2), bh->height_m, bh->arms.size(), bh->height_is_lower_bound);
+                      v.object->length_m, bh->stem_length_m, std::sqrt(bh->stem_length_variance_m2), bh->height_m, bh->arms.size(), bh->stem_length_is_lower_bound);
         if (best > 0.002)
           std::printf("MISS frame %lld obj %d %s base (%.4f %.4f) h %.3f seen %d nearest %.1f mm%s\n", static_cast<long long>(fr.index), v.object->id,
                       sim::Name(v.object->kind), v.base_rig.x(), v.base_rig.y(), v.object->height_m, v.cameras_seeing, best * 1e3,
@@ -349,7 +351,7 @@ int main(int argc, char** argv) {
     }
     for (const testing::SimFrame& fr : run.frames) {
       if (verbose != 7) break;
-      for (const Hypothesis& h : fr.result.hypotheses) {
+      for (const fusion::Hypothesis& h : fr.result.hypotheses) {
         double nearest = 1e9;
         const testing::ObjectView* spear = nullptr;
         bool on_clutter = false;
@@ -378,10 +380,10 @@ int main(int argc, char** argv) {
                     a.camera, a.centroid_m.x(), a.centroid_m.y(), a.axis.x(), a.axis.y(), a.area_m2, a.far_m - a.near_m, a.near_m, a.width_m,
                     a.solidity, a.ray_angle_rad, a.eccentricity, a.score, a.usable ? "usable" : "", a.truncated,
                     a.camera_rig.x(), a.camera_rig.y());
-      for (const Hypothesis& h : fr.result.hypotheses)
+      for (const fusion::Hypothesis& h : fr.result.hypotheses)
         std::printf("  hyp (%.4f %.4f) h %.3f S %.2f t %.2f n %zu\n", h.base_rig.x(), h.base_rig.y(), h.height_m, h.score,
                     h.length_t, h.camera_ids.size());
-      for (const Hypothesis& h : fr.result.hypotheses)
+      for (const fusion::Hypothesis& h : fr.result.hypotheses)
         for (int ai : h.arms) {
           const Arm& a = fr.result.arms[ai];
           const double l = a.far_m - (h.base_rig - a.centroid_m).dot(a.axis);

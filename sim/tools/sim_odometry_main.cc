@@ -131,6 +131,7 @@ void PublishLockstep(const std::vector<OdometrySample>& samples, dds::Participan
     std::lock_guard<std::mutex> lock(mutex);
     for (; next < samples.size() && samples[next].arrival_ns <= stamp; ++next) {
       writer.Write(ToMsg(samples[next], samples[next].stamp_ns));
+      ++state.outputs;
     }
     state.stamp_ns = std::max(state.stamp_ns, stamp);
     progress.Publish(state);

@@ -80,12 +80,12 @@ void FrameToTile(benchmark::State& state, config::MapMethod method) {
   CameraPipeline pipeline(ProbabilityMapper(method, config::MapOptions(), &model),
                           GroundWarp::Build(BenchCalibration(width, height), BenchRegion(),
                                             kMapBinning));
-  Tile tile;
+  GroundTile tile;
   for (auto _ : state) {
     tile = pipeline.Process(frame);
-    benchmark::DoNotOptimize(tile.data.data);
+    benchmark::DoNotOptimize(tile.probability.data);
   }
-  state.counters["tile_px"] = tile.data.total();
+  state.counters["tile_px"] = tile.probability.total();
 }
 
 // The straightforward chain for CHROMA (-(Cb + Cr)): every step a separate full-resolution

@@ -89,7 +89,7 @@ void BM_SyncInstant(benchmark::State& state) {
   for (auto _ : state) {
     stamp += 18'000'000;
     for (GroundTile t : instant.tiles) {
-      t.stamp_ns = stamp;
+      t.trigger_stamp_ns = stamp;
       benchmark::DoNotOptimize(sync.Add(std::move(t), stamp));
     }
   }

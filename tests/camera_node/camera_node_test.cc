@@ -171,15 +171,15 @@ TEST_F(CameraNodeTest, TilesFromAGigECameraMatchTheLibraryBitForBit) {
     frame.trigger_stamp_ns = it->first;
     frame.pixel_format = config::BAYER_RG8;
     frame.raw = *LabBed().frames->Frame(0, t);
-    const camera::Tile expected = pipeline.Process(frame);
+    const GroundTile expected = pipeline.Process(frame);
     EXPECT_EQ(tile.camera_id(), "cam0");
     EXPECT_EQ(tile.calibration_version(), 0u);
     EXPECT_EQ(tile.region().width_px(), static_cast<uint32_t>(expected.grid.width_px));
     EXPECT_EQ(tile.region().height_px(), static_cast<uint32_t>(expected.grid.height_px));
     EXPECT_DOUBLE_EQ(tile.region().origin_x_m(), expected.grid.origin_x_m);
     EXPECT_NEAR(tile.camera_position_rig().z(), rig.camera(0).t_rig_cam().translation_m().z(), 1e-12);
-    ASSERT_EQ(tile.data().size(), expected.data.total());
-    EXPECT_EQ(0, std::memcmp(tile.data().data(), expected.data.data, expected.data.total())) << "trigger " << t;
+    ASSERT_EQ(tile.data().size(), expected.probability.total());
+    EXPECT_EQ(0, std::memcmp(tile.data().data(), expected.probability.data, expected.probability.total())) << "trigger " << t;
     ++compared;
   }
   // Most of the first lap arrives; on a loaded machine a frame can be lost on the way (an incomplete

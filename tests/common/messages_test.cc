@@ -132,18 +132,18 @@ TEST(MessagesTest, HypothesesArriveWithEveryField) {
     asparagus_msgs::msg::Hypothesis h;
     h.base_rig(MakePoint(0.01 * i, -0.02 * i, 0));
     h.base_covariance({1e-6 * (i + 1), 2e-7, 2e-7, 3e-6});
-    h.height_m(0.21 + 0.01 * i);
-    h.height_variance_m2(4e-5);
-    h.height_is_lower_bound(i == 1);
+    h.stem_length_m(0.21 + 0.01 * i);
+    h.stem_length_variance_m2(4e-5);
+    h.stem_length_is_lower_bound(i == 1);
     h.score(0.3 + i);
     h.camera_ids({"cam0", "cam2"});
     array.hypotheses().push_back(h);
   }
   const auto got = RoundTrip<topics::Hypotheses>(array);
   ASSERT_EQ(got.hypotheses().size(), 3u);
-  EXPECT_DOUBLE_EQ(got.hypotheses()[2].height_m(), 0.23);
-  EXPECT_TRUE(got.hypotheses()[1].height_is_lower_bound());
-  EXPECT_FALSE(got.hypotheses()[2].height_is_lower_bound());
+  EXPECT_DOUBLE_EQ(got.hypotheses()[2].stem_length_m(), 0.23);
+  EXPECT_TRUE(got.hypotheses()[1].stem_length_is_lower_bound());
+  EXPECT_FALSE(got.hypotheses()[2].stem_length_is_lower_bound());
   EXPECT_DOUBLE_EQ(got.hypotheses()[1].base_covariance()[3], 3e-6);
   EXPECT_TRUE(got == array);
 }
@@ -158,8 +158,8 @@ TEST(MessagesTest, TracksArriveWithEveryField) {
   t.base_field(MakePoint(3.1, 0.2, 0));
   t.base_rig(MakePoint(0.1, 0.2, 0));
   t.base_covariance({1, 2, 3, 4});
-  t.height_m(0.24);
-  t.height_variance_m2(1e-5);
+  t.stem_length_m(0.24);
+  t.stem_length_variance_m2(1e-5);
   t.associated_frames(12);
   t.missed_frames(2);
   t.decision(asparagus_msgs::msg::HarvestTarget_Constants::HARVEST);
@@ -179,8 +179,8 @@ TEST(MessagesTest, HarvestTargetArrivesWithEveryField) {
   target.decision(asparagus_msgs::msg::HarvestTarget_Constants::DISCARD);
   target.cut_point_rig(MakePoint(-0.2, 0.05, 0.02));
   target.cut_point_field(MakePoint(5.3, 0.05, 0.02));
-  target.height_m(0.27);
-  target.height_sigma_m(0.003);
+  target.stem_length_m(0.27);
+  target.stem_length_sigma_m(0.003);
   target.base_covariance({1e-6, 0, 0, 1e-6});
   target.expected_at_cutter(ToMsgTime(FromSeconds(12.5)));
   target.uncertain(true);

@@ -13,8 +13,8 @@
 
 #include "camera_node/camera_pipeline.h"
 #include "camera_node/learned_model.pb.h"
-#include "camera_node/node/tile_msg.h"
 #include "common/config.h"
+#include "common/contract_msgs.h"
 #include "common/dds.h"
 #include "common/msg_conversions.h"
 #include "common/rig.h"
@@ -38,7 +38,7 @@ constexpr int kInstants = 3;
 
 struct Bed {
   sim::Simulation simulation;
-  std::vector<std::vector<camera::Tile>> tiles;  // [instant][camera]
+  std::vector<std::vector<GroundTile>> tiles;  // [instant][camera]
 };
 
 // Three instants of the lab bed, through the camera library, 3 cameras at 640x480.
@@ -62,7 +62,7 @@ const Bed& LabBed() {
                                     camera::kMapBinning)));
     }
     for (int t = 0; t < kInstants; ++t) {
-      std::vector<camera::Tile> instant;
+      std::vector<GroundTile> instant;
       for (int c = 0; c < b.simulation.rig.camera_size(); ++c) {
         camera::Frame frame;
         frame.camera_id = b.simulation.rig.camera(c).id();
@@ -77,11 +77,6 @@ const Bed& LabBed() {
     return b;
   }();
   return bed;
-}
-
-fusion::GroundTile ToFusion(const camera::Tile& t) {
-  return {t.camera_id, t.trigger_stamp_ns, t.calibration_version, t.grid, t.camera_position_rig, t.data.clone(),
-          t.footprint};
 }
 
 config::FusionNodeConfig ShippedFusionConfig() {
@@ -133,7 +128,7 @@ class FusionNodeTest : public ::testing::Test {
         << "fusion_node did not join";
     // Samples written right after matching can be lost while the transport settles; send tiles of
     // an unknown camera until the node has counted one, so the tests start on a live path.
-    auto probe = camera::ToMsg(LabBed().tiles[0][0]);
+    auto probe = ToMsg(LabBed().tiles[0][0]);
     probe.camera_id("probe");
     ASSERT_TRUE(WaitUntil([&] {
       writers_[0]->Write(probe);
@@ -152,19 +147,19 @@ class FusionNodeTest : public ::testing::Test {
   }
 
   // Each camera's tile through its own writer.
-  void Send(const std::vector<camera::Tile>& tiles) {
-    for (size_t c = 0; c < tiles.size(); ++c) ASSERT_TRUE(writers_[c]->Write(camera::ToMsg(tiles[c])));
+  void Send(const std::vector<GroundTile>& tiles) {
+    for (size_t c = 0; c < tiles.size(); ++c) ASSERT_TRUE(writers_[c]->Write(ToMsg(tiles[c])));
   }
   void Send(size_t camera, const asparagus_msgs::msg::GroundTile& tile) { ASSERT_TRUE(writers_[camera]->Write(tile)); }
 
   // Best effort may lose a sample while a writer is still unknown to the reader: sends the tiles
   // of one instant again until its hypotheses arrive (repeats are dropped as late or duplicate).
-  std::optional<asparagus_msgs::msg::HypothesisArray> SendUntilFused(const std::vector<camera::Tile>& tiles,
+  std::optional<asparagus_msgs::msg::HypothesisArray> SendUntilFused(const std::vector<GroundTile>& tiles,
                                                                     size_t cameras) {
     std::optional<asparagus_msgs::msg::HypothesisArray> out;
     const TimeNs stamp = tiles[0].trigger_stamp_ns;
     for (int attempt = 0; attempt < 40 && !out; ++attempt) {
-      for (size_t c = 0; c < cameras; ++c) Send(c, camera::ToMsg(tiles[c]));
+      for (size_t c = 0; c < cameras; ++c) Send(c, ToMsg(tiles[c]));
       out = Await(stamp, 500ms);
     }
     return out;
@@ -216,16 +211,15 @@ TEST_F(FusionNodeTest, HypothesesOverDdsEqualTheLibrarysOnTheSameTiles) {
         << " geom " << Figure("tiles_bad_geometry") << " calib " << Figure("tiles_unknown_calibration");
     fusion::Instant instant;
     instant.stamp_ns = bed.simulation.frames[t].stamp_ns;
-    for (const camera::Tile& tile : bed.tiles[t]) instant.tiles.push_back(ToFusion(tile));
+    for (const GroundTile& tile : bed.tiles[t]) instant.tiles.push_back(tile);
     const fusion::FusionResult expected = finder.Find(instant);
     ASSERT_EQ(got->hypotheses().size(), expected.hypotheses.size()) << "instant " << t;
     for (size_t i = 0; i < expected.hypotheses.size(); ++i) {
       EXPECT_EQ(got->hypotheses()[i].base_rig().x(), expected.hypotheses[i].base_rig.x());
       EXPECT_EQ(got->hypotheses()[i].base_rig().y(), expected.hypotheses[i].base_rig.y());
-      // The message carries the height along the stem.
-      EXPECT_EQ(got->hypotheses()[i].height_m(), expected.hypotheses[i].stem_length_m);
-      EXPECT_EQ(got->hypotheses()[i].height_variance_m2(), expected.hypotheses[i].stem_length_variance_m2);
-      EXPECT_EQ(got->hypotheses()[i].height_is_lower_bound(), expected.hypotheses[i].height_is_lower_bound);
+      EXPECT_EQ(got->hypotheses()[i].stem_length_m(), expected.hypotheses[i].stem_length_m);
+      EXPECT_EQ(got->hypotheses()[i].stem_length_variance_m2(), expected.hypotheses[i].stem_length_variance_m2);
+      EXPECT_EQ(got->hypotheses()[i].stem_length_is_lower_bound(), expected.hypotheses[i].stem_length_is_lower_bound);
     }
     total += static_cast<int>(expected.hypotheses.size());
   }
@@ -243,16 +237,16 @@ TEST_F(FusionNodeTest, WithheldCameraGivesADegradedInstant) {
 
 TEST_F(FusionNodeTest, MalformedTilesAreDroppedAndCounted) {
   const Bed& bed = LabBed();
-  auto short_data = camera::ToMsg(bed.tiles[0][0]);
+  auto short_data = ToMsg(bed.tiles[0][0]);
   short_data.data().resize(short_data.data().size() - 7);
-  auto nan_origin = camera::ToMsg(bed.tiles[0][1]);
+  auto nan_origin = ToMsg(bed.tiles[0][1]);
   nan_origin.region().origin_x_m(std::nan(""));
-  auto wide_footprint = camera::ToMsg(bed.tiles[0][1]);
+  auto wide_footprint = ToMsg(bed.tiles[0][1]);
   ASSERT_FALSE(wide_footprint.seen().empty());
   wide_footprint.seen().back().end(static_cast<uint16_t>(wide_footprint.region().width_px() + 1));
-  auto unknown_camera = camera::ToMsg(bed.tiles[0][2]);
+  auto unknown_camera = ToMsg(bed.tiles[0][2]);
   unknown_camera.camera_id("cam7");
-  auto unknown_version = camera::ToMsg(bed.tiles[0][2]);
+  auto unknown_version = ToMsg(bed.tiles[0][2]);
   unknown_version.calibration_version(42);
   Send(0, short_data);
   Send(1, nan_origin);
@@ -265,7 +259,7 @@ TEST_F(FusionNodeTest, MalformedTilesAreDroppedAndCounted) {
   }, 10s)) << "wrong_size " << Figure("tiles_wrong_size") << ", bad_geometry " << Figure("tiles_bad_geometry");
   // A good instant afterwards is fused as usual, and a repeated tile of it is a duplicate.
   const auto got = SendUntilFused(bed.tiles[1], 3);
-  Send(0, camera::ToMsg(bed.tiles[1][0]));
+  Send(0, ToMsg(bed.tiles[1][0]));
   ASSERT_TRUE(got.has_value());
   EXPECT_EQ(got->camera_ids().size(), 3u);
   EXPECT_TRUE(WaitUntil([&] { return Figure("tiles_duplicate") + Figure("tiles_late") >= 1; }, 10s));

@@ -10,6 +10,7 @@
 #include <mutex>
 
 #include "common/config.h"
+#include "common/contract_msgs.h"
 #include "common/dds.h"
 #include "common/diagnostics.h"
 #include "common/log.h"
@@ -27,23 +28,6 @@ namespace asparagus::tracker {
 namespace {
 
 constexpr const char* kComponent = "tracker_node";
-
-std::vector<Hypothesis> FromMsg(const asparagus_msgs::msg::HypothesisArray& m) {
-  std::vector<Hypothesis> out;
-  for (const auto& h : m.hypotheses()) {
-    Hypothesis t;
-    t.base_rig = {h.base_rig().x(), h.base_rig().y()};
-    const auto& c = h.base_covariance();
-    t.base_covariance << c[0], c[1], c[2], c[3];
-    t.height_m = h.height_m();
-    t.height_variance_m2 = h.height_variance_m2();
-    t.height_is_lower_bound = h.height_is_lower_bound();
-    t.score = h.score();
-    t.camera_ids = h.camera_ids();
-    out.push_back(std::move(t));
-  }
-  return out;
-}
 
 std::optional<GroundImage> FromMsg(const sensor_msgs::msg::Image& m, const GroundGrid& region) {
   if (m.encoding() != "mono8" || m.width() != static_cast<uint32_t>(region.width_px) ||
@@ -67,50 +51,6 @@ Odometry FromMsg(const geometry_msgs::msg::TwistWithCovarianceStamped& m) {
   o.yaw_rate_rad_s = m.twist().twist().angular().z();
   o.yaw_rate_variance = c[35];
   return o;
-}
-
-geometry_msgs::msg::Point Point2(const Eigen::Vector2d& p) { return ToMsgPoint({p.x(), p.y(), 0}); }
-
-std::array<double, 4> Covariance(const Eigen::Matrix2d& c) { return {c(0, 0), c(0, 1), c(1, 0), c(1, 1)}; }
-
-asparagus_msgs::msg::TrackArray ToMsg(const StepResult& r) {
-  asparagus_msgs::msg::TrackArray m;
-  m.header().stamp(ToMsgTime(r.stamp));
-  m.header().frame_id("field");
-  m.T_field_rig(ToMsgPose(r.T_field_rig));
-  for (const TrackReport& t : r.tracks) {
-    asparagus_msgs::msg::Track mt;
-    mt.id(t.id);
-    mt.state(static_cast<uint8_t>(t.state));
-    mt.base_field(Point2(t.base_field));
-    mt.base_rig(Point2(t.base_rig));
-    mt.base_covariance(Covariance(t.base_covariance));
-    mt.height_m(t.height_m);
-    mt.height_variance_m2(t.height_variance_m2);
-    mt.associated_frames(static_cast<uint32_t>(t.associated_frames));
-    mt.missed_frames(static_cast<uint32_t>(t.missed_frames));
-    mt.decision(static_cast<uint8_t>(t.decision));
-    m.tracks().push_back(mt);
-  }
-  return m;
-}
-
-asparagus_msgs::msg::HarvestTarget ToMsg(const HarvestTarget& t) {
-  asparagus_msgs::msg::HarvestTarget m;
-  m.header().stamp(ToMsgTime(t.stamp));
-  m.header().frame_id("rig");
-  m.track_id(t.track_id);
-  m.decision(static_cast<uint8_t>(t.decision));
-  m.cut_point_rig(ToMsgPoint(t.cut_point_rig));
-  m.cut_point_field(ToMsgPoint(t.cut_point_field));
-  m.height_m(t.height_m);
-  m.height_sigma_m(t.height_sigma_m);
-  m.base_covariance(Covariance(t.base_covariance));
-  // 0 when the rig is not moving toward the cutter (no expected time).
-  m.expected_at_cutter(ToMsgTime(t.expected_at_cutter.value_or(0)));
-  m.uncertain(t.uncertain);
-  m.reachable(t.reachable);
-  return m;
 }
 
 int Run(const std::string& config_path) {
@@ -182,9 +122,9 @@ int Run(const std::string& config_path) {
         targets_writer.Write(ToMsg(t));
         ++targets;
         ++decisions[static_cast<int>(t.decision) & 3];
-        trigger_to_target_ms.Add(ToSeconds(WallClockNow() - t.stamp) * 1e3);
+        trigger_to_target_ms.Add(ToSeconds(WallClockNow() - t.trigger_stamp_ns) * 1e3);
       }
-      tracks_writer.Write(ToMsg(result));
+      tracks_writer.Write(ToMsg(TrackArray{result.stamp, result.T_field_rig, result.tracks}));
     } catch (const std::exception& e) {
       ++failed_steps;
       uint64_t held = 0;
@@ -215,18 +155,22 @@ int Run(const std::string& config_path) {
     const TimeNs stamp = FromMsgTime(msg.header().stamp());
     std::lock_guard<std::mutex> lock(mutex);
     std::vector<StepInput> ready;
-    inputs.AddHypotheses(stamp, FromMsg(msg), msg.ground_image_published(), MonotonicNow(), &ready);
+    HypothesisArray hypotheses = asparagus::FromMsg(msg);
+    inputs.AddHypotheses(stamp, std::move(hypotheses.hypotheses), hypotheses.ground_image_published, MonotonicNow(),
+                         &ready);
     step_all(std::move(ready));
   });
   dds::Reader<topics::Odometry> odometry_reader(participant, [&](const auto& msg, const auto&) {
     std::lock_guard<std::mutex> lock(mutex);
-    inputs.AddOdometry(FromMsgTime(msg.header().stamp()), FromMsg(msg));
+    std::vector<StepInput> ready;
+    inputs.AddOdometry(FromMsgTime(msg.header().stamp()), FromMsg(msg), &ready);
+    step_all(std::move(ready));
   });
   dds::Reader<topics::Progress> progress_reader(participant, [&](const auto& msg, const auto&) {
     if (msg.node() != config.odometry_node()) return;
     std::lock_guard<std::mutex> lock(mutex);
     std::vector<StepInput> ready;
-    inputs.OdometryPublishedThrough(FromMsgTime(msg.header().stamp()), &ready);
+    inputs.OdometryPublishedThrough(FromMsgTime(msg.header().stamp()), msg.outputs(), &ready);
     step_all(std::move(ready));
   });
   if (config.pacing() == config::LOCKSTEP &&

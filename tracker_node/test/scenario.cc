@@ -149,9 +149,9 @@ ScenarioFrame Scenario::Frame(int index) const {
     if (u01(rng) > options_.detection_probability) continue;
     Hypothesis h;
     h.base_rig = p.head<2>() + options_.base_sigma_m * Eigen::Vector2d(n01(rng), n01(rng));
-    h.base_covariance = Eigen::Matrix2d::Identity() * options_.base_sigma_m * options_.base_sigma_m;
-    h.height_m = s.height_m + options_.height_sigma_m * n01(rng);
-    h.height_variance_m2 = options_.height_sigma_m * options_.height_sigma_m;
+    h.base_covariance_m2 = Eigen::Matrix2d::Identity() * options_.base_sigma_m * options_.base_sigma_m;
+    h.stem_length_m = s.height_m + options_.height_sigma_m * n01(rng);
+    h.stem_length_variance_m2 = options_.height_sigma_m * options_.height_sigma_m;
     h.score = 0.3;
     h.camera_ids = {"cam0", "cam1", "cam2"};
     f.input.hypotheses.push_back(h);
@@ -163,9 +163,9 @@ ScenarioFrame Scenario::Frame(int index) const {
     Hypothesis h;
     h.base_rig = Eigen::Vector2d(options_.view_x_min_m + u01(rng) * (options_.view_x_max_m - options_.view_x_min_m),
                                  options_.view_y_min_m + u01(rng) * (options_.view_y_max_m - options_.view_y_min_m));
-    h.base_covariance = Eigen::Matrix2d::Identity() * options_.base_sigma_m * options_.base_sigma_m * 4;
-    h.height_m = 0.1 + 0.2 * u01(rng);
-    h.height_variance_m2 = options_.height_sigma_m * options_.height_sigma_m * 4;
+    h.base_covariance_m2 = Eigen::Matrix2d::Identity() * options_.base_sigma_m * options_.base_sigma_m * 4;
+    h.stem_length_m = 0.1 + 0.2 * u01(rng);
+    h.stem_length_variance_m2 = options_.height_sigma_m * options_.height_sigma_m * 4;
     h.score = 0.5;
     f.input.hypotheses.push_back(h);
     f.truth_ids.push_back(-1);

@@ -77,9 +77,9 @@ TEST_P(SimTruthTest, DecisionsMatchTheHarvestClasses) {
       if (seeing < 2) continue;
       Hypothesis h;
       h.base_rig = p.head<2>() + base_sigma * Eigen::Vector2d(n01(rng), n01(rng));
-      h.base_covariance = Eigen::Matrix2d::Identity() * base_sigma * base_sigma;
-      h.height_m = obj.length_m + height_sigma * n01(rng);
-      h.height_variance_m2 = height_sigma * height_sigma;
+      h.base_covariance_m2 = Eigen::Matrix2d::Identity() * base_sigma * base_sigma;
+      h.stem_length_m = obj.length_m + height_sigma * n01(rng);
+      h.stem_length_variance_m2 = height_sigma * height_sigma;
       h.score = 0.3;
       if (any) {
         in.hypotheses.push_back(h);

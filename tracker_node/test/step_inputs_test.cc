@@ -65,10 +65,10 @@ TEST(StepInputsTest, RealtimeStepsWithoutTheImageOnceItsWaitRanOut) {
 TEST(StepInputsTest, TheOdometryAtAnInstantIsTheNewestNotAfterIt) {
   StepInputs in(Options(config::REALTIME));
   std::vector<StepInput> ready;
-  in.AddOdometry(100, Speed(1));
-  in.AddOdometry(200, Speed(2));
-  in.AddOdometry(300, Speed(3));
-  in.AddOdometry(250, Speed(9));  // older than the last: dropped
+  in.AddOdometry(100, Speed(1), &ready);
+  in.AddOdometry(200, Speed(2), &ready);
+  in.AddOdometry(300, Speed(3), &ready);
+  in.AddOdometry(250, Speed(9), &ready);  // older than the last: dropped
   in.AddHypotheses(250, One(), false, 0, &ready);
   ASSERT_EQ(ready.size(), 1u);
   ASSERT_TRUE(ready[0].odometry);
@@ -85,14 +85,17 @@ TEST(StepInputsTest, LockstepWaitsForTheOdometrySourcesProgress) {
   in.AddHypotheses(10, One(), false, 0, &ready);
   in.AddHypotheses(20, One(), false, 0, &ready);
   EXPECT_TRUE(ready.empty());
-  in.AddOdometry(15, Speed(1.5));
-  in.OdometryPublishedThrough(10, &ready);
+  in.AddOdometry(15, Speed(1.5), &ready);
+  in.OdometryPublishedThrough(10, 1, &ready);
   ASSERT_EQ(ready.size(), 1u);
   EXPECT_FALSE(ready[0].odometry) << "the sample at 15 is after the instant at 10";
-  in.OdometryPublishedThrough(20, &ready);
+  // The source published a second sample by 20: the instant waits for it too.
+  in.OdometryPublishedThrough(20, 2, &ready);
+  ASSERT_EQ(ready.size(), 1u);
+  in.AddOdometry(18, Speed(1.8), &ready);
   ASSERT_EQ(ready.size(), 2u);
   ASSERT_TRUE(ready[1].odometry);
-  EXPECT_EQ(ready[1].odometry->velocity_m_s.x(), 1.5);
+  EXPECT_EQ(ready[1].odometry->velocity_m_s.x(), 1.8);
   EXPECT_THROW(StepInputs(StepInputOptions{config::REALTIME, 0, 1, false, 8}), std::invalid_argument);
 }
 

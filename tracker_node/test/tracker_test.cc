@@ -80,7 +80,7 @@ Outcome RunTracker(const Scenario& scenario, Tracker& tracker, bool check_cutter
       if (distance) *distance = best_d;
       return best;
     };
-    for (const TrackReport& t : r.tracks) {
+    for (const Track& t : r.tracks) {
       if (t.state == TrackState::kTentative) continue;
       const int id = nearest(t.base_rig, nullptr);
       out.track_spears[t.id].insert(id);
@@ -93,9 +93,9 @@ Outcome RunTracker(const Scenario& scenario, Tracker& tracker, bool check_cutter
         const SpearTruth& s = scenario.spears()[x.spear_id - 1];
         const Eigen::Vector3d truth_field = T0.inverse() * Eigen::Vector3d(s.base_field.x(), s.base_field.y(), o.cut_height_m);
         x.cut_error_field_m = (t.cut_point_field - truth_field).norm();
-        if (check_cutter_time && t.expected_at_cutter) {
+        if (check_cutter_time && t.expected_at_cutter_ns) {
           const double truth_s = (x.target.cut_point_rig.x() - o.cutter_x_m) / scenario.options().speed_m_s;
-          const double stated_s = ToSeconds(*t.expected_at_cutter - t.stamp);
+          const double stated_s = ToSeconds(*t.expected_at_cutter_ns - t.trigger_stamp_ns);
           out.cutter_time_error_max_s = std::max(out.cutter_time_error_max_s, std::abs(stated_s - truth_s));
         }
       }
@@ -144,7 +144,7 @@ Evaluation Evaluate(const Scenario& scenario, const TrackerOptions& o, const Out
       for (const Outcome::Target* t : it->second) {
         std::printf("[%s] spear %d (x %.3f, y %.3f, height %.3f): target of track %llu at frame %d, height %.4f, "
                     "error %.1f mm, first seen %d\n", name, s.id, s.base_field.x(), s.base_field.y(), s.height_m,
-                    static_cast<unsigned long long>(t->target.track_id), t->frame, t->target.height_m,
+                    static_cast<unsigned long long>(t->target.track_id), t->frame, t->target.stem_length_m,
                     t->cut_error_rig_m * 1e3, out.first_seen.at(s.id));
       }
     }
@@ -361,7 +361,7 @@ TEST(TrackerTest, HeightNeverCertainIsDecidedAtTheEndOfTheViewAndFlagged) {
   ASSERT_EQ(out.targets.size(), 1u);
   EXPECT_TRUE(out.targets[0].target.uncertain);
   EXPECT_LT(out.targets[0].target.cut_point_rig.x(), o.view_x_min_m + o.exit_margin_m);
-  EXPECT_GT(out.targets[0].target.height_sigma_m, 0.005);
+  EXPECT_GT(out.targets[0].target.stem_length_sigma_m, 0.005);
 }
 
 // A spear whose height fusion only ever bounded from below (every arm cut off by its tile) must
@@ -379,17 +379,17 @@ TEST(TrackerTest, LowerBoundsOnTheHeightRaiseItsFloorOnly) {
   for (int k = 0; k < scenario.frames(); ++k) {
     testing::ScenarioFrame f = scenario.Frame(k);
     for (Hypothesis& h : f.input.hypotheses) {
-      h.height_m = std::min(0.05 + 0.01 * (k % 25), 0.26);  // arms cut at varying lengths
-      h.height_variance_m2 = h.height_m * h.height_m;
-      h.height_is_lower_bound = true;
-      largest_bound = std::max(largest_bound, h.height_m);
+      h.stem_length_m = std::min(0.05 + 0.01 * (k % 25), 0.26);  // arms cut at varying lengths
+      h.stem_length_variance_m2 = h.stem_length_m * h.stem_length_m;
+      h.stem_length_is_lower_bound = true;
+      largest_bound = std::max(largest_bound, h.stem_length_m);
     }
     const StepResult r = tracker.Step(f.input);
     targets.insert(targets.end(), r.targets.begin(), r.targets.end());
   }
   ASSERT_EQ(targets.size(), 1u);
   EXPECT_DOUBLE_EQ(largest_bound, 0.26);
-  EXPECT_DOUBLE_EQ(targets[0].height_m, 0.26);
+  EXPECT_DOUBLE_EQ(targets[0].stem_length_m, 0.26);
   EXPECT_EQ(targets[0].decision, Decision::kDiscard);
   EXPECT_TRUE(targets[0].uncertain);
 }
@@ -406,8 +406,8 @@ TEST(TrackerTest, ReplaysAreBitIdentical) {
     std::vector<double> values;
     for (int k = 0; k < scenario.frames(); ++k) {
       const StepResult r = tracker.Step(scenario.Frame(k).input);
-      for (const TrackReport& t : r.tracks) {
-        values.insert(values.end(), {static_cast<double>(t.id), t.base_field.x(), t.base_field.y(), t.height_m});
+      for (const Track& t : r.tracks) {
+        values.insert(values.end(), {static_cast<double>(t.id), t.base_field.x(), t.base_field.y(), t.stem_length_m});
       }
     }
     runs.push_back(values);
@@ -429,7 +429,7 @@ TEST(TrackerTest, RejectsBadInputsNamingTheProblem) {
   }
   in.stamp = 200;
   in.hypotheses.resize(2);
-  in.hypotheses[1].base_covariance << 1e-6, 0, 0, -1e-6;
+  in.hypotheses[1].base_covariance_m2 << 1e-6, 0, 0, -1e-6;
   try {
     tracker.Step(in);
     FAIL();
@@ -438,10 +438,10 @@ TEST(TrackerTest, RejectsBadInputsNamingTheProblem) {
         << e.what();
   }
   in.hypotheses[1] = Hypothesis{};
-  in.hypotheses[0].height_m = std::nan("");
+  in.hypotheses[0].stem_length_m = std::nan("");
   EXPECT_THROW(tracker.Step(in), std::invalid_argument);
   // Nothing changed: the same stamp is still accepted.
-  in.hypotheses[0].height_m = 0.2;
+  in.hypotheses[0].stem_length_m = 0.2;
   EXPECT_NO_THROW(tracker.Step(in));
 }
 

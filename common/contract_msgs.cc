@@ -1,0 +1,202 @@
+#include "common/contract_msgs.h"
+
+#include <cstring>
+
+#include "common/msg_conversions.h"
+
+namespace asparagus {
+namespace {
+
+std::array<double, 4> ToArray(const Eigen::Matrix2d& m) { return {m(0, 0), m(0, 1), m(1, 0), m(1, 1)}; }
+
+Eigen::Matrix2d FromArray(const std::array<double, 4>& a) {
+  Eigen::Matrix2d m;
+  m << a[0], a[1], a[2], a[3];
+  return m;
+}
+
+geometry_msgs::msg::Point Point2(const Eigen::Vector2d& p) { return ToMsgPoint({p.x(), p.y(), 0}); }
+Eigen::Vector2d FromPoint2(const geometry_msgs::msg::Point& p) { return {p.x(), p.y()}; }
+
+asparagus_msgs::msg::Hypothesis ToMsg(const Hypothesis& h) {
+  asparagus_msgs::msg::Hypothesis m;
+  m.base_rig(Point2(h.base_rig));
+  m.base_covariance(ToArray(h.base_covariance_m2));
+  m.stem_length_m(h.stem_length_m);
+  m.stem_length_variance_m2(h.stem_length_variance_m2);
+  m.stem_length_is_lower_bound(h.stem_length_is_lower_bound);
+  m.score(h.score);
+  m.camera_ids(h.camera_ids);
+  return m;
+}
+
+Hypothesis FromMsg(const asparagus_msgs::msg::Hypothesis& m) {
+  Hypothesis h;
+  h.base_rig = FromPoint2(m.base_rig());
+  h.base_covariance_m2 = FromArray(m.base_covariance());
+  h.stem_length_m = m.stem_length_m();
+  h.stem_length_variance_m2 = m.stem_length_variance_m2();
+  h.stem_length_is_lower_bound = m.stem_length_is_lower_bound();
+  h.score = m.score();
+  h.camera_ids = m.camera_ids();
+  return h;
+}
+
+asparagus_msgs::msg::Track ToMsg(const Track& t) {
+  asparagus_msgs::msg::Track m;
+  m.id(t.id);
+  m.state(static_cast<uint8_t>(t.state));
+  m.base_field(Point2(t.base_field));
+  m.base_rig(Point2(t.base_rig));
+  m.base_covariance(ToArray(t.base_covariance_m2));
+  m.stem_length_m(t.stem_length_m);
+  m.stem_length_variance_m2(t.stem_length_variance_m2);
+  m.associated_frames(static_cast<uint32_t>(t.associated_frames));
+  m.missed_frames(static_cast<uint32_t>(t.missed_frames));
+  m.decision(static_cast<uint8_t>(t.decision));
+  return m;
+}
+
+Track FromMsg(const asparagus_msgs::msg::Track& m) {
+  Track t;
+  t.id = m.id();
+  t.state = static_cast<TrackState>(m.state());
+  t.base_field = FromPoint2(m.base_field());
+  t.base_rig = FromPoint2(m.base_rig());
+  t.base_covariance_m2 = FromArray(m.base_covariance());
+  t.stem_length_m = m.stem_length_m();
+  t.stem_length_variance_m2 = m.stem_length_variance_m2();
+  t.associated_frames = static_cast<int>(m.associated_frames());
+  t.missed_frames = static_cast<int>(m.missed_frames());
+  t.decision = static_cast<Decision>(m.decision());
+  return t;
+}
+
+}  // namespace
+
+asparagus_msgs::msg::GroundTile ToMsg(const GroundTile& tile) {
+  asparagus_msgs::msg::GroundTile m;
+  m.header().stamp(ToMsgTime(tile.trigger_stamp_ns));
+  m.header().frame_id("rig");
+  m.camera_id(tile.camera_id);
+  m.frame_index(tile.frame_index);
+  m.calibration_version(tile.calibration_version);
+  m.region().origin_x_m(tile.grid.origin_x_m);
+  m.region().origin_y_m(tile.grid.origin_y_m);
+  m.region().resolution_m_per_px(tile.grid.resolution_m_per_px);
+  m.region().width_px(static_cast<uint32_t>(tile.grid.width_px));
+  m.region().height_px(static_cast<uint32_t>(tile.grid.height_px));
+  m.camera_position_rig(ToMsgPoint(tile.camera_position_rig));
+  const cv::Mat& d = tile.probability;
+  m.data().resize(d.total());
+  for (int r = 0; r < d.rows; ++r) std::memcpy(m.data().data() + r * d.cols, d.ptr(r), d.cols);
+  m.seen().resize(tile.footprint.spans.size());
+  for (size_t i = 0; i < tile.footprint.spans.size(); ++i) {
+    const PixelSpan& s = tile.footprint.spans[i];
+    m.seen()[i].v(s.v);
+    m.seen()[i].begin(s.begin);
+    m.seen()[i].end(s.end);
+  }
+  m.working_threshold(tile.working_threshold);
+  return m;
+}
+
+GroundTile FromMsg(const asparagus_msgs::msg::GroundTile& m) {
+  GroundTile t;
+  t.camera_id = m.camera_id();
+  t.trigger_stamp_ns = FromMsgTime(m.header().stamp());
+  t.frame_index = m.frame_index();
+  t.calibration_version = m.calibration_version();
+  t.grid.origin_x_m = m.region().origin_x_m();
+  t.grid.origin_y_m = m.region().origin_y_m();
+  t.grid.resolution_m_per_px = m.region().resolution_m_per_px();
+  t.grid.width_px = static_cast<int>(m.region().width_px());
+  t.grid.height_px = static_cast<int>(m.region().height_px());
+  t.camera_position_rig = FromMsgPoint(m.camera_position_rig());
+  const std::vector<uint8_t>& data = m.data();
+  if (!data.empty()) {
+    const bool fits = static_cast<uint64_t>(m.region().width_px()) * m.region().height_px() == data.size();
+    const cv::Mat wrapped = fits ? cv::Mat(t.grid.height_px, t.grid.width_px, CV_8UC1, const_cast<uint8_t*>(data.data()))
+                                 : cv::Mat(1, static_cast<int>(data.size()), CV_8UC1, const_cast<uint8_t*>(data.data()));
+    t.probability = wrapped.clone();
+  }
+  t.footprint.spans.reserve(m.seen().size());
+  for (const auto& s : m.seen()) t.footprint.spans.push_back({s.v(), s.begin(), s.end()});
+  t.working_threshold = m.working_threshold();
+  return t;
+}
+
+asparagus_msgs::msg::HypothesisArray ToMsg(const HypothesisArray& a) {
+  asparagus_msgs::msg::HypothesisArray m;
+  m.header().stamp(ToMsgTime(a.trigger_stamp_ns));
+  m.header().frame_id("rig");
+  m.calibration_version(a.calibration_version);
+  m.camera_ids(a.camera_ids);
+  for (const Hypothesis& h : a.hypotheses) m.hypotheses().push_back(ToMsg(h));
+  m.ground_image_published(a.ground_image_published);
+  return m;
+}
+
+HypothesisArray FromMsg(const asparagus_msgs::msg::HypothesisArray& m) {
+  HypothesisArray a;
+  a.trigger_stamp_ns = FromMsgTime(m.header().stamp());
+  a.calibration_version = m.calibration_version();
+  a.camera_ids = m.camera_ids();
+  for (const auto& h : m.hypotheses()) a.hypotheses.push_back(FromMsg(h));
+  a.ground_image_published = m.ground_image_published();
+  return a;
+}
+
+asparagus_msgs::msg::HarvestTarget ToMsg(const HarvestTarget& t) {
+  asparagus_msgs::msg::HarvestTarget m;
+  m.header().stamp(ToMsgTime(t.trigger_stamp_ns));
+  m.header().frame_id("rig");
+  m.track_id(t.track_id);
+  m.decision(static_cast<uint8_t>(t.decision));
+  m.cut_point_rig(ToMsgPoint(t.cut_point_rig));
+  m.cut_point_field(ToMsgPoint(t.cut_point_field));
+  m.stem_length_m(t.stem_length_m);
+  m.stem_length_sigma_m(t.stem_length_sigma_m);
+  m.base_covariance(ToArray(t.base_covariance_m2));
+  // 0 when there is no expected time (the message has no optional fields).
+  m.expected_at_cutter(ToMsgTime(t.expected_at_cutter_ns.value_or(0)));
+  m.uncertain(t.uncertain);
+  m.reachable(t.reachable);
+  return m;
+}
+
+HarvestTarget FromMsg(const asparagus_msgs::msg::HarvestTarget& m) {
+  HarvestTarget t;
+  t.trigger_stamp_ns = FromMsgTime(m.header().stamp());
+  t.track_id = m.track_id();
+  t.decision = static_cast<Decision>(m.decision());
+  t.cut_point_rig = FromMsgPoint(m.cut_point_rig());
+  t.cut_point_field = FromMsgPoint(m.cut_point_field());
+  t.stem_length_m = m.stem_length_m();
+  t.stem_length_sigma_m = m.stem_length_sigma_m();
+  t.base_covariance_m2 = FromArray(m.base_covariance());
+  const TimeNs at = FromMsgTime(m.expected_at_cutter());
+  if (at != 0) t.expected_at_cutter_ns = at;
+  t.uncertain = m.uncertain();
+  t.reachable = m.reachable();
+  return t;
+}
+
+asparagus_msgs::msg::TrackArray ToMsg(const TrackArray& a) {
+  asparagus_msgs::msg::TrackArray m;
+  m.header().stamp(ToMsgTime(a.trigger_stamp_ns));
+  m.header().frame_id("field");
+  m.T_field_rig(ToMsgPose(a.T_field_rig));
+  for (const Track& t : a.tracks) m.tracks().push_back(ToMsg(t));
+  return m;
+}
+
+TrackArray FromMsg(const asparagus_msgs::msg::TrackArray& m) {
+  TrackArray a;
+  a.trigger_stamp_ns = FromMsgTime(m.header().stamp());
+  a.T_field_rig = FromMsgPose(m.T_field_rig());
+  for (const auto& t : m.tracks()) a.tracks.push_back(FromMsg(t));
+  return a;
+}
+
+}  // namespace asparagus

@@ -1,0 +1,145 @@
+// Each contract through its converter to its message and back: every field comes out as it went in.
+#include "common/contract_msgs.h"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+namespace asparagus {
+namespace {
+
+TEST(ContractMsgsTest, GroundTileRoundTripsEveryField) {
+  GroundTile t;
+  t.camera_id = "cam2";
+  t.trigger_stamp_ns = 1'700'000'000'123'456'789;
+  t.frame_index = 42;
+  t.calibration_version = 3;
+  t.grid = {-0.53, -0.41, 0.001, 7, 5};
+  t.camera_position_rig = {0.1, -0.45, 0.6};
+  t.probability = cv::Mat(5, 7, CV_8UC1);
+  for (int i = 0; i < 35; ++i) t.probability.data[i] = static_cast<uint8_t>(7 * i);
+  t.footprint.spans = {{0, 1, 6}, {1, 0, 7}, {4, 2, 3}};
+  t.working_threshold = 217;
+  const asparagus_msgs::msg::GroundTile m = ToMsg(t);
+  EXPECT_EQ(m.header().frame_id(), "rig");
+  EXPECT_EQ(m.data().size(), 35u);
+  const GroundTile back = FromMsg(m);
+  EXPECT_EQ(back.camera_id, t.camera_id);
+  EXPECT_EQ(back.trigger_stamp_ns, t.trigger_stamp_ns);
+  EXPECT_EQ(back.frame_index, t.frame_index);
+  EXPECT_EQ(back.calibration_version, t.calibration_version);
+  EXPECT_EQ(back.grid.origin_x_m, t.grid.origin_x_m);
+  EXPECT_EQ(back.grid.origin_y_m, t.grid.origin_y_m);
+  EXPECT_EQ(back.grid.resolution_m_per_px, t.grid.resolution_m_per_px);
+  EXPECT_EQ(back.grid.width_px, 7);
+  EXPECT_EQ(back.grid.height_px, 5);
+  EXPECT_EQ(back.camera_position_rig, t.camera_position_rig);
+  ASSERT_EQ(back.probability.size(), cv::Size(7, 5));
+  EXPECT_EQ(0, std::memcmp(back.probability.data, t.probability.data, 35));
+  EXPECT_EQ(back.footprint.spans, t.footprint.spans);
+  EXPECT_EQ(back.working_threshold, 217);
+  // Data of another length than the region's: a 1 x length image, which the reader's checks refuse.
+  asparagus_msgs::msg::GroundTile short_one = m;
+  short_one.data().pop_back();
+  EXPECT_EQ(FromMsg(short_one).probability.size(), cv::Size(34, 1));
+}
+
+TEST(ContractMsgsTest, HypothesisArrayRoundTripsEveryField) {
+  HypothesisArray a;
+  a.trigger_stamp_ns = 99;
+  a.calibration_version = 2;
+  a.camera_ids = {"cam0", "cam1"};
+  a.ground_image_published = true;
+  Hypothesis h;
+  h.base_rig = {0.12, -0.03};
+  h.base_covariance_m2 << 4e-6, 1e-7, 2e-7, 9e-6;
+  h.stem_length_m = 0.231;
+  h.stem_length_variance_m2 = 3e-5;
+  h.stem_length_is_lower_bound = true;
+  h.score = 0.4;
+  h.camera_ids = {"cam1", "cam0"};
+  a.hypotheses = {h, h};
+  a.hypotheses[1].stem_length_m = 0.19;
+  const HypothesisArray back = FromMsg(ToMsg(a));
+  EXPECT_EQ(back.trigger_stamp_ns, 99);
+  EXPECT_EQ(back.calibration_version, 2u);
+  EXPECT_EQ(back.camera_ids, a.camera_ids);
+  EXPECT_TRUE(back.ground_image_published);
+  ASSERT_EQ(back.hypotheses.size(), 2u);
+  const Hypothesis& b = back.hypotheses[0];
+  EXPECT_EQ(b.base_rig, h.base_rig);
+  EXPECT_EQ(b.base_covariance_m2, h.base_covariance_m2);
+  EXPECT_EQ(b.stem_length_m, 0.231);
+  EXPECT_EQ(b.stem_length_variance_m2, 3e-5);
+  EXPECT_TRUE(b.stem_length_is_lower_bound);
+  EXPECT_EQ(b.score, 0.4);
+  EXPECT_EQ(b.camera_ids, h.camera_ids);
+  EXPECT_EQ(back.hypotheses[1].stem_length_m, 0.19);
+}
+
+TEST(ContractMsgsTest, HarvestTargetRoundTripsEveryField) {
+  HarvestTarget t;
+  t.trigger_stamp_ns = 1234;
+  t.track_id = 77;
+  t.decision = Decision::kDiscard;
+  t.cut_point_rig = {0.3, 0.1, 0.02};
+  t.cut_point_field = {12.3, 0.1, 0.02};
+  t.stem_length_m = 0.27;
+  t.stem_length_sigma_m = 0.002;
+  t.base_covariance_m2 << 1e-6, 0, 0, 2e-6;
+  t.expected_at_cutter_ns = 5678;
+  t.uncertain = true;
+  t.reachable = false;
+  const HarvestTarget back = FromMsg(ToMsg(t));
+  EXPECT_EQ(back.trigger_stamp_ns, 1234);
+  EXPECT_EQ(back.track_id, 77u);
+  EXPECT_EQ(back.decision, Decision::kDiscard);
+  EXPECT_EQ(back.cut_point_rig, t.cut_point_rig);
+  EXPECT_EQ(back.cut_point_field, t.cut_point_field);
+  EXPECT_EQ(back.stem_length_m, 0.27);
+  EXPECT_EQ(back.stem_length_sigma_m, 0.002);
+  EXPECT_EQ(back.base_covariance_m2, t.base_covariance_m2);
+  EXPECT_EQ(back.expected_at_cutter_ns, std::optional<TimeNs>(5678));
+  EXPECT_TRUE(back.uncertain);
+  EXPECT_FALSE(back.reachable);
+  t.expected_at_cutter_ns.reset();  // none: the message says 0
+  EXPECT_FALSE(FromMsg(ToMsg(t)).expected_at_cutter_ns.has_value());
+}
+
+TEST(ContractMsgsTest, TrackArrayRoundTripsEveryField) {
+  TrackArray a;
+  a.trigger_stamp_ns = 4321;
+  a.T_field_rig.translation() << 3.5, 0.01, 0;
+  Track t;
+  t.id = 5;
+  t.state = TrackState::kDecided;
+  t.base_field = {3.7, 0.02};
+  t.base_rig = {0.2, 0.01};
+  t.base_covariance_m2 << 1e-6, 1e-8, 1e-8, 3e-6;
+  t.stem_length_m = 0.22;
+  t.stem_length_variance_m2 = 4e-6;
+  t.associated_frames = 12;
+  t.missed_frames = 2;
+  t.decision = Decision::kHarvest;
+  a.tracks = {t};
+  const asparagus_msgs::msg::TrackArray m = ToMsg(a);
+  EXPECT_EQ(m.header().frame_id(), "field");
+  const TrackArray back = FromMsg(m);
+  EXPECT_EQ(back.trigger_stamp_ns, 4321);
+  EXPECT_TRUE(back.T_field_rig.isApprox(a.T_field_rig));
+  ASSERT_EQ(back.tracks.size(), 1u);
+  const Track& b = back.tracks[0];
+  EXPECT_EQ(b.id, 5u);
+  EXPECT_EQ(b.state, TrackState::kDecided);
+  EXPECT_EQ(b.base_field, t.base_field);
+  EXPECT_EQ(b.base_rig, t.base_rig);
+  EXPECT_EQ(b.base_covariance_m2, t.base_covariance_m2);
+  EXPECT_EQ(b.stem_length_m, 0.22);
+  EXPECT_EQ(b.stem_length_variance_m2, 4e-6);
+  EXPECT_EQ(b.associated_frames, 12);
+  EXPECT_EQ(b.missed_frames, 2);
+  EXPECT_EQ(b.decision, Decision::kHarvest);
+}
+
+}  // namespace
+}  // namespace asparagus
