@@ -3,15 +3,16 @@ asparagus_proto_library(asparagus_config_proto config/options.proto config/rig.p
   config/features.proto
   config/pacing.proto)
 
-add_library(asparagus_common STATIC config.cc geometry.cc lockstep.cc log.cc node_main.cc rig.cc stats.cc time.cc
-  worker.cc)
+add_library(asparagus_common STATIC config.cc endpoint_qos.cc geometry.cc lockstep.cc log.cc node_main.cc rig.cc stats.cc
+  time.cc worker.cc)
 target_include_directories(asparagus_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(asparagus_common PUBLIC asparagus_config_proto Eigen3::Eigen Threads::Threads)
 asparagus_warnings(asparagus_common)
 
-# asparagus_dds: DDS helpers and message conversions, for node executables and tests only.
-add_library(asparagus_dds STATIC dds.cc diagnostics.cc msg_conversions.cc progress.cc)
-target_link_libraries(asparagus_dds PUBLIC asparagus_common asparagus_msgs fastrtps)
+# asparagus_dds: DDS helpers and message conversions, for node executables and tests only;
+# raw_dds: any topic as its serialized bytes; topic_catalogue: each topic's type, QoS profile and IDL.
+add_library(asparagus_dds STATIC dds.cc diagnostics.cc msg_conversions.cc progress.cc raw_dds.cc topic_catalogue.cc)
+target_link_libraries(asparagus_dds PUBLIC asparagus_common asparagus_msgs fastrtps PRIVATE asparagus_idl_schemas)
 target_compile_definitions(asparagus_dds PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(asparagus_dds)
 

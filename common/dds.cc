@@ -23,7 +23,7 @@ void LoadProfiles(const config::Dds& dds, const std::string& config_path) {
 
 std::string SourceQosProfilesFile() { return ASPARAGUS_SOURCE_DIR "/deploy/dds/qos.xml"; }
 
-Participant::Participant(uint32_t domain_id, const std::string& name) {
+Participant::Participant(uint32_t domain_id, const std::string& name, fdds::DomainParticipantListener* listener) {
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   // The transport file's profile, by name: the factory's default QoS does not follow files loaded
   // after its first use, and would silently fall back to the built-in transports.
@@ -33,7 +33,8 @@ Participant::Participant(uint32_t domain_id, const std::string& name) {
                    "' in the loaded Fast DDS XML files (load a transport file of deploy/dds/)");
   }
   qos.name(name);
-  participant_ = factory->create_participant(domain_id, qos);
+  // Only discovery reaches the listener: every status goes to the entity's own listener.
+  participant_ = factory->create_participant(domain_id, qos, listener, fdds::StatusMask::none());
   if (participant_ == nullptr) {
     throw DdsError("cannot create a DDS participant '" + name + "' in domain " + std::to_string(domain_id));
   }

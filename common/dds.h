@@ -4,6 +4,7 @@
 #pragma once
 
 #include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
@@ -51,8 +52,9 @@ std::string SourceQosProfilesFile();
 class Participant {
  public:
   // Joins `domain_id` (0..232) with the participant profile kParticipantProfile of the loaded XML
-  // files (a transport file); throws DdsError when none is loaded.
-  Participant(uint32_t domain_id, const std::string& name);
+  // files (a transport file); throws DdsError when none is loaded. `listener` (kept by the caller,
+  // outliving the participant) hears discovery from the start, e.g. a WriterDiscovery.
+  Participant(uint32_t domain_id, const std::string& name, fdds::DomainParticipantListener* listener = nullptr);
   ~Participant();
   Participant(const Participant&) = delete;
   Participant& operator=(const Participant&) = delete;

@@ -16,25 +16,30 @@
 
 namespace asparagus::topics {
 
-#define ASPARAGUS_TOPIC(Id, Type, name, profile) \
-  struct Id {                                    \
-    using PubSubType = Type;                     \
-    static constexpr const char* kName = name;   \
+// Every topic of the system as X(Id, PubSubType, name, QoS profile): the one list that ties a
+// topic's name, type and profile together. Each becomes a descriptor struct below
+// (topics::GroundTiles); common/topic_catalogue.h and the recorder walk the list. A new topic is a
+// line here and its IDL file under idl/.
+#define ASPARAGUS_TOPICS(X)                                                                                          \
+  X(GroundTiles, asparagus_msgs::msg::GroundTilePubSubType, "rt/asparagus/ground_tiles", "ground_tiles")           \
+  X(GroundImage, sensor_msgs::msg::ImagePubSubType, "rt/asparagus/ground_image", "ground_image")                    \
+  X(Hypotheses, asparagus_msgs::msg::HypothesisArrayPubSubType, "rt/asparagus/hypotheses", "hypotheses")           \
+  X(Tracks, asparagus_msgs::msg::TrackArrayPubSubType, "rt/asparagus/tracks", "tracks")                             \
+  X(HarvestTargets, asparagus_msgs::msg::HarvestTargetPubSubType, "rt/asparagus/harvest_targets", "harvest_targets") \
+  X(Calibration, asparagus_msgs::msg::RigCalibrationPubSubType, "rt/asparagus/calibration", "calibration")         \
+  X(CalibFeatures, asparagus_msgs::msg::CalibFeaturesPubSubType, "rt/asparagus/calib_features", "calib_features")   \
+  X(Odometry, geometry_msgs::msg::TwistWithCovarianceStampedPubSubType, "rt/asparagus/odometry", "odometry")       \
+  X(Progress, asparagus_msgs::msg::ProgressPubSubType, "rt/asparagus/progress", "progress")                         \
+  X(Triggers, asparagus_msgs::msg::TriggerPubSubType, "rt/asparagus/triggers", "triggers")                          \
+  X(Diagnostics, diagnostic_msgs::msg::DiagnosticArrayPubSubType, "rt/diagnostics", "diagnostics")
+
+#define ASPARAGUS_TOPIC(Id, Type, name, profile)     \
+  struct Id {                                        \
+    using PubSubType = Type;                         \
+    static constexpr const char* kName = name;       \
     static constexpr const char* kProfile = profile; \
-  }
-
-ASPARAGUS_TOPIC(GroundTiles, asparagus_msgs::msg::GroundTilePubSubType, "rt/asparagus/ground_tiles", "ground_tiles");
-ASPARAGUS_TOPIC(GroundImage, sensor_msgs::msg::ImagePubSubType, "rt/asparagus/ground_image", "ground_image");
-ASPARAGUS_TOPIC(Hypotheses, asparagus_msgs::msg::HypothesisArrayPubSubType, "rt/asparagus/hypotheses", "hypotheses");
-ASPARAGUS_TOPIC(Tracks, asparagus_msgs::msg::TrackArrayPubSubType, "rt/asparagus/tracks", "tracks");
-ASPARAGUS_TOPIC(HarvestTargets, asparagus_msgs::msg::HarvestTargetPubSubType, "rt/asparagus/harvest_targets", "harvest_targets");
-ASPARAGUS_TOPIC(Calibration, asparagus_msgs::msg::RigCalibrationPubSubType, "rt/asparagus/calibration", "calibration");
-ASPARAGUS_TOPIC(CalibFeatures, asparagus_msgs::msg::CalibFeaturesPubSubType, "rt/asparagus/calib_features", "calib_features");
-ASPARAGUS_TOPIC(Odometry, geometry_msgs::msg::TwistWithCovarianceStampedPubSubType, "rt/asparagus/odometry", "odometry");
-ASPARAGUS_TOPIC(Progress, asparagus_msgs::msg::ProgressPubSubType, "rt/asparagus/progress", "progress");
-ASPARAGUS_TOPIC(Triggers, asparagus_msgs::msg::TriggerPubSubType, "rt/asparagus/triggers", "triggers");
-ASPARAGUS_TOPIC(Diagnostics, diagnostic_msgs::msg::DiagnosticArrayPubSubType, "rt/diagnostics", "diagnostics");
-
+  };
+ASPARAGUS_TOPICS(ASPARAGUS_TOPIC)
 #undef ASPARAGUS_TOPIC
 
 }  // namespace asparagus::topics

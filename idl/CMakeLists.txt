@@ -29,3 +29,16 @@ add_library(asparagus_msgs STATIC ${generated})
 target_include_directories(asparagus_msgs SYSTEM PUBLIC "${gen_dir}")
 target_link_libraries(asparagus_msgs PUBLIC fastrtps fastcdr)
 set_target_properties(asparagus_msgs PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# Every type's IDL flattened into one text (MCAP schemas of recordings): idl/idl_schemas.h.
+set(schemas_cc "${CMAKE_CURRENT_BINARY_DIR}/idl_schemas.cc")
+add_custom_command(
+  OUTPUT "${schemas_cc}"
+  COMMAND ${CMAKE_COMMAND} -DCXX=${CMAKE_CXX_COMPILER} -DIDL_ROOT=${CMAKE_CURRENT_SOURCE_DIR}
+          -DOUT_CC=${schemas_cc} "-DIDL_FILES=${idl_rel}"
+          -P ${PROJECT_SOURCE_DIR}/cmake/flatten_idl.cmake
+  DEPENDS ${idl_abs} ${PROJECT_SOURCE_DIR}/cmake/flatten_idl.cmake
+  COMMENT "flattening the IDL types into schema texts"
+  VERBATIM)
+add_library(asparagus_idl_schemas STATIC "${schemas_cc}")
+target_include_directories(asparagus_idl_schemas PUBLIC ${PROJECT_SOURCE_DIR})

@@ -19,6 +19,11 @@ target_link_libraries(messages_test PRIVATE asparagus_test_support GTest::gtest_
 asparagus_warnings(messages_test)
 gtest_discover_tests(messages_test PROPERTIES TIMEOUT 120)
 
+add_executable(raw_dds_test common/raw_dds_test.cc)
+target_link_libraries(raw_dds_test PRIVATE asparagus_test_support asparagus_idl_schemas GTest::gtest_main)
+asparagus_warnings(raw_dds_test)
+gtest_discover_tests(raw_dds_test PROPERTIES TIMEOUT 120)
+
 add_executable(config_check_test common/config_check_test.cc)
 target_link_libraries(config_check_test PRIVATE GTest::gtest_main)
 target_compile_definitions(config_check_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
