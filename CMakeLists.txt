@@ -21,6 +21,10 @@ find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
+# MCAP chunk compression and CRC32 (recording/).
+pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+find_package(ZLIB REQUIRED)
 find_package(Threads REQUIRED)
 
 # Warnings as errors for our own code only (generated code is compiled without them).
@@ -67,5 +71,7 @@ add_subdirectory(tracker_node)
 add_subdirectory(tracker_node/node)
 add_subdirectory(calib_node)
 add_subdirectory(calib_node/node)
+add_subdirectory(recording)
+add_subdirectory(recording/node)
 add_subdirectory(deploy)
 add_subdirectory(tests)

@@ -13,6 +13,7 @@ packages=(
   libaravis-dev libusb-1.0-0-dev aravis-tools-cli
   libgtest-dev libgmock-dev libbenchmark-dev
   libceres-dev
+  liblz4-dev libzstd-dev zlib1g-dev
   iproute2 util-linux procps
 )
 
@@ -20,12 +21,24 @@ missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
+# node and npm run the MCAP ecosystem's readers in the recording tests (any packaged node will do:
+# Debian's nodejs and npm, or a nodejs that bundles npm).
+command -v node >/dev/null && command -v npm >/dev/null || missing+=(nodejs npm)
 if [ ${#missing[@]} -gt 0 ]; then
   echo "setup: installing ${missing[*]}"
   sudo_cmd=()
   [ "$(id -u)" -eq 0 ] || sudo_cmd=(sudo)
   "${sudo_cmd[@]}" apt-get update -qq
   DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+# The npm packages of tests/recording/mcap_check, as its package-lock.json pins them; again only
+# when the lock file changed.
+check="$top/tests/recording/mcap_check"
+if ! cmp -s "$check/package-lock.json" "$check/node_modules/.installed-lock.json" 2>/dev/null; then
+  echo "setup: installing the npm packages of tests/recording/mcap_check"
+  (cd "$check" && npm ci --no-audit --no-fund --loglevel=error >/dev/null)
+  cp "$check/package-lock.json" "$check/node_modules/.installed-lock.json"
 fi
 
 cmake -S "$top" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null

@@ -1,0 +1,30 @@
+// What a recording keeps of a DDS topic besides its messages, in its MCAP Channel's metadata: the
+// DDS type name (to register it again on replay) and the QoS of its writers.
+//
+//   dds_type        asparagus_msgs::msg::dds_::GroundTile_
+//   reliability     best_effort | reliable
+//   durability      volatile | transient_local | transient | persistent
+//   history         keep_last | keep_all
+//   history_depth   2
+//   qos_profile     ground_tiles   (the profile of deploy/dds/qos.xml; absent for unknown topics)
+#pragma once
+
+#include <map>
+#include <string>
+
+#include "common/endpoint_qos.h"
+#include "recording/mcap.h"
+
+namespace asparagus::recording {
+
+struct ChannelInfo {
+  std::string dds_type;
+  EndpointQos qos;
+  std::string qos_profile;  // "" when unknown
+};
+
+std::map<std::string, std::string> ToMetadata(const ChannelInfo& info);
+// Throws std::invalid_argument naming the channel's topic and the key missing or invalid.
+ChannelInfo FromChannel(const mcap::Channel& channel);
+
+}  // namespace asparagus::recording

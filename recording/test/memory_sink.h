@@ -1,0 +1,45 @@
+// A ByteSink in memory for the tests of recording/: it fails once `capacity` bytes are reached, as
+// a full disk does (having written what fitted); with `reserves`, Reserve refuses what would not
+// fit, as fallocate does. `bytes` may be read while another thread writes (take the lock).
+#pragma once
+
+#include <algorithm>
+#include <cstdint>
+#include <mutex>
+#include <stdexcept>
+#include <vector>
+
+#include "recording/mcap.h"
+
+namespace asparagus::recording::testing {
+
+class MemorySink : public mcap::ByteSink {
+ public:
+  explicit MemorySink(size_t capacity = SIZE_MAX, bool reserves = false) : capacity_(capacity), reserves_(reserves) {}
+  void Write(const uint8_t* data, size_t size) override {
+    std::lock_guard<std::mutex> lock(mutex);
+    const size_t fits = std::min(size, capacity_ - bytes.size());
+    bytes.insert(bytes.end(), data, data + fits);
+    if (fits < size) throw std::runtime_error("memory sink: No space left on device");
+  }
+  void Truncate(uint64_t size) override {
+    std::lock_guard<std::mutex> lock(mutex);
+    bytes.resize(size);
+  }
+  void Reserve(uint64_t size) override {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (reserves_ && size > capacity_ - bytes.size()) throw std::runtime_error("memory sink: cannot reserve");
+  }
+  std::vector<uint8_t> Copy() {
+    std::lock_guard<std::mutex> lock(mutex);
+    return bytes;
+  }
+  std::mutex mutex;
+  std::vector<uint8_t> bytes;
+
+ private:
+  size_t capacity_;
+  bool reserves_;
+};
+
+}  // namespace asparagus::recording::testing
