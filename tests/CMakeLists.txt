@@ -87,3 +87,14 @@ add_dependencies(multihost_test sim_render sim_serve sim_odometry camera_node fu
 asparagus_warnings(multihost_test)
 add_test(NAME multihost_test COMMAND multihost_test)
 set_tests_properties(multihost_test PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)
+
+# recorder and replay as processes over real DDS, their files read by the MCAP ecosystem's readers
+# (node and the npm packages of tests/recording/mcap_check, installed by scripts/setup.sh).
+add_executable(recording_integration_test recording/recording_test.cc recording/sample_messages.cc)
+target_link_libraries(recording_integration_test PRIVATE asparagus_test_support asparagus_recording
+  asparagus_recording_io GTest::gtest_main)
+target_compile_definitions(recording_integration_test PRIVATE RECORDER_BINARY="$<TARGET_FILE:recorder>"
+  REPLAY_BINARY="$<TARGET_FILE:replay>")
+add_dependencies(recording_integration_test recorder replay)
+asparagus_warnings(recording_integration_test)
+gtest_discover_tests(recording_integration_test PROPERTIES TIMEOUT 180)
