@@ -19,3 +19,10 @@ add_executable(recording_test test/mcap_test.cc test/recorder_test.cc test/repla
 target_link_libraries(recording_test PRIVATE asparagus_recording asparagus_recording_io asparagus_test_support GTest::gtest_main)
 asparagus_warnings(recording_test)
 gtest_discover_tests(recording_test)
+
+# MB/s the writer and the recorder sustain on the main job's data, beside plain fwrite.
+add_executable(recording_bench ${PROJECT_SOURCE_DIR}/tests/bench/recording_bench.cc)
+target_link_libraries(recording_bench PRIVATE asparagus_recording asparagus_recording_io asparagus_fusion_sim
+  asparagus_dds benchmark::benchmark)
+target_compile_definitions(recording_bench PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+asparagus_warnings(recording_bench)

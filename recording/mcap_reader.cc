@@ -75,6 +75,13 @@ void AddChannel(Summary* s, const Channel& channel, uint64_t offset) {
   }
 }
 
+void CheckChannel(const Summary& s, uint16_t channel, uint64_t chunk_offset) {
+  if (!s.channels.count(channel)) {
+    throw FormatError(chunk_offset, "chunk holds a message on channel " + std::to_string(channel) +
+                                        ", which no Channel record defines");
+  }
+}
+
 void CheckChunkIndex(const ChunkIndex& c, uint64_t record_offset, uint64_t data_begin, uint64_t data_end) {
   if (c.chunk_start_offset < data_begin || c.chunk_length < kRecordPrefix || c.chunk_start_offset > data_end ||
       c.chunk_length > data_end - c.chunk_start_offset) {
@@ -209,14 +216,7 @@ ChunkIndex IndexChunk(const RecordView& r, const ReadLimits& limits, Summary* su
     at_chunk.offset = r.offset;
     if (inner.op == kSchema) AddSchema(summary, DecodeSchema(at_chunk), r.offset);
     if (inner.op == kChannel) AddChannel(summary, DecodeChannel(at_chunk), r.offset);
-    if (inner.op == kMessage) {
-      Decoder d(inner.content, inner.length, r.offset, "Message in a chunk");
-      const uint16_t channel = d.U16();
-      if (!summary->channels.count(channel)) {
-        throw FormatError(r.offset, "chunk holds a message on channel " + std::to_string(channel) +
-                                        ", which no earlier Channel record defines");
-      }
-    }
+    if (inner.op == kMessage) CheckChannel(*summary, DecodeMessage(inner, r.offset).channel_id, r.offset);
   });
   return c;
 }
@@ -280,18 +280,8 @@ std::unique_ptr<LoadedChunk> LoadChunk(const ByteSource& source, const Summary& 
   DecompressChunk(r, DecodeChunkHeader(r), limits, chunk->records);
   ForEachRecord(chunk->records.data(), chunk->records.size(), r.offset, "chunk", [&](const RecordView& inner) {
     if (inner.op != kMessage) return;
-    Decoder m(inner.content, inner.length, r.offset, "Message in the chunk");
-    Message msg;
-    msg.channel_id = m.U16();
-    msg.sequence = m.U32();
-    msg.log_time_ns = m.U64();
-    msg.publish_time_ns = m.U64();
-    msg.size = m.remaining();
-    msg.data = m.Take(msg.size, "data");
-    if (!summary.channels.count(msg.channel_id)) {
-      throw FormatError(r.offset, "chunk holds a message on channel " + std::to_string(msg.channel_id) +
-                                      ", which the summary does not define");
-    }
+    const Message msg = DecodeMessage(inner, r.offset);
+    CheckChannel(summary, msg.channel_id, r.offset);
     if (msg.log_time_ns < query.start_time_ns || msg.log_time_ns > query.end_time_ns) return;
     if (!query.channels.empty() && !query.channels.count(msg.channel_id)) return;
     chunk->messages.push_back(msg);

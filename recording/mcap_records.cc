@@ -181,6 +181,18 @@ Statistics DecodeStatistics(const RecordView& r) {
   return s;
 }
 
+Message DecodeMessage(const RecordView& r, uint64_t chunk_offset) {
+  Decoder d(r.content, r.length, chunk_offset, "Message in a chunk");
+  Message m;
+  m.channel_id = d.U16();
+  m.sequence = d.U32();
+  m.log_time_ns = d.U64();
+  m.publish_time_ns = d.U64();
+  m.size = d.remaining();
+  m.data = d.Take(m.size, "data");
+  return m;
+}
+
 void EncodeSchema(const Schema& s, std::vector<uint8_t>& out) {
   Encoder e(out);
   const size_t at = e.BeginRecord(kSchema);

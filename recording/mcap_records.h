@@ -145,6 +145,9 @@ Schema DecodeSchema(const RecordView& r);
 Channel DecodeChannel(const RecordView& r);
 ChunkIndex DecodeChunkIndex(const RecordView& r);
 Statistics DecodeStatistics(const RecordView& r);
+// A Message record inside the chunk at `chunk_offset` (errors name the chunk: offsets inside a
+// compressed chunk are not file offsets); its data points into the record.
+Message DecodeMessage(const RecordView& r, uint64_t chunk_offset);
 void EncodeSchema(const Schema& s, std::vector<uint8_t>& out);
 void EncodeChannel(const Channel& c, std::vector<uint8_t>& out);
 

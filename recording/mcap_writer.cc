@@ -23,14 +23,8 @@ constexpr uint64_t kTailMargin = 4096;
 // Data End, Statistics without its channel counts, four Summary Offsets, Footer, magic.
 constexpr uint64_t kTailFixed = 13 + 55 + 4 * 26 + 29 + 8;
 
-const char* ChunkCompression(Compression c) {
-  switch (c) {
-    case Compression::kNone: return "";
-    case Compression::kLz4: return "lz4";
-    case Compression::kZstd: return "zstd";
-  }
-  return "";
-}
+// The Chunk record's name: the option's, but empty for none.
+const char* ChunkCompression(Compression c) { return c == Compression::kNone ? "" : CompressionOption(c); }
 
 }  // namespace
 

@@ -43,8 +43,8 @@ class ReplayClock {
 };
 
 // The recorded timing, `rate` times faster: a message of log time t goes out (t - start) / rate
-// after the pass started. Never early; late messages go at once, without catching up on the ones
-// after them.
+// after the pass started. Never early; after a delay, the messages already due go at once, so the
+// replay is back on its schedule.
 class TimedPacer : public Pacer {
  public:
   // rate > 0; throws std::invalid_argument otherwise.

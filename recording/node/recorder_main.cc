@@ -111,7 +111,7 @@ class Session {
             r.topic = id;
             r.writer_guid = info.writer_guid;
             r.writer_sequence = info.sequence_number;
-            r.log_time_ns = info.reception_time_ns;
+            r.log_time_ns = info.reception_time_ns > 0 ? info.reception_time_ns : WallClockNow();
             r.publish_time_ns = info.source_time_ns;
             r.bytes = std::move(s.bytes);
             recorder_.Offer(std::move(r));
