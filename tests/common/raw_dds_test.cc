@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <filesystem>
 
 #include "common/raw_dds.h"
 #include "common/topic_catalogue.h"
@@ -126,8 +127,14 @@ TEST(RawDdsTest, ATypedParticipantRefusesRawEndpointsOfItsType) {
 }
 
 TEST(TopicCatalogueTest, EveryTopicHasItsTypeProfileAndSelfContainedIdl) {
-  const std::vector<CatalogueTopic>& all = TopicCatalogue();
-  ASSERT_EQ(all.size(), 9u);
+  // Every topic of common/topics.h, in its order.
+  std::vector<std::string> listed;
+#define ASPARAGUS_LISTED(Id, Type, name, profile) listed.push_back(name);
+  ASPARAGUS_TOPICS(ASPARAGUS_LISTED)
+#undef ASPARAGUS_LISTED
+  std::vector<std::string> names;
+  for (const CatalogueTopic& t : TopicCatalogue()) names.push_back(t.name);
+  EXPECT_EQ(names, listed);
   const CatalogueTopic* tiles = FindCatalogueTopic("rt/asparagus/ground_tiles");
   ASSERT_NE(tiles, nullptr);
   EXPECT_EQ(tiles->dds_type, "asparagus_msgs::msg::dds_::GroundTile_");
@@ -144,8 +151,13 @@ TEST(TopicCatalogueTest, EveryTopicHasItsTypeProfileAndSelfContainedIdl) {
   EXPECT_NE(idl.find("sequence<asparagus_msgs::msg::PixelSpan> seen;"), std::string::npos);
   EXPECT_EQ(FindCatalogueTopic("rt/diagnostics")->idl_type, "diagnostic_msgs::msg::DiagnosticArray");
   EXPECT_EQ(FindCatalogueTopic("rt/unknown"), nullptr);
-  // Every .idl file of idl/ is there, not only those of topics (24 files).
-  EXPECT_EQ(idl::IdlSchemas().size(), 24u);
+  // Every .idl file of idl/ is there, not only those of topics.
+  size_t files = 0;
+  for (const auto& f : std::filesystem::recursive_directory_iterator(ASPARAGUS_SOURCE_DIR "/idl")) {
+    files += f.path().extension() == ".idl";
+  }
+  EXPECT_EQ(idl::IdlSchemas().size(), files);
+  EXPECT_GE(files, 24u);
   EXPECT_EQ(IdlTypeName("sensor_msgs::msg::dds_::Image_"), "sensor_msgs::msg::Image");
   EXPECT_EQ(IdlTypeName("Plain"), "Plain");
 }

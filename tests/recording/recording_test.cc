@@ -22,7 +22,6 @@
 
 #include "common/dds.h"
 #include "common/raw_dds.h"
-#include "common/topic_catalogue.h"
 #include "common/topics.h"
 #include "recording/channel_info.h"
 #include "recording/file_io.h"
@@ -117,6 +116,7 @@ class SystemPublishers {
     Fill(odometry_, testing::MakeOdometry, expect);
     Fill(diagnostics_, testing::MakeDiagnostics, expect);
   }
+  // Calls f(stream) for each topic's stream (its Topic, writer and samples).
   template <class F>
   void ForEach(F f) {
     f(tiles_), f(image_), f(hypotheses_), f(tracks_), f(targets_), f(calibration_), f(features_), f(odometry_),
@@ -153,7 +153,7 @@ class SystemPublishers {
  private:
   template <class TopicT>
   struct Stream {
-    using Topic = TopicT;
+    using Topic = TopicT;  // the descriptor of common/topics.h
     explicit Stream(dds::Participant& p) : writer(p) {}
     dds::Writer<TopicT> writer;
     std::vector<typename TopicT::PubSubType::type> samples;
@@ -220,10 +220,12 @@ class RecordingTest : public ::testing::Test {
       system.WaitForAcknowledgments();
       // Best-effort samples may be lost: sent again until the recorder has written them all.
       auto all_written = [&] {
-        for (const dds::CatalogueTopic& t : dds::TopicCatalogue()) {
-          if (figures.Get(t.name.substr(t.name.rfind('/') + 1) + "_written") < kSamples) return false;
-        }
-        return true;
+        bool all = true;
+        system.ForEach([&](auto& s) {
+          const std::string name = std::remove_reference_t<decltype(s)>::Topic::kName;
+          all = all && figures.Get(name.substr(name.rfind('/') + 1) + "_written") >= kSamples;
+        });
+        return all;
       };
       for (int attempt = 0; attempt < 20 && !WaitUntil(all_written, 1500ms); ++attempt) system.Publish(true);
       ASSERT_TRUE(all_written()) << ReadText(log);
