@@ -44,6 +44,7 @@ namespace mcap = recording::mcap;
 const std::string kProfiles = ASPARAGUS_SOURCE_DIR "/deploy/dds/qos.xml," ASPARAGUS_SOURCE_DIR "/deploy/dds/single_host.xml";
 const std::string kCheck = ASPARAGUS_SOURCE_DIR "/tests/recording/mcap_check/check_mcap.mjs";
 constexpr int kSamples = 3;  // per topic
+constexpr size_t kTopics = 11;  // all of common/topics.h
 
 struct Finished {
   int exit_code = -1;  // -1: killed or did not end in time
@@ -105,6 +106,8 @@ class SystemPublishers {
         calibration_(participant_),
         features_(participant_),
         odometry_(participant_),
+        progress_(participant_),
+        triggers_(participant_),
         diagnostics_(participant_) {
     Fill(tiles_, testing::MakeTile, expect);
     Fill(image_, testing::MakeGroundImage, expect);
@@ -114,17 +117,24 @@ class SystemPublishers {
     Fill(calibration_, testing::MakeCalibration, expect);
     Fill(features_, testing::MakeCalibFeatures, expect);
     Fill(odometry_, testing::MakeOdometry, expect);
+    Fill(progress_, testing::MakeProgress, expect);
+    Fill(triggers_, testing::MakeTrigger, expect);
     Fill(diagnostics_, testing::MakeDiagnostics, expect);
   }
   // Calls f(stream) for each topic's stream (its Topic, writer and samples).
   template <class F>
   void ForEach(F f) {
     f(tiles_), f(image_), f(hypotheses_), f(tracks_), f(targets_), f(calibration_), f(features_), f(odometry_),
-        f(diagnostics_);
+        f(progress_), f(triggers_), f(diagnostics_);
   }
+  // Each writer has its readers: the recorder's, and on rt/diagnostics also the test's own
+  // (RecorderFigures), which alone would acknowledge the reliable samples.
   bool AllMatched() {
     bool all = true;
-    ForEach([&](auto& s) { all = all && s.writer.MatchedReaders() > 0; });
+    ForEach([&](auto& s) {
+      const bool diagnostics = std::string(std::remove_reference_t<decltype(s)>::Topic::kName) == topics::Diagnostics::kName;
+      all = all && s.writer.MatchedReaders() >= (diagnostics ? 2 : 1);
+    });
     return all;
   }
   // Every sample; `best_effort_only` sends those of best-effort topics again.
@@ -176,6 +186,8 @@ class SystemPublishers {
   Stream<topics::Calibration> calibration_;
   Stream<topics::CalibFeatures> features_;
   Stream<topics::Odometry> odometry_;
+  Stream<topics::Progress> progress_;
+  Stream<topics::Triggers> triggers_;
   Stream<topics::Diagnostics> diagnostics_;
 };
 
@@ -258,7 +270,7 @@ TEST_F(RecordingTest, EveryTopicIsAChannelWithItsSchemaAndQos) {
   const mcap::Summary s = mcap::ReadSummary(source);
   std::map<std::string, mcap::Channel> by_topic;
   for (const auto& [id, c] : s.channels) by_topic[c.topic] = c;
-  ASSERT_EQ(by_topic.size(), 9u) << *recorder_output_;
+  ASSERT_EQ(by_topic.size(), kTopics) << *recorder_output_;
   const std::map<std::string, std::string> tiles = {{"dds_type", "asparagus_msgs::msg::dds_::GroundTile_"},
                                                     {"reliability", "best_effort"}, {"durability", "volatile"},
                                                     {"history", "keep_last"}, {"history_depth", "2"},
@@ -270,6 +282,8 @@ TEST_F(RecordingTest, EveryTopicIsAChannelWithItsSchemaAndQos) {
   EXPECT_EQ(targets.qos.depth, 256);
   EXPECT_EQ(recording::FromChannel(by_topic.at("rt/asparagus/calib_features")).qos.depth, 16);
   EXPECT_EQ(recording::FromChannel(by_topic.at("rt/diagnostics")).qos.depth, 32);
+  EXPECT_EQ(recording::FromChannel(by_topic.at("rt/asparagus/progress")).qos.depth, 1);
+  EXPECT_EQ(recording::FromChannel(by_topic.at("rt/asparagus/triggers")).qos.depth, 8);
   EXPECT_EQ(recording::FromChannel(by_topic.at("rt/asparagus/odometry")).dds_type,
             "geometry_msgs::msg::dds_::TwistWithCovarianceStamped_");
   const mcap::Schema& tile_schema = s.schemas.at(by_topic.at("rt/asparagus/ground_tiles").schema_id);
@@ -280,7 +294,7 @@ TEST_F(RecordingTest, EveryTopicIsAChannelWithItsSchemaAndQos) {
   EXPECT_EQ(tile_schema.data.find('#'), std::string::npos);
   EXPECT_EQ(by_topic.at("rt/asparagus/tracks").message_encoding, "cdr");
   ASSERT_TRUE(s.statistics.has_value());
-  EXPECT_GE(s.statistics->message_count, 9u * kSamples);
+  EXPECT_GE(s.statistics->message_count, kTopics * kSamples);
 }
 
 // The recorded bytes are the typed serializer's for the sample published, as the RTPS DATA
@@ -310,7 +324,7 @@ TEST_F(RecordingTest, MessagesAreTheBytesOnTheWire) {
     seen[topic].insert(k);
     return true;
   });
-  EXPECT_EQ(seen.size(), 9u);
+  EXPECT_EQ(seen.size(), kTopics);
   for (const auto& [topic, ks] : seen) EXPECT_EQ(ks.size(), static_cast<size_t>(kSamples)) << topic;
 }
 
@@ -355,6 +369,8 @@ TEST_F(RecordingTest, ReplayPublishesTheRecordingWithItsQos) {
   read(topics::Calibration{}, testing::MakeCalibration);
   read(topics::CalibFeatures{}, testing::MakeCalibFeatures);
   read(topics::Odometry{}, testing::MakeOdometry);
+  read(topics::Progress{}, testing::MakeProgress);
+  read(topics::Triggers{}, testing::MakeTrigger);
   read(topics::Diagnostics{}, testing::MakeDiagnostics);
   // Looped: best-effort samples sent before a reader has matched the replay's writer are lost.
   TempDir dir;
@@ -366,19 +382,20 @@ TEST_F(RecordingTest, ReplayPublishesTheRecordingWithItsQos) {
     std::lock_guard<std::mutex> lock(mutex);
     size_t complete = 0;
     for (const auto& [topic, ks] : received) complete += ks.size() == kSamples;
-    return complete == 9;
+    return complete == kTopics;
   }, 30s)) << ReadText(log);
   const int status = replay.Stop();
   ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << ReadText(log);
   const Finished f{0, ReadText(log)};
   // The recording's QoS (qos.xml's profiles) on the replay's writers.
   std::lock_guard<std::mutex> lock(mutex);
-  ASSERT_EQ(offered.size(), 9u);
+  ASSERT_EQ(offered.size(), kTopics);
   EXPECT_EQ(offered.at("rt/asparagus/harvest_targets").reliability, EndpointQos::Reliability::kReliable);
   EXPECT_EQ(offered.at("rt/asparagus/harvest_targets").durability, EndpointQos::Durability::kTransientLocal);
-  EXPECT_EQ(offered.at("rt/asparagus/calib_features").durability, EndpointQos::Durability::kVolatile);
+  EXPECT_EQ(offered.at("rt/diagnostics").durability, EndpointQos::Durability::kVolatile);
   EXPECT_EQ(offered.at("rt/asparagus/ground_tiles").reliability, EndpointQos::Reliability::kBestEffort);
-  EXPECT_NE(f.output.find("on 9 topics"), std::string::npos) << f.output;
+  EXPECT_NE(f.output.find("on " + std::to_string(kTopics) + " topics"), std::string::npos) << f.output;
+  EXPECT_EQ(offered.at("rt/asparagus/triggers").durability, EndpointQos::Durability::kTransientLocal);
 }
 
 // The files replay refuses: exit code 2, the offset and the reason.

@@ -160,6 +160,7 @@ asparagus_msgs::msg::HypothesisArray MakeHypotheses(int k, Fields& f) {
   a.header(Header(f, "header", k, "rig"));
   a.calibration_version(static_cast<uint32_t>(f.I("calibration_version", 3)));
   a.camera_ids({f.S("camera_ids.0", "cam0"), f.S("camera_ids.1", "cam2")});
+  a.ground_image_published(f.B("ground_image_published", true));
   f.I("hypotheses.length", 2);
   for (size_t i = 0; i < 2; ++i) {
     const std::string p = At("hypotheses", i);
@@ -240,6 +241,8 @@ asparagus_msgs::msg::RigCalibration MakeCalibration(int k, Fields& f) {
   calib.ground_plane().residual_rms_m(f.D("ground_plane.residual_rms_m", 0.0004));
   calib.ground_plane().points_used(static_cast<uint32_t>(f.I("ground_plane.points_used", 1234)));
   calib.reprojection_rms_px(f.D("reprojection_rms_px", 0.41));
+  calib.apply_from().sec(static_cast<int32_t>(f.I("apply_from.sec", 1000 + k)));
+  calib.apply_from().nanosec(static_cast<uint32_t>(f.I("apply_from.nanosec", 18181818)));
   return calib;
 }
 
@@ -277,6 +280,25 @@ geometry_msgs::msg::TwistWithCovarianceStamped MakeOdometry(int k, Fields& f) {
   m.twist().twist().angular().z(f.D("twist.twist.angular.z", 0.003));
   Doubles(f, "twist.covariance", m.twist().covariance(), 0, 0.01);
   return m;
+}
+
+asparagus_msgs::msg::Progress MakeProgress(int k, Fields& f) {
+  asparagus_msgs::msg::Progress p;
+  p.header(Header(f, "header", k, ""));
+  p.node(f.S("node", "fusion_node"));
+  p.calibration_version(static_cast<uint32_t>(f.I("calibration_version", 4)));
+  p.inputs(f.U64("inputs", (1ull << 40) + static_cast<uint64_t>(k)));
+  p.outputs(f.U64("outputs", 3 * static_cast<uint64_t>(k)));
+  return p;
+}
+
+asparagus_msgs::msg::Trigger MakeTrigger(int k, Fields& f) {
+  asparagus_msgs::msg::Trigger t;
+  t.header(Header(f, "header", k, ""));
+  t.index(f.U64("index", 500 + static_cast<uint64_t>(k)));
+  t.camera_ids({f.S("camera_ids.0", "cam0"), f.S("camera_ids.1", "cam2")});
+  f.I("camera_ids.length", 2);
+  return t;
 }
 
 diagnostic_msgs::msg::DiagnosticArray MakeDiagnostics(int k, Fields& f) {

@@ -56,6 +56,8 @@ asparagus_msgs::msg::HarvestTarget MakeTarget(int k, Fields& f);
 asparagus_msgs::msg::RigCalibration MakeCalibration(int k, Fields& f);
 asparagus_msgs::msg::CalibFeatures MakeCalibFeatures(int k, Fields& f);
 geometry_msgs::msg::TwistWithCovarianceStamped MakeOdometry(int k, Fields& f);
+asparagus_msgs::msg::Progress MakeProgress(int k, Fields& f);
+asparagus_msgs::msg::Trigger MakeTrigger(int k, Fields& f);
 diagnostic_msgs::msg::DiagnosticArray MakeDiagnostics(int k, Fields& f);
 
 // The serialized payload of `sample` (encapsulation header included), as the typed Fast DDS
