@@ -1,11 +1,11 @@
 # sim: the simulated asparagus bed (issue 3). See sim/README.md.
 asparagus_proto_library(asparagus_sim_proto sim.proto)
 
-# The simulator proper: scene, rig, motion, rendering. Pure (no files, no clock).
+# The simulator proper: scene, rig, motion, rendering. Pure (no files, no clock; JPEG in memory).
 add_library(asparagus_sim STATIC
   board.cc motion.cc odometry.cc render.cc rig.cc scene.cc sequence.cc soil.cc truth.cc)
 target_link_libraries(asparagus_sim PUBLIC asparagus_common asparagus_sim_proto opencv_core
-  Threads::Threads)
+  Threads::Threads PRIVATE opencv_imgcodecs opencv_imgproc)
 asparagus_warnings(asparagus_sim)
 
 # Datasets on disk (sim/README.md): writer and reader. Does files, so kept out of asparagus_sim.

@@ -1,5 +1,8 @@
 #include "sim/render.h"
 
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
 #include <algorithm>
 #include <array>
 #include <atomic>
@@ -148,6 +151,8 @@ struct FrameLight {
   float ambient[3];
   float leak_rgb[3] = {0, 0, 0};
   Vector3d leak_dir_field;
+  float sun_rgb[3] = {0, 0, 0};
+  Vector3d sun_dir_field;  // toward the sun
   Pose3 T_rig_field;
   // Shadow grid over the ground around the rig.
   double grid_x0 = 0, grid_y0 = 0, cell = 0.02;
@@ -184,6 +189,11 @@ void ForRows(int rows, int threads, const std::function<void(int)>& body) {
 
 }  // namespace
 
+double SrgbEncode(double linear) {
+  const double v = std::clamp(linear, 0.0, 1.0);
+  return v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1 / 2.4) - 0.055;
+}
+
 std::array<double, 3> ColourTemperature(double kelvin) {
   // Tanner Helland's fit of the Planckian locus in sRGB, linearised.
   const double t = std::clamp(kelvin, 1000.0, 40000.0) / 100;
@@ -216,6 +226,10 @@ std::string RenderOptions::Problems() const {
   if (!(lighting.colour_temperature_k >= 1000 && lighting.colour_temperature_k <= 40000)) {
     out << "colour_temperature_k must be 1000..40000\n";
   }
+  if (!(lighting.sun >= 0) || !(lighting.sun_period_m > 0) || !(lighting.sun_band_m >= 0)) {
+    out << "sun must be >= 0, sun_period_m > 0 and sun_band_m >= 0\n";
+  }
+  if (sensor.jpeg_quality < 0 || sensor.jpeg_quality > 100) out << "jpeg_quality must be 0..100\n";
   if (!lighting.unlit && lighting.lamps.empty()) out << "need at least one lamp\n";
   for (const Lamp& l : lighting.lamps) {
     if (!(l.position_rig.z() > 0.45)) out << "lamps must be more than 0.45 m above the ground (objects reach 0.4 m)\n";
@@ -236,7 +250,7 @@ struct Renderer::Impl {
   std::vector<int> by_x;                          // object indices sorted by bounds centre x
   std::vector<double> sorted_x;
   std::vector<CameraData> cameras;
-  std::array<double, 3> lamp_rgb, daylight_rgb;
+  std::array<double, 3> lamp_rgb, daylight_rgb, sun_rgb;
   double lamp_norm = 1;
   int threads = 1;
 
@@ -273,6 +287,11 @@ FrameLight Renderer::Impl::Light(const FrameState& frame) const {
     const double var = 1 + 0.1 * HashNormal(Hash(seed, 0x646179ull, frame.index));
     for (int c = 0; c < 3; ++c) light.leak_rgb[c] = static_cast<float>(L.daylight_leak * daylight_rgb[c] * var);
     light.leak_dir_field = frame.T_field_rig.linear() * Vector3d(0, 1, 0.6).normalized();
+  }
+  if (L.sun > 0) {
+    const double el = L.sun_elevation_deg * M_PI / 180, az = L.sun_azimuth_deg * M_PI / 180;
+    light.sun_dir_field = Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+    for (int c = 0; c < 3; ++c) light.sun_rgb[c] = static_cast<float>(L.sun * sun_rgb[c]);
   }
   if (!L.shadows || L.unlit) return light;
 
@@ -404,6 +423,15 @@ void Renderer::Impl::Irradiance(const Vector3d& p, const Vector3d& n, const Fram
     const float f = w * static_cast<float>(std::max(0.0, n.dot(light.leak_dir_field)));
     for (int c = 0; c < 3; ++c) e[c] += f * light.leak_rgb[c];
   }
+  if (light.sun_rgb[1] > 0) {
+    const LightingOptions& L = options.lighting;
+    const double phase = p.x() / L.sun_period_m - std::floor(p.x() / L.sun_period_m);
+    const float half = static_cast<float>(0.5 * L.sun_band_m / L.sun_period_m);
+    const float from_centre = static_cast<float>(std::abs(phase - 0.5));
+    const float w = Smoothstep(half + 0.03f, half - 0.03f, from_centre);
+    const float f = w * static_cast<float>(std::max(0.0, n.dot(light.sun_dir_field)));
+    for (int c = 0; c < 3; ++c) e[c] += f * light.sun_rgb[c];
+  }
   for (int c = 0; c < 3; ++c) out[c] = e[c];
 }
 
@@ -471,6 +499,8 @@ void Renderer::Impl::ObjectAlbedo(const Prim& p, const Hit& hit, const Vector3d&
       for (int c = 0; c < 3; ++c) out[c] *= shade;
       break;
     }
+    case Part::kHose:
+      break;
     case Part::kBlade:
     case Part::kStalk: {
       const float shade = 1 - 0.15f * static_cast<float>(hit.s / std::max(1e-6, p.length));
@@ -554,6 +584,7 @@ void Renderer::Impl::Shade(const CameraData& cam, const Pose3& T_field_cam, cons
     board_o = T_field_board->translation();
   }
   const uint64_t noise_base = Hash(options.noise_seed, 0x6e6f697365ull, frame.index, camera);
+  const bool srgb = S.encoding == SensorOptions::Encoding::kSrgb;
   // Angle subtended by one pixel (the largest, at the image centre).
   const double pixel_angle = 1.0 / std::min(cam.model.fx_px, cam.model.fy_px);
 
@@ -670,6 +701,7 @@ void Renderer::Impl::Shade(const CameraData& cam, const Pose3& T_field_cam, cons
             const double var = std::max(0.0, dn) * S.dn_per_electron + S.read_noise_dn * S.read_noise_dn;
             dn += std::sqrt(var) * HashNormal(Hash(noise_base, idx * 4 + channel));
           }
+          if (srgb) dn = 255 * SrgbEncode(dn / 255);  // clamps to [0, 255]
           return static_cast<uint8_t>(std::clamp(std::lround(dn), 0L, 255L));
         };
         switch (cam.format) {
@@ -734,6 +766,7 @@ Renderer::Renderer(const Scene& scene, const config::Rig& rig, const RenderOptio
 
   m.lamp_rgb = ColourTemperature(options.lighting.colour_temperature_k);
   m.daylight_rgb = ColourTemperature(options.lighting.daylight_temperature_k);
+  m.sun_rgb = ColourTemperature(options.lighting.sun_temperature_k);
   // Lamp power such that the lamps' irradiance on level ground at the rig origin is 1.
   double sum = 0;
   for (const Lamp& l : options.lighting.lamps) {
@@ -748,6 +781,9 @@ Renderer::Renderer(const Scene& scene, const config::Rig& rig, const RenderOptio
     cam.format = c.pixel_format();
     if (cam.format != config::BAYER_RG8 && cam.format != config::RGB8 && cam.format != config::MONO8) {
       throw std::invalid_argument("sim::Renderer: camera '" + c.id() + "' has no supported pixel format");
+    }
+    if (options.sensor.jpeg_quality > 0 && cam.format != config::RGB8) {
+      throw std::invalid_argument("sim::Renderer: camera '" + c.id() + "': JPEG images need the RGB8 pixel format");
     }
     const int W = cam.model.width_px, H = cam.model.height_px;
     cam.nx.resize(static_cast<size_t>(W) * H);
@@ -865,6 +901,14 @@ CameraImage Renderer::Render(const FrameState& frame, int camera) const {
   ForRows(tiles_y, m.threads, [&](int ty) {
     m.Shade(cam, T_field_cam, light, candidates, frame, camera, ty, tiles, tiles_x, out.raw, out.labels);
   });
+  if (m.options.sensor.jpeg_quality > 0) {
+    // imencode takes B, G, R; the channel order only matters for the chroma subsampling.
+    cv::Mat bgr;
+    cv::cvtColor(out.raw, bgr, cv::COLOR_RGB2BGR);
+    std::vector<uint8_t> jpeg;
+    cv::imencode(".jpg", bgr, jpeg, {cv::IMWRITE_JPEG_QUALITY, m.options.sensor.jpeg_quality});
+    cv::cvtColor(cv::imdecode(jpeg, cv::IMREAD_COLOR), out.raw, cv::COLOR_BGR2RGB);
+  }
   return out;
 }
 

@@ -42,6 +42,17 @@ struct LightingOptions {
   double daylight_temperature_k = 6500;
   double daylight_edge_y_m = 0.55;
   double daylight_reach_m = 0.5;
+  // Sunlight through gaps in the cover (0: off): parallel light of sun_temperature_k from
+  // sun_elevation_deg above the horizon (azimuth sun_azimuth_deg in the field frame), strength
+  // relative to the lamps, falling on bands of the field sun_band_m wide every sun_period_m along
+  // x (soft edges). It lights objects and the soil's clods in the bands; nothing casts a shadow
+  // in it.
+  double sun = 0;
+  double sun_temperature_k = 5500;
+  double sun_elevation_deg = 35;
+  double sun_azimuth_deg = 60;
+  double sun_period_m = 0.9;
+  double sun_band_m = 0.35;
   // Lens vignetting: relative illumination cos(theta)^(4 * vignetting) off the optical axis.
   double vignetting = 0.5;
   // Geometry tests: every surface shows its plain reflectance (no lamps, patterns, vignetting).
@@ -59,6 +70,13 @@ struct SensorOptions {
   bool noise = true;
   // Relative channel sensitivities (R, G, B) of the sensor.
   std::array<double, 3> channel_gain{1, 1, 1};
+  // What the camera delivers: linear digital numbers (machine-vision default), or the sRGB
+  // transfer curve applied to DN / 255 after the noise, as a photo camera does.
+  enum class Encoding : uint8_t { kLinear, kSrgb };
+  Encoding encoding = Encoding::kLinear;
+  // 1..100: each RGB8 image is JPEG-compressed at this quality and decoded again (a camera or
+  // a link that delivers JPEG); 0: off. Needs the RGB8 pixel format.
+  int jpeg_quality = 0;
 };
 
 // A chessboard of inner_cols x inner_rows inner corners and square_m squares with a white
@@ -121,6 +139,9 @@ class Renderer {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+// The sRGB transfer curve (IEC 61966-2-1) of a linear value in [0, 1].
+double SrgbEncode(double linear);
 
 // Linear RGB of a black body at `kelvin` (1000-40000 K), normalised to unit luminance.
 std::array<double, 3> ColourTemperature(double kelvin);

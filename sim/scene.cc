@@ -55,6 +55,30 @@ Appearance SpearAppearance(Rng& rng) {
   return a;
 }
 
+// Palette::kField (sim/README.md): the anchors are linear reflectances.
+const std::array<Rgb, 4> kFieldStems = {Rgb{0.36f, 0.42f, 0.17f}, Rgb{0.22f, 0.34f, 0.15f},
+                                        Rgb{0.30f, 0.32f, 0.18f}, Rgb{0.19f, 0.31f, 0.22f}};
+
+Rgb FieldStem(Rng& rng) {
+  const Rgb& a = kFieldStems[rng.Index(4)];
+  const Rgb& b = kFieldStems[rng.Index(4)];
+  return Scale(Mix(a, b, rng.Uniform()), rng.Uniform(0.75, 1.2));
+}
+
+Appearance FieldSpearAppearance(Rng& rng) {
+  const Rgb deep_purple{0.16f, 0.06f, 0.15f}, pale{0.62f, 0.58f, 0.45f}, whitish{0.70f, 0.68f, 0.58f},
+      purple_base{0.45f, 0.28f, 0.36f};
+  // Half the heads are purple-tinged (mostly of magenta hue), up to deep purple; the others green
+  // with at most a trace.
+  const double purple = rng.Chance(0.5) ? rng.Uniform(0.55, 1.0) : rng.Uniform(0.0, 0.15);
+  Appearance a;
+  a.stem_rgb = FieldStem(rng);
+  a.head_rgb = Mix(Scale(a.stem_rgb, 0.9), deep_purple, purple);
+  a.base_rgb = Mix(Mix(pale, whitish, rng.Uniform()), purple_base, purple * rng.Uniform());
+  a.specular = static_cast<float>(rng.Uniform(0.03, 0.12));
+  return a;
+}
+
 double SampleLength(Rng& rng, const SceneOptions& o) {
   const double u = rng.Uniform();
   double length;
@@ -106,6 +130,12 @@ class Builder {
     for (int i = 0; i < weeds; ++i) Add(scene, Weed(RandomBedPoint()));
     const int ferns = static_cast<int>(std::floor(o_.fern_stalks_per_m2 * area + rng_.Uniform()));
     for (int i = 0; i < ferns; ++i) Add(scene, Fern(RandomBedPoint()));
+    // Drawn after everything else, so that presets without them keep their scenes.
+    if (o_.grass_per_m2 > 0) {
+      const int tufts = static_cast<int>(std::floor(o_.grass_per_m2 * area + rng_.Uniform()));
+      for (int i = 0; i < tufts; ++i) Add(scene, Grass(RandomBedPoint()));
+    }
+    for (const double y : o_.hose_y_m) Hose(scene, y);
     return scene;
   }
 
@@ -127,7 +157,7 @@ class Builder {
     const double length = SampleLength(rng_, o_);
     const double diameter = rng_.Uniform(o_.min_diameter_m, o_.max_diameter_m);
     Object obj = MakeSpear(0, {x, y, 0}, length, diameter, lean, azimuth, o_.harvest_min_m, o_.harvest_max_m);
-    obj.appearance = SpearAppearance(rng_);
+    obj.appearance = Appearance_();
     obj.clump_id = clump;
     return obj;
   }
@@ -155,7 +185,7 @@ class Builder {
     obj.primitives = SpearPrimitives(butt, axis, length, radius, 0, true);
     SetSpearTruth(obj, butt, axis, length);
     obj.diameter_m = 2 * radius;
-    obj.appearance = SpearAppearance(rng_);
+    obj.appearance = Appearance_();
     obj.appearance.stem_rgb = Scale(obj.appearance.stem_rgb, 0.9);
     return obj;
   }
@@ -180,9 +210,56 @@ class Builder {
     }
     obj.diameter_m = 2 * radius;
     const Rgb dark{0.12f, 0.28f, 0.08f}, light{0.22f, 0.40f, 0.13f};
-    obj.appearance.stem_rgb = obj.appearance.head_rgb = obj.appearance.base_rgb = Mix(dark, light, rng_.Uniform());
+    const Rgb colour = o_.palette == Palette::kField ? FieldStem(rng_) : Mix(dark, light, rng_.Uniform());
+    obj.appearance.stem_rgb = obj.appearance.head_rgb = obj.appearance.base_rgb = colour;
     obj.appearance.specular = 0.04f;
     return obj;
+  }
+
+  Appearance Appearance_() { return o_.palette == Palette::kField ? FieldSpearAppearance(rng_) : SpearAppearance(rng_); }
+
+  // Long thin blades, steeper than a weed's: lines in the image as thin as a spear.
+  Object Grass(const Eigen::Vector2d& at) {
+    Object obj;
+    obj.kind = ObjectKind::kWeed;
+    obj.harvest = HarvestClass::kNever;
+    const Eigen::Vector3d base(at.x(), at.y(), 0);
+    const int blades = 5 + rng_.Index(10);
+    const double radius = rng_.Uniform(0.0006, 0.0015);
+    double tallest = -1;
+    for (int i = 0; i < blades; ++i) {
+      const double elevation = rng_.Uniform(45, 85) * kDeg, azimuth = rng_.Uniform(-M_PI, M_PI);
+      const double length = rng_.Uniform(0.06, 0.25);
+      const Eigen::Vector3d dir = Direction(M_PI / 2 - elevation, azimuth);
+      obj.primitives.push_back({base - 0.003 * dir, base + length * dir, radius, 0, false, false, Part::kBlade});
+      if ((length * dir).z() > tallest) {
+        tallest = (length * dir).z();
+        SetSpearTruth(obj, base, dir, length);
+      }
+    }
+    obj.diameter_m = 2 * radius;
+    obj.appearance.stem_rgb = obj.appearance.head_rgb = obj.appearance.base_rgb = Scale(FieldStem(rng_), 1.1);
+    obj.appearance.specular = 0.05f;
+    return obj;
+  }
+
+  // A hose along the whole bed at y, in 0.25 m pieces (each its own object, so that each has a
+  // small bounding box).
+  void Hose(Scene& scene, double y) {
+    constexpr double kRadius = 0.008, kPiece = 0.25;
+    const Rgb green{0.07f, 0.20f, 0.08f};
+    for (double x = o_.x_min_m; x < o_.x_max_m; x += kPiece) {
+      Object obj;
+      obj.kind = ObjectKind::kHose;
+      obj.harvest = HarvestClass::kNever;
+      const Eigen::Vector3d butt(x, y, kRadius), axis = Eigen::Vector3d::UnitX();
+      obj.primitives.push_back({butt, butt + kPiece * axis, kRadius, kRadius, false, false, Part::kHose});
+      SetSpearTruth(obj, butt, axis, kPiece);
+      obj.diameter_m = 2 * kRadius;
+      obj.appearance.stem_rgb = obj.appearance.head_rgb = obj.appearance.base_rgb = green;
+      obj.appearance.specular = 0.15f;
+      Add(scene, std::move(obj));
+    }
   }
 
   Object Fern(const Eigen::Vector2d& at) {
@@ -224,6 +301,7 @@ const char* Name(ObjectKind kind) {
     case ObjectKind::kLyingSpear: return "lying_spear";
     case ObjectKind::kWeed: return "weed";
     case ObjectKind::kFernStalk: return "fern_stalk";
+    case ObjectKind::kHose: return "hose";
   }
   return "unknown";
 }
@@ -257,18 +335,39 @@ std::string SceneOptions::Problems() const {
     if (!(m >= 0)) out << "mix weights must be >= 0\n";
   }
   if (!(mix_upright + mix_leaning + mix_clump + mix_lying > 0)) out << "mix weights must not all be 0\n";
-  if (!(weeds_per_m2 >= 0) || !(fern_stalks_per_m2 >= 0)) out << "densities must be >= 0\n";
+  if (!(weeds_per_m2 >= 0) || !(fern_stalks_per_m2 >= 0) || !(grass_per_m2 >= 0)) out << "densities must be >= 0\n";
+  for (double y : hose_y_m) {
+    if (!(std::abs(y) <= bed_half_width_m)) out << "hose_y_m must lie on the bed (|y| <= bed_half_width_m)\n";
+  }
+  if (!(soil.redness >= 0 && soil.redness <= 1)) out << "soil.redness must be 0..1\n";
   if (!(min_length_m > 0 && max_length_m >= min_length_m)) out << "need 0 < min_length_m <= max_length_m\n";
   if (!(min_diameter_m > 0 && max_diameter_m >= min_diameter_m)) out << "need 0 < min_diameter_m <= max_diameter_m\n";
   if (!(harvest_max_m > harvest_min_m)) out << "harvest_max_m must be greater than harvest_min_m\n";
   return out.str();
 }
 
-std::vector<std::string> PresetNames() { return {"lab", "farm", "calib"}; }
+std::vector<std::string> PresetNames() {
+  return {"lab", "farm", "calib", "field", "field_warm", "field_cold", "field_sun", "field_wet", "field_srgb",
+          "field_jpeg"};
+}
 
 SceneOptions ScenePreset(const std::string& name) {
   SceneOptions o;
   if (name == "farm") return o;
+  if (name.rfind("field", 0) == 0 && IsPreset(name)) {
+    // The farm's bed in the colours of greenhouse photos, with grass and a drip hose.
+    o.palette = Palette::kField;
+    o.soil.redness = 1;
+    o.grass_per_m2 = 3;
+    o.hose_y_m = {0.16};
+    if (name == "field_wet") {  // wet dark soil, weedy
+      o.soil.wet_fraction = 0.85;
+      o.soil.wet_reflectance = {0.30f, 0.30f, 0.29f};
+      o.weeds_per_m2 = 8;
+      o.grass_per_m2 = 8;
+    }
+    return o;
+  }
   if (name == "lab") {
     o.spacing_m = 0.25;
     o.row_half_width_m = 0.25;
@@ -293,7 +392,13 @@ SceneOptions ScenePreset(const std::string& name) {
   }
   std::string known;
   for (const std::string& n : PresetNames()) known += " " + n;
+  if (IsPreset(name)) throw std::logic_error("ScenePreset: preset '" + name + "' has no scene");
   throw std::invalid_argument("unknown preset '" + name + "'; known:" + known);
+}
+
+bool IsPreset(const std::string& name) {
+  const std::vector<std::string> names = PresetNames();
+  return std::find(names.begin(), names.end(), name) != names.end();
 }
 
 HarvestClass ClassifyLength(double length_m, double harvest_min_m, double harvest_max_m) {

@@ -11,13 +11,13 @@
 
 namespace asparagus::sim {
 
-enum class ObjectKind : uint8_t { kUprightSpear = 1, kLeaningSpear, kLyingSpear, kWeed, kFernStalk };
+enum class ObjectKind : uint8_t { kUprightSpear = 1, kLeaningSpear, kLyingSpear, kWeed, kFernStalk, kHose };
 enum class HarvestClass : uint8_t { kHarvest = 1, kDiscard, kLeave, kNever };
 const char* Name(ObjectKind kind);
 const char* Name(HarvestClass harvest);
 
 // Which surface pattern a primitive carries.
-enum class Part : uint8_t { kStem, kHead, kBlade, kStalk };
+enum class Part : uint8_t { kStem, kHead, kBlade, kStalk, kHose };
 
 // A truncated cone along p0 -> p1 with radius r0 at p0 and r1 at p1 (a cylinder when equal, a cone
 // when one is 0), optionally closed by flat disks; field frame, metres.
@@ -65,6 +65,21 @@ struct SoilOptions {
   double clods = 1;              // clod relief (lit by the lamps)
   double stones_per_m2 = 8;
   double straw_per_m2 = 10;
+  // 0: sandy-grey soil; 1: the red-brown of greenhouse photos (reflectance x 1.06, 0.88, 0.80).
+  double redness = 0;
+  // Reflectance of wet soil relative to dry (dark, slightly blue: R, G, B).
+  std::array<float, 3> wet_reflectance{0.40f, 0.39f, 0.36f};
+};
+
+// Which colours spears and weeds are drawn from (sim/README.md lists the ranges).
+enum class Palette : uint8_t {
+  // Yellow-green to green stems, heads purple-tinged by amount u^2 (u uniform), pale bases,
+  // weeds darker green than spears (the lab and farm presets).
+  kClassic,
+  // As measured on greenhouse photos: stems yellow-green, green, olive or blue-green (more blue
+  // than kClassic), half the heads purple-tinged up to deep purple, pale, whitish or purple bases;
+  // weeds and grass drawn from the spears' own stem colours (as saturated as spears).
+  kField,
 };
 
 // How to populate a bed. Plants (spears, clumps) are placed along x with exponential gaps of
@@ -82,6 +97,11 @@ struct SceneOptions {
   double mix_lying = 0.1;
   double weeds_per_m2 = 3;
   double fern_stalks_per_m2 = 2;
+  // Tufts of grass: 5-14 long, thin, steep blades (labelled WEED).
+  double grass_per_m2 = 0;
+  // Green drip hoses lying along the bed (x) at these y, 16 mm thick (labelled HOSE).
+  std::vector<double> hose_y_m;
+  Palette palette = Palette::kClassic;
   // Standing spears: length distribution (2-40 cm, dense near both harvest boundaries).
   double min_length_m = 0.02;
   double max_length_m = 0.40;
@@ -99,9 +119,12 @@ struct SceneOptions {
 
 // The named presets: "lab" (sparse, upright and leaning spears on clean soil), "farm" (dense,
 // clumps, lying spears, weeds, fern, stones, straw, wet patches), "calib" (bare soil for a
-// calibration-board sequence). Throws std::invalid_argument naming the known presets.
+// calibration-board sequence), and the colour stress presets "field*" (the farm's bed in the
+// field palette with grass and a hose; field_wet: mostly wet soil, more weeds and grass).
+// Throws std::invalid_argument naming the known presets.
 SceneOptions ScenePreset(const std::string& name);
 std::vector<std::string> PresetNames();
+bool IsPreset(const std::string& name);
 
 struct Scene {
   uint64_t seed = 0;

@@ -16,10 +16,32 @@ SimOptions PresetOptions(const std::string& preset) {
   SimOptions o;
   o.preset = preset;
   o.scene = ScenePreset(preset);  // throws for unknown presets
-  if (preset == "farm") {
+  if (preset == "farm" || preset.rfind("field", 0) == 0) {
     o.render.lighting.daylight_leak = 0.25;
     o.motion.bumps = true;
-  } else if (preset == "calib") {
+  }
+  LightingOptions& light = o.render.lighting;
+  SensorOptions& sensor = o.render.sensor;
+  if (preset == "field_warm") {  // warm lamps, under-exposed
+    light.colour_temperature_k = 3000;
+    sensor.exposure = 0.45;
+  } else if (preset == "field_cold") {  // cold lamps, a strong daylight leak, over-exposed
+    light.colour_temperature_k = 7500;
+    light.daylight_leak = 1.0;
+    sensor.exposure = 1.7;
+  } else if (preset == "field_sun") {  // sunlit bands (and clods), under neutral lamps
+    light.sun = 2.5;
+  } else if (preset == "field_srgb") {  // a photo camera: demosaiced sRGB, another white point
+    light.colour_temperature_k = 4000;
+    sensor.encoding = SensorOptions::Encoding::kSrgb;
+    o.rig.pixel_format = config::RGB8;
+  } else if (preset == "field_jpeg") {  // sRGB JPEG at quality 70, daylight white point
+    light.colour_temperature_k = 6500;
+    sensor.encoding = SensorOptions::Encoding::kSrgb;
+    sensor.jpeg_quality = 70;
+    o.rig.pixel_format = config::RGB8;
+  }
+  if (preset == "calib") {
     o.motion.speed_mps = 0;
     o.board_sequence = true;
     o.render.board = Board{};
@@ -34,6 +56,9 @@ Simulation MakeSimulation(const SimOptions& options) {
   Simulation sim;
   sim.options = options;
   sim.rig = DefaultRig(options.rig);
+  if (options.render.sensor.encoding == SensorOptions::Encoding::kSrgb) {
+    for (config::Camera& c : *sim.rig.mutable_camera()) c.set_encoding(config::SRGB);
+  }
   sim.frames = MakeFrames(sim.rig, options.motion, options.num_frames, options.seed);
   if (options.board_sequence) {
     const std::vector<Pose3> boards = BoardPoses(sim.rig, *options.render.board, static_cast<int>(sim.frames.size()), options.seed);

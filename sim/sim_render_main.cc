@@ -19,7 +19,9 @@ using namespace asparagus;
 constexpr const char* kUsage = R"(usage: sim_render --out=DIR [options]
 
 Renders a simulated asparagus bed seen by the rig's cameras to a dataset (sim/README.md).
-  --preset=lab|farm|calib   scene, lighting and motion preset (default farm)
+  --preset=P                scene, lighting and motion preset (default farm): lab, farm, calib,
+                            or a colour stress preset (sim/README.md): field, field_warm,
+                            field_cold, field_sun, field_wet, field_srgb, field_jpeg
   --seed=N                  scene, motion and noise seed (default 1)
   --cameras=N               number of cameras (default 3)
   --resolution=WxH          image size (default 2048x1536)
@@ -39,7 +41,13 @@ Renders a simulated asparagus bed seen by the rig's cameras to a dataset (sim/RE
   --daylight=X              stray daylight strength (0 = off; farm 0.25)
   --shadows=0|1             soft lamp shadows (default 1)
   --colour-temperature=K    lamp colour temperature (default 5000)
+  --sun=X                   sunlit bands across the bed, strength (0 = off; field_sun 2.5)
+  --palette=classic|field   spear and weed colours (field* presets: field)
+  --grass=X                 grass tufts per m^2 (field* presets: 3)
+  --hose=Y                  a green drip hose along the bed at y = Y m (repeatable)
   --exposure=X              exposure scale (default 1)
+  --encoding=linear|srgb    what the cameras deliver (default linear; field_srgb, field_jpeg: srgb)
+  --jpeg-quality=Q          JPEG-compress each image at quality 1..100 (rgb8 only; 0 = off)
   --noise=0|1               sensor noise (default 1)
   --aa=N                    supersampling per axis near object edges (default 3)
   --labels                  also write 16-bit label images
@@ -159,6 +167,22 @@ int Run(int argc, char** argv) {
       o.render.lighting.shadows = num() != 0;
     } else if (k == "colour-temperature") {
       o.render.lighting.colour_temperature_k = num();
+    } else if (k == "sun") {
+      o.render.lighting.sun = num();
+    } else if (k == "palette") {
+      if (v == "classic") o.scene.palette = sim::Palette::kClassic;
+      else if (v == "field") o.scene.palette = sim::Palette::kField;
+      else throw std::invalid_argument("--palette: '" + v + "' is not classic or field");
+    } else if (k == "grass") {
+      o.scene.grass_per_m2 = num();
+    } else if (k == "hose") {
+      o.scene.hose_y_m.push_back(num());
+    } else if (k == "encoding") {
+      if (v == "linear") o.render.sensor.encoding = sim::SensorOptions::Encoding::kLinear;
+      else if (v == "srgb") o.render.sensor.encoding = sim::SensorOptions::Encoding::kSrgb;
+      else throw std::invalid_argument("--encoding: '" + v + "' is not linear or srgb");
+    } else if (k == "jpeg-quality") {
+      o.render.sensor.jpeg_quality = static_cast<int>(num());
     } else if (k == "exposure") {
       o.render.sensor.exposure = num();
     } else if (k == "noise") {

@@ -64,8 +64,12 @@ SoilSample Soil::At(double x, double y) const {
   const float tex = 0.4f * Noise(x, y, 0.06, s + 5) + 0.3f * Noise(x, y, 0.02, s + 6) +
                     0.2f * Noise(x, y, 0.007, s + 7) + 0.1f * Noise(x, y, 0.0025, s + 8);
   const float grain = 1 + static_cast<float>(o_.texture) * 0.7f * (tex - 0.5f);
-  const float wet_scale[3] = {0.40f, 0.39f, 0.36f};
+  const std::array<float, 3>& wet_scale = o_.wet_reflectance;
   for (int c = 0; c < 3; ++c) rgb[c] *= bright * grain * (1 + wet * (wet_scale[c] - 1));
+  if (o_.redness > 0) {
+    const float r = static_cast<float>(o_.redness), red[3] = {1.06f, 0.88f, 0.80f};
+    for (int c = 0; c < 3; ++c) rgb[c] *= 1 + r * (red[c] - 1);
+  }
   SoilSample out{{rgb[0], rgb[1], rgb[2]}, {0, 0}};
 
   // Clods: domes on a 3.5 cm cellular pattern; their relief is what the lamps make visible.

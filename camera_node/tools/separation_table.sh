@@ -1,25 +1,41 @@
 #!/bin/sh
-# Regenerates the separation table of camera_node/README.md in one command:
+# The separation table of camera_node/README.md in one command:
 #   camera_node/tools/separation_table.sh <build dir> [work dir] [--train]
-# Renders held-out test sequences (seeds 5, 6; 640x480, 12 frames, 3 cameras) with sim_render,
-# optionally retrains the LEARNED model on seed-3 sequences (--train writes
-# camera_node/models/learned_sim.pbtxt), and writes the table to <work dir>/separation.md.
+# Renders (once; kept in the work dir) every simulator preset that has spears at 640x480,
+# 3 cameras, 12 frames 0.3 m apart (--rate=5), with labels: held-out seed 5 for the table, seed 3
+# for training. --train refits camera_node/models/learned_field.pbtxt on the training presets
+# (lab, farm, field, field_warm, field_cold, field_srgb: field_sun, field_wet and field_jpeg are
+# never trained on). Writes the table to <work dir>/separation.md.
 set -eu
 build=${1:?usage: separation_table.sh <build dir> [work dir] [--train]}
 work=${2:-/tmp/camera_separation}
 here=$(cd "$(dirname "$0")/.." && pwd)
 bin=$build/bin
 mkdir -p "$work"
-render_as() { name=$1; shift; "$bin/sim_render" --out="$work/$name" --resolution=640x480 --frames=12 --labels --threads=2 "$@" > /dev/null; }
-render_as lab_test --preset=lab --seed=5
-render_as farm_test --preset=farm --seed=5
-render_as farm_dim_warm --preset=farm --seed=6 --exposure=0.6 --daylight=0.6 --colour-temperature=3500
+all="lab farm field field_warm field_cold field_sun field_wet field_srgb field_jpeg"
+train="lab farm field field_warm field_cold field_srgb"
+render() {  # name seed preset [options]
+  name=$1 seed=$2 preset=$3; shift 3
+  [ -f "$work/$name/truth.pbtxt" ] || "$bin/sim_render" --out="$work/$name" --preset="$preset" \
+    --seed="$seed" --resolution=640x480 --frames=12 --rate=5 --labels --threads=2 "$@" > /dev/null 2>&1
+}
+tables=""
+for p in $all; do
+  render "${p}_s5" 5 "$p"
+  tables="$tables --dataset $p=$work/${p}_s5"
+done
+render farm_dim_warm_s6 6 farm --exposure=0.6 --daylight=0.6 --colour-temperature=3500
+tables="$tables --dataset farm_dim_warm=$work/farm_dim_warm_s6"
 if [ "${3:-}" = "--train" ]; then
-  render_as lab --preset=lab --seed=3
-  render_as farm --preset=farm --seed=3
-  "$bin/camera_train" --dataset "$work/lab" --dataset "$work/farm" -o "$here/models/learned_sim.pbtxt"
+  sets=""
+  for p in $train; do
+    render "${p}_s3" 3 "$p"
+    sets="$sets --dataset $work/${p}_s3"
+  done
+  # shellcheck disable=SC2086
+  "$bin/camera_train" $sets -o "$here/models/learned_field.pbtxt"
 fi
-"$bin/camera_separation" --dataset lab="$work/lab_test" --dataset farm="$work/farm_test" \
-  --dataset farm_dim_warm="$work/farm_dim_warm" --model "$here/models/learned_sim.pbtxt" \
-  -o "$work/separation.md"
+# shellcheck disable=SC2086
+"$bin/camera_separation" $tables --model "$here/models/learned_field.pbtxt" \
+  --model "$here/models/learned_sim.pbtxt" -o "$work/separation.md"
 echo "table: $work/separation.md"

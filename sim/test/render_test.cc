@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/core.hpp>
+
 #include <cmath>
 
 #include "sim/sequence.h"
@@ -128,6 +130,40 @@ TEST(Render, RejectsBadOptions) {
   RenderOptions bad;
   bad.aa_per_axis = 0;
   EXPECT_THROW(Renderer(sim.scene, sim.rig, bad), std::invalid_argument);
+}
+
+// An unlit grey ground of reflectance 0.5 without noise gives DN 127.5; a camera that delivers
+// sRGB gives 255 (1.055 * 0.5^(1 / 2.4) - 0.055) = 187.5 (IEC 61966-2-1).
+TEST(Render, SrgbEncodingFollowsTheStandardCurve) {
+  SimOptions o = Small("lab", 32, 24, config::RGB8);
+  o.render.plain_ground_rgb = std::array<float, 3>{0.5f, 0.5f, 0.5f};
+  o.render.lighting.unlit = true;
+  o.render.sensor.noise = false;
+  o.scene.spacing_m = 1000;  // no spears
+  o.render.sensor.encoding = SensorOptions::Encoding::kSrgb;
+  const Simulation sim = MakeSimulation(o);
+  const cv::Mat raw = Renderer(sim.scene, sim.rig, o.render).Render(sim.frames[0], 0).raw;
+  const cv::Vec3b p = raw.at<cv::Vec3b>(12, 16);
+  EXPECT_NEAR(p[0], 187.5, 0.6);
+  EXPECT_EQ(p[0], p[2]);
+  EXPECT_EQ(sim.rig.camera(0).encoding(), config::SRGB);  // the dataset's rig says so
+  EXPECT_NEAR(SrgbEncode(0.002), 0.02584, 1e-6);        // the linear toe
+}
+
+TEST(Render, JpegNeedsRgbAndChangesTheImage) {
+  SimOptions o = Small("field_jpeg", 160, 120, config::RGB8);
+  const Simulation sim = MakeSimulation(o);
+  const cv::Mat jpeg = Renderer(sim.scene, sim.rig, o.render).Render(sim.frames[0], 0).raw;
+  o.render.sensor.jpeg_quality = 0;
+  const cv::Mat plain = Renderer(sim.scene, sim.rig, o.render).Render(sim.frames[0], 0).raw;
+  ASSERT_EQ(jpeg.type(), CV_8UC3);
+  const double rms = cv::norm(jpeg, plain, cv::NORM_L2) / std::sqrt(static_cast<double>(plain.total() * 3));
+  EXPECT_GT(rms, 0.5);  // compressed at quality 70
+  EXPECT_LT(rms, 8.0);  // but the same picture
+  o.render.sensor.jpeg_quality = 70;
+  o.rig.pixel_format = config::BAYER_RG8;
+  const Simulation bayer = MakeSimulation(o);
+  EXPECT_THROW(Renderer(bayer.scene, bayer.rig, o.render), std::invalid_argument);
 }
 
 TEST(ColourTemperature, WarmIsRedderThanCold) {

@@ -62,6 +62,39 @@ TEST(GenerateScene, FarmHasEveryKindWithinTheStatedRanges) {
   EXPECT_GT(static_cast<double>(near_boundary) / standing, 0.5);
 }
 
+// The field palette (sim/README.md): half the heads purple-tinged, grass among the weeds, a
+// hose along the bed; the classic palette keeps purple-tinged heads rare.
+TEST(GenerateScene, FieldPaletteHasPurpleHeadsGrassAndAHose) {
+  auto purple_share = [](const Scene& scene) {
+    int spears = 0, purple = 0;
+    for (const Object& o : scene.objects) {
+      if (!Standing(o)) continue;
+      ++spears;
+      // Purple: red and blue above green (a magenta hue).
+      const auto& h = o.appearance.head_rgb;
+      purple += h[0] > h[1] && h[2] > h[1];
+    }
+    return static_cast<double>(purple) / spears;
+  };
+  SceneOptions field = ScenePreset("field");
+  field.x_max_m = 30;
+  const Scene scene = GenerateScene(field, 4);
+  EXPECT_NEAR(purple_share(scene), 0.45, 0.1);  // the issue's photos: about half
+  SceneOptions farm = ScenePreset("farm");
+  farm.x_max_m = 30;
+  EXPECT_LT(purple_share(GenerateScene(farm, 4)), 0.07);  // as the issue measured
+  int hose_pieces = 0;
+  double hose_length = 0;
+  for (const Object& o : scene.objects) {
+    if (o.kind != ObjectKind::kHose) continue;
+    ++hose_pieces;
+    hose_length += o.length_m;
+    EXPECT_DOUBLE_EQ(o.base_field.y(), 0.16);
+  }
+  EXPECT_NEAR(hose_length, field.x_max_m - field.x_min_m, 0.25);
+  EXPECT_GT(hose_pieces, 100);
+}
+
 TEST(ClassifyLength, FollowsTheHarvestWindow) {
   EXPECT_EQ(ClassifyLength(0.20, 0.20, 0.25), HarvestClass::kLeave);
   EXPECT_EQ(ClassifyLength(0.2001, 0.20, 0.25), HarvestClass::kHarvest);
