@@ -12,7 +12,7 @@ set_source_files_properties(probability_map.cc PROPERTIES COMPILE_OPTIONS -fno-m
 
 
 # Tools (read files): the map of any image, training of LEARNED, the separation table.
-add_library(asparagus_camera_tools STATIC tools/evaluation.cc)
+add_library(asparagus_camera_tools STATIC tools/evaluation.cc tools/image_input.cc)
 target_link_libraries(asparagus_camera_tools PUBLIC asparagus_camera opencv_imgcodecs PRIVATE asparagus_sim_proto)
 asparagus_warnings(asparagus_camera_tools)
 foreach(tool camera_map camera_train camera_separation)
@@ -20,14 +20,18 @@ foreach(tool camera_map camera_train camera_separation)
   target_link_libraries(${tool} PRIVATE asparagus_camera_tools)
   asparagus_warnings(${tool})
 endforeach()
+# camera_map's defaults are the shipped field config's (deploy/config/camera_node.pbtxt).
+target_compile_definitions(camera_map PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 add_executable(camera_bench ${PROJECT_SOURCE_DIR}/tests/bench/camera_bench.cc)
 target_link_libraries(camera_bench PRIVATE asparagus_camera opencv_calib3d benchmark::benchmark)
+target_compile_definitions(camera_bench PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(camera_bench)
 
 add_executable(camera_test test/decode_test.cc test/probability_map_test.cc test/ground_warp_test.cc
   test/pipeline_test.cc test/evaluation_test.cc test/feature_slots_test.cc)
 target_link_libraries(camera_test PRIVATE asparagus_camera_tools GTest::gtest_main)
+target_compile_definitions(camera_test PRIVATE MODEL_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models")
 asparagus_warnings(camera_test)
 gtest_discover_tests(camera_test)
 add_subdirectory(capture)

@@ -102,6 +102,23 @@ __attribute__((target_clones("avx2", "default"))) void RidgeRow(const uint8_t* c
   for (int x = hi; x < n; ++x) one(x, c[std::max(0, x - d)], c[std::min(n - 1, x + d)]);
 }
 
+void AddRow(const uint8_t* row, int n, uint16_t* sum) {
+  for (int x = 0; x < n; ++x) sum[x] = static_cast<uint16_t>(sum[x] + row[x]);
+}
+
+__attribute__((target_clones("avx2", "default"))) void SlideRow(const uint8_t* in, const uint8_t* out, int n,
+                                                                uint16_t* sum) {
+  for (int x = 0; x < n; ++x) sum[x] = static_cast<uint16_t>(sum[x] + in[x] - out[x]);
+}
+
+// Rounded sum / length (as cv::blur: an odd length never ties, and float's error is far below
+// the 1 / (2 length) margin to a tie).
+__attribute__((target_clones("avx2", "default"))) void MeanRow(const uint16_t* sum, int n, int length,
+                                                               uint8_t* out) {
+  const float scale = 1.0f / static_cast<float>(length);
+  for (int x = 0; x < n; ++x) out[x] = static_cast<uint8_t>(static_cast<float>(sum[x]) * scale + 0.5f);
+}
+
 struct FrameRows {
   const Frame& frame;
   void operator()(int y, uint8_t* r, uint8_t* g, uint8_t* b) const { BinRow(frame, y, r, g, b); }
@@ -122,7 +139,111 @@ struct RgbRows {
 // Green in (Y, Cb, Cr): low Cb and low Cr against soil; brightness carries no information.
 const Eigen::Vector3d kGreenDirection = Eigen::Vector3d(0, -1, -1).normalized();
 
+// Fixed-point steps per chroma bin of SoilCells (a sixteenth of a bin).
+constexpr int kCellFraction = 4;
+constexpr int kSoilSampleStride = 8;
+
+void DecodeRow(const std::array<uint8_t, 256>& lut, int n, uint8_t* r, uint8_t* g, uint8_t* b) {
+  for (int x = 0; x < n; ++x) r[x] = lut[r[x]], g[x] = lut[g[x]], b[x] = lut[b[x]];
+}
+
+// Level of each pixel from its three soil steps (SoilCells): the 64^3 table is indexed like
+// the 64^3 colour table of LutRow.
+void StepLevelRow(const uint8_t* r, const uint8_t* g, const uint8_t* b, int n,
+                  const std::array<std::array<uint8_t, 256>, 3>& steps, const uint8_t* levels, uint8_t* out) {
+  const uint8_t *sr = steps[0].data(), *sg = steps[1].data(), *sb = steps[2].data();
+  for (int x = 0; x < n; ++x) out[x] = levels[(sr[r[x]] << 12) | (sg[g[x]] << 6) | sb[b[x]]];
+}
+
 }  // namespace
+
+double SrgbToLinear(double code) {
+  const double v = std::clamp(code / 255, 0.0, 1.0);
+  return 255 * (v <= 0.04045 ? v / 12.92 : std::pow((v + 0.055) / 1.055, 2.4));
+}
+
+SoilCells::SoilCells(const config::SoilNormalisedTable& t, config::ColourEncoding encoding) {
+  const int nb = static_cast<int>(t.chroma_bins()), nl = static_cast<int>(t.brightness_bins());
+  if (nb < 2 || nl < 1 || !(t.chroma_range() > 0) || !(t.brightness_max() > t.brightness_min()))
+    throw std::invalid_argument("learned model: soil_table needs chroma_bins >= 2, brightness_bins >= 1, "
+                                "chroma_range > 0 and brightness_max > brightness_min");
+  cells_ = nl * nb * nb;
+  const double bin = 2 * t.chroma_range() / nb;  // one step per channel
+  unit_ = (1 << kCellFraction) / bin;
+  for (int k = 0; k < 256; ++k) {
+    const double code = k == 0 ? 0.5 : k;
+    const double linear = encoding == config::SRGB ? SrgbToLinear(code) : code;
+    log_[k] = static_cast<int32_t>(std::lround(unit_ * std::log(linear / 255)));
+  }
+  // Steps s = 0..63 stand for (s - 32) bins of ln relative to the soil: a = (g - r) bins,
+  // b = (g - b) bins, l = (r + g + b - 96) bin / 3.
+  constexpr int n = kSoilSteps, centre = kSoilSteps / 2;
+  const double l_width = (t.brightness_max() - t.brightness_min()) / nl;
+  step_cells_.resize(n * n * n);
+  for (int r = 0; r < n; ++r)
+    for (int g = 0; g < n; ++g)
+      for (int b = 0; b < n; ++b) {
+        const int ia = std::clamp(g - r + nb / 2, 0, nb - 1), ib = std::clamp(g - b + nb / 2, 0, nb - 1);
+        const double l = (r + g + b - 3 * centre) * bin / 3;
+        const int il = std::clamp(static_cast<int>(std::floor((l - t.brightness_min()) / l_width)), 0, nl - 1);
+        step_cells_[(r * n + g) * n + b] = static_cast<uint16_t>((il * nb + ia) * nb + ib);
+      }
+}
+
+template <class RowSource>
+void SoilCells::Estimate(RowSource&& row, int w, int h) {
+  for (auto* v : {&r_, &g_, &b_}) v->resize(w);
+  for (auto& v : sample_) v.clear();
+  const int stride = std::min({kSoilSampleStride, w, h});
+  for (int y = stride / 2; y < h; y += stride) {
+    row(y, r_.data(), g_.data(), b_.data());
+    for (int x = stride / 2; x < w; x += stride) {
+      sample_[0].push_back(log_[r_[x]]), sample_[1].push_back(log_[g_[x]]), sample_[2].push_back(log_[b_[x]]);
+    }
+  }
+  constexpr int32_t half_step = 1 << (kCellFraction - 1), centre = kSoilSteps / 2;
+  for (int c = 0; c < 3; ++c) {
+    auto& v = sample_[c];
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    median_[c] = v[v.size() / 2];
+    for (int k = 0; k < 256; ++k) {
+      const int32_t step = ((log_[k] - median_[c] + half_step) >> kCellFraction) + centre;  // rounded
+      steps_[c][k] = static_cast<uint8_t>(std::clamp(step, 0, kSoilSteps - 1));
+    }
+  }
+}
+
+std::array<double, 3> SoilCells::soil_log() const {
+  return {median_[0] / unit_, median_[1] / unit_, median_[2] / unit_};
+}
+
+void SoilCells::StepRow(const uint8_t* r, const uint8_t* g, const uint8_t* b, int n, uint32_t* out) const {
+  for (int x = 0; x < n; ++x) out[x] = (steps_[0][r[x]] << 12) | (steps_[1][g[x]] << 6) | steps_[2][b[x]];
+}
+
+void SoilCells::Row(const uint8_t* r, const uint8_t* g, const uint8_t* b, int n, uint16_t* cells) const {
+  for (int x = 0; x < n; ++x)
+    cells[x] = step_cells_[(steps_[0][r[x]] << 12) | (steps_[1][g[x]] << 6) | steps_[2][b[x]]];
+}
+
+cv::Mat SoilNormalisedCells(const config::SoilNormalisedTable& geometry, config::ColourEncoding encoding,
+                            const cv::Mat& rgb) {
+  if (rgb.empty() || rgb.type() != CV_8UC3)
+    throw std::invalid_argument("SoilNormalisedCells: needs a non-empty CV_8UC3 image");
+  SoilCells cells(geometry, encoding);
+  std::vector<uint8_t> r(rgb.cols), g(rgb.cols), b(rgb.cols);
+  auto row = [&](int y, uint8_t* rr, uint8_t* gg, uint8_t* bb) {
+    const uint8_t* s = rgb.ptr<uint8_t>(y);
+    for (int x = 0; x < rgb.cols; ++x) rr[x] = s[3 * x], gg[x] = s[3 * x + 1], bb[x] = s[3 * x + 2];
+  };
+  cells.Estimate(row, rgb.cols, rgb.rows);
+  cv::Mat out(rgb.rows, rgb.cols, CV_16UC1);
+  for (int y = 0; y < rgb.rows; ++y) {
+    row(y, r.data(), g.data(), b.data());
+    cells.Row(r.data(), g.data(), b.data(), rgb.cols, out.ptr<uint16_t>(y));
+  }
+  return out;
+}
 
 std::array<double, 7> LearnedFeatures(double r, double g, double b) {
   const double s = r + g + b + 3;
@@ -163,12 +284,24 @@ double LearnedColourProbability(const config::LearnedModel& model, double r, dou
 void CheckLearnedModel(const config::LearnedModel& m) {
   constexpr int table_size = kColourTableBins * kColourTableBins * kColourTableBins;
   const bool weights = m.colour_weights_size() == 7, table = m.colour_logits_size() == table_size;
-  if (weights == table || (m.colour_weights_size() != 0 && !weights) ||
+  const bool soil = m.has_soil_table();
+  if (weights + table + soil != 1 || (m.colour_weights_size() != 0 && !weights) ||
       (m.colour_logits_size() != 0 && !table))
-    throw std::invalid_argument("learned model: needs either 7 colour_weights or " +
-                                std::to_string(table_size) + " colour_logits, has " +
-                                std::to_string(m.colour_weights_size()) + " and " +
-                                std::to_string(m.colour_logits_size()));
+    throw std::invalid_argument("learned model: needs one of 7 colour_weights, " +
+                                std::to_string(table_size) + " colour_logits or a soil_table, has " +
+                                std::to_string(m.colour_weights_size()) + ", " +
+                                std::to_string(m.colour_logits_size()) + " and " +
+                                (soil ? "a soil_table" : "no soil_table"));
+  if (soil) {
+    const auto& t = m.soil_table();
+    const int64_t cells = int64_t{t.brightness_bins()} * t.chroma_bins() * t.chroma_bins();
+    if (t.logit_size() != t.cell_size() || t.evidence_size() != t.cell_size())
+      throw std::invalid_argument("learned model: soil_table needs as many logit and evidence as cell values");
+    for (const uint32_t c : t.cell())
+      if (c >= cells)
+        throw std::invalid_argument("learned model: soil_table cell " + std::to_string(c) + " is not below " +
+                                    std::to_string(cells) + " (brightness_bins x chroma_bins^2)");
+  }
   if (!m.has_ridge_half_width_px() || !m.has_ridge_length_px() || !m.has_colour_weight() ||
       !m.has_ridge_weight() || !m.has_working_threshold())
     throw std::invalid_argument("learned model: ridge_half_width_px, ridge_length_px, "
@@ -195,6 +328,13 @@ int WorkingThreshold(config::MapMethod method, const config::MapOptions& options
 ProbabilityMapper::ProbabilityMapper(config::MapMethod method, const config::MapOptions& options,
                                      const config::LearnedModel* model)
     : method_(method), options_(options) {
+  if (options.has_input_encoding() && options.input_encoding() != config::COLOUR_ENCODING_UNSPECIFIED)
+    encoding_ = options.input_encoding();
+  const bool soil_model = method == config::LEARNED && model && model->has_soil_table();
+  if (encoding_ == config::SRGB && !soil_model) {  // the soil table decodes in its own tables
+    decode_.emplace();
+    for (int k = 0; k < 256; ++k) (*decode_)[k] = static_cast<uint8_t>(std::lround(SrgbToLinear(k)));
+  }
   switch (method) {
     case config::PAPER_PCA:
     case config::GREEN_PCA:
@@ -220,6 +360,10 @@ ProbabilityMapper::ProbabilityMapper(config::MapMethod method, const config::Map
       if (!model) throw std::invalid_argument("map method LEARNED needs a model (classifier_file)");
       CheckLearnedModel(*model);
       model_ = *model;
+      if (model_.has_soil_table()) {
+        BuildSoilLut();
+        break;
+      }
       colour_lut_.resize(64 * 64 * 64);
       for (int r = 0; r < 64; ++r)
         for (int g = 0; g < 64; ++g)
@@ -233,6 +377,20 @@ ProbabilityMapper::ProbabilityMapper(config::MapMethod method, const config::Map
                                   " is unspecified or unknown");
   }
   working_threshold_ = WorkingThreshold(method, options, model);
+}
+
+void ProbabilityMapper::BuildSoilLut() {
+  const config::SoilNormalisedTable& t = model_.soil_table();
+  soil_.emplace(t, encoding_);
+  const double p0 = t.abstain_probability(), abstain_logit = std::log(p0 / (1 - p0));
+  auto level = [](double logit) { return static_cast<uint8_t>(std::lround(255 / (1 + std::exp(-logit)))); };
+  std::vector<uint8_t> cell_levels(soil_->cell_count(), level(abstain_logit));
+  for (int i = 0; i < t.cell_size(); ++i) {
+    const double w = t.evidence(i) / (t.evidence(i) + t.abstain_evidence());
+    cell_levels[t.cell(i)] = level(w * t.logit(i) + (1 - w) * abstain_logit);
+  }
+  soil_levels_.resize(soil_->step_cells().size());
+  for (size_t i = 0; i < soil_levels_.size(); ++i) soil_levels_[i] = cell_levels[soil_->step_cells()[i]];
 }
 
 void ProbabilityMapper::Reset() {
@@ -315,9 +473,13 @@ void ProbabilityMapper::UpdatePca(RowSource& source, int w, int h) {
 }
 
 template <class RowSource>
-void ProbabilityMapper::Run(RowSource&& source, int w, int h, cv::Mat& map) {
+void ProbabilityMapper::Run(RowSource&& raw_source, int w, int h, cv::Mat& map) {
   map.create(h, w, CV_8UC1);
   for (auto* v : {&r_, &g_, &b_, &t0_, &t1_, &t2_}) v->resize(w);
+  auto source = [&](int y, uint8_t* r, uint8_t* g, uint8_t* b) {
+    raw_source(y, r, g, b);
+    if (decode_) DecodeRow(*decode_, w, r, g, b);
+  };
   switch (method_) {
     case config::CHROMA:
       for (int y = 0; y < h; ++y) {
@@ -348,21 +510,33 @@ void ProbabilityMapper::Run(RowSource&& source, int w, int h, cv::Mat& map) {
       break;
     default: {  // LEARNED
       colour_.create(h, w, CV_8UC1);
-      for (int y = 0; y < h; ++y) {
-        source(y, r_.data(), g_.data(), b_.data());
-        LutRow(r_.data(), g_.data(), b_.data(), w, colour_lut_.data(), colour_.ptr<uint8_t>(y));
-      }
-      const int length = static_cast<int>(model_.ridge_length_px());
-      if (length > 1) {
-        cv::blur(colour_, vertical_, cv::Size(1, length), cv::Point(-1, -1), cv::BORDER_REPLICATE);
+      if (soil_) {
+        soil_->Estimate(source, w, h);
+        for (int y = 0; y < h; ++y) {
+          source(y, r_.data(), g_.data(), b_.data());
+          StepLevelRow(r_.data(), g_.data(), b_.data(), w, soil_->steps(), soil_levels_.data(),
+                       colour_.ptr<uint8_t>(y));
+        }
       } else {
-        vertical_ = colour_;
+        for (int y = 0; y < h; ++y) {
+          source(y, r_.data(), g_.data(), b_.data());
+          LutRow(r_.data(), g_.data(), b_.data(), w, colour_lut_.data(), colour_.ptr<uint8_t>(y));
+        }
       }
+      const int length = static_cast<int>(model_.ridge_length_px()), half = length / 2;
       const auto wc = static_cast<int32_t>(std::lround(model_.colour_weight() * 256));
       const auto wr = static_cast<int32_t>(std::lround(model_.ridge_weight() * 256));
       const int d = static_cast<int>(model_.ridge_half_width_px());
-      for (int y = 0; y < h; ++y)
-        RidgeRow(vertical_.ptr<uint8_t>(y), w, d, wc, wr, map.ptr<uint8_t>(y));
+      // The vertical mean over `length` rows (edge rows repeat), from running column sums.
+      column_sum_.assign(w, 0);
+      mean_.resize(w);
+      auto row = [&](int y) { return colour_.ptr<uint8_t>(std::clamp(y, 0, h - 1)); };
+      for (int k = -half; k <= half; ++k) AddRow(row(k), w, column_sum_.data());
+      for (int y = 0; y < h; ++y) {
+        MeanRow(column_sum_.data(), w, length, mean_.data());
+        RidgeRow(mean_.data(), w, d, wc, wr, map.ptr<uint8_t>(y));
+        if (y + 1 < h) SlideRow(row(y + half + 1), row(y - half), w, column_sum_.data());
+      }
     }
   }
 }

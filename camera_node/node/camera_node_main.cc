@@ -91,8 +91,11 @@ int Run(const std::string& config_path) {
   dds::DiagnosticsPublisher diagnostics(participant, "camera_node/" + id, id);
 
   const GroundGrid tile_grid = ToTileGrid(setup.rig.ground_region());
-  ProbabilityMapper mapper(setup.node.map_method(), setup.node.map_options(),
-                           setup.model ? &*setup.model : nullptr);
+  config::MapOptions map_options = setup.node.map_options();
+  // Unset: what the camera delivers (the rig camera's encoding; LINEAR when the rig does not say).
+  if (!map_options.has_input_encoding())
+    map_options.set_input_encoding(setup.camera->encoding() == config::SRGB ? config::SRGB : config::LINEAR);
+  ProbabilityMapper mapper(setup.node.map_method(), map_options, setup.model ? &*setup.model : nullptr);
   CameraPipeline pipeline(std::move(mapper),
                           GroundWarp::Build(NominalCalibration(setup.rig, id), tile_grid, kMapBinning));
 

@@ -8,6 +8,8 @@
 #include <cmath>
 #include <random>
 
+#include "common/config.h"
+
 namespace asparagus::camera {
 namespace {
 
@@ -245,6 +247,132 @@ TEST(ProbabilityMap, RejectsAModelWithBothOrNeitherColourModel) {
   model.mutable_colour_logits()->RemoveLast();
   EXPECT_THROW(ProbabilityMapper(config::LEARNED, Options(), &model), std::invalid_argument);
   model.clear_colour_logits();
+  EXPECT_THROW(ProbabilityMapper(config::LEARNED, Options(), &model), std::invalid_argument);
+}
+
+// A soil-normalised model by hand (learned_model.proto): 40 chroma bins over +-1.25 (0.0625 of
+// ln per bin and per channel step), 16 brightness bins over [-3, 1]; the soil's cell is
+// background, GREEN's is spear, every other colour unseen.
+const cv::Vec3b kSoil(120, 96, 70), kGreen(73, 158, 42), kBlue(60, 80, 160);
+constexpr double kBin = 0.0625;
+
+// The cell of `c` on soil `soil` from the proto's definition, computed independently: each
+// channel's step is round(ln(c / soil) / bin).
+uint32_t HandCell(const cv::Vec3b& c, const cv::Vec3b& soil) {
+  int step[3];
+  for (int k = 0; k < 3; ++k) step[k] = static_cast<int>(std::lround(std::log(double(c[k]) / soil[k]) / kBin));
+  const int ia = step[1] - step[0] + 20, ib = step[1] - step[2] + 20;
+  const double l = (step[0] + step[1] + step[2]) * kBin / 3;
+  const int il = static_cast<int>(std::floor((l + 3) / 0.25));
+  return static_cast<uint32_t>((il * 40 + ia) * 40 + ib);
+}
+
+config::LearnedModel HandSoilModel() {
+  config::LearnedModel m;
+  auto* t = m.mutable_soil_table();
+  t->set_chroma_bins(40);
+  t->set_chroma_range(1.25);
+  t->set_brightness_bins(16);
+  t->set_brightness_min(-3);
+  t->set_brightness_max(1);
+  t->set_abstain_evidence(8);
+  t->set_abstain_probability(0.5);
+  for (const auto& [cell, logit] : {std::pair{HandCell(kSoil, kSoil), -8.0f}, std::pair{HandCell(kGreen, kSoil), 8.0f}}) {
+    t->add_cell(cell);
+    t->add_logit(logit);
+    t->add_evidence(1000);
+  }
+  m.set_ridge_half_width_px(1);
+  m.set_ridge_length_px(1);
+  m.set_colour_weight(1);
+  m.set_ridge_weight(0);
+  m.set_working_threshold(128);
+  return m;
+}
+
+// Soil with a green and a blue stripe (off the columns the soil is sampled at), each channel
+// scaled by `gain`.
+cv::Mat SoilScene(const std::array<double, 3>& gain) {
+  cv::Mat rgb(16, 24, CV_8UC3);
+  for (int y = 0; y < rgb.rows; ++y)
+    for (int x = 0; x < rgb.cols; ++x) {
+      const cv::Vec3b c = x >= 5 && x < 8 ? kGreen : x >= 13 && x < 15 ? kBlue : kSoil;  // soil at x = 4, 12, 20
+      for (int k = 0; k < 3; ++k) rgb.at<cv::Vec3b>(y, x)[k] = cv::saturate_cast<uint8_t>(c[k] * gain[k]);
+    }
+  return rgb;
+}
+
+TEST(SoilTable, AbstainsOnColoursItNeverSaw) {
+  const config::LearnedModel model = HandSoilModel();
+  ProbabilityMapper mapper(config::LEARNED, Options(), &model);
+  cv::Mat map;
+  mapper.ComputeRgb(SoilScene({1, 1, 1}), map);
+  // sigmoid(1000 / 1008 * -8) = 0.00036 -> 0; the unseen blue: 255 * 0.5 rounded.
+  EXPECT_EQ(map.at<uint8_t>(8, 1), 0);
+  EXPECT_EQ(map.at<uint8_t>(8, 6), 255);
+  EXPECT_EQ(map.at<uint8_t>(8, 13), 128);
+}
+
+// White balance from the soil: a frame under light of another colour (red x 2, blue x 0.5) maps
+// as the first, and the soil estimate moves by ln 2 and ln 0.5.
+TEST(SoilTable, WhiteBalancesFromTheSoil) {
+  const config::LearnedModel model = HandSoilModel();
+  ProbabilityMapper mapper(config::LEARNED, Options(), &model);
+  cv::Mat plain, tinted;
+  mapper.ComputeRgb(SoilScene({1, 1, 1}), plain);
+  const std::array<double, 3> before = mapper.soil_cells()->soil_log();
+  mapper.ComputeRgb(SoilScene({2, 1, 0.5}), tinted);
+  const std::array<double, 3> after = mapper.soil_cells()->soil_log();
+  EXPECT_NEAR(after[0] - before[0], std::log(2.0), 0.01);
+  EXPECT_NEAR(after[1] - before[1], 0, 0.01);
+  EXPECT_NEAR(after[2] - before[2], std::log(0.5), 0.01);
+  EXPECT_EQ(cv::countNonZero(plain != tinted), 0);
+  EXPECT_NEAR(before[0], std::log(120.0 / 255), 0.01);
+}
+
+// The same light delivered sRGB-encoded (IEC 61966-2-1 by formula) maps as the linear frame.
+TEST(SoilTable, SrgbFramesAreDecoded) {
+  const config::LearnedModel model = HandSoilModel();
+  const cv::Mat linear = SoilScene({1, 1, 1});
+  cv::Mat srgb = linear.clone();
+  for (auto it = srgb.begin<cv::Vec3b>(); it != srgb.end<cv::Vec3b>(); ++it)
+    for (int k = 0; k < 3; ++k) {
+      const double v = (*it)[k] / 255.0;
+      (*it)[k] = static_cast<uint8_t>(std::lround(255 * (v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1 / 2.4) - 0.055)));
+    }
+  config::MapOptions o = Options();
+  o.set_input_encoding(config::SRGB);
+  ProbabilityMapper decoded(config::LEARNED, o, &model), raw(config::LEARNED, Options(), &model);
+  cv::Mat a, b, c;
+  decoded.ComputeRgb(srgb, a);
+  raw.ComputeRgb(linear, b);
+  EXPECT_EQ(cv::countNonZero(a != b), 0);
+  raw.ComputeRgb(srgb, c);  // taken as linear, the green's chroma is about 2.4 times weaker
+  EXPECT_NE(c.at<uint8_t>(8, 6), 255);
+}
+
+// The issue found the old colour table marking grey photos and black images; the shipped field
+// model marks no pixel of either, nor of a uniform soil colour.
+TEST(SoilTable, ShippedModelMarksNothingInGreyBlackOrBareImages) {
+  const auto model = LoadConfig<config::LearnedModel>(MODEL_DIR "/learned_field.pbtxt");
+  for (const cv::Scalar& colour : {cv::Scalar(0, 0, 0), cv::Scalar(60, 60, 60), cv::Scalar(128, 128, 128),
+                                   cv::Scalar(120, 96, 70)}) {
+    cv::Mat rgb(48, 64, CV_8UC3, colour), map;
+    cv::randn(rgb, colour, cv::Scalar(3, 3, 3));
+    ProbabilityMapper mapper(config::LEARNED, Options(), &model);
+    mapper.ComputeRgb(rgb, map);
+    EXPECT_EQ(cv::countNonZero(map >= mapper.working_threshold()), 0) << colour;
+  }
+}
+
+TEST(SoilTable, RejectsCellsOutsideTheTable) {
+  config::LearnedModel model = HandSoilModel();
+  model.mutable_soil_table()->add_cell(16 * 40 * 40);
+  model.mutable_soil_table()->add_logit(0);
+  model.mutable_soil_table()->add_evidence(1);
+  EXPECT_THROW(ProbabilityMapper(config::LEARNED, Options(), &model), std::invalid_argument);
+  model = HandSoilModel();
+  model.mutable_soil_table()->add_cell(0);
   EXPECT_THROW(ProbabilityMapper(config::LEARNED, Options(), &model), std::invalid_argument);
 }
 

@@ -3,7 +3,10 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <sstream>
@@ -89,6 +92,7 @@ std::vector<uint8_t> ObjectClasses(const std::string& dataset_dir) {
         break;
       case sim::truth::WEED:
       case sim::truth::FERN_STALK:
+      case sim::truth::HOSE:
         classes[object.id()] = 0;
         break;
       default:
@@ -114,7 +118,8 @@ std::vector<LabelledFrame> ListLabelledFrames(const std::string& dir) {
     for (const int64_t i : indices) {
       char name[32];
       std::snprintf(name, sizeof name, "%06lld.png", static_cast<long long>(i));
-      LabelledFrame f{camera.id(), camera.pixel_format(), i,
+      LabelledFrame f{camera.id(), camera.pixel_format(),
+                      camera.encoding() == config::SRGB ? config::SRGB : config::LINEAR, i,
                       dir + "/" + camera.id() + "/" + name,
                       dir + "/" + camera.id() + "/labels/" + name};
       if (std::ifstream(f.label_path) && std::ifstream(f.image_path)) out.push_back(f);
@@ -135,6 +140,55 @@ Frame ReadFrame(const LabelledFrame& f) {
   }
   if (frame.raw.empty()) throw std::runtime_error(f.image_path + ": cannot read the frame");
   return frame;
+}
+
+std::vector<LabelledImage> ListLabelledImages(const std::string& images_dir, const std::string& masks_dir) {
+  namespace fs = std::filesystem;
+  std::error_code error;
+  for (const auto& dir : {images_dir, masks_dir})
+    if (!fs::is_directory(dir, error)) throw std::runtime_error(dir + ": not a folder");
+  std::vector<LabelledImage> out;
+  for (const auto& entry : fs::directory_iterator(images_dir)) {
+    std::string ext = entry.path().extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    if (ext != ".png" && ext != ".jpg" && ext != ".jpeg" && ext != ".bmp" && ext != ".tif" && ext != ".tiff") continue;
+    const fs::path mask = fs::path(masks_dir) / (entry.path().stem().string() + ".png");
+    if (fs::exists(mask)) out.push_back({entry.path().string(), mask.string()});
+  }
+  if (out.empty()) throw std::runtime_error(images_dir + ": no image has a mask of its name (.png) in " + masks_dir);
+  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.image_path < b.image_path; });
+  return out;
+}
+
+Frame ReadImageFrame(const LabelledImage& image) {
+  const cv::Mat bgr = cv::imread(image.image_path, cv::IMREAD_COLOR);
+  if (bgr.empty()) throw std::runtime_error(image.image_path + ": cannot read the image");
+  Frame frame;
+  frame.camera_id = image.image_path;
+  frame.pixel_format = config::RGB8;
+  cv::cvtColor(bgr(cv::Rect(0, 0, bgr.cols & ~1, bgr.rows & ~1)), frame.raw, cv::COLOR_BGR2RGB);
+  return frame;
+}
+
+cv::Mat ReadMaskForMap(const LabelledImage& image) {
+  const cv::Mat mask = cv::imread(image.mask_path, cv::IMREAD_GRAYSCALE);
+  if (mask.empty()) throw std::runtime_error(image.mask_path + ": cannot read the mask");
+  const cv::Mat bgr_size = cv::imread(image.image_path, cv::IMREAD_UNCHANGED);
+  if (bgr_size.size() != mask.size())
+    throw std::runtime_error(image.mask_path + ": mask is " + std::to_string(mask.cols) + "x" +
+                             std::to_string(mask.rows) + ", its image " + std::to_string(bgr_size.cols) +
+                             "x" + std::to_string(bgr_size.rows));
+  cv::Mat ids(mask.rows & ~1, mask.cols & ~1, CV_16UC1);
+  for (int y = 0; y < ids.rows; ++y)
+    for (int x = 0; x < ids.cols; ++x) {
+      const uint8_t v = mask.at<uint8_t>(y, x);
+      if (v != 0 && v != 128 && v != 255)
+        throw std::runtime_error(image.mask_path + ": value " + std::to_string(v) + " at (" + std::to_string(x) +
+                                 ", " + std::to_string(y) + "); masks hold 255 spear, 0 background, 128 ignore");
+      ids.at<uint16_t>(y, x) = v == 255 ? 1 : v == 0 ? 0 : 2;
+    }
+  const std::vector<uint8_t> classes = {0, 1, 255};  // id 2: ignore
+  return LabelsForMap(ids, &classes);
 }
 
 cv::Mat ReadLabelIds(const LabelledFrame& f) {

@@ -15,6 +15,7 @@
 #include <random>
 
 #include "camera_node/camera_pipeline.h"
+#include "common/config.h"
 
 namespace asparagus::camera {
 namespace {
@@ -124,6 +125,82 @@ void StraightforwardChain(benchmark::State& state) {
   state.counters["tile_px"] = tile.total();
 }
 
+// The shipped field model (soil-normalised table, camera_node/models/learned_field.pbtxt).
+const config::LearnedModel& FieldModel() {
+  static const config::LearnedModel model =
+      LoadConfig<config::LearnedModel>(ASPARAGUS_SOURCE_DIR "/camera_node/models/learned_field.pbtxt");
+  return model;
+}
+
+void FieldMap(benchmark::State& state) {
+  const Frame frame = BenchFrame(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
+  ProbabilityMapper mapper(config::LEARNED, config::MapOptions(), &FieldModel());
+  cv::Mat map;
+  for (auto _ : state) {
+    mapper.Compute(frame, map);
+    benchmark::DoNotOptimize(map.data);
+  }
+}
+
+// The same map as a straightforward chain of OpenCV calls in float: 2x2 binning (INTER_AREA
+// resize of the demosaiced image), log of each channel, the soil's medians (sorted sample),
+// chroma and brightness images, their bins, the table lookup, vertical box blur and the ridge.
+void StraightforwardFieldMap(benchmark::State& state) {
+  const int width = static_cast<int>(state.range(0)), height = static_cast<int>(state.range(1));
+  const Frame frame = BenchFrame(width, height);
+  const config::LearnedModel& m = FieldModel();
+  const config::SoilNormalisedTable& t = m.soil_table();
+  const int nb = static_cast<int>(t.chroma_bins()), nl = static_cast<int>(t.brightness_bins());
+  std::vector<float> table(static_cast<size_t>(nl) * nb * nb, 0.5f);
+  for (int i = 0; i < t.cell_size(); ++i) {
+    const double w = t.evidence(i) / (t.evidence(i) + t.abstain_evidence());
+    table[t.cell(i)] = static_cast<float>(1 / (1 + std::exp(-w * t.logit(i))));
+  }
+  const float chroma_scale = static_cast<float>(nb / (2 * t.chroma_range()));
+  const float l_scale = static_cast<float>(nl / (t.brightness_max() - t.brightness_min()));
+  cv::Mat rgb, binned, f, logs, ch[3], a, b, l, colour, vertical, left, right, ridge, map;
+  auto median = [](const cv::Mat& x) {
+    std::vector<float> v;
+    for (int y = 4; y < x.rows; y += 8)
+      for (int c = 4; c < x.cols; c += 8) v.push_back(x.at<float>(y, c));
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  for (auto _ : state) {
+    cv::cvtColor(frame.raw, rgb, cv::COLOR_BayerBG2RGB);
+    cv::resize(rgb, binned, cv::Size(width / 2, height / 2), 0, 0, cv::INTER_AREA);
+    binned.convertTo(f, CV_32F, 1 / 255.0);
+    cv::max(f, 0.5 / 255, f);
+    cv::log(f, logs);
+    cv::split(logs, ch);
+    a = ch[1] - ch[0];
+    b = ch[1] - ch[2];
+    l = (ch[0] + ch[1] + ch[2]) / 3;
+    a -= median(a);
+    b -= median(b);
+    l -= median(l);
+    colour.create(a.size(), CV_32F);
+    for (int y = 0; y < a.rows; ++y)
+      for (int x = 0; x < a.cols; ++x) {
+        auto bin = [](float v, int n) { return std::clamp(static_cast<int>(std::floor(v)), 0, n - 1); };
+        const int ia = bin((a.at<float>(y, x) + static_cast<float>(t.chroma_range())) * chroma_scale, nb);
+        const int ib = bin((b.at<float>(y, x) + static_cast<float>(t.chroma_range())) * chroma_scale, nb);
+        const int il = bin((l.at<float>(y, x) - static_cast<float>(t.brightness_min())) * l_scale, nl);
+        colour.at<float>(y, x) = 255 * table[(static_cast<size_t>(il) * nb + ia) * nb + ib];
+      }
+    cv::blur(colour, vertical, cv::Size(1, static_cast<int>(m.ridge_length_px())));
+    const int d = static_cast<int>(m.ridge_half_width_px());
+    const cv::Mat shift_left = (cv::Mat_<float>(2, 3) << 1, 0, d, 0, 1, 0);
+    const cv::Mat shift_right = (cv::Mat_<float>(2, 3) << 1, 0, -d, 0, 1, 0);
+    cv::warpAffine(vertical, left, shift_left, vertical.size(), cv::INTER_NEAREST, cv::BORDER_REPLICATE);
+    cv::warpAffine(vertical, right, shift_right, vertical.size(), cv::INTER_NEAREST, cv::BORDER_REPLICATE);
+    ridge = cv::max(vertical - (left + right) * 0.5, 0);
+    cv::Mat level = vertical * m.colour_weight() + ridge * m.ridge_weight();
+    level.convertTo(map, CV_8U);
+    benchmark::DoNotOptimize(map.data);
+  }
+}
+
 // The two halves of the fused chain, to see where the time goes.
 void MapOnly(benchmark::State& state, config::MapMethod method) {
   const Frame frame = BenchFrame(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
@@ -162,6 +239,8 @@ BENCHMARK(StraightforwardChain)->SIZES;
 BENCHMARK_CAPTURE(MapOnly, chroma, config::CHROMA)->SIZES;
 BENCHMARK_CAPTURE(MapOnly, learned, config::LEARNED)->SIZES;
 BENCHMARK_CAPTURE(MapOnly, green_pca, config::GREEN_PCA)->SIZES;
+BENCHMARK(FieldMap)->SIZES;
+BENCHMARK(StraightforwardFieldMap)->SIZES;
 BENCHMARK(WarpOnly)->SIZES;
 BENCHMARK(WarpBuild)->SIZES;
 
