@@ -44,4 +44,12 @@ target_compile_definitions(camera_sim_truth_test PRIVATE SIM_RENDER="$<TARGET_FI
 add_dependencies(camera_sim_truth_test sim_render)
 asparagus_warnings(camera_sim_truth_test)
 gtest_discover_tests(camera_sim_truth_test)
+# camera_map run as a user runs it, on bad and unusual images.
+add_executable(camera_map_test test/camera_map_test.cc)
+target_link_libraries(camera_map_test PRIVATE asparagus_camera_tools GTest::gtest_main)
+target_compile_definitions(camera_map_test PRIVATE CAMERA_MAP="$<TARGET_FILE:camera_map>"
+  MODEL_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models")
+add_dependencies(camera_map_test camera_map)
+asparagus_warnings(camera_map_test)
+gtest_discover_tests(camera_map_test)
 add_subdirectory(node)

@@ -252,15 +252,15 @@ node_config() {  # node_config NODE HOST_DIR [camera id]: writes HOST_DIR/NODE[-
   [ "$pace" = realtime ] || echo "pacing: LOCKSTEP" >> "$dst"
   case "$1" in
     fusion_node)  # the learned map's working threshold
-      sed -i "s|^  threshold: .*|  threshold: $(sed -n 's/^working_threshold: \([0-9]*\)$/\1/p' "$top/camera_node/models/learned_sim.pbtxt")|" "$dst"
+      sed -i "s|^  threshold: .*|  threshold: $(sed -n 's/^working_threshold: \([0-9]*\)$/\1/p' "$top/camera_node/models/learned_field.pbtxt")|" "$dst"
       # The "hosts" share this machine's two cores: wait as long as the single-host main job.
       sed -i "s|^sync_wait_s: .*|sync_wait_s: 0.05|" "$dst" ;;
     tracker_node)
       echo "odometry_node: \"sim_odometry\"" >> "$dst" ;;
     camera_node)
-      sed -i -e "s|^camera_id: .*|camera_id: \"$3\"|" -e "s|^map_method: .*|map_method: LEARNED|" \
-        -e "s|^features_rate_hz: .*|features_rate_hz: 0|" "$dst"
-      echo "classifier_file: \"$top/camera_node/models/learned_sim.pbtxt\"" >> "$dst" ;;
+      sed -i -e "s|^camera_id: .*|camera_id: \"$3\"|" \
+        -e "s|^classifier_file: .*|classifier_file: \"$top/camera_node/models/learned_field.pbtxt\"|" \
+        -e "s|^features_rate_hz: .*|features_rate_hz: 0|" "$dst" ;;
   esac
   "$bin/config_check" "$1" "$dst" >/dev/null || die "$dst: rejected by config_check"
 }

@@ -139,7 +139,7 @@ sed -e "s|^rig_file: .*|rig_file: \"rig.pbtxt\"|" -e "s|^dds {.*|dds { domain_id
   -e "s|^solve_rate_hz: .*|solve_rate_hz: 2|" "$top/deploy/config/calib_node.pbtxt" > "$cfg/calib_node.pbtxt"
 [ -z "$calib_baseline" ] || sed -i "s|^solve {|solve {\n  baseline_m: $calib_baseline|" "$cfg/calib_node.pbtxt"
 # The learned map is the camera library's default; fusion segments at its working threshold.
-map_threshold=$(sed -n 's/^working_threshold: \([0-9]*\)$/\1/p' "$top/camera_node/models/learned_sim.pbtxt")
+map_threshold=$(sed -n 's/^working_threshold: \([0-9]*\)$/\1/p' "$top/camera_node/models/learned_field.pbtxt")
 sed -i "s|^  threshold: .*|  threshold: $map_threshold|" "$cfg/fusion_node.pbtxt"
 # Three camera processes share this machine's cores with the rest: their tiles come later than
 # from camera computers, and a 20 ms wait fused a third of the instants without one (measured:
@@ -153,10 +153,10 @@ fi
 supervised=""
 for id in $ids; do
   sed -e "s|^rig_file: .*|rig_file: \"rig.pbtxt\"|" -e "s|^camera_id: .*|camera_id: \"$id\"|" \
-    -e "s|^dds {.*|dds { domain_id: $domain $profiles }|" -e "s|^map_method: .*|map_method: LEARNED|" \
+    -e "s|^dds {.*|dds { domain_id: $domain $profiles }|" \
+    -e "s|^classifier_file: .*|classifier_file: \"$top/camera_node/models/learned_field.pbtxt\"|" \
     -e "s|^diagnostics_rate_hz: .*|diagnostics_rate_hz: 2|" -e "s|^features_rate_hz: .*|features_rate_hz: 5|" \
     "$top/deploy/config/camera_node.pbtxt" > "$cfg/camera_node-$id.pbtxt"
-  echo "classifier_file: \"$top/camera_node/models/learned_sim.pbtxt\"" >> "$cfg/camera_node-$id.pbtxt"
   [ "$pace" = realtime ] || echo "pacing: LOCKSTEP" >> "$cfg/camera_node-$id.pbtxt"
   supervised+="process { name: \"camera_node/$id\" argv: [\"$bin/camera_node\", \"$cfg/camera_node-$id.pbtxt\"] restart: true log_file: \"$out/logs/camera_node-$id.log\" wait_for_file: \"$out/cameras.ready\" }
 "

@@ -47,6 +47,9 @@ using namespace asparagus::camera;
 struct Example {
   cv::Mat map_input;  // binned RGB
   cv::Mat labels;     // binned labels
+  // The labels the colour model learns from: weeds, fern stalks and hoses ignored (255), since
+  // weeds and grass can have a spear's very colour; shape (the ridge term, fusion) tells them.
+  cv::Mat colour_labels;
   config::ColourEncoding encoding = config::LINEAR;
   int source = 0;  // which dataset or image folder
 };
@@ -99,9 +102,9 @@ config::SoilNormalisedTable SoilTable(const std::vector<Example>& examples) {
   double total[2] = {0, 0};
   for (const auto& e : examples) {
     const cv::Mat cells = SoilNormalisedCells(t, e.encoding, e.map_input);
-    for (int y = 0; y < e.labels.rows; ++y)
-      for (int x = 0; x < e.labels.cols; ++x) {
-        const int l = e.labels.at<uint8_t>(y, x);
+    for (int y = 0; y < e.colour_labels.rows; ++y)
+      for (int x = 0; x < e.colour_labels.cols; ++x) {
+        const int l = e.colour_labels.at<uint8_t>(y, x);
         if (l > 1) continue;
         counts[l][cells.at<uint16_t>(y, x)] += 1;
         total[l] += 1;
@@ -205,22 +208,26 @@ std::vector<float> ColourTable(const std::vector<Example>& examples) {
 
 // Up to `per_camera` frames per camera of a dataset, evenly spread over the sequence.
 void AddDataset(const std::string& dir, int per_camera, int source, std::vector<Example>& examples) {
-  const std::vector<uint8_t> classes = ObjectClasses(dir);
+  const std::vector<uint8_t> classes = ObjectClasses(dir), colour_classes = ObjectClasses(dir, 255);
   std::map<std::string, std::vector<LabelledFrame>> by_camera;
   for (const auto& f : ListLabelledFrames(dir)) by_camera[f.camera_id].push_back(f);
   for (const auto& [id, list] : by_camera) {
     const size_t n = std::min<size_t>(list.size(), static_cast<size_t>(per_camera));
     for (size_t k = 0; k < n; ++k) {
       const auto& f = list[k * list.size() / n];
-      examples.push_back({BinRgb(ReadFrame(f)), LabelsForMap(ReadLabelIds(f), &classes), f.encoding, source});
+      const cv::Mat ids = ReadLabelIds(f);
+      examples.push_back({BinRgb(ReadFrame(f)), LabelsForMap(ids, &classes), LabelsForMap(ids, &colour_classes),
+                          f.encoding, source});
     }
   }
 }
 
 void AddImages(const std::string& images, const std::string& masks, config::ColourEncoding encoding, int source,
                std::vector<Example>& examples) {
-  for (const auto& image : ListLabelledImages(images, masks))
-    examples.push_back({BinRgb(ReadImageFrame(image)), ReadMaskForMap(image), encoding, source});
+  for (const auto& image : ListLabelledImages(images, masks)) {
+    const cv::Mat labels = ReadMaskForMap(image);
+    examples.push_back({BinRgb(ReadImageFrame(image)), labels, labels, encoding, source});
+  }
 }
 
 // Fits whose working threshold is higher are not taken: the map keeps levels above its threshold

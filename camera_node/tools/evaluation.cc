@@ -79,7 +79,7 @@ cv::Mat LabelsForMap(const cv::Mat& ids, const std::vector<uint8_t>* classes) {
   return out;
 }
 
-std::vector<uint8_t> ObjectClasses(const std::string& dataset_dir) {
+std::vector<uint8_t> ObjectClasses(const std::string& dataset_dir, uint8_t clutter_class) {
   const std::string path = dataset_dir + "/truth.pbtxt";
   const auto truth = LoadConfig<sim::truth::Truth>(path);
   std::vector<uint8_t> classes;
@@ -93,7 +93,7 @@ std::vector<uint8_t> ObjectClasses(const std::string& dataset_dir) {
       case sim::truth::WEED:
       case sim::truth::FERN_STALK:
       case sim::truth::HOSE:
-        classes[object.id()] = 0;
+        classes[object.id()] = clutter_class;
         break;
       default:
         classes[object.id()] = 255;

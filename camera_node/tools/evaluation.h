@@ -39,7 +39,8 @@ cv::Mat LabelsForMap(const cv::Mat& label_ids, const std::vector<uint8_t>* class
 // spears, 0 for weeds, fern stalks and hoses (what the map must not mark, as the soil), 255 (ignored)
 // for lying spears (a spear's colour, told apart only by shape, in fusion). Throws
 // std::runtime_error naming the file when it cannot be read.
-std::vector<uint8_t> ObjectClasses(const std::string& dataset_dir);
+// `clutter_class` replaces the 0 of weeds, fern stalks and hoses (255: ignore them).
+std::vector<uint8_t> ObjectClasses(const std::string& dataset_dir, uint8_t clutter_class = 0);
 
 struct LabelledFrame {
   std::string camera_id;
