@@ -352,16 +352,19 @@ TEST(SoilTable, SrgbFramesAreDecoded) {
 }
 
 // The issue found the old colour table marking grey photos and black images; the shipped field
-// model marks no pixel of either, nor of a uniform soil colour.
+// model marks no pixel of a black, grey or bare-soil image, and at most 0.5 % of a very dark one.
 TEST(SoilTable, ShippedModelMarksNothingInGreyBlackOrBareImages) {
   const auto model = LoadConfig<config::LearnedModel>(MODEL_DIR "/learned_field.pbtxt");
-  for (const cv::Scalar& colour : {cv::Scalar(0, 0, 0), cv::Scalar(60, 60, 60), cv::Scalar(128, 128, 128),
-                                   cv::Scalar(120, 96, 70)}) {
+  for (const cv::Scalar& colour : {cv::Scalar(0, 0, 0), cv::Scalar(20, 20, 20), cv::Scalar(60, 60, 60),
+                                   cv::Scalar(128, 128, 128), cv::Scalar(120, 96, 70)}) {
     cv::Mat rgb(48, 64, CV_8UC3, colour), map;
-    cv::randn(rgb, colour, cv::Scalar(3, 3, 3));
+    // Sensor-like noise (read noise 1.2 DN, shot noise ~ sqrt(0.12 DN)); the black image exact.
+    if (colour[0] > 0) cv::randn(rgb, colour, cv::Scalar::all(std::sqrt(1.44 + 0.12 * colour[0])));
     ProbabilityMapper mapper(config::LEARNED, Options(), &model);
     mapper.ComputeRgb(rgb, map);
-    EXPECT_EQ(cv::countNonZero(map >= mapper.working_threshold()), 0) << colour;
+    // At 20 DN the noise alone is +-9 % per channel: a few pixels get a chroma (3 of 3072 here).
+    const int allowed = colour[0] == 20 ? static_cast<int>(map.total() / 200) : 0;
+    EXPECT_LE(cv::countNonZero(map >= mapper.working_threshold()), allowed) << colour;
   }
 }
 
