@@ -49,7 +49,7 @@ add_executable(camera_map_test test/camera_map_test.cc)
 target_link_libraries(camera_map_test PRIVATE asparagus_camera_tools GTest::gtest_main)
 target_compile_definitions(camera_map_test PRIVATE CAMERA_MAP="$<TARGET_FILE:camera_map>"
   MODEL_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models")
-add_dependencies(camera_map_test camera_map)
+add_dependencies(camera_map_test camera_map camera_train camera_separation)
 asparagus_warnings(camera_map_test)
 gtest_discover_tests(camera_map_test)
 add_subdirectory(node)

@@ -137,5 +137,48 @@ TEST_F(CameraMap, UnknownOutputExtensionIsOneClearLine) {
       << r.err;
 }
 
+// A grower's folder: photos (JPEG, sRGB) and PNG masks (255 spear, 0 background, 128 ignore);
+// camera_train fits a model to them, camera_separation scores it on another folder.
+TEST_F(CameraMap, TrainAndScoreOnFoldersOfPhotos) {
+  auto folder = [&](const std::string& name, int seed) {
+    std::filesystem::create_directories(Path(name + "/images"));
+    std::filesystem::create_directories(Path(name + "/masks"));
+    cv::RNG rng(seed);
+    for (int i = 0; i < 3; ++i) {
+      cv::Mat bgr(96, 128, CV_8UC3, cv::Scalar(67, 76, 94)), mask(96, 128, CV_8UC1, cv::Scalar(0));
+      for (int k = 0; k < 4; ++k) {
+        const int x = rng.uniform(4, 116);
+        bgr(cv::Rect(x, 10, 6, 80)).setTo(cv::Scalar(52, 71 + rng.uniform(0, 20), 77));
+        mask(cv::Rect(x, 10, 6, 80)).setTo(255);
+        mask(cv::Rect(x - 1, 10, 1, 80)).setTo(128);  // the edge: ignored
+      }
+      cv::Mat noise(bgr.size(), CV_8UC3);
+      rng.fill(noise, cv::RNG::UNIFORM, 0, 8);
+      cv::imwrite(Path(name + "/images/" + std::to_string(i) + ".jpg"), bgr + noise);
+      cv::imwrite(Path(name + "/masks/" + std::to_string(i) + ".png"), mask);
+    }
+  };
+  folder("train", 1);
+  folder("test", 2);
+  const std::string bin = std::filesystem::path(CAMERA_MAP).parent_path().string();
+  const std::string train = bin + "/camera_train --images " + Path("train/images") + " --masks " +
+                            Path("train/masks") + " -o " + Path("model.pbtxt") + " > " + Path("log.txt");
+  ASSERT_EQ(std::system(train.c_str()), 0) << Slurp(Path("log.txt"));
+  const std::string score = bin + "/camera_separation --images grower=" + Path("test/images") + ":" +
+                            Path("test/masks") + " --model " + Path("model.pbtxt") + " > " + Path("table.txt");
+  ASSERT_EQ(std::system(score.c_str()), 0);
+  const std::string table = Slurp(Path("table.txt"));
+  const size_t row = table.find("| grower | LEARNED model |");
+  ASSERT_NE(row, std::string::npos) << table;
+  EXPECT_GT(std::stod(table.substr(row + 26, 6)), 0.99) << table;
+  // A mask value other than 0, 128 and 255 is named.
+  cv::imwrite(Path("train/masks/0.png"), cv::Mat(96, 128, CV_8UC1, cv::Scalar(7)));
+  const std::string bad = bin + "/camera_train --images " + Path("train/images") + " --masks " + Path("train/masks") +
+                          " -o " + Path("model2.pbtxt") + " > /dev/null 2> " + Path("err.txt");
+  EXPECT_NE(std::system(bad.c_str()), 0);
+  EXPECT_NE(Slurp(Path("err.txt")).find(Path("train/masks/0.png") + ": value 7 at (0, 0)"), std::string::npos)
+      << Slurp(Path("err.txt"));
+}
+
 }  // namespace
 }  // namespace asparagus::camera

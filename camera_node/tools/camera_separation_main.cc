@@ -83,12 +83,12 @@ std::vector<Method> Methods(const std::vector<std::string>& models) {
   return methods;
 }
 
+constexpr const char* kUsage =
+    "usage: camera_separation [--dataset NAME=DIR ...] [--images NAME=IMAGES_DIR:MASKS_DIR ...] "
+    "[--encoding linear|srgb] [--model M ...] [--frames N] [-o table.md]\n";
+
 int Usage(const std::string& problem) {
-  std::fprintf(stderr,
-               "camera_separation: %s\nusage: camera_separation [--dataset NAME=DIR ...] "
-               "[--images NAME=IMAGES_DIR:MASKS_DIR ...] [--encoding linear|srgb] [--model M ...] "
-               "[--frames N] [-o table.md]\n",
-               problem.c_str());
+  std::fprintf(stderr, "camera_separation: %s\n%s", problem.c_str(), kUsage);
   return 2;
 }
 
@@ -100,7 +100,10 @@ int Run(int argc, char** argv) {
   config::ColourEncoding photo_encoding = config::SRGB;
   for (int i = 1; i < argc; i += 2) {
     const std::string a = argv[i];
-    if (a == "--help" || a == "-h") return Usage("help") == 2 ? 0 : 0;
+    if (a == "--help" || a == "-h") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    }
     if (i + 1 >= argc) return Usage(a + " needs a value");
     const std::string v = argv[i + 1];
     const size_t eq = v.find('=');
