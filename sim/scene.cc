@@ -157,7 +157,7 @@ class Builder {
     const double length = SampleLength(rng_, o_);
     const double diameter = rng_.Uniform(o_.min_diameter_m, o_.max_diameter_m);
     Object obj = MakeSpear(0, {x, y, 0}, length, diameter, lean, azimuth, o_.harvest_min_m, o_.harvest_max_m);
-    obj.appearance = Appearance_();
+    obj.appearance = SpearColours();
     obj.clump_id = clump;
     return obj;
   }
@@ -185,22 +185,28 @@ class Builder {
     obj.primitives = SpearPrimitives(butt, axis, length, radius, 0, true);
     SetSpearTruth(obj, butt, axis, length);
     obj.diameter_m = 2 * radius;
-    obj.appearance = Appearance_();
+    obj.appearance = SpearColours();
     obj.appearance.stem_rgb = Scale(obj.appearance.stem_rgb, 0.9);
     return obj;
   }
 
-  Object Weed(const Eigen::Vector2d& at) {
+  // A tuft of thin blades (cones) from one point: weeds and grass.
+  struct TuftShape {
+    int min_blades, extra_blades;
+    double min_radius_m, max_radius_m, min_elevation_deg, max_elevation_deg, min_length_m, max_length_m;
+  };
+  Object Tuft(const Eigen::Vector2d& at, const TuftShape& t) {
     Object obj;
     obj.kind = ObjectKind::kWeed;
     obj.harvest = HarvestClass::kNever;
     const Eigen::Vector3d base(at.x(), at.y(), 0);
-    const int blades = 3 + rng_.Index(6);
-    const double radius = rng_.Uniform(0.0008, 0.0016);
+    const int blades = t.min_blades + rng_.Index(t.extra_blades);
+    const double radius = rng_.Uniform(t.min_radius_m, t.max_radius_m);
     double tallest = -1;
     for (int i = 0; i < blades; ++i) {
-      const double elevation = rng_.Uniform(20, 75) * kDeg, azimuth = rng_.Uniform(-M_PI, M_PI);
-      const double length = rng_.Uniform(0.03, 0.12);
+      const double elevation = rng_.Uniform(t.min_elevation_deg, t.max_elevation_deg) * kDeg;
+      const double azimuth = rng_.Uniform(-M_PI, M_PI);
+      const double length = rng_.Uniform(t.min_length_m, t.max_length_m);
       const Eigen::Vector3d dir = Direction(M_PI / 2 - elevation, azimuth);
       obj.primitives.push_back({base - 0.003 * dir, base + length * dir, radius, 0, false, false, Part::kBlade});
       if ((length * dir).z() > tallest) {
@@ -209,6 +215,11 @@ class Builder {
       }
     }
     obj.diameter_m = 2 * radius;
+    return obj;
+  }
+
+  Object Weed(const Eigen::Vector2d& at) {
+    Object obj = Tuft(at, {3, 6, 0.0008, 0.0016, 20, 75, 0.03, 0.12});
     const Rgb dark{0.12f, 0.28f, 0.08f}, light{0.22f, 0.40f, 0.13f};
     const Rgb colour = o_.palette == Palette::kField ? FieldStem(rng_) : Mix(dark, light, rng_.Uniform());
     obj.appearance.stem_rgb = obj.appearance.head_rgb = obj.appearance.base_rgb = colour;
@@ -216,31 +227,16 @@ class Builder {
     return obj;
   }
 
-  Appearance Appearance_() { return o_.palette == Palette::kField ? FieldSpearAppearance(rng_) : SpearAppearance(rng_); }
-
   // Long thin blades, steeper than a weed's: lines in the image as thin as a spear.
   Object Grass(const Eigen::Vector2d& at) {
-    Object obj;
-    obj.kind = ObjectKind::kWeed;
-    obj.harvest = HarvestClass::kNever;
-    const Eigen::Vector3d base(at.x(), at.y(), 0);
-    const int blades = 5 + rng_.Index(10);
-    const double radius = rng_.Uniform(0.0006, 0.0015);
-    double tallest = -1;
-    for (int i = 0; i < blades; ++i) {
-      const double elevation = rng_.Uniform(45, 85) * kDeg, azimuth = rng_.Uniform(-M_PI, M_PI);
-      const double length = rng_.Uniform(0.06, 0.25);
-      const Eigen::Vector3d dir = Direction(M_PI / 2 - elevation, azimuth);
-      obj.primitives.push_back({base - 0.003 * dir, base + length * dir, radius, 0, false, false, Part::kBlade});
-      if ((length * dir).z() > tallest) {
-        tallest = (length * dir).z();
-        SetSpearTruth(obj, base, dir, length);
-      }
-    }
-    obj.diameter_m = 2 * radius;
+    Object obj = Tuft(at, {5, 10, 0.0006, 0.0015, 45, 85, 0.06, 0.25});
     obj.appearance.stem_rgb = obj.appearance.head_rgb = obj.appearance.base_rgb = Scale(FieldStem(rng_), 1.1);
     obj.appearance.specular = 0.05f;
     return obj;
+  }
+
+  Appearance SpearColours() {
+    return o_.palette == Palette::kField ? FieldSpearAppearance(rng_) : SpearAppearance(rng_);
   }
 
   // A hose along the whole bed at y, in 0.25 m pieces (each its own object, so that each has a
