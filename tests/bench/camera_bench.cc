@@ -74,10 +74,13 @@ config::LearnedModel BenchModel() {
   return m;
 }
 
-void FrameToTile(benchmark::State& state, config::MapMethod method) {
+const config::LearnedModel& FieldModel();
+
+// `field`: LEARNED with the shipped field model instead of the hand model.
+void FrameToTile(benchmark::State& state, config::MapMethod method, bool field = false) {
   const int width = static_cast<int>(state.range(0)), height = static_cast<int>(state.range(1));
   const Frame frame = BenchFrame(width, height);
-  const config::LearnedModel model = BenchModel();
+  const config::LearnedModel model = field ? FieldModel() : BenchModel();
   CameraPipeline pipeline(ProbabilityMapper(method, config::MapOptions(), &model),
                           GroundWarp::Build(BenchCalibration(width, height), BenchRegion(),
                                             kMapBinning));
@@ -233,6 +236,7 @@ void WarpBuild(benchmark::State& state) {
 #define SIZES Args({2048, 1536})->Args({1280, 1024})->Unit(benchmark::kMillisecond)
 BENCHMARK_CAPTURE(FrameToTile, chroma, config::CHROMA)->SIZES;
 BENCHMARK_CAPTURE(FrameToTile, learned, config::LEARNED)->SIZES;
+BENCHMARK_CAPTURE(FrameToTile, learned_field, config::LEARNED, true)->SIZES;
 BENCHMARK_CAPTURE(FrameToTile, green_pca, config::GREEN_PCA)->SIZES;
 BENCHMARK_CAPTURE(FrameToTile, paper_pca, config::PAPER_PCA)->SIZES;
 BENCHMARK(StraightforwardChain)->SIZES;
