@@ -52,7 +52,7 @@ const Bed& LabBed() {
     Bed b{sim::MakeSimulation(options), {}};
     sim::Renderer renderer(b.simulation.scene, b.simulation.rig, options.render);
     const GroundGrid tile_grid = ToTileGrid(b.simulation.rig.ground_region());
-    // The default map of camera_node (LEARNED, the shipped model).
+    // camera_node's LEARNED map with learned_sim.pbtxt, the model fusion's figures were tuned on.
     const auto model = LoadConfig<config::LearnedModel>(ASPARAGUS_SOURCE_DIR "/camera_node/models/learned_sim.pbtxt");
     std::vector<std::unique_ptr<camera::CameraPipeline>> pipelines;
     for (const auto& cam : b.simulation.rig.camera()) {
