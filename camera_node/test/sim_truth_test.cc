@@ -56,7 +56,8 @@ TEST(SimTruth, DefaultMethodSeparatesSpearsFromSoil) {
 }
 
 // Two stress presets the model never saw: sRGB JPEG from a photo camera, and wet dark soil with
-// spear-coloured weeds and grass (README table, seed 5: 0.990 and 0.976).
+// spear-coloured weeds and grass (README table, seed 5: 0.992 and 0.973; seed 9 here: 0.993 and
+// 0.968).
 TEST(SimTruth, DefaultMethodHoldsOnHeldOutStressPresets) {
   const auto model = LoadConfig<config::LearnedModel>(std::string(MODEL_DIR) + "/learned_field.pbtxt");
   for (const char* preset : {"field_jpeg", "field_wet"}) {

@@ -9,11 +9,12 @@
 // unless --encoding (which applies to the --images that follow it) says otherwise.
 // 1. Colour, one of:
 //    soil (the default): the soil-normalised table of learned_model.proto (40 x 40 chroma bins
-//    over +-1.25, 16 brightness bins over [-3, 1]): class-conditional counts of every labelled
+//    over +-1.25, 32 brightness bins over [-3, 1]): class-conditional counts of every labelled
 //    binned pixel, smoothed by one [1 2 1] pass per axis, logit = log(p(cell | spear) /
 //    p(cell | background)) (class-balanced, 0.5 pixel added to each count) clamped to [-8, 8];
 //    evidence = the smoothed count of both classes; cells with evidence < 0.25 are left out
-//    (they abstain: probability 0.5, with abstain_evidence 8 pixels).
+//    (they abstain: probability 0.5, with abstain_evidence 8 pixels). Weeds, fern stalks and
+//    hoses are left out of these counts (a weed can have a spear's very colour).
 //    table: class-conditional histograms on a 32^3 grid of the raw 8-bit RGB, as above but
 //    colours seen fewer than twice count as background (-8).
 //    logistic: a logistic regression on the chromaticity features of learned_model.proto, fitted
@@ -64,14 +65,14 @@ int Usage(const std::string& problem) {
 }
 
 // Passes of the [1 2 1] smoothing of the soil table's counts.
-constexpr int kSoilSmoothing = 2;
+constexpr int kSoilSmoothing = 1;
 
 // The geometry of the soil-normalised table camera_train writes.
 config::SoilNormalisedTable SoilGeometry() {
   config::SoilNormalisedTable t;
   t.set_chroma_bins(40);
   t.set_chroma_range(1.25);
-  t.set_brightness_bins(16);
+  t.set_brightness_bins(32);
   t.set_brightness_min(-3);
   t.set_brightness_max(1);
   t.set_abstain_evidence(8);
