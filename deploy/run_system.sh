@@ -151,10 +151,10 @@ fi
 supervised=""
 for id in $ids; do
   sed -e "s|^rig_file: .*|rig_file: \"rig.pbtxt\"|" -e "s|^camera_id: .*|camera_id: \"$id\"|" \
-    -e "s|^dds {.*|dds { domain_id: $domain $profiles }|" -e "s|^map_method: .*|map_method: LEARNED|" \
+    -e "s|^dds {.*|dds { domain_id: $domain $profiles }|" \
+    -e "s|^classifier_file: .*|classifier_file: \"$top/camera_node/models/learned_field.pbtxt\"|" \
     -e "s|^diagnostics_rate_hz: .*|diagnostics_rate_hz: 2|" -e "s|^features_rate_hz: .*|features_rate_hz: 5|" \
     "$top/deploy/config/camera_node.pbtxt" > "$cfg/camera_node-$id.pbtxt"
-  echo "classifier_file: \"$top/camera_node/models/learned_sim.pbtxt\"" >> "$cfg/camera_node-$id.pbtxt"
   [ "$pace" = realtime ] || echo "pacing: LOCKSTEP" >> "$cfg/camera_node-$id.pbtxt"
   supervised+="process { name: \"camera_node/$id\" argv: [\"$bin/camera_node\", \"$cfg/camera_node-$id.pbtxt\"] restart: true log_file: \"$out/logs/camera_node-$id.log\" wait_for_file: \"$out/cameras.ready\" }
 "
