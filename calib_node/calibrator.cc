@@ -5,6 +5,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "calib_node/internal/matching.h"
 #include "common/rig.h"
 
 namespace asparagus::calib {
@@ -57,7 +58,7 @@ Update Calibrator::Reject(std::string reason) {
 void Calibrator::WatchDrift(const InstantFeatures& instant) {
   std::vector<Pose3> poses;
   for (const std::string& id : cameras_.ids) poses.push_back(current_.Find(id)->T_rig_cam);
-  diagnostics_.last_epipolar = EpipolarErrors(cameras_, poses, instant, options_);
+  diagnostics_.last_epipolar = internal::EpipolarErrors(cameras_, poses, instant, options_);
   // The suspect: the one camera in every pair above the threshold, with some pair below it
   // (so that a rig-wide change is not blamed on one camera).
   const int n = static_cast<int>(cameras_.ids.size());

@@ -52,28 +52,20 @@ struct Solution {
   double travel_m = 0;  // rig travel between the first and last posed instants
 };
 
-// Runs the solve; fails with a reason when the features do not support one (too few matches,
+// Runs the solve: a coarse pass of matching guided by the prior within match_window_px, then a
+// fine pass within fine_match_window_px of where the coarse solution puts each keypoint, starting
+// from its rig poses. Fails with a reason when the features do not support one (too few matches,
 // instants that cannot be posed, too few points, no ground plane).
 Result<Solution> Solve(const SolveProblem& problem, const std::vector<InstantFeatures>& instants,
                        const config::CalibSolveOptions& options);
 
-// Verified matches between two images (index pairs into a's and b's keypoints): mutual best with
-// Lowe's ratio, then essential-matrix RANSAC. Empty when fewer than min_pair_matches survive.
-std::vector<std::pair<int, int>> MatchPair(const CameraFeatures& a, const CameraModel& model_a,
-                                           const CameraFeatures& b, const CameraModel& model_b,
-                                           const config::CalibSolveOptions& options);
-
-// For the drift watch: the median epipolar (Sampson) error, pixels, of the verified matches
-// between every pair of cameras of one instant under the given poses.
+// The drift watch's figure for one pair of cameras at one instant: the median epipolar (Sampson)
+// error, pixels, of their verified matches under the current calibration.
 struct PairError {
   int camera_a = 0;
   int camera_b = 0;
   int matches = 0;
   double median_px = 0;
 };
-std::vector<PairError> EpipolarErrors(const RigCameras& cameras,
-                                      const std::vector<Pose3>& T_rig_cam,
-                                      const InstantFeatures& instant,
-                                      const config::CalibSolveOptions& options);
 
 }  // namespace asparagus::calib
