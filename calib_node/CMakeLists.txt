@@ -6,7 +6,7 @@ asparagus_proto_library(calib_node_calibration_proto calibration.proto)
 # the online calibrator with its checks and drift watch, persistence, offline intrinsics.
 # Its API is the headers in this folder; internal/ holds the solve's stages and helpers.
 add_library(asparagus_calib STATIC
-  calibration.cc calibrator.cc ground_plane.cc intrinsics.cc solver.cc
+  calibration.cc calibrator.cc feature_check.cc feeder.cc ground_plane.cc intrinsics.cc solver.cc
   internal/bundle_adjustment.cc internal/keypoints.cc internal/matching.cc internal/rig_frame.cc
   internal/structure.cc internal/tracks.cc)
 target_link_libraries(asparagus_calib PUBLIC asparagus_common asparagus_features calib_node_config_proto

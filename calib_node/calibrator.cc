@@ -5,6 +5,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "calib_node/feature_check.h"
 #include "calib_node/internal/matching.h"
 #include "common/rig.h"
 
@@ -25,10 +26,8 @@ constexpr double kDeg = M_PI / 180;
 
 Calibrator::Calibrator(const config::Rig& rig, const config::CalibSolveOptions& options,
                        std::optional<Calibration> start)
-    : options_(options) {
+    : options_(options), cameras_(CamerasOf(rig)) {
   for (const config::Camera& camera : rig.camera()) {
-    cameras_.ids.push_back(camera.id());
-    cameras_.models.push_back(ToCameraModel(camera));
     nominal_.push_back(ToPose(camera.t_rig_cam()));
     nominal_centroid_xy_ += nominal_.back().translation().head<2>();
   }
@@ -99,23 +98,10 @@ Update Calibrator::AddInstant(const InstantFeatures& raw) {
   InstantFeatures instant;
   instant.stamp_ns = raw.stamp_ns;
   for (const CameraFeatures& f : raw.cameras) {
-    const int c = cameras_.Index(f.camera_id);
-    std::string problem;
-    if (c < 0) {
-      problem = "unknown camera '" + f.camera_id + "'";
-    } else if (f.descriptors.rows != static_cast<int>(f.keypoints.size()) ||
-               (f.descriptors.rows > 0 && (f.descriptors.cols != 32 || f.descriptors.type() != CV_8UC1))) {
-      problem = "camera '" + f.camera_id + "': " + std::to_string(f.keypoints.size()) +
-                " keypoints but descriptors of " + std::to_string(f.descriptors.rows) + "x" +
-                std::to_string(f.descriptors.cols) + " (need 32-byte ORB rows)";
-    } else if (f.image_width_px != cameras_.models[static_cast<size_t>(c)].width_px ||
-               f.image_height_px != cameras_.models[static_cast<size_t>(c)].height_px) {
-      problem = "camera '" + f.camera_id + "': image " + std::to_string(f.image_width_px) + "x" +
-                std::to_string(f.image_height_px) + " differs from the rig config's";
-    }
+    std::string problem = CheckFeatures(f, cameras_);
     if (!problem.empty()) {
       ++diagnostics_.dropped_features;
-      diagnostics_.last_dropped_reason = problem;
+      diagnostics_.last_dropped_reason = std::move(problem);
       continue;
     }
     instant.cameras.push_back(f);

@@ -9,6 +9,7 @@
 #include "calib_node/internal/rig_frame.h"
 #include "calib_node/internal/structure.h"
 #include "calib_node/internal/tracks.h"
+#include "common/rig.h"
 
 namespace asparagus::calib {
 namespace {
@@ -54,6 +55,15 @@ int RigCameras::Index(const std::string& id) const {
     if (ids[i] == id) return static_cast<int>(i);
   }
   return -1;
+}
+
+RigCameras CamerasOf(const config::Rig& rig) {
+  RigCameras cameras;
+  for (const config::Camera& camera : rig.camera()) {
+    cameras.ids.push_back(camera.id());
+    cameras.models.push_back(ToCameraModel(camera));
+  }
+  return cameras;
 }
 
 Result<Solution> Solve(const SolveProblem& problem, const std::vector<InstantFeatures>& instants,

@@ -11,6 +11,7 @@
 
 #include "calib_node/calib_node_config.pb.h"
 #include "calib_node/calibration.h"
+#include "common/config/rig.pb.h"
 #include "common/features.h"
 #include "common/geometry.h"
 
@@ -22,6 +23,7 @@ struct RigCameras {
   std::vector<CameraModel> models;  // intrinsics from configuration
   int Index(const std::string& id) const;  // -1 when unknown
 };
+RigCameras CamerasOf(const config::Rig& rig);
 
 struct SolveProblem {
   RigCameras cameras;

@@ -7,33 +7,22 @@
 // earlier run (republished at start, so late joiners get it) and the ones accepted since. Version
 // 0 is the rig config's nominal calibration, which every node already has from the rig config; to
 // publish it would announce a calibration that nobody computed.
-#include <fcntl.h>
-#include <unistd.h>
-
-#include <cerrno>
-#include <cmath>
 #include <condition_variable>
-#include <cstdio>
-#include <cstring>
-#include <deque>
-#include <filesystem>
-#include <fstream>
 #include <functional>
-#include <map>
 #include <mutex>
 #include <optional>
-#include <sstream>
 #include <thread>
 
 #include "calib_node/calib_node_config.pb.h"
 #include "calib_node/calibration.h"
 #include "calib_node/calibrator.h"
-#include "calib_node/instant_assembler.h"
+#include "calib_node/feature_check.h"
+#include "calib_node/feeder.h"
+#include "calib_node/node/state_file.h"
 #include "common/config.h"
 #include "common/dds.h"
-#include "common/feature_msgs.h"
 #include "common/diagnostics.h"
-#include "common/features.h"
+#include "common/feature_msgs.h"
 #include "common/log.h"
 #include "common/msg_conversions.h"
 #include "common/node_main.h"
@@ -45,39 +34,6 @@ namespace asparagus::calib {
 namespace {
 
 constexpr const char* kComponent = "calib_node";
-
-// A malformed message's problem, or empty. Keypoints are checked because one NaN would poison
-// the undistortion and the bundle adjustment.
-std::string CheckFeatures(const asparagus_msgs::msg::CalibFeatures& m, const std::map<std::string, CameraModel>& models) {
-  const auto it = models.find(m.camera_id());
-  if (it == models.end()) return "unknown camera '" + m.camera_id() + "'";
-  const std::string who = "camera '" + m.camera_id() + "': ";
-  if (m.descriptor_type() != "orb" || m.descriptor_bytes() != 32) {
-    return who + "descriptors '" + m.descriptor_type() + "' of " + std::to_string(m.descriptor_bytes()) +
-           " bytes (need 'orb' of 32)";
-  }
-  if (m.descriptors().size() != m.keypoints().size() * m.descriptor_bytes()) {
-    return who + std::to_string(m.keypoints().size()) + " keypoints but " + std::to_string(m.descriptors().size()) +
-           " descriptor bytes (need " + std::to_string(m.keypoints().size() * m.descriptor_bytes()) + ")";
-  }
-  const CameraModel& model = it->second;
-  if (static_cast<int>(m.image_width_px()) != model.width_px || static_cast<int>(m.image_height_px()) != model.height_px) {
-    return who + "image " + std::to_string(m.image_width_px()) + "x" + std::to_string(m.image_height_px()) +
-           " differs from the rig config's " + std::to_string(model.width_px) + "x" + std::to_string(model.height_px);
-  }
-  for (size_t k = 0; k < m.keypoints().size(); ++k) {
-    const auto& p = m.keypoints()[k];
-    const bool finite = std::isfinite(p.x_px()) && std::isfinite(p.y_px()) && std::isfinite(p.size_px()) &&
-                        std::isfinite(p.angle_rad()) && std::isfinite(p.response());
-    const bool inside = p.x_px() >= -0.5f && p.y_px() >= -0.5f && p.x_px() <= model.width_px - 0.5f &&
-                        p.y_px() <= model.height_px - 0.5f;
-    if (!finite || !inside) {
-      return who + "keypoint " + std::to_string(k) + " at (" + std::to_string(p.x_px()) + ", " +
-             std::to_string(p.y_px()) + ") is " + (finite ? "outside the image" : "not finite");
-    }
-  }
-  return "";
-}
 
 // Every camera's intrinsics come from the rig config (calib_node calibrates extrinsics only).
 // `apply_from`: the first trigger instant it applies to.
@@ -112,80 +68,54 @@ asparagus_msgs::msg::RigCalibration ToMsg(const Calibration& c, const config::Ri
   return m;
 }
 
-// The persisted calibration, if the file holds a usable one; *problem says why a present file was
-// not used (never fatal: the node then starts from the nominal calibration).
-std::optional<Calibration> LoadState(const std::string& path, const config::Rig& rig, std::string* problem) {
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) return std::nullopt;
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  if (!in) {
-    *problem = path + ": cannot be read";
-    return std::nullopt;
-  }
-  Result<Calibration> loaded = LoadCalibration(text.str(), path, rig);
-  if (!loaded.ok()) {
-    *problem = loaded.reason();
-    return std::nullopt;
-  }
-  if (loaded.value().version == 0) {
-    *problem = path + ": holds version 0 (the nominal calibration), not a solved one";
-    return std::nullopt;
-  }
-  return loaded.value();
+DescriptorEncoding EncodingOf(const asparagus_msgs::msg::CalibFeatures& m) {
+  return {m.descriptor_type(), m.descriptor_bytes(), m.keypoints().size(), m.descriptors().size()};
 }
 
-// Write to a temporary file in the same folder, flush it to the disk, rename over the old one: a
-// power cut (usual on a harvester) leaves the old or the new calibration, never half of one.
-// Returns the problem, or empty.
-std::string Persist(const std::string& path, const Calibration& calibration) {
-  std::error_code ec;
-  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
-  if (!parent.empty()) std::filesystem::create_directories(parent, ec);
-  const std::string tmp = path + ".tmp";
-  const std::string text = SaveCalibration(calibration);
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) return tmp + ": " + std::strerror(errno);
-  size_t written = 0;
-  while (written < text.size()) {
-    const ssize_t n = ::write(fd, text.data() + written, text.size() - written);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      const std::string problem = tmp + ": " + std::strerror(errno);
-      ::close(fd);
-      return problem;
-    }
-    written += static_cast<size_t>(n);
-  }
-  const bool synced = ::fsync(fd) == 0;
-  const std::string sync_problem = synced ? "" : tmp + ": fsync: " + std::strerror(errno);
-  ::close(fd);
-  if (!synced) return sync_problem;
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) return path + ": rename: " + std::strerror(errno);
-  return "";
+dds::DiagnosticValues Values(const FeatureCounters& c, const SolveStatus& s, const std::string& state_file,
+                             const std::string& state_problem) {
+  dds::DiagnosticValues v;
+  v.Add("features_received", c.received)
+      .Add("features_dropped", c.dropped)
+      .Add("features_late", c.late)
+      .Add("features_duplicate", c.duplicate)
+      .Add("last_dropped_reason", c.last_dropped_reason)
+      .Add("instants_complete", c.instants_complete)
+      .Add("instants_incomplete", c.instants_incomplete)
+      .Add("instants_queue_overflow", c.queue_overflow)
+      .Add("state", s.calibrator.state)
+      .Add("calibration_version", static_cast<uint64_t>(s.version))
+      .Add("accepted", static_cast<int64_t>(s.calibrator.accepted))
+      .Add("rejections", static_cast<int64_t>(s.calibrator.rejections))
+      .Add("last_rejection", s.calibrator.last_rejection)
+      .Add("last_result", s.last_result)
+      .Add("reprojection_rms_px", s.quality.reprojection_rms_px)
+      .Add("plane_residual_mm", s.quality.plane_residual_mm)
+      .Add("points_used", static_cast<int64_t>(s.quality.points_used))
+      .Add("ground_points", static_cast<int64_t>(s.quality.ground_points))
+      .Add("instants_fed", s.instants_fed)
+      .Add("instants_skipped_rate", s.instants_skipped)
+      .Add("features_dropped_by_calibrator", static_cast<int64_t>(s.calibrator.dropped_features))
+      .Add("last_solve_ms", s.last_solve_ms)
+      .Add("state_file", state_file)
+      .Add("state_file_problem", state_problem)
+      .Add("persist_problem", s.persist_problem)
+      .Add("worst_pair_epipolar_px", WorstEpipolarPx(s));
+  return v;
 }
 
-// What the diagnostics report of the solve thread's work (copied out under a mutex).
-struct SolveStatus {
-  Diagnostics calibrator;
-  uint32_t version = 0;
-  Quality quality;
-  std::string last_result;  // the last solve's message (accepted or rejected)
-  bool last_rejected = false;
-  uint64_t instants_fed = 0;
-  uint64_t instants_skipped = 0;  // above the feed rate that solve_rate_hz allows
-  double last_solve_ms = 0;
-  std::string persist_problem;
-};
+dds::Health ToDds(Health h) {
+  switch (h) {
+    case Health::kOk: return dds::Health::kOk;
+    case Health::kWarn: return dds::Health::kWarn;
+    default: return dds::Health::kError;
+  }
+}
 
 int Run(const std::string& config_path) {
   const auto config = LoadConfig<config::CalibNodeConfig>(config_path);
   const config::Rig rig = LoadRig(ResolveConfigPath(config_path, config.rig_file()));
   const std::string state_file = ResolveConfigPath(config_path, config.state_file());
-  std::map<std::string, CameraModel> models;
-  for (const config::Camera& c : rig.camera()) models[c.id()] = ToCameraModel(c);
-
   std::string state_problem;
   const std::optional<Calibration> persisted = LoadState(state_file, rig, &state_problem);
   if (!state_problem.empty()) LogWarn(kComponent, "state file ignored, starting from the nominal calibration: ", state_problem);
@@ -203,15 +133,6 @@ int Run(const std::string& config_path) {
   dds::DiagnosticsPublisher diagnostics(participant, "calib_node", "central");
   dds::ProgressPublisher progress_publisher(participant, "calib_node");
   const TimeNs apply_delay = FromSeconds(config.apply_delay_s());
-
-  std::mutex status_mutex;
-  SolveStatus status;
-  auto snapshot = [&] {
-    status.calibrator = calibrator->diagnostics();
-    status.version = calibrator->current().version;
-    status.quality = calibrator->current().quality;
-  };
-  snapshot();
   if (persisted) {
     calibration_writer.Write(ToMsg(*persisted, rig, 0));
     LogInfo(kComponent, "published the persisted calibration version ", persisted->version, " from ", state_file);
@@ -219,90 +140,40 @@ int Run(const std::string& config_path) {
     LogInfo(kComponent, "no state file ", state_file, ": calibrating from the nominal calibration (not published)");
   }
 
-  // What the progress reports (under status_mutex): the last instant through the solver, feature
-  // messages consumed (through the solver, or dropped), calibrations published.
-  NodeProgress progress;
-  progress.calibration_version = status.version;
-  progress.outputs = persisted ? 1 : 0;
-  auto publish_progress = [&] { progress_publisher.Publish(progress); };
-
-  // Complete instants, solved on their own thread so that the DDS callbacks never wait on Ceres.
-  std::mutex queue_mutex;
-  std::condition_variable queue_cv;
-  std::deque<InstantFeatures> queue;
+  // The feeder under `mutex`; the solves on a thread of their own, outside it, so that the DDS
+  // callbacks never wait on Ceres.
+  std::mutex mutex;
+  std::condition_variable queued;
   bool stop = false;
-  uint64_t queue_overflow = 0;
-  auto enqueue = [&](std::vector<InstantFeatures> ready) {
-    if (ready.empty()) return;
-    {
-      std::lock_guard<std::mutex> lock(queue_mutex);
-      for (InstantFeatures& i : ready) {
-        if (queue.size() >= config.max_queued_instants()) {
-          {
-            std::lock_guard<std::mutex> status_lock(status_mutex);
-            progress.inputs += queue.front().cameras.size();
-          }
-          queue.pop_front();
-          ++queue_overflow;
-        }
-        queue.push_back(std::move(i));
-      }
-    }
-    queue_cv.notify_one();
-  };
-
-  // A solve takes instants_per_solve instants; instants closer in time than allows solves at
-  // solve_rate_hz are skipped (by trigger stamp, so a replay skips the same ones). The 10 % margin
-  // absorbs camera_node's frame-grid rounding of its feature period.
-  const TimeNs min_feed_interval =
-      FromSeconds(0.9 / (config.solve_rate_hz() * std::max(1u, config.solve().instants_per_solve())));
+  Feeder feeder(config, rig, *calibrator, persisted.has_value());
+  const RigCameras cameras = CamerasOf(rig);
   std::thread solver([&] {
-    std::optional<TimeNs> last_fed;
     for (;;) {
       InstantFeatures instant;
       {
-        std::unique_lock<std::mutex> lock(queue_mutex);
-        queue_cv.wait(lock, [&] { return stop || !queue.empty(); });
+        std::unique_lock<std::mutex> lock(mutex);
+        queued.wait(lock, [&] { return stop || feeder.HasQueued(); });
         if (stop) return;
-        instant = std::move(queue.front());
-        queue.pop_front();
+        if (!feeder.Take(&instant)) {
+          progress_publisher.Publish(feeder.progress());
+          continue;
+        }
       }
-      if (last_fed && instant.stamp_ns - *last_fed < min_feed_interval) {
-        std::lock_guard<std::mutex> lock(status_mutex);
-        ++status.instants_skipped;
-        progress.stamp_ns = instant.stamp_ns;
-        progress.inputs += instant.cameras.size();
-        publish_progress();
-        continue;
-      }
-      last_fed = instant.stamp_ns;
       const TimeNs t0 = MonotonicNow();
       const Update update = calibrator->AddInstant(instant);
       const double solve_ms = ToSeconds(MonotonicNow() - t0) * 1e3;
       std::string persist_problem;
       if (update.kind == Update::Kind::kAccepted) {
-        const Calibration& current = calibrator->current();
-        calibration_writer.Write(ToMsg(current, rig, instant.stamp_ns + apply_delay));
+        calibration_writer.Write(ToMsg(calibrator->current(), rig, instant.stamp_ns + apply_delay));
         LogInfo(kComponent, "published ", update.message, " (solve ", solve_ms, " ms)");
-        persist_problem = Persist(state_file, current);
+        persist_problem = Persist(state_file, calibrator->current());
         if (!persist_problem.empty()) LogError(kComponent, "calibration not persisted: ", persist_problem);
       } else if (update.kind == Update::Kind::kRejected) {
         LogWarn(kComponent, update.message);
       }
-      std::lock_guard<std::mutex> lock(status_mutex);
-      ++status.instants_fed;
-      snapshot();
-      progress.stamp_ns = instant.stamp_ns;
-      progress.inputs += instant.cameras.size();
-      progress.calibration_version = status.version;
-      if (update.kind == Update::Kind::kAccepted) ++progress.outputs;
-      publish_progress();
-      if (update.kind != Update::Kind::kBuffered) {
-        status.last_result = update.message;
-        status.last_rejected = update.kind == Update::Kind::kRejected;
-        status.last_solve_ms = solve_ms;
-        if (update.kind == Update::Kind::kAccepted) status.persist_problem = persist_problem;
-      }
+      std::lock_guard<std::mutex> lock(mutex);
+      feeder.Fed(instant, update, *calibrator, solve_ms, persist_problem);
+      progress_publisher.Publish(feeder.progress());
     }
   });
   struct Joiner {
@@ -310,48 +181,29 @@ int Run(const std::string& config_path) {
     ~Joiner() { f(); }
   } join_solver{[&] {
     {
-      std::lock_guard<std::mutex> lock(queue_mutex);
+      std::lock_guard<std::mutex> lock(mutex);
       stop = true;
     }
-    queue_cv.notify_one();
+    queued.notify_one();
     solver.join();
   }};
 
-  std::mutex assembler_mutex;  // the assembler and the counters below
-  std::vector<std::string> camera_ids;
-  for (const config::Camera& c : rig.camera()) camera_ids.push_back(c.id());
-  InstantAssembler assembler(camera_ids, config.pacing(), FromSeconds(config.instant_wait_s()),
-                             static_cast<int>(config.max_pending_instants()));
-  uint64_t received = 0, dropped = 0, late = 0, duplicate = 0;
-  std::string last_dropped;
   Throttle drop_log(kNsPerSecond);
   dds::Reader<topics::CalibFeatures> features(participant, [&](const auto& msg, const auto&) {
-    const std::string problem = CheckFeatures(msg, models);
-    std::vector<InstantFeatures> ready;
+    const std::string encoding_problem = CheckEncoding(msg.camera_id(), EncodingOf(msg), cameras);
+    std::string problem;
     {
-      std::lock_guard<std::mutex> lock(assembler_mutex);
-      ++received;
-      bool consumed = true;  // refused here: no instant will carry it through the solver
-      if (!problem.empty()) {
-        ++dropped;
-        last_dropped = problem;
-      } else {
-        const InstantAssembler::Added added = assembler.Add(FromMsg(msg), MonotonicNow(), &ready);
-        if (added == InstantAssembler::Added::kLate) ++late;
-        if (added == InstantAssembler::Added::kDuplicate) ++duplicate;
-        consumed = added != InstantAssembler::Added::kAccepted;
-      }
-      if (consumed) {
-        std::lock_guard<std::mutex> status_lock(status_mutex);
-        ++progress.inputs;
-        publish_progress();
-      }
+      std::lock_guard<std::mutex> lock(mutex);
+      const Feeder::Arrival arrival =
+          encoding_problem.empty() ? feeder.Add(FromMsg(msg), MonotonicNow()) : feeder.Refuse(encoding_problem);
+      if (arrival != Feeder::Arrival::kJoined) progress_publisher.Publish(feeder.progress());
+      if (arrival == Feeder::Arrival::kRefused) problem = feeder.counters().last_dropped_reason;
+      if (feeder.HasQueued()) queued.notify_one();
     }
     uint64_t held = 0;
     if (!problem.empty() && drop_log.Allow(MonotonicNow(), &held)) {
       LogWarn(kComponent, "features dropped: ", problem, " (", held, " more not shown)");
     }
-    enqueue(std::move(ready));
   });
 
   if (config.pacing() == config::LOCKSTEP &&
@@ -360,73 +212,28 @@ int Run(const std::string& config_path) {
     return 0;
   }
   {
-    std::lock_guard<std::mutex> lock(status_mutex);
-    publish_progress();
+    std::lock_guard<std::mutex> lock(mutex);
+    progress_publisher.Publish(feeder.progress());
   }
-  LogInfo(kComponent, "started: ", models.size(), " cameras, state file ", state_file, ", current version ",
+  LogInfo(kComponent, "started: ", rig.camera_size(), " cameras, state file ", state_file, ", current version ",
           persisted ? persisted->version : 0u);
   const TimeNs diagnostics_period = FromSeconds(1 / config.diagnostics_rate_hz());
   TimeNs next_diagnostics = MonotonicNow();
   while (!WaitForShutdown(std::chrono::milliseconds(10))) {
-    std::vector<InstantFeatures> ready;
-    dds::DiagnosticValues v;
+    FeatureCounters counters;
+    SolveStatus status;
     {
-      std::lock_guard<std::mutex> lock(assembler_mutex);
-      assembler.Poll(MonotonicNow(), &ready);
-      v.Add("features_received", received)
-          .Add("features_dropped", dropped)
-          .Add("features_late", late)
-          .Add("features_duplicate", duplicate)
-          .Add("last_dropped_reason", last_dropped)
-          .Add("instants_complete", assembler.complete())
-          .Add("instants_incomplete", assembler.incomplete());
+      std::lock_guard<std::mutex> lock(mutex);
+      feeder.Poll(MonotonicNow());
+      if (feeder.HasQueued()) queued.notify_one();
+      if (MonotonicNow() < next_diagnostics) continue;
+      counters = feeder.counters();
+      status = feeder.status();
     }
-    enqueue(std::move(ready));
-    const TimeNs now = MonotonicNow();
-    if (now < next_diagnostics) continue;
-    next_diagnostics = now + diagnostics_period;
-    SolveStatus s;
-    {
-      std::lock_guard<std::mutex> lock(status_mutex);
-      s = status;
-    }
-    {
-      std::lock_guard<std::mutex> lock(queue_mutex);
-      v.Add("instants_queue_overflow", queue_overflow);
-    }
-    v.Add("state", s.calibrator.state)
-        .Add("calibration_version", static_cast<uint64_t>(s.version))
-        .Add("accepted", static_cast<int64_t>(s.calibrator.accepted))
-        .Add("rejections", static_cast<int64_t>(s.calibrator.rejections))
-        .Add("last_rejection", s.calibrator.last_rejection)
-        .Add("last_result", s.last_result)
-        .Add("reprojection_rms_px", s.quality.reprojection_rms_px)
-        .Add("plane_residual_mm", s.quality.plane_residual_mm)
-        .Add("points_used", static_cast<int64_t>(s.quality.points_used))
-        .Add("ground_points", static_cast<int64_t>(s.quality.ground_points))
-        .Add("instants_fed", s.instants_fed)
-        .Add("instants_skipped_rate", s.instants_skipped)
-        .Add("features_dropped_by_calibrator", static_cast<int64_t>(s.calibrator.dropped_features))
-        .Add("last_solve_ms", s.last_solve_ms)
-        .Add("state_file", state_file)
-        .Add("state_file_problem", state_problem)
-        .Add("persist_problem", s.persist_problem);
-    double worst_epipolar_px = 0;
-    for (const PairError& e : s.calibrator.last_epipolar) worst_epipolar_px = std::max(worst_epipolar_px, e.median_px);
-    v.Add("worst_pair_epipolar_px", worst_epipolar_px);
-    dds::Health health = dds::Health::kOk;
-    std::string message = s.calibrator.state + ", calibration version " + std::to_string(s.version);
-    if (!s.persist_problem.empty()) {
-      health = dds::Health::kError;
-      message += "; not persisted: " + s.persist_problem;
-    } else if (s.last_rejected) {
-      health = dds::Health::kWarn;
-      message += "; " + s.last_result;
-    } else if (s.version == 0) {
-      health = dds::Health::kWarn;
-      message += " (nominal)";
-    }
-    diagnostics.Publish(WallClockNow(), health, message, v);
+    next_diagnostics = MonotonicNow() + diagnostics_period;
+    const StatusSummary summary = Summarise(status);
+    diagnostics.Publish(WallClockNow(), ToDds(summary.health), summary.message,
+                        Values(counters, status, state_file, state_problem));
   }
   return 0;
 }

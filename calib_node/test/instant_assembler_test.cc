@@ -1,4 +1,4 @@
-#include "calib_node/instant_assembler.h"
+#include "calib_node/internal/instant_assembler.h"
 
 #include <gtest/gtest.h>
 

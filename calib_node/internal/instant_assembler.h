@@ -1,5 +1,5 @@
-// Groups the cameras' features of one trigger instant for the calibrator, with the common
-// StampJoiner (pure: the caller's clock is an argument).
+// Internal to asparagus_calib (the Feeder's join): groups the cameras' features of one trigger
+// instant for the calibrator, with the common StampJoiner (pure: the caller's clock is an argument).
 #pragma once
 
 #include <cstdint>
