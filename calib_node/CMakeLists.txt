@@ -35,7 +35,7 @@ asparagus_warnings(calib_dataset_eval)
 
 add_executable(calib_test
   test/synthetic.cc test/calibration_test.cc test/ground_plane_test.cc test/solver_test.cc test/solver_stages_test.cc
-  test/calibrator_test.cc test/instant_assembler_test.cc test/intrinsics_test.cc)
+  test/calibrator_test.cc test/feeder_test.cc test/instant_assembler_test.cc test/intrinsics_test.cc)
 target_link_libraries(calib_test PRIVATE asparagus_calib GTest::gtest_main)
 asparagus_warnings(calib_test)
 gtest_discover_tests(calib_test DISCOVERY_TIMEOUT 60)
