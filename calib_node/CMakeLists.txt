@@ -15,23 +15,27 @@ target_link_libraries(asparagus_calib PUBLIC asparagus_common asparagus_features
 asparagus_warnings(asparagus_calib)
 
 # Offline intrinsics from chessboard images, written into a rig config.
-add_executable(calib_intrinsics intrinsics_main.cc)
+add_executable(calib_intrinsics tools/intrinsics_main.cc)
 target_link_libraries(calib_intrinsics PRIVATE asparagus_calib opencv_imgcodecs)
 asparagus_warnings(calib_intrinsics)
 
 # A rig config displaced as a field deployment starts from (end-to-end checks of the online
 # calibration in deploy/run_system.sh --rig-perturbation).
-add_executable(calib_perturb_rig perturb_rig_main.cc)
+add_executable(calib_perturb_rig tools/perturb_rig_main.cc)
 target_link_libraries(calib_perturb_rig PRIVATE asparagus_common)
 asparagus_warnings(calib_perturb_rig)
 
-# The online calibration offline on a simulator dataset (the main job's bed) against its truth,
-# or a persisted calibration compared with it.
-add_executable(calib_dataset_eval dataset_eval_main.cc)
-target_link_libraries(calib_dataset_eval PRIVATE asparagus_calib asparagus_camera camera_node_config_proto
-  opencv_imgcodecs opencv_imgproc)
+# The online calibration offline on a dataset (sim/README.md's format) against its truth, or a
+# persisted calibration compared with it.
+add_executable(calib_dataset_eval tools/dataset_eval_main.cc)
+target_link_libraries(calib_dataset_eval PRIVATE asparagus_calib asparagus_camera asparagus_sim_dataset
+  camera_node_config_proto opencv_imgproc)
 target_compile_definitions(calib_dataset_eval PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(calib_dataset_eval)
+
+# The tools' --help and bad options, and calib_dataset_eval on another renderer's dataset layout.
+add_test(NAME calib_tools COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/tools_test.sh $<TARGET_FILE:sim_render>
+  $<TARGET_FILE:calib_dataset_eval> $<TARGET_FILE:calib_intrinsics> $<TARGET_FILE:calib_perturb_rig>)
 
 add_executable(calib_test
   test/synthetic.cc test/calibration_test.cc test/ground_plane_test.cc test/solver_test.cc test/solver_stages_test.cc

@@ -112,6 +112,89 @@ dds::Health ToDds(Health h) {
   }
 }
 
+// What the solve thread and the DDS callbacks share.
+struct Shared {
+  std::mutex mutex;  // the Feeder
+  std::condition_variable queued;
+  bool stop = false;
+};
+
+// Where the solve thread's results go.
+struct Outputs {
+  const config::Rig& rig;
+  const std::string& state_file;
+  TimeNs apply_delay_ns;
+  dds::Writer<topics::Calibration>& calibrations;
+  dds::ProgressPublisher& progress;
+};
+
+// The solve thread: feeds the queued instants to the calibrator, publishes and persists every
+// accepted calibration, and reports the progress.
+void RunSolves(const Outputs& out, Shared* shared, Feeder* feeder, Calibrator* calibrator) {
+  for (;;) {
+    InstantFeatures instant;
+    {
+      std::unique_lock<std::mutex> lock(shared->mutex);
+      shared->queued.wait(lock, [&] { return shared->stop || feeder->HasQueued(); });
+      if (shared->stop) return;
+      if (!feeder->Take(&instant)) {
+        out.progress.Publish(feeder->progress());
+        continue;
+      }
+    }
+    const TimeNs t0 = MonotonicNow();
+    const Update update = calibrator->AddInstant(instant);
+    const double solve_ms = ToSeconds(MonotonicNow() - t0) * 1e3;
+    std::string persist_problem;
+    if (update.kind == Update::Kind::kAccepted) {
+      out.calibrations.Write(ToMsg(calibrator->current(), out.rig, instant.stamp_ns + out.apply_delay_ns));
+      LogInfo(kComponent, "published ", update.message, " (solve ", solve_ms, " ms)");
+      persist_problem = Persist(out.state_file, calibrator->current());
+      if (!persist_problem.empty()) LogError(kComponent, "calibration not persisted: ", persist_problem);
+    } else if (update.kind == Update::Kind::kRejected) {
+      LogWarn(kComponent, update.message);
+    }
+    std::lock_guard<std::mutex> lock(shared->mutex);
+    feeder->Fed(instant, update, *calibrator, solve_ms, persist_problem);
+    out.progress.Publish(feeder->progress());
+  }
+}
+
+// Throws ConfigError when the solve options contradict the rig (checked here because it relates
+// the solve options to the rig file).
+Calibrator MakeCalibrator(const std::string& config_path, const config::Rig& rig, const config::CalibSolveOptions& options,
+                          const std::optional<Calibration>& persisted) {
+  try {
+    return Calibrator(rig, options, persisted);
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(config_path + ": solve: " + e.what() + "\n");
+  }
+}
+
+// Every 10 ms, releases the instants whose wait ran out; at diagnostics_rate_hz, reports.
+void PollUntilShutdown(const config::CalibNodeConfig& config, const std::string& state_file,
+                       const std::string& state_problem, Shared* shared, Feeder* feeder,
+                       dds::DiagnosticsPublisher* diagnostics) {
+  const TimeNs diagnostics_period = FromSeconds(1 / config.diagnostics_rate_hz());
+  TimeNs next_diagnostics = MonotonicNow();
+  while (!WaitForShutdown(std::chrono::milliseconds(10))) {
+    FeatureCounters counters;
+    SolveStatus status;
+    {
+      std::lock_guard<std::mutex> lock(shared->mutex);
+      feeder->Poll(MonotonicNow());
+      if (feeder->HasQueued()) shared->queued.notify_one();
+      if (MonotonicNow() < next_diagnostics) continue;
+      counters = feeder->counters();
+      status = feeder->status();
+    }
+    next_diagnostics = MonotonicNow() + diagnostics_period;
+    const StatusSummary summary = Summarise(status);
+    diagnostics->Publish(WallClockNow(), ToDds(summary.health), summary.message,
+                        Values(counters, status, state_file, state_problem));
+  }
+}
+
 int Run(const std::string& config_path) {
   const auto config = LoadConfig<config::CalibNodeConfig>(config_path);
   const config::Rig rig = LoadRig(ResolveConfigPath(config_path, config.rig_file()));
@@ -119,20 +202,13 @@ int Run(const std::string& config_path) {
   std::string state_problem;
   const std::optional<Calibration> persisted = LoadState(state_file, rig, &state_problem);
   if (!state_problem.empty()) LogWarn(kComponent, "state file ignored, starting from the nominal calibration: ", state_problem);
-  std::optional<Calibrator> calibrator;
-  try {
-    calibrator.emplace(rig, config.solve(), persisted);
-  } catch (const std::invalid_argument& e) {
-    // Checked here because it relates the solve options to the rig file.
-    throw ConfigError(config_path + ": solve: " + e.what() + "\n");
-  }
+  Calibrator calibrator = MakeCalibrator(config_path, rig, config.solve(), persisted);
 
   dds::LoadProfiles(config.dds(), config_path);
   dds::Participant participant(config.dds().domain_id(), "calib_node");
   dds::Writer<topics::Calibration> calibration_writer(participant);
   dds::DiagnosticsPublisher diagnostics(participant, "calib_node", "central");
   dds::ProgressPublisher progress_publisher(participant, "calib_node");
-  const TimeNs apply_delay = FromSeconds(config.apply_delay_s());
   if (persisted) {
     calibration_writer.Write(ToMsg(*persisted, rig, 0));
     LogInfo(kComponent, "published the persisted calibration version ", persisted->version, " from ", state_file);
@@ -142,49 +218,21 @@ int Run(const std::string& config_path) {
 
   // The feeder under `mutex`; the solves on a thread of their own, outside it, so that the DDS
   // callbacks never wait on Ceres.
-  std::mutex mutex;
-  std::condition_variable queued;
-  bool stop = false;
-  Feeder feeder(config, rig, *calibrator, persisted.has_value());
+  Shared shared;
+  std::mutex& mutex = shared.mutex;
+  Feeder feeder(config, rig, calibrator, persisted.has_value());
   const RigCameras cameras = CamerasOf(rig);
-  std::thread solver([&] {
-    for (;;) {
-      InstantFeatures instant;
-      {
-        std::unique_lock<std::mutex> lock(mutex);
-        queued.wait(lock, [&] { return stop || feeder.HasQueued(); });
-        if (stop) return;
-        if (!feeder.Take(&instant)) {
-          progress_publisher.Publish(feeder.progress());
-          continue;
-        }
-      }
-      const TimeNs t0 = MonotonicNow();
-      const Update update = calibrator->AddInstant(instant);
-      const double solve_ms = ToSeconds(MonotonicNow() - t0) * 1e3;
-      std::string persist_problem;
-      if (update.kind == Update::Kind::kAccepted) {
-        calibration_writer.Write(ToMsg(calibrator->current(), rig, instant.stamp_ns + apply_delay));
-        LogInfo(kComponent, "published ", update.message, " (solve ", solve_ms, " ms)");
-        persist_problem = Persist(state_file, calibrator->current());
-        if (!persist_problem.empty()) LogError(kComponent, "calibration not persisted: ", persist_problem);
-      } else if (update.kind == Update::Kind::kRejected) {
-        LogWarn(kComponent, update.message);
-      }
-      std::lock_guard<std::mutex> lock(mutex);
-      feeder.Fed(instant, update, *calibrator, solve_ms, persist_problem);
-      progress_publisher.Publish(feeder.progress());
-    }
-  });
+  const Outputs outputs{rig, state_file, FromSeconds(config.apply_delay_s()), calibration_writer, progress_publisher};
+  std::thread solver([&] { RunSolves(outputs, &shared, &feeder, &calibrator); });
   struct Joiner {
     std::function<void()> f;
     ~Joiner() { f(); }
   } join_solver{[&] {
     {
       std::lock_guard<std::mutex> lock(mutex);
-      stop = true;
+      shared.stop = true;
     }
-    queued.notify_one();
+    shared.queued.notify_one();
     solver.join();
   }};
 
@@ -198,7 +246,7 @@ int Run(const std::string& config_path) {
           encoding_problem.empty() ? feeder.Add(FromMsg(msg), MonotonicNow()) : feeder.Refuse(encoding_problem);
       if (arrival != Feeder::Arrival::kJoined) progress_publisher.Publish(feeder.progress());
       if (arrival == Feeder::Arrival::kRefused) problem = feeder.counters().last_dropped_reason;
-      if (feeder.HasQueued()) queued.notify_one();
+      if (feeder.HasQueued()) shared.queued.notify_one();
     }
     uint64_t held = 0;
     if (!problem.empty() && drop_log.Allow(MonotonicNow(), &held)) {
@@ -217,24 +265,7 @@ int Run(const std::string& config_path) {
   }
   LogInfo(kComponent, "started: ", rig.camera_size(), " cameras, state file ", state_file, ", current version ",
           persisted ? persisted->version : 0u);
-  const TimeNs diagnostics_period = FromSeconds(1 / config.diagnostics_rate_hz());
-  TimeNs next_diagnostics = MonotonicNow();
-  while (!WaitForShutdown(std::chrono::milliseconds(10))) {
-    FeatureCounters counters;
-    SolveStatus status;
-    {
-      std::lock_guard<std::mutex> lock(mutex);
-      feeder.Poll(MonotonicNow());
-      if (feeder.HasQueued()) queued.notify_one();
-      if (MonotonicNow() < next_diagnostics) continue;
-      counters = feeder.counters();
-      status = feeder.status();
-    }
-    next_diagnostics = MonotonicNow() + diagnostics_period;
-    const StatusSummary summary = Summarise(status);
-    diagnostics.Publish(WallClockNow(), ToDds(summary.health), summary.message,
-                        Values(counters, status, state_file, state_problem));
-  }
+  PollUntilShutdown(config, state_file, state_problem, &shared, &feeder, &diagnostics);
   return 0;
 }
 

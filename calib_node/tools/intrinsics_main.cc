@@ -1,7 +1,5 @@
 // calib_intrinsics: a camera's intrinsics and distortion from chessboard images, written into a
-// rig config.
-//   calib_intrinsics --rig rig.pbtxt --camera cam0 --board 9x6 --square-m 0.025 --out new.pbtxt
-//                    [--k3] image1.png image2.png ...
+// rig config (--help for the options).
 #include <google/protobuf/text_format.h>
 
 #include <cstdio>
@@ -12,47 +10,39 @@
 #include <vector>
 
 #include "calib_node/intrinsics.h"
+#include "calib_node/tools/args.h"
 #include "common/config.h"
 #include "common/rig.h"
 
+namespace {
+
+constexpr const char* kUsage =
+    "usage: calib_intrinsics --rig rig.pbtxt --camera ID --out out.pbtxt [--board COLSxROWS] [--square-m 0.025]\n"
+    "                        [--k3] image1.png image2.png ...\n"
+    "  --board: the chessboard's inner corners (default 9x6); --square-m: a square's side, metres;\n"
+    "  --k3: estimate k3 too (default k3 = 0). Writes the camera's intrinsics and image size into a\n"
+    "  copy of the rig config.\n";
+
+}  // namespace
+
 int main(int argc, char** argv) {
   using namespace asparagus;
-  std::string rig_path, camera_id, out_path, board_text = "9x6";
-  double square_m = 0.025;
+  const calib::tools::Args args(argc, argv, "calib_intrinsics", kUsage, {"--rig", "--camera", "--out", "--board", "--square-m"},
+                                {"--k3"}, true);
+  const std::string rig_path = args.Text("--rig"), camera_id = args.Text("--camera"), out_path = args.Text("--out");
+  const std::string board_text = args.Text("--board", "9x6");
+  const double square_m = args.Number("--square-m", 0.025);
   calib::IntrinsicsOptions intrinsics_options;
-  std::vector<std::string> image_paths;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::cerr << "calib_intrinsics: " << arg << " needs a value\n";
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    if (arg == "--rig") rig_path = value();
-    else if (arg == "--camera") camera_id = value();
-    else if (arg == "--out") out_path = value();
-    else if (arg == "--board") board_text = value();
-    else if (arg == "--square-m") square_m = std::stod(value());
-    else if (arg == "--k3") intrinsics_options.estimate_k3 = true;
-    else if (!arg.empty() && arg[0] == '-') {
-      std::cerr << "calib_intrinsics: unknown option " << arg << "\n";
-      return 2;
-    } else image_paths.push_back(arg);
-  }
+  intrinsics_options.estimate_k3 = args.Has("--k3");
+  const std::vector<std::string>& image_paths = args.positional();
   if (rig_path.empty() || camera_id.empty() || out_path.empty() || image_paths.empty()) {
-    std::cerr << "usage: calib_intrinsics --rig rig.pbtxt --camera ID --out out.pbtxt "
-                 "[--board COLSxROWS (inner corners, default 9x6)] [--square-m 0.025] [--k3 (estimate k3; "
-                 "default k3 = 0)] images...\n";
-    return 2;
+    args.Fail("--rig, --camera, --out and at least one image are required");
   }
   calib::Chessboard board;
   board.square_m = square_m;
   if (std::sscanf(board_text.c_str(), "%dx%d", &board.inner_cols, &board.inner_rows) != 2 ||
       board.inner_cols < 2 || board.inner_rows < 2 || square_m <= 0) {
-    std::cerr << "calib_intrinsics: bad board '" << board_text << "' or square " << square_m << "\n";
-    return 2;
+    args.Fail("bad board '" + board_text + "' or square " + args.Text("--square-m", "0.025"));
   }
   try {
     config::Rig rig = LoadRig(rig_path);

@@ -4,7 +4,7 @@
 // displacements removed (the rig origin is defined by the camera cluster as the drawing places it).
 // The same displacement as calib_sim_test's starts for the same seed. With `--baseline A,B` it
 // also prints the distance between the optical centres of cameras A and B in the input rig (what a
-// tape measure on the real rig gives: calib_node's `baseline_m`).
+// tape measure on the real rig gives: calib_node's `baseline_m`). --help for the options.
 #include <google/protobuf/text_format.h>
 
 #include <cstdio>
@@ -12,6 +12,7 @@
 #include <iostream>
 #include <string>
 
+#include "calib_node/tools/args.h"
 #include "common/config.h"
 #include "common/rig.h"
 
@@ -26,42 +27,22 @@ int Index(const config::Rig& rig, const std::string& id) {
   return -1;
 }
 
+constexpr const char* kUsage =
+    "usage: calib_perturb_rig --rig rig.pbtxt --out perturbed.pbtxt [--rotation-deg 1.5] [--translation-m 0.01]\n"
+    "                         [--seed 1] [--baseline CAM_A,CAM_B]\n"
+    "  Every camera displaced by --rotation-deg about a random axis and --translation-m in a random\n"
+    "  direction (seeded); --baseline prints the distance between two cameras' optical centres.\n";
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string rig_path, out_path, baseline;
-  double rotation_deg = 1.5, translation_m = 0.01;
-  unsigned long seed = 1;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::cerr << "calib_perturb_rig: " << arg << " needs a value\n";
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    try {
-      if (arg == "--rig") rig_path = value();
-      else if (arg == "--out") out_path = value();
-      else if (arg == "--rotation-deg") rotation_deg = std::stod(value());
-      else if (arg == "--translation-m") translation_m = std::stod(value());
-      else if (arg == "--seed") seed = std::stoul(value());
-      else if (arg == "--baseline") baseline = value();
-      else {
-        std::cerr << "calib_perturb_rig: unknown option " << arg << "\n";
-        return 2;
-      }
-    } catch (const std::exception&) {
-      std::cerr << "calib_perturb_rig: bad number for " << arg << "\n";
-      return 2;
-    }
-  }
-  if (rig_path.empty() || out_path.empty() || rotation_deg < 0 || translation_m < 0) {
-    std::cerr << "usage: calib_perturb_rig --rig rig.pbtxt --out perturbed.pbtxt [--rotation-deg 1.5] "
-                 "[--translation-m 0.01] [--seed 1] [--baseline CAM_A,CAM_B]\n";
-    return 2;
-  }
+  const calib::tools::Args args(argc, argv, "calib_perturb_rig", kUsage,
+                                {"--rig", "--out", "--rotation-deg", "--translation-m", "--seed", "--baseline"});
+  const std::string rig_path = args.Text("--rig"), out_path = args.Text("--out"), baseline = args.Text("--baseline");
+  const double rotation_deg = args.Number("--rotation-deg", 1.5), translation_m = args.Number("--translation-m", 0.01);
+  const long seed = args.Integer("--seed", 1, 0);
+  if (rig_path.empty() || out_path.empty()) args.Fail("--rig and --out are required");
+  if (rotation_deg < 0 || translation_m < 0) args.Fail("--rotation-deg and --translation-m must not be negative");
   try {
     const config::Rig truth = LoadRig(rig_path);
     if (!baseline.empty()) {
