@@ -12,10 +12,7 @@
 namespace asparagus::calib::internal {
 namespace {
 
-// In a narrow window a keypoint often has one candidate, which passes the ratio test alone; a
-// cap on the distance then keeps unrelated texture out (random ORB pairs differ by ~128 bits).
-constexpr int kMaxFineHamming = 100;
-constexpr double kFineWindowPx = 20;  // windows below this are fine ones
+constexpr double kFineWindowPx = 20;  // windows below this are fine ones (fine_max_hamming applies)
 constexpr int kNone = 1 << 30;
 
 // Mutual best matches that pass Lowe's ratio both ways, keypoints of b competing only within the
@@ -112,7 +109,7 @@ double MedianSampsonPx(const IndexPairs& matches, const std::vector<Eigen::Vecto
 
 config::CalibSolveOptions CoarseOptions(const config::CalibSolveOptions& options) {
   config::CalibSolveOptions coarse = options;
-  coarse.set_min_pair_matches(std::min(options.min_pair_matches(), 12u));
+  coarse.set_min_pair_matches(std::min(options.min_pair_matches(), options.coarse_min_pair_matches()));
   return coarse;
 }
 
@@ -194,7 +191,7 @@ IndexPairs MatchNormalised(const cv::Mat& dist, const std::vector<Eigen::Vector2
                            const std::vector<std::optional<Eigen::Vector2d>>* predicted, double window_px,
                            const config::CalibSolveOptions& options) {
   if (dist.rows < 2 || dist.cols < 2) return {};
-  const int max_distance = predicted && window_px < kFineWindowPx ? kMaxFineHamming : 256;
+  const int max_distance = predicted && window_px < kFineWindowPx ? static_cast<int>(options.fine_max_hamming()) : 256;
   const IndexPairs candidates =
       MutualBest(dist, nb, predicted, window_px / focal_px, max_distance, options.match_ratio());
   if (candidates.size() < std::max<size_t>(options.min_pair_matches(), 5)) return {};

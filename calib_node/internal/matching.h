@@ -19,7 +19,8 @@ namespace asparagus::calib::internal {
 using IndexPairs = std::vector<std::pair<int, int>>;
 
 // The options of the coarse pass: matching within the wide window finds a few dozen matches per
-// pair on soil, so pairs with fewer than min_pair_matches (down to 12) still count there.
+// pair on soil, so pairs with fewer than min_pair_matches (down to coarse_min_pair_matches)
+// still count there.
 config::CalibSolveOptions CoarseOptions(const config::CalibSolveOptions& options);
 
 // a's rows against b's: CV_32S, one row per keypoint of a.

@@ -44,11 +44,12 @@ Result<InstantGrounds> FitInstantGrounds(const Adjusted& adjusted, const std::ve
   std::vector<bool> on_ground(points.size(), false);
   size_t most_seen = 0;
   std::string failure;
+  const size_t min_points = options.min_instant_ground_points();
   for (size_t t = 0; t < by_instant.size(); ++t) {
     const std::vector<int>& seen = by_instant[t];
     if (!adjusted.T_rig_world[t]) continue;
     most_seen = std::max(most_seen, seen.size());
-    if (seen.size() < kMinInstantGroundPoints) continue;
+    if (seen.size() < min_points) continue;
     std::vector<Eigen::Vector3d> p_rig;
     for (int i : seen) p_rig.push_back(*adjusted.T_rig_world[t] * points[static_cast<size_t>(i)]);
     const auto fit = FitGroundPlane(p_rig, options.ground_inlier_mm() * 1e-3,
@@ -57,10 +58,10 @@ Result<InstantGrounds> FitInstantGrounds(const Adjusted& adjusted, const std::ve
       failure = fit.reason();
       continue;
     }
-    if (fit.value().inliers.size() < kMinInstantGroundPoints) {
+    if (fit.value().inliers.size() < min_points) {
       failure = "ground plane: at most " + std::to_string(fit.value().inliers.size()) + " of " +
                 std::to_string(seen.size()) + " points of one instant on a plane (need " +
-                std::to_string(kMinInstantGroundPoints) + ")";
+                std::to_string(min_points) + ")";
       continue;
     }
     const GroundPlane& g = fit.value().plane;
@@ -77,7 +78,7 @@ Result<InstantGrounds> FitInstantGrounds(const Adjusted& adjusted, const std::ve
   if (out.instants.empty()) {
     if (failure.empty()) {
       failure = "ground plane: only " + std::to_string(most_seen) + " triangulated points at the best-seen instant (need " +
-                std::to_string(kMinInstantGroundPoints) + ")";
+                std::to_string(min_points) + ")";
     }
     return Result<InstantGrounds>::Failure(failure);
   }

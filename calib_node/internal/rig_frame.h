@@ -13,9 +13,6 @@
 
 namespace asparagus::calib::internal {
 
-// Instants with fewer points than this (seen then, or on their plane) have no ground of their own.
-constexpr size_t kMinInstantGroundPoints = 20;
-
 // The mean of the instants' ground planes, in the adjusted (solve) rig frame.
 struct InstantGrounds {
   std::vector<int> instants;  // those with a ground plane, ascending
@@ -30,7 +27,9 @@ struct InstantGrounds {
 // then, in that instant's rig frame; their mean. One plane through all the points in the world
 // would suffer from the reconstruction's drift along the travel (temporal matches are its weakest
 // links: over 16 instants on the farm preset only 59 % of the points fitted one 3 mm band), and
-// a rotation error of one instant's pose would tilt the mean. Fails without any instant's plane.
+// a rotation error of one instant's pose would tilt the mean. An instant with fewer than
+// min_instant_ground_points points seen then, or on its plane, is left out. Fails without any
+// instant's plane.
 Result<InstantGrounds> FitInstantGrounds(const Adjusted& adjusted, const std::vector<Track>& tracks,
                                          const config::CalibSolveOptions& options);
 

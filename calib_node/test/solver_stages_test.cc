@@ -307,7 +307,7 @@ TEST(SolverStagesTest, InstantGroundsAreTheMeanOfEachInstantsPlane) {
   EXPECT_EQ(g.value().ground_points, static_cast<int>(w.points.size()));
   EXPECT_LT(g.value().plane_residual_mm, 1e-6);
 
-  tracks.resize(kMinInstantGroundPoints - 1);
+  tracks.resize(test::TestSolveOptions().min_instant_ground_points() - 1);  // 19
   const Result<InstantGrounds> few = FitInstantGrounds(adjusted, tracks, test::TestSolveOptions());
   ASSERT_FALSE(few.ok());
   EXPECT_EQ(few.reason(), "ground plane: only 19 triangulated points at the best-seen instant (need 20)");
