@@ -1,7 +1,5 @@
 // calib_intrinsics: a camera's intrinsics and distortion from chessboard images, written into a
 // rig config (--help for the options).
-#include <google/protobuf/text_format.h>
-
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -11,6 +9,7 @@
 
 #include "calib_node/intrinsics.h"
 #include "calib_node/tools/args.h"
+#include "calib_node/tools/write_rig.h"
 #include "common/config.h"
 #include "common/rig.h"
 
@@ -64,10 +63,7 @@ int main(int argc, char** argv) {
       std::cerr << "calib_intrinsics: rig " << rig_path << " has no camera '" << camera_id << "'\n";
       return 1;
     }
-    std::string text;
-    google::protobuf::TextFormat::PrintToString(rig, &text);
-    std::ofstream out(out_path);
-    if (!(out << text)) {
+    if (!calib::tools::WriteRig(rig, out_path)) {
       std::cerr << "calib_intrinsics: cannot write " << out_path << "\n";
       return 1;
     }

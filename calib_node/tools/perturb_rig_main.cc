@@ -5,14 +5,13 @@
 // The same displacement as calib_sim_test's starts for the same seed. With `--baseline A,B` it
 // also prints the distance between the optical centres of cameras A and B in the input rig (what a
 // tape measure on the real rig gives: calib_node's `baseline_m`). --help for the options.
-#include <google/protobuf/text_format.h>
-
 #include <cstdio>
 #include <fstream>
 #include <iostream>
 #include <string>
 
 #include "calib_node/tools/args.h"
+#include "calib_node/tools/write_rig.h"
 #include "common/config.h"
 #include "common/rig.h"
 
@@ -57,10 +56,7 @@ int main(int argc, char** argv) {
                                         ToPose(truth.camera(b).t_rig_cam()).translation()).norm());
     }
     const config::Rig out = PerturbedRig(truth, rotation_deg, translation_m, static_cast<uint32_t>(seed));
-    std::string text;
-    google::protobuf::TextFormat::PrintToString(out, &text);
-    std::ofstream file(out_path);
-    if (!(file << text)) {
+    if (!calib::tools::WriteRig(out, out_path)) {
       std::cerr << "calib_perturb_rig: cannot write " << out_path << "\n";
       return 1;
     }
