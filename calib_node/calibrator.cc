@@ -123,7 +123,7 @@ Update Calibrator::AddInstant(const InstantFeatures& raw) {
   return {};
 }
 
-Update Calibrator::SolveBuffered(int recover_camera) {
+SolveProblem Calibrator::Problem(int recover_camera) const {
   SolveProblem problem;
   problem.cameras = cameras_;
   for (const std::string& id : cameras_.ids) problem.prior_T_rig_cam.push_back(current_.Find(id)->T_rig_cam);
@@ -133,11 +133,11 @@ Update Calibrator::SolveBuffered(int recover_camera) {
   problem.scale_b = scale_b_;
   problem.baseline_m = baseline_m_;
   problem.centroid_xy_m = nominal_centroid_xy_;
-  const TimeNs stamp = buffer_.back().stamp_ns;
-  std::vector<InstantFeatures> instants;
-  instants.swap(buffer_);
+  return problem;
+}
 
-  // Every camera must take part in a full solve; one that sent nothing cannot be calibrated.
+std::optional<std::string> Calibrator::SilentCamera(const std::vector<InstantFeatures>& instants,
+                                                    int recover_camera) const {
   for (size_t c = 0; c < cameras_.ids.size(); ++c) {
     int with_features = 0;
     for (const InstantFeatures& i : instants) {
@@ -146,15 +146,26 @@ Update Calibrator::SolveBuffered(int recover_camera) {
       }
     }
     if (with_features == 0 && (recover_camera < 0 || static_cast<int>(c) == recover_camera)) {
-      return Reject("camera '" + cameras_.ids[c] + "' sent no features in " +
-                    std::to_string(instants.size()) + " instants; calibration kept");
+      return "camera '" + cameras_.ids[c] + "' sent no features in " + std::to_string(instants.size()) + " instants";
     }
   }
+  return std::nullopt;
+}
+
+Update Calibrator::SolveBuffered(int recover_camera) {
+  const SolveProblem problem = Problem(recover_camera);
+  const TimeNs stamp = buffer_.back().stamp_ns;
+  std::vector<InstantFeatures> instants;
+  instants.swap(buffer_);
+  // Every camera must take part in a full solve; one that sent nothing cannot be calibrated.
+  if (auto silent = SilentCamera(instants, recover_camera)) return Reject(*silent + "; calibration kept");
   const Result<Solution> solved = Solve(problem, instants, options_);
   if (!solved.ok()) return Reject(solved.reason() + "; calibration kept");
   if (auto problem_text = Check(solved.value())) return Reject(*problem_text + "; calibration kept");
+  return Accept(solved.value(), stamp, recover_camera);
+}
 
-  const Solution& s = solved.value();
+Update Calibrator::Accept(const Solution& s, TimeNs stamp, int recover_camera) {
   Calibration next;
   next.version = current_.version + 1;
   next.stamp_ns = stamp;
@@ -186,8 +197,7 @@ Update Calibrator::SolveBuffered(int recover_camera) {
               (pool_.size() > 1 ? ", mean of " + std::to_string(pool_.size()) + " solves" : "")};
 }
 
-std::optional<std::string> Calibrator::Check(const Solution& s) {
-  accepted_jump_ = false;
+std::optional<std::string> Calibrator::CheckQuality(const Solution& s) const {
   const Quality& q = s.quality;
   if (q.points_used < static_cast<int>(options_.min_points())) {
     return "only " + std::to_string(q.points_used) + " points (need " +
@@ -213,6 +223,12 @@ std::optional<std::string> Calibrator::Check(const Solution& s) {
     return "ground plane residual " + Num(q.plane_residual_mm, 2) + " mm above " +
            Num(options_.max_plane_residual_mm(), 2) + " mm";
   }
+  return std::nullopt;
+}
+
+std::optional<std::string> Calibrator::Check(const Solution& s) {
+  accepted_jump_ = false;
+  if (auto problem = CheckQuality(s)) return problem;
   const bool first = current_.version == 0;
   const double limit_m = first ? options_.max_from_nominal_m() : options_.max_jump_m();
   const double limit_rad = (first ? options_.max_from_nominal_deg() : options_.max_jump_deg()) * kDeg;

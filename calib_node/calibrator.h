@@ -62,8 +62,17 @@ class Calibrator {
   int recovering() const { return recovering_; }
 
  private:
+  // The solve of the buffered instants: the full one, or (recover_camera >= 0) that camera's alone.
+  SolveProblem Problem(int recover_camera) const;
+  // A camera that sent no features in the instants and must take part, named.
+  std::optional<std::string> SilentCamera(const std::vector<InstantFeatures>& instants, int recover_camera) const;
   Update SolveBuffered(int recover_camera);
+  // The next version from a solution that passed the checks (averaged with the pool).
+  Update Accept(const Solution& solution, TimeNs stamp, int recover_camera);
+  // The solution's problem, or nullopt: its quality figures, then its change from the current
+  // calibration (a change beyond a knock passes once sustain_solves agree; accepted_jump_ says so).
   std::optional<std::string> Check(const Solution& solution);
+  std::optional<std::string> CheckQuality(const Solution& solution) const;
   Update Reject(std::string reason);
   void WatchDrift(const InstantFeatures& instant);
 
