@@ -1,7 +1,9 @@
-// calib_node CONFIG: the rig's online calibration process (issue 7). Groups the cameras' sparse
-// features (rt/asparagus/calib_features) by trigger instant, feeds them to the calibration library
-// on a thread of its own, publishes every accepted calibration (rt/asparagus/calibration, reliable,
-// transient local, keep last 1), keeps the last good one on disk and reports on rt/diagnostics.
+// calib_node CONFIG: the rig's online calibration process (issue 7). Wires the library to DDS,
+// configuration, the state file and time: the cameras' sparse features (rt/asparagus/calib_features)
+// go through the Feeder (checks, join by trigger instant, queue, feed rate: calib_node/feeder.h) to
+// the Calibrator on a thread of its own; every accepted calibration is published
+// (rt/asparagus/calibration, reliable, transient local, keep last 1) and persisted
+// (node/state_file.h); the progress goes to rt/asparagus/progress, the status to rt/diagnostics.
 //
 // Versions: only calibrations with version >= 1 are ever published, i.e. the one persisted by an
 // earlier run (republished at start, so late joiners get it) and the ones accepted since. Version

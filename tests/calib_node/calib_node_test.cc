@@ -2,7 +2,8 @@
 // them) from a perturbed nominal start give calibration version 1 close to the simulator truth;
 // it is persisted and republished to a late joiner after a restart; a camera that never sends
 // gives no version and a reason; malformed features are dropped and counted; a bad state file is
-// reported and ignored; a bad config exits with code 2.
+// reported and ignored; a full disk is reported and the last good state kept; a bad config exits
+// with code 2.
 //
 // Features: lab preset, 8 instants at 5 Hz rendered at 1024 x 768 BAYER_RG8, turned grey as
 // camera_node does, with the deployed feature
@@ -361,6 +362,32 @@ TEST_F(CalibNodeTest, BadStateFileIsReportedAndIgnored) {
   EXPECT_EQ(Figure("calibration_version"), 0);
   EXPECT_EQ(Value("state"), "calibrating");
   EXPECT_EQ(Received(), 0u);
+}
+
+TEST_F(CalibNodeTest, AFullDiskIsReportedAndTheLastGoodStateKept) {
+  LabFeatures();
+  // The last good state: version 1 (the start rig's poses); its next version's temporary file on
+  // a device that is always full.
+  calib::Calibration last_good = calib::NominalCalibration(StartRig());
+  last_good.version = 1;
+  std::filesystem::create_directories(dir_.path() + "/state");
+  const std::string state = dir_.Write("state/calibration.pbtxt", calib::SaveCalibration(last_good));
+  std::filesystem::create_symlink("/dev/full", state + ".tmp");
+  StartNode();
+  ASSERT_TRUE(AwaitVersion(1, 10s).has_value()) << "the persisted calibration was not republished";
+  SendSequence();
+  ASSERT_TRUE(AwaitVersion(2, 60s).has_value()) << message_ << "; last result " << Value("last_result");
+  ASSERT_TRUE(WaitUntil([&] { return !Value("persist_problem").empty(); }, 5s));
+  EXPECT_EQ(Value("persist_problem"), state + ".tmp: No space left on device");
+  EXPECT_NE(message_.find("not persisted: " + state + ".tmp: No space left on device"), std::string::npos) << message_;
+  EXPECT_EQ(Figure("calibration_version"), 2);
+  // The state file still holds version 1, whole.
+  std::stringstream text;
+  text << std::ifstream(state).rdbuf();
+  const calib::Result<calib::Calibration> kept = calib::LoadCalibration(text.str(), state, StartRig());
+  ASSERT_TRUE(kept.ok()) << kept.reason();
+  EXPECT_EQ(kept.value().version, 1u);
+  EXPECT_TRUE(node_->Running());
 }
 
 TEST_F(CalibNodeTest, BadConfigExitsWithCode2) {
