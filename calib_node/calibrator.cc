@@ -5,6 +5,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "calib_node/feature_check.h"
+#include "calib_node/internal/matching.h"
 #include "common/rig.h"
 
 namespace asparagus::calib {
@@ -24,10 +26,8 @@ constexpr double kDeg = M_PI / 180;
 
 Calibrator::Calibrator(const config::Rig& rig, const config::CalibSolveOptions& options,
                        std::optional<Calibration> start)
-    : options_(options) {
+    : options_(options), cameras_(CamerasOf(rig)) {
   for (const config::Camera& camera : rig.camera()) {
-    cameras_.ids.push_back(camera.id());
-    cameras_.models.push_back(ToCameraModel(camera));
     nominal_.push_back(ToPose(camera.t_rig_cam()));
     nominal_centroid_xy_ += nominal_.back().translation().head<2>();
   }
@@ -57,7 +57,7 @@ Update Calibrator::Reject(std::string reason) {
 void Calibrator::WatchDrift(const InstantFeatures& instant) {
   std::vector<Pose3> poses;
   for (const std::string& id : cameras_.ids) poses.push_back(current_.Find(id)->T_rig_cam);
-  diagnostics_.last_epipolar = EpipolarErrors(cameras_, poses, instant, options_);
+  diagnostics_.last_epipolar = internal::EpipolarErrors(cameras_, poses, instant, options_);
   // The suspect: the one camera in every pair above the threshold, with some pair below it
   // (so that a rig-wide change is not blamed on one camera).
   const int n = static_cast<int>(cameras_.ids.size());
@@ -98,23 +98,10 @@ Update Calibrator::AddInstant(const InstantFeatures& raw) {
   InstantFeatures instant;
   instant.stamp_ns = raw.stamp_ns;
   for (const CameraFeatures& f : raw.cameras) {
-    const int c = cameras_.Index(f.camera_id);
-    std::string problem;
-    if (c < 0) {
-      problem = "unknown camera '" + f.camera_id + "'";
-    } else if (f.descriptors.rows != static_cast<int>(f.keypoints.size()) ||
-               (f.descriptors.rows > 0 && (f.descriptors.cols != 32 || f.descriptors.type() != CV_8UC1))) {
-      problem = "camera '" + f.camera_id + "': " + std::to_string(f.keypoints.size()) +
-                " keypoints but descriptors of " + std::to_string(f.descriptors.rows) + "x" +
-                std::to_string(f.descriptors.cols) + " (need 32-byte ORB rows)";
-    } else if (f.image_width_px != cameras_.models[static_cast<size_t>(c)].width_px ||
-               f.image_height_px != cameras_.models[static_cast<size_t>(c)].height_px) {
-      problem = "camera '" + f.camera_id + "': image " + std::to_string(f.image_width_px) + "x" +
-                std::to_string(f.image_height_px) + " differs from the rig config's";
-    }
+    std::string problem = CheckFeatures(f, cameras_);
     if (!problem.empty()) {
       ++diagnostics_.dropped_features;
-      diagnostics_.last_dropped_reason = problem;
+      diagnostics_.last_dropped_reason = std::move(problem);
       continue;
     }
     instant.cameras.push_back(f);
@@ -136,7 +123,7 @@ Update Calibrator::AddInstant(const InstantFeatures& raw) {
   return {};
 }
 
-Update Calibrator::SolveBuffered(int recover_camera) {
+SolveProblem Calibrator::Problem(int recover_camera) const {
   SolveProblem problem;
   problem.cameras = cameras_;
   for (const std::string& id : cameras_.ids) problem.prior_T_rig_cam.push_back(current_.Find(id)->T_rig_cam);
@@ -146,11 +133,11 @@ Update Calibrator::SolveBuffered(int recover_camera) {
   problem.scale_b = scale_b_;
   problem.baseline_m = baseline_m_;
   problem.centroid_xy_m = nominal_centroid_xy_;
-  const TimeNs stamp = buffer_.back().stamp_ns;
-  std::vector<InstantFeatures> instants;
-  instants.swap(buffer_);
+  return problem;
+}
 
-  // Every camera must take part in a full solve; one that sent nothing cannot be calibrated.
+std::optional<std::string> Calibrator::SilentCamera(const std::vector<InstantFeatures>& instants,
+                                                    int recover_camera) const {
   for (size_t c = 0; c < cameras_.ids.size(); ++c) {
     int with_features = 0;
     for (const InstantFeatures& i : instants) {
@@ -159,15 +146,26 @@ Update Calibrator::SolveBuffered(int recover_camera) {
       }
     }
     if (with_features == 0 && (recover_camera < 0 || static_cast<int>(c) == recover_camera)) {
-      return Reject("camera '" + cameras_.ids[c] + "' sent no features in " +
-                    std::to_string(instants.size()) + " instants; calibration kept");
+      return "camera '" + cameras_.ids[c] + "' sent no features in " + std::to_string(instants.size()) + " instants";
     }
   }
+  return std::nullopt;
+}
+
+Update Calibrator::SolveBuffered(int recover_camera) {
+  const SolveProblem problem = Problem(recover_camera);
+  const TimeNs stamp = buffer_.back().stamp_ns;
+  std::vector<InstantFeatures> instants;
+  instants.swap(buffer_);
+  // Every camera must take part in a full solve; one that sent nothing cannot be calibrated.
+  if (auto silent = SilentCamera(instants, recover_camera)) return Reject(*silent + "; calibration kept");
   const Result<Solution> solved = Solve(problem, instants, options_);
   if (!solved.ok()) return Reject(solved.reason() + "; calibration kept");
   if (auto problem_text = Check(solved.value())) return Reject(*problem_text + "; calibration kept");
+  return Accept(solved.value(), stamp, recover_camera);
+}
 
-  const Solution& s = solved.value();
+Update Calibrator::Accept(const Solution& s, TimeNs stamp, int recover_camera) {
   Calibration next;
   next.version = current_.version + 1;
   next.stamp_ns = stamp;
@@ -199,8 +197,7 @@ Update Calibrator::SolveBuffered(int recover_camera) {
               (pool_.size() > 1 ? ", mean of " + std::to_string(pool_.size()) + " solves" : "")};
 }
 
-std::optional<std::string> Calibrator::Check(const Solution& s) {
-  accepted_jump_ = false;
+std::optional<std::string> Calibrator::CheckQuality(const Solution& s) const {
   const Quality& q = s.quality;
   if (q.points_used < static_cast<int>(options_.min_points())) {
     return "only " + std::to_string(q.points_used) + " points (need " +
@@ -226,6 +223,12 @@ std::optional<std::string> Calibrator::Check(const Solution& s) {
     return "ground plane residual " + Num(q.plane_residual_mm, 2) + " mm above " +
            Num(options_.max_plane_residual_mm(), 2) + " mm";
   }
+  return std::nullopt;
+}
+
+std::optional<std::string> Calibrator::Check(const Solution& s) {
+  accepted_jump_ = false;
+  if (auto problem = CheckQuality(s)) return problem;
   const bool first = current_.version == 0;
   const double limit_m = first ? options_.max_from_nominal_m() : options_.max_jump_m();
   const double limit_rad = (first ? options_.max_from_nominal_deg() : options_.max_jump_deg()) * kDeg;
