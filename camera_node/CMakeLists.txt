@@ -2,9 +2,8 @@
 asparagus_proto_library(camera_node_config_proto camera_node_config.proto learned_model.proto)
 
 # asparagus_camera: decoding, probability maps and the ground warp (issue 4, paper procedures 1, 2).
-add_library(asparagus_camera STATIC decode.cc probability_map.cc ground_warp.cc camera_pipeline.cc
-  feature_slots.cc)
-target_link_libraries(asparagus_camera PUBLIC asparagus_common camera_node_config_proto
+add_library(asparagus_camera STATIC probability_map.cc ground_warp.cc camera_pipeline.cc feature_slots.cc)
+target_link_libraries(asparagus_camera PUBLIC asparagus_common asparagus_frame camera_node_config_proto
   opencv_core opencv_imgproc)
 asparagus_warnings(asparagus_camera)
 # sqrt without errno vectorises (the PCA maps' gamma 1.5); nothing here reads errno.
@@ -13,7 +12,7 @@ set_source_files_properties(probability_map.cc PROPERTIES COMPILE_OPTIONS -fno-m
 
 # Tools (read files): the map of any image, training of LEARNED, the separation table.
 add_library(asparagus_camera_tools STATIC tools/evaluation.cc tools/image_input.cc)
-target_link_libraries(asparagus_camera_tools PUBLIC asparagus_camera opencv_imgcodecs PRIVATE asparagus_sim_proto)
+target_link_libraries(asparagus_camera_tools PUBLIC asparagus_camera opencv_imgcodecs PRIVATE asparagus_dataset)
 asparagus_warnings(asparagus_camera_tools)
 foreach(tool camera_map camera_train camera_separation)
   add_executable(${tool} tools/${tool}_main.cc)
@@ -28,7 +27,7 @@ target_link_libraries(camera_bench PRIVATE asparagus_camera opencv_calib3d bench
 target_compile_definitions(camera_bench PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(camera_bench)
 
-add_executable(camera_test test/decode_test.cc test/probability_map_test.cc test/ground_warp_test.cc
+add_executable(camera_test test/probability_map_test.cc test/ground_warp_test.cc
   test/pipeline_test.cc test/evaluation_test.cc test/feature_slots_test.cc)
 target_link_libraries(camera_test PRIVATE asparagus_camera_tools GTest::gtest_main)
 target_compile_definitions(camera_test PRIVATE MODEL_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models")

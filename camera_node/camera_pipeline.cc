@@ -4,7 +4,7 @@
 #include <string>
 #include <utility>
 
-#include "camera_node/decode.h"
+#include "common/frame_decode.h"
 #include "common/rig.h"
 
 namespace asparagus::camera {

@@ -7,7 +7,7 @@
 #include <memory>
 #include <mutex>
 
-#include "camera_node/frame.h"
+#include "common/frame.h"
 #include "camera_node/ground_warp.h"
 #include "camera_node/probability_map.h"
 #include "common/ground_tile.h"

@@ -8,7 +8,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "camera_node/decode.h"
+#include "common/frame_decode.h"
 
 namespace asparagus::camera {
 namespace {

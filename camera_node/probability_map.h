@@ -14,7 +14,7 @@
 #include <vector>
 
 #include "camera_node/camera_node_config.pb.h"
-#include "camera_node/frame.h"
+#include "common/frame.h"
 #include "camera_node/learned_model.pb.h"
 
 namespace asparagus::camera {

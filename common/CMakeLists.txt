@@ -17,6 +17,19 @@ target_link_libraries(asparagus_dds PUBLIC asparagus_common asparagus_msgs fastr
 target_compile_definitions(asparagus_dds PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(asparagus_dds)
 
+# asparagus_frame: a camera's raw frame and its decoding (every capture source, camera_node, the
+# calibration tools).
+add_library(asparagus_frame STATIC frame_decode.cc)
+target_link_libraries(asparagus_frame PUBLIC asparagus_common opencv_core opencv_imgproc)
+asparagus_warnings(asparagus_frame)
+
+# asparagus_gige_stream: the one way the project opens an Aravis stream (camera_node's capture, the
+# simulated cameras' tests and tools). Aravis only.
+add_library(asparagus_gige_stream STATIC gige_stream.cc)
+target_include_directories(asparagus_gige_stream PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(asparagus_gige_stream PUBLIC PkgConfig::ARAVIS)
+asparagus_warnings(asparagus_gige_stream)
+
 # asparagus_features: the sparse image features camera_node extracts and calib_node matches.
 add_library(asparagus_features STATIC features.cc)
 target_link_libraries(asparagus_features PUBLIC asparagus_common opencv_core opencv_features2d)

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <exception>
 #include <mutex>
+#include <string>
 #include <condition_variable>
 
 #include "common/config.h"
@@ -59,7 +60,13 @@ int RunMain(const char* program, const std::function<int()>& body) {
 
 int RunNodeMain(int argc, char** argv, const char* program, int (*run)(const std::string& config_path)) {
   return RunMain(program, [&]() -> int {
-    if (argc != 2) {
+    if (argc == 2 && (std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h")) {
+      std::printf("usage: %s CONFIG.pbtxt\n  Runs the node on the configuration (deploy/config/%s.pbtxt is the shipped "
+                  "example; config_check checks one). Stops on SIGINT or SIGTERM.\n",
+                  program, program);
+      return 0;
+    }
+    if (argc != 2 || argv[1][0] == '-') {
       std::fprintf(stderr, "usage: %s CONFIG.pbtxt\n", program);
       return kConfigErrorExitCode;
     }

@@ -169,7 +169,9 @@ done
 
 dds_args="\"--domain\", \"$domain\", \"--profiles\", \"$top/deploy/dds/qos.xml,$top/deploy/dds/single_host.xml\""
 if [ "$pace" = lockstep ]; then
-  serve_args="\"--pace\", \"lockstep\", $dds_args, \"--lockstep-calib\", \"--lockstep-wait\", \"monitor\""
+  # A calibration solve takes 30-70 s on a loaded 2-core machine: sim_serve's 60 s default would
+  # fire a trigger early (a stall) and the run would no longer be reproducible.
+  serve_args="\"--pace\", \"lockstep\", $dds_args, \"--lockstep-calib\", \"--lockstep-wait\", \"monitor\", \"--stall-timeout-s\", \"900\""
   [ "$odometry" = off ] || serve_args+=", \"--lockstep-odometry\", \"sim_odometry\""
 else
   serve_args="\"--wall-clock-stamps\", \"$out/stamps.txt\", \"--loop\", \"--start-together\"$serve_rate"

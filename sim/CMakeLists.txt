@@ -8,9 +8,17 @@ target_link_libraries(asparagus_sim PUBLIC asparagus_common asparagus_sim_proto 
   Threads::Threads PRIVATE opencv_imgcodecs opencv_imgproc)
 asparagus_warnings(asparagus_sim)
 
-# Datasets on disk (sim/README.md): writer and reader. Does files, so kept out of asparagus_sim.
-add_library(asparagus_sim_dataset STATIC dataset.cc trigger_schedule.cc)
-target_link_libraries(asparagus_sim_dataset PUBLIC asparagus_sim opencv_imgcodecs opencv_imgproc)
+# The dataset format (sim/README.md): its one reader and checks, and the trigger schedule of a
+# served dataset. Does files; needs only common/ and the truth's schema (camera_node's capture
+# replays datasets with it).
+add_library(asparagus_dataset STATIC dataset.cc trigger_schedule.cc)
+target_link_libraries(asparagus_dataset PUBLIC asparagus_common asparagus_sim_proto opencv_core opencv_imgcodecs
+  opencv_imgproc)
+asparagus_warnings(asparagus_dataset)
+
+# The simulator's writer of datasets.
+add_library(asparagus_sim_dataset STATIC dataset_writer.cc)
+target_link_libraries(asparagus_sim_dataset PUBLIC asparagus_sim asparagus_dataset)
 asparagus_warnings(asparagus_sim_dataset)
 
 # The simulator's version: a hash of every source that shapes a rendered dataset.

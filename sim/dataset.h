@@ -1,42 +1,20 @@
 // Datasets on disk in the format of sim/README.md: rig.pbtxt, frames.csv, truth.pbtxt and one
-// PNG folder per camera. The writer and the reader do files (the rest of the simulator does not).
+// PNG folder per camera; the one reader of the format (any renderer's, a recording's). It does
+// files (the simulator does not); the writer is sim/dataset_writer.h.
 #pragma once
 
 #include <opencv2/core/mat.hpp>
 
 #include <cstdint>
-#include <fstream>
 #include <string>
 #include <vector>
 
 #include "common/config/rig.pb.h"
 #include "common/geometry.h"
 #include "common/time.h"
-#include "sim/motion.h"
-#include "sim/render.h"
 #include "sim/sim.pb.h"
 
 namespace asparagus::sim {
-
-// Writes a dataset frame by frame. Errors (cannot create or write a file) throw
-// std::runtime_error naming the path.
-class DatasetWriter {
- public:
-  // Creates `dir` and a folder per camera (and labels/ when `labels`), writes rig.pbtxt with
-  // every camera's source set to dataset { path: "." realtime: true }, opens frames.csv.
-  DatasetWriter(const std::string& dir, const config::Rig& rig, bool labels);
-  // Writes the delivered cameras' PNGs (images in rig order; an empty raw is a dropped frame, and
-  // writes no PNG) and the frame's row of frames.csv.
-  void WriteFrame(const FrameState& frame, const std::vector<CameraImage>& images);
-  // Writes truth.pbtxt and flushes frames.csv.
-  void Finish(const truth::Truth& truth);
-
- private:
-  std::string dir_;
-  config::Rig rig_;
-  bool labels_;
-  std::ofstream csv_;
-};
 
 struct DatasetRow {
   int64_t frame_index = 0;
@@ -57,6 +35,8 @@ struct Dataset {
 // frames.csv without a needed column, a cell that is not a number, stamps or frame indices that do
 // not increase, a pose that is not one, a truth file that does not parse.
 Dataset ReadDataset(const std::string& dir);
+// frames.csv alone (as ReadDataset checks it, but for the delivered masks' camera count).
+std::vector<DatasetRow> ReadFramesCsv(const std::string& dir);
 // ReadDataset, then what a run needs beyond it: a truth with objects and the rig's pose at every
 // frame, the PNG of every delivered frame with the rig's size and channels (from its header), and
 // every camera seeing part of the ground region. Throws asparagus::ConfigError listing every problem.

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "sim/dataset.h"
+#include "sim/dataset_writer.h"
 #include "sim/sim_version.h"
 #include "sim/sequence.h"
 #include "sim/truth.h"

@@ -6,9 +6,9 @@ target_compile_definitions(asparagus_test_support PUBLIC ASPARAGUS_SOURCE_DIR="$
 asparagus_warnings(asparagus_test_support)
 
 add_executable(common_test common/config_test.cc common/features_test.cc common/geometry_test.cc
-  common/lockstep_test.cc common/stamp_joiner_test.cc
+  common/frame_decode_test.cc common/lockstep_test.cc common/stamp_joiner_test.cc
   common/stats_test.cc common/worker_test.cc)
-target_link_libraries(common_test PRIVATE asparagus_common asparagus_features asparagus_test_support
+target_link_libraries(common_test PRIVATE asparagus_common asparagus_features asparagus_frame asparagus_test_support
   GTest::gtest_main opencv_imgproc)
 target_compile_definitions(common_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(common_test)
@@ -103,3 +103,14 @@ target_compile_definitions(recording_integration_test PRIVATE RECORDER_BINARY="$
 add_dependencies(recording_integration_test recorder replay)
 asparagus_warnings(recording_integration_test)
 gtest_discover_tests(recording_integration_test PROPERTIES TIMEOUT 180)
+
+# The source tree's layering (which folder may include which): fails on an include across nodes or
+# into an executable's folder.
+add_executable(layering_test layering/layering_test.cc)
+target_link_libraries(layering_test PRIVATE GTest::gtest_main)
+target_compile_definitions(layering_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+asparagus_warnings(layering_test)
+gtest_discover_tests(layering_test)
+
+# Every command prints its usage on --help (exit 0) and names a bad or incomplete option (exit 2).
+add_test(NAME commands_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/commands/commands_test.sh ${PROJECT_BINARY_DIR}/bin)

@@ -6,7 +6,6 @@
 #include <stdexcept>
 
 #include "common/config/rig.pb.h"
-#include "tracker_node/assignment.h"
 #include "tracker_node/tracker_node_config.pb.h"
 
 namespace asparagus::tracker {
@@ -89,8 +88,6 @@ TrackerOptions ToTrackerOptions(const config::TrackerNodeConfig& config, const c
 
 namespace {
 
-// The height variance of a measurement that says nothing about the height (m^2).
-constexpr double kUninformativeHeightVariance = 1.0;
 
 std::string CheckHypothesis(const Hypothesis& h) {
   if (!h.base_rig.allFinite()) return "base_rig is not finite";
@@ -212,7 +209,7 @@ Decision Tracker::Decide(double height_m) const {
   return Decision::kLeave;
 }
 
-HarvestTarget Tracker::MakeTarget(const KalmanTrack& track, TimeNs stamp, bool uncertain, const EgoMotion& motion) {
+HarvestTarget Tracker::MakeTarget(const internal::KalmanTrack& track, TimeNs stamp, bool uncertain, const EgoMotion& motion) {
   HarvestTarget t;
   t.trigger_stamp_ns = stamp;
   t.track_id = track.id;
@@ -247,7 +244,7 @@ HarvestTarget Tracker::MakeTarget(const KalmanTrack& track, TimeNs stamp, bool u
   return t;
 }
 
-StepResult Tracker::Step(const StepInput& input) {
+void Tracker::CheckInput(const StepInput& input) const {
   if (last_stamp_ && input.stamp <= *last_stamp_) {
     throw std::invalid_argument("Tracker::Step: stamp " + std::to_string(input.stamp) +
                                 " ns is not after the previous step's " + std::to_string(*last_stamp_) + " ns");
@@ -268,7 +265,10 @@ StepResult Tracker::Step(const StepInput& input) {
       throw std::invalid_argument("Tracker::Step: the ground image must be CV_8UC1 and match its grid's size");
     }
   }
+}
 
+StepResult Tracker::Step(const StepInput& input) {
+  CheckInput(input);
   const double dt = last_stamp_ ? ToSeconds(input.stamp - *last_stamp_) : 0.0;
   last_stamp_ = input.stamp;
 
@@ -278,111 +278,33 @@ StepResult Tracker::Step(const StepInput& input) {
   const EgoMotion& motion = result.ego_motion;
   T_field_rig_ = T_field_rig_ * PlanarPose(motion.motion.translation_m, motion.yaw_rad);
   result.T_field_rig = T_field_rig_;
-  const Eigen::Matrix2d R = T_field_rig_.linear().topLeftCorner<2, 2>();
-  const Eigen::Vector2d t_field = T_field_rig_.translation().head<2>();
-  const Eigen::Matrix2d Rt = R.transpose();
+  internal::RigFrame frame;
+  frame.R = T_field_rig_.linear().topLeftCorner<2, 2>();
+  frame.t_field = T_field_rig_.translation().head<2>();
 
-  // Predict: spears stand still in the field; the uncertainty of this step's ego-motion (the
-  // paper's Q_k) moves every track relative to the rig.
-  Eigen::Matrix3d Q = Eigen::Matrix3d::Zero();
-  Q.topLeftCorner<2, 2>() = R * motion.motion.covariance_m2 * Rt +
-                            Eigen::Matrix2d::Identity() * options_.process_position_sigma_m * options_.process_position_sigma_m;
-  Q(2, 2) = options_.process_height_sigma_m * options_.process_height_sigma_m;
-  for (KalmanTrack& track : tracks_) {
-    track.P += Q;
-    ++track.age;
-  }
-
-  // Measurements in the field frame.
-  struct Measurement {
-    Eigen::Vector3d z;
-    Eigen::Matrix3d R;
-    double height_floor_m = 0;  // a lower bound on the height, 0 when the height is measured
-  };
-  std::vector<Measurement> measurements;
-  measurements.reserve(input.hypotheses.size());
-  for (const Hypothesis& h : input.hypotheses) {
-    if (h.score > options_.max_score) {
-      ++result.hypotheses_rejected;
-      continue;
-    }
-    Measurement m;
-    m.z.head<2>() = R * h.base_rig + t_field;
-    m.z.z() = h.stem_length_m;
-    m.R.setZero();
-    m.R.topLeftCorner<2, 2>() = R * h.base_covariance_m2 * Rt;
-    m.R(2, 2) = h.stem_length_variance_m2;
-    // Averaging lower bounds (arms cut off by their tiles) would pull the height down: they
-    // carry no height information and only raise the track's floor.
-    if (h.stem_length_is_lower_bound) {
-      m.height_floor_m = h.stem_length_m;
-      m.R(2, 2) = kUninformativeHeightVariance;
-    }
-    measurements.push_back(m);
-  }
+  internal::Predict(frame.R * motion.motion.covariance_m2 * frame.R.transpose(), options_.process_position_sigma_m,
+                    options_.process_height_sigma_m, &tracks_);
+  const std::vector<internal::Measurement> measurements =
+      internal::Measure(input.hypotheses, frame, options_.max_score, &result.hypotheses_rejected);
   result.hypotheses_used = static_cast<int>(measurements.size());
-
-  // Gated squared Mahalanobis distances, then one global assignment, so that two spears a few
-  // centimetres apart cannot trade hypotheses the way greedy nearest-neighbour would let them.
-  const int nt = static_cast<int>(tracks_.size());
-  const int nm = static_cast<int>(measurements.size());
-  const double inf = std::numeric_limits<double>::infinity();
-  Eigen::MatrixXd cost(nt, nm);
-  std::vector<char> near_track(nm, 0);  // within the birth gate of some track
-  for (int i = 0; i < nt; ++i) {
-    for (int j = 0; j < nm; ++j) {
-      cost(i, j) = inf;
-      const Eigen::Vector3d y = measurements[j].z - tracks_[i].x;
-      const Eigen::Matrix3d S = tracks_[i].P + measurements[j].R;
-      // d^2 >= |y|^2 / trace(S): most pairs are rejected without solving.
-      if (y.squaredNorm() > options_.birth_gate_chi2 * S.trace()) continue;
-      const double d2 = y.dot(S.inverse() * y);
-      if (d2 <= options_.birth_gate_chi2) near_track[j] = 1;
-      if (d2 <= options_.gate_chi2) cost(i, j) = d2;
-    }
-  }
-  const std::vector<int> assignment = SolveAssignment(cost, options_.gate_chi2);
-  std::vector<char> used(nm, 0);
-  for (int i = 0; i < nt; ++i) {
-    KalmanTrack& track = tracks_[i];
-    const int j = assignment[i];
-    if (j < 0) {
-      ++track.missed;
-      continue;
-    }
-    used[j] = 1;
-    const Measurement& m = measurements[j];
-    const Eigen::Matrix3d S = track.P + m.R;
-    const Eigen::Matrix3d K = track.P * S.inverse();
-    track.x += K * (m.z - track.x);
-    const Eigen::Matrix3d I_K = Eigen::Matrix3d::Identity() - K;
-    track.P = I_K * track.P * I_K.transpose() + K * m.R * K.transpose();  // Joseph form
-    track.height_floor_m = std::max(track.height_floor_m, m.height_floor_m);
-    ++track.associated;
-    track.missed = 0;
-  }
-
-  // Births: a hypothesis left over but near a track is a second view of that spear (a duplicate)
-  // or its noise tail, not a new one; a second track on one spear would give a second target.
+  const internal::Association association =
+      internal::Associate(tracks_, measurements, options_.gate_chi2, options_.birth_gate_chi2);
+  internal::Update(measurements, association, &tracks_);
   const double birth_x_min = options_.view_x_min_m + options_.exit_margin_m;
-  for (int j = 0; j < nm; ++j) {
-    if (used[j] || near_track[j]) continue;
-    const Eigen::Vector2d base_rig = Rt * (measurements[j].z.head<2>() - t_field);
-    if (base_rig.x() < birth_x_min) continue;
-    KalmanTrack track;
-    track.id = next_id_++;
-    track.x = measurements[j].z;
-    track.P = measurements[j].R;
-    track.height_floor_m = measurements[j].height_floor_m;
-    tracks_.push_back(track);
-    ++result.births;
-  }
+  result.births = internal::Births(measurements, association, frame, birth_x_min, &next_id_, &tracks_);
+  DecideAndPrune(input.stamp, motion, frame, &result);
+  ForgetPassedCuts(frame);
+  result.tracks = internal::Report(tracks_, frame);
+  return result;
+}
 
-  // Confirmation, decisions, deletion.
-  std::vector<KalmanTrack> kept;
+void Tracker::DecideAndPrune(TimeNs stamp, const EgoMotion& motion, const internal::RigFrame& frame,
+                             StepResult* result) {
+  const double birth_x_min = options_.view_x_min_m + options_.exit_margin_m;
+  std::vector<internal::KalmanTrack> kept;
   kept.reserve(tracks_.size());
-  for (KalmanTrack& track : tracks_) {
-    const Eigen::Vector2d base_rig = Rt * (track.x.head<2>() - t_field);
+  for (internal::KalmanTrack& track : tracks_) {
+    const Eigen::Vector2d base_rig = frame.ToRig(track.x.head<2>());
     if (track.state == TrackState::kTentative && track.associated >= options_.confirm_frames) {
       track.state = TrackState::kConfirmed;
     }
@@ -390,10 +312,10 @@ StepResult Tracker::Step(const StepInput& input) {
       const bool known = std::sqrt(track.P(2, 2)) < options_.decision_height_sigma_m;
       const bool leaving = base_rig.x() < birth_x_min;
       if (known || leaving) {
-        HarvestTarget target = MakeTarget(track, input.stamp, !known, motion);
+        HarvestTarget target = MakeTarget(track, stamp, !known, motion);
         track.decision = target.decision;
         track.state = TrackState::kDecided;
-        result.targets.push_back(target);
+        result->targets.push_back(target);
       }
     }
     bool remove = base_rig.x() < options_.view_x_min_m ||
@@ -404,37 +326,22 @@ StepResult Tracker::Step(const StepInput& input) {
     if (track.state == TrackState::kTentative) remove = remove || track.missed > options_.max_missed_tentative;
     if (track.state == TrackState::kConfirmed) remove = remove || track.missed > options_.max_missed_confirmed;
     if (remove) {
-      ++result.deletions;
+      ++result->deletions;
     } else {
       kept.push_back(track);
     }
   }
   tracks_.swap(kept);
+}
 
+void Tracker::ForgetPassedCuts(const internal::RigFrame& frame) {
   // Scheduled cuts well behind the cutter can no longer conflict with anything.
-  const Eigen::Vector2d heading = R.col(0);
+  const Eigen::Vector2d heading = frame.R.col(0);
   std::vector<Eigen::Vector2d> pending;
   for (const Eigen::Vector2d& s : scheduled_cuts_field_) {
-    if (heading.dot(s - t_field) > options_.cutter_x_m - 1.0) pending.push_back(s);
+    if (heading.dot(s - frame.t_field) > options_.cutter_x_m - 1.0) pending.push_back(s);
   }
   scheduled_cuts_field_.swap(pending);
-
-  result.tracks.reserve(tracks_.size());
-  for (const KalmanTrack& track : tracks_) {
-    Track r;
-    r.id = track.id;
-    r.state = track.state;
-    r.base_field = track.x.head<2>();
-    r.base_rig = Rt * (r.base_field - t_field);
-    r.base_covariance_m2 = track.P.topLeftCorner<2, 2>();
-    r.stem_length_m = track.x.z();
-    r.stem_length_variance_m2 = track.P(2, 2);
-    r.associated_frames = track.associated;
-    r.missed_frames = track.missed;
-    r.decision = track.decision;
-    result.tracks.push_back(r);
-  }
-  return result;
 }
 
 }  // namespace asparagus::tracker

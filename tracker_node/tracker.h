@@ -17,6 +17,7 @@
 #include "common/time.h"
 #include "common/track.h"
 #include "tracker_node/ego_motion.h"
+#include "tracker_node/internal/kalman_stages.h"
 
 namespace asparagus::config {
 class TrackerNodeConfig;
@@ -110,20 +111,13 @@ class Tracker {
   const Pose3& T_field_rig() const { return T_field_rig_; }
 
  private:
-  struct KalmanTrack {
-    uint64_t id;
-    Eigen::Vector3d x;  // base x, y (field), height l
-    Eigen::Matrix3d P;
-    TrackState state = TrackState::kTentative;
-    Decision decision = Decision::kNone;
-    int associated = 1;
-    int missed = 0;
-    int age = 0;  // steps since birth
-    double height_floor_m = 0;  // the largest lower bound on the height received
-  };
   EgoMotion EstimateMotion(const StepInput& input, double dt);
   Decision Decide(double height_m) const;
-  HarvestTarget MakeTarget(const KalmanTrack& track, TimeNs stamp, bool uncertain, const EgoMotion& motion);
+  void CheckInput(const StepInput& input) const;
+  HarvestTarget MakeTarget(const internal::KalmanTrack& track, TimeNs stamp, bool uncertain, const EgoMotion& motion);
+  // Confirms, decides (a target each) and deletes tracks.
+  void DecideAndPrune(TimeNs stamp, const EgoMotion& motion, const internal::RigFrame& frame, StepResult* result);
+  void ForgetPassedCuts(const internal::RigFrame& frame);
 
   TrackerOptions options_;
   FlowEgoMotion flow_;
@@ -133,7 +127,7 @@ class Tracker {
   bool have_velocity_ = false;
   // Motion applied by steps since the last ground image (dropped images), previous rig frame.
   Eigen::Vector2d since_image_m_ = Eigen::Vector2d::Zero();
-  std::vector<KalmanTrack> tracks_;
+  std::vector<internal::KalmanTrack> tracks_;
   uint64_t next_id_ = 1;
   // Field positions of the cuts scheduled so far (reachable harvest and discard targets).
   std::vector<Eigen::Vector2d> scheduled_cuts_field_;

@@ -9,7 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "calib_node/test/synthetic.h"
-#include "camera_node/decode.h"
+#include "common/frame_decode.h"
 #include "common/config.h"
 #include "common/rig.h"
 #include "sim/render.h"
@@ -90,11 +90,11 @@ Full RenderAll(const RenderedOptions& o) {
       if (image.raw.empty()) continue;
       cv::Mat grey = image.raw;
       if (o.bayer) {
-        camera::Frame raw;
+        Frame raw;
         raw.camera_id = sim.rig.camera(c).id();
         raw.pixel_format = config::BAYER_RG8;
         raw.raw = image.raw;
-        cv::cvtColor(camera::DecodeRgb(raw), grey, cv::COLOR_RGB2GRAY);
+        cv::cvtColor(DecodeRgb(raw), grey, cv::COLOR_RGB2GRAY);
       }
       CameraFeatures f = ExtractFeatures(grey, sim.rig.camera(c).id(), frame.stamp_ns, feature_options);
       std::vector<bool> on_object;

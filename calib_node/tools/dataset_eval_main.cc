@@ -17,7 +17,7 @@
 #include "calib_node/calibrator.h"
 #include "calib_node/tools/args.h"
 #include "camera_node/camera_node_config.pb.h"
-#include "camera_node/decode.h"
+#include "common/frame_decode.h"
 #include "common/config.h"
 #include "common/rig.h"
 #include "sim/dataset.h"
@@ -82,14 +82,14 @@ InstantFeatures FeaturesAt(const sim::Dataset& dataset, size_t row, const config
   instant.stamp_ns = dataset.rows[row].trigger_stamp_ns;
   for (int c = 0; c < dataset.rig.camera_size(); ++c) {
     const config::Camera& cam = dataset.rig.camera(c);
-    camera::Frame f;
+    Frame f;
     f.camera_id = cam.id();
     f.trigger_stamp_ns = instant.stamp_ns;
     f.pixel_format = cam.pixel_format();
     f.raw = sim::ReadFrameImage(dataset, c, dataset.rows[row].frame_index);
     if (f.raw.empty()) continue;  // a dropped frame
     cv::Mat grey;
-    cv::cvtColor(camera::DecodeRgb(f), grey, cv::COLOR_RGB2GRAY);
+    cv::cvtColor(DecodeRgb(f), grey, cv::COLOR_RGB2GRAY);
     instant.cameras.push_back(ExtractFeatures(grey, cam.id(), instant.stamp_ns, options));
   }
   return instant;

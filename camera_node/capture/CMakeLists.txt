@@ -1,14 +1,8 @@
 # camera_node/capture: the capture adaptor (Aravis cameras, dataset replay) delivering Frames.
 # Devices, files and clock live here, not in the pure asparagus_camera library.
-# The stream set-up every Aravis client of the project uses (capture, the simulator's tests, tools).
-add_library(asparagus_gige_stream STATIC gige_stream.cc)
-target_include_directories(asparagus_gige_stream PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(asparagus_gige_stream PUBLIC PkgConfig::ARAVIS)
-asparagus_warnings(asparagus_gige_stream)
-
 add_library(asparagus_camera_capture STATIC aravis_capture.cc dataset_replay.cc)
 target_include_directories(asparagus_camera_capture PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(asparagus_camera_capture PUBLIC asparagus_common asparagus_gige_stream PkgConfig::ARAVIS
+target_link_libraries(asparagus_camera_capture PUBLIC asparagus_common asparagus_dataset asparagus_frame asparagus_gige_stream PkgConfig::ARAVIS
   opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads)
 asparagus_warnings(asparagus_camera_capture)
 

@@ -9,7 +9,7 @@
 #include <cstring>
 #include <stdexcept>
 
-#include "camera_node/capture/gige_stream.h"
+#include "common/gige_stream.h"
 #include "common/log.h"
 
 namespace asparagus::camera {
@@ -179,7 +179,7 @@ struct AravisCapture::Device {
       Check<SettingError>(error, "packet size " + std::to_string(src.packet_size_bytes()));
     }
 
-    stream = OpenStream(camera, src.has_buffer_count() ? src.buffer_count() : 8, &error);
+    stream = OpenGigeStream(camera, src.has_buffer_count() ? src.buffer_count() : 8, &error);
     Check<std::runtime_error>(error, "cannot open the stream");
     arv_camera_start_acquisition(camera, &error);
     Check<std::runtime_error>(error, "cannot start the acquisition");

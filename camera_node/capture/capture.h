@@ -1,5 +1,5 @@
 // Capture: where camera_node's frames come from. A GenICam camera through Aravis (AravisCapture)
-// or a recorded dataset (DatasetReplay) deliver the same asparagus::camera::Frame. This is the
+// or a recorded dataset (DatasetReplay) deliver the same asparagus::Frame. This is the
 // adaptor layer (devices, files, clock); the camera library itself stays pure.
 #pragma once
 
@@ -8,7 +8,7 @@
 #include <optional>
 #include <string>
 
-#include "camera_node/frame.h"
+#include "common/frame.h"
 #include "common/config/rig.pb.h"
 #include "common/time.h"
 

@@ -3,62 +3,20 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include <cstdio>
 #include <fstream>
-#include <sstream>
 #include <stdexcept>
 #include <thread>
 
 #include "camera_node/capture/aravis_capture.h"
+#include "sim/dataset.h"
 
 namespace asparagus::camera {
 
 DatasetReplay::DatasetReplay(const config::Camera& camera, const std::string& dir, bool realtime)
     : camera_(camera), realtime_(realtime) {
-  const std::string csv = dir + "/frames.csv";
-  std::ifstream in(csv);
-  if (!in) throw std::runtime_error(csv + ": cannot open (camera " + camera.id() + ")");
-  std::string line;
-  int index_col = -1, stamp_col = -1;
-  if (std::getline(in, line)) {
-    std::stringstream header(line);
-    std::string name;
-    for (int col = 0; std::getline(header, name, ','); ++col) {
-      while (!name.empty() && (name.back() == '\r' || name.back() == ' ')) name.pop_back();
-      if (name == "frame_index") index_col = col;
-      if (name == "trigger_stamp_ns") stamp_col = col;
-    }
-  }
-  if (index_col < 0 || stamp_col < 0) {
-    throw std::runtime_error(csv + ": header lacks frame_index or trigger_stamp_ns");
-  }
-  for (int line_no = 2; std::getline(in, line); ++line_no) {
-    if (line.empty() || line == "\r") continue;
-    std::stringstream cells(line);
-    std::string cell;
-    Row row{-1, 0, ""};
-    bool have_stamp = false;
-    for (int col = 0; std::getline(cells, cell, ','); ++col) {
-      try {
-        if (col == index_col) row.frame_index = std::stoll(cell);
-        if (col == stamp_col) row.trigger_stamp_ns = std::stoll(cell), have_stamp = true;
-      } catch (const std::exception&) {
-        throw std::runtime_error(csv + ":" + std::to_string(line_no) + ": not an integer: '" +
-                                 cell + "'");
-      }
-    }
-    if (row.frame_index < 0 || !have_stamp) {
-      throw std::runtime_error(csv + ":" + std::to_string(line_no) + ": missing frame_index or "
-                               "trigger_stamp_ns");
-    }
-    if (!rows_.empty() && row.trigger_stamp_ns <= rows_.back().trigger_stamp_ns) {
-      throw std::runtime_error(csv + ":" + std::to_string(line_no) +
-                               ": trigger_stamp_ns does not increase");
-    }
-    char name[32];
-    std::snprintf(name, sizeof name, "/%06lld.png", static_cast<long long>(row.frame_index));
-    const std::string png = dir + "/" + camera.id() + name;
-    if (std::ifstream(png)) row.png = png;
+  for (const sim::DatasetRow& r : sim::ReadFramesCsv(dir)) {
+    Row row{r.frame_index, r.trigger_stamp_ns, sim::FramePath(dir, camera.id(), r.frame_index)};
+    if (!std::ifstream(row.png)) row.png.clear();
     rows_.push_back(std::move(row));
   }
   status_.state = CaptureState::kStreaming;

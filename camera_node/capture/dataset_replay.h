@@ -8,13 +8,14 @@
 
 namespace asparagus::camera {
 
-// Replays <dir>/frames.csv with <dir>/<camera.id>/%06d.png: each frame carries the row's
+// Replays a dataset (sim/README.md's format, read by sim::ReadDataset) frame by frame: <dir>/<camera.id>/%06d.png
+// of each row of <dir>/frames.csv, each frame carrying the row's
 // trigger_stamp_ns and frame_index. With realtime, frame i is handed out (first Next call) +
 // (stamp_i - stamp_0) after the first; otherwise as fast as Next is called. A row without a PNG is
 // a frame the camera dropped (counted, skipped).
 class DatasetReplay : public FrameSource {
  public:
-  // Throws std::runtime_error naming the file when frames.csv is missing or malformed.
+  // Throws asparagus::ConfigError naming the file and line when the dataset is missing or malformed.
   DatasetReplay(const config::Camera& camera, const std::string& dir, bool realtime);
 
   // A PNG that cannot be read or does not match the camera's size and pixel format is fatal

@@ -17,7 +17,7 @@
 #include "camera_node/camera_pipeline.h"
 #include "camera_node/capture/capture.h"
 #include "camera_node/camera_node_config.pb.h"
-#include "camera_node/decode.h"
+#include "common/frame_decode.h"
 #include "camera_node/feature_slots.h"
 #include "camera_node/learned_model.pb.h"
 #include "common/config.h"

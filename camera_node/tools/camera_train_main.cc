@@ -36,7 +36,7 @@
 #include <string>
 #include <vector>
 
-#include "camera_node/decode.h"
+#include "common/frame_decode.h"
 #include "camera_node/probability_map.h"
 #include "camera_node/tools/evaluation.h"
 

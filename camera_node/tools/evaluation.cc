@@ -14,6 +14,7 @@
 
 #include "common/config.h"
 #include "common/rig.h"
+#include "sim/dataset.h"
 #include "sim/sim.pb.h"
 
 namespace asparagus::camera {
@@ -103,25 +104,13 @@ std::vector<uint8_t> ObjectClasses(const std::string& dataset_dir, uint8_t clutt
 }
 
 std::vector<LabelledFrame> ListLabelledFrames(const std::string& dir) {
-  const config::Rig rig = LoadRig(dir + "/rig.pbtxt");
-  std::ifstream csv(dir + "/frames.csv");
-  if (!csv) throw std::runtime_error(dir + "/frames.csv: cannot read");
-  std::vector<int64_t> indices;
-  std::string line;
-  std::getline(csv, line);  // header
-  while (std::getline(csv, line)) {
-    if (line.empty()) continue;
-    indices.push_back(std::stoll(line.substr(0, line.find(','))));
-  }
+  const sim::Dataset dataset = sim::ReadDataset(dir);
   std::vector<LabelledFrame> out;
-  for (const auto& camera : rig.camera())
-    for (const int64_t i : indices) {
-      char name[32];
-      std::snprintf(name, sizeof name, "%06lld.png", static_cast<long long>(i));
+  for (const auto& camera : dataset.rig.camera())
+    for (const sim::DatasetRow& row : dataset.rows) {
       LabelledFrame f{camera.id(), camera.pixel_format(),
-                      camera.encoding() == config::SRGB ? config::SRGB : config::LINEAR, i,
-                      dir + "/" + camera.id() + "/" + name,
-                      dir + "/" + camera.id() + "/labels/" + name};
+                      camera.encoding() == config::SRGB ? config::SRGB : config::LINEAR, row.frame_index,
+                      sim::FramePath(dir, camera.id(), row.frame_index), sim::LabelPath(dir, camera.id(), row.frame_index)};
       if (std::ifstream(f.label_path) && std::ifstream(f.image_path)) out.push_back(f);
     }
   return out;

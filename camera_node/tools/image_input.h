@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "camera_node/frame.h"
+#include "common/frame.h"
 #include "common/config/rig.pb.h"
 
 namespace asparagus::camera {

@@ -16,6 +16,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -42,6 +43,12 @@ namespace {
 
 constexpr const char* kComponent = "monitor";
 
+constexpr const char* kUsage =
+    "usage: monitor --dataset DIR --stamps FILE --domain N --profiles A.xml,B.xml --out DIR [--timeout-s S]\n"
+    "               [--pace realtime|lockstep]\n"
+    "  Watches a run of the system on the dataset's simulated bed and writes summary.txt, evaluation.json,\n"
+    "  targets.csv and bed.png to --out (deploy/README.md).\n";
+
 struct Args {
   std::string dataset, stamps, out;
   uint32_t domain = 0;
@@ -54,7 +61,11 @@ Args ParseArgs(int argc, char** argv) {
   Args a;
   for (int i = 1; i < argc; ++i) {
     const std::string k = argv[i];
-    if (i + 1 >= argc) throw ConfigError("monitor: " + k + " needs a value\n");
+    if (k == "--help" || k == "-h") {
+      std::printf("%s", kUsage);
+      std::exit(0);
+    }
+    if (i + 1 >= argc) throw ConfigError("monitor: " + k + " needs a value\n" + kUsage);
     const std::string v = argv[++i];
     if (k == "--dataset") a.dataset = v;
     else if (k == "--stamps") a.stamps = v;
@@ -66,11 +77,11 @@ Args ParseArgs(int argc, char** argv) {
       std::stringstream s(v);
       for (std::string f; std::getline(s, f, ',');) a.profiles.push_back(f);
     } else {
-      throw ConfigError("monitor: unknown option " + k + "\n");
+      throw ConfigError("monitor: unknown option " + k + "\n" + kUsage);
     }
   }
   if (a.dataset.empty() || a.stamps.empty() || a.out.empty() || a.profiles.empty()) {
-    throw ConfigError("usage: monitor --dataset DIR --stamps FILE --domain N --profiles A.xml,B.xml --out DIR\n");
+    throw ConfigError(std::string("monitor: --dataset, --stamps, --profiles and --out are required\n") + kUsage);
   }
   return a;
 }
@@ -391,6 +402,11 @@ int Run(const Args& args) {
                   "Pacing: lockstep (each trigger fired once every process had finished the one before; %lld "
                   "stall(s))\n",
                   static_cast<long long>(result.lockstep_stalls()));
+    s << line;
+    // A stalled trigger fired before every process had finished: the figures below depend on
+    // this machine's load and are not comparable with another run's.
+    if (result.lockstep_stalls() > 0) std::snprintf(line, sizeof line, "WARNING: not reproducible (stalls)\n");
+    else line[0] = '\0';
   } else {
     std::snprintf(line, sizeof line, "Pacing: realtime (the cameras triggered on the wall clock)\n");
   }

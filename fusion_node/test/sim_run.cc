@@ -110,7 +110,7 @@ SimRun RunSimulation(const SimRunOptions& o) {
       if (!f.delivered[c]) continue;
       const sim::CameraImage image = renderer.Render(f, c);
       if (image.raw.empty()) continue;
-      camera::Frame frame;
+      Frame frame;
       frame.camera_id = rig.camera(c).id();
       frame.trigger_stamp_ns = f.stamp_ns;
       frame.frame_index = static_cast<uint64_t>(f.index);

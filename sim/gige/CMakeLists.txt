@@ -1,7 +1,7 @@
 # sim/gige: the simulator's GigE Vision cameras (Aravis fake cameras) and the in-process path.
 add_library(asparagus_sim_gige STATIC camera_server.cc frame_provider.cc)
 target_include_directories(asparagus_sim_gige PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(asparagus_sim_gige PUBLIC asparagus_common PkgConfig::ARAVIS
+target_link_libraries(asparagus_sim_gige PUBLIC asparagus_common asparagus_dataset PkgConfig::ARAVIS
   opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads)
 asparagus_warnings(asparagus_sim_gige)
 

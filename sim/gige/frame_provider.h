@@ -88,22 +88,17 @@ class RenderAheadFrames : public FrameProvider {
   std::thread worker_;
 };
 
-// A dataset in the simulator's format (sim/README.md) loaded into memory: rig.pbtxt, the rows of
-// frames.csv, and <camera_id>/%06d.png per camera (a missing PNG is a dropped frame).
+// A dataset in the simulator's format (sim/README.md, read by sim::ReadDataset) loaded into memory:
+// rig.pbtxt, the rows of frames.csv, and <camera_id>/%06d.png per camera (a missing PNG is a dropped
+// frame).
 struct LoadedDataset {
   config::Rig rig;
   std::vector<int64_t> frame_indices;  // per trigger, from frames.csv
   std::shared_ptr<InMemoryFrames> frames;
 };
 // Loads at most `max_frames` triggers (0: all). Throws std::runtime_error naming the file at fault
-// (missing rig or frames.csv, unreadable PNG, wrong size or channel count for the pixel format).
+// (a ConfigError for a missing or malformed rig or frames.csv; an unreadable PNG, or one of the wrong
+// size or channel count for the pixel format).
 LoadedDataset LoadDataset(const std::string& dir, int64_t max_frames = 0);
-
-// The rows of a frames.csv: columns frame_index and trigger_stamp_ns found by header name.
-struct TriggerRow {
-  int64_t frame_index;
-  TimeNs trigger_stamp_ns;
-};
-std::vector<TriggerRow> ReadFramesCsv(const std::string& path);
 
 }  // namespace asparagus::sim::gige

@@ -14,7 +14,7 @@
 #include <string>
 #include <thread>
 
-#include "camera_node/capture/gige_stream.h"
+#include "common/gige_stream.h"
 #include "sim/gige/camera_server.h"
 
 using namespace asparagus;
@@ -41,8 +41,21 @@ int main(int argc, char** argv) {
   double rate_hz = 55, seconds = 5;
   bool host_network = false;
   config::PixelFormat format = config::BAYER_RG8;
+  const char* usage =
+      "usage: sim_gige_rate [--cameras N] [--width W] [--height H] [--format BAYER_RG8|RGB8|MONO8]\n"
+      "                     [--rate-hz R] [--seconds S] [--packet-size B] [--host-network]\n"
+      "  Serves N simulated GigE Vision cameras and captures from all of them in this process, then prints\n"
+      "  frames per second and incomplete buffers per camera (in a private network namespace by default).\n";
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      std::printf("%s", usage);
+      return 0;
+    }
+    if (a != "--host-network" && i + 1 >= argc) {
+      std::fprintf(stderr, "sim_gige_rate: %s needs a value\n%s", a.c_str(), usage);
+      return 2;
+    }
     const char* v = i + 1 < argc ? argv[i + 1] : "";
     if (a == "--cameras") cameras = std::atoi(v), ++i;
     else if (a == "--width") width = std::atoi(v), ++i;
@@ -58,8 +71,7 @@ int main(int argc, char** argv) {
       }
       ++i;
     } else {
-      std::fprintf(stderr, "unknown argument %s (see the comment at the top of sim_gige_rate.cc)\n",
-                   a.c_str());
+      std::fprintf(stderr, "sim_gige_rate: unknown argument %s\n%s", a.c_str(), usage);
       return 2;
     }
   }
@@ -102,7 +114,7 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "packet size %d: %s\n", packet_size, error->message);
         return 1;
       }
-      clients[c].stream = camera::OpenStream(clients[c].camera, 16, &error);
+      clients[c].stream = OpenGigeStream(clients[c].camera, 16, &error);
       if (clients[c].stream == nullptr) {
         std::fprintf(stderr, "stream %s: %s\n", specs[c].address.c_str(), error->message);
         return 1;

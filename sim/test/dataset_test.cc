@@ -1,4 +1,5 @@
 #include "sim/dataset.h"
+#include "sim/dataset_writer.h"
 
 #include <gtest/gtest.h>
 

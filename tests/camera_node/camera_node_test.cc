@@ -166,7 +166,7 @@ TEST_F(CameraNodeTest, TilesFromAGigECameraMatchTheLibraryBitForBit) {
       continue;
     }
     const auto& tile = it->second;
-    camera::Frame frame;
+    Frame frame;
     frame.camera_id = "cam0";
     frame.trigger_stamp_ns = it->first;
     frame.pixel_format = config::BAYER_RG8;

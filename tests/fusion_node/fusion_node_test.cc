@@ -64,7 +64,7 @@ const Bed& LabBed() {
     for (int t = 0; t < kInstants; ++t) {
       std::vector<GroundTile> instant;
       for (int c = 0; c < b.simulation.rig.camera_size(); ++c) {
-        camera::Frame frame;
+        Frame frame;
         frame.camera_id = b.simulation.rig.camera(c).id();
         frame.trigger_stamp_ns = b.simulation.frames[t].stamp_ns;
         frame.frame_index = static_cast<uint64_t>(t);

@@ -32,11 +32,13 @@ double Quantile(std::vector<double> v, double q) {
   return v[std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5))];
 }
 
+constexpr const char* kUsage =
+    "usage: tracker_ego_motion_eval [--preset lab|farm] [--speed M_PER_S] [--size WxH] [--frames N] [--seed S]\n"
+    "  [--dump DIR] [--verbose] [--window PX] [--spacing PX] [--patches N] [--levels N] [--inlier PX]\n"
+    "  [--scale N] [--outlier SIGMAS] [--inflation F]   (EgoMotionOptions, defaults otherwise)\n";
+
 int Usage(const char* why) {
-  std::fprintf(stderr, "tracker_ego_motion_eval: %s\nusage: tracker_ego_motion_eval [--preset lab|farm] "
-               "[--speed M_PER_S] [--size WxH] [--frames N] [--seed S] [--dump DIR] [--verbose]\n"
-               "  [--window PX] [--spacing PX] [--patches N] [--levels N] [--inlier PX] [--scale N]\n"
-               "  [--outlier SIGMAS] [--inflation F]   (EgoMotionOptions, defaults otherwise)\n", why);
+  std::fprintf(stderr, "tracker_ego_motion_eval: %s\n%s", why, kUsage);
   return 2;
 }
 
@@ -55,6 +57,10 @@ int Run(int argc, char** argv) {
     const std::string a = argv[i];
     auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
     const char* v = nullptr;
+    if (a == "--help" || a == "-h") {
+      std::printf("%s", kUsage);
+      return 0;
+    }
     if (a == "--verbose") { verbose = true; continue; }
     if (!(v = value())) return Usage(("missing value after " + a).c_str());
     if (a == "--preset") o.preset = v;

@@ -219,7 +219,7 @@ TEST(CameraServer, PauseOnTheSameStreamPastTheEndSendsNothing) {
   CameraServer server({{"PAUSE", "127.0.0.7", 64, 48, config::MONO8}}, frames, {25.0, false});
   ArvCamera* camera = Open("127.0.0.7");
   ASSERT_NE(camera, nullptr);
-  ArvStream* stream = camera::OpenStream(camera, 4, nullptr);
+  ArvStream* stream = OpenGigeStream(camera, 4, nullptr);
   ASSERT_NE(stream, nullptr);
   std::vector<TimeNs> stamps;
   // Stops at the deadline or, with `stop_at_end`, once every frame has arrived and the server
@@ -304,7 +304,7 @@ TEST(CameraServer, LockstepSendsEachReleasedTriggerOnceAndNothingElse) {
   ArvCamera* camera = Open("127.0.0.8");
   ASSERT_NE(camera, nullptr);
   GError* error = nullptr;
-  ArvStream* stream = camera::OpenStream(camera, 8, &error);
+  ArvStream* stream = OpenGigeStream(camera, 8, &error);
   ASSERT_NE(stream, nullptr);
   arv_camera_start_acquisition(camera, nullptr);
   auto pop = [&](gint64 timeout_us) -> std::optional<std::pair<TimeNs, int>> {
@@ -344,7 +344,7 @@ TEST(CameraServer, LockstepSendsEachReleasedTriggerOnceAndNothingElse) {
   camera = Open("127.0.0.8");
   ASSERT_NE(camera, nullptr);
   arv_camera_clear_triggers(camera, nullptr);
-  stream = camera::OpenStream(camera, 8, &error);
+  stream = OpenGigeStream(camera, 8, &error);
   ASSERT_NE(stream, nullptr);
   arv_camera_start_acquisition(camera, nullptr);
   const auto again = pop(2'000'000);

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "camera_node/capture/gige_stream.h"
+#include "common/gige_stream.h"
 #include "sim/gige/frame_provider.h"
 
 namespace asparagus::sim::gige::testing {
@@ -58,7 +58,7 @@ inline std::vector<Received> Capture(ArvCamera* camera, int count, double deadli
   std::vector<Received> out;
   GError* error = nullptr;
   size_t payload = 0;
-  ArvStream* stream = camera::OpenStream(camera, 8, &error, &payload);
+  ArvStream* stream = OpenGigeStream(camera, 8, &error, &payload);
   if (stream == nullptr) {
     g_clear_error(&error);
     return out;

@@ -1,4 +1,4 @@
-#include "camera_node/capture/gige_stream.h"
+#include "common/gige_stream.h"
 
 #include <arv.h>
 #include <dirent.h>
@@ -9,7 +9,7 @@
 #include <cstdint>
 #include <cstdlib>
 
-namespace asparagus::camera {
+namespace asparagus {
 namespace {
 
 // Sets SO_RCVBUF of this process's UDP socket bound to `port`.
@@ -34,7 +34,7 @@ void SetReceiveBuffer(guint16 port, int bytes) {
 
 }  // namespace
 
-ArvStream* OpenStream(ArvCamera* camera, unsigned buffer_count, GError** error,
+ArvStream* OpenGigeStream(ArvCamera* camera, unsigned buffer_count, GError** error,
                       size_t* payload_bytes) {
   if (arv_camera_is_gv_device(camera)) {
     arv_camera_gv_set_stream_options(camera, ARV_GV_STREAM_OPTION_PACKET_SOCKET_DISABLED);
@@ -71,4 +71,4 @@ ArvStream* OpenStream(ArvCamera* camera, unsigned buffer_count, GError** error,
   return stream;
 }
 
-}  // namespace asparagus::camera
+}  // namespace asparagus

@@ -9,7 +9,7 @@ typedef struct _ArvCamera ArvCamera;
 typedef struct _ArvStream ArvStream;
 typedef struct _GError GError;
 
-namespace asparagus::camera {
+namespace asparagus {
 
 // Creates the stream of `camera` (opened, settings applied: the payload is read here) and pushes
 // `buffer_count` buffers of the payload size; acquisition is not started. For a GigE Vision
@@ -20,7 +20,7 @@ namespace asparagus::camera {
 // only from the first frame's leader. Null with *error set (when `error` is not null) on failure,
 // also for no buffers or an empty payload.
 // `payload_bytes`, when not null, receives the payload size.
-ArvStream* OpenStream(ArvCamera* camera, unsigned buffer_count, GError** error,
+ArvStream* OpenGigeStream(ArvCamera* camera, unsigned buffer_count, GError** error,
                       std::size_t* payload_bytes = nullptr);
 
-}  // namespace asparagus::camera
+}  // namespace asparagus

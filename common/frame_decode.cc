@@ -1,4 +1,4 @@
-#include "camera_node/decode.h"
+#include "common/frame_decode.h"
 
 #include <opencv2/imgproc.hpp>
 
@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-namespace asparagus::camera {
+namespace asparagus {
 namespace {
 
 std::string Describe(const Frame& f) {
@@ -105,4 +105,4 @@ cv::Mat BinRgb(const Frame& f) {
   return out;
 }
 
-}  // namespace asparagus::camera
+}  // namespace asparagus

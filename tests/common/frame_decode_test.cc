@@ -1,11 +1,11 @@
-#include "camera_node/decode.h"
+#include "common/frame_decode.h"
 
 #include <gtest/gtest.h>
 
 #include <stdexcept>
 #include <vector>
 
-namespace asparagus::camera {
+namespace asparagus {
 namespace {
 
 Frame MakeFrame(config::PixelFormat format, cv::Mat raw) {
@@ -80,4 +80,4 @@ TEST(Decode, RejectsBufferThatDoesNotMatchTheFormat) {
 }
 
 }  // namespace
-}  // namespace asparagus::camera
+}  // namespace asparagus

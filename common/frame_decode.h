@@ -5,9 +5,9 @@
 
 #include <cstdint>
 
-#include "camera_node/frame.h"
+#include "common/frame.h"
 
-namespace asparagus::camera {
+namespace asparagus {
 
 // Checks that `frame.raw` matches `frame.pixel_format` (type, non-empty, even size for the Bayer
 // mosaic and for binning); throws std::invalid_argument naming the camera and the problem.
@@ -27,4 +27,4 @@ void BinRow(const Frame& frame, int y, uint8_t* r, uint8_t* g, uint8_t* b);
 // The whole binned image as RGB (CV_8UC3, raw.cols / 2 x raw.rows / 2). Throws like CheckFrame.
 cv::Mat BinRgb(const Frame& frame);
 
-}  // namespace asparagus::camera
+}  // namespace asparagus

@@ -9,7 +9,7 @@
 #include "common/config/rig.pb.h"
 #include "common/time.h"
 
-namespace asparagus::camera {
+namespace asparagus {
 
 struct Frame {
   std::string camera_id;
@@ -24,4 +24,4 @@ struct Frame {
   cv::Mat raw;
 };
 
-}  // namespace asparagus::camera
+}  // namespace asparagus
