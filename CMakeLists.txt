@@ -67,6 +67,7 @@ add_subdirectory(camera_node)
 add_subdirectory(fusion_node)
 # The node executables (DDS wiring) are added by the integrator, beside the node libraries.
 add_subdirectory(fusion_node/node)
+add_subdirectory(harness)
 add_subdirectory(tracker_node)
 add_subdirectory(tracker_node/node)
 add_subdirectory(calib_node)

@@ -48,7 +48,7 @@ usage: scripts/run.sh [options]     (deploy/run_system.sh --build DIR [options])
                         harvester, and the latencies are measured; lockstep: each trigger fires
                         once every process has finished the one before, so the outputs do not
                         depend on the machine's load (deploy/README.md, "Pacing")
-  --dataset DIR         run on this dataset (sim/README.md's format, any renderer or recording)
+  --dataset DIR         run on this dataset (docs/DATASET_FORMAT.md, any renderer or recording)
                         instead of rendering one; --preset, --seed, --speed, --cameras,
                         --resolution and --length-m then do not apply
   --odometry on|off|slip|worn

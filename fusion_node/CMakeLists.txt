@@ -25,25 +25,19 @@ asparagus_warnings(fusion_bench)
 
 # Estimates mu_A, mu_l, sigma_l (fusion_node/README.md).
 add_executable(fusion_calibrate tools/fusion_calibrate_main.cc)
-target_link_libraries(fusion_calibrate PRIVATE asparagus_fusion_test_scene asparagus_fusion_sim)
+target_link_libraries(fusion_calibrate PRIVATE asparagus_fusion_test_scene asparagus_harness)
 target_compile_definitions(fusion_calibrate PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(fusion_calibrate)
 
-# End to end on simulated sequences: sim renders, camera_node's pipeline maps and warps, fusion
-# fuses; hypotheses matched to the simulator's truth (fusion_node/test/sim_run.h).
-add_library(asparagus_fusion_sim STATIC test/sim_run.cc)
-target_link_libraries(asparagus_fusion_sim PUBLIC asparagus_fusion asparagus_camera asparagus_sim)
-asparagus_warnings(asparagus_fusion_sim)
-
 # Figures of the issue's "Done when" for any preset, seed and size (fusion_node/README.md).
 add_executable(fusion_sim_eval tools/fusion_sim_eval_main.cc)
-target_link_libraries(fusion_sim_eval PRIVATE asparagus_fusion_sim calib_node_calibration_proto opencv_imgcodecs)
+target_link_libraries(fusion_sim_eval PRIVATE asparagus_harness calib_node_calibration_proto opencv_imgcodecs)
 target_compile_definitions(fusion_sim_eval PRIVATE
   ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(fusion_sim_eval)
 
 add_executable(fusion_sim_truth_test test/sim_truth_test.cc)
-target_link_libraries(fusion_sim_truth_test PRIVATE asparagus_fusion_sim GTest::gtest_main)
+target_link_libraries(fusion_sim_truth_test PRIVATE asparagus_harness GTest::gtest_main)
 target_compile_definitions(fusion_sim_truth_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(fusion_sim_truth_test)
 gtest_discover_tests(fusion_sim_truth_test DISCOVERY_TIMEOUT 60)

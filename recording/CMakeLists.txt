@@ -22,7 +22,7 @@ gtest_discover_tests(recording_test)
 
 # MB/s the writer and the recorder sustain on the main job's data, beside plain fwrite.
 add_executable(recording_bench ${PROJECT_SOURCE_DIR}/tests/bench/recording_bench.cc)
-target_link_libraries(recording_bench PRIVATE asparagus_recording asparagus_recording_io asparagus_fusion_sim
+target_link_libraries(recording_bench PRIVATE asparagus_recording asparagus_recording_io asparagus_harness
   asparagus_dds benchmark::benchmark)
 target_compile_definitions(recording_bench PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(recording_bench)

@@ -21,9 +21,9 @@ asparagus_warnings(tracker_test)
 gtest_discover_tests(tracker_test)
 
 # The tracker on the simulator's ground truth (scenes, rig motion, harvest classes).
-# And the ego-motion on fused images of rendered sequences (fusion_node/test/sim_run.h).
+# And the ego-motion on fused images of rendered sequences (harness/sim_run.h).
 add_executable(tracker_sim_test test/sim_truth_test.cc test/ego_motion_sim_test.cc)
-target_link_libraries(tracker_sim_test PRIVATE asparagus_tracker asparagus_sim asparagus_fusion_sim GTest::gtest_main)
+target_link_libraries(tracker_sim_test PRIVATE asparagus_tracker asparagus_sim asparagus_harness GTest::gtest_main)
 target_compile_definitions(tracker_sim_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(tracker_sim_test)
 gtest_discover_tests(tracker_sim_test)
@@ -34,6 +34,6 @@ asparagus_warnings(tracker_bench)
 
 # Ego-motion against the simulator's truth, per preset, speed and camera size.
 add_executable(tracker_ego_motion_eval tools/ego_motion_eval_main.cc)
-target_link_libraries(tracker_ego_motion_eval PRIVATE asparagus_tracker asparagus_fusion_sim opencv_imgcodecs)
+target_link_libraries(tracker_ego_motion_eval PRIVATE asparagus_tracker asparagus_harness opencv_imgcodecs)
 target_compile_definitions(tracker_ego_motion_eval PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(tracker_ego_motion_eval)

@@ -1,6 +1,6 @@
 // Checks a configuration file before it is deployed: `config_check KIND FILE`, KIND one of rig,
 // camera_node, fusion_node, tracker_node, calib_node; a node config's rig_file is checked too. Or a
-// dataset folder before a run: `config_check dataset DIR` (sim/README.md's format, sim::CheckDataset).
+// dataset folder before a run: `config_check dataset DIR` (docs/DATASET_FORMAT.md, sim::CheckDataset).
 // Exit 0 when valid, 2 with every problem listed when not.
 #include <cstdio>
 #include <string>

@@ -1,6 +1,6 @@
 // Fusion end to end against the simulator's ground truth (issue 5, "Done when"): sim renders
 // 3 cameras at 1024x768, camera_node's pipeline (default LEARNED map) makes the tiles, the
-// synchroniser groups them, the deployed hypothesis parameters fuse them (fusion_node/test/sim_run.h).
+// synchroniser groups them, the deployed hypothesis parameters fuse them (harness/sim_run.h).
 // The bounds are the figures measured (fusion_node/README.md), a little below, so a regression
 // shows; where the issue's target is not reached the comment says so.
 #include <gtest/gtest.h>
@@ -10,15 +10,15 @@
 
 #include "common/config.h"
 #include "fusion_node/fusion_node_config.pb.h"
-#include "fusion_node/test/sim_run.h"
+#include "harness/sim_run.h"
 
 namespace asparagus::fusion {
 namespace {
 
-using testing::Evaluate;
-using testing::Figures;
-using testing::SimRun;
-using testing::SimRunOptions;
+using harness::Evaluate;
+using harness::Figures;
+using harness::SimRun;
+using harness::SimRunOptions;
 
 const config::LearnedModel& Model() {
   static const auto model =
@@ -46,11 +46,11 @@ SimRunOptions Options(const char* preset) {
 
 // Spears the map can see (>= 8 cm: the simulator's lowest 4.5 cm of stem are pale) with the base
 // >= 3 cm inside the region.
-using testing::kCore;
+using harness::kCore;
 
 // One lab render for every lab figure (ctest runs each test in its own process).
 const SimRun& Lab() {
-  static const SimRun run = testing::RunSimulation(Options("lab"));
+  static const SimRun run = harness::RunSimulation(Options("lab"));
   return run;
 }
 
@@ -81,7 +81,7 @@ TEST(FusionSimTruth, LabUprightAndLeaningSpearsAndDegradedMode) {
   // Degraded mode: the middle camera's tiles withheld; the synchroniser fuses every instant
   // degraded, hypotheses come from pairs.
   SimRun run = Lab();
-  testing::FuseRun(run, Deployed(), {1});
+  harness::FuseRun(run, Deployed(), {1});
   EXPECT_EQ(run.degraded_instants, run.rendered.size());
   const Figures degraded = Evaluate(run, kCore);
   Print("lab cam1 withheld core", degraded);
@@ -100,7 +100,7 @@ TEST(FusionSimTruth, LabUprightAndLeaningSpearsAndDegradedMode) {
 TEST(FusionSimTruth, WithAPerfectMapLabBasesAreWithinHalfAMillimetre) {
   SimRunOptions o = Options("lab");
   o.label_maps = true;
-  const Figures core = Evaluate(testing::RunSimulation(o), kCore);
+  const Figures core = Evaluate(harness::RunSimulation(o), kCore);
   Print("lab label maps core", core);
   // Measured 32/32 within 2 mm, base RMSE 0.27 mm; camera_node's map gives 31/32 and 0.76 mm
   // on the same frames (LabUprightAndLeaningSpearsAndDegradedMode).
@@ -111,7 +111,7 @@ TEST(FusionSimTruth, WithAPerfectMapLabBasesAreWithinHalfAMillimetre) {
 }
 
 TEST(FusionSimTruth, FarmFiguresAndClutter) {
-  const SimRun run = testing::RunSimulation(Options("farm"));
+  const SimRun run = harness::RunSimulation(Options("farm"));
   const Figures all = Evaluate(run), core = Evaluate(run, kCore);
   Print("farm all", all);
   Print("farm core", core);
@@ -140,7 +140,7 @@ TEST(FusionSimTruth, FarmWeedTuftAt640x480IsNoSpear) {
   o.seed = 3;
   o.width_px = 640;
   o.height_px = 480;
-  SimRun run = testing::RunSimulation(o);
+  SimRun run = harness::RunSimulation(o);
   const Figures all = Evaluate(run);
   Print("farm seed 3 640x480 all", all);
   EXPECT_GE(all.clutter_cases, 70);  // measured 77
@@ -148,7 +148,7 @@ TEST(FusionSimTruth, FarmWeedTuftAt640x480IsNoSpear) {
   // The same tiles with the lowest height at 0.04: the tuft is a hypothesis again.
   HypothesisOptions low = o.hypotheses;
   low.min_height_m = 0.04;
-  testing::FuseRun(run, low, {});
+  harness::FuseRun(run, low, {});
   EXPECT_EQ(Evaluate(run).clutter_with_hypothesis, 1);
 }
 
@@ -164,8 +164,8 @@ TEST(FusionSimTruth, ClumpOfTwoSpearsFourCentimetresApart) {
   a.clump_id = b.clump_id = 1;
   objects = {a, b, sim::MakeSpear(3, {0.25, -0.2, 0}, 0.2, 0.012, 0, 0)};
   o.objects = objects;
-  const SimRun run = testing::RunSimulation(o);
-  const std::vector<int> counts = testing::HypothesesAtClump(run, 1, 0.05);
+  const SimRun run = harness::RunSimulation(o);
+  const std::vector<int> counts = harness::HypothesesAtClump(run, 1, 0.05);
   int two = 0;
   std::printf("[clump] hypotheses within 5 cm of the clump per frame:");
   for (int k : counts) std::printf(" %d", k), two += k == 2;
@@ -185,11 +185,11 @@ TEST(FusionSimTruth, ClumpOfTwoSpears25MillimetresApart) {
   sim::Object b = sim::MakeSpear(2, {0.22, 0.025, 0}, 0.24, 0.014, 0, 0);
   a.clump_id = b.clump_id = 1;
   o.objects = std::vector<sim::Object>{a, b};
-  SimRun run = testing::RunSimulation(o);
+  SimRun run = harness::RunSimulation(o);
   const Figures split = Evaluate(run);
   HypothesisOptions whole_only = Deployed();
   whole_only.split_min_width_m = 0;
-  testing::FuseRun(run, whole_only, {});
+  harness::FuseRun(run, whole_only, {});
   const Figures whole = Evaluate(run);
   Print("clump 2.5 cm", split);
   Print("clump 2.5 cm, blobs never split", whole);

@@ -7,7 +7,7 @@
 //
 // Scenes: upright spears rendered from exact ray geometry on the default rig
 // (fusion_node/test/ray_scene.h), or (--preset) a simulated sequence rendered by sim/ and mapped
-// by camera_node's pipeline with the LEARNED model (fusion_node/test/sim_run.h), the upright
+// by camera_node's pipeline with the LEARNED model (harness/sim_run.h), the upright
 // spears of its truth at least --min_height_m tall; this mode also estimates
 // unmarked_tip_fraction (median of 1 - h / h_true over hypotheses within 2 mm of a base whose
 // arms lie inside the region, heights measured with the fraction 0). An arm counts for a spear when the spear's true base lies at its
@@ -26,7 +26,7 @@
 #include "fusion_node/fusion_node_config.pb.h"
 #include "fusion_node/hypotheses.h"
 #include "fusion_node/test/ray_scene.h"
-#include "fusion_node/test/sim_run.h"
+#include "harness/sim_run.h"
 
 using namespace asparagus;
 using namespace asparagus::fusion;
@@ -35,13 +35,13 @@ namespace {
 
 // The sim mode: arms of upright spears whose true base lies on the arm's line at its near end
 // (within the hidden stem foot allowance of the deployed config).
-int CalibrateOnSimulation(fusion::testing::SimRunOptions o, double min_h, double max_h) {
+int CalibrateOnSimulation(harness::SimRunOptions o, double min_h, double max_h) {
   const auto config = LoadConfig<config::FusionNodeConfig>(ASPARAGUS_SOURCE_DIR "/deploy/config/fusion_node.pbtxt");
   const auto model = LoadConfig<config::LearnedModel>(ASPARAGUS_SOURCE_DIR "/camera_node/models/learned_sim.pbtxt");
   o.model = &model;
   o.hypotheses = ToHypothesisOptions(config.hypotheses());
   o.hypotheses.unmarked_tip_fraction = 0;
-  const fusion::testing::SimRun run = fusion::testing::RunSimulation(o);
+  const harness::SimRun run = harness::RunSimulation(o);
   double n = 0, sum_a = 0, sum_l = 0, sum_ll = 0;
   std::vector<double> unmarked;
   for (const auto& frame : run.frames) {
@@ -95,7 +95,7 @@ int main(int argc, char** argv) {
   uint64_t seed = 1;
   double min_h = 0.08, max_h = 0.30;
   bool sim_mode = false;
-  fusion::testing::SimRunOptions sim;
+  harness::SimRunOptions sim;
   sim.num_frames = 30;
   sim.frame_stride = 5;
   for (int i = 1; i + 1 < argc; i += 2) {

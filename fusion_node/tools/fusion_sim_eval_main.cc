@@ -1,5 +1,5 @@
 // The "Done when" figures on a simulated sequence, end to end through camera_node's
-// pipeline (fusion_node/test/sim_run.h), with the deployed hypothesis parameters.
+// pipeline (harness/sim_run.h), with the deployed hypothesis parameters.
 //
 //   fusion_sim_eval [--preset lab|farm] [--seed S] [--frames N] [--resolution WxH]
 //                   [--method LEARNED|CHROMA|LABELS] [--withhold CAMERA_INDEX] [--speed MPS] [--stride K]
@@ -41,7 +41,7 @@
 #include "common/config.h"
 #include "common/rig.h"
 #include "fusion_node/fusion_node_config.pb.h"
-#include "fusion_node/test/sim_run.h"
+#include "harness/sim_run.h"
 
 using namespace asparagus;
 using namespace asparagus::fusion;
@@ -169,8 +169,8 @@ bool ReadTiles(const std::string& path, const std::string& key, std::vector<std:
 
 // RunSimulation, with the tiles from `cache_dir` when a run of the same simulation options
 // (`sim_key`, all but the seed) left them there; otherwise it leaves them.
-testing::SimRun RunWithTileCache(testing::SimRunOptions o, const std::string& cache_dir, const std::string& sim_key) {
-  if (cache_dir.empty()) return testing::RunSimulation(o);
+harness::SimRun RunWithTileCache(harness::SimRunOptions o, const std::string& cache_dir, const std::string& sim_key) {
+  if (cache_dir.empty()) return harness::RunSimulation(o);
   // The key's hash tells runs of other maps, models or calibrations apart; the key in the file
   // tells a collision.
   char hash[32];
@@ -182,9 +182,9 @@ testing::SimRun RunWithTileCache(testing::SimRunOptions o, const std::string& ca
   std::vector<std::vector<GroundTile>> tiles;
   if (ReadTiles(path, run_key, &tiles)) {
     o.tiles = &tiles;
-    return testing::RunSimulation(o);
+    return harness::RunSimulation(o);
   }
-  testing::SimRun run = testing::RunSimulation(o);
+  harness::SimRun run = harness::RunSimulation(o);
   WriteTiles(path, run_key, run.tiles);
   return run;
 }
@@ -192,7 +192,7 @@ testing::SimRun RunWithTileCache(testing::SimRunOptions o, const std::string& ca
 }  // namespace
 
 int main(int argc, char** argv) {
-  testing::SimRunOptions o;
+  harness::SimRunOptions o;
   std::string config_path = ASPARAGUS_SOURCE_DIR "/deploy/config/fusion_node.pbtxt";
   int verbose = 0;
   std::string dump_dir, cache_dir, calibration_path;
@@ -245,17 +245,17 @@ int main(int argc, char** argv) {
     if (!cache_dir.empty() && !std::filesystem::is_directory(cache_dir))
       throw std::invalid_argument("--tile-cache: " + cache_dir + " is not a directory");
     if (first_seed >= 0) {
-      std::vector<testing::Figures> cores;
+      std::vector<harness::Figures> cores;
       for (int seed = first_seed; seed <= last_seed; ++seed) {
         o.seed = static_cast<uint64_t>(seed);
-        cores.push_back(testing::Evaluate(RunWithTileCache(o, cache_dir, sim_key.str()), testing::kCore));
+        cores.push_back(harness::Evaluate(RunWithTileCache(o, cache_dir, sim_key.str()), harness::kCore));
         std::printf("%s seed %d (core): %s\n", o.preset.c_str(), seed, cores.back().Summary().c_str());
       }
       std::printf("%s seeds %d-%d pooled (core): %s\n", o.preset.c_str(), first_seed, last_seed,
-                  testing::Pool(cores).Summary().c_str());
+                  harness::Pool(cores).Summary().c_str());
       return 0;
     }
-    const testing::SimRun run = RunWithTileCache(o, cache_dir, sim_key.str());
+    const harness::SimRun run = RunWithTileCache(o, cache_dir, sim_key.str());
     for (size_t k = 0; !dump_dir.empty() && k < run.tiles.size(); ++k)
       for (const GroundTile& t : run.tiles[k]) {
         if (t.probability.empty()) continue;
@@ -269,20 +269,20 @@ int main(int argc, char** argv) {
                   a.camera, extra, a.truncated, a.end_merged, a.split_from, a.near_m, a.far_m, a.area_m2, a.eccentricity, a.score,
                   a.width_m, a.solidity, a.ray_angle_rad);
     };
-    for (const testing::SimFrame& fr : run.frames) {
+    for (const harness::SimFrame& fr : run.frames) {
       if (verbose < 2) break;
-      for (const testing::ObjectView& v : fr.objects) {
+      for (const harness::ObjectView& v : fr.objects) {
         const auto kind = v.object->kind;
-        if (!testing::Standing(kind)) {
+        if (!harness::Standing(kind)) {
           for (const fusion::Hypothesis& h : fr.result.hypotheses) {
-            if (!testing::OnClutter(fr, v, h)) continue;
+            if (!harness::OnClutter(fr, v, h)) continue;
             std::printf("CLUTTER frame %lld obj %d %s at (%.3f %.3f): hypothesis (%.3f %.3f) h %.3f cams %zu\n",
                         static_cast<long long>(fr.index), v.object->id, sim::Name(kind), v.base_rig.x(), v.base_rig.y(),
                         h.base_rig.x(), h.base_rig.y(), h.height_m, h.camera_ids.size());
             if (verbose != 5) continue;
-            for (const testing::ObjectView& s : fr.objects) {
+            for (const harness::ObjectView& s : fr.objects) {
               const double d = (s.base_rig.head<2>() - h.base_rig).norm();
-              if (testing::Standing(s.object->kind) && d < 0.05)
+              if (harness::Standing(s.object->kind) && d < 0.05)
                 std::printf("  NEAR obj %d %s base (%.3f %.3f) h %.3f, %.1f mm away\n", s.object->id,
                             sim::Name(s.object->kind), s.base_rig.x(), s.base_rig.y(), s.object->height_m, d * 1e3);
             }
@@ -296,12 +296,12 @@ int main(int argc, char** argv) {
             }
           }
         }
-        if (v.cameras_seeing < 2 || !testing::Standing(kind)) continue;
+        if (v.cameras_seeing < 2 || !harness::Standing(kind)) continue;
         double best = 1e9;
         const fusion::Hypothesis* bh = nullptr;
         for (const fusion::Hypothesis& h : fr.result.hypotheses)
           if ((h.base_rig - v.base_rig.head<2>()).norm() < best) best = (h.base_rig - v.base_rig.head<2>()).norm(), bh = &h;
-        if (bh && best < 0.01 && verbose == 4 && testing::Counted(run, v, testing::kCore) && v.object->kind == sim::ObjectKind::kUprightSpear) {
+        if (bh && best < 0.01 && verbose == 4 && harness::Counted(run, v, harness::kCore) && v.object->kind == sim::ObjectKind::kUprightSpear) {
           for (int ai : bh->arms) {  // each line's own miss of the true base
             const Arm& a = fr.result.arms[ai];
             const Eigen::Vector2d d = v.base_rig.head<2>() - a.centroid_m;
@@ -330,8 +330,8 @@ int main(int argc, char** argv) {
         if (best > 0.002)
           std::printf("MISS frame %lld obj %d %s base (%.4f %.4f) h %.3f seen %d nearest %.1f mm%s\n", static_cast<long long>(fr.index), v.object->id,
                       sim::Name(v.object->kind), v.base_rig.x(), v.base_rig.y(), v.object->height_m, v.cameras_seeing, best * 1e3,
-                      testing::Counted(run, v, testing::kCore) ? " core" : "");
-        if (bh && best < 0.005 && verbose == 6 && testing::Counted(run, v, testing::kCore) &&
+                      harness::Counted(run, v, harness::kCore) ? " core" : "");
+        if (bh && best < 0.005 && verbose == 6 && harness::Counted(run, v, harness::kCore) &&
             v.object->kind == sim::ObjectKind::kUprightSpear) {
           std::printf("BASE %lld %d %.3f %.3f %.4f %.4f %.3f %zu %d\n", static_cast<long long>(fr.index), v.object->id,
                       (bh->base_rig.x() - v.base_rig.x()) * 1e3, (bh->base_rig.y() - v.base_rig.y()) * 1e3, v.base_rig.x(),
@@ -349,16 +349,16 @@ int main(int argc, char** argv) {
         }
       }
     }
-    for (const testing::SimFrame& fr : run.frames) {
+    for (const harness::SimFrame& fr : run.frames) {
       if (verbose != 7) break;
       for (const fusion::Hypothesis& h : fr.result.hypotheses) {
         double nearest = 1e9;
-        const testing::ObjectView* spear = nullptr;
+        const harness::ObjectView* spear = nullptr;
         bool on_clutter = false;
-        for (const testing::ObjectView& v : fr.objects) {
+        for (const harness::ObjectView& v : fr.objects) {
           const double d = (v.base_rig.head<2>() - h.base_rig).norm();
-          if (testing::Standing(v.object->kind) && d < nearest) nearest = d, spear = &v;
-          on_clutter = on_clutter || (!testing::Standing(v.object->kind) && testing::OnClutter(fr, v, h));
+          if (harness::Standing(v.object->kind) && d < nearest) nearest = d, spear = &v;
+          on_clutter = on_clutter || (!harness::Standing(v.object->kind) && harness::OnClutter(fr, v, h));
         }
         std::printf("GAP %lld %s %.1f clut %d n %zu h %.3f", static_cast<long long>(fr.index),
                     spear ? sim::Name(spear->object->kind) : "none", nearest * 1e3, on_clutter, h.arms.size(), h.height_m);
@@ -371,7 +371,7 @@ int main(int argc, char** argv) {
         std::printf("\n");
       }
     }
-    for (const testing::SimFrame& fr : run.frames) {
+    for (const harness::SimFrame& fr : run.frames) {
       if (verbose != 1) break;
       std::printf("frame %lld: %zu arms, %zu hypotheses\n", static_cast<long long>(fr.index), fr.result.arms.size(),
                   fr.result.hypotheses.size());
@@ -391,12 +391,12 @@ int main(int argc, char** argv) {
           std::printf("    arm cam%d l %.4f d %.4f z %.3f h_i %.4f near_gap %.4f trunc %d\n", a.camera, l, d, z,
                       l * z / (d + l), (h.base_rig - a.centroid_m).dot(a.axis) - a.near_m, a.truncated);
         }
-      for (const testing::ObjectView& v : fr.objects)
+      for (const harness::ObjectView& v : fr.objects)
         std::printf("  obj %d %s base (%.4f %.4f) h %.3f seen %d inside %d\n", v.object->id, sim::Name(v.object->kind),
                     v.base_rig.x(), v.base_rig.y(), v.object->height_m, v.cameras_seeing, v.arms_inside_region);
     }
-    const testing::Figures f = testing::Evaluate(run);
-    const testing::Figures core = testing::Evaluate(run, testing::kCore);
+    const harness::Figures f = harness::Evaluate(run);
+    const harness::Figures core = harness::Evaluate(run, harness::kCore);
     std::printf("%s seed %llu, %d frames %dx%d, threshold %d, degraded instants %llu\n%s\n", o.preset.c_str(),
                 static_cast<unsigned long long>(o.seed), o.num_frames, o.width_px, o.height_px, run.tile_threshold,
                 static_cast<unsigned long long>(run.degraded_instants), f.Summary().c_str());

@@ -88,7 +88,7 @@ class RenderAheadFrames : public FrameProvider {
   std::thread worker_;
 };
 
-// A dataset in the simulator's format (sim/README.md, read by sim::ReadDataset) loaded into memory:
+// A dataset in the simulator's format (docs/DATASET_FORMAT.md, read by sim::ReadDataset) loaded into memory:
 // rig.pbtxt, the rows of frames.csv, and <camera_id>/%06d.png per camera (a missing PNG is a dropped
 // frame).
 struct LoadedDataset {

@@ -21,7 +21,7 @@
 #include "common/contract_msgs.h"
 #include "common/msg_conversions.h"
 #include "common/topics.h"
-#include "fusion_node/test/sim_run.h"
+#include "harness/sim_run.h"
 #include "recording/file_io.h"
 #include "recording/mcap.h"
 #include "recording/recorder.h"
@@ -43,13 +43,13 @@ struct Sample {
 const std::vector<Sample>& OneSecond() {
   static const std::vector<Sample> samples = [] {
     static const auto model = LoadConfig<config::LearnedModel>(ASPARAGUS_SOURCE_DIR "/camera_node/models/learned_sim.pbtxt");
-    fusion::testing::SimRunOptions o;
+    harness::SimRunOptions o;
     o.preset = "lab";
     o.width_px = 2048;
     o.height_px = 1536;
     o.num_frames = 4;
     o.model = &model;
-    const fusion::testing::SimRun run = fusion::testing::RunSimulation(o);
+    const harness::SimRun run = harness::RunSimulation(o);
     std::vector<std::vector<Sample>> instants;
     for (const auto& tiles : run.tiles) {
       std::vector<Sample>& instant = instants.emplace_back();

@@ -168,6 +168,9 @@ TEST(LayeringTest, TheRulesRefuseEachKindOfCrossing) {
   EXPECT_NE(Violation("sim/gige/sim_serve.cc", "camera_node/capture/x.h"), "");
   EXPECT_NE(Violation("calib_node/node/calib_node_main.cc", "camera_node/x.h"), "");
   EXPECT_NE(Violation("deploy/monitor/monitor_main.cc", "fusion_node/test/sim_run.h"), "");
+  EXPECT_NE(Violation("fusion_node/hypotheses.cc", "harness/sim_run.h"), "");
+  EXPECT_NE(Violation("fusion_node/node/fusion_node_main.cc", "harness/sim_run.h"), "");
+  EXPECT_NE(Violation("harness/sim_run.cc", "fusion_node/test/ray_scene.h"), "");
   EXPECT_EQ(Violation("fusion_node/node/fusion_node_main.cc", "common/dds.h"), "");
   EXPECT_EQ(Violation("tracker_node/tools/x_main.cc", "harness/sim_run.h"), "");
   EXPECT_EQ(Violation("calib_node/tools/x_main.cc", "camera_node/camera_node_config.pb.h"), "");

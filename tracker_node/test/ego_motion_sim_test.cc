@@ -1,6 +1,6 @@
 // Ego-motion on the simulated bed (issue 6): sim renders 3 cameras at 640x480 (the main job's
 // smallest size), camera_node's pipeline maps and warps, fusion sums the tiles into the fused
-// ground image (fusion_node/test/sim_run.h), and FlowEgoMotion's motion between successive fused
+// ground image (harness/sim_run.h), and FlowEgoMotion's motion between successive fused
 // images is compared with the simulator's true rig motion. Bounds: the figures measured with
 // tracker_ego_motion_eval (tracker_node/README.md), with a margin for these short runs.
 #include <gtest/gtest.h>
@@ -12,7 +12,7 @@
 #include "common/config.h"
 #include "common/rig.h"
 #include "fusion_node/fusion_node_config.pb.h"
-#include "fusion_node/test/sim_run.h"
+#include "harness/sim_run.h"
 #include "tracker_node/ego_motion.h"
 
 namespace asparagus::tracker {
@@ -24,8 +24,8 @@ const config::LearnedModel& Model() {
   return model;
 }
 
-fusion::testing::SimRun Render(const char* preset, double speed_mps, int frames) {
-  fusion::testing::SimRunOptions o;
+harness::SimRun Render(const char* preset, double speed_mps, int frames) {
+  harness::SimRunOptions o;
   o.preset = preset;
   o.seed = 3;
   o.width_px = 640;
@@ -37,7 +37,7 @@ fusion::testing::SimRun Render(const char* preset, double speed_mps, int frames)
       LoadConfig<config::FusionNodeConfig>(ASPARAGUS_SOURCE_DIR "/deploy/config/fusion_node.pbtxt");
   o.hypotheses = fusion::ToHypothesisOptions(fusion_config.hypotheses());
   o.hypotheses.fused_image = true;
-  return fusion::testing::RunSimulation(o);
+  return harness::RunSimulation(o);
 }
 
 double Quantile(std::vector<double> v, double q) {
@@ -53,14 +53,14 @@ struct Errors {
 // Flow over every `step`-th fused image of the run (step 2: each second frame dropped), seeded with
 // the true motion of the previous pair (as the tracker's low-passed speed does) or, when not
 // `seeded`, with zero.
-Errors Measure(const fusion::testing::SimRun& run, const char* name, bool seeded = true, size_t step = 1) {
+Errors Measure(const harness::SimRun& run, const char* name, bool seeded = true, size_t step = 1) {
   const GroundGrid grid = ToGroundGrid(run.simulation.rig.ground_region());
   FlowEgoMotion flow{EgoMotionOptions{}};
   Errors e;
   const sim::FrameState* previous = nullptr;
   Eigen::Vector2d seed = Eigen::Vector2d::Zero();
   for (size_t k = 0; k < run.frames.size(); k += step) {
-    const fusion::testing::SimFrame& frame = run.frames[k];
+    const harness::SimFrame& frame = run.frames[k];
     const sim::FrameState& state = run.simulation.frames[static_cast<size_t>(frame.index)];
     const Eigen::Vector2d truth =
         previous ? Eigen::Vector2d((previous->T_field_rig.inverse() * state.T_field_rig).translation().head<2>())
@@ -104,12 +104,12 @@ void ExpectAccurate(const Errors& e, double median_m, double max_m) {
 
 // One render per preset for all tests (ctest runs each test in its own process, so each renders
 // what it uses: ~5 s of CPU).
-const fusion::testing::SimRun& Lab() {
-  static const fusion::testing::SimRun run = Render("lab", 1.5, 10);
+const harness::SimRun& Lab() {
+  static const harness::SimRun run = Render("lab", 1.5, 10);
   return run;
 }
-const fusion::testing::SimRun& Farm() {
-  static const fusion::testing::SimRun run = Render("farm", 2.0, 10);
+const harness::SimRun& Farm() {
+  static const harness::SimRun run = Render("farm", 2.0, 10);
   return run;
 }
 

@@ -1,5 +1,5 @@
 // Ego-motion from successive fused ground images against the simulator's truth (issue 6):
-// renders a preset at a speed and camera size (fusion_node/test/sim_run.h: sim -> camera
+// renders a preset at a speed and camera size (harness/sim_run.h: sim -> camera
 // pipeline -> fusion), runs FlowEgoMotion over the fused images and prints the per-frame error
 // of the rig's translation (median, p95, max), the stated sigma against the error, and failures.
 // Usage: tracker_ego_motion_eval [--preset lab|farm] [--speed M_PER_S] [--size WxH] [--frames N]
@@ -19,7 +19,7 @@
 #include "common/config.h"
 #include "common/rig.h"
 #include "fusion_node/fusion_node_config.pb.h"
-#include "fusion_node/test/sim_run.h"
+#include "harness/sim_run.h"
 #include "tracker_node/ego_motion.h"
 
 namespace {
@@ -45,7 +45,7 @@ int Usage(const char* why) {
 }  // namespace
 
 int Run(int argc, char** argv) {
-  fusion::testing::SimRunOptions o;
+  harness::SimRunOptions o;
   o.preset = "lab";
   o.width_px = 640;
   o.height_px = 480;
@@ -88,7 +88,7 @@ int Run(int argc, char** argv) {
   o.hypotheses = fusion::ToHypothesisOptions(fusion_config.hypotheses());
   o.hypotheses.fused_image = true;
   tracker::FlowEgoMotion flow{flow_options};  // checks the options before the render
-  const fusion::testing::SimRun run = fusion::testing::RunSimulation(o);
+  const harness::SimRun run = harness::RunSimulation(o);
   const GroundGrid grid = ToGroundGrid(run.simulation.rig.ground_region());
 
   std::vector<double> errors, normalised;

@@ -1,7 +1,8 @@
-// Fusion end to end on simulated sequences (sim/): every camera's frames rendered, turned into
-// ground tiles by the real camera library (camera::CameraPipeline), grouped by TileSynchroniser,
-// fused by HypothesisFinder, and the hypotheses matched to the simulator's ground truth. For tests
-// (fusion_sim_truth_test) and fusion_calibrate. Nothing here reads files or the clock.
+// The shared simulation harness: every camera's frames rendered (sim/), turned into ground tiles by
+// the real camera library (camera::CameraPipeline), grouped by fusion::TileSynchroniser, fused by
+// fusion::HypothesisFinder, and the hypotheses matched to the simulator's ground truth. Below the
+// nodes' tests and tools (fusion, tracker, recording), above the node libraries. Nothing here reads
+// files or the clock.
 #pragma once
 
 #include <Eigen/Core>
@@ -17,7 +18,11 @@
 #include "sim/scene.h"
 #include "sim/sequence.h"
 
-namespace asparagus::fusion::testing {
+namespace asparagus::harness {
+
+using fusion::FusionResult;
+using fusion::Hypothesis;
+using fusion::HypothesisOptions;
 
 struct SimRunOptions {
   std::string preset = "lab";
@@ -151,4 +156,4 @@ Figures Pool(const std::vector<Figures>& runs);
 // frame in which every spear of the clump is seen by >= 2 cameras.
 std::vector<int> HypothesesAtClump(const SimRun& run, uint32_t clump_id, double radius_m);
 
-}  // namespace asparagus::fusion::testing
+}  // namespace asparagus::harness

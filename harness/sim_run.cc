@@ -1,4 +1,4 @@
-#include "fusion_node/test/sim_run.h"
+#include "harness/sim_run.h"
 
 #include <algorithm>
 #include <cmath>
@@ -14,7 +14,12 @@
 #include "fusion_node/tile_sync.h"
 #include "sim/render.h"
 
-namespace asparagus::fusion::testing {
+namespace asparagus::harness {
+
+using fusion::HypothesisFinder;
+using fusion::Instant;
+using fusion::SyncOptions;
+using fusion::TileSynchroniser;
 
 bool Standing(sim::ObjectKind k) { return k == sim::ObjectKind::kUprightSpear || k == sim::ObjectKind::kLeaningSpear; }
 
@@ -346,4 +351,4 @@ std::vector<int> HypothesesAtClump(const SimRun& run, uint32_t clump_id, double 
   return counts;
 }
 
-}  // namespace asparagus::fusion::testing
+}  // namespace asparagus::harness
