@@ -430,10 +430,12 @@ int Run(const Args& args) {
   for (const auto& [name, figures] : o.node_figures) {
     s << "  " << name << " [" << o.node_messages[name] << "]";
     if (name.rfind("camera_node", 0) == 0) {
-      s << ": " << Figure(o, name, "frame_rate_hz") << " Hz, tiles " << Figure(o, name, "tiles_published")
-        << ", dropped " << Figure(o, name, "frames_dropped") << ", process p50 " << Figure(o, name, "process_ms_p50")
-        << " ms / p99 " << Figure(o, name, "process_ms_p99") << " ms, trigger->tile p50 "
-        << Figure(o, name, "trigger_to_tile_ms_p50") << " ms, calibration v" << Figure(o, name, "calibration_version");
+      // In lockstep the stamps are the dataset's, so rates and latencies against the wall clock mean nothing.
+      if (!schedule->lockstep) s << ": " << Figure(o, name, "frame_rate_hz") << " Hz,";
+      s << " tiles " << Figure(o, name, "tiles_published") << ", dropped " << Figure(o, name, "frames_dropped")
+        << ", process p50 " << Figure(o, name, "process_ms_p50") << " ms / p99 " << Figure(o, name, "process_ms_p99") << " ms";
+      if (!schedule->lockstep) s << ", trigger->tile p50 " << Figure(o, name, "trigger_to_tile_ms_p50") << " ms";
+      s << ", calibration v" << Figure(o, name, "calibration_version");
     } else if (name == "fusion_node") {
       s << ": instants " << Figure(o, name, "instants") << " (degraded " << Figure(o, name, "instants_degraded")
         << "), tiles dropped " << Figure(o, name, "tiles_dropped") << ", fuse p50 " << Figure(o, name, "fuse_ms_p50")
