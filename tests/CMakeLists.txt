@@ -103,3 +103,6 @@ target_compile_definitions(recording_integration_test PRIVATE RECORDER_BINARY="$
 add_dependencies(recording_integration_test recorder replay)
 asparagus_warnings(recording_integration_test)
 gtest_discover_tests(recording_integration_test PROPERTIES TIMEOUT 180)
+
+# The monitoring tools (monitoring/): bridge, page, asparagus_top, ROS 2 interop.
+add_subdirectory(monitoring)

@@ -1,0 +1,73 @@
+// Drives the bridge's live page in Debian's headless Chromium (tests/monitoring/page_test.cc):
+//   node check_page.mjs URL STOP_FILE SCREENSHOT
+// 1. the ground image is shown (1000 x 800), 2. the tracks table updates, then prints "ready to stop"
+// and waits for STOP_FILE (the test has stopped fusion_node's reports), 3. prints when fusion_node
+// shows as STALE ("stale seen at <epoch ms>"), 4. keeps a screenshot. Exit 0, or 1 naming what failed.
+import { chromium } from 'playwright-core';
+import fs from 'node:fs';
+import os from 'node:os';
+import path from 'node:path';
+
+const [url, stopFile, screenshot] = process.argv.slice(2);
+const flags = ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
+  '--disable-component-update', '--disable-sync'];
+const profile = fs.mkdtempSync(path.join(os.tmpdir(), 'asparagus-page-'));
+
+function fail(what) {
+  console.log(`FAIL: ${what}`);
+  process.exitCode = 1;
+  throw new Error(what);
+}
+
+async function waitFor(page, what, fn, arg, timeout) {
+  try {
+    return await page.waitForFunction(fn, arg, { timeout, polling: 50 });
+  } catch (e) {
+    fail(`${what} (within ${timeout} ms)`);
+  }
+}
+
+async function main(context) {
+  const page = await context.newPage();
+  page.on('pageerror', (e) => console.log(`page error: ${e.message}`));
+  await page.goto(url);
+  await waitFor(page, 'the ground image is shown', () => {
+    const img = document.getElementById('ground-image');
+    return img.complete && img.naturalWidth === 1000 && img.naturalHeight === 800;
+  }, null, 10000);
+  console.log(`image: ${await page.textContent('#image-info')}`);
+  await waitFor(page, 'the tracks table holds tracks 100 and 101',
+    () => document.querySelector('tr[data-track="100"]') && document.querySelector('tr[data-track="101"]'), null, 5000);
+  const x0 = await page.textContent('tr[data-track="100"] td:nth-child(4)');
+  await waitFor(page, 'the tracks table updates (track 100 moves)',
+    (x) => document.querySelector('tr[data-track="100"] td:nth-child(4)').textContent !== x, x0, 3000);
+  const x1 = await page.textContent('tr[data-track="100"] td:nth-child(4)');
+  console.log(`track 100 x: ${x0} -> ${x1} mm`);
+  await waitFor(page, 'a harvest decision of track 100 in the decisions table',
+    () => { const r = document.querySelector('tr[data-target="100"]'); return r && r.textContent.includes('harvest'); },
+    null, 5000);
+  await waitFor(page, 'fusion_node shows as OK first',
+    () => document.querySelector('tr[data-node="fusion_node"].state-OK'), null, 5000);
+  console.log('ready to stop');
+  while (!fs.existsSync(stopFile)) await new Promise((r) => setTimeout(r, 10));
+  await waitFor(page, 'fusion_node shows as STALE',
+    () => document.querySelector('tr[data-node="fusion_node"].state-STALE'), null, 5000);
+  console.log(`stale seen at ${Date.now()}`);
+  const cam = await page.getAttribute('tr[data-node="camera_node/cam0"]', 'class');
+  if (cam !== 'state-OK') fail(`camera_node/cam0 is ${cam}, not state-OK`);
+  await page.screenshot({ path: screenshot, fullPage: true });
+  console.log(`screenshot ${screenshot}`);
+}
+
+const context = await chromium.launchPersistentContext(profile, {
+  executablePath: process.env.CHROMIUM || '/usr/bin/chromium', headless: true, args: flags,
+});
+try {
+  await main(context);
+} catch (e) {
+  if (!process.exitCode) console.log(`FAIL: ${e.message}`);
+  process.exitCode = 1;
+} finally {
+  await context.close();
+  fs.rmSync(profile, { recursive: true, force: true });
+}

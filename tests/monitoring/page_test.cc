@@ -1,0 +1,87 @@
+// The live page in Debian's headless Chromium (tests/monitoring/page_check/check_page.mjs), fed by a
+// scene and three nodes published on real DDS: it shows the image, the tracks table updates, and a
+// node that stops reporting shows as STALE within 2 s. The screenshot stays in
+// build/tests/monitoring/page_test/page.png.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include "tests/monitoring/monitoring_support.h"
+
+namespace asparagus::testing {
+namespace {
+
+using std::chrono::milliseconds;
+using std::chrono::seconds;
+
+std::string ReadAll(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// A node reporting its diagnostics at 5 Hz and its progress at 10 Hz until stopped.
+struct ReportingNode {
+  ReportingNode(uint32_t domain, const std::string& name, dds::Health level)
+      : node(domain, name), repeat(milliseconds(100), [this, level](int k) {
+          node.Progress(WallClockNow());
+          if (k % 2 == 0) {
+            node.Report(level, "running",
+                        dds::DiagnosticValues().Add("frame_rate_hz", 55.0).Add("frames_dropped", int64_t{k / 10}));
+          }
+        }) {}
+  FakeNode node;
+  Repeat repeat;
+};
+
+TEST(PageTest, ShowsTheImageUpdatesTheTracksAndAStoppedNodeGoesStaleWithinTwoSeconds) {
+  const std::string check = ASPARAGUS_SOURCE_DIR "/tests/monitoring/page_check";
+  ASSERT_TRUE(std::filesystem::exists(check + "/node_modules/playwright-core"))
+      << "run scripts/setup.sh: it installs the npm packages of " << check;
+  ASSERT_TRUE(std::filesystem::exists("/usr/bin/chromium")) << "run scripts/setup.sh: it installs Debian's chromium";
+  LoadSourceProfiles();
+  const uint32_t domain = TestDomainId();
+  TempDir dir;
+  const std::string out = ASPARAGUS_BINARY_DIR "/tests/monitoring/page_test";
+  std::filesystem::create_directories(out);
+  std::filesystem::remove(out + "/page.png");
+  Bridge bridge(domain, out + "/bridge.log");
+  ASSERT_NE(bridge.port(), 0);
+  ScenePublisher scene(domain);
+  Repeat instants(milliseconds(100), [&](int k) { scene.PublishInstant(k); });
+  ReportingNode camera(domain, "camera_node/cam0", dds::Health::kOk);
+  ReportingNode tracker(domain, "tracker_node", dds::Health::kOk);
+  auto fusion = std::make_unique<ReportingNode>(domain, "fusion_node", dds::Health::kOk);
+  const std::string stop_file = dir.path() + "/stop";
+  const std::string log = out + "/check_page.log";
+  ChildProcess browser({"/usr/bin/env", "node", check + "/check_page.mjs",
+                        "http://127.0.0.1:" + std::to_string(bridge.port()) + "/", stop_file, out + "/page.png"},
+                       log);
+  ASSERT_TRUE(WaitUntil([&] { return ReadAll(log).find("ready to stop") != std::string::npos || !browser.Running(); },
+                        seconds(60)))
+      << ReadAll(log);
+  ASSERT_NE(ReadAll(log).find("ready to stop"), std::string::npos) << ReadAll(log);
+  // fusion_node stops reporting (its participant stays: a hung process, not one that left).
+  fusion->repeat.Stop();
+  const TimeNs stopped = WallClockNow();
+  std::ofstream(stop_file) << "stopped\n";
+  int status = 0;
+  ASSERT_TRUE(WaitUntil([&] { return !browser.Running(&status); }, seconds(30))) << ReadAll(log);
+  const std::string text = ReadAll(log);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << text;
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(text, m, std::regex(R"(stale seen at (\d+))"))) << text;
+  const double stale_after_s = (std::stod(m[1]) * 1e6 - static_cast<double>(stopped)) * 1e-9;
+  RecordProperty("stale_after_s", std::to_string(stale_after_s));
+  std::printf("fusion_node stale on the page %.2f s after its last report\n", stale_after_s);
+  EXPECT_LT(stale_after_s, 2.0);
+  EXPECT_GT(stale_after_s, 0.5);  // not before it was due: 1 s after its last report at 5 Hz
+  EXPECT_TRUE(std::filesystem::file_size(out + "/page.png") > 10000) << "no screenshot";
+}
+
+}  // namespace
+}  // namespace asparagus::testing
