@@ -23,6 +23,7 @@ rate_hz=""
 pace=realtime
 dataset=""
 odometry=on
+bridge_port=8765
 
 usage() {
   cat <<USAGE
@@ -183,6 +184,7 @@ process { name: "fusion_node" argv: ["$bin/fusion_node", "$cfg/fusion_node.pbtxt
 process { name: "tracker_node" argv: ["$bin/tracker_node", "$cfg/tracker_node.pbtxt"] restart: true log_file: "$out/logs/tracker_node.log" }
 process { name: "calib_node" argv: ["nice", "-n", "19", "$bin/calib_node", "$cfg/calib_node.pbtxt"] restart: true log_file: "$out/logs/calib_node.log" }
 $supervised
+process { name: "asparagus_bridge" argv: ["$bin/asparagus_bridge", $dds_args, "--port", "$bridge_port", "--rig", "$cfg/rig.pbtxt"] restart: true log_file: "$out/logs/asparagus_bridge.log" }
 process { name: "monitor" argv: ["$bin/monitor", "--dataset", "$dataset", "--stamps", "$out/stamps.txt", "--pace", "$pace", $dds_args, "--out", "$out"] restart: false }
 done_when_exits: "monitor"
 restart_backoff_s: 0.5
@@ -194,6 +196,9 @@ addresses=""
 i=2
 for id in $ids; do addresses+="ip addr add 127.0.0.$i/32 dev lo; "; i=$((i + 1)); done
 echo "Starting the system (logs in $out/logs)"
+# The live view (monitoring/README.md) listens in the run's network namespace; this process's own.
+echo "Live view: http://127.0.0.1:$bridge_port/ (Foxglove: ws://127.0.0.1:$bridge_port) in the run's namespace:" \
+  "nsenter --net=/proc/$$/ns/net --mount=/proc/$$/ns/mnt chromium --no-sandbox http://127.0.0.1:$bridge_port/"
 # A private /dev/shm as well: Fast DDS's shared memory would otherwise join runs of the same domain
 # on this machine across network namespaces.
 exec unshare --net --mount --propagation private bash -c "mount -t tmpfs -o size=2g,mode=1777 asparagus-shm /dev/shm && ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo; $addresses exec '$bin/supervisor' '$cfg/supervisor.pbtxt'"

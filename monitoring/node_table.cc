@@ -80,6 +80,8 @@ void NodeTable::OnProgress(TimeNs now, const ProgressReport& progress, const Wri
   while (!node.progress_times.empty() && node.progress_times.front() < now - FromSeconds(options_.rate_window_s)) {
     node.progress_times.pop_front();
   }
+  node.progress_recent.push_back(now);
+  if (node.progress_recent.size() > kStatusTimesKept) node.progress_recent.pop_front();
 }
 
 void NodeTable::SetPresentWriters(TimeNs now, const std::set<WriterGuid>& writers) {
@@ -117,16 +119,28 @@ NodeView NodeTable::ViewOf(const std::string& name, const Node& node, TimeNs now
     const uint8_t level = node.status->level;
     v.state = level == 0 ? NodeState::kOk : level == 1 ? NodeState::kWarn : level == 2 ? NodeState::kError : NodeState::kStale;
   }
-  const double period_s = v.diagnostics_hz > 0 ? 1 / v.diagnostics_hz : 1.0;
-  const double stale_after_s = std::max(options_.stale_min_s, options_.stale_periods * period_s);
+  if (!node.status) v.message = "no diagnostics (progress only)";
+  const std::optional<double> stale_after_s = StaleAfter(node, v.diagnostics_hz);
   if (node.gone_since) {
     v.state = NodeState::kGone;
     v.message = "left the system " + Seconds(ToSeconds(now - *node.gone_since)) + " ago (its DDS writers are gone)";
-  } else if (v.report_age_s > stale_after_s) {
+  } else if (stale_after_s && v.report_age_s > *stale_after_s) {
     v.state = NodeState::kStale;
     v.message = "no report for " + Seconds(v.report_age_s) + " (last: " + v.message + ")";
   }
   return v;
+}
+
+std::optional<double> NodeTable::StaleAfter(const Node& node, double diagnostics_hz) const {
+  double period_s = 1.0;  // a node's first report: as if it reported at 1 Hz, the nodes' default
+  if (diagnostics_hz > 0) {
+    period_s = 1 / diagnostics_hz;
+  } else if (!node.status) {
+    const auto& t = node.progress_recent;
+    if (t.size() < 2) return std::nullopt;
+    period_s = ToSeconds(t.back() - t.front()) / static_cast<double>(t.size() - 1);
+  }
+  return std::max(options_.stale_min_s, options_.stale_periods * period_s);
 }
 
 std::vector<NodeView> NodeTable::View(TimeNs now) const {

@@ -3,7 +3,9 @@
 // (rt/asparagus/progress), and whether it is still there. A node is STALE once it has not reported
 // for max(stale_min_s, stale_periods x its diagnostics period), GONE once every DDS writer it
 // reported through has left (a process that ended cleanly: at once; a killed one: when its
-// participant's lease runs out). Pure: the caller passes the time and the writers present.
+// participant's lease runs out). A node that publishes no diagnostics goes stale by the period of its
+// progress instead, and one that reported only once (the monitor's single progress message) only
+// goes when it leaves. Pure: the caller passes the time and the writers present.
 #pragma once
 
 #include <array>
@@ -86,6 +88,7 @@ class NodeTable {
     std::optional<StatusReport> status;
     std::deque<TimeNs> status_times;    // the last few reports' receive times
     std::deque<TimeNs> progress_times;  // within the rate window
+    std::deque<TimeNs> progress_recent; // the last few progress reports' receive times
     std::optional<ProgressReport> progress;
     TimeNs last_report = 0;
     std::set<WriterGuid> writers;
@@ -93,6 +96,8 @@ class NodeTable {
   };
   void Heard(Node& node, TimeNs now, const WriterGuid& writer);
   NodeView ViewOf(const std::string& name, const Node& node, TimeNs now) const;
+  // Seconds without a report after which the node is stale; nullopt: never by time.
+  std::optional<double> StaleAfter(const Node& node, double diagnostics_hz) const;
 
   NodeTableOptions options_;
   std::map<std::string, Node> nodes_;

@@ -14,6 +14,9 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libceres-dev
   liblz4-dev libzstd-dev zlib1g-dev
+  libwebsocketpp-dev libasio-dev nlohmann-json3-dev
+  cyclonedds-dev cyclonedds-tools
+  chromium
   iproute2 util-linux procps
 )
 
@@ -32,14 +35,16 @@ if [ ${#missing[@]} -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fi
 
-# The npm packages of tests/recording/mcap_check, as its package-lock.json pins them; again only
-# when the lock file changed.
-check="$top/tests/recording/mcap_check"
-if ! cmp -s "$check/package-lock.json" "$check/node_modules/.installed-lock.json" 2>/dev/null; then
-  echo "setup: installing the npm packages of tests/recording/mcap_check"
-  (cd "$check" && npm ci --no-audit --no-fund --loglevel=error >/dev/null)
-  cp "$check/package-lock.json" "$check/node_modules/.installed-lock.json"
-fi
+# The npm packages of tests/recording/mcap_check (the MCAP readers) and tests/monitoring/page_check
+# (playwright-core, driving Debian's chromium), as their package-lock.json pin them; again only when
+# a lock file changed.
+for check in "$top/tests/recording/mcap_check" "$top/tests/monitoring/page_check"; do
+  if ! cmp -s "$check/package-lock.json" "$check/node_modules/.installed-lock.json" 2>/dev/null; then
+    echo "setup: installing the npm packages of ${check#"$top"/}"
+    (cd "$check" && npm ci --no-audit --no-fund --loglevel=error >/dev/null)
+    cp "$check/package-lock.json" "$check/node_modules/.installed-lock.json"
+  fi
+done
 
 cmake -S "$top" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build "$build" -j "${ASPARAGUS_JOBS:-2}"

@@ -94,3 +94,23 @@ TEST(NodeTable, ANodeThatCallsItselfStale) {
 
 }  // namespace
 }  // namespace asparagus::monitoring
+
+namespace asparagus::monitoring {
+namespace {
+
+TEST(NodeTable, ANodeWithoutDiagnosticsGoesStaleByItsProgressOrOnlyWhenItLeaves) {
+  NodeTable t;
+  t.OnProgress(FromSeconds(0), {"monitor", 0, 0, 0}, WriterGuid{5});  // once, as the monitor does
+  for (int i = 0; i < 5; ++i) t.OnProgress(FromSeconds(0.1 * i), {"sim_odometry", i, 0, 0}, WriterGuid{6});
+  auto views = t.View(FromSeconds(30));
+  EXPECT_EQ(views[0].name, "monitor");
+  EXPECT_EQ(views[0].state, NodeState::kOk);
+  EXPECT_EQ(views[0].message, "no diagnostics (progress only)");
+  EXPECT_EQ(views[1].state, NodeState::kStale);  // 10 Hz progress: stale 1 s after its last
+  EXPECT_EQ(t.View(FromSeconds(1.39))[1].state, NodeState::kOk);
+  t.SetPresentWriters(FromSeconds(31), {});
+  EXPECT_EQ(t.View(FromSeconds(31))[0].state, NodeState::kGone);
+}
+
+}  // namespace
+}  // namespace asparagus::monitoring
