@@ -16,3 +16,8 @@ asparagus_warnings(monitoring_test)
 gtest_discover_tests(monitoring_test)
 
 add_subdirectory(node)
+
+# The bridge's per-sample work beside a plain copy (tests/bench/monitoring_bench.cc).
+add_executable(monitoring_bench ${PROJECT_SOURCE_DIR}/tests/bench/monitoring_bench.cc)
+target_link_libraries(monitoring_bench PRIVATE asparagus_monitoring benchmark::benchmark)
+asparagus_warnings(monitoring_bench)

@@ -39,3 +39,9 @@ add_dependencies(ros2_interop_test interop_publisher)
 asparagus_warnings(ros2_interop_test)
 add_test(NAME ros2_interop_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ros2_interop/in_netns.sh $<TARGET_FILE:ros2_interop_test>)
 set_tests_properties(ros2_interop_test PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
+
+# The bridge's throughput and CPU with the main job's topics at full rate (monitoring/README.md).
+add_executable(bridge_load bridge_load.cc)
+target_link_libraries(bridge_load PRIVATE asparagus_monitoring_test_support)
+add_dependencies(bridge_load asparagus_bridge)
+asparagus_warnings(bridge_load)

@@ -172,9 +172,12 @@ struct FoxgloveClient::Impl {
   std::thread thread;
   std::mutex mutex;
   std::vector<std::string> texts, binaries;
+  std::map<uint32_t, size_t> counts;
+  bool keep_binaries = true;
 };
 
-FoxgloveClient::FoxgloveClient(uint16_t port) : impl_(std::make_unique<Impl>()) {
+FoxgloveClient::FoxgloveClient(uint16_t port, bool keep_binaries) : impl_(std::make_unique<Impl>()) {
+  impl_->keep_binaries = keep_binaries;
   auto& c = impl_->client;
   c.clear_access_channels(websocketpp::log::alevel::all);
   c.clear_error_channels(websocketpp::log::elevel::all);
@@ -186,7 +189,13 @@ FoxgloveClient::FoxgloveClient(uint16_t port) : impl_(std::make_unique<Impl>()) 
     if (m->get_opcode() == websocketpp::frame::opcode::text) {
       impl_->texts.push_back(m->get_payload());
     } else {
-      impl_->binaries.push_back(m->get_payload());
+      const std::string& f = m->get_payload();
+      if (f.size() >= 5) {
+        uint32_t id = 0;
+        for (int i = 3; i >= 0; --i) id = (id << 8) | static_cast<uint8_t>(f[1 + i]);
+        ++impl_->counts[id];
+      }
+      if (impl_->keep_binaries) impl_->binaries.push_back(f);
       ++binary_count_;
     }
   });
@@ -214,6 +223,11 @@ void FoxgloveClient::SendText(const std::string& text) {
 std::vector<std::string> FoxgloveClient::Texts() {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   return impl_->texts;
+}
+
+std::map<uint32_t, size_t> FoxgloveClient::CountsBySubscription() {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->counts;
 }
 
 std::vector<std::string> FoxgloveClient::Binaries() {

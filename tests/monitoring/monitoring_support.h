@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -87,12 +88,14 @@ std::pair<int, std::string> HttpGet(uint16_t port, const std::string& path);
 // A Foxglove WebSocket client (websocketpp): text messages as JSON strings, binary frames as bytes.
 class FoxgloveClient {
  public:
-  explicit FoxgloveClient(uint16_t port);
+  // `keep_binaries` false: binary frames are only counted, by subscription id (for load tests).
+  explicit FoxgloveClient(uint16_t port, bool keep_binaries = true);
   ~FoxgloveClient();
   void SendText(const std::string& text);
   std::vector<std::string> Texts();
   std::vector<std::string> Binaries();
   size_t BinaryCount() const { return binary_count_.load(); }
+  std::map<uint32_t, size_t> CountsBySubscription();
   bool Open() const { return open_.load(); }
 
  private:
