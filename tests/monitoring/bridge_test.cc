@@ -4,6 +4,10 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <filesystem>
+#include <fstream>
+#include <map>
+
 #include "common/topic_catalogue.h"
 #include "monitoring/decode.h"
 #include "tests/monitoring/monitoring_support.h"
@@ -220,6 +224,48 @@ TEST_F(BridgeTest, ServesThePageAndRefusesOtherSubprotocolsAndPaths) {
   const json state = State(bridge.port());
   EXPECT_TRUE(state["image"].is_null());
   EXPECT_EQ(TopicOf(state, "rt/asparagus/ground_image")["state"], "no writer");
+}
+
+// Foxglove's own client (tests/monitoring/page_check/check_foxglove.mjs) decodes the streams with
+// the advertised schemas.
+TEST_F(BridgeTest, FoxglovesOwnClientDecodesTheStreamsWithTheAdvertisedSchemas) {
+  const std::string check = ASPARAGUS_SOURCE_DIR "/tests/monitoring/page_check";
+  ASSERT_TRUE(std::filesystem::exists(check + "/node_modules/@foxglove/ws-protocol")) << "run scripts/setup.sh";
+  Bridge bridge(domain_, Log("bridge.log"));
+  ScenePublisher scene(domain_);
+  FakeNode node(domain_, "tracker_node");
+  Repeat publish(milliseconds(50), [&](int k) {
+    scene.PublishInstant(k);
+    node.Report(dds::Health::kOk, "tracking", dds::DiagnosticValues().Add("steps", int64_t{k}));
+  });
+  ChildProcess client({"/usr/bin/env", "node", check + "/check_foxglove.mjs", "ws://127.0.0.1:" + std::to_string(bridge.port()),
+                       "rt/asparagus/ground_image", "rt/asparagus/tracks", "rt/diagnostics"},
+                      Log("foxglove.log"));
+  int status = -1;
+  ASSERT_TRUE(WaitUntil([&] { return !client.Running(&status); }, seconds(30)));
+  std::ifstream log(Log("foxglove.log"));
+  std::map<std::string, json> first;
+  for (std::string line; std::getline(log, line);) {
+    if (!line.empty() && line[0] == '{') first[json::parse(line)["topic"]] = json::parse(line);
+    else ADD_FAILURE() << line;
+  }
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+  const json& image = first["rt/asparagus/ground_image"];
+  EXPECT_EQ(image["schemaName"], "sensor_msgs::msg::Image");
+  EXPECT_EQ(image["message"]["width"], 1000);
+  EXPECT_EQ(image["message"]["height"], 800);
+  EXPECT_EQ(image["message"]["encoding"], "mono8");
+  EXPECT_EQ(image["message"]["header"]["frame_id"], "rig");
+  EXPECT_EQ(image["message"]["data"]["length"], 800000);
+  const json head = image["message"]["data"]["head"];
+  EXPECT_EQ((head[1].get<int>() - head[0].get<int>() + 256) % 256, 1);  // pixel (u, 0) = (u + k) % 256
+  const json& tracks = first["rt/asparagus/tracks"]["message"]["tracks"];
+  ASSERT_EQ(tracks.size(), 2u);
+  EXPECT_EQ(tracks[0]["id"], 100);
+  EXPECT_EQ(tracks[1]["id"], 101);
+  EXPECT_DOUBLE_EQ(tracks[0]["stem_length_m"], 0.22);
+  const json& status0 = first["rt/diagnostics"]["message"]["status"][0];
+  EXPECT_TRUE(status0["name"] == "tracker_node" || status0["name"] == "asparagus_bridge") << status0;
 }
 
 TEST(BridgeCommandLine, HelpAndBadOptions) {
