@@ -122,6 +122,10 @@ int Run(const Options& o) {
     }
     std::printf("\n");
   }
+  const nlohmann::json state = nlohmann::json::parse(HttpGet(bridge.port(), "/state.json").second);
+  for (const auto& n : state["nodes"]) {
+    if (n["name"] == "asparagus_bridge") std::printf("bridge's drops: %s\n", n["drops"].dump().c_str());
+  }
   std::printf("bridge CPU %.2f s over %.1f s (%.0f %% of one core), resident memory max %.0f MB\n", cpu, wall,
               100 * cpu / wall, rss_max);
   return 0;
