@@ -118,25 +118,41 @@ struct WsServer::Impl {
     if (!pump_posted.exchange(true)) asio::post(server.get_io_service(), [this] { Pump(); });
   }
 
-  // On the server's thread: moves each client's queue into its connection while the connection's
-  // own buffer is below kSocketBacklogBytes; retries soon for clients still behind.
+  // On the server's thread: takes from each client's queue what fits below kSocketBacklogBytes in
+  // its connection's buffer (under the lock, which DDS threads take to queue), then sends it
+  // (without the lock); retries soon for clients still behind.
   void Pump() {
     pump_posted = false;
-    std::lock_guard<std::mutex> lock(mutex);
+    std::vector<std::pair<Server::connection_ptr, std::vector<OutgoingMessage>>> batches;
     bool behind = false;
-    for (auto& [h, c] : clients) {
-      websocketpp::lib::error_code ec;
-      Server::connection_ptr con = server.get_con_from_hdl(h, ec);
-      if (ec || con->get_state() != websocketpp::session::state::open) continue;
-      while (c.queue.size() > 0 && con->get_buffered_amount() < kSocketBacklogBytes) {
-        OutgoingMessage m = *c.queue.Pop();
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      for (auto& [h, c] : clients) {
+        websocketpp::lib::error_code ec;
+        Server::connection_ptr con = server.get_con_from_hdl(h, ec);
+        if (ec || con->get_state() != websocketpp::session::state::open) continue;
+        std::vector<OutgoingMessage> batch;
+        size_t bytes = con->get_buffered_amount();
+        while (c.queue.size() > 0 && bytes < kSocketBacklogBytes) {
+          batch.push_back(*c.queue.Pop());
+          bytes += batch.back().payload->size();
+        }
+        behind = behind || c.queue.size() > 0;
+        if (!batch.empty()) batches.emplace_back(con, std::move(batch));
+      }
+    }
+    uint64_t messages = 0, bytes = 0;
+    for (auto& [con, batch] : batches) {
+      for (const OutgoingMessage& m : batch) {
         const auto op = m.binary ? websocketpp::frame::opcode::binary : websocketpp::frame::opcode::text;
         if (con->send(*m.payload, op)) break;  // an error: the close handler follows
-        ++sent;
-        bytes_sent += m.payload->size();
+        ++messages;
+        bytes += m.payload->size();
       }
-      behind = behind || c.queue.size() > 0;
     }
+    std::lock_guard<std::mutex> lock(mutex);
+    sent += messages;
+    bytes_sent += bytes;
     if (behind && !retry_armed) {
       retry_armed = true;
       retry_timer->expires_after(kRetryPeriod);
@@ -220,16 +236,29 @@ void WsServer::Stop() {
   impl_->thread.join();
 }
 
+// The frames (a copy of the sample each) are made outside the lock; the lock only covers finding
+// the subscribers and appending to their queues.
 void WsServer::Publish(uint32_t channel_id, TimeNs receive_time_ns, const uint8_t* data, size_t size) {
-  std::lock_guard<std::mutex> lock(impl_->mutex);
-  bool any = false;
-  for (auto& [h, c] : impl_->clients) {
-    const auto subscription = c.subscriptions.SubscriptionOf(channel_id);
-    if (!subscription) continue;
-    c.queue.Push({std::make_shared<const std::string>(MessageDataFrame(*subscription, receive_time_ns, data, size)), true, true});
-    any = true;
+  std::vector<std::pair<Handle, uint32_t>> subscribers;
+  {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    for (auto& [h, c] : impl_->clients) {
+      if (const auto subscription = c.subscriptions.SubscriptionOf(channel_id)) subscribers.emplace_back(h, *subscription);
+    }
   }
-  if (any) impl_->SchedulePump();
+  if (subscribers.empty()) return;
+  std::vector<std::shared_ptr<const std::string>> frames;
+  for (const auto& [h, subscription] : subscribers) {
+    frames.push_back(std::make_shared<const std::string>(MessageDataFrame(subscription, receive_time_ns, data, size)));
+  }
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  for (size_t i = 0; i < subscribers.size(); ++i) {
+    auto it = impl_->clients.find(subscribers[i].first);
+    // Still there, and still subscribed under the same id.
+    if (it == impl_->clients.end() || it->second.subscriptions.SubscriptionOf(channel_id) != subscribers[i].second) continue;
+    it->second.queue.Push({frames[i], true, true});
+  }
+  impl_->SchedulePump();
 }
 
 void WsServer::Broadcast(StatusLevel level, const std::string& message) {
