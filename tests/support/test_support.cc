@@ -46,16 +46,15 @@ bool WaitUntil(const std::function<bool()>& condition, std::chrono::milliseconds
 
 ChildProcess::ChildProcess(const std::vector<std::string>& argv, const std::string& log_file) {
   std::vector<std::string> args = argv;
+  // Truncated before fork, not in the child: a test that reads the log at once must never see a
+  // previous run's text.
+  const int log_fd = log_file.empty() ? -1 : open(log_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   pid_ = fork();
   if (pid_ == 0) {
     prctl(PR_SET_PDEATHSIG, SIGKILL);
-    if (!log_file.empty()) {
-      const int fd = open(log_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      if (fd >= 0) {
-        dup2(fd, STDOUT_FILENO);
-        dup2(fd, STDERR_FILENO);
-        close(fd);
-      }
+    if (log_fd >= 0) {
+      dup2(log_fd, STDOUT_FILENO);
+      dup2(log_fd, STDERR_FILENO);
     }
     std::vector<char*> c;
     for (std::string& a : args) c.push_back(a.data());
@@ -63,6 +62,7 @@ ChildProcess::ChildProcess(const std::vector<std::string>& argv, const std::stri
     execv(c[0], c.data());
     _exit(127);
   }
+  if (log_fd >= 0) close(log_fd);
 }
 
 ChildProcess::~ChildProcess() { Stop(); }
