@@ -200,17 +200,32 @@ TEST_F(BridgeTest, ATopicWithoutWriterIsSaid) {
   EXPECT_TRUE(WaitUntil([&] { return HasText(client, "request ignored: not JSON"); }, seconds(5)));
 }
 
+// The page shows it GONE; a viewer of a topic it was the only writer of is told the topic has none.
 TEST_F(BridgeTest, ANodeThatLeavesShowsAsGone) {
   Bridge bridge(domain_, Log("bridge.log"));
+  FoxgloveClient client(bridge.port());
+  ASSERT_TRUE(WaitUntil([&] { return client.Texts().size() >= 2; }, seconds(5)));
+  client.SendText(Subscribe(2, "rt/asparagus/progress"));
   auto node = std::make_unique<FakeNode>(domain_, "fusion_node");
   ASSERT_TRUE(WaitUntil(
       [&] {
         node->Report(dds::Health::kOk, "fusing", {});
-        return NodeOf(State(bridge.port()), "fusion_node")["state"] == "OK";
+        node->Progress(WallClockNow());
+        return NodeOf(State(bridge.port()), "fusion_node")["state"] == "OK" && client.BinaryCount() > 0;
       },
       seconds(10), milliseconds(100)));
+  const size_t statuses = client.Texts().size();
   node.reset();
   EXPECT_TRUE(WaitUntil([&] { return NodeOf(State(bridge.port()), "fusion_node")["state"] == "GONE"; }, seconds(3)));
+  EXPECT_TRUE(WaitUntil(
+      [&] {
+        const auto texts = client.Texts();
+        for (size_t i = statuses; i < texts.size(); ++i) {
+          if (texts[i].find("rt/asparagus/progress: no writer") != std::string::npos) return true;
+        }
+        return false;
+      },
+      seconds(3)));
 }
 
 TEST_F(BridgeTest, ServesThePageAndRefusesOtherSubprotocolsAndPaths) {
