@@ -63,7 +63,7 @@ add_executable(pipeline_test e2e/pipeline_test.cc)
 target_link_libraries(pipeline_test PRIVATE asparagus_test_support asparagus_eval asparagus_sim_dataset GTest::gtest_main)
 target_compile_definitions(pipeline_test PRIVATE ASPARAGUS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(pipeline_test camera_node fusion_node tracker_node monitor supervisor sim_serve sim_render
-  sim_odometry config_check asparagus_bridge)
+  sim_odometry config_check asparagus_bridge ros2_listen)
 asparagus_warnings(pipeline_test)
 gtest_discover_tests(pipeline_test PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 

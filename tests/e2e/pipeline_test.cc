@@ -15,8 +15,10 @@
 #include <string>
 #include <tuple>
 #include <utility>
+#include <vector>
 
 #include "common/rig.h"
+#include "common/time.h"
 #include "deploy/eval/evaluation.h"
 #include "sim/dataset.h"
 #include "tests/support/test_support.h"
@@ -117,6 +119,9 @@ TEST(PipelineTest, ShortLabRunReachesTodaysFigures) {
   EXPECT_NE(output.find("run summary"), std::string::npos) << output;
   EXPECT_NE(output.find("every process ran without a restart"), std::string::npos) << output;
   EXPECT_TRUE(std::filesystem::exists(out + "/bed.png"));
+  // The live view is one of the job's processes, on the port the summary names.
+  EXPECT_TRUE(std::regex_search(output, std::regex(R"(\n  asparagus_bridge \[[^\n]* port=8765\b)"))) << output;
+  EXPECT_NE(output.find("Live view: http://127.0.0.1:8765/"), std::string::npos) << output;
 
   // Today, at 27.5 Hz: 6 spears cross the view; 5 of 5 decisions right away from the
   // boundaries; base RMSE 0.9-1.0 mm; height RMSE 2.2 mm (3 runs). Before 5d2a51b (a leaning
@@ -202,10 +207,54 @@ TEST(PipelineTest, ClutteredFarmBedInLockstepReachesTodaysFiguresWithNoTargetOnC
   EXPECT_FALSE(NoTargetOnClutter(tampered)) << "the clutter guard cannot fail";
 }
 
+// argv run inside the network and mount namespaces of process `pid` (the main job's supervisor).
+std::vector<std::string> InNamespaceOf(pid_t pid, std::vector<std::string> argv) {
+  argv.insert(argv.begin(), {"/usr/bin/nsenter", "--target", std::to_string(pid), "--net", "--mount"});
+  return argv;
+}
+
+// What a ROS 2 tool (ros2_listen: Cyclone DDS readers as rmw_cyclonedds makes them) receives from
+// the running job: the ground image of the rig's region, mono8, wall-clock stamps of this run, and
+// the diagnostics of every node on reliable and best-effort readers.
+void ExpectRos2ToolsReadTheJob(pid_t job, const std::string& out, asparagus::TimeNs started) {
+  const asparagus::GroundGrid grid = asparagus::ToGroundGrid(asparagus::LoadRig(out + "/config/rig.pbtxt").ground_region());
+  std::string nodes = "fusion_node,tracker_node,calib_node,asparagus_bridge";
+  for (const char* cam : {"cam0", "cam1", "cam2"}) nodes += std::string(",camera_node/") + cam;
+  const std::string log = out + "/ros2_listen.log";
+  asparagus::testing::ChildProcess listen(
+      InNamespaceOf(job, {ASPARAGUS_BINARY_DIR "/bin/ros2_listen", "42", "3", nodes, "60"}), log);
+  int status = 0;
+  ASSERT_TRUE(asparagus::testing::WaitUntil([&] { return !listen.Running(&status); }, std::chrono::seconds(90)));
+  const std::string text = Slurp(log);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << text;
+  EXPECT_NE(text.find("type rt/asparagus/ground_image sensor_msgs::msg::dds_::Image_"), std::string::npos) << text;
+  EXPECT_NE(text.find("type rt/diagnostics diagnostic_msgs::msg::dds_::DiagnosticArray_"), std::string::npos) << text;
+  const std::regex image(R"(image width=(\d+) height=(\d+) encoding=(\S+) is_bigendian=0 step=(\d+) bytes=(\d+) )"
+                         R"(frame_id=rig stamp_ns=(\d+))");
+  int images = 0;
+  for (std::sregex_iterator m(text.begin(), text.end(), image), end; m != end; ++m, ++images) {
+    EXPECT_EQ(std::stoi((*m)[1]), grid.width_px) << m->str();
+    EXPECT_EQ(std::stoi((*m)[2]), grid.height_px) << m->str();
+    EXPECT_EQ((*m)[3], "mono8");
+    EXPECT_EQ(std::stoi((*m)[4]), grid.width_px);
+    EXPECT_EQ(std::stoll((*m)[5]), int64_t{grid.width_px} * grid.height_px);
+    EXPECT_GT(std::stoll((*m)[6]), started) << "not a stamp of this run: " << m->str();
+    EXPECT_LT(std::stoll((*m)[6]), asparagus::WallClockNow()) << m->str();
+  }
+  EXPECT_GE(images, 3) << text;
+  const std::regex status_line(R"(status reader=\S+ name=\S+ level=(\d+) values=(\d+))");
+  for (std::sregex_iterator m(text.begin(), text.end(), status_line), end; m != end; ++m) {
+    EXPECT_LE(std::stoi((*m)[1]), 3) << m->str();
+    EXPECT_GT(std::stoi((*m)[2]), 0) << m->str();
+  }
+}
+
 // Ctrl-C in the middle of a run stops every process cleanly and leaves no shared memory behind.
+// Before that, a ROS 2 tool reads the running job's image and diagnostics.
 TEST(PipelineTest, InterruptStopsEveryProcessCleanly) {
   asparagus::testing::TempDir dir;
   const int segments_before = DomainSegments();
+  const asparagus::TimeNs started = asparagus::WallClockNow();
   const std::string log = dir.path() + "/run.log";
   asparagus::testing::ChildProcess run({"/bin/bash", ASPARAGUS_SOURCE_DIR "/deploy/run_system.sh", "--build",
                                         ASPARAGUS_BINARY_DIR, "--resolution", "640x480", "--length-m", "3", "--out",
@@ -215,11 +264,13 @@ TEST(PipelineTest, InterruptStopsEveryProcessCleanly) {
   ASSERT_TRUE(asparagus::testing::WaitUntil([&] { return Slurp(log).find("  t = ") != std::string::npos; },
                                             std::chrono::seconds(300), std::chrono::milliseconds(50)))
       << Slurp(log);
+  ExpectRos2ToolsReadTheJob(run.pid(), dir.path() + "/out", started);
   const int status = run.Stop(std::chrono::seconds(60));
   const std::string output = Slurp(log);
   ASSERT_NE(status, -1) << "the system did not stop within 60 s\n" << output;
   EXPECT_EQ(output.find("did not stop in time"), std::string::npos) << output;
-  for (const char* node : {"camera_node/cam0", "camera_node/cam1", "camera_node/cam2", "fusion_node", "tracker_node"}) {
+  for (const char* node :
+       {"camera_node/cam0", "camera_node/cam1", "camera_node/cam2", "fusion_node", "tracker_node", "asparagus_bridge"}) {
     EXPECT_NE(output.find(std::string(node) + ": stopped (exit code 0)"), std::string::npos) << node << "\n" << output;
   }
   EXPECT_EQ(DomainSegments(), segments_before) << "the run left shared-memory segments behind";

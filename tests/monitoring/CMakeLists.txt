@@ -37,6 +37,11 @@ target_link_libraries(ros2_interop_test PRIVATE asparagus_ros2_types CycloneDDS:
 target_compile_definitions(ros2_interop_test PRIVATE INTEROP_PUBLISHER_BINARY="$<TARGET_FILE:interop_publisher>")
 add_dependencies(ros2_interop_test interop_publisher)
 asparagus_warnings(ros2_interop_test)
+# A ROS 2 subscriber's view of the running main job (pipeline_test runs it in the job's namespace).
+add_executable(ros2_listen ros2_interop/ros2_listen.cc)
+target_link_libraries(ros2_listen PRIVATE asparagus_ros2_types CycloneDDS::ddsc)
+target_include_directories(ros2_listen PRIVATE ${PROJECT_SOURCE_DIR})
+asparagus_warnings(ros2_listen)
 add_test(NAME ros2_interop_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ros2_interop/in_netns.sh $<TARGET_FILE:ros2_interop_test>)
 set_tests_properties(ros2_interop_test PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
 

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "ros2_types.h"
+#include "tests/monitoring/ros2_interop/rmw_reader.h"
 #include "tests/support/test_support.h"
 
 namespace asparagus::testing {
@@ -18,35 +19,19 @@ namespace {
 
 using std::chrono::seconds;
 
-constexpr const char* kCycloneConfig =
-    "<CycloneDDS><Domain id=\"any\"><General><Interfaces><NetworkInterface name=\"lo\" multicast=\"true\"/>"
-    "</Interfaces><AllowMulticast>true</AllowMulticast></General></Domain></CycloneDDS>";
-
 class CycloneReaders : public ::testing::Test {
  protected:
   void SetUp() override {
-    setenv("CYCLONEDDS_URI", kCycloneConfig, 1);
+    setenv("CYCLONEDDS_URI", ros2_interop::kCycloneConfig, 1);
     domain_ = TestDomainId();
     participant_ = dds_create_participant(domain_, nullptr, nullptr);
     ASSERT_GT(participant_, 0) << dds_strretcode(participant_);
   }
   void TearDown() override { dds_delete(participant_); }
 
-  // A reader as rmw_cyclonedds makes one: KEEP_LAST `depth`, the reliability given, XCDR1 only.
   dds_entity_t Reader(const dds_topic_descriptor_t* type, const char* topic, dds_reliability_kind_t reliability,
                       std::string* type_name) {
-    const dds_entity_t t = dds_create_topic(participant_, type, topic, nullptr, nullptr);
-    EXPECT_GT(t, 0) << dds_strretcode(t);
-    char name[128] = {};
-    dds_get_type_name(t, name, sizeof name);
-    *type_name = name;
-    dds_qos_t* qos = dds_create_qos();
-    dds_qset_reliability(qos, reliability, DDS_MSECS(100));
-    dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, 10);
-    dds_data_representation_id_t xcdr1[] = {DDS_DATA_REPRESENTATION_XCDR1};
-    dds_qset_data_representation(qos, 1, xcdr1);
-    const dds_entity_t r = dds_create_reader(participant_, t, qos, nullptr);
-    dds_delete_qos(qos);
+    const dds_entity_t r = ros2_interop::RmwReader(participant_, type, topic, reliability, type_name);
     EXPECT_GT(r, 0) << dds_strretcode(r);
     return r;
   }
