@@ -24,8 +24,8 @@ missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
-# node and npm run the MCAP ecosystem's readers in the recording tests (any packaged node will do:
-# Debian's nodejs and npm, or a nodejs that bundles npm).
+# node and npm run the MCAP ecosystem's readers (recording tests) and the page and Foxglove client checks
+# (monitoring tests); Debian 12's nodejs 18 will do, or a nodejs that bundles npm.
 command -v node >/dev/null && command -v npm >/dev/null || missing+=(nodejs npm)
 if [ ${#missing[@]} -gt 0 ]; then
   echo "setup: installing ${missing[*]}"
