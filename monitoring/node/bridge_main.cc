@@ -48,10 +48,7 @@ struct Args {
 Args ParseArgs(const CommandLine& c) {
   Args a;
   if (!c.positional.empty()) throw UsageError("unexpected argument " + c.positional[0]);
-  if (!c.values.count("--profiles")) throw UsageError("--profiles is required");
-  a.profiles = recording::SplitList(c.values.at("--profiles"));
-  a.domain = static_cast<uint32_t>(recording::ParseNumber(c, "--domain", 0, 0));
-  if (a.domain > 232) throw UsageError("--domain must be 0..232");
+  recording::ParseDdsOptions(c, &a.profiles, &a.domain);
   const double port = recording::ParseNumber(c, "--port", 8765, 0);
   if (port > 65535 || port != static_cast<int>(port)) throw UsageError("--port must be 0..65535");
   a.server.port = static_cast<uint16_t>(port);
@@ -351,20 +348,8 @@ int Run(const Args& args) {
 
 int main(int argc, char** argv) {
   using namespace asparagus::monitoring;
-  return asparagus::RunMain("asparagus_bridge", [&]() -> int {
-    Args args;
-    try {
-      const CommandLine c = asparagus::recording::ParseCommandLine(
-          argc, argv, {"--profiles", "--domain", "--port", "--address", "--rig", "--web-root", "--client-queue-mb"}, {});
-      if (c.help) {
-        std::printf("%s", kUsage);
-        return 0;
-      }
-      args = ParseArgs(c);
-    } catch (const UsageError& e) {
-      std::fprintf(stderr, "asparagus_bridge: %s\n%s", e.what(), kUsage);
-      return 2;
-    }
-    return Run(args);
-  });
+  return asparagus::recording::RunCommand<Args>(
+      "asparagus_bridge", argc, argv,
+      {"--profiles", "--domain", "--port", "--address", "--rig", "--web-root", "--client-queue-mb"}, {}, kUsage,
+      ParseArgs, Run);
 }

@@ -39,10 +39,7 @@ struct Args {
 Args ParseArgs(const CommandLine& c) {
   Args a;
   if (!c.positional.empty()) throw UsageError("unexpected argument " + c.positional[0]);
-  if (!c.values.count("--profiles")) throw UsageError("--profiles is required");
-  a.profiles = recording::SplitList(c.values.at("--profiles"));
-  a.domain = static_cast<uint32_t>(recording::ParseNumber(c, "--domain", 0, 0));
-  if (a.domain > 232) throw UsageError("--domain must be 0..232");
+  recording::ParseDdsOptions(c, &a.profiles, &a.domain);
   a.once = c.flags.count("--once") > 0;
   a.wait_s = recording::ParseNumber(c, "--wait-s", 2.5, 0);
   a.refresh_s = recording::ParseNumber(c, "--refresh-s", 1, 0.05);
@@ -172,20 +169,7 @@ int Run(const Args& args) {
 
 int main(int argc, char** argv) {
   using namespace asparagus::monitoring;
-  return asparagus::RunMain("asparagus_top", [&]() -> int {
-    Args args;
-    try {
-      const CommandLine c = asparagus::recording::ParseCommandLine(
-          argc, argv, {"--profiles", "--domain", "--wait-s", "--refresh-s"}, {"--once"});
-      if (c.help) {
-        std::printf("%s", kUsage);
-        return 0;
-      }
-      args = ParseArgs(c);
-    } catch (const UsageError& e) {
-      std::fprintf(stderr, "asparagus_top: %s\n%s", e.what(), kUsage);
-      return 2;
-    }
-    return Run(args);
-  });
+  return asparagus::recording::RunCommand<Args>("asparagus_top", argc, argv,
+                                                {"--profiles", "--domain", "--wait-s", "--refresh-s"}, {"--once"},
+                                                kUsage, ParseArgs, Run);
 }

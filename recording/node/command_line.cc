@@ -52,4 +52,11 @@ std::vector<std::string> SplitList(const std::string& text) {
   return out;
 }
 
+void ParseDdsOptions(const CommandLine& c, std::vector<std::string>* profiles, uint32_t* domain) {
+  if (!c.values.count("--profiles")) throw UsageError("--profiles is required");
+  *profiles = SplitList(c.values.at("--profiles"));
+  *domain = static_cast<uint32_t>(ParseNumber(c, "--domain", 0, 0));
+  if (*domain > 232) throw UsageError("--domain must be 0..232");
+}
+
 }  // namespace asparagus::recording

@@ -233,22 +233,8 @@ int Run(const Args& args) {
 
 int main(int argc, char** argv) {
   using namespace asparagus::recording;
-  return asparagus::RunMain("recorder", [&]() -> int {
-    Args args;
-    try {
-      const CommandLine c = ParseCommandLine(argc, argv, {"--out", "--profiles", "--domain", "--topics", "--compression",
-                                                          "--split-size-mb", "--split-duration-s", "--chunk-size-mb",
-                                                          "--queue-mb"},
-                                             {});
-      if (c.help) {
-        std::printf("%s", kUsage);
-        return 0;
-      }
-      args = ParseArgs(c);
-    } catch (const UsageError& e) {
-      std::fprintf(stderr, "recorder: %s\n%s", e.what(), kUsage);
-      return 2;
-    }
-    return Run(args);
-  });
+  return RunCommand<Args>("recorder", argc, argv,
+                          {"--out", "--profiles", "--domain", "--topics", "--compression", "--split-size-mb",
+                           "--split-duration-s", "--chunk-size-mb", "--queue-mb"},
+                          {}, kUsage, ParseArgs, Run);
 }

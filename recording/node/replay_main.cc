@@ -148,26 +148,14 @@ int Run(const Args& args) {
 
 int main(int argc, char** argv) {
   using namespace asparagus::recording;
-  return asparagus::RunMain("replay", [&]() -> int {
-    Args args;
-    try {
-      const CommandLine c = ParseCommandLine(argc, argv, {"--profiles", "--domain", "--rate", "--start-offset", "--topics",
-                                                          "--wait-for-readers"},
-                                             {"--loop", "--recover"});
-      if (c.help) {
-        std::printf("%s", kUsage);
-        return 0;
-      }
-      args = ParseArgs(c);
-    } catch (const UsageError& e) {
-      std::fprintf(stderr, "replay: %s\n%s", e.what(), kUsage);
-      return 2;
-    }
-    try {
-      return Run(args);
-    } catch (const BadFile& e) {
-      std::fprintf(stderr, "replay: %s\n", e.what());
-      return 2;
-    }
-  });
+  return RunCommand<Args>(
+      "replay", argc, argv, {"--profiles", "--domain", "--rate", "--start-offset", "--topics", "--wait-for-readers"},
+      {"--loop", "--recover"}, kUsage, ParseArgs, [](const Args& args) {
+        try {
+          return Run(args);
+        } catch (const BadFile& e) {
+          std::fprintf(stderr, "replay: %s\n", e.what());
+          return 2;
+        }
+      });
 }

@@ -99,14 +99,12 @@ void Repeat::Stop() {
   if (thread_.joinable()) thread_.join();
 }
 
-namespace {
 std::string ReadAll(const std::string& path) {
   std::ifstream in(path);
   std::stringstream s;
   s << in.rdbuf();
   return s.str();
 }
-}  // namespace
 
 Bridge::Bridge(uint32_t domain, const std::string& log, const std::vector<std::string>& extra)
     : process_([&] {

@@ -7,8 +7,6 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <fstream>
-#include <sstream>
 
 #include "common/topic_catalogue.h"
 #include "tests/monitoring/monitoring_support.h"
@@ -20,13 +18,6 @@ using std::chrono::milliseconds;
 using std::chrono::seconds;
 
 const std::string kTop = ASPARAGUS_BINARY_DIR "/bin/asparagus_top";
-
-std::string ReadAll(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 // asparagus_top --once: its exit status and output.
 std::pair<int, std::string> Once(uint32_t domain, const std::string& log, double wait_s = 1.5) {
