@@ -1,6 +1,6 @@
 // The live page in Debian's headless Chromium (tests/monitoring/page_check/check_page.mjs), fed by a
 // scene and three nodes published on real DDS: it shows the image, the tracks table updates, and a
-// node that stops reporting shows as STALE within 2 s. The screenshot stays in
+// node that stops reporting shows as STALE within 2 s, a topic without writer says so. The screenshot stays in
 // build/tests/monitoring/page_test/page.png.
 #include <gtest/gtest.h>
 

@@ -2,7 +2,7 @@
 //   node check_page.mjs URL STOP_FILE SCREENSHOT
 // 1. the ground image is shown (1000 x 800), 2. the tracks table updates, then prints "ready to stop"
 // and waits for STOP_FILE (the test has stopped fusion_node's reports), 3. prints when fusion_node
-// shows as STALE ("stale seen at <epoch ms>"), 4. keeps a screenshot. Exit 0, or 1 naming what failed.
+// shows as STALE ("stale seen at <epoch ms>"), 4. a topic without writer says so, 5. keeps a screenshot. Exit 0, or 1 naming what failed.
 import { chromium } from 'playwright-core';
 import fs from 'node:fs';
 import os from 'node:os';
@@ -53,6 +53,9 @@ async function main(context) {
   await waitFor(page, 'fusion_node shows as STALE',
     () => document.querySelector('tr[data-node="fusion_node"].state-STALE'), null, 5000);
   console.log(`stale seen at ${Date.now()}`);
+  await waitFor(page, 'rt/asparagus/calibration (no node publishes it here) shows "no writer"',
+    () => { const r = document.querySelector('tr[data-topic="rt/asparagus/calibration"]'); return r && r.textContent.includes('no writer'); },
+    null, 2000);
   const cam = await page.getAttribute('tr[data-node="camera_node/cam0"]', 'class');
   if (cam !== 'state-OK') fail(`camera_node/cam0 is ${cam}, not state-OK`);
   await page.screenshot({ path: screenshot, fullPage: true });
