@@ -1,6 +1,7 @@
 // Drives the bridge's live page in Debian's headless Chromium (tests/monitoring/page_test.cc):
 //   node check_page.mjs URL STOP_FILE SCREENSHOT
-// 1. the ground image is shown (1000 x 800), 2. the tracks table updates, then prints "ready to stop"
+// 1. the ground image is shown (1000 x 800), 2. the tracks table updates and the overlay is drawn
+// where the scene put it, then prints "ready to stop"
 // and waits for STOP_FILE (the test has stopped fusion_node's reports), 3. prints when fusion_node
 // shows as STALE ("stale seen at <epoch ms>"), 4. a topic without writer says so, 5. keeps a screenshot. Exit 0, or 1 naming what failed.
 import { chromium } from 'playwright-core';
@@ -46,6 +47,24 @@ async function main(context) {
   await waitFor(page, 'a harvest decision of track 100 in the decisions table',
     () => { const r = document.querySelector('tr[data-target="100"]'); return r && r.textContent.includes('harvest'); },
     null, 5000);
+  // The scene's truth in the ground image's pixels (rig.pbtxt: x -0.5..0.5 m, y -0.4..0.4 m, 1 mm/px):
+  // the hypothesis at rig (0.10, 0.05) m -> (600, 450) cyan; the target at (0.15, -0.10) -> a cross
+  // at (650, 300), harvest green, 10 px arms; tracks 100 and 101 at y -0.1 and 0 -> rings on rows 300, 400.
+  await waitFor(page, 'the overlay draws the hypothesis, the target and both tracks where the scene put them', () => {
+    const c = document.getElementById('overlay');
+    if (c.width !== 1000 || c.height !== 800) return false;
+    const g = c.getContext('2d');
+    const near = (d, i, rgb) => d[i + 3] > 200 && rgb.every((x, k) => Math.abs(d[i + k] - x) < 40);
+    const at = (u, v, rgb) => near(g.getImageData(u, v, 1, 1).data, 0, rgb);
+    const rowHas = (v, rgb, skip) => {
+      const d = g.getImageData(0, v, 1000, 1).data;
+      for (let u = 0; u < 1000; ++u) if (!skip(u) && near(d, 4 * u, rgb)) return true;
+      return false;
+    };
+    const cyan = [0, 229, 255], green = [60, 200, 60];
+    return at(600, 450, cyan) && at(650, 300, green) && g.getImageData(650, 315, 1, 1).data[3] === 0 &&
+      rowHas(300, green, (u) => Math.abs(u - 650) <= 11) && rowHas(400, green, () => false);
+  }, null, 3000);
   await waitFor(page, 'fusion_node shows as OK first',
     () => document.querySelector('tr[data-node="fusion_node"].state-OK'), null, 5000);
   console.log('ready to stop');
