@@ -1,9 +1,10 @@
 // Drives the bridge's live page in Debian's headless Chromium (tests/monitoring/page_test.cc):
 //   node check_page.mjs URL STOP_FILE SCREENSHOT
-// 1. the ground image is shown (1000 x 800), 2. the tracks table updates and the overlay is drawn
-// where the scene put it, then prints "ready to stop"
-// and waits for STOP_FILE (the test has stopped fusion_node's reports), 3. prints when fusion_node
-// shows as STALE ("stale seen at <epoch ms>"), 4. a topic without writer says so, 5. keeps a screenshot. Exit 0, or 1 naming what failed.
+// 1. the ground image is shown (1000 x 800), 2. the tracks table updates, the overlay is drawn
+// where the scene put it and the latency plot has its line, then prints "ready to stop" and waits
+// for STOP_FILE (the test has stopped fusion_node's reports), 3. prints when fusion_node shows as
+// STALE ("stale seen at <epoch ms>"), 4. a topic without writer says so, 5. keeps a screenshot.
+// Exit 0, or 1 naming what failed.
 import { chromium } from 'playwright-core';
 import fs from 'node:fs';
 import os from 'node:os';
@@ -64,6 +65,13 @@ async function main(context) {
     const cyan = [0, 229, 255], green = [60, 200, 60];
     return at(600, 450, cyan) && at(650, 300, green) && g.getImageData(650, 315, 1, 1).data[3] === 0 &&
       rowHas(300, green, (u) => Math.abs(u - 650) <= 11) && rowHas(400, green, () => false);
+  }, null, 3000);
+  await waitFor(page, 'the latency plot draws the trigger-to-hypotheses line over the last seconds', () => {
+    const c = document.getElementById('latency');
+    const d = c.getContext('2d').getImageData(c.width / 2, 0, c.width / 2, c.height).data;
+    let cyan = 0;
+    for (let i = 0; i < d.length; i += 4) cyan += d[i + 3] > 100 && d[i] < 90 && d[i + 1] > 150 && d[i + 2] > 200;
+    return cyan >= 5 && /latest: \d+\.\d ms/.test(document.getElementById('latency-now').textContent);
   }, null, 3000);
   await waitFor(page, 'fusion_node shows as OK first',
     () => document.querySelector('tr[data-node="fusion_node"].state-OK'), null, 5000);
