@@ -1,13 +1,14 @@
 // The live page in Debian's headless Chromium (tests/monitoring/page_check/check_page.mjs), fed by a
 // scene and three nodes published on real DDS: it shows the image, the tracks table updates, and a
-// node that stops reporting shows as STALE within 2 s, a topic without writer says so. The screenshot stays in
-// build/tests/monitoring/page_test/page.png.
+// node that stops reporting shows as STALE within 2 s; a node that leaves, a topic without writer and
+// a malformed sample are shown as such. The screenshot stays in build/tests/monitoring/page_test/page.png.
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
 #include <regex>
 
+#include "common/topic_catalogue.h"
 #include "tests/monitoring/monitoring_support.h"
 
 namespace asparagus::testing {
@@ -46,7 +47,7 @@ TEST(PageTest, ShowsTheImageUpdatesTheTracksAndAStoppedNodeGoesStaleWithinTwoSec
   ScenePublisher scene(domain);
   Repeat instants(milliseconds(100), [&](int k) { scene.PublishInstant(k); });
   ReportingNode camera(domain, "camera_node/cam0", dds::Health::kOk);
-  ReportingNode tracker(domain, "tracker_node", dds::Health::kOk);
+  auto tracker = std::make_unique<ReportingNode>(domain, "tracker_node", dds::Health::kOk);
   auto fusion = std::make_unique<ReportingNode>(domain, "fusion_node", dds::Health::kOk);
   const std::string stop_file = dir.path() + "/stop";
   const std::string log = out + "/check_page.log";
@@ -57,9 +58,19 @@ TEST(PageTest, ShowsTheImageUpdatesTheTracksAndAStoppedNodeGoesStaleWithinTwoSec
                         seconds(60)))
       << ReadAll(log);
   ASSERT_NE(ReadAll(log).find("ready to stop"), std::string::npos) << ReadAll(log);
-  // fusion_node stops reporting (its participant stays: a hung process, not one that left).
+  // A second writer of rt/asparagus/tracks sends samples cut short after the header, 10 Hz.
+  dds::Participant bad_participant(domain, "bad_writer");
+  const dds::CatalogueTopic* tracks = dds::FindCatalogueTopic("rt/asparagus/tracks");
+  dds::RawWriter bad_writer(bad_participant, tracks->name, tracks->dds_type,
+                            dds::WriterProfileQos(bad_participant, tracks->qos_profile));
+  ASSERT_TRUE(WaitUntil([&] { return bad_writer.MatchedReaders() >= 1; }, seconds(10)));
+  const std::vector<uint8_t> bad = {0, 1, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+  Repeat bad_samples(milliseconds(100), [&](int) { bad_writer.Write(bad.data(), bad.size()); });
+  // fusion_node stops reporting (its participant stays: a hung process, not one that left);
+  // tracker_node leaves (GONE).
   fusion->repeat.Stop();
   const TimeNs stopped = WallClockNow();
+  tracker.reset();
   std::ofstream(stop_file) << "stopped\n";
   int status = 0;
   ASSERT_TRUE(WaitUntil([&] { return !browser.Running(&status); }, seconds(30))) << ReadAll(log);

@@ -3,7 +3,8 @@
 // 1. the ground image is shown (1000 x 800), 2. the tracks table updates, the overlay is drawn
 // where the scene put it and the latency plot has its line, then prints "ready to stop" and waits
 // for STOP_FILE (the test has stopped fusion_node's reports), 3. prints when fusion_node shows as
-// STALE ("stale seen at <epoch ms>"), 4. a topic without writer says so, 5. keeps a screenshot.
+// STALE ("stale seen at <epoch ms>"), 4. a topic without writer, tracker_node (it left) GONE and a
+// malformed rt/asparagus/tracks sample are shown, 5. keeps a screenshot.
 // Exit 0, or 1 naming what failed.
 import { chromium } from 'playwright-core';
 import fs from 'node:fs';
@@ -83,6 +84,11 @@ async function main(context) {
   await waitFor(page, 'rt/asparagus/calibration (no node publishes it here) shows "no writer"',
     () => { const r = document.querySelector('tr[data-topic="rt/asparagus/calibration"]'); return r && r.textContent.includes('no writer'); },
     null, 2000);
+  await waitFor(page, 'tracker_node (it left) shows as GONE',
+    () => document.querySelector('tr[data-node="tracker_node"].state-GONE'), null, 3000);
+  await waitFor(page, 'rt/asparagus/tracks says a sample is malformed',
+    () => { const r = document.querySelector('tr[data-topic="rt/asparagus/tracks"]'); return r && r.textContent.includes('malformed'); },
+    null, 3000);
   const cam = await page.getAttribute('tr[data-node="camera_node/cam0"]', 'class');
   if (cam !== 'state-OK') fail(`camera_node/cam0 is ${cam}, not state-OK`);
   await page.screenshot({ path: screenshot, fullPage: true });
