@@ -9,6 +9,9 @@ fail() { echo "FAIL: $*"; failures=$((failures + 1)); }
 
 # command, then an option that takes a value ("-" for none)
 commands="
+asparagus_bridge --port
+asparagus_top --domain
+bridge_load --seconds
 calib_dataset_eval --dataset
 calib_intrinsics --images
 calib_node -
@@ -47,5 +50,15 @@ while read -r command flag; do
     echo "$out" | grep -qF -- "$flag" || fail "$command $flag (no value): the message does not name $flag: $out"
   fi
 done <<< "$commands"
+# No command is forgotten: every executable built is listed above, or is a test, a benchmark or a
+# test's helper process.
+helpers="interop_publisher ros2_listen"
+for path in "$bin"/*; do
+  name=$(basename "$path")
+  [ -x "$path" ] && [ -f "$path" ] || continue
+  case "$name" in *_test | *_bench) continue ;; esac
+  case " $helpers " in *" $name "*) continue ;; esac
+  echo "$commands" | grep -q "^$name " || fail "$name: built but not checked here (add it to the list)"
+done
 [ "$failures" -eq 0 ] && echo "every command: --help exits 0, a bad option exits 2 naming it"
 exit $((failures > 0))

@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <exception>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -135,16 +136,21 @@ int Run(const Options& o) {
 }  // namespace asparagus::testing
 
 int main(int argc, char** argv) {
+  const char* usage = "usage: bridge_load [--seconds S] [--clients N] [--stalled N] [--domain D]\n";
   asparagus::testing::Options o;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string k = argv[i], v = argv[i + 1];
-    if (k == "--seconds") o.seconds = std::stod(v);
-    else if (k == "--clients") o.clients = std::stoi(v);
-    else if (k == "--stalled") o.stalled = std::stoi(v);
-    else if (k == "--domain") o.domain = static_cast<uint32_t>(std::stoul(v));
-    else {
-      std::fprintf(stderr, "usage: bridge_load [--seconds S] [--clients N] [--stalled N] [--domain D]\n");
-      return 2;
+  for (int i = 1; i < argc; i += 2) {
+    const std::string k = argv[i];
+    if (k == "--help" || k == "-h") return std::printf("%s", usage), 0;
+    if (i + 1 >= argc) return std::fprintf(stderr, "bridge_load: %s needs a value\n%s", k.c_str(), usage), 2;
+    const std::string v = argv[i + 1];
+    try {
+      if (k == "--seconds") o.seconds = std::stod(v);
+      else if (k == "--clients") o.clients = std::stoi(v);
+      else if (k == "--stalled") o.stalled = std::stoi(v);
+      else if (k == "--domain") o.domain = static_cast<uint32_t>(std::stoul(v));
+      else return std::fprintf(stderr, "bridge_load: unknown option %s\n%s", k.c_str(), usage), 2;
+    } catch (const std::exception&) {
+      return std::fprintf(stderr, "bridge_load: %s: not a number: %s\n%s", k.c_str(), v.c_str(), usage), 2;
     }
   }
   return asparagus::testing::Run(o);
