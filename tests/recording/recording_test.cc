@@ -471,8 +471,7 @@ TEST(RecordingCommandsTest, HelpAndBadOptions) {
   EXPECT_NE(f.output.find("--rate needs a number, got 'fast'"), std::string::npos) << f.output;
 }
 
-// 11 odometry messages 100 ms apart, replayed at rate 2: the first to the last take 500 ms (never
-// less; a loaded machine may add); from 0.5 s on: the last 6.
+// 11 odometry messages 100 ms apart, replayed at rate 2: one every 50 ms; from 0.5 s on: the last 6.
 TEST(ReplayTimingTest, RateAndStartOffset) {
   LoadSourceProfiles();
   TempDir dir;
@@ -518,9 +517,19 @@ TEST(ReplayTimingTest, RateAndStartOffset) {
     ASSERT_EQ(got.size(), offset ? 6u : 11u) << f.output;
     EXPECT_EQ(got.front().first, offset ? 5 : 0);
     EXPECT_EQ(got.back().first, 10);
-    const double span_ms = ToSeconds(got.back().second - got.front().second) * 1e3;
-    EXPECT_GE(span_ms, (offset ? 250 : 500) - 5);
-    EXPECT_LT(span_ms, (offset ? 250 : 500) + 400);
+    // The pace: the median of the pairwise gaps per sample (Theil-Sen), which one sample delivered
+    // late on a loaded machine cannot move as it moves first-to-last (it shortened that to 356 ms).
+    std::vector<double> gaps_ms;
+    for (size_t i = 0; i < got.size(); ++i) {
+      for (size_t j = i + 1; j < got.size(); ++j) {
+        gaps_ms.push_back(ToSeconds(got[j].second - got[i].second) * 1e3 / static_cast<double>(got[j].first - got[i].first));
+      }
+    }
+    std::nth_element(gaps_ms.begin(), gaps_ms.begin() + gaps_ms.size() / 2, gaps_ms.end());
+    const double pace_ms = gaps_ms[gaps_ms.size() / 2];
+    // 100 ms recorded apart at rate 2: 50 ms (rate 1 would give 100, rate 4 25).
+    EXPECT_GT(pace_ms, 45.0);
+    EXPECT_LT(pace_ms, 70.0);
   }
 }
 
