@@ -41,7 +41,9 @@ void DiagnosticsPublisher::Publish(TimeNs stamp, Health level, const std::string
   status.name(name_);
   status.message(message);
   status.hardware_id(hardware_id_);
-  for (const auto& [k, v] : values.values()) {
+  DiagnosticValues all = values;
+  all.Add("cpu_s", ToSeconds(ProcessCpuNow()));
+  for (const auto& [k, v] : all.values()) {
     diagnostic_msgs::msg::KeyValue kv;
     kv.key(k);
     kv.value(v);

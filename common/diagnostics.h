@@ -33,6 +33,8 @@ class DiagnosticsPublisher {
  public:
   // `name` identifies the node ("camera_node/cam0"), `hardware_id` what it serves (a serial).
   DiagnosticsPublisher(Participant& participant, std::string name, std::string hardware_id);
+  // Every report ends with `cpu_s`, the process's CPU time so far (ProcessCpuNow), so that the
+  // monitor can set each process's CPU per instant beside its benchmark.
   void Publish(TimeNs stamp, Health level, const std::string& message, const DiagnosticValues& values);
 
  private:

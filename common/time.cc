@@ -1,5 +1,7 @@
 #include "common/time.h"
 
+#include <time.h>
+
 #include <chrono>
 
 namespace asparagus {
@@ -14,6 +16,12 @@ TimeNs MonotonicNow() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(
              std::chrono::steady_clock::now().time_since_epoch())
       .count();
+}
+
+TimeNs ProcessCpuNow() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<TimeNs>(t.tv_sec) * kNsPerSecond + t.tv_nsec;
 }
 
 }  // namespace asparagus

@@ -18,5 +18,8 @@ constexpr TimeNs FromSeconds(double s) { return static_cast<TimeNs>(s * 1e9 + (s
 TimeNs WallClockNow();
 // Monotonic time for durations and deadlines.
 TimeNs MonotonicNow();
+// CPU time this process has used so far, user and system (CLOCK_PROCESS_CPUTIME_ID): what a
+// process costs, to set beside its benchmark.
+TimeNs ProcessCpuNow();
 
 }  // namespace asparagus

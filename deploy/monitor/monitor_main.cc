@@ -207,6 +207,16 @@ std::string Figure(const Observed& o, const std::string& node, const std::string
   return k == n->second.end() ? "-" : k->second;
 }
 
+// The process's CPU per unit of work, from one report's cpu_s and count (the same report, so they
+// agree): what the process costs beside its benchmark.
+std::string CpuPer(const Observed& o, const std::string& node, const std::string& count_key, const char* unit) {
+  const std::string cpu = Figure(o, node, "cpu_s"), count = Figure(o, node, count_key);
+  if (cpu == "-" || count == "-" || std::atof(count.c_str()) <= 0) return "";
+  char text[96];
+  std::snprintf(text, sizeof text, "; CPU %.2f ms per %s", 1e3 * std::atof(cpu.c_str()) / std::atof(count.c_str()), unit);
+  return text;
+}
+
 int Run(const Args& args) {
   const sim::Dataset dataset = sim::ReadDataset(args.dataset);
   if (dataset.truth.object_size() == 0) throw std::runtime_error(args.dataset + ": the dataset has no ground truth");
@@ -435,11 +445,11 @@ int Run(const Args& args) {
       s << " tiles " << Figure(o, name, "tiles_published") << ", dropped " << Figure(o, name, "frames_dropped")
         << ", process p50 " << Figure(o, name, "process_ms_p50") << " ms / p99 " << Figure(o, name, "process_ms_p99") << " ms";
       if (!schedule->lockstep) s << ", trigger->tile p50 " << Figure(o, name, "trigger_to_tile_ms_p50") << " ms";
-      s << ", calibration v" << Figure(o, name, "calibration_version");
+      s << ", calibration v" << Figure(o, name, "calibration_version") << CpuPer(o, name, "tiles_published", "tile");
     } else if (name == "fusion_node") {
       s << ": instants " << Figure(o, name, "instants") << " (degraded " << Figure(o, name, "instants_degraded")
         << "), tiles dropped " << Figure(o, name, "tiles_dropped") << ", fuse p50 " << Figure(o, name, "fuse_ms_p50")
-        << " ms / p99 " << Figure(o, name, "fuse_ms_p99") << " ms";
+        << " ms / p99 " << Figure(o, name, "fuse_ms_p99") << " ms" << CpuPer(o, name, "instants", "instant");
     } else if (name == "tracker_node") {
       s << ": steps " << Figure(o, name, "steps") << " (" << Figure(o, name, "steps_with_image")
         << " with image), targets " << Figure(o, name, "targets") << ", step p50 " << Figure(o, name, "step_ms_p50")
@@ -447,9 +457,11 @@ int Run(const Args& args) {
         << ", odometry " << Figure(o, name, "motion_from_odometry") << ", predicted " << Figure(o, name, "motion_predicted")
         << "; flow failed " << Figure(o, name, "flow_failed") << ", inliers p50 " << Figure(o, name, "flow_inliers_p50")
         << " of " << Figure(o, name, "flow_patches_p50") << " patches, sigma p50 " << Figure(o, name, "flow_sigma_mm_p50")
-        << " mm, flow - odometry p50 " << Figure(o, name, "flow_minus_odometry_mm_p50") << " mm";
+        << " mm, flow - odometry p50 " << Figure(o, name, "flow_minus_odometry_mm_p50") << " mm"
+        << CpuPer(o, name, "steps", "step");
     } else {
       for (const auto& [k, v] : figures) s << " " << k << "=" << v;
+      if (name == "sim_serve") s << CpuPer(o, name, "triggers_fired", "trigger");
     }
     s << "\n";
   }

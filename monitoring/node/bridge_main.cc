@@ -3,7 +3,6 @@
 // the harvester (the page of monitoring/web/, polling /state.json). monitoring/README.md.
 #include <opencv2/imgcodecs.hpp>
 
-#include <sys/resource.h>
 
 #include <cstdio>
 #include <fstream>
@@ -267,13 +266,6 @@ void Readers::OnSample(uint32_t channel, const dds::CatalogueTopic& topic, dds::
   forwarded_bytes_.fetch_add(s.bytes.size());
 }
 
-// The process's CPU time so far (user + system), seconds.
-double CpuSeconds() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return u.ru_utime.tv_sec + u.ru_stime.tv_sec + (u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-6;
-}
-
 // Tells the viewers of a topic that lost its last writer, or that they subscribe to one with none.
 void ReportWriterless(WsServer& server, const std::vector<dds::DiscoveredWriter>& writers,
                       const std::set<uint32_t>& subscribed, std::set<std::string>* reported) {
@@ -312,7 +304,7 @@ int Run(const Args& args) {
   std::set<std::string> writerless;
   TimeNs last_report = MonotonicNow();
   uint64_t last_bytes = 0;
-  double last_cpu_s = CpuSeconds();
+  double last_cpu_s = ToSeconds(ProcessCpuNow());
   while (!WaitForShutdown(std::chrono::milliseconds(100))) {
     const std::set<uint32_t> subscribed = server.SubscribedChannels();
     readers.Reconcile(subscribed);
@@ -323,7 +315,7 @@ int Run(const Args& args) {
     const double seconds = ToSeconds(MonotonicNow() - last_report);
     last_report = MonotonicNow();
     const WsServerStats s = server.Stats();
-    const double cpu_s = CpuSeconds();
+    const double cpu_s = ToSeconds(ProcessCpuNow());
     dds::DiagnosticValues v;
     v.Add("port", static_cast<uint64_t>(server.port()))
         .Add("clients", static_cast<int64_t>(s.clients))
@@ -331,7 +323,6 @@ int Run(const Args& args) {
         .Add("forwarded_mb_s", (readers.ForwardedBytes() - last_bytes) / 1e6 / seconds)
         .Add("messages_sent", s.messages_sent)
         .Add("messages_dropped", s.messages_dropped)
-        .Add("cpu_s", cpu_s)
         .Add("cpu_percent", 100 * (cpu_s - last_cpu_s) / seconds);
     last_bytes = readers.ForwardedBytes();
     last_cpu_s = cpu_s;

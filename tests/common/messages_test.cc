@@ -309,6 +309,34 @@ TEST(MessagesTest, DiagnosticValuesOfAWindowOfSamples) {
   EXPECT_DOUBLE_EQ(std::stod(v.values()[2].second), 100);
 }
 
+// Every report carries the process's CPU time (cpu_s), growing with the work done between reports.
+TEST(MessagesTest, EveryDiagnosticsReportCarriesTheProcessCpu) {
+  LoadSourceProfiles();
+  const uint32_t domain = TestDomainId();
+  dds::Participant participant(domain, "diagnostics_cpu");
+  std::mutex mutex;
+  std::vector<double> cpu_s;
+  dds::Reader<topics::Diagnostics> reader(participant, [&](const auto& array, const auto&) {
+    const auto& values = array.status().at(0).values();
+    ASSERT_FALSE(values.empty());
+    EXPECT_EQ(values.back().key(), "cpu_s");
+    std::lock_guard<std::mutex> lock(mutex);
+    cpu_s.push_back(std::stod(values.back().value()));
+  });
+  dds::DiagnosticsPublisher publisher(participant, "test_node", "");
+  ASSERT_TRUE(WaitUntil([&] { return reader.MatchedWriters() > 0; }, 10s));
+  const TimeNs burn_until_cpu = ProcessCpuNow() + FromSeconds(0.2);
+  publisher.Publish(WallClockNow(), dds::Health::kOk, "first", dds::DiagnosticValues().Add("k", int64_t{1}));
+  volatile double x = 0;
+  while (ProcessCpuNow() < burn_until_cpu) x = x + 1;
+  publisher.Publish(WallClockNow(), dds::Health::kOk, "second", dds::DiagnosticValues());
+  ASSERT_TRUE(WaitUntil([&] { std::lock_guard<std::mutex> lock(mutex); return cpu_s.size() == 2; }, 10s));
+  std::lock_guard<std::mutex> lock(mutex);
+  EXPECT_GT(cpu_s[0], 0);
+  EXPECT_GE(cpu_s[1] - cpu_s[0], 0.2);
+  EXPECT_LT(cpu_s[1] - cpu_s[0], 5.0);
+}
+
 // The calibration is transient local: a reader that joins after the write still gets the last one.
 TEST(MessagesTest, LateJoinerGetsTheCurrentCalibration) {
   LoadSourceProfiles();
