@@ -9,117 +9,58 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <google/protobuf/descriptor.h>
+#include <google/protobuf/text_format.h>
+
+#include "common/config.h"
+
 namespace asparagus::fusion {
 
-std::string HypothesisOptions::Problems() const {
-  std::ostringstream out;
-  auto need = [&](bool ok, const char* what) {
-    if (!ok) out << what << "\n";
-  };
-  need(binning >= 1 && binning <= 4, "binning must be in 1..4");
-  need(closing_m >= 0, "closing_m must be >= 0");
-  need(min_arm_area_m2 > 0 && min_arm_length_m > 0 && min_arm_width_m >= 0,
-       "arm gates must be positive");
-  need(min_arm_solidity >= 0 && min_arm_solidity <= 2, "min_arm_solidity must be in [0, 2]");
-  need(min_pair_solidity >= 0 && min_pair_solidity <= 2, "min_pair_solidity must be in [0, 2]");
-  need(low_solidity >= 0 && low_solidity <= 2 && low_solidity_exponent >= 0,
-       "low_solidity must be in [0, 2] and low_solidity_exponent >= 0");
-  need(max_ray_angle_rad > 0, "max_ray_angle_rad must be > 0");
-  need(typical_arm_area_m2 > 0 && arm_length_mean_m > 0 && arm_length_sigma_m > 0,
-       "mu_A, mu_l and sigma_l must be > 0");
-  need(max_score > 0 && max_length_t > 0, "max_score and max_length_t must be > 0");
-  need(unmarked_tip_fraction >= 0 && unmarked_tip_fraction < 0.5, "unmarked_tip_fraction must be in [0, 0.5)");
-  need(hidden_base_height_m >= 0 && hidden_base_height_m < 0.5, "hidden_base_height_m must be in [0, 0.5)");
-  need(base_before_near_m >= 0 && base_after_near_m >= 0 && max_line_distance_m > 0,
-       "base placement tolerances must be >= 0");
-  need(min_crossing_angle_rad > 0 && min_crossing_angle_rad < M_PI / 2,
-       "min_crossing_angle_rad must be in (0, pi/2)");
-  need(line_offset_sigma_m > 0 && line_angle_sigma_rad > 0, "line sigmas must be > 0");
-  need(max_apex_ray_distance_m > 0, "max_apex_ray_distance_m must be > 0");
-  need(tip_threshold_fraction >= 0 && tip_threshold_fraction <= 1 && tip_max_gap_m >= 0,
-       "tip_threshold_fraction must be in [0, 1] and tip_max_gap_m >= 0");
-  need(tip_head_threshold_fraction >= 0 && tip_head_threshold_fraction <= tip_threshold_fraction &&
-           tip_head_min_length_m >= 0,
-       "tip_head_threshold_fraction must be in [0, tip_threshold_fraction] and tip_head_min_length_m >= 0");
-  need(max_line_chi2 > 0, "max_line_chi2 must be > 0");
-  need(upright_ray_sigma_rad >= 0, "upright_ray_sigma_rad must be >= 0");
-  need(split_min_width_m >= 0, "split_min_width_m must be >= 0");
-  need(split_max_sigma_ratio > 0 && split_max_sigma_ratio <= 1, "split_max_sigma_ratio must be in (0, 1]");
-  need(max_base_sigma_m > 0 && arm_length_error_m > 0, "max_base_sigma_m, arm_length_error_m > 0");
-  need(max_near_end_misfit_m >= 0 && min_height_m >= 0, "max_near_end_misfit_m and min_height_m must be >= 0");
-  need(stem_lean_sigma_rad >= 0, "stem_lean_sigma_rad must be >= 0");
-  need(window_length_m >= 0 && window_half_width_m > 0 && window_min_coverage >= 0 && window_min_coverage <= 1 &&
-           window_max_width_ratio > 0 && window_max_slope > 0 && window_min_height_ratio >= 0 &&
-           window_min_height_ratio <= 1,
-       "window_length_m must be >= 0, window_min_coverage and window_min_height_ratio in [0, 1], the other "
-       "window gates > 0");
-  need(near_part_length_m >= 0 && near_part_max_offset_m > 0,
-       "near_part_length_m must be >= 0 and near_part_max_offset_m > 0");
-  return out.str();
+namespace {
+
+// The loader's rules (fusion_node_config.proto) checked on options that may have been built in
+// code: each field left unset takes its default, and the whole is checked as a file would be.
+void CheckRules(const config::FusionHypotheses& config) {
+  config::FusionHypotheses filled = config;
+  const google::protobuf::Descriptor* d = filled.GetDescriptor();
+  const google::protobuf::Reflection* r = filled.GetReflection();
+  for (int i = 0; i < d->field_count(); ++i) {
+    const google::protobuf::FieldDescriptor* f = d->field(i);
+    if (r->HasField(filled, f)) continue;
+    if (f->cpp_type() == google::protobuf::FieldDescriptor::CPPTYPE_DOUBLE) {
+      r->SetDouble(&filled, f, f->default_value_double());
+    } else if (f->cpp_type() == google::protobuf::FieldDescriptor::CPPTYPE_UINT32) {
+      r->SetUInt32(&filled, f, f->default_value_uint32());
+    } else {
+      throw std::logic_error("CheckRules: field " + f->name() + " is of a type it does not fill");
+    }
+  }
+  std::string text;
+  google::protobuf::TextFormat::PrintToString(filled, &text);
+  try {
+    ParseConfig<config::FusionHypotheses>(text, "hypothesis options");
+  } catch (const ConfigError& e) {
+    throw std::invalid_argument(e.what());
+  }
 }
 
-HypothesisOptions ToHypothesisOptions(const config::FusionHypotheses& c) {
-  HypothesisOptions o;
-  o.binning = static_cast<int>(c.binning());
-  o.closing_m = c.closing_diameter_m();
-  o.min_arm_area_m2 = c.min_arm_area_m2();
-  o.min_arm_length_m = c.min_arm_length_m();
-  o.min_arm_width_m = c.min_arm_width_m();
-  o.min_arm_solidity = c.min_arm_solidity();
-  o.min_pair_solidity = c.min_pair_solidity();
-  o.low_solidity = c.low_solidity();
-  o.low_solidity_exponent = c.low_solidity_exponent();
-  o.max_ray_angle_rad = c.max_ray_angle_rad();
-  o.split_min_width_m = c.split_min_width_m();
-  o.split_max_sigma_ratio = c.split_max_sigma_ratio();
-  o.typical_arm_area_m2 = c.typical_arm_area_m2();
-  o.arm_length_mean_m = c.arm_length_mean_m();
-  o.arm_length_sigma_m = c.arm_length_sigma_m();
-  o.max_score = c.max_score();
-  o.max_length_t = c.max_length_t();
-  o.base_before_near_m = c.base_before_near_m();
-  o.base_after_near_m = c.base_after_near_m();
-  o.hidden_base_height_m = c.hidden_base_height_m();
-  o.unmarked_tip_fraction = c.unmarked_tip_fraction();
-  o.stem_lean_sigma_rad = c.stem_lean_sigma_rad();
-  o.max_line_distance_m = c.max_line_distance_m();
-  o.min_crossing_angle_rad = c.min_crossing_angle_rad();
-  o.line_offset_sigma_m = c.line_offset_sigma_m();
-  o.line_angle_sigma_rad = c.line_angle_sigma_rad();
-  o.upright_ray_sigma_rad = c.upright_ray_sigma_rad();
-  o.max_base_sigma_m = c.max_base_sigma_m();
-  o.arm_length_error_m = c.arm_length_error_m();
-  o.max_apex_ray_distance_m = c.max_apex_ray_distance_m();
-  o.window_length_m = c.window_length_m();
-  o.window_half_width_m = c.window_half_width_m();
-  o.window_min_coverage = c.window_min_coverage();
-  o.window_max_width_ratio = c.window_max_width_ratio();
-  o.window_max_slope = c.window_max_slope();
-  o.window_min_height_ratio = c.window_min_height_ratio();
-  o.tip_threshold_fraction = c.tip_threshold_fraction();
-  o.tip_max_gap_m = c.tip_max_gap_m();
-  o.tip_head_threshold_fraction = c.tip_head_threshold_fraction();
-  o.tip_head_min_length_m = c.tip_head_min_length_m();
-  o.max_line_chi2 = c.max_line_chi2();
-  o.max_near_end_misfit_m = c.max_near_end_misfit_m();
-  o.min_height_m = c.min_height_m();
-  o.near_part_length_m = c.near_part_length_m();
-  o.near_part_max_offset_m = c.near_part_max_offset_m();
-  const std::string problems = o.Problems();
-  if (!problems.empty()) throw std::invalid_argument("fusion hypotheses config: " + problems);
-  return o;
+}  // namespace
+
+HypothesisOptions ToHypothesisOptions(const config::FusionHypotheses& config) {
+  CheckRules(config);
+  return HypothesisOptions{config, false};
 }
 
 HypothesisFinder::HypothesisFinder(const HypothesisOptions& options, const GroundGrid& region)
     : options_(options), region_(region) {
-  const std::string problems = options_.Problems();
-  if (!problems.empty()) throw std::invalid_argument("HypothesisOptions: " + problems);
+  CheckRules(options_.config);
   if (!(region_.resolution_m_per_px > 0) || region_.width_px <= 0 || region_.height_px <= 0) {
     throw std::invalid_argument("HypothesisFinder: empty region");
   }
   // Gaps up to the closing diameter are bridged when linking runs (a closing's effect on
   // connectivity, without its cost).
-  gap_cells_ = static_cast<int>(std::floor(options_.closing_m / (region_.resolution_m_per_px * options_.binning) + 1e-9));
+  const config::FusionHypotheses& o = options_.config;
+  gap_cells_ = static_cast<int>(std::floor(o.closing_diameter_m() / (region_.resolution_m_per_px * static_cast<int>(o.binning())) + 1e-9));
 }
 
 void HypothesisFinder::SeenCells::Set(const TileFootprint& f, const GroundGrid& grid, int b) {
@@ -235,13 +176,13 @@ double RayAngle(const Eigen::Vector2d& axis, const Eigen::Vector2d& centroid, co
 // Sets the arm's direction variance (a line fitted to a bar of length L has one in proportion to
 // 1 / L^3; line_angle_sigma_rad is that of a mean-length arm) and applies the upright prior.
 // Call with the blob's own extents (before the tip walk).
-void DirectionWithPrior(const Eigen::Vector2d& nadir, const HypothesisOptions& o, double fit_length_m, Arm* a) {
-  const double length = std::max(fit_length_m > 0 ? fit_length_m : a->far_m - a->near_m, 0.1 * o.arm_length_mean_m);
-  const double ratio = o.arm_length_mean_m / length;
-  const double fit = o.line_angle_sigma_rad * o.line_angle_sigma_rad * ratio * ratio * ratio;
+void DirectionWithPrior(const Eigen::Vector2d& nadir, const config::FusionHypotheses& o, double fit_length_m, Arm* a) {
+  const double length = std::max(fit_length_m > 0 ? fit_length_m : a->far_m - a->near_m, 0.1 * o.arm_length_mean_m());
+  const double ratio = o.arm_length_mean_m() / length;
+  const double fit = o.line_angle_sigma_rad() * o.line_angle_sigma_rad() * ratio * ratio * ratio;
   a->angle_variance_rad2 = fit;
   const Eigen::Vector2d ray = a->centroid_m - nadir;
-  const double prior = o.upright_ray_sigma_rad * o.upright_ray_sigma_rad;
+  const double prior = o.upright_ray_sigma_rad() * o.upright_ray_sigma_rad();
   if (prior <= 0 || ray.norm() < 1e-9) return;
   const Eigen::Vector2d r = ray.normalized();
   const double delta = std::atan2(a->axis.x() * r.y() - a->axis.y() * r.x(), a->axis.dot(r));
@@ -281,11 +222,11 @@ double HeightFromArm(double l, double d, double z) { return l * z / (d + l); }
 // the line and one pixel either side (the line is sub-pixel, the apex narrow); returns whether
 // the walk ran into the tile's edge (the arm is then cut off). A second, lower level follows a
 // head marked more weakly still, when it reaches a head's length further.
-bool FollowTip(const GroundTile& tile, const HypothesisOptions& o, Arm* arm) {
+bool FollowTip(const GroundTile& tile, const config::FusionHypotheses& o, double threshold_fraction, Arm* arm) {
   const double res = tile.grid.resolution_m_per_px;
   const cv::Mat& p = tile.probability;
   const Eigen::Vector2d normal(-arm->axis.y(), arm->axis.x());
-  const int max_gap = static_cast<int>(std::lround(o.tip_max_gap_m / res));
+  const int max_gap = static_cast<int>(std::lround(o.tip_max_gap_m() / res));
   auto level = [&](const Eigen::Vector2d& x, bool* outside) {
     const Eigen::Vector2i px = tile.grid.NearestPixel(x);
     const int u = px.x(), v = px.y();
@@ -315,11 +256,11 @@ bool FollowTip(const GroundTile& tile, const HypothesisOptions& o, Arm* arm) {
     return last;
   };
   bool outside = false;
-  double last = walk(o.tip_threshold_fraction, &outside);
-  if (o.tip_head_threshold_fraction > 0) {
+  double last = walk(threshold_fraction, &outside);
+  if (o.tip_head_threshold_fraction() > 0) {
     bool head_outside = false;
-    const double head = walk(o.tip_head_threshold_fraction, &head_outside);
-    if (head >= last + o.tip_head_min_length_m) last = head, outside = head_outside;
+    const double head = walk(o.tip_head_threshold_fraction(), &head_outside);
+    if (head >= last + o.tip_head_min_length_m()) last = head, outside = head_outside;
   }
   arm->far_m = std::max(arm->far_m, last);
   return outside;
@@ -328,14 +269,14 @@ bool FollowTip(const GroundTile& tile, const HypothesisOptions& o, Arm* arm) {
 // An arm's extent and direction are set: walks its tip, then its width, solidity and the per-arm
 // gates. The solidity is over the thresholded extent, where its area and `sigma_minor_m` (its
 // spread across the line) come from, not the walked tip's; the width over the whole.
-void FinishArm(const GroundTile& tile, const HypothesisOptions& o, double sigma_minor_m, Arm* arm) {
+void FinishArm(const GroundTile& tile, const config::FusionHypotheses& o, double sigma_minor_m, Arm* arm) {
   const double blob_length = arm->far_m - arm->near_m;
-  if (o.tip_threshold_fraction > 0 && FollowTip(tile, o, arm)) arm->truncated = true;
+  if (o.tip_threshold_fraction() > 0 && FollowTip(tile, o, o.tip_threshold_fraction(), arm)) arm->truncated = true;
   const double length = arm->far_m - arm->near_m;
   arm->width_m = arm->area_m2 / length;
   arm->solidity = arm->area_m2 / blob_length / (std::sqrt(12.0) * sigma_minor_m + 1e-12);
-  arm->usable = length >= o.min_arm_length_m && arm->width_m >= o.min_arm_width_m &&
-                arm->solidity >= o.min_arm_solidity && arm->ray_angle_rad <= o.max_ray_angle_rad;
+  arm->usable = length >= o.min_arm_length_m() && arm->width_m >= o.min_arm_width_m() &&
+                arm->solidity >= o.min_arm_solidity() && arm->ray_angle_rad <= o.max_ray_angle_rad();
 }
 
 // Where cell (x, y) lies along the blob's line, from its centroid (cells).
@@ -424,7 +365,7 @@ void RefitCutArms(const std::vector<Run>& runs, const std::vector<int>& root, co
 template <class Run>
 void RefitMergedNearEnds(const std::vector<Run>& runs, const std::vector<int>& root, const cv::Mat& small,
                          const Eigen::Vector2d& origin, double cell, const Eigen::Vector2d& nadir,
-                         const HypothesisOptions& o, const std::vector<Moments>& m, std::vector<Geometry>* geo,
+                         const config::FusionHypotheses& o, const std::vector<Moments>& m, std::vector<Geometry>* geo,
                          std::vector<Arm>& arms) {
   const int n = static_cast<int>(runs.size());
   std::vector<double> s_min(n, 1e300), s_max(n, -1e300);
@@ -439,7 +380,7 @@ void RefitMergedNearEnds(const std::vector<Run>& runs, const std::vector<int>& r
       s_max[l] = std::max(s_max[l], s);
     }
   }
-  const double part = o.near_part_length_m / cell;
+  const double part = o.near_part_length_m() / cell;
   std::vector<Moments> near(n);
   for (int i = 0; i < n; ++i) {
     const int l = root[i];
@@ -458,7 +399,7 @@ void RefitMergedNearEnds(const std::vector<Run>& runs, const std::vector<int>& r
     if (q.w <= 0 || q.n < 8) continue;
     Geometry& g = (*geo)[l];
     const Eigen::Vector2d d = q.Centroid() - g.c;
-    if (std::abs(g.axis.x() * d.y() - g.axis.y() * d.x()) * cell <= o.near_part_max_offset_m) continue;
+    if (std::abs(g.axis.x() * d.y() - g.axis.y() * d.x()) * cell <= o.near_part_max_offset_m()) continue;
     Arm& arm = arms[m[l].arm];
     if (!RefitLine(q, origin, cell, nadir, &g, &arm)) continue;
     g.fit_length = part;
@@ -469,7 +410,7 @@ void RefitMergedNearEnds(const std::vector<Run>& runs, const std::vector<int>& r
 }  // namespace
 
 void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<Arm>& arms) {
-  const int b = options_.binning;
+  const int b = static_cast<int>(options_.config.binning());
   const cv::Mat& p = tile.probability;
   SeenCells& seen = seen_[tile.camera_id];
   seen.Set(tile.footprint, tile.grid, b);
@@ -557,7 +498,7 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
   const Eigen::Vector2d origin(tile.grid.origin_x_m + 0.5 * (b - 1) * res,
                                tile.grid.origin_y_m + 0.5 * (b - 1) * res);
   const Eigen::Vector2d nadir = tile.camera_position_rig.head<2>();
-  const double min_cells = options_.min_arm_area_m2 / (cell * cell);
+  const double min_cells = options_.config.min_arm_area_m2() / (cell * cell);
   std::vector<Geometry> geo(n);
   bool any = false;
   for (int l = 0; l < n; ++l) {
@@ -579,7 +520,7 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
     arm.orientation_rad = std::atan2(axis.y(), axis.x());
     arm.eccentricity = std::sqrt(1.0 - l_minor / l_major);
     arm.ray_angle_rad = RayAngle(axis, c_m, nadir);
-    arm.score = std::abs(1.0 - (arm.eccentricity + arm.area_m2 / options_.typical_arm_area_m2) / 2.0);
+    arm.score = std::abs(1.0 - (arm.eccentricity + arm.area_m2 / options_.config.typical_arm_area_m2()) / 2.0);
     q.arm = static_cast<int>(arms.size());
     geo[l] = {c, axis, std::sqrt(l_minor) * cell};
     arms.push_back(arm);
@@ -588,10 +529,10 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
   if (!any) return;
   root_.resize(n);
   for (int i = 0; i < n; ++i) root_[i] = Root(runs_, i);
-  const std::vector<Geometry> own = options_.split_min_width_m > 0 ? geo : std::vector<Geometry>();
+  const std::vector<Geometry> own = options_.config.split_min_width_m() > 0 ? geo : std::vector<Geometry>();
   RefitCutArms(runs_, root_, small_, seen, origin, cell, nadir, m, &geo, arms);
-  if (options_.near_part_length_m > 0)
-    RefitMergedNearEnds(runs_, root_, small_, origin, cell, nadir, options_, m, &geo, arms);
+  if (options_.config.near_part_length_m() > 0)
+    RefitMergedNearEnds(runs_, root_, small_, origin, cell, nadir, options_.config, m, &geo, arms);
   // Extents along the line: linear in x along a run, so its end cells bound it.
   for (int i = 0; i < n; ++i) {
     const int l = Root(runs_, i);
@@ -611,11 +552,11 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
     // The extremes are cell centres: the blob reaches half a cell further.
     arm.near_m = (m[l].near - 0.5) * cell;
     arm.far_m = (m[l].far + 0.5) * cell;
-    DirectionWithPrior(nadir, options_, geo[l].fit_length * cell, &arm);
+    DirectionWithPrior(nadir, options_.config, geo[l].fit_length * cell, &arm);
     arm.truncated = m[l].border;
-    FinishArm(tile, options_, geo[l].sigma_minor_m, &arm);
+    FinishArm(tile, options_.config, geo[l].sigma_minor_m, &arm);
   }
-  if (options_.split_min_width_m > 0) {
+  if (options_.config.split_min_width_m() > 0) {
     // Each blob's runs, in one list (counting sort by blob).
     blob_start_.assign(n + 1, 0);
     for (int i = 0; i < n; ++i) ++blob_start_[root_[i] + 1];
@@ -625,7 +566,7 @@ void HypothesisFinder::Segment(const GroundTile& tile, int camera, std::vector<A
     fill.assign(blob_start_.begin(), blob_start_.end() - 1);
     for (int i = 0; i < n; ++i) blob_runs_[fill[root_[i]]++] = i;
     for (int l = 0; l < n; ++l) {
-      if (m[l].arm >= 0 && arms[m[l].arm].width_m >= options_.split_min_width_m) {
+      if (m[l].arm >= 0 && arms[m[l].arm].width_m >= options_.config.split_min_width_m()) {
         Split(tile, seen, l, m[l].arm, own[l].c, own[l].axis, own[l].sigma_minor_m, arms);
       }
     }
@@ -640,8 +581,8 @@ constexpr double kSolidBarHalvesMaxRatio = 0.535;
 // started either side of the whole blob's line.
 void HypothesisFinder::Split(const GroundTile& tile, const SeenCells& seen, int blob, int index, const Eigen::Vector2d& c0,
                              const Eigen::Vector2d& axis0, double sigma_minor_m, std::vector<Arm>& arms) {
-  const HypothesisOptions& o = options_;
-  const int b = o.binning;
+  const config::FusionHypotheses& o = options_.config;
+  const int b = static_cast<int>(o.binning());
   const double res = tile.grid.resolution_m_per_px, cell = res * b;
   const Eigen::Vector2d origin(tile.grid.origin_x_m + 0.5 * (b - 1) * res, tile.grid.origin_y_m + 0.5 * (b - 1) * res);
   const Eigen::Vector2d nadir = tile.camera_position_rig.head<2>();
@@ -690,7 +631,7 @@ void HypothesisFinder::Split(const GroundTile& tile, const SeenCells& seen, int 
       const double v = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(cov, Eigen::EigenvaluesOnly).eigenvalues()(0);
       ratio = std::max(ratio, std::sqrt(std::max(v, 0.0) / whole_var));
     }
-    if (ratio > o.split_max_sigma_ratio && ratio < kSolidBarHalvesMaxRatio) return;
+    if (ratio > o.split_max_sigma_ratio() && ratio < kSolidBarHalvesMaxRatio) return;
   }
   cells_.clear();
   for (int i = blob_start_[blob]; i < blob_start_[blob + 1]; ++i) {
@@ -736,7 +677,7 @@ void HypothesisFinder::Split(const GroundTile& tile, const SeenCells& seen, int 
       if (axis[k].dot(axis0) < 0) axis[k] = -axis[k];
     }
   }
-  const double min_cells = o.min_arm_area_m2 / (cell * cell);
+  const double min_cells = o.min_arm_area_m2() / (cell * cell);
   // A cell is "between" two cells of its line when the gap along it is at most this (cells): a
   // diagonal step plus the bridged gap.
   const double max_step = 1.5 + gap_cells_;
@@ -779,7 +720,7 @@ void HypothesisFinder::Split(const GroundTile& tile, const SeenCells& seen, int 
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(f.cov);
     const double l_major = std::max(eig.eigenvalues()(1), 1e-12);
     const double l_minor = std::clamp(eig.eigenvalues()(0), 0.0, l_major);
-    if (std::sqrt(l_minor) * cell > o.split_max_sigma_ratio * sigma_minor_m) return;
+    if (std::sqrt(l_minor) * cell > o.split_max_sigma_ratio() * sigma_minor_m) return;
     Arm& a = part[k];
     a = whole;
     a.split_from = index;
@@ -790,7 +731,7 @@ void HypothesisFinder::Split(const GroundTile& tile, const SeenCells& seen, int 
     a.orientation_rad = std::atan2(a.axis.y(), a.axis.x());
     a.eccentricity = std::sqrt(1.0 - l_minor / l_major);
     a.ray_angle_rad = RayAngle(a.axis, a.centroid_m, nadir);
-    a.score = std::abs(1.0 - (a.eccentricity + a.area_m2 / o.typical_arm_area_m2) / 2.0);
+    a.score = std::abs(1.0 - (a.eccentricity + a.area_m2 / o.typical_arm_area_m2()) / 2.0);
     double near = 1e300, far = -1e300;
     for (size_t i = 0; i < cells_.size(); ++i) {
       if (side[i] != k) continue;
@@ -814,27 +755,27 @@ void HypothesisFinder::Split(const GroundTile& tile, const SeenCells& seen, int 
 namespace {
 
 // How much ground the unmarked lowest part of a stem based at `x` hides before the arm's near end.
-double HiddenBase(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& o) {
-  const double z = a.camera_rig.z(), h = std::min(o.hidden_base_height_m, 0.5 * z);
+double HiddenBase(const Arm& a, const Eigen::Vector2d& x, const config::FusionHypotheses& o) {
+  const double z = a.camera_rig.z(), h = std::min(o.hidden_base_height_m(), 0.5 * z);
   return h * (x - a.camera_rig.head<2>()).norm() / (z - h);
 }
 
 // Whether `x` can be the base of the spear whose arm this is: on its line, at its near end.
-bool OnArm(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& o) {
+bool OnArm(const Arm& a, const Eigen::Vector2d& x, const config::FusionHypotheses& o) {
   const Eigen::Vector2d d = x - a.centroid_m;
   const double s = d.dot(a.axis);
-  return std::abs(Cross(a.axis, d)) <= o.max_line_distance_m &&
-         s >= a.near_m - o.base_before_near_m - HiddenBase(a, x, o) && s <= a.near_m + o.base_after_near_m;
+  return std::abs(Cross(a.axis, d)) <= o.max_line_distance_m() &&
+         s >= a.near_m - o.base_before_near_m() - HiddenBase(a, x, o) && s <= a.near_m + o.base_after_near_m();
 }
 
 // Whether `x` can be the base of a spear whose arm merged into this blob behind a nearer spear
 // on the same ray from the camera: on its line, anywhere along it. A blob refit to its near part
 // (end_merged) has the nearer spear's line, which the farther base can lie beside (lab: 7.5 mm to over 1 cm):
 // there, on the blob, within half its width of that line.
-bool InsideArm(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& o) {
+bool InsideArm(const Arm& a, const Eigen::Vector2d& x, const config::FusionHypotheses& o) {
   const Eigen::Vector2d d = x - a.centroid_m;
   const double s = d.dot(a.axis);
-  const double across = a.end_merged ? std::max(o.max_line_distance_m, 0.5 * a.width_m) : o.max_line_distance_m;
+  const double across = a.end_merged ? std::max(o.max_line_distance_m(), 0.5 * a.width_m) : o.max_line_distance_m();
   return std::abs(Cross(a.axis, d)) <= across && s >= a.near_m && s <= a.far_m;
 }
 
@@ -871,15 +812,15 @@ bool FarRaysMeet(const Arm& a, const Arm& b, double tolerance) {
 
 // Variance of the arm's line across itself at `x`: the offset at the centroid plus the
 // direction's error (DirectionWithPrior) over the lever to `x`.
-double LineVariance(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& o) {
+double LineVariance(const Arm& a, const Eigen::Vector2d& x, const config::FusionHypotheses& o) {
   const double s = (x - a.centroid_m).dot(a.axis);
-  const double v = o.line_offset_sigma_m * o.line_offset_sigma_m + s * s * a.angle_variance_rad2;
-  if (o.low_solidity_exponent == 0 || !(a.solidity < o.low_solidity)) return v;
-  return v * std::pow(o.low_solidity / std::max(a.solidity, 0.1), o.low_solidity_exponent);
+  const double v = o.line_offset_sigma_m() * o.line_offset_sigma_m() + s * s * a.angle_variance_rad2;
+  if (o.low_solidity_exponent() == 0 || !(a.solidity < o.low_solidity())) return v;
+  return v * std::pow(o.low_solidity() / std::max(a.solidity, 0.1), o.low_solidity_exponent());
 }
 
 // The arm's line's squared distance from `x` in its own variance there (one degree of freedom).
-double LineChi2(const Arm& a, const Eigen::Vector2d& x, const HypothesisOptions& o) {
+double LineChi2(const Arm& a, const Eigen::Vector2d& x, const config::FusionHypotheses& o) {
   const double d = Cross(a.axis, x - a.centroid_m);
   return d * d / LineVariance(a, x, o);
 }
@@ -912,10 +853,10 @@ bool OnBlob(const GroundTile& tile, const Eigen::Vector2d& x, int threshold) {
 // cells in a window along the camera's ray past the base (HypothesisOptions::window_length_m);
 // false when they do not make one bar along the ray. The base is where own's line meets that
 // line: both are refined together, from the point of own's line on the blob nearest its near end.
-bool WindowLine(const GroundTile& tile, int camera, const Arm& own, const HypothesisOptions& o, Arm* out) {
+bool WindowLine(const GroundTile& tile, int camera, const Arm& own, const config::FusionHypotheses& o, Arm* out) {
   const Eigen::Vector2d nadir = tile.camera_position_rig.head<2>();
   const double step = tile.grid.resolution_m_per_px;
-  const double min_sin = std::sin(o.min_crossing_angle_rad);
+  const double min_sin = std::sin(o.min_crossing_angle_rad());
   const int reach = static_cast<int>(std::lround(0.5 * own.width_m / step));
   Eigen::Vector2d x;
   int k = 0;
@@ -926,14 +867,14 @@ bool WindowLine(const GroundTile& tile, int camera, const Arm& own, const Hypoth
   }
   if (k > 2 * reach) return false;
   // Rows of the window (one per pixel along the ray) that may hold no spear cell.
-  const int rows = static_cast<int>(std::floor((o.window_length_m - 0.003) / step + 1e-9)) + 1;
-  const int may_miss = rows - static_cast<int>(std::ceil(o.window_min_coverage * rows - 1e-9));
+  const int rows = static_cast<int>(std::floor((o.window_length_m() - 0.003) / step + 1e-9)) + 1;
+  const int may_miss = rows - static_cast<int>(std::ceil(o.window_min_coverage() * rows - 1e-9));
   // A solid bar's as wide as the arm times the ratio, and at most the window's own (cells piled
   // at its edges are two bars).
   const double max_sigma =
-      std::min(o.window_max_width_ratio * own.width_m, 2 * o.window_half_width_m) / std::sqrt(12.0);
+      std::min(o.window_max_width_ratio() * own.width_m, 2 * o.window_half_width_m()) / std::sqrt(12.0);
   // Samples across the ray every pixel, out to the half width either side.
-  const int half_samples = static_cast<int>(std::floor(o.window_half_width_m / step + 1e-9));
+  const int half_samples = static_cast<int>(std::floor(o.window_half_width_m() / step + 1e-9));
   for (int iteration = 0; iteration < 3; ++iteration) {
     const Eigen::Vector2d ray = (x - nadir).normalized();
     const Eigen::Vector2d across(-ray.y(), ray.x());
@@ -961,7 +902,7 @@ bool WindowLine(const GroundTile& tile, int camera, const Arm& own, const Hypoth
     if (w <= 0) return false;
     const double mt = wt / w, ms = ws / w;
     const double vt = wtt / w - mt * mt, vs = wss / w - ms * ms, cst = wst / w - ms * mt;
-    if (!(vs > 0) || std::sqrt(std::max(vt, 0.0)) > max_sigma || std::abs(cst / vs) > o.window_max_slope)
+    if (!(vs > 0) || std::sqrt(std::max(vt, 0.0)) > max_sigma || std::abs(cst / vs) > o.window_max_slope())
       return false;
     const Eigen::Vector2d centre = x + mt * across;
     const double det = Cross(own.axis, ray);
@@ -973,7 +914,7 @@ bool WindowLine(const GroundTile& tile, int camera, const Arm& own, const Hypoth
   a.camera = camera;
   a.camera_rig = tile.camera_position_rig;
   a.axis = (x - nadir).normalized();
-  const double half = 0.5 * o.window_length_m;
+  const double half = 0.5 * o.window_length_m();
   a.centroid_m = x + half * a.axis;
   a.orientation_rad = std::atan2(a.axis.y(), a.axis.x());
   a.near_m = -half;
@@ -989,18 +930,16 @@ bool WindowLine(const GroundTile& tile, int camera, const Arm& own, const Hypoth
   a.end_merged = true;
   a.window = true;
   // Along the ray (the upright prior's direction, and its uncertainty).
-  a.angle_variance_rad2 = o.upright_ray_sigma_rad * o.upright_ray_sigma_rad;
+  a.angle_variance_rad2 = o.upright_ray_sigma_rad() * o.upright_ray_sigma_rad();
   return true;
 }
 
 // How far past the base a window line's cells run along its ray: the window (at least its whole
 // length), then walked on as an arm's tip is (with that walk off, at the threshold); -1 when they
 // run into the tile's border.
-double WindowExtent(const GroundTile& tile, const HypothesisOptions& o, const Arm& line) {
-  HypothesisOptions walk = o;
-  if (walk.tip_threshold_fraction <= 0) walk.tip_threshold_fraction = 1;
+double WindowExtent(const GroundTile& tile, const config::FusionHypotheses& o, const Arm& line) {
   Arm walked = line;
-  return FollowTip(tile, walk, &walked) ? -1.0 : walked.far_m - walked.near_m;
+  return FollowTip(tile, o, o.tip_threshold_fraction() > 0 ? o.tip_threshold_fraction() : 1, &walked) ? -1.0 : walked.far_m - walked.near_m;
 }
 
 struct Candidate {
@@ -1014,20 +953,20 @@ struct Candidate {
 
 // A hypothesis has 2-3 arms: a scan of the foot's height is cheap and needs no convexity.
 double NearEndMisfit(const std::vector<Arm>& arms, const std::vector<int>& set, int k, const Eigen::Vector2d& x,
-                     const HypothesisOptions& o) {
+                     const config::FusionHypotheses& o) {
   constexpr int kSteps = 30;  // 1 mm of foot height at the default 3 cm
   double best = 1e300;
   for (int j = 0; j <= kSteps; ++j) {
     double lo = 1e300, hi = -1e300;
     for (int i = 0; i < k; ++i) {
       const Arm& a = arms[set[i]];
-      const double z = a.camera_rig.z(), h = std::min(o.hidden_base_height_m, 0.5 * z) * j / kSteps;
+      const double z = a.camera_rig.z(), h = std::min(o.hidden_base_height_m(), 0.5 * z) * j / kSteps;
       // The offset r this arm implies: how far `x` lies past its near end, plus what the foot hides.
       const double r = (x - a.centroid_m).dot(a.axis) - a.near_m + h * (x - a.camera_rig.head<2>()).norm() / (z - h);
       lo = std::min(lo, r);
       hi = std::max(hi, r);
     }
-    const double r = std::clamp(0.5 * (lo + hi), -o.base_before_near_m, o.base_after_near_m);
+    const double r = std::clamp(0.5 * (lo + hi), -o.base_before_near_m(), o.base_after_near_m());
     best = std::min(best, std::max(hi - r, r - lo));
   }
   return best;
@@ -1037,7 +976,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
   FusionResult result;
   result.stamp_ns = instant.stamp_ns;
   result.missing_cameras = instant.missing_cameras;
-  const HypothesisOptions& o = options_;
+  const config::FusionHypotheses& o = options_.config;
   const int num_tiles = static_cast<int>(instant.tiles.size());
   const bool degraded = instant.degraded();
   for (int i = 0; i < num_tiles; ++i) {
@@ -1049,7 +988,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     }
     Segment(t, i, result.arms);
   }
-  if (o.fused_image) {
+  if (options_.fused_image) {
     result.fused_image = cv::Mat::zeros(region_.height_px, region_.width_px, CV_8UC1);
     for (const GroundTile& t : instant.tiles) {
       const Eigen::Vector2i at = region_.NearestPixel(Eigen::Vector2d(t.grid.origin_x_m, t.grid.origin_y_m));
@@ -1068,7 +1007,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     if (arms[a].usable) by_camera[arms[a].camera].push_back(a);
   }
   // Pairwise crossings where both arms can have their base.
-  const double min_sin = std::sin(o.min_crossing_angle_rad);
+  const double min_sin = std::sin(o.min_crossing_angle_rad());
   std::vector<int> edge(static_cast<size_t>(na) * na, -1);
   std::vector<Eigen::Vector2d> crossing;
   for (int ci = 0; ci < num_tiles; ++ci) {
@@ -1087,7 +1026,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
   // Window lines (HypothesisOptions::window_length_m), for an arm with no crossing at its base
   // with any arm of that camera: (own arm, window line) pairs.
   std::vector<std::pair<int, int>> windows;
-  if (o.window_length_m > 0) {
+  if (o.window_length_m() > 0) {
     const int blobs = na;
     for (int own = 0; own < blobs; ++own) {
       const Arm a = arms[own];  // a copy: the window lines pushed below may move result.arms
@@ -1153,7 +1092,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     if (k_own >= 3) {
       double chi2 = 0;
       for (int i = 0; i < k_own; ++i) chi2 += LineChi2(arms[set[i]], mu, o);
-      spread = chi2 > o.max_line_chi2;
+      spread = chi2 > o.max_line_chi2();
     }
     Eigen::Matrix2d info = Eigen::Matrix2d::Zero();
     // S and t weigh the size of the spear's own arms. A blob refit to its near part (end_merged)
@@ -1179,7 +1118,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
       if (!on_blob) {
         const GroundTile& tile = instant.tiles[a.camera];
         const double step = tile.grid.resolution_m_per_px;
-        const double reach = o.base_before_near_m + HiddenBase(a, mu, o);
+        const double reach = o.base_before_near_m() + HiddenBase(a, mu, o);
         for (double u = 0; u <= reach + 0.5 * step && !on_blob; u += step)
           on_blob = OnBlob(tile, mu + u * a.axis, tile.working_threshold);
       }
@@ -1195,17 +1134,17 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     score /= sized;
     rank_score /= k_own;
     mean_length /= sized;
-    if (o.max_near_end_misfit_m > 0 && k_own >= 2 && NearEndMisfit(arms, set, k_own, mu, o) > o.max_near_end_misfit_m)
+    if (o.max_near_end_misfit_m() > 0 && k_own >= 2 && NearEndMisfit(arms, set, k_own, mu, o) > o.max_near_end_misfit_m())
       return false;
     // S and t are priors on a typical arm's size. Spears over ~30 cm fail them by being large
     // (arms 0.4-0.65 m): arms that meet (three lines within max_line_chi2, or two whose far-end
     // rays meet, below), each larger than typical, need neither; with whole arms near the
     // region's edge (tile_margin_m) a 27 cm spear's pair is already that large. Short arms (a
     // weed, a spear cut off at the edge of sight) still face both.
-    bool oversize = !spread && mean_length > o.arm_length_mean_m;
+    bool oversize = !spread && mean_length > o.arm_length_mean_m();
     for (int i = 0; i < k_own && oversize; ++i) {
       const Arm& a = arms[set[i]];
-      oversize = a.eccentricity + a.area_m2 / o.typical_arm_area_m2 > 2.0;
+      oversize = a.eccentricity + a.area_m2 / o.typical_arm_area_m2() > 2.0;
     }
     // Two lines always cross; two rays in space seldom meet. A pair skips the priors only when
     // the rays through its arms' far ends meet at one apex (two spears' arms merged in a clump
@@ -1217,23 +1156,23 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     // line; that the crossing lies on the blob (InsideArm, above) is then what it confirms.
     if (oversize && k_own == 2 && merged) {
       const Arm& m = arms[set[2]];
-      oversize = m.solidity >= o.low_solidity && (m.end_merged || LineChi2(m, mu, o) <= o.max_line_chi2);
+      oversize = m.solidity >= o.low_solidity() && (m.end_merged || LineChi2(m, mu, o) <= o.max_line_chi2());
     } else if (oversize && k_own == 2) {
       const Arm& a = arms[set[0]];
       const Arm& b = arms[set[1]];
       // A window line has no far end of its own, so no ray checks the arm's: no exemption.
       oversize = a.window || b.window ? false
-                 : a.truncated && b.truncated ? std::min(a.solidity, b.solidity) >= o.low_solidity
-                                              : FarRaysMeet(a, b, o.max_apex_ray_distance_m);
+                 : a.truncated && b.truncated ? std::min(a.solidity, b.solidity) >= o.low_solidity()
+                                              : FarRaysMeet(a, b, o.max_apex_ray_distance_m());
     }
     // Two lines always cross somewhere: with every camera there and no third line confirming
     // the crossing, both blobs must look like a spear's arm (weed tufts pass S; their blobs are
     // less solid). With a camera missing, pairs are the rule and keep the arm gates only.
-    if (k == 2 && !degraded && std::min(arms[set[0]].solidity, arms[set[1]].solidity) < o.min_pair_solidity)
+    if (k == 2 && !degraded && std::min(arms[set[0]].solidity, arms[set[1]].solidity) < o.min_pair_solidity())
       return false;
-    if (!on_blob || (score >= o.max_score && !oversize)) return false;
-    const double t = std::abs(mean_length - o.arm_length_mean_m) / (o.arm_length_sigma_m / std::sqrt(sized));
-    if (t >= o.max_length_t && !oversize) return false;
+    if (!on_blob || (score >= o.max_score() && !oversize)) return false;
+    const double t = std::abs(mean_length - o.arm_length_mean_m()) / (o.arm_length_sigma_m() / std::sqrt(sized));
+    if (t >= o.max_length_t() && !oversize) return false;
     Eigen::Matrix2d cov = info.inverse();
     if (corners.size() >= 3) {
       // Paper eq. 2 in SI units: the Steiner circumellipse (whose matrix is 2/3 of the corners'
@@ -1244,7 +1183,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
       cov += score * (2.0 / 3.0) * steiner;
     }
     const double max_var = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(cov).eigenvalues()(1);
-    if (!(max_var < o.max_base_sigma_m * o.max_base_sigma_m)) return false;
+    if (!(max_var < o.max_base_sigma_m() * o.max_base_sigma_m())) return false;
 
     Hypothesis& h = out->h;
     h.base_rig = mu;
@@ -1274,7 +1213,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
       const double l = std::max(lengths[i], 0.0);
       const double z = cam.z();
       hs.push_back(HeightFromArm(l, d, z));
-      const double dh = z * d / ((d + l) * (d + l)) * o.arm_length_error_m;
+      const double dh = z * d / ((d + l) * (d + l)) * o.arm_length_error_m();
       ws.push_back(1.0 / (dh * dh));
       sw += ws.back();
       swh += ws.back() * hs.back();
@@ -1300,7 +1239,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
       h.tip_rig = triangulate();
       double worst = 0;
       for (int i : keep) worst = std::max(worst, (projs[i] * (h.tip_rig - cams[i])).norm());
-      if (worst <= o.max_apex_ray_distance_m) break;
+      if (worst <= o.max_apex_ray_distance_m()) break;
       keep.erase(std::max_element(keep.begin(), keep.end(), [&](int x, int y) { return hs[x] < hs[y]; }));
     }
     sw = swh = 0;
@@ -1325,14 +1264,14 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     // the arm ran on into a farther object's: the pair is dropped.
     for (int i : set) {
       const Arm& line = arms[i];
-      if (!line.window || o.window_min_height_ratio <= 0) continue;
+      if (!line.window || o.window_min_height_ratio() <= 0) continue;
       const GroundTile& tile = instant.tiles[line.camera];
       const double l = WindowExtent(tile, o, line);  // from the line's near end, the base
       const Eigen::Vector2d beyond =
           line.centroid_m + (line.near_m + l + 2 * tile.grid.resolution_m_per_px) * line.axis;
       if (l < 0 || !seen_.at(tile.camera_id).SeenAround(tile.grid, beyond)) continue;  // out of sight: no bound
       const double d = (mu - tile.camera_position_rig.head<2>()).norm(), z = tile.camera_position_rig.z();
-      if (HeightFromArm(l, d, z) < o.window_min_height_ratio * h.height_m) return false;
+      if (HeightFromArm(l, d, z) < o.window_min_height_ratio() * h.height_m) return false;
     }
     const bool bound = !any_clean || window;  // (every arm cut off is such a bound too)
     if (bound) h.height_variance_m2 = std::max(h.height_variance_m2, h.height_m * h.height_m);
@@ -1346,7 +1285,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
       double chi2_rays = 0;
       for (int i : keep) {
         const double z = cams[i].z();
-        const double s = o.arm_length_error_m * std::max(0.1, (z - h.tip_rig.z()) / z);
+        const double s = o.arm_length_error_m() * std::max(0.1, (z - h.tip_rig.z()) / z);
         ray_info += projs[i] / (s * s);
         chi2_rays += (projs[i] * (h.tip_rig - cams[i])).squaredNorm() / (s * s);
       }
@@ -1363,17 +1302,17 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
       h.tip_rig = Eigen::Vector3d(mu.x(), mu.y(), h.height_m);
       const Eigen::Vector3d& cam = cams[keep[0]];  // the camera the height came from
       const double d = std::max((mu - cam.head<2>()).norm(), 0.05);
-      const double lean = h.height_m * o.stem_lean_sigma_rad * std::max(0.0, cam.z() - h.height_m) / d;
+      const double lean = h.height_m * o.stem_lean_sigma_rad() * std::max(0.0, cam.z() - h.height_m) / d;
       stem_variance += lean * lean;
     }
     // The map misses the top of the stem (the head's bracts, often purple): the marked part is
     // (1 - f) of the stem, so the apex lies that much further along it from the base.
-    const double unmarked = 1.0 / (1.0 - o.unmarked_tip_fraction);
+    const double unmarked = 1.0 / (1.0 - o.unmarked_tip_fraction());
     h.tip_rig = base3 + unmarked * (h.tip_rig - base3);
     h.height_m *= unmarked;
     h.height_variance_m2 *= unmarked * unmarked;
     h.stem_length_m = (h.tip_rig - base3).norm();
-    if (!all_cut && h.height_m < o.min_height_m) return false;
+    if (!all_cut && h.height_m < o.min_height_m()) return false;
     h.stem_length_variance_m2 = stem_variance * unmarked * unmarked;
     if (bound) h.stem_length_variance_m2 = std::max(h.stem_length_variance_m2, h.stem_length_m * h.stem_length_m);
     h.arms = set;
@@ -1385,8 +1324,8 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
     // accepted: uncapped, a blob's halves (smaller, so smaller S) outranked its whole by more than
     // their looser base cost.
     out->rank = -1000.0 * (k_own - (spread ? 1.5 : 0.0) + (merged ? 0.5 : 0.0) - (window ? 0.7 : 0.0)) +
-                std::sqrt(max_var) / o.max_base_sigma_m +
-                std::min(rank_score, o.max_score);
+                std::sqrt(max_var) / o.max_base_sigma_m() +
+                std::min(rank_score, o.max_score());
     return true;
   };
 

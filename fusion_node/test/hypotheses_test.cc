@@ -55,7 +55,7 @@ class HypothesesTest : public ::testing::Test {
   // options_ with the pair gate as deployed (deploy/config/fusion_node.pbtxt).
   HypothesisOptions PairGated() const {
     HypothesisOptions o = options_;
-    o.min_pair_solidity = 0.65;
+    o.config.set_min_pair_solidity(0.65);
     return o;
   }
 };
@@ -199,11 +199,11 @@ TEST_F(HypothesesTest, ALopsidedBlobWeighsLessInTheBase) {
   PaintAlongRay(instant.tiles[1], base, {{0.09, 0.004}, {0.15, 0.004}, {0.15, 0.02}, {0.09, 0.02}}, 255);
   // The leaf lies beyond the blob's near part: the near-part refit alone would also mend it.
   HypothesisOptions plain = options_;
-  plain.near_part_length_m = 0;
+  plain.config.set_near_part_length_m(0);
   HypothesisOptions weighed = plain;
-  plain.low_solidity_exponent = 0;
-  weighed.low_solidity = 0.9;
-  weighed.low_solidity_exponent = 4;
+  plain.config.set_low_solidity_exponent(0);
+  weighed.config.set_low_solidity(0.9);
+  weighed.config.set_low_solidity_exponent(4);
   double d_plain = 0, d = 0;
   ASSERT_NE(Nearest(HypothesisFinder(plain, region_).Find(instant), base, &d_plain), nullptr);
   const FusionResult r = HypothesisFinder(weighed, region_).Find(instant);
@@ -247,7 +247,7 @@ TEST_F(HypothesesTest, ASpearBetweenTwoCamerasFacingEachOtherGetsAllThreeArms) {
   ASSERT_EQ(h->camera_ids, (std::vector<std::string>{"cam0", "cam1", "cam2"}));
   const Arm& a0 = r.arms[h->arms[0]];
   const Arm& a2 = r.arms[h->arms[2]];
-  EXPECT_LT(std::abs(a0.axis.x() * a2.axis.y() - a0.axis.y() * a2.axis.x()), std::sin(options_.min_crossing_angle_rad));
+  EXPECT_LT(std::abs(a0.axis.x() * a2.axis.y() - a0.axis.y() * a2.axis.x()), std::sin(options_.config.min_crossing_angle_rad()));
   EXPECT_LT(a0.axis.dot(a2.axis), 0);  // pointing apart
   EXPECT_LT(d, 0.001);
   EXPECT_NEAR(h->height_m, 0.22, 0.005);
@@ -298,7 +298,7 @@ TEST_F(HypothesesTest, ASpearWithOneArmOnAnotherCamerasMergedBlobIsFoundFromAWin
   EXPECT_LT(d, 0.001);
   ASSERT_NE(Nearest(before, far_base, &d), nullptr);
   EXPECT_GT(d, 0.01);
-  o.window_length_m = 0.04;
+  o.config.set_window_length_m(0.04);
   const FusionResult r = HypothesisFinder(o, region_).Find(instant);
   const Hypothesis* far = ExpectWindowPair(r, far_base);
   ASSERT_NE(far, nullptr);
@@ -320,7 +320,7 @@ TEST_F(HypothesesTest, ASpearWithOneArmOnAnotherCamerasMergedBlobIsFoundFromAWin
 TEST_F(HypothesesTest, AThickSpearsWindowLineIsOneBarAsWideAsItsArm) {
   Instant instant = BehindOnCameraOnesRay(cameras_, region_, 0.0095);
   HypothesisOptions o = PairGated();
-  o.window_length_m = 0.04;
+  o.config.set_window_length_m(0.04);
   const FusionResult r = HypothesisFinder(o, region_).Find(instant);
   const Hypothesis* far = ExpectWindowPair(r, kFarBase);
   ASSERT_NE(far, nullptr);
@@ -334,7 +334,7 @@ TEST_F(HypothesesTest, AThickSpearsWindowLineIsOneBarAsWideAsItsArm) {
   PaintAlongRay(instant.tiles[1], start, {{-0.001, -0.001}, {0.001, -0.001}, {0.001, 0.001}, {-0.001, 0.001}}, 255);
   PaintAlongRay(instant.tiles[1], start, {{0.002, -0.012}, {0.4, -0.012}, {0.4, -0.007}, {0.002, -0.007}}, 255);
   PaintAlongRay(instant.tiles[1], start, {{0.002, 0.007}, {0.4, 0.007}, {0.4, 0.012}, {0.002, 0.012}}, 255);
-  o.window_max_width_ratio = 10;
+  o.config.set_window_max_width_ratio(10);
   const FusionResult bars = HypothesisFinder(o, region_).Find(instant);
   EXPECT_TRUE(std::none_of(bars.arms.begin(), bars.arms.end(), [&](const Arm& a) {
     return a.window && a.camera == 1 && (a.centroid_m + a.near_m * a.axis - kFarBase).norm() < 0.015;
@@ -349,7 +349,7 @@ TEST_F(HypothesesTest, AWindowLineStartsWhereTheArmsLineMeetsTheBlob) {
   Instant instant = BehindOnCameraOnesRay(cameras_, region_, 0.006);
   PaintAlongRay(instant.tiles[1], kFarBase, {{-0.012, 0}, {-0.001, 0}, {-0.001, 0.012}, {-0.012, 0.012}}, 0);
   HypothesisOptions o = PairGated();
-  o.window_length_m = 0.04;
+  o.config.set_window_length_m(0.04);
   EXPECT_NE(ExpectWindowPair(HypothesisFinder(o, region_).Find(instant), kFarBase), nullptr);
 }
 
@@ -362,15 +362,15 @@ TEST_F(HypothesesTest, AWindowLinesPairIsDroppedWhenTheBlobEndsShortOfTheArmsHei
   Instant instant = BehindOnCameraOnesRay(cameras_, region_, 0.006);
   PaintAlongRay(instant.tiles[1], far_base, {{0.05, -0.02}, {0.4, -0.02}, {0.4, 0.02}, {0.05, 0.02}}, 0);
   HypothesisOptions o = PairGated();
-  o.window_length_m = 0.04;
-  o.window_min_height_ratio = 0;
+  o.config.set_window_length_m(0.04);
+  o.config.set_window_min_height_ratio(0);
   double d = 0;
   const FusionResult unchecked = HypothesisFinder(o, region_).Find(instant);
   const Hypothesis* far = ExpectWindowPair(unchecked, far_base);
   ASSERT_NE(far, nullptr);
   EXPECT_NEAR(far->height_m, 0.25, 0.01);  // camera 0's arm
   // Camera 1's cells run 5 cm past the base: a spear of 0.05 * 0.6 / (0.40 + 0.05) = 6.7 cm there.
-  o.window_min_height_ratio = 0.5;
+  o.config.set_window_min_height_ratio(0.5);
   const FusionResult r = HypothesisFinder(o, region_).Find(instant);
   EXPECT_TRUE(Nearest(r, far_base, &d) == nullptr || d > 0.01);
   // Camera 1 seeing no further than where its cells end (its footprint's edge there): they bound
@@ -401,8 +401,8 @@ TEST_F(HypothesesTest, ATallSpearWhoseThirdLineMergedIsFound) {
   ASSERT_NE(far, nullptr);
   EXPECT_LT(d, 0.001);
   EXPECT_EQ(far->camera_ids, (std::vector<std::string>{"cam0", "cam2", "cam1"}));
-  EXPECT_LT(r.arms[far->arms[0]].solidity, options_.low_solidity);
-  EXPECT_GE(r.arms[far->arms[2]].solidity, options_.low_solidity);
+  EXPECT_LT(r.arms[far->arms[0]].solidity, options_.config.low_solidity());
+  EXPECT_GE(r.arms[far->arms[2]].solidity, options_.config.low_solidity());
 
   PaintAlongRay(instant.tiles[1], far_base, {{0.1, 0.003}, {0.2, 0.003}, {0.2, 0.02}, {0.1, 0.02}}, 255);
   const FusionResult lopsided = HypothesisFinder(options_, region_).Find(instant);
@@ -428,11 +428,11 @@ TEST_F(HypothesesTest, AMergedBlobConfirmsABaseBesideItsNearPartsLine) {
   ASSERT_NE(far, nullptr);
   EXPECT_LT(d, 0.001);
   ASSERT_EQ(far->camera_ids, (std::vector<std::string>{"cam0", "cam2", "cam1"}));
-  EXPECT_LT(r.arms[far->arms[0]].solidity, gated.min_pair_solidity);
+  EXPECT_LT(r.arms[far->arms[0]].solidity, gated.config.min_pair_solidity());
   const Arm& merged = r.arms[far->arms[2]];
   EXPECT_TRUE(merged.end_merged);
   const Eigen::Vector2d off = far_base - merged.centroid_m;
-  EXPECT_GT(std::abs(merged.axis.x() * off.y() - merged.axis.y() * off.x()), gated.max_line_distance_m);
+  EXPECT_GT(std::abs(merged.axis.x() * off.y() - merged.axis.y() * off.x()), gated.config.max_line_distance_m());
   ASSERT_NE(Nearest(r, near_base, &d), nullptr);
   EXPECT_LT(d, 0.001);
 }
@@ -458,11 +458,11 @@ TEST_F(HypothesesTest, AnEndMergedBlobsSizeDoesNotSinkItsNearSpearsPair) {
   const Arm& merged = r.arms[h->arms[1]];
   EXPECT_TRUE(merged.end_merged);
   EXPECT_FALSE(own.end_merged);
-  EXPECT_GT(0.5 * (own.score + merged.score), gated.max_score);
+  EXPECT_GT(0.5 * (own.score + merged.score), gated.config.max_score());
   // Accepted on the priors of camera 0's arm alone, not exempt from them as oversized.
   EXPECT_DOUBLE_EQ(h->score, own.score);
-  EXPECT_LT(h->score, gated.max_score);
-  EXPECT_LT(h->length_t, gated.max_length_t);
+  EXPECT_LT(h->score, gated.config.max_score());
+  EXPECT_LT(h->length_t, gated.config.max_length_t());
   EXPECT_NEAR(h->height_m, 0.2, 0.005);
 }
 
@@ -477,7 +477,7 @@ TEST_F(HypothesesTest, ASplitBlobsHalvesDoNotOutrankTheWhole) {
   Instant instant = RenderInstant(cameras_, {testing::UprightSpear(base, 0.37, 0.008)}, region_, 0);
   PaintAlongRay(instant.tiles[1], base, {{0.04, 0}, {0.6, -0.008}, {0.6, 0.008}}, 0);
   HypothesisOptions loose = options_;
-  loose.line_offset_sigma_m = 0.0015;
+  loose.config.set_line_offset_sigma_m(0.0015);
   const FusionResult r = HypothesisFinder(loose, region_).Find(instant);
   EXPECT_EQ(std::count_if(r.arms.begin(), r.arms.end(),
                           [](const Arm& a) { return a.camera == 1 && a.split_from >= 0; }),
@@ -505,7 +505,7 @@ TEST_F(HypothesesTest, TheWalkedTipLeavesTheArmsSolidity) {
   instant = RenderInstant(cameras_, {testing::UprightSpear(base, 0.22, 0.007)}, region_, 0);
   MarkStemAbove(instant, base, 0.17, static_cast<int>(0.6 * GroundTile{}.working_threshold));
   HypothesisOptions walk = options_;
-  walk.tip_threshold_fraction = 0.5;
+  walk.config.set_tip_threshold_fraction(0.5);
   const FusionResult walked = HypothesisFinder(walk, region_).Find(instant);
   double d = 0;
   const Hypothesis* h = Nearest(walked, base, &d);
@@ -525,9 +525,9 @@ TEST_F(HypothesesTest, TheWalkedTipLeavesTheArmsSolidity) {
 TEST_F(HypothesesTest, AWeakHeadIsFollowedAndAShortBlurTailIsNot) {
   const Eigen::Vector2d base(0.03, -0.02);
   HypothesisOptions walk = options_;
-  walk.tip_threshold_fraction = 0.53;
-  walk.tip_head_threshold_fraction = 0.33;
-  walk.tip_head_min_length_m = 0.015;
+  walk.config.set_tip_threshold_fraction(0.53);
+  walk.config.set_tip_head_threshold_fraction(0.33);
+  walk.config.set_tip_head_min_length_m(0.015);
   const int weak = static_cast<int>(0.4 * GroundTile{}.working_threshold);
   // The top 5 cm of the stem at `weak`.
   Instant head = RenderInstant(cameras_, {testing::UprightSpear(base, 0.22, 0.007)}, region_, 0);
@@ -546,8 +546,8 @@ TEST_F(HypothesesTest, AWeakHeadIsFollowedAndAShortBlurTailIsNot) {
     EXPECT_NEAR(h->height_m, 0.22, 0.004) << name;
   }
   HypothesisOptions high = walk, low = walk;
-  high.tip_head_threshold_fraction = 0;
-  low.tip_head_min_length_m = 0;
+  high.config.set_tip_head_threshold_fraction(0);
+  low.config.set_tip_head_min_length_m(0);
   double d = 0;
   const Hypothesis* h = Nearest(HypothesisFinder(high, region_).Find(head), base, &d);
   ASSERT_NE(h, nullptr);
@@ -626,7 +626,7 @@ TEST_F(HypothesesTest, ClumpOfTwoSpears4cmApartGivesTwoHypotheses) {
 // gap is bridged), whose line runs between the two bases; the blob is also split into two lines.
 TEST_F(HypothesesTest, ClumpOfTwoSpears25mmApartIsSplitIntoTwoArms) {
   HypothesisOptions whole_only = options_;
-  whole_only.split_min_width_m = 0;
+  whole_only.config.set_split_min_width_m(0);
   auto count = [&](const HypothesisOptions& o, int* splits) {
     HypothesisFinder finder(o, region_);
     int right = 0;
@@ -716,7 +716,7 @@ TEST_F(HypothesesTest, ABlobServesTheSpearMergedIntoItAndItsOwn) {
 // and a short arm's fitted direction is uncertain; the upright prior turns it toward its ray.
 TEST_F(HypothesesTest, UprightPriorPlacesSpearsAtTheRegionsEdge) {
   HypothesisOptions no_prior = options_;
-  no_prior.upright_ray_sigma_rad = 0;
+  no_prior.config.set_upright_ray_sigma_rad(0);
   const double x_edge = region_.origin_x_m + region_.width_px * region_.resolution_m_per_px;
   auto rms = [&](const HypothesisOptions& o) {
     HypothesisFinder finder(o, region_);
@@ -860,16 +860,16 @@ Arm ArmThrough(const Eigen::Vector3d& camera, const Eigen::Vector2d& base, doubl
 
 TEST_F(HypothesesTest, NearEndsOfOneSpearAgreeAndThoseOfAClumpGhostDoNot) {
   HypothesisOptions o = options_;
-  o.base_before_near_m = 0.006;
-  o.base_after_near_m = 0.02;
-  o.hidden_base_height_m = 0.03;
+  o.config.set_base_before_near_m(0.006);
+  o.config.set_base_after_near_m(0.02);
+  o.config.set_hidden_base_height_m(0.03);
   const Eigen::Vector2d base(0.1, 0.05);
   std::vector<Eigen::Vector3d> at;
   for (const auto& c : cameras_) at.push_back(c.position_rig);
   auto misfit = [&](const std::vector<Arm>& arms) {
     std::vector<int> set(arms.size());
     for (size_t i = 0; i < set.size(); ++i) set[i] = static_cast<int>(i);
-    return NearEndMisfit(arms, set, static_cast<int>(set.size()), base, o);
+    return NearEndMisfit(arms, set, static_cast<int>(set.size()), base, o.config);
   };
   // A stem 5 mm in radius: each near end 5 mm short of the base.
   EXPECT_NEAR(misfit({ArmThrough(at[0], base, 0.005), ArmThrough(at[1], base, 0.005), ArmThrough(at[2], base, 0.005)}),
@@ -894,7 +894,7 @@ TEST_F(HypothesesTest, NearEndsOfOneSpearAgreeAndThoseOfAClumpGhostDoNot) {
 // from every camera), unless its arms run out of sight, where its height is only a lower bound.
 TEST_F(HypothesesTest, StubsUnderTheMinimumHeightAreDroppedUnlessCut) {
   HypothesisOptions gate = options_;
-  gate.min_height_m = 0.07;
+  gate.config.set_min_height_m(0.07);
   HypothesisFinder with_gate(gate, region_), without(options_, region_);
   const std::vector<Stem> stub = {testing::UprightSpear({0.03, -0.02}, 0.06, 0.006)};
   const FusionResult all = without.Find(RenderInstant(cameras_, stub, region_, 1));
@@ -959,7 +959,7 @@ TEST_F(HypothesesTest, TallSpearWithBothArmsOutOfSightIsFoundFromAPair) {
   HypothesisFinder finder(options_, region_);
   const FusionResult r = finder.Find(instant);
   int cut_oversized = 0;
-  for (const Arm& a : r.arms) cut_oversized += a.truncated && a.eccentricity + a.area_m2 / options_.typical_arm_area_m2 > 2;
+  for (const Arm& a : r.arms) cut_oversized += a.truncated && a.eccentricity + a.area_m2 / options_.config.typical_arm_area_m2() > 2;
   ASSERT_EQ(cut_oversized, 2);  // (measured: 0.495 m of each arm seen, S 1.13, solidity 0.93)
   double d = 0;
   const Hypothesis* h = Nearest(r, base, &d);
@@ -969,7 +969,7 @@ TEST_F(HypothesesTest, TallSpearWithBothArmsOutOfSightIsFoundFromAPair) {
   EXPECT_TRUE(h->stem_length_is_lower_bound);
 
   HypothesisOptions strict = options_;
-  strict.low_solidity = 1.2;  // above any blob's: as if both were merged arms
+  strict.config.set_low_solidity(1.2);  // above any blob's: as if both were merged arms
   EXPECT_TRUE(HypothesisFinder(strict, region_).Find(instant).hypotheses.empty());
 }
 
@@ -994,7 +994,7 @@ TEST_F(HypothesesTest, LeaningSpearGivesItsBaseAndStemLength) {
 // that the upright prior's 3-sigma gate admits some of them, and turns them toward the ray.
 TEST_F(HypothesesTest, UprightPriorKeepsShortLeaningSpearsWithin2mm) {
   HypothesisOptions no_prior = options_;
-  no_prior.upright_ray_sigma_rad = 0;
+  no_prior.config.set_upright_ray_sigma_rad(0);
   for (const HypothesisOptions* o : {&options_, &no_prior}) {
     HypothesisFinder finder(*o, region_);
     double worst = 0;
@@ -1014,7 +1014,7 @@ TEST_F(HypothesesTest, UprightPriorKeepsShortLeaningSpearsWithin2mm) {
     // Measured: 24 / 24 both ways, worst 1.49 mm with the prior and 0.23 mm without: the prior's
     // price on short leaning spears (it lifts upright ones at the region's edge, above).
     std::printf("short leaning spears, prior sigma %.2f rad: %d / %d found, worst base error %.2f mm\n",
-                o->upright_ray_sigma_rad, found, cases, worst * 1000);
+                o->config.upright_ray_sigma_rad(), found, cases, worst * 1000);
     EXPECT_EQ(found, cases);
     EXPECT_LT(worst, 0.002);
   }
@@ -1042,7 +1042,7 @@ TEST_F(HypothesesTest, LyingSpearsAndWeedsGiveNoHypotheses) {
 // leaves alone).
 TEST_F(HypothesesTest, PairSolidityGateDropsPairsOfWeedFans) {
   HypothesisOptions no_gate = options_;
-  no_gate.min_pair_solidity = 0;
+  no_gate.config.set_min_pair_solidity(0);
   const HypothesisOptions gate = PairGated();
   auto count = [&](const HypothesisOptions& o) {
     HypothesisFinder finder(o, region_);
@@ -1116,15 +1116,15 @@ TEST_F(HypothesesTest, RejectsMalformedTilesAndOptions) {
       EXPECT_NE(std::string(e.what()).find(named), std::string::npos) << e.what();
     }
   };
-  rejects([](HypothesisOptions& o) { o.binning = 0; }, "binning");
-  rejects([](HypothesisOptions& o) { o.max_line_chi2 = 0; }, "max_line_chi2");
-  rejects([](HypothesisOptions& o) { o.split_min_width_m = -0.01; }, "split_min_width_m");
-  rejects([](HypothesisOptions& o) { o.split_max_sigma_ratio = 0; }, "split_max_sigma_ratio");
-  rejects([](HypothesisOptions& o) { o.split_max_sigma_ratio = 1.5; }, "split_max_sigma_ratio");
-  rejects([](HypothesisOptions& o) { o.near_part_length_m = -0.01; }, "near_part_length_m");
-  rejects([](HypothesisOptions& o) { o.near_part_max_offset_m = 0; }, "near_part_max_offset_m");
-  rejects([](HypothesisOptions& o) { o.upright_ray_sigma_rad = -0.01; }, "upright_ray_sigma_rad");
-  rejects([](HypothesisOptions& o) { o.low_solidity_exponent = -1; }, "low_solidity_exponent");
+  rejects([](HypothesisOptions& o) { o.config.set_binning(0); }, "binning");
+  rejects([](HypothesisOptions& o) { o.config.set_max_line_chi2(0); }, "max_line_chi2");
+  rejects([](HypothesisOptions& o) { o.config.set_split_min_width_m(-0.01); }, "split_min_width_m");
+  rejects([](HypothesisOptions& o) { o.config.set_split_max_sigma_ratio(0); }, "split_max_sigma_ratio");
+  rejects([](HypothesisOptions& o) { o.config.set_split_max_sigma_ratio(1.5); }, "split_max_sigma_ratio");
+  rejects([](HypothesisOptions& o) { o.config.set_near_part_length_m(-0.01); }, "near_part_length_m");
+  rejects([](HypothesisOptions& o) { o.config.set_near_part_max_offset_m(0); }, "near_part_max_offset_m");
+  rejects([](HypothesisOptions& o) { o.config.set_upright_ray_sigma_rad(-0.01); }, "upright_ray_sigma_rad");
+  rejects([](HypothesisOptions& o) { o.config.set_low_solidity_exponent(-1); }, "low_solidity_exponent");
 }
 
 }  // namespace

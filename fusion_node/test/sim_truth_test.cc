@@ -147,7 +147,7 @@ TEST(FusionSimTruth, FarmWeedTuftAt640x480IsNoSpear) {
   EXPECT_EQ(all.clutter_with_hypothesis, 0);
   // The same tiles with the lowest height at 0.04: the tuft is a hypothesis again.
   HypothesisOptions low = o.hypotheses;
-  low.min_height_m = 0.04;
+  low.config.set_min_height_m(0.04);
   harness::FuseRun(run, low, {});
   EXPECT_EQ(Evaluate(run).clutter_with_hypothesis, 1);
 }
@@ -188,7 +188,7 @@ TEST(FusionSimTruth, ClumpOfTwoSpears25MillimetresApart) {
   SimRun run = harness::RunSimulation(o);
   const Figures split = Evaluate(run);
   HypothesisOptions whole_only = Deployed();
-  whole_only.split_min_width_m = 0;
+  whole_only.config.set_split_min_width_m(0);
   harness::FuseRun(run, whole_only, {});
   const Figures whole = Evaluate(run);
   Print("clump 2.5 cm", split);

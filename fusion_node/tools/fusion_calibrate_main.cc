@@ -40,7 +40,7 @@ int CalibrateOnSimulation(harness::SimRunOptions o, double min_h, double max_h) 
   const auto model = LoadConfig<config::LearnedModel>(ASPARAGUS_SOURCE_DIR "/camera_node/models/learned_sim.pbtxt");
   o.model = &model;
   o.hypotheses = ToHypothesisOptions(config.hypotheses());
-  o.hypotheses.unmarked_tip_fraction = 0;
+  o.hypotheses.config.set_unmarked_tip_fraction(0);
   const harness::SimRun run = harness::RunSimulation(o);
   double n = 0, sum_a = 0, sum_l = 0, sum_ll = 0;
   std::vector<double> unmarked;
@@ -55,9 +55,9 @@ int CalibrateOnSimulation(harness::SimRunOptions o, double min_h, double max_h) 
         const Eigen::Vector2d d = base - a.centroid_m;
         const double along = d.dot(a.axis);
         const double across = std::abs(a.axis.x() * d.y() - a.axis.y() * d.x());
-        const double z = a.camera_rig.z(), hh = o.hypotheses.hidden_base_height_m;
+        const double z = a.camera_rig.z(), hh = o.hypotheses.config.hidden_base_height_m();
         const double hidden = hh * (base - a.camera_rig.head<2>()).norm() / (z - hh);
-        if (across > 0.003 || along < a.near_m - o.hypotheses.base_before_near_m - hidden ||
+        if (across > 0.003 || along < a.near_m - o.hypotheses.config.base_before_near_m() - hidden ||
             along > a.near_m + 0.02)
           continue;
         const double l = a.far_m - along;
