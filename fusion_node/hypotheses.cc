@@ -217,50 +217,39 @@ double Cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() 
 // nadir of a camera at height `z`.
 double HeightFromArm(double l, double d, double z) { return l * z / (d + l); }
 
-// Moves the arm's far end out along its line while the tile's level there stays at or above the
-// tip threshold: the head and apex are marked more weakly than the stem. Samples every pixel on
-// the line and one pixel either side (the line is sub-pixel, the apex narrow); returns whether
-// the walk ran into the tile's edge (the arm is then cut off). A second, lower level follows a
-// head marked more weakly still, when it reaches a head's length further.
+// Moves the arm's far end out along its line while the tile's level there stays at or above
+// `threshold_fraction` of its working threshold: the head and apex are marked more weakly than the
+// stem. Samples every pixel on the line and one pixel either side (the line is sub-pixel, the apex
+// narrow), bridging gaps up to tip_max_gap_m; returns whether the walk ran into the tile's edge
+// (the arm is then cut off).
 bool FollowTip(const GroundTile& tile, const config::FusionHypotheses& o, double threshold_fraction, Arm* arm) {
   const double res = tile.grid.resolution_m_per_px;
   const cv::Mat& p = tile.probability;
   const Eigen::Vector2d normal(-arm->axis.y(), arm->axis.x());
   const int max_gap = static_cast<int>(std::lround(o.tip_max_gap_m() / res));
-  auto level = [&](const Eigen::Vector2d& x, bool* outside) {
+  bool outside = false;
+  auto level = [&](const Eigen::Vector2d& x) {
     const Eigen::Vector2i px = tile.grid.NearestPixel(x);
     const int u = px.x(), v = px.y();
     if (u < 1 || v < 1 || u >= p.cols - 1 || v >= p.rows - 1) {
-      *outside = true;
+      outside = true;
       return 0;
     }
     return static_cast<int>(p.at<uint8_t>(v, u));
   };
-  // The far end of a walk at `fraction` of the threshold, and whether it left the tile.
-  auto walk = [&](double fraction, bool* outside) {
-    const double level_sum = 3 * fraction * tile.working_threshold;
-    double last = arm->far_m;
-    int gap = 0;
-    *outside = false;
-    for (double s = arm->far_m; gap <= max_gap; s += res) {
-      const Eigen::Vector2d x = arm->centroid_m + s * arm->axis;
-      const int sum = level(x, outside) + level(x + res * normal, outside) + level(x - res * normal, outside);
-      if (*outside) break;
-      if (sum >= level_sum) {
-        last = s + 0.5 * res;
-        gap = 0;
-      } else {
-        ++gap;
-      }
+  const double level_sum = 3 * threshold_fraction * tile.working_threshold;
+  double last = arm->far_m;
+  int gap = 0;
+  for (double s = arm->far_m; gap <= max_gap; s += res) {
+    const Eigen::Vector2d x = arm->centroid_m + s * arm->axis;
+    const int sum = level(x) + level(x + res * normal) + level(x - res * normal);
+    if (outside) break;
+    if (sum >= level_sum) {
+      last = s + 0.5 * res;
+      gap = 0;
+    } else {
+      ++gap;
     }
-    return last;
-  };
-  bool outside = false;
-  double last = walk(threshold_fraction, &outside);
-  if (o.tip_head_threshold_fraction() > 0) {
-    bool head_outside = false;
-    const double head = walk(o.tip_head_threshold_fraction(), &head_outside);
-    if (head >= last + o.tip_head_min_length_m()) last = head, outside = head_outside;
   }
   arm->far_m = std::max(arm->far_m, last);
   return outside;
@@ -814,9 +803,7 @@ bool FarRaysMeet(const Arm& a, const Arm& b, double tolerance) {
 // direction's error (DirectionWithPrior) over the lever to `x`.
 double LineVariance(const Arm& a, const Eigen::Vector2d& x, const config::FusionHypotheses& o) {
   const double s = (x - a.centroid_m).dot(a.axis);
-  const double v = o.line_offset_sigma_m() * o.line_offset_sigma_m() + s * s * a.angle_variance_rad2;
-  if (o.low_solidity_exponent() == 0 || !(a.solidity < o.low_solidity())) return v;
-  return v * std::pow(o.low_solidity() / std::max(a.solidity, 0.1), o.low_solidity_exponent());
+  return o.line_offset_sigma_m() * o.line_offset_sigma_m() + s * s * a.angle_variance_rad2;
 }
 
 // The arm's line's squared distance from `x` in its own variance there (one degree of freedom).
@@ -1305,15 +1292,9 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
       const double lean = h.height_m * o.stem_lean_sigma_rad() * std::max(0.0, cam.z() - h.height_m) / d;
       stem_variance += lean * lean;
     }
-    // The map misses the top of the stem (the head's bracts, often purple): the marked part is
-    // (1 - f) of the stem, so the apex lies that much further along it from the base.
-    const double unmarked = 1.0 / (1.0 - o.unmarked_tip_fraction());
-    h.tip_rig = base3 + unmarked * (h.tip_rig - base3);
-    h.height_m *= unmarked;
-    h.height_variance_m2 *= unmarked * unmarked;
     h.stem_length_m = (h.tip_rig - base3).norm();
     if (!all_cut && h.height_m < o.min_height_m()) return false;
-    h.stem_length_variance_m2 = stem_variance * unmarked * unmarked;
+    h.stem_length_variance_m2 = stem_variance;
     if (bound) h.stem_length_variance_m2 = std::max(h.stem_length_variance_m2, h.stem_length_m * h.stem_length_m);
     h.arms = set;
     for (int i = 0; i < k; ++i) h.camera_ids.push_back(instant.tiles[arms[set[i]].camera].camera_id);

@@ -190,32 +190,6 @@ void MarkStemAbove(Instant& instant, const Eigen::Vector2d& base, double from_m,
   }
 }
 
-// A leaf lying against the middle of one camera's arm makes that blob lopsided: its line misses
-// the base, and its solidity (0.75) says so. Weighed down by (0.9 / 0.75)^4, it pulls the base
-// a quarter less off (measured 1.42 mm, 1.90 mm weighed as its length says).
-TEST_F(HypothesesTest, ALopsidedBlobWeighsLessInTheBase) {
-  const Eigen::Vector2d base(0.03, -0.02);
-  Instant instant = RenderInstant(cameras_, {testing::UprightSpear(base, 0.22, 0.006)}, region_, 0);
-  PaintAlongRay(instant.tiles[1], base, {{0.09, 0.004}, {0.15, 0.004}, {0.15, 0.02}, {0.09, 0.02}}, 255);
-  // The leaf lies beyond the blob's near part: the near-part refit alone would also mend it.
-  HypothesisOptions plain = options_;
-  plain.config.set_near_part_length_m(0);
-  HypothesisOptions weighed = plain;
-  plain.config.set_low_solidity_exponent(0);
-  weighed.config.set_low_solidity(0.9);
-  weighed.config.set_low_solidity_exponent(4);
-  double d_plain = 0, d = 0;
-  ASSERT_NE(Nearest(HypothesisFinder(plain, region_).Find(instant), base, &d_plain), nullptr);
-  const FusionResult r = HypothesisFinder(weighed, region_).Find(instant);
-  const Hypothesis* h = Nearest(r, base, &d);
-  ASSERT_NE(h, nullptr);
-  std::printf("lopsided blob: base %.2f mm off weighed down, %.2f mm weighed as its length says\n", d * 1e3, d_plain * 1e3);
-  for (int a : h->arms) std::printf("  cam%d solidity %.2f\n", r.arms[a].camera, r.arms[a].solidity);
-  EXPECT_LT(r.arms[h->arms[1]].solidity, 0.8);
-  EXPECT_GT(d_plain, 0.0018);
-  EXPECT_LT(d, 0.0015);
-}
-
 // Spears up to 40 cm under cameras 0.6 m high give arms far longer and larger than the typical
 // one (here 0.36-0.67 m, cut off by the tile's edge): three rays meeting at the base, each arm
 // larger than typical, need no size prior (S, t) to be believed.
@@ -516,45 +490,6 @@ TEST_F(HypothesesTest, TheWalkedTipLeavesTheArmsSolidity) {
     EXPECT_GT(walked.arms[i].far_m, cut.arms[i].far_m + 0.02) << i;
     EXPECT_NEAR(walked.arms[i].solidity, cut.arms[i].solidity, 0.01) << i;
   }
-}
-
-// At the rig's 2048x1536 the map marks heads at 70-100 of 255 (threshold 228), below the walk's
-// 0.53: the lower head level follows a head, which is centimetres long, but not a blur tail of a
-// few millimetres past the apex, which at 1024x768 it would follow too (heights 2.3 -> 3.0 mm
-// RMSE on lab seeds 1-6 when the lower level alone was used).
-TEST_F(HypothesesTest, AWeakHeadIsFollowedAndAShortBlurTailIsNot) {
-  const Eigen::Vector2d base(0.03, -0.02);
-  HypothesisOptions walk = options_;
-  walk.config.set_tip_threshold_fraction(0.53);
-  walk.config.set_tip_head_threshold_fraction(0.33);
-  walk.config.set_tip_head_min_length_m(0.015);
-  const int weak = static_cast<int>(0.4 * GroundTile{}.working_threshold);
-  // The top 5 cm of the stem at `weak`.
-  Instant head = RenderInstant(cameras_, {testing::UprightSpear(base, 0.22, 0.007)}, region_, 0);
-  MarkStemAbove(head, base, 0.17, weak);
-  // A 12 mm tail at `weak` past each arm's apex, as wide as the stem (a blur tail is shorter).
-  Instant tail = RenderInstant(cameras_, {testing::UprightSpear(base, 0.22, 0.007)}, region_, 0);
-  for (GroundTile& tile : tail.tiles) {
-    const double d = (base - tile.camera_position_rig.head<2>()).norm(), z = tile.camera_position_rig.z();
-    const double apex = 0.22 * d / (z - 0.22);
-    PaintAlongRay(tile, base, {{apex, -0.005}, {apex + 0.012, -0.005}, {apex + 0.012, 0.005}, {apex, 0.005}}, weak);
-  }
-  for (const auto& [instant, name] : {std::pair{&head, "head"}, std::pair{&tail, "tail"}}) {
-    double d = 0;
-    const Hypothesis* h = Nearest(HypothesisFinder(walk, region_).Find(*instant), base, &d);
-    ASSERT_NE(h, nullptr) << name;
-    EXPECT_NEAR(h->height_m, 0.22, 0.004) << name;
-  }
-  HypothesisOptions high = walk, low = walk;
-  high.config.set_tip_head_threshold_fraction(0);
-  low.config.set_tip_head_min_length_m(0);
-  double d = 0;
-  const Hypothesis* h = Nearest(HypothesisFinder(high, region_).Find(head), base, &d);
-  ASSERT_NE(h, nullptr);
-  EXPECT_LT(h->height_m, 0.2);  // the head's 5 cm not followed
-  h = Nearest(HypothesisFinder(low, region_).Find(tail), base, &d);
-  ASSERT_NE(h, nullptr);
-  EXPECT_GT(h->height_m, 0.225);  // the tail followed
 }
 
 // 20 spears 8 cm apart (the benchmark's density): arms of spears on one camera ray merge, so not
@@ -1124,7 +1059,6 @@ TEST_F(HypothesesTest, RejectsMalformedTilesAndOptions) {
   rejects([](HypothesisOptions& o) { o.config.set_near_part_length_m(-0.01); }, "near_part_length_m");
   rejects([](HypothesisOptions& o) { o.config.set_near_part_max_offset_m(0); }, "near_part_max_offset_m");
   rejects([](HypothesisOptions& o) { o.config.set_upright_ray_sigma_rad(-0.01); }, "upright_ray_sigma_rad");
-  rejects([](HypothesisOptions& o) { o.config.set_low_solidity_exponent(-1); }, "low_solidity_exponent");
 }
 
 }  // namespace

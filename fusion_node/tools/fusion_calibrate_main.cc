@@ -8,9 +8,9 @@
 // Scenes: upright spears rendered from exact ray geometry on the default rig
 // (fusion_node/test/ray_scene.h), or (--preset) a simulated sequence rendered by sim/ and mapped
 // by camera_node's pipeline with the LEARNED model (harness/sim_run.h), the upright
-// spears of its truth at least --min_height_m tall; this mode also estimates
-// unmarked_tip_fraction (median of 1 - h / h_true over hypotheses within 2 mm of a base whose
-// arms lie inside the region, heights measured with the fraction 0). An arm counts for a spear when the spear's true base lies at its
+// spears of its truth at least --min_height_m tall; this mode also prints the heights' median
+// shortfall 1 - h / h_true over hypotheses within 2 mm of a base whose arms lie inside the region
+// (what the map leaves unmarked at the top of a stem; the deployed map's is about 0). An arm counts for a spear when the spear's true base lies at its
 // near end (the hypothesis gates of the default options); its length is from the base to its far
 // end, as the acceptance test measures it.
 #include <cmath>
@@ -40,7 +40,6 @@ int CalibrateOnSimulation(harness::SimRunOptions o, double min_h, double max_h) 
   const auto model = LoadConfig<config::LearnedModel>(ASPARAGUS_SOURCE_DIR "/camera_node/models/learned_sim.pbtxt");
   o.model = &model;
   o.hypotheses = ToHypothesisOptions(config.hypotheses());
-  o.hypotheses.config.set_unmarked_tip_fraction(0);
   const harness::SimRun run = harness::RunSimulation(o);
   double n = 0, sum_a = 0, sum_l = 0, sum_ll = 0;
   std::vector<double> unmarked;
@@ -79,12 +78,13 @@ int CalibrateOnSimulation(harness::SimRunOptions o, double min_h, double max_h) 
   std::sort(unmarked.begin(), unmarked.end());
   const double mu_l = sum_l / n;
   std::printf("# fusion_calibrate: %s seed %llu, %d frames (stride %d) %dx%d, LEARNED map; %g arms of upright "
-              "spears %.2f..%.2f m tall; %zu heights (unmarked share %.3f..%.3f)\n",
+              "spears %.2f..%.2f m tall\n",
               o.preset.c_str(), static_cast<unsigned long long>(o.seed), o.num_frames, o.frame_stride, o.width_px,
-              o.height_px, n, min_h, max_h, unmarked.size(), unmarked.front(), unmarked.back());
-  std::printf("typical_arm_area_m2: %.6g\narm_length_mean_m: %.4g\narm_length_sigma_m: %.4g\n"
-              "unmarked_tip_fraction: %.3g\n",
-              sum_a / n, mu_l, std::sqrt(std::max(0.0, sum_ll / n - mu_l * mu_l)), unmarked[unmarked.size() / 2]);
+              o.height_px, n, min_h, max_h);
+  std::printf("# heights' median shortfall 1 - h / h_true: %.3g (%zu heights, %.3f..%.3f)\n",
+              unmarked[unmarked.size() / 2], unmarked.size(), unmarked.front(), unmarked.back());
+  std::printf("typical_arm_area_m2: %.6g\narm_length_mean_m: %.4g\narm_length_sigma_m: %.4g\n", sum_a / n, mu_l,
+              std::sqrt(std::max(0.0, sum_ll / n - mu_l * mu_l)));
   return 0;
 }
 
