@@ -2,7 +2,12 @@
 asparagus_proto_library(fusion_node_config_proto fusion_node_config.proto)
 
 # asparagus_fusion: tile synchronisation and hypothesis generation (issue 5, paper procedure 3).
-add_library(asparagus_fusion STATIC tile_sync.cc hypotheses.cc)
+# hypotheses.h is the API; internal/ holds its stages, one file each.
+add_library(asparagus_fusion STATIC tile_sync.cc hypotheses.cc
+  internal/arm_fit.cc internal/candidate.cc internal/crossings.cc internal/lines.cc internal/seen_cells.cc
+  internal/segment.cc internal/select.cc internal/window.cc)
+# One translation unit, so that the stages inline into each other as they did in one file.
+set_target_properties(asparagus_fusion PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
 target_link_libraries(asparagus_fusion PUBLIC asparagus_common fusion_node_config_proto
   opencv_core opencv_imgproc)
 asparagus_warnings(asparagus_fusion)
@@ -13,7 +18,7 @@ add_library(asparagus_fusion_test_scene STATIC test/ray_scene.cc)
 target_link_libraries(asparagus_fusion_test_scene PUBLIC asparagus_fusion)
 asparagus_warnings(asparagus_fusion_test_scene)
 
-add_executable(fusion_test test/tile_sync_test.cc test/hypotheses_test.cc)
+add_executable(fusion_test test/tile_sync_test.cc test/hypotheses_test.cc test/stages_test.cc)
 target_link_libraries(fusion_test PRIVATE asparagus_fusion_test_scene GTest::gtest_main)
 asparagus_warnings(fusion_test)
 gtest_discover_tests(fusion_test)
