@@ -1,22 +1,14 @@
 // Estimates the paper's empirical constants mu_A (typical arm area), mu_l and sigma_l (mean and
 // standard deviation of arm length) from scenes with known truth, and prints them as the
-// `hypotheses` lines of a fusion_node config (fusion_node/README.md).
-//
-//   fusion_calibrate [--scenes N] [--seed S] [--min_height_m H] [--max_height_m H]
-//   fusion_calibrate --preset lab|farm [--seed S] [--frames N] [--stride K] [--resolution WxH]
-//
-// Scenes: upright spears rendered from exact ray geometry on the default rig
-// (fusion_node/test/ray_scene.h), or (--preset) a simulated sequence rendered by sim/ and mapped
-// by camera_node's pipeline with the LEARNED model (harness/sim_run.h), the upright
-// spears of its truth at least --min_height_m tall; this mode also prints the heights' median
-// shortfall 1 - h / h_true over hypotheses within 2 mm of a base whose arms lie inside the region
-// (what the map leaves unmarked at the top of a stem; the deployed map's is about 0). An arm counts for a spear when the spear's true base lies at its
-// near end (the hypothesis gates of the default options); its length is from the base to its far
-// end, as the acceptance test measures it.
+// `hypotheses` lines of a fusion_node config. Options and scenes: kUsage. An arm counts for a
+// spear when the spear's true base lies at its near end (the hypothesis gates of the default
+// options); its length is from the base to its far end, as the acceptance test measures it.
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <random>
+#include <set>
+#include <stdexcept>
 #include <string>
 
 #include <algorithm>
@@ -32,6 +24,21 @@ using namespace asparagus;
 using namespace asparagus::fusion;
 
 namespace {
+
+// --help prints it; a bad option exits 2 naming it.
+constexpr char kUsage[] =
+    "usage: fusion_calibrate [--scenes N] [--seed S] [--min_height_m H] [--max_height_m H]\n"
+    "       fusion_calibrate --preset lab|farm [--seed S] [--frames N] [--stride K] [--resolution WxH]\n"
+    "                        [--min_height_m H] [--max_height_m H]\n"
+    "Prints typical_arm_area_m2, arm_length_mean_m and arm_length_sigma_m measured on upright\n"
+    "spears --min_height_m..--max_height_m tall (default 0.08..0.30):\n"
+    "  without --preset: --scenes (10) scenes of 12 spears rendered from exact ray geometry on the\n"
+    "    default rig (fusion_node/test/ray_scene.h), fused with the library's default options;\n"
+    "  --preset: a simulated sequence (--frames 30, --stride 5) rendered by sim/ and mapped by\n"
+    "    camera_node's pipeline with the LEARNED model (harness/sim_run.h), fused with the\n"
+    "    deployed options; also prints the heights' median shortfall 1 - h / h_true over hypotheses\n"
+    "    within 2 mm of a base whose arms lie inside the region (what the map leaves unmarked at the\n"
+    "    top of a stem).\n";
 
 // The sim mode: arms of upright spears whose true base lies on the arm's line at its near end
 // (within the hidden stem foot allowance of the deployed config).
@@ -88,44 +95,56 @@ int CalibrateOnSimulation(harness::SimRunOptions o, double min_h, double max_h) 
   return 0;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+// The command line; std::invalid_argument naming a bad option.
+struct CalibrateArgs {
   int scenes = 10;
   uint64_t seed = 1;
   double min_h = 0.08, max_h = 0.30;
   bool sim_mode = false;
   harness::SimRunOptions sim;
-  sim.num_frames = 30;
-  sim.frame_stride = 5;
-  for (int i = 1; i + 1 < argc; i += 2) {
+};
+
+double Number(const std::string& k, const std::string& v) {
+  char* end = nullptr;
+  const double x = std::strtod(v.c_str(), &end);
+  if (v.empty() || *end != '\0') throw std::invalid_argument(k + ": expected a number, got '" + v + "'");
+  return x;
+}
+long Integer(const std::string& k, const std::string& v) {
+  char* end = nullptr;
+  const long n = std::strtol(v.c_str(), &end, 10);
+  if (v.empty() || *end != '\0') throw std::invalid_argument(k + ": expected an integer, got '" + v + "'");
+  return n;
+}
+
+CalibrateArgs ParseArgs(int argc, char** argv) {
+  CalibrateArgs a;
+  a.sim.num_frames = 30;
+  a.sim.frame_stride = 5;
+  for (int i = 1; i < argc; i += 2) {
     const std::string k = argv[i];
-    if (k == "--preset") sim_mode = true, sim.preset = argv[i + 1];
-    else if (k == "--frames") sim.num_frames = std::atoi(argv[i + 1]);
-    else if (k == "--stride") sim.frame_stride = std::atoi(argv[i + 1]);
+    static const std::set<std::string> kOptions = {
+        "--preset", "--frames", "--stride", "--resolution", "--scenes", "--seed", "--min_height_m",
+        "--max_height_m"};
+    if (!kOptions.count(k)) throw std::invalid_argument("unknown option " + k);
+    if (i + 1 >= argc) throw std::invalid_argument(k + ": missing value");
+    const std::string v = argv[i + 1];
+    if (k == "--preset") a.sim_mode = true, a.sim.preset = v;
+    else if (k == "--frames") a.sim.num_frames = static_cast<int>(Integer(k, v));
+    else if (k == "--stride") a.sim.frame_stride = static_cast<int>(Integer(k, v));
     else if (k == "--resolution") {
-      if (std::sscanf(argv[i + 1], "%dx%d", &sim.width_px, &sim.height_px) != 2) {
-        std::fprintf(stderr, "fusion_calibrate: --resolution: expected WxH, got '%s'\n", argv[i + 1]);
-        return 2;
-      }
-    } else if (k == "--scenes") scenes = std::atoi(argv[i + 1]);
-    else if (k == "--seed") seed = std::strtoull(argv[i + 1], nullptr, 10);
-    else if (k == "--min_height_m") min_h = std::atof(argv[i + 1]);
-    else if (k == "--max_height_m") max_h = std::atof(argv[i + 1]);
-    else {
-      std::fprintf(stderr, "fusion_calibrate: unknown option %s\n", k.c_str());
-      return 2;
-    }
+      if (std::sscanf(v.c_str(), "%dx%d", &a.sim.width_px, &a.sim.height_px) != 2)
+        throw std::invalid_argument("--resolution: expected WxH, got '" + v + "'");
+    } else if (k == "--scenes") a.scenes = static_cast<int>(Integer(k, v));
+    else if (k == "--seed") a.seed = static_cast<uint64_t>(Integer(k, v));
+    else if (k == "--min_height_m") a.min_h = Number(k, v);
+    else if (k == "--max_height_m") a.max_h = Number(k, v);
   }
-  if (sim_mode) {
-    sim.seed = seed;
-    try {
-      return CalibrateOnSimulation(sim, min_h, max_h);
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "fusion_calibrate: %s\n", e.what());
-      return 1;
-    }
-  }
+  return a;
+}
+
+// The ray-scene mode: arms of upright spears whose true base lies on the arm's line at its near end.
+int CalibrateOnRayScenes(int scenes, uint64_t seed, double min_h, double max_h) {
   const GroundGrid region = testing::DefaultRegion();
   const auto cameras = testing::ArcCameras();
   HypothesisOptions options;
@@ -167,4 +186,30 @@ int main(int argc, char** argv) {
   std::printf("typical_arm_area_m2: %.6g\narm_length_mean_m: %.4g\narm_length_sigma_m: %.4g\n",
               sum_a / n, mu_l, std::sqrt(std::max(0.0, sum_ll / n - mu_l * mu_l)));
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    if (std::string(argv[i]) == "--help" || std::string(argv[i]) == "-h") {
+      std::printf("%s", kUsage);
+      return 0;
+    }
+  }
+  CalibrateArgs a;
+  try {
+    a = ParseArgs(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "fusion_calibrate: %s\n%s", e.what(), kUsage);
+    return 2;
+  }
+  try {
+    if (!a.sim_mode) return CalibrateOnRayScenes(a.scenes, a.seed, a.min_h, a.max_h);
+    a.sim.seed = a.seed;
+    return CalibrateOnSimulation(a.sim, a.min_h, a.max_h);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "fusion_calibrate: %s\n", e.what());
+    return 1;
+  }
 }
