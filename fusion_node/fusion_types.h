@@ -36,7 +36,7 @@ struct Arm {
   // its length) may be cut off.
   bool truncated = false;
   // Mean width, metres: area over the extent along the line, the tip walk included (over the
-  // thresholded extent alone it tells weed tufts from spears worse: fusion_node/README.md).
+  // thresholded extent alone it tells weed tufts from spears worse: docs/notes/fusion_node.md).
   double width_m = 0;
   // Mean width over the thresholded extent (where the area and the spread come from, the walked
   // tip not included) over the width a solid strip of the blob's second moment across its line

@@ -1,7 +1,7 @@
 // Fusion end to end against the simulator's ground truth (issue 5, "Done when"): sim renders
 // 3 cameras at 1024x768, camera_node's pipeline (default LEARNED map) makes the tiles, the
 // synchroniser groups them, the deployed hypothesis parameters fuse them (harness/sim_run.h).
-// The bounds are the figures measured (fusion_node/README.md), a little below, so a regression
+// The bounds are the figures measured (docs/notes/fusion_node.md), a little below, so a regression
 // shows; where the issue's target is not reached the comment says so.
 #include <gtest/gtest.h>
 
@@ -124,7 +124,7 @@ TEST(FusionSimTruth, FarmFiguresAndClutter) {
   // blob per camera), the rest occlusion, wet soil and bumps that move the ground off the rig's
   // z = 0. Heights 7.9 mm RMSE (13), 2.5 mm (12) before oversized pairs: a 23.8 cm spear 2 cm from
   // a 26.4 cm one is measured, in one frame, as the pair of their merged arms, with the taller
-  // one's height (fusion_node/README.md). 9.3 mm (14) since window lines as wide as their arm
+  // one's height (docs/notes/fusion_node.md). 9.3 mm (14) since window lines as wide as their arm
   // (2026-12-22): that 23.8 cm spear, found in frame 15 from one arm and a window line, measured
   // 25.9 cm, held as loosely as a bound.
   EXPECT_GE(core.upright_within_2mm, 0.55 * core.upright_cases);

@@ -215,6 +215,48 @@ TEST_F(CandidateTest, OneRayPutsTheApexAboveTheBaseAndAddsTheLean) {
   EXPECT_NEAR(h.stem_length_variance_m2, dh * dh + lean * lean, 1e-15);
 }
 
+// The arms measured at the true base: each 0.25 m from it to its far end, the mean S of their
+// scores, spear cells at the base (painted in camera 0's tile); 3 cm past the near ends (beyond
+// base_after_near_m, 2 cm) the base is no arm's.
+TEST_F(CandidateTest, ArmsAreMeasuredFromTheBase) {
+  for (int i = 0; i < 3; ++i) arms_[i].score = 0.1 * (i + 1);
+  instant_.tiles[0] = EmptyTile(50, 50, instant_.tiles[0].camera_position_rig);
+  Paint(instant_.tiles[0], 10, 11, 20, 21, 255);  // the pixel at the base (0.01, 0.02)
+  ArmsAtBase m;
+  ASSERT_TRUE(MeasureArms(MakeScene(), {{0, 1, 2}, false}, base_, &m));
+  for (double l : m.lengths) EXPECT_NEAR(l, 0.25, 1e-12);
+  EXPECT_NEAR(m.mean_length, 0.25, 1e-12);
+  EXPECT_NEAR(m.score, 0.2, 1e-12);
+  EXPECT_EQ(m.sized, 3);
+  EXPECT_TRUE(m.on_blob);
+  // t = |l - mu_l| / (sigma_l / sqrt(3)), under max_length_t: the gates pass.
+  BaseFit fit;
+  ASSERT_TRUE(PlaceBase(MakeScene(), {{0, 1, 2}, false}, &fit));
+  double t = 0;
+  EXPECT_TRUE(PassesGates(MakeScene(), {{0, 1, 2}, false}, fit, m, &t));
+  EXPECT_NEAR(t, std::abs(0.25 - o_.arm_length_mean_m()) * std::sqrt(3.0) / o_.arm_length_sigma_m(), 1e-12);
+  ArmsAtBase past;
+  EXPECT_FALSE(MeasureArms(MakeScene(), {{0, 1, 2}, false}, base_ + 0.03 * arms_[0].axis, &past));
+}
+
+// Eq. 2: the lines' covariance plus mean S times the Steiner ellipse, 2/3 of the corners' scatter:
+// corners (0, 0), (3, 0), (0, 3) mm scatter [6 -3; -3 6] mm^2 about their mean; with S 0.3 and the
+// lines' 1 mm^2 each way that is [2.2 -0.6; -0.6 2.2] mm^2. Two corners: the lines' alone.
+TEST(BaseCovarianceTest, TheSteinerEllipseWidensATrianglesBase) {
+  BaseFit fit;
+  fit.corners = {{0, 0}, {0.003, 0}, {0, 0.003}};
+  fit.corner_mean = Eigen::Vector2d(0.001, 0.001);
+  ArmsAtBase m;
+  m.info = Eigen::Matrix2d::Identity() * 1e6;
+  m.score = 0.3;
+  const Eigen::Matrix2d cov = BaseCovariance(fit, m);
+  EXPECT_NEAR(cov(0, 0), 2.2e-6, 1e-18);
+  EXPECT_NEAR(cov(1, 1), 2.2e-6, 1e-18);
+  EXPECT_NEAR(cov(0, 1), -0.6e-6, 1e-18);
+  fit.corners.pop_back();
+  EXPECT_NEAR((BaseCovariance(fit, m) - Eigen::Matrix2d::Identity() * 1e-6).norm(), 0, 1e-18);
+}
+
 // A triangle whose lines do not meet ranks as a pair: a clean pair (its two good arms) comes
 // first; a clean triangle before both.
 TEST(RankTest, ASpreadTriangleRanksBelowACleanPair) {
