@@ -18,6 +18,7 @@
 #include "fusion_node/fusion_node_config.pb.h"
 #include "fusion_node/hypotheses.h"
 #include "fusion_node/test/ray_scene.h"
+#include "fusion_node/tools/tool_main.h"
 #include "harness/sim_run.h"
 
 using namespace asparagus;
@@ -104,18 +105,6 @@ struct CalibrateArgs {
   harness::SimRunOptions sim;
 };
 
-double Number(const std::string& k, const std::string& v) {
-  char* end = nullptr;
-  const double x = std::strtod(v.c_str(), &end);
-  if (v.empty() || *end != '\0') throw std::invalid_argument(k + ": expected a number, got '" + v + "'");
-  return x;
-}
-long Integer(const std::string& k, const std::string& v) {
-  char* end = nullptr;
-  const long n = std::strtol(v.c_str(), &end, 10);
-  if (v.empty() || *end != '\0') throw std::invalid_argument(k + ": expected an integer, got '" + v + "'");
-  return n;
-}
 
 CalibrateArgs ParseArgs(int argc, char** argv) {
   CalibrateArgs a;
@@ -130,15 +119,15 @@ CalibrateArgs ParseArgs(int argc, char** argv) {
     if (i + 1 >= argc) throw std::invalid_argument(k + ": missing value");
     const std::string v = argv[i + 1];
     if (k == "--preset") a.sim_mode = true, a.sim.preset = v;
-    else if (k == "--frames") a.sim.num_frames = static_cast<int>(Integer(k, v));
-    else if (k == "--stride") a.sim.frame_stride = static_cast<int>(Integer(k, v));
+    else if (k == "--frames") a.sim.num_frames = static_cast<int>(tools::IntegerValue(k, v));
+    else if (k == "--stride") a.sim.frame_stride = static_cast<int>(tools::IntegerValue(k, v));
     else if (k == "--resolution") {
       if (std::sscanf(v.c_str(), "%dx%d", &a.sim.width_px, &a.sim.height_px) != 2)
         throw std::invalid_argument("--resolution: expected WxH, got '" + v + "'");
-    } else if (k == "--scenes") a.scenes = static_cast<int>(Integer(k, v));
-    else if (k == "--seed") a.seed = static_cast<uint64_t>(Integer(k, v));
-    else if (k == "--min_height_m") a.min_h = Number(k, v);
-    else if (k == "--max_height_m") a.max_h = Number(k, v);
+    } else if (k == "--scenes") a.scenes = static_cast<int>(tools::IntegerValue(k, v));
+    else if (k == "--seed") a.seed = static_cast<uint64_t>(tools::IntegerValue(k, v));
+    else if (k == "--min_height_m") a.min_h = tools::NumberValue(k, v);
+    else if (k == "--max_height_m") a.max_h = tools::NumberValue(k, v);
   }
   return a;
 }
@@ -191,25 +180,10 @@ int CalibrateOnRayScenes(int scenes, uint64_t seed, double min_h, double max_h) 
 }  // namespace
 
 int main(int argc, char** argv) {
-  for (int i = 1; i < argc; ++i) {
-    if (std::string(argv[i]) == "--help" || std::string(argv[i]) == "-h") {
-      std::printf("%s", kUsage);
-      return 0;
-    }
-  }
-  CalibrateArgs a;
-  try {
-    a = ParseArgs(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "fusion_calibrate: %s\n%s", e.what(), kUsage);
-    return 2;
-  }
-  try {
-    if (!a.sim_mode) return CalibrateOnRayScenes(a.scenes, a.seed, a.min_h, a.max_h);
-    a.sim.seed = a.seed;
-    return CalibrateOnSimulation(a.sim, a.min_h, a.max_h);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "fusion_calibrate: %s\n", e.what());
-    return 1;
-  }
+  return tools::ToolMain("fusion_calibrate", argc, argv, kUsage, [&] { return ParseArgs(argc, argv); },
+                         [](CalibrateArgs a) {
+                           if (!a.sim_mode) return CalibrateOnRayScenes(a.scenes, a.seed, a.min_h, a.max_h);
+                           a.sim.seed = a.seed;
+                           return CalibrateOnSimulation(a.sim, a.min_h, a.max_h);
+                         });
 }

@@ -18,6 +18,7 @@
 #include "common/config.h"
 #include "common/rig.h"
 #include "fusion_node/fusion_node_config.pb.h"
+#include "fusion_node/tools/tool_main.h"
 #include "harness/sim_run.h"
 
 using namespace asparagus;
@@ -203,18 +204,6 @@ struct EvalArgs {
   int first_seed = -1, last_seed = -1;
 };
 
-long Integer(const std::string& k, const std::string& v) {
-  char* end = nullptr;
-  const long n = std::strtol(v.c_str(), &end, 10);
-  if (v.empty() || *end != '\0') throw std::invalid_argument(k + ": expected an integer, got '" + v + "'");
-  return n;
-}
-double Number(const std::string& k, const std::string& v) {
-  char* end = nullptr;
-  const double x = std::strtod(v.c_str(), &end);
-  if (v.empty() || *end != '\0') throw std::invalid_argument(k + ": expected a number, got '" + v + "'");
-  return x;
-}
 
 EvalArgs ParseArgs(int argc, char** argv) {
   EvalArgs a;
@@ -228,10 +217,10 @@ EvalArgs ParseArgs(int argc, char** argv) {
     if (i + 1 >= argc) throw std::invalid_argument(k + ": missing value");
     const std::string v = argv[i + 1];
     if (k == "--preset") o.preset = v;
-    else if (k == "--seed") o.seed = static_cast<uint64_t>(Integer(k, v));
-    else if (k == "--frames") o.num_frames = static_cast<int>(Integer(k, v));
-    else if (k == "--stride") o.frame_stride = static_cast<int>(Integer(k, v));
-    else if (k == "--speed") o.speed_mps = Number(k, v);
+    else if (k == "--seed") o.seed = static_cast<uint64_t>(tools::IntegerValue(k, v));
+    else if (k == "--frames") o.num_frames = static_cast<int>(tools::IntegerValue(k, v));
+    else if (k == "--stride") o.frame_stride = static_cast<int>(tools::IntegerValue(k, v));
+    else if (k == "--speed") o.speed_mps = tools::NumberValue(k, v);
     else if (k == "--resolution") {
       if (std::sscanf(v.c_str(), "%dx%d", &o.width_px, &o.height_px) != 2)
         throw std::invalid_argument("--resolution: expected WxH, got '" + v + "'");
@@ -240,10 +229,10 @@ EvalArgs ParseArgs(int argc, char** argv) {
       else if (v == "CHROMA") o.method = config::CHROMA;
       else if (v == "LABELS") o.label_maps = true;
       else throw std::invalid_argument("--method: LEARNED, CHROMA or LABELS, got '" + v + "'");
-    } else if (k == "--withhold") o.withheld_cameras.push_back(static_cast<int>(Integer(k, v)));
+    } else if (k == "--withhold") o.withheld_cameras.push_back(static_cast<int>(tools::IntegerValue(k, v)));
     else if (k == "--config") a.config_path = v;
     else if (k == "--model") a.model_path = v;
-    else if (k == "--verbose") a.verbose = static_cast<int>(Integer(k, v));
+    else if (k == "--verbose") a.verbose = static_cast<int>(tools::IntegerValue(k, v));
     else if (k == "--dump") a.dump_dir = v;
     else if (k == "--tile-cache") a.cache_dir = v;
     else if (k == "--calibration") a.calibration_path = v;
@@ -463,23 +452,6 @@ int Run(EvalArgs a) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  for (int i = 1; i < argc; ++i) {
-    if (std::string(argv[i]) == "--help" || std::string(argv[i]) == "-h") {
-      std::printf("%s", kUsage);
-      return 0;
-    }
-  }
-  EvalArgs args;
-  try {
-    args = ParseArgs(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "fusion_sim_eval: %s\n%s", e.what(), kUsage);
-    return 2;
-  }
-  try {
-    return Run(std::move(args));
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "fusion_sim_eval: %s\n", e.what());
-    return 1;
-  }
+  return tools::ToolMain("fusion_sim_eval", argc, argv, kUsage, [&] { return ParseArgs(argc, argv); },
+                         [](EvalArgs args) { return Run(std::move(args)); });
 }
