@@ -53,26 +53,70 @@ sensor_msgs::msg::Image ToImage(const cv::Mat& image, TimeNs stamp) {
   return m;
 }
 
+SyncOptions ToSyncOptions(const config::FusionNodeConfig& config, const config::Rig& rig) {
+  SyncOptions o;
+  for (const auto& c : rig.camera()) o.camera_ids.push_back(c.id());
+  o.region = ToTileGrid(rig.ground_region());
+  o.pacing = config.pacing();
+  o.sync_wait_ns = FromSeconds(config.sync_wait_s());
+  o.max_pending = static_cast<int>(config.max_pending_instants());
+  return o;
+}
+
+// What the node reports in its diagnostics besides the synchroniser's counters.
+struct Figures {
+  RecentPercentiles fuse_ms{2048}, trigger_to_hypotheses_ms{2048};
+  uint64_t instants = 0, hypotheses = 0, degraded = 0;
+  std::string last_missing;  // the cameras missing from the last degraded instant since the last report
+
+  void Add(const Instant& instant, const FusionResult& result, TimeNs fuse_start) {
+    fuse_ms.Add(ToSeconds(MonotonicNow() - fuse_start) * 1e3);
+    trigger_to_hypotheses_ms.Add(ToSeconds(WallClockNow() - instant.stamp_ns) * 1e3);
+    ++instants;
+    hypotheses += result.hypotheses.size();
+    if (instant.degraded()) {
+      ++degraded;
+      last_missing.clear();
+      for (const auto& id : instant.missing_cameras) last_missing += (last_missing.empty() ? "" : ",") + id;
+    }
+  }
+};
+
+void PublishDiagnostics(const SyncCounters& c, Figures& f, dds::DiagnosticsPublisher& diagnostics) {
+  dds::DiagnosticValues v;
+  v.Add("instants", f.instants)
+      .Add("instants_degraded", c.instants_degraded)
+      .Add("hypotheses", f.hypotheses)
+      .Add("tiles_accepted", c.accepted)
+      .Add("tiles_dropped", c.dropped())
+      .Add("tiles_late", c.late)
+      .Add("tiles_duplicate", c.duplicate)
+      .Add("tiles_out_of_order", c.out_of_order)
+      .Add("tiles_unknown_camera", c.unknown_camera)
+      .Add("tiles_wrong_size", c.wrong_size)
+      .Add("tiles_bad_geometry", c.bad_geometry)
+      .Add("tiles_unknown_calibration", c.unknown_calibration)
+      .Add("fuse_ms", f.fuse_ms)
+      .Add("trigger_to_hypotheses_ms", f.trigger_to_hypotheses_ms);
+  const bool is_degraded = f.degraded > 0 && !f.last_missing.empty() && c.instants_degraded > 0;
+  diagnostics.Publish(WallClockNow(), is_degraded ? dds::Health::kWarn : dds::Health::kOk,
+                      is_degraded ? "degraded: last missing camera(s) " + f.last_missing : "fusing", v);
+  f.last_missing.clear();
+}
+
 int Run(const std::string& config_path) {
   const auto config = LoadConfig<config::FusionNodeConfig>(config_path);
   const config::Rig rig = LoadRig(ResolveConfigPath(config_path, config.rig_file()));
   dds::LoadProfiles(config.dds(), config_path);
 
-  SyncOptions sync_options;
-  for (const auto& c : rig.camera()) sync_options.camera_ids.push_back(c.id());
-  sync_options.region = ToTileGrid(rig.ground_region());
-  sync_options.pacing = config.pacing();
-  sync_options.sync_wait_ns = FromSeconds(config.sync_wait_s());
-  sync_options.max_pending = static_cast<int>(config.max_pending_instants());
+  const SyncOptions sync_options = ToSyncOptions(config, rig);
   HypothesisOptions hypothesis_options = ToHypothesisOptions(config.hypotheses());
   hypothesis_options.fused_image = config.ground_image_rate_hz() > 0;
 
   std::mutex mutex;  // the synchroniser, the finder and the figures below
   TileSynchroniser sync(sync_options);
   HypothesisFinder finder(hypothesis_options, ToGroundGrid(rig.ground_region()));
-  RecentPercentiles fuse_ms(2048), trigger_to_hypotheses_ms(2048);
-  uint64_t instants = 0, hypotheses = 0, degraded = 0;
-  std::string last_missing;
+  Figures figures;
   Throttle drop_log(kNsPerSecond);
   uint64_t dropped_logged = 0;
 
@@ -101,15 +145,7 @@ int Run(const std::string& config_path) {
       progress.stamp_ns = instant.stamp_ns;
       ++progress.outputs;
       progress_publisher.Publish(progress);
-      fuse_ms.Add(ToSeconds(MonotonicNow() - t0) * 1e3);
-      trigger_to_hypotheses_ms.Add(ToSeconds(WallClockNow() - instant.stamp_ns) * 1e3);
-      ++instants;
-      hypotheses += result.hypotheses.size();
-      if (instant.degraded()) {
-        ++degraded;
-        last_missing.clear();
-        for (const auto& id : instant.missing_cameras) last_missing += (last_missing.empty() ? "" : ",") + id;
-      }
+      figures.Add(instant, result, t0);
     }
     const uint64_t dropped = sync.counters().dropped();
     uint64_t held = 0;
@@ -161,26 +197,7 @@ int Run(const std::string& config_path) {
     const TimeNs now = MonotonicNow();
     if (now < next_diagnostics) continue;
     next_diagnostics = now + diagnostics_period;
-    const SyncCounters& c = sync.counters();
-    dds::DiagnosticValues v;
-    v.Add("instants", instants)
-        .Add("instants_degraded", c.instants_degraded)
-        .Add("hypotheses", hypotheses)
-        .Add("tiles_accepted", c.accepted)
-        .Add("tiles_dropped", c.dropped())
-        .Add("tiles_late", c.late)
-        .Add("tiles_duplicate", c.duplicate)
-        .Add("tiles_out_of_order", c.out_of_order)
-        .Add("tiles_unknown_camera", c.unknown_camera)
-        .Add("tiles_wrong_size", c.wrong_size)
-        .Add("tiles_bad_geometry", c.bad_geometry)
-        .Add("tiles_unknown_calibration", c.unknown_calibration)
-        .Add("fuse_ms", fuse_ms)
-        .Add("trigger_to_hypotheses_ms", trigger_to_hypotheses_ms);
-    const bool is_degraded = degraded > 0 && !last_missing.empty() && c.instants_degraded > 0;
-    diagnostics.Publish(WallClockNow(), is_degraded ? dds::Health::kWarn : dds::Health::kOk,
-                        is_degraded ? "degraded: last missing camera(s) " + last_missing : "fusing", v);
-    last_missing.clear();
+    PublishDiagnostics(sync.counters(), figures, diagnostics);
   }
   return 0;
 }
