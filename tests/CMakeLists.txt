@@ -42,6 +42,14 @@ target_link_libraries(supervisor_test PRIVATE asparagus_supervisor GTest::gtest_
 asparagus_warnings(supervisor_test)
 gtest_discover_tests(supervisor_test)
 
+# The error budget (deploy/eval/budget.h) on hand-made truths, and eval_budget's bad inputs.
+add_executable(eval_budget_test deploy/eval_budget_test.cc)
+target_link_libraries(eval_budget_test PRIVATE asparagus_eval asparagus_test_support GTest::gtest_main)
+target_compile_definitions(eval_budget_test PRIVATE EVAL_BUDGET_BINARY="$<TARGET_FILE:eval_budget>")
+add_dependencies(eval_budget_test eval_budget)
+asparagus_warnings(eval_budget_test)
+gtest_discover_tests(eval_budget_test)
+
 add_executable(camera_node_test camera_node/camera_node_test.cc)
 target_link_libraries(camera_node_test PRIVATE asparagus_test_support asparagus_camera asparagus_sim
   asparagus_sim_gige GTest::gtest)

@@ -123,6 +123,31 @@ bool FarFromBoundary(const sim::truth::Object& o, const Options& options) {
 
 }  // namespace
 
+Options RunOptions(const config::Rig& rig) {
+  Options options;
+  options.region = ToGroundGrid(rig.ground_region());
+  options.cut_height_m = rig.cutter().cut_height_m();
+  options.harvest_min_m = rig.harvest_window().min_height_m();
+  options.harvest_max_m = rig.harvest_window().max_height_m();
+  return options;
+}
+
+int NearestBase(const sim::truth::Truth& truth, const Eigen::Vector3d& point_field, double radius_m,
+                double* distance_m) {
+  int best = -1;
+  double best_d = radius_m;
+  for (int i = 0; i < truth.object_size(); ++i) {
+    const auto& b = truth.object(i).base_field_m();
+    const double d = std::hypot(point_field.x() - b.x(), point_field.y() - b.y());
+    if (d < best_d) {
+      best_d = d;
+      best = i;
+    }
+  }
+  if (distance_m != nullptr) *distance_m = best_d;
+  return best;
+}
+
 Evaluation Evaluate(const sim::truth::Truth& truth, const std::vector<Target>& targets, const Options& options,
                     int64_t first_frame, int64_t last_frame) {
   std::map<int64_t, Pose3> T_field_rig;
@@ -142,16 +167,8 @@ Evaluation Evaluate(const sim::truth::Truth& truth, const std::vector<Target>& t
   double base_sq = 0, cut_sq = 0, length_sq = 0;
   for (const Target& t : targets) {
     const Eigen::Vector3d cut_field = pose(t.frame_index) * t.cut_point_rig;
-    int best = -1;
-    double best_d = options.match_radius_m;
-    for (int i = 0; i < truth.object_size(); ++i) {
-      const auto& b = truth.object(i).base_field_m();
-      const double d = std::hypot(cut_field.x() - b.x(), cut_field.y() - b.y());
-      if (d < best_d) {
-        best_d = d;
-        best = i;
-      }
-    }
+    double best_d = 0;
+    const int best = NearestBase(truth, cut_field, options.match_radius_m, &best_d);
     if (best < 0) {
       e.set_unmatched_targets(e.unmatched_targets() + 1);
       continue;

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "common/config/rig.pb.h"
 #include "common/geometry.h"
 #include "deploy/eval/evaluation.pb.h"
 #include "sim/sim.pb.h"
@@ -35,6 +36,14 @@ struct Options {
   double boundary_margin_m = 0.005;  // "more than 5 mm from a boundary"
   double view_margin_m = 0.03;    // a spear counts as expected when it crossed the region this far inside
 };
+
+// The options of a run on `rig` (its ground region, cutter and harvest window).
+Options RunOptions(const config::Rig& rig);
+
+// The object whose base is horizontally nearest `point_field` and nearer than `radius_m`, as an
+// index into truth.object(); -1 when none. `distance_m` (optional) receives the distance.
+int NearestBase(const sim::truth::Truth& truth, const Eigen::Vector3d& point_field, double radius_m,
+                double* distance_m = nullptr);
 
 // `first_frame`..`last_frame`: the dataset frames the system processed. Throws
 // std::invalid_argument when the truth lacks a frame a target names.

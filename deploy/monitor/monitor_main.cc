@@ -369,11 +369,7 @@ int Run(const Args& args) {
     return 130;
   }
   if (o.instants == 0) throw std::runtime_error("no hypotheses were received: the pipeline did not run");
-  Options options;
-  options.region = ToGroundGrid(rig.ground_region());
-  options.cut_height_m = rig.cutter().cut_height_m();
-  options.harvest_min_m = rig.harvest_window().min_height_m();
-  options.harvest_max_m = rig.harvest_window().max_height_m();
+  const Options options = RunOptions(rig);
   // Trigger 0 waits for every camera (sim_serve --start-together), so the run counts from its first instant.
   const int64_t first_frame = FrameOf(*schedule, o.first_trigger);
   const int64_t last_frame = schedule->frame_indices[static_cast<size_t>(std::min(o.last_trigger, schedule->triggers() - 1))];

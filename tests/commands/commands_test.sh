@@ -18,6 +18,7 @@ camera_node -
 camera_separation --frames
 camera_train --frames
 config_check -
+eval_budget --bump-tilt-deg
 eval_table --row
 fusion_calibrate --preset
 fusion_node -
