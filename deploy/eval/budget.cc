@@ -112,7 +112,8 @@ class Attribution {
 };
 
 // The targets matched again as Evaluate matches them: the frame of each object's first target
-// (-1 none), and a cause for every duplicate and every target on no object.
+// (-1 none), and a cause for every duplicate, every target on no object and every first target on
+// an object that is not a standing spear.
 std::vector<int64_t> MatchTargets(const sim::truth::Truth& truth, const std::vector<Target>& targets,
                                   const Options& options, const BudgetOptions& budget_options,
                                   const Evaluation& evaluation, const Attribution& a, Budget* budget) {
@@ -132,6 +133,8 @@ std::vector<int64_t> MatchTargets(const sim::truth::Truth& truth, const std::vec
     } else {
       decided[i] = t.decision;
       first_frame[i] = t.frame_index;
+      // A target on a lying spear or weed is a wrong decision whether the object crossed or not.
+      if (!Standing(truth.object(i))) ++budget->rows[static_cast<int>(Cause::kNotStanding)].decisions;
     }
   }
   if (duplicates != evaluation.duplicate_targets() || off != evaluation.unmatched_targets()) {
@@ -167,8 +170,8 @@ void AddRun(const Evaluation& e, const sim::truth::Truth& truth, const std::vect
     const int i = a.Index(x.object());
     // Exposure: the cause a wrong class of this object would be blamed for.
     ++budget->rows[static_cast<int>(a.Of(i, true, -1))].crossing;
-    if (x.decision() == x.truth() || (x.truth() == "never" && x.decision() == "none")) continue;
-    const bool wrong_class = x.truth() != "never" && x.decision() != "none";
+    if (x.decision() == x.truth() || x.truth() == "never") continue;  // never: counted with the targets
+    const bool wrong_class = x.decision() != "none";
     ++budget->rows[static_cast<int>(a.Of(i, wrong_class, first_frame[i]))].decisions;
   }
   for (const Match& m : e.matches()) {

@@ -168,6 +168,15 @@ TEST(BudgetTest, BumpThresholdAboveTheTiltLeavesTheBumpUnexplained) {
   EXPECT_EQ(Row(b, Cause::kOther).decisions, 3);
 }
 
+TEST(BudgetTest, ATargetOnALyingSpearCountsThoughItDidNotCross) {
+  Evaluation e = MakeEvaluation();
+  e.mutable_crossed()->DeleteSubrange(9, 1);  // id 10
+  Budget b;
+  AddRun(e, MakeTruth(), MakeTargets(), RegionOptions(), BudgetOptions{}, &b);
+  EXPECT_EQ(Row(b, Cause::kNotStanding).decisions, 1);
+  EXPECT_EQ(Row(b, Cause::kNotStanding).crossing, 0);
+}
+
 TEST(BudgetTest, TargetsOfAnotherRunAreRefused) {
   std::vector<Target> targets = MakeTargets();
   targets.pop_back();  // one target on no object fewer than the evaluation counts
@@ -195,6 +204,8 @@ Result RunBudget(const testing::TempDir& dir, const std::string& args) {
 
 // A run folder (evaluation.json, targets.csv) and its dataset (rig.pbtxt, frames.csv, truth.pbtxt).
 std::string WriteRun(const testing::TempDir& dir, bool with_truth) {
+  std::filesystem::create_directories(dir.path() + "/dataset");
+  std::filesystem::create_directories(dir.path() + "/run");
   std::ifstream rig(std::string(ASPARAGUS_SOURCE_DIR) + "/deploy/config/rig.pbtxt");
   std::stringstream rig_text;
   rig_text << rig.rdbuf();
@@ -219,8 +230,6 @@ std::string WriteRun(const testing::TempDir& dir, bool with_truth) {
 
 TEST(EvalBudgetCommandTest, PrintsTheTableOfARun) {
   testing::TempDir dir;
-  std::filesystem::create_directories(dir.path() + "/dataset");
-  std::filesystem::create_directories(dir.path() + "/run");
   const Result r = RunBudget(dir, WriteRun(dir, true));
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("| rig bump | 1 | 7.1 % | 0 | 1 | 0 | 0 | 0.0 mm |"), std::string::npos) << r.out;
@@ -229,8 +238,6 @@ TEST(EvalBudgetCommandTest, PrintsTheTableOfARun) {
 
 TEST(EvalBudgetCommandTest, BadInputIsNamedWithExitCode2) {
   testing::TempDir dir;
-  std::filesystem::create_directories(dir.path() + "/dataset");
-  std::filesystem::create_directories(dir.path() + "/run");
   const std::string json = WriteRun(dir, false);
   Result r = RunBudget(dir, json);
   EXPECT_EQ(r.code, 2) << r.out;
@@ -252,8 +259,6 @@ TEST(EvalBudgetCommandTest, BadInputIsNamedWithExitCode2) {
 
 TEST(EvalBudgetCommandTest, MissingTargetsAreNamed) {
   testing::TempDir dir;
-  std::filesystem::create_directories(dir.path() + "/dataset");
-  std::filesystem::create_directories(dir.path() + "/run");
   const std::string json = WriteRun(dir, true);
   std::filesystem::remove(dir.path() + "/run/targets.csv");
   const Result r = RunBudget(dir, json);
