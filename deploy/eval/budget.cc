@@ -56,7 +56,7 @@ class Attribution {
     if (o.clump_id() != 0 || HasNeighbour(i)) return Cause::kNeighbour;
     if (lean_deg > budget_.strong_lean_deg) return Cause::kStrongLean;
     if (lean_deg >= budget_.lean_deg) return Cause::kLean;
-    if (CutBySides(o)) return Cause::kEdgeOfSight;
+    if (ArmAlwaysCut(o, frame)) return Cause::kEdgeOfSight;
     const double tilt = frame >= 0 ? TiltDeg(frame) : MedianTiltInRegion(o);
     if (tilt > budget_.bump_tilt_deg) return Cause::kBump;
     return Cause::kOther;
@@ -76,18 +76,20 @@ class Attribution {
     }
     return false;
   }
-  bool BaseInside(const Eigen::Vector3d& base_rig) const {
-    return base_rig.x() >= x_min_ && base_rig.x() <= x_max_ && base_rig.y() >= y_min_ && base_rig.y() <= y_max_;
+  bool Inside(const Eigen::Vector3d& p_rig) const {
+    return p_rig.x() >= x_min_ && p_rig.x() <= x_max_ && p_rig.y() >= y_min_ && p_rig.y() <= y_max_;
   }
-  // Along x every spear's tip passes the front and back edges at some frame, wherever it stands;
-  // only the sides can cut its arm for its whole pass.
-  bool CutBySides(const sim::truth::Object& o) const {
-    for (int64_t f = first_; f <= last_; ++f) {
+  // Whether every frame that showed the base in the region, up to `frame` (-1: the whole run), had
+  // the tip outside it: the system never saw the whole arm before it decided.
+  bool ArmAlwaysCut(const sim::truth::Object& o, int64_t frame) const {
+    bool seen = false;
+    for (int64_t f = first_; f <= (frame >= 0 ? frame : last_); ++f) {
       const Pose3 rig_field = Pose(f).inverse();
-      const Eigen::Vector3d tip = rig_field * Vec(o.tip_field_m());
-      if (BaseInside(rig_field * Vec(o.base_field_m())) && (tip.y() < y_min_ || tip.y() > y_max_)) return true;
+      if (!Inside(rig_field * Vec(o.base_field_m()))) continue;
+      if (Inside(rig_field * Vec(o.tip_field_m()))) return false;
+      seen = true;
     }
-    return false;
+    return seen;
   }
   double TiltDeg(int64_t frame) const {
     return std::acos(std::clamp(Pose(frame).linear()(2, 2), -1.0, 1.0)) / kDeg;
@@ -95,7 +97,7 @@ class Attribution {
   double MedianTiltInRegion(const sim::truth::Object& o) const {
     std::vector<double> tilts;
     for (int64_t f = first_; f <= last_; ++f) {
-      if (BaseInside(Pose(f).inverse() * Vec(o.base_field_m()))) tilts.push_back(TiltDeg(f));
+      if (Inside(Pose(f).inverse() * Vec(o.base_field_m()))) tilts.push_back(TiltDeg(f));
     }
     if (tilts.empty()) return 0;
     std::nth_element(tilts.begin(), tilts.begin() + tilts.size() / 2, tilts.end());

@@ -67,6 +67,9 @@ sim::truth::Truth MakeTruth() {
   AddObject(&truth, 9, 1.7, 0, 0.15, 1, LEAVE);      // missed: other
   AddObject(&truth, 10, 1.8, 0, 0.22, 90, sim::truth::NEVER);  // a lying spear decided harvest
   AddObject(&truth, 11, 1.9, 0, 0.22, 1, HARVEST);   // right, length 2 cm short: other
+  // Leaning 4 deg forward (+x): at frame 20, its first in the region (base at rig x 0.49), the tip
+  // is beyond x = 0.5; decided discard then: edge.
+  AddObject(&truth, 12, 2.49, 0, 0.22, 4, HARVEST);
   for (int f = 0; f < kFrames; ++f) {
     auto* frame = truth.add_frame();
     frame->set_frame_index(f);
@@ -95,7 +98,8 @@ Target At(uint64_t track, int decision, int frame, double x, double y, double st
 std::vector<Target> MakeTargets() {
   return {At(1, 3, 5, 1.0, 0, 0.204),  At(4, 1, 5, 1.2, 0.03),       At(5, 2, 5, 1.3, 0, 0.25),
           At(8, 3, 10, 1.6, 0, 0.305), At(10, 1, 5, 1.8, 0),         At(11, 1, 2, 1.9, 0, 0.20),
-          At(4, 1, 8, 1.2, 0.031),     At(20, 1, 5, 5.0, 0.3),       At(21, 1, 5, 1.4, 0.03)};
+          At(4, 1, 8, 1.2, 0.031),     At(20, 1, 5, 5.0, 0.3),       At(21, 1, 5, 1.4, 0.03),
+          At(12, 2, 20, 2.49, 0)};
 }
 
 Evaluation MakeEvaluation() {
@@ -107,7 +111,7 @@ Evaluation MakeEvaluation() {
   const struct { uint32_t id; const char* truth; const char* decision; } crossed[] = {
       {1, "harvest", "leave"}, {2, "harvest", "none"},  {3, "harvest", "none"},   {4, "harvest", "harvest"},
       {5, "harvest", "discard"}, {6, "harvest", "none"}, {7, "harvest", "none"},  {8, "discard", "leave"},
-      {9, "leave", "none"},    {10, "never", "harvest"}, {11, "harvest", "harvest"}};
+      {9, "leave", "none"},    {10, "never", "harvest"}, {11, "harvest", "harvest"}, {12, "harvest", "discard"}};
   for (const auto& c : crossed) {
     CrossedObject* x = e.add_crossed();
     x->set_object(c.id);
@@ -115,7 +119,7 @@ Evaluation MakeEvaluation() {
     x->set_decision(c.decision);
   }
   const struct { uint32_t id; double length, stem; } matches[] = {
-      {1, 0.203, 0.204}, {4, 0.22, 0.22}, {5, 0.22, 0.25}, {8, 0.30, 0.305}, {11, 0.22, 0.20}};
+      {1, 0.203, 0.204}, {4, 0.22, 0.22}, {5, 0.22, 0.25}, {8, 0.30, 0.305}, {11, 0.22, 0.20}, {12, 0.22, 0.22}};
   for (const auto& m : matches) {
     Match* x = e.add_matches();
     x->set_object(m.id);
@@ -137,11 +141,11 @@ TEST(BudgetTest, EachErrorGoesToItsKnownCause) {
   Budget b;
   AddRun(MakeEvaluation(), MakeTruth(), MakeTargets(), RegionOptions(), BudgetOptions{}, &b);
   // Crossing: every object by the cause of a wrong class (ids 1, 2 near a limit), the bump by its
-  // pass's median tilt (level: id 8 "other").
+  // pass's median tilt (level: id 8 "other"), the edge over the whole pass (id 12 "other").
   const struct { Cause cause; int crossing, decisions, extra, lengths; } expected[] = {
       {Cause::kNotStanding, 1, 1, 0, 0}, {Cause::kBoundary, 2, 1, 0, 0}, {Cause::kNeighbour, 2, 1, 1, 0},
-      {Cause::kStrongLean, 1, 1, 0, 1},  {Cause::kLean, 1, 1, 1, 0},     {Cause::kEdgeOfSight, 1, 1, 0, 0},
-      {Cause::kBump, 0, 1, 0, 0},        {Cause::kOther, 3, 2, 1, 1}};
+      {Cause::kStrongLean, 1, 1, 0, 1},  {Cause::kLean, 1, 1, 1, 0},     {Cause::kEdgeOfSight, 1, 2, 0, 0},
+      {Cause::kBump, 0, 1, 0, 0},        {Cause::kOther, 4, 2, 1, 1}};
   for (const auto& x : expected) {
     SCOPED_TRACE(CauseName(x.cause));
     EXPECT_EQ(Row(b, x.cause).crossing, x.crossing);
@@ -149,14 +153,14 @@ TEST(BudgetTest, EachErrorGoesToItsKnownCause) {
     EXPECT_EQ(Row(b, x.cause).extra_targets, x.extra);
     EXPECT_EQ(Row(b, x.cause).lengths, x.lengths);
   }
-  EXPECT_EQ(b.matches, 5);
-  EXPECT_EQ(b.small_lengths, 3);
-  // 14 errors; lean > 10: 2 of them, and a 30 mm length error over 5 matches: sqrt(0.03^2 / 5).
+  EXPECT_EQ(b.matches, 6);
+  EXPECT_EQ(b.small_lengths, 4);
+  // 15 errors; lean > 10: 2 of them, and a 30 mm length error over 6 matches: sqrt(0.03^2 / 6).
   const std::string table = BudgetTable(b, BudgetOptions{});
-  EXPECT_NE(table.find("| lean > 10 deg | 2 | 14.3 % | 1 | 1 | 0 | 1 | 13.4 mm |"), std::string::npos) << table;
-  EXPECT_NE(table.find("| other (map miss, association) | 4 | 28.6 % | 3 | 2 | 1 | 1 | 8.9 mm |"), std::string::npos)
+  EXPECT_NE(table.find("| lean > 10 deg | 2 | 13.3 % | 1 | 1 | 0 | 1 | 12.2 mm |"), std::string::npos) << table;
+  EXPECT_NE(table.find("| other (map miss, association) | 4 | 26.7 % | 4 | 2 | 1 | 1 | 8.2 mm |"), std::string::npos)
       << table;
-  EXPECT_NE(table.find("| **total** | 14 | 100.0 % | 11 | 9 | 3 | 2 | 16.1 mm |"), std::string::npos) << table;
+  EXPECT_NE(table.find("| **total** | 15 | 100.0 % | 12 | 10 | 3 | 2 | 14.7 mm |"), std::string::npos) << table;
 }
 
 TEST(BudgetTest, BumpThresholdAboveTheTiltLeavesTheBumpUnexplained) {
@@ -179,7 +183,7 @@ TEST(BudgetTest, ATargetOnALyingSpearCountsThoughItDidNotCross) {
 
 TEST(BudgetTest, TargetsOfAnotherRunAreRefused) {
   std::vector<Target> targets = MakeTargets();
-  targets.pop_back();  // one target on no object fewer than the evaluation counts
+  targets.erase(targets.begin() + 8);  // one target on no object fewer than the evaluation counts
   Budget b;
   EXPECT_THROW(AddRun(MakeEvaluation(), MakeTruth(), targets, RegionOptions(), BudgetOptions{}, &b),
                std::invalid_argument);
@@ -232,8 +236,8 @@ TEST(EvalBudgetCommandTest, PrintsTheTableOfARun) {
   testing::TempDir dir;
   const Result r = RunBudget(dir, WriteRun(dir, true));
   EXPECT_EQ(r.code, 0) << r.out;
-  EXPECT_NE(r.out.find("| rig bump | 1 | 7.1 % | 0 | 1 | 0 | 0 | 0.0 mm |"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("| **total** | 14 |"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("| rig bump | 1 | 6.7 % | 0 | 1 | 0 | 0 | 0.0 mm |"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("| **total** | 15 |"), std::string::npos) << r.out;
 }
 
 TEST(EvalBudgetCommandTest, BadInputIsNamedWithExitCode2) {
