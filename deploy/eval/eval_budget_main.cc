@@ -35,7 +35,12 @@ void AddRunFiles(const std::string& path, const BudgetOptions& budget_options, B
     throw ConfigError(std::string("eval_budget: ") + error.what());
   }
   if (e.dataset().empty()) throw ConfigError("eval_budget: " + path + ": names no dataset");
-  const sim::Dataset dataset = sim::ReadDataset(e.dataset());
+  sim::Dataset dataset;
+  try {
+    dataset = sim::ReadDataset(e.dataset());
+  } catch (const ConfigError& error) {
+    throw ConfigError("eval_budget: " + path + ": its dataset " + e.dataset() + " cannot be read:\n" + error.what());
+  }
   const std::string truth_path = e.dataset() + "/truth.pbtxt";
   if (dataset.truth.object_size() == 0 || dataset.truth.frame_size() == 0) {
     throw ConfigError("eval_budget: " + path + ": its dataset has no truth (" + truth_path + " missing or empty)");
@@ -59,7 +64,9 @@ int Run(int argc, char** argv) {
     } else if (a == "--bump-tilt-deg") {
       if (i + 1 >= argc) throw ConfigError(std::string("eval_budget: --bump-tilt-deg needs a value\n") + kUsage);
       try {
-        options.bump_tilt_deg = std::stod(argv[++i]);
+        size_t used = 0;
+        options.bump_tilt_deg = std::stod(argv[++i], &used);
+        if (used != std::string(argv[i]).size()) throw std::invalid_argument("trailing characters");
       } catch (const std::exception&) {
         throw ConfigError(std::string("eval_budget: --bump-tilt-deg ") + argv[i] + " is not a number\n" + kUsage);
       }

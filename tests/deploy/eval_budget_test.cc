@@ -256,6 +256,13 @@ TEST(EvalBudgetCommandTest, BadInputIsNamedWithExitCode2) {
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_NE(r.out.find(bad + ": not an evaluation"), std::string::npos) << r.out;
 
+  Evaluation e = MakeEvaluation();
+  e.set_dataset(dir.path() + "/nowhere");
+  const std::string lost = dir.Write("run/evaluation.json", ToJson(e));
+  r = RunBudget(dir, lost);
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find(lost + ": its dataset " + dir.path() + "/nowhere cannot be read"), std::string::npos) << r.out;
+
   r = RunBudget(dir, "--help");
   EXPECT_EQ(r.code, 0);
   EXPECT_NE(r.out.find("usage: eval_budget"), std::string::npos) << r.out;
