@@ -113,6 +113,10 @@ class Attribution {
   double x_min_, x_max_, y_min_, y_max_;
 };
 
+void Note(Budget* budget, Cause cause, uint32_t object, const std::string& what) {
+  budget->errors.push_back({budget->runs, object, what, cause});
+}
+
 // The targets matched again as Evaluate matches them: the frame of each object's first target
 // (-1 none), and a cause for every duplicate, every target on no object and every first target on
 // an object that is not a standing spear.
@@ -128,15 +132,22 @@ std::vector<int64_t> MatchTargets(const sim::truth::Truth& truth, const std::vec
     if (i < 0) {
       ++off;
       const int near = NearestBase(truth, cut_field, budget_options.off_object_radius_m);
-      ++budget->rows[static_cast<int>(near < 0 ? Cause::kOther : a.Of(near, false, t.frame_index))].extra_targets;
+      const Cause cause = near < 0 ? Cause::kOther : a.Of(near, false, t.frame_index);
+      ++budget->rows[static_cast<int>(cause)].extra_targets;
+      Note(budget, cause, near < 0 ? 0 : truth.object(near).id(), "target on no object, frame " + std::to_string(t.frame_index));
     } else if (decided[i] != 0) {
       ++duplicates;
-      ++budget->rows[static_cast<int>(a.Of(i, false, t.frame_index))].extra_targets;
+      const Cause cause = a.Of(i, false, t.frame_index);
+      ++budget->rows[static_cast<int>(cause)].extra_targets;
+      Note(budget, cause, truth.object(i).id(), "duplicate, frame " + std::to_string(t.frame_index));
     } else {
       decided[i] = t.decision;
       first_frame[i] = t.frame_index;
       // A target on a lying spear or weed is a wrong decision whether the object crossed or not.
-      if (!Standing(truth.object(i))) ++budget->rows[static_cast<int>(Cause::kNotStanding)].decisions;
+      if (!Standing(truth.object(i))) {
+        ++budget->rows[static_cast<int>(Cause::kNotStanding)].decisions;
+        Note(budget, Cause::kNotStanding, truth.object(i).id(), "target on a lying object");
+      }
     }
   }
   if (duplicates != evaluation.duplicate_targets() || off != evaluation.unmatched_targets()) {
@@ -174,7 +185,9 @@ void AddRun(const Evaluation& e, const sim::truth::Truth& truth, const std::vect
     ++budget->rows[static_cast<int>(a.Of(i, true, -1))].crossing;
     if (x.decision() == x.truth() || x.truth() == "never") continue;  // never: counted with the targets
     const bool wrong_class = x.decision() != "none";
-    ++budget->rows[static_cast<int>(a.Of(i, wrong_class, first_frame[i]))].decisions;
+    const Cause cause = a.Of(i, wrong_class, first_frame[i]);
+    ++budget->rows[static_cast<int>(cause)].decisions;
+    Note(budget, cause, x.object(), x.truth() + " decided " + x.decision());
   }
   for (const Match& m : e.matches()) {
     const int i = a.Index(m.object());
@@ -185,7 +198,11 @@ void AddRun(const Evaluation& e, const sim::truth::Truth& truth, const std::vect
       budget->small_length_sq_m2 += error * error;
       continue;
     }
-    BudgetRow& row = budget->rows[static_cast<int>(a.Of(i, false, first_frame[i]))];
+    const Cause cause = a.Of(i, false, first_frame[i]);
+    BudgetRow& row = budget->rows[static_cast<int>(cause)];
+    char what[64];
+    std::snprintf(what, sizeof what, "stem length %+.1f mm", 1e3 * error);
+    Note(budget, cause, m.object(), what);
     ++row.lengths;
     row.length_sq_m2 += error * error;
   }
@@ -223,6 +240,16 @@ std::string BudgetTable(const Budget& b, const BudgetOptions& options) {
                 b.runs, b.matches, rmse_mm(total.length_sq_m2 + b.small_length_sq_m2), 1e3 * options.length_error_m,
                 b.small_lengths, rmse_mm(b.small_length_sq_m2));
   s << line;
+  return s.str();
+}
+
+std::string ErrorList(const Budget& b) {
+  std::ostringstream s;
+  s << "| run | object | error | cause |\n|---|---|---|---|\n";
+  for (const BudgetError& e : b.errors) {
+    s << "| " << e.run << " | " << (e.object == 0 ? std::string("-") : std::to_string(e.object)) << " | " << e.what
+      << " | " << CauseName(e.cause) << " |\n";
+  }
   return s.str();
 }
 

@@ -4,6 +4,7 @@
 // (deploy/eval/README.md). Pure: eval_budget reads the files and feeds it.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -44,8 +45,17 @@ struct BudgetRow {
   int count() const { return decisions + extra_targets + lengths; }
 };
 
+// One attributed error, for the list.
+struct BudgetError {
+  int run = 0;          // the run's order among AddRun's calls, from 0
+  uint32_t object = 0;  // truth id; 0 for a target near no base
+  std::string what;
+  Cause cause = Cause::kOther;
+};
+
 struct Budget {
   BudgetRow rows[kCauses];
+  std::vector<BudgetError> errors;  // in the order found
   int runs = 0;
   int matches = 0;  // matched targets, the stem length RMSE's denominator
   int small_lengths = 0;  // stem length errors within the limit (not attributed)
@@ -63,5 +73,7 @@ void AddRun(const Evaluation& evaluation, const sim::truth::Truth& truth, const 
 // (its exposure: the cause of a wrong class, a bump by the median tilt of the pass), the count per
 // kind of error and the stem length RMSE it contributes (contributions add in squares).
 std::string BudgetTable(const Budget& budget, const BudgetOptions& options);
+// Every error with its object and cause, a Markdown table.
+std::string ErrorList(const Budget& budget);
 
 }  // namespace asparagus::eval

@@ -2,7 +2,7 @@
 // the targets.csv beside it and the truth of the dataset it names, and prints the Markdown table
 // of causes (deploy/eval/budget.h, deploy/eval/README.md).
 //
-// eval_budget [--bump-tilt-deg DEG] EVALUATION.json...
+// eval_budget [--list] [--bump-tilt-deg DEG] EVALUATION.json...
 #include <cstdio>
 #include <filesystem>
 #include <stdexcept>
@@ -17,10 +17,11 @@ namespace asparagus::eval {
 namespace {
 
 constexpr const char* kUsage =
-    "usage: eval_budget [--bump-tilt-deg DEG] EVALUATION.json...\n"
+    "usage: eval_budget [--list] [--bump-tilt-deg DEG] EVALUATION.json...\n"
     "  Attributes every wrong or missed decision, duplicate, target on no object and stem length error\n"
     "  > 10 mm of the runs to a cause from the simulator's truth, and prints one Markdown table for all.\n"
     "  Each run needs targets.csv beside its evaluation.json and the truth.pbtxt of the dataset it names.\n"
+    "  --list: then every error with its run (0 = the first file), object and cause.\n"
     "  --bump-tilt-deg: the rig tilt at the decision above which a bump is blamed (default 0.5).\n";
 
 // One run's files, every problem a ConfigError naming the file.
@@ -56,11 +57,14 @@ void AddRunFiles(const std::string& path, const BudgetOptions& budget_options, B
 int Run(int argc, char** argv) {
   BudgetOptions options;
   std::vector<std::string> files;
+  bool list = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--help" || a == "-h") {
       std::printf("%s", kUsage);
       return 0;
+    } else if (a == "--list") {
+      list = true;
     } else if (a == "--bump-tilt-deg") {
       if (i + 1 >= argc) throw ConfigError(std::string("eval_budget: --bump-tilt-deg needs a value\n") + kUsage);
       try {
@@ -80,6 +84,7 @@ int Run(int argc, char** argv) {
   Budget budget;
   for (const std::string& f : files) AddRunFiles(f, options, &budget);
   std::printf("%s", BudgetTable(budget, options).c_str());
+  if (list) std::printf("\n%s", ErrorList(budget).c_str());
   return 0;
 }
 

@@ -161,6 +161,12 @@ TEST(BudgetTest, EachErrorGoesToItsKnownCause) {
   EXPECT_NE(table.find("| other (map miss, association) | 4 | 26.7 % | 4 | 2 | 1 | 1 | 8.2 mm |"), std::string::npos)
       << table;
   EXPECT_NE(table.find("| **total** | 15 | 100.0 % | 12 | 10 | 3 | 2 | 14.7 mm |"), std::string::npos) << table;
+  const std::string list = ErrorList(b);
+  EXPECT_EQ(b.errors.size(), 15u);
+  EXPECT_NE(list.find("| 0 | 12 | harvest decided discard | arm cut by the edge of sight |"), std::string::npos) << list;
+  EXPECT_NE(list.find("| 0 | - | target on no object, frame 5 | other (map miss, association) |"), std::string::npos)
+      << list;
+  EXPECT_NE(list.find("| 0 | 5 | stem length +30.0 mm | lean > 10 deg |"), std::string::npos) << list;
 }
 
 TEST(BudgetTest, BumpThresholdAboveTheTiltLeavesTheBumpUnexplained) {
