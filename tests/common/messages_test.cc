@@ -325,8 +325,8 @@ TEST(MessagesTest, EveryDiagnosticsReportCarriesTheProcessCpu) {
   });
   dds::DiagnosticsPublisher publisher(participant, "test_node", "");
   ASSERT_TRUE(WaitUntil([&] { return reader.MatchedWriters() > 0; }, 10s));
-  const TimeNs burn_until_cpu = ProcessCpuNow() + FromSeconds(0.2);
   publisher.Publish(WallClockNow(), dds::Health::kOk, "first", dds::DiagnosticValues().Add("k", int64_t{1}));
+  const TimeNs burn_until_cpu = ProcessCpuNow() + FromSeconds(0.2);
   volatile double x = 0;
   while (ProcessCpuNow() < burn_until_cpu) x = x + 1;
   publisher.Publish(WallClockNow(), dds::Health::kOk, "second", dds::DiagnosticValues());
