@@ -157,6 +157,8 @@ int Run(int argc, char** argv) {
       throw ConfigError("eval_table: " + a + " comes before any --row\n" + kUsage);
     } else {
       rows.back().runs.push_back(ReadEvaluation(a));
+      const std::string incomplete = Incomplete(rows.back().runs.back());
+      if (!incomplete.empty()) throw ConfigError("eval_table: " + a + ": " + incomplete);
     }
   }
   if (rows.empty()) throw ConfigError(std::string("eval_table: no --row\n") + kUsage);

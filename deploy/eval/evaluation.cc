@@ -291,6 +291,12 @@ Evaluation ReadEvaluation(const std::string& path) {
   return e;
 }
 
+std::string Incomplete(const Evaluation& e) {
+  if (e.pacing() != "lockstep" || e.instants() >= e.triggers()) return "";
+  return "a lockstep run cut short: " + std::to_string(e.instants()) + " of " + std::to_string(e.triggers()) +
+         " instants reached the tracker";
+}
+
 void WriteTargets(const std::string& path, const std::vector<Target>& targets) {
   std::ofstream out(path);
   out << "track_id,decision,frame_index,cut_x_m,cut_y_m,cut_z_m,stem_length_m,uncertain,reachable\n";

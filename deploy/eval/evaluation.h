@@ -56,6 +56,9 @@ std::string Table(const Evaluation& e);
 std::string ToJson(const Evaluation& e);
 // Reads an evaluation.json; throws std::runtime_error naming the file and the problem.
 Evaluation ReadEvaluation(const std::string& path);
+// Empty for a run whose figures cover its whole bed; otherwise why not (a lockstep run in which
+// fewer instants reached the tracker than were triggered was cut short).
+std::string Incomplete(const Evaluation& e);
 
 // The targets of a run (targets.csv beside evaluation.json), so that a run can be scored again.
 void WriteTargets(const std::string& path, const std::vector<Target>& targets);

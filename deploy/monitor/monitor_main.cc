@@ -47,7 +47,8 @@ constexpr const char* kUsage =
     "usage: monitor --dataset DIR --stamps FILE --domain N --profiles A.xml,B.xml --out DIR [--timeout-s S]\n"
     "               [--pace realtime|lockstep]\n"
     "  Watches a run of the system on the dataset's simulated bed and writes summary.txt, evaluation.json,\n"
-    "  targets.csv and bed.png to --out (deploy/README.md).\n";
+    "  targets.csv and bed.png to --out (deploy/README.md). --timeout-s bounds the run (realtime) or, in\n"
+    "  lockstep, the time without a new instant at the tracker (default 600 s).\n";
 
 struct Args {
   std::string dataset, stamps, out;
@@ -345,6 +346,10 @@ int Run(const Args& args) {
   const TimeNs end_of_data = schedule->first_stamp_ns + schedule->triggers() * schedule->period_ns;
   const TimeNs last_stamp = schedule->Stamp(schedule->triggers() - 1);
   TimeNs last_progress = 0;
+  // In lockstep a slow instant (a calibration solve on a loaded machine took 380 s) is no reason
+  // to stop: only a run that makes no progress for the timeout is cut.
+  uint64_t last_inputs = 0;
+  TimeNs deadline_from = start;
   while (!ShutdownRequested()) {
     WaitForShutdown(std::chrono::milliseconds(50));
     const TimeNs now_wall = WallClockNow();
@@ -359,7 +364,11 @@ int Run(const Args& args) {
       // data ended a while ago.
       if ((all_in && now_wall > end_of_data + FromSeconds(0.5)) || now_wall > end_of_data + FromSeconds(5)) break;
     }
-    if (MonotonicNow() > deadline) break;
+    if (schedule->lockstep && o.tracker.inputs != last_inputs) {
+      last_inputs = o.tracker.inputs;
+      deadline_from = MonotonicNow();
+    }
+    if (MonotonicNow() > deadline_from + FromSeconds(args.timeout_s)) break;
     if (MonotonicNow() - last_progress > kNsPerSecond) {
       last_progress = MonotonicNow();
       int d[4] = {0, 0, 0, 0};
@@ -411,8 +420,14 @@ int Run(const Args& args) {
     s << line;
     // A stalled trigger fired before every process had finished: the figures below depend on
     // this machine's load and are not comparable with another run's.
-    if (result.lockstep_stalls() > 0) std::snprintf(line, sizeof line, "WARNING: not reproducible (stalls)\n");
-    else line[0] = '\0';
+    if (result.lockstep_stalls() > 0) {
+      std::snprintf(line, sizeof line, "WARNING: not reproducible (stalls)\n");
+    } else if (result.instants() < result.triggers()) {
+      std::snprintf(line, sizeof line, "WARNING: incomplete: %d of %d instants (no progress for %.0f s)\n",
+                    result.instants(), result.triggers(), args.timeout_s);
+    } else {
+      line[0] = '\0';
+    }
   } else {
     std::snprintf(line, sizeof line, "Pacing: realtime (the cameras triggered on the wall clock)\n");
   }

@@ -284,4 +284,18 @@ TEST(EvalBudgetCommandTest, MissingTargetsAreNamed) {
 }
 
 }  // namespace
+// A lockstep run that stopped before its last instant is refused by eval_table, naming the count
+// (a run cut after 166 of 367 instants was pooled as a whole bed before).
+TEST(EvaluationTest, ALockstepRunCutShortIsIncomplete) {
+  Evaluation e;
+  e.set_pacing("lockstep");
+  e.set_triggers(367);
+  e.set_instants(367);
+  EXPECT_EQ(Incomplete(e), "");
+  e.set_instants(166);
+  EXPECT_EQ(Incomplete(e), "a lockstep run cut short: 166 of 367 instants reached the tracker");
+  e.set_pacing("realtime");  // a realtime run drops instants under load: its figures say so themselves
+  EXPECT_EQ(Incomplete(e), "");
+}
+
 }  // namespace asparagus::eval
