@@ -8,6 +8,21 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# Build type Asan: every target under AddressSanitizer and UndefinedBehaviorSanitizer, any report
+# fatal (gcc or clang; README.md "Sanitizers"). Asserts stay on.
+set(CMAKE_CXX_FLAGS_ASAN "-O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all")
+set(CMAKE_C_FLAGS_ASAN "${CMAKE_CXX_FLAGS_ASAN}")
+set(CMAKE_EXE_LINKER_FLAGS_ASAN "-fsanitize=address,undefined")
+set(CMAKE_SHARED_LINKER_FLAGS_ASAN "-fsanitize=address,undefined")
+# The libFuzzer targets of fuzz/ (clang only, with build type Asan; scripts/fuzz.sh builds them in
+# their own tree, build/fuzz): every library is compiled with the fuzzer's coverage hooks.
+option(ASPARAGUS_FUZZ "build the libFuzzer targets of fuzz/ (clang, build type Asan)" OFF)
+if(ASPARAGUS_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang" OR NOT CMAKE_BUILD_TYPE STREQUAL "Asan")
+    message(FATAL_ERROR "ASPARAGUS_FUZZ needs clang (CMAKE_CXX_COMPILER=clang++) and CMAKE_BUILD_TYPE=Asan")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 # Every executable in build/bin, so scripts find them in one place.
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
@@ -77,3 +92,6 @@ add_subdirectory(recording/node)
 add_subdirectory(monitoring)
 add_subdirectory(deploy)
 add_subdirectory(tests)
+if(ASPARAGUS_FUZZ)
+  add_subdirectory(fuzz)
+endif()

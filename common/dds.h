@@ -13,6 +13,7 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
+#include <fastcdr/exceptions/Exception.h>
 
 #include <atomic>
 #include <functional>
@@ -73,6 +74,22 @@ class Participant {
   std::map<std::string, fdds::Topic*> topics_;
 };
 
+// A message type of idl/ whose deserialize refuses bytes that do not decode (false: Fast DDS drops
+// the sample) instead of letting Fast CDR's exception escape into the middleware's thread, which
+// ends the process: the generated code catches only a buffer too short, not a bool byte other
+// than 0 or 1 or an unknown encapsulation (found by fuzz/msg_fuzzer). Every typed endpoint uses it.
+template <class PubSubType>
+class CheckedPubSubType : public PubSubType {
+ public:
+  bool deserialize(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data) override {
+    try {
+      return PubSubType::deserialize(payload, data);
+    } catch (const eprosima::fastcdr::exception::Exception&) {
+      return false;
+    }
+  }
+};
+
 // Writer of one topic. `TopicT` is a descriptor from common/topics.h (type, name, QoS profile).
 template <class TopicT>
 class Writer {
@@ -80,7 +97,8 @@ class Writer {
   using Sample = typename TopicT::PubSubType::type;
 
   explicit Writer(Participant& participant) : participant_(participant) {
-    fdds::Topic* topic = participant.GetTopic(TopicT::kName, fdds::TypeSupport(new typename TopicT::PubSubType()));
+    fdds::Topic* topic =
+        participant.GetTopic(TopicT::kName, fdds::TypeSupport(new CheckedPubSubType<typename TopicT::PubSubType>()));
     writer_ = participant.publisher()->create_datawriter_with_profile(topic, TopicT::kProfile);
     if (writer_ == nullptr) {
       throw DdsError(std::string("cannot create a writer of ") + TopicT::kName + " with QoS profile '" +
@@ -115,7 +133,8 @@ class Reader : private fdds::DataReaderListener {
 
   Reader(Participant& participant, Callback on_sample)
       : participant_(participant), on_sample_(std::move(on_sample)) {
-    fdds::Topic* topic = participant.GetTopic(TopicT::kName, fdds::TypeSupport(new typename TopicT::PubSubType()));
+    fdds::Topic* topic =
+        participant.GetTopic(TopicT::kName, fdds::TypeSupport(new CheckedPubSubType<typename TopicT::PubSubType>()));
     reader_ = participant.subscriber()->create_datareader_with_profile(topic, TopicT::kProfile, this);
     if (reader_ == nullptr) {
       throw DdsError(std::string("cannot create a reader of ") + TopicT::kName + " with QoS profile '" +

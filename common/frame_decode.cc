@@ -15,6 +15,24 @@ std::string Describe(const Frame& f) {
 
 }  // namespace
 
+std::optional<Frame> FrameFromBuffer(const config::Camera& camera, const StreamBuffer& b, std::string* problem) {
+  const int type = b.pixel_format == config::RGB8 ? CV_8UC3 : CV_8UC1;
+  if (b.pixel_format != camera.pixel_format() || b.width_px != static_cast<int64_t>(camera.width_px()) ||
+      b.height_px != static_cast<int64_t>(camera.height_px()) || b.data == nullptr ||
+      b.size < static_cast<size_t>(b.width_px) * static_cast<size_t>(b.height_px) * CV_ELEM_SIZE(type)) {
+    *problem = "camera " + camera.id() + ": frame " + std::to_string(b.width_px) + "x" + std::to_string(b.height_px) +
+               " of " + std::to_string(b.size) + " bytes does not match the configured size and pixel format";
+    return std::nullopt;
+  }
+  Frame frame;
+  frame.camera_id = camera.id();
+  frame.trigger_stamp_ns = b.timestamp_ns;
+  frame.frame_index = b.frame_id;
+  frame.pixel_format = b.pixel_format;
+  frame.raw = cv::Mat(b.height_px, b.width_px, type, const_cast<void*>(b.data)).clone();
+  return frame;
+}
+
 void CheckFrame(const Frame& f) {
   int expected_type = -1;
   switch (f.pixel_format) {

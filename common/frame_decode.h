@@ -3,11 +3,29 @@
 
 #include <opencv2/core/mat.hpp>
 
+#include <cstddef>
 #include <cstdint>
+#include <optional>
+#include <string>
 
 #include "common/frame.h"
 
 namespace asparagus {
+
+// One image buffer as a GigE Vision stream delivered it (Aravis's accessors, no Aravis types).
+struct StreamBuffer {
+  config::PixelFormat pixel_format = config::PIXEL_FORMAT_UNSPECIFIED;  // unspecified: not one we know
+  int width_px = 0;
+  int height_px = 0;
+  const void* data = nullptr;
+  size_t size = 0;  // bytes at data
+  TimeNs timestamp_ns = 0;
+  uint64_t frame_id = 0;
+};
+
+// The frame of a buffer of `camera` (its pixels copied), or nullopt with *problem naming the camera
+// when the buffer's format or size is not the configured one or it holds too few bytes for them.
+std::optional<Frame> FrameFromBuffer(const config::Camera& camera, const StreamBuffer& buffer, std::string* problem);
 
 // Checks that `frame.raw` matches `frame.pixel_format` (type, non-empty, even size for the Bayer
 // mosaic and for binning); throws std::invalid_argument naming the camera and the problem.

@@ -7,6 +7,7 @@ build=${ASPARAGUS_BUILD_DIR:-$top/build}
 
 packages=(
   build-essential cmake ninja-build pkg-config
+  clang libclang-rt-14-dev  # the libFuzzer targets (scripts/fuzz.sh, the fuzz_short test)
   libfastrtps-dev fastddsgen fastdds-tools
   libopencv-dev libeigen3-dev
   libprotobuf-dev protobuf-compiler

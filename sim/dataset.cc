@@ -76,8 +76,8 @@ class Problems {
   int count_ = 0;
 };
 
-std::vector<DatasetRow> ParseFramesCsv(const std::string& text, const std::string& path, int cameras,
-                                       Problems& problems) {
+std::vector<DatasetRow> ParseRows(const std::string& text, const std::string& path, int cameras,
+                                  Problems& problems) {
   std::vector<DatasetRow> rows;
   std::istringstream csv(text);
   std::string line;
@@ -148,19 +148,13 @@ std::vector<DatasetRow> ParseFramesCsv(const std::string& text, const std::strin
   return rows;
 }
 
-// Width, height, bit depth and colour type from a PNG's IHDR; false when it is no PNG.
-bool PngHeader(const std::string& path, uint32_t* width, uint32_t* height, int* depth, int* colour) {
+// The first bytes of a file, as many as it has up to `n`.
+std::string ReadStart(const std::string& path, size_t n) {
   std::ifstream in(path, std::ios::binary);
-  unsigned char h[26];
-  if (!in.read(reinterpret_cast<char*>(h), sizeof h)) return false;
-  static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-  if (std::memcmp(h, kSignature, 8) != 0 || std::memcmp(h + 12, "IHDR", 4) != 0) return false;
-  auto be32 = [&](int at) { return (uint32_t{h[at]} << 24) | (uint32_t{h[at + 1]} << 16) | (uint32_t{h[at + 2]} << 8) | h[at + 3]; };
-  *width = be32(16);
-  *height = be32(20);
-  *depth = h[24];
-  *colour = h[25];
-  return true;
+  std::string bytes(n, '\0');
+  in.read(bytes.data(), static_cast<std::streamsize>(n));
+  bytes.resize(static_cast<size_t>(in.gcount()));
+  return bytes;
 }
 
 void CheckFrames(const Dataset& d, Problems& problems) {
@@ -170,16 +164,17 @@ void CheckFrames(const Dataset& d, Problems& problems) {
     for (const DatasetRow& r : d.rows) {
       if (c < 32 && !((r.delivered_mask >> c) & 1u)) continue;
       const std::string path = FramePath(d.dir, cam.id(), r.frame_index);
-      uint32_t w = 0, h = 0;
-      int depth = 0, type = 0;
+      std::optional<PngHeader> png;
       if (!fs::exists(path)) {
         problems.Add(path, "missing: frames.csv delivers frame " + std::to_string(r.frame_index) + " of camera '" +
                                cam.id() + "'");
-      } else if (!PngHeader(path, &w, &h, &depth, &type)) {
+      } else if (!(png = ReadPngHeader(ReadStart(path, 26)))) {
         problems.Add(path, "not a PNG");
-      } else if (w != cam.width_px() || h != cam.height_px() || depth != 8 || type != colour) {
-        problems.Add(path, std::to_string(w) + "x" + std::to_string(h) + ", " + std::to_string(depth) +
-                               "-bit, PNG colour type " + std::to_string(type) + "; camera '" + cam.id() + "' of rig.pbtxt needs " +
+      } else if (png->width_px != cam.width_px() || png->height_px != cam.height_px() || png->bit_depth != 8 ||
+                 png->colour_type != colour) {
+        problems.Add(path, std::to_string(png->width_px) + "x" + std::to_string(png->height_px) + ", " +
+                               std::to_string(png->bit_depth) + "-bit, PNG colour type " +
+                               std::to_string(png->colour_type) + "; camera '" + cam.id() + "' of rig.pbtxt needs " +
                                std::to_string(cam.width_px()) + "x" + std::to_string(cam.height_px()) + ", 8-bit, " +
                                (colour == 2 ? "RGB" : "greyscale"));
       }
@@ -231,7 +226,7 @@ Dataset Load(const std::string& dir, Problems& problems) {
   if (!fs::exists(csv_path)) {
     problems.Add(csv_path, "missing");
   } else {
-    d.rows = ParseFramesCsv(ReadText(csv_path), csv_path, d.rig.camera_size(), problems);
+    d.rows = ParseRows(ReadText(csv_path), csv_path, d.rig.camera_size(), problems);
   }
   return d;
 }
@@ -239,16 +234,31 @@ Dataset Load(const std::string& dir, Problems& problems) {
 }  // namespace
 
 std::vector<DatasetRow> ReadFramesCsv(const std::string& dir) {
-  Problems problems;
   const std::string csv_path = (fs::path(dir) / "frames.csv").string();
-  std::vector<DatasetRow> rows;
-  if (!fs::exists(csv_path)) {
-    problems.Add(csv_path, "missing");
-  } else {
-    rows = ParseFramesCsv(ReadText(csv_path), csv_path, -1, problems);
-  }
+  if (!fs::exists(csv_path)) throw ConfigError(csv_path + ": missing\n");
+  return ParseFramesCsv(ReadText(csv_path), csv_path);
+}
+
+std::vector<DatasetRow> ParseFramesCsv(const std::string& text, const std::string& source) {
+  Problems problems;
+  std::vector<DatasetRow> rows = ParseRows(text, source, -1, problems);
   problems.Throw();
   return rows;
+}
+
+std::optional<PngHeader> ReadPngHeader(std::string_view bytes) {
+  static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (bytes.size() < 26 || std::memcmp(bytes.data(), kSignature, 8) != 0 || bytes.substr(12, 4) != "IHDR") {
+    return std::nullopt;
+  }
+  const auto* h = reinterpret_cast<const unsigned char*>(bytes.data());
+  auto be32 = [&](int at) { return (uint32_t{h[at]} << 24) | (uint32_t{h[at + 1]} << 16) | (uint32_t{h[at + 2]} << 8) | h[at + 3]; };
+  PngHeader png;
+  png.width_px = be32(16);
+  png.height_px = be32(20);
+  png.bit_depth = h[24];
+  png.colour_type = h[25];
+  return png;
 }
 
 Dataset ReadDataset(const std::string& dir) {

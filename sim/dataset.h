@@ -6,7 +6,9 @@
 #include <opencv2/core/mat.hpp>
 
 #include <cstdint>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "common/config/rig.pb.h"
@@ -37,6 +39,18 @@ struct Dataset {
 Dataset ReadDataset(const std::string& dir);
 // frames.csv alone (as ReadDataset checks it, but for the delivered masks' camera count).
 std::vector<DatasetRow> ReadFramesCsv(const std::string& dir);
+// The same from the file's text; `source` names it in the problems (a path).
+std::vector<DatasetRow> ParseFramesCsv(const std::string& text, const std::string& source);
+
+struct PngHeader {
+  uint32_t width_px = 0;
+  uint32_t height_px = 0;
+  int bit_depth = 0;
+  int colour_type = 0;  // PNG's: 0 grey, 2 RGB, ...
+};
+// The IHDR of a PNG from the file's first bytes (26 are read), or nullopt when they are not a
+// PNG's (CheckDataset's check of the frames without decoding them).
+std::optional<PngHeader> ReadPngHeader(std::string_view bytes);
 // ReadDataset, then what a run needs beyond it: a truth with objects and the rig's pose at every
 // frame, the PNG of every delivered frame with the rig's size and channels (from its header), and
 // every camera seeing part of the ground region. Throws asparagus::ConfigError listing every problem.

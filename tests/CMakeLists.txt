@@ -125,3 +125,12 @@ add_test(NAME commands_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/commands/command
 
 # The monitoring tools (monitoring/): bridge, page, asparagus_top, ROS 2 interop.
 add_subdirectory(monitoring)
+
+# fuzz_short: every libFuzzer target of fuzz/ for 15 s from its seed corpus. scripts/fuzz.sh builds
+# them with clang in their own tree (build/fuzz), so the ordinary build never waits for them; it
+# exits 77 (skipped) when clang++ is absent. Serial: its build takes both cores.
+if(NOT ASPARAGUS_FUZZ)
+  add_test(NAME fuzz_short COMMAND ${PROJECT_SOURCE_DIR}/scripts/fuzz.sh 15)
+  set_tests_properties(fuzz_short PROPERTIES LABELS fuzz_short TIMEOUT 1500 RUN_SERIAL TRUE SKIP_RETURN_CODE 77
+    ENVIRONMENT "ASPARAGUS_BUILD_DIR=${PROJECT_BINARY_DIR}")
+endif()

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "common/frame_decode.h"
 #include "common/gige_stream.h"
 #include "common/log.h"
 
@@ -329,32 +330,27 @@ void AravisCapture::Run() {
       status_.last_error = "camera " + camera_.id() + ": incomplete buffer (Aravis status " +
                            std::to_string(static_cast<int>(status)) + ")";
     } else {
-      const config::PixelFormat format = FromArv(arv_buffer_get_image_pixel_format(buffer));
-      const int w = arv_buffer_get_image_width(buffer), h = arv_buffer_get_image_height(buffer);
-      size_t size = 0;
-      const void* data = arv_buffer_get_data(buffer, &size);
-      const int type = format == config::RGB8 ? CV_8UC3 : CV_8UC1;
-      if (arv_buffer_get_timestamp(buffer) == 0) {
+      StreamBuffer b;
+      b.pixel_format = FromArv(arv_buffer_get_image_pixel_format(buffer));
+      b.width_px = arv_buffer_get_image_width(buffer);
+      b.height_px = arv_buffer_get_image_height(buffer);
+      b.data = arv_buffer_get_data(buffer, &b.size);
+      b.timestamp_ns = static_cast<TimeNs>(arv_buffer_get_timestamp(buffer));
+      b.frame_id = arv_buffer_get_frame_id(buffer);
+      std::string problem;
+      std::optional<Frame> accepted;
+      if (b.timestamp_ns == 0) {
         // Not taken at a trigger instant (a camera armed but not yet triggered): fusion could
         // not group it with the other cameras' frames. The camera is alive all the same.
         last_frame_ns = MonotonicNow();
         std::lock_guard<std::mutex> lock(mutex_);
         ++status_.unstamped_frames;
-      } else if (format != camera_.pixel_format() || w != static_cast<int>(camera_.width_px()) ||
-          h != static_cast<int>(camera_.height_px()) ||
-          size < static_cast<size_t>(w) * h * CV_ELEM_SIZE(type)) {
+      } else if (!(accepted = FrameFromBuffer(camera_, b, &problem))) {
         std::lock_guard<std::mutex> lock(mutex_);
         ++status_.incomplete_buffers;
-        status_.last_error = "camera " + camera_.id() + ": frame " + std::to_string(w) + "x" +
-                             std::to_string(h) + " of " + std::to_string(size) +
-                             " bytes does not match the configured size and pixel format";
+        status_.last_error = problem;
       } else {
-        Frame frame;
-        frame.camera_id = camera_.id();
-        frame.trigger_stamp_ns = static_cast<TimeNs>(arv_buffer_get_timestamp(buffer));
-        frame.frame_index = arv_buffer_get_frame_id(buffer);
-        frame.pixel_format = format;
-        frame.raw = cv::Mat(h, w, type, const_cast<void*>(data)).clone();
+        Frame frame = std::move(*accepted);
         uint64_t gap = 0;
         if (last_stamp_ns != 0 && device->period_ns > 0 && frame.trigger_stamp_ns > last_stamp_ns) {
           const double periods =

@@ -184,5 +184,37 @@ TEST(Dataset, CheckWantsTruthWithObjectsAndCamerasThatSeeTheRegion) {
   fs::remove_all(dir);
 }
 
+TEST(Dataset, FramesCsvFromTextGivesRowsOrNamesTheLine) {
+  const std::vector<DatasetRow> rows = ParseFramesCsv(
+      "frame_index,trigger_stamp_ns,x_m,y_m,z_m,qw,qx,qy,qz,delivered_mask\n"
+      "3,1000,0.5,-0.25,0,1,0,0,0,5\r\n",
+      "mem.csv");
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_EQ(rows[0].frame_index, 3);
+  EXPECT_EQ(rows[0].trigger_stamp_ns, 1000);
+  EXPECT_EQ(rows[0].T_field_rig.translation(), Eigen::Vector3d(0.5, -0.25, 0));
+  EXPECT_EQ(rows[0].delivered_mask, 5u);
+  try {
+    ParseFramesCsv("frame_index,trigger_stamp_ns,x_m,y_m,z_m,qw,qx,qy,qz\n1,2,0,0,0,1,0,0,x\n", "mem.csv");
+    FAIL() << "accepted a cell that is not a number";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(std::string(e.what()), "mem.csv:2: column 'qz': not a number: 'x'\n");
+  }
+}
+
+TEST(Dataset, PngHeaderFromTheFirstBytes) {
+  // The signature, IHDR's length and type, 640 x 480, 8-bit, colour type 2 (RGB).
+  std::string png("\x89PNG\r\n\x1a\n\0\0\0\x0dIHDR\0\0\x02\x80\0\0\x01\xe0\x08\x02", 26);
+  const std::optional<PngHeader> h = ReadPngHeader(png);
+  ASSERT_TRUE(h);
+  EXPECT_EQ(h->width_px, 640u);
+  EXPECT_EQ(h->height_px, 480u);
+  EXPECT_EQ(h->bit_depth, 8);
+  EXPECT_EQ(h->colour_type, 2);
+  EXPECT_FALSE(ReadPngHeader(png.substr(0, 25)));  // too short
+  png[1] = 'Q';
+  EXPECT_FALSE(ReadPngHeader(png));  // no PNG signature
+}
+
 }  // namespace
 }  // namespace asparagus::sim

@@ -79,5 +79,44 @@ TEST(Decode, RejectsBufferThatDoesNotMatchTheFormat) {
                std::invalid_argument);
 }
 
+config::Camera SmallCamera(config::PixelFormat format) {
+  config::Camera c;
+  c.set_id("cam1");
+  c.set_pixel_format(format);
+  c.set_width_px(4);
+  c.set_height_px(2);
+  return c;
+}
+
+TEST(FrameFromBuffer, CopiesABufferOfTheConfiguredFormatAndSize) {
+  std::vector<uint8_t> pixels(4 * 2 * 3);
+  for (size_t i = 0; i < pixels.size(); ++i) pixels[i] = static_cast<uint8_t>(i);
+  StreamBuffer b{config::RGB8, 4, 2, pixels.data(), pixels.size(), 123, 9};
+  std::string problem;
+  const std::optional<Frame> f = FrameFromBuffer(SmallCamera(config::RGB8), b, &problem);
+  ASSERT_TRUE(f) << problem;
+  EXPECT_EQ(f->camera_id, "cam1");
+  EXPECT_EQ(f->trigger_stamp_ns, 123);
+  EXPECT_EQ(f->frame_index, 9u);
+  ASSERT_EQ(f->raw.type(), CV_8UC3);
+  EXPECT_EQ(f->raw.size(), cv::Size(4, 2));
+  EXPECT_EQ(f->raw.at<cv::Vec3b>(1, 3), cv::Vec3b(21, 22, 23));
+  pixels[21] = 0;  // copied, not wrapped
+  EXPECT_EQ(f->raw.at<cv::Vec3b>(1, 3)[0], 21);
+}
+
+TEST(FrameFromBuffer, RefusesAnotherFormatSizeOrTooFewBytes) {
+  std::vector<uint8_t> pixels(4 * 2 * 3);
+  const config::Camera camera = SmallCamera(config::RGB8);
+  std::string problem;
+  EXPECT_FALSE(FrameFromBuffer(camera, {config::MONO8, 4, 2, pixels.data(), pixels.size(), 1, 1}, &problem));
+  EXPECT_EQ(problem, "camera cam1: frame 4x2 of 24 bytes does not match the configured size and pixel format");
+  EXPECT_FALSE(FrameFromBuffer(camera, {config::RGB8, 2, 4, pixels.data(), pixels.size(), 1, 1}, &problem));
+  EXPECT_FALSE(FrameFromBuffer(camera, {config::RGB8, 4, 2, pixels.data(), 23, 1, 1}, &problem));
+  EXPECT_EQ(problem, "camera cam1: frame 4x2 of 23 bytes does not match the configured size and pixel format");
+  EXPECT_FALSE(FrameFromBuffer(camera, {config::RGB8, 4, 2, nullptr, 0, 1, 1}, &problem));
+  EXPECT_FALSE(FrameFromBuffer(camera, {config::RGB8, -4, -2, pixels.data(), pixels.size(), 1, 1}, &problem));
+}
+
 }  // namespace
 }  // namespace asparagus

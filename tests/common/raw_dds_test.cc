@@ -3,8 +3,12 @@
 // topic, type and QoS; the catalogue holds every topic of common/topics.h with its IDL.
 #include <gtest/gtest.h>
 
+#include <fastcdr/exceptions/BadParamException.h>
+
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <mutex>
 
 #include "common/raw_dds.h"
 #include "common/topic_catalogue.h"
@@ -86,6 +90,68 @@ TEST(RawDdsTest, RawBytesArriveAtATypedReaderAsTheSample) {
   ASSERT_TRUE(got.WaitFor(10s, &t));
   EXPECT_TRUE(t == Target(78));
   EXPECT_EQ(ToEndpointQos(writer.get()->get_qos()), TargetsQos());
+}
+
+// Bytes that do not decode (found by fuzz/msg_fuzzer): a bool byte of 2 (HarvestTarget.reachable,
+// the last field) and an unknown encapsulation kind (0x0071). The generated type throws Fast CDR's
+// BadParamException from deserialize; the checked one refuses them.
+std::vector<uint8_t> WithBadBool(uint64_t id) {
+  std::vector<uint8_t> bytes = Serialized(Target(id));
+  bytes.back() = 2;
+  return bytes;
+}
+std::vector<uint8_t> WithBadEncapsulation(uint64_t id) {
+  std::vector<uint8_t> bytes = Serialized(Target(id));
+  bytes[1] = 0x71;
+  return bytes;
+}
+
+bool Deserialize(eprosima::fastdds::dds::TopicDataType& type, std::vector<uint8_t> bytes,
+                 asparagus_msgs::msg::HarvestTarget* out) {
+  eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<uint32_t>(bytes.size()));
+  std::copy(bytes.begin(), bytes.end(), payload.data);
+  payload.length = static_cast<uint32_t>(bytes.size());
+  return type.deserialize(&payload, out);
+}
+
+TEST(CheckedPubSubTypeTest, RefusesBytesThatDoNotDecodeWhereTheGeneratedTypeThrows) {
+  asparagus_msgs::msg::HarvestTargetPubSubType generated;
+  CheckedPubSubType<asparagus_msgs::msg::HarvestTargetPubSubType> checked;
+  asparagus_msgs::msg::HarvestTarget t;
+  EXPECT_THROW(Deserialize(generated, WithBadBool(1), &t), eprosima::fastcdr::exception::BadParamException);
+  EXPECT_THROW(Deserialize(generated, WithBadEncapsulation(1), &t), eprosima::fastcdr::exception::BadParamException);
+  EXPECT_FALSE(Deserialize(checked, WithBadBool(1), &t));
+  EXPECT_FALSE(Deserialize(checked, WithBadEncapsulation(1), &t));
+  ASSERT_TRUE(Deserialize(checked, Serialized(Target(5)), &t));
+  EXPECT_EQ(t.track_id(), 5u);
+  EXPECT_FALSE(Deserialize(checked, {0, 1, 0, 0, 9}, &t));  // too short: refused by the generated code too
+}
+
+// The same bytes from another participant: the typed reader drops them and reads on. Before, Fast
+// CDR's exception escaped from take_next_sample through Fast DDS (here, in one process, out of the
+// raw writer's Write; from another process it would reach the middleware's receive thread).
+TEST(RawDdsTest, ATypedReaderDropsBytesThatDoNotDecodeAndReadsOn) {
+  LoadSourceProfiles();
+  const uint32_t domain = TestDomainId();
+  Participant typed(domain, "typed"), raw(domain, "raw");
+  std::mutex mutex;
+  std::vector<uint64_t> ids;
+  Reader<topics::HarvestTargets> reader(typed, [&](const auto& t, const auto&) {
+    std::lock_guard<std::mutex> lock(mutex);
+    ids.push_back(t.track_id());
+  });
+  RawWriter writer(raw, topics::HarvestTargets::kName, "asparagus_msgs::msg::dds_::HarvestTarget_", TargetsQos());
+  ASSERT_TRUE(WaitUntil([&] { return writer.MatchedReaders() == 1 && reader.MatchedWriters() == 1; }, 10s));
+  for (const std::vector<uint8_t>& bytes : {WithBadBool(1), WithBadEncapsulation(2), Serialized(Target(3))}) {
+    ASSERT_TRUE(writer.Write(bytes.data(), bytes.size()));
+  }
+  ASSERT_TRUE(WaitUntil([&] {
+    std::lock_guard<std::mutex> lock(mutex);
+    return !ids.empty();
+  }, 10s));
+  std::lock_guard<std::mutex> lock(mutex);
+  EXPECT_EQ(ids, std::vector<uint64_t>{3});
+  EXPECT_EQ(reader.CallbackFailures(), 0u);
 }
 
 TEST(RawDdsTest, DiscoveryReportsAWritersTopicTypeAndQos) {
