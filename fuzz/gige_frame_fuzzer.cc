@@ -24,13 +24,14 @@ config::PixelFormat Format(uint8_t byte) { return static_cast<config::PixelForma
 void Receive(const config::Camera& camera, const StreamBuffer& buffer) {
   static const config::LearnedModel model =
       LoadConfig<config::LearnedModel>(ASPARAGUS_SOURCE_DIR "/camera_node/models/learned_field.pbtxt");
+  // LEARNED maps are a pure function of the frame: one mapper serves every input.
+  static camera::ProbabilityMapper mapper(config::LEARNED, config::MapOptions(), &model);
   std::string problem;
   const std::optional<Frame> frame = FrameFromBuffer(camera, buffer, &problem);
   if (!frame) return fuzz::Refused(problem.c_str());
   CheckFrame(*frame);
   DecodeRgb(*frame);
   BinRgb(*frame);
-  camera::ProbabilityMapper mapper(config::LEARNED, config::MapOptions(), &model);
   cv::Mat map;
   mapper.Compute(*frame, map);
 }

@@ -1,7 +1,7 @@
 // libFuzzer target: recording/mcap.h's readers on arbitrary bytes, as replay reads a file (the
 // summary through the footer, or rebuilt from the start), then every message. A FormatError is
 // the expected answer to bad bytes; anything else (a crash, a sanitizer report, another exception)
-// is a bug. Built and run by scripts/fuzz_mcap.sh.
+// is a bug. Built and run by scripts/fuzz.sh (README.md here).
 #include <cstdint>
 #include <optional>
 

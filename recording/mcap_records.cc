@@ -29,7 +29,7 @@ FormatError::FormatError(uint64_t offset, const std::string& reason)
 
 void MemorySource::Read(uint64_t offset, size_t size, uint8_t* out) const {
   if (offset > size_ || size > size_ - offset) throw std::out_of_range("MemorySource::Read past the end");
-  std::memcpy(out, data_ + offset, size);
+  if (size > 0) std::memcpy(out, data_ + offset, size);  // out may be null for none (an empty record)
 }
 
 namespace detail {

@@ -24,6 +24,7 @@ if [ ${#targets[@]} -eq 0 ]; then
   mapfile -t targets < <(sed -n 's/^asparagus_fuzzer(\([a-z_]*\).*/\1/p' "$top/fuzz/CMakeLists.txt")
 fi
 cmake --build "$out" -j "${ASPARAGUS_JOBS:-2}" --target "${targets[@]}"
+export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1}
 status=0
 for t in "${targets[@]}"; do
   corpus="$out/corpus/$t"

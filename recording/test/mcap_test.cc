@@ -320,6 +320,25 @@ TEST(McapTest, AForeignFileIsNamedAsNotMcap) {
   EXPECT_THROW(ReadSummary(empty), FormatError);
 }
 
+// Found by fuzz/mcap_fuzzer: a Header record of length 0 made MemorySource::Read copy nothing into
+// a null pointer (undefined behaviour, reported by UBSan in the Asan build type). It is refused as
+// a Header too short for its profile.
+TEST(McapTest, AnEmptyHeaderRecordIsAFormatError) {
+  const uint8_t bytes[] = {0x89, 'M', 'C', 'A', 'P', '0', '\r', '\n', 0x01, 0, 0, 0, 0, 0, 0, 0, 0};
+  MemorySource source(bytes, sizeof bytes);
+  try {
+    ReadSummary(source);
+    FAIL() << "no error";
+  } catch (const FormatError& e) {
+    EXPECT_EQ(e.offset(), 17u);
+    EXPECT_NE(e.reason().find("Header"), std::string::npos) << e.what();
+  }
+  uint8_t none = 0;
+  source.Read(17, 0, nullptr);  // nothing to copy: no pointer needed
+  source.Read(17, 0, &none);
+  EXPECT_THROW(source.Read(17, 1, &none), std::out_of_range);
+}
+
 // Without reservation a chunk that does not fit is cut back; the summary then fits where it was.
 TEST(McapTest, AFailingSinkLeavesTheCompleteChunksAndASummary) {
   const std::vector<uint8_t> reference = TestFile(Compression::kNone, 200, 3000);
