@@ -32,6 +32,8 @@ const Hypothesis* Nearest(const FusionResult& r, const Eigen::Vector2d& p, doubl
   }
   return best;
 }
+// A pointer into a temporary result would dangle (found by the Asan build type: a heap-use-after-free).
+const Hypothesis* Nearest(FusionResult&& r, const Eigen::Vector2d& p, double* distance) = delete;
 
 // Seeded spears at least `spacing` apart inside the part of the region all cameras see well.
 std::vector<Stem> RandomSpears(int n, uint64_t seed, double spacing = 0.08) {
@@ -689,6 +691,7 @@ const Arm* LargestWholeArm(const FusionResult& r, int camera) {
   }
   return best;
 }
+const Arm* LargestWholeArm(FusionResult&& r, int camera) = delete;  // would dangle, as Nearest's
 
 // A camera's footprint is not its tile's rectangle: the tile's pixels it does not see are 0. An
 // arm that runs out of sight there is cut as at the tile's border: its length bounds the height
@@ -773,7 +776,8 @@ TEST_F(HypothesesTest, AnUnseenHoleAtAnArmsTipCutsItAndOneFurtherOnDoesNot) {
       t.footprint.spans.push_back({row, 0, static_cast<uint16_t>(tip.x() - 12)});
       t.footprint.spans.push_back({row, static_cast<uint16_t>(tip.x() + 12), width});
     }
-    const Arm* a = LargestWholeArm(finder.Find(holed), 1);
+    const FusionResult r = finder.Find(holed);
+    const Arm* a = LargestWholeArm(r, 1);
     EXPECT_NE(a, nullptr);
     return a && a->truncated;
   };
@@ -940,7 +944,8 @@ TEST_F(HypothesesTest, UprightPriorKeepsShortLeaningSpearsWithin2mm) {
           const Eigen::Vector2d base(-0.1 + 0.1 * i, 0.05);
           const Stem s = testing::LeaningSpear(base, length, lean, i * M_PI / 2 + 0.4, 0.007);
           double d = 0;
-          if (Nearest(finder.Find(RenderInstant(cameras_, {s}, region_, cases)), base, &d) == nullptr) continue;
+          const FusionResult r = finder.Find(RenderInstant(cameras_, {s}, region_, cases));
+          if (Nearest(r, base, &d) == nullptr) continue;
           ++found;
           worst = std::max(worst, d);
         }
