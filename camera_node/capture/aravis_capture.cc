@@ -251,129 +251,136 @@ void AravisCapture::Fault(const std::string& what, CaptureState next) {
 }
 
 void AravisCapture::Run() {
-  std::unique_ptr<Device> device;
-  bool streamed_before = false;
-  TimeNs backoff_ns = options_.reconnect_initial_ns;
-  TimeNs next_attempt_ns = 0;
-  TimeNs last_frame_ns = 0;
-  TimeNs last_stamp_ns = 0;
-  guint64 underruns_seen = 0;
+  Link link;
+  link.backoff_ns = options_.reconnect_initial_ns;
   auto stopping = [&] {
     std::lock_guard<std::mutex> lock(mutex_);
     return stop_;
   };
   while (!stopping()) {
-    const TimeNs now = MonotonicNow();
-    if (!device) {
-      if (now < next_attempt_ns) {
-        std::unique_lock<std::mutex> lock(mutex_);
-        changed_.wait_for(lock, std::chrono::nanoseconds(next_attempt_ns - now),
-                          [&] { return stop_; });
-        continue;
-      }
-      auto opened = std::make_unique<Device>();
-      try {
-        opened->Open(camera_);
-      } catch (const SettingError& e) {
-        Fault(e.what(), CaptureState::kFailed);
-        return;
-      } catch (const std::exception& e) {
-        Fault(std::string("cannot open: ") + e.what(),
-              streamed_before ? CaptureState::kReconnecting : CaptureState::kConnecting);
-        opened.reset();
-        next_attempt_ns = MonotonicNow() + backoff_ns;
-        backoff_ns = std::min(2 * backoff_ns, options_.reconnect_max_ns);
-        continue;
-      }
-      device = std::move(opened);
-      backoff_ns = options_.reconnect_initial_ns;
-      last_frame_ns = MonotonicNow();
-      last_stamp_ns = 0;
-      underruns_seen = 0;
-      {
-        std::lock_guard<std::mutex> lock(mutex_);
-        if (streamed_before) ++status_.reconnects;
-        status_.state = CaptureState::kStreaming;
-      }
-      streamed_before = true;
-      LogInfo("capture", "camera ", camera_.id(), " (", Describe(camera_.aravis()), ") streaming");
+    if (!link.device) {
+      if (!Connect(link)) return;
+      continue;
     }
-
-    ArvBuffer* buffer = arv_stream_timeout_pop_buffer(device->stream, 50'000 /* us */);
+    Device& device = *link.device;
+    ArvBuffer* buffer = arv_stream_timeout_pop_buffer(device.stream, 50'000 /* us */);
     guint64 completed = 0, failures = 0, underruns = 0;
-    arv_stream_get_statistics(device->stream, &completed, &failures, &underruns);
+    arv_stream_get_statistics(device.stream, &completed, &failures, &underruns);
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      status_.underruns += underruns - underruns_seen;
+      status_.underruns += underruns - link.underruns_seen;
     }
-    underruns_seen = underruns;
-    if (device->control_lost) {
-      if (buffer != nullptr) arv_stream_push_buffer(device->stream, buffer);
+    link.underruns_seen = underruns;
+    if (device.control_lost) {
+      if (buffer != nullptr) arv_stream_push_buffer(device.stream, buffer);
       Fault("lost control of the camera (no heartbeat answer)", CaptureState::kReconnecting);
-      Retire(std::move(device));
+      Retire(std::move(link.device));
       continue;
     }
     if (buffer == nullptr) {
-      if (MonotonicNow() - last_frame_ns > options_.stall_timeout_ns) {
-        Fault("no frame for " + std::to_string(ToSeconds(options_.stall_timeout_ns)) +
-                  " s; reconnecting",
+      if (MonotonicNow() - link.last_frame_ns > options_.stall_timeout_ns) {
+        Fault("no frame for " + std::to_string(ToSeconds(options_.stall_timeout_ns)) + " s; reconnecting",
               CaptureState::kReconnecting);
-        Retire(std::move(device));
-        next_attempt_ns = 0;
+        Retire(std::move(link.device));
+        link.next_attempt_ns = 0;
       }
       continue;
     }
-    const ArvBufferStatus status = arv_buffer_get_status(buffer);
-    if (status != ARV_BUFFER_STATUS_SUCCESS) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      ++status_.incomplete_buffers;
-      status_.last_error = "camera " + camera_.id() + ": incomplete buffer (Aravis status " +
-                           std::to_string(static_cast<int>(status)) + ")";
-    } else {
-      StreamBuffer b;
-      b.pixel_format = FromArv(arv_buffer_get_image_pixel_format(buffer));
-      b.width_px = arv_buffer_get_image_width(buffer);
-      b.height_px = arv_buffer_get_image_height(buffer);
-      b.data = arv_buffer_get_data(buffer, &b.size);
-      b.timestamp_ns = static_cast<TimeNs>(arv_buffer_get_timestamp(buffer));
-      b.frame_id = arv_buffer_get_frame_id(buffer);
-      std::string problem;
-      std::optional<Frame> accepted;
-      if (b.timestamp_ns == 0) {
-        // Not taken at a trigger instant (a camera armed but not yet triggered): fusion could
-        // not group it with the other cameras' frames. The camera is alive all the same.
-        last_frame_ns = MonotonicNow();
-        std::lock_guard<std::mutex> lock(mutex_);
-        ++status_.unstamped_frames;
-      } else if (!(accepted = FrameFromBuffer(camera_, b, &problem))) {
-        std::lock_guard<std::mutex> lock(mutex_);
-        ++status_.incomplete_buffers;
-        status_.last_error = problem;
-      } else {
-        Frame frame = std::move(*accepted);
-        uint64_t gap = 0;
-        if (last_stamp_ns != 0 && device->period_ns > 0 && frame.trigger_stamp_ns > last_stamp_ns) {
-          const double periods =
-              static_cast<double>(frame.trigger_stamp_ns - last_stamp_ns) / device->period_ns;
-          if (periods > 1.5) gap = static_cast<uint64_t>(std::llround(periods)) - 1;
-        }
-        last_stamp_ns = frame.trigger_stamp_ns;
-        last_frame_ns = MonotonicNow();
-        {
-          std::lock_guard<std::mutex> lock(mutex_);
-          status_.dropped_frames += gap;
-          ++status_.frames;
-          if (queue_.size() >= options_.queue_capacity) {
-            queue_.pop_front();
-            ++status_.overruns;
-          }
-          queue_.push_back(std::move(frame));
-        }
-        changed_.notify_all();
-      }
-    }
-    arv_stream_push_buffer(device->stream, buffer);
+    TakeBuffer(buffer, link);
+    arv_stream_push_buffer(device.stream, buffer);
   }
+}
+
+bool AravisCapture::Connect(Link& link) {
+  const TimeNs now = MonotonicNow();
+  if (now < link.next_attempt_ns) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    changed_.wait_for(lock, std::chrono::nanoseconds(link.next_attempt_ns - now), [&] { return stop_; });
+    return true;
+  }
+  auto opened = std::make_unique<Device>();
+  try {
+    opened->Open(camera_);
+  } catch (const SettingError& e) {
+    Fault(e.what(), CaptureState::kFailed);
+    return false;
+  } catch (const std::exception& e) {
+    Fault(std::string("cannot open: ") + e.what(),
+          link.streamed_before ? CaptureState::kReconnecting : CaptureState::kConnecting);
+    link.next_attempt_ns = MonotonicNow() + link.backoff_ns;
+    link.backoff_ns = std::min(2 * link.backoff_ns, options_.reconnect_max_ns);
+    return true;
+  }
+  link.device = std::move(opened);
+  link.backoff_ns = options_.reconnect_initial_ns;
+  link.last_frame_ns = MonotonicNow();
+  link.last_stamp_ns = 0;
+  link.underruns_seen = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (link.streamed_before) ++status_.reconnects;
+    status_.state = CaptureState::kStreaming;
+  }
+  link.streamed_before = true;
+  LogInfo("capture", "camera ", camera_.id(), " (", Describe(camera_.aravis()), ") streaming");
+  return true;
+}
+
+void AravisCapture::TakeBuffer(ArvBuffer* buffer, Link& link) {
+  const ArvBufferStatus status = arv_buffer_get_status(buffer);
+  if (status != ARV_BUFFER_STATUS_SUCCESS) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++status_.incomplete_buffers;
+    status_.last_error = "camera " + camera_.id() + ": incomplete buffer (Aravis status " +
+                         std::to_string(static_cast<int>(status)) + ")";
+    return;
+  }
+  StreamBuffer b;
+  b.pixel_format = FromArv(arv_buffer_get_image_pixel_format(buffer));
+  b.width_px = arv_buffer_get_image_width(buffer);
+  b.height_px = arv_buffer_get_image_height(buffer);
+  b.data = arv_buffer_get_data(buffer, &b.size);
+  b.timestamp_ns = static_cast<TimeNs>(arv_buffer_get_timestamp(buffer));
+  b.frame_id = arv_buffer_get_frame_id(buffer);
+  if (b.timestamp_ns == 0) {
+    // Not taken at a trigger instant (a camera armed but not yet triggered): fusion could
+    // not group it with the other cameras' frames. The camera is alive all the same.
+    link.last_frame_ns = MonotonicNow();
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++status_.unstamped_frames;
+    return;
+  }
+  std::string problem;
+  std::optional<Frame> frame = FrameFromBuffer(camera_, b, &problem);
+  if (!frame) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++status_.incomplete_buffers;
+    status_.last_error = problem;
+    return;
+  }
+  Deliver(std::move(*frame), link);
+}
+
+void AravisCapture::Deliver(Frame frame, Link& link) {
+  uint64_t gap = 0;
+  const TimeNs period_ns = link.device->period_ns;
+  if (link.last_stamp_ns != 0 && period_ns > 0 && frame.trigger_stamp_ns > link.last_stamp_ns) {
+    const double periods = static_cast<double>(frame.trigger_stamp_ns - link.last_stamp_ns) / period_ns;
+    if (periods > 1.5) gap = static_cast<uint64_t>(std::llround(periods)) - 1;
+  }
+  link.last_stamp_ns = frame.trigger_stamp_ns;
+  link.last_frame_ns = MonotonicNow();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    status_.dropped_frames += gap;
+    ++status_.frames;
+    if (queue_.size() >= options_.queue_capacity) {
+      queue_.pop_front();
+      ++status_.overruns;
+    }
+    queue_.push_back(std::move(frame));
+  }
+  changed_.notify_all();
 }
 
 }  // namespace asparagus::camera

@@ -10,6 +10,10 @@
 
 #include "camera_node/capture/capture.h"
 
+// Aravis's buffer, declared as arv.h does, so that this header does not pull in GLib.
+struct _ArvBuffer;
+typedef struct _ArvBuffer ArvBuffer;
+
 namespace asparagus::camera {
 
 struct AravisCaptureOptions {
@@ -41,7 +45,23 @@ class AravisCapture : public FrameSource {
 
  private:
   struct Device;
+  // The capture thread's state across (re)connections.
+  struct Link {
+    std::unique_ptr<Device> device;
+    bool streamed_before = false;
+    TimeNs backoff_ns = 0;
+    TimeNs next_attempt_ns = 0;
+    TimeNs last_frame_ns = 0;
+    TimeNs last_stamp_ns = 0;
+    uint64_t underruns_seen = 0;
+  };
   void Run();
+  // Opens the camera when the back-off allows; false when the capture must end (a setting the
+  // camera refuses).
+  bool Connect(Link& link);
+  // One buffer's frame to the queue, or the reason it is none.
+  void TakeBuffer(ArvBuffer* buffer, Link& link);
+  void Deliver(Frame frame, Link& link);
   void Fault(const std::string& what, CaptureState next);
   void Retire(std::unique_ptr<Device> device);
 
