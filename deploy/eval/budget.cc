@@ -52,7 +52,7 @@ class Attribution {
     const auto& o = truth_.object(i);
     const double lean_deg = o.lean_rad() / kDeg;
     if (!Standing(o)) return Cause::kNotStanding;
-    if (wrong_class && NearBoundary(o)) return Cause::kBoundary;
+    if (wrong_class && !FarFromBoundary(o, options_)) return Cause::kBoundary;
     if (o.clump_id() != 0 || HasNeighbour(i)) return Cause::kNeighbour;
     if (lean_deg > budget_.strong_lean_deg) return Cause::kStrongLean;
     if (lean_deg >= budget_.lean_deg) return Cause::kLean;
@@ -63,10 +63,6 @@ class Attribution {
   }
 
  private:
-  bool NearBoundary(const sim::truth::Object& o) const {
-    return std::abs(o.length_m() - options_.harvest_min_m) <= budget_.boundary_margin_m ||
-           std::abs(o.length_m() - options_.harvest_max_m) <= budget_.boundary_margin_m;
-  }
   bool HasNeighbour(int i) const {
     const auto& b = truth_.object(i).base_field_m();
     for (int j = 0; j < truth_.object_size(); ++j) {

@@ -26,8 +26,8 @@ enum class Cause {
 constexpr int kCauses = 8;
 const char* CauseName(Cause cause);
 
+// The budget's own thresholds; "near a limit" is the evaluation's (Options::boundary_margin_m).
 struct BudgetOptions {
-  double boundary_margin_m = 0.005;
   double neighbour_radius_m = 0.04;
   double strong_lean_deg = 10;
   double lean_deg = 5;

@@ -116,12 +116,13 @@ std::vector<Crossing> Crossings(const sim::truth::Truth& truth, const Options& o
   return crossings;
 }
 
+
+}  // namespace
+
 bool FarFromBoundary(const sim::truth::Object& o, const Options& options) {
   return std::abs(o.length_m() - options.harvest_min_m) > options.boundary_margin_m &&
          std::abs(o.length_m() - options.harvest_max_m) > options.boundary_margin_m;
 }
-
-}  // namespace
 
 Options RunOptions(const config::Rig& rig) {
   Options options;

@@ -40,6 +40,9 @@ struct Options {
 // The options of a run on `rig` (its ground region, cutter and harvest window).
 Options RunOptions(const config::Rig& rig);
 
+// Whether the object's true length is more than the margin from both limits of the harvest window.
+bool FarFromBoundary(const sim::truth::Object& o, const Options& options);
+
 // The object whose base is horizontally nearest `point_field` and nearer than `radius_m`, as an
 // index into truth.object(); -1 when none. `distance_m` (optional) receives the distance.
 int NearestBase(const sim::truth::Truth& truth, const Eigen::Vector3d& point_field, double radius_m,
