@@ -1,10 +1,17 @@
 #include "common/node_main.h"
 
+#include <sys/mman.h>
+#include <sys/resource.h>
+
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
+#include <stdexcept>
 #include <exception>
 #include <mutex>
 #include <string>
+#include <vector>
 #include <condition_variable>
 
 #include "common/config.h"
@@ -58,19 +65,38 @@ int RunMain(const char* program, const std::function<int()>& body) {
   }
 }
 
+void LockMemory() {
+  // A page fault on the frame path costs more than a frame period; lock what is mapped and what
+  // will be.
+  if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) return;
+  const int error = errno;
+  rlimit limit{};
+  getrlimit(RLIMIT_MEMLOCK, &limit);
+  const std::string soft = limit.rlim_cur == RLIM_INFINITY ? "unlimited" : std::to_string(limit.rlim_cur >> 10) + " KiB";
+  throw std::runtime_error(std::string("cannot lock its memory (--lock-memory): ") + std::strerror(error) +
+                           "; RLIMIT_MEMLOCK is " + soft +
+                           " (LimitMEMLOCK=infinity in its systemd unit, memlock_mib for the supervisor)");
+}
+
 int RunNodeMain(int argc, char** argv, const char* program, int (*run)(const std::string& config_path)) {
   return RunMain(program, [&]() -> int {
-    if (argc == 2 && (std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h")) {
-      std::printf("usage: %s CONFIG.pbtxt\n  Runs the node on the configuration (deploy/config/%s.pbtxt is the shipped "
-                  "example; config_check checks one). Stops on SIGINT or SIGTERM.\n",
+    std::vector<std::string> args(argv + 1, argv + argc);
+    if (args.size() == 1 && (args[0] == "--help" || args[0] == "-h")) {
+      std::printf("usage: %s [--lock-memory] CONFIG.pbtxt\n  Runs the node on the configuration "
+                  "(deploy/config/%s.pbtxt is the shipped example; config_check checks one). Stops on "
+                  "SIGINT or SIGTERM.\n  --lock-memory  lock its pages in RAM (needs RLIMIT_MEMLOCK above "
+                  "its size)\n",
                   program, program);
       return 0;
     }
-    if (argc != 2 || argv[1][0] == '-') {
-      std::fprintf(stderr, "usage: %s CONFIG.pbtxt\n", program);
+    const bool lock_memory = !args.empty() && args[0] == "--lock-memory";
+    if (lock_memory) args.erase(args.begin());
+    if (args.size() != 1 || args[0].empty() || args[0][0] == '-') {
+      std::fprintf(stderr, "usage: %s [--lock-memory] CONFIG.pbtxt\n", program);
       return kConfigErrorExitCode;
     }
-    return run(argv[1]);
+    if (lock_memory) LockMemory();
+    return run(args[0]);
   });
 }
 

@@ -12,9 +12,13 @@ namespace asparagus {
 // exception prints "<program>: <what>" and returns 1. Installs the SIGINT/SIGTERM handlers first.
 int RunMain(const char* program, const std::function<int()>& body);
 
-// The main of a node executable `program CONFIG.pbtxt`: RunMain around run(config path), with a
-// usage message (exit code 2) for a wrong argument count.
+// The main of a node executable `program [--lock-memory] CONFIG.pbtxt`: RunMain around run(config
+// path), with a usage message (exit code 2) for wrong arguments. --lock-memory locks the
+// process's pages (LockMemory) before it runs.
 int RunNodeMain(int argc, char** argv, const char* program, int (*run)(const std::string& config_path));
+
+// mlockall of every page mapped now and later; throws, naming RLIMIT_MEMLOCK, when refused.
+void LockMemory();
 
 // True once SIGINT or SIGTERM arrived (or RequestShutdown was called).
 bool ShutdownRequested();

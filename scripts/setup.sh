@@ -19,6 +19,7 @@ packages=(
   cyclonedds-dev cyclonedds-tools
   chromium
   iproute2 util-linux procps
+  systemd  # systemd-analyze verify of deploy/systemd (tests/deploy/systemd_units_test.sh)
 )
 
 missing=()

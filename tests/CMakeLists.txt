@@ -123,6 +123,10 @@ gtest_discover_tests(layering_test)
 # Every command prints its usage on --help (exit 0) and names a bad or incomplete option (exit 2).
 add_test(NAME commands_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/commands/commands_test.sh ${PROJECT_BINARY_DIR}/bin)
 
+# The systemd units verify (systemd-analyze), their opt-in real-time lines included.
+add_test(NAME systemd_units_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/deploy/systemd_units_test.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/bin)
+
 # The monitoring tools (monitoring/): bridge, page, asparagus_top, ROS 2 interop.
 add_subdirectory(monitoring)
 

@@ -113,6 +113,8 @@ struct Observed {
   std::vector<std::pair<int64_t, cv::Mat>> images;  // (dataset frame, fused image), decimated
   int64_t last_image_trigger = -100;
   std::map<std::string, std::map<std::string, std::string>> node_figures;
+  // Each process's first report: the CPU it spent starting up is left out of its CPU per unit.
+  std::map<std::string, std::map<std::string, std::string>> first_figures;
   std::map<std::string, std::string> node_messages;
   NodeProgress tracker;  // the tracker's progress: the last instant stepped, targets published
 };
@@ -208,13 +210,27 @@ std::string Figure(const Observed& o, const std::string& node, const std::string
   return k == n->second.end() ? "-" : k->second;
 }
 
-// The process's CPU per unit of work, from one report's cpu_s and count (the same report, so they
-// agree): what the process costs beside its benchmark.
+// The process's CPU per unit of work between its first report and its last (each report's
+// cpu_s and count agree), so that start-up is left out: what the process costs beside its
+// benchmark. The cost including start-up follows in brackets.
 std::string CpuPer(const Observed& o, const std::string& node, const std::string& count_key, const char* unit) {
-  const std::string cpu = Figure(o, node, "cpu_s"), count = Figure(o, node, count_key);
-  if (cpu == "-" || count == "-" || std::atof(count.c_str()) <= 0) return "";
-  char text[96];
-  std::snprintf(text, sizeof text, "; CPU %.2f ms per %s", 1e3 * std::atof(cpu.c_str()) / std::atof(count.c_str()), unit);
+  auto number = [](const std::string& v) { return v == "-" ? -1.0 : std::atof(v.c_str()); };
+  const double cpu = number(Figure(o, node, "cpu_s")), count = number(Figure(o, node, count_key));
+  if (cpu < 0 || count <= 0) return "";
+  double first_cpu = -1, first_count = -1;
+  if (auto f = o.first_figures.find(node); f != o.first_figures.end()) {
+    if (f->second.count("cpu_s") && f->second.count(count_key)) {
+      first_cpu = number(f->second.at("cpu_s"));
+      first_count = number(f->second.at(count_key));
+    }
+  }
+  char text[128];
+  if (first_cpu >= 0 && count > first_count) {
+    std::snprintf(text, sizeof text, "; CPU %.2f ms per %s (%.2f with start-up)",
+                  1e3 * (cpu - first_cpu) / (count - first_count), unit, 1e3 * cpu / count);
+  } else {
+    std::snprintf(text, sizeof text, "; CPU %.2f ms per %s with start-up", 1e3 * cpu / count, unit);
+  }
   return text;
 }
 
@@ -302,6 +318,7 @@ int Run(const Args& args) {
     for (const auto& s : m.status()) {
       o.node_messages[s.name()] = s.message();
       for (const auto& kv : s.values()) o.node_figures[s.name()][kv.key()] = kv.value();
+      if (!o.first_figures.count(s.name())) o.first_figures[s.name()] = o.node_figures[s.name()];
     }
   });
 

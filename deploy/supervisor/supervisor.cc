@@ -1,7 +1,9 @@
 #include "deploy/supervisor/supervisor.h"
 
 #include <fcntl.h>
+#include <sched.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -13,6 +15,7 @@
 #include <cstring>
 #include <thread>
 
+#include "common/config.h"
 #include "common/log.h"
 
 namespace asparagus::deploy {
@@ -25,7 +28,55 @@ std::string DescribeExit(int status) {
   return "status " + std::to_string(status);
 }
 
+namespace {
+
+// Applies the process's real-time settings to the calling process (the child, before exec): the
+// first that fails, as a message; empty when all applied.
+std::string ApplyRealTime(const config::SupervisedProcess& spec) {
+  auto failed = [](const std::string& what) { return "cannot " + what + ": " + std::strerror(errno); };
+  if (spec.cpu_size() > 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    for (uint32_t cpu : spec.cpu()) CPU_SET(cpu, &set);
+    if (sched_setaffinity(0, sizeof set, &set) != 0) return failed("set its CPU affinity");
+  }
+  if (spec.has_nice() && setpriority(PRIO_PROCESS, 0, spec.nice()) != 0) {
+    return failed("set nice " + std::to_string(spec.nice()));
+  }
+  if (spec.has_fifo_priority()) {
+    sched_param param{};
+    param.sched_priority = static_cast<int>(spec.fifo_priority());
+    if (sched_setscheduler(0, SCHED_FIFO, &param) != 0) {
+      return failed("run under SCHED_FIFO at priority " + std::to_string(spec.fifo_priority()));
+    }
+  }
+  if (spec.has_memlock_mib()) {
+    const rlim_t bytes = static_cast<rlim_t>(spec.memlock_mib()) << 20;
+    const rlimit limit{bytes, bytes};
+    if (setrlimit(RLIMIT_MEMLOCK, &limit) != 0) {
+      return failed("set RLIMIT_MEMLOCK to " + std::to_string(spec.memlock_mib()) + " MiB");
+    }
+  }
+  return "";
+}
+
+// A CPU that this machine does not have is a configuration error, found before anything starts.
+void CheckCpus(const config::SupervisorConfig& config) {
+  const long cpus = sysconf(_SC_NPROCESSORS_CONF);
+  for (const auto& p : config.process()) {
+    for (uint32_t cpu : p.cpu()) {
+      if (cpu >= static_cast<uint32_t>(cpus) || cpu >= CPU_SETSIZE) {
+        throw ConfigError("process \"" + p.name() + "\": cpu " + std::to_string(cpu) +
+                          " does not exist (this machine has CPUs 0-" + std::to_string(cpus - 1) + ")\n");
+      }
+    }
+  }
+}
+
+}  // namespace
+
 Supervisor::Supervisor(config::SupervisorConfig config) : config_(std::move(config)) {
+  CheckCpus(config_);
   for (const auto& p : config_.process()) children_.push_back(Child{p});
 }
 
@@ -59,6 +110,11 @@ void Supervisor::Start(Child& child) {
       }
     }
     for (const std::string& kv : child.spec.env()) putenv(strdup(kv.c_str()));
+    const std::string refused = ApplyRealTime(child.spec);
+    if (!refused.empty()) {
+      std::fprintf(stderr, "supervisor: %s: %s\n", child.spec.name().c_str(), refused.c_str());
+      _exit(126);
+    }
     std::vector<char*> argv;
     for (std::string& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);

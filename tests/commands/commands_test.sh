@@ -51,6 +51,18 @@ while read -r command flag; do
     echo "$out" | grep -qF -- "$flag" || fail "$command $flag (no value): the message does not name $flag: $out"
   fi
 done <<< "$commands"
+# --lock-memory (deploy/README.md, "Real time"): as root (CAP_IPC_LOCK) the lock holds and the node
+# goes on to its configuration (exit 2 for a missing file); as an unprivileged user under an 8 MiB
+# RLIMIT_MEMLOCK it is refused, naming the limit (exit 1).
+for node in camera_node fusion_node tracker_node calib_node; do
+  out=$(timeout 20 "$bin/$node" --lock-memory /nonexistent.pbtxt 2>&1); code=$?
+  [ "$code" -eq 2 ] && echo "$out" | grep -qF "cannot open the configuration file" ||
+    fail "$node --lock-memory as root: exit code $code: $out"
+  out=$(prlimit --memlock=8388608:8388608 setpriv --reuid=65534 --regid=65534 --clear-groups \
+        timeout 20 "$bin/$node" --lock-memory /nonexistent.pbtxt 2>&1); code=$?
+  [ "$code" -eq 1 ] && echo "$out" | grep -qF "cannot lock its memory (--lock-memory): Cannot allocate memory; RLIMIT_MEMLOCK is 8192 KiB" ||
+    fail "$node --lock-memory unprivileged: exit code $code: $out"
+done
 # No command is forgotten: every executable built is listed above, or is a test, a benchmark or a
 # test's helper process.
 helpers="interop_publisher ros2_listen"

@@ -1,6 +1,7 @@
 // The supervisor with real processes: restarts with back-off, ends with the done process, stops
 // every process, and kills the one that ignores SIGINT.
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -123,6 +124,79 @@ TEST_F(SupervisorTest, MissingProgramIsReportedAsExit127) {
   )";
   Supervisor supervisor(Parse(text));
   EXPECT_EQ(supervisor.Run([] { return false; }), 127);
+}
+
+std::string ReadFile(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// The process reports its own CPU set, nice value, scheduler and memlock limit.
+std::string Probe(const std::string& name, const std::string& log, const std::string& settings) {
+  return "process { name: \"" + name + "\" restart: false log_file: \"" + log + "\" " + settings +
+         R"sh( argv: ["sh", "-c", "grep Cpus_allowed_list /proc/self/status; echo nice $(nice); chrt -p $$; echo memlock $(ulimit -l)"] })sh";
+}
+
+// The tests run as root (scripts/test.sh installs packages), which may apply every setting.
+TEST_F(SupervisorTest, RealTimeSettingsReachTheProcess) {
+  const std::string tuned = (dir_ / "tuned").string(), plain = (dir_ / "plain").string();
+  Supervisor supervisor(Parse(Probe("plain", plain, "") + "\n" +
+                              Probe("tuned", tuned, "cpu: [0] nice: 5 fifo_priority: 1 memlock_mib: 3") + R"(
+    done_when_exits: "tuned"
+    restart_backoff_s: 0.01
+    max_backoff_s: 0.05
+    stop_timeout_s: 5
+  )"));
+  ASSERT_EQ(supervisor.Run([] { return false; }), 0) << ReadFile(tuned);
+  const std::string got = ReadFile(tuned);
+  EXPECT_NE(got.find("Cpus_allowed_list:\t0\n"), std::string::npos) << got;
+  EXPECT_NE(got.find("nice 5\n"), std::string::npos) << got;
+  EXPECT_NE(got.find("scheduling policy: SCHED_FIFO"), std::string::npos) << got;
+  EXPECT_NE(got.find("scheduling priority: 1\n"), std::string::npos) << got;
+  EXPECT_NE(got.find("memlock 3072\n"), std::string::npos) << got;
+  // Without settings the same probe reports the defaults, so each check above can fail.
+  const std::string defaults = ReadFile(plain);
+  EXPECT_NE(defaults.find("nice 0\n"), std::string::npos) << defaults;
+  EXPECT_NE(defaults.find("scheduling policy: SCHED_OTHER"), std::string::npos) << defaults;
+  if (sysconf(_SC_NPROCESSORS_ONLN) > 1) {
+    EXPECT_EQ(defaults.find("Cpus_allowed_list:\t0\n"), std::string::npos) << defaults;
+  }
+}
+
+// A setting the supervisor is not allowed to apply stops that process with exit code 126 and the
+// reason in its log, instead of running it without the setting.
+TEST_F(SupervisorTest, ARefusedSettingIsExit126WithTheReason) {
+  const std::string log = (dir_ / "log").string();
+  std::filesystem::permissions(dir_, std::filesystem::perms::all);
+  const auto config = Parse(Probe("rt", log, "fifo_priority: 50") + R"(
+    done_when_exits: "rt"
+    restart_backoff_s: 0.01
+    max_backoff_s: 0.05
+    stop_timeout_s: 5
+  )");
+  // As an unprivileged user, in a child, so that the test process keeps root.
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    if (setgid(65534) != 0 || setuid(65534) != 0) _exit(99);
+    Supervisor supervisor(config);
+    _exit(supervisor.Run([] { return false; }));
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 126);
+  EXPECT_EQ(ReadFile(log),
+            "supervisor: rt: cannot run under SCHED_FIFO at priority 50: Operation not permitted\n");
+}
+
+TEST_F(SupervisorTest, ACpuTheMachineLacksIsAConfigurationError) {
+  try {
+    Supervisor supervisor(Parse(Probe("rt", "/dev/null", "cpu: [4000]") + "restart_backoff_s: 0.01 max_backoff_s: 0.05 stop_timeout_s: 1"));
+    FAIL() << "accepted cpu 4000";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("process \"rt\": cpu 4000 does not exist"), std::string::npos) << e.what();
+  }
 }
 
 TEST(DescribeExitTest, NamesCodesAndSignals) {
