@@ -175,7 +175,10 @@ class CameraFeed {
     if (mode == 1 && source == kSoftwareTriggerSource) return;
     arv_fake_camera_write_register(fake_, ARV_FAKE_CAMERA_REGISTER_TRIGGER_MODE, 1);
     arv_fake_camera_write_register(fake_, ARV_FAKE_CAMERA_REGISTER_TRIGGER_SOURCE, kSoftwareTriggerSource);
-    arv_fake_camera_set_trigger_frequency(fake_, 1000.0);
+    // Aravis' fake camera checks for a software trigger once per 1 / frequency and spins through
+    // the last millisecond before each check: at 1000 Hz every camera thread spun all the time,
+    // stealing a core from the nodes under test. At 100 Hz a release waits 5 ms on average.
+    arv_fake_camera_set_trigger_frequency(fake_, kLockstepPollHz);
   }
 
   // A stream gets every released trigger once, in order, from the newest released when it began.
@@ -395,6 +398,7 @@ class CameraFeed {
   static constexpr int64_t kMaxCatchUpUs = 250'000;
   // The fake camera's TriggerSource value of "Software".
   static constexpr guint32 kSoftwareTriggerSource = 1;
+  static constexpr double kLockstepPollHz = 100;
   std::atomic<bool> past_end_{false};
   std::atomic<bool> streamed_{false};
 };
