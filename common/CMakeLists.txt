@@ -3,7 +3,7 @@ asparagus_proto_library(asparagus_config_proto config/options.proto config/rig.p
   config/features.proto
   config/pacing.proto)
 
-add_library(asparagus_common STATIC config.cc endpoint_qos.cc geometry.cc lockstep.cc log.cc node_main.cc rig.cc stats.cc
+add_library(asparagus_common STATIC clock_jump.cc config.cc endpoint_qos.cc geometry.cc lockstep.cc log.cc node_main.cc rig.cc stats.cc
   time.cc worker.cc)
 target_include_directories(asparagus_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(asparagus_common PUBLIC asparagus_config_proto Eigen3::Eigen Threads::Threads)

@@ -5,6 +5,7 @@
 #include <utility>
 #include <vector>
 
+#include "common/clock_jump.h"
 #include "common/dds.h"
 #include "common/stats.h"
 #include "common/time.h"
@@ -33,11 +34,17 @@ class DiagnosticsPublisher {
  public:
   // `name` identifies the node ("camera_node/cam0"), `hardware_id` what it serves (a serial).
   DiagnosticsPublisher(Participant& participant, std::string name, std::string hardware_id);
-  // Every report ends with `cpu_s`, the process's CPU time so far (ProcessCpuNow), so that the
-  // monitor can set each process's CPU per instant beside its benchmark.
+  // `stamp` is the wall clock now. Every report carries `wall_clock_jumps` and
+  // `wall_clock_last_jump_s` (ClockJumpDetector between reports; for kJumpWarningNs after a jump
+  // the report is at least a warning that names it) and ends with `cpu_s`, the process's CPU
+  // time so far (ProcessCpuNow), so that the monitor can set each process's CPU per instant
+  // beside its benchmark.
   void Publish(TimeNs stamp, Health level, const std::string& message, const DiagnosticValues& values);
 
+  static constexpr TimeNs kJumpWarningNs = 10 * kNsPerSecond;
+
  private:
+  ClockJumpDetector clock_;
   Writer<topics::Diagnostics> writer_;
   std::string name_;
   std::string hardware_id_;

@@ -5,7 +5,7 @@ target_link_libraries(asparagus_test_support PUBLIC asparagus_dds GTest::gtest)
 target_compile_definitions(asparagus_test_support PUBLIC ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(asparagus_test_support)
 
-add_executable(common_test common/config_test.cc common/features_test.cc common/geometry_test.cc
+add_executable(common_test common/clock_jump_test.cc common/config_test.cc common/features_test.cc common/geometry_test.cc
   common/frame_decode_test.cc common/lockstep_test.cc common/stamp_joiner_test.cc
   common/stats_test.cc common/worker_test.cc)
 target_link_libraries(common_test PRIVATE asparagus_common asparagus_features asparagus_frame asparagus_test_support
@@ -41,6 +41,17 @@ add_executable(supervisor_test deploy/supervisor_test.cc)
 target_link_libraries(supervisor_test PRIVATE asparagus_supervisor GTest::gtest_main)
 asparagus_warnings(supervisor_test)
 gtest_discover_tests(supervisor_test)
+
+# A wall-clock step on a real tracker_node (libfaketime), reported in its diagnostics.
+find_file(ASPARAGUS_FAKETIME_LIB libfaketime.so.1 PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/faketime
+          /usr/lib/faketime NO_DEFAULT_PATH)
+add_executable(clock_jump_test deploy/clock_jump_test.cc)
+target_link_libraries(clock_jump_test PRIVATE asparagus_test_support GTest::gtest_main)
+target_compile_definitions(clock_jump_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  ASPARAGUS_BINARY_DIR="${PROJECT_BINARY_DIR}" ASPARAGUS_FAKETIME_LIB="${ASPARAGUS_FAKETIME_LIB}")
+add_dependencies(clock_jump_test tracker_node)
+asparagus_warnings(clock_jump_test)
+gtest_discover_tests(clock_jump_test PROPERTIES TIMEOUT 120)
 
 # The error budget (deploy/eval/budget.h) on hand-made truths, and eval_budget's bad inputs.
 add_executable(eval_budget_test deploy/eval_budget_test.cc)

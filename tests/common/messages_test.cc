@@ -337,6 +337,38 @@ TEST(MessagesTest, EveryDiagnosticsReportCarriesTheProcessCpu) {
   EXPECT_LT(cpu_s[1] - cpu_s[0], 5.0);
 }
 
+// A step of the wall clock between two reports (the stamp is the wall clock) turns the second into
+// a warning that names it, with the step among the figures; cpu_s stays last.
+TEST(MessagesTest, AWallClockStepMakesTheNextReportAWarningNamingIt) {
+  LoadSourceProfiles();
+  const uint32_t domain = TestDomainId();
+  dds::Participant participant(domain, "diagnostics_clock");
+  std::mutex mutex;
+  std::vector<diagnostic_msgs::msg::DiagnosticStatus> got;
+  dds::Reader<topics::Diagnostics> reader(participant, [&](const auto& array, const auto&) {
+    std::lock_guard<std::mutex> lock(mutex);
+    got.push_back(array.status().at(0));
+  });
+  dds::DiagnosticsPublisher publisher(participant, "test_node", "");
+  ASSERT_TRUE(WaitUntil([&] { return reader.MatchedWriters() > 0; }, 10s));
+  publisher.Publish(WallClockNow(), dds::Health::kOk, "tracking", dds::DiagnosticValues());
+  publisher.Publish(WallClockNow() + FromSeconds(3600), dds::Health::kOk, "tracking", dds::DiagnosticValues());
+  ASSERT_TRUE(WaitUntil([&] { std::lock_guard<std::mutex> lock(mutex); return got.size() == 2; }, 10s));
+  std::lock_guard<std::mutex> lock(mutex);
+  auto value = [](const diagnostic_msgs::msg::DiagnosticStatus& s, const std::string& key) {
+    for (const auto& kv : s.values()) if (kv.key() == key) return kv.value();
+    return std::string("absent");
+  };
+  EXPECT_EQ(got[0].level(), static_cast<uint8_t>(dds::Health::kOk));
+  EXPECT_EQ(got[0].message(), "tracking");
+  EXPECT_EQ(value(got[0], "wall_clock_jumps"), "0");
+  EXPECT_EQ(got[1].level(), static_cast<uint8_t>(dds::Health::kWarn));
+  EXPECT_EQ(got[1].message().rfind("tracking; the wall clock jumped by +3600.0", 0), 0u) << got[1].message();
+  EXPECT_EQ(value(got[1], "wall_clock_jumps"), "1");
+  EXPECT_NEAR(std::stod(value(got[1], "wall_clock_last_jump_s")), 3600, 0.5);
+  EXPECT_EQ(got[1].values().back().key(), "cpu_s");
+}
+
 // The calibration is transient local: a reader that joins after the write still gets the last one.
 TEST(MessagesTest, LateJoinerGetsTheCurrentCalibration) {
   LoadSourceProfiles();
