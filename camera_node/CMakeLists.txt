@@ -35,6 +35,13 @@ asparagus_warnings(camera_test)
 gtest_discover_tests(camera_test)
 add_subdirectory(capture)
 
+# The steady-state frame path allocates nothing (a counting malloc: its own executable).
+add_executable(camera_allocation_test test/allocation_test.cc)
+target_link_libraries(camera_allocation_test PRIVATE asparagus_camera asparagus_dds GTest::gtest_main)
+target_compile_definitions(camera_allocation_test PRIVATE MODEL_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models")
+asparagus_warnings(camera_allocation_test)
+gtest_discover_tests(camera_allocation_test)
+
 # Maps against simulator truth (renders a short labelled sequence with sim_render).
 add_executable(camera_sim_truth_test test/sim_truth_test.cc)
 target_link_libraries(camera_sim_truth_test PRIVATE asparagus_camera_tools GTest::gtest_main)

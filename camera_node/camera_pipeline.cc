@@ -53,7 +53,7 @@ std::shared_ptr<const GroundWarp> CameraPipeline::WarpFor(TimeNs stamp_ns) {
   return warp_;
 }
 
-GroundTile CameraPipeline::Process(const Frame& frame) {
+void CameraPipeline::Process(const Frame& frame, GroundTile* tile) {
   const std::shared_ptr<const GroundWarp> warp = WarpFor(frame.trigger_stamp_ns);
   const CameraCalibration& calibration = warp->calibration();
   if (frame.camera_id != calibration.camera_id)
@@ -72,17 +72,15 @@ GroundTile CameraPipeline::Process(const Frame& frame) {
     map_ = map_storage_.rowRange(0, map_rows);
   }
   mapper_.Compute(frame, map_);
-  GroundTile tile;
-  tile.camera_id = frame.camera_id;
-  tile.trigger_stamp_ns = frame.trigger_stamp_ns;
-  tile.frame_index = frame.frame_index;
-  tile.calibration_version = calibration.calibration_version;
-  tile.grid = warp->tile_grid();
-  tile.camera_position_rig = warp->camera_position_rig();
-  tile.footprint = warp->footprint();
-  tile.working_threshold = static_cast<uint8_t>(mapper_.working_threshold());
-  warp->Apply(map_, tile.probability);
-  return tile;
+  tile->camera_id = frame.camera_id;
+  tile->trigger_stamp_ns = frame.trigger_stamp_ns;
+  tile->frame_index = frame.frame_index;
+  tile->calibration_version = calibration.calibration_version;
+  tile->grid = warp->tile_grid();
+  tile->camera_position_rig = warp->camera_position_rig();
+  tile->footprint = warp->footprint();
+  tile->working_threshold = static_cast<uint8_t>(mapper_.working_threshold());
+  warp->Apply(map_, tile->probability);
 }
 
 }  // namespace asparagus::camera

@@ -27,9 +27,11 @@ class CameraPipeline {
   // `warp` must be built with kMapBinning for this camera.
   CameraPipeline(ProbabilityMapper mapper, std::shared_ptr<const GroundWarp> warp);
 
-  // The tile of one frame (frame thread). Throws std::invalid_argument on a malformed frame or
-  // one whose size or camera differs from the calibration's.
-  GroundTile Process(const Frame& frame);
+  // The tile of one frame into *tile (frame thread). Its buffers are reused: once they have this
+  // camera's sizes a frame allocates nothing (camera_node/test/allocation_test.cc). Throws
+  // std::invalid_argument on a malformed frame or one whose size or camera differs from the
+  // calibration's.
+  void Process(const Frame& frame, GroundTile* tile);
 
   // Swaps in a warp built for a new calibration, for the frames stamped `apply_from_ns` and later
   // (RigCalibration.apply_from; 0: the next frame); safe from any thread while Process runs.

@@ -201,7 +201,8 @@ void GroundWarp::Apply(const cv::Mat& map, cv::Mat& tile) const {
   // Offsets assume rows of map_width_ bytes.
   const cv::Mat dense = map.isContinuous() ? map : map.clone();
   tile.create(tile_grid_.height_px, tile_grid_.width_px, CV_8UC1);
-  tile.setTo(0);
+  // Row by row, not setTo: cv::Mat::setTo allocates on every call, and the frame path must not.
+  for (int v = 0; v < tile.rows; ++v) std::memset(tile.ptr<uint8_t>(v), 0, tile.cols);
   const uint8_t* m = dense.ptr<uint8_t>();
   const int w = map_width_;
   // The gathers read 4 bytes at the bottom-right neighbour pair: 2 past the map's last pixel

@@ -76,6 +76,12 @@ Track FromMsg(const asparagus_msgs::msg::Track& m) {
 
 asparagus_msgs::msg::GroundTile ToMsg(const GroundTile& tile) {
   asparagus_msgs::msg::GroundTile m;
+  ToMsg(tile, &m);
+  return m;
+}
+
+void ToMsg(const GroundTile& tile, asparagus_msgs::msg::GroundTile* out) {
+  asparagus_msgs::msg::GroundTile& m = *out;
   m.header().stamp(ToMsgTime(tile.trigger_stamp_ns));
   m.header().frame_id("rig");
   m.camera_id(tile.camera_id);
@@ -98,7 +104,6 @@ asparagus_msgs::msg::GroundTile ToMsg(const GroundTile& tile) {
     m.seen()[i].end(s.end);
   }
   m.working_threshold(tile.working_threshold);
-  return m;
 }
 
 GroundTile FromMsg(const asparagus_msgs::msg::GroundTile& m) {

@@ -14,6 +14,8 @@
 namespace asparagus {
 
 asparagus_msgs::msg::GroundTile ToMsg(const GroundTile& tile);
+// The same into *msg, reusing its buffers: the frame path's (no allocation once they are sized).
+void ToMsg(const GroundTile& tile, asparagus_msgs::msg::GroundTile* msg);
 // The tile's bytes are copied. Data whose length is not the region's comes out as a 1 x length
 // image, which a reader's checks then refuse (fusion's TileSynchroniser: wrong size).
 GroundTile FromMsg(const asparagus_msgs::msg::GroundTile& msg);

@@ -121,7 +121,8 @@ SimRun RunSimulation(const SimRunOptions& o) {
       frame.frame_index = static_cast<uint64_t>(f.index);
       frame.pixel_format = rig.camera(c).pixel_format();
       frame.raw = image.raw;
-      GroundTile tile = pipelines[c]->Process(frame);
+      GroundTile tile;
+      pipelines[c]->Process(frame, &tile);
       if (o.label_maps) {
         label_mask.create(image.labels.size(), CV_8UC1);
         for (int v = 0; v < label_mask.rows; ++v) {

@@ -159,14 +159,19 @@ int Run(const std::string& config_path) {
   publish_progress([](NodeProgress&) {});
   LogInfo(kComponent, id, ": started (", setup.rig.camera_size(), " cameras in the rig)");
 
+  // Reused from frame to frame: their buffers keep their sizes, so a frame allocates nothing
+  // until the write (camera_node/test/allocation_test.cc).
+  GroundTile tile;
+  asparagus_msgs::msg::GroundTile tile_msg;
   while (!ShutdownRequested()) {
     std::optional<Frame> frame = source->Next(FromSeconds(0.1));
     const CaptureStatus status = source->Status();
     if (frame) {
       const TimeNs t0 = MonotonicNow();
       try {
-        const GroundTile tile = pipeline.Process(*frame);
-        tiles.Write(ToMsg(tile));
+        pipeline.Process(*frame, &tile);
+        ToMsg(tile, &tile_msg);
+        tiles.Write(tile_msg);
         ++published;
         ++window_frames;
         const TimeNs t1 = MonotonicNow();

@@ -51,6 +51,13 @@ ProbabilityMapper Chroma() {
   return ProbabilityMapper(config::CHROMA, o);
 }
 
+// The tile of one frame, for tests that take one at a time.
+GroundTile TileOf(CameraPipeline& pipeline, const Frame& frame) {
+  GroundTile tile;
+  pipeline.Process(frame, &tile);
+  return tile;
+}
+
 // The centroid of the tile around a ground point, as a ground point.
 Eigen::Vector2d CentroidNear(const GroundTile& tile, const Eigen::Vector2d& g, int half = 25) {
   const Eigen::Vector2d uv = tile.grid.ToPixel(g);
@@ -68,7 +75,7 @@ TEST(CameraPipeline, GroundPointsLandWithinOneMillimetre) {
   CameraPipeline pipeline(Chroma(), GroundWarp::Build(c, TestRegion(), kMapBinning));
   const std::vector<Eigen::Vector2d> pixels = {{22, 22},   {617, 22},  {22, 457}, {617, 457},
                                                {320, 240}, {160, 120}, {480, 360}};
-  const GroundTile tile = pipeline.Process(GreenDiscs(pixels, 6, 3));
+  const GroundTile tile = TileOf(pipeline, GreenDiscs(pixels, 6, 3));
   EXPECT_EQ(tile.camera_id, "cam0");
   EXPECT_EQ(tile.frame_index, 3u);
   EXPECT_EQ(tile.trigger_stamp_ns, 1'054'545'454);
@@ -90,7 +97,7 @@ TEST(CameraPipeline, RebuildsTheWarpWhenTheCalibrationChanges) {
   const auto nominal = TestCalibration();
   CameraPipeline pipeline(Chroma(), GroundWarp::Build(nominal, TestRegion(), kMapBinning));
   const Frame frame = GreenDiscs({{300, 200}}, 6, 1);
-  const GroundTile before = pipeline.Process(frame);
+  const GroundTile before = TileOf(pipeline, frame);
 
   const auto moved = TestCalibration(0.03, 7);
   std::shared_ptr<const GroundWarp> rebuilt;
@@ -98,7 +105,7 @@ TEST(CameraPipeline, RebuildsTheWarpWhenTheCalibrationChanges) {
   builder.join();
   const auto old_warp = pipeline.warp();
   pipeline.SetWarp(rebuilt);
-  const GroundTile after = pipeline.Process(frame);
+  const GroundTile after = TileOf(pipeline, frame);
 
   EXPECT_EQ(before.calibration_version, 0u);
   EXPECT_EQ(after.calibration_version, 7u);
@@ -116,19 +123,19 @@ TEST(CameraPipeline, ANewWarpAppliesFromItsStampOn) {
   const Frame f1 = GreenDiscs({}, 1, 1), f2 = GreenDiscs({}, 1, 2), f3 = GreenDiscs({}, 1, 3);
   pipeline.SetWarp(GroundWarp::Build(TestCalibration(0.01, 4), TestRegion(), kMapBinning), f3.trigger_stamp_ns);
   pipeline.SetWarp(GroundWarp::Build(TestCalibration(0.02, 5), TestRegion(), kMapBinning), f2.trigger_stamp_ns);
-  EXPECT_EQ(pipeline.Process(f1).calibration_version, 0u);
-  EXPECT_EQ(pipeline.Process(f2).calibration_version, 5u);
-  EXPECT_EQ(pipeline.Process(f3).calibration_version, 5u);
+  EXPECT_EQ(TileOf(pipeline, f1).calibration_version, 0u);
+  EXPECT_EQ(TileOf(pipeline, f2).calibration_version, 5u);
+  EXPECT_EQ(TileOf(pipeline, f3).calibration_version, 5u);
 }
 
 TEST(CameraPipeline, RejectsFramesOfAnotherCameraOrSize) {
   CameraPipeline pipeline(Chroma(), GroundWarp::Build(TestCalibration(), TestRegion(), kMapBinning));
   Frame other = GreenDiscs({}, 1, 0);
   other.camera_id = "cam1";
-  EXPECT_THROW(pipeline.Process(other), std::invalid_argument);
+  EXPECT_THROW(TileOf(pipeline, other), std::invalid_argument);
   Frame small = GreenDiscs({}, 1, 0);
   small.raw = small.raw(cv::Rect(0, 0, 320, 240)).clone();
-  EXPECT_THROW(pipeline.Process(small), std::invalid_argument);
+  EXPECT_THROW(TileOf(pipeline, small), std::invalid_argument);
 }
 
 }  // namespace

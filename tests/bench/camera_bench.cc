@@ -86,7 +86,7 @@ void FrameToTile(benchmark::State& state, config::MapMethod method, bool field =
                                             kMapBinning));
   GroundTile tile;
   for (auto _ : state) {
-    tile = pipeline.Process(frame);
+    pipeline.Process(frame, &tile);
     benchmark::DoNotOptimize(tile.probability.data);
   }
   state.counters["tile_px"] = tile.probability.total();

@@ -171,7 +171,8 @@ TEST_F(CameraNodeTest, TilesFromAGigECameraMatchTheLibraryBitForBit) {
     frame.trigger_stamp_ns = it->first;
     frame.pixel_format = config::BAYER_RG8;
     frame.raw = *LabBed().frames->Frame(0, t);
-    const GroundTile expected = pipeline.Process(frame);
+    GroundTile expected;
+    pipeline.Process(frame, &expected);
     EXPECT_EQ(tile.camera_id(), "cam0");
     EXPECT_EQ(tile.calibration_version(), 0u);
     EXPECT_EQ(tile.region().width_px(), static_cast<uint32_t>(expected.grid.width_px));

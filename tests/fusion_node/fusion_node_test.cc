@@ -70,7 +70,7 @@ const Bed& LabBed() {
         frame.frame_index = static_cast<uint64_t>(t);
         frame.pixel_format = b.simulation.rig.camera(c).pixel_format();
         frame.raw = renderer.Render(b.simulation.frames[t], c).raw;
-        instant.push_back(pipelines[c]->Process(frame));
+        pipelines[c]->Process(frame, &instant.emplace_back());
       }
       b.tiles.push_back(std::move(instant));
     }
