@@ -19,6 +19,7 @@
 #include "camera_node/probability_map.h"
 #include "camera_node/tools/evaluation.h"
 #include "common/config.h"
+#include "common/node_main.h"
 
 namespace {
 
@@ -168,10 +169,5 @@ int Run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  try {
-    return Run(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "camera_separation: %s\n", e.what());
-    return 1;
-  }
+  return asparagus::RunMain("camera_separation", [&] { return Run(argc, argv); });
 }

@@ -39,6 +39,7 @@
 #include "common/frame_decode.h"
 #include "camera_node/probability_map.h"
 #include "camera_node/tools/evaluation.h"
+#include "common/node_main.h"
 
 namespace {
 
@@ -358,10 +359,5 @@ int Run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  try {
-    return Run(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "camera_train: %s\n", e.what());
-    return 1;
-  }
+  return asparagus::RunMain("camera_train", [&] { return Run(argc, argv); });
 }
