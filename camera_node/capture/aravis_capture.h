@@ -23,7 +23,8 @@ struct AravisCaptureOptions {
   TimeNs reconnect_initial_ns = 100'000'000;
   TimeNs reconnect_max_ns = 5 * kNsPerSecond;
   // Frames waiting for the consumer; beyond it the oldest is discarded (counted as overrun).
-  size_t queue_capacity = 4;
+  // The rig's AravisSource.frame_queue_frames (1: the newest frame only).
+  size_t queue_capacity = 1;
 };
 
 // Opens the camera of `camera.aravis()` (by serial, address or both), applies the settings —

@@ -81,6 +81,7 @@ std::unique_ptr<FrameSource> OpenFrameSource(const config::Camera& camera,
   if (camera.has_aravis()) {
     AravisCaptureOptions options;
     options.stall_timeout_ns = FromSeconds(camera.aravis().stall_timeout_s());
+    options.queue_capacity = camera.aravis().frame_queue_frames();
     return std::make_unique<AravisCapture>(camera, options);
   }
   if (camera.has_dataset()) {

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <thread>
 
 #include "camera_node/capture/aravis_capture.h"
 #include "camera_node/capture/dataset_replay.h"
@@ -100,7 +101,10 @@ TEST(AravisCapture, UntriggeredFramesAreDroppedAndBothCamerasStartAtTriggerZero)
   CameraServer server({{"TOGA", "127.0.0.2", 160, 120, config::MONO8},
                        {"TOGB", "127.0.0.3", 160, 120, config::MONO8}},
                       frames, options);
-  AravisCapture a(AravisCamera("", "127.0.0.2", 160, 120, config::MONO8), FastFaults());
+  // a is not read while b opens its camera: a queue of 4 holds a's trigger 0 meanwhile.
+  AravisCaptureOptions queued = FastFaults();
+  queued.queue_capacity = 4;
+  AravisCapture a(AravisCamera("", "127.0.0.2", 160, 120, config::MONO8), queued);
   // 20 periods: longer than the stall timeout (300 ms).
   ASSERT_TRUE(WaitStatus(a, [](const CaptureStatus& s) { return s.unstamped_frames >= 20; }, 10.0))
       << a.Status().last_error;
@@ -118,6 +122,32 @@ TEST(AravisCapture, UntriggeredFramesAreDroppedAndBothCamerasStartAtTriggerZero)
   EXPECT_EQ(Fnv1a(first_a[0].raw), Fnv1a(*frames->Frame(0, 0)));
   EXPECT_EQ(Fnv1a(first_b[0].raw), Fnv1a(*frames->Frame(1, 0)));
   EXPECT_EQ(a.Status().reconnects, 0u);
+}
+
+// A node that falls behind skips to the newest frame (frame_queue_frames 1, the rig's default):
+// after a pause of several periods the frame it takes is the last one delivered, not the oldest
+// of a backlog, and the frames it skipped are counted as overruns.
+TEST(AravisCapture, AConsumerThatLagsGetsTheNewestFrame) {
+  auto frames = RandomFrames(1, 8, 160, 120, CV_8UC1, kPeriod, kFirstStamp);
+  CameraServer server({{"LAG", "127.0.0.2", 160, 120, config::MONO8}}, frames, {50.0, true});
+  AravisCaptureOptions options = FastFaults();
+  options.queue_capacity = 1;
+  AravisCapture capture(AravisCamera("", "127.0.0.2", 160, 120, config::MONO8), options);
+  const std::vector<Frame> first = Take(capture, 1, 10.0);
+  ASSERT_EQ(first.size(), 1u) << capture.Status().last_error;
+  const uint64_t delivered_first = capture.Status().frames;
+  // Not taking frames until 5 more have been discarded.
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (capture.Status().overruns < 5 && std::chrono::steady_clock::now() < end) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  const CaptureStatus lagged = capture.Status();
+  ASSERT_GE(lagged.overruns, 5u);
+  const std::vector<Frame> next = Take(capture, 1, 10.0);
+  ASSERT_EQ(next.size(), 1u);
+  // At least the newest frame delivered when it was taken (a later one may have come meanwhile).
+  const int64_t skipped = (next[0].trigger_stamp_ns - first[0].trigger_stamp_ns) / kPeriod;
+  EXPECT_GE(skipped, static_cast<int64_t>(lagged.frames - delivered_first)) << lagged.overruns << " overruns";
 }
 
 TEST(AravisCapture, SelectsTheCameraBySerialAndTakesARegion) {
