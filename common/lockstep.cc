@@ -1,5 +1,6 @@
 #include "common/lockstep.h"
 
+#include <algorithm>
 #include <stdexcept>
 
 namespace asparagus {
@@ -23,7 +24,10 @@ const NodeProgress* LockstepGate::Find(const std::string& node) const {
 std::vector<std::string> LockstepGate::Unready() const {
   std::vector<std::string> waiting;
   auto check = [&](const std::string& node) {
-    if (!node.empty() && Find(node) == nullptr) waiting.push_back(node + " to start");
+    const std::string clause = node + " to start";
+    if (!node.empty() && Find(node) == nullptr && std::find(waiting.begin(), waiting.end(), clause) == waiting.end()) {
+      waiting.push_back(clause);
+    }
   };
   for (const auto& n : options_.instant_nodes) check(n);
   for (const auto& n : options_.calibration_users) check(n);
@@ -88,6 +92,19 @@ bool LockstepGate::Ready() const { return Unready().empty(); }
 bool LockstepGate::Finished(TimeNs stamp_ns) const { return Unfinished(stamp_ns).empty(); }
 bool LockstepGate::MayFire(TimeNs stamp_ns) const { return Unfired(stamp_ns).empty(); }
 
+namespace {
+
+std::string Join(const std::vector<std::string>& clauses) {
+  std::string text;
+  for (const std::string& w : clauses) text += (text.empty() ? "" : "; ") + w;
+  return text;
+}
+
+}  // namespace
+
+std::string LockstepGate::WaitingToFinish(TimeNs stamp_ns) const { return Join(Unfinished(stamp_ns)); }
+std::string LockstepGate::WaitingToFire(TimeNs stamp_ns) const { return Join(Unfired(stamp_ns)); }
+
 std::string LockstepGate::Waiting(TimeNs stamp_ns) const {
   std::vector<std::string> all = Unfinished(stamp_ns);
   for (std::string& w : Unfired(stamp_ns)) {
@@ -95,9 +112,7 @@ std::string LockstepGate::Waiting(TimeNs stamp_ns) const {
     for (const std::string& a : all) seen = seen || a == w;
     if (!seen) all.push_back(std::move(w));
   }
-  std::string text;
-  for (const std::string& w : all) text += (text.empty() ? "" : "; ") + w;
-  return text;
+  return Join(all);
 }
 
 }  // namespace asparagus

@@ -59,6 +59,9 @@ class LockstepGate {
   bool MayFire(TimeNs stamp_ns) const;
   // What Ready / Finished / MayFire still wait for, one clause per process (for a stall's message).
   std::string Waiting(TimeNs stamp_ns) const;
+  // The clauses of Finished and of MayFire alone.
+  std::string WaitingToFinish(TimeNs stamp_ns) const;
+  std::string WaitingToFire(TimeNs stamp_ns) const;
 
  private:
   const NodeProgress* Find(const std::string& node) const;

@@ -5,8 +5,8 @@ target_include_directories(asparagus_mcap PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(asparagus_mcap PRIVATE PkgConfig::LZ4 PkgConfig::ZSTD ZLIB::ZLIB)
 asparagus_warnings(asparagus_mcap)
 
-# The recorder's queue, files and counts; the replay's topics and pacing.
-add_library(asparagus_recording STATIC channel_info.cc recorder.cc replay.cc)
+# The recorder's queue, files and counts; the replay's topics and pacing (timed and lockstep).
+add_library(asparagus_recording STATIC channel_info.cc lockstep_replay.cc recorder.cc replay.cc)
 target_link_libraries(asparagus_recording PUBLIC asparagus_mcap asparagus_common)
 asparagus_warnings(asparagus_recording)
 
@@ -15,7 +15,7 @@ add_library(asparagus_recording_io STATIC file_io.cc)
 target_link_libraries(asparagus_recording_io PUBLIC asparagus_mcap)
 asparagus_warnings(asparagus_recording_io)
 
-add_executable(recording_test test/mcap_test.cc test/recorder_test.cc test/replay_test.cc)
+add_executable(recording_test test/lockstep_replay_test.cc test/mcap_test.cc test/recorder_test.cc test/replay_test.cc)
 target_link_libraries(recording_test PRIVATE asparagus_recording asparagus_recording_io asparagus_test_support GTest::gtest_main)
 asparagus_warnings(recording_test)
 gtest_discover_tests(recording_test)

@@ -13,6 +13,7 @@ std::map<std::string, std::string> ToMetadata(const ChannelInfo& info) {
       {"history_depth", std::to_string(info.qos.depth)},
   };
   if (!info.qos_profile.empty()) m["qos_profile"] = info.qos_profile;
+  if (info.writer != 0) m["writer"] = std::to_string(info.writer);
   return m;
 }
 
@@ -47,6 +48,11 @@ ChannelInfo FromChannel(const mcap::Channel& channel) {
   info.qos.depth = std::stoi(depth);
   const auto profile = channel.metadata.find("qos_profile");
   if (profile != channel.metadata.end()) info.qos_profile = profile->second;
+  if (channel.metadata.count("writer")) {
+    const std::string& writer = value("writer");
+    if (writer.size() > 4 || writer.find_first_not_of("0123456789") != std::string::npos) throw invalid("writer");
+    info.writer = std::stoi(writer);
+  }
   return info;
 }
 

@@ -7,6 +7,8 @@
 //   history         keep_last | keep_all
 //   history_depth   2
 //   qos_profile     ground_tiles   (the profile of deploy/dds/qos.xml; absent for unknown topics)
+//   writer          1              (which writer of the topic, in the order they first sent; absent
+//                                  for the first, 0)
 #pragma once
 
 #include <map>
@@ -21,6 +23,7 @@ struct ChannelInfo {
   std::string dds_type;
   EndpointQos qos;
   std::string qos_profile;  // "" when unknown
+  int writer = 0;           // the topic's first writer 0, its next 1, ...
 };
 
 std::map<std::string, std::string> ToMetadata(const ChannelInfo& info);

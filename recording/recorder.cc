@@ -29,7 +29,9 @@ std::string SplitFileName(const std::string& path, bool split, int index) {
 struct Recorder::File {
   std::unique_ptr<mcap::ByteSink> sink;
   std::unique_ptr<mcap::Writer> writer;
-  std::vector<uint16_t> channel_of_topic;  // by topic id, for the topics registered in this file
+  std::vector<uint16_t> channel_of_topic;  // by topic id: its first writer's channel in this file
+  std::map<std::pair<int, int>, uint16_t> channel_of_writer;  // (topic id, writer index >= 1)
+  std::vector<uint16_t> schema_of_topic;   // by topic id, 0: none
   std::map<std::string, uint16_t> schema_ids;
   bool has_messages = false;
   int64_t first_log_time_ns = 0;
@@ -136,8 +138,33 @@ void Recorder::RegisterTopics() {
       }
       schema = it->second;
     }
+    file_->schema_of_topic.push_back(schema);
     file_->channel_of_topic.push_back(file_->writer->AddChannel(schema, t.topic, "cdr", ToMetadata(t.channel)));
   }
+}
+
+// Each writer of a topic has its own channel, so that a replay has as many writers as the run had
+// (a lockstep fusion_node waits for every camera's): the first writer's is registered with the
+// topic, another's before its first message, with its index in the metadata.
+uint16_t Recorder::ChannelOf(const RecordedSample& s) {
+  std::vector<std::array<uint8_t, 16>>& writers = writers_of_topic_[static_cast<size_t>(s.topic)];
+  const auto known = std::find(writers.begin(), writers.end(), s.writer_guid);
+  const int index = static_cast<int>(known - writers.begin());
+  if (known == writers.end()) writers.push_back(s.writer_guid);
+  if (index == 0) return file_->channel_of_topic.at(static_cast<size_t>(s.topic));
+  const auto key = std::make_pair(s.topic, index);
+  auto it = file_->channel_of_writer.find(key);
+  if (it == file_->channel_of_writer.end()) {
+    TopicToRecord t;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      t = topics_[static_cast<size_t>(s.topic)];
+    }
+    t.channel.writer = index;
+    const uint16_t schema = file_->schema_of_topic.at(static_cast<size_t>(s.topic));
+    it = file_->channel_of_writer.emplace(key, file_->writer->AddChannel(schema, t.topic, "cdr", ToMetadata(t.channel))).first;
+  }
+  return it->second;
 }
 
 void Recorder::WriteSample(const RecordedSample& s) {
@@ -145,6 +172,7 @@ void Recorder::WriteSample(const RecordedSample& s) {
   const bool too_big = options_.split_size_bytes != 0 &&
                        f.writer->SizeEstimate() + kMessageRecordOverhead + s.bytes.size() > options_.split_size_bytes;
   const bool too_long = options_.split_duration_ns != 0 && s.log_time_ns - f.first_log_time_ns >= options_.split_duration_ns;
+  if (writers_of_topic_.size() <= static_cast<size_t>(s.topic)) writers_of_topic_.resize(static_cast<size_t>(s.topic) + 1);
   if (f.has_messages && (too_big || too_long)) {
     f.writer->Close();
     OpenFile();
@@ -155,7 +183,7 @@ void Recorder::WriteSample(const RecordedSample& s) {
     file_->first_log_time_ns = s.log_time_ns;
   }
   mcap::Message m;
-  m.channel_id = file_->channel_of_topic.at(static_cast<size_t>(s.topic));
+  m.channel_id = ChannelOf(s);
   m.sequence = static_cast<uint32_t>(s.writer_sequence);
   m.log_time_ns = static_cast<uint64_t>(std::max<int64_t>(0, s.log_time_ns));
   m.publish_time_ns = static_cast<uint64_t>(std::max<int64_t>(0, s.publish_time_ns));

@@ -1,8 +1,8 @@
 // The recorder's logic without DDS, files or clock: samples offered from any thread go through a
 // bounded queue to one writing thread that puts them in MCAP files (recording/mcap.h), one channel
-// per topic, split by size or duration. It counts what it drops (queue full, or after a write
-// error) and what never reached it (gaps in each writer's sequence numbers). recording/node/
-// wires it to DDS and files.
+// per writer of each topic, split by size or duration. It counts what it drops (queue full, or
+// after a write error) and what never reached it (gaps in each writer's sequence numbers).
+// recording/node/ wires it to DDS and files.
 #pragma once
 
 #include <array>
@@ -108,6 +108,7 @@ class Recorder {
   struct File;
   void Loop();
   void WriteSample(const RecordedSample& s);
+  uint16_t ChannelOf(const RecordedSample& s);
   void OpenFile();
   void RegisterTopics();
   void Fail(const std::string& error);
@@ -115,6 +116,7 @@ class Recorder {
   const RecorderOptions options_;
   SinkFactory open_file_;
   std::unique_ptr<File> file_;  // writing thread only (and the constructor)
+  std::vector<std::vector<std::array<uint8_t, 16>>> writers_of_topic_;  // writing thread: by topic id, first seen first
 
   mutable std::mutex mutex_;
   std::condition_variable wake_;

@@ -39,6 +39,20 @@ std::map<std::string, ChannelInfo> ReplayTopics(const std::vector<RecordingFile>
   return chosen;
 }
 
+std::map<WriterKey, ChannelInfo> ReplayWriters(const std::vector<RecordingFile>& files,
+                                               const std::vector<std::string>& topics) {
+  const std::map<std::string, ChannelInfo> chosen = ReplayTopics(files, topics);
+  std::map<WriterKey, ChannelInfo> writers;
+  for (const RecordingFile& f : files) {
+    for (const auto& [id, channel] : f.summary.channels) {
+      if (!chosen.count(channel.topic)) continue;
+      ChannelInfo info = FromChannel(channel);
+      writers.emplace(WriterKey{channel.topic, info.writer}, std::move(info));
+    }
+  }
+  return writers;
+}
+
 namespace {
 
 uint64_t FirstLogTime(const std::vector<RecordingFile>& files) {
@@ -52,7 +66,7 @@ uint64_t FirstLogTime(const std::vector<RecordingFile>& files) {
 }  // namespace
 
 ReplayResult Replay(const std::vector<RecordingFile>& files, const ReplayOptions& options, Pacer& pacer,
-                    const std::function<void(const std::string& topic, const mcap::Message& m)>& publish) {
+                    const std::function<void(const ReplayMessage& m)>& publish) {
   const std::map<std::string, ChannelInfo> topics = ReplayTopics(files, options.topics);
   ReplayResult result;
   const uint64_t first = FirstLogTime(files);
@@ -64,22 +78,33 @@ ReplayResult Replay(const std::vector<RecordingFile>& files, const ReplayOptions
     for (const RecordingFile& f : files) {
       mcap::MessageQuery query;
       query.start_time_ns = start;
+      std::map<uint16_t, int> writer_of_channel;
       for (const auto& [id, channel] : f.summary.channels) {
-        if (topics.count(channel.topic)) query.channels.insert(id);
+        if (!topics.count(channel.topic)) continue;
+        query.channels.insert(id);
+        writer_of_channel[id] = FromChannel(channel).writer;
       }
       if (query.channels.empty()) continue;
       mcap::ReadMessages(*f.source, f.summary, query, [&](const mcap::Message& m) {
-        const ReplayMessage out{f.summary.channels.at(m.channel_id).topic, m};
+        const ReplayMessage out{f.summary.channels.at(m.channel_id).topic, writer_of_channel.at(m.channel_id), m};
+        if (pacer.Skips(out)) {
+          ++result.skipped;
+          return true;
+        }
         if (!pacer.WaitFor(out)) {
           result.stopped = true;
           return false;
         }
-        publish(out.topic, m);
+        publish(out);
         pacer.Published(out);
         ++result.published;
         return true;
       });
       if (result.stopped) return result;
+    }
+    if (!pacer.Finish()) {
+      result.stopped = true;
+      return result;
     }
     ++result.passes;
     if (result.published == published_before) break;  // nothing after the offset: looping would spin

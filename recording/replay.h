@@ -15,9 +15,10 @@
 
 namespace asparagus::recording {
 
-// A message on its way out.
+// A message on its way out, from the `writer`-th writer of its topic (ChannelInfo::writer).
 struct ReplayMessage {
   const std::string& topic;
+  int writer;
   const mcap::Message& message;
 };
 
@@ -31,6 +32,10 @@ class Pacer {
   virtual bool WaitFor(const ReplayMessage& m) = 0;
   // After `m` was published.
   virtual void Published(const ReplayMessage& m) { (void)m; }
+  // Asked before WaitFor: true when `m` is not to be published at all.
+  virtual bool Skips(const ReplayMessage& m) { (void)m; return false; }
+  // After the last message of a pass; blocks until the pass is done, false when the replay must stop.
+  virtual bool Finish() { return true; }
 };
 
 // The clock a pacer waits on: the executable's monotonic clock, a test's fake one.
@@ -77,16 +82,23 @@ struct ReplayOptions {
 std::map<std::string, ChannelInfo> ReplayTopics(const std::vector<RecordingFile>& files,
                                                 const std::vector<std::string>& topics);
 
+// The writers a replay of `topics` needs: one per recorded writer of each topic (its channels across
+// the files, by ChannelInfo::writer), with the QoS of its channel.
+using WriterKey = std::pair<std::string, int>;  // topic, writer
+std::map<WriterKey, ChannelInfo> ReplayWriters(const std::vector<RecordingFile>& files,
+                                               const std::vector<std::string>& topics);
+
 struct ReplayResult {
   uint64_t published = 0;
+  uint64_t skipped = 0;  // the pacer's Skips
   int passes = 0;  // passes completed
   bool stopped = false;  // the pacer asked to stop
 };
 
 // Publishes the messages of the selected topics from the start offset, file after file, in log-time
-// order, each when the pacer says (`publish` runs after WaitFor, Published after it). Throws
-// mcap::FormatError when a chunk is corrupt (messages before it were published).
+// order, each when the pacer says (`publish` runs after WaitFor, Published after it; Finish ends
+// each pass). Throws mcap::FormatError when a chunk is corrupt (messages before it were published).
 ReplayResult Replay(const std::vector<RecordingFile>& files, const ReplayOptions& options, Pacer& pacer,
-                    const std::function<void(const std::string& topic, const mcap::Message& m)>& publish);
+                    const std::function<void(const ReplayMessage& m)>& publish);
 
 }  // namespace asparagus::recording

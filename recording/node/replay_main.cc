@@ -1,14 +1,26 @@
-// replay: publishes a recording (recording/README.md): each topic through a raw writer
-// (common/raw_dds.h) of its recorded DDS type and QoS, the bytes as recorded, at the recorded timing
-// or a rate. A file that is not MCAP, is cut short or is corrupt is an error naming the offset and
-// the reason (exit code 2); --recover plays the complete chunks of a cut file.
+// replay: publishes a recording (recording/README.md): each recorded writer of a topic through a
+// raw writer (common/raw_dds.h) of its recorded DDS type and QoS, the bytes as recorded, at the
+// recorded timing or a rate, or in lockstep with the processes it feeds (recording/lockstep_replay.h,
+// their progress read here). A file that is not MCAP, is cut short or is corrupt is an error naming
+// the offset and the reason (exit code 2); --recover plays the complete chunks of a cut file.
+#include <fastcdr/Cdr.h>
+#include <fastcdr/FastBuffer.h>
+#include <fastcdr/exceptions/Exception.h>
+
+#include <condition_variable>
 #include <cstdio>
 #include <map>
 #include <memory>
+#include <mutex>
 
+#include "common/dds.h"
+#include "common/msg_conversions.h"
 #include "common/node_main.h"
+#include "common/progress.h"
 #include "common/raw_dds.h"
+#include "common/topics.h"
 #include "recording/file_io.h"
+#include "recording/lockstep_replay.h"
 #include "recording/node/command_line.h"
 #include "recording/replay.h"
 
@@ -18,9 +30,13 @@ namespace {
 constexpr const char* kUsage =
     "usage: replay FILE.mcap... --profiles A.xml,B.xml [--domain N] [--rate X] [--loop]\n"
     "              [--start-offset S] [--topics LIST] [--wait-for-readers S] [--recover]\n"
+    "              [--pace realtime|lockstep] [--lockstep-nodes LIST] [--stall-timeout-s S]\n"
     "Publishes the recording (the files of a split one in order) with its recorded timing, X times\n"
     "faster, from S seconds after its first message; --wait-for-readers waits up to S seconds for a\n"
-    "reader of every topic first; --recover reads a file without its end (an interrupted recording).\n";
+    "reader of every topic first; --recover reads a file without its end (an interrupted recording).\n"
+    "--pace lockstep publishes each trigger instant once the processes of --lockstep-nodes (default\n"
+    "fusion_node,tracker_node) have finished the one before, and ends once they finished the last;\n"
+    "waiting longer than --stall-timeout-s (default 60) for them is an error (exit code 1).\n";
 
 struct Args {
   std::vector<std::string> files;
@@ -32,6 +48,9 @@ struct Args {
   bool recover = false;
   double start_offset_s = 0;
   double wait_for_readers_s = 0;
+  bool lockstep = false;
+  std::vector<std::string> lockstep_nodes;
+  double stall_timeout_s = 60;
 };
 
 Args ParseArgs(const CommandLine& c) {
@@ -49,6 +68,20 @@ Args ParseArgs(const CommandLine& c) {
   a.wait_for_readers_s = ParseNumber(c, "--wait-for-readers", 0, 0);
   a.loop = c.flags.count("--loop") > 0;
   a.recover = c.flags.count("--recover") > 0;
+  const std::string pace = c.values.count("--pace") ? c.values.at("--pace") : "realtime";
+  if (pace != "realtime" && pace != "lockstep") throw UsageError("--pace must be realtime or lockstep, got '" + pace + "'");
+  a.lockstep = pace == "lockstep";
+  a.lockstep_nodes = SplitList(c.values.count("--lockstep-nodes") ? c.values.at("--lockstep-nodes") : "fusion_node,tracker_node");
+  if (a.lockstep_nodes.empty()) throw UsageError("--lockstep-nodes names no process");
+  a.stall_timeout_s = ParseNumber(c, "--stall-timeout-s", 60, 0.001);
+  if (a.lockstep) {
+    // A lockstep run's processes count what they took from the start: a part or a second pass of
+    // the recording would leave them waiting for the rest.
+    for (const char* o : {"--rate", "--start-offset"}) {
+      if (c.values.count(o)) throw UsageError(std::string(o) + " does not go with --pace lockstep");
+    }
+    if (a.loop) throw UsageError("--loop does not go with --pace lockstep");
+  }
   return a;
 }
 
@@ -95,6 +128,95 @@ std::vector<RecordingFile> OpenFiles(const Args& args, std::vector<std::unique_p
   return files;
 }
 
+// What the lockstep schedule needs of a message: its header, read with the message's own type.
+MessageFacts Facts(const ReplayMessage& m) {
+  MessageFacts f;
+  const bool calibration = m.topic == topics::Calibration::kName;
+  if (RoleOf(m.topic) == InstantRole::kFree && !calibration) return f;
+  eprosima::fastcdr::FastBuffer buffer(reinterpret_cast<char*>(const_cast<uint8_t*>(m.message.data)), m.message.size);
+  eprosima::fastcdr::Cdr cdr(buffer, eprosima::fastcdr::Cdr::DEFAULT_ENDIAN, eprosima::fastcdr::Cdr::DDS_CDR);
+  try {
+    cdr.read_encapsulation();
+    if (m.topic == topics::Progress::kName) {
+      asparagus_msgs::msg::Progress p;
+      p.deserialize(cdr);
+      f.stamp = FromMsgTime(p.header().stamp());
+      f.progress_node = p.node();
+    } else if (calibration) {
+      asparagus_msgs::msg::RigCalibration c;
+      c.deserialize(cdr);
+      f.calibration_version = c.version();
+      f.calibration_apply_from_ns = FromMsgTime(c.apply_from());
+    } else {
+      std_msgs::msg::Header h;  // the first field of every type of the system
+      h.deserialize(cdr);
+      f.stamp = FromMsgTime(h.stamp());
+    }
+  } catch (const eprosima::fastcdr::exception::Exception& e) {
+    throw BadFile(m.topic + ": the message of log time " + std::to_string(m.message.log_time_ns) +
+                  " cannot be read as its type: " + e.what());
+  }
+  return f;
+}
+
+// The lockstep schedule behind a lock, waited on as progress arrives.
+class LockstepPacer : public Pacer {
+ public:
+  LockstepPacer(const Args& args)
+      : schedule_(Options(args.lockstep_nodes)), stall_timeout_ns_(FromSeconds(args.stall_timeout_s)) {}
+
+  void OnProgress(const std::string& node, const NodeProgress& p) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    schedule_.OnProgress(node, p);
+    changed_.notify_all();
+  }
+  void Start(int64_t) override {}
+  bool Skips(const ReplayMessage& m) override {
+    const MessageFacts facts = Facts(m);
+    std::lock_guard<std::mutex> lock(mutex_);
+    return !schedule_.Admit(m.topic, facts);
+  }
+  bool WaitFor(const ReplayMessage&) override { return Wait([this] { return schedule_.MayPublish(); }); }
+  void Published(const ReplayMessage&) override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    schedule_.Published();
+  }
+  bool Finish() override { return Wait([this] { return schedule_.Done(); }); }
+  // Why the replay stopped waiting ("" for a shutdown).
+  const std::string& failure() const { return failure_; }
+
+ private:
+  static LockstepReplayOptions Options(const std::vector<std::string>& nodes) {
+    LockstepReplayOptions o;
+    o.nodes = nodes;
+    // As the live trigger source: fusion and the camera nodes apply calibrations to tiles.
+    for (const std::string& n : nodes) {
+      if (n == "fusion_node" || n.rfind("camera_node/", 0) == 0) o.calibration_users.push_back(n);
+    }
+    return o;
+  }
+  template <class Condition>
+  bool Wait(const Condition& condition) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    const TimeNs deadline = MonotonicNow() + stall_timeout_ns_;
+    while (!condition()) {
+      if (ShutdownRequested()) return false;
+      if (MonotonicNow() >= deadline) {
+        failure_ = "lockstep: " + std::to_string(ToSeconds(stall_timeout_ns_)) + " s waiting for " + schedule_.Waiting();
+        return false;
+      }
+      changed_.wait_for(lock, std::chrono::milliseconds(100));
+    }
+    return true;
+  }
+
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  LockstepReplay schedule_;
+  const TimeNs stall_timeout_ns_;
+  std::string failure_;
+};
+
 int Run(const Args& args) {
   std::vector<std::unique_ptr<FileSource>> sources;
   const std::vector<RecordingFile> files = OpenFiles(args, sources);
@@ -102,17 +224,28 @@ int Run(const Args& args) {
   options.loop = args.loop;
   options.start_offset_ns = FromSeconds(args.start_offset_s);
   options.topics = args.topics;
-  std::map<std::string, ChannelInfo> topics;
+  std::map<WriterKey, ChannelInfo> topics;
   try {
-    topics = ReplayTopics(files, args.topics);
+    topics = ReplayWriters(files, args.topics);
   } catch (const std::invalid_argument& e) {
     throw BadFile(e.what());
   }
   dds::LoadProfiles(args.profiles);
   dds::Participant participant(args.domain, "replay");
-  std::map<std::string, std::unique_ptr<dds::RawWriter>> writers;
-  for (const auto& [topic, info] : topics) {
-    writers[topic] = std::make_unique<dds::RawWriter>(participant, topic, info.dds_type, info.qos);
+  std::map<WriterKey, std::unique_ptr<dds::RawWriter>> writers;
+  for (const auto& [key, info] : topics) {
+    writers[key] = std::make_unique<dds::RawWriter>(participant, key.first, info.dds_type, info.qos);
+  }
+  // Lockstep: the processes' progress, read by a participant of its own (the first has a raw
+  // writer of the same type name when the progress topic is replayed).
+  std::unique_ptr<LockstepPacer> lockstep;
+  std::unique_ptr<dds::Participant> listening;
+  std::unique_ptr<dds::Reader<topics::Progress>> progress;
+  if (args.lockstep) {
+    lockstep = std::make_unique<LockstepPacer>(args);
+    listening = std::make_unique<dds::Participant>(args.domain, "replay_progress");
+    progress = std::make_unique<dds::Reader<topics::Progress>>(
+        *listening, [&](const auto& msg, const auto&) { lockstep->OnProgress(msg.node(), dds::FromMsg(msg)); });
   }
   const TimeNs deadline = MonotonicNow() + FromSeconds(args.wait_for_readers_s);
   auto all_matched = [&] {
@@ -125,21 +258,27 @@ int Run(const Args& args) {
     if (WaitForShutdown(std::chrono::milliseconds(10))) return 130;
   }
   MonotonicClock clock;
-  TimedPacer pacer(clock, args.rate);
+  TimedPacer timed(clock, args.rate);
+  Pacer& pacer = lockstep ? static_cast<Pacer&>(*lockstep) : timed;
   uint64_t refused = 0;
   ReplayResult result;
   try {
-    result = Replay(files, options, pacer, [&](const std::string& topic, const mcap::Message& m) {
-      if (!writers.at(topic)->Write(m.data, m.size)) ++refused;
+    result = Replay(files, options, pacer, [&](const ReplayMessage& m) {
+      if (!writers.at({m.topic, m.writer})->Write(m.message.data, m.message.size)) ++refused;
     });
   } catch (const mcap::FormatError& e) {
     throw BadFile(std::string("during the replay: ") + e.what());
   }
   // Reliable readers get what is in flight before the writers go.
-  for (const auto& [topic, w] : writers) w->get()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(2, 0));
-  std::printf("replay: %llu messages on %zu topics, %d pass(es)%s; %llu refused by the middleware\n",
-              static_cast<unsigned long long>(result.published), topics.size(), result.passes,
-              result.stopped ? ", stopped" : "", static_cast<unsigned long long>(refused));
+  for (const auto& [key, w] : writers) w->get()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(2, 0));
+  std::printf("replay: %llu messages from %zu writers, %llu skipped, %d pass(es)%s; %llu refused by the middleware\n",
+              static_cast<unsigned long long>(result.published), writers.size(),
+              static_cast<unsigned long long>(result.skipped), result.passes, result.stopped ? ", stopped" : "",
+              static_cast<unsigned long long>(refused));
+  if (lockstep && !lockstep->failure().empty()) {
+    std::fprintf(stderr, "replay: %s\n", lockstep->failure().c_str());
+    return 1;
+  }
   return 0;
 }
 
@@ -149,7 +288,9 @@ int Run(const Args& args) {
 int main(int argc, char** argv) {
   using namespace asparagus::recording;
   return RunCommand<Args>(
-      "replay", argc, argv, {"--profiles", "--domain", "--rate", "--start-offset", "--topics", "--wait-for-readers"},
+      "replay", argc, argv,
+      {"--profiles", "--domain", "--rate", "--start-offset", "--topics", "--wait-for-readers", "--pace", "--lockstep-nodes",
+       "--stall-timeout-s"},
       {"--loop", "--recover"}, kUsage, ParseArgs, [](const Args& args) {
         try {
           return Run(args);

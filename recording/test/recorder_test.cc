@@ -7,6 +7,7 @@
 #include <chrono>
 #include <condition_variable>
 
+#include "recording/replay.h"
 #include "recording/test/memory_sink.h"
 #include "tests/support/test_support.h"
 
@@ -117,6 +118,49 @@ TEST(RecorderTest, TopicsBecomeChannelsWithTheirQosAndSchema) {
   EXPECT_EQ(r.messages[3].log_time_ns, 2001u);
   EXPECT_EQ(r.messages[3].publish_time_ns, 1996u);
   EXPECT_EQ(r.data[3], std::vector<uint8_t>(20, 2));
+}
+
+// Three cameras' tiles on one topic: three channels, so that a replay has three writers again.
+TEST(RecorderTest, EachWriterOfATopicHasItsChannelInEveryFile) {
+  Files files;
+  RecorderOptions options;
+  options.split_duration_ns = 10 * kSecond;
+  {
+    Recorder recorder(options, files.Factory());
+    const int a = recorder.AddTopic(Topic("rt/a"));
+    // Writers 7, 8, 9 in the first file; 9 and 8 only in the second (9 first).
+    for (uint8_t w : {7, 8, 9}) ASSERT_TRUE(recorder.Offer(Sample(a, 1, w, 10, w)));
+    for (uint8_t w : {9, 8}) ASSERT_TRUE(recorder.Offer(Sample(a, 2, 20 * kSecond + 10 - w, 10, w)));
+    recorder.Stop();
+  }
+  ASSERT_EQ(files.sinks.size(), 2u);
+  auto writer_of = [](const mcap::Channel& c) {
+    const auto it = c.metadata.find("writer");
+    return it == c.metadata.end() ? std::string("none") : it->second;
+  };
+  const std::map<uint64_t, std::string> expected = {{7, "none"}, {8, "1"}, {9, "2"}};  // by log time
+  const Read first = ReadAll(files.sinks[0]->bytes);
+  ASSERT_EQ(first.summary.channels.size(), 3u);
+  for (const mcap::Message& m : first.messages) {
+    const mcap::Channel& c = first.summary.channels.at(m.channel_id);
+    EXPECT_EQ(c.topic, "rt/a");
+    EXPECT_EQ(c.schema_id, 1);
+    // The first writer's channel is the topic's (no "writer" key), the others are numbered.
+    EXPECT_EQ(writer_of(c), expected.at(m.log_time_ns));
+  }
+  // Numbers hold across files: writer 9 is "2" again, though it came first in this one.
+  const Read second = ReadAll(files.sinks[1]->bytes);
+  ASSERT_EQ(second.messages.size(), 2u);
+  EXPECT_EQ(writer_of(second.summary.channels.at(second.messages[0].channel_id)), "2");
+  EXPECT_EQ(writer_of(second.summary.channels.at(second.messages[1].channel_id)), "1");
+  mcap::MemorySource a(files.sinks[0]->bytes.data(), files.sinks[0]->bytes.size());
+  mcap::MemorySource b(files.sinks[1]->bytes.data(), files.sinks[1]->bytes.size());
+  const std::vector<RecordingFile> recording = {{"a", &a, first.summary}, {"b", &b, second.summary}};
+  const std::map<WriterKey, ChannelInfo> writers = ReplayWriters(recording, {});
+  ASSERT_EQ(writers.size(), 3u);
+  EXPECT_EQ(writers.begin()->first, WriterKey("rt/a", 0));
+  EXPECT_EQ(writers.rbegin()->first, WriterKey("rt/a", 2));
+  EXPECT_EQ(writers.rbegin()->second.qos.depth, 7);
 }
 
 TEST(RecorderTest, ANewFileStartsBeforeAMessageThatWouldPassTheSize) {

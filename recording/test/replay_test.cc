@@ -71,9 +71,9 @@ struct Replayer {
     TimedPacer pacer(clock, rate);
     Played p;
     const int64_t start = clock.now;
-    const ReplayResult r = Replay(files, options, pacer, [&](const std::string& topic, const mcap::Message& m) {
-      p.topics.push_back(topic);
-      p.sequences.push_back(m.sequence);
+    const ReplayResult r = Replay(files, options, pacer, [&](const ReplayMessage& m) {
+      p.topics.push_back(m.topic);
+      p.sequences.push_back(m.message.sequence);
       p.at_ms.push_back((clock.now - start) / kMs);
     });
     if (result != nullptr) *result = r;
@@ -134,6 +134,38 @@ TEST(ReplayTest, OnlyTheChosenTopicsArePublished) {
   }
 }
 
+// A pacer that skips rt/b, counts its calls and may stop at the end of a pass.
+class SkippingPacer : public Pacer {
+ public:
+  void Start(int64_t) override { ++starts; }
+  bool Skips(const ReplayMessage& m) override { return m.topic == "rt/b"; }
+  bool WaitFor(const ReplayMessage& m) override {
+    waited.push_back(m.topic);
+    return true;
+  }
+  bool Finish() override { return ++finishes < finish_stops_at; }
+  int starts = 0, finishes = 0, finish_stops_at = 1000;
+  std::vector<std::string> waited;
+};
+
+TEST(ReplayTest, APacersSkippedMessagesAreNotPublishedAndFinishEndsEachPass) {
+  Replayer replayer({Recording({{"rt/a", 0}, {"rt/b", 10}, {"rt/a", 20}})});
+  SkippingPacer pacer;
+  pacer.finish_stops_at = 2;
+  ReplayOptions options;
+  options.loop = true;
+  std::vector<uint32_t> published;
+  const ReplayResult r = Replay(replayer.files, options, pacer, [&](const ReplayMessage& m) {
+    EXPECT_EQ(m.writer, 0);
+    published.push_back(m.message.sequence);
+  });
+  EXPECT_EQ(published, (std::vector<uint32_t>{0, 2, 0, 2}));
+  EXPECT_EQ(pacer.waited, (std::vector<std::string>{"rt/a", "rt/a", "rt/a", "rt/a"}));
+  EXPECT_EQ(r.skipped, 2u);
+  EXPECT_EQ(r.passes, 1);  // the second pass's Finish stopped the replay
+  EXPECT_TRUE(r.stopped);
+}
+
 TEST(ReplayTest, SplitFilesPlayAsOneRecording) {
   Replayer replayer({Recording({{"rt/a", 0}, {"rt/a", 100}}, 0), Recording({{"rt/a", 200}, {"rt/b", 250}}, 2)});
   FakeClock clock;
@@ -179,7 +211,7 @@ TEST(ReplayTest, ACorruptChunkStopsTheReplayAfterTheMessagesBeforeIt) {
   Played p;
   TimedPacer pacer(clock, 1.0);
   try {
-    Replay(replayer.files, {}, pacer, [&](const std::string&, const mcap::Message& m) { p.sequences.push_back(m.sequence); });
+    Replay(replayer.files, {}, pacer, [&](const ReplayMessage& m) { p.sequences.push_back(m.message.sequence); });
     FAIL() << "no error";
   } catch (const mcap::FormatError& e) {
     EXPECT_EQ(e.offset(), second.chunk_start_offset);
