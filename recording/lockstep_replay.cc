@@ -16,6 +16,7 @@ LockstepOptions GateOptions(const LockstepReplayOptions& o) {
   LockstepOptions g;
   g.instant_nodes = o.nodes;
   g.calibration_users = o.calibration_users;
+  g.ready_nodes = o.ready_nodes;
   return g;
 }
 
@@ -47,10 +48,10 @@ std::optional<TimeNs> LockstepReplay::LatestBefore(TimeNs stamp) const {
 bool LockstepReplay::Admit(const std::string& topic, const MessageFacts& facts) {
   after_ = starts_ = fires_ = std::nullopt;
   calibration_ = std::nullopt;
-  if (!facts.progress_node.empty() &&
-      std::find(options_.nodes.begin(), options_.nodes.end(), facts.progress_node) != options_.nodes.end()) {
-    return false;
-  }
+  auto among = [&](const std::vector<std::string>& nodes) {
+    return std::find(nodes.begin(), nodes.end(), facts.progress_node) != nodes.end();
+  };
+  if (!facts.progress_node.empty() && (among(options_.nodes) || among(options_.ready_nodes))) return false;
   if (facts.calibration_version) calibration_ = std::make_pair(*facts.calibration_version, facts.calibration_apply_from_ns);
   const InstantRole role = RoleOf(topic);
   if (role == InstantRole::kFree || !facts.stamp) return true;

@@ -13,7 +13,7 @@
 // A message stamped s waits until every process has finished p, the latest instant published
 // before s (none: until every process has reported that it is up). An instant message also waits
 // until every calibration user holds each replayed calibration that applies to s (as the live
-// trigger source's MayFire). The recorded progress of a process being fed is not replayed: that
+// trigger source's MayFire). The recorded progress of a process waited for is not replayed: that
 // process publishes its own.
 #pragma once
 
@@ -45,6 +45,8 @@ struct LockstepReplayOptions {
   std::vector<std::string> nodes;
   // Those of them that apply calibrations to the tiles they take (fusion_node, camera nodes).
   std::vector<std::string> calibration_users;
+  // Need only be up before the first message (a recorder of the outputs).
+  std::vector<std::string> ready_nodes;
 };
 
 class LockstepReplay {
@@ -55,8 +57,8 @@ class LockstepReplay {
   // A process's progress, as it arrives.
   void OnProgress(const std::string& node, const NodeProgress& progress);
 
-  // The next message, in replay order: false when it is not to be published (a fed process's
-  // recorded progress). Once admitted, it may go when MayPublish holds, then Published.
+  // The next message, in replay order: false when it is not to be published (the recorded
+  // progress of a process waited for). Once admitted, it may go when MayPublish holds, then Published.
   bool Admit(const std::string& topic, const MessageFacts& facts);
   bool MayPublish() const;
   void Published();

@@ -10,6 +10,7 @@
 
 #include "common/diagnostics.h"
 #include "common/node_main.h"
+#include "common/progress.h"
 #include "common/raw_dds.h"
 #include "common/topic_catalogue.h"
 #include "recording/file_io.h"
@@ -23,9 +24,11 @@ constexpr const char* kComponent = "recorder";
 constexpr const char* kUsage =
     "usage: recorder --out FILE.mcap --profiles A.xml,B.xml [--domain N] [--topics LIST]\n"
     "                [--compression zstd|lz4|none] [--split-size-mb N] [--split-duration-s S]\n"
-    "                [--chunk-size-mb N] [--queue-mb N]\n"
+    "                [--chunk-size-mb N] [--queue-mb N] [--ready-when TOPIC[=N],...]\n"
     "Records the topics of LIST (names or prefixes ending in '*'; default rt/asparagus/*,rt/diagnostics)\n"
-    "as their writers appear, until Ctrl-C. Split files are FILE_000.mcap, FILE_001.mcap, ...\n";
+    "as their writers appear, until Ctrl-C. Split files are FILE_000.mcap, FILE_001.mcap, ...\n"
+    "--ready-when: reports on rt/asparagus/progress (node \"recorder\") once each TOPIC is recorded\n"
+    "from N writers (default 1), for a lockstep trigger source or replay to wait for.\n";
 
 struct Args {
   std::string out;
@@ -33,7 +36,24 @@ struct Args {
   std::vector<std::string> topics = {"rt/asparagus/*", "rt/diagnostics"};
   uint32_t domain = 0;
   RecorderOptions options;
+  std::map<std::string, int> ready_when;  // topic -> writers
 };
+
+// "a,b=3" -> {a: 1, b: 3}.
+std::map<std::string, int> ParseReadyWhen(const std::string& text) {
+  std::map<std::string, int> ready;
+  for (const std::string& item : SplitList(text)) {
+    const size_t eq = item.find('=');
+    const std::string topic = item.substr(0, eq);
+    const std::string count = eq == std::string::npos ? "1" : item.substr(eq + 1);
+    if (topic.empty() || count.empty() || count.size() > 3 || count.find_first_not_of("0123456789") != std::string::npos ||
+        std::stoi(count) < 1) {
+      throw UsageError("--ready-when: '" + item + "' is not TOPIC or TOPIC=N with N >= 1");
+    }
+    ready[topic] = std::stoi(count);
+  }
+  return ready;
+}
 
 Args ParseArgs(const CommandLine& c) {
   Args a;
@@ -54,6 +74,10 @@ Args ParseArgs(const CommandLine& c) {
   a.options.split_duration_ns = FromSeconds(ParseNumber(c, "--split-duration-s", 0, 0));
   a.options.writer.chunk_size_bytes = static_cast<uint64_t>(ParseNumber(c, "--chunk-size-mb", 4, 0.001) * 1e6);
   a.options.queue_limit_bytes = static_cast<uint64_t>(ParseNumber(c, "--queue-mb", 1024, 1) * 1e6);
+  if (c.values.count("--ready-when")) a.ready_when = ParseReadyWhen(c.values.at("--ready-when"));
+  for (const auto& [topic, writers] : a.ready_when) {
+    if (!TopicMatches(a.topics, topic)) throw UsageError("--ready-when: " + topic + " is not among the --topics recorded");
+  }
   return a;
 }
 
@@ -118,10 +142,22 @@ class Session {
           }));
       LogInfo(kComponent, "recording ", w.topic, " (", w.type_name, ", ", ToString(t.channel.qos.reliability), ", ",
               ToString(t.channel.qos.durability), ")");
+      reader_of_topic_[w.topic] = readers_.back().get();
       described_.emplace(w.topic, std::move(t));
     }
   }
-  void StopReading() { readers_.clear(); }
+  // Every topic of `ready` is recorded from at least its number of writers.
+  bool Recording(const std::map<std::string, int>& ready) const {
+    for (const auto& [topic, writers] : ready) {
+      const auto it = reader_of_topic_.find(topic);
+      if (it == reader_of_topic_.end() || it->second->MatchedWriters() < writers) return false;
+    }
+    return true;
+  }
+  void StopReading() {
+    reader_of_topic_.clear();
+    readers_.clear();
+  }
   uint64_t LostSamples() const {
     uint64_t n = 0;
     for (const auto& r : readers_) n += r->LostSamples();
@@ -136,6 +172,7 @@ class Session {
   Recorder& recorder_;
   std::map<std::string, TopicToRecord> described_;
   std::vector<std::unique_ptr<dds::RawReader>> readers_;
+  std::map<std::string, const dds::RawReader*> reader_of_topic_;
 };
 
 dds::DiagnosticValues Figures(const RecorderStats& s, uint64_t lost, double write_mb_s) {
@@ -192,6 +229,8 @@ int Run(const Args& args) {
   // Its own participant: the recording one reads rt/diagnostics raw (and records these reports).
   dds::Participant reporting(args.domain, "recorder_diagnostics");
   dds::DiagnosticsPublisher diagnostics(reporting, "recorder", args.out);
+  dds::ProgressPublisher progress(reporting, "recorder");
+  bool ready_reported = args.ready_when.empty();
   Session session(args, participant, recorder);
   TimeNs last_report = MonotonicNow();
   uint64_t last_bytes = 0;
@@ -203,6 +242,11 @@ int Run(const Args& args) {
     }
     session.Subscribe(batch);
     if (recorder.Error()) break;
+    if (!ready_reported && session.Recording(args.ready_when)) {
+      progress.Publish(NodeProgress{});
+      ready_reported = true;
+      LogInfo(kComponent, "recording every topic of --ready-when");
+    }
     if (MonotonicNow() - last_report < kNsPerSecond) continue;
     recorder.Tick(WallClockNow());
     const RecorderStats s = recorder.Stats();
@@ -235,6 +279,6 @@ int main(int argc, char** argv) {
   using namespace asparagus::recording;
   return RunCommand<Args>("recorder", argc, argv,
                           {"--out", "--profiles", "--domain", "--topics", "--compression", "--split-size-mb",
-                           "--split-duration-s", "--chunk-size-mb", "--queue-mb"},
+                           "--split-duration-s", "--chunk-size-mb", "--queue-mb", "--ready-when"},
                           {}, kUsage, ParseArgs, Run);
 }

@@ -30,12 +30,14 @@ namespace {
 constexpr const char* kUsage =
     "usage: replay FILE.mcap... --profiles A.xml,B.xml [--domain N] [--rate X] [--loop]\n"
     "              [--start-offset S] [--topics LIST] [--wait-for-readers S] [--recover]\n"
-    "              [--pace realtime|lockstep] [--lockstep-nodes LIST] [--stall-timeout-s S]\n"
+    "              [--pace realtime|lockstep] [--lockstep-nodes LIST] [--lockstep-wait LIST]\n"
+    "              [--stall-timeout-s S]\n"
     "Publishes the recording (the files of a split one in order) with its recorded timing, X times\n"
     "faster, from S seconds after its first message; --wait-for-readers waits up to S seconds for a\n"
     "reader of every topic first; --recover reads a file without its end (an interrupted recording).\n"
     "--pace lockstep publishes each trigger instant once the processes of --lockstep-nodes (default\n"
     "fusion_node,tracker_node) have finished the one before, and ends once they finished the last;\n"
+    "the processes of --lockstep-wait (a recorder) need only be up before the first message;\n"
     "waiting longer than --stall-timeout-s (default 60) for them is an error (exit code 1).\n";
 
 struct Args {
@@ -50,6 +52,7 @@ struct Args {
   double wait_for_readers_s = 0;
   bool lockstep = false;
   std::vector<std::string> lockstep_nodes;
+  std::vector<std::string> lockstep_wait;
   double stall_timeout_s = 60;
 };
 
@@ -73,6 +76,7 @@ Args ParseArgs(const CommandLine& c) {
   a.lockstep = pace == "lockstep";
   a.lockstep_nodes = SplitList(c.values.count("--lockstep-nodes") ? c.values.at("--lockstep-nodes") : "fusion_node,tracker_node");
   if (a.lockstep_nodes.empty()) throw UsageError("--lockstep-nodes names no process");
+  if (c.values.count("--lockstep-wait")) a.lockstep_wait = SplitList(c.values.at("--lockstep-wait"));
   a.stall_timeout_s = ParseNumber(c, "--stall-timeout-s", 60, 0.001);
   if (a.lockstep) {
     // A lockstep run's processes count what they took from the start: a part or a second pass of
@@ -162,8 +166,8 @@ MessageFacts Facts(const ReplayMessage& m) {
 // The lockstep schedule behind a lock, waited on as progress arrives.
 class LockstepPacer : public Pacer {
  public:
-  LockstepPacer(const Args& args)
-      : schedule_(Options(args.lockstep_nodes)), stall_timeout_ns_(FromSeconds(args.stall_timeout_s)) {}
+  explicit LockstepPacer(const Args& args)
+      : schedule_(Options(args.lockstep_nodes, args.lockstep_wait)), stall_timeout_ns_(FromSeconds(args.stall_timeout_s)) {}
 
   void OnProgress(const std::string& node, const NodeProgress& p) {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -186,9 +190,10 @@ class LockstepPacer : public Pacer {
   const std::string& failure() const { return failure_; }
 
  private:
-  static LockstepReplayOptions Options(const std::vector<std::string>& nodes) {
+  static LockstepReplayOptions Options(const std::vector<std::string>& nodes, const std::vector<std::string>& wait) {
     LockstepReplayOptions o;
     o.nodes = nodes;
+    o.ready_nodes = wait;
     // As the live trigger source: fusion and the camera nodes apply calibrations to tiles.
     for (const std::string& n : nodes) {
       if (n == "fusion_node" || n.rfind("camera_node/", 0) == 0) o.calibration_users.push_back(n);
@@ -290,7 +295,7 @@ int main(int argc, char** argv) {
   return RunCommand<Args>(
       "replay", argc, argv,
       {"--profiles", "--domain", "--rate", "--start-offset", "--topics", "--wait-for-readers", "--pace", "--lockstep-nodes",
-       "--stall-timeout-s"},
+       "--lockstep-wait", "--stall-timeout-s"},
       {"--loop", "--recover"}, kUsage, ParseArgs, [](const Args& args) {
         try {
           return Run(args);

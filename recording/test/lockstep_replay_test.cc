@@ -38,7 +38,7 @@ NodeProgress Finished(TimeNs stamp, uint32_t calibration_version = 0) {
 
 class LockstepReplayTest : public ::testing::Test {
  protected:
-  LockstepReplayTest() : replay_({{"fusion_node", "tracker_node"}, {"fusion_node"}}) {}
+  LockstepReplayTest() : replay_({{"fusion_node", "tracker_node"}, {"fusion_node"}, {"recorder"}}) {}
 
   // Admits and publishes a message that may go now; false when it must wait (left admitted).
   bool Goes(const std::string& topic, const MessageFacts& facts) {
@@ -50,6 +50,7 @@ class LockstepReplayTest : public ::testing::Test {
   void Up() {
     replay_.OnProgress("fusion_node", Finished(0));
     replay_.OnProgress("tracker_node", Finished(0));
+    replay_.OnProgress("recorder", Finished(0));
   }
   void BothFinish(TimeNs stamp) {
     replay_.OnProgress("fusion_node", Finished(stamp));
@@ -61,10 +62,12 @@ class LockstepReplayTest : public ::testing::Test {
 
 TEST_F(LockstepReplayTest, NothingGoesBeforeEveryProcessIsUp) {
   EXPECT_FALSE(Goes(kTriggers, Stamped(kT0)));
-  EXPECT_EQ(replay_.Waiting(), "fusion_node to start; tracker_node to start");
+  EXPECT_EQ(replay_.Waiting(), "fusion_node to start; tracker_node to start; recorder to start");
   replay_.OnProgress("fusion_node", Finished(0));
-  EXPECT_FALSE(replay_.MayPublish());
   replay_.OnProgress("tracker_node", Finished(0));
+  EXPECT_FALSE(replay_.MayPublish());
+  EXPECT_EQ(replay_.Waiting(), "recorder to start");
+  replay_.OnProgress("recorder", Finished(0));  // a process to wait for only before the first message
   EXPECT_TRUE(replay_.MayPublish());
 }
 
@@ -110,6 +113,7 @@ TEST_F(LockstepReplayTest, TheFedProcessesRecordedProgressIsNotReplayedOthersIs)
   Up();
   EXPECT_FALSE(replay_.Admit(kProgress, ProgressOf("fusion_node", kT0)));
   EXPECT_FALSE(replay_.Admit(kProgress, ProgressOf("tracker_node", kT0)));
+  EXPECT_FALSE(replay_.Admit(kProgress, ProgressOf("recorder", 0)));
   EXPECT_TRUE(replay_.Admit(kProgress, ProgressOf("sim_odometry", kT0)));
   EXPECT_TRUE(replay_.Admit(kProgress, ProgressOf("camera_node/cam0", kT0)));
 }
@@ -160,13 +164,13 @@ TEST_F(LockstepReplayTest, TheReplayIsDoneWhenEveryProcessFinishedTheLastInstant
 
 TEST(LockstepReplayOptionsTest, UnusableOptionsAreNamed) {
   try {
-    LockstepReplay r({{}, {}});
+    LockstepReplay r({{}, {}, {}});
     FAIL() << "no error";
   } catch (const std::invalid_argument& e) {
     EXPECT_STREQ(e.what(), "lockstep replay: no process to wait for");
   }
   try {
-    LockstepReplay r({{"tracker_node"}, {"fusion_node"}});
+    LockstepReplay r({{"tracker_node"}, {"fusion_node"}, {}});
     FAIL() << "no error";
   } catch (const std::invalid_argument& e) {
     EXPECT_STREQ(e.what(), "lockstep replay: calibration user fusion_node is not a process waited for");
