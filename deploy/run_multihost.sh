@@ -12,7 +12,10 @@
 #                            to host cam<i> only (one server, so all cameras share one trigger)
 #
 # --single-host runs the same processes in one namespace with single_host.xml (shared memory), for
-# comparison. The monitor writes summary.txt, evaluation.json and bed.png to --out. Namespaces,
+# comparison. --record FILE records every topic of the run (a recorder on the central host);
+# --replay FILE runs no cameras: a host "replay" (10.200.0.50) replays the recording's inputs of
+# fusion and the tracker into fusion_node and tracker_node on the central host in lockstep, and a
+# recorder there records their outputs to outputs.mcap. The monitor writes summary.txt, evaluation.json and bed.png to --out. Namespaces,
 # links and addresses exist only while the script runs (removed on exit, error or Ctrl-C). Needs
 # root (network namespaces) and iproute2 / util-linux. See deploy/README.md.
 set -euo pipefail
@@ -33,6 +36,9 @@ domain=42
 timeout_s=120
 rate_hz=""
 pace=realtime
+record=""
+replay=""
+replay_topics=rt/asparagus/ground_tiles,rt/asparagus/triggers,rt/asparagus/odometry,rt/asparagus/progress
 
 usage() {
   cat <<USAGE
@@ -57,6 +63,12 @@ usage: deploy/run_multihost.sh [options]
                         joins the hosts' network to hear their progress
   --domain N            DDS domain id (default $domain)
   --timeout-s S         bound on the run after the render (default $timeout_s)
+  --record FILE         also record every topic of the run to FILE (MCAP, recording/README.md);
+                        in lockstep, trigger 0 waits for the recorder
+  --replay FILE         no cameras: replay FILE's --replay-topics from host "replay" into
+                        fusion_node and tracker_node (needs --pace lockstep); their hypotheses,
+                        tracks and targets are recorded to outputs.mcap in --out
+  --replay-topics LIST  the topics replayed (default $replay_topics)
   --out DIR             configs per host, logs, summary.txt, evaluation.json, bed.png
                         (default out/multihost)
 USAGE
@@ -79,6 +91,9 @@ while [ $# -gt 0 ]; do
     --rate-hz) rate_hz=$2; shift 2 ;;
     --pace) pace=$2; shift 2 ;;
     --timeout-s) timeout_s=$2; shift 2 ;;
+    --record) record=$2; shift 2 ;;
+    --replay) replay=$2; shift 2 ;;
+    --replay-topics) replay_topics=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
     --help|-h) usage; exit 0 ;;
     *) usage >&2; die "unknown option $1" ;;
@@ -88,10 +103,20 @@ case "$resolution" in *x*) ;; *) die "--resolution must be WxH, got '$resolution
 case "$discovery" in multicast|server) ;; *) die "--discovery must be multicast or server, got '$discovery'" ;; esac
 case "$pace" in realtime|lockstep) ;; *) die "--pace must be realtime or lockstep, got '$pace'" ;; esac
 case "$cameras" in [1-9]|[1-8][0-9]) ;; *) die "--cameras must be 1..89, got '$cameras'" ;; esac
+if [ -n "$replay" ]; then
+  [ "$pace" = lockstep ] || die "--replay needs --pace lockstep"
+  [ -z "$record" ] || die "--replay and --record do not go together (the replay records the outputs)"
+  [ -f "$replay" ] || die "--replay: no file $replay"
+  replay=$(cd "$(dirname "$replay")" && pwd)/$(basename "$replay")
+fi
+if [ -n "$record" ]; then
+  mkdir -p "$(dirname "$record")"
+  record=$(cd "$(dirname "$record")" && pwd)/$(basename "$record")
+fi
 [ "$(id -u)" -eq 0 ] || die "needs root for network namespaces"
 for tool in ip unshare mount timeout; do command -v $tool >/dev/null || die "needs '$tool' (iproute2, util-linux, coreutils)"; done
 bin=$build/bin
-for b in sim_render sim_serve sim_odometry camera_node fusion_node tracker_node monitor supervisor config_check; do
+for b in sim_render sim_serve sim_odometry camera_node fusion_node tracker_node monitor supervisor config_check recorder replay; do
   [ -x "$bin/$b" ] || die "$bin/$b is missing: build all targets first (cmake --build $build)"
 done
 if [ "$discovery" = server ]; then command -v fast-discovery-server >/dev/null || die "needs fast-discovery-server (fastdds-tools)"; fi
@@ -127,6 +152,8 @@ ns_switch=$tag-switch
 ns_cameras=$tag-cameras
 ns_host() { echo "$tag-cam$1"; }
 ns_single=$tag-host
+ns_replay=$tag-replay
+replay_address=10.200.0.50
 
 namespaces=()
 pids=()
@@ -209,7 +236,15 @@ else
     ip -n "$ns_cameras" route add "$(link_address $i)/32" dev "gv$i"
   done
   first_camera=$(camera_address 0)
-  if [ "$pace" = lockstep ]; then
+  if [ -n "$replay" ]; then
+    add_ns "$ns_replay"
+    veth "$ns_replay" eth0 "$ns_switch" p-replay
+    ip -n "$ns_switch" link set p-replay master br0
+    ip -n "$ns_replay" addr add "$replay_address/24" dev eth0
+    ip -n "$ns_replay" route add 224.0.0.0/4 dev eth0
+    raise_socket_buffers "$ns_replay"
+  fi
+  if [ "$pace" = lockstep ] && [ -z "$replay" ]; then
     # The trigger generator hears every host's progress over the vehicle's network.
     veth "$ns_cameras" eth0 "$ns_switch" p-trigger
     ip -n "$ns_switch" link set p-trigger master br0
@@ -286,8 +321,17 @@ central_processes() {  # the central computer's processes, into the supervisor c
   fi
   proc sim_odometry true "$out/logs/sim_odometry.log" "$bin/sim_odometry" --dataset "$dataset" --stamps "$stamps" \
     --domain "$domain" --profiles "$profiles_arg" --pace "$pace"
-  proc fusion_node true "$out/logs/fusion_node.log" "$bin/fusion_node" "$dir/fusion_node.pbtxt"
-  proc tracker_node true "$out/logs/tracker_node.log" "$bin/tracker_node" "$dir/tracker_node.pbtxt"
+  fusion_and_tracker "$dir"
+}
+fusion_and_tracker() {  # fusion_and_tracker HOST_DIR
+  proc fusion_node true "$out/logs/fusion_node.log" "$bin/fusion_node" "$1/fusion_node.pbtxt"
+  proc tracker_node true "$out/logs/tracker_node.log" "$bin/tracker_node" "$1/tracker_node.pbtxt"
+}
+# recorder_process FILE TOPICS READY_WHEN: records TOPICS ("" for every topic) to FILE, reporting its
+# progress once it records READY_WHEN (recorder --ready-when).
+recorder_process() {
+  proc recorder false "$out/logs/recorder.log" "$bin/recorder" --out "$1" --profiles "$profiles_arg" \
+    --domain "$domain" ${2:+--topics "$2"} --ready-when "$3"
 }
 monitor_process() {
   proc monitor false "" "$bin/monitor" --dataset "$dataset" --stamps "$stamps" --domain "$domain" \
@@ -301,7 +345,7 @@ serve_process() {
   if [ "$pace" = lockstep ]; then
     proc sim_serve true "$out/logs/sim_serve.log" "$bin/sim_serve" "$dataset" --first-address "$first_camera" \
       --pace lockstep --domain "$domain" --profiles "$profiles_arg" --lockstep-odometry sim_odometry \
-      --lockstep-wait monitor
+      --lockstep-wait "monitor${record:+,recorder}"
   else
     proc sim_serve true "$out/logs/sim_serve.log" "$bin/sim_serve" "$dataset" --first-address "$first_camera" \
       --wall-clock-stamps "$stamps" --loop --start-together ${rate_hz:+--rate-hz "$rate_hz"}
@@ -329,10 +373,62 @@ wait_for() {
   done
 }
 
+# --replay: fusion_node and tracker_node on the central host, a recorder of their outputs beside them,
+# and the replay on host "replay" (on one host with --single-host: their DDS is shared memory). The
+# run ends when the replay has seen both finish the recording's last instant; the recorder's file
+# is ended when its host stops.
+run_replay() {
+  local central_ns=$ns_central central_dir=$hosts_dir/central outputs=$out/outputs.mcap code
+  [ "$single_host" -eq 0 ] || { central_ns=$ns_single; central_dir=$hosts_dir/host; }
+  mkdir -p "$central_dir" "$hosts_dir/replay"
+  node_config fusion_node "$central_dir"
+  node_config tracker_node "$central_dir"
+  local feed
+  feed=$(proc replay false "" "$bin/replay" "$replay" --profiles "$profiles_arg" --domain "$domain" --pace lockstep \
+    --lockstep-nodes fusion_node,tracker_node --lockstep-wait recorder --topics "$replay_topics" \
+    --stall-timeout-s "$timeout_s")
+  local outputs_topics=rt/asparagus/hypotheses,rt/asparagus/tracks,rt/asparagus/harvest_targets
+  {
+    recorder_process "$outputs" "$outputs_topics" "$outputs_topics"
+    fusion_and_tracker "$central_dir"
+    if [ "$single_host" -eq 1 ]; then echo "$feed"; supervisor_tail replay; else supervisor_tail; fi
+  } > "$central_dir/supervisor.pbtxt"
+  echo "Replay of $replay ($replay_topics) into fusion_node and tracker_node (logs in $out/logs)"
+  if [ "$single_host" -eq 1 ]; then
+    start_host "$ns_single" host "$central_dir/supervisor.pbtxt"
+    done_pid=${pids[-1]} done_name=host
+  else
+    { echo "$feed"; supervisor_tail replay; } > "$hosts_dir/replay/supervisor.pbtxt"
+    start_host "$ns_central" central "$central_dir/supervisor.pbtxt"
+    central_pid=${pids[-1]}
+    start_host "$ns_replay" replay "$hosts_dir/replay/supervisor.pbtxt"
+    done_pid=${pids[-1]} done_name=replay
+  fi
+  tail -n +1 -f --pid="$done_pid" "$out/logs/supervisor-$done_name.log" &
+  local tail_pid=$!
+  set +e
+  wait "$done_pid"
+  code=$?
+  wait "$tail_pid"
+  if [ "$single_host" -eq 0 ]; then
+    kill -TERM "$central_pid" 2>/dev/null
+    wait "$central_pid"
+  fi
+  set -e
+  if [ "$code" -ne 0 ] || [ ! -s "$outputs" ]; then
+    echo "run_multihost: the replay failed (exit code $code); logs in $out/logs" >&2
+    exit 1
+  fi
+  echo "outputs: $outputs"
+}
 # The hosts start in the order a real run needs, each once the one before is ready: the cameras
 # (sim_serve loads the whole bed first), the central computer (the monitor listening), then the
 # camera computers together. The first frame a camera sends is trigger 0 of the bed, so camera
 # nodes that started before their camera was served would join late, one back-off apart.
+if [ -n "$replay" ]; then
+  run_replay
+  exit 0
+fi
 mkdir -p "$hosts_dir/cameras"
 { serve_process; supervisor_tail; } > "$hosts_dir/cameras/supervisor.pbtxt"
 if [ "$single_host" -eq 1 ]; then
@@ -344,6 +440,11 @@ mkdir -p "$central_dir"
 node_config fusion_node "$central_dir"
 node_config tracker_node "$central_dir"
 {
+  # Before trigger 0 (lockstep), the recorder records every camera's tiles and what fusion and the
+  # tracker consume and publish.
+  [ -z "$record" ] || recorder_process "$record" "" "rt/asparagus/ground_tiles=$cameras,rt/asparagus/odometry,$(
+    )rt/asparagus/hypotheses,rt/asparagus/tracks,rt/asparagus/harvest_targets,rt/asparagus/progress=$((cameras + 3))$(
+    [ "$pace" = realtime ] || echo ,rt/asparagus/triggers)"
   # Lockstep on one host: the trigger source shares the nodes' /dev/shm (their DDS is shared memory).
   [ "$single_host" -eq 0 ] || [ "$pace" = realtime ] || serve_process
   central_processes "$central_dir"

@@ -6,6 +6,9 @@
 namespace asparagus::recording {
 namespace {
 
+constexpr const char* kOdometryTopic = "rt/asparagus/odometry";
+constexpr const char* kProgressTopic = "rt/asparagus/progress";
+
 LockstepOptions GateOptions(const LockstepReplayOptions& o) {
   if (o.nodes.empty()) throw std::invalid_argument("lockstep replay: no process to wait for");
   for (const std::string& user : o.calibration_users) {
@@ -17,19 +20,22 @@ LockstepOptions GateOptions(const LockstepReplayOptions& o) {
   g.instant_nodes = o.nodes;
   g.calibration_users = o.calibration_users;
   g.ready_nodes = o.ready_nodes;
+  for (size_t i = 1; i < o.batches.size(); ++i) {
+    if (o.batches[i].samples < o.batches[i - 1].samples || o.batches[i].stamp_ns < o.batches[i - 1].stamp_ns) {
+      throw std::invalid_argument("lockstep replay: the progress of " + o.odometry_node + " goes back at " +
+                                  std::to_string(o.batches[i].stamp_ns));
+    }
+  }
   return g;
 }
 
 }  // namespace
 
-InstantRole RoleOf(const std::string& topic) {
+bool IsInstantTopic(const std::string& topic) {
   static const std::set<std::string> instant = {"rt/asparagus/ground_tiles", "rt/asparagus/ground_image",
                                                 "rt/asparagus/hypotheses",   "rt/asparagus/tracks",
                                                 "rt/asparagus/calib_features", "rt/asparagus/triggers"};
-  static const std::set<std::string> stamped = {"rt/asparagus/odometry", "rt/asparagus/progress"};
-  if (instant.count(topic)) return InstantRole::kInstant;
-  if (stamped.count(topic)) return InstantRole::kStamped;
-  return InstantRole::kFree;
+  return instant.count(topic) > 0;
 }
 
 LockstepReplay::LockstepReplay(LockstepReplayOptions options)
@@ -37,6 +43,14 @@ LockstepReplay::LockstepReplay(LockstepReplayOptions options)
 
 void LockstepReplay::OnProgress(const std::string& node, const NodeProgress& progress) {
   gate_.OnProgress(node, progress);
+}
+
+std::optional<TimeNs> LockstepReplay::BatchOf(uint64_t sample) const {
+  const auto& b = options_.batches;
+  const auto it = std::lower_bound(b.begin(), b.end(), sample,
+                                   [](const OdometryBatch& batch, uint64_t n) { return batch.samples < n; });
+  if (it == b.end()) return std::nullopt;
+  return it->stamp_ns;
 }
 
 std::optional<TimeNs> LockstepReplay::LatestBefore(TimeNs stamp) const {
@@ -53,10 +67,18 @@ bool LockstepReplay::Admit(const std::string& topic, const MessageFacts& facts) 
   };
   if (!facts.progress_node.empty() && (among(options_.nodes) || among(options_.ready_nodes))) return false;
   if (facts.calibration_version) calibration_ = std::make_pair(*facts.calibration_version, facts.calibration_apply_from_ns);
-  const InstantRole role = RoleOf(topic);
-  if (role == InstantRole::kFree || !facts.stamp) return true;
-  after_ = LatestBefore(*facts.stamp);
-  if (role == InstantRole::kInstant) {
+  if (topic == kOdometryTopic) {
+    if (options_.odometry_node.empty()) return true;
+    // A sample after the last recorded batch goes after the last instant.
+    const std::optional<TimeNs> batch = BatchOf(facts.sequence);
+    after_ = batch ? LatestBefore(*batch) : last_instant();
+    return true;
+  }
+  if (!facts.stamp) return true;
+  if (topic == kProgressTopic) {
+    after_ = LatestBefore(*facts.stamp);
+  } else if (IsInstantTopic(topic)) {
+    after_ = LatestBefore(*facts.stamp);
     fires_ = *facts.stamp;
     if (!instants_.count(*facts.stamp)) starts_ = *facts.stamp;
   }

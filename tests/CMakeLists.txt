@@ -107,10 +107,22 @@ target_link_libraries(multihost_test PRIVATE protobuf::libprotobuf GTest::gtest_
 target_compile_definitions(multihost_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   ASPARAGUS_BUILD_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(multihost_test sim_render sim_serve sim_odometry camera_node fusion_node tracker_node monitor
-  supervisor config_check)
+  supervisor config_check recorder replay)
 asparagus_warnings(multihost_test)
 add_test(NAME multihost_test COMMAND multihost_test)
 set_tests_properties(multihost_test PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)
+
+# A recorded lockstep run's tiles replayed from another host into fusion and the tracker
+# (run_multihost.sh --record, --replay): the same hypotheses, tracks and targets.
+add_executable(replay_multihost_test multihost/replay_multihost_test.cc)
+target_link_libraries(replay_multihost_test PRIVATE asparagus_mcap asparagus_recording_io GTest::gtest_main)
+target_compile_definitions(replay_multihost_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  ASPARAGUS_BUILD_DIR="${PROJECT_BINARY_DIR}")
+add_dependencies(replay_multihost_test sim_render sim_serve sim_odometry camera_node fusion_node tracker_node monitor
+  supervisor config_check recorder replay)
+asparagus_warnings(replay_multihost_test)
+add_test(NAME replay_multihost_test COMMAND replay_multihost_test)
+set_tests_properties(replay_multihost_test PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)
 
 # recorder and replay as processes over real DDS, their files read by the MCAP ecosystem's readers
 # (node and the npm packages of tests/recording/mcap_check, installed by scripts/setup.sh).

@@ -31,13 +31,15 @@ constexpr const char* kUsage =
     "usage: replay FILE.mcap... --profiles A.xml,B.xml [--domain N] [--rate X] [--loop]\n"
     "              [--start-offset S] [--topics LIST] [--wait-for-readers S] [--recover]\n"
     "              [--pace realtime|lockstep] [--lockstep-nodes LIST] [--lockstep-wait LIST]\n"
-    "              [--stall-timeout-s S]\n"
+    "              [--lockstep-odometry NAME] [--stall-timeout-s S]\n"
     "Publishes the recording (the files of a split one in order) with its recorded timing, X times\n"
     "faster, from S seconds after its first message; --wait-for-readers waits up to S seconds for a\n"
     "reader of every topic first; --recover reads a file without its end (an interrupted recording).\n"
     "--pace lockstep publishes each trigger instant once the processes of --lockstep-nodes (default\n"
     "fusion_node,tracker_node) have finished the one before, and ends once they finished the last;\n"
     "the processes of --lockstep-wait (a recorder) need only be up before the first message;\n"
+    "odometry samples go with the instant whose recorded progress of --lockstep-odometry (default\n"
+    "sim_odometry; 'none': in recorded order) counts them;\n"
     "waiting longer than --stall-timeout-s (default 60) for them is an error (exit code 1).\n";
 
 struct Args {
@@ -53,6 +55,7 @@ struct Args {
   bool lockstep = false;
   std::vector<std::string> lockstep_nodes;
   std::vector<std::string> lockstep_wait;
+  std::string lockstep_odometry = "sim_odometry";
   double stall_timeout_s = 60;
 };
 
@@ -77,6 +80,8 @@ Args ParseArgs(const CommandLine& c) {
   a.lockstep_nodes = SplitList(c.values.count("--lockstep-nodes") ? c.values.at("--lockstep-nodes") : "fusion_node,tracker_node");
   if (a.lockstep_nodes.empty()) throw UsageError("--lockstep-nodes names no process");
   if (c.values.count("--lockstep-wait")) a.lockstep_wait = SplitList(c.values.at("--lockstep-wait"));
+  if (c.values.count("--lockstep-odometry")) a.lockstep_odometry = c.values.at("--lockstep-odometry");
+  if (a.lockstep_odometry == "none") a.lockstep_odometry.clear();
   a.stall_timeout_s = ParseNumber(c, "--stall-timeout-s", 60, 0.001);
   if (a.lockstep) {
     // A lockstep run's processes count what they took from the start: a part or a second pass of
@@ -132,33 +137,44 @@ std::vector<RecordingFile> OpenFiles(const Args& args, std::vector<std::unique_p
   return files;
 }
 
-// What the lockstep schedule needs of a message: its header, read with the message's own type.
-MessageFacts Facts(const ReplayMessage& m) {
-  MessageFacts f;
-  const bool calibration = m.topic == topics::Calibration::kName;
-  if (RoleOf(m.topic) == InstantRole::kFree && !calibration) return f;
+// Reads the message's bytes as `T` (a type of the system, or its leading std_msgs/Header); false
+// when they are not one.
+template <class T>
+bool Decode(const ReplayMessage& m, T& out) {
   eprosima::fastcdr::FastBuffer buffer(reinterpret_cast<char*>(const_cast<uint8_t*>(m.message.data)), m.message.size);
   eprosima::fastcdr::Cdr cdr(buffer, eprosima::fastcdr::Cdr::DEFAULT_ENDIAN, eprosima::fastcdr::Cdr::DDS_CDR);
   try {
     cdr.read_encapsulation();
-    if (m.topic == topics::Progress::kName) {
-      asparagus_msgs::msg::Progress p;
-      p.deserialize(cdr);
-      f.stamp = FromMsgTime(p.header().stamp());
-      f.progress_node = p.node();
-    } else if (calibration) {
-      asparagus_msgs::msg::RigCalibration c;
-      c.deserialize(cdr);
-      f.calibration_version = c.version();
-      f.calibration_apply_from_ns = FromMsgTime(c.apply_from());
-    } else {
-      std_msgs::msg::Header h;  // the first field of every type of the system
-      h.deserialize(cdr);
-      f.stamp = FromMsgTime(h.stamp());
-    }
-  } catch (const eprosima::fastcdr::exception::Exception& e) {
+    out.deserialize(cdr);
+  } catch (const eprosima::fastcdr::exception::Exception&) {
+    return false;
+  }
+  return true;
+}
+
+// What the lockstep schedule needs of a message: its header, read with the message's own type.
+MessageFacts Facts(const ReplayMessage& m) {
+  MessageFacts f;
+  f.sequence = m.message.sequence;
+  bool read = true;
+  if (m.topic == topics::Progress::kName) {
+    asparagus_msgs::msg::Progress p;
+    read = Decode(m, p);
+    f.stamp = FromMsgTime(p.header().stamp());
+    f.progress_node = p.node();
+  } else if (m.topic == topics::Calibration::kName) {
+    asparagus_msgs::msg::RigCalibration c;
+    read = Decode(m, c);
+    f.calibration_version = c.version();
+    f.calibration_apply_from_ns = FromMsgTime(c.apply_from());
+  } else if (IsInstantTopic(m.topic) || m.topic == topics::Odometry::kName) {
+    std_msgs::msg::Header h;  // the first field of every type of the system
+    read = Decode(m, h);
+    f.stamp = FromMsgTime(h.stamp());
+  }
+  if (!read) {
     throw BadFile(m.topic + ": the message of log time " + std::to_string(m.message.log_time_ns) +
-                  " cannot be read as its type: " + e.what());
+                  " cannot be read as its type");
   }
   return f;
 }
@@ -166,8 +182,8 @@ MessageFacts Facts(const ReplayMessage& m) {
 // The lockstep schedule behind a lock, waited on as progress arrives.
 class LockstepPacer : public Pacer {
  public:
-  explicit LockstepPacer(const Args& args)
-      : schedule_(Options(args.lockstep_nodes, args.lockstep_wait)), stall_timeout_ns_(FromSeconds(args.stall_timeout_s)) {}
+  LockstepPacer(const Args& args, std::vector<OdometryBatch> batches)
+      : schedule_(Options(args, std::move(batches))), stall_timeout_ns_(FromSeconds(args.stall_timeout_s)) {}
 
   void OnProgress(const std::string& node, const NodeProgress& p) {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -190,12 +206,14 @@ class LockstepPacer : public Pacer {
   const std::string& failure() const { return failure_; }
 
  private:
-  static LockstepReplayOptions Options(const std::vector<std::string>& nodes, const std::vector<std::string>& wait) {
+  static LockstepReplayOptions Options(const Args& args, std::vector<OdometryBatch> batches) {
     LockstepReplayOptions o;
-    o.nodes = nodes;
-    o.ready_nodes = wait;
+    o.nodes = args.lockstep_nodes;
+    o.ready_nodes = args.lockstep_wait;
+    o.odometry_node = args.lockstep_odometry;
+    o.batches = std::move(batches);
     // As the live trigger source: fusion and the camera nodes apply calibrations to tiles.
-    for (const std::string& n : nodes) {
+    for (const std::string& n : o.nodes) {
       if (n == "fusion_node" || n.rfind("camera_node/", 0) == 0) o.calibration_users.push_back(n);
     }
     return o;
@@ -222,6 +240,29 @@ class LockstepPacer : public Pacer {
   std::string failure_;
 };
 
+// The odometry source's progress through the whole recording, in order (LockstepReplayOptions).
+std::vector<OdometryBatch> OdometryBatches(const std::vector<RecordingFile>& files, const std::string& node) {
+  std::vector<OdometryBatch> batches;
+  if (node.empty()) return batches;
+  for (const RecordingFile& f : files) {
+    mcap::MessageQuery query;
+    for (const auto& [id, channel] : f.summary.channels) {
+      if (channel.topic == topics::Progress::kName) query.channels.insert(id);
+    }
+    if (query.channels.empty()) continue;
+    mcap::ReadMessages(*f.source, f.summary, query, [&](const mcap::Message& m) {
+      const std::string topic = topics::Progress::kName;
+      asparagus_msgs::msg::Progress p;
+      if (!Decode(ReplayMessage{topic, 0, m}, p)) {
+        throw BadFile(topic + ": the message of log time " + std::to_string(m.log_time_ns) + " cannot be read as its type");
+      }
+      if (p.node() == node) batches.push_back({FromMsgTime(p.header().stamp()), p.outputs()});
+      return true;
+    });
+  }
+  return batches;
+}
+
 int Run(const Args& args) {
   std::vector<std::unique_ptr<FileSource>> sources;
   const std::vector<RecordingFile> files = OpenFiles(args, sources);
@@ -247,7 +288,13 @@ int Run(const Args& args) {
   std::unique_ptr<dds::Participant> listening;
   std::unique_ptr<dds::Reader<topics::Progress>> progress;
   if (args.lockstep) {
-    lockstep = std::make_unique<LockstepPacer>(args);
+    try {
+      lockstep = std::make_unique<LockstepPacer>(args, OdometryBatches(files, args.lockstep_odometry));
+    } catch (const mcap::FormatError& e) {
+      throw BadFile(std::string("reading the odometry source's progress: ") + e.what());
+    } catch (const std::invalid_argument& e) {
+      throw BadFile(e.what());
+    }
     listening = std::make_unique<dds::Participant>(args.domain, "replay_progress");
     progress = std::make_unique<dds::Reader<topics::Progress>>(
         *listening, [&](const auto& msg, const auto&) { lockstep->OnProgress(msg.node(), dds::FromMsg(msg)); });
@@ -295,7 +342,7 @@ int main(int argc, char** argv) {
   return RunCommand<Args>(
       "replay", argc, argv,
       {"--profiles", "--domain", "--rate", "--start-offset", "--topics", "--wait-for-readers", "--pace", "--lockstep-nodes",
-       "--lockstep-wait", "--stall-timeout-s"},
+       "--lockstep-wait", "--lockstep-odometry", "--stall-timeout-s"},
       {"--loop", "--recover"}, kUsage, ParseArgs, [](const Args& args) {
         try {
           return Run(args);

@@ -38,7 +38,7 @@ NodeProgress Finished(TimeNs stamp, uint32_t calibration_version = 0) {
 
 class LockstepReplayTest : public ::testing::Test {
  protected:
-  LockstepReplayTest() : replay_({{"fusion_node", "tracker_node"}, {"fusion_node"}, {"recorder"}}) {}
+  LockstepReplayTest() : replay_({{"fusion_node", "tracker_node"}, {"fusion_node"}, {"recorder"}, "", {}}) {}
 
   // Admits and publishes a message that may go now; false when it must wait (left admitted).
   bool Goes(const std::string& topic, const MessageFacts& facts) {
@@ -91,22 +91,45 @@ TEST_F(LockstepReplayTest, TheNextInstantWaitsUntilEveryProcessFinishedThisOne) 
   EXPECT_TRUE(Goes(kTiles, Stamped(k1)));
 }
 
-TEST_F(LockstepReplayTest, OdometryBetweenTwoTriggersWaitsForTheEarlierOneOnly) {
-  Up();
-  const TimeNs k0 = kT0, k1 = kT0 + kPeriod;
-  EXPECT_TRUE(Goes(kTriggers, Stamped(k0)));
-  EXPECT_TRUE(Goes(kTiles, Stamped(k0)));
-  // The odometry source publishes up to the next trigger before it fires: samples after k0.
-  EXPECT_FALSE(Goes(kOdometry, Stamped(k0 + 5'000'000)));
-  BothFinish(k0);
-  ASSERT_TRUE(replay_.MayPublish());
-  replay_.Published();
-  // A sample is no instant: the next one, and the trigger and tiles of k1, wait for nothing more.
-  EXPECT_TRUE(Goes(kOdometry, Stamped(k0 + 15'000'000)));
-  EXPECT_TRUE(Goes(kProgress, ProgressOf("sim_odometry", k1)));
-  EXPECT_TRUE(Goes(kTriggers, Stamped(k1)));
-  EXPECT_TRUE(Goes(kTiles, Stamped(k1)));
-  EXPECT_FALSE(Goes(kOdometry, Stamped(k1 + 1)));
+// As sim_odometry records a lockstep run: a sample reaches the vehicle's bus after its stamp, so
+// the sample stamped at trigger 0 goes out with trigger 1's batch, after both processes finished
+// instant 0, and the recorder may log it before their progress (each writer's messages reach it on
+// their own). Its place comes from the source's progress: by trigger 0 no sample, by 1 two.
+TEST(LockstepReplayOdometryTest, ASampleGoesWithTheBatchThatCountsIt) {
+  const TimeNs k0 = kT0, k1 = kT0 + kPeriod, k2 = kT0 + 2 * kPeriod;
+  LockstepReplayOptions options{{"fusion_node", "tracker_node"}, {"fusion_node"}, {}, "sim_odometry", {}};
+  options.batches = {{0, 0}, {k0, 0}, {k1, 2}, {k2, 3}};
+  LockstepReplay replay(options);
+  for (const char* node : {"fusion_node", "tracker_node"}) replay.OnProgress(node, Finished(0));
+  auto goes = [&](const std::string& topic, MessageFacts facts) {
+    EXPECT_TRUE(replay.Admit(topic, facts));
+    if (!replay.MayPublish()) return false;
+    replay.Published();
+    return true;
+  };
+  auto sample = [](uint64_t sequence, TimeNs stamp) {
+    MessageFacts f = Stamped(stamp);
+    f.sequence = sequence;
+    return f;
+  };
+  EXPECT_TRUE(goes(kTriggers, Stamped(k0)));
+  EXPECT_TRUE(goes(kProgress, ProgressOf("sim_odometry", k0)));
+  EXPECT_TRUE(goes(kTiles, Stamped(k0)));
+  EXPECT_FALSE(goes(kOdometry, sample(1, k0)));  // batch k1: after instant 0
+  EXPECT_EQ(replay.Waiting(), "fusion_node to finish " + std::to_string(k0) + "; tracker_node to finish " +
+                                  std::to_string(k0));
+  replay.OnProgress("fusion_node", Finished(k0));
+  replay.OnProgress("tracker_node", Finished(k0));
+  ASSERT_TRUE(replay.MayPublish());
+  replay.Published();
+  EXPECT_TRUE(goes(kTriggers, Stamped(k1)));
+  // The batch's second sample, logged after its trigger.
+  EXPECT_TRUE(goes(kOdometry, sample(2, k0 + 20'000'000)));
+  EXPECT_TRUE(goes(kProgress, ProgressOf("sim_odometry", k1)));
+  EXPECT_TRUE(goes(kTiles, Stamped(k1)));
+  EXPECT_FALSE(goes(kOdometry, sample(3, k0 + 40'000'000)));  // batch k2: after instant 1
+  // Past the last batch recorded: after the last instant.
+  EXPECT_FALSE(replay.Admit(kOdometry, sample(4, k2)) && replay.MayPublish());
 }
 
 TEST_F(LockstepReplayTest, TheFedProcessesRecordedProgressIsNotReplayedOthersIs) {
@@ -126,10 +149,14 @@ TEST_F(LockstepReplayTest, TopicsWithoutInstantsGoInOrder) {
   EXPECT_TRUE(Goes("rt/diagnostics", Stamped(kT0 + 1'000'000'000'000)));
   EXPECT_TRUE(Goes("rt/other", MessageFacts{}));
   EXPECT_EQ(replay_.last_instant(), kT0);
-  EXPECT_EQ(RoleOf(kCalibration), InstantRole::kFree);
-  EXPECT_EQ(RoleOf("rt/asparagus/harvest_targets"), InstantRole::kFree);
-  EXPECT_EQ(RoleOf("rt/asparagus/ground_image"), InstantRole::kInstant);
-  EXPECT_EQ(RoleOf("rt/asparagus/hypotheses"), InstantRole::kInstant);
+  // Without an odometry source to place them, samples go in recorded order.
+  EXPECT_TRUE(Goes(kOdometry, Stamped(kT0 + 5 * kPeriod)));
+  EXPECT_FALSE(IsInstantTopic(kOdometry));
+  EXPECT_FALSE(IsInstantTopic(kProgress));
+  EXPECT_FALSE(IsInstantTopic(kCalibration));
+  EXPECT_FALSE(IsInstantTopic("rt/asparagus/harvest_targets"));
+  EXPECT_TRUE(IsInstantTopic("rt/asparagus/ground_image"));
+  EXPECT_TRUE(IsInstantTopic("rt/asparagus/hypotheses"));
 }
 
 TEST_F(LockstepReplayTest, AnInstantACalibrationAppliesToWaitsUntilItsUsersHoldIt) {
@@ -164,13 +191,13 @@ TEST_F(LockstepReplayTest, TheReplayIsDoneWhenEveryProcessFinishedTheLastInstant
 
 TEST(LockstepReplayOptionsTest, UnusableOptionsAreNamed) {
   try {
-    LockstepReplay r({{}, {}, {}});
+    LockstepReplay r({{}, {}, {}, "", {}});
     FAIL() << "no error";
   } catch (const std::invalid_argument& e) {
     EXPECT_STREQ(e.what(), "lockstep replay: no process to wait for");
   }
   try {
-    LockstepReplay r({{"tracker_node"}, {"fusion_node"}, {}});
+    LockstepReplay r({{"tracker_node"}, {"fusion_node"}, {}, "", {}});
     FAIL() << "no error";
   } catch (const std::invalid_argument& e) {
     EXPECT_STREQ(e.what(), "lockstep replay: calibration user fusion_node is not a process waited for");
