@@ -10,6 +10,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -29,6 +30,7 @@ using namespace asparagus::recording;
 struct ScriptRun {
   int exit_code = -1;
   std::string output;
+  double seconds = 0;
 };
 
 std::string Tail(const std::string& text, size_t lines) {
@@ -41,13 +43,16 @@ ScriptRun RunScript(const std::string& options, const fs::path& dir) {
   const std::string command = std::string("bash ") + ASPARAGUS_SOURCE_DIR + "/deploy/run_multihost.sh --build " +
                               ASPARAGUS_BUILD_DIR + " --out " + dir.string() + " " + options + " 2>&1";
   ScriptRun run;
+  const auto start = std::chrono::steady_clock::now();
   FILE* pipe = popen(command.c_str(), "r");
   if (pipe == nullptr) return run;
   char buffer[4096];
   while (fgets(buffer, sizeof buffer, pipe) != nullptr) run.output += buffer;
   const int status = pclose(pipe);
   run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::ofstream(dir.string() + ".log") << command << "\n" << run.output;
+  std::printf("%s: %.1f s\n", dir.filename().c_str(), run.seconds);
   return run;
 }
 
@@ -79,6 +84,7 @@ TEST(ReplayMultiHostTest, TilesReplayedFromAnotherHostGiveTheLiveRunsHypothesesT
                              " --preset lab --seed 1 --resolution 640x480 --length-m 2 --cameras 3 --speed 1.5"
                              " --pace lockstep --timeout-s 120 --domain " + domain;
   const fs::path recording = dir / "live.mcap";
+  // The first run renders the bed into the test's folder.
   const ScriptRun live = RunScript(common + " --single-host --record " + recording.string(), dir / "live");
   ASSERT_EQ(live.exit_code, 0) << Tail(live.output, 60);
   const ScriptRun replayed = RunScript(common + " --replay " + recording.string(), dir / "replay");

@@ -469,6 +469,17 @@ TEST(RecordingCommandsTest, HelpAndBadOptions) {
   f = RunToEnd({REPLAY_BINARY, "x.mcap", "--profiles", kProfiles, "--rate", "fast"});
   EXPECT_EQ(f.exit_code, 2);
   EXPECT_NE(f.output.find("--rate needs a number, got 'fast'"), std::string::npos) << f.output;
+  f = RunToEnd({REPLAY_BINARY, "x.mcap", "--profiles", kProfiles, "--pace", "fast"});
+  EXPECT_EQ(f.exit_code, 2);
+  EXPECT_NE(f.output.find("--pace must be realtime or lockstep, got 'fast'"), std::string::npos) << f.output;
+  f = RunToEnd({REPLAY_BINARY, "x.mcap", "--profiles", kProfiles, "--pace", "lockstep", "--loop"});
+  EXPECT_EQ(f.exit_code, 2);
+  EXPECT_NE(f.output.find("--loop does not go with --pace lockstep"), std::string::npos) << f.output;
+  f = RunToEnd({RECORDER_BINARY, "--out", "x.mcap", "--profiles", kProfiles, "--ready-when", "rt/asparagus/hypotheses=0"});
+  EXPECT_EQ(f.exit_code, 2);
+  EXPECT_NE(f.output.find("--ready-when: 'rt/asparagus/hypotheses=0' is not TOPIC or TOPIC=N with N >= 1"),
+            std::string::npos)
+      << f.output;
 }
 
 // 11 odometry messages 100 ms apart, replayed at rate 2: one every 50 ms; from 0.5 s on: the last 6.
