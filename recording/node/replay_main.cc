@@ -12,6 +12,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 
 #include "common/dds.h"
 #include "common/msg_conversions.h"
@@ -323,8 +324,10 @@ int Run(const Args& args) {
   }
   // Reliable readers get what is in flight before the writers go.
   for (const auto& [key, w] : writers) w->get()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(2, 0));
-  std::printf("replay: %llu messages from %zu writers, %llu skipped, %d pass(es)%s; %llu refused by the middleware\n",
-              static_cast<unsigned long long>(result.published), writers.size(),
+  std::set<std::string> topic_names;
+  for (const auto& [key, w] : writers) topic_names.insert(key.first);
+  std::printf("replay: %llu messages on %zu topics (%zu writers), %llu skipped, %d pass(es)%s; %llu refused by the middleware\n",
+              static_cast<unsigned long long>(result.published), topic_names.size(), writers.size(),
               static_cast<unsigned long long>(result.skipped), result.passes, result.stopped ? ", stopped" : "",
               static_cast<unsigned long long>(refused));
   if (lockstep && !lockstep->failure().empty()) {

@@ -625,7 +625,7 @@ TEST(RecorderProcessTest, AKilledRecorderLeavesItsCompleteChunks) {
   const Finished replayed = RunToEnd({REPLAY_BINARY, path, "--recover", "--rate", "20", "--domain",
                                       std::to_string(domain + 1), "--profiles", kProfiles});
   EXPECT_EQ(replayed.exit_code, 0) << replayed.output;
-  EXPECT_NE(replayed.output.find("replay: " + std::to_string(indices.size()) + " messages from 1 writers"), std::string::npos)
+  EXPECT_NE(replayed.output.find("replay: " + std::to_string(indices.size()) + " messages on 1 topics"), std::string::npos)
       << replayed.output;
 }
 

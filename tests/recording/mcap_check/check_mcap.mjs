@@ -108,9 +108,11 @@ async function checkIndexed(bytes, args) {
   for (const channel of reader.channelsById.values()) checkChannel(channel);
   const readers = schemaReaders(reader.schemasById);
   const decodedByTopic = new Map();
+  const readByChannel = new Map();  // a topic has a channel per writer
   let count = 0;
   for await (const message of reader.readMessages({ validateCrcs: true })) {
     const channel = reader.channelsById.get(message.channelId);
+    readByChannel.set(message.channelId, (readByChannel.get(message.channelId) ?? 0n) + 1n);
     const decoded = readers.get(channel.schemaId).readMessage(message.data);
     if (!decodedByTopic.has(channel.topic)) decodedByTopic.set(channel.topic, []);
     decodedByTopic.get(channel.topic).push(decoded);
@@ -121,7 +123,7 @@ async function checkIndexed(bytes, args) {
   if (stats.messageCount !== BigInt(count)) fail(`Statistics count ${stats.messageCount} messages, ${count} were read`);
   for (const [id, n] of stats.channelMessageCounts) {
     const topic = reader.channelsById.get(id).topic;
-    if (BigInt(decodedByTopic.get(topic)?.length ?? 0) !== n) fail(`Statistics count ${n} messages on ${topic}`);
+    if ((readByChannel.get(id) ?? 0n) !== n) fail(`Statistics count ${n} messages on channel ${id} (${topic})`);
   }
   if (args.expect) checkExpectations(JSON.parse(readFileSync(args.expect, "utf8")), decodedByTopic);
   for (const [topic, decoded] of decodedByTopic) console.log(`${topic}: ${decoded.length} messages decoded`);
