@@ -47,25 +47,30 @@ function(asparagus_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Werror)
 endfunction()
 
+include(cmake/asparagus_headers.cmake)
+
 # A static library of protobuf messages. Paths are relative to the calling folder; imports are
 # relative to the project root (import "common/config/dds.proto"), and so are the generated headers
-# ("common/config/rig.pb.h" in the build tree).
+# ("common/config/rig.pb.h"), in a folder of the library's own (build/proto/<name>/): only what links
+# the library sees them.
 function(asparagus_proto_library name)
   set(srcs "")
+  set(out_dir "${PROJECT_BINARY_DIR}/proto/${name}")
+  file(MAKE_DIRECTORY "${out_dir}")
   foreach(proto IN LISTS ARGN)
     get_filename_component(abs "${proto}" ABSOLUTE)
     file(RELATIVE_PATH rel "${PROJECT_SOURCE_DIR}" "${abs}")
     string(REGEX REPLACE "\\.proto$" "" stem "${rel}")
-    set(out_cc "${PROJECT_BINARY_DIR}/${stem}.pb.cc")
-    set(out_h "${PROJECT_BINARY_DIR}/${stem}.pb.h")
+    set(out_cc "${out_dir}/${stem}.pb.cc")
+    set(out_h "${out_dir}/${stem}.pb.h")
     add_custom_command(OUTPUT "${out_cc}" "${out_h}"
-      COMMAND protobuf::protoc --proto_path=${PROJECT_SOURCE_DIR} --cpp_out=${PROJECT_BINARY_DIR} "${abs}"
+      COMMAND protobuf::protoc --proto_path=${PROJECT_SOURCE_DIR} --cpp_out=${out_dir} "${abs}"
       DEPENDS "${abs}" protobuf::protoc
       COMMENT "protoc ${rel}" VERBATIM)
     list(APPEND srcs "${out_cc}")
   endforeach()
   add_library(${name} STATIC ${srcs})
-  target_include_directories(${name} SYSTEM PUBLIC ${PROJECT_BINARY_DIR})
+  target_include_directories(${name} SYSTEM PUBLIC "${out_dir}")
   target_link_libraries(${name} PUBLIC protobuf::libprotobuf)
   if(NOT name STREQUAL "asparagus_config_proto")
     target_link_libraries(${name} PUBLIC asparagus_config_proto)

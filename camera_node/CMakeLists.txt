@@ -5,6 +5,7 @@ asparagus_proto_library(camera_node_config_proto camera_node_config.proto learne
 add_library(asparagus_camera STATIC probability_map.cc ground_warp.cc camera_pipeline.cc feature_slots.cc)
 target_link_libraries(asparagus_camera PUBLIC asparagus_common asparagus_frame camera_node_config_proto
   opencv_core opencv_imgproc)
+asparagus_headers(asparagus_camera PUBLIC camera_pipeline.h feature_slots.h ground_warp.h probability_map.h)
 asparagus_warnings(asparagus_camera)
 # sqrt without errno vectorises (the PCA maps' gamma 1.5); nothing here reads errno.
 set_source_files_properties(probability_map.cc PROPERTIES COMPILE_OPTIONS -fno-math-errno)
@@ -13,6 +14,7 @@ set_source_files_properties(probability_map.cc PROPERTIES COMPILE_OPTIONS -fno-m
 # Tools (read files): the map of any image, training of LEARNED, the separation table.
 add_library(asparagus_camera_tools STATIC tools/evaluation.cc tools/image_input.cc)
 target_link_libraries(asparagus_camera_tools PUBLIC asparagus_camera opencv_imgcodecs PRIVATE asparagus_dataset)
+asparagus_headers(asparagus_camera_tools PUBLIC tools/evaluation.h tools/image_input.h)
 asparagus_warnings(asparagus_camera_tools)
 foreach(tool camera_map camera_train camera_separation)
   add_executable(${tool} tools/${tool}_main.cc)
@@ -31,6 +33,7 @@ add_executable(camera_test test/probability_map_test.cc test/ground_warp_test.cc
   test/pipeline_test.cc test/evaluation_test.cc test/feature_slots_test.cc)
 target_link_libraries(camera_test PRIVATE asparagus_camera_tools GTest::gtest_main)
 target_compile_definitions(camera_test PRIVATE MODEL_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models")
+asparagus_headers(camera_test PRIVATE test/test_scene.h)
 asparagus_warnings(camera_test)
 gtest_discover_tests(camera_test)
 add_subdirectory(capture)

@@ -2,7 +2,8 @@
 asparagus_proto_library(fusion_node_config_proto fusion_node_config.proto)
 
 # asparagus_fusion: tile synchronisation and hypothesis generation (issue 5, paper procedure 3).
-# hypotheses.h is the API; internal/ holds its stages, one file each.
+# hypotheses.h is the API; internal/ holds its stages, one file each (seen by the library and, through
+# asparagus_fusion_internal, by its tests only).
 add_library(asparagus_fusion STATIC tile_sync.cc hypotheses.cc
   internal/arm_fit.cc internal/candidate.cc internal/crossings.cc internal/lines.cc internal/seen_cells.cc
   internal/segment.cc internal/select.cc internal/window.cc)
@@ -10,16 +11,22 @@ add_library(asparagus_fusion STATIC tile_sync.cc hypotheses.cc
 set_target_properties(asparagus_fusion PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
 target_link_libraries(asparagus_fusion PUBLIC asparagus_common fusion_node_config_proto
   opencv_core opencv_imgproc)
+asparagus_headers(asparagus_fusion PUBLIC fusion_types.h hypotheses.h tile_sync.h)
 asparagus_warnings(asparagus_fusion)
+add_library(asparagus_fusion_internal INTERFACE)
+asparagus_headers(asparagus_fusion_internal PUBLIC internal/arm_fit.h internal/candidate.h internal/crossings.h
+  internal/lines.h internal/seen_cells.h internal/segment.h internal/select.h internal/window.h)
+target_link_libraries(asparagus_fusion PRIVATE asparagus_fusion_internal)
 
 # Ground tiles rendered from exact geometry (rays against spear cylinders), for tests and the
 # benchmark.
 add_library(asparagus_fusion_test_scene STATIC test/ray_scene.cc)
 target_link_libraries(asparagus_fusion_test_scene PUBLIC asparagus_fusion)
+asparagus_headers(asparagus_fusion_test_scene PUBLIC test/ray_scene.h)
 asparagus_warnings(asparagus_fusion_test_scene)
 
 add_executable(fusion_test test/tile_sync_test.cc test/hypotheses_test.cc test/stages_test.cc)
-target_link_libraries(fusion_test PRIVATE asparagus_fusion_test_scene GTest::gtest_main)
+target_link_libraries(fusion_test PRIVATE asparagus_fusion_test_scene asparagus_fusion_internal GTest::gtest_main)
 asparagus_warnings(fusion_test)
 gtest_discover_tests(fusion_test)
 

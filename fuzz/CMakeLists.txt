@@ -1,9 +1,11 @@
 # The libFuzzer targets (README.md here): only in a tree configured with -DASPARAGUS_FUZZ=ON, which
 # scripts/fuzz.sh makes in build/fuzz. Each links the library code that decodes its input.
 set(asparagus_fuzzers "")
+add_library(asparagus_fuzz_support INTERFACE)
+asparagus_headers(asparagus_fuzz_support PUBLIC fuzz_support.h)
 function(asparagus_fuzzer name)
   add_executable(${name} ${name}.cc)
-  target_link_libraries(${name} PRIVATE ${ARGN})
+  target_link_libraries(${name} PRIVATE asparagus_fuzz_support ${ARGN})
   target_link_options(${name} PRIVATE -fsanitize=fuzzer)
   asparagus_warnings(${name})
   set(asparagus_fuzzers ${asparagus_fuzzers} ${name} PARENT_SCOPE)
@@ -22,7 +24,8 @@ target_compile_definitions(gige_frame_fuzzer PRIVATE ASPARAGUS_SOURCE_DIR="${PRO
 # and the seed writer.
 add_library(asparagus_fuzz_messages STATIC message_decoding.cc)
 target_link_libraries(asparagus_fuzz_messages PUBLIC asparagus_dds asparagus_feature_msgs asparagus_fusion
-  asparagus_tracker asparagus_calib)
+  asparagus_tracker asparagus_calib PRIVATE asparagus_fuzz_support)
+asparagus_headers(asparagus_fuzz_messages PUBLIC message_decoding.h)
 target_compile_definitions(asparagus_fuzz_messages PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(asparagus_fuzz_messages)
 asparagus_fuzzer(msg_fuzzer asparagus_fuzz_messages)

@@ -41,4 +41,4 @@ add_custom_command(
   COMMENT "flattening the IDL types into schema texts"
   VERBATIM)
 add_library(asparagus_idl_schemas STATIC "${schemas_cc}")
-target_include_directories(asparagus_idl_schemas PUBLIC ${PROJECT_SOURCE_DIR})
+asparagus_headers(asparagus_idl_schemas PUBLIC idl_schemas.h)

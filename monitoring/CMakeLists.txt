@@ -5,7 +5,8 @@ find_package(nlohmann_json 3 REQUIRED)
 
 add_library(asparagus_monitoring STATIC decode.cc foxglove_protocol.cc node_table.cc page_model.cc send_queue.cc
   top_view.cc topic_health.cc)
-target_include_directories(asparagus_monitoring PUBLIC ${PROJECT_SOURCE_DIR})
+asparagus_headers(asparagus_monitoring PUBLIC decode.h foxglove_protocol.h node_table.h page_model.h send_queue.h
+  top_view.h topic_health.h)
 target_link_libraries(asparagus_monitoring PUBLIC asparagus_dds opencv_core nlohmann_json::nlohmann_json)
 asparagus_warnings(asparagus_monitoring)
 

@@ -1,28 +1,31 @@
 # recording: MCAP recordings of the system's topics and their replay (issue 33). The libraries are
 # pure (no DDS, no clock); recording/node/ wires them to DDS (common/raw_dds.h) and files.
 add_library(asparagus_mcap STATIC mcap_records.cc mcap_writer.cc mcap_reader.cc)
-target_include_directories(asparagus_mcap PUBLIC ${PROJECT_SOURCE_DIR})
+asparagus_headers(asparagus_mcap PUBLIC mcap.h mcap_records.h)
 target_link_libraries(asparagus_mcap PRIVATE PkgConfig::LZ4 PkgConfig::ZSTD ZLIB::ZLIB)
 asparagus_warnings(asparagus_mcap)
 
 # The recorder's queue, files and counts; the replay's topics and pacing.
 add_library(asparagus_recording STATIC channel_info.cc recorder.cc replay.cc)
 target_link_libraries(asparagus_recording PUBLIC asparagus_mcap asparagus_common)
+asparagus_headers(asparagus_recording PUBLIC channel_info.h recorder.h replay.h)
 asparagus_warnings(asparagus_recording)
 
 # Files as MCAP sinks and sources.
 add_library(asparagus_recording_io STATIC file_io.cc)
 target_link_libraries(asparagus_recording_io PUBLIC asparagus_mcap)
+asparagus_headers(asparagus_recording_io PUBLIC file_io.h)
 asparagus_warnings(asparagus_recording_io)
 
 add_executable(recording_test test/mcap_test.cc test/recorder_test.cc test/replay_test.cc)
 target_link_libraries(recording_test PRIVATE asparagus_recording asparagus_recording_io asparagus_test_support GTest::gtest_main)
+asparagus_headers(recording_test PRIVATE test/memory_sink.h)
 asparagus_warnings(recording_test)
 gtest_discover_tests(recording_test)
 
 # MB/s the writer and the recorder sustain on the main job's data, beside plain fwrite.
 add_executable(recording_bench ${PROJECT_SOURCE_DIR}/tests/bench/recording_bench.cc)
 target_link_libraries(recording_bench PRIVATE asparagus_recording asparagus_recording_io asparagus_harness
-  asparagus_dds benchmark::benchmark)
+  asparagus_sample_messages benchmark::benchmark)
 target_compile_definitions(recording_bench PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(recording_bench)

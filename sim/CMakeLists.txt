@@ -6,6 +6,8 @@ add_library(asparagus_sim STATIC
   board.cc motion.cc odometry.cc render.cc rig.cc scene.cc sequence.cc soil.cc truth.cc)
 target_link_libraries(asparagus_sim PUBLIC asparagus_common asparagus_sim_proto opencv_core
   Threads::Threads PRIVATE opencv_imgcodecs opencv_imgproc)
+asparagus_headers(asparagus_sim PUBLIC board.h motion.h odometry.h random.h render.h rig.h scene.h sequence.h
+  soil.h truth.h)
 asparagus_warnings(asparagus_sim)
 
 # The dataset format (sim/README.md): its one reader and checks, and the trigger schedule of a
@@ -14,24 +16,27 @@ asparagus_warnings(asparagus_sim)
 add_library(asparagus_dataset STATIC dataset.cc trigger_schedule.cc)
 target_link_libraries(asparagus_dataset PUBLIC asparagus_common asparagus_sim_proto opencv_core opencv_imgcodecs
   opencv_imgproc)
+asparagus_headers(asparagus_dataset PUBLIC dataset.h trigger_schedule.h)
 asparagus_warnings(asparagus_dataset)
 
 # The simulator's writer of datasets.
 add_library(asparagus_sim_dataset STATIC dataset_writer.cc)
 target_link_libraries(asparagus_sim_dataset PUBLIC asparagus_sim asparagus_dataset)
+asparagus_headers(asparagus_sim_dataset PUBLIC dataset_writer.h)
 asparagus_warnings(asparagus_sim_dataset)
 
 # The simulator's version: a hash of every source that shapes a rendered dataset.
 file(GLOB sim_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc ${CMAKE_CURRENT_SOURCE_DIR}/*.h
   ${CMAKE_CURRENT_SOURCE_DIR}/*.proto)
 list(SORT sim_sources)
-add_custom_command(OUTPUT ${PROJECT_BINARY_DIR}/sim/sim_version.h
+add_executable(sim_render sim_render_main.cc)
+asparagus_generated_dir(sim_render sim_render_gen)
+add_custom_command(OUTPUT ${sim_render_gen}/sim/sim_version.h
   COMMAND ${CMAKE_COMMAND} -DNAME=ASPARAGUS_SIM_VERSION "-DFILES=${sim_sources}"
-          -DOUT=${PROJECT_BINARY_DIR}/sim/sim_version.h -P ${PROJECT_SOURCE_DIR}/cmake/hash_sources.cmake
+          -DOUT=${sim_render_gen}/sim/sim_version.h -P ${PROJECT_SOURCE_DIR}/cmake/hash_sources.cmake
   DEPENDS ${sim_sources} ${PROJECT_SOURCE_DIR}/cmake/hash_sources.cmake
   COMMENT "sim: hashing the simulator's sources" VERBATIM)
-add_executable(sim_render sim_render_main.cc ${PROJECT_BINARY_DIR}/sim/sim_version.h)
-target_include_directories(sim_render PRIVATE ${PROJECT_BINARY_DIR})
+target_sources(sim_render PRIVATE ${sim_render_gen}/sim/sim_version.h)
 target_link_libraries(sim_render PRIVATE asparagus_sim_dataset)
 asparagus_warnings(sim_render)
 
@@ -40,6 +45,7 @@ add_executable(sim_test
   test/render_test.cc test/rig_test.cc test/scene_test.cc)
 target_link_libraries(sim_test PRIVATE asparagus_sim_dataset opencv_imgproc opencv_calib3d
   GTest::gtest_main)
+asparagus_headers(sim_test PRIVATE test/test_util.h)
 asparagus_warnings(sim_test)
 gtest_discover_tests(sim_test DISCOVERY_TIMEOUT 60)
 

@@ -3,11 +3,12 @@
 add_library(asparagus_test_support STATIC support/test_support.cc)
 target_link_libraries(asparagus_test_support PUBLIC asparagus_dds GTest::gtest)
 target_compile_definitions(asparagus_test_support PUBLIC ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+asparagus_headers(asparagus_test_support PUBLIC support/test_support.h)
 asparagus_warnings(asparagus_test_support)
 
-add_executable(common_test common/clock_jump_test.cc common/config_test.cc common/features_test.cc common/geometry_test.cc
-  common/frame_decode_test.cc common/lockstep_test.cc common/stamp_joiner_test.cc
-  common/stats_test.cc common/worker_test.cc)
+add_executable(common_test common/clock_jump_test.cc common/command_line_test.cc common/config_test.cc
+  common/features_test.cc common/geometry_test.cc common/frame_decode_test.cc common/lockstep_test.cc
+  common/stamp_joiner_test.cc common/stats_test.cc common/worker_test.cc)
 target_link_libraries(common_test PRIVATE asparagus_common asparagus_features asparagus_frame asparagus_test_support
   GTest::gtest_main opencv_imgproc)
 target_compile_definitions(common_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -88,9 +89,8 @@ gtest_discover_tests(pipeline_test PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 
 # calib_node as a process: features of a rendered lab sequence (calib_node/test/rendered.cc, the
 # calib_sim_test sequence) in, calibrations out, against the simulator truth.
-add_executable(calib_node_test calib_node/calib_node_test.cc
-  ${PROJECT_SOURCE_DIR}/calib_node/test/rendered.cc ${PROJECT_SOURCE_DIR}/calib_node/test/synthetic.cc)
-target_link_libraries(calib_node_test PRIVATE asparagus_test_support asparagus_calib asparagus_camera asparagus_feature_msgs asparagus_sim
+add_executable(calib_node_test calib_node/calib_node_test.cc)
+target_link_libraries(calib_node_test PRIVATE asparagus_test_support asparagus_calib_rendered asparagus_feature_msgs
   opencv_imgcodecs GTest::gtest_main)
 target_compile_definitions(calib_node_test PRIVATE CALIB_NODE_BINARY="$<TARGET_FILE:calib_node>")
 add_dependencies(calib_node_test calib_node)
@@ -114,9 +114,14 @@ set_tests_properties(multihost_test PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)
 
 # recorder and replay as processes over real DDS, their files read by the MCAP ecosystem's readers
 # (node and the npm packages of tests/recording/mcap_check, installed by scripts/setup.sh).
-add_executable(recording_integration_test recording/recording_test.cc recording/sample_messages.cc)
+# One sample of every topic's message (the recording tests and recording_bench).
+add_library(asparagus_sample_messages STATIC recording/sample_messages.cc)
+target_link_libraries(asparagus_sample_messages PUBLIC asparagus_dds)
+asparagus_headers(asparagus_sample_messages PUBLIC recording/sample_messages.h)
+asparagus_warnings(asparagus_sample_messages)
+add_executable(recording_integration_test recording/recording_test.cc)
 target_link_libraries(recording_integration_test PRIVATE asparagus_test_support asparagus_recording
-  asparagus_recording_io GTest::gtest_main)
+  asparagus_recording_io asparagus_sample_messages GTest::gtest_main)
 target_compile_definitions(recording_integration_test PRIVATE RECORDER_BINARY="$<TARGET_FILE:recorder>"
   REPLAY_BINARY="$<TARGET_FILE:replay>")
 add_dependencies(recording_integration_test recorder replay)

@@ -5,11 +5,14 @@ asparagus_proto_library(tracker_node_config_proto tracker_node_config.proto)
 add_library(asparagus_tracker STATIC assignment.cc ego_motion.cc internal/kalman_stages.cc step_inputs.cc tracker.cc)
 target_link_libraries(asparagus_tracker PUBLIC asparagus_common tracker_node_config_proto
   opencv_core opencv_imgproc opencv_video)
+# internal/kalman_stages.h is public only because Tracker's members (tracker.h) are its types.
+asparagus_headers(asparagus_tracker PUBLIC assignment.h ego_motion.h internal/kalman_stages.h step_inputs.h tracker.h)
 asparagus_warnings(asparagus_tracker)
 
 # Test inputs: a ground-truth row of spears, the rig's motion, noisy hypotheses, textured images.
 add_library(asparagus_tracker_scenario STATIC test/scenario.cc)
 target_link_libraries(asparagus_tracker_scenario PUBLIC asparagus_tracker)
+asparagus_headers(asparagus_tracker_scenario PUBLIC test/scenario.h)
 asparagus_warnings(asparagus_tracker_scenario)
 
 add_executable(tracker_test test/assignment_test.cc test/ego_motion_test.cc test/kalman_stages_test.cc test/step_inputs_test.cc

@@ -15,8 +15,8 @@
 
 #include "calib_node/calib_node_config.pb.h"
 #include "calib_node/calibrator.h"
-#include "calib_node/tools/args.h"
 #include "camera_node/camera_node_config.pb.h"
+#include "common/command_line.h"
 #include "common/frame_decode.h"
 #include "common/config.h"
 #include "common/rig.h"
@@ -97,7 +97,7 @@ InstantFeatures FeaturesAt(const sim::Dataset& dataset, size_t row, const config
 
 // The solve options of the config, with the truth's first and last cameras as the scale cameras
 // and their true (or the given) baseline: a tape measure on the real rig.
-config::CalibSolveOptions SolveOptions(const tools::Args& args, const config::Rig& truth) {
+config::CalibSolveOptions SolveOptions(const CommandLine& args, const config::Rig& truth) {
   const std::string path = args.Text("--calib-config", ASPARAGUS_SOURCE_DIR "/deploy/config/calib_node.pbtxt");
   config::CalibSolveOptions options = LoadConfig<config::CalibNodeConfig>(path).solve();
   options.set_instants_per_solve(static_cast<uint32_t>(args.Integer("--instants", 8, 2)));
@@ -112,7 +112,7 @@ config::CalibSolveOptions SolveOptions(const tools::Args& args, const config::Ri
 }
 
 // One stretch of instants per first row.
-std::vector<std::vector<InstantFeatures>> Stretches(const tools::Args& args, const sim::Dataset& dataset, int instants) {
+std::vector<std::vector<InstantFeatures>> Stretches(const CommandLine& args, const sim::Dataset& dataset, int instants) {
   const auto camera_config =
       LoadConfig<config::CameraNodeConfig>(ASPARAGUS_SOURCE_DIR "/deploy/config/camera_node.pbtxt");
   const long step = args.Integer("--step", 11, 1);
@@ -129,7 +129,7 @@ std::vector<std::vector<InstantFeatures>> Stretches(const tools::Args& args, con
   return stretches;
 }
 
-void Calibrate(const tools::Args& args, const sim::Dataset& dataset) {
+void Calibrate(const CommandLine& args, const sim::Dataset& dataset) {
   const config::Rig& truth = dataset.rig;
   if (truth.camera_size() < 2) throw ConfigError(dataset.dir + "/rig.pbtxt: a solve needs two cameras or more");
   const config::CalibSolveOptions options = SolveOptions(args, truth);
@@ -156,7 +156,7 @@ void Calibrate(const tools::Args& args, const sim::Dataset& dataset) {
   }
 }
 
-void Compare(const tools::Args& args, const sim::Dataset& dataset) {
+void Compare(const CommandLine& args, const sim::Dataset& dataset) {
   const std::string path = args.Text("--compare");
   const config::Rig rig = args.Has("--rig") ? LoadRig(args.Text("--rig")) : dataset.rig;
   const Result<Calibration> c = LoadCalibration(Slurp(path), path, rig);
@@ -164,19 +164,18 @@ void Compare(const tools::Args& args, const sim::Dataset& dataset) {
   PrintErrors(path + " (version " + std::to_string(c.value().version) + ")", c.value(), dataset.rig);
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  const tools::Args args(argc, argv, "calib_dataset_eval", kUsage,
-                         {"--dataset", "--calib-config", "--compare", "--rig", "--instants", "--step", "--first",
-                          "--seeds", "--baseline-m", "--write"});
-  if (!args.Has("--dataset")) args.Fail("--dataset is required");
-  // Checked before the slow part.
+// The numbers are checked here, before the slow part.
+CommandLine CheckArgs(const CommandLine& args) {
+  args.Required("--dataset");
   args.Integer("--instants", 8, 2);
   args.Integer("--step", 11, 1);
   args.Integers("--first", "0", 0);
   args.Integers("--seeds", "1,2,3", 0);
   args.Number("--baseline-m", -1);
+  return args;
+}
+
+int Run(const CommandLine& args) {
   try {
     const sim::Dataset dataset = sim::ReadDataset(args.Text("--dataset"));
     if (args.Has("--compare")) {
@@ -189,4 +188,12 @@ int main(int argc, char** argv) {
     return 1;
   }
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const CommandSpec spec{{"--dataset", "--calib-config", "--compare", "--rig", "--instants", "--step", "--first",
+                          "--seeds", "--baseline-m", "--write"}};
+  return RunCommand("calib_dataset_eval", argc, argv, spec, kUsage, CheckArgs, Run);
 }

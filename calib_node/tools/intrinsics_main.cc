@@ -8,12 +8,14 @@
 #include <vector>
 
 #include "calib_node/intrinsics.h"
-#include "calib_node/tools/args.h"
 #include "calib_node/tools/write_rig.h"
+#include "common/command_line.h"
 #include "common/config.h"
 #include "common/rig.h"
 
 namespace {
+
+using namespace asparagus;
 
 constexpr const char* kUsage =
     "usage: calib_intrinsics --rig rig.pbtxt --camera ID --out out.pbtxt [--board COLSxROWS] [--square-m 0.025]\n"
@@ -22,27 +24,35 @@ constexpr const char* kUsage =
     "  --k3: estimate k3 too (default k3 = 0). Writes the camera's intrinsics and image size into a\n"
     "  copy of the rig config.\n";
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  using namespace asparagus;
-  const calib::tools::Args args(argc, argv, "calib_intrinsics", kUsage, {"--rig", "--camera", "--out", "--board", "--square-m"},
-                                {"--k3"}, true);
-  const std::string rig_path = args.Text("--rig"), camera_id = args.Text("--camera"), out_path = args.Text("--out");
-  const std::string board_text = args.Text("--board", "9x6");
-  const double square_m = args.Number("--square-m", 0.025);
-  calib::IntrinsicsOptions intrinsics_options;
-  intrinsics_options.estimate_k3 = args.Has("--k3");
-  const std::vector<std::string>& image_paths = args.positional();
-  if (rig_path.empty() || camera_id.empty() || out_path.empty() || image_paths.empty()) {
-    args.Fail("--rig, --camera, --out and at least one image are required");
-  }
+struct Args {
+  std::string rig_path, camera_id, out_path;
   calib::Chessboard board;
-  board.square_m = square_m;
-  if (std::sscanf(board_text.c_str(), "%dx%d", &board.inner_cols, &board.inner_rows) != 2 ||
-      board.inner_cols < 2 || board.inner_rows < 2 || square_m <= 0) {
-    args.Fail("bad board '" + board_text + "' or square " + args.Text("--square-m", "0.025"));
+  calib::IntrinsicsOptions intrinsics_options;
+  std::vector<std::string> image_paths;
+};
+
+Args ParseArgs(const CommandLine& c) {
+  Args a;
+  a.rig_path = c.Text("--rig"), a.camera_id = c.Text("--camera"), a.out_path = c.Text("--out");
+  const std::string board_text = c.Text("--board", "9x6");
+  a.board.square_m = c.Number("--square-m", 0.025);
+  a.intrinsics_options.estimate_k3 = c.Has("--k3");
+  a.image_paths = c.positional();
+  if (a.rig_path.empty() || a.camera_id.empty() || a.out_path.empty() || a.image_paths.empty()) {
+    throw UsageError("--rig, --camera, --out and at least one image are required");
   }
+  if (std::sscanf(board_text.c_str(), "%dx%d", &a.board.inner_cols, &a.board.inner_rows) != 2 ||
+      a.board.inner_cols < 2 || a.board.inner_rows < 2 || a.board.square_m <= 0) {
+    throw UsageError("bad board '" + board_text + "' or square " + c.Text("--square-m", "0.025"));
+  }
+  return a;
+}
+
+int Run(const Args& a) {
+  const std::string &rig_path = a.rig_path, &camera_id = a.camera_id, &out_path = a.out_path;
+  const calib::Chessboard& board = a.board;
+  const calib::IntrinsicsOptions& intrinsics_options = a.intrinsics_options;
+  const std::vector<std::string>& image_paths = a.image_paths;
   try {
     config::Rig rig = LoadRig(rig_path);
     std::vector<cv::Mat> images;
@@ -78,4 +88,11 @@ int main(int argc, char** argv) {
     return 1;
   }
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const CommandSpec spec{{"--rig", "--camera", "--out", "--board", "--square-m"}, {"--k3"}, true};
+  return RunCommand("calib_intrinsics", argc, argv, spec, kUsage, ParseArgs, Run);
 }

@@ -10,8 +10,8 @@
 #include <iostream>
 #include <string>
 
-#include "calib_node/tools/args.h"
 #include "calib_node/tools/write_rig.h"
+#include "common/command_line.h"
 #include "common/config.h"
 #include "common/rig.h"
 
@@ -32,16 +32,24 @@ constexpr const char* kUsage =
     "  Every camera displaced by --rotation-deg about a random axis and --translation-m in a random\n"
     "  direction (seeded); --baseline prints the distance between two cameras' optical centres.\n";
 
-}  // namespace
+struct Args {
+  std::string rig_path, out_path, baseline;
+  double rotation_deg = 1.5, translation_m = 0.01;
+  long seed = 1;
+};
 
-int main(int argc, char** argv) {
-  const calib::tools::Args args(argc, argv, "calib_perturb_rig", kUsage,
-                                {"--rig", "--out", "--rotation-deg", "--translation-m", "--seed", "--baseline"});
-  const std::string rig_path = args.Text("--rig"), out_path = args.Text("--out"), baseline = args.Text("--baseline");
-  const double rotation_deg = args.Number("--rotation-deg", 1.5), translation_m = args.Number("--translation-m", 0.01);
-  const long seed = args.Integer("--seed", 1, 0);
-  if (rig_path.empty() || out_path.empty()) args.Fail("--rig and --out are required");
-  if (rotation_deg < 0 || translation_m < 0) args.Fail("--rotation-deg and --translation-m must not be negative");
+Args ParseArgs(const CommandLine& c) {
+  Args a;
+  a.rig_path = c.Text("--rig"), a.out_path = c.Text("--out"), a.baseline = c.Text("--baseline");
+  a.rotation_deg = c.Number("--rotation-deg", a.rotation_deg), a.translation_m = c.Number("--translation-m", a.translation_m);
+  a.seed = c.Integer("--seed", a.seed, 0);
+  if (a.rig_path.empty() || a.out_path.empty()) throw UsageError("--rig and --out are required");
+  if (a.rotation_deg < 0 || a.translation_m < 0) throw UsageError("--rotation-deg and --translation-m must not be negative");
+  return a;
+}
+
+int Run(const Args& args) {
+  const std::string &rig_path = args.rig_path, &out_path = args.out_path, &baseline = args.baseline;
   try {
     const config::Rig truth = LoadRig(rig_path);
     if (!baseline.empty()) {
@@ -55,7 +63,7 @@ int main(int argc, char** argv) {
       std::printf("baseline_m %.6f\n", (ToPose(truth.camera(a).t_rig_cam()).translation() -
                                         ToPose(truth.camera(b).t_rig_cam()).translation()).norm());
     }
-    const config::Rig out = PerturbedRig(truth, rotation_deg, translation_m, static_cast<uint32_t>(seed));
+    const config::Rig out = PerturbedRig(truth, args.rotation_deg, args.translation_m, static_cast<uint32_t>(args.seed));
     if (!calib::tools::WriteRig(out, out_path)) {
       std::cerr << "calib_perturb_rig: cannot write " << out_path << "\n";
       return 1;
@@ -65,4 +73,11 @@ int main(int argc, char** argv) {
     return 1;
   }
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const CommandSpec spec{{"--rig", "--out", "--rotation-deg", "--translation-m", "--seed", "--baseline"}};
+  return RunCommand("calib_perturb_rig", argc, argv, spec, kUsage, ParseArgs, Run);
 }

@@ -27,7 +27,7 @@ done
 set +e
 err=$("$eval_tool" --dataset x --seeds 1,two 2>&1); code=$?
 set -e
-[[ $code == 2 && $err == "calib_dataset_eval: --seeds: 'two' is not an integer"* ]] || fail "--seeds 1,two: exit $code, '$err'"
+[[ $code == 2 && $err == "calib_dataset_eval: --seeds needs an integer, got 'two'"* ]] || fail "--seeds 1,two: exit $code, '$err'"
 
 "$render" --out="$dir/ours" --preset=lab --resolution=640x480 --frames=8 --seed=1 > /dev/null 2>&1
 mkdir "$dir/theirs"

@@ -1,7 +1,7 @@
 # camera_node/capture: the capture adaptor (Aravis cameras, dataset replay) delivering Frames.
 # Devices, files and clock live here, not in the pure asparagus_camera library.
 add_library(asparagus_camera_capture STATIC aravis_capture.cc dataset_replay.cc)
-target_include_directories(asparagus_camera_capture PUBLIC ${PROJECT_SOURCE_DIR})
+asparagus_headers(asparagus_camera_capture PUBLIC aravis_capture.h capture.h dataset_replay.h)
 target_link_libraries(asparagus_camera_capture PUBLIC asparagus_common asparagus_dataset asparagus_frame asparagus_gige_stream PkgConfig::ARAVIS
   opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads)
 asparagus_warnings(asparagus_camera_capture)

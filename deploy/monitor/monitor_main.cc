@@ -24,6 +24,7 @@
 #include <sstream>
 #include <thread>
 
+#include "common/command_line.h"
 #include "common/config.h"
 #include "common/contract_msgs.h"
 #include "common/dds.h"
@@ -58,32 +59,18 @@ struct Args {
   bool lockstep = false;
 };
 
-Args ParseArgs(int argc, char** argv) {
+const CommandSpec kSpec{{"--dataset", "--stamps", "--out", "--domain", "--timeout-s", "--pace", "--profiles"}};
+
+Args ParseArgs(const CommandLine& c) {
   Args a;
-  for (int i = 1; i < argc; ++i) {
-    const std::string k = argv[i];
-    if (k == "--help" || k == "-h") {
-      std::printf("%s", kUsage);
-      std::exit(0);
-    }
-    if (i + 1 >= argc) throw ConfigError("monitor: " + k + " needs a value\n" + kUsage);
-    const std::string v = argv[++i];
-    if (k == "--dataset") a.dataset = v;
-    else if (k == "--stamps") a.stamps = v;
-    else if (k == "--out") a.out = v;
-    else if (k == "--domain") a.domain = static_cast<uint32_t>(std::stoul(v));
-    else if (k == "--timeout-s") a.timeout_s = std::stod(v);
-    else if (k == "--pace" && (v == "realtime" || v == "lockstep")) a.lockstep = v == "lockstep";
-    else if (k == "--profiles") {
-      std::stringstream s(v);
-      for (std::string f; std::getline(s, f, ',');) a.profiles.push_back(f);
-    } else {
-      throw ConfigError("monitor: unknown option " + k + "\n" + kUsage);
-    }
-  }
-  if (a.dataset.empty() || a.stamps.empty() || a.out.empty() || a.profiles.empty()) {
-    throw ConfigError(std::string("monitor: --dataset, --stamps, --profiles and --out are required\n") + kUsage);
-  }
+  a.dataset = c.Required("--dataset");
+  a.stamps = c.Required("--stamps");
+  a.out = c.Required("--out");
+  ParseDdsOptions(c, &a.profiles, &a.domain);
+  a.timeout_s = c.Number("--timeout-s", a.timeout_s);
+  const std::string pace = c.Text("--pace", "realtime");
+  if (pace != "realtime" && pace != "lockstep") throw UsageError("--pace needs realtime or lockstep, got '" + pace + "'");
+  a.lockstep = pace == "lockstep";
   return a;
 }
 
@@ -507,5 +494,6 @@ int Run(const Args& args) {
 }  // namespace asparagus::eval
 
 int main(int argc, char** argv) {
-  return asparagus::RunMain("monitor", [&]() -> int { return asparagus::eval::Run(asparagus::eval::ParseArgs(argc, argv)); });
+  using namespace asparagus::eval;
+  return asparagus::RunCommand("monitor", argc, argv, kSpec, kUsage, ParseArgs, Run);
 }

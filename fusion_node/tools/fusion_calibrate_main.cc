@@ -14,11 +14,11 @@
 #include <algorithm>
 #include <vector>
 
+#include "common/command_line.h"
 #include "common/config.h"
 #include "fusion_node/fusion_node_config.pb.h"
 #include "fusion_node/hypotheses.h"
 #include "fusion_node/test/ray_scene.h"
-#include "fusion_node/tools/tool_main.h"
 #include "harness/sim_run.h"
 
 using namespace asparagus;
@@ -96,7 +96,7 @@ int CalibrateOnSimulation(harness::SimRunOptions o, double min_h, double max_h) 
   return 0;
 }
 
-// The command line; std::invalid_argument naming a bad option.
+// The command line; UsageError naming a bad option.
 struct CalibrateArgs {
   int scenes = 10;
   uint64_t seed = 1;
@@ -105,30 +105,22 @@ struct CalibrateArgs {
   harness::SimRunOptions sim;
 };
 
+const CommandSpec kSpec{{"--preset", "--frames", "--stride", "--resolution", "--scenes", "--seed", "--min_height_m",
+                         "--max_height_m"}};
 
-CalibrateArgs ParseArgs(int argc, char** argv) {
+CalibrateArgs ParseArgs(const CommandLine& c) {
   CalibrateArgs a;
-  a.sim.num_frames = 30;
-  a.sim.frame_stride = 5;
-  for (int i = 1; i < argc; i += 2) {
-    const std::string k = argv[i];
-    static const std::set<std::string> kOptions = {
-        "--preset", "--frames", "--stride", "--resolution", "--scenes", "--seed", "--min_height_m",
-        "--max_height_m"};
-    if (!kOptions.count(k)) throw std::invalid_argument("unknown option " + k);
-    if (i + 1 >= argc) throw std::invalid_argument(k + ": missing value");
-    const std::string v = argv[i + 1];
-    if (k == "--preset") a.sim_mode = true, a.sim.preset = v;
-    else if (k == "--frames") a.sim.num_frames = static_cast<int>(tools::IntegerValue(k, v));
-    else if (k == "--stride") a.sim.frame_stride = static_cast<int>(tools::IntegerValue(k, v));
-    else if (k == "--resolution") {
-      if (std::sscanf(v.c_str(), "%dx%d", &a.sim.width_px, &a.sim.height_px) != 2)
-        throw std::invalid_argument("--resolution: expected WxH, got '" + v + "'");
-    } else if (k == "--scenes") a.scenes = static_cast<int>(tools::IntegerValue(k, v));
-    else if (k == "--seed") a.seed = static_cast<uint64_t>(tools::IntegerValue(k, v));
-    else if (k == "--min_height_m") a.min_h = tools::NumberValue(k, v);
-    else if (k == "--max_height_m") a.max_h = tools::NumberValue(k, v);
-  }
+  a.sim_mode = c.Has("--preset");
+  a.sim.preset = c.Text("--preset", a.sim.preset);
+  a.sim.num_frames = static_cast<int>(c.Integer("--frames", 30));
+  a.sim.frame_stride = static_cast<int>(c.Integer("--stride", 5));
+  const std::string resolution = c.Text("--resolution");
+  if (!resolution.empty() && std::sscanf(resolution.c_str(), "%dx%d", &a.sim.width_px, &a.sim.height_px) != 2)
+    throw UsageError("--resolution needs WxH, got '" + resolution + "'");
+  a.scenes = static_cast<int>(c.Integer("--scenes", a.scenes));
+  a.seed = static_cast<uint64_t>(c.Integer("--seed", static_cast<long>(a.seed)));
+  a.min_h = c.Number("--min_height_m", a.min_h);
+  a.max_h = c.Number("--max_height_m", a.max_h);
   return a;
 }
 
@@ -180,10 +172,9 @@ int CalibrateOnRayScenes(int scenes, uint64_t seed, double min_h, double max_h) 
 }  // namespace
 
 int main(int argc, char** argv) {
-  return tools::ToolMain("fusion_calibrate", argc, argv, kUsage, [&] { return ParseArgs(argc, argv); },
-                         [](CalibrateArgs a) {
-                           if (!a.sim_mode) return CalibrateOnRayScenes(a.scenes, a.seed, a.min_h, a.max_h);
-                           a.sim.seed = a.seed;
-                           return CalibrateOnSimulation(a.sim, a.min_h, a.max_h);
-                         });
+  return RunCommand("fusion_calibrate", argc, argv, kSpec, kUsage, ParseArgs, [](CalibrateArgs a) {
+    if (!a.sim_mode) return CalibrateOnRayScenes(a.scenes, a.seed, a.min_h, a.max_h);
+    a.sim.seed = a.seed;
+    return CalibrateOnSimulation(a.sim, a.min_h, a.max_h);
+  });
 }

@@ -15,10 +15,10 @@
 #include <unistd.h>
 
 #include "calib_node/calibration.pb.h"
+#include "common/command_line.h"
 #include "common/config.h"
 #include "common/rig.h"
 #include "fusion_node/fusion_node_config.pb.h"
-#include "fusion_node/tools/tool_main.h"
 #include "harness/sim_run.h"
 
 using namespace asparagus;
@@ -194,7 +194,7 @@ harness::SimRun RunWithTileCache(harness::SimRunOptions o, const std::string& ca
   return run;
 }
 
-// The command line; std::invalid_argument naming a bad option.
+// The command line; UsageError naming a bad option.
 struct EvalArgs {
   harness::SimRunOptions o;
   std::string config_path = ASPARAGUS_SOURCE_DIR "/deploy/config/fusion_node.pbtxt";
@@ -204,45 +204,45 @@ struct EvalArgs {
   int first_seed = -1, last_seed = -1;
 };
 
+const CommandSpec kSpec{{"--preset", "--seed", "--frames", "--stride", "--speed", "--resolution", "--method",
+                         "--withhold", "--config", "--model", "--verbose", "--dump", "--tile-cache", "--calibration",
+                         "--seeds"}};
 
-EvalArgs ParseArgs(int argc, char** argv) {
+// --method: the map's method, or the simulator's labels.
+void ParseMethod(const std::string& v, harness::SimRunOptions* o) {
+  if (v == "LEARNED") o->method = config::LEARNED;
+  else if (v == "CHROMA") o->method = config::CHROMA;
+  else if (v == "LABELS") o->label_maps = true;
+  else throw UsageError("--method needs LEARNED, CHROMA or LABELS, got '" + v + "'");
+}
+
+EvalArgs ParseArgs(const CommandLine& c) {
   EvalArgs a;
   harness::SimRunOptions& o = a.o;
-  for (int i = 1; i < argc; i += 2) {
-    const std::string k = argv[i];
-    static const std::set<std::string> kOptions = {
-        "--preset", "--seed", "--frames", "--stride", "--speed", "--resolution", "--method", "--withhold",
-        "--config", "--model", "--verbose", "--dump", "--tile-cache", "--calibration", "--seeds"};
-    if (!kOptions.count(k)) throw std::invalid_argument("unknown option " + k);
-    if (i + 1 >= argc) throw std::invalid_argument(k + ": missing value");
-    const std::string v = argv[i + 1];
-    if (k == "--preset") o.preset = v;
-    else if (k == "--seed") o.seed = static_cast<uint64_t>(tools::IntegerValue(k, v));
-    else if (k == "--frames") o.num_frames = static_cast<int>(tools::IntegerValue(k, v));
-    else if (k == "--stride") o.frame_stride = static_cast<int>(tools::IntegerValue(k, v));
-    else if (k == "--speed") o.speed_mps = tools::NumberValue(k, v);
-    else if (k == "--resolution") {
-      if (std::sscanf(v.c_str(), "%dx%d", &o.width_px, &o.height_px) != 2)
-        throw std::invalid_argument("--resolution: expected WxH, got '" + v + "'");
-    } else if (k == "--method") {
-      if (v == "LEARNED") o.method = config::LEARNED;
-      else if (v == "CHROMA") o.method = config::CHROMA;
-      else if (v == "LABELS") o.label_maps = true;
-      else throw std::invalid_argument("--method: LEARNED, CHROMA or LABELS, got '" + v + "'");
-    } else if (k == "--withhold") o.withheld_cameras.push_back(static_cast<int>(tools::IntegerValue(k, v)));
-    else if (k == "--config") a.config_path = v;
-    else if (k == "--model") a.model_path = v;
-    else if (k == "--verbose") a.verbose = static_cast<int>(tools::IntegerValue(k, v));
-    else if (k == "--dump") a.dump_dir = v;
-    else if (k == "--tile-cache") a.cache_dir = v;
-    else if (k == "--calibration") a.calibration_path = v;
-    else if (k == "--seeds") {
-      if (std::sscanf(v.c_str(), "%d-%d", &a.first_seed, &a.last_seed) != 2 || a.first_seed < 0 || a.last_seed < a.first_seed)
-        throw std::invalid_argument("--seeds: expected FIRST-LAST, got '" + v + "'");
-    }
+  o.preset = c.Text("--preset", o.preset);
+  o.seed = static_cast<uint64_t>(c.Integer("--seed", static_cast<long>(o.seed)));
+  o.num_frames = static_cast<int>(c.Integer("--frames", o.num_frames));
+  o.frame_stride = static_cast<int>(c.Integer("--stride", o.frame_stride));
+  o.speed_mps = c.Number("--speed", o.speed_mps);
+  const std::string resolution = c.Text("--resolution");
+  if (!resolution.empty() && std::sscanf(resolution.c_str(), "%dx%d", &o.width_px, &o.height_px) != 2)
+    throw UsageError("--resolution needs WxH, got '" + resolution + "'");
+  if (c.Has("--method")) ParseMethod(c.Text("--method"), &o);
+  for (const std::string& v : c.All("--withhold")) {
+    o.withheld_cameras.push_back(static_cast<int>(CommandLine::ParseInteger("--withhold", v)));
   }
+  a.config_path = c.Text("--config", a.config_path);
+  a.model_path = c.Text("--model", a.model_path);
+  a.verbose = static_cast<int>(c.Integer("--verbose", a.verbose));
+  a.dump_dir = c.Text("--dump");
+  a.cache_dir = c.Text("--tile-cache");
+  a.calibration_path = c.Text("--calibration");
+  const std::string seeds = c.Text("--seeds");
+  if (!seeds.empty() && (std::sscanf(seeds.c_str(), "%d-%d", &a.first_seed, &a.last_seed) != 2 || a.first_seed < 0 ||
+                         a.last_seed < a.first_seed))
+    throw UsageError("--seeds needs FIRST-LAST, got '" + seeds + "'");
   if (!a.cache_dir.empty() && !std::filesystem::is_directory(a.cache_dir))
-    throw std::invalid_argument("--tile-cache: " + a.cache_dir + " is not a directory");
+    throw UsageError("--tile-cache: " + a.cache_dir + " is not a directory");
   return a;
 }
 
@@ -452,6 +452,6 @@ int Run(EvalArgs a) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  return tools::ToolMain("fusion_sim_eval", argc, argv, kUsage, [&] { return ParseArgs(argc, argv); },
-                         [](EvalArgs args) { return Run(std::move(args)); });
+  return RunCommand("fusion_sim_eval", argc, argv, kSpec, kUsage, ParseArgs,
+                    [](EvalArgs args) { return Run(std::move(args)); });
 }

@@ -12,6 +12,7 @@
 #include <set>
 #include <sstream>
 
+#include "common/command_line.h"
 #include "common/contract_msgs.h"
 #include "common/diagnostics.h"
 #include "common/msg_conversions.h"
@@ -22,13 +23,9 @@
 #include "monitoring/decode.h"
 #include "monitoring/node/ws_server.h"
 #include "monitoring/page_model.h"
-#include "recording/node/command_line.h"
 
 namespace asparagus::monitoring {
 namespace {
-
-using recording::CommandLine;
-using recording::UsageError;
 
 constexpr const char* kComponent = "asparagus_bridge";
 constexpr const char* kUsage =
@@ -46,15 +43,14 @@ struct Args {
 
 Args ParseArgs(const CommandLine& c) {
   Args a;
-  if (!c.positional.empty()) throw UsageError("unexpected argument " + c.positional[0]);
-  recording::ParseDdsOptions(c, &a.profiles, &a.domain);
-  const double port = recording::ParseNumber(c, "--port", 8765, 0);
+  ParseDdsOptions(c, &a.profiles, &a.domain);
+  const double port = c.Number("--port", 8765, 0);
   if (port > 65535 || port != static_cast<int>(port)) throw UsageError("--port must be 0..65535");
   a.server.port = static_cast<uint16_t>(port);
-  if (c.values.count("--address")) a.server.address = c.values.at("--address");
-  a.server.client_queue_bytes = static_cast<size_t>(recording::ParseNumber(c, "--client-queue-mb", 16, 0.001) * 1e6);
-  if (c.values.count("--rig")) a.rig = c.values.at("--rig");
-  if (c.values.count("--web-root")) a.web_root = c.values.at("--web-root");
+  a.server.address = c.Text("--address", a.server.address);
+  a.server.client_queue_bytes = static_cast<size_t>(c.Number("--client-queue-mb", 16, 0.001) * 1e6);
+  a.rig = c.Text("--rig", a.rig);
+  a.web_root = c.Text("--web-root", a.web_root);
   return a;
 }
 
@@ -339,8 +335,7 @@ int Run(const Args& args) {
 
 int main(int argc, char** argv) {
   using namespace asparagus::monitoring;
-  return asparagus::recording::RunCommand<Args>(
-      "asparagus_bridge", argc, argv,
-      {"--profiles", "--domain", "--port", "--address", "--rig", "--web-root", "--client-queue-mb"}, {}, kUsage,
-      ParseArgs, Run);
+  const asparagus::CommandSpec spec{
+      {"--profiles", "--domain", "--port", "--address", "--rig", "--web-root", "--client-queue-mb"}};
+  return asparagus::RunCommand("asparagus_bridge", argc, argv, spec, kUsage, ParseArgs, Run);
 }

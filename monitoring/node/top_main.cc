@@ -10,19 +10,16 @@
 #include <ctime>
 #include <mutex>
 
+#include "common/command_line.h"
 #include "common/node_main.h"
 #include "common/raw_dds.h"
 #include "common/topic_catalogue.h"
 #include "monitoring/decode.h"
 #include "monitoring/top_view.h"
 #include "monitoring/topic_health.h"
-#include "recording/node/command_line.h"
 
 namespace asparagus::monitoring {
 namespace {
-
-using recording::CommandLine;
-using recording::UsageError;
 
 constexpr const char* kUsage =
     "usage: asparagus_top --profiles A.xml,B.xml [--domain N] [--once] [--wait-s 2.5] [--refresh-s 1]\n"
@@ -38,11 +35,10 @@ struct Args {
 
 Args ParseArgs(const CommandLine& c) {
   Args a;
-  if (!c.positional.empty()) throw UsageError("unexpected argument " + c.positional[0]);
-  recording::ParseDdsOptions(c, &a.profiles, &a.domain);
-  a.once = c.flags.count("--once") > 0;
-  a.wait_s = recording::ParseNumber(c, "--wait-s", 2.5, 0);
-  a.refresh_s = recording::ParseNumber(c, "--refresh-s", 1, 0.05);
+  ParseDdsOptions(c, &a.profiles, &a.domain);
+  a.once = c.Has("--once");
+  a.wait_s = c.Number("--wait-s", 2.5, 0);
+  a.refresh_s = c.Number("--refresh-s", 1, 0.05);
   return a;
 }
 
@@ -169,7 +165,6 @@ int Run(const Args& args) {
 
 int main(int argc, char** argv) {
   using namespace asparagus::monitoring;
-  return asparagus::recording::RunCommand<Args>("asparagus_top", argc, argv,
-                                                {"--profiles", "--domain", "--wait-s", "--refresh-s"}, {"--once"},
-                                                kUsage, ParseArgs, Run);
+  const asparagus::CommandSpec spec{{"--profiles", "--domain", "--wait-s", "--refresh-s"}, {"--once"}};
+  return asparagus::RunCommand("asparagus_top", argc, argv, spec, kUsage, ParseArgs, Run);
 }

@@ -1,12 +1,8 @@
 # recorder and replay: the recording library wired to DDS (common/raw_dds.h) and files.
-add_library(asparagus_recording_cli STATIC command_line.cc)
-target_include_directories(asparagus_recording_cli PUBLIC ${PROJECT_SOURCE_DIR})
-asparagus_warnings(asparagus_recording_cli)
-
 add_executable(recorder recorder_main.cc)
-target_link_libraries(recorder PRIVATE asparagus_recording asparagus_recording_io asparagus_recording_cli asparagus_dds)
+target_link_libraries(recorder PRIVATE asparagus_recording asparagus_recording_io asparagus_dds)
 asparagus_warnings(recorder)
 
 add_executable(replay replay_main.cc)
-target_link_libraries(replay PRIVATE asparagus_recording asparagus_recording_io asparagus_recording_cli asparagus_dds)
+target_link_libraries(replay PRIVATE asparagus_recording asparagus_recording_io asparagus_dds)
 asparagus_warnings(replay)

@@ -8,12 +8,12 @@
 #include <memory>
 #include <mutex>
 
+#include "common/command_line.h"
 #include "common/diagnostics.h"
 #include "common/node_main.h"
 #include "common/raw_dds.h"
 #include "common/topic_catalogue.h"
 #include "recording/file_io.h"
-#include "recording/node/command_line.h"
 #include "recording/recorder.h"
 
 namespace asparagus::recording {
@@ -37,23 +37,18 @@ struct Args {
 
 Args ParseArgs(const CommandLine& c) {
   Args a;
-  if (!c.positional.empty()) throw UsageError("unexpected argument " + c.positional[0]);
-  if (!c.values.count("--out")) throw UsageError("--out is required");
-  if (!c.values.count("--profiles")) throw UsageError("--profiles is required");
-  a.out = c.values.at("--out");
-  a.profiles = SplitList(c.values.at("--profiles"));
-  if (c.values.count("--topics")) a.topics = SplitList(c.values.at("--topics"));
-  a.domain = static_cast<uint32_t>(ParseNumber(c, "--domain", 0, 0));
-  if (a.domain > 232) throw UsageError("--domain must be 0..232");
-  if (c.values.count("--compression")) {
-    const auto compression = mcap::ParseCompression(c.values.at("--compression"));
+  a.out = c.Required("--out");
+  ParseDdsOptions(c, &a.profiles, &a.domain);
+  if (c.Has("--topics")) a.topics = SplitList(c.Text("--topics"));
+  if (c.Has("--compression")) {
+    const auto compression = mcap::ParseCompression(c.Text("--compression"));
     if (!compression) throw UsageError("--compression must be zstd, lz4 or none");
     a.options.writer.compression = *compression;
   }
-  a.options.split_size_bytes = static_cast<uint64_t>(ParseNumber(c, "--split-size-mb", 0, 0) * 1e6);
-  a.options.split_duration_ns = FromSeconds(ParseNumber(c, "--split-duration-s", 0, 0));
-  a.options.writer.chunk_size_bytes = static_cast<uint64_t>(ParseNumber(c, "--chunk-size-mb", 4, 0.001) * 1e6);
-  a.options.queue_limit_bytes = static_cast<uint64_t>(ParseNumber(c, "--queue-mb", 1024, 1) * 1e6);
+  a.options.split_size_bytes = static_cast<uint64_t>(c.Number("--split-size-mb", 0, 0) * 1e6);
+  a.options.split_duration_ns = FromSeconds(c.Number("--split-duration-s", 0, 0));
+  a.options.writer.chunk_size_bytes = static_cast<uint64_t>(c.Number("--chunk-size-mb", 4, 0.001) * 1e6);
+  a.options.queue_limit_bytes = static_cast<uint64_t>(c.Number("--queue-mb", 1024, 1) * 1e6);
   return a;
 }
 
@@ -233,8 +228,7 @@ int Run(const Args& args) {
 
 int main(int argc, char** argv) {
   using namespace asparagus::recording;
-  return RunCommand<Args>("recorder", argc, argv,
-                          {"--out", "--profiles", "--domain", "--topics", "--compression", "--split-size-mb",
-                           "--split-duration-s", "--chunk-size-mb", "--queue-mb"},
-                          {}, kUsage, ParseArgs, Run);
+  const asparagus::CommandSpec spec{{"--out", "--profiles", "--domain", "--topics", "--compression", "--split-size-mb",
+                                     "--split-duration-s", "--chunk-size-mb", "--queue-mb"}};
+  return asparagus::RunCommand("recorder", argc, argv, spec, kUsage, ParseArgs, Run);
 }

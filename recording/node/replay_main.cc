@@ -6,10 +6,10 @@
 #include <map>
 #include <memory>
 
+#include "common/command_line.h"
 #include "common/node_main.h"
 #include "common/raw_dds.h"
 #include "recording/file_io.h"
-#include "recording/node/command_line.h"
 #include "recording/replay.h"
 
 namespace asparagus::recording {
@@ -36,19 +36,16 @@ struct Args {
 
 Args ParseArgs(const CommandLine& c) {
   Args a;
-  a.files = c.positional;
+  a.files = c.positional();
   if (a.files.empty()) throw UsageError("no recording given");
-  if (!c.values.count("--profiles")) throw UsageError("--profiles is required");
-  a.profiles = SplitList(c.values.at("--profiles"));
-  if (c.values.count("--topics")) a.topics = SplitList(c.values.at("--topics"));
-  a.domain = static_cast<uint32_t>(ParseNumber(c, "--domain", 0, 0));
-  if (a.domain > 232) throw UsageError("--domain must be 0..232");
-  a.rate = ParseNumber(c, "--rate", 1, 0);
+  ParseDdsOptions(c, &a.profiles, &a.domain);
+  if (c.Has("--topics")) a.topics = SplitList(c.Text("--topics"));
+  a.rate = c.Number("--rate", 1, 0);
   if (a.rate <= 0) throw UsageError("--rate must be > 0");
-  a.start_offset_s = ParseNumber(c, "--start-offset", 0, 0);
-  a.wait_for_readers_s = ParseNumber(c, "--wait-for-readers", 0, 0);
-  a.loop = c.flags.count("--loop") > 0;
-  a.recover = c.flags.count("--recover") > 0;
+  a.start_offset_s = c.Number("--start-offset", 0, 0);
+  a.wait_for_readers_s = c.Number("--wait-for-readers", 0, 0);
+  a.loop = c.Has("--loop");
+  a.recover = c.Has("--recover");
   return a;
 }
 
@@ -148,9 +145,9 @@ int Run(const Args& args) {
 
 int main(int argc, char** argv) {
   using namespace asparagus::recording;
-  return RunCommand<Args>(
-      "replay", argc, argv, {"--profiles", "--domain", "--rate", "--start-offset", "--topics", "--wait-for-readers"},
-      {"--loop", "--recover"}, kUsage, ParseArgs, [](const Args& args) {
+  const asparagus::CommandSpec spec{
+      {"--profiles", "--domain", "--rate", "--start-offset", "--topics", "--wait-for-readers"}, {"--loop", "--recover"}, true};
+  return asparagus::RunCommand("replay", argc, argv, spec, kUsage, ParseArgs, [](const Args& args) {
         try {
           return Run(args);
         } catch (const BadFile& e) {

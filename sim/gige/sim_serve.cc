@@ -10,13 +10,13 @@
 #include <cstdio>
 #include <cstdlib>
 #include <stdexcept>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include <google/protobuf/text_format.h>
 
+#include "common/command_line.h"
 #include "common/log.h"
 #include "common/node_main.h"
 #include "common/rig.h"
@@ -24,8 +24,8 @@
 #include "sim/gige/lockstep_trigger.h"
 #include "sim/trigger_schedule.h"
 
+namespace asparagus::sim::gige {
 namespace {
-
 
 constexpr const char* kUsage =
     "usage: sim_serve <dataset> [--rate-hz R] [--loop] [--first-address 127.0.0.2]\n"
@@ -50,20 +50,6 @@ constexpr const char* kUsage =
     "    --stall-timeout-s S                 a trigger waiting longer fires anyway (default 60)\n"
     "  With --print-rig, --pace lockstep sets each camera's stall_timeout_s to an hour.\n";
 
-int Usage(const std::string& why) {
-  std::fprintf(stderr, "sim_serve: %s\n%s", why.c_str(), kUsage);
-  return 2;
-}
-
-std::vector<std::string> SplitList(const std::string& text) {
-  std::vector<std::string> items;
-  std::stringstream s(text);
-  for (std::string item; std::getline(s, item, ',');) {
-    if (!item.empty()) items.push_back(item);
-  }
-  return items;
-}
-
 std::string AddressPlus(const std::string& first, int i) {
   in_addr a{};
   if (inet_pton(AF_INET, first.c_str(), &a) != 1) return "";
@@ -73,103 +59,60 @@ std::string AddressPlus(const std::string& first, int i) {
   return out;
 }
 
-}  // namespace
 
-static int Serve(int argc, char** argv) {
-  using namespace asparagus;
-  using namespace asparagus::sim::gige;
+struct ServeArgs {
   std::string dataset, first_address = "127.0.0.2";
-  double rate_hz = 0;
-  bool loop = false;
-  bool start_together = false;
-  bool print_rig = false;
+  double rate_hz = 0;  // 0: the rig's trigger rate
+  bool loop = false, start_together = false, print_rig = false, lockstep = false;
   long long max_frames = 0;
   std::string stamps_file, ready_file;
-  bool lockstep = false;
-  bool have_domain = false;
   LockstepTriggerOptions lockstep_options;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    auto value = [&](const char* name) -> const char* {
-      if (i + 1 >= argc) return nullptr;
-      (void)name;
-      return argv[++i];
-    };
-    if (arg == "--help" || arg == "-h") {
-      std::printf("%s", kUsage);
-      return 0;
-    } else if (arg == "--loop") {
-      loop = true;
-    } else if (arg == "--start-together") {
-      start_together = true;
-    } else if (arg == "--print-rig") {
-      print_rig = true;
-    } else if (arg == "--rate-hz") {
-      const char* v = value("--rate-hz");
-      if (v == nullptr) return Usage("--rate-hz needs a value");
-      rate_hz = std::atof(v);
-      if (!(rate_hz > 0 && rate_hz <= 1000)) return Usage("--rate-hz must be in (0, 1000]");
-    } else if (arg == "--first-address") {
-      const char* v = value("--first-address");
-      if (v == nullptr || AddressPlus(v, 0).empty()) return Usage("--first-address needs an IPv4 address");
-      first_address = v;
-    } else if (arg == "--max-frames") {
-      const char* v = value("--max-frames");
-      if (v == nullptr || std::atoll(v) <= 0) return Usage("--max-frames needs a positive count");
-      max_frames = std::atoll(v);
-    } else if (arg == "--ready-file") {
-      const char* v = value("--ready-file");
-      if (v == nullptr) return Usage("--ready-file needs a file");
-      ready_file = v;
-    } else if (arg == "--wall-clock-stamps") {
-      const char* v = value("--wall-clock-stamps");
-      if (v == nullptr) return Usage("--wall-clock-stamps needs a file");
-      stamps_file = v;
-    } else if (arg == "--pace") {
-      const char* v = value("--pace");
-      if (v == nullptr || (std::string(v) != "realtime" && std::string(v) != "lockstep")) {
-        return Usage("--pace needs realtime or lockstep");
-      }
-      lockstep = std::string(v) == "lockstep";
-    } else if (arg == "--domain") {
-      const char* v = value("--domain");
-      if (v == nullptr || std::atoll(v) < 0 || std::atoll(v) > 232) return Usage("--domain needs a DDS domain id 0..232");
-      lockstep_options.domain_id = static_cast<uint32_t>(std::atoll(v));
-      have_domain = true;
-    } else if (arg == "--profiles") {
-      const char* v = value("--profiles");
-      if (v == nullptr || SplitList(v).empty()) return Usage("--profiles needs Fast DDS XML files, comma-separated");
-      lockstep_options.profiles = SplitList(v);
-    } else if (arg == "--lockstep-calib") {
-      lockstep_options.calib_node = true;
-    } else if (arg == "--lockstep-odometry") {
-      const char* v = value("--lockstep-odometry");
-      if (v == nullptr || *v == '\0') return Usage("--lockstep-odometry needs a process name");
-      lockstep_options.odometry_node = v;
-    } else if (arg == "--lockstep-wait") {
-      const char* v = value("--lockstep-wait");
-      if (v == nullptr) return Usage("--lockstep-wait needs process names, comma-separated");
-      lockstep_options.ready_nodes = SplitList(v);
-    } else if (arg == "--stall-timeout-s") {
-      const char* v = value("--stall-timeout-s");
-      if (v == nullptr || !(std::atof(v) > 0)) return Usage("--stall-timeout-s needs a positive time");
-      lockstep_options.stall_timeout_s = std::atof(v);
-    } else if (!arg.empty() && arg[0] == '-') {
-      return Usage("unknown option " + arg);
-    } else if (dataset.empty()) {
-      dataset = arg;
-    } else {
-      return Usage("more than one dataset given");
-    }
-  }
-  if (dataset.empty()) return Usage("no dataset given");
-  if (lockstep && !print_rig && (!have_domain || lockstep_options.profiles.empty())) {
-    return Usage("--pace lockstep needs --domain and --profiles");
-  }
-  if (lockstep && loop) return Usage("--loop and --pace lockstep exclude each other (lockstep has no laps)");
+};
 
+const CommandSpec kSpec{{"--rate-hz", "--first-address", "--max-frames", "--ready-file", "--wall-clock-stamps", "--pace",
+                         "--domain", "--profiles", "--lockstep-odometry", "--lockstep-wait", "--stall-timeout-s"},
+                        {"--loop", "--start-together", "--print-rig", "--lockstep-calib"},
+                        true};
+
+ServeArgs ParseArgs(const CommandLine& c) {
+  ServeArgs a;
+  if (c.positional().size() != 1) throw UsageError(c.positional().empty() ? "no dataset given" : "more than one dataset given");
+  a.dataset = c.positional()[0];
+  a.loop = c.Has("--loop"), a.start_together = c.Has("--start-together"), a.print_rig = c.Has("--print-rig");
+  a.rate_hz = c.Number("--rate-hz", 0);
+  if (c.Has("--rate-hz") && !(a.rate_hz > 0 && a.rate_hz <= 1000)) throw UsageError("--rate-hz must be in (0, 1000]");
+  a.first_address = c.Text("--first-address", a.first_address);
+  if (AddressPlus(a.first_address, 0).empty()) throw UsageError("--first-address needs an IPv4 address");
+  a.max_frames = c.Integer("--max-frames", 0, 1);
+  a.ready_file = c.Text("--ready-file"), a.stamps_file = c.Text("--wall-clock-stamps");
+  const std::string pace = c.Text("--pace", "realtime");
+  if (pace != "realtime" && pace != "lockstep") throw UsageError("--pace needs realtime or lockstep, got '" + pace + "'");
+  a.lockstep = pace == "lockstep";
+  LockstepTriggerOptions& o = a.lockstep_options;
+  o.domain_id = static_cast<uint32_t>(c.Integer("--domain", 0, 0));
+  if (o.domain_id > 232) throw UsageError("--domain needs a DDS domain id 0..232");
+  o.profiles = SplitList(c.Text("--profiles"));
+  if (c.Has("--profiles") && o.profiles.empty()) throw UsageError("--profiles needs Fast DDS XML files, comma-separated");
+  o.calib_node = c.Has("--lockstep-calib");
+  o.odometry_node = c.Text("--lockstep-odometry", o.odometry_node);
+  if (c.Has("--lockstep-odometry") && o.odometry_node.empty()) throw UsageError("--lockstep-odometry needs a process name");
+  if (c.Has("--lockstep-wait")) o.ready_nodes = SplitList(c.Text("--lockstep-wait"));
+  o.stall_timeout_s = c.Number("--stall-timeout-s", o.stall_timeout_s);
+  if (!(o.stall_timeout_s > 0)) throw UsageError("--stall-timeout-s needs a positive time");
+  if (a.lockstep && !a.print_rig && (!c.Has("--domain") || o.profiles.empty())) {
+    throw UsageError("--pace lockstep needs --domain and --profiles");
+  }
+  if (a.lockstep && a.loop) throw UsageError("--loop and --pace lockstep exclude each other (lockstep has no laps)");
+  return a;
+}
+
+int Serve(const ServeArgs& args) {
+  const std::string &dataset = args.dataset, &first_address = args.first_address;
+  const std::string &stamps_file = args.stamps_file, &ready_file = args.ready_file;
+  const bool loop = args.loop, lockstep = args.lockstep;
+  LockstepTriggerOptions lockstep_options = args.lockstep_options;
   try {
-    if (print_rig) {
+    if (args.print_rig) {
       config::Rig rig = LoadRig(dataset + "/rig.pbtxt");
       for (int c = 0; c < rig.camera_size(); ++c) {
         config::Camera* cam = rig.mutable_camera(c);
@@ -184,12 +127,12 @@ static int Serve(int argc, char** argv) {
       return 0;
     }
     LogInfo("sim_serve", "loading ", dataset);
-    LoadedDataset loaded = LoadDataset(dataset, max_frames);
+    LoadedDataset loaded = LoadDataset(dataset, args.max_frames);
     if (ShutdownRequested()) return 0;
     ServerOptions options;
-    options.rate_hz = rate_hz > 0 ? rate_hz : loaded.rig.trigger_rate_hz();
+    options.rate_hz = args.rate_hz > 0 ? args.rate_hz : loaded.rig.trigger_rate_hz();
     options.loop = loop;
-    options.start_together = start_together;
+    options.start_together = args.start_together;
     options.wall_clock_stamps = !stamps_file.empty() && !lockstep;
     options.lockstep = lockstep;
     std::vector<CameraSpec> specs;
@@ -259,6 +202,10 @@ static int Serve(int argc, char** argv) {
   return 0;
 }
 
+}  // namespace
+}  // namespace asparagus::sim::gige
+
 int main(int argc, char** argv) {
-  return asparagus::RunMain("sim_serve", [&] { return Serve(argc, argv); });
+  using namespace asparagus::sim::gige;
+  return asparagus::RunCommand("sim_serve", argc, argv, kSpec, kUsage, ParseArgs, Serve);
 }

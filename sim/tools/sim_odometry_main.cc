@@ -13,6 +13,7 @@
 #include <mutex>
 #include <sstream>
 
+#include "common/command_line.h"
 #include "common/config.h"
 #include "common/dds.h"
 #include "common/msg_conversions.h"
@@ -44,48 +45,38 @@ struct Args {
   OdometryModel model;
 };
 
-std::pair<double, double> Range(const std::string& text, const std::string& option) {
+// "MIN:MAX" of `option`, or `fallback` when the option is absent.
+std::pair<double, double> Range(const CommandLine& c, const std::string& option, std::pair<double, double> fallback) {
+  if (!c.Has(option)) return fallback;
+  const std::string text = c.Text(option);
   const size_t colon = text.find(':');
-  if (colon == std::string::npos) throw ConfigError("sim_odometry: " + option + " needs MIN:MAX, got '" + text + "'\n");
-  return {std::stod(text.substr(0, colon)), std::stod(text.substr(colon + 1))};
+  if (colon == std::string::npos) throw UsageError(option + " needs MIN:MAX, got '" + text + "'");
+  return {CommandLine::ParseNumber(option, text.substr(0, colon)), CommandLine::ParseNumber(option, text.substr(colon + 1))};
 }
 
-Args ParseArgs(int argc, char** argv) {
+const CommandSpec kSpec{{"--dataset", "--stamps", "--domain", "--pace", "--rate-hz", "--latency-s", "--noise-m-s",
+                         "--scale-error", "--bias-m-s", "--slip-bursts-per-s", "--slip", "--slip-duration-s", "--seed",
+                         "--profiles"}};
+
+Args ParseArgs(const CommandLine& c) {
   Args a;
-  for (int i = 1; i < argc; ++i) {
-    const std::string k = argv[i];
-    if (k == "--help" || k == "-h") {
-      std::printf("%s", kUsage);
-      std::exit(0);
-    }
-    if (i + 1 >= argc) throw ConfigError("sim_odometry: " + k + " needs a value\n" + kUsage);
-    const std::string v = argv[++i];
-    try {
-      if (k == "--dataset") a.dataset = v;
-      else if (k == "--stamps") a.stamps = v;
-      else if (k == "--domain") a.domain = static_cast<uint32_t>(std::stoul(v));
-      else if (k == "--pace" && (v == "realtime" || v == "lockstep")) a.lockstep = v == "lockstep";
-      else if (k == "--rate-hz") a.model.rate_hz = std::stod(v);
-      else if (k == "--latency-s") std::tie(a.model.latency_min_s, a.model.latency_max_s) = Range(v, k);
-      else if (k == "--noise-m-s") a.model.noise_m_s = std::stod(v);
-      else if (k == "--scale-error") a.model.scale_error = std::stod(v);
-      else if (k == "--bias-m-s") a.model.bias_m_s = std::stod(v);
-      else if (k == "--slip-bursts-per-s") a.model.slip_bursts_per_s = std::stod(v);
-      else if (k == "--slip") std::tie(a.model.slip_min, a.model.slip_max) = Range(v, k);
-      else if (k == "--slip-duration-s") std::tie(a.model.slip_min_s, a.model.slip_max_s) = Range(v, k);
-      else if (k == "--seed") a.model.seed = std::stoull(v);
-      else if (k == "--profiles") {
-        std::stringstream s(v);
-        for (std::string f; std::getline(s, f, ',');) a.profiles.push_back(f);
-      } else {
-        throw ConfigError("sim_odometry: unknown option " + k + " " + v + "\n" + kUsage);
-      }
-    } catch (const std::logic_error&) {
-      throw ConfigError("sim_odometry: " + k + ": not a number: '" + v + "'\n");
-    }
-  }
-  if (a.dataset.empty() || a.stamps.empty() || a.profiles.empty()) throw ConfigError(std::string("sim_odometry: ") + kUsage);
-  if (const std::string p = a.model.Problems(); !p.empty()) throw ConfigError("sim_odometry: " + p);
+  a.dataset = c.Required("--dataset");
+  a.stamps = c.Required("--stamps");
+  ParseDdsOptions(c, &a.profiles, &a.domain);
+  const std::string pace = c.Text("--pace", "realtime");
+  if (pace != "realtime" && pace != "lockstep") throw UsageError("--pace needs realtime or lockstep, got '" + pace + "'");
+  a.lockstep = pace == "lockstep";
+  OdometryModel& m = a.model;
+  m.rate_hz = c.Number("--rate-hz", m.rate_hz);
+  std::tie(m.latency_min_s, m.latency_max_s) = Range(c, "--latency-s", {m.latency_min_s, m.latency_max_s});
+  m.noise_m_s = c.Number("--noise-m-s", m.noise_m_s);
+  m.scale_error = c.Number("--scale-error", m.scale_error);
+  m.bias_m_s = c.Number("--bias-m-s", m.bias_m_s);
+  m.slip_bursts_per_s = c.Number("--slip-bursts-per-s", m.slip_bursts_per_s);
+  std::tie(m.slip_min, m.slip_max) = Range(c, "--slip", {m.slip_min, m.slip_max});
+  std::tie(m.slip_min_s, m.slip_max_s) = Range(c, "--slip-duration-s", {m.slip_min_s, m.slip_max_s});
+  m.seed = static_cast<uint64_t>(c.Integer("--seed", static_cast<long>(m.seed), 0));
+  if (const std::string p = m.Problems(); !p.empty()) throw UsageError(p);
   return a;
 }
 
@@ -173,5 +164,6 @@ int Run(const Args& args) {
 }  // namespace asparagus::sim
 
 int main(int argc, char** argv) {
-  return asparagus::RunMain("sim_odometry", [&]() -> int { return asparagus::sim::Run(asparagus::sim::ParseArgs(argc, argv)); });
+  using namespace asparagus::sim;
+  return asparagus::RunCommand("sim_odometry", argc, argv, kSpec, kUsage, ParseArgs, Run);
 }

@@ -15,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/command_line.h"
 #include "common/topic_catalogue.h"
 #include "tests/monitoring/monitoring_support.h"
 
@@ -136,22 +137,15 @@ int Run(const Options& o) {
 }  // namespace asparagus::testing
 
 int main(int argc, char** argv) {
+  using asparagus::CommandLine;
   const char* usage = "usage: bridge_load [--seconds S] [--clients N] [--stalled N] [--domain D]\n";
-  asparagus::testing::Options o;
-  for (int i = 1; i < argc; i += 2) {
-    const std::string k = argv[i];
-    if (k == "--help" || k == "-h") return std::printf("%s", usage), 0;
-    if (i + 1 >= argc) return std::fprintf(stderr, "bridge_load: %s needs a value\n%s", k.c_str(), usage), 2;
-    const std::string v = argv[i + 1];
-    try {
-      if (k == "--seconds") o.seconds = std::stod(v);
-      else if (k == "--clients") o.clients = std::stoi(v);
-      else if (k == "--stalled") o.stalled = std::stoi(v);
-      else if (k == "--domain") o.domain = static_cast<uint32_t>(std::stoul(v));
-      else return std::fprintf(stderr, "bridge_load: unknown option %s\n%s", k.c_str(), usage), 2;
-    } catch (const std::exception&) {
-      return std::fprintf(stderr, "bridge_load: %s: not a number: %s\n%s", k.c_str(), v.c_str(), usage), 2;
-    }
-  }
-  return asparagus::testing::Run(o);
+  const asparagus::CommandSpec spec{{"--seconds", "--clients", "--stalled", "--domain"}};
+  return asparagus::RunCommand("bridge_load", argc, argv, spec, usage, [](const CommandLine& c) {
+    asparagus::testing::Options o;
+    o.seconds = c.Number("--seconds", o.seconds, 0);
+    o.clients = static_cast<int>(c.Integer("--clients", o.clients, 0));
+    o.stalled = static_cast<int>(c.Integer("--stalled", o.stalled, 0));
+    o.domain = static_cast<uint32_t>(c.Integer("--domain", o.domain, 0));
+    return o;
+  }, asparagus::testing::Run);
 }
