@@ -76,13 +76,4 @@ std::vector<StatusReport> ToStatusReports(const diagnostic_msgs::msg::Diagnostic
   return reports;
 }
 
-ProgressReport ToProgressReport(const asparagus_msgs::msg::Progress& progress) {
-  ProgressReport r;
-  r.node = progress.node();
-  r.stamp_ns = FromMsgTime(progress.header().stamp());
-  r.inputs = progress.inputs();
-  r.outputs = progress.outputs();
-  return r;
-}
-
 }  // namespace asparagus::monitoring

@@ -28,7 +28,6 @@ bool DecodesAsTopic(const std::string& topic, const std::vector<uint8_t>& bytes,
 std::optional<std::string> ImageProblem(const sensor_msgs::msg::Image& image);
 
 std::vector<StatusReport> ToStatusReports(const diagnostic_msgs::msg::DiagnosticArray& array);
-ProgressReport ToProgressReport(const asparagus_msgs::msg::Progress& progress);
 
 namespace decode_detail {
 bool Deserialize(eprosima::fastdds::dds::TopicDataType& type, const std::vector<uint8_t>& bytes, void* sample,

@@ -72,8 +72,8 @@ void NodeTable::OnStatus(TimeNs now, const StatusReport& status, const WriterGui
   if (node.status_times.size() > kStatusTimesKept) node.status_times.pop_front();
 }
 
-void NodeTable::OnProgress(TimeNs now, const ProgressReport& progress, const WriterGuid& writer) {
-  Node& node = nodes_[progress.node];
+void NodeTable::OnProgress(TimeNs now, const std::string& name, const NodeProgress& progress, const WriterGuid& writer) {
+  Node& node = nodes_[name];
   Heard(node, now, writer);
   node.progress = progress;
   node.progress_times.push_back(now);

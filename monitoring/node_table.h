@@ -18,6 +18,7 @@
 #include <utility>
 #include <vector>
 
+#include "common/lockstep.h"
 #include "common/time.h"
 
 namespace asparagus::monitoring {
@@ -32,14 +33,6 @@ struct StatusReport {
   std::string message;
   std::string hardware_id;
   KeyValues values;
-};
-
-// One asparagus_msgs/Progress.
-struct ProgressReport {
-  std::string node;
-  TimeNs stamp_ns = 0;  // the last trigger instant it finished
-  uint64_t inputs = 0;
-  uint64_t outputs = 0;
 };
 
 struct NodeTableOptions {
@@ -64,7 +57,7 @@ struct NodeView {
   double report_age_s = 0;    // since its last report of either kind
   double diagnostics_hz = 0;  // how often its diagnostics came (0 until two did)
   std::optional<double> instants_hz;  // instants finished per second (progress), when it reports any
-  std::optional<ProgressReport> progress;
+  std::optional<NodeProgress> progress;
   KeyValues rates;            // figures named *_hz, *_mb_s, *_per_s
   KeyValues drops;            // figures counting losses: *dropped*, *lost*, *missed*, *failed*, *late*, *bad*
   std::vector<LatencyFigure> latencies;  // figures named <x>_ms_p50 / _p99 / _max
@@ -76,7 +69,8 @@ class NodeTable {
   explicit NodeTable(NodeTableOptions options = {});
 
   void OnStatus(TimeNs now, const StatusReport& status, const WriterGuid& writer);
-  void OnProgress(TimeNs now, const ProgressReport& progress, const WriterGuid& writer);
+  // One asparagus_msgs/Progress of `node` (dds::FromMsg).
+  void OnProgress(TimeNs now, const std::string& node, const NodeProgress& progress, const WriterGuid& writer);
   // The DDS writers present now (from discovery): a node none of whose writers is among them is gone.
   void SetPresentWriters(TimeNs now, const std::set<WriterGuid>& writers);
 
@@ -89,7 +83,7 @@ class NodeTable {
     std::deque<TimeNs> status_times;    // the last few reports' receive times
     std::deque<TimeNs> progress_times;  // within the rate window
     std::deque<TimeNs> progress_recent; // the last few progress reports' receive times
-    std::optional<ProgressReport> progress;
+    std::optional<NodeProgress> progress;
     TimeNs last_report = 0;
     std::set<WriterGuid> writers;
     std::optional<TimeNs> gone_since;

@@ -16,6 +16,7 @@
 #include "common/contract_msgs.h"
 #include "common/diagnostics.h"
 #include "common/msg_conversions.h"
+#include "common/progress.h"
 #include "common/node_main.h"
 #include "common/raw_dds.h"
 #include "common/rig.h"
@@ -135,7 +136,7 @@ bool Page::Take(const std::string& topic, const dds::RawSample& s, const dds::Ra
     auto m = Decode<topics::Progress::PubSubType>(s.bytes, problem);
     if (!m) return false;
     std::lock_guard<std::mutex> lock(mutex_);
-    model_.nodes().OnProgress(now, ToProgressReport(*m), writer);
+    model_.nodes().OnProgress(now, m->node(), dds::FromMsg(*m), writer);
   }
   std::lock_guard<std::mutex> lock(mutex_);
   model_.topics().OnSample(now, topic);

@@ -63,7 +63,9 @@ TEST(NodeTable, StaleAfterTwoPeriodsButNotBeforeTheMinimum) {
 TEST(NodeTable, ProgressKeepsANodeFreshAndGivesItsRate) {
   NodeTable t;
   t.OnStatus(Sec(0), Status("tracker_node", 0), kFusionWriter);
-  for (int i = 0; i <= 100; ++i) t.OnProgress(Sec(0.05 * i), {"tracker_node", i, 0, 0}, kFusionWriter);  // 20 Hz to 5 s
+  for (int i = 0; i <= 100; ++i) {  // 20 Hz to 5 s
+    t.OnProgress(Sec(0.05 * i), "tracker_node", NodeProgress{i, 0, 0, 0}, kFusionWriter);
+  }
   const NodeView v = Find(t.View(Sec(5.0)), "tracker_node");
   EXPECT_EQ(v.state, NodeState::kOk);
   ASSERT_TRUE(v.instants_hz);
@@ -100,8 +102,8 @@ namespace {
 
 TEST(NodeTable, ANodeWithoutDiagnosticsGoesStaleByItsProgressOrOnlyWhenItLeaves) {
   NodeTable t;
-  t.OnProgress(FromSeconds(0), {"monitor", 0, 0, 0}, WriterGuid{5});  // once, as the monitor does
-  for (int i = 0; i < 5; ++i) t.OnProgress(FromSeconds(0.1 * i), {"sim_odometry", i, 0, 0}, WriterGuid{6});
+  t.OnProgress(FromSeconds(0), "monitor", NodeProgress{}, WriterGuid{5});  // once, as the monitor does
+  for (int i = 0; i < 5; ++i) t.OnProgress(FromSeconds(0.1 * i), "sim_odometry", NodeProgress{i, 0, 0, 0}, WriterGuid{6});
   auto views = t.View(FromSeconds(30));
   EXPECT_EQ(views[0].name, "monitor");
   EXPECT_EQ(views[0].state, NodeState::kOk);
