@@ -57,8 +57,9 @@ gtest_discover_tests(clock_jump_test PROPERTIES TIMEOUT 120)
 # The error budget (deploy/eval/budget.h) on hand-made truths, and eval_budget's bad inputs.
 add_executable(eval_budget_test deploy/eval_budget_test.cc)
 target_link_libraries(eval_budget_test PRIVATE asparagus_eval asparagus_test_support GTest::gtest_main)
-target_compile_definitions(eval_budget_test PRIVATE EVAL_BUDGET_BINARY="$<TARGET_FILE:eval_budget>")
-add_dependencies(eval_budget_test eval_budget)
+target_compile_definitions(eval_budget_test PRIVATE EVAL_BUDGET_BINARY="$<TARGET_FILE:eval_budget>"
+  EVAL_TABLE_BINARY="$<TARGET_FILE:eval_table>")
+add_dependencies(eval_budget_test eval_budget eval_table)
 asparagus_warnings(eval_budget_test)
 gtest_discover_tests(eval_budget_test)
 

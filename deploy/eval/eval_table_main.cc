@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "common/config.h"
+#include "common/command_line.h"
 #include "common/node_main.h"
 #include "deploy/eval/evaluation.h"
 
@@ -139,29 +139,31 @@ void PrintByLean(const std::vector<Row>& rows) {
 int Run(int argc, char** argv) {
   std::vector<Row> rows;
   bool confusion = false, by_lean = false;
+  if (HelpRequested(argc, argv)) return std::printf("%s", kUsage), 0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--help" || a == "-h") {
-      std::printf("%s", kUsage);
-      return 0;
-    } else if (a == "--confusion") {
+    if (a == "--confusion") {
       confusion = true;
     } else if (a == "--by-lean") {
       by_lean = true;
     } else if (a == "--row") {
-      if (i + 1 >= argc) throw ConfigError(std::string("eval_table: --row needs a name\n") + kUsage);
+      if (i + 1 >= argc) throw UsageError("--row needs a value (the row's name)");
       rows.push_back({argv[++i], {}});
     } else if (!a.empty() && a[0] == '-') {
-      throw ConfigError("eval_table: unknown option " + a + "\n" + kUsage);
+      throw UsageError("unknown option " + a);
     } else if (rows.empty()) {
-      throw ConfigError("eval_table: " + a + " comes before any --row\n" + kUsage);
+      throw UsageError(a + " comes before any --row");
     } else {
       rows.back().runs.push_back(ReadEvaluation(a));
       const std::string incomplete = Incomplete(rows.back().runs.back());
-      if (!incomplete.empty()) throw ConfigError("eval_table: " + a + ": " + incomplete);
+      if (!incomplete.empty()) {
+        // Not a bad configuration: the run itself is partial, and its figures would pass for a whole bed's.
+        std::fprintf(stderr, "eval_table: %s: incomplete run, not pooled: %s\n", a.c_str(), incomplete.c_str());
+        return 2;
+      }
     }
   }
-  if (rows.empty()) throw ConfigError(std::string("eval_table: no --row\n") + kUsage);
+  if (rows.empty()) throw UsageError("no --row");
   PrintRows(rows);
   if (confusion) PrintConfusion(rows);
   if (by_lean) PrintByLean(rows);
@@ -172,5 +174,12 @@ int Run(int argc, char** argv) {
 }  // namespace asparagus::eval
 
 int main(int argc, char** argv) {
-  return asparagus::RunMain("eval_table", [&] { return asparagus::eval::Run(argc, argv); });
+  return asparagus::RunMain("eval_table", [&] {
+    try {
+      return asparagus::eval::Run(argc, argv);
+    } catch (const asparagus::UsageError& e) {
+      std::fprintf(stderr, "eval_table: %s\n%s", e.what(), asparagus::eval::kUsage);
+      return 2;
+    }
+  });
 }

@@ -298,4 +298,32 @@ TEST(EvaluationTest, ALockstepRunCutShortIsIncomplete) {
   EXPECT_EQ(Incomplete(e), "");
 }
 
+// eval_table names such a run for what it is (not a rejected configuration), exit code 2; a
+// complete run is pooled.
+TEST(EvalTableCommandTest, ARunCutShortIsNamedIncomplete) {
+  testing::TempDir dir;
+  Evaluation e;
+  e.set_pacing("lockstep");
+  e.set_triggers(367);
+  e.set_instants(166);
+  const std::string cut = dir.Write("cut.json", ToJson(e));
+  e.set_instants(367);
+  const std::string whole = dir.Write("whole.json", ToJson(e));
+  auto run = [&](const std::string& args) {
+    const std::string log = dir.path() + "/out.txt";
+    const int status = std::system((std::string(EVAL_TABLE_BINARY) + " " + args + " > " + log + " 2>&1").c_str());
+    std::ifstream in(log);
+    std::stringstream text;
+    text << in.rdbuf();
+    return std::make_pair(WIFEXITED(status) ? WEXITSTATUS(status) : -1, text.str());
+  };
+  const auto [code, out] = run("--row lab " + whole + " " + cut);
+  EXPECT_EQ(code, 2) << out;
+  EXPECT_EQ(out, "eval_table: " + cut +
+                     ": incomplete run, not pooled: a lockstep run cut short: 166 of 367 instants reached the tracker\n");
+  const auto [whole_code, whole_out] = run("--row lab " + whole);
+  EXPECT_EQ(whole_code, 0) << whole_out;
+  EXPECT_NE(whole_out.find("| lab |"), std::string::npos) << whole_out;
+}
+
 }  // namespace asparagus::eval
