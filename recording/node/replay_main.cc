@@ -14,6 +14,7 @@
 #include <mutex>
 #include <set>
 
+#include "common/command_line.h"
 #include "common/dds.h"
 #include "common/msg_conversions.h"
 #include "common/node_main.h"
@@ -22,7 +23,6 @@
 #include "common/topics.h"
 #include "recording/file_io.h"
 #include "recording/lockstep_replay.h"
-#include "recording/node/command_line.h"
 #include "recording/replay.h"
 
 namespace asparagus::recording {
@@ -62,33 +62,30 @@ struct Args {
 
 Args ParseArgs(const CommandLine& c) {
   Args a;
-  a.files = c.positional;
+  a.files = c.positional();
   if (a.files.empty()) throw UsageError("no recording given");
-  if (!c.values.count("--profiles")) throw UsageError("--profiles is required");
-  a.profiles = SplitList(c.values.at("--profiles"));
-  if (c.values.count("--topics")) a.topics = SplitList(c.values.at("--topics"));
-  a.domain = static_cast<uint32_t>(ParseNumber(c, "--domain", 0, 0));
-  if (a.domain > 232) throw UsageError("--domain must be 0..232");
-  a.rate = ParseNumber(c, "--rate", 1, 0);
+  ParseDdsOptions(c, &a.profiles, &a.domain);
+  if (c.Has("--topics")) a.topics = SplitList(c.Text("--topics"));
+  a.rate = c.Number("--rate", 1, 0);
   if (a.rate <= 0) throw UsageError("--rate must be > 0");
-  a.start_offset_s = ParseNumber(c, "--start-offset", 0, 0);
-  a.wait_for_readers_s = ParseNumber(c, "--wait-for-readers", 0, 0);
-  a.loop = c.flags.count("--loop") > 0;
-  a.recover = c.flags.count("--recover") > 0;
-  const std::string pace = c.values.count("--pace") ? c.values.at("--pace") : "realtime";
+  a.start_offset_s = c.Number("--start-offset", 0, 0);
+  a.wait_for_readers_s = c.Number("--wait-for-readers", 0, 0);
+  a.loop = c.Has("--loop");
+  a.recover = c.Has("--recover");
+  const std::string pace = c.Has("--pace") ? c.Text("--pace") : "realtime";
   if (pace != "realtime" && pace != "lockstep") throw UsageError("--pace must be realtime or lockstep, got '" + pace + "'");
   a.lockstep = pace == "lockstep";
-  a.lockstep_nodes = SplitList(c.values.count("--lockstep-nodes") ? c.values.at("--lockstep-nodes") : "fusion_node,tracker_node");
+  a.lockstep_nodes = SplitList(c.Has("--lockstep-nodes") ? c.Text("--lockstep-nodes") : "fusion_node,tracker_node");
   if (a.lockstep_nodes.empty()) throw UsageError("--lockstep-nodes names no process");
-  if (c.values.count("--lockstep-wait")) a.lockstep_wait = SplitList(c.values.at("--lockstep-wait"));
-  if (c.values.count("--lockstep-odometry")) a.lockstep_odometry = c.values.at("--lockstep-odometry");
+  if (c.Has("--lockstep-wait")) a.lockstep_wait = SplitList(c.Text("--lockstep-wait"));
+  if (c.Has("--lockstep-odometry")) a.lockstep_odometry = c.Text("--lockstep-odometry");
   if (a.lockstep_odometry == "none") a.lockstep_odometry.clear();
-  a.stall_timeout_s = ParseNumber(c, "--stall-timeout-s", 60, 0.001);
+  a.stall_timeout_s = c.Number("--stall-timeout-s", 60, 0.001);
   if (a.lockstep) {
     // A lockstep run's processes count what they took from the start: a part or a second pass of
     // the recording would leave them waiting for the rest.
     for (const char* o : {"--rate", "--start-offset"}) {
-      if (c.values.count(o)) throw UsageError(std::string(o) + " does not go with --pace lockstep");
+      if (c.Has(o)) throw UsageError(std::string(o) + " does not go with --pace lockstep");
     }
     if (a.loop) throw UsageError("--loop does not go with --pace lockstep");
   }
@@ -342,11 +339,12 @@ int Run(const Args& args) {
 
 int main(int argc, char** argv) {
   using namespace asparagus::recording;
-  return RunCommand<Args>(
-      "replay", argc, argv,
-      {"--profiles", "--domain", "--rate", "--start-offset", "--topics", "--wait-for-readers", "--pace", "--lockstep-nodes",
-       "--lockstep-wait", "--lockstep-odometry", "--stall-timeout-s"},
-      {"--loop", "--recover"}, kUsage, ParseArgs, [](const Args& args) {
+  const asparagus::CommandSpec spec{{"--profiles", "--domain", "--rate", "--start-offset", "--topics", "--wait-for-readers",
+                                     "--pace", "--lockstep-nodes", "--lockstep-wait", "--lockstep-odometry",
+                                     "--stall-timeout-s"},
+                                    {"--loop", "--recover"},
+                                    true};
+  return asparagus::RunCommand("replay", argc, argv, spec, kUsage, ParseArgs, [](const Args& args) {
         try {
           return Run(args);
         } catch (const BadFile& e) {
