@@ -2,7 +2,7 @@
 asparagus_proto_library(tracker_node_config_proto tracker_node_config.proto)
 
 # asparagus_tracker: ego-motion, Kalman tracks, association, decisions (issue 6, paper section 3.3).
-add_library(asparagus_tracker STATIC assignment.cc ego_motion.cc internal/kalman_stages.cc internal/stem_length.cc step_inputs.cc tracker.cc)
+add_library(asparagus_tracker STATIC assignment.cc ego_motion.cc internal/kalman_stages.cc step_inputs.cc tracker.cc)
 target_link_libraries(asparagus_tracker PUBLIC asparagus_common tracker_node_config_proto
   opencv_core opencv_imgproc opencv_video)
 asparagus_warnings(asparagus_tracker)
@@ -12,7 +12,7 @@ add_library(asparagus_tracker_scenario STATIC test/scenario.cc)
 target_link_libraries(asparagus_tracker_scenario PUBLIC asparagus_tracker)
 asparagus_warnings(asparagus_tracker_scenario)
 
-add_executable(tracker_test test/assignment_test.cc test/ego_motion_test.cc test/kalman_stages_test.cc test/stem_length_test.cc test/step_inputs_test.cc
+add_executable(tracker_test test/assignment_test.cc test/ego_motion_test.cc test/kalman_stages_test.cc test/step_inputs_test.cc
   test/tracker_test.cc
   test/options_test.cc)
 target_link_libraries(tracker_test PRIVATE asparagus_tracker_scenario GTest::gtest_main)

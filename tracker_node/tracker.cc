@@ -22,9 +22,6 @@ std::string TrackerOptions::Problems() const {
   positive("max_acceleration_m_s2", max_acceleration_m_s2);
   if (confirm_frames < 1) out << "confirm_frames must be >= 1, is " << confirm_frames << "\n";
   positive("decision_height_sigma_m", decision_height_sigma_m);
-  if (min_length_samples < 1) out << "min_length_samples must be >= 1, is " << min_length_samples << "\n";
-  positive("length_floor_sigma_m", length_floor_sigma_m);
-  positive("length_outlier_scales", length_outlier_scales);
   positive("gate_chi2", gate_chi2);
   if (!(birth_gate_chi2 >= gate_chi2)) out << "birth_gate_chi2 must be >= gate_chi2, is " << birth_gate_chi2 << "\n";
   non_negative("process_position_sigma_m", process_position_sigma_m);
@@ -69,9 +66,6 @@ TrackerOptions ToTrackerOptions(const config::TrackerNodeConfig& config, const c
   const config::TrackingConfig& t = config.tracking();
   o.confirm_frames = static_cast<int>(config.confirm_frames());
   o.decision_height_sigma_m = config.decision_height_sigma_m();
-  o.min_length_samples = static_cast<int>(t.min_length_samples());
-  o.length_floor_sigma_m = t.length_floor_sigma_m();
-  o.length_outlier_scales = t.length_outlier_scales();
   o.gate_chi2 = t.gate_chi2();
   o.birth_gate_chi2 = t.birth_gate_chi2();
   o.process_position_sigma_m = t.process_position_sigma_m();
@@ -215,19 +209,18 @@ Decision Tracker::Decide(double height_m) const {
   return Decision::kLeave;
 }
 
-HarvestTarget Tracker::MakeTarget(const internal::KalmanTrack& track, const internal::LengthEstimate& length,
-                                  TimeNs stamp, bool uncertain, const EgoMotion& motion) {
+HarvestTarget Tracker::MakeTarget(const internal::KalmanTrack& track, TimeNs stamp, bool uncertain, const EgoMotion& motion) {
   HarvestTarget t;
   t.trigger_stamp_ns = stamp;
   t.track_id = track.id;
   // A spear whose height was only ever bounded from below is at least as tall as the bound.
-  const double height = std::max(length.valid ? length.length_m : track.x.z(), track.height_floor_m);
+  const double height = std::max(track.x.z(), track.height_floor_m);
   t.decision = Decide(height);
   const Eigen::Vector3d base_field(track.x.x(), track.x.y(), 0);
   t.cut_point_field = base_field + Eigen::Vector3d(0, 0, options_.cut_height_m);
   t.cut_point_rig = T_field_rig_.inverse() * base_field + Eigen::Vector3d(0, 0, options_.cut_height_m);
   t.stem_length_m = height;
-  t.stem_length_sigma_m = length.valid ? length.sigma_m : std::sqrt(track.P(2, 2));
+  t.stem_length_sigma_m = std::sqrt(track.P(2, 2));
   const Eigen::Matrix2d R = T_field_rig_.linear().topLeftCorner<2, 2>();
   t.base_covariance_m2 = R.transpose() * track.P.topLeftCorner<2, 2>() * R;
   t.uncertain = uncertain;
@@ -316,12 +309,10 @@ void Tracker::DecideAndPrune(TimeNs stamp, const EgoMotion& motion, const intern
       track.state = TrackState::kConfirmed;
     }
     if (track.state == TrackState::kConfirmed) {
-      const internal::LengthEstimate length =
-          internal::RobustLength(track.lengths, {options_.length_floor_sigma_m, options_.length_outlier_scales});
-      const bool known = length.inliers >= options_.min_length_samples && length.sigma_m < options_.decision_height_sigma_m;
+      const bool known = std::sqrt(track.P(2, 2)) < options_.decision_height_sigma_m;
       const bool leaving = base_rig.x() < birth_x_min;
       if (known || leaving) {
-        HarvestTarget target = MakeTarget(track, length, stamp, !known, motion);
+        HarvestTarget target = MakeTarget(track, stamp, !known, motion);
         track.decision = target.decision;
         track.state = TrackState::kDecided;
         result->targets.push_back(target);

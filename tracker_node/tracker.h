@@ -36,13 +36,7 @@ struct TrackerOptions {
   double max_acceleration_m_s2 = 5;
 
   int confirm_frames = 3;                 // the paper's m_h
-  // A confirmed track is decided once its track-level stem length (internal::RobustLength over
-  // its samples) has at least min_length_samples inliers and a sigma below
-  // decision_height_sigma_m, or when it leaves; the target carries that length.
   double decision_height_sigma_m = 0.002;
-  int min_length_samples = 5;
-  double length_floor_sigma_m = 0.003;
-  double length_outlier_scales = 3;
   double gate_chi2 = 16.3;                // (x, y, l) innovation, 3 dof
   double birth_gate_chi2 = 40;            // no birth this close to a track
   double process_position_sigma_m = 2e-4; // per frame, on top of the ego-motion's
@@ -120,8 +114,7 @@ class Tracker {
   EgoMotion EstimateMotion(const StepInput& input, double dt);
   Decision Decide(double height_m) const;
   void CheckInput(const StepInput& input) const;
-  HarvestTarget MakeTarget(const internal::KalmanTrack& track, const internal::LengthEstimate& length, TimeNs stamp,
-                           bool uncertain, const EgoMotion& motion);
+  HarvestTarget MakeTarget(const internal::KalmanTrack& track, TimeNs stamp, bool uncertain, const EgoMotion& motion);
   // Confirms, decides (a target each) and deletes tracks.
   void DecideAndPrune(TimeNs stamp, const EgoMotion& motion, const internal::RigFrame& frame, StepResult* result);
   void ForgetPassedCuts(const internal::RigFrame& frame);

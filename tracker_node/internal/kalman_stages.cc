@@ -87,7 +87,6 @@ void Update(const std::vector<Measurement>& measurements, const Association& ass
     const Eigen::Matrix3d I_K = Eigen::Matrix3d::Identity() - K;
     track.P = I_K * track.P * I_K.transpose() + K * m.R * K.transpose();
     track.height_floor_m = std::max(track.height_floor_m, m.height_floor_m);
-    if (m.height_floor_m == 0) track.lengths.push_back({m.z.z(), m.R(2, 2)});
     ++track.associated;
     track.missed = 0;
   }
@@ -104,7 +103,6 @@ int Births(const std::vector<Measurement>& measurements, const Association& asso
     track.x = measurements[j].z;
     track.P = measurements[j].R;
     track.height_floor_m = measurements[j].height_floor_m;
-    if (track.height_floor_m == 0) track.lengths.push_back({track.x.z(), track.P(2, 2)});
     tracks->push_back(track);
     ++born;
   }

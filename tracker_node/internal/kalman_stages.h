@@ -9,7 +9,6 @@
 #include "common/harvest_target.h"
 #include "common/hypothesis.h"
 #include "common/track.h"
-#include "tracker_node/internal/stem_length.h"
 
 namespace asparagus::tracker::internal {
 
@@ -24,8 +23,6 @@ struct KalmanTrack {
   int missed = 0;
   int age = 0;                  // steps since birth
   double height_floor_m = 0;    // the largest lower bound on the stem length received
-  // Every stem length measured (not a bound), for the track-level estimate the decision takes.
-  std::vector<LengthSample> lengths;
 };
 
 // The rig's pose in the field frame at this step, in the plane: p_field = R p_rig + t_field.
@@ -68,7 +65,6 @@ Association Associate(const std::vector<KalmanTrack>& tracks, const std::vector<
                       double gate_chi2, double birth_gate_chi2);
 
 // The Kalman update of each associated track (Joseph form), and the missed count of the others.
-// A measured stem length (not a bound) is also kept among the track's length samples.
 void Update(const std::vector<Measurement>& measurements, const Association& association,
             std::vector<KalmanTrack>* tracks);
 

@@ -3,8 +3,6 @@
 // the hypothesis fusion would give (seeded noise of fusion's size: 1.5 mm base, 4 mm height).
 // Lying spears, weeds and fern stalks give no hypothesis here: whether fusion rejects them is
 // fusion's test, so "no target for them" is only checked as "no target off a standing spear".
-// A variant measures every third frame of each spear 6 cm too long (a neighbour's arm merged
-// into its own): the track-level stem length must still decide it right.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -23,15 +21,7 @@ namespace {
 struct SimCase {
   const char* preset;
   double speed_mps;
-  // Every merged_every-th frame of each spear (0: none) its hypothesis measures the spear with a
-  // neighbour's arm merged end to end into its own: 6 cm too long, with the usual sigma.
-  int merged_every = 0;
-  // The track-level stem length waits for min_length_samples agreeing lengths (the filter's
-  // covariance alone decided within 10 frames).
-  int max_latency_frames = 12;
 };
-
-constexpr double kMergedExtraM = 0.06;
 
 class SimTruthTest : public ::testing::TestWithParam<SimCase> {};
 
@@ -89,7 +79,6 @@ TEST_P(SimTruthTest, DecisionsMatchTheHarvestClasses) {
       h.base_rig = p.head<2>() + base_sigma * Eigen::Vector2d(n01(rng), n01(rng));
       h.base_covariance_m2 = Eigen::Matrix2d::Identity() * base_sigma * base_sigma;
       h.stem_length_m = obj.length_m + height_sigma * n01(rng);
-      if (c.merged_every > 0 && (f.index + obj.id) % c.merged_every == 0) h.stem_length_m += kMergedExtraM;
       h.stem_length_variance_m2 = height_sigma * height_sigma;
       h.score = 0.3;
       if (any) {
@@ -181,15 +170,14 @@ TEST_P(SimTruthTest, DecisionsMatchTheHarvestClasses) {
   EXPECT_EQ(false_targets, 0);
   EXPECT_EQ(harvest_not_once, 0);
   EXPECT_LT(rmse, 0.002);
-  EXPECT_LE(max_latency, c.max_latency_frames);
+  EXPECT_LE(max_latency, 10);
 }
 
 INSTANTIATE_TEST_SUITE_P(Presets, SimTruthTest,
                          ::testing::Values(SimCase{"lab", 1.5}, SimCase{"lab", 2.0}, SimCase{"farm", 1.5},
-                                           SimCase{"farm", 2.0}, SimCase{"farm", 1.5, 3, 18}),
+                                           SimCase{"farm", 2.0}),
                          [](const auto& info) {
-                           return std::string(info.param.preset) + (info.param.speed_mps == 1.5 ? "1_5" : "2_0") +
-                                  (info.param.merged_every > 0 ? "_merged_every_" + std::to_string(info.param.merged_every) : "");
+                           return std::string(info.param.preset) + (info.param.speed_mps == 1.5 ? "1_5" : "2_0");
                          });
 
 }  // namespace

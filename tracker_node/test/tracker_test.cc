@@ -182,9 +182,7 @@ void ExpectGood(const Evaluation& e) {
   EXPECT_EQ(e.false_targets, 0);
   EXPECT_GE(e.clear_right, 0.98 * e.clear);
   EXPECT_LT(e.cut_rmse_rig_m, 0.002);
-  // The track-level length waits for min_length_samples agreeing lengths: 6-8 frames, at most 11
-  // here (the filter's covariance alone decided within 10).
-  EXPECT_LE(e.max_latency, 11);
+  EXPECT_LE(e.max_latency, 10);
 }
 
 struct SpeedCase {
@@ -195,7 +193,7 @@ struct SpeedCase {
 class TrackerSpeedTest : public ::testing::TestWithParam<SpeedCase> {};
 
 // Issue 6, "done when": every spear decided once, >= 98% right away from the boundaries, cut point
-// RMSE < 2 mm, decided within 10 frames (11 since the track-level stem length, issue 31).
+// RMSE < 2 mm, decided within 10 frames.
 TEST_P(TrackerSpeedTest, DecidesEverySpearOnce) {
   const SpeedCase c = GetParam();
   ScenarioOptions s;
@@ -394,37 +392,6 @@ TEST(TrackerTest, LowerBoundsOnTheHeightRaiseItsFloorOnly) {
   EXPECT_DOUBLE_EQ(targets[0].stem_length_m, 0.26);
   EXPECT_EQ(targets[0].decision, Decision::kDiscard);
   EXPECT_TRUE(targets[0].uncertain);
-}
-
-// A 22 cm spear whose first three hypotheses measured its clump neighbour's arm merged into its
-// own (29 cm, with fusion's usual 2 mm sigma): three such frames alone were enough for the
-// filter to decide a discard; the track-level length waits for frames that agree and ignores them.
-TEST(TrackerTest, AFewMergedFramesDoNotDecideTheLength) {
-  const std::vector<SpearTruth> row = {{1, {0.7, 0.0}, 0.22}};
-  ScenarioOptions s;
-  s.frames = 60;
-  s.clutter_per_frame = 0;
-  s.detection_probability = 1;
-  Scenario scenario(s, row);
-  Tracker tracker(OptionsFor(s));
-  std::vector<HarvestTarget> targets;
-  int merged = 0;
-  for (int k = 0; k < scenario.frames(); ++k) {
-    testing::ScenarioFrame f = scenario.Frame(k);
-    for (size_t i = 0; i < f.input.hypotheses.size(); ++i) {
-      if (f.truth_ids[i] != 1 || merged == 3) continue;
-      f.input.hypotheses[i].stem_length_m = 0.29;
-      f.input.hypotheses[i].stem_length_variance_m2 = 4e-6;
-      ++merged;
-    }
-    const StepResult r = tracker.Step(f.input);
-    targets.insert(targets.end(), r.targets.begin(), r.targets.end());
-  }
-  EXPECT_EQ(merged, 3);
-  ASSERT_EQ(targets.size(), 1u);
-  EXPECT_EQ(targets[0].decision, Decision::kHarvest);
-  EXPECT_NEAR(targets[0].stem_length_m, 0.22, 0.004);
-  EXPECT_FALSE(targets[0].uncertain);
 }
 
 TEST(TrackerTest, ReplaysAreBitIdentical) {
