@@ -508,16 +508,19 @@ TEST(ReplayTimingTest, RateAndStartOffset) {
     const uint32_t domain = testing::TestDomainId() + (offset ? 1 : 0);
     dds::Participant participant(domain, "odometry_reader");
     std::mutex mutex;
-    std::vector<std::pair<int, TimeNs>> got;  // sample, arrival
+    // Sample and the replay's write time (its source timestamp): samples written before this
+    // reader matched the writer reach it as one burst of repairs when it does, so arrival times
+    // measure discovery on a loaded machine, not the replay's pace.
+    std::vector<std::pair<int, TimeNs>> got;
     // Reliable, as the recording's writer: nothing is lost while the reader matches it.
     EndpointQos qos;
     qos.reliability = EndpointQos::Reliability::kReliable;
     qos.depth = 32;
-    dds::RawReader reader(participant, topics::Odometry::kName, info_type, qos, [&](dds::RawSample&& s, const auto&) {
+    dds::RawReader reader(participant, topics::Odometry::kName, info_type, qos, [&](dds::RawSample&& s, const dds::RawSampleInfo& info) {
       geometry_msgs::msg::TwistWithCovarianceStamped m;
       ASSERT_TRUE(testing::Deserialize<topics::Odometry>(s.bytes.data(), s.bytes.size(), &m));
       std::lock_guard<std::mutex> lock(mutex);
-      got.emplace_back(m.header().stamp().sec() - 1000, MonotonicNow());
+      got.emplace_back(m.header().stamp().sec() - 1000, info.source_time_ns);
     });
     std::vector<std::string> argv = {REPLAY_BINARY, path, "--domain", std::to_string(domain), "--profiles", kProfiles,
                                      "--rate", "2", "--wait-for-readers", "20", "--topics", topics::Odometry::kName};
@@ -528,8 +531,8 @@ TEST(ReplayTimingTest, RateAndStartOffset) {
     ASSERT_EQ(got.size(), offset ? 6u : 11u) << f.output;
     EXPECT_EQ(got.front().first, offset ? 5 : 0);
     EXPECT_EQ(got.back().first, 10);
-    // The pace: the median of the pairwise gaps per sample (Theil-Sen), which one sample delivered
-    // late on a loaded machine cannot move as it moves first-to-last (it shortened that to 356 ms).
+    // The pace: the median of the pairwise gaps per sample (Theil-Sen), which one sample written
+    // late by a starved replay cannot move as it moves first-to-last.
     std::vector<double> gaps_ms;
     for (size_t i = 0; i < got.size(); ++i) {
       for (size_t j = i + 1; j < got.size(); ++j) {
@@ -539,8 +542,8 @@ TEST(ReplayTimingTest, RateAndStartOffset) {
     std::nth_element(gaps_ms.begin(), gaps_ms.begin() + gaps_ms.size() / 2, gaps_ms.end());
     const double pace_ms = gaps_ms[gaps_ms.size() / 2];
     // 100 ms recorded apart at rate 2: 50 ms (rate 1 would give 100, rate 4 25).
-    EXPECT_GT(pace_ms, 45.0);
-    EXPECT_LT(pace_ms, 70.0);
+    EXPECT_GT(pace_ms, 45.0) << f.output;
+    EXPECT_LT(pace_ms, 70.0) << f.output;
   }
 }
 
