@@ -129,56 +129,87 @@ std::map<uint16_t, uint64_t> Decoder::U16U64Map(const char* field) {
   return m;
 }
 
+namespace {
+
+// Each record's fields in the specification's order, for Encoder and Decoder alike (R is the
+// record, const when encoding).
+template <class Io, class R>
+void SchemaFields(Io& io, R& s) {
+  io.Field(s.id, "id");
+  io.Field(s.name, "name");
+  io.Field(s.encoding, "encoding");
+  io.Field(s.data, "data");
+}
+
+template <class Io, class R>
+void ChannelFields(Io& io, R& c) {
+  io.Field(c.id, "id");
+  io.Field(c.schema_id, "schema_id");
+  io.Field(c.topic, "topic");
+  io.Field(c.message_encoding, "message_encoding");
+  io.Field(c.metadata, "metadata");
+}
+
+template <class Io, class R>
+void ChunkIndexFields(Io& io, R& c) {
+  io.Field(c.message_start_time_ns, "message_start_time");
+  io.Field(c.message_end_time_ns, "message_end_time");
+  io.Field(c.chunk_start_offset, "chunk_start_offset");
+  io.Field(c.chunk_length, "chunk_length");
+  io.Field(c.message_index_offsets, "message_index_offsets");
+  io.Field(c.message_index_length, "message_index_length");
+  io.Field(c.compression, "compression");
+  io.Field(c.compressed_size, "compressed_size");
+  io.Field(c.uncompressed_size, "uncompressed_size");
+}
+
+template <class Io, class R>
+void StatisticsFields(Io& io, R& s) {
+  io.Field(s.message_count, "message_count");
+  io.Field(s.schema_count, "schema_count");
+  io.Field(s.channel_count, "channel_count");
+  io.Field(s.attachment_count, "attachment_count");
+  io.Field(s.metadata_count, "metadata_count");
+  io.Field(s.chunk_count, "chunk_count");
+  io.Field(s.message_start_time_ns, "message_start_time");
+  io.Field(s.message_end_time_ns, "message_end_time");
+  io.Field(s.channel_message_counts, "channel_message_counts");
+}
+
+template <class R, class Fields>
+R Decode(const RecordView& r, const char* what, Fields fields) {
+  Decoder d(r.content, r.length, r.offset + kRecordPrefix, what);
+  R record;
+  fields(d, record);
+  return record;
+}
+
+template <class R, class Fields>
+void Encode(uint8_t op, const R& record, std::vector<uint8_t>& out, Fields fields) {
+  Encoder e(out);
+  const size_t at = e.BeginRecord(op);
+  fields(e, record);
+  e.EndRecord(at);
+}
+
+}  // namespace
+
 Schema DecodeSchema(const RecordView& r) {
-  Decoder d(r.content, r.length, r.offset + kRecordPrefix, "Schema");
-  Schema s;
-  s.id = d.U16();
-  s.name = d.String("name");
-  s.encoding = d.String("encoding");
-  s.data = d.Bytes32("data");
+  Schema s = Decode<Schema>(r, "Schema", SchemaFields<Decoder, Schema>);
   if (s.id == 0) throw FormatError(r.offset, "Schema record with id 0 (reserved for 'no schema')");
   return s;
 }
 
 Channel DecodeChannel(const RecordView& r) {
-  Decoder d(r.content, r.length, r.offset + kRecordPrefix, "Channel");
-  Channel c;
-  c.id = d.U16();
-  c.schema_id = d.U16();
-  c.topic = d.String("topic");
-  c.message_encoding = d.String("message_encoding");
-  c.metadata = d.StringMap("metadata");
-  return c;
+  return Decode<Channel>(r, "Channel", ChannelFields<Decoder, Channel>);
 }
 
 ChunkIndex DecodeChunkIndex(const RecordView& r) {
-  Decoder d(r.content, r.length, r.offset + kRecordPrefix, "Chunk Index");
-  ChunkIndex c;
-  c.message_start_time_ns = d.U64();
-  c.message_end_time_ns = d.U64();
-  c.chunk_start_offset = d.U64();
-  c.chunk_length = d.U64();
-  c.message_index_offsets = d.U16U64Map("message_index_offsets");
-  c.message_index_length = d.U64();
-  c.compression = d.String("compression");
-  c.compressed_size = d.U64();
-  c.uncompressed_size = d.U64();
-  return c;
+  return Decode<ChunkIndex>(r, "Chunk Index", ChunkIndexFields<Decoder, ChunkIndex>);
 }
 
 Statistics DecodeStatistics(const RecordView& r) {
-  Decoder d(r.content, r.length, r.offset + kRecordPrefix, "Statistics");
-  Statistics s;
-  s.message_count = d.U64();
-  s.schema_count = d.U16();
-  s.channel_count = d.U32();
-  s.attachment_count = d.U32();
-  s.metadata_count = d.U32();
-  s.chunk_count = d.U32();
-  s.message_start_time_ns = d.U64();
-  s.message_end_time_ns = d.U64();
-  s.channel_message_counts = d.U16U64Map("channel_message_counts");
-  return s;
+  return Decode<Statistics>(r, "Statistics", StatisticsFields<Decoder, Statistics>);
 }
 
 Message DecodeMessage(const RecordView& r, uint64_t chunk_offset) {
@@ -194,24 +225,19 @@ Message DecodeMessage(const RecordView& r, uint64_t chunk_offset) {
 }
 
 void EncodeSchema(const Schema& s, std::vector<uint8_t>& out) {
-  Encoder e(out);
-  const size_t at = e.BeginRecord(kSchema);
-  e.U16(s.id);
-  e.String(s.name);
-  e.String(s.encoding);
-  e.String(s.data);
-  e.EndRecord(at);
+  Encode(kSchema, s, out, SchemaFields<Encoder, const Schema>);
 }
 
 void EncodeChannel(const Channel& c, std::vector<uint8_t>& out) {
-  Encoder e(out);
-  const size_t at = e.BeginRecord(kChannel);
-  e.U16(c.id);
-  e.U16(c.schema_id);
-  e.String(c.topic);
-  e.String(c.message_encoding);
-  e.StringMap(c.metadata);
-  e.EndRecord(at);
+  Encode(kChannel, c, out, ChannelFields<Encoder, const Channel>);
+}
+
+void EncodeChunkIndex(const ChunkIndex& c, std::vector<uint8_t>& out) {
+  Encode(kChunkIndex, c, out, ChunkIndexFields<Encoder, const ChunkIndex>);
+}
+
+void EncodeStatistics(const Statistics& s, std::vector<uint8_t>& out) {
+  Encode(kStatistics, s, out, StatisticsFields<Encoder, const Statistics>);
 }
 
 ChunkHeader DecodeChunkHeader(const RecordView& r) {

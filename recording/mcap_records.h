@@ -60,6 +60,13 @@ class Encoder {
   }
   void StringMap(const std::map<std::string, std::string>& m);
   void U16U64Map(const std::map<uint16_t, uint64_t>& m);
+  // A record's field, as Decoder::Field reads it (one field list serves both: RecordFields).
+  void Field(uint16_t v, const char*) { U16(v); }
+  void Field(uint32_t v, const char*) { U32(v); }
+  void Field(uint64_t v, const char*) { U64(v); }
+  void Field(const std::string& v, const char*) { String(v); }
+  void Field(const std::map<std::string, std::string>& v, const char*) { StringMap(v); }
+  void Field(const std::map<uint16_t, uint64_t>& v, const char*) { U16U64Map(v); }
   // Starts a record; returns the position of its length, which EndRecord fills in.
   size_t BeginRecord(uint8_t op) {
     U8(op);
@@ -98,6 +105,12 @@ class Decoder {
   std::string Bytes32(const char* field);  // uint32 length-prefixed
   std::map<std::string, std::string> StringMap(const char* field);
   std::map<uint16_t, uint64_t> U16U64Map(const char* field);
+  void Field(uint16_t& v, const char*) { v = U16(); }
+  void Field(uint32_t& v, const char*) { v = U32(); }
+  void Field(uint64_t& v, const char*) { v = U64(); }
+  void Field(std::string& v, const char* field) { v = String(field); }
+  void Field(std::map<std::string, std::string>& v, const char* field) { v = StringMap(field); }
+  void Field(std::map<uint16_t, uint64_t>& v, const char* field) { v = U16U64Map(field); }
   uint64_t remaining() const { return size_ - pos_; }
   uint64_t offset() const { return offset_ + pos_; }  // in the file
   [[noreturn]] void Fail(const std::string& reason) const;
@@ -150,6 +163,8 @@ Statistics DecodeStatistics(const RecordView& r);
 Message DecodeMessage(const RecordView& r, uint64_t chunk_offset);
 void EncodeSchema(const Schema& s, std::vector<uint8_t>& out);
 void EncodeChannel(const Channel& c, std::vector<uint8_t>& out);
+void EncodeChunkIndex(const ChunkIndex& c, std::vector<uint8_t>& out);
+void EncodeStatistics(const Statistics& s, std::vector<uint8_t>& out);
 
 // The chunk's fields before its records.
 struct ChunkHeader {

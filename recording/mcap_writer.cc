@@ -224,33 +224,9 @@ void Writer::Close() {
   group(kChannel, [&] {
     for (const Channel& c : channels_) EncodeChannel(c, tail);
   });
-  group(kStatistics, [&] {
-    at = e.BeginRecord(kStatistics);
-    e.U64(stats_.message_count);
-    e.U16(stats_.schema_count);
-    e.U32(stats_.channel_count);
-    e.U32(stats_.attachment_count);
-    e.U32(stats_.metadata_count);
-    e.U32(stats_.chunk_count);
-    e.U64(stats_.message_start_time_ns);
-    e.U64(stats_.message_end_time_ns);
-    e.U16U64Map(stats_.channel_message_counts);
-    e.EndRecord(at);
-  });
+  group(kStatistics, [&] { EncodeStatistics(stats_, tail); });
   group(kChunkIndex, [&] {
-    for (const ChunkIndex& c : chunk_indexes_) {
-      at = e.BeginRecord(kChunkIndex);
-      e.U64(c.message_start_time_ns);
-      e.U64(c.message_end_time_ns);
-      e.U64(c.chunk_start_offset);
-      e.U64(c.chunk_length);
-      e.U16U64Map(c.message_index_offsets);
-      e.U64(c.message_index_length);
-      e.String(c.compression);
-      e.U64(c.compressed_size);
-      e.U64(c.uncompressed_size);
-      e.EndRecord(at);
-    }
+    for (const ChunkIndex& c : chunk_indexes_) EncodeChunkIndex(c, tail);
   });
   const uint64_t summary_offset_start = committed_ + tail.size();
   for (const auto& [op, start, length] : groups) {
