@@ -35,7 +35,7 @@ void SetReceiveBuffer(guint16 port, int bytes) {
 }  // namespace
 
 ArvStream* OpenGigeStream(ArvCamera* camera, unsigned buffer_count, GError** error,
-                      size_t* payload_bytes) {
+                          size_t* payload_bytes, double frame_retention_s) {
   if (arv_camera_is_gv_device(camera)) {
     arv_camera_gv_set_stream_options(camera, ARV_GV_STREAM_OPTION_PACKET_SOCKET_DISABLED);
   }
@@ -63,6 +63,10 @@ ArvStream* OpenGigeStream(ArvCamera* camera, unsigned buffer_count, GError** err
     g_object_set(stream, "socket-buffer", ARV_GV_STREAM_SOCKET_BUFFER_FIXED, "socket-buffer-size",
                  rcvbuf, nullptr);
     SetReceiveBuffer(arv_gv_stream_get_port(ARV_GV_STREAM(stream)), rcvbuf);
+    if (frame_retention_s > 0) {
+      const double us = std::min(frame_retention_s * 1e6, static_cast<double>(G_MAXUINT));
+      g_object_set(stream, "frame-retention", static_cast<guint>(us), nullptr);
+    }
   }
   for (unsigned i = 0; i < buffer_count; ++i) {
     arv_stream_push_buffer(stream, arv_buffer_new(static_cast<size_t>(payload), nullptr));

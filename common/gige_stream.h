@@ -19,8 +19,9 @@ namespace asparagus {
 // socket's receive buffer holds the whole pool (capped by net.core.rmem_max) from the start, not
 // only from the first frame's leader. Null with *error set (when `error` is not null) on failure,
 // also for no buffers or an empty payload.
-// `payload_bytes`, when not null, receives the payload size.
+// `payload_bytes`, when not null, receives the payload size. `frame_retention_s` > 0 sets how long
+// an incomplete frame waits for its missing packets (0: Aravis's default).
 ArvStream* OpenGigeStream(ArvCamera* camera, unsigned buffer_count, GError** error,
-                      std::size_t* payload_bytes = nullptr);
+                          std::size_t* payload_bytes = nullptr, double frame_retention_s = 0);
 
 }  // namespace asparagus

@@ -180,7 +180,8 @@ struct AravisCapture::Device {
       Check<SettingError>(error, "packet size " + std::to_string(src.packet_size_bytes()));
     }
 
-    stream = OpenGigeStream(camera, src.has_buffer_count() ? src.buffer_count() : 8, &error);
+    stream = OpenGigeStream(camera, src.has_buffer_count() ? src.buffer_count() : 8, &error, nullptr,
+                            src.frame_retention_s());
     Check<std::runtime_error>(error, "cannot open the stream");
     arv_camera_start_acquisition(camera, &error);
     Check<std::runtime_error>(error, "cannot start the acquisition");

@@ -458,6 +458,7 @@ int Run(const Args& args) {
       // In lockstep the stamps are the dataset's, so rates and latencies against the wall clock mean nothing.
       if (!schedule->lockstep) s << ": " << Figure(o, name, "frame_rate_hz") << " Hz,";
       s << " tiles " << Figure(o, name, "tiles_published") << ", dropped " << Figure(o, name, "frames_dropped")
+        << ", incomplete " << Figure(o, name, "incomplete_buffers") << ", late " << Figure(o, name, "frames_late")
         << ", process p50 " << Figure(o, name, "process_ms_p50") << " ms / p99 " << Figure(o, name, "process_ms_p99") << " ms";
       if (!schedule->lockstep) s << ", trigger->tile p50 " << Figure(o, name, "trigger_to_tile_ms_p50") << " ms";
       s << ", calibration v" << Figure(o, name, "calibration_version") << CpuPer(o, name, "tiles_published", "tile");

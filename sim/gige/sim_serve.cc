@@ -48,7 +48,7 @@ constexpr const char* kUsage =
     "    --lockstep-odometry NAME            NAME publishes odometry up to each trigger\n"
     "    --lockstep-wait A,B                 further processes to wait for before trigger 0\n"
     "    --stall-timeout-s S                 a trigger waiting longer fires anyway (default 60)\n"
-    "  With --print-rig, --pace lockstep sets each camera's stall_timeout_s to an hour.\n";
+    "  --print-rig gives each camera frame_retention_s 1 (60 and stall_timeout_s an hour with --pace lockstep).\n";
 
 std::string AddressPlus(const std::string& first, int i) {
   in_addr a{};
@@ -120,6 +120,10 @@ int Serve(const ServeArgs& args) {
         cam->mutable_aravis()->set_address(AddressPlus(first_address, c));
         // A lockstep trigger can wait as long as the slowest process takes.
         if (lockstep) cam->mutable_aravis()->set_stall_timeout_s(3600);
+        // These cameras are threads of a busy process, paused at times in the middle of a frame,
+        // and cannot resend a packet: give a frame time to arrive whole. In lockstep no other
+        // frame is on its way meanwhile.
+        cam->mutable_aravis()->set_frame_retention_s(lockstep ? 60 : 1);
       }
       std::string text;
       google::protobuf::TextFormat::PrintToString(rig, &text);

@@ -155,6 +155,11 @@ TEST(PipelineTest, LockstepRunsOfOneBedGiveTheSameEvaluation) {
     EXPECT_EQ(JsonNumber(json[run], "lockstep_stalls"), 0) << output;
     EXPECT_GE(JsonNumber(json[run], "targets"), 3) << json[run];
   }
+  // A lost frame would hold a lockstep run for good: the simulated cameras, which cannot resend a
+  // packet, give a frame a minute to arrive whole.
+  const asparagus::config::Rig rig = asparagus::LoadRig(dir.path() + "/run0/config/rig.pbtxt");
+  ASSERT_EQ(rig.camera_size(), 3);
+  for (const auto& camera : rig.camera()) EXPECT_EQ(camera.aravis().frame_retention_s(), 60) << camera.id();
   EXPECT_EQ(json[0], json[1]);
   EXPECT_EQ(targets[0], targets[1]);
 }

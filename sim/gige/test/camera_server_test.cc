@@ -487,5 +487,25 @@ TEST_F(TinyDataset, ServedDatasetReachesAClientWithTheRecordedStamps) {
   EXPECT_EQ(got[1].data[2], 1);  // B
 }
 
+// A simulated camera cannot resend a packet, and its sender pauses mid-frame on a busy host: the
+// frame retention the rig asks for must reach the stream (sim_serve --print-rig asks for 1 s, 60 s
+// in lockstep, against Aravis's 0.1 s).
+TEST(GigeStream, TakesTheFrameRetentionItIsGiven) {
+  auto frames = RandomFrames(1, 1, 64, 48, CV_8UC1, kPeriod, kFirstStamp);
+  CameraServer server({{"RETAIN", "127.0.0.8", 64, 48, config::MONO8}}, frames, {25.0, false});
+  ArvCamera* camera = Open("127.0.0.8");
+  ASSERT_NE(camera, nullptr);
+  auto retention_us = [&](double retention_s) {
+    ArvStream* stream = OpenGigeStream(camera, 2, nullptr, nullptr, retention_s);
+    guint us = 0;
+    if (stream != nullptr) g_object_get(stream, "frame-retention", &us, nullptr);
+    if (stream != nullptr) g_object_unref(stream);
+    return us;
+  };
+  EXPECT_EQ(retention_us(0), 100'000u) << "Aravis's default";
+  EXPECT_EQ(retention_us(2.5), 2'500'000u);
+  g_object_unref(camera);
+}
+
 }  // namespace
 }  // namespace asparagus::sim::gige
