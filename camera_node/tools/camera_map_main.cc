@@ -11,6 +11,7 @@
 #include "camera_node/camera_node_config.pb.h"
 #include "camera_node/probability_map.h"
 #include "camera_node/tools/image_input.h"
+#include "common/command_line.h"
 #include "common/config.h"
 
 namespace {
@@ -39,11 +40,6 @@ Writes the spear-probability map of an image (8-bit: 0 = no spear, 255 = spear; 
 grayscale images, truncated files and images under 2x2 pixels are refused (exit 1).
 Exit codes: 0 done, 1 bad input or output, 2 bad option.
 )";
-
-int Usage(const std::string& problem) {
-  std::fprintf(stderr, "camera_map: %s (see camera_map --help)\n", problem.c_str());
-  return 2;
-}
 
 struct Options {
   std::string input, output, method, model, config = kShippedConfig, chroma;
@@ -87,7 +83,8 @@ int Run(const Options& o) {
   try {
     m = ChooseMap(o);
   } catch (const std::invalid_argument& e) {
-    return Usage(e.what());
+    std::fprintf(stderr, "camera_map: %s (see camera_map --help)\n", e.what());
+    return 2;
   }
   std::string ext = o.output.substr(o.output.find_last_of('.') == std::string::npos ? o.output.size()
                                                                                      : o.output.find_last_of('.'));
@@ -117,39 +114,29 @@ int Run(const Options& o) {
   return 0;
 }
 
+const CommandSpec kSpec{{"-o", "--method", "--model", "--config", "--chroma", "--encoding"}, {"--no-bin", "--threshold"},
+                        /*positional=*/true};
+
+Options ParseArgs(const CommandLine& c) {
+  Options o;
+  if (c.positional().size() > 1) throw UsageError("more than one input image");
+  if (c.positional().empty() || !c.Has("-o")) throw UsageError("an input image and -o are required");
+  o.input = c.positional()[0];
+  o.output = c.Text("-o");
+  o.method = c.Text("--method");
+  o.model = c.Text("--model");
+  o.config = c.Text("--config", kShippedConfig);
+  o.chroma = c.Text("--chroma");
+  if (c.Has("--encoding")) {
+    const std::string v = c.Text("--encoding");
+    if (v != "linear" && v != "srgb") throw UsageError("--encoding: '" + v + "' is not linear or srgb");
+    o.encoding = v == "srgb" ? config::SRGB : config::LINEAR;
+  }
+  o.bin = !c.Has("--no-bin");
+  o.threshold = c.Has("--threshold");
+  return o;
+}
+
 }  // namespace
 
-int main(int argc, char** argv) {
-  Options o;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--help" || a == "-h") {
-      std::fputs(kUsage, stdout);
-      return 0;
-    }
-    const bool takes_value = a == "--method" || a == "--model" || a == "--config" || a == "--chroma" ||
-                             a == "--encoding" || a == "-o";
-    if (takes_value && i + 1 >= argc) return Usage(a + " needs a value");
-    if (a == "--method") o.method = argv[++i];
-    else if (a == "--model") o.model = argv[++i];
-    else if (a == "--config") o.config = argv[++i];
-    else if (a == "--chroma") o.chroma = argv[++i];
-    else if (a == "-o") o.output = argv[++i];
-    else if (a == "--encoding") {
-      const std::string v = argv[++i];
-      if (v != "linear" && v != "srgb") return Usage("--encoding: '" + v + "' is not linear or srgb");
-      o.encoding = v == "srgb" ? asparagus::config::SRGB : asparagus::config::LINEAR;
-    } else if (a == "--no-bin") o.bin = false;
-    else if (a == "--threshold") o.threshold = true;
-    else if (!a.empty() && a[0] == '-') return Usage("unknown option " + a);
-    else if (o.input.empty()) o.input = a;
-    else return Usage("more than one input image");
-  }
-  if (o.input.empty() || o.output.empty()) return Usage("an input image and -o are required");
-  try {
-    return Run(o);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "camera_map: %s\n", e.what());
-    return 1;
-  }
-}
+int main(int argc, char** argv) { return RunCommand("camera_map", argc, argv, kSpec, kUsage, ParseArgs, Run); }

@@ -11,11 +11,13 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "common/command_line.h"
 #include "common/config.h"
 #include "common/rig.h"
 #include "fusion_node/fusion_node_config.pb.h"
@@ -37,49 +39,50 @@ constexpr const char* kUsage =
     "  [--dump DIR] [--verbose] [--window PX] [--spacing PX] [--patches N] [--levels N] [--inlier PX]\n"
     "  [--scale N] [--outlier SIGMAS] [--inflation F]   (EgoMotionOptions, defaults otherwise)\n";
 
-int Usage(const char* why) {
-  std::fprintf(stderr, "tracker_ego_motion_eval: %s\n%s", why, kUsage);
-  return 2;
+struct Args {
+  harness::SimRunOptions sim;
+  std::string dump;
+  tracker::EgoMotionOptions flow;
+  bool verbose = false;
+};
+
+const CommandSpec kSpec{{"--preset", "--speed", "--size", "--frames", "--seed", "--dump", "--window", "--spacing",
+                         "--patches", "--levels", "--inlier", "--scale", "--outlier", "--inflation"},
+                        {"--verbose"}};
+
+Args ParseArgs(const CommandLine& c) {
+  Args a;
+  harness::SimRunOptions& o = a.sim;
+  o.preset = c.Text("--preset", "lab");
+  o.speed_mps = c.Number("--speed", o.speed_mps, 0);
+  o.num_frames = static_cast<int>(c.Integer("--frames", 30, 2));
+  o.seed = static_cast<uint64_t>(c.Integer("--seed", static_cast<long>(o.seed), 0));
+  o.width_px = 640;
+  o.height_px = 480;
+  if (c.Has("--size") && std::sscanf(c.Text("--size").c_str(), "%dx%d", &o.width_px, &o.height_px) != 2) {
+    throw UsageError("--size must be WxH, got '" + c.Text("--size") + "'");
+  }
+  a.dump = c.Text("--dump");
+  tracker::EgoMotionOptions& f = a.flow;
+  f.window_px = static_cast<int>(c.Integer("--window", f.window_px));
+  f.patch_spacing_px = static_cast<int>(c.Integer("--spacing", f.patch_spacing_px));
+  f.max_patches = static_cast<int>(c.Integer("--patches", f.max_patches));
+  f.pyramid_levels = static_cast<int>(c.Integer("--levels", f.pyramid_levels));
+  f.inlier_threshold_px = c.Number("--inlier", f.inlier_threshold_px);
+  f.working_scale = static_cast<int>(c.Integer("--scale", f.working_scale));
+  f.outlier_sigmas = c.Number("--outlier", f.outlier_sigmas);
+  f.sigma_inflation = c.Number("--inflation", f.sigma_inflation);
+  a.verbose = c.Has("--verbose");
+  return a;
 }
 
 }  // namespace
 
-int Run(int argc, char** argv) {
-  harness::SimRunOptions o;
-  o.preset = "lab";
-  o.width_px = 640;
-  o.height_px = 480;
-  o.num_frames = 30;
-  std::string dump;
-  tracker::EgoMotionOptions flow_options;
-  bool verbose = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
-    const char* v = nullptr;
-    if (a == "--help" || a == "-h") {
-      std::printf("%s", kUsage);
-      return 0;
-    }
-    if (a == "--verbose") { verbose = true; continue; }
-    if (!(v = value())) return Usage(("missing value after " + a).c_str());
-    if (a == "--preset") o.preset = v;
-    else if (a == "--speed") o.speed_mps = std::atof(v);
-    else if (a == "--frames") o.num_frames = std::atoi(v);
-    else if (a == "--seed") o.seed = std::strtoull(v, nullptr, 10);
-    else if (a == "--dump") dump = v;
-    else if (a == "--window") flow_options.window_px = std::atoi(v);
-    else if (a == "--spacing") flow_options.patch_spacing_px = std::atoi(v);
-    else if (a == "--patches") flow_options.max_patches = std::atoi(v);
-    else if (a == "--levels") flow_options.pyramid_levels = std::atoi(v);
-    else if (a == "--inlier") flow_options.inlier_threshold_px = std::atof(v);
-    else if (a == "--scale") flow_options.working_scale = std::atoi(v);
-    else if (a == "--outlier") flow_options.outlier_sigmas = std::atof(v);
-    else if (a == "--inflation") flow_options.sigma_inflation = std::atof(v);
-    else if (a == "--size") {
-      if (std::sscanf(v, "%dx%d", &o.width_px, &o.height_px) != 2) return Usage("--size must be WxH");
-    } else return Usage(("unknown option " + a).c_str());
-  }
+int Run(const Args& args) {
+  harness::SimRunOptions o = args.sim;
+  const std::string& dump = args.dump;
+  const bool verbose = args.verbose;
+  const tracker::EgoMotionOptions& flow_options = args.flow;
   static const auto model =
       LoadConfig<config::LearnedModel>(ASPARAGUS_SOURCE_DIR "/camera_node/models/learned_sim.pbtxt");
   o.model = &model;
@@ -95,7 +98,7 @@ int Run(int argc, char** argv) {
   int failures = 0, used = 0;
   const sim::FrameState* previous = nullptr;
   FILE* truth_csv = dump.empty() ? nullptr : std::fopen((dump + "/truth.csv").c_str(), "w");
-  if (!dump.empty() && !truth_csv) return Usage(("cannot write " + dump + "/truth.csv (the folder must exist)").c_str());
+  if (!dump.empty() && !truth_csv) throw std::runtime_error("cannot write " + dump + "/truth.csv (the folder must exist)");
   for (const auto& frame : run.frames) {
     const sim::FrameState& state = run.simulation.frames[static_cast<size_t>(frame.index)];
     if (!dump.empty()) {
@@ -143,10 +146,5 @@ int Run(int argc, char** argv) {
 }
 
 int main(int argc, char** argv) {
-  try {
-    return Run(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "tracker_ego_motion_eval: %s\n", e.what());
-    return 2;
-  }
+  return asparagus::RunCommand("tracker_ego_motion_eval", argc, argv, kSpec, kUsage, ParseArgs, Run);
 }
