@@ -14,6 +14,7 @@
 #include <string>
 #include <thread>
 
+#include "common/command_line.h"
 #include "common/gige_stream.h"
 #include "sim/gige/camera_server.h"
 
@@ -34,47 +35,42 @@ struct Client {
   uint64_t complete = 0, incomplete = 0;
 };
 
-}  // namespace
-
-int main(int argc, char** argv) {
+struct Args {
   int cameras = 3, width = 2048, height = 1536, packet_size = 8192;
   double rate_hz = 55, seconds = 5;
   bool host_network = false;
   config::PixelFormat format = config::BAYER_RG8;
-  const char* usage =
-      "usage: sim_gige_rate [--cameras N] [--width W] [--height H] [--format BAYER_RG8|RGB8|MONO8]\n"
-      "                     [--rate-hz R] [--seconds S] [--packet-size B] [--host-network]\n"
-      "  Serves N simulated GigE Vision cameras and captures from all of them in this process, then prints\n"
-      "  frames per second and incomplete buffers per camera (in a private network namespace by default).\n";
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--help" || a == "-h") {
-      std::printf("%s", usage);
-      return 0;
-    }
-    if (a != "--host-network" && i + 1 >= argc) {
-      std::fprintf(stderr, "sim_gige_rate: %s needs a value\n%s", a.c_str(), usage);
-      return 2;
-    }
-    const char* v = i + 1 < argc ? argv[i + 1] : "";
-    if (a == "--cameras") cameras = std::atoi(v), ++i;
-    else if (a == "--width") width = std::atoi(v), ++i;
-    else if (a == "--height") height = std::atoi(v), ++i;
-    else if (a == "--rate-hz") rate_hz = std::atof(v), ++i;
-    else if (a == "--seconds") seconds = std::atof(v), ++i;
-    else if (a == "--packet-size") packet_size = std::atoi(v), ++i;
-    else if (a == "--host-network") host_network = true;
-    else if (a == "--format") {
-      if (!config::PixelFormat_Parse(v, &format)) {
-        std::fprintf(stderr, "unknown format %s\n", v);
-        return 2;
-      }
-      ++i;
-    } else {
-      std::fprintf(stderr, "sim_gige_rate: unknown argument %s\n%s", a.c_str(), usage);
-      return 2;
-    }
+};
+
+constexpr const char* kUsage =
+    "usage: sim_gige_rate [--cameras N] [--width W] [--height H] [--format BAYER_RG8|RGB8|MONO8]\n"
+    "                     [--rate-hz R] [--seconds S] [--packet-size B] [--host-network]\n"
+    "  Serves N simulated GigE Vision cameras and captures from all of them in this process, then prints\n"
+    "  frames per second and incomplete buffers per camera (in a private network namespace by default).\n";
+
+const CommandSpec kSpec{{"--cameras", "--width", "--height", "--format", "--rate-hz", "--seconds", "--packet-size"},
+                        {"--host-network"}};
+
+Args ParseArgs(const CommandLine& c) {
+  Args a;
+  a.cameras = static_cast<int>(c.Integer("--cameras", a.cameras, 1));
+  a.width = static_cast<int>(c.Integer("--width", a.width, 16));
+  a.height = static_cast<int>(c.Integer("--height", a.height, 16));
+  a.packet_size = static_cast<int>(c.Integer("--packet-size", a.packet_size, 220));
+  a.rate_hz = c.Number("--rate-hz", a.rate_hz, 1e-3);
+  a.seconds = c.Number("--seconds", a.seconds, 1e-3);
+  a.host_network = c.Has("--host-network");
+  if (c.Has("--format") && !config::PixelFormat_Parse(c.Text("--format"), &a.format)) {
+    throw UsageError("--format: unknown format '" + c.Text("--format") + "'");
   }
+  return a;
+}
+
+int Run(const Args& args) {
+  const int cameras = args.cameras, width = args.width, height = args.height, packet_size = args.packet_size;
+  const double rate_hz = args.rate_hz, seconds = args.seconds;
+  const config::PixelFormat format = args.format;
+  const bool host_network = args.host_network;
   if (!host_network) {
     std::string error;
     if (!EnterPrivateLoopback(cameras + 1, &error)) {
@@ -160,3 +156,7 @@ int main(int argc, char** argv) {
   }
   return 0;
 }
+
+}  // namespace
+
+int main(int argc, char** argv) { return RunCommand("sim_gige_rate", argc, argv, kSpec, kUsage, ParseArgs, Run); }
