@@ -48,7 +48,7 @@ constexpr const char* kUsage =
     "    --lockstep-odometry NAME            NAME publishes odometry up to each trigger\n"
     "    --lockstep-wait A,B                 further processes to wait for before trigger 0\n"
     "    --stall-timeout-s S                 a trigger waiting longer fires anyway (default 60)\n"
-    "  --print-rig gives each camera frame_retention_s 1 (60 and stall_timeout_s an hour with --pace lockstep).\n";
+    "  With --print-rig, --pace lockstep sets each camera's stall_timeout_s to an hour, frame_retention_s to 60.\n";
 
 std::string AddressPlus(const std::string& first, int i) {
   in_addr a{};
@@ -118,12 +118,15 @@ int Serve(const ServeArgs& args) {
         config::Camera* cam = rig.mutable_camera(c);
         cam->mutable_aravis()->set_serial(cam->id());
         cam->mutable_aravis()->set_address(AddressPlus(first_address, c));
-        // A lockstep trigger can wait as long as the slowest process takes.
-        if (lockstep) cam->mutable_aravis()->set_stall_timeout_s(3600);
-        // These cameras are threads of a busy process, paused at times in the middle of a frame,
-        // and cannot resend a packet: give a frame time to arrive whole. In lockstep no other
-        // frame is on its way meanwhile.
-        cam->mutable_aravis()->set_frame_retention_s(lockstep ? 60 : 1);
+        // A lockstep trigger can wait as long as the slowest process takes. These cameras are
+        // threads of a busy process, paused at times in the middle of a frame, and cannot resend
+        // a packet: in lockstep, where no other frame is on its way, a frame gets a minute to
+        // arrive whole. (Aravis delivers frames in order, so in realtime a long retention would
+        // hold every later frame behind one that lost a packet.)
+        if (lockstep) {
+          cam->mutable_aravis()->set_stall_timeout_s(3600);
+          cam->mutable_aravis()->set_frame_retention_s(60);
+        }
       }
       std::string text;
       google::protobuf::TextFormat::PrintToString(rig, &text);

@@ -488,8 +488,8 @@ TEST_F(TinyDataset, ServedDatasetReachesAClientWithTheRecordedStamps) {
 }
 
 // A simulated camera cannot resend a packet, and its sender pauses mid-frame on a busy host: the
-// frame retention the rig asks for must reach the stream (sim_serve --print-rig asks for 1 s, 60 s
-// in lockstep, against Aravis's 0.1 s).
+// frame retention the rig asks for must reach the stream (sim_serve --print-rig asks for 60 s in
+// lockstep, against Aravis's 0.1 s).
 TEST(GigeStream, TakesTheFrameRetentionItIsGiven) {
   auto frames = RandomFrames(1, 1, 64, 48, CV_8UC1, kPeriod, kFirstStamp);
   CameraServer server({{"RETAIN", "127.0.0.8", 64, 48, config::MONO8}}, frames, {25.0, false});
