@@ -43,6 +43,8 @@ struct Joined {
   std::vector<std::optional<Part>> parts;  // one per source, in JoinOptions::sources order
   // Sources that were expected (every source, unless announced otherwise) and sent nothing.
   std::vector<int> missing;
+  // When its first part arrived (the `now_ns` of Add); 0 for an instant announced and never sent.
+  TimeNs first_part_ns = 0;
   bool complete() const { return missing.empty(); }
 };
 
@@ -161,6 +163,7 @@ class StampJoiner {
     Joined<Part> joined;
     joined.stamp_ns = it->first;
     joined.parts = std::move(it->second.parts);
+    joined.first_part_ns = it->second.first_part_ns.value_or(0);
     for (size_t s = 0; s < joined.parts.size(); ++s) {
       if (it->second.expected[s] && !joined.parts[s]) joined.missing.push_back(static_cast<int>(s));
     }

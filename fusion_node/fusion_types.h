@@ -105,6 +105,8 @@ struct Instant {
   TimeNs stamp_ns = 0;
   std::vector<GroundTile> tiles;  // in the configured camera order, missing cameras left out
   std::vector<std::string> missing_cameras;
+  // When the synchroniser got the instant's first tile (its clock, the node's monotonic one).
+  TimeNs first_tile_ns = 0;
   bool degraded() const { return !missing_cameras.empty(); }
 };
 

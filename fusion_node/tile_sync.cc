@@ -104,6 +104,7 @@ std::vector<Instant> TileSynchroniser::ToInstants(StampJoiner<GroundTile>::Ready
   for (Joined<GroundTile>& j : joined) {
     Instant instant;
     instant.stamp_ns = j.stamp_ns;
+    instant.first_tile_ns = j.first_part_ns;
     for (auto& tile : j.parts) {
       if (tile) instant.tiles.push_back(std::move(*tile));
     }

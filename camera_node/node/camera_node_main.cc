@@ -146,7 +146,9 @@ int Run(const std::string& config_path) {
 
   std::unique_ptr<FrameSource> source =
       OpenFrameSource(*setup.camera, std::filesystem::path(setup.rig_path).parent_path().string());
-  RecentPercentiles process_ms(2048), latency_ms(2048);
+  // The stages of a frame (issue 36's budget): trigger to frame in hand (capture and queue), map
+  // and warp, tile conversion and write; and the whole.
+  RecentPercentiles capture_ms(2048), map_warp_ms(2048), publish_ms(2048), process_ms(2048), latency_ms(2048);
   uint64_t published = 0, bad_frames = 0;
   Throttle bad_frame_log(kNsPerSecond);
   const TimeNs diagnostics_period = FromSeconds(1 / setup.node.diagnostics_rate_hz());
@@ -168,13 +170,17 @@ int Run(const std::string& config_path) {
     const CaptureStatus status = source->Status();
     if (frame) {
       const TimeNs t0 = MonotonicNow();
+      capture_ms.Add(ToSeconds(WallClockNow() - frame->trigger_stamp_ns) * 1e3);
       try {
         pipeline.Process(*frame, &tile);
+        const TimeNs mapped = MonotonicNow();
         ToMsg(tile, &tile_msg);
         tiles.Write(tile_msg);
         ++published;
         ++window_frames;
         const TimeNs t1 = MonotonicNow();
+        map_warp_ms.Add(ToSeconds(mapped - t0) * 1e3);
+        publish_ms.Add(ToSeconds(t1 - mapped) * 1e3);
         process_ms.Add(ToSeconds(t1 - t0) * 1e3);
         latency_ms.Add(ToSeconds(WallClockNow() - frame->trigger_stamp_ns) * 1e3);
       } catch (const std::exception& e) {
@@ -215,6 +221,9 @@ int Run(const std::string& config_path) {
           .Add("incomplete_buffers", status.incomplete_buffers)
           .Add("frames_unstamped", status.unstamped_frames)
           .Add("reconnects", status.reconnects)
+          .Add("capture_ms", capture_ms)
+          .Add("map_warp_ms", map_warp_ms)
+          .Add("publish_ms", publish_ms)
           .Add("process_ms", process_ms)
           .Add("trigger_to_tile_ms", latency_ms)
           .Add("calibration_version", static_cast<uint64_t>(pipeline.warp()->calibration().calibration_version))

@@ -197,6 +197,45 @@ std::string Figure(const Observed& o, const std::string& node, const std::string
   return k == n->second.end() ? "-" : k->second;
 }
 
+// Issue 36's budget from the nodes' last reports: p50 / p99 of each stage, for the cameras the
+// largest of theirs. Distributions per stage, not a breakdown of one instant.
+std::string StageBudget(const Observed& o) {
+  auto quantiles = [&](const std::string& node, const std::string& key) {
+    const std::string a = Figure(o, node, key + "_p50"), b = Figure(o, node, key + "_p99");
+    return std::make_pair(a == "-" ? -1.0 : std::strtod(a.c_str(), nullptr), b == "-" ? -1.0 : std::strtod(b.c_str(), nullptr));
+  };
+  auto largest = [&](const std::string& key) {
+    std::pair<double, double> q(-1, -1);
+    for (const auto& [name, figures] : o.node_figures) {
+      if (name.rfind("camera_node", 0) != 0) continue;
+      const auto c = quantiles(name, key);
+      q = {std::max(q.first, c.first), std::max(q.second, c.second)};
+    }
+    return q;
+  };
+  const std::vector<std::pair<const char*, std::pair<double, double>>> stages = {
+      {"capture and queue (trigger to frame in hand)", largest("capture_ms")},
+      {"map and warp", largest("map_warp_ms")},
+      {"tile conversion and write", largest("publish_ms")},
+      {"tile transfer (DDS)", quantiles("fusion_node", "tile_transfer_ms")},
+      {"fusion's wait for an instant's tiles", quantiles("fusion_node", "wait_ms")},
+      {"fusion", quantiles("fusion_node", "fuse_ms")},
+      {"hypotheses transfer (DDS)", quantiles("tracker_node", "hypotheses_transfer_ms")},
+      {"tracker step", quantiles("tracker_node", "step_ms")},
+  };
+  std::string text = "\nLatency per stage, p50 / p99 ms (cameras: the largest of theirs):\n";
+  char line[160];
+  for (const auto& [stage, q] : stages) {
+    if (q.first < 0) {
+      std::snprintf(line, sizeof line, "  %-46s not reported\n", stage);
+    } else {
+      std::snprintf(line, sizeof line, "  %-46s %7.2f / %7.2f\n", stage, q.first, q.second);
+    }
+    text += line;
+  }
+  return text;
+}
+
 // The process's CPU per unit of work between its first report and its last (each report's
 // cpu_s and count agree), so that start-up is left out: what the process costs beside its
 // benchmark. The cost including start-up follows in brackets.
@@ -451,7 +490,9 @@ int Run(const Args& args) {
                 o.trigger_to_hypotheses_ms.Max(), o.trigger_to_target_ms.Quantile(0.5),
                 o.trigger_to_target_ms.Quantile(0.99), o.trigger_to_target_ms.Max());
   }
-  s << line << "\nNodes:\n";
+  s << line;
+  if (!schedule->lockstep) s << StageBudget(o);
+  s << "\nNodes:\n";
   for (const auto& [name, figures] : o.node_figures) {
     s << "  " << name << " [" << o.node_messages[name] << "]";
     if (name.rfind("camera_node", 0) == 0) {

@@ -65,12 +65,15 @@ SyncOptions ToSyncOptions(const config::FusionNodeConfig& config, const config::
 
 // What the node reports in its diagnostics besides the synchroniser's counters.
 struct Figures {
-  RecentPercentiles fuse_ms{2048}, trigger_to_hypotheses_ms{2048};
+  // The stages (issue 36's budget): a tile's DDS transfer (its source stamp to its reception), the
+  // wait from an instant's first tile to its fusion, the fusion; and trigger to hypotheses written.
+  RecentPercentiles tile_transfer_ms{2048}, wait_ms{2048}, fuse_ms{2048}, trigger_to_hypotheses_ms{2048};
   uint64_t instants = 0, hypotheses = 0, degraded = 0;
   std::string last_missing;  // the cameras missing from the last degraded instant since the last report
 
   void Add(const Instant& instant, const FusionResult& result, TimeNs fuse_start) {
     fuse_ms.Add(ToSeconds(MonotonicNow() - fuse_start) * 1e3);
+    if (instant.first_tile_ns > 0) wait_ms.Add(ToSeconds(fuse_start - instant.first_tile_ns) * 1e3);
     trigger_to_hypotheses_ms.Add(ToSeconds(WallClockNow() - instant.stamp_ns) * 1e3);
     ++instants;
     hypotheses += result.hypotheses.size();
@@ -96,6 +99,8 @@ void PublishDiagnostics(const SyncCounters& c, Figures& f, dds::DiagnosticsPubli
       .Add("tiles_wrong_size", c.wrong_size)
       .Add("tiles_bad_geometry", c.bad_geometry)
       .Add("tiles_unknown_calibration", c.unknown_calibration)
+      .Add("tile_transfer_ms", f.tile_transfer_ms)
+      .Add("wait_ms", f.wait_ms)
       .Add("fuse_ms", f.fuse_ms)
       .Add("trigger_to_hypotheses_ms", f.trigger_to_hypotheses_ms);
   const bool is_degraded = f.degraded > 0 && !f.last_missing.empty() && c.instants_degraded > 0;
@@ -155,9 +160,10 @@ int Run(const std::string& config_path) {
     }
   };
 
-  dds::Reader<topics::GroundTiles> tiles(participant, [&](const auto& msg, const auto&) {
+  dds::Reader<topics::GroundTiles> tiles(participant, [&](const auto& msg, const auto& info) {
     GroundTile tile = FromMsg(msg);  // copies the sample's bytes: the synchroniser keeps the tile
     std::lock_guard<std::mutex> lock(mutex);
+    figures.tile_transfer_ms.Add(ToSeconds(info.reception_timestamp.to_ns() - info.source_timestamp.to_ns()) * 1e3);
     publish(sync.Add(std::move(tile), MonotonicNow()));
   });
   dds::Reader<topics::Triggers> triggers(participant, [&](const auto& msg, const auto&) {

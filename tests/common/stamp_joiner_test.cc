@@ -59,9 +59,11 @@ TEST(StampJoinerTest, RealtimeWaitRunsOutFromTheFirstPart) {
   j.Poll(1100, &ready);
   ASSERT_EQ(ready.size(), 1u);
   EXPECT_EQ(ready[0].stamp_ns, 10);
+  EXPECT_EQ(ready[0].first_part_ns, 1000);  // fusion's wait for the instant starts here
   j.Poll(1150, &ready);
   ASSERT_EQ(ready.size(), 2u);
   EXPECT_EQ(ready[1].stamp_ns, 20);
+  EXPECT_EQ(ready[1].first_part_ns, 1050);
 }
 
 TEST(StampJoinerTest, LockstepWaitsForEveryPartHoweverLong) {

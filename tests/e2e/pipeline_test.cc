@@ -122,6 +122,14 @@ TEST(PipelineTest, ShortLabRunReachesTodaysFigures) {
   // The live view is one of the job's processes, on the port the summary names.
   EXPECT_TRUE(std::regex_search(output, std::regex(R"(\n  asparagus_bridge \[[^\n]* port=8765\b)"))) << output;
   EXPECT_NE(output.find("Live view: http://127.0.0.1:8765/"), std::string::npos) << output;
+  // Issue 36's budget: every stage reported by its node, with a p50 and a p99.
+  for (const char* stage : {"capture and queue (trigger to frame in hand)", "map and warp", "tile conversion and write",
+                            "tile transfer (DDS)", "fusion's wait for an instant's tiles", "fusion",
+                            "hypotheses transfer (DDS)", "tracker step"}) {
+    EXPECT_TRUE(std::regex_search(output, std::regex("\n  " + std::regex_replace(stage, std::regex(R"([()])"), R"(\$&)") +
+                                                     R"( +[0-9]+\.[0-9]+ / +[0-9]+\.[0-9]+\n)")))
+        << stage << "\n" << output;
+  }
 
   // Today, at 27.5 Hz: 6 spears cross the view; 5 of 5 decisions right away from the
   // boundaries; base RMSE 0.9-1.0 mm; height RMSE 2.2 mm (3 runs). Before 5d2a51b (a leaning

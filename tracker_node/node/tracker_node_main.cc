@@ -74,7 +74,9 @@ int Run(const std::string& config_path) {
   StepInputs inputs(input_options);
   uint64_t steps = 0, targets = 0, bad_images = 0, failed_steps = 0, with_image = 0;
   uint64_t decisions[4] = {0, 0, 0, 0};
-  RecentPercentiles step_ms(2048), trigger_to_target_ms(1024);
+  // The hypotheses' DDS transfer (source stamp to reception; issue 36's budget), the step, and
+  // trigger to target.
+  RecentPercentiles hypotheses_transfer_ms(2048), step_ms(2048), trigger_to_target_ms(1024);
   // The ego-motion's health: which source moved the tracks, and how well the flow held.
   uint64_t flow_used = 0, odometry_used = 0, predicted = 0, flow_failed = 0;
   RecentPercentiles flow_patches(512), flow_tracked(512), flow_inliers(512), flow_sigma_mm(512), flow_vs_odometry_mm(512);
@@ -151,9 +153,10 @@ int Run(const std::string& config_path) {
     inputs.AddImage(stamp, std::move(*image), MonotonicNow(), &ready);
     step_all(std::move(ready));
   });
-  dds::Reader<topics::Hypotheses> hypotheses_reader(participant, [&](const auto& msg, const auto&) {
+  dds::Reader<topics::Hypotheses> hypotheses_reader(participant, [&](const auto& msg, const auto& info) {
     const TimeNs stamp = FromMsgTime(msg.header().stamp());
     std::lock_guard<std::mutex> lock(mutex);
+    hypotheses_transfer_ms.Add(ToSeconds(info.reception_timestamp.to_ns() - info.source_timestamp.to_ns()) * 1e3);
     std::vector<StepInput> ready;
     HypothesisArray hypotheses = asparagus::FromMsg(msg);
     inputs.AddHypotheses(stamp, std::move(hypotheses.hypotheses), hypotheses.ground_image_published, MonotonicNow(),
@@ -220,6 +223,7 @@ int Run(const std::string& config_path) {
         .Add("flow_inliers", flow_inliers)
         .Add("flow_sigma_mm", flow_sigma_mm)
         .Add("flow_minus_odometry_mm", flow_vs_odometry_mm)
+        .Add("hypotheses_transfer_ms", hypotheses_transfer_ms)
         .Add("step_ms", step_ms)
         .Add("trigger_to_target_ms", trigger_to_target_ms);
     diagnostics.Publish(WallClockNow(), failed_steps > 0 ? dds::Health::kWarn : dds::Health::kOk, "tracking", v);
