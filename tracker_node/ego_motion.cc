@@ -5,6 +5,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <Eigen/Cholesky>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
@@ -339,6 +340,24 @@ FlowResult FlowEgoMotion::Update(const GroundImage& current, const Eigen::Vector
   previous_grid_ = current.grid;
   have_previous_ = true;
   return result;
+}
+
+OdometryGate::OdometryGate(double chi2, int window_steps) : chi2_(chi2), window_steps_(static_cast<size_t>(window_steps)) {
+  if (!(chi2 > 0) || window_steps < 1) {
+    throw std::invalid_argument("OdometryGate: chi2 must be > 0 and window_steps >= 1");
+  }
+}
+
+bool OdometryGate::Reject(const PlanarMotion& flow, const PlanarMotion& odometry) {
+  pairs_.emplace_back(flow.translation_m - odometry.translation_m, flow.covariance_m2 + odometry.covariance_m2);
+  if (pairs_.size() > window_steps_) pairs_.pop_front();
+  Eigen::Vector2d d = Eigen::Vector2d::Zero();
+  Eigen::Matrix2d c = Eigen::Matrix2d::Zero();
+  for (const auto& [difference, covariance] : pairs_) {
+    d += difference;
+    c += covariance;
+  }
+  return d.dot(c.ldlt().solve(d)) > chi2_;
 }
 
 PlanarMotion FuseMotions(const PlanarMotion& a, const PlanarMotion& b) {

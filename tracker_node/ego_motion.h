@@ -5,8 +5,10 @@
 
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
+#include <deque>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "common/geometry.h"
@@ -121,5 +123,22 @@ struct Odometry {
 
 // Inverse-covariance fusion of two estimates of the same motion.
 PlanarMotion FuseMotions(const PlanarMotion& a, const PlanarMotion& b);
+
+// Whether wheel odometry still agrees with the ground's flow: over the last `window_steps` steps
+// that had both, the summed difference against the summed covariances (squared Mahalanobis
+// distance, 2 degrees of freedom) beyond `chi2`. A slipping wheel over-reads by a few millimetres a
+// step, under one flow's sigma, but that accumulates over the steps while the flow's errors do not.
+class OdometryGate {
+ public:
+  // Throws std::invalid_argument for chi2 <= 0 or window_steps < 1.
+  OdometryGate(double chi2, int window_steps);
+  // Takes this step's pair; true when its odometry is to be left out.
+  bool Reject(const PlanarMotion& flow, const PlanarMotion& odometry);
+
+ private:
+  double chi2_;
+  size_t window_steps_;
+  std::deque<std::pair<Eigen::Vector2d, Eigen::Matrix2d>> pairs_;  // difference, summed covariance
+};
 
 }  // namespace asparagus::tracker

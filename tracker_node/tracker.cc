@@ -20,6 +20,8 @@ std::string TrackerOptions::Problems() const {
     if (!(v >= 0) || !std::isfinite(v)) out << name << " must be >= 0, is " << v << "\n";
   };
   positive("max_acceleration_m_s2", max_acceleration_m_s2);
+  positive("odometry_gate_chi2", odometry_gate_chi2);
+  if (odometry_gate_steps < 1) out << "odometry_gate_steps must be >= 1, is " << odometry_gate_steps << "\n";
   if (confirm_frames < 1) out << "confirm_frames must be >= 1, is " << confirm_frames << "\n";
   positive("decision_height_sigma_m", decision_height_sigma_m);
   positive("gate_chi2", gate_chi2);
@@ -57,6 +59,8 @@ TrackerOptions ToTrackerOptions(const config::TrackerNodeConfig& config, const c
   o.ego_motion.outlier_sigmas = e.outlier_sigmas();
   o.ego_motion.sigma_inflation = e.sigma_inflation();
   o.max_acceleration_m_s2 = e.max_acceleration_m_s2();
+  o.odometry_gate_chi2 = e.odometry_gate_chi2();
+  o.odometry_gate_steps = static_cast<int>(e.odometry_gate_steps());
   switch (e.source()) {
     case config::FUSE: o.motion_source = MotionSource::kFuse; break;
     case config::PREFER_ODOMETRY: o.motion_source = MotionSource::kPreferOdometry; break;
@@ -125,7 +129,7 @@ Tracker::Tracker(const TrackerOptions& options) : options_(options), flow_([&] {
   const std::string problems = options.Problems();
   if (!problems.empty()) throw std::invalid_argument("Tracker options:\n" + problems);
   return options.ego_motion;
-}()) {}
+}()), odometry_gate_(options.odometry_gate_chi2, options.odometry_gate_steps) {}
 
 EgoMotion Tracker::EstimateMotion(const StepInput& input, double dt) {
   EgoMotion m;
@@ -156,6 +160,8 @@ EgoMotion Tracker::EstimateMotion(const StepInput& input, double dt) {
 
   switch (options_.motion_source) {
     case MotionSource::kFuse:
+      m.odometry_rejected = flow && odometry && odometry_gate_.Reject(*flow, *odometry);
+      if (m.odometry_rejected) odometry.reset();
       if (flow && odometry) {
         m.motion = FuseMotions(*flow, *odometry);
       } else if (flow) {

@@ -32,6 +32,9 @@ enum class MotionSource { kFuse = 1, kPreferOdometry = 2, kPreferFlow = 3 };
 struct TrackerOptions {
   EgoMotionOptions ego_motion;
   MotionSource motion_source = MotionSource::kFuse;
+  // kFuse: odometry that disagrees with the flow over a window of steps is left out (OdometryGate).
+  double odometry_gate_chi2 = 13.8;
+  int odometry_gate_steps = 10;
   // Sigma of a motion predicted from the last speed grows as max_acceleration * dt^2.
   double max_acceleration_m_s2 = 5;
 
@@ -80,6 +83,7 @@ struct EgoMotion {
   double yaw_rad = 0;        // from odometry only
   bool flow_ok = false;
   bool odometry_used = false;
+  bool odometry_rejected = false;  // present, but left out by the OdometryGate
   bool predicted = false;    // neither flow nor odometry: constant speed
   FlowResult flow;
   Eigen::Vector2d velocity_m_s = Eigen::Vector2d::Zero();  // rig frame, low-passed, after this step
@@ -121,6 +125,7 @@ class Tracker {
 
   TrackerOptions options_;
   FlowEgoMotion flow_;
+  OdometryGate odometry_gate_;
   Pose3 T_field_rig_ = Pose3::Identity();
   std::optional<TimeNs> last_stamp_;
   Eigen::Vector2d velocity_m_s_ = Eigen::Vector2d::Zero();

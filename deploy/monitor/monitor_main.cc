@@ -511,7 +511,7 @@ int Run(const Args& args) {
       s << ": steps " << Figure(o, name, "steps") << " (" << Figure(o, name, "steps_with_image")
         << " with image), targets " << Figure(o, name, "targets") << ", step p50 " << Figure(o, name, "step_ms_p50")
         << " ms / p99 " << Figure(o, name, "step_ms_p99") << " ms; motion from flow " << Figure(o, name, "motion_from_flow")
-        << ", odometry " << Figure(o, name, "motion_from_odometry") << ", predicted " << Figure(o, name, "motion_predicted")
+        << ", odometry " << Figure(o, name, "motion_from_odometry") << " (rejected " << Figure(o, name, "odometry_rejected") << "), predicted " << Figure(o, name, "motion_predicted")
         << "; flow failed " << Figure(o, name, "flow_failed") << ", inliers p50 " << Figure(o, name, "flow_inliers_p50")
         << " of " << Figure(o, name, "flow_patches_p50") << " patches, sigma p50 " << Figure(o, name, "flow_sigma_mm_p50")
         << " mm, flow - odometry p50 " << Figure(o, name, "flow_minus_odometry_mm_p50") << " mm"

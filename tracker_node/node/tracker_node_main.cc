@@ -78,7 +78,7 @@ int Run(const std::string& config_path) {
   // trigger to target.
   RecentPercentiles hypotheses_transfer_ms(2048), step_ms(2048), trigger_to_target_ms(1024);
   // The ego-motion's health: which source moved the tracks, and how well the flow held.
-  uint64_t flow_used = 0, odometry_used = 0, predicted = 0, flow_failed = 0;
+  uint64_t flow_used = 0, odometry_used = 0, odometry_rejected = 0, predicted = 0, flow_failed = 0;
   RecentPercentiles flow_patches(512), flow_tracked(512), flow_inliers(512), flow_sigma_mm(512), flow_vs_odometry_mm(512);
   std::string last_flow_failure;
   std::optional<TimeNs> last_image_stamp;
@@ -101,6 +101,7 @@ int Run(const std::string& config_path) {
       const EgoMotion& m = result.ego_motion;
       flow_used += m.flow_ok;
       odometry_used += m.odometry_used;
+      odometry_rejected += m.odometry_rejected;
       predicted += m.predicted;
       if (input.ground) {
         flow_patches.Add(m.flow.patches);
@@ -215,6 +216,7 @@ int Run(const std::string& config_path) {
         .Add("targets_leave", decisions[3])
         .Add("motion_from_flow", flow_used)
         .Add("motion_from_odometry", odometry_used)
+        .Add("odometry_rejected", odometry_rejected)
         .Add("motion_predicted", predicted)
         .Add("flow_failed", flow_failed)
         .Add("flow_last_failure", last_flow_failure)

@@ -137,5 +137,27 @@ TEST(FuseMotionsTest, WeighsByInverseCovariance) {
   EXPECT_NEAR(f.covariance_m2(0, 0), 2e-8 / 3, 1e-20);
 }
 
+// Flow with a 1.35 mm sigma per step (as in the farm runs) against odometry claiming 0.18 mm: a
+// wheel over-reading by 10 % at 27 mm a step is within one step's noise (squared distance about
+// 4) but not within ten steps'.
+TEST(OdometryGateTest, ASlipUnderOneStepsNoiseIsCaughtOverTheWindow) {
+  PlanarMotion flow, odometry;
+  flow.translation_m = {0.027, 0.0};
+  flow.covariance_m2 = Eigen::Matrix2d::Identity() * 1.35e-3 * 1.35e-3;
+  odometry.covariance_m2 = Eigen::Matrix2d::Identity() * 0.18e-3 * 0.18e-3;
+  OdometryGate consistent(13.8, 10), slipping(13.8, 10);
+  int first_rejected = -1;
+  for (int k = 0; k < 20; ++k) {
+    odometry.translation_m = flow.translation_m;
+    EXPECT_FALSE(consistent.Reject(flow, odometry)) << k;
+    odometry.translation_m = flow.translation_m * 1.10;
+    if (slipping.Reject(flow, odometry) && first_rejected < 0) first_rejected = k;
+  }
+  // Summed over n steps: (n 2.7 mm)^2 / (n 1.85 mm^2) > 13.8 from n = 4 on.
+  EXPECT_EQ(first_rejected, 3);
+  EXPECT_THROW(OdometryGate(0, 10), std::invalid_argument);
+  EXPECT_THROW(OdometryGate(13.8, 0), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace asparagus::tracker

@@ -325,6 +325,50 @@ TEST(TrackerTest, FollowsAChangeOfSpeed) {
   }
 }
 
+// A wheel that slips reads 15 % fast for 30 frames, with the ground images' flow beside it. The
+// gate leaves the odometry out of those steps (and of the window's length after them) and of no
+// other, and the rig's pose stays as close to the truth as without the slip; fused without the
+// gate it drifts by millimetres.
+TEST(TrackerTest, ASlippingWheelIsLeftOutOfTheSteps) {
+  ScenarioOptions s;
+  s.seed = 41;
+  s.ground_images = true;
+  s.odometry = true;
+  s.frames = 90;
+  Scenario scenario(s, testing::RandomRow(s.seed, 6, 0.6, 0.04, 0.12, 0.3, 0.10, 0.35));
+  struct Run {
+    double max_error_m = 0;
+    int rejected_in_slip = 0, rejected_outside = 0;
+  };
+  auto run = [&](double gate_chi2, double slip) {
+    TrackerOptions o = OptionsFor(s);
+    o.odometry_gate_chi2 = gate_chi2;
+    Tracker tracker(o);
+    const Pose3 T0 = scenario.TruePose(0);
+    Run out;
+    for (int k = 0; k < scenario.frames(); ++k) {
+      testing::ScenarioFrame f = scenario.Frame(k);
+      const bool slipping = k >= 40 && k < 70;
+      if (slipping) f.input.odometry->velocity_m_s *= slip;
+      const StepResult r = tracker.Step(f.input);
+      // The gate's window still holds slipping steps for 10 steps after the slip.
+      const bool in_window = k >= 40 && k < 70 + o.odometry_gate_steps;
+      if (r.ego_motion.odometry_rejected) ++(in_window ? out.rejected_in_slip : out.rejected_outside);
+      const Pose3 truth = T0.inverse() * f.T_field_rig;
+      out.max_error_m = std::max(out.max_error_m, (r.T_field_rig.translation() - truth.translation()).norm());
+    }
+    return out;
+  };
+  const Run steady = run(13.8, 1.0), gated = run(13.8, 1.15), fused = run(1e9, 1.15);
+  EXPECT_EQ(steady.rejected_in_slip + steady.rejected_outside, 0);
+  EXPECT_GE(gated.rejected_in_slip, 25) << "of 30 slipping frames and the 10 after";
+  EXPECT_EQ(gated.rejected_outside, 0);
+  EXPECT_LT(gated.max_error_m, steady.max_error_m + 0.001)
+      << "gated " << gated.max_error_m << " m, without a slip " << steady.max_error_m << " m";
+  EXPECT_EQ(fused.rejected_in_slip, 0);
+  EXPECT_GT(fused.max_error_m, gated.max_error_m + 0.001) << "the guard: fused with the slipping wheel, the pose drifts";
+}
+
 TEST(TrackerTest, TargetsTooCloseForOneCutterAreReportedUnreachable) {
   // At 1.5 m/s a 0.3 s cycle needs 0.45 m between cuts: spear 2 comes 0.2 m after spear 1; spear 3
   // (left standing) needs no cut; spear 4 comes 0.6 m after spear 1.
