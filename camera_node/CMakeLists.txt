@@ -25,7 +25,7 @@ endforeach()
 target_compile_definitions(camera_map PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 add_executable(camera_bench ${PROJECT_SOURCE_DIR}/tests/bench/camera_bench.cc)
-target_link_libraries(camera_bench PRIVATE asparagus_camera opencv_calib3d benchmark::benchmark)
+target_link_libraries(camera_bench PRIVATE asparagus_camera asparagus_camera_capture opencv_calib3d benchmark::benchmark)
 target_compile_definitions(camera_bench PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(camera_bench)
 

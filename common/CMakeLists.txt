@@ -31,6 +31,13 @@ target_link_libraries(asparagus_frame PUBLIC asparagus_common opencv_core opencv
 asparagus_headers(asparagus_frame PUBLIC frame.h frame_decode.h)
 asparagus_warnings(asparagus_frame)
 
+# asparagus_frame_msgs: a raw frame as the CameraFrame message and its CDR bytes (camera_node's frame
+# recordings).
+add_library(asparagus_frame_msgs STATIC frame_msgs.cc)
+target_link_libraries(asparagus_frame_msgs PUBLIC asparagus_frame asparagus_dds)
+asparagus_headers(asparagus_frame_msgs PUBLIC frame_msgs.h)
+asparagus_warnings(asparagus_frame_msgs)
+
 # asparagus_gige_stream: the one way the project opens an Aravis stream (camera_node's capture, the
 # simulated cameras' tests and tools). Aravis only.
 add_library(asparagus_gige_stream STATIC gige_stream.cc)

@@ -14,7 +14,7 @@ void CheckRig(const config::Rig& rig, ConfigProblems& problems) {
   for (const config::Camera& cam : rig.camera()) {
     if (!ids.insert(cam.id()).second) problems.Add(cam, "id", "camera id '" + cam.id() + "' is used twice");
     if (cam.source_case() == config::Camera::SOURCE_NOT_SET) {
-      problems.Add(cam, "", "camera '" + cam.id() + "' needs a source: aravis { ... } or dataset { ... }");
+      problems.Add(cam, "", "camera '" + cam.id() + "' needs a source: aravis { ... }, dataset { ... } or recording { ... }");
     }
     if (cam.has_aravis() && !cam.aravis().has_serial() && !cam.aravis().has_address()) {
       problems.Add(cam, "aravis", "give the camera's serial or address");

@@ -15,7 +15,11 @@
 # comparison. --record FILE records every topic of the run (a recorder on the central host);
 # --replay FILE runs no cameras: a host "replay" (10.200.0.50) replays the recording's inputs of
 # fusion and the tracker into fusion_node and tracker_node on the central host in lockstep, and a
-# recorder there records their outputs to outputs.mcap. The monitor writes summary.txt, evaluation.json and bed.png to --out. Namespaces,
+# recorder there records their outputs to outputs.mcap. --record-frames DIR has each camera node
+# record its raw frames to DIR/<camera id>.mcap; --replay FILE --replay-frames DIR runs camera
+# nodes on the camera hosts that take those frames as their source (no sim_serve, no sim_odometry),
+# the replay feeds them FILE's triggers, odometry and odometry progress, and outputs.mcap also holds
+# their tiles. The monitor writes summary.txt, evaluation.json and bed.png to --out. Namespaces,
 # links and addresses exist only while the script runs (removed on exit, error or Ctrl-C). Needs
 # root (network namespaces) and iproute2 / util-linux. See deploy/README.md.
 set -euo pipefail
@@ -38,7 +42,9 @@ rate_hz=""
 pace=realtime
 record=""
 replay=""
-replay_topics=rt/asparagus/ground_tiles,rt/asparagus/triggers,rt/asparagus/odometry,rt/asparagus/progress
+record_frames=""
+replay_frames=""
+replay_topics=""
 
 usage() {
   cat <<USAGE
@@ -68,7 +74,12 @@ usage: deploy/run_multihost.sh [options]
   --replay FILE         no cameras: replay FILE's --replay-topics from host "replay" into
                         fusion_node and tracker_node (needs --pace lockstep); their hypotheses,
                         tracks and targets are recorded to outputs.mcap in --out
-  --replay-topics LIST  the topics replayed (default $replay_topics)
+  --replay-topics LIST  the topics replayed (default rt/asparagus/ground_tiles,rt/asparagus/triggers,
+                        rt/asparagus/odometry,rt/asparagus/progress; with --replay-frames no tiles)
+  --record-frames DIR   each camera node also records its raw frames to DIR/<camera id>.mcap
+  --replay-frames DIR   with --replay: camera nodes on the camera hosts take their frames from
+                        DIR/<camera id>.mcap (rig.proto RecordingSource) and are fed the
+                        recording's triggers; their tiles go to outputs.mcap too
   --out DIR             configs per host, logs, summary.txt, evaluation.json, bed.png
                         (default out/multihost)
 USAGE
@@ -94,6 +105,8 @@ while [ $# -gt 0 ]; do
     --record) record=$2; shift 2 ;;
     --replay) replay=$2; shift 2 ;;
     --replay-topics) replay_topics=$2; shift 2 ;;
+    --record-frames) record_frames=$2; shift 2 ;;
+    --replay-frames) replay_frames=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
     --help|-h) usage; exit 0 ;;
     *) usage >&2; die "unknown option $1" ;;
@@ -108,6 +121,18 @@ if [ -n "$replay" ]; then
   [ -z "$record" ] || die "--replay and --record do not go together (the replay records the outputs)"
   [ -f "$replay" ] || die "--replay: no file $replay"
   replay=$(cd "$(dirname "$replay")" && pwd)/$(basename "$replay")
+fi
+if [ -n "$replay_frames" ]; then
+  [ -n "$replay" ] || die "--replay-frames needs --replay FILE (its triggers and odometry)"
+  [ -d "$replay_frames" ] || die "--replay-frames: no folder $replay_frames"
+  replay_frames=$(cd "$replay_frames" && pwd)
+  replay_topics=${replay_topics:-rt/asparagus/triggers,rt/asparagus/odometry,rt/asparagus/progress}
+fi
+replay_topics=${replay_topics:-rt/asparagus/ground_tiles,rt/asparagus/triggers,rt/asparagus/odometry,rt/asparagus/progress}
+if [ -n "$record_frames" ]; then
+  [ -z "$replay" ] || die "--record-frames and --replay do not go together"
+  mkdir -p "$record_frames"
+  record_frames=$(cd "$record_frames" && pwd)
 fi
 if [ -n "$record" ]; then
   mkdir -p "$(dirname "$record")"
@@ -277,6 +302,13 @@ if [ "$single_host" -eq 0 ]; then
   # camera node opens its camera by address.
   sed -i '/^ *serial: /d' "$rig"
 fi
+if [ -n "$replay_frames" ]; then
+  # Each camera's source: its frame recording instead of its GigE Vision camera.
+  awk -v dir="$replay_frames" '/^  id: "/ { id = $2; gsub(/"/, "", id) }
+    /^  aravis \{/ { print "  recording { path: \"" dir "/" id ".mcap\" realtime: false }"; next } { print }' \
+    "$rig" > "$rig.frames" && mv "$rig.frames" "$rig"
+  for id in "${ids[@]}"; do [ -f "$replay_frames/$id.mcap" ] || die "--replay-frames: no $replay_frames/$id.mcap"; done
+fi
 "$bin/config_check" rig "$rig" >/dev/null
 
 node_config() {  # node_config NODE HOST_DIR [camera id]: writes HOST_DIR/NODE[-id].pbtxt
@@ -293,7 +325,8 @@ node_config() {  # node_config NODE HOST_DIR [camera id]: writes HOST_DIR/NODE[-
     camera_node)
       sed -i -e "s|^camera_id: .*|camera_id: \"$3\"|" \
         -e "s|^classifier_file: .*|classifier_file: \"$top/camera_node/models/learned_field.pbtxt\"|" \
-        -e "s|^features_rate_hz: .*|features_rate_hz: 0|" "$dst" ;;
+        -e "s|^features_rate_hz: .*|features_rate_hz: 0|" "$dst"
+      [ -z "$record_frames" ] || echo "record_frames { path: \"$record_frames/$3.mcap\" }" >> "$dst" ;;
   esac
   "$bin/config_check" "$1" "$dst" >/dev/null || die "$dst: rejected by config_check"
 }
@@ -378,29 +411,49 @@ wait_for() {
 # run ends when the replay has seen both finish the recording's last instant; the recorder's file
 # is ended when its host stops.
 run_replay() {
-  local central_ns=$ns_central central_dir=$hosts_dir/central outputs=$out/outputs.mcap code
+  local central_ns=$ns_central central_dir=$hosts_dir/central outputs=$out/outputs.mcap code i
   [ "$single_host" -eq 0 ] || { central_ns=$ns_single; central_dir=$hosts_dir/host; }
   mkdir -p "$central_dir" "$hosts_dir/replay"
   node_config fusion_node "$central_dir"
   node_config tracker_node "$central_dir"
+  local nodes=fusion_node,tracker_node fed="fusion_node and tracker_node"
+  local outputs_topics=rt/asparagus/hypotheses,rt/asparagus/tracks,rt/asparagus/harvest_targets ready
+  ready=$outputs_topics
+  if [ -n "$replay_frames" ]; then
+    for ((i = 0; i < cameras; i++)); do nodes+=",camera_node/${ids[$i]}"; done
+    fed="$cameras camera nodes (frames of $replay_frames), fusion_node and tracker_node"
+    outputs_topics=rt/asparagus/ground_tiles,$outputs_topics
+    ready=rt/asparagus/ground_tiles=$cameras,$ready
+  fi
   local feed
   feed=$(proc replay false "" "$bin/replay" "$replay" --profiles "$profiles_arg" --domain "$domain" --pace lockstep \
-    --lockstep-nodes fusion_node,tracker_node --lockstep-wait recorder --topics "$replay_topics" \
+    --lockstep-nodes "$nodes" --lockstep-wait recorder --topics "$replay_topics" \
     --stall-timeout-s "$timeout_s")
-  local outputs_topics=rt/asparagus/hypotheses,rt/asparagus/tracks,rt/asparagus/harvest_targets
   {
-    recorder_process "$outputs" "$outputs_topics" "$outputs_topics"
+    recorder_process "$outputs" "$outputs_topics" "$ready"
     fusion_and_tracker "$central_dir"
+    [ -z "$replay_frames" ] || [ "$single_host" -eq 0 ] || for ((i = 0; i < cameras; i++)); do
+      node_config camera_node "$central_dir" "${ids[$i]}"
+      camera_process "$central_dir" $i
+    done
     if [ "$single_host" -eq 1 ]; then echo "$feed"; supervisor_tail replay; else supervisor_tail; fi
   } > "$central_dir/supervisor.pbtxt"
-  echo "Replay of $replay ($replay_topics) into fusion_node and tracker_node (logs in $out/logs)"
+  echo "Replay of $replay ($replay_topics) into $fed (logs in $out/logs)"
+  local stop_pids=()
   if [ "$single_host" -eq 1 ]; then
     start_host "$ns_single" host "$central_dir/supervisor.pbtxt"
     done_pid=${pids[-1]} done_name=host
   else
     { echo "$feed"; supervisor_tail replay; } > "$hosts_dir/replay/supervisor.pbtxt"
     start_host "$ns_central" central "$central_dir/supervisor.pbtxt"
-    central_pid=${pids[-1]}
+    stop_pids+=("${pids[-1]}")
+    for ((i = 0; i < cameras && ${#replay_frames} > 0; i++)); do
+      mkdir -p "$hosts_dir/cam$i"
+      node_config camera_node "$hosts_dir/cam$i" "${ids[$i]}"
+      { camera_process "$hosts_dir/cam$i" $i; supervisor_tail; } > "$hosts_dir/cam$i/supervisor.pbtxt"
+      start_host "$(ns_host $i)" "cam$i" "$hosts_dir/cam$i/supervisor.pbtxt"
+      stop_pids+=("${pids[-1]}")
+    done
     start_host "$ns_replay" replay "$hosts_dir/replay/supervisor.pbtxt"
     done_pid=${pids[-1]} done_name=replay
   fi
@@ -410,10 +463,8 @@ run_replay() {
   wait "$done_pid"
   code=$?
   wait "$tail_pid"
-  if [ "$single_host" -eq 0 ]; then
-    kill -TERM "$central_pid" 2>/dev/null
-    wait "$central_pid"
-  fi
+  for pid in "${stop_pids[@]}"; do kill -TERM "$pid" 2>/dev/null; done
+  for pid in "${stop_pids[@]}"; do wait "$pid"; done
   set -e
   if [ "$code" -ne 0 ] || [ ! -s "$outputs" ]; then
     echo "run_multihost: the replay failed (exit code $code); logs in $out/logs" >&2

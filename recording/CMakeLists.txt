@@ -17,9 +17,15 @@ target_link_libraries(asparagus_recording_io PUBLIC asparagus_mcap)
 asparagus_headers(asparagus_recording_io PUBLIC file_io.h)
 asparagus_warnings(asparagus_recording_io)
 
+# A sink in memory that fails like a full disk: for the tests of recording/ and of camera_node's
+# frame recordings.
+add_library(asparagus_mcap_testing INTERFACE)
+asparagus_headers(asparagus_mcap_testing PUBLIC test/memory_sink.h)
+target_link_libraries(asparagus_mcap_testing INTERFACE asparagus_mcap)
+
 add_executable(recording_test test/lockstep_replay_test.cc test/mcap_test.cc test/recorder_test.cc test/replay_test.cc)
-target_link_libraries(recording_test PRIVATE asparagus_recording asparagus_recording_io asparagus_test_support GTest::gtest_main)
-asparagus_headers(recording_test PRIVATE test/memory_sink.h)
+target_link_libraries(recording_test PRIVATE asparagus_recording asparagus_recording_io asparagus_mcap_testing
+  asparagus_test_support GTest::gtest_main)
 asparagus_warnings(recording_test)
 gtest_discover_tests(recording_test)
 

@@ -7,6 +7,12 @@ namespace asparagus::recording {
 
 namespace {
 constexpr uint64_t kMessageRecordOverhead = 9 + 22;  // opcode, length, channel, sequence, two stamps
+
+uint64_t QueuedBytes(const RecordedSample& s) { return s.serialize ? s.deferred_bytes : s.bytes.size(); }
+
+std::map<std::string, std::string> Metadata(const TopicToRecord& t) {
+  return t.metadata.empty() ? ToMetadata(t.channel) : t.metadata;
+}
 }  // namespace
 
 bool TopicMatches(const std::vector<std::string>& patterns, const std::string& topic) {
@@ -65,11 +71,11 @@ bool Recorder::Offer(RecordedSample&& sample) {
   uint64_t& last = last_sequence_[sample.topic][sample.writer_guid];
   if (last != 0 && sample.writer_sequence > last + 1) counts.missed += sample.writer_sequence - last - 1;
   last = std::max(last, sample.writer_sequence);
-  if (error_ || stop_ || totals_.queue_bytes + sample.bytes.size() > options_.queue_limit_bytes) {
+  if (error_ || stop_ || totals_.queue_bytes + QueuedBytes(sample) > options_.queue_limit_bytes) {
     ++counts.dropped;
     return false;
   }
-  totals_.queue_bytes += sample.bytes.size();
+  totals_.queue_bytes += QueuedBytes(sample);
   totals_.queue_bytes_max = std::max(totals_.queue_bytes_max, totals_.queue_bytes);
   queue_.push_back(std::move(sample));
   wake_.notify_one();
@@ -139,7 +145,7 @@ void Recorder::RegisterTopics() {
       schema = it->second;
     }
     file_->schema_of_topic.push_back(schema);
-    file_->channel_of_topic.push_back(file_->writer->AddChannel(schema, t.topic, "cdr", ToMetadata(t.channel)));
+    file_->channel_of_topic.push_back(file_->writer->AddChannel(schema, t.topic, "cdr", Metadata(t)));
   }
 }
 
@@ -161,8 +167,9 @@ uint16_t Recorder::ChannelOf(const RecordedSample& s) {
       t = topics_[static_cast<size_t>(s.topic)];
     }
     t.channel.writer = index;
+    if (!t.metadata.empty()) t.metadata["writer"] = std::to_string(index);
     const uint16_t schema = file_->schema_of_topic.at(static_cast<size_t>(s.topic));
-    it = file_->channel_of_writer.emplace(key, file_->writer->AddChannel(schema, t.topic, "cdr", ToMetadata(t.channel))).first;
+    it = file_->channel_of_writer.emplace(key, file_->writer->AddChannel(schema, t.topic, "cdr", Metadata(t))).first;
   }
   return it->second;
 }
@@ -221,7 +228,11 @@ void Recorder::Loop() {
     if (!failed) {
       try {
         RegisterTopics();
-        for (; written < batch.size(); ++written) WriteSample(batch[written]);
+        for (; written < batch.size(); ++written) {
+          RecordedSample& sample = batch[written];
+          if (sample.serialize) sample.serialize(&sample.bytes);
+          WriteSample(sample);
+        }
         const auto open = file_->writer->OpenChunkStart();
         if (tick && open && *tick - static_cast<int64_t>(*open) >= options_.chunk_max_age_ns) file_->writer->FlushChunk();
         if (stopping) file_->writer->Close();
@@ -239,7 +250,7 @@ void Recorder::Loop() {
       } else {
         ++c.dropped;
       }
-      totals_.queue_bytes -= batch[i].bytes.size();
+      totals_.queue_bytes -= QueuedBytes(batch[i]);
     }
     totals_.bytes_written = file_->bytes_before + file_->writer->committed_bytes();
     if (stopping && queue_.empty()) return;

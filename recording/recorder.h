@@ -29,6 +29,9 @@ struct TopicToRecord {
   // The IDL type name and its self-contained IDL (MCAP `omgidl`); an empty name: no schema.
   std::string schema_name;
   std::string schema_text;
+  // The channel's metadata when it is not a DDS topic's (camera_node's frames); empty:
+  // ToMetadata(channel).
+  std::map<std::string, std::string> metadata;
 };
 
 struct RecorderOptions {
@@ -52,6 +55,11 @@ struct RecordedSample {
   int64_t log_time_ns = 0;       // when it was received
   int64_t publish_time_ns = 0;   // the writer's source stamp
   std::vector<uint8_t> bytes;    // the serialized payload (encapsulation header included)
+  // When set, the payload is made on the writing thread (into `bytes`, just before it is
+  // written), so that serializing costs the offering thread nothing (camera_node's frame path);
+  // `deferred_bytes` is what it counts in the queue meanwhile.
+  std::function<void(std::vector<uint8_t>* bytes)> serialize;
+  uint64_t deferred_bytes = 0;
 };
 
 struct TopicCounts {

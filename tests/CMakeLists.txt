@@ -15,8 +15,8 @@ target_compile_definitions(common_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_S
 asparagus_warnings(common_test)
 gtest_discover_tests(common_test)
 
-add_executable(contract_msgs_test common/contract_msgs_test.cc)
-target_link_libraries(contract_msgs_test PRIVATE asparagus_dds GTest::gtest_main)
+add_executable(contract_msgs_test common/contract_msgs_test.cc common/frame_msgs_test.cc)
+target_link_libraries(contract_msgs_test PRIVATE asparagus_dds asparagus_frame_msgs GTest::gtest_main)
 asparagus_warnings(contract_msgs_test)
 gtest_discover_tests(contract_msgs_test)
 

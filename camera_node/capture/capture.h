@@ -1,5 +1,6 @@
-// Capture: where camera_node's frames come from. A GenICam camera through Aravis (AravisCapture)
-// or a recorded dataset (DatasetReplay) deliver the same asparagus::Frame. This is the
+// Capture: where camera_node's frames come from. A GenICam camera through Aravis (AravisCapture),
+// a recorded dataset (DatasetReplay) or a recording of frames (RecordingReplay) deliver the same
+// asparagus::Frame. This is the
 // adaptor layer (devices, files, clock); the camera library itself stays pure.
 #pragma once
 
@@ -18,8 +19,8 @@ enum class CaptureState {
   kConnecting,    // never streamed yet, trying to open the camera
   kStreaming,     // frames arrive
   kReconnecting,  // the camera stopped answering or vanished; retrying with back-off
-  kFinished,      // a dataset replay delivered its last frame
-  kFailed,        // a setting the camera refuses, or a broken dataset: not retried
+  kFinished,      // a dataset or recording replay delivered its last frame
+  kFailed,        // a setting the camera refuses, or a broken dataset or recording: not retried
 };
 const char* ToString(CaptureState state);
 
@@ -44,13 +45,20 @@ class FrameSource {
   // (state kFinished) or after a fatal error (state kFailed); Status() says which.
   virtual std::optional<Frame> Next(TimeNs timeout_ns) = 0;
   virtual CaptureStatus Status() const = 0;
+  // Lockstep pacing of a recorded source: the trigger stamped `stamp_ns` was announced
+  // (rt/asparagus/triggers), so its frame may go out. A camera's own trigger paces the others:
+  // they ignore it.
+  virtual void Release(TimeNs stamp_ns) { (void)stamp_ns; }
+  // Whether Next waits for Release (a recording in lockstep pacing).
+  virtual bool PacedByRelease() const { return false; }
 };
 
-// Opens the source that `camera` names (its aravis or dataset field). A dataset path is relative
-// to `config_dir` (the rig file's folder). Throws std::invalid_argument for a camera without a
-// source and std::runtime_error for an unreadable dataset; a camera that is not there yet is not
-// an error (the source keeps trying).
-std::unique_ptr<FrameSource> OpenFrameSource(const config::Camera& camera,
-                                             const std::string& config_dir);
+// Opens the source that `camera` names (its aravis, dataset or recording field). A dataset or
+// recording path is relative to `config_dir` (the rig file's folder). `lockstep`: a recording's
+// frames wait for Release. Throws std::invalid_argument for a camera without a source and
+// std::runtime_error for an unreadable dataset; a camera that is not there yet is not an error
+// (the source keeps trying), nor is a bad recording (the source's state is kFailed).
+std::unique_ptr<FrameSource> OpenFrameSource(const config::Camera& camera, const std::string& config_dir,
+                                             bool lockstep = false);
 
 }  // namespace asparagus::camera

@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "camera_node/capture/aravis_capture.h"
+#include "camera_node/capture/frame_recording.h"
 #include "sim/dataset.h"
 
 namespace asparagus::camera {
@@ -76,8 +77,9 @@ std::optional<Frame> DatasetReplay::Next(TimeNs timeout_ns) {
   return std::nullopt;
 }
 
-std::unique_ptr<FrameSource> OpenFrameSource(const config::Camera& camera,
-                                             const std::string& config_dir) {
+std::unique_ptr<FrameSource> OpenFrameSource(const config::Camera& camera, const std::string& config_dir,
+                                             bool lockstep) {
+  auto resolve = [&](const std::string& path) { return !path.empty() && path[0] == '/' ? path : config_dir + "/" + path; };
   if (camera.has_aravis()) {
     AravisCaptureOptions options;
     options.stall_timeout_ns = FromSeconds(camera.aravis().stall_timeout_s());
@@ -85,11 +87,13 @@ std::unique_ptr<FrameSource> OpenFrameSource(const config::Camera& camera,
     return std::make_unique<AravisCapture>(camera, options);
   }
   if (camera.has_dataset()) {
-    const std::string& path = camera.dataset().path();
-    const std::string dir = !path.empty() && path[0] == '/' ? path : config_dir + "/" + path;
-    return std::make_unique<DatasetReplay>(camera, dir, camera.dataset().realtime());
+    return std::make_unique<DatasetReplay>(camera, resolve(camera.dataset().path()), camera.dataset().realtime());
   }
-  throw std::invalid_argument("camera " + camera.id() + ": no source (aravis or dataset)");
+  if (camera.has_recording()) {
+    return std::make_unique<RecordingReplay>(camera, resolve(camera.recording().path()),
+                                             camera.recording().realtime() && !lockstep, lockstep);
+  }
+  throw std::invalid_argument("camera " + camera.id() + ": no source (aravis, dataset or recording)");
 }
 
 }  // namespace asparagus::camera

@@ -16,6 +16,7 @@
 #include "common/feature_msgs.h"
 #include "camera_node/camera_pipeline.h"
 #include "camera_node/capture/capture.h"
+#include "camera_node/capture/frame_recording.h"
 #include "camera_node/camera_node_config.pb.h"
 #include "common/frame_decode.h"
 #include "camera_node/feature_slots.h"
@@ -79,6 +80,21 @@ std::optional<CameraCalibration> FromMsg(const asparagus_msgs::msg::RigCalibrati
     return cal;
   }
   return std::nullopt;
+}
+
+// The recorder of the frames when the config asks for one (record_frames), else null.
+std::unique_ptr<FrameRecorder> OpenFrameRecorder(const Setup& setup, const std::string& config_path) {
+  if (!setup.node.has_record_frames()) return nullptr;
+  const config::FrameRecording& r = setup.node.record_frames();
+  FrameRecorderOptions options;
+  options.compression = r.compression() == config::FRAME_COMPRESSION_NONE  ? recording::mcap::Compression::kNone
+                        : r.compression() == config::FRAME_COMPRESSION_ZSTD ? recording::mcap::Compression::kZstd
+                                                                            : recording::mcap::Compression::kLz4;
+  options.queue_limit_bytes = uint64_t{r.queue_mb()} << 20;
+  const std::string path = ResolveConfigPath(config_path, r.path());
+  auto recorder = std::make_unique<FrameRecorder>(setup.node.camera_id(), options, path);
+  LogInfo(kComponent, setup.node.camera_id(), ": recording its frames to ", path);
+  return recorder;
 }
 
 int Run(const std::string& config_path) {
@@ -145,7 +161,15 @@ int Run(const std::string& config_path) {
   };
 
   std::unique_ptr<FrameSource> source =
-      OpenFrameSource(*setup.camera, std::filesystem::path(setup.rig_path).parent_path().string());
+      OpenFrameSource(*setup.camera, std::filesystem::path(setup.rig_path).parent_path().string(), lockstep);
+  // A recording in lockstep hands a frame on once its trigger is announced, as a camera exposes
+  // once the trigger source fires it (deploy/README.md, "Pacing").
+  std::optional<dds::Reader<topics::Triggers>> triggers;
+  if (source->PacedByRelease()) {
+    triggers.emplace(participant, [&](const auto& msg, const auto&) { source->Release(FromMsgTime(msg.header().stamp())); });
+  }
+  std::unique_ptr<FrameRecorder> frame_recorder = OpenFrameRecorder(setup, config_path);
+  bool frame_recording_failed = false;
   // The stages of a frame (issue 36's budget): trigger to frame in hand (capture and queue), map
   // and warp, tile conversion and write; and the whole.
   RecentPercentiles capture_ms(2048), map_warp_ms(2048), publish_ms(2048), process_ms(2048), latency_ms(2048);
@@ -155,6 +179,7 @@ int Run(const std::string& config_path) {
   TimeNs next_diagnostics = MonotonicNow();
   TimeNs window_start = MonotonicNow();
   uint64_t window_frames = 0;
+  TimeNs last_stamp = 0;
   if (lockstep && !dds::WaitUntilMatched([&] { return tiles.MatchedReaders() >= 1; }, kComponent, "fusion's tile reader (lockstep)")) {
     return 0;
   }
@@ -171,6 +196,8 @@ int Run(const std::string& config_path) {
     if (frame) {
       const TimeNs t0 = MonotonicNow();
       capture_ms.Add(ToSeconds(WallClockNow() - frame->trigger_stamp_ns) * 1e3);
+      // The frame as captured, before any processing (its cost counts in map_warp_ms).
+      if (frame_recorder) frame_recorder->Record(*frame);
       try {
         pipeline.Process(*frame, &tile);
         const TimeNs mapped = MonotonicNow();
@@ -189,6 +216,7 @@ int Run(const std::string& config_path) {
         if (bad_frame_log.Allow(MonotonicNow(), &held)) LogWarn(kComponent, "frame dropped: ", e.what());
       }
       const TimeNs stamp = frame->trigger_stamp_ns;
+      last_stamp = stamp;
       if (feature_slots && feature_slots->Take(stamp, lockstep || !feature_worker.Busy())) {
         if (lockstep) {
           send_features(*frame);
@@ -210,8 +238,17 @@ int Run(const std::string& config_path) {
       const double rate = window_frames / std::max(1e-9, ToSeconds(now - window_start));
       window_start = now;
       window_frames = 0;
-      const bool streaming = status.state == CaptureState::kStreaming || status.state == CaptureState::kFinished;
+      bool streaming = status.state == CaptureState::kStreaming || status.state == CaptureState::kFinished;
+      std::string message = streaming ? "streaming" : ToString(status.state) + std::string(": ") + status.last_error;
       dds::DiagnosticValues v;
+      if (frame_recorder) {
+        const FrameRecordingStats r = frame_recorder->Stats();
+        if (r.error && !frame_recording_failed) LogError(kComponent, id, ": frame recording stopped: ", *r.error);
+        frame_recording_failed = r.error.has_value();
+        if (r.error) streaming = false, message = "frame recording stopped: " + *r.error;
+        v.Add("frames_recorded", r.recorded).Add("frames_record_dropped", r.dropped);
+        frame_recorder->Tick(last_stamp);
+      }
       v.Add("source_state", std::string(ToString(status.state)))
           .Add("frame_rate_hz", rate)
           .Add("tiles_published", published)
@@ -229,9 +266,13 @@ int Run(const std::string& config_path) {
           .Add("calibration_version", static_cast<uint64_t>(pipeline.warp()->calibration().calibration_version))
           .Add("calibrations_rejected", rejected_calibrations.load())
           .Add("feature_slots_skipped", feature_slots ? feature_slots->skipped() : uint64_t{0});
-      diagnostics.Publish(WallClockNow(), streaming ? dds::Health::kOk : dds::Health::kWarn,
-                          streaming ? "streaming" : ToString(status.state) + std::string(": ") + status.last_error, v);
+      diagnostics.Publish(WallClockNow(), streaming ? dds::Health::kOk : dds::Health::kWarn, message, v);
     }
+  }
+  if (frame_recorder) {
+    frame_recorder->Stop();
+    const FrameRecordingStats r = frame_recorder->Stats();
+    LogInfo(kComponent, id, ": frames recorded ", r.recorded, ", dropped ", r.dropped, r.error ? ", stopped: " + *r.error : "");
   }
   // Closing a camera that stopped answering can take Aravis about 12 s; the process is ending, so
   // the source is left to the operating system and the DDS entities are deleted cleanly below.

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <memory>
 #include <mutex>
 #include <stdexcept>
 #include <vector>
@@ -40,6 +41,15 @@ class MemorySink : public mcap::ByteSink {
  private:
   size_t capacity_;
   bool reserves_;
+};
+
+// Forwards to a MemorySink the test keeps: a recorder owns its sinks and drops them.
+struct SharedSink : mcap::ByteSink {
+  explicit SharedSink(std::shared_ptr<MemorySink> s) : sink(std::move(s)) {}
+  void Write(const uint8_t* d, size_t n) override { sink->Write(d, n); }
+  void Truncate(uint64_t n) override { sink->Truncate(n); }
+  void Reserve(uint64_t n) override { sink->Reserve(n); }
+  std::shared_ptr<MemorySink> sink;
 };
 
 }  // namespace asparagus::recording::testing

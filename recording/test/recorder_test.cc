@@ -6,6 +6,7 @@
 
 #include <chrono>
 #include <condition_variable>
+#include <thread>
 
 #include "recording/replay.h"
 #include "recording/test/memory_sink.h"
@@ -27,17 +28,9 @@ struct Files {
       std::lock_guard<std::mutex> lock(mutex);
       EXPECT_EQ(index, static_cast<int>(sinks.size()));
       sinks.push_back(std::make_shared<MemorySink>(capacity));
-      return std::make_unique<Forward>(sinks.back());
+      return std::make_unique<testing::SharedSink>(sinks.back());
     };
   }
-  // The sink stays with the test after the recorder drops its file.
-  struct Forward : mcap::ByteSink {
-    explicit Forward(std::shared_ptr<MemorySink> s) : sink(std::move(s)) {}
-    void Write(const uint8_t* d, size_t n) override { sink->Write(d, n); }
-    void Truncate(uint64_t n) override { sink->Truncate(n); }
-    void Reserve(uint64_t n) override { sink->Reserve(n); }
-    std::shared_ptr<MemorySink> sink;
-  };
 };
 
 TopicToRecord Topic(const std::string& name) {
@@ -310,6 +303,53 @@ TEST(RecorderTest, TickWritesAChunkOnceItIsOld) {
   EXPECT_EQ(chunks(), 0u);
   recorder.Tick(11 * kSecond);
   EXPECT_TRUE(asparagus::testing::WaitUntil([&] { return chunks() == 1; }, 10s));
+}
+
+// camera_node's frames: the payload is made on the writing thread, the queue counts the size the
+// offerer announced meanwhile, and a channel that is not a DDS topic's has the metadata given.
+TEST(RecorderTest, ADeferredPayloadIsMadeOnTheWritingThreadAndCountedAtItsAnnouncedSize) {
+  Files files;
+  RecorderOptions options;
+  options.queue_limit_bytes = 1000;
+  Recorder recorder(options, files.Factory());
+  TopicToRecord t = Topic("camera_frames/cam0");
+  t.metadata = {{"dds_type", "pkg::msg::dds_::T_"}, {"camera_id", "cam0"}};
+  const int a = recorder.AddTopic(t);
+  std::mutex mutex;
+  std::condition_variable go;
+  bool may_serialize = false;
+  std::vector<std::thread::id> serialized_on;
+  auto deferred = [&](uint64_t sequence, uint8_t value) {
+    RecordedSample s = Sample(a, sequence, static_cast<int64_t>(sequence) * kSecond, 0);
+    s.deferred_bytes = 600;
+    s.serialize = [&, value](std::vector<uint8_t>* bytes) {
+      std::unique_lock<std::mutex> lock(mutex);
+      go.wait(lock, [&] { return may_serialize; });
+      serialized_on.push_back(std::this_thread::get_id());
+      bytes->assign(5, value);
+    };
+    return s;
+  };
+  EXPECT_TRUE(recorder.Offer(deferred(1, 7)));
+  EXPECT_FALSE(recorder.Offer(deferred(2, 8)));  // 600 + 600 > 1000 while the first waits
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    may_serialize = true;
+  }
+  go.notify_all();
+  recorder.Stop();
+  ASSERT_EQ(serialized_on.size(), 1u);
+  EXPECT_NE(serialized_on[0], std::this_thread::get_id());
+  const RecorderStats stats = recorder.Stats();
+  EXPECT_EQ(stats.topics[0].written, 1u);
+  EXPECT_EQ(stats.topics[0].dropped, 1u);
+  EXPECT_EQ(stats.topics[0].bytes, 5u);
+  EXPECT_EQ(stats.queue_bytes, 0u);
+  const Read r = ReadAll(files.sinks[0]->Copy());
+  ASSERT_EQ(r.data.size(), 1u);
+  EXPECT_EQ(r.data[0], std::vector<uint8_t>(5, 7));
+  const std::map<std::string, std::string> metadata = {{"dds_type", "pkg::msg::dds_::T_"}, {"camera_id", "cam0"}};
+  EXPECT_EQ(r.summary.channels.begin()->second.metadata, metadata);
 }
 
 }  // namespace

@@ -3,6 +3,10 @@
 // chain of separate OpenCV calls (demosaic, colour conversion, float map, undistort, perspective
 // warp), so their ratio is measured in one run.
 //
+// FramePath: the node's frame path (the shipped LEARNED map and the warp) at the rig's rate, with
+// and without recording the raw frames (camera_node/capture/frame_recording.h), so the cost of
+// recording on the frame thread is measured beside writing none.
+//
 //   camera_bench [--benchmark_repetitions=5 --benchmark_report_aggregates_only=true]
 #include <benchmark/benchmark.h>
 
@@ -10,11 +14,18 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <unistd.h>
+
 #include <Eigen/Core>
+#include <chrono>
+#include <cstdio>
 #include <memory>
+#include <optional>
 #include <random>
+#include <thread>
 
 #include "camera_node/camera_pipeline.h"
+#include "camera_node/capture/frame_recording.h"
 #include "common/config.h"
 
 namespace asparagus::camera {
@@ -234,6 +245,50 @@ void WarpBuild(benchmark::State& state) {
 }
 
 #define SIZES Args({2048, 1536})->Args({1280, 1024})->Unit(benchmark::kMillisecond)
+// One frame of the node's loop at 55 Hz: each iteration waits (untimed) for its trigger slot, then
+// times what the frame thread does: queue the frame for the recording (when recording) and
+// turn it into a tile. The recorder's writing thread serializes, compresses and writes to a file
+// in /tmp meanwhile, on the machine's other core; frames it could not take are counted.
+void FramePath(benchmark::State& state, std::optional<recording::mcap::Compression> compression) {
+  const int width = static_cast<int>(state.range(0)), height = static_cast<int>(state.range(1));
+  Frame frame = BenchFrame(width, height);
+  CameraPipeline pipeline(ProbabilityMapper(config::LEARNED, config::MapOptions(), &FieldModel()),
+                          GroundWarp::Build(BenchCalibration(width, height), BenchRegion(), kMapBinning));
+  const std::string path = "/tmp/camera_bench_frames_" + std::to_string(getpid()) + ".mcap";
+  std::unique_ptr<FrameRecorder> recorder;
+  if (compression) {
+    FrameRecorderOptions options;
+    options.compression = *compression;
+    recorder = std::make_unique<FrameRecorder>("cam0", options, path);
+  }
+  GroundTile tile;
+  const auto period = std::chrono::nanoseconds(18'181'818);
+  auto slot = std::chrono::steady_clock::now();
+  for (auto _ : state) {
+    std::this_thread::sleep_until(slot += period);
+    const auto start = std::chrono::steady_clock::now();
+    frame.trigger_stamp_ns += period.count();
+    if (recorder) recorder->Record(frame);
+    pipeline.Process(frame, &tile);
+    benchmark::DoNotOptimize(tile.probability.data);
+    state.SetIterationTime(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  }
+  if (recorder) {
+    recorder->Stop();
+    const FrameRecordingStats stats = recorder->Stats();
+    state.counters["recorded"] = static_cast<double>(stats.recorded);
+    state.counters["dropped"] = static_cast<double>(stats.dropped);
+    state.counters["MB"] = static_cast<double>(stats.bytes_written) / 1e6;
+    std::remove(path.c_str());
+  }
+}
+
+#define RIG_RATE Args({640, 480})->Args({2048, 1536})->UseManualTime()->Iterations(165)->Unit(benchmark::kMillisecond)
+BENCHMARK_CAPTURE(FramePath, no_recording, std::nullopt)->RIG_RATE;
+BENCHMARK_CAPTURE(FramePath, recording_none, recording::mcap::Compression::kNone)->RIG_RATE;
+BENCHMARK_CAPTURE(FramePath, recording_lz4, recording::mcap::Compression::kLz4)->RIG_RATE;
+BENCHMARK_CAPTURE(FramePath, recording_zstd, recording::mcap::Compression::kZstd)->RIG_RATE;
+
 BENCHMARK_CAPTURE(FrameToTile, chroma, config::CHROMA)->SIZES;
 BENCHMARK_CAPTURE(FrameToTile, learned, config::LEARNED)->SIZES;
 BENCHMARK_CAPTURE(FrameToTile, learned_field, config::LEARNED, true)->SIZES;

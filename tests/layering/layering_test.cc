@@ -24,7 +24,7 @@ const std::vector<std::string> kMessages = {"asparagus_msgs/", "builtin_interfac
 const std::vector<std::string> kCommonDds = {"common/dds.h", "common/diagnostics.h", "common/progress.h",
                                              "common/contract_msgs.h", "common/msg_conversions.h",
                                              "common/topics.h", "common/raw_dds.h", "common/topic_catalogue.h",
-                                             "common/feature_msgs.h"};
+                                             "common/feature_msgs.h", "common/frame_msgs.h"};
 
 bool StartsWith(const std::string& s, const std::string& prefix) { return s.rfind(prefix, 0) == 0; }
 bool AnyPrefix(const std::string& s, const std::vector<std::string>& prefixes) {
@@ -85,6 +85,12 @@ std::string Violation(const std::string& path, const std::string& include) {
       if (StartsWith(include, "common/") || message) return "";
       return "common/ includes only common/ and the messages";
     case Unit::kLibrary:
+      // It records frames to MCAP and reads them back: recording/'s MCAP libraries, the frame's
+      // message (common/frame_msgs.h) and its schema text, nothing else of DDS.
+      if (u.node == "camera_node" && StartsWith(path, "camera_node/capture/") &&
+          (include == "recording/mcap.h" || include == "recording/recorder.h" || include == "recording/file_io.h" ||
+           include == "common/frame_msgs.h" || include == "idl/idl_schemas.h"))
+        return "";
       if (message || common_dds) return "a node's library has no DDS: it cannot include " + include;
       if (StartsWith(include, u.node + "/node/") || StartsWith(include, u.node + "/tools/") ||
           include.find("/test/") != std::string::npos)
@@ -99,6 +105,10 @@ std::string Violation(const std::string& path, const std::string& include) {
       if (StartsWith(include, "common/") || message || own_node(u.node)) return "";
       return "a node's executable includes only common/, the messages and its own node";
     case Unit::kToolOrTest:
+      // The capture adaptor's tests write and read frame recordings in memory.
+      if (u.node == "camera_node" && StartsWith(path, "camera_node/capture/test/") &&
+          (include == "recording/mcap.h" || include == "recording/test/memory_sink.h"))
+        return "";
       if (StartsWith(include, "common/") || message || own_node(u.node) || StartsWith(include, "sim/") ||
           StartsWith(include, "harness/") || StartsWith(include, "tests/support/") || IsProtoHeader(include))
         return "";
@@ -166,6 +176,11 @@ TEST(LayeringTest, TheRulesRefuseEachKindOfCrossing) {
   EXPECT_NE(Violation("common/geometry.cc", "sim/render.h"), "");
   EXPECT_NE(Violation("sim/render.cc", "camera_node/decode.h"), "");
   EXPECT_NE(Violation("sim/gige/sim_serve.cc", "camera_node/capture/x.h"), "");
+  EXPECT_NE(Violation("camera_node/capture/x.cc", "recording/replay.h"), "");
+  EXPECT_NE(Violation("camera_node/capture/x.cc", "common/dds.h"), "");
+  EXPECT_NE(Violation("camera_node/camera_pipeline.cc", "common/frame_msgs.h"), "");
+  EXPECT_NE(Violation("camera_node/camera_pipeline.cc", "recording/mcap.h"), "");
+  EXPECT_EQ(Violation("camera_node/capture/frame_recording.cc", "recording/mcap.h"), "");
   EXPECT_NE(Violation("calib_node/node/calib_node_main.cc", "camera_node/x.h"), "");
   EXPECT_NE(Violation("deploy/monitor/monitor_main.cc", "fusion_node/test/sim_run.h"), "");
   EXPECT_NE(Violation("fusion_node/hypotheses.cc", "harness/sim_run.h"), "");

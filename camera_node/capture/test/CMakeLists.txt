@@ -4,3 +4,9 @@ target_link_libraries(camera_capture_test PRIVATE asparagus_camera_capture aspar
   asparagus_gige_test_util GTest::gtest)
 asparagus_warnings(camera_capture_test)
 gtest_discover_tests(camera_capture_test PROPERTIES TIMEOUT 60)
+
+# Frame recordings in memory: round trips, a full disk, bad files, lockstep and realtime pacing.
+add_executable(camera_frame_recording_test frame_recording_test.cc)
+target_link_libraries(camera_frame_recording_test PRIVATE asparagus_camera_capture asparagus_mcap_testing GTest::gtest_main)
+asparagus_warnings(camera_frame_recording_test)
+gtest_discover_tests(camera_frame_recording_test PROPERTIES TIMEOUT 60)
