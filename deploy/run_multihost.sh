@@ -304,8 +304,10 @@ if [ "$single_host" -eq 0 ]; then
 fi
 if [ -n "$replay_frames" ]; then
   # Each camera's source: its frame recording instead of its GigE Vision camera.
-  awk -v dir="$replay_frames" '/^  id: "/ { id = $2; gsub(/"/, "", id) }
-    /^  aravis \{/ { print "  recording { path: \"" dir "/" id ".mcap\" realtime: false }"; next } { print }' \
+  awk -v dir="$replay_frames" 'skip { if ($0 ~ /^  }/) skip = 0; next }
+    /^  id: "/ { id = $2; gsub(/"/, "", id) }
+    /^  aravis \{/ { print "  recording { path: \"" dir "/" id ".mcap\" realtime: false }"; skip = $0 !~ /}$/; next }
+    { print }' \
     "$rig" > "$rig.frames" && mv "$rig.frames" "$rig"
   for id in "${ids[@]}"; do [ -f "$replay_frames/$id.mcap" ] || die "--replay-frames: no $replay_frames/$id.mcap"; done
 fi

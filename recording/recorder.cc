@@ -1,5 +1,9 @@
 #include "recording/recorder.h"
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cstdio>
 
@@ -212,6 +216,10 @@ void Recorder::Fail(const std::string& error) {
 }
 
 void Recorder::Loop() {
+  if (options_.writer_nice != 0) {
+    // Best effort: a refusal (a container without the right) leaves the thread as it is.
+    (void)setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), options_.writer_nice);
+  }
   std::unique_lock<std::mutex> lock(mutex_);
   bool failed = false;
   while (true) {

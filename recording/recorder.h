@@ -45,6 +45,9 @@ struct RecorderOptions {
   // Tick() writes the open chunk once its first message is this old, so a crash loses at most
   // this much of a slow topic.
   int64_t chunk_max_age_ns = 1'000'000'000;
+  // The writing thread's nice value (Linux sets it per thread; 0: the process's): camera_node's
+  // frames use 10, so that serializing and compressing take only the CPU its frame path leaves.
+  int writer_nice = 0;
 };
 
 // One sample as it came off the wire.

@@ -134,7 +134,7 @@ asparagus_headers(asparagus_sample_messages PUBLIC recording/sample_messages.h)
 asparagus_warnings(asparagus_sample_messages)
 add_executable(recording_integration_test recording/recording_test.cc)
 target_link_libraries(recording_integration_test PRIVATE asparagus_test_support asparagus_recording
-  asparagus_recording_io asparagus_sample_messages GTest::gtest_main)
+  asparagus_recording_io asparagus_sample_messages asparagus_camera_capture GTest::gtest_main)
 target_compile_definitions(recording_integration_test PRIVATE RECORDER_BINARY="$<TARGET_FILE:recorder>"
   REPLAY_BINARY="$<TARGET_FILE:replay>")
 add_dependencies(recording_integration_test recorder replay)

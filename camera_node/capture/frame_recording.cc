@@ -32,6 +32,7 @@ recording::RecorderOptions RecorderOptionsOf(const FrameRecorderOptions& o) {
   r.writer.compression = o.compression;
   r.writer.chunk_size_bytes = o.chunk_size_bytes;
   r.queue_limit_bytes = o.queue_limit_bytes;
+  r.writer_nice = o.writer_nice;
   return r;
 }
 

@@ -30,6 +30,8 @@ struct FrameRecorderOptions {
   uint64_t chunk_size_bytes = 4 << 20;
   // Frames waiting for the writing thread beyond this many bytes are dropped (and counted).
   uint64_t queue_limit_bytes = uint64_t{256} << 20;
+  // The writing thread's nice value (recording::RecorderOptions::writer_nice).
+  int writer_nice = 10;
 };
 
 struct FrameRecordingStats {

@@ -226,7 +226,7 @@ int Run(const std::string& config_path) {
       }
       publish_progress([&](NodeProgress& p) { p.stamp_ns = stamp; });
     } else if (status.state == CaptureState::kFinished) {
-      LogInfo(kComponent, id, ": dataset finished after ", published, " tiles");
+      LogInfo(kComponent, id, ": source finished (dataset or recording) after ", published, " tiles");
       break;
     } else if (status.state == CaptureState::kFailed) {
       LogError(kComponent, id, ": capture failed: ", status.last_error);

@@ -57,12 +57,12 @@ GroundGrid BenchRegion() {
 }
 
 // Soil with noise and vertical green stripes, as an RGGB mosaic.
-Frame BenchFrame(int width, int height) {
+Frame BenchFrame(int width, int height, uint32_t seed = 5) {
   Frame f;
   f.camera_id = "cam0";
   f.pixel_format = config::BAYER_RG8;
   f.raw.create(height, width, CV_8UC1);
-  std::mt19937 rng(5);
+  std::mt19937 rng(seed);
   for (int y = 0; y < height; ++y)
     for (int x = 0; x < width; ++x) {
       const bool spear = (x % 97) < 10;
@@ -248,10 +248,12 @@ void WarpBuild(benchmark::State& state) {
 // One frame of the node's loop at 55 Hz: each iteration waits (untimed) for its trigger slot, then
 // times what the frame thread does: queue the frame for the recording (when recording) and
 // turn it into a tile. The recorder's writing thread serializes, compresses and writes to a file
-// in /tmp meanwhile, on the machine's other core; frames it could not take are counted.
+// in /tmp meanwhile (at nice 10); frames it could not take are counted. Eight frames of different
+// noise in turn, as a camera's frames differ, so compression finds no copy of the last frame.
 void FramePath(benchmark::State& state, std::optional<recording::mcap::Compression> compression) {
   const int width = static_cast<int>(state.range(0)), height = static_cast<int>(state.range(1));
-  Frame frame = BenchFrame(width, height);
+  std::vector<Frame> frames;
+  for (uint32_t seed = 0; seed < 8; ++seed) frames.push_back(BenchFrame(width, height, seed));
   CameraPipeline pipeline(ProbabilityMapper(config::LEARNED, config::MapOptions(), &FieldModel()),
                           GroundWarp::Build(BenchCalibration(width, height), BenchRegion(), kMapBinning));
   const std::string path = "/tmp/camera_bench_frames_" + std::to_string(getpid()) + ".mcap";
@@ -264,10 +266,12 @@ void FramePath(benchmark::State& state, std::optional<recording::mcap::Compressi
   GroundTile tile;
   const auto period = std::chrono::nanoseconds(18'181'818);
   auto slot = std::chrono::steady_clock::now();
+  int64_t n = 0;
   for (auto _ : state) {
     std::this_thread::sleep_until(slot += period);
     const auto start = std::chrono::steady_clock::now();
-    frame.trigger_stamp_ns += period.count();
+    Frame& frame = frames[static_cast<size_t>(n % 8)];
+    frame.trigger_stamp_ns = ++n * period.count();
     if (recorder) recorder->Record(frame);
     pipeline.Process(frame, &tile);
     benchmark::DoNotOptimize(tile.probability.data);

@@ -1,15 +1,23 @@
-// Replay across hosts (issue 33, item 4): deploy/run_multihost.sh runs the system once on one host
-// in lockstep pacing and records every topic (--record); then it runs no cameras: host "replay" (a
-// network namespace of its own) replays that recording's tiles, triggers, odometry and the
-// odometry source's progress over UDP into fusion_node and tracker_node on host "central", in
-// lockstep (replay --pace lockstep), and a recorder there records their outputs. The hypotheses,
-// tracks and harvest targets must be the live run's byte for byte (the CDR payloads as recorded,
-// in the order they were published), and the live run must have made enough of each to mean
-// something. Small: lab seed 1, 640x480, 2 m, 3 cameras. Needs root (network namespaces).
+// Replay across hosts (issue 33, items 3 and 4): deploy/run_multihost.sh runs the system once on
+// one host in lockstep pacing, records every topic (--record) and has each camera node record its
+// raw frames (--record-frames). Then two replays, each from host "replay" (a network namespace of
+// its own) over UDP, in lockstep (replay --pace lockstep), with a recorder of the outputs on host
+// "central":
+//   - tiles: no cameras; the recording's tiles, triggers, odometry and the odometry source's
+//     progress go into fusion_node and tracker_node on "central";
+//   - frames: camera nodes on the camera hosts take the recorded frames as their source, fed the
+//     recording's triggers (a frame goes out once its trigger is announced), odometry and
+//     progress; their tiles go to fusion_node and tracker_node on "central".
+// The outputs must be the live run's byte for byte (the CDR payloads as recorded): hypotheses,
+// tracks and harvest targets in the order they were published, and (frames) every camera's tiles
+// (as a set: the recorder interleaves the cameras' writers as they arrive). The live run must have
+// made enough of each to mean something. Small: lab seed 1, 640x480, 2 m, 3 cameras. Needs root
+// (network namespaces).
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -73,42 +81,95 @@ Payloads Read(const fs::path& file, const std::vector<std::string>& topics) {
 
 const std::vector<std::string> kOutputs = {"rt/asparagus/hypotheses", "rt/asparagus/tracks",
                                            "rt/asparagus/harvest_targets"};
+constexpr const char* kTiles = "rt/asparagus/ground_tiles";
 
-TEST(ReplayMultiHostTest, TilesReplayedFromAnotherHostGiveTheLiveRunsHypothesesTracksAndTargets) {
-  if (geteuid() != 0) GTEST_SKIP() << "needs root for network namespaces";
-  char pattern[] = "/tmp/replay_multihost_test.XXXXXX";
-  ASSERT_NE(mkdtemp(pattern), nullptr);
-  const fs::path dir = pattern;
-  const std::string domain = std::to_string(100 + getpid() % 100);
-  const std::string common = "--dataset " + (dir / "bed").string() +
-                             " --preset lab --seed 1 --resolution 640x480 --length-m 2 --cameras 3 --speed 1.5"
-                             " --pace lockstep --timeout-s 120 --domain " + domain;
-  const fs::path recording = dir / "live.mcap";
-  // The first run renders the bed into the test's folder.
-  const ScriptRun live = RunScript(common + " --single-host --record " + recording.string(), dir / "live");
-  ASSERT_EQ(live.exit_code, 0) << Tail(live.output, 60);
-  const ScriptRun replayed = RunScript(common + " --replay " + recording.string(), dir / "replay");
-  ASSERT_EQ(replayed.exit_code, 0) << Tail(replayed.output, 60);
-
-  const Payloads expected = Read(recording, kOutputs);
-  const Payloads got = Read(dir / "replay" / "outputs.mcap", kOutputs);
-  // The live run fused every instant of the bed (2 m at 1.5 m/s, 55 Hz: 73 triggers) and decided
-  // spears: the comparison means something.
-  EXPECT_EQ(expected.at("rt/asparagus/hypotheses").size(), 73u);
-  EXPECT_GE(expected.at("rt/asparagus/harvest_targets").size(), 3u);
-  for (const std::string& topic : kOutputs) {
-    const auto& e = expected.at(topic);
-    const auto& g = got.at(topic);
-    EXPECT_EQ(g.size(), e.size()) << topic;
-    size_t differ = 0, first = e.size();
-    for (size_t i = 0; i < std::min(e.size(), g.size()); ++i) {
-      if (e[i] == g[i]) continue;
-      ++differ;
-      first = std::min(first, i);
-    }
-    EXPECT_EQ(differ, 0u) << topic << ": first differing message " << first;
+// How many messages of `got` differ from `expected`, in order, and the first that does.
+void ExpectSamePayloads(const std::string& topic, const std::vector<std::vector<uint8_t>>& expected,
+                        const std::vector<std::vector<uint8_t>>& got) {
+  EXPECT_EQ(got.size(), expected.size()) << topic;
+  size_t differ = 0, first = expected.size();
+  for (size_t i = 0; i < std::min(expected.size(), got.size()); ++i) {
+    if (expected[i] == got[i]) continue;
+    ++differ;
+    first = std::min(first, i);
   }
-  if (!::testing::Test::HasFailure()) fs::remove_all(dir);
+  EXPECT_EQ(differ, 0u) << topic << ": first differing message " << first;
+}
+
+// One live lockstep run (renders the bed into the suite's folder) recorded for every replay.
+class ReplayMultiHostTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    if (geteuid() != 0) return;
+    char pattern[] = "/tmp/replay_multihost_test.XXXXXX";
+    ASSERT_NE(mkdtemp(pattern), nullptr);
+    dir_ = new fs::path(pattern);
+    common_ = new std::string("--dataset " + (*dir_ / "bed").string() +
+                              " --preset lab --seed 1 --resolution 640x480 --length-m 2 --cameras 3 --speed 1.5"
+                              " --pace lockstep --timeout-s 120 --domain " + std::to_string(100 + getpid() % 100));
+    const ScriptRun live = RunScript(*common_ + " --single-host --record " + (*dir_ / "live.mcap").string() +
+                                     " --record-frames " + (*dir_ / "frames").string(),
+                                     *dir_ / "live");
+    live_ok_ = live.exit_code == 0;
+    if (!live_ok_) std::printf("live run failed:\n%s\n", Tail(live.output, 60).c_str());
+    expected_ = new Payloads(Read(*dir_ / "live.mcap", Topics()));
+  }
+  static void TearDownTestSuite() {
+    if (dir_ && !failed_) fs::remove_all(*dir_);
+    delete dir_;
+    delete common_;
+    delete expected_;
+  }
+  void SetUp() override {
+    if (geteuid() != 0) GTEST_SKIP() << "needs root for network namespaces";
+    ASSERT_TRUE(live_ok_);
+    // The live run fused every instant of the bed (2 m at 1.5 m/s, 55 Hz: 73 triggers) and decided
+    // spears: the comparison means something.
+    ASSERT_EQ(expected_->at("rt/asparagus/hypotheses").size(), 73u);
+    ASSERT_EQ(expected_->at(kTiles).size(), 3 * 73u);
+    ASSERT_GE(expected_->at("rt/asparagus/harvest_targets").size(), 3u);
+  }
+  void TearDown() override { failed_ = failed_ || HasFailure(); }
+
+  static std::vector<std::string> Topics() {
+    std::vector<std::string> t = kOutputs;
+    t.push_back(kTiles);
+    return t;
+  }
+  // Replays with `options` (the live run's recording added) and reads the outputs recorded.
+  static Payloads Replay(const std::string& options, const std::string& name) {
+    const ScriptRun replayed =
+        RunScript(*common_ + " --replay " + (*dir_ / "live.mcap").string() + " " + options, *dir_ / name);
+    EXPECT_EQ(replayed.exit_code, 0) << Tail(replayed.output, 60);
+    if (replayed.exit_code != 0) return {};
+    return Read(*dir_ / name / "outputs.mcap", Topics());
+  }
+
+  static fs::path* dir_;
+  static std::string* common_;
+  static Payloads* expected_;
+  static bool live_ok_, failed_;
+};
+fs::path* ReplayMultiHostTest::dir_ = nullptr;
+std::string* ReplayMultiHostTest::common_ = nullptr;
+Payloads* ReplayMultiHostTest::expected_ = nullptr;
+bool ReplayMultiHostTest::live_ok_ = false;
+bool ReplayMultiHostTest::failed_ = false;
+
+TEST_F(ReplayMultiHostTest, TilesReplayedFromAnotherHostGiveTheLiveRunsHypothesesTracksAndTargets) {
+  const Payloads got = Replay("", "replay");
+  ASSERT_FALSE(got.empty());
+  for (const std::string& topic : kOutputs) ExpectSamePayloads(topic, expected_->at(topic), got.at(topic));
+}
+
+TEST_F(ReplayMultiHostTest, RecordedFramesReplayedIntoCameraNodesOnOtherHostsGiveTheLiveRunsTilesAndOutputs) {
+  const Payloads got = Replay("--replay-frames " + (*dir_ / "frames").string(), "replay_frames");
+  ASSERT_FALSE(got.empty());
+  std::vector<std::vector<uint8_t>> expected_tiles = expected_->at(kTiles), got_tiles = got.at(kTiles);
+  std::sort(expected_tiles.begin(), expected_tiles.end());
+  std::sort(got_tiles.begin(), got_tiles.end());
+  ExpectSamePayloads(kTiles, expected_tiles, got_tiles);
+  for (const std::string& topic : kOutputs) ExpectSamePayloads(topic, expected_->at(topic), got.at(topic));
 }
 
 }  // namespace

@@ -20,6 +20,7 @@
 #include <sstream>
 #include <thread>
 
+#include "camera_node/capture/frame_recording.h"
 #include "common/dds.h"
 #include "common/raw_dds.h"
 #include "common/topics.h"
@@ -337,6 +338,40 @@ TEST_F(RecordingTest, TheEcosystemsReadersDecodeEveryField) {
   const Finished f = EcosystemCheck({file_, "--expect", expectations_});
   EXPECT_EQ(f.exit_code, 0) << f.output;
   EXPECT_NE(f.output.find("rt/asparagus/ground_tiles: "), std::string::npos) << f.output;
+}
+
+// camera_node's frame recordings (camera_node/capture/frame_recording.h) are read by the same
+// readers: CRCs, the CameraFrame schema in the file, every field of each frame.
+TEST(FrameRecordingFileTest, TheEcosystemsReadersDecodeEveryFieldOfEachFrame) {
+  TempDir dir;
+  const std::string path = dir.path() + "/cam3.mcap";
+  std::string messages;
+  {
+    camera::FrameRecorder recorder("cam3", {}, path);
+    const config::PixelFormat formats[] = {config::BAYER_RG8, config::MONO8, config::RGB8};
+    for (int i = 0; i < 3; ++i) {
+      Frame f;
+      f.camera_id = "cam3";
+      f.trigger_stamp_ns = 1'700'000'001'000'000'000 + i * 18'181'818;
+      f.frame_index = 7 + static_cast<uint64_t>(i);
+      f.pixel_format = formats[i];
+      f.raw = cv::Mat(6, 8, formats[i] == config::RGB8 ? CV_8UC3 : CV_8UC1, cv::Scalar(i + 1, 2, 3));
+      ASSERT_TRUE(recorder.Record(f));
+      const char* encoding[] = {"bayer_rggb8", "mono8", "rgb8"};
+      messages += std::string(i ? "," : "") + "{\"frame_index\": \"" + std::to_string(7 + i) + "\", \"camera_id\": \"cam3\"," +
+                  " \"header.frame_id\": \"cam3\", \"header.stamp.sec\": 1700000001, \"header.stamp.nanosec\": " +
+                  std::to_string(i * 18'181'818) + ", \"width\": 8, \"height\": 6, \"encoding\": \"" + encoding[i] +
+                  "\", \"step\": " + std::to_string(i == 2 ? 24 : 8) + ", \"data.length\": " + std::to_string(i == 2 ? 144 : 48) +
+                  ", \"data.0\": " + std::to_string(i + 1) + "}";
+    }
+    recorder.Stop();
+    ASSERT_FALSE(recorder.Stats().error);
+  }
+  const std::string expect = dir.Write("expect.json", "{\"topics\": {\"camera_frames/cam3\": {\"min_count\": 3, \"max_count\": 3,"
+                                                      " \"key\": \"frame_index\", \"messages\": [" + messages + "]}}}");
+  const Finished f = EcosystemCheck({path, "--expect", expect});
+  EXPECT_EQ(f.exit_code, 0) << f.output;
+  EXPECT_NE(f.output.find("camera_frames/cam3: 3 messages decoded"), std::string::npos) << f.output;
 }
 
 // Every sample comes out of replay into typed readers unchanged, from writers of the recorded QoS.

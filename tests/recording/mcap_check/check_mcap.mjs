@@ -49,9 +49,13 @@ function schemaReaders(schemasById) {
   return readers;
 }
 
+// A DDS topic's channel (rt/...) carries its type and QoS; camera_node's frames (camera_frames/<id>)
+// their type and camera.
 function checkChannel(channel) {
   if (channel.messageEncoding !== "cdr") fail(`channel ${channel.topic} has message encoding '${channel.messageEncoding}'`);
-  for (const key of ["dds_type", "reliability", "durability", "history", "history_depth"]) {
+  const keys = channel.topic.startsWith("camera_frames/") ? ["dds_type", "camera_id"]
+                                                          : ["dds_type", "reliability", "durability", "history", "history_depth"];
+  for (const key of keys) {
     if (!(key in Object.fromEntries(channel.metadata))) fail(`channel ${channel.topic} has no metadata '${key}'`);
   }
 }
