@@ -267,12 +267,16 @@ void FramePath(benchmark::State& state, std::optional<recording::mcap::Compressi
   const auto period = std::chrono::nanoseconds(18'181'818);
   auto slot = std::chrono::steady_clock::now();
   int64_t n = 0;
+  double record_s = 0;  // in Record alone
   for (auto _ : state) {
     std::this_thread::sleep_until(slot += period);
     const auto start = std::chrono::steady_clock::now();
     Frame& frame = frames[static_cast<size_t>(n % 8)];
     frame.trigger_stamp_ns = ++n * period.count();
-    if (recorder) recorder->Record(frame);
+    if (recorder) {
+      recorder->Record(frame);
+      record_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    }
     pipeline.Process(frame, &tile);
     benchmark::DoNotOptimize(tile.probability.data);
     state.SetIterationTime(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
@@ -283,6 +287,7 @@ void FramePath(benchmark::State& state, std::optional<recording::mcap::Compressi
     state.counters["recorded"] = static_cast<double>(stats.recorded);
     state.counters["dropped"] = static_cast<double>(stats.dropped);
     state.counters["MB"] = static_cast<double>(stats.bytes_written) / 1e6;
+    state.counters["record_us"] = 1e6 * record_s / static_cast<double>(n);
     std::remove(path.c_str());
   }
 }
