@@ -217,6 +217,30 @@ TEST(CameraNodeConfigTest, UnknownCameraIdExitsWithCode2) {
   EXPECT_NE(s.str().find("camera_id: camera 'cam9' is not in"), std::string::npos) << s.str();
 }
 
+// A recording source that is not a frame recording: the node exits 1 (the capture failed), naming
+// the file and the reason, and never crashes.
+TEST(CameraNodeConfigTest, AForeignRecordingSourceExitsWith1NamingTheFileAndReason) {
+  TempDir dir;
+  config::Rig rig = LabBed().simulation.rig;
+  rig.mutable_camera(0)->mutable_recording()->set_path("frames.mcap");
+  rig.mutable_camera(0)->mutable_recording()->set_realtime(false);
+  std::string rig_text;
+  google::protobuf::TextFormat::PrintToString(rig, &rig_text);
+  dir.Write("rig.pbtxt", rig_text);
+  dir.Write("frames.mcap", "\x89MCAP0\r\n but nothing else");
+  const std::string config = dir.Write("camera_node.pbtxt", NodeConfigText(testing::TestDomainId()));
+  ChildProcess node({CAMERA_NODE_BINARY, config}, dir.path() + "/log");
+  int status = 0;
+  ASSERT_TRUE(WaitUntil([&] { return !node.Running(&status); }, 20s));
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 1);
+  std::ifstream log(dir.path() + "/log");
+  std::stringstream s;
+  s << log.rdbuf();
+  EXPECT_NE(s.str().find("capture failed: "), std::string::npos) << s.str();
+  EXPECT_NE(s.str().find("/frames.mcap: offset "), std::string::npos) << s.str();
+}
+
 }  // namespace
 }  // namespace asparagus
 
