@@ -372,8 +372,10 @@ monitor_process() {
   proc monitor false "" "$bin/monitor" --dataset "$dataset" --stamps "$stamps" --domain "$domain" \
     --profiles "$profiles_arg" --out "$out" --timeout-s "$timeout_s" --pace "$pace"
 }
-camera_process() {  # camera_process HOST_DIR INDEX
-  proc "camera_node/${ids[$2]}" true "$out/logs/camera_node-${ids[$2]}.log" "$bin/camera_node" \
+camera_process() {  # camera_process HOST_DIR INDEX: restarted, but not once a replayed recording ended
+  local restart=true
+  [ -z "$replay_frames" ] || restart=false
+  proc "camera_node/${ids[$2]}" "$restart" "$out/logs/camera_node-${ids[$2]}.log" "$bin/camera_node" \
     "$1/camera_node-${ids[$2]}.pbtxt"
 }
 serve_process() {
