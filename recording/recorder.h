@@ -29,6 +29,9 @@ struct TopicToRecord {
   // The IDL type name and its self-contained IDL (MCAP `omgidl`); an empty name: no schema.
   std::string schema_name;
   std::string schema_text;
+  // The channel's metadata when it is not a DDS topic's (camera_node's frames); empty:
+  // ToMetadata(channel).
+  std::map<std::string, std::string> metadata;
 };
 
 struct RecorderOptions {
@@ -42,6 +45,9 @@ struct RecorderOptions {
   // Tick() writes the open chunk once its first message is this old, so a crash loses at most
   // this much of a slow topic.
   int64_t chunk_max_age_ns = 1'000'000'000;
+  // The writing thread's nice value (Linux sets it per thread; 0: the process's): camera_node's
+  // frames use 10, so that serializing and compressing take only the CPU its frame path leaves.
+  int writer_nice = 0;
 };
 
 // One sample as it came off the wire.
@@ -52,6 +58,11 @@ struct RecordedSample {
   int64_t log_time_ns = 0;       // when it was received
   int64_t publish_time_ns = 0;   // the writer's source stamp
   std::vector<uint8_t> bytes;    // the serialized payload (encapsulation header included)
+  // When set, the payload is made on the writing thread (into `bytes`, just before it is
+  // written), so that serializing costs the offering thread nothing (camera_node's frame path);
+  // `deferred_bytes` is what it counts in the queue meanwhile.
+  std::function<void(std::vector<uint8_t>* bytes)> serialize;
+  uint64_t deferred_bytes = 0;
 };
 
 struct TopicCounts {

@@ -15,8 +15,8 @@ target_compile_definitions(common_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_S
 asparagus_warnings(common_test)
 gtest_discover_tests(common_test)
 
-add_executable(contract_msgs_test common/contract_msgs_test.cc)
-target_link_libraries(contract_msgs_test PRIVATE asparagus_dds GTest::gtest_main)
+add_executable(contract_msgs_test common/contract_msgs_test.cc common/frame_msgs_test.cc)
+target_link_libraries(contract_msgs_test PRIVATE asparagus_dds asparagus_frame_msgs GTest::gtest_main)
 asparagus_warnings(contract_msgs_test)
 gtest_discover_tests(contract_msgs_test)
 
@@ -134,7 +134,7 @@ asparagus_headers(asparagus_sample_messages PUBLIC recording/sample_messages.h)
 asparagus_warnings(asparagus_sample_messages)
 add_executable(recording_integration_test recording/recording_test.cc)
 target_link_libraries(recording_integration_test PRIVATE asparagus_test_support asparagus_recording
-  asparagus_recording_io asparagus_sample_messages GTest::gtest_main)
+  asparagus_recording_io asparagus_sample_messages asparagus_camera_capture GTest::gtest_main)
 target_compile_definitions(recording_integration_test PRIVATE RECORDER_BINARY="$<TARGET_FILE:recorder>"
   REPLAY_BINARY="$<TARGET_FILE:replay>")
 add_dependencies(recording_integration_test recorder replay)

@@ -3,6 +3,10 @@
 // chain of separate OpenCV calls (demosaic, colour conversion, float map, undistort, perspective
 // warp), so their ratio is measured in one run.
 //
+// FramePath: the node's frame path (the shipped LEARNED map and the warp) at the rig's rate, with
+// and without recording the raw frames (camera_node/capture/frame_recording.h), so the cost of
+// recording on the frame thread is measured beside writing none.
+//
 //   camera_bench [--benchmark_repetitions=5 --benchmark_report_aggregates_only=true]
 #include <benchmark/benchmark.h>
 
@@ -10,11 +14,18 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <unistd.h>
+
 #include <Eigen/Core>
+#include <chrono>
+#include <cstdio>
 #include <memory>
+#include <optional>
 #include <random>
+#include <thread>
 
 #include "camera_node/camera_pipeline.h"
+#include "camera_node/capture/frame_recording.h"
 #include "common/config.h"
 
 namespace asparagus::camera {
@@ -46,12 +57,12 @@ GroundGrid BenchRegion() {
 }
 
 // Soil with noise and vertical green stripes, as an RGGB mosaic.
-Frame BenchFrame(int width, int height) {
+Frame BenchFrame(int width, int height, uint32_t seed = 5) {
   Frame f;
   f.camera_id = "cam0";
   f.pixel_format = config::BAYER_RG8;
   f.raw.create(height, width, CV_8UC1);
-  std::mt19937 rng(5);
+  std::mt19937 rng(seed);
   for (int y = 0; y < height; ++y)
     for (int x = 0; x < width; ++x) {
       const bool spear = (x % 97) < 10;
@@ -234,6 +245,59 @@ void WarpBuild(benchmark::State& state) {
 }
 
 #define SIZES Args({2048, 1536})->Args({1280, 1024})->Unit(benchmark::kMillisecond)
+// One frame of the node's loop at 55 Hz: each iteration waits (untimed) for its trigger slot, then
+// times what the frame thread does: queue the frame for the recording (when recording) and
+// turn it into a tile. The recorder's writing thread serializes, compresses and writes to a file
+// in /tmp meanwhile (at nice 10); frames it could not take are counted. Eight frames of different
+// noise in turn, as a camera's frames differ, so compression finds no copy of the last frame.
+void FramePath(benchmark::State& state, std::optional<recording::mcap::Compression> compression) {
+  const int width = static_cast<int>(state.range(0)), height = static_cast<int>(state.range(1));
+  std::vector<Frame> frames;
+  for (uint32_t seed = 0; seed < 8; ++seed) frames.push_back(BenchFrame(width, height, seed));
+  CameraPipeline pipeline(ProbabilityMapper(config::LEARNED, config::MapOptions(), &FieldModel()),
+                          GroundWarp::Build(BenchCalibration(width, height), BenchRegion(), kMapBinning));
+  const std::string path = "/tmp/camera_bench_frames_" + std::to_string(getpid()) + ".mcap";
+  std::unique_ptr<FrameRecorder> recorder;
+  if (compression) {
+    FrameRecorderOptions options;
+    options.compression = *compression;
+    recorder = std::make_unique<FrameRecorder>("cam0", options, path);
+  }
+  GroundTile tile;
+  const auto period = std::chrono::nanoseconds(18'181'818);
+  auto slot = std::chrono::steady_clock::now();
+  int64_t n = 0;
+  double record_s = 0;  // in Record alone
+  for (auto _ : state) {
+    std::this_thread::sleep_until(slot += period);
+    const auto start = std::chrono::steady_clock::now();
+    Frame& frame = frames[static_cast<size_t>(n % 8)];
+    frame.trigger_stamp_ns = ++n * period.count();
+    if (recorder) {
+      recorder->Record(frame);
+      record_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    }
+    pipeline.Process(frame, &tile);
+    benchmark::DoNotOptimize(tile.probability.data);
+    state.SetIterationTime(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  }
+  if (recorder) {
+    recorder->Stop();
+    const FrameRecordingStats stats = recorder->Stats();
+    state.counters["recorded"] = static_cast<double>(stats.recorded);
+    state.counters["dropped"] = static_cast<double>(stats.dropped);
+    state.counters["MB"] = static_cast<double>(stats.bytes_written) / 1e6;
+    state.counters["record_us"] = 1e6 * record_s / static_cast<double>(n);
+    std::remove(path.c_str());
+  }
+}
+
+#define RIG_RATE Args({640, 480})->Args({2048, 1536})->UseManualTime()->Iterations(165)->Unit(benchmark::kMillisecond)
+BENCHMARK_CAPTURE(FramePath, no_recording, std::nullopt)->RIG_RATE;
+BENCHMARK_CAPTURE(FramePath, recording_none, recording::mcap::Compression::kNone)->RIG_RATE;
+BENCHMARK_CAPTURE(FramePath, recording_lz4, recording::mcap::Compression::kLz4)->RIG_RATE;
+BENCHMARK_CAPTURE(FramePath, recording_zstd, recording::mcap::Compression::kZstd)->RIG_RATE;
+
 BENCHMARK_CAPTURE(FrameToTile, chroma, config::CHROMA)->SIZES;
 BENCHMARK_CAPTURE(FrameToTile, learned, config::LEARNED)->SIZES;
 BENCHMARK_CAPTURE(FrameToTile, learned_field, config::LEARNED, true)->SIZES;
