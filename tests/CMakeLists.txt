@@ -103,10 +103,14 @@ add_dependencies(pipeline_test calib_node)
 # The system as several hosts in network namespaces against one host (deploy/run_multihost.sh).
 # One ctest entry for the whole binary: its tests share one rendered bed and one single-host
 # reference run (SetUpTestSuite), which gtest_discover_tests would repeat per test.
-add_executable(multihost_test multihost/multihost_test.cc)
-target_link_libraries(multihost_test PRIVATE protobuf::libprotobuf GTest::gtest_main)
-target_compile_definitions(multihost_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+# How both multi-host tests run deploy/run_multihost.sh.
+add_library(asparagus_multihost_script STATIC multihost/script_run.cc)
+target_compile_definitions(asparagus_multihost_script PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   ASPARAGUS_BUILD_DIR="${PROJECT_BINARY_DIR}")
+asparagus_headers(asparagus_multihost_script PUBLIC multihost/script_run.h)
+asparagus_warnings(asparagus_multihost_script)
+add_executable(multihost_test multihost/multihost_test.cc)
+target_link_libraries(multihost_test PRIVATE asparagus_multihost_script protobuf::libprotobuf GTest::gtest_main)
 add_dependencies(multihost_test sim_render sim_serve sim_odometry camera_node fusion_node tracker_node monitor
   supervisor config_check recorder replay)
 asparagus_warnings(multihost_test)
@@ -116,9 +120,8 @@ set_tests_properties(multihost_test PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)
 # A recorded lockstep run's tiles replayed from another host into fusion and the tracker
 # (run_multihost.sh --record, --replay): the same hypotheses, tracks and targets.
 add_executable(replay_multihost_test multihost/replay_multihost_test.cc)
-target_link_libraries(replay_multihost_test PRIVATE asparagus_mcap asparagus_recording_io GTest::gtest_main)
-target_compile_definitions(replay_multihost_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  ASPARAGUS_BUILD_DIR="${PROJECT_BINARY_DIR}")
+target_link_libraries(replay_multihost_test PRIVATE asparagus_multihost_script asparagus_mcap asparagus_recording_io
+  GTest::gtest_main)
 add_dependencies(replay_multihost_test sim_render sim_serve sim_odometry camera_node fusion_node tracker_node monitor
   supervisor config_check recorder replay)
 asparagus_warnings(replay_multihost_test)

@@ -8,7 +8,6 @@
 #include <gtest/gtest.h>
 #include <google/protobuf/struct.pb.h>
 #include <google/protobuf/util/json_util.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -17,6 +16,9 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
+
+#include "tests/multihost/script_run.h"
 
 namespace {
 
@@ -38,27 +40,14 @@ struct ScriptRun {
   bool has_evaluation = false;
 };
 
-std::string Tail(const std::string& text, size_t lines) {
-  size_t pos = text.size();
-  for (size_t n = 0; n <= lines && pos != std::string::npos && pos > 0; ++n) pos = text.rfind('\n', pos - 1);
-  return pos == std::string::npos ? text : text.substr(pos + 1);
-}
+using asparagus::testing::Tail;
 
 // Runs the script with `options`, its output into `dir`/run.log; parses `dir`/evaluation.json.
 ScriptRun RunScript(const std::string& options, const fs::path& dir) {
-  const std::string command = std::string("bash ") + ASPARAGUS_SOURCE_DIR + "/deploy/run_multihost.sh --build " +
-                              ASPARAGUS_BUILD_DIR + " --out " + dir.string() + " " + options + " 2>&1";
+  asparagus::testing::ScriptOutput script = asparagus::testing::RunMultihostScript(options, dir);
   ScriptRun run;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) {
-    run.output = "popen failed: " + command;
-    return run;
-  }
-  char buffer[4096];
-  while (fgets(buffer, sizeof buffer, pipe) != nullptr) run.output += buffer;
-  const int status = pclose(pipe);
-  run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ofstream(dir.string() + ".log") << command << "\n" << run.output;
+  run.exit_code = script.exit_code;
+  run.output = std::move(script.output);
   const size_t ns = run.output.find("namespaces: ");
   if (ns != std::string::npos) {
     run.namespaces = run.output.substr(ns + 12, run.output.find('*', ns) - ns - 12);

@@ -14,11 +14,9 @@
 // made enough of each to mean something. Small: lab seed 1, 640x480, 2 m, 3 cameras. Needs root
 // (network namespaces).
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -29,37 +27,18 @@
 
 #include "recording/file_io.h"
 #include "recording/mcap.h"
+#include "tests/multihost/script_run.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 using namespace asparagus::recording;
 
-struct ScriptRun {
-  int exit_code = -1;
-  std::string output;
-  double seconds = 0;
-};
+using asparagus::testing::ScriptOutput;
+using asparagus::testing::Tail;
 
-std::string Tail(const std::string& text, size_t lines) {
-  size_t pos = text.size();
-  for (size_t n = 0; n <= lines && pos != std::string::npos && pos > 0; ++n) pos = text.rfind('\n', pos - 1);
-  return pos == std::string::npos ? text : text.substr(pos + 1);
-}
-
-ScriptRun RunScript(const std::string& options, const fs::path& dir) {
-  const std::string command = std::string("bash ") + ASPARAGUS_SOURCE_DIR + "/deploy/run_multihost.sh --build " +
-                              ASPARAGUS_BUILD_DIR + " --out " + dir.string() + " " + options + " 2>&1";
-  ScriptRun run;
-  const auto start = std::chrono::steady_clock::now();
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return run;
-  char buffer[4096];
-  while (fgets(buffer, sizeof buffer, pipe) != nullptr) run.output += buffer;
-  const int status = pclose(pipe);
-  run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::ofstream(dir.string() + ".log") << command << "\n" << run.output;
+ScriptOutput RunScript(const std::string& options, const fs::path& dir) {
+  ScriptOutput run = asparagus::testing::RunMultihostScript(options, dir);
   std::printf("%s: %.1f s\n", dir.filename().c_str(), run.seconds);
   return run;
 }
@@ -107,7 +86,7 @@ class ReplayMultiHostTest : public ::testing::Test {
     common_ = new std::string("--dataset " + (*dir_ / "bed").string() +
                               " --preset lab --seed 1 --resolution 640x480 --length-m 2 --cameras 3 --speed 1.5"
                               " --pace lockstep --timeout-s 120 --domain " + std::to_string(100 + getpid() % 100));
-    const ScriptRun live = RunScript(*common_ + " --single-host --record " + (*dir_ / "live.mcap").string() +
+    const ScriptOutput live = RunScript(*common_ + " --single-host --record " + (*dir_ / "live.mcap").string() +
                                      " --record-frames " + (*dir_ / "frames").string(),
                                      *dir_ / "live");
     live_ok_ = live.exit_code == 0;
@@ -138,7 +117,7 @@ class ReplayMultiHostTest : public ::testing::Test {
   }
   // Replays with `options` (the live run's recording added) and reads the outputs recorded.
   static Payloads Replay(const std::string& options, const std::string& name) {
-    const ScriptRun replayed =
+    const ScriptOutput replayed =
         RunScript(*common_ + " --replay " + (*dir_ / "live.mcap").string() + " " + options, *dir_ / name);
     EXPECT_EQ(replayed.exit_code, 0) << Tail(replayed.output, 60);
     if (replayed.exit_code != 0) return {};
