@@ -7,6 +7,7 @@
 
 #include "common/frame_decode.h"
 #include "common/frame_msgs.h"
+#include "common/log.h"
 #include "idl/idl_schemas.h"
 #include "recording/file_io.h"
 
@@ -138,9 +139,26 @@ RecordingReplay::RecordingReplay(const config::Camera& camera, const std::string
   Open();
 }
 
+mcap::Summary RecordingReplay::ReadOrRecoverSummary() {
+  try {
+    return mcap::ReadSummary(*source_);
+  } catch (const mcap::FormatError& incomplete) {
+    // Cut short (a camera node killed, a full disk): its complete chunks are frames recorded.
+    std::optional<mcap::FormatError> stopped;
+    mcap::Summary summary = mcap::RecoverSummary(*source_, &stopped);
+    if (summary.chunks.empty()) throw incomplete;
+    const std::string note = "cut short (" + std::string(stopped ? stopped->what() : incomplete.what()) +
+                             "): replaying its " + std::to_string(summary.chunks.size()) + " complete chunks";
+    LogWarn("capture", name_, ": ", note);
+    std::lock_guard<std::mutex> lock(mutex_);
+    status_.last_error = name_ + ": " + note;
+    return summary;
+  }
+}
+
 void RecordingReplay::Open() {
   try {
-    summary_ = mcap::ReadSummary(*source_);
+    summary_ = ReadOrRecoverSummary();
     channel_ = FindFrameChannel(summary_, camera_.id());
     status_.state = CaptureState::kStreaming;
   } catch (const std::exception& e) {

@@ -85,9 +85,11 @@ Frame DecodeRecordedFrame(const config::Camera& camera, const uint8_t* data, siz
 // index. Pacing: `realtime`, frame i is handed out (stamp_i - stamp_0) after the first (as
 // DatasetReplay); `lockstep`, a frame goes out only once Release has been called with its stamp
 // or a later one (the trigger source announced that trigger); neither: as fast as Next is called.
-// A file that is not MCAP, cut short or corrupt (at opening or at a chunk), without this
-// camera's channel, or a frame DecodeRecordedFrame refuses makes the state kFailed, with
-// last_error naming the file, the offset where known, and the reason. Never throws.
+// A file cut short (its writer killed, a full disk) gives the frames of its complete chunks, and
+// last_error says so. A file that is not MCAP, cut short before its first chunk, corrupt (at
+// opening or at a chunk), without this camera's channel, or a frame DecodeRecordedFrame refuses
+// makes the state kFailed, with last_error naming the file, the offset where known, and the
+// reason. Never throws.
 class RecordingReplay : public FrameSource {
  public:
   RecordingReplay(const config::Camera& camera, std::string name, std::unique_ptr<recording::mcap::ByteSource> source,
@@ -107,6 +109,8 @@ class RecordingReplay : public FrameSource {
     std::vector<uint8_t> bytes;
   };
   void Open();
+  // The file's summary, or for a file cut short that of its complete chunks (said in last_error).
+  recording::mcap::Summary ReadOrRecoverSummary();
   void Fail(const std::string& reason);
   // Reads the next chunk's frames of the channel into pending_; false at the end.
   bool ReadChunk();

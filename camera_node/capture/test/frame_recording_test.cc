@@ -1,8 +1,8 @@
 // camera_node/capture/frame_recording.h without files: frames recorded into memory come back from
-// the recording as they went in; a full "disk" stops the recording with a readable file; a
-// truncated, corrupt or foreign recording, another camera's, or a frame that is not the camera's
-// configuration is a kFailed source naming the file and the reason; in lockstep a frame waits
-// for its trigger.
+// the recording as they went in; a full "disk" stops the recording with a readable file; a file
+// cut short gives its complete chunks' frames; a corrupt or foreign recording, one cut short before
+// its first chunk, another camera's, or a frame that is not the camera's configuration is a
+// kFailed source naming the file and the reason; in lockstep a frame waits for its trigger.
 #include "camera_node/capture/frame_recording.h"
 
 #include <gtest/gtest.h>
@@ -162,17 +162,30 @@ std::string Failure(const config::Camera& camera, const std::vector<uint8_t>& by
   return s.last_error;
 }
 
-TEST(FrameRecordingTest, ATruncatedCorruptOrForeignFileFailsTheSourceNamingTheFileAndReason) {
+TEST(FrameRecordingTest, AFileCutShortGivesItsCompleteChunksAndABadOneFailsNamingTheFileAndReason) {
   const config::Camera camera = Camera();
   FrameRecorderOptions options;
   options.compression = mcap::Compression::kNone;  // a changed byte is then a CRC mismatch
   options.chunk_size_bytes = 10'000;
   const std::vector<uint8_t> bytes = Record("cam0", RandomFrames(camera, 12), options);
   ASSERT_EQ(Failure(camera, bytes), "");
-  // Cut short anywhere: the footer is missing (the source reads complete files only).
-  for (size_t n : {size_t{0}, size_t{7}, bytes.size() / 2, bytes.size() - 1}) {
+  // Cut short before its first chunk: nothing to replay, named by offset.
+  for (size_t n : {size_t{0}, size_t{7}}) {
     const std::string why = Failure(camera, std::vector<uint8_t>(bytes.begin(), bytes.begin() + static_cast<long>(n)));
     EXPECT_NE(why.find("offset"), std::string::npos) << n << ": " << why;
+  }
+  // Cut short later (a camera node killed, a full disk): the frames of its complete chunks, said.
+  for (size_t n : {bytes.size() / 2, bytes.size() - 1}) {
+    auto replay = Replay(camera, std::vector<uint8_t>(bytes.begin(), bytes.begin() + static_cast<long>(n)));
+    const size_t frames = TakeAll(*replay).size();
+    EXPECT_EQ(replay->Status().state, CaptureState::kFinished) << n;
+    EXPECT_NE(replay->Status().last_error.find("rec.mcap: cut short ("), std::string::npos) << replay->Status().last_error;
+    if (n == bytes.size() - 1) {
+      EXPECT_EQ(frames, 12u) << "every chunk is complete";
+    } else {
+      EXPECT_GT(frames, 0u);
+      EXPECT_LT(frames, 12u);
+    }
   }
   // A byte of a chunk's frames changed: that chunk's CRC, when its frames are read.
   std::vector<uint8_t> corrupt = bytes;
