@@ -176,7 +176,8 @@ TEST(FrameRecordingTest, AFileCutShortGivesItsCompleteChunksAndABadOneFailsNamin
   }
   // Cut short later (a camera node killed, a full disk): the frames of its complete chunks, said.
   for (size_t n : {bytes.size() / 2, bytes.size() - 1}) {
-    auto replay = Replay(camera, std::vector<uint8_t>(bytes.begin(), bytes.begin() + static_cast<long>(n)));
+    const std::vector<uint8_t> cut(bytes.begin(), bytes.begin() + static_cast<long>(n));  // the source reads it
+    auto replay = Replay(camera, cut);
     const size_t frames = TakeAll(*replay).size();
     EXPECT_EQ(replay->Status().state, CaptureState::kFinished) << n;
     EXPECT_NE(replay->Status().last_error.find("rec.mcap: cut short ("), std::string::npos) << replay->Status().last_error;
