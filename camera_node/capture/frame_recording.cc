@@ -160,6 +160,8 @@ void RecordingReplay::Open() {
   try {
     summary_ = ReadOrRecoverSummary();
     channel_ = FindFrameChannel(summary_, camera_.id());
+    chunks_ = std::move(summary_.chunks);  // summary_ is then handed one chunk at a time
+    summary_.chunks.clear();
     status_.state = CaptureState::kStreaming;
   } catch (const std::exception& e) {
     Fail(e.what());
@@ -185,12 +187,11 @@ void RecordingReplay::Release(TimeNs stamp_ns) {
 }
 
 bool RecordingReplay::ReadChunk() {
-  while (pending_.empty() && next_chunk_ < summary_.chunks.size()) {
-    mcap::Summary one = summary_;
-    one.chunks = {summary_.chunks[next_chunk_++]};
+  while (pending_.empty() && next_chunk_ < chunks_.size()) {
+    summary_.chunks.assign(1, chunks_[next_chunk_++]);
     mcap::MessageQuery query;
     query.channels = {channel_};
-    mcap::ReadMessages(*source_, one, query, [&](const mcap::Message& m) {
+    mcap::ReadMessages(*source_, summary_, query, [&](const mcap::Message& m) {
       pending_.push_back({static_cast<TimeNs>(m.log_time_ns), std::vector<uint8_t>(m.data, m.data + m.size)});
       return true;
     });

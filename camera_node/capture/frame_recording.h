@@ -120,7 +120,8 @@ class RecordingReplay : public FrameSource {
   const std::string name_;
   const bool realtime_, lockstep_;
   std::unique_ptr<recording::mcap::ByteSource> source_;
-  recording::mcap::Summary summary_;
+  recording::mcap::Summary summary_;            // its chunks: the one being read
+  std::vector<recording::mcap::ChunkIndex> chunks_;  // every chunk, in file order
   uint16_t channel_ = 0;
   size_t next_chunk_ = 0;
   std::deque<Recorded> pending_;
