@@ -196,9 +196,10 @@ int Run(const std::string& config_path) {
     if (frame) {
       const TimeNs t0 = MonotonicNow();
       capture_ms.Add(ToSeconds(WallClockNow() - frame->trigger_stamp_ns) * 1e3);
-      // The frame as captured, before any processing (its cost counts in map_warp_ms).
+      // The frame as captured, before any processing (its cost counts in process_ms only).
       if (frame_recorder) frame_recorder->Record(*frame);
       try {
+        const TimeNs map_start = MonotonicNow();
         pipeline.Process(*frame, &tile);
         const TimeNs mapped = MonotonicNow();
         ToMsg(tile, &tile_msg);
@@ -206,7 +207,7 @@ int Run(const std::string& config_path) {
         ++published;
         ++window_frames;
         const TimeNs t1 = MonotonicNow();
-        map_warp_ms.Add(ToSeconds(mapped - t0) * 1e3);
+        map_warp_ms.Add(ToSeconds(mapped - map_start) * 1e3);
         publish_ms.Add(ToSeconds(t1 - mapped) * 1e3);
         process_ms.Add(ToSeconds(t1 - t0) * 1e3);
         latency_ms.Add(ToSeconds(WallClockNow() - frame->trigger_stamp_ns) * 1e3);
