@@ -19,6 +19,8 @@ asparagus_fuzzer(calib_state_fuzzer asparagus_calib)
 target_compile_definitions(calib_state_fuzzer PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_fuzzer(gige_frame_fuzzer asparagus_camera)
 target_compile_definitions(gige_frame_fuzzer PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+asparagus_fuzzer(frame_recording_fuzzer asparagus_camera asparagus_camera_capture asparagus_mcap)
+target_compile_definitions(frame_recording_fuzzer PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # What a node does with a received sample (message_decoding.h), for msg_fuzzer, ground_tile_fuzzer
 # and the seed writer.
@@ -33,7 +35,7 @@ asparagus_fuzzer(ground_tile_fuzzer asparagus_fuzz_messages)
 
 # Writes the binary seeds of corpus/ (not a fuzzer).
 add_executable(seed_writer seed_writer.cc)
-target_link_libraries(seed_writer PRIVATE asparagus_fuzz_messages asparagus_mcap)
+target_link_libraries(seed_writer PRIVATE asparagus_fuzz_messages asparagus_mcap asparagus_camera_capture asparagus_frame_msgs)
 target_compile_definitions(seed_writer PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(seed_writer)
 

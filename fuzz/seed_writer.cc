@@ -1,7 +1,9 @@
 // Writes the binary seeds of fuzz/corpus/: for msg_fuzzer and ground_tile_fuzzer one valid sample
 // of each topic, made with the converters from contracts that pass the shipped configuration's
 // checks, serialized as Fast DDS sends it; for mcap_fuzzer small recordings by our writer; for
-// calib_state_fuzzer a state file as calib_node persists it. The other seeds are written by hand.
+// calib_state_fuzzer a state file as calib_node persists it; for frame_recording_fuzzer frame
+// recordings as camera_node writes them and one recorded frame message. The other seeds are
+// written by hand.
 //   build/fuzz/bin/seed_writer fuzz/corpus
 #include <fastdds/rtps/common/SerializedPayload.h>
 
@@ -11,8 +13,10 @@
 #include <string>
 
 #include "calib_node/calibration.h"
+#include "camera_node/capture/frame_recording.h"
 #include "common/contract_msgs.h"
 #include "common/feature_msgs.h"
+#include "common/frame_msgs.h"
 #include "common/msg_conversions.h"
 #include "common/rig.h"
 #include "common/topics.h"
@@ -126,6 +130,33 @@ void WriteMcap(const fs::path& dir) {
   }
 }
 
+// frame_recording_fuzzer's camera (cam0, 16 x 12 BayerRG8): recordings of 6 frames, one per
+// compression, a chunk every 2 frames, and one frame's message.
+void WriteFrameRecordings(const fs::path& dir) {
+  namespace mcap = recording::mcap;
+  fs::create_directories(dir);
+  Frame frame;
+  frame.camera_id = "cam0";
+  frame.pixel_format = config::BAYER_RG8;
+  frame.raw = cv::Mat(12, 16, CV_8UC1);
+  for (mcap::Compression c : {mcap::Compression::kNone, mcap::Compression::kLz4, mcap::Compression::kZstd}) {
+    camera::FrameRecorderOptions o;
+    o.compression = c;
+    o.chunk_size_bytes = 2 * 16 * 12;
+    camera::FrameRecorder recorder("cam0", o, (dir / ("frames_" + std::string(mcap::CompressionOption(c)) + ".mcap")).string());
+    for (int i = 0; i < 6; ++i) {
+      frame.trigger_stamp_ns = 1'700'000'000'000'000'000 + i * 18'000'000;
+      frame.frame_index = i;
+      frame.raw = cv::Mat(12, 16, CV_8UC1, cv::Scalar(40 * i));  // a new image: the recorder holds the pixels
+      recorder.Record(frame);
+    }
+    recorder.Stop();
+  }
+  std::vector<uint8_t> bytes;
+  SerializeFrame(frame, &bytes);
+  std::ofstream(dir / "frame.cdr", std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -168,6 +199,7 @@ int main(int argc, char** argv) {
   progress.outputs(10);
   Write<topics::Progress>(msgs, "progress.cdr", progress, true);
   WriteMcap(top / "mcap_fuzzer");
+  WriteFrameRecordings(top / "frame_recording_fuzzer");
   calib::Calibration state = calib::NominalCalibration(rig);
   state.version = 3;
   fs::create_directories(top / "calib_state_fuzzer");
