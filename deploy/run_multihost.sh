@@ -45,6 +45,7 @@ replay=""
 record_frames=""
 replay_frames=""
 replay_topics=""
+loss_percent=0
 
 usage() {
   cat <<USAGE
@@ -80,6 +81,9 @@ usage: deploy/run_multihost.sh [options]
   --replay-frames DIR   with --replay: camera nodes on the camera hosts take their frames from
                         DIR/<camera id>.mcap (rig.proto RecordingSource) and are fed the
                         recording's triggers; their tiles go to outputs.mcap too
+  --loss-percent P      the switch drops P % of the IPv4 packets it forwards between hosts (every
+                        Ethernet frame alike, 0-100 in steps of 0.1; nftables, Debian's nftables);
+                        the count dropped goes to logs/loss.txt. Not with --single-host
   --out DIR             configs per host, logs, summary.txt, evaluation.json, bed.png
                         (default out/multihost)
 USAGE
@@ -107,6 +111,7 @@ while [ $# -gt 0 ]; do
     --replay-topics) replay_topics=$2; shift 2 ;;
     --record-frames) record_frames=$2; shift 2 ;;
     --replay-frames) replay_frames=$2; shift 2 ;;
+    --loss-percent) loss_percent=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
     --help|-h) usage; exit 0 ;;
     *) usage >&2; die "unknown option $1" ;;
@@ -116,6 +121,11 @@ case "$resolution" in *x*) ;; *) die "--resolution must be WxH, got '$resolution
 case "$discovery" in multicast|server) ;; *) die "--discovery must be multicast or server, got '$discovery'" ;; esac
 case "$pace" in realtime|lockstep) ;; *) die "--pace must be realtime or lockstep, got '$pace'" ;; esac
 case "$cameras" in [1-9]|[1-8][0-9]) ;; *) die "--cameras must be 1..89, got '$cameras'" ;; esac
+[[ "$loss_percent" =~ ^[0-9]{1,3}(\.[0-9])?$ ]] || die "--loss-percent must be 0-100 in steps of 0.1, got '$loss_percent'"
+loss_permille=$((10#${loss_percent%.*} * 10 + 10#$([[ "$loss_percent" == *.* ]] && echo "${loss_percent#*.}" || echo 0)))
+[ "$loss_permille" -le 1000 ] || die "--loss-percent must be 0-100, got '$loss_percent'"
+[ "$loss_permille" -eq 0 ] || [ "$single_host" -eq 0 ] || die "--loss-percent needs the hosts' network (not --single-host)"
+command -v nft >/dev/null || [ "$loss_permille" -eq 0 ] || die "--loss-percent needs nft (apt-get install nftables)"
 if [ -n "$replay" ]; then
   [ "$pace" = lockstep ] || die "--replay needs --pace lockstep"
   [ -z "$record" ] || die "--replay and --record do not go together (the replay records the outputs)"
@@ -191,6 +201,7 @@ cleanup() {
   # bridge and addresses go with them.
   for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
   for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null || true; done
+  [ "$loss_permille" -eq 0 ] || ip netns exec "$ns_switch" nft list table bridge loss > "$out/logs/loss.txt" 2>&1 || true
   for ns in "${namespaces[@]}"; do ip netns del "$ns" 2>/dev/null || true; done
   # On kernels where net.core.[rw]mem_max are not per namespace, raising them inside changed this
   # namespace's values: put them back.
@@ -239,6 +250,17 @@ else
   add_ns "$ns_switch"
   ip -n "$ns_switch" link add br0 type bridge
   ip -n "$ns_switch" link set br0 up
+  # A noisy network: the switch drops a share of the frames it forwards, each by chance.
+  if [ "$loss_permille" -gt 0 ]; then
+    ip netns exec "$ns_switch" nft -f - <<NFT
+table bridge loss {
+  chain forward {
+    type filter hook forward priority 0;
+    ether type ip numgen random mod 1000 < $loss_permille counter drop
+  }
+}
+NFT
+  fi
   add_ns "$ns_cameras"
   add_ns "$ns_central"
   veth "$ns_central" eth0 "$ns_switch" p-central
