@@ -19,6 +19,7 @@ packages=(
   cyclonedds-dev cyclonedds-tools
   chromium
   iproute2 util-linux procps
+  nftables  # packet loss between the hosts (run_multihost.sh --loss-percent)
   faketime  # a wall-clock step in front of a node (tests/deploy/clock_jump_test.cc)
   systemd  # systemd-analyze verify of deploy/systemd (tests/deploy/systemd_units_test.sh)
 )
