@@ -139,16 +139,29 @@ void PublishLockstep(const std::vector<OdometrySample>& samples, dds::Participan
   }
 }
 
+// The poses on the served timeline: `sim_serve --rate-hz` serves the frames at another rate than
+// they were rendered at, so on the wall clock the rig moves that much slower (or faster), and so
+// must its odometry. Without it, at half the rate the odometry said twice the speed the frames
+// showed, for the first half of each lap only.
+std::vector<std::pair<TimeNs, Pose3>> OnSchedule(std::vector<std::pair<TimeNs, Pose3>> poses,
+                                                 const TriggerSchedule& schedule) {
+  const TimeNs t0 = poses.front().first;
+  const double rendered_period_ns = static_cast<double>(poses.back().first - t0) / static_cast<double>(poses.size() - 1);
+  const double scale = static_cast<double>(schedule.period_ns) / rendered_period_ns;
+  for (auto& [stamp, pose] : poses) stamp = t0 + std::llround(static_cast<double>(stamp - t0) * scale);
+  return poses;
+}
+
 int Run(const Args& args) {
   const Dataset dataset = ReadDataset(args.dataset);
   std::vector<std::pair<TimeNs, Pose3>> poses;
   for (const DatasetRow& r : dataset.rows) poses.emplace_back(r.trigger_stamp_ns, r.T_field_rig);
-  const std::vector<OdometrySample> samples = SimulateOdometry(poses, args.model);
+  if (poses.size() < 2) throw std::runtime_error(args.dataset + ": odometry needs at least two frames");
   dds::LoadProfiles(args.profiles);
   dds::Participant participant(args.domain, "sim_odometry");
   dds::Writer<topics::Odometry> writer(participant);
   if (args.lockstep) {
-    PublishLockstep(samples, participant, writer);
+    PublishLockstep(SimulateOdometry(poses, args.model), participant, writer);
     return 0;
   }
   std::optional<TriggerSchedule> schedule;
@@ -156,7 +169,9 @@ int Run(const Args& args) {
     schedule = ReadTriggerSchedule(args.stamps);
     if (!schedule) WaitForShutdown(std::chrono::milliseconds(20));
   }
-  if (schedule) PublishRealtime(samples, *schedule, poses.front().first, writer);
+  if (schedule) {
+    PublishRealtime(SimulateOdometry(OnSchedule(poses, *schedule), args.model), *schedule, poses.front().first, writer);
+  }
   return 0;
 }
 
