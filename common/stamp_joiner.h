@@ -122,6 +122,13 @@ class StampJoiner {
     if (last_expired != pending_.end()) EmitUpTo(last_expired->first, ready);
   }
 
+  // REALTIME: a new wait for the instants pending and those to come (> 0; fusion's adapts it).
+  void set_wait_ns(TimeNs wait_ns) {
+    if (wait_ns <= 0) throw std::invalid_argument("StampJoiner::set_wait_ns: the wait must be > 0");
+    options_.wait_ns = wait_ns;
+  }
+  TimeNs wait_ns() const { return options_.wait_ns; }
+
   size_t pending() const { return pending_.size(); }
   uint64_t complete() const { return complete_; }
   uint64_t incomplete() const { return incomplete_; }

@@ -342,8 +342,6 @@ node_config() {  # node_config NODE HOST_DIR [camera id]: writes HOST_DIR/NODE[-
     -e "s|^diagnostics_rate_hz: .*|diagnostics_rate_hz: 2|" "$top/deploy/config/$1.pbtxt" > "$dst"
   [ "$pace" = realtime ] || echo "pacing: LOCKSTEP" >> "$dst"
   case "$1" in
-    fusion_node)  # the "hosts" share this machine's two cores: wait as long as the single-host main job
-      sed -i "s|^sync_wait_s: .*|sync_wait_s: 0.05|" "$dst" ;;
     tracker_node)
       echo "odometry_node: \"sim_odometry\"" >> "$dst" ;;
     camera_node)

@@ -140,10 +140,6 @@ sed -e "s|^rig_file: .*|rig_file: \"rig.pbtxt\"|" -e "s|^dds {.*|dds { domain_id
   -e "s|^diagnostics_rate_hz: .*|diagnostics_rate_hz: 2|" -e "s|^state_file: .*|state_file: \"$calib_state\"|" \
   -e "s|^solve_rate_hz: .*|solve_rate_hz: 2|" "$top/deploy/config/calib_node.pbtxt" > "$cfg/calib_node.pbtxt"
 [ -z "$calib_baseline" ] || sed -i "s|^solve {|solve {\n  baseline_m: $calib_baseline|" "$cfg/calib_node.pbtxt"
-# Three camera processes share this machine's cores with the rest: their tiles come later than
-# from camera computers, and a 20 ms wait fused a third of the instants without one (measured:
-# 27-42 of 86-132 degraded at 0.02 s, 17-18 of 117-136 at 0.05 s, latency no worse).
-sed -i "s|^sync_wait_s: .*|sync_wait_s: 0.05|" "$cfg/fusion_node.pbtxt"
 # Lockstep: every node waits for every input of every instant (deploy/README.md, "Pacing").
 if [ "$pace" = lockstep ]; then
   for f in "$cfg"/fusion_node.pbtxt "$cfg"/tracker_node.pbtxt "$cfg"/calib_node.pbtxt; do echo "pacing: LOCKSTEP" >> "$f"; done

@@ -1,5 +1,6 @@
 #include "fusion_node/tile_sync.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -36,6 +37,35 @@ TileSynchroniser::TileSynchroniser(SyncOptions options)
     throw std::invalid_argument("SyncOptions: the region must have a positive size and resolution");
   }
   calibration_versions_.assign(options_.camera_ids.size(), std::set<uint32_t>{0});
+  if (const auto& a = options_.adaptive_wait) {
+    if (!(a->min_ns > 0 && a->min_ns <= options_.sync_wait_ns)) {
+      throw std::invalid_argument("AdaptiveWait: min_ns must be > 0 and <= sync_wait_ns");
+    }
+    if (a->margin_ns < 0) throw std::invalid_argument("AdaptiveWait: margin_ns must be >= 0");
+    if (!(a->quantile > 0 && a->quantile <= 1)) throw std::invalid_argument("AdaptiveWait: quantile must be in (0, 1]");
+    if (a->window_tiles < 1) throw std::invalid_argument("AdaptiveWait: window_tiles must be >= 1");
+  }
+}
+
+void TileSynchroniser::Adapt(TimeNs stamp_ns, TimeNs now_ns, JoinAdded added) {
+  const AdaptiveWait& a = *options_.adaptive_wait;
+  const auto [first, is_first] = first_tile_ns_.try_emplace(stamp_ns, now_ns);
+  if (is_first) {
+    if (added != JoinAdded::kAccepted) first_tile_ns_.erase(first);
+    // Enough instants to find the first tile of any tile that can still come.
+    while (first_tile_ns_.size() > 4 * static_cast<size_t>(options_.max_pending) + 4) {
+      first_tile_ns_.erase(first_tile_ns_.begin());
+    }
+    return;
+  }
+  if (added != JoinAdded::kAccepted && added != JoinAdded::kLate) return;
+  delays_ns_.push_back(now_ns - first->second);
+  if (static_cast<int>(delays_ns_.size()) > a.window_tiles) delays_ns_.pop_front();
+  if (static_cast<int>(delays_ns_.size()) < a.window_tiles) return;
+  std::vector<TimeNs> sorted(delays_ns_.begin(), delays_ns_.end());
+  const size_t k = std::min(sorted.size() - 1, static_cast<size_t>(std::ceil(a.quantile * sorted.size())) - 1);
+  std::nth_element(sorted.begin(), sorted.begin() + k, sorted.end());
+  joiner_.set_wait_ns(std::clamp(sorted[k] + a.margin_ns, a.min_ns, options_.sync_wait_ns));
 }
 
 void TileSynchroniser::AcceptCalibrationVersion(const std::string& camera_id, uint32_t version) {
@@ -121,7 +151,9 @@ std::vector<Instant> TileSynchroniser::Add(GroundTile tile, TimeNs now_ns) {
   if (!Check(tile, &camera)) return {};
   const std::string who = "tile of camera '" + tile.camera_id + "' at " + std::to_string(tile.trigger_stamp_ns) + " ns: ";
   const TimeNs stamp = tile.trigger_stamp_ns;
-  switch (joiner_.Add(camera, stamp, std::move(tile), now_ns, &ready)) {
+  const JoinAdded added = joiner_.Add(camera, stamp, std::move(tile), now_ns, &ready);
+  if (options_.adaptive_wait && options_.pacing == config::REALTIME) Adapt(stamp, now_ns, added);
+  switch (added) {
     case JoinAdded::kAccepted: ++counters_.accepted; break;
     case JoinAdded::kLate: Drop(counters_.late, who + "its instant was already fused"); break;
     case JoinAdded::kDuplicate: Drop(counters_.duplicate, who + "duplicate"); break;

@@ -3,6 +3,9 @@
 // clock in, so replays give the same instants.
 #pragma once
 
+#include <deque>
+#include <map>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -11,6 +14,17 @@
 #include "fusion_node/fusion_types.h"
 
 namespace asparagus::fusion {
+
+// REALTIME: the wait follows the tiles' arrival spread (fusion_node_config.proto
+// SyncWaitAdaptation): the `quantile` of the delays of the last `window_tiles` tiles after their
+// instant's first tile (tiles that came after their instant went on included), plus `margin_ns`,
+// within [min_ns, SyncOptions::sync_wait_ns]. sync_wait_ns until the window is full.
+struct AdaptiveWait {
+  TimeNs min_ns = 2'000'000;     // > 0, <= sync_wait_ns
+  TimeNs margin_ns = 1'000'000;  // >= 0
+  double quantile = 1.0;         // (0, 1]
+  int window_tiles = 256;        // >= 1
+};
 
 struct SyncOptions {
   // The rig's cameras, in the order instants list their tiles; non-empty, unique.
@@ -23,6 +37,8 @@ struct SyncOptions {
   // source announced).
   config::Pacing pacing = config::REALTIME;
   TimeNs sync_wait_ns = 20'000'000;
+  // REALTIME: the wait adapts, sync_wait_ns its bound; nullopt: always sync_wait_ns.
+  std::optional<AdaptiveWait> adaptive_wait;
   // Instants held at once; the oldest is fused (degraded) when one more begins. >= 1.
   int max_pending = 8;
 };
@@ -51,15 +67,22 @@ class TileSynchroniser {
   // The reason the last tile was dropped (empty if none was), for throttled logging.
   const std::string& last_problem() const { return last_problem_; }
   size_t pending() const { return joiner_.pending(); }
+  // REALTIME: how long an instant now waits for its tiles after the first, ns.
+  TimeNs wait_ns() const { return joiner_.wait_ns(); }
 
  private:
   bool Check(const GroundTile& tile, int* camera);
+  // A tile of instant `stamp_ns` came at `now_ns` (`added`: the joiner's answer): its delay after
+  // the instant's first tile joins the window, and the wait follows.
+  void Adapt(TimeNs stamp_ns, TimeNs now_ns, JoinAdded added);
   std::vector<Instant> ToInstants(StampJoiner<GroundTile>::Ready joined);
   void Drop(uint64_t& counter, std::string reason);
 
   SyncOptions options_;
   StampJoiner<GroundTile> joiner_;
   std::vector<std::set<uint32_t>> calibration_versions_;
+  std::map<TimeNs, TimeNs> first_tile_ns_;  // of the recent instants, by stamp
+  std::deque<TimeNs> delays_ns_;            // the window, oldest first
   SyncCounters counters_;
   std::string last_problem_;
 };

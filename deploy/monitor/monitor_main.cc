@@ -505,8 +505,10 @@ int Run(const Args& args) {
       s << ", calibration v" << Figure(o, name, "calibration_version") << CpuPer(o, name, "tiles_published", "tile");
     } else if (name == "fusion_node") {
       s << ": instants " << Figure(o, name, "instants") << " (degraded " << Figure(o, name, "instants_degraded")
-        << "), tiles dropped " << Figure(o, name, "tiles_dropped") << ", fuse p50 " << Figure(o, name, "fuse_ms_p50")
-        << " ms / p99 " << Figure(o, name, "fuse_ms_p99") << " ms" << CpuPer(o, name, "instants", "instant");
+        << "), tiles dropped " << Figure(o, name, "tiles_dropped") << " (late " << Figure(o, name, "tiles_late") << ")";
+      if (!schedule->lockstep) s << ", wait " << Figure(o, name, "sync_wait_ms") << " ms";
+      s << ", fuse p50 " << Figure(o, name, "fuse_ms_p50") << " ms / p99 " << Figure(o, name, "fuse_ms_p99") << " ms"
+        << CpuPer(o, name, "instants", "instant");
     } else if (name == "tracker_node") {
       s << ": steps " << Figure(o, name, "steps") << " (" << Figure(o, name, "steps_with_image")
         << " with image), targets " << Figure(o, name, "targets") << ", step p50 " << Figure(o, name, "step_ms_p50")

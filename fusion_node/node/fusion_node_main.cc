@@ -59,6 +59,11 @@ SyncOptions ToSyncOptions(const config::FusionNodeConfig& config, const config::
   o.region = ToTileGrid(rig.ground_region());
   o.pacing = config.pacing();
   o.sync_wait_ns = FromSeconds(config.sync_wait_s());
+  if (config.has_adaptive_wait()) {
+    const config::SyncWaitAdaptation& a = config.adaptive_wait();
+    o.adaptive_wait = AdaptiveWait{FromSeconds(a.min_s()), FromSeconds(a.margin_s()), a.quantile(),
+                                   static_cast<int>(a.window_tiles())};
+  }
   o.max_pending = static_cast<int>(config.max_pending_instants());
   return o;
 }
@@ -85,7 +90,8 @@ struct Figures {
   }
 };
 
-void PublishDiagnostics(const SyncCounters& c, Figures& f, dds::DiagnosticsPublisher& diagnostics) {
+void PublishDiagnostics(const TileSynchroniser& sync, Figures& f, dds::DiagnosticsPublisher& diagnostics) {
+  const SyncCounters& c = sync.counters();
   dds::DiagnosticValues v;
   v.Add("instants", f.instants)
       .Add("instants_degraded", c.instants_degraded)
@@ -101,6 +107,7 @@ void PublishDiagnostics(const SyncCounters& c, Figures& f, dds::DiagnosticsPubli
       .Add("tiles_unknown_calibration", c.unknown_calibration)
       .Add("tile_transfer_ms", f.tile_transfer_ms)
       .Add("wait_ms", f.wait_ms)
+      .Add("sync_wait_ms", ToSeconds(sync.wait_ns()) * 1e3)
       .Add("fuse_ms", f.fuse_ms)
       .Add("trigger_to_hypotheses_ms", f.trigger_to_hypotheses_ms);
   const bool is_degraded = f.degraded > 0 && !f.last_missing.empty() && c.instants_degraded > 0;
@@ -203,7 +210,7 @@ int Run(const std::string& config_path) {
     const TimeNs now = MonotonicNow();
     if (now < next_diagnostics) continue;
     next_diagnostics = now + diagnostics_period;
-    PublishDiagnostics(sync.counters(), figures, diagnostics);
+    PublishDiagnostics(sync, figures, diagnostics);
   }
   return 0;
 }

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <limits>
 
 namespace asparagus::fusion {
@@ -165,6 +166,68 @@ TEST_F(TileSyncTest, MalformedTilesAreDroppedAndCounted) {
   EXPECT_EQ(sync.pending(), 1u);
 }
 
+// Instants stamped 1000, 1001, ... 100 ms apart; cam0's tile first, cam1's `cam1_delay` later,
+// cam2's `cam2_delay` later. The synchroniser is polled before each tile, as the node does.
+void Feed(TileSynchroniser& sync, const std::function<GroundTile(const std::string&, TimeNs)>& tile, int instants,
+          TimeNs cam1_delay, TimeNs cam2_delay, TimeNs* now, TimeNs* stamp) {
+  for (int i = 0; i < instants; ++i, *now += 100 * kMs, ++*stamp) {
+    for (const auto& [camera, delay] : {std::pair{"cam0", TimeNs{0}}, {"cam1", cam1_delay}, {"cam2", cam2_delay}}) {
+      sync.Poll(*now + delay);
+      sync.Add(tile(camera, *stamp), *now + delay);
+    }
+    sync.Poll(*now + 99 * kMs);
+  }
+}
+
+// Issue 34: the wait follows the tiles' spread: with tiles 1-3 ms after the first, a lost tile
+// holds its instant 3 ms + the margin, not the 10 ms bound; when tiles come 30 ms apart, the wait
+// grows to the bound, counting the tiles that came after their instant went on.
+TEST_F(TileSyncTest, TheWaitFollowsTheTilesArrivalSpreadWithinItsBounds) {
+  options_.adaptive_wait = AdaptiveWait{2 * kMs, 1 * kMs, 1.0, 8};
+  TileSynchroniser sync(options_);
+  const auto tile = [this](const std::string& c, TimeNs s) { return Tile(c, s); };
+  TimeNs now = 0, stamp = 1000;
+  EXPECT_EQ(sync.wait_ns(), 10 * kMs);
+  Feed(sync, tile, 3, 1 * kMs, 3 * kMs, &now, &stamp);  // 6 delays: the window is not full
+  EXPECT_EQ(sync.wait_ns(), 10 * kMs);
+  Feed(sync, tile, 1, 1 * kMs, 3 * kMs, &now, &stamp);
+  EXPECT_EQ(sync.wait_ns(), 4 * kMs);  // the largest delay, 3 ms, + 1 ms
+  // cam2's tile is lost: the instant goes on 4 ms after cam0's tile.
+  sync.Add(Tile("cam0", stamp), now);
+  sync.Add(Tile("cam1", stamp), now + 1 * kMs);
+  EXPECT_TRUE(sync.Poll(now + 4 * kMs - 1).empty());
+  ASSERT_EQ(sync.Poll(now + 4 * kMs).size(), 1u);
+  now += 100 * kMs, ++stamp;
+  // Tiles close together: the bound below.
+  Feed(sync, tile, 4, 0, 0, &now, &stamp);
+  EXPECT_EQ(sync.wait_ns(), 2 * kMs);
+  // cam2 now comes 30 ms late, after its instant went on: its delays count, and the wait grows
+  // to the 10 ms bound.
+  Feed(sync, tile, 4, 0, 30 * kMs, &now, &stamp);
+  EXPECT_EQ(sync.counters().late, 4u);
+  EXPECT_EQ(sync.wait_ns(), 10 * kMs);
+}
+
+TEST_F(TileSyncTest, TheWaitsQuantileLeavesTheRareStragglerOut) {
+  options_.sync_wait_ns = 50 * kMs;
+  options_.adaptive_wait = AdaptiveWait{2 * kMs, 0, 0.9, 20};
+  TileSynchroniser sync(options_);
+  const auto tile = [this](const std::string& c, TimeNs s) { return Tile(c, s); };
+  TimeNs now = 0, stamp = 1000;
+  Feed(sync, tile, 9, 5 * kMs, 5 * kMs, &now, &stamp);
+  Feed(sync, tile, 1, 5 * kMs, 40 * kMs, &now, &stamp);  // one straggler in 20 delays
+  EXPECT_EQ(sync.wait_ns(), 5 * kMs);                     // the 18th of 20
+}
+
+// Lockstep has no wait to adapt; the fixed wait stays when no adaptation is configured.
+TEST_F(TileSyncTest, TheWaitStaysWithoutAdaptation) {
+  TileSynchroniser sync(options_);
+  const auto tile = [this](const std::string& c, TimeNs s) { return Tile(c, s); };
+  TimeNs now = 0, stamp = 1000;
+  Feed(sync, tile, 20, 0, 0, &now, &stamp);
+  EXPECT_EQ(sync.wait_ns(), 10 * kMs);
+}
+
 TEST_F(TileSyncTest, RejectsUnusableOptions) {
   SyncOptions o = options_;
   o.camera_ids = {"a", "a"};
@@ -175,6 +238,13 @@ TEST_F(TileSyncTest, RejectsUnusableOptions) {
   o = options_;
   o.camera_ids.clear();
   EXPECT_THROW(TileSynchroniser{o}, std::invalid_argument);
+  for (const AdaptiveWait& a : {AdaptiveWait{0, 0, 1.0, 8}, AdaptiveWait{11 * kMs, 0, 1.0, 8},
+                                AdaptiveWait{kMs, -1, 1.0, 8}, AdaptiveWait{kMs, 0, 0.0, 8},
+                                AdaptiveWait{kMs, 0, 1.5, 8}, AdaptiveWait{kMs, 0, 1.0, 0}}) {
+    o = options_;
+    o.adaptive_wait = a;
+    EXPECT_THROW(TileSynchroniser{o}, std::invalid_argument) << a.min_ns << " " << a.quantile;
+  }
 }
 
 }  // namespace
