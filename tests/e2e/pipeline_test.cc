@@ -131,6 +131,14 @@ TEST(PipelineTest, ShortLabRunReachesTodaysFigures) {
         << stage << "\n" << output;
   }
 
+  // The simulated odometry follows the served rate: the tracker's gate, which refuses odometry that
+  // disagrees with the flow, takes nearly all of it (served at half the rendered rate, it had said
+  // twice the speed: 50-64 of 66-117 steps refused).
+  std::smatch steps, odometry;
+  ASSERT_TRUE(std::regex_search(output, steps, std::regex(R"(tracker_node \[[^\]]*\]: steps ([0-9]+))"))) << output;
+  ASSERT_TRUE(std::regex_search(output, odometry, std::regex(R"(odometry [0-9]+ \(rejected ([0-9]+)\))"))) << output;
+  EXPECT_LE(std::stoi(odometry[1]), std::stoi(steps[1]) / 10) << context;
+
   // Today, at 27.5 Hz: 6 spears cross the view; 5 of 5 decisions right away from the
   // boundaries; base RMSE 0.9-1.0 mm; height RMSE 2.2 mm (3 runs). Before 5d2a51b (a leaning
   // spear's one-ray stems outweighed its triangulated ones), over 21 idle runs: base RMSE
