@@ -21,6 +21,10 @@
         <useBuiltinTransports>false</useBuiltinTransports>
         <sendSocketBufferSize>4194304</sendSocketBufferSize>
         <listenSocketBufferSize>4194304</listenSocketBufferSize>
+        <!-- A remote participant's addresses kept (the library keeps 4): a computer with more
+             interfaces (the camera server of an 8-camera run_multihost.sh has 9) was reached on
+             the wrong ones, or not at all -->
+        <allocation><remote_locators><max_unicast_locators>16</max_unicast_locators></remote_locators></allocation>
       </rtps>
     </participant>
   </profiles>
