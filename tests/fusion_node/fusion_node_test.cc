@@ -97,8 +97,9 @@ class FusionNodeTest : public ::testing::Test {
     config.mutable_dds()->clear_profiles_file();
     config.mutable_dds()->add_profiles_file(ASPARAGUS_SOURCE_DIR "/deploy/dds/qos.xml");
     config.mutable_dds()->add_profiles_file(ASPARAGUS_SOURCE_DIR "/deploy/dds/single_host.xml");
-    // Long enough for a resent tile to complete its instant.
+    // Long enough for a resent tile to complete its instant, and kept so.
     config.set_sync_wait_s(1.0);
+    config.clear_adaptive_wait();
     config.set_diagnostics_rate_hz(20);
     std::string text;
     google::protobuf::TextFormat::PrintToString(config, &text);
