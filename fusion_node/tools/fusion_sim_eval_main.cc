@@ -31,7 +31,7 @@ constexpr char kUsage[] =
     "usage: fusion_sim_eval [--preset lab|farm] [--seed S] [--frames N] [--resolution WxH]\n"
     "                       [--method LEARNED|CHROMA|LABELS] [--withhold CAMERA_INDEX] [--speed MPS] [--stride K]\n"
     "                       [--config fusion_node.pbtxt] [--model learned.pbtxt] [--seeds FIRST-LAST]\n"
-    "                       [--verbose 1-8] [--dump DIR] [--calibration FILE] [--tile-cache DIR]\n"
+    "                       [--verbose 1-9] [--dump DIR] [--calibration FILE] [--tile-cache DIR]\n"
     "Renders a simulated sequence, maps it with camera_node's pipeline, fuses it with the deployed\n"
     "hypothesis options (or --config's) and prints the figures against the simulator's truth.\n"
     "  --verbose  1 every arm; 2-6 misses and clutter, and 3 each camera's height, 4 each found\n"
@@ -40,7 +40,10 @@ constexpr char kUsage[] =
     "             dy_mm x_m y_m height_m arms cameras_seeing); 7 a GAP line per hypothesis: its nearest\n"
     "             standing spear (mm), whether it is on clutter, and per arm how far its base lies past\n"
     "             the arm's near end (past, mm); 8 a STEM line per leaning spear found within 5 mm: its\n"
-    "             true and measured stem length and the sigma the tracker weighs it by\n"
+    "             true and measured stem length and the sigma the tracker weighs it by; 9 a LEN line\n"
+    "             per standing spear found within 5 mm, in every frame (the tracker's samples): true and\n"
+    "             measured stem length, sigma, lower bound, and per arm its height, flags, far end and\n"
+    "             how far that falls short of the true apex's shadow along the arm (short_mm)\n"
     "  --method LABELS  fuses the renderer's label image (every spear 255) in place of camera_node's\n"
     "             map: what fusion reaches with a perfect map\n"
     "  --seeds    runs every seed of the range and prints each one's core figures and the pooled ones\n"
@@ -278,7 +281,7 @@ void PrintClutter(const harness::SimFrame& fr, const harness::ObjectView& v, int
   }
 }
 
-// --verbose 2-8: what became of standing spear `v` seen by two cameras or more.
+// --verbose 2-9: what became of standing spear `v` seen by two cameras or more.
 void PrintStanding(const harness::SimRun& run, const harness::SimFrame& fr, const harness::ObjectView& v, int verbose) {
   double best = 1e9;
   const fusion::Hypothesis* bh = nullptr;
@@ -310,6 +313,22 @@ void PrintStanding(const harness::SimRun& run, const harness::SimFrame& fr, cons
   if (bh && best < 0.005 && verbose == 8 && v.object->kind == sim::ObjectKind::kLeaningSpear)
     std::printf("STEM frame %lld obj %d base_err_mm %.2f len %.4f got %.4f sigma %.4f h %.4f arms %zu lb %d\n", static_cast<long long>(fr.index), v.object->id, best * 1e3,
                 v.object->length_m, bh->stem_length_m, std::sqrt(bh->stem_length_variance_m2), bh->height_m, bh->arms.size(), bh->stem_length_is_lower_bound);
+  if (bh && best < 0.005 && verbose == 9) {
+    std::printf("LEN frame %lld obj %d %s x %.3f y %.3f len %.4f got %.4f sigma %.4f lb %d inside %d:", static_cast<long long>(fr.index),
+                v.object->id, sim::Name(v.object->kind), v.base_rig.x(), v.base_rig.y(), v.object->length_m, bh->stem_length_m,
+                std::sqrt(bh->stem_length_variance_m2), bh->stem_length_is_lower_bound, v.arms_inside_region);
+    for (int ai : bh->arms) {
+      const Arm& a = fr.result.arms[ai];
+      const double l = a.far_m - (bh->base_rig - a.centroid_m).dot(a.axis);
+      const double d = (bh->base_rig - a.camera_rig.head<2>()).norm(), z = a.camera_rig.z();
+      const Eigen::Vector3d cam = a.camera_rig;
+      const Eigen::Vector3d g = cam + (v.tip_rig - cam) * (cam.z() / (cam.z() - v.tip_rig.z()));
+      const Eigen::Vector2d far = a.centroid_m + a.far_m * a.axis;
+      std::printf(" cam%d %.4f%s%s%s[far %.3f %.3f short_mm %.1f]", a.camera, l * z / (d + l), a.truncated ? "(cut)" : "", a.end_merged ? "(merged)" : "",
+                  a.window ? "(window)" : "", far.x(), far.y(), (g.head<2>() - far).dot(a.axis) * 1e3);
+    }
+    std::printf("\n");
+  }
   if (best > 0.002)
     std::printf("MISS frame %lld obj %d %s base (%.4f %.4f) h %.3f seen %d nearest %.1f mm%s\n", static_cast<long long>(fr.index), v.object->id,
                 sim::Name(v.object->kind), v.base_rig.x(), v.base_rig.y(), v.object->height_m, v.cameras_seeing, best * 1e3,
