@@ -42,4 +42,17 @@ namespace asparagus::topics {
 ASPARAGUS_TOPICS(ASPARAGUS_TOPIC)
 #undef ASPARAGUS_TOPIC
 
+// tracker_node's readers of its step inputs: the same topics, with reader profiles that ask the
+// writers for their history, so that a restarted tracker gets the instants it had not finished
+// (deploy/README.md, "Crash survival"). Every other reader keeps the topic's profile.
+struct GroundImageForTracker : GroundImage {
+  static constexpr const char* kProfile = "ground_image_tracker";
+};
+struct HypothesesForTracker : Hypotheses {
+  static constexpr const char* kProfile = "hypotheses_tracker";
+};
+struct OdometryForTracker : Odometry {
+  static constexpr const char* kProfile = "odometry_tracker";
+};
+
 }  // namespace asparagus::topics

@@ -145,6 +145,8 @@ if [ "$pace" = lockstep ]; then
   for f in "$cfg"/fusion_node.pbtxt "$cfg"/tracker_node.pbtxt "$cfg"/calib_node.pbtxt; do echo "pacing: LOCKSTEP" >> "$f"; done
 fi
 [ "$odometry" = off ] || echo "odometry_node: \"sim_odometry\"" >> "$cfg/tracker_node.pbtxt"
+# A restarted tracker goes on from its checkpoint (tracker_node/README.md).
+echo "checkpoint_file: \"$out/state/tracker.checkpoint\"" >> "$cfg/tracker_node.pbtxt"
 supervised=""
 for id in $ids; do
   sed -e "s|^rig_file: .*|rig_file: \"rig.pbtxt\"|" -e "s|^camera_id: .*|camera_id: \"$id\"|" \

@@ -1,9 +1,11 @@
 # tracker_node: the library (algorithm; no DDS, files or clock) and the executable that wires it.
 asparagus_proto_library(tracker_node_config_proto tracker_node_config.proto)
+asparagus_proto_library(tracker_checkpoint_proto tracker_checkpoint.proto)
 
 # asparagus_tracker: ego-motion, Kalman tracks, association, decisions (issue 6, paper section 3.3).
-add_library(asparagus_tracker STATIC assignment.cc ego_motion.cc internal/kalman_stages.cc step_inputs.cc tracker.cc)
-target_link_libraries(asparagus_tracker PUBLIC asparagus_common tracker_node_config_proto
+add_library(asparagus_tracker STATIC assignment.cc ego_motion.cc internal/kalman_stages.cc step_inputs.cc tracker.cc
+  tracker_checkpoint.cc)
+target_link_libraries(asparagus_tracker PUBLIC asparagus_common tracker_node_config_proto tracker_checkpoint_proto
   opencv_core opencv_imgproc opencv_video)
 # internal/kalman_stages.h is public only because Tracker's members (tracker.h) are its types.
 asparagus_headers(asparagus_tracker PUBLIC assignment.h ego_motion.h internal/kalman_stages.h step_inputs.h tracker.h)
@@ -17,7 +19,7 @@ asparagus_warnings(asparagus_tracker_scenario)
 
 add_executable(tracker_test test/assignment_test.cc test/ego_motion_test.cc test/kalman_stages_test.cc test/step_inputs_test.cc
   test/tracker_test.cc
-  test/options_test.cc)
+  test/options_test.cc test/checkpoint_test.cc)
 target_link_libraries(tracker_test PRIVATE asparagus_tracker_scenario GTest::gtest_main)
 target_compile_definitions(tracker_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(tracker_test)

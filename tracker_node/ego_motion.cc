@@ -98,6 +98,7 @@ void FlowEgoMotion::Shrink(const cv::Mat& whole, cv::Mat& out) {
 void FlowEgoMotion::Reset() {
   have_previous_ = false;
   patches_.clear();
+  previous_image_ = GroundImage();
 }
 
 void FlowEgoMotion::Prepare(const cv::Mat& image, Level& level) {
@@ -284,7 +285,9 @@ std::optional<cv::Point2f> FlowEgoMotion::PhaseCorrelate(const Level& current) c
   return cv::Point2f(static_cast<float>(shift.x), static_cast<float>(shift.y));
 }
 
-FlowResult FlowEgoMotion::Update(const GroundImage& current, const Eigen::Vector2d& predicted_translation_m) {
+namespace {
+
+void CheckImage(const GroundImage& current, const EgoMotionOptions& options) {
   const cv::Mat& image = current.image;
   if (image.type() != CV_8UC1) {
     throw std::invalid_argument("FlowEgoMotion: the ground image must be CV_8UC1 (8-bit, one channel)");
@@ -298,15 +301,31 @@ FlowResult FlowEgoMotion::Update(const GroundImage& current, const Eigen::Vector
   if (!(current.grid.resolution_m_per_px > 0)) {
     throw std::invalid_argument("FlowEgoMotion: the grid's resolution must be > 0");
   }
-  const int s = options_.working_scale;
-  const int min_side = options_.window_px + 2;
+  const int s = options.working_scale;
+  const int min_side = options.window_px + 2;
   if (image.cols / s < min_side || image.rows / s < min_side) {
     std::ostringstream out;
     out << "FlowEgoMotion: the ground image (" << image.cols << "x" << image.rows << " px) is too small for a "
-        << options_.window_px << " px window at 1/" << s << " scale";
+        << options.window_px << " px window at 1/" << s << " scale";
     throw std::invalid_argument(out.str());
   }
+}
 
+}  // namespace
+
+void FlowEgoMotion::RestorePrevious(const GroundImage& previous) {
+  CheckImage(previous, options_);
+  previous.image.copyTo(previous_image_.image);
+  previous_image_.grid = previous.grid;
+  Prepare(previous_image_.image, previous_);
+  ChoosePatches(previous_);
+  previous_grid_ = previous.grid;
+  have_previous_ = true;
+}
+
+FlowResult FlowEgoMotion::Update(const GroundImage& current, const Eigen::Vector2d& predicted_translation_m) {
+  CheckImage(current, options_);
+  const cv::Mat& image = current.image;
   Prepare(image, current_);
   const double res = current.grid.resolution_m_per_px;
   FlowResult result;
@@ -315,7 +334,7 @@ FlowResult FlowEgoMotion::Update(const GroundImage& current, const Eigen::Vector
   } else if (patches_.empty()) {
     result.failure = "no textured patch in the previous ground image (no texture)";
   } else {
-    const double scale = res * s;
+    const double scale = res * options_.working_scale;
     const cv::Point2f predicted_px(static_cast<float>(-predicted_translation_m.x() / scale),
                                    static_cast<float>(-predicted_translation_m.y() / scale));
     result = Track(current_, res, predicted_px);
@@ -339,6 +358,8 @@ FlowResult FlowEgoMotion::Update(const GroundImage& current, const Eigen::Vector
   ChoosePatches(previous_);
   previous_grid_ = current.grid;
   have_previous_ = true;
+  image.copyTo(previous_image_.image);
+  previous_image_.grid = current.grid;
   return result;
 }
 
@@ -358,6 +379,14 @@ bool OdometryGate::Reject(const PlanarMotion& flow, const PlanarMotion& odometry
     c += covariance;
   }
   return d.dot(c.ldlt().solve(d)) > chi2_;
+}
+
+void OdometryGate::Restore(std::deque<Pair> pairs) {
+  if (pairs.size() > window_steps_) {
+    throw std::invalid_argument("OdometryGate: " + std::to_string(pairs.size()) + " pairs for a window of " +
+                                std::to_string(window_steps_));
+  }
+  pairs_ = std::move(pairs);
 }
 
 PlanarMotion FuseMotions(const PlanarMotion& a, const PlanarMotion& b) {

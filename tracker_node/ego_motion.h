@@ -82,6 +82,13 @@ class FlowEgoMotion {
   // Forgets the previous image (the next Update is a first call).
   void Reset();
 
+  // The previous image, the whole of this object's state across calls (its working level and
+  // patches follow from it); empty before the first Update.
+  const GroundImage& previous() const { return previous_image_; }
+  // Continues from `previous` as if it had been the last Update's image (a checkpoint). Throws
+  // std::invalid_argument for an image that Update would refuse.
+  void RestorePrevious(const GroundImage& previous);
+
  private:
   // The working level of one image.
   struct Level {
@@ -110,6 +117,7 @@ class FlowEgoMotion {
     std::vector<cv::Point2f> patches_;
   GroundGrid previous_grid_;
   bool have_previous_ = false;
+  GroundImage previous_image_;  // a copy: the caller's buffer may be reused
 };
 
 // Rig velocity from odometry (rig frame), m/s, and its covariance, (m/s)^2; yaw rate about z,
@@ -135,10 +143,16 @@ class OdometryGate {
   // Takes this step's pair; true when its odometry is to be left out.
   bool Reject(const PlanarMotion& flow, const PlanarMotion& odometry);
 
+  using Pair = std::pair<Eigen::Vector2d, Eigen::Matrix2d>;  // difference, summed covariance
+  // The window, oldest first (a checkpoint's); Restore throws std::invalid_argument for more pairs
+  // than the window holds.
+  const std::deque<Pair>& pairs() const { return pairs_; }
+  void Restore(std::deque<Pair> pairs);
+
  private:
   double chi2_;
   size_t window_steps_;
-  std::deque<std::pair<Eigen::Vector2d, Eigen::Matrix2d>> pairs_;  // difference, summed covariance
+  std::deque<Pair> pairs_;
 };
 
 }  // namespace asparagus::tracker

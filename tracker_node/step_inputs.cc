@@ -1,5 +1,6 @@
 #include "tracker_node/step_inputs.h"
 
+#include <algorithm>
 #include <stdexcept>
 
 namespace asparagus::tracker {
@@ -26,6 +27,10 @@ StepInputs::StepInputs(StepInputOptions options) : options_(options), joiner_(To
 
 void StepInputs::AddHypotheses(TimeNs stamp, std::vector<Hypothesis> hypotheses, bool image_published, TimeNs now,
                                std::vector<StepInput>* ready) {
+  if (skip_through_ && stamp <= *skip_through_) {
+    ++replayed_inputs_;
+    return;
+  }
   StampJoiner<Part>::Ready joined;
   Part part;
   part.hypotheses = std::move(hypotheses);
@@ -35,6 +40,10 @@ void StepInputs::AddHypotheses(TimeNs stamp, std::vector<Hypothesis> hypotheses,
 }
 
 void StepInputs::AddImage(TimeNs stamp, GroundImage image, TimeNs now, std::vector<StepInput>* ready) {
+  if (skip_through_ && stamp <= *skip_through_) {
+    ++replayed_inputs_;
+    return;
+  }
   StampJoiner<Part>::Ready joined;
   Part part;
   part.image = std::move(image);
@@ -42,8 +51,9 @@ void StepInputs::AddImage(TimeNs stamp, GroundImage image, TimeNs now, std::vect
   Collect(std::move(joined), ready);
 }
 
-void StepInputs::AddOdometry(TimeNs stamp, const Odometry& odometry, std::vector<StepInput>* ready) {
-  ++odometry_received_;
+void StepInputs::AddOdometry(TimeNs stamp, const Odometry& odometry, uint64_t sequence,
+                             std::vector<StepInput>* ready) {
+  odometry_received_ = std::max(odometry_received_, sequence);
   if (odometry_.empty() || stamp > odometry_.back().first) {  // one not newer than the last is dropped
     odometry_.emplace_back(stamp, odometry);
     while (odometry_.size() > kOdometryKept) odometry_.pop_front();

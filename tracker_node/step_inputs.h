@@ -37,16 +37,24 @@ class StepInputs {
   void AddHypotheses(TimeNs stamp, std::vector<Hypothesis> hypotheses, bool image_published, TimeNs now,
                      std::vector<StepInput>* ready);
   void AddImage(TimeNs stamp, GroundImage image, TimeNs now, std::vector<StepInput>* ready);
-  void AddOdometry(TimeNs stamp, const Odometry& odometry, std::vector<StepInput>* ready);
+  // `sequence`: the sample's number in its writer's stream (1, 2, ...: DDS's sequence number), so
+  // that a tracker restarted mid-run, which never saw the first samples, still knows when every
+  // sample the source reports published has arrived.
+  void AddOdometry(TimeNs stamp, const Odometry& odometry, uint64_t sequence, std::vector<StepInput>* ready);
   // The odometry source's progress: everything up to `stamp` published, `samples` in all.
   void OdometryPublishedThrough(TimeNs stamp, uint64_t samples, std::vector<StepInput>* ready);
   // REALTIME: the instants whose image wait ran out.
   void Poll(TimeNs now, std::vector<StepInput>* ready);
+  // Hypotheses and images at or before `stamp` are dropped (counted in replayed_inputs): a tracker
+  // restored from a checkpoint of that instant receives them again from the writers' history.
+  void SkipThrough(TimeNs stamp) { skip_through_ = stamp; }
 
   // Hypotheses of an instant already stepped (or a duplicate): dropped.
   uint64_t late_hypotheses() const { return late_hypotheses_; }
   // Images that no hypotheses came for (or came after their instant was stepped).
   uint64_t unused_images() const { return unused_images_; }
+  // Hypotheses and images dropped by SkipThrough.
+  uint64_t replayed_inputs() const { return replayed_inputs_; }
 
  private:
   struct Part {
@@ -62,8 +70,9 @@ class StepInputs {
   std::deque<StepInput> held_;  // joined, waiting for the odometry (LOCKSTEP)
   std::deque<std::pair<TimeNs, Odometry>> odometry_;  // by stamp, the last few
   std::optional<TimeNs> odometry_through_;
-  uint64_t odometry_published_ = 0, odometry_received_ = 0;
-  uint64_t late_hypotheses_ = 0, unused_images_ = 0;
+  uint64_t odometry_published_ = 0, odometry_received_ = 0;  // the latter: the highest sequence
+  uint64_t late_hypotheses_ = 0, unused_images_ = 0, replayed_inputs_ = 0;
+  std::optional<TimeNs> skip_through_;
 };
 
 }  // namespace asparagus::tracker

@@ -23,6 +23,9 @@ namespace asparagus::config {
 class TrackerNodeConfig;
 class Rig;
 }  // namespace asparagus::config
+namespace asparagus::tracker::proto {
+class TrackerState;
+}  // namespace asparagus::tracker::proto
 
 namespace asparagus::tracker {
 
@@ -62,6 +65,8 @@ struct TrackerOptions {
 
   // Empty when usable, otherwise every problem, one per line.
   std::string Problems() const;
+  // Every option, one "name=value" line each, doubles exact (%a): what a checkpoint is tied to.
+  std::string Key() const;
 };
 
 // The options of a validated tracker_node config and its rig.
@@ -113,6 +118,15 @@ class Tracker {
 
   const TrackerOptions& options() const { return options_; }
   const Pose3& T_field_rig() const { return T_field_rig_; }
+  // The stamp of the last step, none before the first.
+  std::optional<TimeNs> last_stamp() const { return last_stamp_; }
+
+  // The whole state (tracker_checkpoint.proto), bit-exact: a Tracker with the same options that
+  // restores it steps exactly as this one would (tracker_checkpoint.cc).
+  proto::TrackerState Save() const;
+  // Into a Tracker that has not stepped. Throws std::invalid_argument naming the reason (options
+  // that differ from the saved ones, naming the first; a malformed state), leaving it unchanged.
+  void Restore(const proto::TrackerState& state);
 
  private:
   EgoMotion EstimateMotion(const StepInput& input, double dt);

@@ -20,6 +20,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 #include <mutex>
 #include <sstream>
 #include <thread>
@@ -82,6 +83,10 @@ int64_t FrameOf(const sim::TriggerSchedule& s, int64_t trigger) {
 struct Observed {
   std::mutex mutex;
   std::vector<Target> targets;
+  // Target ids received: a restarted tracker sends its last step's targets again (one it may not
+  // have published before it died), and a consumer takes each id once.
+  std::set<uint64_t> target_ids;
+  uint64_t targets_received_again = 0;
   std::vector<TimeNs> target_stamps;
   std::map<int64_t, std::vector<Eigen::Vector2d>> hypotheses_rig;  // by dataset frame
   uint64_t hypotheses = 0, instants = 0;
@@ -292,6 +297,10 @@ int Run(const Args& args) {
     t.reachable = target.reachable;
     const TimeNs stamp = target.trigger_stamp_ns;
     std::lock_guard<std::mutex> lock(o.mutex);
+    if (!o.target_ids.insert(t.track_id).second) {
+      ++o.targets_received_again;
+      return;
+    }
     o.targets.push_back(t);
     o.trigger_to_target_ms.Add(ToSeconds(WallClockNow() - stamp) * 1e3);
   });
@@ -517,6 +526,10 @@ int Run(const Args& args) {
         << "; flow failed " << Figure(o, name, "flow_failed") << ", inliers p50 " << Figure(o, name, "flow_inliers_p50")
         << " of " << Figure(o, name, "flow_patches_p50") << " patches, sigma p50 " << Figure(o, name, "flow_sigma_mm_p50")
         << " mm, flow - odometry p50 " << Figure(o, name, "flow_minus_odometry_mm_p50") << " mm"
+        << "; checkpoint write p50 " << Figure(o, name, "checkpoint_write_ms_p50") << " ms / p99 "
+        << Figure(o, name, "checkpoint_write_ms_p99") << " ms, restored " << Figure(o, name, "checkpoint_restored")
+        << ", inputs replayed " << Figure(o, name, "inputs_replayed") << ", targets sent again "
+        << Figure(o, name, "targets_republished") << " (received again, dropped: " << o.targets_received_again << ")"
         << CpuPer(o, name, "steps", "step");
     } else {
       for (const auto& [k, v] : figures) s << " " << k << "=" << v;

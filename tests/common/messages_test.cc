@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <mutex>
+#include <vector>
 
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 
@@ -390,6 +392,74 @@ TEST(MessagesTest, LateJoinerGetsTheCurrentCalibration) {
   // Keep last 1: only the newest version is kept for late joiners.
   EXPECT_EQ(got, 2u);
   EXPECT_EQ(samples, 1);
+}
+
+// A restarted tracker_node (topics::HypothesesForTracker) receives the instants fusion published
+// while it was down from the writer's history; every other reader (best effort, volatile) gets
+// only what is published after it joined. Fast DDS 2.9 sends no history to a best-effort reader
+// either, even one that asks for transient-local durability: only a reliable reader gets it.
+TEST(MessagesTest, ALateTrackerGetsTheHypothesesHistoryOtherReadersDoNot) {
+  LoadSourceProfiles();
+  const uint32_t domain = TestDomainId();
+  dds::Participant publisher(domain, "fusion");
+  dds::Writer<topics::Hypotheses> writer(publisher);
+  auto sample = [](int32_t sec) {
+    asparagus_msgs::msg::HypothesisArray h;
+    h.header(MakeHeader(sec, "rig"));
+    return h;
+  };
+  for (int32_t k = 1; k <= 5; ++k) ASSERT_TRUE(writer.Write(sample(k)));
+
+  dds::Participant late(domain, "late");
+  std::mutex mutex;
+  std::vector<int32_t> tracker_got, viewer_got;
+  dds::Reader<topics::HypothesesForTracker> tracker(late, [&](const auto& m, const auto&) {
+    std::lock_guard<std::mutex> lock(mutex);
+    tracker_got.push_back(m.header().stamp().sec());
+  });
+  dds::Reader<topics::Hypotheses> viewer(late, [&](const auto& m, const auto&) {
+    std::lock_guard<std::mutex> lock(mutex);
+    viewer_got.push_back(m.header().stamp().sec());
+  });
+  namespace fdds = eprosima::fastdds::dds;
+  fdds::DataReaderQos qos;
+  ASSERT_EQ(late.subscriber()->get_datareader_qos_from_profile("hypotheses_tracker", qos), ReturnCode_t::RETCODE_OK);
+  qos.reliability().kind = fdds::BEST_EFFORT_RELIABILITY_QOS;
+  fdds::DataReader* best_effort = late.subscriber()->create_datareader(
+      late.GetTopic(topics::Hypotheses::kName,
+                    fdds::TypeSupport(new dds::CheckedPubSubType<topics::Hypotheses::PubSubType>())),
+      qos);
+  ASSERT_NE(best_effort, nullptr);
+  // Matching is seen at either end at its own time: a best-effort reader gets what is written once
+  // both ends have matched.
+  ASSERT_TRUE(WaitUntil(
+      [&] {
+        fdds::SubscriptionMatchedStatus status;
+        best_effort->get_subscription_matched_status(status);
+        return writer.MatchedReaders() == 3 && tracker.MatchedWriters() == 1 && viewer.MatchedWriters() == 1 &&
+               status.current_count == 1;
+      },
+      10s));
+  ASSERT_TRUE(writer.Write(sample(6)));
+  std::vector<int32_t> best_effort_got;
+  ASSERT_TRUE(WaitUntil(
+      [&] {
+        asparagus_msgs::msg::HypothesisArray m;
+        fdds::SampleInfo info;
+        while (best_effort->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
+          if (info.valid_data) best_effort_got.push_back(m.header().stamp().sec());
+        }
+        std::lock_guard<std::mutex> lock(mutex);
+        return tracker_got.size() == 6 && !viewer_got.empty() && !best_effort_got.empty() &&
+               best_effort_got.back() == 6;
+      },
+      10s))
+      << "tracker " << tracker_got.size() << ", viewer " << viewer_got.size() << ", best effort " << best_effort_got.size();
+  late.subscriber()->delete_datareader(best_effort);
+  std::lock_guard<std::mutex> lock(mutex);
+  EXPECT_EQ(tracker_got, (std::vector<int32_t>{1, 2, 3, 4, 5, 6}));
+  EXPECT_EQ(viewer_got, (std::vector<int32_t>{6}));
+  EXPECT_EQ(best_effort_got, (std::vector<int32_t>{6}));
 }
 
 // The XML profiles, not the library defaults, set the QoS of each endpoint.

@@ -2,9 +2,11 @@
 // ego-motion from the fused ground image (rt/asparagus/ground_image) and the vehicle's odometry
 // (rt/asparagus/odometry) when it is published; publishes the tracks (rt/asparagus/tracks) and
 // each decision once (rt/asparagus/harvest_targets).
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <limits>
 #include <map>
 #include <mutex>
@@ -20,6 +22,7 @@
 #include "common/rig.h"
 #include "common/stats.h"
 #include "common/topics.h"
+#include "tracker_node/node/checkpoint_file.h"
 #include "tracker_node/step_inputs.h"
 #include "tracker_node/tracker.h"
 #include "tracker_node/tracker_node_config.pb.h"
@@ -53,6 +56,98 @@ Odometry FromMsg(const geometry_msgs::msg::TwistWithCovarianceStamped& m) {
   return o;
 }
 
+// What the node counts, kept in its checkpoint so that a restarted node reports on.
+struct Counters {
+  uint64_t steps = 0, targets = 0, failed_steps = 0, with_image = 0;
+  uint64_t decisions[4] = {0, 0, 0, 0};
+};
+
+// The checkpoint file: its path (empty: none), what went wrong with it, and what a write costs.
+struct Checkpointing {
+  std::string path;
+  std::string problem;  // the last one; empty when the file was and is fine
+  bool restored = false;
+  uint64_t write_failures = 0, targets_republished = 0;
+  RecentPercentiles write_ms{2048};
+  std::string buffer;
+};
+
+void Save(const Tracker& tracker, const Counters& c, const NodeProgress& progress,
+          const std::vector<HarvestTarget>& step_targets, Checkpointing* out, Throttle* warn_log) {
+  if (out->path.empty()) return;
+  const TimeNs t0 = MonotonicNow();
+  proto::NodeCheckpoint checkpoint;
+  checkpoint.set_format(kCheckpointFormat);
+  *checkpoint.mutable_tracker() = tracker.Save();
+  for (const HarvestTarget& t : step_targets) *checkpoint.add_last_step_targets() = ToProto(t);
+  checkpoint.set_progress_stamp_ns(progress.stamp_ns);
+  checkpoint.set_progress_inputs(progress.inputs);
+  checkpoint.set_steps(c.steps);
+  checkpoint.set_targets(c.targets);
+  for (uint64_t d : c.decisions) checkpoint.add_decisions(d);
+  checkpoint.set_steps_with_image(c.with_image);
+  checkpoint.set_steps_failed(c.failed_steps);
+  const std::string problem = WriteCheckpoint(out->path, checkpoint, &out->buffer);
+  out->write_ms.Add(ToSeconds(MonotonicNow() - t0) * 1e3);
+  if (problem.empty()) return;
+  ++out->write_failures;
+  out->problem = problem;
+  uint64_t held = 0;
+  if (warn_log->Allow(MonotonicNow(), &held)) LogWarn(kComponent, "checkpoint not written: ", problem);
+}
+
+// Loads the checkpoint into the fresh tracker, the counters and the progress; the targets of its
+// last step, which may not have gone out, into *republish. An unusable file is set aside (.bad)
+// and the node starts empty.
+void Restore(Checkpointing* cp, double max_age_s, Tracker* tracker, Counters* c, NodeProgress* progress,
+             std::vector<HarvestTarget>* republish) {
+  if (cp->path.empty()) return;
+  std::error_code ec;
+  const std::filesystem::path folder = std::filesystem::path(cp->path).parent_path();
+  if (!folder.empty()) std::filesystem::create_directories(folder, ec);
+  std::string problem;
+  std::optional<proto::NodeCheckpoint> checkpoint = ReadCheckpoint(cp->path, &problem);
+  if (checkpoint) {
+    const auto written = std::filesystem::last_write_time(cp->path, ec);
+    const double age_s = std::chrono::duration<double>(std::filesystem::file_time_type::clock::now() - written).count();
+    if (!ec && age_s > max_age_s) {
+      problem = cp->path + ": written " + std::to_string(static_cast<int64_t>(age_s)) +
+                " s ago, more than checkpoint_max_age_s: of another run";
+      checkpoint.reset();
+    }
+  }
+  if (checkpoint) {
+    try {
+      tracker->Restore(checkpoint->tracker());
+    } catch (const std::invalid_argument& e) {
+      problem = cp->path + ": " + e.what();
+      checkpoint.reset();
+    }
+  }
+  if (!checkpoint) {
+    if (problem.empty()) {
+      LogInfo(kComponent, "no checkpoint ", cp->path, ": starting empty");
+      return;
+    }
+    const std::string aside = SetAside(cp->path);
+    cp->problem = problem + (aside.empty() ? "; set aside as " + cp->path + ".bad" : "; " + aside);
+    LogWarn(kComponent, "checkpoint unusable, starting empty: ", cp->problem);
+    return;
+  }
+  cp->restored = true;
+  progress->stamp_ns = checkpoint->progress_stamp_ns();
+  progress->inputs = checkpoint->progress_inputs();
+  progress->outputs = checkpoint->targets();
+  c->steps = checkpoint->steps();
+  c->targets = checkpoint->targets();
+  for (int i = 0; i < 4 && i < checkpoint->decisions_size(); ++i) c->decisions[i] = checkpoint->decisions(i);
+  c->with_image = checkpoint->steps_with_image();
+  c->failed_steps = checkpoint->steps_failed();
+  for (const proto::HarvestTarget& t : checkpoint->last_step_targets()) republish->push_back(FromProto(t));
+  LogInfo(kComponent, "restored the checkpoint ", cp->path, ": instant ", progress->stamp_ns, " ns, ", progress->inputs,
+          " instants, ", c->targets, " targets; the last step's ", republish->size(), " target(s) go out again");
+}
+
 int Run(const std::string& config_path) {
   const auto config = LoadConfig<config::TrackerNodeConfig>(config_path);
   const config::Rig rig = LoadRig(ResolveConfigPath(config_path, config.rig_file()));
@@ -72,8 +167,8 @@ int Run(const std::string& config_path) {
   input_options.wait_for_odometry = !config.odometry_node().empty();
   input_options.max_pending = static_cast<int>(config.max_pending_instants());
   StepInputs inputs(input_options);
-  uint64_t steps = 0, targets = 0, bad_images = 0, failed_steps = 0, with_image = 0;
-  uint64_t decisions[4] = {0, 0, 0, 0};
+  Counters counters;
+  uint64_t bad_images = 0;
   // The hypotheses' DDS transfer (source stamp to reception; issue 36's budget), the step, and
   // trigger to target.
   RecentPercentiles hypotheses_transfer_ms(2048), step_ms(2048), trigger_to_target_ms(1024);
@@ -90,14 +185,24 @@ int Run(const std::string& config_path) {
   dds::DiagnosticsPublisher diagnostics(participant, "tracker_node", "central");
   dds::ProgressPublisher progress_publisher(participant, "tracker_node");
   NodeProgress progress;
+  Checkpointing checkpointing;
+  if (!config.checkpoint_file().empty()) checkpointing.path = ResolveConfigPath(config_path, config.checkpoint_file());
+  std::vector<HarvestTarget> republish;
+  Restore(&checkpointing, config.checkpoint_max_age_s(), &tracker, &counters, &progress, &republish);
+  if (checkpointing.restored) inputs.SkipThrough(progress.stamp_ns);
+  // The consumer keeps the ids it has (deploy/README.md): one it already received is dropped.
+  for (const HarvestTarget& t : republish) targets_writer.Write(ToMsg(t));
+  checkpointing.targets_republished = republish.size();
 
   // Under `mutex`: runs the step of one instant.
   auto step = [&](const StepInput& input) {
-    if (input.ground) ++with_image;
+    if (input.ground) ++counters.with_image;
     const TimeNs t0 = MonotonicNow();
+    std::vector<HarvestTarget> decided;
+    std::optional<TrackArray> track_array;
     try {
-      const StepResult result = tracker.Step(input);
-      ++steps;
+      StepResult result = tracker.Step(input);
+      ++counters.steps;
       const EgoMotion& m = result.ego_motion;
       flow_used += m.flow_ok;
       odometry_used += m.odometry_used;
@@ -122,27 +227,34 @@ int Run(const std::string& config_path) {
       }
       step_ms.Add(ToSeconds(MonotonicNow() - t0) * 1e3);
       for (const HarvestTarget& t : result.targets) {
-        targets_writer.Write(ToMsg(t));
-        ++targets;
-        ++decisions[static_cast<int>(t.decision) & 3];
-        trigger_to_target_ms.Add(ToSeconds(WallClockNow() - t.trigger_stamp_ns) * 1e3);
+        ++counters.targets;
+        ++counters.decisions[static_cast<int>(t.decision) & 3];
       }
-      tracks_writer.Write(ToMsg(TrackArray{result.stamp, result.T_field_rig, result.tracks}));
+      decided = std::move(result.targets);
+      track_array = TrackArray{result.stamp, result.T_field_rig, std::move(result.tracks)};
     } catch (const std::exception& e) {
-      ++failed_steps;
+      ++counters.failed_steps;
       uint64_t held = 0;
       if (warn_log.Allow(MonotonicNow(), &held)) LogWarn(kComponent, "hypotheses dropped: ", e.what());
     }
     progress.stamp_ns = input.stamp;
     ++progress.inputs;
-    progress.outputs = targets;
+    progress.outputs = counters.targets;
+    // Before the targets go out: a node killed in between publishes them again at restart, and
+    // one killed before this write steps the instant again (the writers' history resends it).
+    Save(tracker, counters, progress, decided, &checkpointing, &warn_log);
+    for (const HarvestTarget& t : decided) {
+      targets_writer.Write(ToMsg(t));
+      trigger_to_target_ms.Add(ToSeconds(WallClockNow() - t.trigger_stamp_ns) * 1e3);
+    }
+    if (track_array) tracks_writer.Write(ToMsg(*track_array));
     progress_publisher.Publish(progress);
   };
   auto step_all = [&](std::vector<StepInput> ready) {
     for (const StepInput& input : ready) step(input);
   };
 
-  dds::Reader<topics::GroundImage> image_reader(participant, [&](const auto& msg, const auto&) {
+  dds::Reader<topics::GroundImageForTracker> image_reader(participant, [&](const auto& msg, const auto&) {
     const TimeNs stamp = FromMsgTime(msg.header().stamp());
     std::optional<GroundImage> image = FromMsg(msg, region);
     std::lock_guard<std::mutex> lock(mutex);
@@ -154,7 +266,7 @@ int Run(const std::string& config_path) {
     inputs.AddImage(stamp, std::move(*image), MonotonicNow(), &ready);
     step_all(std::move(ready));
   });
-  dds::Reader<topics::Hypotheses> hypotheses_reader(participant, [&](const auto& msg, const auto& info) {
+  dds::Reader<topics::HypothesesForTracker> hypotheses_reader(participant, [&](const auto& msg, const auto& info) {
     const TimeNs stamp = FromMsgTime(msg.header().stamp());
     std::lock_guard<std::mutex> lock(mutex);
     hypotheses_transfer_ms.Add(ToSeconds(info.reception_timestamp.to_ns() - info.source_timestamp.to_ns()) * 1e3);
@@ -164,10 +276,11 @@ int Run(const std::string& config_path) {
                          &ready);
     step_all(std::move(ready));
   });
-  dds::Reader<topics::Odometry> odometry_reader(participant, [&](const auto& msg, const auto&) {
+  dds::Reader<topics::OdometryForTracker> odometry_reader(participant, [&](const auto& msg, const auto& info) {
     std::lock_guard<std::mutex> lock(mutex);
     std::vector<StepInput> ready;
-    inputs.AddOdometry(FromMsgTime(msg.header().stamp()), FromMsg(msg), &ready);
+    const uint64_t sequence = static_cast<uint64_t>(info.sample_identity.sequence_number().to64long());
+    inputs.AddOdometry(FromMsgTime(msg.header().stamp()), FromMsg(msg), sequence, &ready);
     step_all(std::move(ready));
   });
   dds::Reader<topics::Progress> progress_reader(participant, [&](const auto& msg, const auto&) {
@@ -204,16 +317,17 @@ int Run(const std::string& config_path) {
     if (now < next_diagnostics) continue;
     next_diagnostics = now + diagnostics_period;
     dds::DiagnosticValues v;
-    v.Add("steps", steps)
-        .Add("steps_with_image", with_image)
-        .Add("steps_failed", failed_steps)
+    v.Add("steps", counters.steps)
+        .Add("steps_with_image", counters.with_image)
+        .Add("steps_failed", counters.failed_steps)
         .Add("hypotheses_late", inputs.late_hypotheses())
+        .Add("inputs_replayed", inputs.replayed_inputs())
         .Add("images_bad", bad_images)
         .Add("images_unused", inputs.unused_images())
-        .Add("targets", targets)
-        .Add("targets_harvest", decisions[1])
-        .Add("targets_discard", decisions[2])
-        .Add("targets_leave", decisions[3])
+        .Add("targets", counters.targets)
+        .Add("targets_harvest", counters.decisions[1])
+        .Add("targets_discard", counters.decisions[2])
+        .Add("targets_leave", counters.decisions[3])
         .Add("motion_from_flow", flow_used)
         .Add("motion_from_odometry", odometry_used)
         .Add("odometry_rejected", odometry_rejected)
@@ -227,8 +341,15 @@ int Run(const std::string& config_path) {
         .Add("flow_minus_odometry_mm", flow_vs_odometry_mm)
         .Add("hypotheses_transfer_ms", hypotheses_transfer_ms)
         .Add("step_ms", step_ms)
-        .Add("trigger_to_target_ms", trigger_to_target_ms);
-    diagnostics.Publish(WallClockNow(), failed_steps > 0 ? dds::Health::kWarn : dds::Health::kOk, "tracking", v);
+        .Add("trigger_to_target_ms", trigger_to_target_ms)
+        .Add("checkpoint_file", checkpointing.path)
+        .Add("checkpoint_restored", static_cast<uint64_t>(checkpointing.restored))
+        .Add("checkpoint_problem", checkpointing.problem)
+        .Add("checkpoint_write_failures", checkpointing.write_failures)
+        .Add("checkpoint_write_ms", checkpointing.write_ms)
+        .Add("targets_republished", checkpointing.targets_republished);
+    const bool warn = counters.failed_steps > 0 || !checkpointing.problem.empty();
+    diagnostics.Publish(WallClockNow(), warn ? dds::Health::kWarn : dds::Health::kOk, "tracking", v);
   }
   return 0;
 }

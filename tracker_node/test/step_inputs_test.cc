@@ -65,10 +65,10 @@ TEST(StepInputsTest, RealtimeStepsWithoutTheImageOnceItsWaitRanOut) {
 TEST(StepInputsTest, TheOdometryAtAnInstantIsTheNewestNotAfterIt) {
   StepInputs in(Options(config::REALTIME));
   std::vector<StepInput> ready;
-  in.AddOdometry(100, Speed(1), &ready);
-  in.AddOdometry(200, Speed(2), &ready);
-  in.AddOdometry(300, Speed(3), &ready);
-  in.AddOdometry(250, Speed(9), &ready);  // older than the last: dropped
+  in.AddOdometry(100, Speed(1), 1, &ready);
+  in.AddOdometry(200, Speed(2), 2, &ready);
+  in.AddOdometry(300, Speed(3), 3, &ready);
+  in.AddOdometry(250, Speed(9), 4, &ready);  // older than the last: dropped
   in.AddHypotheses(250, One(), false, 0, &ready);
   ASSERT_EQ(ready.size(), 1u);
   ASSERT_TRUE(ready[0].odometry);
@@ -85,18 +85,43 @@ TEST(StepInputsTest, LockstepWaitsForTheOdometrySourcesProgress) {
   in.AddHypotheses(10, One(), false, 0, &ready);
   in.AddHypotheses(20, One(), false, 0, &ready);
   EXPECT_TRUE(ready.empty());
-  in.AddOdometry(15, Speed(1.5), &ready);
+  in.AddOdometry(15, Speed(1.5), 1, &ready);
   in.OdometryPublishedThrough(10, 1, &ready);
   ASSERT_EQ(ready.size(), 1u);
   EXPECT_FALSE(ready[0].odometry) << "the sample at 15 is after the instant at 10";
   // The source published a second sample by 20: the instant waits for it too.
   in.OdometryPublishedThrough(20, 2, &ready);
   ASSERT_EQ(ready.size(), 1u);
-  in.AddOdometry(18, Speed(1.8), &ready);
+  in.AddOdometry(18, Speed(1.8), 2, &ready);
   ASSERT_EQ(ready.size(), 2u);
   ASSERT_TRUE(ready[1].odometry);
   EXPECT_EQ(ready[1].odometry->velocity_m_s.x(), 1.8);
   EXPECT_THROW(StepInputs(StepInputOptions{config::REALTIME, 0, 1, false, 8}), std::invalid_argument);
+}
+
+// A tracker restarted from its checkpoint of instant 20 gets the writers' history again: what it
+// had stepped is dropped, and the odometry it never saw counts by its sequence numbers.
+TEST(StepInputsTest, ARestartedTrackerSkipsWhatItSteppedAndCountsOdometryBySequence) {
+  StepInputs in(Options(config::LOCKSTEP, true));
+  in.SkipThrough(20);
+  std::vector<StepInput> ready;
+  in.AddHypotheses(10, One(), true, 0, &ready);
+  in.AddImage(20, Image(), 0, &ready);
+  in.AddHypotheses(20, One(), true, 0, &ready);
+  EXPECT_EQ(in.replayed_inputs(), 3u);
+  EXPECT_EQ(in.late_hypotheses(), 0u);
+  in.AddHypotheses(30, One(), true, 0, &ready);
+  in.AddImage(30, Image(), 0, &ready);
+  // The source published 40 samples through 30; the restarted tracker receives the last few.
+  in.OdometryPublishedThrough(30, 40, &ready);
+  in.AddOdometry(25, Speed(2.5), 39, &ready);
+  EXPECT_TRUE(ready.empty()) << "sample 40 is still on its way";
+  in.AddOdometry(29, Speed(2.9), 40, &ready);
+  ASSERT_EQ(ready.size(), 1u);
+  EXPECT_EQ(ready[0].stamp, 30);
+  ASSERT_TRUE(ready[0].ground);
+  ASSERT_TRUE(ready[0].odometry);
+  EXPECT_EQ(ready[0].odometry->velocity_m_s.x(), 2.9);
 }
 
 }  // namespace

@@ -1,0 +1,137 @@
+#include "tracker_node/node/checkpoint_file.h"
+
+#include <fcntl.h>
+#include <sys/uio.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace asparagus::tracker {
+namespace {
+
+constexpr char kMagic[8] = {'A', 'S', 'P', 'T', 'R', 'C', 'K', '1'};
+constexpr size_t kHeader = 16;
+
+void PutSize(uint64_t n, char* out) {
+  for (int i = 0; i < 8; ++i) out[i] = static_cast<char>((n >> (8 * i)) & 0xff);
+}
+
+uint64_t GetSize(const char* in) {
+  uint64_t n = 0;
+  for (int i = 0; i < 8; ++i) n |= static_cast<uint64_t>(static_cast<unsigned char>(in[i])) << (8 * i);
+  return n;
+}
+
+// Writes the header and the payload to fd; the problem, or empty.
+std::string WriteAll(int fd, const char* header, const std::string& payload, const std::string& path) {
+  size_t done = 0;
+  const size_t total = kHeader + payload.size();
+  while (done < total) {
+    iovec parts[2];
+    int count = 0;
+    if (done < kHeader) parts[count++] = {const_cast<char*>(header) + done, kHeader - done};
+    const size_t from = done > kHeader ? done - kHeader : 0;
+    parts[count++] = {const_cast<char*>(payload.data()) + from, payload.size() - from};
+    const ssize_t n = ::writev(fd, parts, count);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return path + ": " + std::strerror(n == 0 ? ENOSPC : errno);
+    done += static_cast<size_t>(n);
+  }
+  return "";
+}
+
+}  // namespace
+
+std::optional<proto::NodeCheckpoint> ReadCheckpoint(const std::string& path, std::string* problem) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return std::nullopt;
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream bytes;
+  bytes << in.rdbuf();
+  if (!in) {
+    *problem = path + ": cannot be read";
+    return std::nullopt;
+  }
+  const std::string text = bytes.str();
+  if (text.size() < kHeader || std::memcmp(text.data(), kMagic, sizeof kMagic) != 0) {
+    *problem = path + ": not a tracker checkpoint (no ASPTRCK1 header; " + std::to_string(text.size()) + " bytes)";
+    return std::nullopt;
+  }
+  const uint64_t size = GetSize(text.data() + 8);
+  if (text.size() - kHeader != size) {
+    *problem = path + ": truncated or padded: " + std::to_string(text.size() - kHeader) + " payload bytes, the header says " +
+               std::to_string(size);
+    return std::nullopt;
+  }
+  proto::NodeCheckpoint checkpoint;
+  if (!checkpoint.ParseFromArray(text.data() + kHeader, static_cast<int>(size))) {
+    *problem = path + ": the payload does not parse as a tracker checkpoint";
+    return std::nullopt;
+  }
+  if (checkpoint.format() != kCheckpointFormat) {
+    *problem = path + ": format " + std::to_string(checkpoint.format()) + ", this tracker_node reads format " +
+               std::to_string(kCheckpointFormat);
+    return std::nullopt;
+  }
+  return checkpoint;
+}
+
+std::string WriteCheckpoint(const std::string& path, const proto::NodeCheckpoint& checkpoint, std::string* buffer) {
+  if (!checkpoint.SerializeToString(buffer)) return path + ": the checkpoint does not serialize";
+  char header[kHeader];
+  std::memcpy(header, kMagic, sizeof kMagic);
+  PutSize(buffer->size(), header + 8);
+  const std::string tmp = path + ".tmp";
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) return tmp + ": " + std::strerror(errno);
+  std::string problem = WriteAll(fd, header, *buffer, tmp);
+  if (::close(fd) != 0 && problem.empty()) problem = tmp + ": close: " + std::strerror(errno);
+  if (problem.empty() && std::rename(tmp.c_str(), path.c_str()) != 0) problem = path + ": rename: " + std::strerror(errno);
+  if (!problem.empty()) ::unlink(tmp.c_str());  // a full disk gets its space back
+  return problem;
+}
+
+proto::HarvestTarget ToProto(const HarvestTarget& t) {
+  proto::HarvestTarget p;
+  p.set_trigger_stamp_ns(t.trigger_stamp_ns);
+  p.set_track_id(t.track_id);
+  p.set_decision(static_cast<int>(t.decision));
+  for (int i = 0; i < 3; ++i) p.add_cut_point_rig(t.cut_point_rig[i]);
+  for (int i = 0; i < 3; ++i) p.add_cut_point_field(t.cut_point_field[i]);
+  p.set_stem_length_m(t.stem_length_m);
+  p.set_stem_length_sigma_m(t.stem_length_sigma_m);
+  for (int i = 0; i < 4; ++i) p.add_base_covariance_m2(t.base_covariance_m2.data()[i]);
+  if (t.expected_at_cutter_ns) p.set_expected_at_cutter_ns(*t.expected_at_cutter_ns);
+  p.set_uncertain(t.uncertain);
+  p.set_reachable(t.reachable);
+  return p;
+}
+
+HarvestTarget FromProto(const proto::HarvestTarget& p) {
+  HarvestTarget t;
+  t.trigger_stamp_ns = p.trigger_stamp_ns();
+  t.track_id = p.track_id();
+  t.decision = static_cast<Decision>(p.decision());
+  for (int i = 0; i < 3 && i < p.cut_point_rig_size(); ++i) t.cut_point_rig[i] = p.cut_point_rig(i);
+  for (int i = 0; i < 3 && i < p.cut_point_field_size(); ++i) t.cut_point_field[i] = p.cut_point_field(i);
+  t.stem_length_m = p.stem_length_m();
+  t.stem_length_sigma_m = p.stem_length_sigma_m();
+  for (int i = 0; i < 4 && i < p.base_covariance_m2_size(); ++i) t.base_covariance_m2.data()[i] = p.base_covariance_m2(i);
+  if (p.has_expected_at_cutter_ns()) t.expected_at_cutter_ns = p.expected_at_cutter_ns();
+  t.uncertain = p.uncertain();
+  t.reachable = p.reachable();
+  return t;
+}
+
+std::string SetAside(const std::string& path) {
+  const std::string bad = path + ".bad";
+  if (std::rename(path.c_str(), bad.c_str()) != 0) return path + ": cannot be moved to " + bad + ": " + std::strerror(errno);
+  return "";
+}
+
+}  // namespace asparagus::tracker

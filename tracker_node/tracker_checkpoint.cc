@@ -1,0 +1,224 @@
+// Tracker::Save / Restore and TrackerOptions::Key: the tracker's state as tracker_checkpoint.proto.
+#include <cinttypes>
+#include <cstdio>
+#include <sstream>
+#include <stdexcept>
+
+#include "tracker_node/tracker.h"
+#include "tracker_node/tracker_checkpoint.pb.h"
+
+namespace asparagus::tracker {
+namespace {
+
+template <typename Matrix, typename Repeated>
+void Put(const Matrix& m, Repeated* out) {
+  for (int i = 0; i < m.size(); ++i) out->Add(m.data()[i]);
+}
+
+template <typename Matrix, typename Repeated>
+Matrix Get(const Repeated& in, const char* what) {
+  Matrix m;
+  if (in.size() != m.size()) {
+    throw std::invalid_argument(std::string("tracker state: ") + what + " has " + std::to_string(in.size()) +
+                                " values, expected " + std::to_string(m.size()));
+  }
+  for (int i = 0; i < m.size(); ++i) m.data()[i] = in.Get(i);
+  return m;
+}
+
+// The first line where two keys differ, for the error.
+std::string FirstDifference(const std::string& saved, const std::string& ours) {
+  std::istringstream a(saved), b(ours);
+  std::string la, lb;
+  while (true) {
+    const bool more_a = static_cast<bool>(std::getline(a, la)), more_b = static_cast<bool>(std::getline(b, lb));
+    if (!more_a && !more_b) return "";
+    if (la != lb || more_a != more_b) {
+      return "saved '" + (more_a ? la : std::string("(nothing)")) + "', configured '" +
+             (more_b ? lb : std::string("(nothing)")) + "'";
+    }
+  }
+}
+
+proto::GroundGrid ToProto(const GroundGrid& g) {
+  proto::GroundGrid p;
+  p.set_origin_x_m(g.origin_x_m);
+  p.set_origin_y_m(g.origin_y_m);
+  p.set_resolution_m_per_px(g.resolution_m_per_px);
+  p.set_width_px(g.width_px);
+  p.set_height_px(g.height_px);
+  return p;
+}
+
+GroundGrid FromProto(const proto::GroundGrid& p) {
+  GroundGrid g;
+  g.origin_x_m = p.origin_x_m();
+  g.origin_y_m = p.origin_y_m();
+  g.resolution_m_per_px = p.resolution_m_per_px();
+  g.width_px = p.width_px();
+  g.height_px = p.height_px();
+  return g;
+}
+
+internal::KalmanTrack FromProto(const proto::KalmanTrack& p) {
+  internal::KalmanTrack t;
+  t.id = p.id();
+  t.x = Get<Eigen::Vector3d>(p.x(), "track.x");
+  t.P = Get<Eigen::Matrix3d>(p.p(), "track.p");
+  if (p.state() < static_cast<int>(TrackState::kTentative) || p.state() > static_cast<int>(TrackState::kDecided)) {
+    throw std::invalid_argument("tracker state: track " + std::to_string(p.id()) + " has state " +
+                                std::to_string(p.state()));
+  }
+  t.state = static_cast<TrackState>(p.state());
+  t.decision = static_cast<Decision>(p.decision());
+  t.associated = p.associated();
+  t.missed = p.missed();
+  t.age = p.age();
+  t.height_floor_m = p.height_floor_m();
+  return t;
+}
+
+}  // namespace
+
+std::string TrackerOptions::Key() const {
+  std::string out;
+  char line[128];
+  auto d = [&](const char* name, double v) {
+    std::snprintf(line, sizeof line, "%s=%a\n", name, v);
+    out += line;
+  };
+  auto i = [&](const char* name, long long v) {
+    std::snprintf(line, sizeof line, "%s=%lld\n", name, v);
+    out += line;
+  };
+  const EgoMotionOptions& e = ego_motion;
+  i("ego_motion.max_patches", e.max_patches);
+  d("ego_motion.texture_quality", e.texture_quality);
+  i("ego_motion.patch_spacing_px", e.patch_spacing_px);
+  i("ego_motion.window_px", e.window_px);
+  i("ego_motion.pyramid_levels", e.pyramid_levels);
+  i("ego_motion.spear_threshold", e.spear_threshold);
+  d("ego_motion.inlier_threshold_px", e.inlier_threshold_px);
+  i("ego_motion.min_inliers", e.min_inliers);
+  d("ego_motion.min_sigma_m", e.min_sigma_m);
+  i("ego_motion.working_scale", e.working_scale);
+  d("ego_motion.outlier_sigmas", e.outlier_sigmas);
+  d("ego_motion.sigma_inflation", e.sigma_inflation);
+  i("motion_source", static_cast<int>(motion_source));
+  d("odometry_gate_chi2", odometry_gate_chi2);
+  i("odometry_gate_steps", odometry_gate_steps);
+  d("max_acceleration_m_s2", max_acceleration_m_s2);
+  i("confirm_frames", confirm_frames);
+  d("decision_height_sigma_m", decision_height_sigma_m);
+  d("gate_chi2", gate_chi2);
+  d("birth_gate_chi2", birth_gate_chi2);
+  d("process_position_sigma_m", process_position_sigma_m);
+  d("process_height_sigma_m", process_height_sigma_m);
+  d("max_position_sigma_m", max_position_sigma_m);
+  i("max_missed_tentative", max_missed_tentative);
+  i("max_missed_confirmed", max_missed_confirmed);
+  d("exit_margin_m", exit_margin_m);
+  d("max_score", max_score);
+  d("speed_time_constant_s", speed_time_constant_s);
+  d("harvest_min_m", harvest_min_m);
+  d("harvest_max_m", harvest_max_m);
+  d("cutter_x_m", cutter_x_m);
+  d("cut_height_m", cut_height_m);
+  d("cycle_time_s", cycle_time_s);
+  d("view_x_min_m", view_x_min_m);
+  d("view_x_max_m", view_x_max_m);
+  return out;
+}
+
+proto::TrackerState Tracker::Save() const {
+  proto::TrackerState s;
+  s.set_options_key(options_.Key());
+  if (last_stamp_) s.set_last_stamp_ns(*last_stamp_);
+  Put(T_field_rig_.matrix(), s.mutable_t_field_rig());
+  Put(velocity_m_s_, s.mutable_velocity_m_s());
+  s.set_have_velocity(have_velocity_);
+  Put(since_image_m_, s.mutable_since_image_m());
+  for (const internal::KalmanTrack& t : tracks_) {
+    proto::KalmanTrack* p = s.add_tracks();
+    p->set_id(t.id);
+    Put(t.x, p->mutable_x());
+    Put(t.P, p->mutable_p());
+    p->set_state(static_cast<int>(t.state));
+    p->set_decision(static_cast<int>(t.decision));
+    p->set_associated(t.associated);
+    p->set_missed(t.missed);
+    p->set_age(t.age);
+    p->set_height_floor_m(t.height_floor_m);
+  }
+  s.set_next_id(next_id_);
+  for (const Eigen::Vector2d& c : scheduled_cuts_field_) Put(c, s.mutable_scheduled_cuts_field());
+  for (const OdometryGate::Pair& pair : odometry_gate_.pairs()) {
+    proto::GatePair* p = s.add_odometry_gate();
+    Put(pair.first, p->mutable_difference_m());
+    Put(pair.second, p->mutable_covariance_m2());
+  }
+  const GroundImage& previous = flow_.previous();
+  proto::Flow* flow = s.mutable_flow();
+  flow->set_have_previous(!previous.image.empty());
+  if (!previous.image.empty()) {
+    *flow->mutable_grid() = ToProto(previous.grid);
+    const cv::Mat image = previous.image.isContinuous() ? previous.image : previous.image.clone();
+    flow->set_previous_image(image.data, image.total());
+  }
+  return s;
+}
+
+void Tracker::Restore(const proto::TrackerState& s) {
+  if (last_stamp_) throw std::invalid_argument("Tracker::Restore: this tracker has already stepped");
+  const std::string difference = FirstDifference(s.options_key(), options_.Key());
+  if (!difference.empty()) {
+    throw std::invalid_argument("the checkpoint was written with other tracker options or another rig: " + difference);
+  }
+  // Everything is read into locals first: a malformed state changes nothing.
+  Pose3 T_field_rig;
+  T_field_rig.matrix() = Get<Eigen::Matrix4d>(s.t_field_rig(), "t_field_rig");
+  const Eigen::Vector2d velocity = Get<Eigen::Vector2d>(s.velocity_m_s(), "velocity_m_s");
+  const Eigen::Vector2d since_image = Get<Eigen::Vector2d>(s.since_image_m(), "since_image_m");
+  std::vector<internal::KalmanTrack> tracks;
+  for (const proto::KalmanTrack& p : s.tracks()) tracks.push_back(FromProto(p));
+  if (s.scheduled_cuts_field_size() % 2 != 0) throw std::invalid_argument("tracker state: scheduled_cuts_field has an odd count");
+  std::vector<Eigen::Vector2d> cuts;
+  for (int k = 0; k + 1 < s.scheduled_cuts_field_size(); k += 2) {
+    cuts.emplace_back(s.scheduled_cuts_field(k), s.scheduled_cuts_field(k + 1));
+  }
+  std::deque<OdometryGate::Pair> pairs;
+  for (const proto::GatePair& p : s.odometry_gate()) {
+    pairs.emplace_back(Get<Eigen::Vector2d>(p.difference_m(), "odometry_gate.difference_m"),
+                       Get<Eigen::Matrix2d>(p.covariance_m2(), "odometry_gate.covariance_m2"));
+  }
+  FlowEgoMotion flow(options_.ego_motion);
+  if (s.flow().have_previous()) {
+    GroundImage previous;
+    previous.grid = FromProto(s.flow().grid());
+    const std::string& bytes = s.flow().previous_image();
+    if (previous.grid.width_px <= 0 || previous.grid.height_px <= 0 ||
+        bytes.size() != static_cast<size_t>(previous.grid.width_px) * static_cast<size_t>(previous.grid.height_px)) {
+      throw std::invalid_argument("tracker state: the flow's previous image has " + std::to_string(bytes.size()) +
+                                  " bytes for a " + std::to_string(previous.grid.width_px) + "x" +
+                                  std::to_string(previous.grid.height_px) + " grid");
+    }
+    previous.image = cv::Mat(previous.grid.height_px, previous.grid.width_px, CV_8UC1,
+                             const_cast<char*>(bytes.data()));
+    flow.RestorePrevious(previous);  // copies the image
+  }
+  OdometryGate gate(options_.odometry_gate_chi2, options_.odometry_gate_steps);
+  gate.Restore(std::move(pairs));
+
+  flow_ = std::move(flow);
+  odometry_gate_ = std::move(gate);
+  if (s.has_last_stamp_ns()) last_stamp_ = s.last_stamp_ns();
+  T_field_rig_ = T_field_rig;
+  velocity_m_s_ = velocity;
+  have_velocity_ = s.have_velocity();
+  since_image_m_ = since_image;
+  tracks_ = std::move(tracks);
+  next_id_ = s.next_id();
+  scheduled_cuts_field_ = std::move(cuts);
+}
+
+}  // namespace asparagus::tracker
