@@ -145,8 +145,12 @@ if [ "$pace" = lockstep ]; then
   for f in "$cfg"/fusion_node.pbtxt "$cfg"/tracker_node.pbtxt "$cfg"/calib_node.pbtxt; do echo "pacing: LOCKSTEP" >> "$f"; done
 fi
 [ "$odometry" = off ] || echo "odometry_node: \"sim_odometry\"" >> "$cfg/tracker_node.pbtxt"
-# A restarted tracker goes on from its checkpoint (tracker_node/README.md).
+# A restarted tracker goes on from its checkpoint (tracker_node/README.md). It receives over UDP, not
+# shared memory: in Fast DDS 2.9 a process restarted after a SIGKILL may reopen its predecessor's
+# shared-memory port while the writers keep sending to the old one, and then receive nothing
+# (eProsima/Fast-DDS#2811, #5053; crash_test stalled so in 2 of 10 runs).
 echo "checkpoint_file: \"$out/state/tracker.checkpoint\"" >> "$cfg/tracker_node.pbtxt"
+sed -i "s|$top/deploy/dds/single_host.xml|$top/deploy/dds/multi_host_udp.xml|" "$cfg/tracker_node.pbtxt"
 supervised=""
 for id in $ids; do
   sed -e "s|^rig_file: .*|rig_file: \"rig.pbtxt\"|" -e "s|^camera_id: .*|camera_id: \"$id\"|" \

@@ -33,8 +33,9 @@ target_compile_definitions(tracker_sim_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJ
 asparagus_warnings(tracker_sim_test)
 gtest_discover_tests(tracker_sim_test)
 
-add_executable(tracker_bench ${PROJECT_SOURCE_DIR}/tests/bench/tracker_bench.cc)
-target_link_libraries(tracker_bench PRIVATE asparagus_tracker_scenario benchmark::benchmark)
+add_executable(tracker_bench ${PROJECT_SOURCE_DIR}/tests/bench/tracker_bench.cc node/checkpoint_file.cc)
+target_link_libraries(tracker_bench PRIVATE asparagus_tracker_scenario asparagus_tracker_checkpoint_file
+  benchmark::benchmark)
 asparagus_warnings(tracker_bench)
 
 # Ego-motion against the simulator's truth, per preset, speed and camera size.

@@ -100,6 +100,18 @@ void StepInputs::Release(std::vector<StepInput>* ready) {
   }
 }
 
+std::string StepInputs::Waiting() const {
+  std::string out;
+  if (joiner_.pending() > 0) out += std::to_string(joiner_.pending()) + " instant(s) waiting for their hypotheses or image";
+  if (!held_.empty()) {
+    if (!out.empty()) out += "; ";
+    out += "instant " + std::to_string(held_.front().stamp) + " waiting for the odometry: source through " +
+           (odometry_through_ ? std::to_string(*odometry_through_) : std::string("none")) + ", samples " +
+           std::to_string(odometry_received_) + " of " + std::to_string(odometry_published_);
+  }
+  return out;
+}
+
 std::optional<Odometry> StepInputs::OdometryAt(TimeNs stamp) const {
   for (auto it = odometry_.rbegin(); it != odometry_.rend(); ++it) {
     if (it->first > stamp) continue;

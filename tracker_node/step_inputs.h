@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <deque>
 #include <optional>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -53,6 +54,8 @@ class StepInputs {
   uint64_t late_hypotheses() const { return late_hypotheses_; }
   // Images that no hypotheses came for (or came after their instant was stepped).
   uint64_t unused_images() const { return unused_images_; }
+  // What the oldest instant still waits for (empty when none waits): for a stalled run's diagnostics.
+  std::string Waiting() const;
   // Hypotheses and images dropped by SkipThrough.
   uint64_t replayed_inputs() const { return replayed_inputs_; }
 

@@ -127,6 +127,10 @@ class Tracker {
   // Into a Tracker that has not stepped. Throws std::invalid_argument naming the reason (options
   // that differ from the saved ones, naming the first; a malformed state), leaving it unchanged.
   void Restore(const proto::TrackerState& state);
+  // Track ids from `first` on (default 1), before the first step: a node that lost its checkpoint
+  // starts them beyond its earlier life's, so that an id still names one spear. Throws
+  // std::invalid_argument after a step or for 0.
+  void StartIdsAt(uint64_t first);
 
  private:
   EgoMotion EstimateMotion(const StepInput& input, double dt);

@@ -168,6 +168,11 @@ proto::TrackerState Tracker::Save() const {
   return s;
 }
 
+void Tracker::StartIdsAt(uint64_t first) {
+  if (last_stamp_ || first == 0) throw std::invalid_argument("Tracker::StartIdsAt: only before the first step, from 1 on");
+  next_id_ = first;
+}
+
 void Tracker::Restore(const proto::TrackerState& s) {
   if (last_stamp_) throw std::invalid_argument("Tracker::Restore: this tracker has already stepped");
   const std::string difference = FirstDifference(s.options_key(), options_.Key());

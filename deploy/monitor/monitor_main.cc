@@ -83,9 +83,9 @@ int64_t FrameOf(const sim::TriggerSchedule& s, int64_t trigger) {
 struct Observed {
   std::mutex mutex;
   std::vector<Target> targets;
-  // Target ids received: a restarted tracker sends its last step's targets again (one it may not
-  // have published before it died), and a consumer takes each id once.
-  std::set<uint64_t> target_ids;
+  // Targets received, by track id and deciding instant: a restarted tracker sends its last step's
+  // targets again (it may have died before they went out), and a consumer takes each once.
+  std::set<std::pair<uint64_t, TimeNs>> target_keys;
   uint64_t targets_received_again = 0;
   std::vector<TimeNs> target_stamps;
   std::map<int64_t, std::vector<Eigen::Vector2d>> hypotheses_rig;  // by dataset frame
@@ -297,7 +297,7 @@ int Run(const Args& args) {
     t.reachable = target.reachable;
     const TimeNs stamp = target.trigger_stamp_ns;
     std::lock_guard<std::mutex> lock(o.mutex);
-    if (!o.target_ids.insert(t.track_id).second) {
+    if (!o.target_keys.insert({t.track_id, stamp}).second) {
       ++o.targets_received_again;
       return;
     }

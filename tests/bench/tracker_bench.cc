@@ -5,7 +5,12 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <filesystem>
+#include <unistd.h>
+
 #include "tracker_node/ego_motion.h"
+#include "tracker_node/node/checkpoint_file.h"
+#include "tracker_node/tracker_checkpoint.pb.h"
 #include "tracker_node/test/scenario.h"
 #include "tracker_node/tracker.h"
 
@@ -87,6 +92,49 @@ void BM_EgoMotion(benchmark::State& state) {
   state.counters["inliers"] = inliers;
 }
 BENCHMARK(BM_EgoMotion)->Unit(benchmark::kMillisecond);
+
+// tracker_node's checkpoint after a step (issue 34): the state of a tracker that has stepped on 1 mm
+// ground images (1000x800, the rig's region), saved and serialized, then also written to a file
+// in `folder` (temp file and rename) as the node does after every instant.
+Tracker SteppedOnImages() {
+  testing::ScenarioOptions s;
+  s.ground_images = true;
+  s.frames = 12;
+  testing::Scenario scenario(s, testing::RandomRow(3, 30, 0.0, 0.02, 0.04, 0.3, 0.12, 0.34));
+  TrackerOptions o;
+  Tracker tracker(o);
+  for (int k = 0; k < s.frames; ++k) tracker.Step(scenario.Frame(k).input);
+  return tracker;
+}
+
+void BM_CheckpointSave(benchmark::State& state) {
+  const Tracker tracker = SteppedOnImages();
+  std::string bytes;
+  for (auto _ : state) {
+    const proto::TrackerState saved = tracker.Save();
+    saved.SerializeToString(&bytes);
+    benchmark::DoNotOptimize(bytes.data());
+  }
+  state.counters["bytes"] = static_cast<double>(bytes.size());
+  state.counters["tracks"] = tracker.Save().tracks_size();
+}
+BENCHMARK(BM_CheckpointSave)->Unit(benchmark::kMillisecond);
+
+void BM_CheckpointWrite(benchmark::State& state, const char* folder) {
+  const Tracker tracker = SteppedOnImages();
+  const std::string path = std::string(folder) + "/tracker_bench_" + std::to_string(::getpid()) + ".checkpoint";
+  std::string buffer;
+  for (auto _ : state) {
+    proto::NodeCheckpoint checkpoint;
+    checkpoint.set_format(kCheckpointFormat);
+    *checkpoint.mutable_tracker() = tracker.Save();
+    const std::string problem = WriteCheckpoint(path, checkpoint, &buffer);
+    if (!problem.empty()) state.SkipWithError(problem.c_str());
+  }
+  std::filesystem::remove(path);
+}
+BENCHMARK_CAPTURE(BM_CheckpointWrite, tmp, "/tmp")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_CheckpointWrite, dev_shm, "/dev/shm")->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace asparagus::tracker

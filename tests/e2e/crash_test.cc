@@ -71,7 +71,7 @@ std::vector<std::string> TargetIds(const std::string& csv) {
 
 struct JobRun {
   int status = -1;
-  std::string log, evaluation, targets, tracker_log;
+  std::string log, evaluation, targets, tracker_log, trigger_log;
 };
 
 JobRun Finish(asparagus::testing::ChildProcess& job, const std::string& out, const std::string& log) {
@@ -83,6 +83,7 @@ JobRun Finish(asparagus::testing::ChildProcess& job, const std::string& out, con
   r.evaluation = Slurp(out + "/evaluation.json");
   r.targets = Slurp(out + "/targets.csv");
   r.tracker_log = Slurp(out + "/logs/tracker_node.log");
+  r.trigger_log = Slurp(out + "/logs/sim_serve.log");
   return r;
 }
 
@@ -133,7 +134,14 @@ TEST(CrashTest, TrackerKilledAtARandomInstantLosesAndRepeatsNoTarget) {
   ASSERT_EQ(::kill(pid, SIGKILL), 0);
   const JobRun killed = Finish(job, out, log);
   ASSERT_TRUE(WIFEXITED(killed.status) && WEXITSTATUS(killed.status) == 0) << killed.log;
-  const std::string context = killed.log + "\n--- tracker_node.log\n" + killed.tracker_log;
+  const std::string context = killed.log + "\n--- tracker_node.log\n" + killed.tracker_log + "\n--- sim_serve.log\n" +
+                              killed.trigger_log;
+  // What the restart did: its log line and the tracker's figures in the summary.
+  std::smatch m;
+  if (std::regex_search(killed.tracker_log, m, std::regex("[^\n]*(restored the checkpoint|starting empty)[^\n]*"))) {
+    std::printf("%s\n", m.str().c_str());
+  }
+  if (std::regex_search(killed.log, m, std::regex("\n  tracker_node \\[[^\n]*"))) std::printf("%s\n", m.str().c_str());
 
   EXPECT_NE(killed.log.find("tracker_node: restarted 1 time(s)"), std::string::npos) << context;
   EXPECT_NE(killed.tracker_log.find("restored the checkpoint"), std::string::npos) << context;

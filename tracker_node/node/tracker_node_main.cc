@@ -131,7 +131,11 @@ void Restore(Checkpointing* cp, double max_age_s, Tracker* tracker, Counters* c,
     }
     const std::string aside = SetAside(cp->path);
     cp->problem = problem + (aside.empty() ? "; set aside as " + cp->path + ".bad" : "; " + aside);
-    LogWarn(kComponent, "checkpoint unusable, starting empty: ", cp->problem);
+    // An earlier life may have published ids from 1 on: these start beyond any it can have reached
+    // (a thousand per millisecond of the wall clock).
+    const uint64_t first_id = static_cast<uint64_t>(WallClockNow() / 1'000'000) * 1000;
+    tracker->StartIdsAt(first_id);
+    LogWarn(kComponent, "checkpoint unusable, starting empty (track ids from ", first_id, "): ", cp->problem);
     return;
   }
   cp->restored = true;
@@ -308,12 +312,22 @@ int Run(const std::string& config_path) {
           " m, cutter at x = ", options.cutter_x_m, " m");
   const TimeNs diagnostics_period = FromSeconds(1 / config.diagnostics_rate_hz());
   TimeNs next_diagnostics = MonotonicNow();
+  TimeNs last_step_seen = MonotonicNow();
+  uint64_t steps_seen = 0;
   while (!WaitForShutdown(std::chrono::milliseconds(1))) {
     std::lock_guard<std::mutex> lock(mutex);
     const TimeNs now = MonotonicNow();
     std::vector<StepInput> ready;
     inputs.Poll(now, &ready);
     step_all(std::move(ready));
+    if (progress.inputs != steps_seen) {
+      steps_seen = progress.inputs;
+      last_step_seen = now;
+    } else if (now - last_step_seen > 5 * kNsPerSecond) {
+      // A lockstep run that stalls says why here (the trigger source, only after its timeout).
+      last_step_seen = now;
+      if (const std::string waiting = inputs.Waiting(); !waiting.empty()) LogInfo(kComponent, "for 5 s: ", waiting);
+    }
     if (now < next_diagnostics) continue;
     next_diagnostics = now + diagnostics_period;
     dds::DiagnosticValues v;
@@ -322,6 +336,7 @@ int Run(const std::string& config_path) {
         .Add("steps_failed", counters.failed_steps)
         .Add("hypotheses_late", inputs.late_hypotheses())
         .Add("inputs_replayed", inputs.replayed_inputs())
+        .Add("inputs_waiting", inputs.Waiting())
         .Add("images_bad", bad_images)
         .Add("images_unused", inputs.unused_images())
         .Add("targets", counters.targets)

@@ -239,5 +239,22 @@ TEST(TrackerCheckpointTest, AMalformedStateIsRefusedAndChangesNothing) {
   EXPECT_THROW(second.Restore(first.Save()), std::invalid_argument);
 }
 
+// A node that lost its checkpoint numbers its tracks beyond its earlier life's.
+TEST(TrackerCheckpointTest, IdsCanStartBeyondAnEarlierLifes) {
+  const ScenarioOptions s = Busy();
+  const Scenario scenario(s, testing::RandomRow(s.seed, 10, 0.55, 0.04, 0.1, 0.3, 0.12, 0.34));
+  const std::vector<StepInput> inputs = Inputs(scenario);
+  Tracker tracker(OptionsOf(s));
+  tracker.StartIdsAt(5000);
+  uint64_t lowest = UINT64_MAX;
+  for (size_t k = 0; k < 20; ++k) {
+    for (const Track& t : tracker.Step(inputs[k]).tracks) lowest = std::min(lowest, t.id);
+  }
+  EXPECT_EQ(lowest, 5000u);
+  EXPECT_THROW(tracker.StartIdsAt(9000), std::invalid_argument);
+  Tracker fresh(OptionsOf(s));
+  EXPECT_THROW(fresh.StartIdsAt(0), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace asparagus::tracker
