@@ -526,8 +526,9 @@ int Run(const Args& args) {
         << "; flow failed " << Figure(o, name, "flow_failed") << ", inliers p50 " << Figure(o, name, "flow_inliers_p50")
         << " of " << Figure(o, name, "flow_patches_p50") << " patches, sigma p50 " << Figure(o, name, "flow_sigma_mm_p50")
         << " mm, flow - odometry p50 " << Figure(o, name, "flow_minus_odometry_mm_p50") << " mm"
-        << "; checkpoint write p50 " << Figure(o, name, "checkpoint_write_ms_p50") << " ms / p99 "
-        << Figure(o, name, "checkpoint_write_ms_p99") << " ms, restored " << Figure(o, name, "checkpoint_restored")
+        << "; checkpoint write (its own thread) p50 " << Figure(o, name, "checkpoint_write_ms_p50") << " ms / p99 "
+        << Figure(o, name, "checkpoint_write_ms_p99") << " ms, superseded before written "
+        << Figure(o, name, "checkpoint_writes_replaced") << ", restored " << Figure(o, name, "checkpoint_restored")
         << ", inputs replayed " << Figure(o, name, "inputs_replayed") << ", targets sent again "
         << Figure(o, name, "targets_republished") << " (received again, dropped: " << o.targets_received_again << ")"
         << CpuPer(o, name, "steps", "step");

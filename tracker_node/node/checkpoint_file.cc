@@ -5,11 +5,15 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <stdexcept>
+
+#include "tracker_node/tracker.h"
 
 namespace asparagus::tracker {
 namespace {
@@ -126,6 +130,88 @@ HarvestTarget FromProto(const proto::HarvestTarget& p) {
   t.uncertain = p.uncertain();
   t.reachable = p.reachable();
   return t;
+}
+
+LoadedCheckpoint RestoreTracker(const std::string& path, double max_age_s, TimeNs wall_now, Tracker* tracker) {
+  std::error_code ec;
+  const std::filesystem::path folder = std::filesystem::path(path).parent_path();
+  if (!folder.empty()) std::filesystem::create_directories(folder, ec);
+  LoadedCheckpoint loaded;
+  loaded.checkpoint = ReadCheckpoint(path, &loaded.problem);
+  if (loaded.checkpoint) {
+    const auto written = std::filesystem::last_write_time(path, ec);
+    const double age_s = std::chrono::duration<double>(std::filesystem::file_time_type::clock::now() - written).count();
+    if (!ec && age_s > max_age_s) {
+      loaded.problem = path + ": written " + std::to_string(static_cast<int64_t>(age_s)) +
+                       " s ago, more than checkpoint_max_age_s: of another run";
+      loaded.checkpoint.reset();
+    }
+  }
+  if (loaded.checkpoint) {
+    try {
+      tracker->Restore(loaded.checkpoint->tracker());
+    } catch (const std::invalid_argument& e) {
+      loaded.problem = path + ": " + e.what();
+      loaded.checkpoint.reset();
+    }
+  }
+  if (loaded.checkpoint || loaded.problem.empty()) return loaded;
+  const std::string aside = SetAside(path);
+  loaded.problem += aside.empty() ? "; set aside as " + path + ".bad" : "; " + aside;
+  tracker->StartIdsAt(static_cast<uint64_t>(wall_now / 1'000'000) * 1000);
+  return loaded;
+}
+
+CheckpointWriter::CheckpointWriter(std::string path) : path_(std::move(path)), thread_([this] { Loop(); }) {}
+
+CheckpointWriter::~CheckpointWriter() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+  }
+  changed_.notify_all();
+  thread_.join();
+}
+
+void CheckpointWriter::Submit(proto::NodeCheckpoint checkpoint) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (pending_) ++stats_.replaced;
+    pending_ = std::move(checkpoint);
+  }
+  changed_.notify_all();
+}
+
+void CheckpointWriter::Flush() {
+  std::unique_lock<std::mutex> lock(mutex_);
+  changed_.wait(lock, [&] { return !pending_ && !writing_; });
+}
+
+CheckpointWriter::Stats CheckpointWriter::stats() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return stats_;
+}
+
+void CheckpointWriter::Loop() {
+  std::string buffer;
+  std::unique_lock<std::mutex> lock(mutex_);
+  while (true) {
+    changed_.wait(lock, [&] { return pending_ || stop_; });
+    if (!pending_) return;  // stopped, and everything is written
+    const proto::NodeCheckpoint checkpoint = std::move(*pending_);
+    pending_.reset();
+    writing_ = true;
+    lock.unlock();
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::string problem = WriteCheckpoint(path_, checkpoint, &buffer);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    lock.lock();
+    writing_ = false;
+    ++(problem.empty() ? stats_.written : stats_.failures);
+    stats_.problem = problem;
+    stats_.write_ms.Add(ms);
+    changed_.notify_all();
+  }
 }
 
 std::string SetAside(const std::string& path) {

@@ -6,13 +6,20 @@
 // Protobuf). A file cut short or of another kind is told apart from a valid one.
 #pragma once
 
+#include <condition_variable>
+#include <mutex>
 #include <optional>
 #include <string>
+#include <thread>
 
 #include "common/harvest_target.h"
+#include "common/stats.h"
+#include "common/time.h"
 #include "tracker_node/tracker_checkpoint.pb.h"
 
 namespace asparagus::tracker {
+
+class Tracker;
 
 inline constexpr uint32_t kCheckpointFormat = 1;
 
@@ -30,6 +37,52 @@ std::string WriteCheckpoint(const std::string& path, const proto::NodeCheckpoint
 // Moves an unusable checkpoint aside to `path`.bad (replacing an older one), so that it is kept for
 // a look and not overwritten by the next step. Returns the problem, or empty.
 std::string SetAside(const std::string& path);
+
+// What a start made of the checkpoint file.
+struct LoadedCheckpoint {
+  std::optional<proto::NodeCheckpoint> checkpoint;  // restored into the tracker; none: it starts empty
+  std::string problem;  // why a file that was there is not used (it is set aside), or empty
+};
+
+// Restores `tracker` (fresh) from the checkpoint in `path`, creating path's folder. A file that
+// cannot be read, is older than `max_age_s` (of another run) or that the tracker refuses (other
+// options, another rig) is set aside as `path`.bad, and the tracker then numbers its tracks from
+// beyond any id an earlier life can have published (a thousand per millisecond of `wall_now`).
+LoadedCheckpoint RestoreTracker(const std::string& path, double max_age_s, TimeNs wall_now, Tracker* tracker);
+
+// Writes checkpoints to `path` on a thread of its own, so that a step does not wait for the disk
+// (0.6-15 ms a write). A checkpoint submitted while the thread has not begun the one before
+// replaces it: the file holds the newest, one write behind at most. Destruction writes the last
+// one submitted.
+class CheckpointWriter {
+ public:
+  explicit CheckpointWriter(std::string path);
+  ~CheckpointWriter();
+  CheckpointWriter(const CheckpointWriter&) = delete;
+  CheckpointWriter& operator=(const CheckpointWriter&) = delete;
+
+  void Submit(proto::NodeCheckpoint checkpoint);
+  // Blocks until everything submitted so far is written (or failed).
+  void Flush();
+
+  struct Stats {
+    uint64_t written = 0, replaced = 0, failures = 0;
+    std::string problem;  // the last write's, or empty
+    RecentPercentiles write_ms{2048};
+  };
+  Stats stats() const;
+
+ private:
+  void Loop();
+
+  const std::string path_;
+  mutable std::mutex mutex_;
+  std::condition_variable changed_;
+  std::optional<proto::NodeCheckpoint> pending_;
+  bool writing_ = false, stop_ = false;
+  Stats stats_;
+  std::thread thread_;  // last: starts once the members above exist
+};
 
 // A target as the checkpoint keeps it, bit-exact, and back.
 proto::HarvestTarget ToProto(const HarvestTarget& target);

@@ -8,6 +8,7 @@
 #include <fstream>
 
 #include "tests/support/test_support.h"
+#include "tracker_node/tracker.h"
 
 namespace asparagus::tracker {
 namespace {
@@ -102,6 +103,120 @@ TEST(CheckpointFileTest, AnUnwritableFolderIsAProblemAndTheOldFileStays) {
   EXPECT_EQ(Slurp(path), before);
   EXPECT_EQ(WriteCheckpoint(dir.path() + "/missing/tracker.checkpoint", next, &buffer),
             dir.path() + "/missing/tracker.checkpoint.tmp: No such file or directory");
+}
+
+// A checkpoint of a tracker with these options at `stamp`.
+proto::NodeCheckpoint Of(const TrackerOptions& options, TimeNs stamp) {
+  Tracker tracker(options);
+  StepInput in;
+  in.stamp = stamp;
+  tracker.Step(in);
+  proto::NodeCheckpoint c;
+  c.set_format(kCheckpointFormat);
+  *c.mutable_tracker() = tracker.Save();
+  return c;
+}
+
+TEST(CheckpointFileTest, RestoreTrackerRestoresAUsableFileAndSetsAsideEveryOtherNamingWhy) {
+  testing::TempDir dir;
+  const std::string path = dir.path() + "/state/tracker.checkpoint";  // the folder is made
+  const TimeNs wall_now = 1'700'000'000'123'456'789;
+  const uint64_t ids_beyond = 1'700'000'000'123'000;  // a thousand per ms of wall_now
+  TrackerOptions options;
+  {
+    Tracker fresh(options);
+    const LoadedCheckpoint none = RestoreTracker(path, 60, wall_now, &fresh);
+    EXPECT_FALSE(none.checkpoint);
+    EXPECT_EQ(none.problem, "");
+    EXPECT_EQ(fresh.Save().next_id(), 1u) << "no file: ids from 1";
+  }
+  std::string buffer;
+  ASSERT_EQ(WriteCheckpoint(path, Of(options, 777), &buffer), "");
+  {
+    Tracker tracker(options);
+    const LoadedCheckpoint loaded = RestoreTracker(path, 60, wall_now, &tracker);
+    ASSERT_TRUE(loaded.checkpoint) << loaded.problem;
+    EXPECT_EQ(tracker.last_stamp(), TimeNs{777});
+  }
+  {
+    TrackerOptions other = options;
+    other.gate_chi2 = 12;
+    Tracker tracker(other);
+    const LoadedCheckpoint refused = RestoreTracker(path, 60, wall_now, &tracker);
+    EXPECT_FALSE(refused.checkpoint);
+    EXPECT_NE(refused.problem.find(path + ": the checkpoint was written with other tracker options or another rig: saved 'gate_chi2="), std::string::npos)
+        << refused.problem;
+    EXPECT_NE(refused.problem.find("; set aside as " + path + ".bad"), std::string::npos) << refused.problem;
+    EXPECT_FALSE(std::filesystem::exists(path));
+    EXPECT_TRUE(std::filesystem::exists(path + ".bad"));
+    EXPECT_EQ(tracker.Save().next_id(), ids_beyond);
+  }
+  ASSERT_EQ(WriteCheckpoint(path, Of(options, 777), &buffer), "");
+  std::filesystem::last_write_time(path, std::filesystem::file_time_type::clock::now() - std::chrono::seconds(125));
+  {
+    Tracker tracker(options);
+    const LoadedCheckpoint old = RestoreTracker(path, 60, wall_now, &tracker);
+    EXPECT_FALSE(old.checkpoint);
+    EXPECT_EQ(old.problem, path + ": written 125 s ago, more than checkpoint_max_age_s: of another run; set aside as " +
+                               path + ".bad");
+    EXPECT_FALSE(tracker.last_stamp());
+    EXPECT_EQ(tracker.Save().next_id(), ids_beyond);
+  }
+}
+
+TEST(CheckpointWriterTest, TheFileHoldsTheNewestSubmittedAndEveryOneIsWrittenOrReplaced) {
+  testing::TempDir dir;
+  const std::string path = dir.path() + "/tracker.checkpoint";
+  CheckpointWriter writer(path);
+  constexpr int kSubmitted = 200;
+  for (int k = 1; k <= kSubmitted; ++k) {
+    proto::NodeCheckpoint c = Sample();
+    c.set_steps(k);
+    writer.Submit(std::move(c));
+  }
+  writer.Flush();
+  std::string problem;
+  const auto back = ReadCheckpoint(path, &problem);
+  ASSERT_TRUE(back) << problem;
+  EXPECT_EQ(back->steps(), static_cast<uint64_t>(kSubmitted));
+  const CheckpointWriter::Stats stats = writer.stats();
+  EXPECT_EQ(stats.written + stats.replaced, static_cast<uint64_t>(kSubmitted));
+  EXPECT_GE(stats.written, 1u);
+  EXPECT_EQ(stats.write_ms.total(), stats.written);
+  EXPECT_EQ(stats.failures, 0u);
+}
+
+TEST(CheckpointWriterTest, AFailedWriteIsCountedAndNamedAndTheNextOneThatSucceedsClearsIt) {
+  testing::TempDir dir;
+  const std::string path = dir.path() + "/tracker.checkpoint";
+  CheckpointWriter writer(path);
+  std::filesystem::create_symlink("/dev/full", path + ".tmp");
+  writer.Submit(Sample());
+  writer.Flush();
+  CheckpointWriter::Stats stats = writer.stats();
+  EXPECT_EQ(stats.failures, 1u);
+  EXPECT_EQ(stats.problem, path + ".tmp: No space left on device");
+  EXPECT_FALSE(std::filesystem::exists(path));
+  writer.Submit(Sample());  // the failed write removed the temporary file (the link)
+  writer.Flush();
+  stats = writer.stats();
+  EXPECT_EQ(stats.written, 1u);
+  EXPECT_EQ(stats.problem, "");
+}
+
+TEST(CheckpointWriterTest, DestructionWritesTheLastSubmitted) {
+  testing::TempDir dir;
+  const std::string path = dir.path() + "/tracker.checkpoint";
+  {
+    CheckpointWriter writer(path);
+    proto::NodeCheckpoint c = Sample();
+    c.set_steps(99);
+    writer.Submit(std::move(c));
+  }
+  std::string problem;
+  const auto back = ReadCheckpoint(path, &problem);
+  ASSERT_TRUE(back) << problem;
+  EXPECT_EQ(back->steps(), 99u);
 }
 
 }  // namespace

@@ -6,7 +6,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <filesystem>
 #include <limits>
 #include <map>
 #include <mutex>
@@ -62,20 +61,9 @@ struct Counters {
   uint64_t decisions[4] = {0, 0, 0, 0};
 };
 
-// The checkpoint file: its path (empty: none), what went wrong with it, and what a write costs.
-struct Checkpointing {
-  std::string path;
-  std::string problem;  // the last one; empty when the file was and is fine
-  bool restored = false;
-  uint64_t write_failures = 0, targets_republished = 0;
-  RecentPercentiles write_ms{2048};
-  std::string buffer;
-};
-
-void Save(const Tracker& tracker, const Counters& c, const NodeProgress& progress,
-          const std::vector<HarvestTarget>& step_targets, Checkpointing* out, Throttle* warn_log) {
-  if (out->path.empty()) return;
-  const TimeNs t0 = MonotonicNow();
+// A checkpoint of the node: the tracker, the counters, the progress and the step's targets.
+proto::NodeCheckpoint MakeCheckpoint(const Tracker& tracker, const Counters& c, const NodeProgress& progress,
+                                     const std::vector<HarvestTarget>& step_targets) {
   proto::NodeCheckpoint checkpoint;
   checkpoint.set_format(kCheckpointFormat);
   *checkpoint.mutable_tracker() = tracker.Save();
@@ -87,69 +75,22 @@ void Save(const Tracker& tracker, const Counters& c, const NodeProgress& progres
   for (uint64_t d : c.decisions) checkpoint.add_decisions(d);
   checkpoint.set_steps_with_image(c.with_image);
   checkpoint.set_steps_failed(c.failed_steps);
-  const std::string problem = WriteCheckpoint(out->path, checkpoint, &out->buffer);
-  out->write_ms.Add(ToSeconds(MonotonicNow() - t0) * 1e3);
-  if (problem.empty()) return;
-  ++out->write_failures;
-  out->problem = problem;
-  uint64_t held = 0;
-  if (warn_log->Allow(MonotonicNow(), &held)) LogWarn(kComponent, "checkpoint not written: ", problem);
+  return checkpoint;
 }
 
-// Loads the checkpoint into the fresh tracker, the counters and the progress; the targets of its
-// last step, which may not have gone out, into *republish. An unusable file is set aside (.bad)
-// and the node starts empty.
-void Restore(Checkpointing* cp, double max_age_s, Tracker* tracker, Counters* c, NodeProgress* progress,
-             std::vector<HarvestTarget>* republish) {
-  if (cp->path.empty()) return;
-  std::error_code ec;
-  const std::filesystem::path folder = std::filesystem::path(cp->path).parent_path();
-  if (!folder.empty()) std::filesystem::create_directories(folder, ec);
-  std::string problem;
-  std::optional<proto::NodeCheckpoint> checkpoint = ReadCheckpoint(cp->path, &problem);
-  if (checkpoint) {
-    const auto written = std::filesystem::last_write_time(cp->path, ec);
-    const double age_s = std::chrono::duration<double>(std::filesystem::file_time_type::clock::now() - written).count();
-    if (!ec && age_s > max_age_s) {
-      problem = cp->path + ": written " + std::to_string(static_cast<int64_t>(age_s)) +
-                " s ago, more than checkpoint_max_age_s: of another run";
-      checkpoint.reset();
-    }
-  }
-  if (checkpoint) {
-    try {
-      tracker->Restore(checkpoint->tracker());
-    } catch (const std::invalid_argument& e) {
-      problem = cp->path + ": " + e.what();
-      checkpoint.reset();
-    }
-  }
-  if (!checkpoint) {
-    if (problem.empty()) {
-      LogInfo(kComponent, "no checkpoint ", cp->path, ": starting empty");
-      return;
-    }
-    const std::string aside = SetAside(cp->path);
-    cp->problem = problem + (aside.empty() ? "; set aside as " + cp->path + ".bad" : "; " + aside);
-    // An earlier life may have published ids from 1 on: these start beyond any it can have reached
-    // (a thousand per millisecond of the wall clock).
-    const uint64_t first_id = static_cast<uint64_t>(WallClockNow() / 1'000'000) * 1000;
-    tracker->StartIdsAt(first_id);
-    LogWarn(kComponent, "checkpoint unusable, starting empty (track ids from ", first_id, "): ", cp->problem);
-    return;
-  }
-  cp->restored = true;
-  progress->stamp_ns = checkpoint->progress_stamp_ns();
-  progress->inputs = checkpoint->progress_inputs();
-  progress->outputs = checkpoint->targets();
-  c->steps = checkpoint->steps();
-  c->targets = checkpoint->targets();
-  for (int i = 0; i < 4 && i < checkpoint->decisions_size(); ++i) c->decisions[i] = checkpoint->decisions(i);
-  c->with_image = checkpoint->steps_with_image();
-  c->failed_steps = checkpoint->steps_failed();
-  for (const proto::HarvestTarget& t : checkpoint->last_step_targets()) republish->push_back(FromProto(t));
-  LogInfo(kComponent, "restored the checkpoint ", cp->path, ": instant ", progress->stamp_ns, " ns, ", progress->inputs,
-          " instants, ", c->targets, " targets; the last step's ", republish->size(), " target(s) go out again");
+// The counters and the progress of a restored checkpoint; the targets of its last step, which may
+// not have gone out, into *republish.
+void Resume(const proto::NodeCheckpoint& checkpoint, Counters* c, NodeProgress* progress,
+            std::vector<HarvestTarget>* republish) {
+  progress->stamp_ns = checkpoint.progress_stamp_ns();
+  progress->inputs = checkpoint.progress_inputs();
+  progress->outputs = checkpoint.targets();
+  c->steps = checkpoint.steps();
+  c->targets = checkpoint.targets();
+  for (int i = 0; i < 4 && i < checkpoint.decisions_size(); ++i) c->decisions[i] = checkpoint.decisions(i);
+  c->with_image = checkpoint.steps_with_image();
+  c->failed_steps = checkpoint.steps_failed();
+  for (const proto::HarvestTarget& t : checkpoint.last_step_targets()) republish->push_back(FromProto(t));
 }
 
 int Run(const std::string& config_path) {
@@ -189,14 +130,31 @@ int Run(const std::string& config_path) {
   dds::DiagnosticsPublisher diagnostics(participant, "tracker_node", "central");
   dds::ProgressPublisher progress_publisher(participant, "tracker_node");
   NodeProgress progress;
-  Checkpointing checkpointing;
-  if (!config.checkpoint_file().empty()) checkpointing.path = ResolveConfigPath(config_path, config.checkpoint_file());
+  const std::string checkpoint_path =
+      config.checkpoint_file().empty() ? "" : ResolveConfigPath(config_path, config.checkpoint_file());
+  LoadedCheckpoint loaded;
+  bool restored = false;
   std::vector<HarvestTarget> republish;
-  Restore(&checkpointing, config.checkpoint_max_age_s(), &tracker, &counters, &progress, &republish);
-  if (checkpointing.restored) inputs.SkipThrough(progress.stamp_ns);
+  if (!checkpoint_path.empty()) {
+    loaded = RestoreTracker(checkpoint_path, config.checkpoint_max_age_s(), WallClockNow(), &tracker);
+    if (loaded.checkpoint) {
+      restored = true;
+      Resume(*loaded.checkpoint, &counters, &progress, &republish);
+      loaded.checkpoint.reset();
+      inputs.SkipThrough(progress.stamp_ns);
+      LogInfo(kComponent, "restored the checkpoint ", checkpoint_path, ": instant ", progress.stamp_ns, " ns, ",
+              progress.inputs, " instants, ", counters.targets, " targets; the last step's ", republish.size(),
+              " target(s) go out again");
+    } else if (!loaded.problem.empty()) {
+      LogWarn(kComponent, "checkpoint unusable, starting empty: ", loaded.problem);
+    } else {
+      LogInfo(kComponent, "no checkpoint ", checkpoint_path, ": starting empty");
+    }
+  }
+  std::optional<CheckpointWriter> checkpoint_writer;
+  if (!checkpoint_path.empty()) checkpoint_writer.emplace(checkpoint_path);
   // The consumer keeps the ids it has (deploy/README.md): one it already received is dropped.
   for (const HarvestTarget& t : republish) targets_writer.Write(ToMsg(t));
-  checkpointing.targets_republished = republish.size();
 
   // Under `mutex`: runs the step of one instant.
   auto step = [&](const StepInput& input) {
@@ -244,9 +202,10 @@ int Run(const std::string& config_path) {
     progress.stamp_ns = input.stamp;
     ++progress.inputs;
     progress.outputs = counters.targets;
-    // Before the targets go out: a node killed in between publishes them again at restart, and
-    // one killed before this write steps the instant again (the writers' history resends it).
-    Save(tracker, counters, progress, decided, &checkpointing, &warn_log);
+    // Handed over before the targets go out, written just after: a node killed before the write
+    // lands restores the checkpoint before and steps this instant again (the writers' history
+    // resends it), and its targets go out again with the same ids, which the consumer drops.
+    if (checkpoint_writer) checkpoint_writer->Submit(MakeCheckpoint(tracker, counters, progress, decided));
     for (const HarvestTarget& t : decided) {
       targets_writer.Write(ToMsg(t));
       trigger_to_target_ms.Add(ToSeconds(WallClockNow() - t.trigger_stamp_ns) * 1e3);
@@ -313,7 +272,7 @@ int Run(const std::string& config_path) {
   const TimeNs diagnostics_period = FromSeconds(1 / config.diagnostics_rate_hz());
   TimeNs next_diagnostics = MonotonicNow();
   TimeNs last_step_seen = MonotonicNow();
-  uint64_t steps_seen = 0;
+  uint64_t steps_seen = 0, failures_logged = 0;
   while (!WaitForShutdown(std::chrono::milliseconds(1))) {
     std::lock_guard<std::mutex> lock(mutex);
     const TimeNs now = MonotonicNow();
@@ -330,6 +289,12 @@ int Run(const std::string& config_path) {
     }
     if (now < next_diagnostics) continue;
     next_diagnostics = now + diagnostics_period;
+    const CheckpointWriter::Stats written = checkpoint_writer ? checkpoint_writer->stats() : CheckpointWriter::Stats{};
+    const std::string& checkpoint_problem = written.problem.empty() ? loaded.problem : written.problem;
+    if (written.failures > failures_logged) {
+      failures_logged = written.failures;
+      LogWarn(kComponent, "checkpoint not written (", written.failures, " times): ", written.problem);
+    }
     dds::DiagnosticValues v;
     v.Add("steps", counters.steps)
         .Add("steps_with_image", counters.with_image)
@@ -357,13 +322,14 @@ int Run(const std::string& config_path) {
         .Add("hypotheses_transfer_ms", hypotheses_transfer_ms)
         .Add("step_ms", step_ms)
         .Add("trigger_to_target_ms", trigger_to_target_ms)
-        .Add("checkpoint_file", checkpointing.path)
-        .Add("checkpoint_restored", static_cast<uint64_t>(checkpointing.restored))
-        .Add("checkpoint_problem", checkpointing.problem)
-        .Add("checkpoint_write_failures", checkpointing.write_failures)
-        .Add("checkpoint_write_ms", checkpointing.write_ms)
-        .Add("targets_republished", checkpointing.targets_republished);
-    const bool warn = counters.failed_steps > 0 || !checkpointing.problem.empty();
+        .Add("checkpoint_file", checkpoint_path)
+        .Add("checkpoint_restored", static_cast<uint64_t>(restored))
+        .Add("checkpoint_problem", checkpoint_problem)
+        .Add("checkpoint_write_failures", written.failures)
+        .Add("checkpoint_writes_replaced", written.replaced)
+        .Add("checkpoint_write_ms", written.write_ms)
+        .Add("targets_republished", static_cast<uint64_t>(republish.size()));
+    const bool warn = counters.failed_steps > 0 || !checkpoint_problem.empty();
     diagnostics.Publish(WallClockNow(), warn ? dds::Health::kWarn : dds::Health::kOk, "tracking", v);
   }
   return 0;
