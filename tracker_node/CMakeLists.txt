@@ -7,9 +7,13 @@ add_library(asparagus_tracker STATIC assignment.cc ego_motion.cc internal/kalman
   tracker_checkpoint.cc)
 target_link_libraries(asparagus_tracker PUBLIC asparagus_common tracker_node_config_proto tracker_checkpoint_proto
   opencv_core opencv_imgproc opencv_video)
-# internal/kalman_stages.h is public only because Tracker's members (tracker.h) are its types.
-asparagus_headers(asparagus_tracker PUBLIC assignment.h ego_motion.h internal/kalman_stages.h step_inputs.h tracker.h)
+# The headers here are the API; internal/ holds the step's stages (seen by the library and, through
+# asparagus_tracker_internal, by its tests only).
+asparagus_headers(asparagus_tracker PUBLIC assignment.h ego_motion.h step_inputs.h tracker.h)
 asparagus_warnings(asparagus_tracker)
+add_library(asparagus_tracker_internal INTERFACE)
+asparagus_headers(asparagus_tracker_internal PUBLIC internal/kalman_stages.h)
+target_link_libraries(asparagus_tracker PRIVATE asparagus_tracker_internal)
 
 # Test inputs: a ground-truth row of spears, the rig's motion, noisy hypotheses, textured images.
 add_library(asparagus_tracker_scenario STATIC test/scenario.cc)
@@ -20,7 +24,7 @@ asparagus_warnings(asparagus_tracker_scenario)
 add_executable(tracker_test test/assignment_test.cc test/ego_motion_test.cc test/kalman_stages_test.cc test/step_inputs_test.cc
   test/tracker_test.cc
   test/options_test.cc test/checkpoint_test.cc)
-target_link_libraries(tracker_test PRIVATE asparagus_tracker_scenario GTest::gtest_main)
+target_link_libraries(tracker_test PRIVATE asparagus_tracker_scenario asparagus_tracker_internal GTest::gtest_main)
 target_compile_definitions(tracker_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 asparagus_warnings(tracker_test)
 gtest_discover_tests(tracker_test)

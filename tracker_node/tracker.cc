@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "common/config/rig.pb.h"
+#include "tracker_node/internal/kalman_stages.h"
 #include "tracker_node/tracker_node_config.pb.h"
 
 namespace asparagus::tracker {
@@ -124,6 +125,12 @@ Pose3 PlanarPose(const Eigen::Vector2d& t, double yaw) {
 constexpr double kMinForwardSpeed = 1e-3;
 
 }  // namespace
+
+Tracker::~Tracker() = default;
+Tracker::Tracker(const Tracker&) = default;
+Tracker::Tracker(Tracker&&) noexcept = default;
+Tracker& Tracker::operator=(const Tracker&) = default;
+Tracker& Tracker::operator=(Tracker&&) noexcept = default;
 
 Tracker::Tracker(const TrackerOptions& options) : options_(options), flow_([&] {
   const std::string problems = options.Problems();

@@ -17,7 +17,6 @@
 #include "common/time.h"
 #include "common/track.h"
 #include "tracker_node/ego_motion.h"
-#include "tracker_node/internal/kalman_stages.h"
 
 namespace asparagus::config {
 class TrackerNodeConfig;
@@ -26,6 +25,10 @@ class Rig;
 namespace asparagus::tracker::proto {
 class TrackerState;
 }  // namespace asparagus::tracker::proto
+namespace asparagus::tracker::internal {  // the step's stages (internal/kalman_stages.h), not the API
+struct KalmanTrack;
+struct RigFrame;
+}  // namespace asparagus::tracker::internal
 
 namespace asparagus::tracker {
 
@@ -110,6 +113,12 @@ class Tracker {
  public:
   // Throws std::invalid_argument listing the problems of `options`.
   explicit Tracker(const TrackerOptions& options);
+  // Out of line: the tracks' type is the library's own (internal/kalman_stages.h).
+  ~Tracker();
+  Tracker(const Tracker&);
+  Tracker(Tracker&&) noexcept;
+  Tracker& operator=(const Tracker&);
+  Tracker& operator=(Tracker&&) noexcept;
 
   // One trigger instant. Throws std::invalid_argument, before changing any state, for a stamp not
   // after the previous one or a hypothesis with non-finite values or a covariance that is not

@@ -4,6 +4,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "tracker_node/internal/kalman_stages.h"
 #include "tracker_node/tracker.h"
 #include "tracker_node/tracker_checkpoint.pb.h"
 
