@@ -246,6 +246,36 @@ void LoadConfig(const std::string& path, pb::Message* out,
   ParseConfig(buffer.str(), path, out, check);
 }
 
+void CheckConfigRules(const pb::Message& options, const std::string& what) {
+  std::unique_ptr<pb::Message> filled(options.New());
+  filled->CopyFrom(options);
+  const pb::Descriptor* d = filled->GetDescriptor();
+  const pb::Reflection* r = filled->GetReflection();
+  for (int i = 0; i < d->field_count(); ++i) {
+    const pb::FieldDescriptor* f = d->field(i);
+    if (f->is_repeated() || r->HasField(*filled, f)) continue;
+    switch (f->cpp_type()) {
+      case pb::FieldDescriptor::CPPTYPE_DOUBLE: r->SetDouble(filled.get(), f, f->default_value_double()); break;
+      case pb::FieldDescriptor::CPPTYPE_FLOAT: r->SetFloat(filled.get(), f, f->default_value_float()); break;
+      case pb::FieldDescriptor::CPPTYPE_INT32: r->SetInt32(filled.get(), f, f->default_value_int32()); break;
+      case pb::FieldDescriptor::CPPTYPE_INT64: r->SetInt64(filled.get(), f, f->default_value_int64()); break;
+      case pb::FieldDescriptor::CPPTYPE_UINT32: r->SetUInt32(filled.get(), f, f->default_value_uint32()); break;
+      case pb::FieldDescriptor::CPPTYPE_UINT64: r->SetUInt64(filled.get(), f, f->default_value_uint64()); break;
+      case pb::FieldDescriptor::CPPTYPE_BOOL: r->SetBool(filled.get(), f, f->default_value_bool()); break;
+      case pb::FieldDescriptor::CPPTYPE_ENUM: r->SetEnum(filled.get(), f, f->default_value_enum()); break;
+      default: break;  // strings and messages: a file must state them too
+    }
+  }
+  std::string text;
+  pb::TextFormat::PrintToString(*filled, &text);
+  std::unique_ptr<pb::Message> parsed(options.New());
+  try {
+    ParseConfig(text, what, parsed.get());
+  } catch (const ConfigError& e) {
+    throw std::invalid_argument(e.what());
+  }
+}
+
 std::string ResolveConfigPath(const std::string& config_path, const std::string& path) {
   std::filesystem::path p(path);
   if (p.is_absolute()) return path;

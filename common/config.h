@@ -78,6 +78,11 @@ T ParseConfig(std::string_view text, const std::string& source,
   return config;
 }
 
+// The schema's rules checked on options built in code rather than read from a file: each unset
+// scalar field takes its default (the schema's, else 0), and the whole is checked as a file would
+// be. Throws std::invalid_argument naming `what` and every problem.
+void CheckConfigRules(const google::protobuf::Message& options, const std::string& what);
+
 // A path written in the config file `config_path`: absolute as given, otherwise relative to the
 // folder of the config file.
 std::string ResolveConfigPath(const std::string& config_path, const std::string& path);

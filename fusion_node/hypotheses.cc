@@ -7,8 +7,6 @@
 #include <stdexcept>
 #include <string>
 
-#include <google/protobuf/descriptor.h>
-#include <google/protobuf/text_format.h>
 
 #include "common/config.h"
 #include "fusion_node/internal/candidate.h"
@@ -19,32 +17,6 @@
 namespace asparagus::fusion {
 
 namespace {
-
-// The loader's rules (fusion_node_config.proto) checked on options that may have been built in
-// code: each field left unset takes its default, and the whole is checked as a file would be.
-void CheckRules(const config::FusionHypotheses& config) {
-  config::FusionHypotheses filled = config;
-  const google::protobuf::Descriptor* d = filled.GetDescriptor();
-  const google::protobuf::Reflection* r = filled.GetReflection();
-  for (int i = 0; i < d->field_count(); ++i) {
-    const google::protobuf::FieldDescriptor* f = d->field(i);
-    if (r->HasField(filled, f)) continue;
-    if (f->cpp_type() == google::protobuf::FieldDescriptor::CPPTYPE_DOUBLE) {
-      r->SetDouble(&filled, f, f->default_value_double());
-    } else if (f->cpp_type() == google::protobuf::FieldDescriptor::CPPTYPE_UINT32) {
-      r->SetUInt32(&filled, f, f->default_value_uint32());
-    } else {
-      throw std::logic_error("CheckRules: field " + f->name() + " is of a type it does not fill");
-    }
-  }
-  std::string text;
-  google::protobuf::TextFormat::PrintToString(filled, &text);
-  try {
-    ParseConfig<config::FusionHypotheses>(text, "hypothesis options");
-  } catch (const ConfigError& e) {
-    throw std::invalid_argument(e.what());
-  }
-}
 
 // Throws naming a tile whose map does not match its grid or whose camera is not above ground.
 void CheckTile(const GroundTile& t) {
@@ -72,13 +44,13 @@ cv::Mat FuseImage(const Instant& instant, const GroundGrid& region) {
 }  // namespace
 
 HypothesisOptions ToHypothesisOptions(const config::FusionHypotheses& config) {
-  CheckRules(config);
+  CheckConfigRules(config, "hypothesis options");
   return HypothesisOptions{config, false};
 }
 
 HypothesisFinder::HypothesisFinder(const HypothesisOptions& options, const GroundGrid& region)
     : options_(options), region_(region) {
-  CheckRules(options_.config);
+  CheckConfigRules(options_.config, "hypothesis options");
   if (!(region_.resolution_m_per_px > 0) || region_.width_px <= 0 || region_.height_px <= 0) {
     throw std::invalid_argument("HypothesisFinder: empty region");
   }

@@ -5,6 +5,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "common/config.h"
+
 namespace asparagus::fusion {
 
 namespace {
@@ -38,17 +40,18 @@ TileSynchroniser::TileSynchroniser(SyncOptions options)
   }
   calibration_versions_.assign(options_.camera_ids.size(), std::set<uint32_t>{0});
   if (const auto& a = options_.adaptive_wait) {
-    if (!(a->min_ns > 0 && a->min_ns <= options_.sync_wait_ns)) {
-      throw std::invalid_argument("AdaptiveWait: min_ns must be > 0 and <= sync_wait_ns");
+    CheckConfigRules(*a, "SyncOptions::adaptive_wait");
+    adapt_min_ns_ = FromSeconds(a->min_s());
+    adapt_margin_ns_ = FromSeconds(a->margin_s());
+    if (adapt_min_ns_ > options_.sync_wait_ns) {
+      throw std::invalid_argument("SyncOptions::adaptive_wait: min_s must not exceed the sync wait, its bound");
     }
-    if (a->margin_ns < 0) throw std::invalid_argument("AdaptiveWait: margin_ns must be >= 0");
-    if (!(a->quantile > 0 && a->quantile <= 1)) throw std::invalid_argument("AdaptiveWait: quantile must be in (0, 1]");
-    if (a->window_tiles < 1) throw std::invalid_argument("AdaptiveWait: window_tiles must be >= 1");
   }
 }
 
 void TileSynchroniser::Adapt(TimeNs stamp_ns, TimeNs now_ns, JoinAdded added) {
-  const AdaptiveWait& a = *options_.adaptive_wait;
+  const config::SyncWaitAdaptation& a = *options_.adaptive_wait;
+  const size_t window = a.window_tiles();
   const auto [first, is_first] = first_tile_ns_.try_emplace(stamp_ns, now_ns);
   if (is_first) {
     if (added != JoinAdded::kAccepted) first_tile_ns_.erase(first);
@@ -60,12 +63,12 @@ void TileSynchroniser::Adapt(TimeNs stamp_ns, TimeNs now_ns, JoinAdded added) {
   }
   if (added != JoinAdded::kAccepted && added != JoinAdded::kLate) return;
   delays_ns_.push_back(now_ns - first->second);
-  if (static_cast<int>(delays_ns_.size()) > a.window_tiles) delays_ns_.pop_front();
-  if (static_cast<int>(delays_ns_.size()) < a.window_tiles) return;
+  if (delays_ns_.size() > window) delays_ns_.pop_front();
+  if (delays_ns_.size() < window) return;
   std::vector<TimeNs> sorted(delays_ns_.begin(), delays_ns_.end());
-  const size_t k = std::min(sorted.size() - 1, static_cast<size_t>(std::ceil(a.quantile * sorted.size())) - 1);
+  const size_t k = std::min(sorted.size() - 1, static_cast<size_t>(std::ceil(a.quantile() * sorted.size())) - 1);
   std::nth_element(sorted.begin(), sorted.begin() + k, sorted.end());
-  joiner_.set_wait_ns(std::clamp(sorted[k] + a.margin_ns, a.min_ns, options_.sync_wait_ns));
+  joiner_.set_wait_ns(std::clamp(sorted[k] + adapt_margin_ns_, adapt_min_ns_, options_.sync_wait_ns));
 }
 
 void TileSynchroniser::AcceptCalibrationVersion(const std::string& camera_id, uint32_t version) {

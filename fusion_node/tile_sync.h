@@ -11,20 +11,10 @@
 #include <vector>
 
 #include "common/stamp_joiner.h"
+#include "fusion_node/fusion_node_config.pb.h"
 #include "fusion_node/fusion_types.h"
 
 namespace asparagus::fusion {
-
-// REALTIME: the wait follows the tiles' arrival spread (fusion_node_config.proto
-// SyncWaitAdaptation): the `quantile` of the delays of the last `window_tiles` tiles after their
-// instant's first tile (tiles that came after their instant went on included), plus `margin_ns`,
-// within [min_ns, SyncOptions::sync_wait_ns]. sync_wait_ns until the window is full.
-struct AdaptiveWait {
-  TimeNs min_ns = 2'000'000;     // > 0, <= sync_wait_ns
-  TimeNs margin_ns = 1'000'000;  // >= 0
-  double quantile = 1.0;         // (0, 1]
-  int window_tiles = 256;        // >= 1
-};
 
 struct SyncOptions {
   // The rig's cameras, in the order instants list their tiles; non-empty, unique.
@@ -37,8 +27,10 @@ struct SyncOptions {
   // source announced).
   config::Pacing pacing = config::REALTIME;
   TimeNs sync_wait_ns = 20'000'000;
-  // REALTIME: the wait adapts, sync_wait_ns its bound; nullopt: always sync_wait_ns.
-  std::optional<AdaptiveWait> adaptive_wait;
+  // REALTIME: the wait follows the tiles' arrival spread, sync_wait_ns its bound
+  // (fusion_node_config.proto's SyncWaitAdaptation, its rules and their meaning; min_s must not
+  // exceed the bound); nullopt: always sync_wait_ns.
+  std::optional<config::SyncWaitAdaptation> adaptive_wait;
   // Instants held at once; the oldest is fused (degraded) when one more begins. >= 1.
   int max_pending = 8;
 };
@@ -81,6 +73,7 @@ class TileSynchroniser {
   SyncOptions options_;
   StampJoiner<GroundTile> joiner_;
   std::vector<std::set<uint32_t>> calibration_versions_;
+  TimeNs adapt_min_ns_ = 0, adapt_margin_ns_ = 0;  // adaptive_wait's, in ns
   std::map<TimeNs, TimeNs> first_tile_ns_;  // of the recent instants, by stamp
   std::deque<TimeNs> delays_ns_;            // the window, oldest first
   SyncCounters counters_;

@@ -59,11 +59,7 @@ SyncOptions ToSyncOptions(const config::FusionNodeConfig& config, const config::
   o.region = ToTileGrid(rig.ground_region());
   o.pacing = config.pacing();
   o.sync_wait_ns = FromSeconds(config.sync_wait_s());
-  if (config.has_adaptive_wait()) {
-    const config::SyncWaitAdaptation& a = config.adaptive_wait();
-    o.adaptive_wait = AdaptiveWait{FromSeconds(a.min_s()), FromSeconds(a.margin_s()), a.quantile(),
-                                   static_cast<int>(a.window_tiles())};
-  }
+  if (config.has_adaptive_wait()) o.adaptive_wait = config.adaptive_wait();
   o.max_pending = static_cast<int>(config.max_pending_instants());
   return o;
 }

@@ -182,8 +182,17 @@ void Feed(TileSynchroniser& sync, const std::function<GroundTile(const std::stri
 // Issue 34: the wait follows the tiles' spread: with tiles 1-3 ms after the first, a lost tile
 // holds its instant 3 ms + the margin, not the 10 ms bound; when tiles come 30 ms apart, the wait
 // grows to the bound, counting the tiles that came after their instant went on.
+config::SyncWaitAdaptation Adaptation(double min_s, double margin_s, double quantile, uint32_t window_tiles) {
+  config::SyncWaitAdaptation a;
+  a.set_min_s(min_s);
+  a.set_margin_s(margin_s);
+  a.set_quantile(quantile);
+  a.set_window_tiles(window_tiles);
+  return a;
+}
+
 TEST_F(TileSyncTest, TheWaitFollowsTheTilesArrivalSpreadWithinItsBounds) {
-  options_.adaptive_wait = AdaptiveWait{2 * kMs, 1 * kMs, 1.0, 8};
+  options_.adaptive_wait = Adaptation(0.002, 0.001, 1.0, 8);
   TileSynchroniser sync(options_);
   const auto tile = [this](const std::string& c, TimeNs s) { return Tile(c, s); };
   TimeNs now = 0, stamp = 1000;
@@ -210,7 +219,7 @@ TEST_F(TileSyncTest, TheWaitFollowsTheTilesArrivalSpreadWithinItsBounds) {
 
 TEST_F(TileSyncTest, TheWaitsQuantileLeavesTheRareStragglerOut) {
   options_.sync_wait_ns = 50 * kMs;
-  options_.adaptive_wait = AdaptiveWait{2 * kMs, 0, 0.9, 20};
+  options_.adaptive_wait = Adaptation(0.002, 0, 0.9, 20);
   TileSynchroniser sync(options_);
   const auto tile = [this](const std::string& c, TimeNs s) { return Tile(c, s); };
   TimeNs now = 0, stamp = 1000;
@@ -238,12 +247,23 @@ TEST_F(TileSyncTest, RejectsUnusableOptions) {
   o = options_;
   o.camera_ids.clear();
   EXPECT_THROW(TileSynchroniser{o}, std::invalid_argument);
-  for (const AdaptiveWait& a : {AdaptiveWait{0, 0, 1.0, 8}, AdaptiveWait{11 * kMs, 0, 1.0, 8},
-                                AdaptiveWait{kMs, -1, 1.0, 8}, AdaptiveWait{kMs, 0, 0.0, 8},
-                                AdaptiveWait{kMs, 0, 1.5, 8}, AdaptiveWait{kMs, 0, 1.0, 0}}) {
+  const std::pair<config::SyncWaitAdaptation, std::string> unusable[] = {
+      {Adaptation(0, 0, 1.0, 8), "min_s: must be > 0, got 0"},
+      {Adaptation(0.011, 0, 1.0, 8), "min_s must not exceed the sync wait, its bound"},
+      {Adaptation(0.001, -1, 1.0, 8), "margin_s: must be >= 0, got -1"},
+      {Adaptation(0.001, 0, 0.0, 8), "quantile: must be > 0, got 0"},
+      {Adaptation(0.001, 0, 1.5, 8), "quantile: must be <= 1, got 1.5"},
+      {Adaptation(0.001, 0, 1.0, 0), "window_tiles: must be >= 1, got 0"},
+      {config::SyncWaitAdaptation(), "min_s: must be > 0, got 0"}};  // unset: 0, as no default is stated
+  for (const auto& [a, problem] : unusable) {
     o = options_;
     o.adaptive_wait = a;
-    EXPECT_THROW(TileSynchroniser{o}, std::invalid_argument) << a.min_ns << " " << a.quantile;
+    try {
+      TileSynchroniser sync(o);
+      ADD_FAILURE() << "accepted " << a.ShortDebugString();
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(problem), std::string::npos) << e.what();
+    }
   }
 }
 
