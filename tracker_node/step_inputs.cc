@@ -27,10 +27,7 @@ StepInputs::StepInputs(StepInputOptions options) : options_(options), joiner_(To
 
 void StepInputs::AddHypotheses(TimeNs stamp, std::vector<Hypothesis> hypotheses, bool image_published, TimeNs now,
                                std::vector<StepInput>* ready) {
-  if (skip_through_ && stamp <= *skip_through_) {
-    ++replayed_inputs_;
-    return;
-  }
+  if (Replayed(stamp)) return;
   StampJoiner<Part>::Ready joined;
   Part part;
   part.hypotheses = std::move(hypotheses);
@@ -40,15 +37,18 @@ void StepInputs::AddHypotheses(TimeNs stamp, std::vector<Hypothesis> hypotheses,
 }
 
 void StepInputs::AddImage(TimeNs stamp, GroundImage image, TimeNs now, std::vector<StepInput>* ready) {
-  if (skip_through_ && stamp <= *skip_through_) {
-    ++replayed_inputs_;
-    return;
-  }
+  if (Replayed(stamp)) return;
   StampJoiner<Part>::Ready joined;
   Part part;
   part.image = std::move(image);
   if (joiner_.Add(kImage, stamp, std::move(part), now, &joined) != JoinAdded::kAccepted) ++unused_images_;
   Collect(std::move(joined), ready);
+}
+
+bool StepInputs::Replayed(TimeNs stamp) {
+  const bool replayed = skip_through_ && stamp <= *skip_through_;
+  replayed_inputs_ += replayed;
+  return replayed;
 }
 
 void StepInputs::AddOdometry(TimeNs stamp, const Odometry& odometry, uint64_t sequence,

@@ -64,6 +64,8 @@ class StepInputs {
     std::vector<Hypothesis> hypotheses;
     std::optional<GroundImage> image;
   };
+  // An input at or before the restored checkpoint's instant (SkipThrough): counted, not joined.
+  bool Replayed(TimeNs stamp);
   void Collect(StampJoiner<Part>::Ready joined, std::vector<StepInput>* ready);
   void Release(std::vector<StepInput>* ready);
   std::optional<Odometry> OdometryAt(TimeNs stamp) const;
