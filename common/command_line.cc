@@ -9,7 +9,13 @@ namespace asparagus {
 CommandLine::CommandLine(int argc, const char* const* argv, const CommandSpec& spec) {
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
-    if (spec.values.count(arg)) {
+    const size_t eq = arg.rfind("--", 0) == 0 ? arg.find('=') : std::string::npos;
+    if (eq != std::string::npos) {  // --name=VALUE
+      const std::string name = arg.substr(0, eq);
+      if (spec.switches.count(name)) throw UsageError(name + " takes no value");
+      if (!spec.values.count(name)) throw UsageError("unknown option " + name);
+      values_[name].push_back(arg.substr(eq + 1));
+    } else if (spec.values.count(arg)) {
       if (i + 1 >= argc) throw UsageError(arg + " needs a value");
       values_[arg].push_back(argv[++i]);
     } else if (spec.switches.count(arg)) {

@@ -1,4 +1,4 @@
-// The command line of every command: `--name VALUE` options, bare `--switch`es and (where a command
+// The command line of every command: `--name VALUE` (or `--name=VALUE`) options, bare `--switch`es and (where a command
 // takes them) positional arguments, and RunCommand, the main around them: --help (or -h) prints the
 // usage and exits 0; an unknown option, one without its value, or a value that is not a number
 // exits 2 naming the option, with the usage.

@@ -1,12 +1,12 @@
 // sim_render: renders a simulated sequence to a dataset folder (format: sim/README.md).
+#include <algorithm>
 #include <cstdio>
-#include <cstdlib>
-#include <exception>
-#include <map>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "common/command_line.h"
 #include "sim/dataset_writer.h"
 #include "sim/sim_version.h"
 #include "sim/sequence.h"
@@ -56,6 +56,13 @@ Renders a simulated asparagus bed seen by the rig's cameras to a dataset (sim/RE
                             rendered again when the simulator changes
 )";
 
+const CommandSpec kSpec{{"--out", "--preset", "--seed", "--cameras", "--resolution", "--rate", "--pixel-format",
+                         "--frames", "--duration", "--speed", "--speed-change", "--bumps", "--knock", "--drop",
+                         "--drop-probability", "--spacing", "--mix", "--clutter", "--daylight", "--shadows",
+                         "--colour-temperature", "--sun", "--palette", "--grass", "--hose", "--exposure",
+                         "--encoding", "--jpeg-quality", "--noise", "--aa", "--threads"},
+                        {"--labels", "--version"}};
+
 std::vector<std::string> Split(const std::string& s, char sep) {
   std::vector<std::string> out;
   std::istringstream in(s);
@@ -64,152 +71,147 @@ std::vector<std::string> Split(const std::string& s, char sep) {
   return out;
 }
 
-double Number(const std::string& key, const std::string& value) {
-  char* end = nullptr;
-  const double v = std::strtod(value.c_str(), &end);
-  if (value.empty() || *end != '\0') throw std::invalid_argument("--" + key + ": '" + value + "' is not a number");
-  return v;
+// "A:B:C" of option `name`: as many numbers as one of `counts`.
+std::vector<double> Fields(const std::string& name, const std::string& value, const std::vector<size_t>& counts) {
+  const std::vector<std::string> parts = Split(value, ':');
+  if (std::find(counts.begin(), counts.end(), parts.size()) == counts.end()) {
+    std::string allowed;
+    for (size_t n : counts) allowed += (allowed.empty() ? "" : " or ") + std::to_string(n);
+    throw UsageError(name + "=" + value + ": give " + allowed + " fields separated by ':'");
+  }
+  std::vector<double> n;
+  for (const std::string& p : parts) n.push_back(CommandLine::ParseNumber(name, p));
+  return n;
 }
 
-int Run(int argc, char** argv) {
-  std::vector<std::pair<std::string, std::string>> args;
-  for (int i = 1; i < argc; ++i) {
-    std::string a = argv[i];
-    if (a == "--help" || a == "-h") {
-      std::fputs(kUsage, stdout);
-      return 0;
-    }
-    if (a == "--version") {
-      std::printf("%s\n", ASPARAGUS_SIM_VERSION);
-      return 0;
-    }
-    if (a.rfind("--", 0) != 0) throw std::invalid_argument("unexpected argument '" + a + "' (see --help)");
-    const size_t eq = a.find('=');
-    args.emplace_back(a.substr(2, eq == std::string::npos ? std::string::npos : eq - 2),
-                      eq == std::string::npos ? "" : a.substr(eq + 1));
+// The value of option `name` among `choices` (the text a user gives -> its value).
+template <class T>
+T Choice(const CommandLine& c, const std::string& name, const std::vector<std::pair<std::string, T>>& choices, T fallback) {
+  if (!c.Has(name)) return fallback;
+  const std::string v = c.Text(name);
+  std::string known;
+  for (const auto& [text, value] : choices) {
+    if (v == text) return value;
+    known += (known.empty() ? "" : ", ") + text;
   }
-  std::string preset = "farm";
-  for (const auto& [k, v] : args) {
-    if (k == "preset") preset = v;
-  }
-  sim::SimOptions o = sim::PresetOptions(preset);
-  o.render.threads = 0;
-  std::string out;
-  bool frames_given = false;
-  double duration_s = -1;
-  for (const auto& [k, v] : args) {
-    auto num = [&] { return Number(k, v); };
-    auto parts = [&](size_t min, size_t max) {
-      std::vector<std::string> p = Split(v, ':');
-      if (p.size() < min || p.size() > max) throw std::invalid_argument("--" + k + "=" + v + ": wrong number of fields (see --help)");
-      std::vector<double> n;
-      for (const std::string& s : p) n.push_back(Number(k, s));
-      return n;
-    };
-    if (k == "preset") {
-    } else if (k == "out") {
-      out = v;
-    } else if (k == "seed") {
-      o.seed = static_cast<uint64_t>(num());
-    } else if (k == "cameras") {
-      o.rig.num_cameras = static_cast<int>(num());
-    } else if (k == "resolution") {
-      const std::vector<std::string> wh = Split(v, 'x');
-      if (wh.size() != 2) throw std::invalid_argument("--resolution: expected WxH, got '" + v + "'");
-      o.rig.width_px = static_cast<int>(Number(k, wh[0]));
-      o.rig.height_px = static_cast<int>(Number(k, wh[1]));
-    } else if (k == "rate") {
-      o.rig.frame_rate_hz = num();
-    } else if (k == "pixel-format") {
-      if (v == "bayer_rg8") o.rig.pixel_format = config::BAYER_RG8;
-      else if (v == "rgb8") o.rig.pixel_format = config::RGB8;
-      else if (v == "mono8") o.rig.pixel_format = config::MONO8;
-      else throw std::invalid_argument("--pixel-format: '" + v + "' is not bayer_rg8, rgb8 or mono8");
-    } else if (k == "frames") {
-      o.num_frames = static_cast<int64_t>(num());
-      frames_given = true;
-    } else if (k == "duration") {
-      duration_s = num();
-    } else if (k == "speed") {
-      o.motion.speed_mps = num();
-    } else if (k == "speed-change") {
-      const auto p = parts(2, 2);
-      o.motion.speed_changes.push_back({p[0], p[1]});
-    } else if (k == "bumps") {
-      o.motion.bumps = num() != 0;
-    } else if (k == "knock") {
-      const auto p = parts(5, 8);
-      sim::Knock knock;
-      knock.camera = static_cast<int>(p[0]);
-      knock.time_s = p[1];
-      knock.rotation_deg = {p[2], p[3], p[4]};
-      if (p.size() == 8) knock.translation_m = {p[5], p[6], p[7]};
-      else if (p.size() != 5) throw std::invalid_argument("--knock: give 5 or 8 fields");
-      o.motion.knocks.push_back(knock);
-    } else if (k == "drop") {
-      const auto p = parts(2, 2);
-      o.motion.drops.push_back({static_cast<int>(p[0]), static_cast<int64_t>(p[1])});
-    } else if (k == "drop-probability") {
-      o.motion.drop_probability = num();
-    } else if (k == "spacing") {
-      o.scene.spacing_m = num();
-    } else if (k == "mix") {
-      const auto p = parts(4, 4);
-      o.scene.mix_upright = p[0];
-      o.scene.mix_leaning = p[1];
-      o.scene.mix_clump = p[2];
-      o.scene.mix_lying = p[3];
-    } else if (k == "clutter") {
-      o.scene.SetClutter(num());
-    } else if (k == "daylight") {
-      o.render.lighting.daylight_leak = num();
-    } else if (k == "shadows") {
-      o.render.lighting.shadows = num() != 0;
-    } else if (k == "colour-temperature") {
-      o.render.lighting.colour_temperature_k = num();
-    } else if (k == "sun") {
-      o.render.lighting.sun = num();
-    } else if (k == "palette") {
-      if (v == "classic") o.scene.palette = sim::Palette::kClassic;
-      else if (v == "field") o.scene.palette = sim::Palette::kField;
-      else throw std::invalid_argument("--palette: '" + v + "' is not classic or field");
-    } else if (k == "grass") {
-      o.scene.grass_per_m2 = num();
-    } else if (k == "hose") {
-      o.scene.hose_y_m.push_back(num());
-    } else if (k == "encoding") {
-      if (v == "linear") o.render.sensor.encoding = sim::SensorOptions::Encoding::kLinear;
-      else if (v == "srgb") o.render.sensor.encoding = sim::SensorOptions::Encoding::kSrgb;
-      else throw std::invalid_argument("--encoding: '" + v + "' is not linear or srgb");
-    } else if (k == "jpeg-quality") {
-      o.render.sensor.jpeg_quality = static_cast<int>(num());
-    } else if (k == "exposure") {
-      o.render.sensor.exposure = num();
-    } else if (k == "noise") {
-      o.render.sensor.noise = num() != 0;
-    } else if (k == "aa") {
-      o.render.aa_per_axis = static_cast<int>(num());
-    } else if (k == "labels") {
-      o.render.labels = true;
-    } else if (k == "threads") {
-      o.render.threads = static_cast<int>(num());
-    } else {
-      throw std::invalid_argument("unknown option --" + k + " (see --help)");
-    }
-  }
-  if (out.empty()) throw std::invalid_argument("give the dataset folder: --out=DIR (see --help)");
-  if (duration_s >= 0) {
-    if (frames_given) throw std::invalid_argument("give --frames or --duration, not both");
-    o.num_frames = static_cast<int64_t>(duration_s * o.rig.frame_rate_hz + 0.5);
-  }
-  o.render.noise_seed = o.seed;
+  throw UsageError(name + ": '" + v + "' is not one of " + known);
+}
 
+struct Args {
+  bool version = false;
+  std::string out, preset;
+  sim::SimOptions options;
+};
+
+void ParseRig(const CommandLine& c, sim::SimOptions* o) {
+  o->rig.num_cameras = static_cast<int>(c.Integer("--cameras", o->rig.num_cameras, 1));
+  if (c.Has("--resolution")) {
+    const std::vector<std::string> wh = Split(c.Text("--resolution"), 'x');
+    if (wh.size() != 2) throw UsageError("--resolution: expected WxH, got '" + c.Text("--resolution") + "'");
+    o->rig.width_px = static_cast<int>(CommandLine::ParseInteger("--resolution", wh[0], 1));
+    o->rig.height_px = static_cast<int>(CommandLine::ParseInteger("--resolution", wh[1], 1));
+  }
+  o->rig.frame_rate_hz = c.Number("--rate", o->rig.frame_rate_hz);
+  o->rig.pixel_format = Choice<config::PixelFormat>(
+      c, "--pixel-format", {{"bayer_rg8", config::BAYER_RG8}, {"rgb8", config::RGB8}, {"mono8", config::MONO8}},
+      o->rig.pixel_format);
+}
+
+void ParseMotion(const CommandLine& c, sim::SimOptions* o) {
+  if (c.Has("--frames") && c.Has("--duration")) throw UsageError("give --frames or --duration, not both");
+  o->num_frames = c.Integer("--frames", o->num_frames);
+  if (c.Has("--duration")) o->num_frames = static_cast<int64_t>(c.Number("--duration", 0) * o->rig.frame_rate_hz + 0.5);
+  o->motion.speed_mps = c.Number("--speed", o->motion.speed_mps);
+  for (const std::string& v : c.All("--speed-change")) {
+    const auto p = Fields("--speed-change", v, {2});
+    o->motion.speed_changes.push_back({p[0], p[1]});
+  }
+  if (c.Has("--bumps")) o->motion.bumps = c.Number("--bumps", 0) != 0;
+  for (const std::string& v : c.All("--knock")) {
+    const auto p = Fields("--knock", v, {5, 8});
+    sim::Knock knock;
+    knock.camera = static_cast<int>(p[0]);
+    knock.time_s = p[1];
+    knock.rotation_deg = {p[2], p[3], p[4]};
+    if (p.size() == 8) knock.translation_m = {p[5], p[6], p[7]};
+    o->motion.knocks.push_back(knock);
+  }
+  for (const std::string& v : c.All("--drop")) {
+    const auto p = Fields("--drop", v, {2});
+    o->motion.drops.push_back({static_cast<int>(p[0]), static_cast<int64_t>(p[1])});
+  }
+  o->motion.drop_probability = c.Number("--drop-probability", o->motion.drop_probability);
+}
+
+void ParseScene(const CommandLine& c, sim::SimOptions* o) {
+  o->scene.spacing_m = c.Number("--spacing", o->scene.spacing_m);
+  if (c.Has("--mix")) {
+    const auto p = Fields("--mix", c.Text("--mix"), {4});
+    o->scene.mix_upright = p[0];
+    o->scene.mix_leaning = p[1];
+    o->scene.mix_clump = p[2];
+    o->scene.mix_lying = p[3];
+  }
+  if (c.Has("--clutter")) o->scene.SetClutter(c.Number("--clutter", 0));
+  o->scene.palette = Choice<sim::Palette>(c, "--palette", {{"classic", sim::Palette::kClassic}, {"field", sim::Palette::kField}},
+                                          o->scene.palette);
+  o->scene.grass_per_m2 = c.Number("--grass", o->scene.grass_per_m2);
+  for (const std::string& v : c.All("--hose")) o->scene.hose_y_m.push_back(CommandLine::ParseNumber("--hose", v));
+}
+
+void ParseRender(const CommandLine& c, sim::SimOptions* o) {
+  sim::RenderOptions& r = o->render;
+  r.lighting.daylight_leak = c.Number("--daylight", r.lighting.daylight_leak);
+  if (c.Has("--shadows")) r.lighting.shadows = c.Number("--shadows", 0) != 0;
+  r.lighting.colour_temperature_k = c.Number("--colour-temperature", r.lighting.colour_temperature_k);
+  r.lighting.sun = c.Number("--sun", r.lighting.sun);
+  using Encoding = sim::SensorOptions::Encoding;
+  r.sensor.encoding = Choice<Encoding>(c, "--encoding", {{"linear", Encoding::kLinear}, {"srgb", Encoding::kSrgb}},
+                                       r.sensor.encoding);
+  r.sensor.jpeg_quality = static_cast<int>(c.Integer("--jpeg-quality", r.sensor.jpeg_quality, 0));
+  r.sensor.exposure = c.Number("--exposure", r.sensor.exposure);
+  if (c.Has("--noise")) r.sensor.noise = c.Number("--noise", 0) != 0;
+  r.aa_per_axis = static_cast<int>(c.Integer("--aa", r.aa_per_axis));
+  r.labels = c.Has("--labels");
+  r.threads = static_cast<int>(c.Integer("--threads", 0, 0));
+}
+
+Args Parse(const CommandLine& c) {
+  Args a;
+  a.version = c.Has("--version");
+  if (a.version) return a;
+  a.out = c.Required("--out");
+  a.preset = c.Text("--preset", "farm");
+  try {
+    a.options = sim::PresetOptions(a.preset);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--preset: ") + e.what());
+  }
+  a.options.seed = static_cast<uint64_t>(c.Integer("--seed", static_cast<long>(a.options.seed), 0));
+  ParseRig(c, &a.options);
+  ParseMotion(c, &a.options);
+  ParseScene(c, &a.options);
+  ParseRender(c, &a.options);
+  a.options.render.noise_seed = a.options.seed;
+  if (std::string problems = a.options.Problems(); !problems.empty()) {
+    problems.pop_back();  // each problem ends its line
+    throw UsageError(problems);
+  }
+  return a;
+}
+
+int Render(const Args& a) {
+  if (a.version) {
+    std::printf("%s\n", ASPARAGUS_SIM_VERSION);
+    return 0;
+  }
+  const sim::SimOptions& o = a.options;
   const sim::Simulation simulation = sim::MakeSimulation(o);
   const sim::Renderer renderer(simulation.scene, simulation.rig, o.render);
-  sim::DatasetWriter writer(out, simulation.rig, o.render.labels);
+  sim::DatasetWriter writer(a.out, simulation.rig, o.render.labels);
   std::fprintf(stderr, "sim_render: preset %s seed %llu, %d cameras %dx%d, %lld frames, %zu objects -> %s\n",
-               preset.c_str(), static_cast<unsigned long long>(o.seed), o.rig.num_cameras, o.rig.width_px,
-               o.rig.height_px, static_cast<long long>(o.num_frames), simulation.scene.objects.size(), out.c_str());
+               a.preset.c_str(), static_cast<unsigned long long>(o.seed), o.rig.num_cameras, o.rig.width_px,
+               o.rig.height_px, static_cast<long long>(o.num_frames), simulation.scene.objects.size(), a.out.c_str());
   for (const sim::FrameState& f : simulation.frames) {
     writer.WriteFrame(f, renderer.RenderAll(f));
     if (f.index % 10 == 0 || f.index + 1 == o.num_frames) {
@@ -224,10 +226,5 @@ int Run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  try {
-    return Run(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "sim_render: %s\n", e.what());
-    return 2;
-  }
+  return asparagus::RunCommand("sim_render", argc, argv, kSpec, kUsage, Parse, Render);
 }

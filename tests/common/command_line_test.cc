@@ -53,6 +53,16 @@ TEST(CommandLineTest, ReadsValuesSwitchesAndPositionals) {
   EXPECT_EQ(c.positional(), std::vector<std::string>{"file.mcap"});
 }
 
+TEST(CommandLineTest, AValueMayFollowItsNameAfterAnEqualsSign) {
+  Argv a({"--rate=2.5", "--seeds", "3", "--seeds=4,5", "--rate=", "--loop"});
+  const CommandLine c(a.argc(), a.argv(), kSpec);
+  EXPECT_EQ(c.All("--rate"), (std::vector<std::string>{"2.5", ""}));
+  EXPECT_EQ(c.All("--seeds"), (std::vector<std::string>{"3", "4,5"}));
+  EXPECT_EQ(UsageProblem({"--loop=1"}), "--loop takes no value");
+  EXPECT_EQ(UsageProblem({"--speed=2"}), "unknown option --speed");
+  EXPECT_EQ(UsageProblem({"--rate=fast"}), "--rate needs a number, got 'fast'");
+}
+
 TEST(CommandLineTest, NamesEachBadOption) {
   EXPECT_EQ(UsageProblem({"--frobnicate"}), "unknown option --frobnicate");
   EXPECT_EQ(UsageProblem({"--loop", "--rate"}), "--rate needs a value");
