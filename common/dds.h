@@ -96,13 +96,15 @@ class Writer {
  public:
   using Sample = typename TopicT::PubSubType::type;
 
-  explicit Writer(Participant& participant) : participant_(participant) {
+  // `profile`: the writer's QoS profile, the topic's unless a process picks another at run time
+  // (camera_node's tiles by pacing, topics::GroundTilesLockstep).
+  explicit Writer(Participant& participant, const char* profile = TopicT::kProfile) : participant_(participant) {
     fdds::Topic* topic =
         participant.GetTopic(TopicT::kName, fdds::TypeSupport(new CheckedPubSubType<typename TopicT::PubSubType>()));
-    writer_ = participant.publisher()->create_datawriter_with_profile(topic, TopicT::kProfile);
+    writer_ = participant.publisher()->create_datawriter_with_profile(topic, profile);
     if (writer_ == nullptr) {
-      throw DdsError(std::string("cannot create a writer of ") + TopicT::kName + " with QoS profile '" +
-                     TopicT::kProfile + "' (is deploy/dds/qos.xml loaded?)");
+      throw DdsError(std::string("cannot create a writer of ") + TopicT::kName + " with QoS profile '" + profile +
+                     "' (is deploy/dds/qos.xml loaded?)");
     }
   }
   ~Writer() { participant_.publisher()->delete_datawriter(writer_); }
@@ -131,14 +133,16 @@ class Reader : private fdds::DataReaderListener {
   using Sample = typename TopicT::PubSubType::type;
   using Callback = std::function<void(const Sample&, const fdds::SampleInfo&)>;
 
-  Reader(Participant& participant, Callback on_sample)
+  // `profile`: the reader's QoS profile, the topic's unless a process picks another at run time
+  // (fusion_node's tiles by pacing, topics::GroundTilesForFusion).
+  Reader(Participant& participant, Callback on_sample, const char* profile = TopicT::kProfile)
       : participant_(participant), on_sample_(std::move(on_sample)) {
     fdds::Topic* topic =
         participant.GetTopic(TopicT::kName, fdds::TypeSupport(new CheckedPubSubType<typename TopicT::PubSubType>()));
-    reader_ = participant.subscriber()->create_datareader_with_profile(topic, TopicT::kProfile, this);
+    reader_ = participant.subscriber()->create_datareader_with_profile(topic, profile, this);
     if (reader_ == nullptr) {
-      throw DdsError(std::string("cannot create a reader of ") + TopicT::kName + " with QoS profile '" +
-                     TopicT::kProfile + "' (is deploy/dds/qos.xml loaded?)");
+      throw DdsError(std::string("cannot create a reader of ") + TopicT::kName + " with QoS profile '" + profile +
+                     "' (is deploy/dds/qos.xml loaded?)");
     }
   }
   ~Reader() override {

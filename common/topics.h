@@ -54,5 +54,15 @@ struct HypothesesForTracker : Hypotheses {
 struct OdometryForTracker : Odometry {
   static constexpr const char* kProfile = "odometry_tracker";
 };
+// The tiles in lockstep: camera_node's writer keeps its history (GroundTilesLockstep) for
+// fusion_node's reader (GroundTilesForFusion), so that a restarted fusion gets the tiles of the
+// instant it had not finished. In realtime both keep GroundTiles' best-effort profile: a late tile
+// is worthless, and repairs would hold the others back. The processes pick by pacing.
+struct GroundTilesLockstep : GroundTiles {
+  static constexpr const char* kProfile = "ground_tiles_lockstep";
+};
+struct GroundTilesForFusion : GroundTiles {
+  static constexpr const char* kProfile = "ground_tiles_fusion";
+};
 
 }  // namespace asparagus::topics

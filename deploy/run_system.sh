@@ -151,6 +151,13 @@ fi
 # (eProsima/Fast-DDS#2811, #5053; crash_test stalled so in 2 of 10 runs).
 echo "checkpoint_file: \"$out/state/tracker.checkpoint\"" >> "$cfg/tracker_node.pbtxt"
 sed -i "s|$top/deploy/dds/single_host.xml|$top/deploy/dds/multi_host_udp.xml|" "$cfg/tracker_node.pbtxt"
+# A restarted fusion_node skips the instants it published (fusion_node/README.md, "Crash survival");
+# a lockstep run may wait on a solve for minutes, hence the state's age. In lockstep it receives over
+# UDP too (the tiles from the camera writers' history after a restart); in realtime over shared memory,
+# the tiles' fastest path.
+echo "state_file: \"$out/state/fusion.state\"" >> "$cfg/fusion_node.pbtxt"
+echo "state_max_age_s: 3600" >> "$cfg/fusion_node.pbtxt"
+[ "$pace" = realtime ] || sed -i "s|$top/deploy/dds/single_host.xml|$top/deploy/dds/multi_host_udp.xml|" "$cfg/fusion_node.pbtxt"
 supervised=""
 for id in $ids; do
   sed -e "s|^rig_file: .*|rig_file: \"rig.pbtxt\"|" -e "s|^camera_id: .*|camera_id: \"$id\"|" \

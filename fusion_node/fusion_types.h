@@ -93,6 +93,7 @@ struct SyncCounters {
   uint64_t unknown_calibration = 0;
   uint64_t instants_complete = 0;
   uint64_t instants_degraded = 0;  // fused with a camera missing
+  uint64_t replayed = 0;  // of an instant published before a restart (SkipThrough); not dropped
 
   uint64_t dropped() const {
     return late + duplicate + out_of_order + unknown_camera + wrong_size + bad_geometry +

@@ -149,6 +149,10 @@ std::vector<Instant> TileSynchroniser::ToInstants(StampJoiner<GroundTile>::Ready
 }
 
 std::vector<Instant> TileSynchroniser::Add(GroundTile tile, TimeNs now_ns) {
+  if (skip_through_ns_ && tile.trigger_stamp_ns <= *skip_through_ns_) {
+    ++counters_.replayed;
+    return {};
+  }
   StampJoiner<GroundTile>::Ready ready;
   int camera = -1;
   if (!Check(tile, &camera)) return {};
@@ -173,6 +177,7 @@ std::vector<Instant> TileSynchroniser::Poll(TimeNs now_ns) {
 }
 
 std::vector<Instant> TileSynchroniser::Expect(TimeNs stamp_ns, const std::vector<std::string>& camera_ids) {
+  if (skip_through_ns_ && stamp_ns <= *skip_through_ns_) return {};
   std::vector<bool> delivers(options_.camera_ids.size(), false);
   for (const std::string& id : camera_ids) {
     const int camera = joiner_.SourceIndex(id);

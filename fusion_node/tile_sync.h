@@ -54,6 +54,10 @@ class TileSynchroniser {
   // Calibration versions accepted for a camera besides 0 (the nominal calibration); the node
   // adds each version calib_node publishes. Unknown cameras are ignored.
   void AcceptCalibrationVersion(const std::string& camera_id, uint32_t version);
+  // Tiles and announcements of instants at or before `stamp_ns` are dropped (counted in
+  // SyncCounters::replayed): a node restarted after publishing that instant receives them again
+  // from the camera writers' and the trigger source's history.
+  void SkipThrough(TimeNs stamp_ns) { skip_through_ns_ = stamp_ns; }
 
   const SyncCounters& counters() const { return counters_; }
   // The reason the last tile was dropped (empty if none was), for throttled logging.
@@ -78,6 +82,7 @@ class TileSynchroniser {
   std::deque<TimeNs> delays_ns_;            // the window, oldest first
   SyncCounters counters_;
   std::string last_problem_;
+  std::optional<TimeNs> skip_through_ns_;
 };
 
 }  // namespace asparagus::fusion

@@ -88,11 +88,11 @@ add_dependencies(pipeline_test camera_node fusion_node tracker_node monitor supe
 asparagus_warnings(pipeline_test)
 gtest_discover_tests(pipeline_test PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 
-# tracker_node killed (SIGKILL) at a random instant of the lockstep main job: the same targets as
-# without the kill (tracker_node/README.md, "Crash survival").
+# tracker_node, then fusion_node, killed (SIGKILL) at a random instant of the lockstep main job: the
+# same targets as without the kill (deploy/README.md, "Crash survival").
 add_executable(crash_test e2e/crash_test.cc ${PROJECT_SOURCE_DIR}/tracker_node/node/checkpoint_file.cc)
 target_link_libraries(crash_test PRIVATE asparagus_test_support asparagus_tracker asparagus_tracker_checkpoint_file
-  GTest::gtest_main)
+  asparagus_fusion GTest::gtest_main)
 target_compile_definitions(crash_test PRIVATE ASPARAGUS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(crash_test camera_node fusion_node tracker_node monitor supervisor sim_serve sim_render
   sim_odometry config_check asparagus_bridge calib_node)

@@ -102,7 +102,10 @@ int Run(const std::string& config_path) {
   const std::string id = setup.node.camera_id();
   dds::LoadProfiles(setup.node.dds(), config_path);
   dds::Participant participant(setup.node.dds().domain_id(), "camera_node/" + id);
-  dds::Writer<topics::GroundTiles> tiles(participant);
+  // Lockstep: the writer keeps its last tiles for a restarted fusion_node (common/topics.h).
+  dds::Writer<topics::GroundTiles> tiles(participant, setup.node.pacing() == config::LOCKSTEP
+                                                          ? topics::GroundTilesLockstep::kProfile
+                                                          : topics::GroundTiles::kProfile);
   dds::Writer<topics::CalibFeatures> features(participant);
   dds::DiagnosticsPublisher diagnostics(participant, "camera_node/" + id, id);
 

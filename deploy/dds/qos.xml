@@ -25,6 +25,31 @@
       </qos>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_reader>
+    <!-- camera_node's writer in lockstep (topics::GroundTilesLockstep): keeps its last 2 tiles for
+         fusion's reader below; every other reader stays best effort -->
+    <data_writer profile_name="ground_tiles_lockstep">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>2</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_writer>
+    <!-- fusion_node's reader in lockstep (topics::GroundTilesForFusion): the writers' last 2 tiles,
+         so that a restarted fusion gets the instant it had not finished (in lockstep one at a time);
+         the unkeyed topic's reader history is shared by all writers: 2 for each of up to 8 cameras -->
+    <data_reader profile_name="ground_tiles_fusion">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>16</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_reader>
     <!-- fusion_node -> tracker_node and viewers -->
     <data_writer profile_name="ground_image">
       <topic>

@@ -19,6 +19,8 @@
 #include "common/topics.h"
 #include "fusion_node/fusion_node_config.pb.h"
 #include "fusion_node/hypotheses.h"
+#include "fusion_node/node/state_file.h"
+#include "fusion_node/run_state.h"
 #include "fusion_node/tile_sync.h"
 
 namespace asparagus::fusion {
@@ -86,6 +88,41 @@ struct Figures {
   }
 };
 
+// A restarted node's run state taken back: the instants it published are skipped when their tiles
+// come again, the calibrations it accepted still hold, and its image schedule and progress go on.
+RunState Resume(const config::FusionNodeConfig& config, const std::vector<std::string>& camera_ids,
+                TileSynchroniser* sync, ImageSchedule* images, NodeProgress* progress) {
+  if (!config.has_state_file()) return {};
+  const LoadedState loaded = LoadState(config.state_file(), camera_ids, config.state_max_age_s());
+  if (!loaded.problem.empty()) LogWarn(kComponent, "starting afresh: ", loaded.problem);
+  if (!loaded.state) return {};
+  const RunState& state = *loaded.state;
+  LogInfo(kComponent, "resumed from the state file: ", state.outputs, " instants published, through ",
+          state.published_through_ns, " ns; calibration version ", state.calibration_version);
+  sync->SkipThrough(state.published_through_ns);
+  for (const auto& [camera, versions] : state.calibrations) {
+    for (uint32_t v : versions) sync->AcceptCalibrationVersion(camera, v);
+  }
+  images->set_next_ns(state.next_image_stamp_ns);
+  progress->stamp_ns = state.published_through_ns;
+  progress->outputs = state.outputs;
+  progress->calibration_version = state.calibration_version;
+  return state;
+}
+
+// The run state after an instant or a calibration, to the state file (when there is one).
+void SaveState(const config::FusionNodeConfig& config, const std::vector<std::string>& camera_ids,
+               const NodeProgress& progress, const ImageSchedule& images, RunState* state, Throttle* log) {
+  if (!config.has_state_file()) return;
+  state->outputs = progress.outputs;
+  state->published_through_ns = progress.stamp_ns;
+  state->calibration_version = progress.calibration_version;
+  state->next_image_stamp_ns = images.next_ns();
+  const std::string problem = WriteState(config.state_file(), SerializeRunState(*state, camera_ids));
+  uint64_t held = 0;
+  if (!problem.empty() && log->Allow(MonotonicNow(), &held)) LogWarn(kComponent, "state not saved: ", problem);
+}
+
 void PublishDiagnostics(const TileSynchroniser& sync, Figures& f, dds::DiagnosticsPublisher& diagnostics) {
   const SyncCounters& c = sync.counters();
   dds::DiagnosticValues v;
@@ -101,6 +138,7 @@ void PublishDiagnostics(const TileSynchroniser& sync, Figures& f, dds::Diagnosti
       .Add("tiles_wrong_size", c.wrong_size)
       .Add("tiles_bad_geometry", c.bad_geometry)
       .Add("tiles_unknown_calibration", c.unknown_calibration)
+      .Add("tiles_replayed", c.replayed)
       .Add("tile_transfer_ms", f.tile_transfer_ms)
       .Add("wait_ms", f.wait_ms)
       .Add("sync_wait_ms", ToSeconds(sync.wait_ns()) * 1e3)
@@ -135,7 +173,11 @@ int Run(const std::string& config_path) {
   dds::ProgressPublisher progress_publisher(participant, "fusion_node");
   NodeProgress progress;  // under `mutex`
   const TimeNs image_period = config.ground_image_rate_hz() > 0 ? FromSeconds(1 / config.ground_image_rate_hz()) : -1;
-  TimeNs next_image_stamp = 0;
+  ImageSchedule image_schedule(image_period);
+  // What a restart needs (fusion_node/README.md, "Crash survival"), under `mutex`.
+  RunState state = Resume(config, sync_options.camera_ids, &sync, &image_schedule, &progress);
+  Throttle state_log(kNsPerSecond);
+  auto save_state = [&] { SaveState(config, sync_options.camera_ids, progress, image_schedule, &state, &state_log); };
 
   // Under `mutex`: fuses the ready instants and publishes them.
   auto publish = [&](std::vector<Instant> ready) {
@@ -144,14 +186,14 @@ int Run(const std::string& config_path) {
       FusionResult result = finder.Find(instant);
       // The image first: the tracker steps on the hypotheses, waiting for their instant's image when
       // they say it was sent.
-      const bool send_image = image_period > 0 && instant.stamp_ns >= next_image_stamp && !result.fused_image.empty();
-      if (send_image) {
-        next_image_stamp = instant.stamp_ns + image_period - image_period / 4;
-        image_writer.Write(ToImage(result.fused_image, instant.stamp_ns));
-      }
+      const bool send_image = image_schedule.Take(instant.stamp_ns, !result.fused_image.empty());
+      if (send_image) image_writer.Write(ToImage(result.fused_image, instant.stamp_ns));
       hypotheses_writer.Write(ToMsg(ToContract(result, instant, send_image)));
       progress.stamp_ns = instant.stamp_ns;
       ++progress.outputs;
+      // Saved once the instant is out: a kill just before the save sends it again, the same
+      // bytes, which the tracker drops as a duplicate; a save before the writes could lose it.
+      save_state();
       progress_publisher.Publish(progress);
       figures.Add(instant, result, t0);
     }
@@ -163,21 +205,32 @@ int Run(const std::string& config_path) {
     }
   };
 
-  dds::Reader<topics::GroundTiles> tiles(participant, [&](const auto& msg, const auto& info) {
-    GroundTile tile = FromMsg(msg);  // copies the sample's bytes: the synchroniser keeps the tile
-    std::lock_guard<std::mutex> lock(mutex);
-    figures.tile_transfer_ms.Add(ToSeconds(info.reception_timestamp.to_ns() - info.source_timestamp.to_ns()) * 1e3);
-    publish(sync.Add(std::move(tile), MonotonicNow()));
-  });
+  // Lockstep: the camera writers' history for a restart; realtime: best effort, no repairs.
+  const char* tiles_profile = config.pacing() == config::LOCKSTEP ? topics::GroundTilesForFusion::kProfile
+                                                                  : topics::GroundTiles::kProfile;
+  dds::Reader<topics::GroundTiles> tiles(
+      participant,
+      [&](const auto& msg, const auto& info) {
+        GroundTile tile = FromMsg(msg);  // copies the sample's bytes: the synchroniser keeps the tile
+        std::lock_guard<std::mutex> lock(mutex);
+        figures.tile_transfer_ms.Add(ToSeconds(info.reception_timestamp.to_ns() - info.source_timestamp.to_ns()) *
+                                     1e3);
+        publish(sync.Add(std::move(tile), MonotonicNow()));
+      },
+      tiles_profile);
   dds::Reader<topics::Triggers> triggers(participant, [&](const auto& msg, const auto&) {
     std::lock_guard<std::mutex> lock(mutex);
     publish(sync.Expect(FromMsgTime(msg.header().stamp()), msg.camera_ids()));
   });
   dds::Reader<topics::Calibration> calibration(participant, [&](const auto& msg, const auto&) {
     std::lock_guard<std::mutex> lock(mutex);
-    for (const auto& c : msg.cameras()) sync.AcceptCalibrationVersion(c.camera_id(), msg.version());
+    for (const auto& c : msg.cameras()) {
+      sync.AcceptCalibrationVersion(c.camera_id(), msg.version());
+      if (msg.version() != 0) state.calibrations[c.camera_id()].insert(msg.version());
+    }
     LogInfo(kComponent, "accepting calibration version ", msg.version());
     progress.calibration_version = std::max(progress.calibration_version, msg.version());
+    save_state();
     progress_publisher.Publish(progress);
   });
   const int cameras = static_cast<int>(sync_options.camera_ids.size());

@@ -51,6 +51,39 @@ TEST_F(TileSyncTest, CompleteInstantIsReadyOnItsLastTile) {
   EXPECT_EQ(sync.pending(), 0u);
 }
 
+// A fusion_node restarted in lockstep after publishing instant 200 receives the trigger source's
+// history (announcements of 100, 200, 300) and the camera writers' (their last two tiles: 200 and
+// 300): it fuses 300 alone, complete, and counts the tiles of 200 as replayed.
+TEST_F(TileSyncTest, ARestartedLockstepNodeSkipsTheInstantsItPublished) {
+  options_.pacing = config::LOCKSTEP;
+  auto replay = [&](TileSynchroniser& sync) {
+    std::vector<Instant> out;
+    auto take = [&](std::vector<Instant> ready) {
+      for (Instant& i : ready) out.push_back(std::move(i));
+    };
+    for (TimeNs stamp : {100, 200, 300}) take(sync.Expect(stamp, options_.camera_ids));
+    for (TimeNs stamp : {200, 300}) {
+      for (const char* camera : {"cam2", "cam0", "cam1"}) take(sync.Add(Tile(camera, stamp), stamp));
+    }
+    return out;
+  };
+  TileSynchroniser restarted(options_);
+  restarted.SkipThrough(200);
+  const std::vector<Instant> ready = replay(restarted);
+  ASSERT_EQ(ready.size(), 1u);
+  EXPECT_EQ(ready[0].stamp_ns, 300);
+  EXPECT_EQ(ready[0].tiles.size(), 3u);
+  EXPECT_FALSE(ready[0].degraded());
+  EXPECT_EQ(restarted.counters().replayed, 3u);
+  EXPECT_EQ(restarted.counters().dropped(), 0u);
+  EXPECT_EQ(restarted.pending(), 0u);
+  // The guard: without SkipThrough, instant 200 goes out again and 100 waits for tiles that never come.
+  TileSynchroniser afresh(options_);
+  const std::vector<Instant> again = replay(afresh);
+  ASSERT_FALSE(again.empty());
+  EXPECT_NE(again.front().stamp_ns, 300);
+}
+
 TEST_F(TileSyncTest, MissingCameraIsFusedDegradedAfterTheWait) {
   TileSynchroniser sync(options_);
   sync.Add(Tile("cam0", 100), 50 * kMs);

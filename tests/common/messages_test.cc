@@ -2,6 +2,8 @@
 // participants (two per test, with the QoS profiles of deploy/dds/) and must arrive unchanged.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <chrono>
 #include <mutex>
 #include <vector>
@@ -460,6 +462,59 @@ TEST(MessagesTest, ALateTrackerGetsTheHypothesesHistoryOtherReadersDoNot) {
   EXPECT_EQ(tracker_got, (std::vector<int32_t>{1, 2, 3, 4, 5, 6}));
   EXPECT_EQ(viewer_got, (std::vector<int32_t>{6}));
   EXPECT_EQ(best_effort_got, (std::vector<int32_t>{6}));
+}
+
+// A fusion_node restarted in lockstep (topics::GroundTilesForFusion) receives each camera writer's
+// last 2 tiles (topics::GroundTilesLockstep), two cameras' in one reader history; the realtime
+// reader (topics::GroundTiles) gets only what is written after it joined.
+TEST(MessagesTest, ARestartedLockstepFusionGetsTheCamerasLastTiles) {
+  LoadSourceProfiles();
+  const uint32_t domain = TestDomainId();
+  dds::Participant cameras(domain, "cameras");
+  dds::Writer<topics::GroundTiles> cam0(cameras, topics::GroundTilesLockstep::kProfile);
+  dds::Writer<topics::GroundTiles> cam1(cameras, topics::GroundTilesLockstep::kProfile);
+  auto tile = [](const std::string& camera, uint32_t frame) {
+    asparagus_msgs::msg::GroundTile t;
+    t.camera_id(camera);
+    t.frame_index(frame);
+    t.data().resize(300'000);  // a tile's size: many fragments
+    return t;
+  };
+  for (uint32_t k = 1; k <= 4; ++k) {
+    ASSERT_TRUE(cam0.Write(tile("cam0", k)));
+    ASSERT_TRUE(cam1.Write(tile("cam1", k)));
+  }
+  dds::Participant fusion(domain, "fusion");
+  std::mutex mutex;
+  std::vector<std::string> lockstep_got, realtime_got;
+  dds::Reader<topics::GroundTiles> lockstep(
+      fusion,
+      [&](const auto& m, const auto&) {
+        std::lock_guard<std::mutex> lock(mutex);
+        lockstep_got.push_back(m.camera_id() + "/" + std::to_string(m.frame_index()));
+      },
+      topics::GroundTilesForFusion::kProfile);
+  dds::Reader<topics::GroundTiles> realtime(fusion, [&](const auto& m, const auto&) {
+    std::lock_guard<std::mutex> lock(mutex);
+    realtime_got.push_back(m.camera_id() + "/" + std::to_string(m.frame_index()));
+  });
+  ASSERT_TRUE(WaitUntil(
+      [&] {
+        std::lock_guard<std::mutex> lock(mutex);  // the histories first, then one tile more
+        return lockstep_got.size() == 4 && realtime.MatchedWriters() == 2 && cam0.MatchedReaders() == 2;
+      },
+      10s));
+  ASSERT_TRUE(cam0.Write(tile("cam0", 5)));
+  ASSERT_TRUE(WaitUntil(
+      [&] {
+        std::lock_guard<std::mutex> lock(mutex);
+        return lockstep_got.size() == 5 && !realtime_got.empty();
+      },
+      10s));
+  std::lock_guard<std::mutex> lock(mutex);
+  std::sort(lockstep_got.begin(), lockstep_got.end());
+  EXPECT_EQ(lockstep_got, (std::vector<std::string>{"cam0/3", "cam0/4", "cam0/5", "cam1/3", "cam1/4"}));
+  EXPECT_EQ(realtime_got, (std::vector<std::string>{"cam0/5"}));
 }
 
 // The XML profiles, not the library defaults, set the QoS of each endpoint.

@@ -1,7 +1,7 @@
-// Crash survival of the tracker (issue 34 item 2): the lockstep main job, once as it is and once
-// with tracker_node killed (SIGKILL) at a random instant; the supervisor restarts it, it goes on
-// from its checkpoint with the instants it had not finished (the writers' history), and the run
-// ends with the same harvest targets, none lost, none twice.
+// Crash survival of the tracker and fusion (issue 34 item 2): the lockstep main job, once as it is
+// and once with tracker_node, then fusion_node, killed (SIGKILL) at a random instant; the
+// supervisor restarts it, it goes on where it stopped with the instants it had not finished (the
+// writers' history), and the run ends with the same harvest targets, none lost, none twice.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/stat.h>
@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <random>
 #include <regex>
 #include <set>
@@ -18,6 +19,7 @@
 #include <thread>
 
 #include "tests/support/test_support.h"
+#include "fusion_node/run_state.h"
 #include "tracker_node/node/checkpoint_file.h"
 
 namespace {
@@ -40,23 +42,41 @@ std::vector<std::string> MainJob(const std::string& out) {
   return argv;
 }
 
-// The pid of the tracker_node that runs `config`, or -1.
-pid_t TrackerPid(const std::string& config) {
+// The pid of the `binary` (under bin/) that runs `config`, or -1.
+pid_t NodePid(const std::string& binary, const std::string& config) {
   for (const auto& e : std::filesystem::directory_iterator("/proc")) {
     const std::string name = e.path().filename().string();
     if (name.find_first_not_of("0123456789") != std::string::npos) continue;
     const std::string cmdline = Slurp(e.path().string() + "/cmdline");
-    const std::string expected = std::string(ASPARAGUS_BINARY_DIR "/bin/tracker_node") + '\0' + config + '\0';
+    const std::string expected = std::string(ASPARAGUS_BINARY_DIR "/bin/") + binary + '\0' + config + '\0';
     if (cmdline == expected) return static_cast<pid_t>(std::stol(name));
   }
   return -1;
 }
 
 // The instants the tracker has handled, from its checkpoint; -1 when there is none yet.
-int64_t InstantsHandled(const std::string& path) {
+int64_t TrackerHandled(const std::string& path) {
   std::string problem;
   const auto checkpoint = asparagus::tracker::ReadCheckpoint(path, &problem);
   return checkpoint ? static_cast<int64_t>(checkpoint->progress_inputs()) : -1;
+}
+
+// The instants fusion has published, from its state file; -1 when there is none yet.
+int64_t FusionPublished(const std::string& path, const std::vector<std::string>& cameras) {
+  std::string problem;
+  const auto state = asparagus::fusion::ParseRunState(Slurp(path), cameras, &problem);
+  return state ? static_cast<int64_t>(state->outputs) : -1;
+}
+
+// The rig's camera ids (its `  id: "..."` lines, as run_system.sh reads them).
+std::vector<std::string> Cameras(const std::string& rig) {
+  std::vector<std::string> ids;
+  const std::string text = Slurp(rig);
+  const std::regex id(R"(\n  id: "([^"]+)")");
+  for (auto it = std::sregex_iterator(text.begin(), text.end(), id); it != std::sregex_iterator(); ++it) {
+    ids.push_back((*it)[1]);
+  }
+  return ids;
 }
 
 // Track ids of targets.csv (first column), in order.
@@ -71,10 +91,12 @@ std::vector<std::string> TargetIds(const std::string& csv) {
 
 struct JobRun {
   int status = -1;
-  std::string log, evaluation, targets, tracker_log, trigger_log;
+  std::string log, evaluation, targets, trigger_log;
+  std::string node_log;  // the killed node's
 };
 
-JobRun Finish(asparagus::testing::ChildProcess& job, const std::string& out, const std::string& log) {
+JobRun Finish(asparagus::testing::ChildProcess& job, const std::string& out, const std::string& log,
+             const std::string& node = "tracker_node") {
   JobRun r;
   EXPECT_TRUE(asparagus::testing::WaitUntil([&] { return !job.Running(&r.status); }, std::chrono::seconds(900),
                                             std::chrono::milliseconds(100)))
@@ -82,21 +104,50 @@ JobRun Finish(asparagus::testing::ChildProcess& job, const std::string& out, con
   r.log = Slurp(log);
   r.evaluation = Slurp(out + "/evaluation.json");
   r.targets = Slurp(out + "/targets.csv");
-  r.tracker_log = Slurp(out + "/logs/tracker_node.log");
+  r.node_log = Slurp(out + "/logs/" + node + ".log");
   r.trigger_log = Slurp(out + "/logs/sim_serve.log");
   return r;
 }
 
-TEST(CrashTest, TrackerKilledAtARandomInstantLosesAndRepeatsNoTarget) {
-  asparagus::testing::TempDir dir;
-  // The run without a kill.
-  const std::string plain_out = dir.path() + "/plain";
-  asparagus::testing::ChildProcess plain_job(MainJob(plain_out), dir.path() + "/plain.log");
-  const JobRun plain = Finish(plain_job, plain_out, dir.path() + "/plain.log");
+// The node a test kills: its executable, state file (under OUT/state) and how many instants that
+// file says it has finished, and the log line of its restart.
+struct Victim {
+  std::string binary, state_file;
+  std::function<int64_t(const std::string& path)> finished;
+  std::string restart_line;  // a regular expression
+};
+
+// The run without a kill, shared by the tests (they compare against it).
+class CrashTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new asparagus::testing::TempDir;
+    const std::string out = dir_->path() + "/plain";
+    asparagus::testing::ChildProcess job(MainJob(out), dir_->path() + "/plain.log");
+    plain_ = new JobRun(Finish(job, out, dir_->path() + "/plain.log"));
+  }
+  static void TearDownTestSuite() {
+    delete plain_;
+    delete dir_;
+  }
+  static int64_t PlainInstants() {
+    return std::stoll(std::regex_replace(plain_->evaluation, std::regex(R"([\s\S]*"instants": ([0-9]+)[\s\S]*)"), "$1"));
+  }
+  void KillOnceAndCompare(const Victim& victim);
+
+  static asparagus::testing::TempDir* dir_;
+  static JobRun* plain_;
+};
+asparagus::testing::TempDir* CrashTest::dir_ = nullptr;
+JobRun* CrashTest::plain_ = nullptr;
+
+// The lockstep main job with `victim` killed (SIGKILL) at a random instant: the supervisor restarts
+// it once, no trigger stalls, and the run ends with the same targets.csv and evaluation.json.
+void CrashTest::KillOnceAndCompare(const Victim& victim) {
+  const JobRun& plain = *plain_;
   ASSERT_TRUE(WIFEXITED(plain.status) && WEXITSTATUS(plain.status) == 0) << plain.log;
   ASSERT_FALSE(plain.evaluation.empty()) << plain.log;
-  const int64_t instants = std::stoll(std::regex_replace(
-      plain.evaluation, std::regex(R"([\s\S]*"instants": ([0-9]+)[\s\S]*)"), "$1"));
+  const int64_t instants = PlainInstants();
   ASSERT_GT(instants, 40) << plain.evaluation;
 
   // The instant: ASPARAGUS_CRASH_SEED=N repeats a run.
@@ -105,46 +156,48 @@ TEST(CrashTest, TrackerKilledAtARandomInstantLosesAndRepeatsNoTarget) {
   std::mt19937_64 random(seed);
   const int64_t kill_after = std::uniform_int_distribution<int64_t>(5, instants - 10)(random);
   const int delay_ms = std::uniform_int_distribution<int>(0, 40)(random);
-  std::printf("ASPARAGUS_CRASH_SEED=%llu: tracker_node killed %d ms after it handled instant %lld of %lld\n",
-              static_cast<unsigned long long>(seed), delay_ms, static_cast<long long>(kill_after),
-              static_cast<long long>(instants));
+  std::printf("ASPARAGUS_CRASH_SEED=%llu: %s killed %d ms after it finished instant %lld of %lld\n",
+              static_cast<unsigned long long>(seed), victim.binary.c_str(), delay_ms,
+              static_cast<long long>(kill_after), static_cast<long long>(instants));
   std::fflush(stdout);
 
-  const std::string out = dir.path() + "/killed";
-  const std::string log = dir.path() + "/killed.log";
+  const std::string out = dir_->path() + "/killed-" + victim.binary;
+  const std::string log = out + ".log";
   asparagus::testing::ChildProcess job(MainJob(out), log);
-  const std::string checkpoint = out + "/state/tracker.checkpoint";
+  const std::string state = out + "/state/" + victim.state_file;
   struct stat seen = {};
-  int64_t handled = -1;
+  int64_t finished = -1;
   ASSERT_TRUE(asparagus::testing::WaitUntil(
       [&] {
         struct stat now = {};
-        if (::stat(checkpoint.c_str(), &now) != 0) return false;
+        if (::stat(state.c_str(), &now) != 0) return false;
         if (now.st_mtim.tv_sec == seen.st_mtim.tv_sec && now.st_mtim.tv_nsec == seen.st_mtim.tv_nsec) return false;
         seen = now;  // read once per write
-        handled = InstantsHandled(checkpoint);
-        return handled >= kill_after;
+        finished = victim.finished(state);
+        return finished >= kill_after;
       },
       std::chrono::seconds(600), std::chrono::milliseconds(2)))
-      << "the tracker never handled instant " << kill_after << "\n" << Slurp(log);
-  // Part of the chosen moment (anywhere in the tracker's cycle), not a synchronisation.
+      << victim.binary << " never finished instant " << kill_after << "\n" << Slurp(log);
+  // Part of the chosen moment (anywhere in the node's cycle), not a synchronisation.
   std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
-  const pid_t pid = TrackerPid(out + "/config/tracker_node.pbtxt");
+  const pid_t pid = NodePid(victim.binary, out + "/config/" + victim.binary + ".pbtxt");
   ASSERT_GT(pid, 0);
   ASSERT_EQ(::kill(pid, SIGKILL), 0);
-  const JobRun killed = Finish(job, out, log);
+  const JobRun killed = Finish(job, out, log, victim.binary);
   ASSERT_TRUE(WIFEXITED(killed.status) && WEXITSTATUS(killed.status) == 0) << killed.log;
-  const std::string context = killed.log + "\n--- tracker_node.log\n" + killed.tracker_log + "\n--- sim_serve.log\n" +
-                              killed.trigger_log;
-  // What the restart did: its log line and the tracker's figures in the summary.
+  const std::string context = killed.log + "\n--- " + victim.binary + ".log\n" + killed.node_log +
+                              "\n--- sim_serve.log\n" + killed.trigger_log;
+  // What the restart did: its log line and the node's figures in the summary.
   std::smatch m;
-  if (std::regex_search(killed.tracker_log, m, std::regex("[^\n]*(restored the checkpoint|starting empty)[^\n]*"))) {
+  if (std::regex_search(killed.node_log, m, std::regex("[^\n]*(" + victim.restart_line + "|starting[^\n]*)"))) {
     std::printf("%s\n", m.str().c_str());
   }
-  if (std::regex_search(killed.log, m, std::regex("\n  tracker_node \\[[^\n]*"))) std::printf("%s\n", m.str().c_str());
+  if (std::regex_search(killed.log, m, std::regex("\n  " + victim.binary + " \\[[^\n]*"))) {
+    std::printf("%s\n", m.str().c_str());
+  }
 
-  EXPECT_NE(killed.log.find("tracker_node: restarted 1 time(s)"), std::string::npos) << context;
-  EXPECT_NE(killed.tracker_log.find("restored the checkpoint"), std::string::npos) << context;
+  EXPECT_NE(killed.log.find(victim.binary + ": restarted 1 time(s)"), std::string::npos) << context;
+  EXPECT_TRUE(std::regex_search(killed.node_log, std::regex(victim.restart_line))) << context;
   EXPECT_NE(killed.evaluation.find("\"lockstep_stalls\": 0"), std::string::npos) << killed.evaluation;
   const std::vector<std::string> ids = TargetIds(killed.targets);
   EXPECT_EQ(std::set<std::string>(ids.begin(), ids.end()).size(), ids.size()) << "a target twice\n" << killed.targets;
@@ -152,6 +205,21 @@ TEST(CrashTest, TrackerKilledAtARandomInstantLosesAndRepeatsNoTarget) {
   // The same targets (ids, decisions, positions, every figure) as the run without a kill.
   EXPECT_EQ(killed.targets, plain.targets) << context;
   EXPECT_EQ(killed.evaluation, plain.evaluation) << context;
+}
+
+// The tracker goes on from its checkpoint with the instants it had not finished (the writers' history).
+TEST_F(CrashTest, TrackerKilledAtARandomInstantLosesAndRepeatsNoTarget) {
+  KillOnceAndCompare({"tracker_node", "tracker.checkpoint", &TrackerHandled, "restored the checkpoint"});
+}
+
+// Fusion skips the instants its state file says it published and fuses the one it had not finished
+// from the camera writers' history.
+TEST_F(CrashTest, FusionKilledAtARandomInstantLosesAndRepeatsNoInstant) {
+  const std::vector<std::string> cameras = Cameras(dir_->path() + "/plain/config/rig.pbtxt");
+  ASSERT_FALSE(cameras.empty());
+  KillOnceAndCompare({"fusion_node", "fusion.state",
+                      [cameras](const std::string& path) { return FusionPublished(path, cameras); },
+                      "resumed from the state file"});
 }
 
 }  // namespace
