@@ -72,7 +72,7 @@ int64_t FusionPublished(const std::string& path, const std::vector<std::string>&
 std::vector<std::string> Cameras(const std::string& rig) {
   std::vector<std::string> ids;
   const std::string text = Slurp(rig);
-  const std::regex id(R"(\n  id: "([^"]+)")");
+  const std::regex id(R"re(\n  id: "([^"]+)")re");
   for (auto it = std::sregex_iterator(text.begin(), text.end(), id); it != std::sregex_iterator(); ++it) {
     ids.push_back((*it)[1]);
   }
@@ -189,7 +189,7 @@ void CrashTest::KillOnceAndCompare(const Victim& victim) {
                               "\n--- sim_serve.log\n" + killed.trigger_log;
   // What the restart did: its log line and the node's figures in the summary.
   std::smatch m;
-  if (std::regex_search(killed.node_log, m, std::regex("[^\n]*(" + victim.restart_line + "|starting[^\n]*)"))) {
+  if (std::regex_search(killed.node_log, m, std::regex("[^\n]*(" + victim.restart_line + "|starting)[^\n]*"))) {
     std::printf("%s\n", m.str().c_str());
   }
   if (std::regex_search(killed.log, m, std::regex("\n  " + victim.binary + " \\[[^\n]*"))) {
