@@ -18,7 +18,8 @@ struct LoadedState {
 // The state in `path` for the rig's `camera_ids`; refused when it does not parse, is of another
 // rig or was written more than `max_age_s` ago (of another run).
 LoadedState LoadState(const std::string& path, const std::vector<std::string>& camera_ids, double max_age_s);
-// Writes `bytes` to PATH.tmp and renames it onto `path`; the problem, or empty.
+// Replaces `path` with `bytes` (common/state_file.h ReplaceFile, not flushed to the disk); the
+// problem, or empty.
 std::string WriteState(const std::string& path, const std::string& bytes);
 
 }  // namespace asparagus::fusion

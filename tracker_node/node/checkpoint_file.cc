@@ -1,9 +1,5 @@
 #include "tracker_node/node/checkpoint_file.h"
 
-#include <fcntl.h>
-#include <sys/uio.h>
-#include <unistd.h>
-
 #include <cerrno>
 #include <chrono>
 #include <cstdio>
@@ -13,6 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "common/state_file.h"
 #include "tracker_node/tracker.h"
 
 namespace asparagus::tracker {
@@ -29,24 +26,6 @@ uint64_t GetSize(const char* in) {
   uint64_t n = 0;
   for (int i = 0; i < 8; ++i) n |= static_cast<uint64_t>(static_cast<unsigned char>(in[i])) << (8 * i);
   return n;
-}
-
-// Writes the header and the payload to fd; the problem, or empty.
-std::string WriteAll(int fd, const char* header, const std::string& payload, const std::string& path) {
-  size_t done = 0;
-  const size_t total = kHeader + payload.size();
-  while (done < total) {
-    iovec parts[2];
-    int count = 0;
-    if (done < kHeader) parts[count++] = {const_cast<char*>(header) + done, kHeader - done};
-    const size_t from = done > kHeader ? done - kHeader : 0;
-    parts[count++] = {const_cast<char*>(payload.data()) + from, payload.size() - from};
-    const ssize_t n = ::writev(fd, parts, count);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) return path + ": " + std::strerror(n == 0 ? ENOSPC : errno);
-    done += static_cast<size_t>(n);
-  }
-  return "";
 }
 
 }  // namespace
@@ -90,14 +69,7 @@ std::string WriteCheckpoint(const std::string& path, const proto::NodeCheckpoint
   char header[kHeader];
   std::memcpy(header, kMagic, sizeof kMagic);
   PutSize(buffer->size(), header + 8);
-  const std::string tmp = path + ".tmp";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) return tmp + ": " + std::strerror(errno);
-  std::string problem = WriteAll(fd, header, *buffer, tmp);
-  if (::close(fd) != 0 && problem.empty()) problem = tmp + ": close: " + std::strerror(errno);
-  if (problem.empty() && std::rename(tmp.c_str(), path.c_str()) != 0) problem = path + ": rename: " + std::strerror(errno);
-  if (!problem.empty()) ::unlink(tmp.c_str());  // a full disk gets its space back
-  return problem;
+  return ReplaceFile(path, {std::string_view(header, kHeader), *buffer}, /*durable=*/false);
 }
 
 proto::HarvestTarget ToProto(const HarvestTarget& t) {
@@ -139,10 +111,9 @@ LoadedCheckpoint RestoreTracker(const std::string& path, double max_age_s, TimeN
   LoadedCheckpoint loaded;
   loaded.checkpoint = ReadCheckpoint(path, &loaded.problem);
   if (loaded.checkpoint) {
-    const auto written = std::filesystem::last_write_time(path, ec);
-    const double age_s = std::chrono::duration<double>(std::filesystem::file_time_type::clock::now() - written).count();
-    if (!ec && age_s > max_age_s) {
-      loaded.problem = path + ": written " + std::to_string(static_cast<int64_t>(age_s)) +
+    const std::optional<double> age_s = FileAgeSeconds(path);
+    if (age_s && *age_s > max_age_s) {
+      loaded.problem = path + ": written " + std::to_string(static_cast<int64_t>(*age_s)) +
                        " s ago, more than checkpoint_max_age_s: of another run";
       loaded.checkpoint.reset();
     }
@@ -214,10 +185,5 @@ void CheckpointWriter::Loop() {
   }
 }
 
-std::string SetAside(const std::string& path) {
-  const std::string bad = path + ".bad";
-  if (std::rename(path.c_str(), bad.c_str()) != 0) return path + ": cannot be moved to " + bad + ": " + std::strerror(errno);
-  return "";
-}
 
 }  // namespace asparagus::tracker

@@ -27,16 +27,11 @@ inline constexpr uint32_t kCheckpointFormat = 1;
 // one is unusable (unreadable, not a checkpoint, truncated, another format).
 std::optional<proto::NodeCheckpoint> ReadCheckpoint(const std::string& path, std::string* problem);
 
-// Writes a temporary file in the same folder and renames it over `path`: a process killed at any
-// moment leaves the old or the new checkpoint, never half of one. Not flushed to the disk (at 55
-// Hz an fsync would cost more than the step): a power cut may lose the last steps or leave a file
-// that ReadCheckpoint refuses. `buffer` is reused between calls. Returns the problem (naming the
-// file and the system's reason), or empty; on a problem the old file is untouched.
+// Replaces `path` with the checkpoint (common/state_file.h ReplaceFile: a kill leaves the old or the
+// new checkpoint). Not flushed to the disk (at 55 Hz an fsync would cost more than the step): a
+// power cut may lose the last steps or leave a file that ReadCheckpoint refuses. `buffer` is
+// reused between calls. Returns the problem (naming the file and the system's reason), or empty.
 std::string WriteCheckpoint(const std::string& path, const proto::NodeCheckpoint& checkpoint, std::string* buffer);
-
-// Moves an unusable checkpoint aside to `path`.bad (replacing an older one), so that it is kept for
-// a look and not overwritten by the next step. Returns the problem, or empty.
-std::string SetAside(const std::string& path);
 
 // What a start made of the checkpoint file.
 struct LoadedCheckpoint {

@@ -84,10 +84,6 @@ TEST(CheckpointFileTest, AFileCutShortForeignOrOfAnotherFormatIsRefusedNamingThe
   ASSERT_EQ(WriteCheckpoint(path, other, &buffer), "");
   EXPECT_FALSE(ReadCheckpoint(path, &problem));
   EXPECT_EQ(problem, path + ": format 2, this tracker_node reads format 1");
-
-  ASSERT_EQ(SetAside(path), "");
-  EXPECT_FALSE(std::filesystem::exists(path));
-  EXPECT_TRUE(std::filesystem::exists(path + ".bad"));
 }
 
 TEST(CheckpointFileTest, AnUnwritableFolderIsAProblemAndTheOldFileStays) {
