@@ -5,6 +5,7 @@
 #include <google/protobuf/message.h>
 #include <google/protobuf/text_format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -91,6 +92,8 @@ std::string ConfigProblems::Report() const {
 // stands, and checks the field options of options.proto.
 struct ConfigParser {
   ConfigProblems& problems;
+  // When not empty, the top-level fields walked (CheckConfigRules' `fields`); the others are skipped.
+  const std::vector<std::string>* only = nullptr;
 
   void Walk(const pb::Message& msg, const pb::TextFormat::ParseInfoTree* tree,
             const std::string& path) {
@@ -98,6 +101,10 @@ struct ConfigParser {
     const pb::Reflection* refl = msg.GetReflection();
     for (int i = 0; i < desc->field_count(); ++i) {
       const pb::FieldDescriptor* fd = desc->field(i);
+      if (path.empty() && only != nullptr && !only->empty() &&
+          std::find(only->begin(), only->end(), fd->name()) == only->end()) {
+        continue;
+      }
       const pb::FieldOptions& opt = fd->options();
       const std::string name = path.empty() ? fd->name() : path + "." + fd->name();
       if (tree != nullptr) {
@@ -246,34 +253,54 @@ void LoadConfig(const std::string& path, pb::Message* out,
   ParseConfig(buffer.str(), path, out, check);
 }
 
-void CheckConfigRules(const pb::Message& options, const std::string& what) {
-  std::unique_ptr<pb::Message> filled(options.New());
-  filled->CopyFrom(options);
-  const pb::Descriptor* d = filled->GetDescriptor();
-  const pb::Reflection* r = filled->GetReflection();
+namespace {
+
+// Every unset scalar field of `m` and of its present sub-messages at its default (strings and
+// messages stay unset: a file must state them).
+void FillDefaults(pb::Message* m) {
+  const pb::Descriptor* d = m->GetDescriptor();
+  const pb::Reflection* r = m->GetReflection();
   for (int i = 0; i < d->field_count(); ++i) {
     const pb::FieldDescriptor* f = d->field(i);
-    if (f->is_repeated() || r->HasField(*filled, f)) continue;
+    if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_MESSAGE) {
+      if (f->is_repeated()) {
+        for (int k = 0; k < r->FieldSize(*m, f); ++k) FillDefaults(r->MutableRepeatedMessage(m, f, k));
+      } else if (r->HasField(*m, f)) {
+        FillDefaults(r->MutableMessage(m, f));
+      }
+      continue;
+    }
+    if (f->is_repeated() || r->HasField(*m, f)) continue;
     switch (f->cpp_type()) {
-      case pb::FieldDescriptor::CPPTYPE_DOUBLE: r->SetDouble(filled.get(), f, f->default_value_double()); break;
-      case pb::FieldDescriptor::CPPTYPE_FLOAT: r->SetFloat(filled.get(), f, f->default_value_float()); break;
-      case pb::FieldDescriptor::CPPTYPE_INT32: r->SetInt32(filled.get(), f, f->default_value_int32()); break;
-      case pb::FieldDescriptor::CPPTYPE_INT64: r->SetInt64(filled.get(), f, f->default_value_int64()); break;
-      case pb::FieldDescriptor::CPPTYPE_UINT32: r->SetUInt32(filled.get(), f, f->default_value_uint32()); break;
-      case pb::FieldDescriptor::CPPTYPE_UINT64: r->SetUInt64(filled.get(), f, f->default_value_uint64()); break;
-      case pb::FieldDescriptor::CPPTYPE_BOOL: r->SetBool(filled.get(), f, f->default_value_bool()); break;
-      case pb::FieldDescriptor::CPPTYPE_ENUM: r->SetEnum(filled.get(), f, f->default_value_enum()); break;
-      default: break;  // strings and messages: a file must state them too
+      case pb::FieldDescriptor::CPPTYPE_DOUBLE: r->SetDouble(m, f, f->default_value_double()); break;
+      case pb::FieldDescriptor::CPPTYPE_FLOAT: r->SetFloat(m, f, f->default_value_float()); break;
+      case pb::FieldDescriptor::CPPTYPE_INT32: r->SetInt32(m, f, f->default_value_int32()); break;
+      case pb::FieldDescriptor::CPPTYPE_INT64: r->SetInt64(m, f, f->default_value_int64()); break;
+      case pb::FieldDescriptor::CPPTYPE_UINT32: r->SetUInt32(m, f, f->default_value_uint32()); break;
+      case pb::FieldDescriptor::CPPTYPE_UINT64: r->SetUInt64(m, f, f->default_value_uint64()); break;
+      case pb::FieldDescriptor::CPPTYPE_BOOL: r->SetBool(m, f, f->default_value_bool()); break;
+      case pb::FieldDescriptor::CPPTYPE_ENUM: r->SetEnum(m, f, f->default_value_enum()); break;
+      default: break;  // strings: a file must state them too
     }
   }
-  std::string text;
-  pb::TextFormat::PrintToString(*filled, &text);
-  std::unique_ptr<pb::Message> parsed(options.New());
-  try {
-    ParseConfig(text, what, parsed.get());
-  } catch (const ConfigError& e) {
-    throw std::invalid_argument(e.what());
-  }
+}
+
+}  // namespace
+
+std::string ConfigRuleProblems(const pb::Message& options, const std::string& what,
+                               const std::vector<std::string>& fields) {
+  std::unique_ptr<pb::Message> filled(options.New());
+  filled->CopyFrom(options);
+  FillDefaults(filled.get());
+  ConfigProblems problems(what, *filled);
+  ConfigParser parser{problems, &fields};
+  parser.Walk(*filled, nullptr, "");
+  return problems.Report();
+}
+
+void CheckConfigRules(const pb::Message& options, const std::string& what, const std::vector<std::string>& fields) {
+  const std::string problems = ConfigRuleProblems(options, what, fields);
+  if (!problems.empty()) throw std::invalid_argument(problems);
 }
 
 std::string ResolveConfigPath(const std::string& config_path, const std::string& path) {

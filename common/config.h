@@ -79,9 +79,15 @@ T ParseConfig(std::string_view text, const std::string& source,
 }
 
 // The schema's rules checked on options built in code rather than read from a file: each unset
-// scalar field takes its default (the schema's, else 0), and the whole is checked as a file would
-// be. Throws std::invalid_argument naming `what` and every problem.
-void CheckConfigRules(const google::protobuf::Message& options, const std::string& what);
+// scalar field takes its default (the schema's, else 0), in the sub-messages present too, and the
+// whole is checked as a file would be. `fields`: only these top-level fields (and what is below
+// them) are checked, for a library that reads a few fields of a node's config; empty: every field.
+// Empty when usable, otherwise every problem, one "what: field.path: reason" line each.
+std::string ConfigRuleProblems(const google::protobuf::Message& options, const std::string& what,
+                               const std::vector<std::string>& fields = {});
+// Throws std::invalid_argument with ConfigRuleProblems when there are any.
+void CheckConfigRules(const google::protobuf::Message& options, const std::string& what,
+                      const std::vector<std::string>& fields = {});
 
 // A path written in the config file `config_path`: absolute as given, otherwise relative to the
 // folder of the config file.

@@ -9,6 +9,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
+#include "common/config.h"
+
 namespace asparagus::tracker {
 
 namespace {
@@ -53,25 +55,14 @@ bool UsableWindow(const cv::Mat& valid_sum, const cv::Point2f& p, int window) {
 
 }  // namespace
 
-std::string EgoMotionOptions::Problems() const {
-  std::ostringstream out;
-  if (max_patches < 8) out << "max_patches must be >= 8, is " << max_patches << "\n";
-  if (!(texture_quality >= 0 && texture_quality <= 1)) out << "texture_quality must be in [0, 1], is " << texture_quality << "\n";
-  if (patch_spacing_px < 1) out << "patch_spacing_px must be >= 1, is " << patch_spacing_px << "\n";
-  if (window_px < 5 || window_px % 2 == 0) out << "window_px must be odd and >= 5, is " << window_px << "\n";
-  if (pyramid_levels < 0 || pyramid_levels > 6) out << "pyramid_levels must be in [0, 6], is " << pyramid_levels << "\n";
-  if (spear_threshold < 0 || spear_threshold > 255) out << "spear_threshold must be in [0, 255], is " << spear_threshold << "\n";
-  if (!(inlier_threshold_px > 0)) out << "inlier_threshold_px must be > 0, is " << inlier_threshold_px << "\n";
-  if (min_inliers < 3) out << "min_inliers must be >= 3, is " << min_inliers << "\n";
-  if (!(min_sigma_m > 0)) out << "min_sigma_m must be > 0, is " << min_sigma_m << "\n";
-  if (working_scale < 1 || working_scale > 16) out << "working_scale must be in [1, 16], is " << working_scale << "\n";
-  if (!(outlier_sigmas > 0)) out << "outlier_sigmas must be > 0, is " << outlier_sigmas << "\n";
-  if (!(sigma_inflation >= 1)) out << "sigma_inflation must be >= 1, is " << sigma_inflation << "\n";
-  return out.str();
+std::string EgoMotionProblems(const config::EgoMotionConfig& options) {
+  std::string out = ConfigRuleProblems(options, "ego_motion");
+  if (options.window_px() % 2 == 0) out += "ego_motion: window_px: must be odd, got " + std::to_string(options.window_px()) + "\n";
+  return out;
 }
 
-FlowEgoMotion::FlowEgoMotion(const EgoMotionOptions& options) : options_(options) {
-  const std::string problems = options.Problems();
+FlowEgoMotion::FlowEgoMotion(const config::EgoMotionConfig& options) : options_(options) {
+  const std::string problems = EgoMotionProblems(options);
   if (!problems.empty()) throw std::invalid_argument("FlowEgoMotion options:\n" + problems);
   // Kernels cut at 2 sigma: a band-pass, not a measurement, and a third of the work.
   inner_kernel_ = cv::getGaussianKernel(2 * static_cast<int>(std::ceil(2 * kBandInnerSigma)) + 1, kBandInnerSigma, CV_32F);
@@ -81,7 +72,7 @@ FlowEgoMotion::FlowEgoMotion(const EgoMotionOptions& options) : options_(options
 void FlowEgoMotion::Shrink(const cv::Mat& whole, cv::Mat& out) {
   // The mean of each working pixel's image pixels; halving twice takes OpenCV's fast path and is
   // the same mean (six times faster than one quartering).
-  int s = options_.working_scale;
+  int s = static_cast<int>(options_.working_scale());
   const cv::Size size(whole.cols / s, whole.rows / s);
   const cv::Mat* in = &whole;
   cv::Mat* buffers[2] = {&half_[0], &half_[1]};
@@ -102,7 +93,7 @@ void FlowEgoMotion::Reset() {
 }
 
 void FlowEgoMotion::Prepare(const cv::Mat& image, Level& level) {
-  const int s = options_.working_scale;
+  const int s = static_cast<int>(options_.working_scale());
   const cv::Size size(image.cols / s, image.rows / s);
   // Whole working pixels only: working pixel u then covers image pixels [u s, (u + 1) s).
   const cv::Mat whole = image(cv::Rect(0, 0, size.width * s, size.height * s));
@@ -113,8 +104,8 @@ void FlowEgoMotion::Prepare(const cv::Mat& image, Level& level) {
   cv::Mat& invalid = level.valid;
   invalid.create(size, CV_8U);
   invalid.setTo(0);
-  if (options_.spear_threshold < 255) {
-    cv::threshold(whole, spear_, options_.spear_threshold, 255, cv::THRESH_BINARY);
+  if (options_.spear_threshold() < 255) {
+    cv::threshold(whole, spear_, options_.spear_threshold(), 255, cv::THRESH_BINARY);
     Shrink(spear_, small_spear_);
     cv::threshold(small_spear_, small_spear_, 0, 255, cv::THRESH_BINARY);
     cv::bitwise_or(invalid, small_spear_, invalid);
@@ -152,7 +143,7 @@ void FlowEgoMotion::Prepare(const cv::Mat& image, Level& level) {
   }
   const double sigma = count ? std::sqrt(sum2 / static_cast<double>(count)) : 0.0;
   if (sigma > 0) {
-    const float limit = static_cast<float>(options_.outlier_sigmas * sigma);
+    const float limit = static_cast<float>(options_.outlier_sigmas() * sigma);
     for (int y = 0; y < size.height; ++y) {
       const float* b = level.band.ptr<float>(y);
       uint8_t* m = invalid.ptr<uint8_t>(y);
@@ -167,8 +158,8 @@ void FlowEgoMotion::Prepare(const cv::Mat& image, Level& level) {
   cv::compare(invalid, 0, level.valid, cv::CMP_EQ);  // 255 where usable
   cv::threshold(level.valid, level.valid, 0, 1, cv::THRESH_BINARY);
   cv::integral(level.valid, level.valid_sum, CV_32S);
-  const cv::Size window(options_.window_px, options_.window_px);
-  cv::buildOpticalFlowPyramid(level.band8, level.pyramid, window, options_.pyramid_levels, true,
+  const int w = static_cast<int>(options_.window_px());
+  cv::buildOpticalFlowPyramid(level.band8, level.pyramid, cv::Size(w, w), static_cast<int>(options_.pyramid_levels()), true,
                               cv::BORDER_REFLECT_101, cv::BORDER_CONSTANT, false);
 }
 
@@ -176,7 +167,8 @@ void FlowEgoMotion::ChoosePatches(const Level& level) {
   // Shi-Tomasi response of each whole window (the structure tensor summed over it): LK's
   // precision in its weakest direction.
   const cv::Mat& b = level.band8;
-  const int w = options_.window_px, half = w / 2, step = options_.patch_spacing_px;
+  const int w = static_cast<int>(options_.window_px()), half = w / 2;
+  const int step = static_cast<int>(std::lround(options_.min_corner_distance_px()));
   cv::Sobel(b, gx_, CV_32F, 1, 0, 3, 1.0 / 8);
   cv::Sobel(b, gy_, CV_32F, 0, 1, 3, 1.0 / 8);
   const cv::Size box(w, w);
@@ -199,14 +191,15 @@ void FlowEgoMotion::ChoosePatches(const Level& level) {
       strongest = std::max(strongest, response);
     }
   }
-  const double floor = options_.texture_quality * strongest;
+  const double floor = options_.corner_quality() * strongest;
   candidates.erase(std::remove_if(candidates.begin(), candidates.end(),
                                   [&](const Candidate& c) { return !(c.response > floor && c.response > 0); }),
                    candidates.end());
-  if (static_cast<int>(candidates.size()) > options_.max_patches) {
-    std::nth_element(candidates.begin(), candidates.begin() + options_.max_patches, candidates.end(),
+  const int max_patches = static_cast<int>(options_.max_corners());
+  if (static_cast<int>(candidates.size()) > max_patches) {
+    std::nth_element(candidates.begin(), candidates.begin() + max_patches, candidates.end(),
                      [](const Candidate& a, const Candidate& c) { return a.response > c.response; });
-    candidates.resize(static_cast<size_t>(options_.max_patches));
+    candidates.resize(static_cast<size_t>(max_patches));
   }
   patches_.clear();
   for (const Candidate& c : candidates) patches_.push_back(c.p);
@@ -215,13 +208,14 @@ void FlowEgoMotion::ChoosePatches(const Level& level) {
 FlowResult FlowEgoMotion::Track(const Level& current, double res, const cv::Point2f& seed_px) const {
   FlowResult result;
   result.patches = static_cast<int>(patches_.size());
-  const cv::Size window(options_.window_px, options_.window_px);
+  const int w = static_cast<int>(options_.window_px());
+  const int min_inliers = static_cast<int>(options_.min_inliers());
   std::vector<cv::Point2f> next(patches_.size());
   for (size_t i = 0; i < next.size(); ++i) next[i] = patches_[i] + seed_px;
   std::vector<uint8_t> status;
   std::vector<float> error;
-  cv::calcOpticalFlowPyrLK(previous_.pyramid, current.pyramid, patches_, next, status, error, window,
-                           options_.pyramid_levels,
+  cv::calcOpticalFlowPyrLK(previous_.pyramid, current.pyramid, patches_, next, status, error, cv::Size(w, w),
+                           static_cast<int>(options_.pyramid_levels()),
                            cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 20, 0.03),
                            cv::OPTFLOW_USE_INITIAL_FLOW);
   std::vector<double> fx, fy;
@@ -230,12 +224,12 @@ FlowResult FlowEgoMotion::Track(const Level& current, double res, const cv::Poin
   for (size_t i = 0; i < next.size(); ++i) {
     // The patch must land on usable ground too (not on a spear that moved over it, not out of
     // the covered ground).
-    if (!status[i] || !UsableWindow(current.valid_sum, next[i], options_.window_px)) continue;
+    if (!status[i] || !UsableWindow(current.valid_sum, next[i], w)) continue;
     fx.push_back(next[i].x - patches_[i].x);
     fy.push_back(next[i].y - patches_[i].y);
   }
   result.tracked = static_cast<int>(fx.size());
-  if (result.tracked < options_.min_inliers) {
+  if (result.tracked < min_inliers) {
     result.failure = "only " + std::to_string(result.tracked) + " of " + std::to_string(result.patches) +
                      " patches tracked onto usable ground";
     return result;
@@ -244,7 +238,7 @@ FlowResult FlowEgoMotion::Track(const Level& current, double res, const cv::Poin
   // mean and scatter of those near it.
   std::vector<double> sx = fx, sy = fy;
   const double mx = Median(sx), my = Median(sy);
-  const double t2 = options_.inlier_threshold_px * options_.inlier_threshold_px;
+  const double t2 = options_.inlier_threshold_px() * options_.inlier_threshold_px();
   std::vector<Eigen::Vector2d> inliers;
   inliers.reserve(fx.size());
   for (size_t i = 0; i < fx.size(); ++i) {
@@ -252,7 +246,7 @@ FlowResult FlowEgoMotion::Track(const Level& current, double res, const cv::Poin
     if (dx * dx + dy * dy <= t2) inliers.emplace_back(fx[i], fy[i]);
   }
   result.inliers = static_cast<int>(inliers.size());
-  if (result.inliers < options_.min_inliers) {
+  if (result.inliers < min_inliers) {
     result.failure = "only " + std::to_string(result.inliers) + " of " + std::to_string(result.tracked) +
                      " tracked patches agree on one motion";
     return result;
@@ -264,14 +258,14 @@ FlowResult FlowEgoMotion::Track(const Level& current, double res, const cv::Poin
   for (const auto& f : inliers) scatter += (f - mean) * (f - mean).transpose();
   // Standard error of the mean, inflated for the patches' shared errors, in metres; the floor
   // covers what averaging cannot remove (a slightly tilted ground).
-  const double scale = res * options_.working_scale;
-  const double inflation2 = options_.sigma_inflation * options_.sigma_inflation;
+  const double scale = res * options_.working_scale();
+  const double inflation2 = options_.sigma_inflation() * options_.sigma_inflation();
   const Eigen::Matrix2d cov_px = scatter * inflation2 / (static_cast<double>(result.inliers) * (result.inliers - 1));
   result.ok = true;
   // Ground points move against the rig: a rig translation d shifts the image by -d.
   result.motion.translation_m = -mean * scale;
   result.motion.covariance_m2 =
-      cov_px * scale * scale + Eigen::Matrix2d::Identity() * options_.min_sigma_m * options_.min_sigma_m;
+      cov_px * scale * scale + Eigen::Matrix2d::Identity() * options_.min_sigma_m() * options_.min_sigma_m();
   return result;
 }
 
@@ -287,7 +281,7 @@ std::optional<cv::Point2f> FlowEgoMotion::PhaseCorrelate(const Level& current) c
 
 namespace {
 
-void CheckImage(const GroundImage& current, const EgoMotionOptions& options) {
+void CheckImage(const GroundImage& current, const config::EgoMotionConfig& options) {
   const cv::Mat& image = current.image;
   if (image.type() != CV_8UC1) {
     throw std::invalid_argument("FlowEgoMotion: the ground image must be CV_8UC1 (8-bit, one channel)");
@@ -301,12 +295,12 @@ void CheckImage(const GroundImage& current, const EgoMotionOptions& options) {
   if (!(current.grid.resolution_m_per_px > 0)) {
     throw std::invalid_argument("FlowEgoMotion: the grid's resolution must be > 0");
   }
-  const int s = options.working_scale;
-  const int min_side = options.window_px + 2;
+  const int s = static_cast<int>(options.working_scale());
+  const int min_side = static_cast<int>(options.window_px()) + 2;
   if (image.cols / s < min_side || image.rows / s < min_side) {
     std::ostringstream out;
     out << "FlowEgoMotion: the ground image (" << image.cols << "x" << image.rows << " px) is too small for a "
-        << options.window_px << " px window at 1/" << s << " scale";
+        << options.window_px() << " px window at 1/" << s << " scale";
     throw std::invalid_argument(out.str());
   }
 }
@@ -334,7 +328,7 @@ FlowResult FlowEgoMotion::Update(const GroundImage& current, const Eigen::Vector
   } else if (patches_.empty()) {
     result.failure = "no textured patch in the previous ground image (no texture)";
   } else {
-    const double scale = res * options_.working_scale;
+    const double scale = res * options_.working_scale();
     const cv::Point2f predicted_px(static_cast<float>(-predicted_translation_m.x() / scale),
                                    static_cast<float>(-predicted_translation_m.y() / scale));
     result = Track(current_, res, predicted_px);

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "common/geometry.h"
+#include "tracker_node/tracker_node_config.pb.h"
 
 namespace asparagus::tracker {
 
@@ -21,26 +22,12 @@ namespace asparagus::tracker {
 // level `working_scale` times coarser than the image, band-passed (difference of Gaussians), with
 // spear evidence, uncovered ground and any other outlier (tile edges, heads, weeds) masked out,
 // and LK follows square patches of it (not corners: the strongest corners of this image are tile
-// edges and spear arms, which do not move with the ground).
-struct EgoMotionOptions {
-  int max_patches = 220;           // followed per frame, the most textured first
-  double texture_quality = 0.01;   // a patch's Shi-Tomasi response relative to the best one
-  int patch_spacing_px = 7;        // between patch centres, working-level pixels
-  int window_px = 15;              // LK window side (odd), working-level pixels
-  int pyramid_levels = 2;          // above the working level (up to ~50 mm off the seed)
-  int spear_threshold = 200;       // fused-image value from which a pixel is spear evidence
-  double inlier_threshold_px = 1.0;  // from the median patch motion, working-level pixels
-  int min_inliers = 12;
-  double min_sigma_m = 5e-5;       // floor of the per-frame sigma
-  int working_scale = 4;           // image pixels per working-level pixel
-  // Band-passed values further than this many RMS from zero are outliers (masked).
-  double outlier_sigmas = 8;
-  // The patches' errors are not independent (shared noise, the map's view dependence): the
-  // standard error of their mean is multiplied by this (measured on the simulated beds).
-  double sigma_inflation = 3;
-  // Empty when usable, otherwise every problem, one per line.
-  std::string Problems() const;
-};
+// edges and spear arms, which do not move with the ground). Its options are
+// config::EgoMotionConfig's (tracker_node_config.proto: each with its unit, rule and default).
+
+// Empty when `options` is usable, otherwise every problem, one per line: the schema's rules
+// (CheckConfigRules; unset fields take their defaults) and the one it cannot state, an odd window.
+std::string EgoMotionProblems(const config::EgoMotionConfig& options);
 
 // A fused ground image (CV_8UC1) and the ground rectangle it samples (rig frame).
 struct GroundImage {
@@ -69,8 +56,8 @@ struct FlowResult {
 // working level, pyramid and patches, so each frame's cost is one preparation and one LK.
 class FlowEgoMotion {
  public:
-  // Throws std::invalid_argument listing the problems of `options`.
-  explicit FlowEgoMotion(const EgoMotionOptions& options);
+  // Throws std::invalid_argument listing the problems of `options` (EgoMotionProblems).
+  explicit FlowEgoMotion(const config::EgoMotionConfig& options);
 
   // Motion of the rig from the image given in the previous call to this one. `predicted` (same
   // convention) seeds LK; when LK fails from it (a jolt, no speed known yet) a phase correlation
@@ -104,7 +91,7 @@ class FlowEgoMotion {
   FlowResult Track(const Level& current, double res, const cv::Point2f& seed_px) const;
   std::optional<cv::Point2f> PhaseCorrelate(const Level& current) const;
 
-  EgoMotionOptions options_;
+  config::EgoMotionConfig options_;
   Level previous_, current_;
   cv::Mat small_, spear_, small_spear_, value_, weight_, blur_, outer_, thin_;
   cv::Mat gx_, gy_, product_, sxx_, syy_, sxy_, inner_kernel_, outer_kernel_;
@@ -114,7 +101,7 @@ class FlowEgoMotion {
     cv::Point2f p;
   };
   std::vector<Candidate> candidates_;
-    std::vector<cv::Point2f> patches_;
+  std::vector<cv::Point2f> patches_;
   GroundGrid previous_grid_;
   bool have_previous_ = false;
   GroundImage previous_image_;  // a copy: the caller's buffer may be reused

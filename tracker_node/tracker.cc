@@ -5,6 +5,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "common/config.h"
 #include "common/config/rig.pb.h"
 #include "tracker_node/internal/kalman_stages.h"
 #include "tracker_node/tracker_node_config.pb.h"
@@ -13,82 +14,38 @@ namespace asparagus::tracker {
 
 std::string TrackerOptions::Problems() const {
   std::ostringstream out;
-  out << ego_motion.Problems();
+  out << EgoMotionProblems(ego_motion) << ConfigRuleProblems(tracking, "tracking");
+  const config::TrackingConfig& t = tracking;
+  if (!(t.birth_gate_chi2() >= t.gate_chi2())) {
+    out << "tracking: birth_gate_chi2: must be >= gate_chi2 (" << t.gate_chi2() << "), got " << t.birth_gate_chi2() << "\n";
+  }
+  // The rig's values, when set in code rather than by ToTrackerRig from a validated rig.
   auto positive = [&](const char* name, double v) {
-    if (!(v > 0) || !std::isfinite(v)) out << name << " must be > 0, is " << v << "\n";
+    if (!(v > 0) || !std::isfinite(v)) out << "rig: " << name << " must be > 0, is " << v << "\n";
   };
-  auto non_negative = [&](const char* name, double v) {
-    if (!(v >= 0) || !std::isfinite(v)) out << name << " must be >= 0, is " << v << "\n";
-  };
-  positive("max_acceleration_m_s2", max_acceleration_m_s2);
-  positive("odometry_gate_chi2", odometry_gate_chi2);
-  if (odometry_gate_steps < 1) out << "odometry_gate_steps must be >= 1, is " << odometry_gate_steps << "\n";
-  if (confirm_frames < 1) out << "confirm_frames must be >= 1, is " << confirm_frames << "\n";
-  positive("decision_height_sigma_m", decision_height_sigma_m);
-  positive("gate_chi2", gate_chi2);
-  if (!(birth_gate_chi2 >= gate_chi2)) out << "birth_gate_chi2 must be >= gate_chi2, is " << birth_gate_chi2 << "\n";
-  non_negative("process_position_sigma_m", process_position_sigma_m);
-  non_negative("process_height_sigma_m", process_height_sigma_m);
-  positive("max_position_sigma_m", max_position_sigma_m);
-  if (max_missed_tentative < 0) out << "max_missed_tentative must be >= 0\n";
-  if (max_missed_confirmed < 0) out << "max_missed_confirmed must be >= 0\n";
-  non_negative("exit_margin_m", exit_margin_m);
-  positive("max_score", max_score);
-  positive("speed_time_constant_s", speed_time_constant_s);
-  positive("harvest_min_m", harvest_min_m);
-  if (!(harvest_max_m > harvest_min_m)) out << "harvest_max_m must be greater than harvest_min_m\n";
-  non_negative("cut_height_m", cut_height_m);
-  positive("cycle_time_s", cycle_time_s);
-  if (!(view_x_max_m > view_x_min_m)) out << "view_x_max_m must be greater than view_x_min_m\n";
-  if (!std::isfinite(cutter_x_m)) out << "cutter_x_m must be finite\n";
+  positive("harvest_min_m", rig.harvest_min_m);
+  if (!(rig.harvest_max_m > rig.harvest_min_m)) out << "rig: harvest_max_m must be greater than harvest_min_m\n";
+  if (!(rig.cut_height_m >= 0) || !std::isfinite(rig.cut_height_m)) out << "rig: cut_height_m must be >= 0, is " << rig.cut_height_m << "\n";
+  positive("cycle_time_s", rig.cycle_time_s);
+  if (!(rig.view_x_max_m > rig.view_x_min_m)) out << "rig: view_x_max_m must be greater than view_x_min_m\n";
+  if (!std::isfinite(rig.cutter_x_m)) out << "rig: cutter_x_m must be finite\n";
   return out.str();
 }
 
+TrackerRig ToTrackerRig(const config::Rig& rig) {
+  TrackerRig r;
+  r.harvest_min_m = rig.harvest_window().min_height_m();
+  r.harvest_max_m = rig.harvest_window().max_height_m();
+  r.cutter_x_m = rig.cutter().x_m();
+  r.cut_height_m = rig.cutter().cut_height_m();
+  r.cycle_time_s = rig.cutter().cycle_time_s();
+  r.view_x_min_m = rig.ground_region().x_min_m();
+  r.view_x_max_m = rig.ground_region().x_max_m();
+  return r;
+}
+
 TrackerOptions ToTrackerOptions(const config::TrackerNodeConfig& config, const config::Rig& rig) {
-  TrackerOptions o;
-  const config::EgoMotionConfig& e = config.ego_motion();
-  o.ego_motion.max_patches = static_cast<int>(e.max_corners());
-  o.ego_motion.texture_quality = e.corner_quality();
-  o.ego_motion.patch_spacing_px = static_cast<int>(std::lround(e.min_corner_distance_px()));
-  o.ego_motion.window_px = static_cast<int>(e.window_px());
-  o.ego_motion.pyramid_levels = static_cast<int>(e.pyramid_levels());
-  o.ego_motion.spear_threshold = static_cast<int>(e.spear_threshold());
-  o.ego_motion.inlier_threshold_px = e.inlier_threshold_px();
-  o.ego_motion.min_inliers = static_cast<int>(e.min_inliers());
-  o.ego_motion.min_sigma_m = e.min_sigma_m();
-  o.ego_motion.working_scale = static_cast<int>(e.working_scale());
-  o.ego_motion.outlier_sigmas = e.outlier_sigmas();
-  o.ego_motion.sigma_inflation = e.sigma_inflation();
-  o.max_acceleration_m_s2 = e.max_acceleration_m_s2();
-  o.odometry_gate_chi2 = e.odometry_gate_chi2();
-  o.odometry_gate_steps = static_cast<int>(e.odometry_gate_steps());
-  switch (e.source()) {
-    case config::FUSE: o.motion_source = MotionSource::kFuse; break;
-    case config::PREFER_ODOMETRY: o.motion_source = MotionSource::kPreferOdometry; break;
-    case config::PREFER_FLOW: o.motion_source = MotionSource::kPreferFlow; break;
-    default: throw std::invalid_argument("tracker_node config: ego_motion.source must be FUSE, PREFER_ODOMETRY or PREFER_FLOW");
-  }
-  const config::TrackingConfig& t = config.tracking();
-  o.confirm_frames = static_cast<int>(config.confirm_frames());
-  o.decision_height_sigma_m = config.decision_height_sigma_m();
-  o.gate_chi2 = t.gate_chi2();
-  o.birth_gate_chi2 = t.birth_gate_chi2();
-  o.process_position_sigma_m = t.process_position_sigma_m();
-  o.process_height_sigma_m = t.process_height_sigma_m();
-  o.max_position_sigma_m = t.max_position_sigma_m();
-  o.max_missed_tentative = static_cast<int>(t.max_missed_tentative());
-  o.max_missed_confirmed = static_cast<int>(t.max_missed_confirmed());
-  o.exit_margin_m = t.exit_margin_m();
-  o.max_score = t.max_score();
-  o.speed_time_constant_s = t.speed_time_constant_s();
-  o.harvest_min_m = rig.harvest_window().min_height_m();
-  o.harvest_max_m = rig.harvest_window().max_height_m();
-  o.cutter_x_m = rig.cutter().x_m();
-  o.cut_height_m = rig.cutter().cut_height_m();
-  o.cycle_time_s = rig.cutter().cycle_time_s();
-  o.view_x_min_m = rig.ground_region().x_min_m();
-  o.view_x_max_m = rig.ground_region().x_max_m();
-  return o;
+  return TrackerOptions{config.ego_motion(), config.tracking(), ToTrackerRig(rig)};
 }
 
 namespace {
@@ -136,14 +93,15 @@ Tracker::Tracker(const TrackerOptions& options) : options_(options), flow_([&] {
   const std::string problems = options.Problems();
   if (!problems.empty()) throw std::invalid_argument("Tracker options:\n" + problems);
   return options.ego_motion;
-}()), odometry_gate_(options.odometry_gate_chi2, options.odometry_gate_steps) {}
+}()), odometry_gate_(options.ego_motion.odometry_gate_chi2(), static_cast<int>(options.ego_motion.odometry_gate_steps())) {}
 
 EgoMotion Tracker::EstimateMotion(const StepInput& input, double dt) {
   EgoMotion m;
-  const double floor2 = options_.ego_motion.min_sigma_m * options_.ego_motion.min_sigma_m;
+  const config::EgoMotionConfig& e = options_.ego_motion;
+  const double floor2 = e.min_sigma_m() * e.min_sigma_m();
   PlanarMotion predicted;
   predicted.translation_m = velocity_m_s_ * dt;
-  const double sigma_pred = options_.max_acceleration_m_s2 * dt * dt;
+  const double sigma_pred = e.max_acceleration_m_s2() * dt * dt;
   predicted.covariance_m2 = Eigen::Matrix2d::Identity() * (sigma_pred * sigma_pred + floor2);
 
   std::optional<PlanarMotion> flow;
@@ -165,8 +123,8 @@ EgoMotion Tracker::EstimateMotion(const StepInput& input, double dt) {
     odometry = o;
   }
 
-  switch (options_.motion_source) {
-    case MotionSource::kFuse:
+  switch (e.source()) {
+    case config::FUSE:
       m.odometry_rejected = flow && odometry && odometry_gate_.Reject(*flow, *odometry);
       if (m.odometry_rejected) odometry.reset();
       if (flow && odometry) {
@@ -179,7 +137,7 @@ EgoMotion Tracker::EstimateMotion(const StepInput& input, double dt) {
       m.flow_ok = flow.has_value();
       m.odometry_used = odometry.has_value();
       break;
-    case MotionSource::kPreferOdometry:
+    case config::PREFER_ODOMETRY:
       if (odometry) {
         m.motion = *odometry;
         m.odometry_used = true;
@@ -188,7 +146,7 @@ EgoMotion Tracker::EstimateMotion(const StepInput& input, double dt) {
         m.flow_ok = true;
       }
       break;
-    case MotionSource::kPreferFlow:
+    case config::PREFER_FLOW:
       if (flow) {
         m.motion = *flow;
         m.flow_ok = true;
@@ -196,6 +154,8 @@ EgoMotion Tracker::EstimateMotion(const StepInput& input, double dt) {
         m.motion = *odometry;
         m.odometry_used = true;
       }
+      break;
+    case config::MOTION_SOURCE_UNSPECIFIED:  // refused by the schema's rules (Problems)
       break;
   }
   if (!m.flow_ok && !m.odometry_used) {
@@ -207,7 +167,7 @@ EgoMotion Tracker::EstimateMotion(const StepInput& input, double dt) {
     // The first measured velocity is taken as it is; later ones are low-passed (odometry and
     // flow jitter would otherwise move the time at the cutter by tens of milliseconds).
     const Eigen::Vector2d v = m.motion.translation_m / dt;
-    const double alpha = have_velocity_ ? dt / (options_.speed_time_constant_s + dt) : 1.0;
+    const double alpha = have_velocity_ ? dt / (options_.tracking.speed_time_constant_s() + dt) : 1.0;
     velocity_m_s_ += alpha * (v - velocity_m_s_);
     have_velocity_ = true;
   }
@@ -217,8 +177,8 @@ EgoMotion Tracker::EstimateMotion(const StepInput& input, double dt) {
 }
 
 Decision Tracker::Decide(double height_m) const {
-  if (height_m > options_.harvest_max_m) return Decision::kDiscard;
-  if (height_m > options_.harvest_min_m) return Decision::kHarvest;
+  if (height_m > options_.rig.harvest_max_m) return Decision::kDiscard;
+  if (height_m > options_.rig.harvest_min_m) return Decision::kHarvest;
   return Decision::kLeave;
 }
 
@@ -230,8 +190,8 @@ HarvestTarget Tracker::MakeTarget(const internal::KalmanTrack& track, TimeNs sta
   const double height = std::max(track.x.z(), track.height_floor_m);
   t.decision = Decide(height);
   const Eigen::Vector3d base_field(track.x.x(), track.x.y(), 0);
-  t.cut_point_field = base_field + Eigen::Vector3d(0, 0, options_.cut_height_m);
-  t.cut_point_rig = T_field_rig_.inverse() * base_field + Eigen::Vector3d(0, 0, options_.cut_height_m);
+  t.cut_point_field = base_field + Eigen::Vector3d(0, 0, options_.rig.cut_height_m);
+  t.cut_point_rig = T_field_rig_.inverse() * base_field + Eigen::Vector3d(0, 0, options_.rig.cut_height_m);
   t.stem_length_m = height;
   t.stem_length_sigma_m = std::sqrt(track.P(2, 2));
   const Eigen::Matrix2d R = T_field_rig_.linear().topLeftCorner<2, 2>();
@@ -240,7 +200,7 @@ HarvestTarget Tracker::MakeTarget(const internal::KalmanTrack& track, TimeNs sta
 
   const double speed = motion.velocity_m_s.x();
   if (speed > kMinForwardSpeed) {
-    t.expected_at_cutter_ns = stamp + FromSeconds((t.cut_point_rig.x() - options_.cutter_x_m) / speed);
+    t.expected_at_cutter_ns = stamp + FromSeconds((t.cut_point_rig.x() - options_.rig.cutter_x_m) / speed);
   }
   if (t.decision != Decision::kLeave) {
     // Gaps along the direction of travel, in time at the current speed: one cutter needs a
@@ -249,7 +209,7 @@ HarvestTarget Tracker::MakeTarget(const internal::KalmanTrack& track, TimeNs sta
     const Eigen::Vector2d p = base_field.head<2>();
     if (speed > kMinForwardSpeed) {
       for (const Eigen::Vector2d& s : scheduled_cuts_field_) {
-        if (std::abs(heading.dot(p - s)) / speed < options_.cycle_time_s) t.reachable = false;
+        if (std::abs(heading.dot(p - s)) / speed < options_.rig.cycle_time_s) t.reachable = false;
       }
     }
     if (t.reachable) scheduled_cuts_field_.push_back(p);
@@ -295,15 +255,16 @@ StepResult Tracker::Step(const StepInput& input) {
   frame.R = T_field_rig_.linear().topLeftCorner<2, 2>();
   frame.t_field = T_field_rig_.translation().head<2>();
 
-  internal::Predict(frame.R * motion.motion.covariance_m2 * frame.R.transpose(), options_.process_position_sigma_m,
-                    options_.process_height_sigma_m, &tracks_);
+  const config::TrackingConfig& t = options_.tracking;
+  internal::Predict(frame.R * motion.motion.covariance_m2 * frame.R.transpose(), t.process_position_sigma_m(),
+                    t.process_height_sigma_m(), &tracks_);
   const std::vector<internal::Measurement> measurements =
-      internal::Measure(input.hypotheses, frame, options_.max_score, &result.hypotheses_rejected);
+      internal::Measure(input.hypotheses, frame, t.max_score(), &result.hypotheses_rejected);
   result.hypotheses_used = static_cast<int>(measurements.size());
   const internal::Association association =
-      internal::Associate(tracks_, measurements, options_.gate_chi2, options_.birth_gate_chi2);
+      internal::Associate(tracks_, measurements, t.gate_chi2(), t.birth_gate_chi2());
   internal::Update(measurements, association, &tracks_);
-  const double birth_x_min = options_.view_x_min_m + options_.exit_margin_m;
+  const double birth_x_min = options_.rig.view_x_min_m + t.exit_margin_m();
   result.births = internal::Births(measurements, association, frame, birth_x_min, &next_id_, &tracks_);
   DecideAndPrune(input.stamp, motion, frame, &result);
   ForgetPassedCuts(frame);
@@ -313,16 +274,20 @@ StepResult Tracker::Step(const StepInput& input) {
 
 void Tracker::DecideAndPrune(TimeNs stamp, const EgoMotion& motion, const internal::RigFrame& frame,
                              StepResult* result) {
-  const double birth_x_min = options_.view_x_min_m + options_.exit_margin_m;
+  const config::TrackingConfig& t = options_.tracking;
+  const double birth_x_min = options_.rig.view_x_min_m + t.exit_margin_m();
+  const int confirm_frames = static_cast<int>(t.confirm_frames());
+  const int max_missed_tentative = static_cast<int>(t.max_missed_tentative());
+  const int max_missed_confirmed = static_cast<int>(t.max_missed_confirmed());
   std::vector<internal::KalmanTrack> kept;
   kept.reserve(tracks_.size());
   for (internal::KalmanTrack& track : tracks_) {
     const Eigen::Vector2d base_rig = frame.ToRig(track.x.head<2>());
-    if (track.state == TrackState::kTentative && track.associated >= options_.confirm_frames) {
+    if (track.state == TrackState::kTentative && track.associated >= confirm_frames) {
       track.state = TrackState::kConfirmed;
     }
     if (track.state == TrackState::kConfirmed) {
-      const bool known = std::sqrt(track.P(2, 2)) < options_.decision_height_sigma_m;
+      const bool known = std::sqrt(track.P(2, 2)) < t.decision_height_sigma_m();
       const bool leaving = base_rig.x() < birth_x_min;
       if (known || leaving) {
         HarvestTarget target = MakeTarget(track, stamp, !known, motion);
@@ -331,13 +296,12 @@ void Tracker::DecideAndPrune(TimeNs stamp, const EgoMotion& motion, const intern
         result->targets.push_back(target);
       }
     }
-    bool remove = base_rig.x() < options_.view_x_min_m ||
-                  LargestEigenvalue(track.P.topLeftCorner<2, 2>()) >
-                      options_.max_position_sigma_m * options_.max_position_sigma_m;
+    bool remove = base_rig.x() < options_.rig.view_x_min_m ||
+                  LargestEigenvalue(track.P.topLeftCorner<2, 2>()) > t.max_position_sigma_m() * t.max_position_sigma_m();
     // A decided track coasts until it leaves the view, so that its spear, seen again after an
     // occlusion, does not start a second track and a second target.
-    if (track.state == TrackState::kTentative) remove = remove || track.missed > options_.max_missed_tentative;
-    if (track.state == TrackState::kConfirmed) remove = remove || track.missed > options_.max_missed_confirmed;
+    if (track.state == TrackState::kTentative) remove = remove || track.missed > max_missed_tentative;
+    if (track.state == TrackState::kConfirmed) remove = remove || track.missed > max_missed_confirmed;
     if (remove) {
       ++result->deletions;
     } else {
@@ -352,7 +316,7 @@ void Tracker::ForgetPassedCuts(const internal::RigFrame& frame) {
   const Eigen::Vector2d heading = frame.R.col(0);
   std::vector<Eigen::Vector2d> pending;
   for (const Eigen::Vector2d& s : scheduled_cuts_field_) {
-    if (heading.dot(s - frame.t_field) > options_.cutter_x_m - 1.0) pending.push_back(s);
+    if (heading.dot(s - frame.t_field) > options_.rig.cutter_x_m - 1.0) pending.push_back(s);
   }
   scheduled_cuts_field_.swap(pending);
 }

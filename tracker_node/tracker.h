@@ -17,9 +17,9 @@
 #include "common/time.h"
 #include "common/track.h"
 #include "tracker_node/ego_motion.h"
+#include "tracker_node/tracker_node_config.pb.h"
 
 namespace asparagus::config {
-class TrackerNodeConfig;
 class Rig;
 }  // namespace asparagus::config
 namespace asparagus::tracker::proto {
@@ -32,47 +32,37 @@ struct RigFrame;
 
 namespace asparagus::tracker {
 
-enum class MotionSource { kFuse = 1, kPreferOdometry = 2, kPreferFlow = 3 };
-
-
-struct TrackerOptions {
-  EgoMotionOptions ego_motion;
-  MotionSource motion_source = MotionSource::kFuse;
-  // kFuse: odometry that disagrees with the flow over a window of steps is left out (OdometryGate).
-  double odometry_gate_chi2 = 13.8;
-  int odometry_gate_steps = 10;
-  // Sigma of a motion predicted from the last speed grows as max_acceleration * dt^2.
-  double max_acceleration_m_s2 = 5;
-
-  int confirm_frames = 3;                 // the paper's m_h
-  double decision_height_sigma_m = 0.002;
-  double gate_chi2 = 16.3;                // (x, y, l) innovation, 3 dof
-  double birth_gate_chi2 = 40;            // no birth this close to a track
-  double process_position_sigma_m = 2e-4; // per frame, on top of the ego-motion's
-  double process_height_sigma_m = 2e-4;   // per frame
-  double max_position_sigma_m = 0.02;
-  int max_missed_tentative = 1;
-  int max_missed_confirmed = 8;
-  double exit_margin_m = 0.03;
-  double max_score = 1e9;
-  double speed_time_constant_s = 0.1;     // low-pass of the rig velocity
-
-  // From the rig (config::Rig): the harvest window, the cutter, the ground region's x extent.
-  double harvest_min_m = 0.20;
-  double harvest_max_m = 0.25;
+// What the tracker takes from the rig (config::Rig), not from its own config: the harvest window,
+// the cutter and the ground region's extent along x (rig frame), metres and seconds.
+struct TrackerRig {
+  double harvest_min_m = 0.20;  // taller than this and at most harvest_max_m: harvest
+  double harvest_max_m = 0.25;  // taller: discard
   double cutter_x_m = -0.8;
   double cut_height_m = 0.02;
-  double cycle_time_s = 0.3;
-  double view_x_min_m = -0.5;
+  double cycle_time_s = 0.3;    // the cutter's, per spear
+  double view_x_min_m = -0.5;   // the trailing edge: tracks are decided before it, deleted past it
   double view_x_max_m = 0.5;
+};
 
-  // Empty when usable, otherwise every problem, one per line.
+// The TrackerRig of a rig (validated by LoadRig).
+TrackerRig ToTrackerRig(const config::Rig& rig);
+
+struct TrackerOptions {
+  // Every option of the tracker, each defined once with its unit, rule and default in
+  // tracker_node_config.proto; a field left unset takes its default.
+  config::EgoMotionConfig ego_motion;
+  config::TrackingConfig tracking;
+  TrackerRig rig;
+
+  // Empty when usable, otherwise every problem, one per line: the schema's rules (CheckConfigRules)
+  // and those it cannot state (birth_gate_chi2 >= gate_chi2, an odd window, the rig's ordering).
   std::string Problems() const;
-  // Every option, one "name=value" line each, doubles exact (%a): what a checkpoint is tied to.
+  // Every option, one "name=value" line each in the schema's field order, unset fields at their
+  // default, doubles exact (%a): what a checkpoint is tied to.
   std::string Key() const;
 };
 
-// The options of a validated tracker_node config and its rig.
+// The options of a tracker_node config (its ego_motion and tracking) and its rig.
 TrackerOptions ToTrackerOptions(const config::TrackerNodeConfig& config, const config::Rig& rig);
 
 // Everything known at one trigger instant.
@@ -104,7 +94,7 @@ struct StepResult {
   std::vector<Track> tracks;           // every live track after the step
   std::vector<HarvestTarget> targets;  // decisions taken in this step
   int hypotheses_used = 0;
-  int hypotheses_rejected = 0;  // score above max_score
+  int hypotheses_rejected = 0;  // score above tracking.max_score
   int births = 0;
   int deletions = 0;
 };

@@ -4,6 +4,9 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <google/protobuf/descriptor.h>
+#include <google/protobuf/message.h>
+
 #include "tracker_node/internal/kalman_stages.h"
 #include "tracker_node/tracker.h"
 #include "tracker_node/tracker_checkpoint.pb.h"
@@ -25,6 +28,26 @@ Matrix Get(const Repeated& in, const char* what) {
   }
   for (int i = 0; i < m.size(); ++i) m.data()[i] = in.Get(i);
   return m;
+}
+
+// Every field of `m` (scalars and enums: the options' messages hold no others), one
+// "prefix.name=value" line each in field order, an unset field at its default so that stating a
+// default and leaving it out give one key; doubles exact (%a).
+void AppendKey(const google::protobuf::Message& m, const std::string& prefix, std::string* out) {
+  namespace pb = google::protobuf;
+  const pb::Descriptor* d = m.GetDescriptor();
+  const pb::Reflection* r = m.GetReflection();
+  char value[64];
+  for (int i = 0; i < d->field_count(); ++i) {
+    const pb::FieldDescriptor* f = d->field(i);
+    switch (f->cpp_type()) {
+      case pb::FieldDescriptor::CPPTYPE_DOUBLE: std::snprintf(value, sizeof value, "%a", r->GetDouble(m, f)); break;
+      case pb::FieldDescriptor::CPPTYPE_UINT32: std::snprintf(value, sizeof value, "%" PRIu32, r->GetUInt32(m, f)); break;
+      case pb::FieldDescriptor::CPPTYPE_ENUM: std::snprintf(value, sizeof value, "%s", r->GetEnum(m, f)->name().c_str()); break;
+      default: throw std::logic_error("TrackerOptions::Key: field " + f->full_name() + " has a type the key does not print");
+    }
+    *out += prefix + f->name() + "=" + value + "\n";
+  }
 }
 
 // The first line where two keys differ, for the error.
@@ -83,51 +106,20 @@ internal::KalmanTrack FromProto(const proto::KalmanTrack& p) {
 
 std::string TrackerOptions::Key() const {
   std::string out;
+  AppendKey(ego_motion, "ego_motion.", &out);
+  AppendKey(tracking, "tracking.", &out);
   char line[128];
   auto d = [&](const char* name, double v) {
-    std::snprintf(line, sizeof line, "%s=%a\n", name, v);
+    std::snprintf(line, sizeof line, "rig.%s=%a\n", name, v);
     out += line;
   };
-  auto i = [&](const char* name, long long v) {
-    std::snprintf(line, sizeof line, "%s=%lld\n", name, v);
-    out += line;
-  };
-  const EgoMotionOptions& e = ego_motion;
-  i("ego_motion.max_patches", e.max_patches);
-  d("ego_motion.texture_quality", e.texture_quality);
-  i("ego_motion.patch_spacing_px", e.patch_spacing_px);
-  i("ego_motion.window_px", e.window_px);
-  i("ego_motion.pyramid_levels", e.pyramid_levels);
-  i("ego_motion.spear_threshold", e.spear_threshold);
-  d("ego_motion.inlier_threshold_px", e.inlier_threshold_px);
-  i("ego_motion.min_inliers", e.min_inliers);
-  d("ego_motion.min_sigma_m", e.min_sigma_m);
-  i("ego_motion.working_scale", e.working_scale);
-  d("ego_motion.outlier_sigmas", e.outlier_sigmas);
-  d("ego_motion.sigma_inflation", e.sigma_inflation);
-  i("motion_source", static_cast<int>(motion_source));
-  d("odometry_gate_chi2", odometry_gate_chi2);
-  i("odometry_gate_steps", odometry_gate_steps);
-  d("max_acceleration_m_s2", max_acceleration_m_s2);
-  i("confirm_frames", confirm_frames);
-  d("decision_height_sigma_m", decision_height_sigma_m);
-  d("gate_chi2", gate_chi2);
-  d("birth_gate_chi2", birth_gate_chi2);
-  d("process_position_sigma_m", process_position_sigma_m);
-  d("process_height_sigma_m", process_height_sigma_m);
-  d("max_position_sigma_m", max_position_sigma_m);
-  i("max_missed_tentative", max_missed_tentative);
-  i("max_missed_confirmed", max_missed_confirmed);
-  d("exit_margin_m", exit_margin_m);
-  d("max_score", max_score);
-  d("speed_time_constant_s", speed_time_constant_s);
-  d("harvest_min_m", harvest_min_m);
-  d("harvest_max_m", harvest_max_m);
-  d("cutter_x_m", cutter_x_m);
-  d("cut_height_m", cut_height_m);
-  d("cycle_time_s", cycle_time_s);
-  d("view_x_min_m", view_x_min_m);
-  d("view_x_max_m", view_x_max_m);
+  d("harvest_min_m", rig.harvest_min_m);
+  d("harvest_max_m", rig.harvest_max_m);
+  d("cutter_x_m", rig.cutter_x_m);
+  d("cut_height_m", rig.cut_height_m);
+  d("cycle_time_s", rig.cycle_time_s);
+  d("view_x_min_m", rig.view_x_min_m);
+  d("view_x_max_m", rig.view_x_max_m);
   return out;
 }
 
@@ -212,7 +204,7 @@ void Tracker::Restore(const proto::TrackerState& s) {
                              const_cast<char*>(bytes.data()));
     flow.RestorePrevious(previous);  // copies the image
   }
-  OdometryGate gate(options_.odometry_gate_chi2, options_.odometry_gate_steps);
+  OdometryGate gate(options_.ego_motion.odometry_gate_chi2(), static_cast<int>(options_.ego_motion.odometry_gate_steps()));
   gate.Restore(std::move(pairs));
 
   flow_ = std::move(flow);

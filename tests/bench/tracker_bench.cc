@@ -33,12 +33,14 @@ void BM_TrackerStep(benchmark::State& state) {
   }
   testing::Scenario scenario(s, spears);
   TrackerOptions o;
-  o.max_missed_confirmed = 1 << 30;
-  o.max_missed_tentative = 1 << 30;
-  o.decision_height_sigma_m = 1e-9;  // keep every track undecided and alive
-  o.exit_margin_m = 0;
-  o.view_x_min_m = -10;
-  o.max_position_sigma_m = 1;
+  // Keep every track undecided and alive: the 20 unseen ones miss every step, so no run may
+  // exceed max_missed_* (BENCHMARK(...)->Iterations below).
+  o.tracking.set_max_missed_confirmed(1000);
+  o.tracking.set_max_missed_tentative(1000);
+  o.tracking.set_decision_height_sigma_m(1e-9);
+  o.tracking.set_exit_margin_m(0);
+  o.rig.view_x_min_m = -10;
+  o.tracking.set_max_position_sigma_m(1);
   Tracker tracker(o);
   StepInput in = scenario.Frame(0).input;
   in.odometry.reset();
@@ -61,7 +63,7 @@ void BM_TrackerStep(benchmark::State& state) {
   state.counters["tracks"] = static_cast<double>(live);
   state.counters["hypotheses"] = static_cast<double>(in.hypotheses.size());
 }
-BENCHMARK(BM_TrackerStep)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TrackerStep)->Unit(benchmark::kMillisecond)->Iterations(900);
 
 void BM_EgoMotion(benchmark::State& state) {
   const int w = 1000, h = 800;
@@ -79,7 +81,7 @@ void BM_EgoMotion(benchmark::State& state) {
     }
     frames.push_back({image, grid});
   }
-  FlowEgoMotion flow(EgoMotionOptions{});
+  FlowEgoMotion flow(config::EgoMotionConfig{});
   flow.Update(frames[0], Eigen::Vector2d::Zero());
   int i = 1, inliers = 0;
   for (auto _ : state) {

@@ -136,11 +136,11 @@ TEST(CheckpointFileTest, RestoreTrackerRestoresAUsableFileAndSetsAsideEveryOther
   }
   {
     TrackerOptions other = options;
-    other.gate_chi2 = 12;
+    other.tracking.set_gate_chi2(12);
     Tracker tracker(other);
     const LoadedCheckpoint refused = RestoreTracker(path, 60, wall_now, &tracker);
     EXPECT_FALSE(refused.checkpoint);
-    EXPECT_NE(refused.problem.find(path + ": the checkpoint was written with other tracker options or another rig: saved 'gate_chi2="), std::string::npos)
+    EXPECT_NE(refused.problem.find(path + ": the checkpoint was written with other tracker options or another rig: saved 'tracking.gate_chi2="), std::string::npos)
         << refused.problem;
     EXPECT_NE(refused.problem.find("; set aside as " + path + ".bad"), std::string::npos) << refused.problem;
     EXPECT_FALSE(std::filesystem::exists(path));

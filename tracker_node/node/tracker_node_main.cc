@@ -267,8 +267,8 @@ int Run(const std::string& config_path) {
     progress_publisher.Publish(progress);
   }
 
-  LogInfo(kComponent, "started: harvest window ", options.harvest_min_m, "-", options.harvest_max_m,
-          " m, cutter at x = ", options.cutter_x_m, " m");
+  LogInfo(kComponent, "started: harvest window ", options.rig.harvest_min_m, "-", options.rig.harvest_max_m,
+          " m, cutter at x = ", options.rig.cutter_x_m, " m");
   const TimeNs diagnostics_period = FromSeconds(1 / config.diagnostics_rate_hz());
   TimeNs next_diagnostics = MonotonicNow();
   TimeNs last_step_seen = MonotonicNow();

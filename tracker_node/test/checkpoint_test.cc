@@ -103,8 +103,8 @@ ScenarioOptions Busy() {
 
 TrackerOptions OptionsOf(const ScenarioOptions& s) {
   TrackerOptions o;
-  o.view_x_min_m = s.view_x_min_m;
-  o.view_x_max_m = s.view_x_max_m;
+  o.rig.view_x_min_m = s.view_x_min_m;
+  o.rig.view_x_max_m = s.view_x_max_m;
   return o;
 }
 
@@ -193,18 +193,18 @@ TEST(TrackerCheckpointTest, AStateOfOtherOptionsIsRefusedNamingTheOption) {
   TrackerOptions options;
   Tracker first(options);
   const proto::TrackerState state = first.Save();
-  options.gate_chi2 = 12;
+  options.tracking.set_gate_chi2(12);
   Tracker other(options);
   try {
     other.Restore(state);
     FAIL() << "restored a state of other options";
   } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("other tracker options or another rig: saved 'gate_chi2="), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("other tracker options or another rig: saved 'tracking.gate_chi2=0x1.04ccccccccccdp+4'"), std::string::npos)
         << e.what();
-    EXPECT_NE(std::string(e.what()).find("configured 'gate_chi2=0x1.8p+3'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("configured 'tracking.gate_chi2=0x1.8p+3'"), std::string::npos) << e.what();
   }
   options = TrackerOptions();
-  options.cutter_x_m = -0.7;  // another rig
+  options.rig.cutter_x_m = -0.7;  // another rig
   Tracker rig(options);
   EXPECT_THROW(rig.Restore(state), std::invalid_argument);
 }

@@ -55,7 +55,7 @@ struct Errors {
 // `seeded`, with zero.
 Errors Measure(const harness::SimRun& run, const char* name, bool seeded = true, size_t step = 1) {
   const GroundGrid grid = ToGroundGrid(run.simulation.rig.ground_region());
-  FlowEgoMotion flow{EgoMotionOptions{}};
+  FlowEgoMotion flow{config::EgoMotionConfig{}};
   Errors e;
   const sim::FrameState* previous = nullptr;
   Eigen::Vector2d seed = Eigen::Vector2d::Zero();
@@ -136,7 +136,7 @@ TEST(EgoMotionSim, FollowsADroppedFrame) {
 // a clear failure, and the tracker falls back to odometry or prediction.
 TEST(EgoMotionSim, FailsClearlyWhenSpearsCoverTheGround) {
   const GroundGrid grid = ToGroundGrid(Lab().simulation.rig.ground_region());
-  FlowEgoMotion flow{EgoMotionOptions{}};
+  FlowEgoMotion flow{config::EgoMotionConfig{}};
   for (size_t k = 0; k < 3; ++k) {
     cv::Mat covered = Lab().frames[k].result.fused_image.clone();
     covered.setTo(240);

@@ -60,7 +60,7 @@ TEST_P(KnownShiftTest, RecoversTheShiftWithinAFifthOfAMillimetre) {
   DrawSpears(a.image, c.spears, 0, 9);
   DrawSpears(b.image, c.spears, -1.5 * c.motion_m.x() / 0.001, 9);
 
-  FlowEgoMotion flow(EgoMotionOptions{});
+  FlowEgoMotion flow(config::EgoMotionConfig{});
   EXPECT_FALSE(flow.Update(a, Eigen::Vector2d::Zero()).ok);
   const FlowResult r = flow.Update(b, c.predicted_m);
   ASSERT_TRUE(r.ok) << r.failure;
@@ -85,7 +85,7 @@ INSTANTIATE_TEST_SUITE_P(
 TEST(FlowEgoMotionTest, FailsWithoutTexture) {
   const int w = 400, h = 300;
   cv::Mat flat(h, w, CV_8UC1, cv::Scalar(60));
-  FlowEgoMotion flow(EgoMotionOptions{});
+  FlowEgoMotion flow(config::EgoMotionConfig{});
   flow.Update({flat, Grid(w, h)}, Eigen::Vector2d::Zero());
   const FlowResult r = flow.Update({flat.clone(), Grid(w, h)}, Eigen::Vector2d(0.03, 0));
   EXPECT_FALSE(r.ok);
@@ -99,13 +99,13 @@ TEST(FlowEgoMotionTest, FailsWhenSpearsCoverTheGround) {
   cv::Mat b = View(soil, Eigen::Vector2d(0.03, 0), w, h);
   a.setTo(250);  // everything above the spear threshold
   b.setTo(250);
-  FlowEgoMotion flow(EgoMotionOptions{});
+  FlowEgoMotion flow(config::EgoMotionConfig{});
   flow.Update({a, Grid(w, h)}, Eigen::Vector2d::Zero());
   EXPECT_FALSE(flow.Update({b, Grid(w, h)}, Eigen::Vector2d(0.03, 0)).ok);
 }
 
 TEST(FlowEgoMotionTest, RejectsImagesThatDoNotMatchTheirGrid) {
-  FlowEgoMotion flow(EgoMotionOptions{});
+  FlowEgoMotion flow(config::EgoMotionConfig{});
   EXPECT_THROW(flow.Update({cv::Mat(10, 10, CV_8UC1, cv::Scalar(0)), Grid(20, 10)}, Eigen::Vector2d::Zero()),
                std::invalid_argument);
   EXPECT_THROW(flow.Update({cv::Mat(10, 20, CV_8UC3, cv::Scalar(0)), Grid(20, 10)}, Eigen::Vector2d::Zero()),
@@ -113,15 +113,15 @@ TEST(FlowEgoMotionTest, RejectsImagesThatDoNotMatchTheirGrid) {
 }
 
 TEST(FlowEgoMotionTest, RejectsBadOptions) {
-  EgoMotionOptions o;
-  o.window_px = 20;
-  o.min_inliers = 1;
+  config::EgoMotionConfig o;
+  o.set_window_px(20);
+  o.set_min_inliers(1);
   try {
     FlowEgoMotion flow(o);
     FAIL() << "no exception";
   } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("window_px must be odd"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("min_inliers"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("ego_motion: window_px: must be odd, got 20"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("ego_motion: min_inliers: must be >= 3, got 1"), std::string::npos) << e.what();
   }
 }
 

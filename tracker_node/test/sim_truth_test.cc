@@ -142,11 +142,11 @@ TEST_P(SimTruthTest, DecisionsMatchTheHarvestClasses) {
     int harvest = 0;
     for (const Decided* x : it->second) harvest += x->target.decision == Decision::kHarvest;
     if (obj.harvest == sim::HarvestClass::kHarvest && obj.kind == sim::ObjectKind::kUprightSpear &&
-        std::min(obj.length_m - o.harvest_min_m, o.harvest_max_m - obj.length_m) > 0.005 && harvest != 1) {
+        std::min(obj.length_m - o.rig.harvest_min_m, o.rig.harvest_max_m - obj.length_m) > 0.005 && harvest != 1) {
       ++harvest_not_once;
     }
     if (obj.kind != sim::ObjectKind::kUprightSpear) continue;
-    if (std::min(std::abs(obj.length_m - o.harvest_min_m), std::abs(obj.length_m - o.harvest_max_m)) <= 0.005) continue;
+    if (std::min(std::abs(obj.length_m - o.rig.harvest_min_m), std::abs(obj.length_m - o.rig.harvest_max_m)) <= 0.005) continue;
     const int truth = static_cast<int>(obj.harvest) - 1;  // kHarvest, kDiscard, kLeave = 1, 2, 3
     const int got = static_cast<int>(d.target.decision) - 1;
     ++confusion[truth][got];

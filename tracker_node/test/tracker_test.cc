@@ -18,19 +18,19 @@ using testing::SpearTruth;
 
 TrackerOptions OptionsFor(const ScenarioOptions& s) {
   TrackerOptions o;
-  o.view_x_min_m = s.view_x_min_m;
-  o.view_x_max_m = s.view_x_max_m;
+  o.rig.view_x_min_m = s.view_x_min_m;
+  o.rig.view_x_max_m = s.view_x_max_m;
   return o;
 }
 
 Decision TrueDecision(const TrackerOptions& o, double h) {
-  if (h > o.harvest_max_m) return Decision::kDiscard;
-  if (h > o.harvest_min_m) return Decision::kHarvest;
+  if (h > o.rig.harvest_max_m) return Decision::kDiscard;
+  if (h > o.rig.harvest_min_m) return Decision::kHarvest;
   return Decision::kLeave;
 }
 
 double BoundaryDistance(const TrackerOptions& o, double h) {
-  return std::min(std::abs(h - o.harvest_min_m), std::abs(h - o.harvest_max_m));
+  return std::min(std::abs(h - o.rig.harvest_min_m), std::abs(h - o.rig.harvest_max_m));
 }
 
 struct Outcome {
@@ -91,10 +91,10 @@ Outcome RunTracker(const Scenario& scenario, Tracker& tracker, bool check_cutter
       x.spear_id = nearest(t.cut_point_rig.head<2>(), &x.cut_error_rig_m);
       if (x.spear_id > 0) {
         const SpearTruth& s = scenario.spears()[x.spear_id - 1];
-        const Eigen::Vector3d truth_field = T0.inverse() * Eigen::Vector3d(s.base_field.x(), s.base_field.y(), o.cut_height_m);
+        const Eigen::Vector3d truth_field = T0.inverse() * Eigen::Vector3d(s.base_field.x(), s.base_field.y(), o.rig.cut_height_m);
         x.cut_error_field_m = (t.cut_point_field - truth_field).norm();
         if (check_cutter_time && t.expected_at_cutter_ns) {
-          const double truth_s = (x.target.cut_point_rig.x() - o.cutter_x_m) / scenario.options().speed_m_s;
+          const double truth_s = (x.target.cut_point_rig.x() - o.rig.cutter_x_m) / scenario.options().speed_m_s;
           const double stated_s = ToSeconds(*t.expected_at_cutter_ns - t.trigger_stamp_ns);
           out.cutter_time_error_max_s = std::max(out.cutter_time_error_max_s, std::abs(stated_s - truth_s));
         }
@@ -342,7 +342,7 @@ TEST(TrackerTest, ASlippingWheelIsLeftOutOfTheSteps) {
   };
   auto run = [&](double gate_chi2, double slip) {
     TrackerOptions o = OptionsFor(s);
-    o.odometry_gate_chi2 = gate_chi2;
+    o.ego_motion.set_odometry_gate_chi2(gate_chi2);
     Tracker tracker(o);
     const Pose3 T0 = scenario.TruePose(0);
     Run out;
@@ -352,7 +352,7 @@ TEST(TrackerTest, ASlippingWheelIsLeftOutOfTheSteps) {
       if (slipping) f.input.odometry->velocity_m_s *= slip;
       const StepResult r = tracker.Step(f.input);
       // The gate's window still holds slipping steps for 10 steps after the slip.
-      const bool in_window = k >= 40 && k < 70 + o.odometry_gate_steps;
+      const bool in_window = k >= 40 && k < 70 + static_cast<int>(o.ego_motion.odometry_gate_steps());
       if (r.ego_motion.odometry_rejected) ++(in_window ? out.rejected_in_slip : out.rejected_outside);
       const Pose3 truth = T0.inverse() * f.T_field_rig;
       out.max_error_m = std::max(out.max_error_m, (r.T_field_rig.translation() - truth.translation()).norm());
@@ -398,13 +398,13 @@ TEST(TrackerTest, HeightNeverCertainIsDecidedAtTheEndOfTheViewAndFlagged) {
   s.clutter_per_frame = 0;
   Scenario scenario(s, row);
   TrackerOptions o = OptionsFor(s);
-  o.decision_height_sigma_m = 0.002;
-  o.gate_chi2 = 16.3;
+  o.tracking.set_decision_height_sigma_m(0.002);
+  o.tracking.set_gate_chi2(16.3);
   Tracker tracker(o);
   const Outcome out = RunTracker(scenario, tracker);
   ASSERT_EQ(out.targets.size(), 1u);
   EXPECT_TRUE(out.targets[0].target.uncertain);
-  EXPECT_LT(out.targets[0].target.cut_point_rig.x(), o.view_x_min_m + o.exit_margin_m);
+  EXPECT_LT(out.targets[0].target.cut_point_rig.x(), o.rig.view_x_min_m + o.tracking.exit_margin_m());
   EXPECT_GT(out.targets[0].target.stem_length_sigma_m, 0.005);
 }
 
@@ -491,14 +491,19 @@ TEST(TrackerTest, RejectsBadInputsNamingTheProblem) {
 
 TEST(TrackerTest, RejectsBadOptions) {
   TrackerOptions o;
-  o.harvest_max_m = 0.1;
-  o.confirm_frames = 0;
+  o.rig.harvest_max_m = 0.1;
+  o.tracking.set_confirm_frames(0);
+  o.tracking.set_birth_gate_chi2(10);  // under gate_chi2's 16.3
+  o.ego_motion.set_window_px(16);
   try {
     Tracker tracker(o);
     FAIL();
   } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("harvest_max_m must be greater"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("confirm_frames"), std::string::npos) << e.what();
+    const std::string what = e.what();
+    EXPECT_NE(what.find("rig: harvest_max_m must be greater than harvest_min_m"), std::string::npos) << what;
+    EXPECT_NE(what.find("tracking: confirm_frames: must be >= 1, got 0"), std::string::npos) << what;
+    EXPECT_NE(what.find("tracking: birth_gate_chi2: must be >= gate_chi2 (16.3), got 10"), std::string::npos) << what;
+    EXPECT_NE(what.find("ego_motion: window_px: must be odd, got 16"), std::string::npos) << what;
   }
 }
 

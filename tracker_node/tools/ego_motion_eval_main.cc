@@ -37,12 +37,12 @@ double Quantile(std::vector<double> v, double q) {
 constexpr const char* kUsage =
     "usage: tracker_ego_motion_eval [--preset lab|farm] [--speed M_PER_S] [--size WxH] [--frames N] [--seed S]\n"
     "  [--dump DIR] [--verbose] [--window PX] [--spacing PX] [--patches N] [--levels N] [--inlier PX]\n"
-    "  [--scale N] [--outlier SIGMAS] [--inflation F]   (EgoMotionOptions, defaults otherwise)\n";
+    "  [--scale N] [--outlier SIGMAS] [--inflation F]   (EgoMotionConfig, its defaults otherwise)\n";
 
 struct Args {
   harness::SimRunOptions sim;
   std::string dump;
-  tracker::EgoMotionOptions flow;
+  config::EgoMotionConfig flow;
   bool verbose = false;
 };
 
@@ -63,15 +63,16 @@ Args ParseArgs(const CommandLine& c) {
     throw UsageError("--size must be WxH, got '" + c.Text("--size") + "'");
   }
   a.dump = c.Text("--dump");
-  tracker::EgoMotionOptions& f = a.flow;
-  f.window_px = static_cast<int>(c.Integer("--window", f.window_px));
-  f.patch_spacing_px = static_cast<int>(c.Integer("--spacing", f.patch_spacing_px));
-  f.max_patches = static_cast<int>(c.Integer("--patches", f.max_patches));
-  f.pyramid_levels = static_cast<int>(c.Integer("--levels", f.pyramid_levels));
-  f.inlier_threshold_px = c.Number("--inlier", f.inlier_threshold_px);
-  f.working_scale = static_cast<int>(c.Integer("--scale", f.working_scale));
-  f.outlier_sigmas = c.Number("--outlier", f.outlier_sigmas);
-  f.sigma_inflation = c.Number("--inflation", f.sigma_inflation);
+  config::EgoMotionConfig& f = a.flow;
+  auto count = [&](const char* name, uint32_t fallback) { return static_cast<uint32_t>(c.Integer(name, fallback, 0)); };
+  f.set_window_px(count("--window", f.window_px()));
+  f.set_min_corner_distance_px(c.Number("--spacing", f.min_corner_distance_px()));
+  f.set_max_corners(count("--patches", f.max_corners()));
+  f.set_pyramid_levels(count("--levels", f.pyramid_levels()));
+  f.set_inlier_threshold_px(c.Number("--inlier", f.inlier_threshold_px()));
+  f.set_working_scale(count("--scale", f.working_scale()));
+  f.set_outlier_sigmas(c.Number("--outlier", f.outlier_sigmas()));
+  f.set_sigma_inflation(c.Number("--inflation", f.sigma_inflation()));
   a.verbose = c.Has("--verbose");
   return a;
 }
@@ -82,7 +83,7 @@ int Run(const Args& args) {
   harness::SimRunOptions o = args.sim;
   const std::string& dump = args.dump;
   const bool verbose = args.verbose;
-  const tracker::EgoMotionOptions& flow_options = args.flow;
+  const config::EgoMotionConfig& flow_options = args.flow;
   static const auto model =
       LoadConfig<config::LearnedModel>(ASPARAGUS_SOURCE_DIR "/camera_node/models/learned_sim.pbtxt");
   o.model = &model;
