@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <stdexcept>
 
+#include "common/config.h"
+
 namespace asparagus::tracker {
 namespace {
 
@@ -10,20 +12,23 @@ constexpr int kHypotheses = 0, kImage = 1;
 // Odometry samples kept: a second's worth at the 50 Hz of a wheel encoder.
 constexpr size_t kOdometryKept = 64;
 
-JoinOptions ToJoinOptions(const StepInputOptions& o) {
+// The fields of TrackerNodeConfig that StepInputs reads.
+const std::vector<std::string> kFields = {"pacing", "image_wait_s", "odometry_max_age_s", "odometry_node",
+                                          "max_pending_instants"};
+
+JoinOptions ToJoinOptions(const config::TrackerNodeConfig& c) {
+  CheckConfigRules(c, "StepInputs", kFields);
   JoinOptions j;
   j.sources = {"hypotheses", "ground_image"};
-  j.pacing = o.pacing;
-  j.wait_ns = o.image_wait_ns;
-  j.max_pending = o.max_pending;
+  j.pacing = c.pacing();
+  j.wait_ns = FromSeconds(c.image_wait_s());
+  j.max_pending = static_cast<int>(c.max_pending_instants());
   return j;
 }
 
 }  // namespace
 
-StepInputs::StepInputs(StepInputOptions options) : options_(options), joiner_(ToJoinOptions(options)) {
-  if (options_.odometry_max_age_ns <= 0) throw std::invalid_argument("StepInputOptions: odometry_max_age_ns must be > 0");
-}
+StepInputs::StepInputs(const config::TrackerNodeConfig& config) : config_(config), joiner_(ToJoinOptions(config)) {}
 
 void StepInputs::AddHypotheses(TimeNs stamp, std::vector<Hypothesis> hypotheses, bool image_published, TimeNs now,
                                std::vector<StepInput>* ready) {
@@ -89,7 +94,7 @@ void StepInputs::Collect(StampJoiner<Part>::Ready joined, std::vector<StepInput>
 }
 
 void StepInputs::Release(std::vector<StepInput>* ready) {
-  const bool wait = options_.pacing == config::LOCKSTEP && options_.wait_for_odometry;
+  const bool wait = config_.pacing() == config::LOCKSTEP && !config_.odometry_node().empty();
   // The source's progress and its samples travel on two topics: either may come first.
   const bool all_in = odometry_received_ >= odometry_published_;
   while (!held_.empty() && (!wait || (all_in && odometry_through_ && *odometry_through_ >= held_.front().stamp))) {
@@ -115,7 +120,7 @@ std::string StepInputs::Waiting() const {
 std::optional<Odometry> StepInputs::OdometryAt(TimeNs stamp) const {
   for (auto it = odometry_.rbegin(); it != odometry_.rend(); ++it) {
     if (it->first > stamp) continue;
-    if (stamp - it->first > options_.odometry_max_age_ns) return std::nullopt;
+    if (stamp - it->first > FromSeconds(config_.odometry_max_age_s())) return std::nullopt;
     return it->second;
   }
   return std::nullopt;

@@ -12,27 +12,19 @@
 
 #include "common/stamp_joiner.h"
 #include "tracker_node/tracker.h"
+#include "tracker_node/tracker_node_config.pb.h"
 
 namespace asparagus::tracker {
 
-struct StepInputOptions {
-  config::Pacing pacing = config::REALTIME;
-  // REALTIME: how long hypotheses wait for their instant's image (> 0).
-  TimeNs image_wait_ns = 5'000'000;
-  // Odometry older than this before the instant's stamp is not used (> 0).
-  TimeNs odometry_max_age_ns = 200'000'000;
-  // LOCKSTEP: an instant waits until the odometry source reports it has published everything up
-  // to the instant's stamp, and every sample it published by then has arrived
-  // (OdometryPublishedThrough).
-  bool wait_for_odometry = false;
-  // Instants held at once waiting for their parts (>= 1).
-  int max_pending = 8;
-};
-
 class StepInputs {
  public:
-  // Throws std::invalid_argument naming the unusable option.
-  explicit StepInputs(StepInputOptions options);
+  // The options are the tracker_node config's fields `pacing`, `image_wait_s`,
+  // `odometry_max_age_s`, `odometry_node` and `max_pending_instants` (tracker_node_config.proto: each
+  // with its unit, rule and default; the others are not read). LOCKSTEP with an `odometry_node`: an
+  // instant waits until that source reports it has published everything up to the instant's
+  // stamp, and every sample it published by then has arrived (OdometryPublishedThrough). Throws
+  // std::invalid_argument naming a field that breaks its rule (CheckConfigRules).
+  explicit StepInputs(const config::TrackerNodeConfig& config);
 
   // Each appends the instants that become ready to step to *ready, oldest first.
   void AddHypotheses(TimeNs stamp, std::vector<Hypothesis> hypotheses, bool image_published, TimeNs now,
@@ -70,7 +62,7 @@ class StepInputs {
   void Release(std::vector<StepInput>* ready);
   std::optional<Odometry> OdometryAt(TimeNs stamp) const;
 
-  StepInputOptions options_;
+  config::TrackerNodeConfig config_;
   StampJoiner<Part> joiner_;
   std::deque<StepInput> held_;  // joined, waiting for the odometry (LOCKSTEP)
   std::deque<std::pair<TimeNs, Odometry>> odometry_;  // by stamp, the last few

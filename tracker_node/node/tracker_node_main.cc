@@ -105,13 +105,7 @@ int Run(const std::string& config_path) {
 
   std::mutex mutex;  // everything below
   Tracker tracker(options);
-  StepInputOptions input_options;
-  input_options.pacing = config.pacing();
-  input_options.image_wait_ns = FromSeconds(config.image_wait_s());
-  input_options.odometry_max_age_ns = FromSeconds(config.odometry_max_age_s());
-  input_options.wait_for_odometry = !config.odometry_node().empty();
-  input_options.max_pending = static_cast<int>(config.max_pending_instants());
-  StepInputs inputs(input_options);
+  StepInputs inputs(config);
   Counters counters;
   uint64_t bad_images = 0;
   // The hypotheses' DDS transfer (source stamp to reception; issue 36's budget), the step, and

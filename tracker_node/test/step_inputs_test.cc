@@ -5,12 +5,11 @@
 namespace asparagus::tracker {
 namespace {
 
-StepInputOptions Options(config::Pacing pacing, bool wait_for_odometry = false) {
-  StepInputOptions o;
-  o.pacing = pacing;
-  o.image_wait_ns = 5'000'000;
-  o.odometry_max_age_ns = 200'000'000;
-  o.wait_for_odometry = wait_for_odometry;
+// The schema's defaults: a 5 ms image wait, odometry up to 0.2 s old.
+config::TrackerNodeConfig Options(config::Pacing pacing, bool wait_for_odometry = false) {
+  config::TrackerNodeConfig o;
+  o.set_pacing(pacing);
+  if (wait_for_odometry) o.set_odometry_node("sim_odometry");
   return o;
 }
 
@@ -96,7 +95,22 @@ TEST(StepInputsTest, LockstepWaitsForTheOdometrySourcesProgress) {
   ASSERT_EQ(ready.size(), 2u);
   ASSERT_TRUE(ready[1].odometry);
   EXPECT_EQ(ready[1].odometry->velocity_m_s.x(), 1.8);
-  EXPECT_THROW(StepInputs(StepInputOptions{config::REALTIME, 0, 1, false, 8}), std::invalid_argument);
+}
+
+TEST(StepInputsTest, AnOptionThatBreaksItsRuleIsNamed) {
+  config::TrackerNodeConfig o = Options(config::REALTIME);
+  o.set_image_wait_s(0);
+  o.set_max_pending_instants(0);
+  try {
+    StepInputs in(o);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "StepInputs: image_wait_s: must be > 0, got 0\nStepInputs: max_pending_instants: must be >= 1, got 0\n");
+  }
+  // The fields StepInputs does not read (rig_file, dds, ego_motion, tracking: required in a file) are
+  // not its to check.
+  EXPECT_NO_THROW(StepInputs{Options(config::LOCKSTEP)});
 }
 
 // A tracker restarted from its checkpoint of instant 20 gets the writers' history again: what it
