@@ -6,6 +6,8 @@
 #include <stdexcept>
 
 #include "common/config.h"
+#include "common/config/rig.pb.h"
+#include "common/rig.h"
 
 namespace asparagus::fusion {
 
@@ -20,16 +22,28 @@ bool OnLattice(double x) { return std::abs(x - std::round(x)) < 1e-3; }
 
 namespace {
 
+// The fields of FusionNodeConfig that TileSynchroniser reads.
+const std::vector<std::string> kFields = {"pacing", "sync_wait_s", "adaptive_wait", "max_pending_instants"};
+
 JoinOptions ToJoinOptions(const SyncOptions& o) {
+  CheckConfigRules(o.config, "SyncOptions", kFields);
   JoinOptions j;
   j.sources = o.camera_ids;
-  j.pacing = o.pacing;
-  j.wait_ns = o.sync_wait_ns;
-  j.max_pending = o.max_pending;
+  j.pacing = o.config.pacing();
+  j.wait_ns = FromSeconds(o.config.sync_wait_s());
+  j.max_pending = static_cast<int>(o.config.max_pending_instants());
   return j;
 }
 
 }  // namespace
+
+SyncOptions ToSyncOptions(const config::FusionNodeConfig& config, const config::Rig& rig) {
+  SyncOptions o;
+  for (const auto& c : rig.camera()) o.camera_ids.push_back(c.id());
+  o.region = ToTileGrid(rig.ground_region());
+  o.config = config;
+  return o;
+}
 
 TileSynchroniser::TileSynchroniser(SyncOptions options)
     : options_(std::move(options)), joiner_(ToJoinOptions(options_)) {
@@ -39,24 +53,24 @@ TileSynchroniser::TileSynchroniser(SyncOptions options)
     throw std::invalid_argument("SyncOptions: the region must have a positive size and resolution");
   }
   calibration_versions_.assign(options_.camera_ids.size(), std::set<uint32_t>{0});
-  if (const auto& a = options_.adaptive_wait) {
-    CheckConfigRules(*a, "SyncOptions::adaptive_wait");
-    adapt_min_ns_ = FromSeconds(a->min_s());
-    adapt_margin_ns_ = FromSeconds(a->margin_s());
-    if (adapt_min_ns_ > options_.sync_wait_ns) {
-      throw std::invalid_argument("SyncOptions::adaptive_wait: min_s must not exceed the sync wait, its bound");
+  if (options_.config.has_adaptive_wait()) {
+    const config::SyncWaitAdaptation& a = options_.config.adaptive_wait();
+    adapt_min_ns_ = FromSeconds(a.min_s());
+    adapt_margin_ns_ = FromSeconds(a.margin_s());
+    if (adapt_min_ns_ > FromSeconds(options_.config.sync_wait_s())) {
+      throw std::invalid_argument("SyncOptions: adaptive_wait.min_s must not exceed sync_wait_s, its bound");
     }
   }
 }
 
 void TileSynchroniser::Adapt(TimeNs stamp_ns, TimeNs now_ns, JoinAdded added) {
-  const config::SyncWaitAdaptation& a = *options_.adaptive_wait;
+  const config::SyncWaitAdaptation& a = options_.config.adaptive_wait();
   const size_t window = a.window_tiles();
   const auto [first, is_first] = first_tile_ns_.try_emplace(stamp_ns, now_ns);
   if (is_first) {
     if (added != JoinAdded::kAccepted) first_tile_ns_.erase(first);
     // Enough instants to find the first tile of any tile that can still come.
-    while (first_tile_ns_.size() > 4 * static_cast<size_t>(options_.max_pending) + 4) {
+    while (first_tile_ns_.size() > 4 * static_cast<size_t>(options_.config.max_pending_instants()) + 4) {
       first_tile_ns_.erase(first_tile_ns_.begin());
     }
     return;
@@ -68,7 +82,7 @@ void TileSynchroniser::Adapt(TimeNs stamp_ns, TimeNs now_ns, JoinAdded added) {
   std::vector<TimeNs> sorted(delays_ns_.begin(), delays_ns_.end());
   const size_t k = std::min(sorted.size() - 1, static_cast<size_t>(std::ceil(a.quantile() * sorted.size())) - 1);
   std::nth_element(sorted.begin(), sorted.begin() + k, sorted.end());
-  joiner_.set_wait_ns(std::clamp(sorted[k] + adapt_margin_ns_, adapt_min_ns_, options_.sync_wait_ns));
+  joiner_.set_wait_ns(std::clamp(sorted[k] + adapt_margin_ns_, adapt_min_ns_, FromSeconds(options_.config.sync_wait_s())));
 }
 
 void TileSynchroniser::AcceptCalibrationVersion(const std::string& camera_id, uint32_t version) {
@@ -159,7 +173,7 @@ std::vector<Instant> TileSynchroniser::Add(GroundTile tile, TimeNs now_ns) {
   const std::string who = "tile of camera '" + tile.camera_id + "' at " + std::to_string(tile.trigger_stamp_ns) + " ns: ";
   const TimeNs stamp = tile.trigger_stamp_ns;
   const JoinAdded added = joiner_.Add(camera, stamp, std::move(tile), now_ns, &ready);
-  if (options_.adaptive_wait && options_.pacing == config::REALTIME) Adapt(stamp, now_ns, added);
+  if (options_.config.has_adaptive_wait() && options_.config.pacing() == config::REALTIME) Adapt(stamp, now_ns, added);
   switch (added) {
     case JoinAdded::kAccepted: ++counters_.accepted; break;
     case JoinAdded::kLate: Drop(counters_.late, who + "its instant was already fused"); break;

@@ -14,30 +14,32 @@
 #include "fusion_node/fusion_node_config.pb.h"
 #include "fusion_node/fusion_types.h"
 
+namespace asparagus::config {
+class Rig;
+}  // namespace asparagus::config
+
 namespace asparagus::fusion {
 
 struct SyncOptions {
-  // The rig's cameras, in the order instants list their tiles; non-empty, unique.
+  // From the rig (ToSyncOptions): its cameras, in the order instants list their tiles (non-empty,
+  // unique), and the tiles' grid (its ground region grown by its tile margin: ToTileGrid), on
+  // whose lattice and inside which every tile must lie.
   std::vector<std::string> camera_ids;
-  // The tiles' grid (the rig's ground region grown by its tile margin: ToTileGrid); every tile
-  // must lie on its lattice, inside it.
   GroundGrid region;
-  // REALTIME: how long after the first tile of an instant to wait for the others, ns (> 0).
-  // LOCKSTEP: every tile of an instant is waited for (every camera, or the ones the trigger
-  // source announced).
-  config::Pacing pacing = config::REALTIME;
-  TimeNs sync_wait_ns = 20'000'000;
-  // REALTIME: the wait follows the tiles' arrival spread, sync_wait_ns its bound
-  // (fusion_node_config.proto's SyncWaitAdaptation, its rules and their meaning; min_s must not
-  // exceed the bound); nullopt: always sync_wait_ns.
-  std::optional<config::SyncWaitAdaptation> adaptive_wait;
-  // Instants held at once; the oldest is fused (degraded) when one more begins. >= 1.
-  int max_pending = 8;
+  // The fusion_node config's fields `pacing`, `sync_wait_s`, `adaptive_wait` and
+  // `max_pending_instants` (fusion_node_config.proto: each with its unit, rule and default; the
+  // others are not read). LOCKSTEP: every tile of an instant is waited for (every camera, or the
+  // ones the trigger source announced). adaptive_wait's min_s must not exceed sync_wait_s, its bound.
+  config::FusionNodeConfig config;
 };
+
+// The options of a fusion_node config and its rig.
+SyncOptions ToSyncOptions(const config::FusionNodeConfig& config, const config::Rig& rig);
 
 class TileSynchroniser {
  public:
-  // Throws std::invalid_argument naming the problem for unusable options.
+  // Throws std::invalid_argument naming the problem for unusable options (a config field that
+  // breaks its rule: CheckConfigRules).
   explicit TileSynchroniser(SyncOptions options);
 
   // Offers a tile received at `now_ns` (the caller's clock; any monotonic clock). Returns the

@@ -41,10 +41,7 @@ const Shipped& Config() {
 }
 
 fusion::TileSynchroniser Synchroniser() {
-  fusion::SyncOptions o;
-  for (const auto& c : Config().rig.camera()) o.camera_ids.push_back(c.id());
-  o.region = ToTileGrid(Config().rig.ground_region());
-  return fusion::TileSynchroniser(o);
+  return fusion::TileSynchroniser(fusion::ToSyncOptions(config::FusionNodeConfig(), Config().rig));
 }
 
 // fusion_node: the synchroniser's checks, then the hypotheses of the (degraded) instant.

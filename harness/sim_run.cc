@@ -147,9 +147,8 @@ void FuseRun(SimRun& run, const HypothesisOptions& ho, const std::vector<int>& w
   const config::Rig& rig = run.simulation.rig;
   const GroundGrid region = ToGroundGrid(rig.ground_region());
   const int num_cameras = rig.camera_size();
-  SyncOptions sync;
-  sync.region = ToTileGrid(rig.ground_region());
-  for (const auto& c : rig.camera()) sync.camera_ids.push_back(c.id());
+  // The synchroniser's defaults (REALTIME, a 20 ms wait, 8 instants held).
+  const SyncOptions sync = fusion::ToSyncOptions(config::FusionNodeConfig(), rig);
   TileSynchroniser synchroniser(sync);
   run.tile_threshold = 0;
   for (const auto& instant : run.tiles) {
@@ -170,7 +169,7 @@ void FuseRun(SimRun& run, const HypothesisOptions& ho, const std::vector<int>& w
       for (Instant& i : synchroniser.Add(t, f.stamp_ns + 1'000'000 * (c + 1))) ready.push_back(std::move(i));
     }
     // The wait of this instant runs out (degraded when a camera is missing).
-    for (Instant& i : synchroniser.Poll(f.stamp_ns + 2 * sync.sync_wait_ns)) ready.push_back(std::move(i));
+    for (Instant& i : synchroniser.Poll(f.stamp_ns + 2 * FromSeconds(sync.config.sync_wait_s()))) ready.push_back(std::move(i));
     for (const Instant& instant : ready) {
       if (instant.stamp_ns != f.stamp_ns)
         throw std::logic_error("FuseRun: an instant other than the current frame's came out");

@@ -55,17 +55,6 @@ sensor_msgs::msg::Image ToImage(const cv::Mat& image, TimeNs stamp) {
   return m;
 }
 
-SyncOptions ToSyncOptions(const config::FusionNodeConfig& config, const config::Rig& rig) {
-  SyncOptions o;
-  for (const auto& c : rig.camera()) o.camera_ids.push_back(c.id());
-  o.region = ToTileGrid(rig.ground_region());
-  o.pacing = config.pacing();
-  o.sync_wait_ns = FromSeconds(config.sync_wait_s());
-  if (config.has_adaptive_wait()) o.adaptive_wait = config.adaptive_wait();
-  o.max_pending = static_cast<int>(config.max_pending_instants());
-  return o;
-}
-
 // What the node reports in its diagnostics besides the synchroniser's counters.
 struct Figures {
   // The stages (issue 36's budget): a tile's DDS transfer (its source stamp to its reception), the

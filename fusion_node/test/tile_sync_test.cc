@@ -19,8 +19,8 @@ class TileSyncTest : public ::testing::Test {
     options_.region.resolution_m_per_px = 0.001;
     options_.region.width_px = 100;
     options_.region.height_px = 80;
-    options_.sync_wait_ns = 10 * kMs;
-    options_.max_pending = 3;
+    options_.config.set_sync_wait_s(0.010);
+    options_.config.set_max_pending_instants(3);
   }
   GroundTile Tile(const std::string& camera, TimeNs stamp) const {
     GroundTile t;
@@ -55,7 +55,7 @@ TEST_F(TileSyncTest, CompleteInstantIsReadyOnItsLastTile) {
 // history (announcements of 100, 200, 300) and the camera writers' (their last two tiles: 200 and
 // 300): it fuses 300 alone, complete, and counts the tiles of 200 as replayed.
 TEST_F(TileSyncTest, ARestartedLockstepNodeSkipsTheInstantsItPublished) {
-  options_.pacing = config::LOCKSTEP;
+  options_.config.set_pacing(config::LOCKSTEP);
   auto replay = [&](TileSynchroniser& sync) {
     std::vector<Instant> out;
     auto take = [&](std::vector<Instant> ready) {
@@ -225,7 +225,7 @@ config::SyncWaitAdaptation Adaptation(double min_s, double margin_s, double quan
 }
 
 TEST_F(TileSyncTest, TheWaitFollowsTheTilesArrivalSpreadWithinItsBounds) {
-  options_.adaptive_wait = Adaptation(0.002, 0.001, 1.0, 8);
+  *options_.config.mutable_adaptive_wait() = Adaptation(0.002, 0.001, 1.0, 8);
   TileSynchroniser sync(options_);
   const auto tile = [this](const std::string& c, TimeNs s) { return Tile(c, s); };
   TimeNs now = 0, stamp = 1000;
@@ -251,8 +251,8 @@ TEST_F(TileSyncTest, TheWaitFollowsTheTilesArrivalSpreadWithinItsBounds) {
 }
 
 TEST_F(TileSyncTest, TheWaitsQuantileLeavesTheRareStragglerOut) {
-  options_.sync_wait_ns = 50 * kMs;
-  options_.adaptive_wait = Adaptation(0.002, 0, 0.9, 20);
+  options_.config.set_sync_wait_s(0.050);
+  *options_.config.mutable_adaptive_wait() = Adaptation(0.002, 0, 0.9, 20);
   TileSynchroniser sync(options_);
   const auto tile = [this](const std::string& c, TimeNs s) { return Tile(c, s); };
   TimeNs now = 0, stamp = 1000;
@@ -275,14 +275,22 @@ TEST_F(TileSyncTest, RejectsUnusableOptions) {
   o.camera_ids = {"a", "a"};
   EXPECT_THROW(TileSynchroniser{o}, std::invalid_argument);
   o = options_;
-  o.sync_wait_ns = 0;
+  o.config.set_sync_wait_s(0);
   EXPECT_THROW(TileSynchroniser{o}, std::invalid_argument);
+  o = options_;
+  o.config.set_max_pending_instants(0);
+  try {
+    TileSynchroniser sync(o);
+    ADD_FAILURE() << "accepted max_pending_instants 0";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "SyncOptions: max_pending_instants: must be >= 1, got 0\n");
+  }
   o = options_;
   o.camera_ids.clear();
   EXPECT_THROW(TileSynchroniser{o}, std::invalid_argument);
   const std::pair<config::SyncWaitAdaptation, std::string> unusable[] = {
       {Adaptation(0, 0, 1.0, 8), "min_s: must be > 0, got 0"},
-      {Adaptation(0.011, 0, 1.0, 8), "min_s must not exceed the sync wait, its bound"},
+      {Adaptation(0.011, 0, 1.0, 8), "adaptive_wait.min_s must not exceed sync_wait_s, its bound"},
       {Adaptation(0.001, -1, 1.0, 8), "margin_s: must be >= 0, got -1"},
       {Adaptation(0.001, 0, 0.0, 8), "quantile: must be > 0, got 0"},
       {Adaptation(0.001, 0, 1.5, 8), "quantile: must be <= 1, got 1.5"},
@@ -290,7 +298,7 @@ TEST_F(TileSyncTest, RejectsUnusableOptions) {
       {config::SyncWaitAdaptation(), "min_s: must be > 0, got 0"}};  // unset: 0, as no default is stated
   for (const auto& [a, problem] : unusable) {
     o = options_;
-    o.adaptive_wait = a;
+    *o.config.mutable_adaptive_wait() = a;
     try {
       TileSynchroniser sync(o);
       ADD_FAILURE() << "accepted " << a.ShortDebugString();
