@@ -12,7 +12,15 @@ LockstepGate::LockstepGate(LockstepOptions options) : options_(std::move(options
   }
 }
 
-void LockstepGate::OnProgress(const std::string& node, const NodeProgress& progress) { progress_[node] = progress; }
+void LockstepGate::OnProgress(const std::string& node, const NodeProgress& progress) {
+  const auto known = progress_.find(node);
+  const bool sender = std::find(options_.feature_senders.begin(), options_.feature_senders.end(), node) !=
+                      options_.feature_senders.end();
+  if (sender && known != progress_.end() && progress.outputs < known->second.outputs) {
+    earlier_outputs_[node] += known->second.outputs;
+  }
+  progress_[node] = progress;
+}
 
 void LockstepGate::OnCalibration(uint32_t version, TimeNs apply_from_ns) { calibrations_[version] = apply_from_ns; }
 
@@ -49,6 +57,7 @@ std::vector<std::string> LockstepGate::Unfinished(TimeNs stamp_ns) const {
     uint64_t sent = 0;
     for (const auto& n : options_.feature_senders) {
       if (const NodeProgress* p = Find(n)) sent += p->outputs;
+      if (const auto e = earlier_outputs_.find(n); e != earlier_outputs_.end()) sent += e->second;
     }
     const NodeProgress* r = Find(options_.feature_receiver);
     if (r != nullptr && r->inputs < sent) {

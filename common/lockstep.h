@@ -45,6 +45,8 @@ class LockstepGate {
  public:
   explicit LockstepGate(LockstepOptions options);
 
+  // A feature sender whose `outputs` goes down has restarted (a new process counts from 0): what
+  // its earlier lives sent is still to be consumed, so it counts on.
   void OnProgress(const std::string& node, const NodeProgress& progress);
   void OnCalibration(uint32_t version, TimeNs apply_from_ns);
 
@@ -71,6 +73,7 @@ class LockstepGate {
 
   LockstepOptions options_;
   std::map<std::string, NodeProgress> progress_;
+  std::map<std::string, uint64_t> earlier_outputs_;  // feature senders: sent by earlier lives
   std::map<uint32_t, TimeNs> calibrations_;  // version -> apply_from
 };
 

@@ -122,6 +122,11 @@ struct AravisCapture::Device {
     Check<std::runtime_error>(error, "cannot open camera " + id);
     control_lost_handler = g_signal_connect(arv_camera_get_device(camera), "control-lost",
                                             G_CALLBACK(&Device::OnControlLost), this);
+    // A controller that died (a node killed) leaves the acquisition running: a camera locks its
+    // settings while it streams, and Aravis' fake camera keeps sending to the dead stream until
+    // the acquisition stops. Cameras that are not streaming ignore the stop.
+    arv_camera_stop_acquisition(camera, &error);
+    g_clear_error(&error);
 
     const ArvPixelFormat format = ToArv(cfg.pixel_format());
     arv_camera_set_pixel_format(camera, format, &error);

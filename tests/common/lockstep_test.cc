@@ -68,6 +68,29 @@ TEST(LockstepGateTest, FeaturesSentMustAllBeConsumedAndTheNewestCalibrationSeen)
   EXPECT_TRUE(g.Finished(100));
 }
 
+// A camera node killed and restarted counts its features from 0 again: the calibrator must still
+// consume what its first life sent (without this, the gate stopped waiting for calib_node's solve
+// and the cameras took its calibration 12 triggers late).
+TEST(LockstepGateTest, FeaturesOfARestartedSenderCountOnFromItsEarlierLife) {
+  LockstepGate g(Options());
+  ReportAll(g, 0);
+  for (const char* n : {"fusion", "tracker"}) g.OnProgress(n, At(100));
+  g.OnProgress("cam0", At(100, 3));
+  g.OnProgress("cam1", At(100, 3));
+  g.OnProgress("calib", At(100, 0, 0, 6));
+  EXPECT_TRUE(g.Finished(100));
+  g.OnProgress("cam1", At(0, 0));  // restarted
+  g.OnProgress("cam1", At(100, 1));  // one more feature message
+  EXPECT_FALSE(g.Finished(100));
+  EXPECT_NE(g.Waiting(100).find("calib to consume 1 more feature messages"), std::string::npos) << g.Waiting(100);
+  g.OnProgress("calib", At(100, 0, 0, 7));
+  EXPECT_TRUE(g.Finished(100));
+  // A second restart adds its life too.
+  g.OnProgress("cam1", At(0, 0));
+  g.OnProgress("cam1", At(100, 2));
+  EXPECT_NE(g.Waiting(100).find("calib to consume 2 more feature messages"), std::string::npos) << g.Waiting(100);
+}
+
 TEST(LockstepGateTest, ATriggerFiresOnceTheOdometryAndTheCalibrationThatAppliesToItAreThere) {
   LockstepGate g(Options());
   ReportAll(g, 0);
