@@ -122,6 +122,20 @@ class StampJoiner {
     if (last_expired != pending_.end()) EmitUpTo(last_expired->first, ready);
   }
 
+  // REALTIME: the earliest time at which Poll emits an instant (its first part's arrival plus the
+  // wait), so that a caller can sleep until then instead of polling; none in LOCKSTEP or when no
+  // instant with a part is pending. A later Add or set_wait_ns may bring it forward.
+  std::optional<TimeNs> NextDeadline() const {
+    if (options_.pacing != config::REALTIME) return std::nullopt;
+    std::optional<TimeNs> next;
+    for (const auto& [stamp, p] : pending_) {
+      if (p.first_part_ns && (!next || *p.first_part_ns + options_.wait_ns < *next)) {
+        next = *p.first_part_ns + options_.wait_ns;
+      }
+    }
+    return next;
+  }
+
   // REALTIME: a new wait for the instants pending and those to come (> 0; fusion's adapts it).
   void set_wait_ns(TimeNs wait_ns) {
     if (wait_ns <= 0) throw std::invalid_argument("StampJoiner::set_wait_ns: the wait must be > 0");

@@ -38,6 +38,10 @@ class StepInputs {
   void OdometryPublishedThrough(TimeNs stamp, uint64_t samples, std::vector<StepInput>* ready);
   // REALTIME: the instants whose image wait ran out.
   void Poll(TimeNs now, std::vector<StepInput>* ready);
+  // REALTIME: when Poll next has an instant to release (the earliest image wait's end), so that
+  // the caller sleeps until then; none in LOCKSTEP or while no instant waits. An Add may bring it
+  // forward.
+  std::optional<TimeNs> NextPoll() const { return joiner_.NextDeadline(); }
   // Hypotheses and images at or before `stamp` are dropped (counted in replayed_inputs): a tracker
   // restored from a checkpoint of that instant receives them again from the writers' history.
   void SkipThrough(TimeNs stamp) { skip_through_ = stamp; }

@@ -66,6 +66,26 @@ TEST(StampJoinerTest, RealtimeWaitRunsOutFromTheFirstPart) {
   EXPECT_EQ(ready[1].first_part_ns, 1050);
 }
 
+TEST(StampJoinerTest, NextDeadlineIsTheEarliestFirstPartPlusTheWait) {
+  Joiner j(Options(config::REALTIME));
+  Joiner::Ready ready;
+  EXPECT_FALSE(j.NextDeadline());
+  j.Expect(5, {true, true, true}, &ready);  // announced, no part yet: no wait runs
+  EXPECT_FALSE(j.NextDeadline());
+  j.Add(0, 20, 0, 1050, &ready);
+  EXPECT_EQ(j.NextDeadline(), 1150);
+  j.Add(1, 10, 0, 1000, &ready);  // an older instant's first part, arrived earlier
+  EXPECT_EQ(j.NextDeadline(), 1100);
+  j.Poll(1100, &ready);
+  ASSERT_EQ(ready.size(), 2u);  // 10, and the announced 5 before it
+  EXPECT_EQ(j.NextDeadline(), 1150);
+  j.Poll(1150, &ready);
+  EXPECT_FALSE(j.NextDeadline());
+  Joiner lockstep(Options(config::LOCKSTEP));
+  lockstep.Add(0, 10, 0, 1000, &ready);
+  EXPECT_FALSE(lockstep.NextDeadline());
+}
+
 TEST(StampJoinerTest, LockstepWaitsForEveryPartHoweverLong) {
   Joiner j(Options(config::LOCKSTEP));
   Joiner::Ready ready;

@@ -4,6 +4,7 @@
 // each decision once (rt/asparagus/harvest_targets).
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
 #include <cstring>
 #include <limits>
@@ -30,6 +31,8 @@ namespace asparagus::tracker {
 namespace {
 
 constexpr const char* kComponent = "tracker_node";
+// How often the main loop looks at the shutdown flag when nothing else is due.
+constexpr TimeNs kShutdownCheck = 20'000'000;
 
 std::optional<GroundImage> FromMsg(const sensor_msgs::msg::Image& m, const GroundGrid& region) {
   if (m.encoding() != "mono8" || m.width() != static_cast<uint32_t>(region.width_px) ||
@@ -106,6 +109,13 @@ int Run(const std::string& config_path) {
   std::mutex mutex;  // everything below
   Tracker tracker(options);
   StepInputs inputs(config);
+  // The main loop sleeps until its next deadline (issue 36: a 1 ms poll cost ~1.5 ms CPU per
+  // lockstep step); a callback whose instant brings the image wait's end forward wakes it.
+  std::condition_variable poll_due;
+  TimeNs sleeping_until = std::numeric_limits<TimeNs>::max();
+  auto wake_if_sooner = [&] {
+    if (const std::optional<TimeNs> due = inputs.NextPoll(); due && *due < sleeping_until) poll_due.notify_one();
+  };
   Counters counters;
   uint64_t bad_images = 0;
   // The hypotheses' DDS transfer (source stamp to reception; issue 36's budget), the step, and
@@ -222,6 +232,7 @@ int Run(const std::string& config_path) {
     std::vector<StepInput> ready;
     inputs.AddImage(stamp, std::move(*image), MonotonicNow(), &ready);
     step_all(std::move(ready));
+    wake_if_sooner();
   });
   dds::Reader<topics::HypothesesForTracker> hypotheses_reader(participant, [&](const auto& msg, const auto& info) {
     const TimeNs stamp = FromMsgTime(msg.header().stamp());
@@ -232,6 +243,7 @@ int Run(const std::string& config_path) {
     inputs.AddHypotheses(stamp, std::move(hypotheses.hypotheses), hypotheses.ground_image_published, MonotonicNow(),
                          &ready);
     step_all(std::move(ready));
+    wake_if_sooner();
   });
   dds::Reader<topics::OdometryForTracker> odometry_reader(participant, [&](const auto& msg, const auto& info) {
     std::lock_guard<std::mutex> lock(mutex);
@@ -267,8 +279,14 @@ int Run(const std::string& config_path) {
   TimeNs next_diagnostics = MonotonicNow();
   TimeNs last_step_seen = MonotonicNow();
   uint64_t steps_seen = 0, failures_logged = 0;
-  while (!WaitForShutdown(std::chrono::milliseconds(1))) {
-    std::lock_guard<std::mutex> lock(mutex);
+  std::unique_lock<std::mutex> lock(mutex);
+  while (!WaitForShutdown(std::chrono::nanoseconds(0))) {
+    // Until the image wait's end, the diagnostics, or the shutdown flag's next look (a signal
+    // cannot notify a condition variable), whichever comes first.
+    sleeping_until = std::min(next_diagnostics, MonotonicNow() + kShutdownCheck);
+    if (const std::optional<TimeNs> due = inputs.NextPoll()) sleeping_until = std::min(sleeping_until, *due);
+    poll_due.wait_for(lock, std::chrono::nanoseconds(std::max<TimeNs>(0, sleeping_until - MonotonicNow())));
+    sleeping_until = std::numeric_limits<TimeNs>::max();
     const TimeNs now = MonotonicNow();
     std::vector<StepInput> ready;
     inputs.Poll(now, &ready);

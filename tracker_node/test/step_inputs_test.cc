@@ -34,6 +34,7 @@ TEST(StepInputsTest, HypothesesWithoutAnImageGoAtOnceWithOneTheyWaitForIt) {
   ASSERT_EQ(ready.size(), 1u);
   EXPECT_FALSE(ready[0].ground);
   in.AddHypotheses(20, One(), true, 0, &ready);
+  EXPECT_FALSE(in.NextPoll()) << "lockstep: nothing to poll for";
   in.Poll(1'000'000'000, &ready);
   EXPECT_EQ(ready.size(), 1u) << "lockstep waits for the image";
   in.AddImage(20, Image(), 0, &ready);
@@ -49,12 +50,15 @@ TEST(StepInputsTest, RealtimeStepsWithoutTheImageOnceItsWaitRanOut) {
   in.AddHypotheses(10, One(), true, 1, &ready);
   ASSERT_EQ(ready.size(), 1u);
   EXPECT_TRUE(ready[0].ground);
+  EXPECT_FALSE(in.NextPoll());
   in.AddHypotheses(20, One(), true, 100, &ready);
+  EXPECT_EQ(in.NextPoll(), 100 + 5'000'000);
   in.Poll(100 + 4'999'999, &ready);
   EXPECT_EQ(ready.size(), 1u);
   in.Poll(100 + 5'000'000, &ready);
   ASSERT_EQ(ready.size(), 2u);
   EXPECT_FALSE(ready[1].ground);
+  EXPECT_FALSE(in.NextPoll());
   in.AddHypotheses(20, One(), true, 0, &ready);
   EXPECT_EQ(in.late_hypotheses(), 1u);
   in.AddImage(20, Image(), 0, &ready);
