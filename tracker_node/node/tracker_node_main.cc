@@ -11,6 +11,8 @@
 #include <map>
 #include <mutex>
 
+#include <opencv2/core/utility.hpp>
+
 #include "common/config.h"
 #include "common/contract_msgs.h"
 #include "common/dds.h"
@@ -105,6 +107,10 @@ int Run(const std::string& config_path) {
   }
   dds::LoadProfiles(config.dds(), config_path);
   const GroundGrid region = ToGroundGrid(rig.ground_region());
+  // OpenCV's own threads off: the flow's LK and filters split over TBB workers cost ~1 ms CPU per
+  // step in thread hand-over and spinning (issue 36, perf on lockstep lab 1) for a step that
+  // fusion and the cameras already share the cores with. Results are the same either way.
+  cv::setNumThreads(0);
 
   std::mutex mutex;  // everything below
   Tracker tracker(options);
