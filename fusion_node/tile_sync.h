@@ -49,6 +49,10 @@ class TileSynchroniser {
   // Returns, oldest first, the instants whose wait has run out by `now_ns` (degraded), and those
   // older than them.
   std::vector<Instant> Poll(TimeNs now_ns);
+  // REALTIME: when Poll next has an instant to give (the earliest wait's end, at the wait as it
+  // is now), so that the caller sleeps until then; none in LOCKSTEP or while no instant waits. An
+  // Add may bring it forward.
+  std::optional<TimeNs> NextPoll() const { return joiner_.NextDeadline(); }
   // The trigger source's announcement of instant `stamp_ns`: the cameras that deliver a tile of
   // it; the others are not waited for. Unknown camera ids are ignored.
   std::vector<Instant> Expect(TimeNs stamp_ns, const std::vector<std::string>& camera_ids);

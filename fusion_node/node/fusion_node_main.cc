@@ -1,9 +1,13 @@
 // fusion_node CONFIG: groups the cameras' tiles of each trigger instant (rt/asparagus/ground_tiles),
 // finds spear hypotheses with the fusion library and publishes them (rt/asparagus/hypotheses), with
 // the fused ground image (rt/asparagus/ground_image) and diagnostics (rt/diagnostics).
+#include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <mutex>
 
 #include "common/config.h"
@@ -27,6 +31,8 @@ namespace asparagus::fusion {
 namespace {
 
 constexpr const char* kComponent = "fusion_node";
+// How often the main loop looks at the shutdown flag when nothing else is due.
+constexpr TimeNs kShutdownCheck = 20'000'000;
 
 // The contract of an instant's result: its hypotheses as the tracker takes them.
 HypothesisArray ToContract(const FusionResult& result, const Instant& instant, bool image_published) {
@@ -150,6 +156,10 @@ int Run(const std::string& config_path) {
 
   std::mutex mutex;  // the synchroniser, the finder and the figures below
   TileSynchroniser sync(sync_options);
+  // The main loop sleeps until its next deadline (issue 36: a 1 ms poll costs CPU at every
+  // wake-up); a tile whose instant brings the wait's end forward wakes it.
+  std::condition_variable poll_due;
+  TimeNs sleeping_until = std::numeric_limits<TimeNs>::max();
   HypothesisFinder finder(hypothesis_options, ToGroundGrid(rig.ground_region()));
   Figures figures;
   Throttle drop_log(kNsPerSecond);
@@ -205,6 +215,7 @@ int Run(const std::string& config_path) {
         figures.tile_transfer_ms.Add(ToSeconds(info.reception_timestamp.to_ns() - info.source_timestamp.to_ns()) *
                                      1e3);
         publish(sync.Add(std::move(tile), MonotonicNow()));
+        if (const std::optional<TimeNs> due = sync.NextPoll(); due && *due < sleeping_until) poll_due.notify_one();
       },
       tiles_profile);
   dds::Reader<topics::Triggers> triggers(participant, [&](const auto& msg, const auto&) {
@@ -241,9 +252,14 @@ int Run(const std::string& config_path) {
           sync_options.region.width_px, "x", sync_options.region.height_px, " px");
   const TimeNs diagnostics_period = FromSeconds(1 / config.diagnostics_rate_hz());
   TimeNs next_diagnostics = MonotonicNow();
-  // Instants whose wait ran out are fused from here; a millisecond keeps the wait's resolution.
-  while (!WaitForShutdown(std::chrono::milliseconds(1))) {
-    std::lock_guard<std::mutex> lock(mutex);
+  // Instants whose wait ran out are fused from here, woken at the wait's end, for the
+  // diagnostics, or to look at the shutdown flag (a signal cannot notify a condition variable).
+  std::unique_lock<std::mutex> lock(mutex);
+  while (!WaitForShutdown(std::chrono::nanoseconds(0))) {
+    sleeping_until = std::min(next_diagnostics, MonotonicNow() + kShutdownCheck);
+    if (const std::optional<TimeNs> due = sync.NextPoll()) sleeping_until = std::min(sleeping_until, *due);
+    poll_due.wait_for(lock, std::chrono::nanoseconds(std::max<TimeNs>(0, sleeping_until - MonotonicNow())));
+    sleeping_until = std::numeric_limits<TimeNs>::max();
     publish(sync.Poll(MonotonicNow()));
     const TimeNs now = MonotonicNow();
     if (now < next_diagnostics) continue;

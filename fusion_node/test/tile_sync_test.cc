@@ -88,12 +88,14 @@ TEST_F(TileSyncTest, MissingCameraIsFusedDegradedAfterTheWait) {
   TileSynchroniser sync(options_);
   sync.Add(Tile("cam0", 100), 50 * kMs);
   sync.Add(Tile("cam2", 100), 51 * kMs);
+  EXPECT_EQ(sync.NextPoll(), 60 * kMs);
   EXPECT_TRUE(sync.Poll(59 * kMs).empty());
   const auto ready = sync.Poll(60 * kMs);  // first arrival + 10 ms
   ASSERT_EQ(ready.size(), 1u);
   EXPECT_EQ(ready[0].missing_cameras, std::vector<std::string>{"cam1"});
   EXPECT_EQ(ready[0].tiles.size(), 2u);
   EXPECT_EQ(sync.counters().instants_degraded, 1u);
+  EXPECT_FALSE(sync.NextPoll());
   // Its straggler is late.
   EXPECT_TRUE(sync.Add(Tile("cam1", 100), 61 * kMs).empty());
   EXPECT_EQ(sync.counters().late, 1u);
@@ -237,6 +239,7 @@ TEST_F(TileSyncTest, TheWaitFollowsTheTilesArrivalSpreadWithinItsBounds) {
   // cam2's tile is lost: the instant goes on 4 ms after cam0's tile.
   sync.Add(Tile("cam0", stamp), now);
   sync.Add(Tile("cam1", stamp), now + 1 * kMs);
+  EXPECT_EQ(sync.NextPoll(), now + 4 * kMs);  // at the adapted wait
   EXPECT_TRUE(sync.Poll(now + 4 * kMs - 1).empty());
   ASSERT_EQ(sync.Poll(now + 4 * kMs).size(), 1u);
   now += 100 * kMs, ++stamp;

@@ -2,6 +2,7 @@
 // ego-motion from the fused ground image (rt/asparagus/ground_image) and the vehicle's odometry
 // (rt/asparagus/odometry) when it is published; publishes the tracks (rt/asparagus/tracks) and
 // each decision once (rt/asparagus/harvest_targets).
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
