@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
+#include <signal.h>
+
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -10,6 +12,7 @@
 #include "camera_node/capture/dataset_replay.h"
 #include "sim/gige/camera_server.h"
 #include "sim/gige/test/gige_test_util.h"
+#include "tests/support/test_support.h"
 
 namespace asparagus::camera {
 namespace {
@@ -192,6 +195,50 @@ TEST(AravisCapture, StoppedCameraIsReportedAndReconnectedWhenItComesBack) {
   ASSERT_EQ(again.size(), 5u);
   EXPECT_GE(capture.Status().frames, before + 5);
   EXPECT_EQ(Fnv1a(again.back().raw), Fnv1a(*frames->Frame(0, TriggerOf(again.back().trigger_stamp_ns, 4))));
+}
+
+// A client killed mid-stream (a camera node's kill -9) leaves the acquisition running: its successor
+// takes the camera once the heartbeat times out and gets the frames. Without stopping the dead
+// client's acquisition first, Aravis' fake camera went on sending to the dead stream whenever the
+// heartbeat timeout and the take-over came in one packet.
+TEST(AravisCapture, TheSuccessorOfAClientKilledMidStreamGetsTheFrames) {
+  auto frames = RandomFrames(1, 4, 160, 120, CV_8UC1, kPeriod, kFirstStamp);
+  CameraServer server({{"KILLED", "127.0.0.7", 160, 120, config::MONO8}}, frames, {50.0, true});
+  asparagus::testing::TempDir dir;
+  const std::string log = dir.path() + "/client.log";
+  {
+    asparagus::testing::ChildProcess client({STREAM_CLIENT, "127.0.0.7"}, log);
+    ASSERT_TRUE(asparagus::testing::WaitUntil(
+        [&] {
+          std::ifstream in(log);
+          for (std::string line; std::getline(in, line);) {
+            if (line == "streaming") return true;
+          }
+          return false;
+        },
+        std::chrono::seconds(20), std::chrono::milliseconds(20)))
+        << "the client never streamed";
+    ASSERT_EQ(::kill(client.pid(), SIGKILL), 0);
+    int status = 0;
+    ASSERT_TRUE(asparagus::testing::WaitUntil([&] { return !client.Running(&status); }, std::chrono::seconds(5),
+                                              std::chrono::milliseconds(10)));
+    ASSERT_TRUE(WIFSIGNALED(status));
+  }
+  // A restarted node's start-up, not a synchronisation: its take-over write then retries across the
+  // camera's heartbeat timeout (3 s after the dead client's last heartbeat), as a camera_node
+  // restarted by the supervisor did.
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  const uint64_t sent_before = server.Stats(0).frames_sent;
+  // As in lockstep (sim_serve --print-rig): no stall recovery, whose reopening would hide the fault.
+  AravisCaptureOptions lockstep = FastFaults();
+  lockstep.stall_timeout_ns = 3600 * kNsPerSecond;
+  AravisCapture capture(AravisCamera("", "127.0.0.7", 160, 120, config::MONO8), lockstep);
+  const std::vector<Frame> got = Take(capture, 5, 20.0);
+  ASSERT_EQ(got.size(), 5u) << capture.Status().last_error;
+  EXPECT_GT(server.Stats(0).frames_sent, sent_before);
+  for (const Frame& f : got) {
+    EXPECT_EQ(Fnv1a(f.raw), Fnv1a(*frames->Frame(0, TriggerOf(f.trigger_stamp_ns, 4))));
+  }
 }
 
 TEST(AravisCapture, SettingTheCameraRefusesIsFatalAndNamed) {
