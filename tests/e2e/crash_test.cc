@@ -1,7 +1,8 @@
-// Crash survival of the tracker and fusion (issue 34 item 2): the lockstep main job, once as it is
-// and once with tracker_node, then fusion_node, killed (SIGKILL) at a random instant; the
-// supervisor restarts it, it goes on where it stopped with the instants it had not finished (the
-// writers' history), and the run ends with the same harvest targets, none lost, none twice.
+// Crash survival of the tracker, fusion and a camera node (issue 34 item 2): the lockstep main job,
+// once as it is and once with tracker_node, fusion_node, then a camera_node killed (SIGKILL) at a
+// random instant; the supervisor restarts it, it goes on where it stopped with the instants it had
+// not finished (the writers' history), and the run ends with the same harvest targets, none lost,
+// none twice.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/stat.h>
@@ -109,10 +110,11 @@ JobRun Finish(asparagus::testing::ChildProcess& job, const std::string& out, con
   return r;
 }
 
-// The node a test kills: its executable, state file (under OUT/state) and how many instants that
-// file says it has finished, and the log line of its restart.
+// The node a test kills: its executable, its name in the supervisor and in OUT/config and OUT/logs,
+// a state file (under OUT/state) and how many instants that file says are finished (the moment to
+// kill), and the log line of its restart.
 struct Victim {
-  std::string binary, state_file;
+  std::string binary, process, file_name, state_file;
   std::function<int64_t(const std::string& path)> finished;
   std::string restart_line;  // a regular expression
 };
@@ -156,12 +158,12 @@ void CrashTest::KillOnceAndCompare(const Victim& victim) {
   std::mt19937_64 random(seed);
   const int64_t kill_after = std::uniform_int_distribution<int64_t>(5, instants - 10)(random);
   const int delay_ms = std::uniform_int_distribution<int>(0, 40)(random);
-  std::printf("ASPARAGUS_CRASH_SEED=%llu: %s killed %d ms after it finished instant %lld of %lld\n",
-              static_cast<unsigned long long>(seed), victim.binary.c_str(), delay_ms,
+  std::printf("ASPARAGUS_CRASH_SEED=%llu: %s killed %d ms after %s recorded instant %lld of %lld\n",
+              static_cast<unsigned long long>(seed), victim.process.c_str(), delay_ms, victim.state_file.c_str(),
               static_cast<long long>(kill_after), static_cast<long long>(instants));
   std::fflush(stdout);
 
-  const std::string out = dir_->path() + "/killed-" + victim.binary;
+  const std::string out = dir_->path() + "/killed-" + victim.file_name;
   const std::string log = out + ".log";
   asparagus::testing::ChildProcess job(MainJob(out), log);
   const std::string state = out + "/state/" + victim.state_file;
@@ -177,26 +179,26 @@ void CrashTest::KillOnceAndCompare(const Victim& victim) {
         return finished >= kill_after;
       },
       std::chrono::seconds(600), std::chrono::milliseconds(2)))
-      << victim.binary << " never finished instant " << kill_after << "\n" << Slurp(log);
+      << victim.process << " never finished instant " << kill_after << "\n" << Slurp(log);
   // Part of the chosen moment (anywhere in the node's cycle), not a synchronisation.
   std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
-  const pid_t pid = NodePid(victim.binary, out + "/config/" + victim.binary + ".pbtxt");
+  const pid_t pid = NodePid(victim.binary, out + "/config/" + victim.file_name + ".pbtxt");
   ASSERT_GT(pid, 0);
   ASSERT_EQ(::kill(pid, SIGKILL), 0);
-  const JobRun killed = Finish(job, out, log, victim.binary);
+  const JobRun killed = Finish(job, out, log, victim.file_name);
   ASSERT_TRUE(WIFEXITED(killed.status) && WEXITSTATUS(killed.status) == 0) << killed.log;
-  const std::string context = killed.log + "\n--- " + victim.binary + ".log\n" + killed.node_log +
+  const std::string context = killed.log + "\n--- " + victim.file_name + ".log\n" + killed.node_log +
                               "\n--- sim_serve.log\n" + killed.trigger_log;
   // What the restart did: its log line and the node's figures in the summary.
   std::smatch m;
   if (std::regex_search(killed.node_log, m, std::regex("[^\n]*(" + victim.restart_line + "|starting)[^\n]*"))) {
     std::printf("%s\n", m.str().c_str());
   }
-  if (std::regex_search(killed.log, m, std::regex("\n  " + victim.binary + " \\[[^\n]*"))) {
+  if (std::regex_search(killed.log, m, std::regex("\n  " + victim.process + " \\[[^\n]*"))) {
     std::printf("%s\n", m.str().c_str());
   }
 
-  EXPECT_NE(killed.log.find(victim.binary + ": restarted 1 time(s)"), std::string::npos) << context;
+  EXPECT_NE(killed.log.find(victim.process + ": restarted 1 time(s)"), std::string::npos) << context;
   EXPECT_TRUE(std::regex_search(killed.node_log, std::regex(victim.restart_line))) << context;
   EXPECT_NE(killed.evaluation.find("\"lockstep_stalls\": 0"), std::string::npos) << killed.evaluation;
   const std::vector<std::string> ids = TargetIds(killed.targets);
@@ -209,7 +211,8 @@ void CrashTest::KillOnceAndCompare(const Victim& victim) {
 
 // The tracker goes on from its checkpoint with the instants it had not finished (the writers' history).
 TEST_F(CrashTest, TrackerKilledAtARandomInstantLosesAndRepeatsNoTarget) {
-  KillOnceAndCompare({"tracker_node", "tracker.checkpoint", &TrackerHandled, "restored the checkpoint"});
+  KillOnceAndCompare(
+      {"tracker_node", "tracker_node", "tracker_node", "tracker.checkpoint", &TrackerHandled, "restored the checkpoint"});
 }
 
 // Fusion skips the instants its state file says it published and fuses the one it had not finished
@@ -217,9 +220,22 @@ TEST_F(CrashTest, TrackerKilledAtARandomInstantLosesAndRepeatsNoTarget) {
 TEST_F(CrashTest, FusionKilledAtARandomInstantLosesAndRepeatsNoInstant) {
   const std::vector<std::string> cameras = Cameras(dir_->path() + "/plain/config/rig.pbtxt");
   ASSERT_FALSE(cameras.empty());
-  KillOnceAndCompare({"fusion_node", "fusion.state",
+  KillOnceAndCompare({"fusion_node", "fusion_node", "fusion_node", "fusion.state",
                       [cameras](const std::string& path) { return FusionPublished(path, cameras); },
                       "resumed from the state file"});
+}
+
+// A camera node has no state: its successor takes the camera over once the dead client's heartbeat
+// times out and gets the newest released trigger (the one it may not have finished); the camera's
+// calibration comes again from the calibration topic's history. Killed at an instant fusion has
+// published (its state file is the clock).
+TEST_F(CrashTest, CameraKilledAtARandomInstantLosesNoTile) {
+  const std::vector<std::string> cameras = Cameras(dir_->path() + "/plain/config/rig.pbtxt");
+  ASSERT_GE(cameras.size(), 2u);
+  const std::string id = cameras[1];
+  KillOnceAndCompare({"camera_node", "camera_node/" + id, "camera_node-" + id, "fusion.state",
+                      [cameras](const std::string& path) { return FusionPublished(path, cameras); },
+                      "streaming[\\s\\S]*started[\\s\\S]*streaming"});
 }
 
 }  // namespace
