@@ -1,6 +1,6 @@
-// Crash survival of the tracker, fusion and a camera node (issue 34 item 2): the lockstep main job,
-// once as it is and once with tracker_node, fusion_node, then a camera_node killed (SIGKILL) at a
-// random instant; the supervisor restarts it, it goes on where it stopped with the instants it had
+// Crash survival of every node (issue 34 item 2): the lockstep main job, once as it is and once
+// with tracker_node, fusion_node, a camera_node, then calib_node killed (SIGKILL) at a random
+// instant; the supervisor restarts it, it goes on where it stopped with the instants it had
 // not finished (the writers' history), and the run ends with the same harvest targets, none lost,
 // none twice.
 #include <gtest/gtest.h>
@@ -236,6 +236,15 @@ TEST_F(CrashTest, CameraKilledAtARandomInstantLosesNoTile) {
   KillOnceAndCompare({"camera_node", "camera_node/" + id, "camera_node-" + id, "fusion.state",
                       [cameras](const std::string& path) { return FusionPublished(path, cameras); },
                       "streaming[\\s\\S]*started[\\s\\S]*streaming"});
+}
+
+// calib_node goes on from its state file (the calibration it published) and takes the camera
+// nodes' features again from their writers' history.
+TEST_F(CrashTest, CalibKilledAtARandomInstantChangesNoTarget) {
+  const std::vector<std::string> cameras = Cameras(dir_->path() + "/plain/config/rig.pbtxt");
+  KillOnceAndCompare({"calib_node", "calib_node", "calib_node", "fusion.state",
+                      [cameras](const std::string& path) { return FusionPublished(path, cameras); },
+                      "started: [\\s\\S]*started: "});
 }
 
 }  // namespace
