@@ -161,12 +161,28 @@ class Reader : private fdds::DataReaderListener {
 
  private:
   void on_data_available(fdds::DataReader* reader) override {
-    Sample sample;
+    // The sample is kept from one call to the next: its sequences keep their capacity, so a large
+    // sample (a 1.2 MB tile) is not allocated, zero-filled and paged in again at every take (issue
+    // 36: 11% of fusion_node's CPU). A call while another runs (a second receive thread, or a
+    // write in the callback that loops back to this reader) takes into a sample of its own.
+    if (taking_.exchange(true)) {
+      Sample own;
+      TakeAll(reader, &own);
+      return;
+    }
+    struct Release {
+      std::atomic<bool>& flag;
+      ~Release() { flag.store(false); }
+    } release{taking_};
+    TakeAll(reader, &sample_);
+  }
+
+  void TakeAll(fdds::DataReader* reader, Sample* sample) {
     fdds::SampleInfo info;
-    while (reader->take_next_sample(&sample, &info) == ReturnCode_t::RETCODE_OK) {
+    while (reader->take_next_sample(sample, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
       try {
-        on_sample_(sample, info);
+        on_sample_(*sample, info);
       } catch (const std::exception& e) {
         failures_.fetch_add(1);
         uint64_t held = 0;
@@ -180,6 +196,8 @@ class Reader : private fdds::DataReaderListener {
   Participant& participant_;
   Callback on_sample_;
   fdds::DataReader* reader_ = nullptr;
+  Sample sample_;                    // taken into while `taking_`
+  std::atomic<bool> taking_{false};
   std::atomic<uint64_t> failures_{0};
   Throttle throttle_{kNsPerSecond};
 };

@@ -1,5 +1,6 @@
 #include "common/node_main.h"
 
+#include <malloc.h>
 #include <sys/mman.h>
 #include <sys/resource.h>
 
@@ -65,6 +66,17 @@ int RunMain(const char* program, const std::function<int()>& body) {
   }
 }
 
+void KeepFreedMemory() {
+  // A node frees and allocates megabytes every instant (tiles, images, checkpoints). glibc gave
+  // them back to the kernel (trim; mmap above a threshold that moves with what was freed) and the
+  // next instant faulted them in again page by page: 29% of fusion_node's CPU (issue 36, perf on
+  // lockstep lab 1), and the tracker's checkpoint paid it whenever no freed sample had moved the
+  // threshold up. Fixed thresholds: never trim, mmap only from 32 MB (glibc's largest), as
+  // real-time Linux guides advise. What stays mapped is the peak of a few instants' buffers.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, -1);
+}
+
 void LockMemory() {
   // A page fault on the frame path costs more than a frame period; lock what is mapped and what
   // will be.
@@ -95,6 +107,7 @@ int RunNodeMain(int argc, char** argv, const char* program, int (*run)(const std
       std::fprintf(stderr, "usage: %s [--lock-memory] CONFIG.pbtxt\n", program);
       return kConfigErrorExitCode;
     }
+    KeepFreedMemory();
     if (lock_memory) LockMemory();
     return run(args[0]);
   });

@@ -13,9 +13,13 @@ namespace asparagus {
 int RunMain(const char* program, const std::function<int()>& body);
 
 // The main of a node executable `program [--lock-memory] CONFIG.pbtxt`: RunMain around run(config
-// path), with a usage message (exit code 2) for wrong arguments. --lock-memory locks the
-// process's pages (LockMemory) before it runs.
+// path), with a usage message (exit code 2) for wrong arguments. KeepFreedMemory first; --lock-memory
+// locks the process's pages (LockMemory) before it runs.
 int RunNodeMain(int argc, char** argv, const char* program, int (*run)(const std::string& config_path));
+
+// glibc's malloc keeps what is freed (no trim, no mmap below 32 MB), so the buffers a node frees
+// and allocates every instant are not faulted in again each time. RunNodeMain calls it first.
+void KeepFreedMemory();
 
 // mlockall of every page mapped now and later; throws, naming RLIMIT_MEMLOCK, when refused.
 void LockMemory();
