@@ -1,6 +1,8 @@
 // fusion_node CONFIG: groups the cameras' tiles of each trigger instant (rt/asparagus/ground_tiles),
 // finds spear hypotheses with the fusion library and publishes them (rt/asparagus/hypotheses), with
 // the fused ground image (rt/asparagus/ground_image) and diagnostics (rt/diagnostics).
+#include <opencv2/core/utility.hpp>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -47,8 +49,11 @@ HypothesisArray ToContract(const FusionResult& result, const Instant& instant, b
   return a;
 }
 
-sensor_msgs::msg::Image ToImage(const cv::Mat& image, TimeNs stamp) {
-  sensor_msgs::msg::Image m;
+// Through a message kept from one instant to the next: its pixels keep their capacity (no 0.8 MB
+// allocation and zero-fill per image).
+void WriteImage(const cv::Mat& image, TimeNs stamp, dds::Writer<topics::GroundImage>& writer,
+                sensor_msgs::msg::Image* kept) {
+  sensor_msgs::msg::Image& m = *kept;
   m.header().stamp(ToMsgTime(stamp));
   m.header().frame_id("rig");
   m.height(static_cast<uint32_t>(image.rows));
@@ -58,7 +63,7 @@ sensor_msgs::msg::Image ToImage(const cv::Mat& image, TimeNs stamp) {
   m.step(static_cast<uint32_t>(image.cols));
   m.data().resize(image.total());
   for (int r = 0; r < image.rows; ++r) std::memcpy(m.data().data() + r * image.cols, image.ptr(r), image.cols);
-  return m;
+  writer.Write(m);
 }
 
 // What the node reports in its diagnostics besides the synchroniser's counters.
@@ -146,6 +151,10 @@ void PublishDiagnostics(const TileSynchroniser& sync, Figures& f, dds::Diagnosti
 }
 
 int Run(const std::string& config_path) {
+  // OpenCV's own threads off (as tracker_node): a TBB worker beside the fusing thread cost ~5% of
+  // the process in hand-over and spinning, for resizes of a few hundred microseconds (issue 36, perf
+  // on lockstep lab 1). Results are the same either way.
+  cv::setNumThreads(0);
   const auto config = LoadConfig<config::FusionNodeConfig>(config_path);
   const config::Rig rig = LoadRig(ResolveConfigPath(config_path, config.rig_file()));
   dds::LoadProfiles(config.dds(), config_path);
@@ -179,6 +188,7 @@ int Run(const std::string& config_path) {
   auto save_state = [&] { SaveState(config, sync_options.camera_ids, progress, image_schedule, &state, &state_log); };
 
   // Under `mutex`: fuses the ready instants and publishes them.
+  sensor_msgs::msg::Image image_msg;  // under `mutex`
   auto publish = [&](std::vector<Instant> ready) {
     for (const Instant& instant : ready) {
       const TimeNs t0 = MonotonicNow();
@@ -186,7 +196,7 @@ int Run(const std::string& config_path) {
       // The image first: the tracker steps on the hypotheses, waiting for their instant's image when
       // they say it was sent.
       const bool send_image = image_schedule.Take(instant.stamp_ns, !result.fused_image.empty());
-      if (send_image) image_writer.Write(ToImage(result.fused_image, instant.stamp_ns));
+      if (send_image) WriteImage(result.fused_image, instant.stamp_ns, image_writer, &image_msg);
       hypotheses_writer.Write(ToMsg(ToContract(result, instant, send_image)));
       progress.stamp_ns = instant.stamp_ns;
       ++progress.outputs;
