@@ -171,7 +171,7 @@ fi
 dataset=$(cd "$dataset" && pwd)
 
 rm -rf "$out"
-mkdir -p "$out/logs"
+mkdir -p "$out/logs" "$out/state"
 out=$(cd "$out" && pwd)
 
 # --- Addresses and namespaces (names carry this script's pid: concurrent runs never collide) ---
@@ -343,7 +343,11 @@ node_config() {  # node_config NODE HOST_DIR [camera id]: writes HOST_DIR/NODE[-
   [ "$pace" = realtime ] || echo "pacing: LOCKSTEP" >> "$dst"
   case "$1" in
     tracker_node)
-      echo "odometry_node: \"sim_odometry\"" >> "$dst" ;;
+      echo "odometry_node: \"sim_odometry\"" >> "$dst"
+      # A restarted node goes on from its state, as in run_system.sh (deploy/README.md, "Crash survival").
+      echo "checkpoint_file: \"$out/state/tracker.checkpoint\"" >> "$dst" ;;
+    fusion_node)
+      printf 'state_file: "%s"\nstate_max_age_s: 3600\n' "$out/state/fusion.state" >> "$dst" ;;
     camera_node)
       sed -i -e "s|^camera_id: .*|camera_id: \"$3\"|" \
         -e "s|^classifier_file: .*|classifier_file: \"$top/camera_node/models/learned_field.pbtxt\"|" \
