@@ -65,7 +65,7 @@ for node in camera_node fusion_node tracker_node calib_node; do
 done
 # No command is forgotten: every executable built is listed above, or is a test, a benchmark or a
 # test's helper process.
-helpers="interop_publisher ros2_listen"
+helpers="interop_publisher ros2_listen camera_stream_client"
 for path in "$bin"/*; do
   name=$(basename "$path")
   [ -x "$path" ] && [ -f "$path" ] || continue
