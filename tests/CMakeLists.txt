@@ -121,12 +121,13 @@ target_compile_definitions(asparagus_multihost_script PRIVATE ASPARAGUS_SOURCE_D
 asparagus_headers(asparagus_multihost_script PUBLIC multihost/script_run.h)
 asparagus_warnings(asparagus_multihost_script)
 add_executable(multihost_test multihost/multihost_test.cc)
-target_link_libraries(multihost_test PRIVATE asparagus_multihost_script protobuf::libprotobuf GTest::gtest_main)
+target_link_libraries(multihost_test PRIVATE asparagus_multihost_script asparagus_fusion protobuf::libprotobuf
+  GTest::gtest_main)
 add_dependencies(multihost_test sim_render sim_serve sim_odometry camera_node fusion_node tracker_node monitor
   supervisor config_check recorder replay)
 asparagus_warnings(multihost_test)
 add_test(NAME multihost_test COMMAND multihost_test)
-set_tests_properties(multihost_test PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)
+set_tests_properties(multihost_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 
 # A recorded lockstep run's tiles replayed from another host into fusion and the tracker
 # (run_multihost.sh --record, --replay): the same hypotheses, tracks and targets.

@@ -3,21 +3,28 @@
 // one for the central computer, over UDP only, with multicast discovery and with a discovery
 // server. The runs are in lockstep pacing (deploy/README.md), so the transport alone differs: the
 // multi-host runs' harvest targets and evaluation.json must be the single-host run's, byte for
-// byte. The bed is rendered once (small: 640x480, 3 m of lab bed, 3 cameras). Needs root
-// (network namespaces).
+// byte, also with a camera computer's camera_node killed mid-run. The bed is rendered once (small:
+// 640x480, 3 m of lab bed, 3 cameras). Needs root (network namespaces).
 #include <gtest/gtest.h>
 #include <google/protobuf/struct.pb.h>
 #include <google/protobuf/util/json_util.h>
+#include <signal.h>
 #include <unistd.h>
 
+#include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <random>
 #include <string>
+#include <thread>
 #include <utility>
+#include <vector>
 
+#include "fusion_node/run_state.h"
 #include "tests/multihost/script_run.h"
 
 namespace {
@@ -127,6 +134,57 @@ TEST_F(MultiHostTest, HostsOverUdpWithMulticastDiscoveryGiveTheSingleHostTargets
 
 TEST_F(MultiHostTest, HostsWithADiscoveryServerGiveTheSingleHostTargets) {
   ExpectSameTargets(RunScript(Options() + " --discovery server", *dir_ / "server"));
+}
+
+// The pid of the process whose argv ends with `config` and whose program is `binary`, or -1.
+pid_t PidOf(const std::string& binary, const std::string& config) {
+  for (const auto& e : fs::directory_iterator("/proc")) {
+    const std::string name = e.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    const std::string cmdline = Slurp(e.path() / "cmdline");
+    const std::string tail = "/" + binary + '\0' + config + '\0';
+    if (cmdline.size() >= tail.size() && cmdline.compare(cmdline.size() - tail.size(), tail.size(), tail) == 0) {
+      return static_cast<pid_t>(std::stol(name));
+    }
+  }
+  return -1;
+}
+
+// Crash survival across hosts (issue 34 item 2): camera computer cam1's camera_node killed
+// (SIGKILL) once fusion has published a random number of instants. Its host's supervisor restarts
+// it, it takes the camera over from the dead client, and the run ends with the single host's
+// targets. ASPARAGUS_CRASH_SEED=N repeats a run.
+TEST_F(MultiHostTest, ACameraNodeKilledOnItsHostLosesNoTarget) {
+  const char* seed_env = std::getenv("ASPARAGUS_CRASH_SEED");
+  const uint64_t seed = seed_env ? std::stoull(seed_env) : std::random_device{}();
+  std::mt19937_64 random(seed);
+  const uint64_t kill_after = std::uniform_int_distribution<uint64_t>(5, 80)(random);
+  std::printf("ASPARAGUS_CRASH_SEED=%llu: camera_node of host cam1 killed once fusion published %llu instants\n",
+              static_cast<unsigned long long>(seed), static_cast<unsigned long long>(kill_after));
+  const fs::path out = *dir_ / "killed";
+  const std::string config = (out / "hosts/cam1/camera_node-cam1.pbtxt").string();
+  std::atomic<bool> run_over{false};
+  pid_t killed = -1;
+  std::thread killer([&] {
+    const std::vector<std::string> cameras = {"cam0", "cam1", "cam2"};
+    while (!run_over) {
+      std::string problem;
+      const auto state = asparagus::fusion::ParseRunState(Slurp(out / "state/fusion.state"), cameras, &problem);
+      if (state && state->outputs >= kill_after) {
+        killed = PidOf("camera_node", config);
+        if (killed > 0) ::kill(killed, SIGKILL);
+        return;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));  // polling a file, not a synchronisation
+    }
+  });
+  const ScriptRun run = RunScript(Options() + " --discovery multicast", out);
+  run_over = true;
+  killer.join();
+  ASSERT_GT(killed, 0) << "camera_node of cam1 was not found to kill\n" << Tail(run.output, 40);
+  ExpectSameTargets(run);
+  const std::string supervisor = Slurp(out / "logs/supervisor-cam1.log");
+  EXPECT_NE(supervisor.find("camera_node/cam1: restarted 1 time(s)"), std::string::npos) << supervisor;
 }
 
 }  // namespace
