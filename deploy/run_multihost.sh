@@ -571,6 +571,12 @@ wait "$done_pid"
 code=$?
 wait "$tail_pid"
 set -e
+# The other hosts' restarts (the central host's are in its summary above), as they were logged.
+restarts=$(for log in "$out"/logs/supervisor-*.log; do
+  host=$(basename "$log" .log); host=${host#supervisor-}
+  [ "$host" = "$central_name" ] || grep -h "restarting (restart" "$log" | sed "s|^info supervisor: |  host $host: |"
+done)
+[ -z "$restarts" ] || printf 'Restarts on the other hosts:\n%s\n' "$restarts"
 if [ "$code" -ne 0 ] || [ ! -f "$out/evaluation.json" ]; then
   echo "run_multihost: the run failed (exit code $code); logs in $out/logs" >&2
   exit 1

@@ -185,6 +185,9 @@ TEST_F(MultiHostTest, ACameraNodeKilledOnItsHostLosesNoTarget) {
   ExpectSameTargets(run);
   const std::string supervisor = Slurp(out / "logs/supervisor-cam1.log");
   EXPECT_NE(supervisor.find("camera_node/cam1: restarted 1 time(s)"), std::string::npos) << supervisor;
+  EXPECT_NE(run.output.find("Restarts on the other hosts:\n  host cam1: camera_node/cam1: restarting (restart 1)"),
+            std::string::npos)
+      << Tail(run.output, 20);
 }
 
 }  // namespace
