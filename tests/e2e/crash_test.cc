@@ -235,7 +235,7 @@ TEST_F(CrashTest, CameraKilledAtARandomInstantLosesNoTile) {
   const std::string id = cameras[1];
   KillOnceAndCompare({"camera_node", "camera_node/" + id, "camera_node-" + id, "fusion.state",
                       [cameras](const std::string& path) { return FusionPublished(path, cameras); },
-                      "streaming[\\s\\S]*started[\\s\\S]*streaming"});
+                      "started \\(3 cameras[\\s\\S]*started \\(3 cameras"});
 }
 
 // calib_node goes on from its state file (the calibration it published) and takes the camera
