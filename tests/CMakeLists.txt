@@ -7,8 +7,8 @@ asparagus_headers(asparagus_test_support PUBLIC support/test_support.h)
 asparagus_warnings(asparagus_test_support)
 
 add_executable(common_test common/clock_jump_test.cc common/command_line_test.cc common/config_test.cc
-  common/features_test.cc common/geometry_test.cc common/frame_decode_test.cc common/lockstep_test.cc
-  common/stamp_joiner_test.cc common/state_file_test.cc common/stats_test.cc common/worker_test.cc)
+  common/deadline_sleep_test.cc common/features_test.cc common/geometry_test.cc common/frame_decode_test.cc
+  common/lockstep_test.cc common/stamp_joiner_test.cc common/state_file_test.cc common/stats_test.cc common/worker_test.cc)
 target_link_libraries(common_test PRIVATE asparagus_common asparagus_features asparagus_frame asparagus_test_support
   GTest::gtest_main opencv_imgproc)
 target_compile_definitions(common_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -6,15 +6,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <condition_variable>
 #include <cstdio>
 #include <cstring>
-#include <limits>
 #include <mutex>
 
 #include "common/config.h"
 #include "common/contract_msgs.h"
 #include "common/dds.h"
+#include "common/deadline_sleep.h"
 #include "common/diagnostics.h"
 #include "common/log.h"
 #include "common/msg_conversions.h"
@@ -167,8 +166,7 @@ int Run(const std::string& config_path) {
   TileSynchroniser sync(sync_options);
   // The main loop sleeps until its next deadline (issue 36: a 1 ms poll costs CPU at every
   // wake-up); a tile whose instant brings the wait's end forward wakes it.
-  std::condition_variable poll_due;
-  TimeNs sleeping_until = std::numeric_limits<TimeNs>::max();
+  DeadlineSleep sleep;
   HypothesisFinder finder(hypothesis_options, ToGroundGrid(rig.ground_region()));
   Figures figures;
   Throttle drop_log(kNsPerSecond);
@@ -225,7 +223,7 @@ int Run(const std::string& config_path) {
         figures.tile_transfer_ms.Add(ToSeconds(info.reception_timestamp.to_ns() - info.source_timestamp.to_ns()) *
                                      1e3);
         publish(sync.Add(std::move(tile), MonotonicNow()));
-        if (const std::optional<TimeNs> due = sync.NextPoll(); due && *due < sleeping_until) poll_due.notify_one();
+        sleep.WakeIfSooner(sync.NextPoll());
       },
       tiles_profile);
   dds::Reader<topics::Triggers> triggers(participant, [&](const auto& msg, const auto&) {
@@ -263,13 +261,12 @@ int Run(const std::string& config_path) {
   const TimeNs diagnostics_period = FromSeconds(1 / config.diagnostics_rate_hz());
   TimeNs next_diagnostics = MonotonicNow();
   // Instants whose wait ran out are fused from here, woken at the wait's end, for the
-  // diagnostics, or to look at the shutdown flag (a signal cannot notify a condition variable).
+  // diagnostics, or to look at the shutdown flag (a signal cannot wake the sleep).
   std::unique_lock<std::mutex> lock(mutex);
   while (!WaitForShutdown(std::chrono::nanoseconds(0))) {
-    sleeping_until = std::min(next_diagnostics, MonotonicNow() + kShutdownCheck);
-    if (const std::optional<TimeNs> due = sync.NextPoll()) sleeping_until = std::min(sleeping_until, *due);
-    poll_due.wait_for(lock, std::chrono::nanoseconds(std::max<TimeNs>(0, sleeping_until - MonotonicNow())));
-    sleeping_until = std::numeric_limits<TimeNs>::max();
+    TimeNs until = std::min(next_diagnostics, MonotonicNow() + kShutdownCheck);
+    if (const std::optional<TimeNs> due = sync.NextPoll()) until = std::min(until, *due);
+    sleep.Until(lock, until);
     publish(sync.Poll(MonotonicNow()));
     const TimeNs now = MonotonicNow();
     if (now < next_diagnostics) continue;

@@ -5,10 +5,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <condition_variable>
 #include <cstdio>
 #include <cstring>
-#include <limits>
 #include <map>
 #include <mutex>
 
@@ -17,6 +15,7 @@
 #include "common/config.h"
 #include "common/contract_msgs.h"
 #include "common/dds.h"
+#include "common/deadline_sleep.h"
 #include "common/diagnostics.h"
 #include "common/log.h"
 #include "common/msg_conversions.h"
@@ -118,11 +117,7 @@ int Run(const std::string& config_path) {
   StepInputs inputs(config);
   // The main loop sleeps until its next deadline (issue 36: a 1 ms poll cost ~1.5 ms CPU per
   // lockstep step); a callback whose instant brings the image wait's end forward wakes it.
-  std::condition_variable poll_due;
-  TimeNs sleeping_until = std::numeric_limits<TimeNs>::max();
-  auto wake_if_sooner = [&] {
-    if (const std::optional<TimeNs> due = inputs.NextPoll(); due && *due < sleeping_until) poll_due.notify_one();
-  };
+  DeadlineSleep sleep;
   Counters counters;
   uint64_t bad_images = 0;
   // The hypotheses' DDS transfer (source stamp to reception; issue 36's budget), the step, and
@@ -239,7 +234,7 @@ int Run(const std::string& config_path) {
     std::vector<StepInput> ready;
     inputs.AddImage(stamp, std::move(*image), MonotonicNow(), &ready);
     step_all(std::move(ready));
-    wake_if_sooner();
+    sleep.WakeIfSooner(inputs.NextPoll());
   });
   dds::Reader<topics::HypothesesForTracker> hypotheses_reader(participant, [&](const auto& msg, const auto& info) {
     const TimeNs stamp = FromMsgTime(msg.header().stamp());
@@ -250,7 +245,7 @@ int Run(const std::string& config_path) {
     inputs.AddHypotheses(stamp, std::move(hypotheses.hypotheses), hypotheses.ground_image_published, MonotonicNow(),
                          &ready);
     step_all(std::move(ready));
-    wake_if_sooner();
+    sleep.WakeIfSooner(inputs.NextPoll());
   });
   dds::Reader<topics::OdometryForTracker> odometry_reader(participant, [&](const auto& msg, const auto& info) {
     std::lock_guard<std::mutex> lock(mutex);
@@ -289,11 +284,10 @@ int Run(const std::string& config_path) {
   std::unique_lock<std::mutex> lock(mutex);
   while (!WaitForShutdown(std::chrono::nanoseconds(0))) {
     // Until the image wait's end, the diagnostics, or the shutdown flag's next look (a signal
-    // cannot notify a condition variable), whichever comes first.
-    sleeping_until = std::min(next_diagnostics, MonotonicNow() + kShutdownCheck);
-    if (const std::optional<TimeNs> due = inputs.NextPoll()) sleeping_until = std::min(sleeping_until, *due);
-    poll_due.wait_for(lock, std::chrono::nanoseconds(std::max<TimeNs>(0, sleeping_until - MonotonicNow())));
-    sleeping_until = std::numeric_limits<TimeNs>::max();
+    // cannot wake the sleep), whichever comes first.
+    TimeNs until = std::min(next_diagnostics, MonotonicNow() + kShutdownCheck);
+    if (const std::optional<TimeNs> due = inputs.NextPoll()) until = std::min(until, *due);
+    sleep.Until(lock, until);
     const TimeNs now = MonotonicNow();
     std::vector<StepInput> ready;
     inputs.Poll(now, &ready);
