@@ -6,9 +6,11 @@ target_compile_definitions(asparagus_test_support PUBLIC ASPARAGUS_SOURCE_DIR="$
 asparagus_headers(asparagus_test_support PUBLIC support/test_support.h)
 asparagus_warnings(asparagus_test_support)
 
+# common/'s tests, and those of the tests' own support (support/test_support_test.cc).
 add_executable(common_test common/clock_jump_test.cc common/command_line_test.cc common/config_test.cc
   common/deadline_sleep_test.cc common/features_test.cc common/geometry_test.cc common/frame_decode_test.cc
-  common/lockstep_test.cc common/stamp_joiner_test.cc common/state_file_test.cc common/stats_test.cc common/worker_test.cc)
+  common/lockstep_test.cc common/stamp_joiner_test.cc common/state_file_test.cc common/stats_test.cc common/worker_test.cc
+  support/test_support_test.cc)
 target_link_libraries(common_test PRIVATE asparagus_common asparagus_features asparagus_frame asparagus_test_support
   GTest::gtest_main opencv_imgproc)
 target_compile_definitions(common_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -121,8 +123,8 @@ target_compile_definitions(asparagus_multihost_script PRIVATE ASPARAGUS_SOURCE_D
 asparagus_headers(asparagus_multihost_script PUBLIC multihost/script_run.h)
 asparagus_warnings(asparagus_multihost_script)
 add_executable(multihost_test multihost/multihost_test.cc)
-target_link_libraries(multihost_test PRIVATE asparagus_multihost_script asparagus_fusion protobuf::libprotobuf
-  GTest::gtest_main)
+target_link_libraries(multihost_test PRIVATE asparagus_multihost_script asparagus_fusion asparagus_test_support
+  protobuf::libprotobuf GTest::gtest_main)
 add_dependencies(multihost_test sim_render sim_serve sim_odometry camera_node fusion_node tracker_node monitor
   supervisor config_check recorder replay)
 asparagus_warnings(multihost_test)

@@ -10,7 +10,6 @@
 #include <array>
 #include <cstdio>
 #include <cstdlib>
-#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <random>
@@ -41,18 +40,6 @@ std::vector<std::string> MainJob(const std::string& out) {
   argv.push_back("--out");
   argv.push_back(out);
   return argv;
-}
-
-// The pid of the `binary` (under bin/) that runs `config`, or -1.
-pid_t NodePid(const std::string& binary, const std::string& config) {
-  for (const auto& e : std::filesystem::directory_iterator("/proc")) {
-    const std::string name = e.path().filename().string();
-    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
-    const std::string cmdline = Slurp(e.path().string() + "/cmdline");
-    const std::string expected = std::string(ASPARAGUS_BINARY_DIR "/bin/") + binary + '\0' + config + '\0';
-    if (cmdline == expected) return static_cast<pid_t>(std::stol(name));
-  }
-  return -1;
 }
 
 // The instants the tracker has handled, from its checkpoint; -1 when there is none yet.
@@ -182,7 +169,8 @@ void CrashTest::KillOnceAndCompare(const Victim& victim) {
       << victim.process << " never finished instant " << kill_after << "\n" << Slurp(log);
   // Part of the chosen moment (anywhere in the node's cycle), not a synchronisation.
   std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
-  const pid_t pid = NodePid(victim.binary, out + "/config/" + victim.file_name + ".pbtxt");
+  const pid_t pid = asparagus::testing::PidOf(std::string(ASPARAGUS_BINARY_DIR "/bin/") + victim.binary,
+                                              out + "/config/" + victim.file_name + ".pbtxt");
   ASSERT_GT(pid, 0);
   ASSERT_EQ(::kill(pid, SIGKILL), 0);
   const JobRun killed = Finish(job, out, log, victim.file_name);

@@ -26,6 +26,7 @@
 
 #include "fusion_node/run_state.h"
 #include "tests/multihost/script_run.h"
+#include "tests/support/test_support.h"
 
 namespace {
 
@@ -136,20 +137,6 @@ TEST_F(MultiHostTest, HostsWithADiscoveryServerGiveTheSingleHostTargets) {
   ExpectSameTargets(RunScript(Options() + " --discovery server", *dir_ / "server"));
 }
 
-// The pid of the process whose argv ends with `config` and whose program is `binary`, or -1.
-pid_t PidOf(const std::string& binary, const std::string& config) {
-  for (const auto& e : fs::directory_iterator("/proc")) {
-    const std::string name = e.path().filename().string();
-    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
-    const std::string cmdline = Slurp(e.path() / "cmdline");
-    const std::string tail = "/" + binary + '\0' + config + '\0';
-    if (cmdline.size() >= tail.size() && cmdline.compare(cmdline.size() - tail.size(), tail.size(), tail) == 0) {
-      return static_cast<pid_t>(std::stol(name));
-    }
-  }
-  return -1;
-}
-
 // Crash survival across hosts (issue 34 item 2): camera computer cam1's camera_node killed
 // (SIGKILL) once fusion has published a random number of instants. Its host's supervisor restarts
 // it, it takes the camera over from the dead client, and the run ends with the single host's
@@ -173,7 +160,7 @@ TEST_F(MultiHostTest, DISABLED_ACameraNodeKilledOnItsHostLosesNoTarget) {
       std::string problem;
       const auto state = asparagus::fusion::ParseRunState(Slurp(out / "state/fusion.state"), cameras, &problem);
       if (state && state->outputs >= kill_after) {
-        killed = PidOf("camera_node", config);
+        killed = asparagus::testing::PidOf("camera_node", config);
         if (killed > 0) ::kill(killed, SIGKILL);
         return;
       }

@@ -9,6 +9,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 
 #include <functional>
 #include <thread>
@@ -32,6 +33,25 @@ void LoadSourceProfiles() {
     return true;
   }();
   (void)loaded;
+}
+
+pid_t PidOf(const std::string& program, const std::string& config) {
+  const std::string suffix = "/" + program;
+  for (const auto& e : std::filesystem::directory_iterator("/proc")) {
+    const std::string name = e.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream in(e.path() / "cmdline");
+    const std::string cmdline((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    // The arguments, each ended by a NUL: argv[0], then exactly `config`.
+    const size_t end0 = cmdline.find('\0');
+    if (end0 == std::string::npos || cmdline.compare(end0 + 1, std::string::npos, config + '\0') != 0) continue;
+    const std::string argv0 = cmdline.substr(0, end0);
+    if (argv0 == program ||
+        (argv0.size() >= suffix.size() && argv0.compare(argv0.size() - suffix.size(), suffix.size(), suffix) == 0)) {
+      return static_cast<pid_t>(std::stol(name));
+    }
+  }
+  return -1;
 }
 
 bool WaitUntil(const std::function<bool()>& condition, std::chrono::milliseconds timeout,
