@@ -19,6 +19,8 @@ class ProgressPublisher {
   // `node`: the process's name, as in its diagnostics ("camera_node/cam0").
   ProgressPublisher(Participant& participant, std::string node);
   void Publish(const NodeProgress& state);
+  // Writer::WaitForAcknowledgments: a process's last progress reaches its lockstep gate.
+  bool WaitForAcknowledgments(int64_t timeout_ns) { return writer_.WaitForAcknowledgments(timeout_ns); }
   const std::string& node() const { return node_; }
 
  private:

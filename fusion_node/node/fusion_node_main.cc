@@ -273,6 +273,10 @@ int Run(const std::string& config_path) {
     next_diagnostics = now + diagnostics_period;
     PublishDiagnostics(sync, figures, diagnostics);
   }
+  lock.unlock();
+  if (!dds::AwaitAcknowledgments(kNsPerSecond, hypotheses_writer, image_writer, progress_publisher)) {
+    LogWarn(kComponent, "a reader had not acknowledged every hypothesis, image or progress within 1 s of the end");
+  }
   return 0;
 }
 

@@ -465,7 +465,7 @@ TEST(MessagesTest, ALateTrackerGetsTheHypothesesHistoryOtherReadersDoNot) {
 }
 
 // A fusion_node restarted in lockstep (topics::GroundTilesForFusion) receives each camera writer's
-// last 2 tiles (topics::GroundTilesLockstep), two cameras' in one reader history; the realtime
+// last 8 tiles (topics::GroundTilesLockstep), two cameras' in one reader history; the realtime
 // reader (topics::GroundTiles) gets only what is written after it joined.
 TEST(MessagesTest, ARestartedLockstepFusionGetsTheCamerasLastTiles) {
   LoadSourceProfiles();
@@ -480,7 +480,9 @@ TEST(MessagesTest, ARestartedLockstepFusionGetsTheCamerasLastTiles) {
     t.data().resize(300'000);  // a tile's size: many fragments
     return t;
   };
-  for (uint32_t k = 1; k <= 4; ++k) {
+  // Each writer keeps its last 8: the first 2 are gone before the reader comes.
+  constexpr uint32_t kKept = 8, kWritten = kKept + 2;
+  for (uint32_t k = 1; k <= kWritten; ++k) {
     ASSERT_TRUE(cam0.Write(tile("cam0", k)));
     ASSERT_TRUE(cam1.Write(tile("cam1", k)));
   }
@@ -501,20 +503,27 @@ TEST(MessagesTest, ARestartedLockstepFusionGetsTheCamerasLastTiles) {
   ASSERT_TRUE(WaitUntil(
       [&] {
         std::lock_guard<std::mutex> lock(mutex);  // the histories first, then one tile more
-        return lockstep_got.size() == 4 && realtime.MatchedWriters() == 2 && cam0.MatchedReaders() == 2;
+        return lockstep_got.size() == 2 * kKept && realtime.MatchedWriters() == 2 && cam0.MatchedReaders() == 2;
       },
       10s));
-  ASSERT_TRUE(cam0.Write(tile("cam0", 5)));
+  ASSERT_TRUE(cam0.Write(tile("cam0", kWritten + 1)));
   ASSERT_TRUE(WaitUntil(
       [&] {
         std::lock_guard<std::mutex> lock(mutex);
-        return lockstep_got.size() == 5 && !realtime_got.empty();
+        return lockstep_got.size() == 2 * kKept + 1 && !realtime_got.empty();
       },
       10s));
+  std::vector<std::string> expected;
+  for (uint32_t k = kWritten - kKept + 1; k <= kWritten; ++k) {
+    expected.push_back("cam0/" + std::to_string(k));
+    expected.push_back("cam1/" + std::to_string(k));
+  }
+  expected.push_back("cam0/" + std::to_string(kWritten + 1));
+  std::sort(expected.begin(), expected.end());
   std::lock_guard<std::mutex> lock(mutex);
   std::sort(lockstep_got.begin(), lockstep_got.end());
-  EXPECT_EQ(lockstep_got, (std::vector<std::string>{"cam0/3", "cam0/4", "cam0/5", "cam1/3", "cam1/4"}));
-  EXPECT_EQ(realtime_got, (std::vector<std::string>{"cam0/5"}));
+  EXPECT_EQ(lockstep_got, expected);
+  EXPECT_EQ(realtime_got, (std::vector<std::string>{"cam0/" + std::to_string(kWritten + 1)}));
 }
 
 // The XML profiles, not the library defaults, set the QoS of each endpoint.

@@ -345,6 +345,10 @@ int Run(const std::string& config_path) {
     const bool warn = counters.failed_steps > 0 || !checkpoint_problem.empty();
     diagnostics.Publish(WallClockNow(), warn ? dds::Health::kWarn : dds::Health::kOk, "tracking", v);
   }
+  lock.unlock();
+  if (!dds::AwaitAcknowledgments(kNsPerSecond, targets_writer, progress_publisher)) {
+    LogWarn(kComponent, "a reader had not acknowledged every target or progress within 1 s of the end");
+  }
   return 0;
 }
 
