@@ -43,18 +43,24 @@ ScriptOutput RunScript(const std::string& options, const fs::path& dir) {
   return run;
 }
 
-// The payloads of each topic of `topics` in a recording, in log-time order.
+// The payloads of each topic of `topics` in a recording, in the order they were published (the
+// writers' source stamps): a sample the recorder lost and got again from a repair was recorded
+// after later ones.
 using Payloads = std::map<std::string, std::vector<std::vector<uint8_t>>>;
 Payloads Read(const fs::path& file, const std::vector<std::string>& topics) {
   FileSource source(file.string());
   const mcap::Summary summary = mcap::ReadSummary(source);
-  Payloads payloads;
-  for (const std::string& t : topics) payloads[t];
+  std::map<std::string, std::multimap<uint64_t, std::vector<uint8_t>>> published;
+  for (const std::string& t : topics) published[t];
   mcap::ReadMessages(source, summary, {}, [&](const mcap::Message& m) {
     const std::string& topic = summary.channels.at(m.channel_id).topic;
-    if (payloads.count(topic)) payloads[topic].emplace_back(m.data, m.data + m.size);
+    if (published.count(topic)) published[topic].emplace(m.publish_time_ns, std::vector<uint8_t>(m.data, m.data + m.size));
     return true;
   });
+  Payloads payloads;
+  for (auto& [topic, by_time] : published) {
+    for (auto& [time, bytes] : by_time) payloads[topic].push_back(std::move(bytes));
+  }
   return payloads;
 }
 
