@@ -36,6 +36,14 @@ std::string SplitFileName(const std::string& path, bool split, int index) {
   return path.substr(0, dot) + number + path.substr(dot);
 }
 
+int FirstFreeIndex(const std::string& path, bool* split, const std::function<bool(const std::string&)>& exists) {
+  if (!*split && !exists(path)) return 0;
+  int index = *split ? 0 : 1;  // an unsplit file that exists is the recording's file 0
+  *split = true;
+  while (exists(SplitFileName(path, true, index))) ++index;
+  return index;
+}
+
 struct Recorder::File {
   std::unique_ptr<mcap::ByteSink> sink;
   std::unique_ptr<mcap::Writer> writer;

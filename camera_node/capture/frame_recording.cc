@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <filesystem>
 #include <stdexcept>
 #include <thread>
 
@@ -53,6 +54,12 @@ FrameRecorder::FrameRecorder(const std::string& camera_id, FrameRecorderOptions 
 
 FrameRecorder::FrameRecorder(const std::string& camera_id, FrameRecorderOptions options, const std::string& path)
     : FrameRecorder(camera_id, options, [path](int) { return std::make_unique<recording::FileSink>(path); }) {}
+
+std::string FrameRecorder::FreePath(const std::string& path) {
+  bool split = false;
+  const int first = recording::FirstFreeIndex(path, &split, [](const std::string& f) { return std::filesystem::exists(f); });
+  return recording::SplitFileName(path, split, first);
+}
 
 FrameRecorder::~FrameRecorder() { Stop(); }
 

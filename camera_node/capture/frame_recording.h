@@ -53,6 +53,9 @@ class FrameRecorder {
   FrameRecorder(const std::string& camera_id, FrameRecorderOptions options, recording::SinkFactory open_file);
   // The same into the file `path` (created or emptied; throws std::runtime_error naming it).
   FrameRecorder(const std::string& camera_id, FrameRecorderOptions options, const std::string& path);
+  // The file a frame recording at `path` goes to: `path`, or past the files there
+  // (recording::FirstFreeIndex: a camera node restarted after a crash keeps what it recorded).
+  static std::string FreePath(const std::string& path);
   // Stop().
   ~FrameRecorder();
 

@@ -91,7 +91,11 @@ std::unique_ptr<FrameRecorder> OpenFrameRecorder(const Setup& setup, const std::
                         : r.compression() == config::FRAME_COMPRESSION_ZSTD ? recording::mcap::Compression::kZstd
                                                                             : recording::mcap::Compression::kLz4;
   options.queue_limit_bytes = uint64_t{r.queue_mb()} << 20;
-  const std::string path = ResolveConfigPath(config_path, r.path());
+  const std::string configured = ResolveConfigPath(config_path, r.path());
+  const std::string path = FrameRecorder::FreePath(configured);
+  if (path != configured) {
+    LogWarn(kComponent, setup.node.camera_id(), ": ", configured, " exists (frames before a restart, or an earlier run's): kept");
+  }
   auto recorder = std::make_unique<FrameRecorder>(setup.node.camera_id(), options, path);
   LogInfo(kComponent, setup.node.camera_id(), ": recording its frames to ", path);
   return recorder;

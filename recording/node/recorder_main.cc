@@ -193,10 +193,8 @@ dds::DiagnosticValues Figures(const RecorderStats& s, uint64_t lost, double writ
   return v;
 }
 
-void PrintSummary(const Args& args, const RecorderStats& s) {
-  std::printf("recorder: %d file(s) from %s, %.1f MB\n", s.files,
-              SplitFileName(args.out, args.options.split_size_bytes || args.options.split_duration_ns, 0).c_str(),
-              s.bytes_written / 1e6);
+void PrintSummary(const std::string& first_file, const RecorderStats& s) {
+  std::printf("recorder: %d file(s) from %s, %.1f MB\n", s.files, first_file.c_str(), s.bytes_written / 1e6);
   for (const TopicCounts& t : s.topics) {
     std::printf("  %-32s written %8llu  dropped %6llu  missed %6llu  %10.1f MB\n", t.topic.c_str(),
                 static_cast<unsigned long long>(t.written), static_cast<unsigned long long>(t.dropped),
@@ -205,9 +203,15 @@ void PrintSummary(const Args& args, const RecorderStats& s) {
 }
 
 int Run(const Args& args) {
-  const bool split = args.options.split_size_bytes != 0 || args.options.split_duration_ns != 0;
+  bool split = args.options.split_size_bytes != 0 || args.options.split_duration_ns != 0;
   const std::filesystem::path parent = std::filesystem::path(args.out).parent_path();
   if (!parent.empty()) std::filesystem::create_directories(parent);
+  // A recorder restarted after a crash goes on in new files: the ones there hold what it recorded.
+  const int first_file = FirstFreeIndex(args.out, &split, [](const std::string& f) { return std::filesystem::exists(f); });
+  if (first_file > 0) {
+    LogWarn(kComponent, args.out, " exists (a recording before a restart, or an earlier run's): kept, this one goes on in ",
+            SplitFileName(args.out, split, first_file));
+  }
   dds::LoadProfiles(args.profiles);
   std::mutex mutex;
   std::vector<dds::DiscoveredWriter> discovered;
@@ -217,7 +221,7 @@ int Run(const Args& args) {
   });
   dds::Participant participant(args.domain, "recorder", &discovery);
   Recorder recorder(args.options, [&](int index) {
-    const std::string path = SplitFileName(args.out, split, index);
+    const std::string path = SplitFileName(args.out, split, first_file + index);
     LogInfo(kComponent, "writing ", path);
     return std::make_unique<FileSink>(path);
   });
@@ -259,11 +263,11 @@ int Run(const Args& args) {
   const RecorderStats s = recorder.Stats();
   if (const auto error = recorder.Error()) {
     diagnostics.Publish(WallClockNow(), dds::Health::kError, "stopped: " + *error, Figures(s, session.LostSamples(), 0));
-    PrintSummary(args, s);
+    PrintSummary(SplitFileName(args.out, split, first_file), s);
     std::fprintf(stderr, "recorder: recording stopped: %s\n", error->c_str());
     return 1;
   }
-  PrintSummary(args, s);
+  PrintSummary(SplitFileName(args.out, split, first_file), s);
   return 0;
 }
 

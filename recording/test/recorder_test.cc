@@ -6,6 +6,7 @@
 
 #include <chrono>
 #include <condition_variable>
+#include <set>
 #include <thread>
 
 #include "recording/replay.h"
@@ -154,6 +155,28 @@ TEST(RecorderTest, EachWriterOfATopicHasItsChannelInEveryFile) {
   EXPECT_EQ(writers.begin()->first, WriterKey("rt/a", 0));
   EXPECT_EQ(writers.rbegin()->first, WriterKey("rt/a", 2));
   EXPECT_EQ(writers.rbegin()->second.qos.depth, 7);
+}
+
+// A restarted recorder (or one run again with the same path) starts past the files there.
+TEST(RecorderTest, TheFirstFileIsOnePastTheFilesThatExist) {
+  std::set<std::string> present;
+  auto exists = [&](const std::string& f) { return present.count(f) > 0; };
+  bool split = false;
+  EXPECT_EQ(FirstFreeIndex("/r/rec.mcap", &split, exists), 0);
+  EXPECT_FALSE(split);
+  present = {"/r/rec.mcap"};
+  EXPECT_EQ(FirstFreeIndex("/r/rec.mcap", &split, exists), 1);
+  EXPECT_TRUE(split);
+  EXPECT_EQ(SplitFileName("/r/rec.mcap", split, 1), "/r/rec_001.mcap");
+  present = {"/r/rec.mcap", "/r/rec_001.mcap", "/r/rec_002.mcap"};
+  split = false;
+  EXPECT_EQ(FirstFreeIndex("/r/rec.mcap", &split, exists), 3);
+  present = {"/r/rec_000.mcap", "/r/rec_001.mcap"};
+  split = true;
+  EXPECT_EQ(FirstFreeIndex("/r/rec.mcap", &split, exists), 2);
+  present.clear();
+  EXPECT_EQ(FirstFreeIndex("/r/rec.mcap", &split, exists), 0);
+  EXPECT_TRUE(split);
 }
 
 TEST(RecorderTest, ANewFileStartsBeforeAMessageThatWouldPassTheSize) {

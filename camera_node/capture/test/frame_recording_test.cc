@@ -9,6 +9,8 @@
 
 #include <chrono>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <random>
 #include <thread>
 
@@ -138,6 +140,20 @@ TEST(FrameRecordingTest, AFullDiskStopsTheRecordingWithTheReasonAndAReadableFile
   EXPECT_GE(got.size(), 3u);  // a chunk at least
   EXPECT_LE(got.size(), stats.recorded);
   for (size_t i = 0; i < got.size(); ++i) EXPECT_EQ(got[i].trigger_stamp_ns, kFirstStamp + static_cast<TimeNs>(i) * kPeriod);
+}
+
+// A camera node restarted after a crash records past the files there: they hold its frames before.
+TEST(FrameRecordingTest, AFileThatExistsIsKeptAndTheRecordingGoesOnPastIt) {
+  char pattern[] = "/tmp/frame_recording_test.XXXXXX";
+  ASSERT_NE(mkdtemp(pattern), nullptr);
+  const std::filesystem::path dir(pattern);
+  const std::string path = (dir / "cam0.mcap").string();
+  EXPECT_EQ(FrameRecorder::FreePath(path), path);
+  std::ofstream(path) << "frames before the crash";
+  EXPECT_EQ(FrameRecorder::FreePath(path), (dir / "cam0_001.mcap").string());
+  std::ofstream(dir / "cam0_001.mcap") << "and after the first restart";
+  EXPECT_EQ(FrameRecorder::FreePath(path), (dir / "cam0_002.mcap").string());
+  std::filesystem::remove_all(dir);
 }
 
 TEST(FrameRecordingTest, AFrameThatDoesNotMatchItsPixelFormatIsDroppedAndCounted) {
