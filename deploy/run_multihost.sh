@@ -389,7 +389,7 @@ fusion_and_tracker() {  # fusion_and_tracker HOST_DIR
 # recorder_process FILE TOPICS READY_WHEN: records TOPICS ("" for every topic) to FILE, reporting its
 # progress once it records READY_WHEN (recorder --ready-when).
 recorder_process() {
-  proc recorder false "$out/logs/recorder.log" "$bin/recorder" --out "$1" --profiles "$profiles_arg" \
+  proc recorder true "$out/logs/recorder.log" "$bin/recorder" --out "$1" --profiles "$profiles_arg" \
     --domain "$domain" ${2:+--topics "$2"} --ready-when "$3"
 }
 monitor_process() {

@@ -124,7 +124,7 @@ asparagus_headers(asparagus_multihost_script PUBLIC multihost/script_run.h)
 asparagus_warnings(asparagus_multihost_script)
 add_executable(multihost_test multihost/multihost_test.cc)
 target_link_libraries(multihost_test PRIVATE asparagus_multihost_script asparagus_fusion asparagus_test_support
-  protobuf::libprotobuf GTest::gtest_main)
+  asparagus_mcap asparagus_recording_io protobuf::libprotobuf GTest::gtest_main)
 add_dependencies(multihost_test sim_render sim_serve sim_odometry camera_node fusion_node tracker_node monitor
   supervisor config_check recorder replay)
 asparagus_warnings(multihost_test)

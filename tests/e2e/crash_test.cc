@@ -170,7 +170,7 @@ void CrashTest::KillOnceAndCompare(const Victim& victim) {
   // Part of the chosen moment (anywhere in the node's cycle), not a synchronisation.
   std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
   const pid_t pid = asparagus::testing::PidOf(std::string(ASPARAGUS_BINARY_DIR "/bin/") + victim.binary,
-                                              out + "/config/" + victim.file_name + ".pbtxt");
+                                              {out + "/config/" + victim.file_name + ".pbtxt"});
   ASSERT_GT(pid, 0);
   ASSERT_EQ(::kill(pid, SIGKILL), 0);
   const JobRun killed = Finish(job, out, log, victim.file_name);

@@ -3,20 +3,22 @@
 // one for the central computer, over UDP only, with multicast discovery and with a discovery
 // server. The runs are in lockstep pacing (deploy/README.md), so the transport alone differs: the
 // multi-host runs' harvest targets and evaluation.json must be the single-host run's, byte for
-// byte, also with a camera computer's camera_node killed mid-run. The bed is rendered once (small:
-// 640x480, 3 m of lab bed, 3 cameras). Needs root (network namespaces).
+// byte, also with a camera computer's camera_node or the recorder killed mid-run. The bed is
+// rendered once (small: 640x480, 3 m of lab bed, 3 cameras). Needs root (network namespaces).
 #include <gtest/gtest.h>
 #include <google/protobuf/struct.pb.h>
 #include <google/protobuf/util/json_util.h>
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <random>
 #include <string>
@@ -25,6 +27,8 @@
 #include <vector>
 
 #include "fusion_node/run_state.h"
+#include "recording/file_io.h"
+#include "recording/mcap.h"
 #include "tests/multihost/script_run.h"
 #include "tests/support/test_support.h"
 
@@ -137,46 +141,96 @@ TEST_F(MultiHostTest, HostsWithADiscoveryServerGiveTheSingleHostTargets) {
   ExpectSameTargets(RunScript(Options() + " --discovery server", *dir_ / "server"));
 }
 
-// Crash survival across hosts (issue 34 item 2): camera computer cam1's camera_node killed
-// (SIGKILL) once fusion has published a random number of instants. Its host's supervisor restarts
-// it, it takes the camera over from the dead client, and the run ends with the single host's
-// targets. ASPARAGUS_CRASH_SEED=N repeats a run.
-// DISABLED with crash_test's camera kill, which stalls in about 1 run of 10 (cause not found yet);
-// 3 of 3 runs of this one passed. Run it with --gtest_also_run_disabled_tests.
-TEST_F(MultiHostTest, DISABLED_ACameraNodeKilledOnItsHostLosesNoTarget) {
+// The number of instants fusion publishes before a test kills a process: random, or repeated with
+// ASPARAGUS_CRASH_SEED=N.
+uint64_t KillAfter(const std::string& victim) {
   const char* seed_env = std::getenv("ASPARAGUS_CRASH_SEED");
   const uint64_t seed = seed_env ? std::stoull(seed_env) : std::random_device{}();
   std::mt19937_64 random(seed);
-  const uint64_t kill_after = std::uniform_int_distribution<uint64_t>(5, 80)(random);
-  std::printf("ASPARAGUS_CRASH_SEED=%llu: camera_node of host cam1 killed once fusion published %llu instants\n",
-              static_cast<unsigned long long>(seed), static_cast<unsigned long long>(kill_after));
+  const uint64_t after = std::uniform_int_distribution<uint64_t>(5, 80)(random);
+  std::printf("ASPARAGUS_CRASH_SEED=%llu: %s killed once fusion published %llu instants\n",
+              static_cast<unsigned long long>(seed), victim.c_str(), static_cast<unsigned long long>(after));
+  return after;
+}
+
+// Kills (SIGKILL) the process `find` names once the run in `out` has fused `after` instants (its
+// fusion state file says so); Join() gives its pid, or -1 when it was not found.
+class Killer {
+ public:
+  Killer(const fs::path& out, uint64_t after, std::function<pid_t()> find)
+      : thread_([this, state = out / "state/fusion.state", after, find = std::move(find)] {
+          const std::vector<std::string> cameras = {"cam0", "cam1", "cam2"};
+          while (!run_over_) {
+            std::string problem;
+            const auto fused = asparagus::fusion::ParseRunState(Slurp(state), cameras, &problem);
+            if (fused && fused->outputs >= after) {
+              killed_ = find();
+              if (killed_ > 0) ::kill(killed_, SIGKILL);
+              return;
+            }
+            std::this_thread::sleep_for(std::chrono::milliseconds(2));  // polling a file, not a synchronisation
+          }
+        }) {}
+  ~Killer() { Join(); }
+  pid_t Join() {
+    run_over_ = true;
+    if (thread_.joinable()) thread_.join();
+    return killed_;
+  }
+
+ private:
+  std::atomic<bool> run_over_{false};
+  pid_t killed_ = -1;
+  std::thread thread_;
+};
+
+// Crash survival across hosts (issue 34 item 2): camera computer cam1's camera_node killed
+// (SIGKILL) once fusion has published a random number of instants. Its host's supervisor restarts
+// it, it takes the camera over from the dead client, and the run ends with the single host's
+// targets.
+// DISABLED with crash_test's camera kill, which stalls in about 1 run of 10 (cause not found yet);
+// 3 of 3 runs of this one passed. Run it with --gtest_also_run_disabled_tests.
+TEST_F(MultiHostTest, DISABLED_ACameraNodeKilledOnItsHostLosesNoTarget) {
   const fs::path out = *dir_ / "killed";
   const std::string config = (out / "hosts/cam1/camera_node-cam1.pbtxt").string();
-  std::atomic<bool> run_over{false};
-  pid_t killed = -1;
-  std::thread killer([&] {
-    const std::vector<std::string> cameras = {"cam0", "cam1", "cam2"};
-    while (!run_over) {
-      std::string problem;
-      const auto state = asparagus::fusion::ParseRunState(Slurp(out / "state/fusion.state"), cameras, &problem);
-      if (state && state->outputs >= kill_after) {
-        killed = asparagus::testing::PidOf("camera_node", config);
-        if (killed > 0) ::kill(killed, SIGKILL);
-        return;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(2));  // polling a file, not a synchronisation
-    }
-  });
+  Killer killer(out, KillAfter("camera_node of host cam1"), [&] { return asparagus::testing::PidOf("camera_node", {config}); });
   const ScriptRun run = RunScript(Options() + " --discovery multicast", out);
-  run_over = true;
-  killer.join();
-  ASSERT_GT(killed, 0) << "camera_node of cam1 was not found to kill\n" << Tail(run.output, 40);
+  ASSERT_GT(killer.Join(), 0) << "camera_node of cam1 was not found to kill\n" << Tail(run.output, 40);
   ExpectSameTargets(run);
   const std::string supervisor = Slurp(out / "logs/supervisor-cam1.log");
   EXPECT_NE(supervisor.find("camera_node/cam1: restarted 1 time(s)"), std::string::npos) << supervisor;
   EXPECT_NE(run.output.find("Restarts on the other hosts:\n  host cam1: camera_node/cam1: restarting (restart 1)"),
             std::string::npos)
       << Tail(run.output, 20);
+}
+
+// The recorder (--record) killed on the central host mid-run: its supervisor restarts it, the
+// file it was writing is kept (a restarted recorder goes on in REC_001.mcap, never over it), the
+// new file has every harvest target of the run (the targets writer's history), and the targets
+// are the single host's.
+TEST_F(MultiHostTest, ARecorderKilledMidRunKeepsItsFileAndItsSuccessorHasEveryTarget) {
+  const fs::path out = *dir_ / "recorder_killed";
+  const std::string recording = (out / "rec.mcap").string();
+  Killer killer(out, KillAfter("the recorder"), [&] { return asparagus::testing::PidOf("recorder", {"--out", recording}); });
+  const ScriptRun run = RunScript(Options() + " --discovery multicast --record " + recording, out);
+  ASSERT_GT(killer.Join(), 0) << "the recorder was not found to kill\n" << Tail(run.output, 40);
+  ExpectSameTargets(run);
+  const std::string supervisor = Slurp(out / "logs/supervisor-central.log");
+  EXPECT_NE(supervisor.find("recorder: restarted 1 time(s)"), std::string::npos) << supervisor;
+  ASSERT_TRUE(fs::exists(recording));
+  EXPECT_GT(fs::file_size(recording), 0u);  // what the killed recorder had written
+  const std::string successor = (out / "rec_001.mcap").string();
+  ASSERT_TRUE(fs::exists(successor)) << Slurp(out / "logs/recorder.log");
+  asparagus::recording::FileSource source(successor);
+  const asparagus::recording::mcap::Summary summary = asparagus::recording::mcap::ReadSummary(source);
+  size_t targets = 0;
+  asparagus::recording::mcap::ReadMessages(source, summary, {}, [&](const asparagus::recording::mcap::Message& m) {
+    targets += summary.channels.at(m.channel_id).topic == "rt/asparagus/harvest_targets";
+    return true;
+  });
+  const size_t rows = std::count(single_->targets_csv.begin(), single_->targets_csv.end(), '\n') - 1;  // a header
+  ASSERT_GE(rows, 3u);
+  EXPECT_EQ(targets, rows);
 }
 
 }  // namespace

@@ -35,16 +35,17 @@ void LoadSourceProfiles() {
   (void)loaded;
 }
 
-pid_t PidOf(const std::string& program, const std::string& config) {
+pid_t PidOf(const std::string& program, const std::vector<std::string>& args) {
+  std::string leading;  // the arguments as the cmdline holds them, each ended by a NUL
+  for (const std::string& a : args) leading += a + '\0';
   const std::string suffix = "/" + program;
   for (const auto& e : std::filesystem::directory_iterator("/proc")) {
     const std::string name = e.path().filename().string();
     if (name.find_first_not_of("0123456789") != std::string::npos) continue;
     std::ifstream in(e.path() / "cmdline");
     const std::string cmdline((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    // The arguments, each ended by a NUL: argv[0], then exactly `config`.
     const size_t end0 = cmdline.find('\0');
-    if (end0 == std::string::npos || cmdline.compare(end0 + 1, std::string::npos, config + '\0') != 0) continue;
+    if (end0 == std::string::npos || cmdline.compare(end0 + 1, leading.size(), leading) != 0) continue;
     const std::string argv0 = cmdline.substr(0, end0);
     if (argv0 == program ||
         (argv0.size() >= suffix.size() && argv0.compare(argv0.size() - suffix.size(), suffix.size(), suffix) == 0)) {

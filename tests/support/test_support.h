@@ -48,12 +48,12 @@ class Latch {
 bool WaitUntil(const std::function<bool()>& condition, std::chrono::milliseconds timeout,
                std::chrono::milliseconds period = std::chrono::milliseconds(5));
 
-// The pid of a running process started with the two arguments `program` and `config` (a node and
-// its configuration file, as the supervisor starts it), or -1 when none runs. `program` is a whole
-// path ("/.../build/bin/camera_node": that binary only) or its last components ("camera_node": any
-// path ending in "/camera_node"); a process with other arguments, such as a wrapper naming the node,
-// is not it.
-pid_t PidOf(const std::string& program, const std::string& config);
+// The pid of a running process `program` whose arguments begin with `args` (a node and its
+// configuration file, as the supervisor starts it; a recorder and its "--out", FILE), or -1 when
+// none runs. `program` is a whole path ("/.../build/bin/camera_node": that binary only) or its last
+// components ("camera_node": any path ending in "/camera_node"); a process that names the program
+// among its own arguments, such as a wrapper, is not it.
+pid_t PidOf(const std::string& program, const std::vector<std::string>& args);
 
 // A program run by a test, stopped (SIGINT, then SIGKILL after a deadline) when destroyed.
 class ChildProcess {

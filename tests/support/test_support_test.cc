@@ -13,21 +13,22 @@ namespace {
 
 // A `sleep` whose one argument no other process on the machine has: this test's pid in its
 // fraction.
-TEST(PidOfTest, FindsTheProgramByItsWholePathOrItsLastComponentsWithExactlyItsArgument) {
+TEST(PidOfTest, FindsTheProgramByItsWholePathOrItsLastComponentsWithItsFirstArguments) {
   const std::string argument = "60." + std::to_string(getpid());
   ChildProcess child({"/bin/sleep", argument});
   ASSERT_GT(child.pid(), 0);
   // The child's cmdline is its own once it has exec'd (until then it is this test's).
-  ASSERT_TRUE(WaitUntil([&] { return PidOf("/bin/sleep", argument) > 0; }, std::chrono::milliseconds(10000)));
-  EXPECT_EQ(PidOf("/bin/sleep", argument), child.pid());
-  EXPECT_EQ(PidOf("sleep", argument), child.pid());
-  EXPECT_EQ(PidOf("bin/sleep", argument), child.pid());
-  EXPECT_EQ(PidOf("leep", argument), -1);  // not a whole path component
-  EXPECT_EQ(PidOf("/usr/bin/sleep", argument), -1);  // another whole path
-  EXPECT_EQ(PidOf("sleep", "60"), -1);  // another argument
-  EXPECT_EQ(PidOf("sleep", argument.substr(1)), -1);
+  ASSERT_TRUE(WaitUntil([&] { return PidOf("/bin/sleep", {argument}) > 0; }, std::chrono::milliseconds(10000)));
+  EXPECT_EQ(PidOf("/bin/sleep", {argument}), child.pid());
+  EXPECT_EQ(PidOf("sleep", {argument}), child.pid());
+  EXPECT_EQ(PidOf("bin/sleep", {argument}), child.pid());
+  EXPECT_EQ(PidOf("leep", {argument}), -1);  // not a whole path component
+  EXPECT_EQ(PidOf("/usr/bin/sleep", {argument}), -1);  // another whole path
+  EXPECT_EQ(PidOf("sleep", {"60"}), -1);  // another argument
+  EXPECT_EQ(PidOf("sleep", {argument.substr(1)}), -1);
+  EXPECT_EQ(PidOf("sleep", {argument, "1"}), -1);  // more arguments than it has
   child.Stop();
-  EXPECT_EQ(PidOf("sleep", argument), -1);
+  EXPECT_EQ(PidOf("sleep", {argument}), -1);
 }
 
 // The parent of process `pid` (the fourth field of /proc/PID/stat; the name before it has no
@@ -48,10 +49,10 @@ TEST(PidOfTest, AWrapperNamingTheProgramIsNotIt) {
   // "/bin/sh -c ... /bin/sleep ARG", ends as the program's does.
   const TempDir dir;  // for sh's "Killed" line
   ChildProcess wrapper({"/bin/sh", "-c", "\"$0\" \"$1\"; :", "/bin/sleep", argument}, dir.path() + "/sh.log");
-  ASSERT_TRUE(WaitUntil([&] { return PidOf("/bin/sleep", argument) > 0; }, std::chrono::milliseconds(10000)));
-  const pid_t program = PidOf("/bin/sleep", argument);
+  ASSERT_TRUE(WaitUntil([&] { return PidOf("/bin/sleep", {argument}) > 0; }, std::chrono::milliseconds(10000)));
+  const pid_t program = PidOf("/bin/sleep", {argument});
   EXPECT_EQ(ParentOf(program), wrapper.pid());
-  EXPECT_EQ(PidOf("sleep", argument), program);
+  EXPECT_EQ(PidOf("sleep", {argument}), program);
   // The wrapper's own child ends, and the wrapper with it.
   EXPECT_EQ(::kill(program, SIGKILL), 0);
   int status = 0;
