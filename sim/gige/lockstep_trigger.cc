@@ -1,6 +1,7 @@
 #include "sim/gige/lockstep_trigger.h"
 
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <mutex>
 
@@ -15,6 +16,7 @@ namespace asparagus::sim::gige {
 namespace {
 
 constexpr const char* kComponent = "sim_serve";
+constexpr TimeNs kWaitNote = 10 * kNsPerSecond;
 
 LockstepOptions GateOptions(const LockstepTriggerOptions& o) {
   LockstepOptions g;
@@ -59,9 +61,15 @@ class Driver {
   template <class Condition>
   bool Wait(const Condition& condition, const std::string& what, TimeNs stamp) {
     std::unique_lock<std::mutex> lock(mutex_);
-    const TimeNs deadline = MonotonicNow() + FromSeconds(options_.stall_timeout_s);
+    const TimeNs start = MonotonicNow(), deadline = start + FromSeconds(options_.stall_timeout_s);
+    TimeNs next_note = start + kWaitNote;
     while (!condition()) {
       if (ShutdownRequested()) return false;
+      if (const TimeNs now = MonotonicNow(); now >= next_note) {
+        // A long wait says why long before the stall timeout (a run_system.sh stall is 900 s).
+        next_note += kWaitNote;
+        LogInfo(kComponent, "lockstep: for ", std::lround(ToSeconds(now - start)), " s: ", what, ": ", gate_.Waiting(stamp));
+      }
       if (MonotonicNow() >= deadline) {
         ++report_.stalls;
         last_stall_ = what + ": " + gate_.Waiting(stamp);
