@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
-#include <fstream>
 #include <string>
 
 #include "tests/support/test_support.h"
@@ -13,19 +12,16 @@
 namespace asparagus {
 namespace {
 
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
+using asparagus::testing::FileText;
 
 TEST(CommonStateFileTest, ReplaceFileWritesEveryPartInOrderAndLeavesNoTemporaryFile) {
   testing::TempDir dir;
   const std::string path = dir.path() + "/state";
   const std::string big(3'000'000, 'x');  // more than one write(2) may take
   ASSERT_EQ(ReplaceFile(path, {"head", "", big, "tail"}, /*durable=*/false), "");
-  EXPECT_EQ(Slurp(path), "head" + big + "tail");
+  EXPECT_EQ(FileText(path), "head" + big + "tail");
   ASSERT_EQ(ReplaceFile(path, {"second"}, /*durable=*/true), "");
-  EXPECT_EQ(Slurp(path), "second");
+  EXPECT_EQ(FileText(path), "second");
   EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
 }
 
@@ -35,7 +31,7 @@ TEST(CommonStateFileTest, AFailedReplacementNamesTheFileAndLeavesTheOldOne) {
   ASSERT_EQ(ReplaceFile(path, {"old"}, false), "");
   std::filesystem::create_symlink("/dev/full", path + ".tmp");
   EXPECT_EQ(ReplaceFile(path, {"new"}, false), path + ".tmp: No space left on device");
-  EXPECT_EQ(Slurp(path), "old");
+  EXPECT_EQ(FileText(path), "old");
   EXPECT_FALSE(std::filesystem::exists(path + ".tmp")) << "removed, so that a full disk gets its space back";
   EXPECT_EQ(ReplaceFile(dir.path() + "/missing/state", {"x"}, true),
             dir.path() + "/missing/state.tmp: No such file or directory");
@@ -51,7 +47,7 @@ TEST(CommonStateFileTest, SetAsideMovesTheFileToDotBadAndAgeIsTheLastWrite) {
   EXPECT_NEAR(*FileAgeSeconds(path), 90, 5);
   ASSERT_EQ(SetAside(path), "");
   EXPECT_FALSE(std::filesystem::exists(path));
-  EXPECT_EQ(Slurp(path + ".bad"), "x");
+  EXPECT_EQ(FileText(path + ".bad"), "x");
   EXPECT_EQ(SetAside(path), path + ": cannot be moved to " + path + ".bad: No such file or directory");
 }
 

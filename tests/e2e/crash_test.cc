@@ -10,7 +10,6 @@
 #include <array>
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
 #include <functional>
 #include <random>
 #include <regex>
@@ -24,12 +23,7 @@
 
 namespace {
 
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using asparagus::testing::FileText;
 
 const char* kOptions[] = {"--pace", "lockstep", "--resolution", "640x480", "--length-m", "3"};
 
@@ -52,14 +46,14 @@ int64_t TrackerHandled(const std::string& path) {
 // The instants fusion has published, from its state file; -1 when there is none yet.
 int64_t FusionPublished(const std::string& path, const std::vector<std::string>& cameras) {
   std::string problem;
-  const auto state = asparagus::fusion::ParseRunState(Slurp(path), cameras, &problem);
+  const auto state = asparagus::fusion::ParseRunState(FileText(path), cameras, &problem);
   return state ? static_cast<int64_t>(state->outputs) : -1;
 }
 
 // The rig's camera ids (its `  id: "..."` lines, as run_system.sh reads them).
 std::vector<std::string> Cameras(const std::string& rig) {
   std::vector<std::string> ids;
-  const std::string text = Slurp(rig);
+  const std::string text = FileText(rig);
   const std::regex id(R"re(\n  id: "([^"]+)")re");
   for (auto it = std::sregex_iterator(text.begin(), text.end(), id); it != std::sregex_iterator(); ++it) {
     ids.push_back((*it)[1]);
@@ -89,11 +83,11 @@ JobRun Finish(asparagus::testing::ChildProcess& job, const std::string& out, con
   EXPECT_TRUE(asparagus::testing::WaitUntil([&] { return !job.Running(&r.status); }, std::chrono::seconds(900),
                                             std::chrono::milliseconds(100)))
       << "the main job did not end within 900 s";
-  r.log = Slurp(log);
-  r.evaluation = Slurp(out + "/evaluation.json");
-  r.targets = Slurp(out + "/targets.csv");
-  r.node_log = Slurp(out + "/logs/" + node + ".log");
-  r.trigger_log = Slurp(out + "/logs/sim_serve.log");
+  r.log = FileText(log);
+  r.evaluation = FileText(out + "/evaluation.json");
+  r.targets = FileText(out + "/targets.csv");
+  r.node_log = FileText(out + "/logs/" + node + ".log");
+  r.trigger_log = FileText(out + "/logs/sim_serve.log");
   return r;
 }
 
@@ -166,7 +160,7 @@ void CrashTest::KillOnceAndCompare(const Victim& victim) {
         return finished >= kill_after;
       },
       std::chrono::seconds(600), std::chrono::milliseconds(2)))
-      << victim.process << " never finished instant " << kill_after << "\n" << Slurp(log);
+      << victim.process << " never finished instant " << kill_after << "\n" << FileText(log);
   // Part of the chosen moment (anywhere in the node's cycle), not a synchronisation.
   std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
   const pid_t pid = asparagus::testing::PidOf(std::string(ASPARAGUS_BINARY_DIR "/bin/") + victim.binary,

@@ -9,9 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <regex>
-#include <sstream>
 #include <string>
 #include <tuple>
 #include <utility>
@@ -35,12 +33,7 @@ constexpr double kFarmGateStemRmseMm = 45;
 constexpr int kFarmGateDuplicates = 3;
 constexpr int kFarmGateUnmatched = 2;
 
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using asparagus::testing::FileText;
 
 // The number after "key": in a flat JSON text; NaN when absent.
 double JsonNumber(const std::string& json, const std::string& key) {
@@ -105,10 +98,10 @@ TEST(PipelineTest, ShortLabRunReachesTodaysFigures) {
     int status = 0;
     std::tie(status, output) = RunShortLab(out);
     ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << output;
-    json = Slurp(out + "/evaluation.json");
+    json = FileText(out + "/evaluation.json");
     ASSERT_FALSE(json.empty()) << output;
     // What a failure prints: the figures and every node's summary (the run's folder is removed).
-    context = json + "\n" + Slurp(out + "/summary.txt");
+    context = json + "\n" + FileText(out + "/summary.txt");
     const double instants = JsonNumber(json, "instants"), triggers = JsonNumber(json, "triggers");
     ASSERT_GT(triggers, 0) << context;
     if (instants >= 0.8 * triggers) break;
@@ -163,8 +156,8 @@ TEST(PipelineTest, LockstepRunsOfOneBedGiveTheSameEvaluation) {
     const std::string out = dir.path() + "/run" + std::to_string(run);
     const auto [status, output] = RunMainJob(options, out);
     ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << output;
-    json[run] = Slurp(out + "/evaluation.json");
-    targets[run] = Slurp(out + "/targets.csv");
+    json[run] = FileText(out + "/evaluation.json");
+    targets[run] = FileText(out + "/targets.csv");
     ASSERT_FALSE(json[run].empty()) << output;
     EXPECT_NE(output.find("Pacing: lockstep"), std::string::npos) << output;
     EXPECT_NE(json[run].find("\"pacing\": \"lockstep\""), std::string::npos) << json[run];
@@ -189,7 +182,7 @@ TEST(PipelineTest, ClutteredFarmBedInLockstepReachesTodaysFiguresWithNoTargetOnC
   const auto [status, output] = RunMainJob("--pace lockstep --preset farm --resolution 640x480 --length-m 3", out);
   ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << output;
   const asparagus::eval::Evaluation e = asparagus::eval::ReadEvaluation(out + "/evaluation.json");
-  const std::string context = Slurp(out + "/summary.txt");
+  const std::string context = FileText(out + "/summary.txt");
   EXPECT_EQ(e.lockstep_stalls(), 0) << context;
   EXPECT_TRUE(NoTargetOnClutter(e)) << context;
   // Today (farm seed 1, 3 m, 640x480, lockstep): see kFarmGate* below for the figures and margins.
@@ -246,7 +239,7 @@ void ExpectRos2ToolsReadTheJob(pid_t job, const std::string& out, asparagus::Tim
       InNamespaceOf(job, {ASPARAGUS_BINARY_DIR "/bin/ros2_listen", "42", "3", nodes, "60"}), log);
   int status = 0;
   ASSERT_TRUE(asparagus::testing::WaitUntil([&] { return !listen.Running(&status); }, std::chrono::seconds(90)));
-  const std::string text = Slurp(log);
+  const std::string text = FileText(log);
   ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << text;
   EXPECT_NE(text.find("type rt/asparagus/ground_image sensor_msgs::msg::dds_::Image_"), std::string::npos) << text;
   EXPECT_NE(text.find("type rt/diagnostics diagnostic_msgs::msg::dds_::DiagnosticArray_"), std::string::npos) << text;
@@ -282,12 +275,12 @@ TEST(PipelineTest, InterruptStopsEveryProcessCleanly) {
                                         dir.path() + "/out"},
                                        log);
   // Interrupt once the pipeline is producing hypotheses.
-  ASSERT_TRUE(asparagus::testing::WaitUntil([&] { return Slurp(log).find("  t = ") != std::string::npos; },
+  ASSERT_TRUE(asparagus::testing::WaitUntil([&] { return FileText(log).find("  t = ") != std::string::npos; },
                                             std::chrono::seconds(300), std::chrono::milliseconds(50)))
-      << Slurp(log);
+      << FileText(log);
   ExpectRos2ToolsReadTheJob(run.pid(), dir.path() + "/out", started);
   const int status = run.Stop(std::chrono::seconds(60));
-  const std::string output = Slurp(log);
+  const std::string output = FileText(log);
   ASSERT_NE(status, -1) << "the system did not stop within 60 s\n" << output;
   EXPECT_EQ(output.find("did not stop in time"), std::string::npos) << output;
   for (const char* node :

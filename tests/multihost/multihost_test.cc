@@ -17,9 +17,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <functional>
-#include <sstream>
 #include <random>
 #include <string>
 #include <thread>
@@ -36,12 +34,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string Slurp(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using asparagus::testing::FileText;
 
 struct ScriptRun {
   int exit_code = -1;
@@ -64,8 +57,8 @@ ScriptRun RunScript(const std::string& options, const fs::path& dir) {
   if (ns != std::string::npos) {
     run.namespaces = run.output.substr(ns + 12, run.output.find('*', ns) - ns - 12);
   }
-  run.evaluation_json = Slurp(dir / "evaluation.json");
-  run.targets_csv = Slurp(dir / "targets.csv");
+  run.evaluation_json = FileText(dir / "evaluation.json");
+  run.targets_csv = FileText(dir / "targets.csv");
   run.has_evaluation = !run.evaluation_json.empty() &&
                        google::protobuf::util::JsonStringToMessage(run.evaluation_json, &run.evaluation).ok();
   return run;
@@ -162,7 +155,7 @@ class Killer {
           const std::vector<std::string> cameras = {"cam0", "cam1", "cam2"};
           while (!run_over_) {
             std::string problem;
-            const auto fused = asparagus::fusion::ParseRunState(Slurp(state), cameras, &problem);
+            const auto fused = asparagus::fusion::ParseRunState(FileText(state), cameras, &problem);
             if (fused && fused->outputs >= after) {
               killed_ = find();
               if (killed_ > 0) ::kill(killed_, SIGKILL);
@@ -197,7 +190,7 @@ TEST_F(MultiHostTest, DISABLED_ACameraNodeKilledOnItsHostLosesNoTarget) {
   const ScriptRun run = RunScript(Options() + " --discovery multicast", out);
   ASSERT_GT(killer.Join(), 0) << "camera_node of cam1 was not found to kill\n" << Tail(run.output, 40);
   ExpectSameTargets(run);
-  const std::string supervisor = Slurp(out / "logs/supervisor-cam1.log");
+  const std::string supervisor = FileText(out / "logs/supervisor-cam1.log");
   EXPECT_NE(supervisor.find("camera_node/cam1: restarted 1 time(s)"), std::string::npos) << supervisor;
   EXPECT_NE(run.output.find("Restarts on the other hosts:\n  host cam1: camera_node/cam1: restarting (restart 1)"),
             std::string::npos)
@@ -215,12 +208,12 @@ TEST_F(MultiHostTest, ARecorderKilledMidRunKeepsItsFileAndItsSuccessorHasEveryTa
   const ScriptRun run = RunScript(Options() + " --discovery multicast --record " + recording, out);
   ASSERT_GT(killer.Join(), 0) << "the recorder was not found to kill\n" << Tail(run.output, 40);
   ExpectSameTargets(run);
-  const std::string supervisor = Slurp(out / "logs/supervisor-central.log");
+  const std::string supervisor = FileText(out / "logs/supervisor-central.log");
   EXPECT_NE(supervisor.find("recorder: restarted 1 time(s)"), std::string::npos) << supervisor;
   ASSERT_TRUE(fs::exists(recording));
   EXPECT_GT(fs::file_size(recording), 0u);  // what the killed recorder had written
   const std::string successor = (out / "rec_001.mcap").string();
-  ASSERT_TRUE(fs::exists(successor)) << Slurp(out / "logs/recorder.log");
+  ASSERT_TRUE(fs::exists(successor)) << FileText(out / "logs/recorder.log");
   asparagus::recording::FileSource source(successor);
   const asparagus::recording::mcap::Summary summary = asparagus::recording::mcap::ReadSummary(source);
   size_t targets = 0;

@@ -17,7 +17,6 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <thread>
 
 #include "camera_node/capture/frame_recording.h"
@@ -52,16 +51,13 @@ struct Finished {
   std::string output;  // stdout and stderr
 };
 
-std::string ReadText(const std::string& path) {
-  std::ifstream in(path);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
+using asparagus::testing::FileText;
 
 Finished WaitFor(testing::ChildProcess& child, const std::string& log, std::chrono::milliseconds timeout) {
   Finished f;
   int status = 0;
   if (WaitUntil([&] { return !child.Running(&status); }, timeout) && WIFEXITED(status)) f.exit_code = WEXITSTATUS(status);
-  f.output = ReadText(log);
+  f.output = FileText(log);
   return f;
 }
 
@@ -228,7 +224,7 @@ class RecordingTest : public ::testing::Test {
     {
       SystemPublishers system(domain, &expect);
       RecorderFigures figures(system.participant());
-      ASSERT_TRUE(WaitUntil([&] { return system.AllMatched(); }, 20s)) << ReadText(log);
+      ASSERT_TRUE(WaitUntil([&] { return system.AllMatched(); }, 20s)) << FileText(log);
       system.Publish(false);
       system.WaitForAcknowledgments();
       // Best-effort samples may be lost: sent again until the recorder has written them all.
@@ -241,11 +237,11 @@ class RecordingTest : public ::testing::Test {
         return all;
       };
       for (int attempt = 0; attempt < 20 && !WaitUntil(all_written, 1500ms); ++attempt) system.Publish(true);
-      ASSERT_TRUE(all_written()) << ReadText(log);
+      ASSERT_TRUE(all_written()) << FileText(log);
       bytes_ = new std::map<std::string, std::vector<std::vector<uint8_t>>>(system.Bytes());
     }
-    ASSERT_EQ(recorder.Stop(), 0) << ReadText(log);
-    recorder_output_ = new std::string(ReadText(log));
+    ASSERT_EQ(recorder.Stop(), 0) << FileText(log);
+    recorder_output_ = new std::string(FileText(log));
     expectations_ = dir_->path() + "/expect.json";
     std::ofstream(expectations_) << expect.Json();
   }
@@ -423,10 +419,10 @@ TEST_F(RecordingTest, ReplayPublishesTheRecordingWithItsQos) {
     size_t complete = 0;
     for (const auto& [topic, ks] : received) complete += ks.size() == kSamples;
     return complete == kTopics;
-  }, 30s)) << ReadText(log);
+  }, 30s)) << FileText(log);
   const int status = replay.Stop();
-  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << ReadText(log);
-  const Finished f{0, ReadText(log)};
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << FileText(log);
+  const Finished f{0, FileText(log)};
   // The recording's QoS (qos.xml's profiles) on the replay's writers.
   std::lock_guard<std::mutex> lock(mutex);
   ASSERT_EQ(offered.size(), kTopics);
@@ -639,9 +635,9 @@ TEST(RecorderProcessTest, AKilledRecorderLeavesItsCompleteChunks) {
   testing::ChildProcess recorder(RecorderArgs(domain, path, {"--compression", "none", "--chunk-size-mb", "1",
                                                              "--topics", topics::GroundTiles::kName}),
                                  log);
-  ASSERT_TRUE(WaitUntil([&] { return tiles.Matched(); }, 20s)) << ReadText(log);
+  ASSERT_TRUE(WaitUntil([&] { return tiles.Matched(); }, 20s)) << FileText(log);
   tiles.Start();
-  ASSERT_TRUE(WaitUntil([&] { return FileSize(path) > 6'000'000; }, 30s)) << ReadText(log);
+  ASSERT_TRUE(WaitUntil([&] { return FileSize(path) > 6'000'000; }, 30s)) << FileText(log);
   kill(recorder.pid(), SIGKILL);
   int status = 0;
   ASSERT_TRUE(WaitUntil([&] { return !recorder.Running(&status); }, 10s));
@@ -684,7 +680,7 @@ TEST(RecorderProcessTest, AFullDiskStopsTheRecorderWithAnIndexedFile) {
   }
   command += "; rc=$?; cp " + small + "/full.mcap " + copy + "; exit $rc";
   testing::ChildProcess recorder({"/usr/bin/unshare", "--mount", "--propagation", "private", "/bin/sh", "-c", command}, log);
-  ASSERT_TRUE(WaitUntil([&] { return tiles.Matched() || !recorder.Running(); }, 20s)) << ReadText(log);
+  ASSERT_TRUE(WaitUntil([&] { return tiles.Matched() || !recorder.Running(); }, 20s)) << FileText(log);
   tiles.Start();
   const Finished f = WaitFor(recorder, log, 60s);
   if (f.exit_code == 77) GTEST_SKIP() << "no private tmpfs (needs root): " << f.output;

@@ -55,6 +55,11 @@ pid_t PidOf(const std::string& program, const std::vector<std::string>& args) {
   return -1;
 }
 
+std::string FileText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
 bool WaitUntil(const std::function<bool()>& condition, std::chrono::milliseconds timeout,
                std::chrono::milliseconds period) {
   const auto deadline = std::chrono::steady_clock::now() + timeout;

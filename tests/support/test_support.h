@@ -55,6 +55,9 @@ bool WaitUntil(const std::function<bool()>& condition, std::chrono::milliseconds
 // among its own arguments, such as a wrapper, is not it.
 pid_t PidOf(const std::string& program, const std::vector<std::string>& args);
 
+// The bytes of the file at `path`; empty when it cannot be read (not written yet).
+std::string FileText(const std::string& path);
+
 // A program run by a test, stopped (SIGINT, then SIGKILL after a deadline) when destroyed.
 class ChildProcess {
  public:
