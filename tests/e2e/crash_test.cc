@@ -211,8 +211,10 @@ TEST_F(CrashTest, FusionKilledAtARandomInstantLosesAndRepeatsNoInstant) {
 // times out and gets the newest released trigger (the one it may not have finished); the camera's
 // calibration comes again from the calibration topic's history. Killed at an instant fusion has
 // published (its state file is the clock).
-// DISABLED: in about 1 run of 10 the killed run stalls (ASPARAGUS_CRASH_SEED=2425030507, killed at
-// instant 85, passed once and stalled once, 2026-12-25); the cause is not found yet. Run it with
+// DISABLED: the killed run stalls now and then: 2 of 9 runs before b9767a3, 1 of 38 after
+// (ASPARAGUS_CRASH_SEED=430970989, killed 22 ms after instant 45; the same seed then passed 8 of 8).
+// The cause is not found; multihost_test's camera kill, over UDP only, has not stalled (13 of 13),
+// which points at the shared-memory transport after a kill -9 (not shown). Run it with
 // --gtest_also_run_disabled_tests.
 TEST_F(CrashTest, DISABLED_CameraKilledAtARandomInstantLosesNoTile) {
   const std::vector<std::string> cameras = Cameras(dir_->path() + "/plain/config/rig.pbtxt");

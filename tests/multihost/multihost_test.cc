@@ -180,10 +180,9 @@ class Killer {
 // Crash survival across hosts (issue 34 item 2): camera computer cam1's camera_node killed
 // (SIGKILL) once fusion has published a random number of instants. Its host's supervisor restarts
 // it, it takes the camera over from the dead client, and the run ends with the single host's
-// targets.
-// DISABLED with crash_test's camera kill, which stalls in about 1 run of 10 (cause not found yet);
-// 3 of 3 runs of this one passed. Run it with --gtest_also_run_disabled_tests.
-TEST_F(MultiHostTest, DISABLED_ACameraNodeKilledOnItsHostLosesNoTarget) {
+// targets. 13 of 13 runs passed (10 of them after b9767a3), where crash_test's single-host camera
+// kill, over shared memory, stalls in about 1 run of 40.
+TEST_F(MultiHostTest, ACameraNodeKilledOnItsHostLosesNoTarget) {
   const fs::path out = *dir_ / "killed";
   const std::string config = (out / "hosts/cam1/camera_node-cam1.pbtxt").string();
   Killer killer(out, KillAfter("camera_node of host cam1"), [&] { return asparagus::testing::PidOf("camera_node", {config}); });
