@@ -124,6 +124,7 @@ class Writer {
   // written; false on timeout. A process calls it before it ends: a reader that lost a datagram
   // gets it again only from a writer that still lives.
   bool WaitForAcknowledgments(int64_t timeout_ns) {
+    timeout_ns = std::max<int64_t>(0, timeout_ns);
     const eprosima::fastrtps::Duration_t timeout(static_cast<int32_t>(timeout_ns / 1'000'000'000),
                                                  static_cast<uint32_t>(timeout_ns % 1'000'000'000));
     return writer_->wait_for_acknowledgments(timeout) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK;
@@ -136,16 +137,16 @@ class Writer {
 };
 
 // Before a process ends: waits until the reliable readers of each of `writers` (a Writer, a
-// ProgressPublisher) have acknowledged all they wrote, `timeout_ns` in all; false when some have not.
-// The caller holds no lock its DDS callbacks take: the thread that would block on it also takes
-// the acknowledgements.
+// ProgressPublisher), in order, have acknowledged all they wrote, `timeout_ns` in all; false when
+// some have not. The caller holds no lock its DDS callbacks take: the thread that would block on it
+// also takes the acknowledgements.
 template <class... Writers>
 bool AwaitAcknowledgments(int64_t timeout_ns, Writers&... writers) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::nanoseconds(timeout_ns);
-  auto left = [&] {
-    return std::max<int64_t>(0, std::chrono::nanoseconds(deadline - std::chrono::steady_clock::now()).count());
-  };
-  return (writers.WaitForAcknowledgments(left()) & ...);
+  auto left = [&] { return std::chrono::nanoseconds(deadline - std::chrono::steady_clock::now()).count(); };
+  bool all = true;
+  ((all = writers.WaitForAcknowledgments(left()) && all), ...);  // the comma: one after the other
+  return all;
 }
 
 // Reader of one topic, calling `on_sample` on the middleware's thread for every valid sample.

@@ -285,8 +285,8 @@ int Run(const std::string& config_path) {
   // Closing a camera that stopped answering can take Aravis about 12 s; the process is ending, so
   // the source is left to the operating system and the DDS entities are deleted cleanly below.
   (void)source.release();
-  if (!dds::AwaitAcknowledgments(kNsPerSecond, tiles, features, progress_publisher)) {
-    LogWarn(kComponent, id, ": a reader had not acknowledged every tile, feature or progress within 1 s of the end");
+  if (!dds::AwaitAcknowledgments(kNsPerSecond, progress_publisher, tiles, features)) {
+    LogWarn(kComponent, id, ": a reader had not acknowledged every progress, tile or feature within 1 s of the end");
   }
   return 0;
 }

@@ -7,6 +7,13 @@
      repaired 3 s late is lost to the harvester and stalls a lockstep run. -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
+    <!-- Writers made without a profile (replay's, from a recording's QoS; common/raw_dds.h): the
+         same heartbeat. A named profile does not inherit it, so each reliable one below repeats it -->
+    <data_writer profile_name="default_writer" is_default_profile="true">
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+      </times>
+    </data_writer>
     <!-- camera_node -> fusion_node, 55 Hz per camera, ~0.3-1 MB each: a late tile is worthless -->
     <data_writer profile_name="ground_tiles">
       <topic>

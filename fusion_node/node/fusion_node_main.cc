@@ -274,8 +274,8 @@ int Run(const std::string& config_path) {
     PublishDiagnostics(sync, figures, diagnostics);
   }
   lock.unlock();
-  if (!dds::AwaitAcknowledgments(kNsPerSecond, hypotheses_writer, image_writer, progress_publisher)) {
-    LogWarn(kComponent, "a reader had not acknowledged every hypothesis, image or progress within 1 s of the end");
+  if (!dds::AwaitAcknowledgments(kNsPerSecond, progress_publisher, hypotheses_writer, image_writer)) {
+    LogWarn(kComponent, "a reader had not acknowledged every progress, hypothesis or image within 1 s of the end");
   }
   return 0;
 }

@@ -13,6 +13,7 @@
 #include "common/dds.h"
 #include "common/diagnostics.h"
 #include "common/msg_conversions.h"
+#include "common/raw_dds.h"
 #include "common/topics.h"
 #include "tests/support/test_support.h"
 
@@ -541,6 +542,14 @@ TEST(MessagesTest, QosComesFromTheXmlProfiles) {
   EXPECT_EQ(g.reliability().kind, fdds::BEST_EFFORT_RELIABILITY_QOS);
   EXPECT_EQ(g.history().kind, fdds::KEEP_LAST_HISTORY_QOS);
   EXPECT_EQ(g.history().depth, 2);
+  // Every reliable writer heartbeats each 50 ms (the library's default is 3 s), a raw one
+  // (replay's, made without a profile) too.
+  const eprosima::fastrtps::Duration_t fifty_ms(0, 50'000'000);
+  EXPECT_EQ(t.reliable_writer_qos().times.heartbeatPeriod, fifty_ms);
+  EndpointQos reliable;
+  reliable.reliability = EndpointQos::Reliability::kReliable;
+  dds::RawWriter raw(participant, "rt/qos_test", "asparagus_msgs::msg::dds_::Progress_", reliable);
+  EXPECT_EQ(raw.get()->get_qos().reliable_writer_qos().times.heartbeatPeriod, fifty_ms);
 }
 
 // The transport file's participant profile is the one in use: shared memory with segments large

@@ -346,8 +346,8 @@ int Run(const std::string& config_path) {
     diagnostics.Publish(WallClockNow(), warn ? dds::Health::kWarn : dds::Health::kOk, "tracking", v);
   }
   lock.unlock();
-  if (!dds::AwaitAcknowledgments(kNsPerSecond, targets_writer, progress_publisher)) {
-    LogWarn(kComponent, "a reader had not acknowledged every target or progress within 1 s of the end");
+  if (!dds::AwaitAcknowledgments(kNsPerSecond, progress_publisher, targets_writer, tracks_writer)) {
+    LogWarn(kComponent, "a reader had not acknowledged every progress, target or track within 1 s of the end");
   }
   return 0;
 }
