@@ -386,10 +386,11 @@ fusion_and_tracker() {  # fusion_and_tracker HOST_DIR
   proc fusion_node true "$out/logs/fusion_node.log" "$bin/fusion_node" "$1/fusion_node.pbtxt"
   proc tracker_node true "$out/logs/tracker_node.log" "$bin/tracker_node" "$1/tracker_node.pbtxt"
 }
-# recorder_process FILE TOPICS READY_WHEN: records TOPICS ("" for every topic) to FILE, reporting its
-# progress once it records READY_WHEN (recorder --ready-when).
+# recorder_process FILE TOPICS READY_WHEN RESTART: records TOPICS ("" for every topic) to FILE,
+# reporting its progress once it records READY_WHEN (recorder --ready-when); RESTART true: the
+# supervisor restarts it (it goes on in FILE_001.mcap ...), on any exit, a full disk's too.
 recorder_process() {
-  proc recorder true "$out/logs/recorder.log" "$bin/recorder" --out "$1" --profiles "$profiles_arg" \
+  proc recorder "$4" "$out/logs/recorder.log" "$bin/recorder" --out "$1" --profiles "$profiles_arg" \
     --domain "$domain" ${2:+--topics "$2"} --ready-when "$3"
 }
 monitor_process() {
@@ -458,7 +459,7 @@ run_replay() {
     --lockstep-nodes "$nodes" --lockstep-wait recorder --topics "$replay_topics" \
     --stall-timeout-s "$timeout_s")
   {
-    recorder_process "$outputs" "$outputs_topics" "$ready"
+    recorder_process "$outputs" "$outputs_topics" "$ready" false  # the replay's instrument
     fusion_and_tracker "$central_dir"
     [ -z "$replay_frames" ] || [ "$single_host" -eq 0 ] || for ((i = 0; i < cameras; i++)); do
       node_config camera_node "$central_dir" "${ids[$i]}"
@@ -523,7 +524,7 @@ node_config tracker_node "$central_dir"
   # tracker consume and publish.
   [ -z "$record" ] || recorder_process "$record" "" "rt/asparagus/ground_tiles=$cameras,rt/asparagus/odometry,$(
     )rt/asparagus/hypotheses,rt/asparagus/tracks,rt/asparagus/harvest_targets,rt/asparagus/progress=$((cameras + 3))$(
-    [ "$pace" = realtime ] || echo ,rt/asparagus/triggers)"
+    [ "$pace" = realtime ] || echo ,rt/asparagus/triggers)" true
   # Lockstep on one host: the trigger source shares the nodes' /dev/shm (their DDS is shared memory).
   [ "$single_host" -eq 0 ] || [ "$pace" = realtime ] || serve_process
   central_processes "$central_dir"

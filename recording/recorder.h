@@ -91,8 +91,9 @@ std::string SplitFileName(const std::string& path, bool split, int index);
 
 // The index of a recording's first file (SplitFileName) such that no file of it overwrites one
 // that `exists` (a recorder restarted after a crash, or run again with the same path, keeps what
-// was recorded): 0 when nothing is there, else one past the files present. An unsplit recording
-// whose file exists goes on as a split one (`*split` becomes true): rec.mcap, then rec_001.mcap.
+// was recorded): 0 when nothing is there, else one past the files present, which a recorder numbers
+// without gaps (a gap ends the search). An unsplit recording whose file exists goes on as a split
+// one (`*split` becomes true): rec.mcap, then rec_001.mcap.
 int FirstFreeIndex(const std::string& path, bool* split, const std::function<bool(const std::string&)>& exists);
 
 // Opens the n-th file of the recording (n = 0, 1, ...); throws std::runtime_error when it cannot.

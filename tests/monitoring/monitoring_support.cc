@@ -99,13 +99,6 @@ void Repeat::Stop() {
   if (thread_.joinable()) thread_.join();
 }
 
-std::string ReadAll(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 Bridge::Bridge(uint32_t domain, const std::string& log, const std::vector<std::string>& extra)
     : process_([&] {
         std::vector<std::string> argv = {ASPARAGUS_BINARY_DIR "/bin/asparagus_bridge", "--profiles", kProfiles, "--domain",
@@ -118,7 +111,7 @@ Bridge::Bridge(uint32_t domain, const std::string& log, const std::vector<std::s
   WaitUntil(
       [&] {
         std::smatch m;
-        const std::string text = ReadAll(log);
+        const std::string text = FileText(log);
         if (!std::regex_search(text, m, line)) return false;
         port_ = static_cast<uint16_t>(std::stoi(m[1]));
         return true;

@@ -116,9 +116,6 @@ class StalledClient {
   int fd_ = -1;
 };
 
-// The whole text of a file ("" when it cannot be read).
-std::string ReadAll(const std::string& path);
-
 // The process's resident memory, MB (from /proc/PID/status).
 double ResidentMb(pid_t pid);
 

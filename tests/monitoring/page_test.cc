@@ -54,10 +54,10 @@ TEST(PageTest, ShowsTheImageUpdatesTheTracksAndAStoppedNodeGoesStaleWithinTwoSec
   ChildProcess browser({"/usr/bin/env", "node", check + "/check_page.mjs",
                         "http://127.0.0.1:" + std::to_string(bridge.port()) + "/", stop_file, out + "/page.png"},
                        log);
-  ASSERT_TRUE(WaitUntil([&] { return ReadAll(log).find("ready to stop") != std::string::npos || !browser.Running(); },
+  ASSERT_TRUE(WaitUntil([&] { return FileText(log).find("ready to stop") != std::string::npos || !browser.Running(); },
                         seconds(60)))
-      << ReadAll(log);
-  ASSERT_NE(ReadAll(log).find("ready to stop"), std::string::npos) << ReadAll(log);
+      << FileText(log);
+  ASSERT_NE(FileText(log).find("ready to stop"), std::string::npos) << FileText(log);
   // A second writer of rt/asparagus/tracks sends samples cut short after the header, 10 Hz.
   dds::Participant bad_participant(domain, "bad_writer");
   const dds::CatalogueTopic* tracks = dds::FindCatalogueTopic("rt/asparagus/tracks");
@@ -73,8 +73,8 @@ TEST(PageTest, ShowsTheImageUpdatesTheTracksAndAStoppedNodeGoesStaleWithinTwoSec
   tracker.reset();
   std::ofstream(stop_file) << "stopped\n";
   int status = 0;
-  ASSERT_TRUE(WaitUntil([&] { return !browser.Running(&status); }, seconds(30))) << ReadAll(log);
-  const std::string text = ReadAll(log);
+  ASSERT_TRUE(WaitUntil([&] { return !browser.Running(&status); }, seconds(30))) << FileText(log);
+  const std::string text = FileText(log);
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << text;
   std::smatch m;
   ASSERT_TRUE(std::regex_search(text, m, std::regex(R"(stale seen at (\d+))"))) << text;

@@ -26,7 +26,7 @@ std::pair<int, std::string> Once(uint32_t domain, const std::string& log, double
                    log);
   int status = -1;
   WaitUntil([&] { return !top.Running(&status); }, seconds(20));
-  return {status, ReadAll(log)};
+  return {status, FileText(log)};
 }
 
 // The start of a node's line: its name and state in their columns.
@@ -95,7 +95,7 @@ TEST_F(TopTest, OnceNamesASampleThatDoesNotDecodeAndANodeThatLeft) {
   node.reset();  // leaves: its writers are removed from discovery at once
   int status = -1;
   ASSERT_TRUE(WaitUntil([&] { return !top.Running(&status); }, seconds(20)));
-  const std::string out = ReadAll(dir_.path() + "/top.log");
+  const std::string out = FileText(dir_.path() + "/top.log");
   ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << out;
   EXPECT_NE(out.find("! rt/diagnostics: malformed: 1 of "), std::string::npos) << out;
   EXPECT_NE(out.find(Row("tracker_node", "GONE")), std::string::npos) << out;
