@@ -208,9 +208,10 @@ int Run(const Args& args) {
   if (!parent.empty()) std::filesystem::create_directories(parent);
   // A recorder restarted after a crash goes on in new files: the ones there hold what it recorded.
   const int first_file = FirstFreeIndex(args.out, &split, [](const std::string& f) { return std::filesystem::exists(f); });
+  const std::string first_path = SplitFileName(args.out, split, first_file);
   if (first_file > 0) {
     LogWarn(kComponent, args.out, " exists (a recording before a restart, or an earlier run's): kept, this one goes on in ",
-            SplitFileName(args.out, split, first_file));
+            first_path);
   }
   dds::LoadProfiles(args.profiles);
   std::mutex mutex;
@@ -263,11 +264,11 @@ int Run(const Args& args) {
   const RecorderStats s = recorder.Stats();
   if (const auto error = recorder.Error()) {
     diagnostics.Publish(WallClockNow(), dds::Health::kError, "stopped: " + *error, Figures(s, session.LostSamples(), 0));
-    PrintSummary(SplitFileName(args.out, split, first_file), s);
+    PrintSummary(first_path, s);
     std::fprintf(stderr, "recorder: recording stopped: %s\n", error->c_str());
     return 1;
   }
-  PrintSummary(SplitFileName(args.out, split, first_file), s);
+  PrintSummary(first_path, s);
   return 0;
 }
 

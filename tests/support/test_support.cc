@@ -42,8 +42,7 @@ pid_t PidOf(const std::string& program, const std::vector<std::string>& args) {
   for (const auto& e : std::filesystem::directory_iterator("/proc")) {
     const std::string name = e.path().filename().string();
     if (name.find_first_not_of("0123456789") != std::string::npos) continue;
-    std::ifstream in(e.path() / "cmdline");
-    const std::string cmdline((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string cmdline = FileText((e.path() / "cmdline").string());
     const size_t end0 = cmdline.find('\0');
     if (end0 == std::string::npos || cmdline.compare(end0 + 1, leading.size(), leading) != 0) continue;
     const std::string argv0 = cmdline.substr(0, end0);
