@@ -145,19 +145,18 @@ if [ "$pace" = lockstep ]; then
   for f in "$cfg"/fusion_node.pbtxt "$cfg"/tracker_node.pbtxt "$cfg"/calib_node.pbtxt; do echo "pacing: LOCKSTEP" >> "$f"; done
 fi
 [ "$odometry" = off ] || echo "odometry_node: \"sim_odometry\"" >> "$cfg/tracker_node.pbtxt"
-# A restarted tracker goes on from its checkpoint (tracker_node/README.md). It receives over UDP, not
-# shared memory: in Fast DDS 2.9 a process restarted after a SIGKILL may reopen its predecessor's
-# shared-memory port while the writers keep sending to the old one, and then receive nothing
-# (eProsima/Fast-DDS#2811, #5053; crash_test stalled so in 2 of 10 runs).
+# A process restarted after a crash must receive again: the tracker, the cameras and, in lockstep,
+# fusion listen on UDP and send over shared memory (deploy/dds/single_host_udp_in.xml says why). In
+# realtime fusion listens on shared memory, the tiles' fastest path.
+listen_on_udp() { sed -i "s|$top/deploy/dds/single_host.xml|$top/deploy/dds/single_host_udp_in.xml|" "$1"; }
+# A restarted tracker goes on from its checkpoint (tracker_node/README.md).
 echo "checkpoint_file: \"$out/state/tracker.checkpoint\"" >> "$cfg/tracker_node.pbtxt"
-sed -i "s|$top/deploy/dds/single_host.xml|$top/deploy/dds/multi_host_udp.xml|" "$cfg/tracker_node.pbtxt"
+listen_on_udp "$cfg/tracker_node.pbtxt"
 # A restarted fusion_node skips the instants it published (fusion_node/README.md, "Crash survival");
-# a lockstep run may wait on a solve for minutes, hence the state's age. In lockstep it receives over
-# UDP too (the tiles from the camera writers' history after a restart); in realtime over shared memory,
-# the tiles' fastest path.
+# a lockstep run may wait on a solve for minutes, hence the state's age.
 echo "state_file: \"$out/state/fusion.state\"" >> "$cfg/fusion_node.pbtxt"
 echo "state_max_age_s: 3600" >> "$cfg/fusion_node.pbtxt"
-[ "$pace" = realtime ] || sed -i "s|$top/deploy/dds/single_host.xml|$top/deploy/dds/multi_host_udp.xml|" "$cfg/fusion_node.pbtxt"
+[ "$pace" = realtime ] || listen_on_udp "$cfg/fusion_node.pbtxt"
 supervised=""
 for id in $ids; do
   sed -e "s|^rig_file: .*|rig_file: \"rig.pbtxt\"|" -e "s|^camera_id: .*|camera_id: \"$id\"|" \
@@ -166,6 +165,7 @@ for id in $ids; do
     -e "s|^diagnostics_rate_hz: .*|diagnostics_rate_hz: 2|" -e "s|^features_rate_hz: .*|features_rate_hz: 5|" \
     "$top/deploy/config/camera_node.pbtxt" > "$cfg/camera_node-$id.pbtxt"
   [ "$pace" = realtime ] || echo "pacing: LOCKSTEP" >> "$cfg/camera_node-$id.pbtxt"
+  listen_on_udp "$cfg/camera_node-$id.pbtxt"
   supervised+="process { name: \"camera_node/$id\" argv: [\"$bin/camera_node\", \"$cfg/camera_node-$id.pbtxt\"] restart: true log_file: \"$out/logs/camera_node-$id.log\" wait_for_file: \"$out/cameras.ready\" }
 "
 done
