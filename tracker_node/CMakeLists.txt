@@ -3,13 +3,13 @@ asparagus_proto_library(tracker_node_config_proto tracker_node_config.proto)
 asparagus_proto_library(tracker_checkpoint_proto tracker_checkpoint.proto)
 
 # asparagus_tracker: ego-motion, Kalman tracks, association, decisions (issue 6, paper section 3.3).
-add_library(asparagus_tracker STATIC assignment.cc ego_motion.cc internal/kalman_stages.cc step_inputs.cc tracker.cc
-  tracker_checkpoint.cc)
+add_library(asparagus_tracker STATIC assignment.cc ego_motion.cc internal/kalman_stages.cc step_inputs.cc
+  step_statistics.cc tracker.cc tracker_checkpoint.cc)
 target_link_libraries(asparagus_tracker PUBLIC asparagus_common tracker_node_config_proto tracker_checkpoint_proto
   opencv_core opencv_imgproc opencv_video)
 # The headers here are the API; internal/ holds the step's stages (seen by the library and, through
 # asparagus_tracker_internal, by its tests only).
-asparagus_headers(asparagus_tracker PUBLIC assignment.h ego_motion.h step_inputs.h tracker.h)
+asparagus_headers(asparagus_tracker PUBLIC assignment.h ego_motion.h step_inputs.h step_statistics.h tracker.h)
 asparagus_warnings(asparagus_tracker)
 add_library(asparagus_tracker_internal INTERFACE)
 asparagus_headers(asparagus_tracker_internal PUBLIC internal/kalman_stages.h)
@@ -22,7 +22,7 @@ asparagus_headers(asparagus_tracker_scenario PUBLIC test/scenario.h)
 asparagus_warnings(asparagus_tracker_scenario)
 
 add_executable(tracker_test test/assignment_test.cc test/ego_motion_test.cc test/kalman_stages_test.cc test/step_inputs_test.cc
-  test/tracker_test.cc
+  test/step_statistics_test.cc test/tracker_test.cc
   test/options_test.cc test/checkpoint_test.cc)
 target_link_libraries(tracker_test PRIVATE asparagus_tracker_scenario asparagus_tracker_internal GTest::gtest_main)
 target_compile_definitions(tracker_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
