@@ -26,6 +26,7 @@
 #include "common/topics.h"
 #include "tracker_node/node/checkpoint_file.h"
 #include "tracker_node/step_inputs.h"
+#include "tracker_node/step_statistics.h"
 #include "tracker_node/tracker.h"
 #include "tracker_node/tracker_node_config.pb.h"
 
@@ -60,43 +61,301 @@ Odometry FromMsg(const geometry_msgs::msg::TwistWithCovarianceStamped& m) {
   return o;
 }
 
-// What the node counts, kept in its checkpoint so that a restarted node reports on.
-struct Counters {
-  uint64_t steps = 0, targets = 0, failed_steps = 0, with_image = 0;
-  uint64_t decisions[4] = {0, 0, 0, 0};
-};
-
 // A checkpoint of the node: the tracker, the counters, the progress and the step's targets.
-proto::NodeCheckpoint MakeCheckpoint(const Tracker& tracker, const Counters& c, const NodeProgress& progress,
-                                     const std::vector<HarvestTarget>& step_targets) {
+proto::NodeCheckpoint MakeCheckpoint(const Tracker& tracker, const StepStatistics& statistics,
+                                     const NodeProgress& progress, const std::vector<HarvestTarget>& step_targets) {
   proto::NodeCheckpoint checkpoint;
   checkpoint.set_format(kCheckpointFormat);
   *checkpoint.mutable_tracker() = tracker.Save();
   for (const HarvestTarget& t : step_targets) *checkpoint.add_last_step_targets() = ToProto(t);
   checkpoint.set_progress_stamp_ns(progress.stamp_ns);
   checkpoint.set_progress_inputs(progress.inputs);
-  checkpoint.set_steps(c.steps);
-  checkpoint.set_targets(c.targets);
-  for (uint64_t d : c.decisions) checkpoint.add_decisions(d);
-  checkpoint.set_steps_with_image(c.with_image);
-  checkpoint.set_steps_failed(c.failed_steps);
+  statistics.Save(&checkpoint);
   return checkpoint;
 }
 
 // The counters and the progress of a restored checkpoint; the targets of its last step, which may
 // not have gone out, into *republish.
-void Resume(const proto::NodeCheckpoint& checkpoint, Counters* c, NodeProgress* progress,
+void Resume(const proto::NodeCheckpoint& checkpoint, StepStatistics* statistics, NodeProgress* progress,
             std::vector<HarvestTarget>* republish) {
   progress->stamp_ns = checkpoint.progress_stamp_ns();
   progress->inputs = checkpoint.progress_inputs();
   progress->outputs = checkpoint.targets();
-  c->steps = checkpoint.steps();
-  c->targets = checkpoint.targets();
-  for (int i = 0; i < 4 && i < checkpoint.decisions_size(); ++i) c->decisions[i] = checkpoint.decisions(i);
-  c->with_image = checkpoint.steps_with_image();
-  c->failed_steps = checkpoint.steps_failed();
+  statistics->Restore(checkpoint);
   for (const proto::HarvestTarget& t : checkpoint.last_step_targets()) republish->push_back(FromProto(t));
 }
+
+using ImageMsg = topics::GroundImageForTracker::PubSubType::type;
+using HypothesesMsg = topics::HypothesesForTracker::PubSubType::type;
+using OdometryMsg = topics::OdometryForTracker::PubSubType::type;
+using ProgressMsg = topics::Progress::PubSubType::type;
+
+// The node: the tracker, its input join and its statistics wired to DDS, the checkpoint file and
+// the clocks. Every member is under `mutex_` once the readers exist.
+class TrackerNode {
+ public:
+  TrackerNode(const config::TrackerNodeConfig& config, const std::string& config_path, const config::Rig& rig,
+              const TrackerOptions& options)
+      : config_(config),
+        options_(options),
+        region_(ToGroundGrid(rig.ground_region())),
+        tracker_(options),
+        inputs_(config),
+        participant_(config.dds().domain_id(), "tracker_node"),
+        tracks_writer_(participant_),
+        targets_writer_(participant_),
+        diagnostics_(participant_, "tracker_node", "central"),
+        progress_publisher_(participant_, "tracker_node"),
+        checkpoint_path_(config.checkpoint_file().empty() ? ""
+                                                          : ResolveConfigPath(config_path, config.checkpoint_file())) {}
+
+  int Run() {
+    RestoreCheckpoint();
+    MakeReaders();
+    if (config_.pacing() == config::LOCKSTEP && !WaitForWriters()) return 0;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      progress_publisher_.Publish(progress_);
+    }
+    LogInfo(kComponent, "started: harvest window ", options_.rig.harvest_min_m, "-", options_.rig.harvest_max_m,
+            " m, cutter at x = ", options_.rig.cutter_x_m, " m");
+    MainLoop();
+    if (!dds::AwaitAcknowledgments(kNsPerSecond, progress_publisher_, targets_writer_, tracks_writer_)) {
+      LogWarn(kComponent, "a reader had not acknowledged every progress, target or track within 1 s of the end");
+    }
+    return 0;
+  }
+
+ private:
+  // Before the readers exist: the checkpoint file's tracker, counters and progress, and the last
+  // step's targets out again. The consumer keeps the ids it has (deploy/README.md): one it already
+  // received is dropped.
+  void RestoreCheckpoint() {
+    if (checkpoint_path_.empty()) return;
+    loaded_ = RestoreTracker(checkpoint_path_, config_.checkpoint_max_age_s(), WallClockNow(), &tracker_);
+    std::vector<HarvestTarget> republish;
+    if (loaded_.checkpoint) {
+      restored_ = true;
+      Resume(*loaded_.checkpoint, &statistics_, &progress_, &republish);
+      loaded_.checkpoint.reset();
+      inputs_.SkipThrough(progress_.stamp_ns);
+      LogInfo(kComponent, "restored the checkpoint ", checkpoint_path_, ": instant ", progress_.stamp_ns, " ns, ",
+              progress_.inputs, " instants, ", statistics_.counters().targets, " targets; the last step's ",
+              republish.size(), " target(s) go out again");
+    } else if (!loaded_.problem.empty()) {
+      LogWarn(kComponent, "checkpoint unusable, starting empty: ", loaded_.problem);
+    } else {
+      LogInfo(kComponent, "no checkpoint ", checkpoint_path_, ": starting empty");
+    }
+    checkpoint_writer_.emplace(checkpoint_path_);
+    republished_ = republish.size();
+    for (const HarvestTarget& t : republish) targets_writer_.Write(ToMsg(t));
+  }
+
+  // Each callback joins its sample under `mutex_` and steps the instants that become ready.
+  void MakeReaders() {
+    image_reader_.emplace(participant_, [this](const ImageMsg& msg, const dds::fdds::SampleInfo&) { OnImage(msg); });
+    hypotheses_reader_.emplace(participant_, [this](const HypothesesMsg& msg, const dds::fdds::SampleInfo& info) {
+      OnHypotheses(msg, info);
+    });
+    odometry_reader_.emplace(participant_, [this](const OdometryMsg& msg, const dds::fdds::SampleInfo& info) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      std::vector<StepInput> ready;
+      const uint64_t sequence = static_cast<uint64_t>(info.sample_identity.sequence_number().to64long());
+      inputs_.AddOdometry(FromMsgTime(msg.header().stamp()), FromMsg(msg), sequence, &ready);
+      StepAll(std::move(ready));
+    });
+    progress_reader_.emplace(participant_, [this](const ProgressMsg& msg, const dds::fdds::SampleInfo&) {
+      if (msg.node() != config_.odometry_node()) return;
+      std::lock_guard<std::mutex> lock(mutex_);
+      std::vector<StepInput> ready;
+      inputs_.OdometryPublishedThrough(FromMsgTime(msg.header().stamp()), msg.outputs(), &ready);
+      StepAll(std::move(ready));
+    });
+  }
+
+  void OnImage(const ImageMsg& msg) {
+    const TimeNs stamp = FromMsgTime(msg.header().stamp());
+    std::optional<GroundImage> image = FromMsg(msg, region_);
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!image) {
+      statistics_.RecordBadImage();
+      return;
+    }
+    std::vector<StepInput> ready;
+    inputs_.AddImage(stamp, std::move(*image), MonotonicNow(), &ready);
+    StepAll(std::move(ready));
+    sleep_.WakeIfSooner(inputs_.NextPoll());
+  }
+
+  void OnHypotheses(const HypothesesMsg& msg, const dds::fdds::SampleInfo& info) {
+    const TimeNs stamp = FromMsgTime(msg.header().stamp());
+    std::lock_guard<std::mutex> lock(mutex_);
+    statistics_.RecordTransfer(info.source_timestamp.to_ns(), info.reception_timestamp.to_ns());
+    std::vector<StepInput> ready;
+    HypothesisArray hypotheses = asparagus::FromMsg(msg);
+    inputs_.AddHypotheses(stamp, std::move(hypotheses.hypotheses), hypotheses.ground_image_published, MonotonicNow(),
+                          &ready);
+    StepAll(std::move(ready));
+    sleep_.WakeIfSooner(inputs_.NextPoll());
+  }
+
+  bool WaitForWriters() {
+    return dds::WaitUntilMatched(
+        [&] {
+          return hypotheses_reader_->MatchedWriters() >= 1 && image_reader_->MatchedWriters() >= 1 &&
+                 (config_.odometry_node().empty() || odometry_reader_->MatchedWriters() >= 1);
+        },
+        kComponent, "the writers of hypotheses, ground images and odometry (lockstep)");
+  }
+
+  void StepAll(std::vector<StepInput> ready) {
+    for (const StepInput& input : ready) Step(input);
+  }
+
+  // Under `mutex_`: the step of one instant, its checkpoint, its targets, tracks and progress.
+  void Step(const StepInput& input) {
+    std::vector<HarvestTarget> decided;
+    std::optional<TrackArray> track_array;
+    try {
+      const TimeNs t0 = MonotonicNow();
+      StepResult result = tracker_.Step(input);
+      statistics_.Record(input, result, MonotonicNow() - t0);
+      decided = std::move(result.targets);
+      track_array = TrackArray{result.stamp, result.T_field_rig, std::move(result.tracks)};
+    } catch (const std::exception& e) {
+      statistics_.RecordFailure(input);
+      uint64_t held = 0;
+      if (warn_log_.Allow(MonotonicNow(), &held)) LogWarn(kComponent, "hypotheses dropped: ", e.what());
+    }
+    progress_.stamp_ns = input.stamp;
+    ++progress_.inputs;
+    progress_.outputs = statistics_.counters().targets;
+    // Handed over before the targets go out, written just after: a node killed before the write
+    // lands restores the checkpoint before and steps this instant again (the writers' history
+    // resends it), and its targets go out again with the same ids, which the consumer drops.
+    if (checkpoint_writer_) checkpoint_writer_->Submit(MakeCheckpoint(tracker_, statistics_, progress_, decided));
+    for (const HarvestTarget& t : decided) {
+      targets_writer_.Write(ToMsg(t));
+      statistics_.RecordTargetOut(t, WallClockNow());
+    }
+    if (track_array) tracks_writer_.Write(ToMsg(*track_array));
+    progress_publisher_.Publish(progress_);
+  }
+
+  // Steps the instants whose image wait ran out, says why a stalled run waits, and publishes the
+  // diagnostics, until shutdown.
+  void MainLoop() {
+    const TimeNs diagnostics_period = FromSeconds(1 / config_.diagnostics_rate_hz());
+    TimeNs next_diagnostics = MonotonicNow();
+    last_step_seen_ = MonotonicNow();
+    std::unique_lock<std::mutex> lock(mutex_);
+    while (!WaitForShutdown(std::chrono::nanoseconds(0))) {
+      // Until the image wait's end, the diagnostics, or the shutdown flag's next look (a signal
+      // cannot wake the sleep), whichever comes first.
+      TimeNs until = std::min(next_diagnostics, MonotonicNow() + kShutdownCheck);
+      if (const std::optional<TimeNs> due = inputs_.NextPoll()) until = std::min(until, *due);
+      sleep_.Until(lock, until);
+      const TimeNs now = MonotonicNow();
+      std::vector<StepInput> ready;
+      inputs_.Poll(now, &ready);
+      StepAll(std::move(ready));
+      LogIfStalled(now);
+      if (now < next_diagnostics) continue;
+      next_diagnostics = now + diagnostics_period;
+      PublishDiagnostics();
+    }
+  }
+
+  // A lockstep run that stalls says why here (the trigger source, only after its timeout).
+  void LogIfStalled(TimeNs now) {
+    if (progress_.inputs != steps_seen_) {
+      steps_seen_ = progress_.inputs;
+      last_step_seen_ = now;
+    } else if (now - last_step_seen_ > 5 * kNsPerSecond) {
+      last_step_seen_ = now;
+      if (const std::string waiting = inputs_.Waiting(); !waiting.empty()) LogInfo(kComponent, "for 5 s: ", waiting);
+    }
+  }
+
+  void PublishDiagnostics() {
+    const CheckpointWriter::Stats written = checkpoint_writer_ ? checkpoint_writer_->stats() : CheckpointWriter::Stats{};
+    const std::string& checkpoint_problem = written.problem.empty() ? loaded_.problem : written.problem;
+    if (written.failures > failures_logged_) {
+      failures_logged_ = written.failures;
+      LogWarn(kComponent, "checkpoint not written (", written.failures, " times): ", written.problem);
+    }
+    const StepCounters& c = statistics_.counters();
+    const MotionCounters& m = statistics_.motion();
+    const StepFigures& f = statistics_.figures();
+    dds::DiagnosticValues v;
+    v.Add("steps", c.steps)
+        .Add("steps_with_image", c.with_image)
+        .Add("steps_failed", c.failed_steps)
+        .Add("hypotheses_late", inputs_.late_hypotheses())
+        .Add("inputs_replayed", inputs_.replayed_inputs())
+        .Add("inputs_waiting", inputs_.Waiting())
+        .Add("images_bad", statistics_.bad_images())
+        .Add("images_unused", inputs_.unused_images())
+        .Add("targets", c.targets)
+        .Add("targets_harvest", c.decisions[1])
+        .Add("targets_discard", c.decisions[2])
+        .Add("targets_leave", c.decisions[3])
+        .Add("motion_from_flow", m.flow_used)
+        .Add("motion_from_odometry", m.odometry_used)
+        .Add("odometry_rejected", m.odometry_rejected)
+        .Add("motion_predicted", m.predicted)
+        .Add("flow_failed", m.flow_failed)
+        .Add("flow_last_failure", m.last_flow_failure)
+        .Add("flow_patches", f.flow_patches)
+        .Add("flow_tracked", f.flow_tracked)
+        .Add("flow_inliers", f.flow_inliers)
+        .Add("flow_sigma_mm", f.flow_sigma_mm)
+        .Add("flow_minus_odometry_mm", f.flow_minus_odometry_mm)
+        .Add("hypotheses_transfer_ms", f.hypotheses_transfer_ms)
+        .Add("step_ms", f.step_ms)
+        .Add("trigger_to_target_ms", f.trigger_to_target_ms)
+        .Add("checkpoint_file", checkpoint_path_)
+        .Add("checkpoint_restored", static_cast<uint64_t>(restored_))
+        .Add("checkpoint_problem", checkpoint_problem)
+        .Add("checkpoint_write_failures", written.failures)
+        .Add("checkpoint_writes_replaced", written.replaced)
+        .Add("checkpoint_write_ms", written.write_ms)
+        .Add("targets_republished", republished_);
+    const bool warn = c.failed_steps > 0 || !checkpoint_problem.empty();
+    diagnostics_.Publish(WallClockNow(), warn ? dds::Health::kWarn : dds::Health::kOk, "tracking", v);
+  }
+
+  const config::TrackerNodeConfig& config_;
+  const TrackerOptions& options_;
+  const GroundGrid region_;
+  std::mutex mutex_;  // everything below, once the readers exist
+  Tracker tracker_;
+  StepInputs inputs_;
+  // The main loop sleeps until its next deadline (issue 36: a 1 ms poll cost ~1.5 ms CPU per
+  // lockstep step); a callback whose instant brings the image wait's end forward wakes it.
+  DeadlineSleep sleep_;
+  StepStatistics statistics_;
+  Throttle warn_log_{kNsPerSecond};
+  dds::Participant participant_;
+  dds::Writer<topics::Tracks> tracks_writer_;
+  dds::Writer<topics::HarvestTargets> targets_writer_;
+  dds::DiagnosticsPublisher diagnostics_;
+  dds::ProgressPublisher progress_publisher_;
+  NodeProgress progress_;
+  const std::string checkpoint_path_;
+  LoadedCheckpoint loaded_;
+  bool restored_ = false;
+  uint64_t republished_ = 0;  // the last step's targets sent again at the start
+  std::optional<CheckpointWriter> checkpoint_writer_;
+  uint64_t steps_seen_ = 0, failures_logged_ = 0;
+  TimeNs last_step_seen_ = 0;
+  // Last: destroyed first, so that no callback runs on members already gone.
+  std::optional<dds::Reader<topics::GroundImageForTracker>> image_reader_;
+  std::optional<dds::Reader<topics::HypothesesForTracker>> hypotheses_reader_;
+  std::optional<dds::Reader<topics::OdometryForTracker>> odometry_reader_;
+  std::optional<dds::Reader<topics::Progress>> progress_reader_;
+};
 
 int Run(const std::string& config_path) {
   const auto config = LoadConfig<config::TrackerNodeConfig>(config_path);
@@ -106,250 +365,12 @@ int Run(const std::string& config_path) {
     throw ConfigError(config_path + ": " + problems + "\n");
   }
   dds::LoadProfiles(config.dds(), config_path);
-  const GroundGrid region = ToGroundGrid(rig.ground_region());
   // OpenCV's own threads off: the flow's LK and filters split over TBB workers cost ~1 ms CPU per
   // step in thread hand-over and spinning (issue 36, perf on lockstep lab 1) for a step that
   // fusion and the cameras already share the cores with. Results are the same either way.
   cv::setNumThreads(0);
-
-  std::mutex mutex;  // everything below
-  Tracker tracker(options);
-  StepInputs inputs(config);
-  // The main loop sleeps until its next deadline (issue 36: a 1 ms poll cost ~1.5 ms CPU per
-  // lockstep step); a callback whose instant brings the image wait's end forward wakes it.
-  DeadlineSleep sleep;
-  Counters counters;
-  uint64_t bad_images = 0;
-  // The hypotheses' DDS transfer (source stamp to reception; issue 36's budget), the step, and
-  // trigger to target.
-  RecentPercentiles hypotheses_transfer_ms(2048), step_ms(2048), trigger_to_target_ms(1024);
-  // The ego-motion's health: which source moved the tracks, and how well the flow held.
-  uint64_t flow_used = 0, odometry_used = 0, odometry_rejected = 0, predicted = 0, flow_failed = 0;
-  RecentPercentiles flow_patches(512), flow_tracked(512), flow_inliers(512), flow_sigma_mm(512), flow_vs_odometry_mm(512);
-  std::string last_flow_failure;
-  std::optional<TimeNs> last_image_stamp;
-  Throttle warn_log(kNsPerSecond);
-
-  dds::Participant participant(config.dds().domain_id(), "tracker_node");
-  dds::Writer<topics::Tracks> tracks_writer(participant);
-  dds::Writer<topics::HarvestTargets> targets_writer(participant);
-  dds::DiagnosticsPublisher diagnostics(participant, "tracker_node", "central");
-  dds::ProgressPublisher progress_publisher(participant, "tracker_node");
-  NodeProgress progress;
-  const std::string checkpoint_path =
-      config.checkpoint_file().empty() ? "" : ResolveConfigPath(config_path, config.checkpoint_file());
-  LoadedCheckpoint loaded;
-  bool restored = false;
-  std::vector<HarvestTarget> republish;
-  if (!checkpoint_path.empty()) {
-    loaded = RestoreTracker(checkpoint_path, config.checkpoint_max_age_s(), WallClockNow(), &tracker);
-    if (loaded.checkpoint) {
-      restored = true;
-      Resume(*loaded.checkpoint, &counters, &progress, &republish);
-      loaded.checkpoint.reset();
-      inputs.SkipThrough(progress.stamp_ns);
-      LogInfo(kComponent, "restored the checkpoint ", checkpoint_path, ": instant ", progress.stamp_ns, " ns, ",
-              progress.inputs, " instants, ", counters.targets, " targets; the last step's ", republish.size(),
-              " target(s) go out again");
-    } else if (!loaded.problem.empty()) {
-      LogWarn(kComponent, "checkpoint unusable, starting empty: ", loaded.problem);
-    } else {
-      LogInfo(kComponent, "no checkpoint ", checkpoint_path, ": starting empty");
-    }
-  }
-  std::optional<CheckpointWriter> checkpoint_writer;
-  if (!checkpoint_path.empty()) checkpoint_writer.emplace(checkpoint_path);
-  // The consumer keeps the ids it has (deploy/README.md): one it already received is dropped.
-  for (const HarvestTarget& t : republish) targets_writer.Write(ToMsg(t));
-
-  // Under `mutex`: runs the step of one instant.
-  auto step = [&](const StepInput& input) {
-    if (input.ground) ++counters.with_image;
-    const TimeNs t0 = MonotonicNow();
-    std::vector<HarvestTarget> decided;
-    std::optional<TrackArray> track_array;
-    try {
-      StepResult result = tracker.Step(input);
-      ++counters.steps;
-      const EgoMotion& m = result.ego_motion;
-      flow_used += m.flow_ok;
-      odometry_used += m.odometry_used;
-      odometry_rejected += m.odometry_rejected;
-      predicted += m.predicted;
-      if (input.ground) {
-        flow_patches.Add(m.flow.patches);
-        flow_tracked.Add(m.flow.tracked);
-        flow_inliers.Add(m.flow.inliers);
-        if (m.flow.ok) {
-          flow_sigma_mm.Add(1e3 * std::sqrt(m.flow.motion.covariance_m2.trace()));
-          // The flow's motion is since the previous image; the odometry's over the same time.
-          if (input.odometry && last_image_stamp) {
-            const double dt = ToSeconds(input.stamp - *last_image_stamp);
-            flow_vs_odometry_mm.Add(1e3 * (m.flow.motion.translation_m - input.odometry->velocity_m_s * dt).norm());
-          }
-        } else {
-          ++flow_failed;
-          last_flow_failure = m.flow.failure;
-        }
-        last_image_stamp = input.stamp;
-      }
-      step_ms.Add(ToSeconds(MonotonicNow() - t0) * 1e3);
-      for (const HarvestTarget& t : result.targets) {
-        ++counters.targets;
-        ++counters.decisions[static_cast<int>(t.decision) & 3];
-      }
-      decided = std::move(result.targets);
-      track_array = TrackArray{result.stamp, result.T_field_rig, std::move(result.tracks)};
-    } catch (const std::exception& e) {
-      ++counters.failed_steps;
-      uint64_t held = 0;
-      if (warn_log.Allow(MonotonicNow(), &held)) LogWarn(kComponent, "hypotheses dropped: ", e.what());
-    }
-    progress.stamp_ns = input.stamp;
-    ++progress.inputs;
-    progress.outputs = counters.targets;
-    // Handed over before the targets go out, written just after: a node killed before the write
-    // lands restores the checkpoint before and steps this instant again (the writers' history
-    // resends it), and its targets go out again with the same ids, which the consumer drops.
-    if (checkpoint_writer) checkpoint_writer->Submit(MakeCheckpoint(tracker, counters, progress, decided));
-    for (const HarvestTarget& t : decided) {
-      targets_writer.Write(ToMsg(t));
-      trigger_to_target_ms.Add(ToSeconds(WallClockNow() - t.trigger_stamp_ns) * 1e3);
-    }
-    if (track_array) tracks_writer.Write(ToMsg(*track_array));
-    progress_publisher.Publish(progress);
-  };
-  auto step_all = [&](std::vector<StepInput> ready) {
-    for (const StepInput& input : ready) step(input);
-  };
-
-  dds::Reader<topics::GroundImageForTracker> image_reader(participant, [&](const auto& msg, const auto&) {
-    const TimeNs stamp = FromMsgTime(msg.header().stamp());
-    std::optional<GroundImage> image = FromMsg(msg, region);
-    std::lock_guard<std::mutex> lock(mutex);
-    if (!image) {
-      ++bad_images;
-      return;
-    }
-    std::vector<StepInput> ready;
-    inputs.AddImage(stamp, std::move(*image), MonotonicNow(), &ready);
-    step_all(std::move(ready));
-    sleep.WakeIfSooner(inputs.NextPoll());
-  });
-  dds::Reader<topics::HypothesesForTracker> hypotheses_reader(participant, [&](const auto& msg, const auto& info) {
-    const TimeNs stamp = FromMsgTime(msg.header().stamp());
-    std::lock_guard<std::mutex> lock(mutex);
-    hypotheses_transfer_ms.Add(ToSeconds(info.reception_timestamp.to_ns() - info.source_timestamp.to_ns()) * 1e3);
-    std::vector<StepInput> ready;
-    HypothesisArray hypotheses = asparagus::FromMsg(msg);
-    inputs.AddHypotheses(stamp, std::move(hypotheses.hypotheses), hypotheses.ground_image_published, MonotonicNow(),
-                         &ready);
-    step_all(std::move(ready));
-    sleep.WakeIfSooner(inputs.NextPoll());
-  });
-  dds::Reader<topics::OdometryForTracker> odometry_reader(participant, [&](const auto& msg, const auto& info) {
-    std::lock_guard<std::mutex> lock(mutex);
-    std::vector<StepInput> ready;
-    const uint64_t sequence = static_cast<uint64_t>(info.sample_identity.sequence_number().to64long());
-    inputs.AddOdometry(FromMsgTime(msg.header().stamp()), FromMsg(msg), sequence, &ready);
-    step_all(std::move(ready));
-  });
-  dds::Reader<topics::Progress> progress_reader(participant, [&](const auto& msg, const auto&) {
-    if (msg.node() != config.odometry_node()) return;
-    std::lock_guard<std::mutex> lock(mutex);
-    std::vector<StepInput> ready;
-    inputs.OdometryPublishedThrough(FromMsgTime(msg.header().stamp()), msg.outputs(), &ready);
-    step_all(std::move(ready));
-  });
-  if (config.pacing() == config::LOCKSTEP &&
-      !dds::WaitUntilMatched(
-          [&] {
-            return hypotheses_reader.MatchedWriters() >= 1 && image_reader.MatchedWriters() >= 1 &&
-                   (config.odometry_node().empty() || odometry_reader.MatchedWriters() >= 1);
-          },
-          kComponent, "the writers of hypotheses, ground images and odometry (lockstep)")) {
-    return 0;
-  }
-  {
-    std::lock_guard<std::mutex> lock(mutex);
-    progress_publisher.Publish(progress);
-  }
-
-  LogInfo(kComponent, "started: harvest window ", options.rig.harvest_min_m, "-", options.rig.harvest_max_m,
-          " m, cutter at x = ", options.rig.cutter_x_m, " m");
-  const TimeNs diagnostics_period = FromSeconds(1 / config.diagnostics_rate_hz());
-  TimeNs next_diagnostics = MonotonicNow();
-  TimeNs last_step_seen = MonotonicNow();
-  uint64_t steps_seen = 0, failures_logged = 0;
-  std::unique_lock<std::mutex> lock(mutex);
-  while (!WaitForShutdown(std::chrono::nanoseconds(0))) {
-    // Until the image wait's end, the diagnostics, or the shutdown flag's next look (a signal
-    // cannot wake the sleep), whichever comes first.
-    TimeNs until = std::min(next_diagnostics, MonotonicNow() + kShutdownCheck);
-    if (const std::optional<TimeNs> due = inputs.NextPoll()) until = std::min(until, *due);
-    sleep.Until(lock, until);
-    const TimeNs now = MonotonicNow();
-    std::vector<StepInput> ready;
-    inputs.Poll(now, &ready);
-    step_all(std::move(ready));
-    if (progress.inputs != steps_seen) {
-      steps_seen = progress.inputs;
-      last_step_seen = now;
-    } else if (now - last_step_seen > 5 * kNsPerSecond) {
-      // A lockstep run that stalls says why here (the trigger source, only after its timeout).
-      last_step_seen = now;
-      if (const std::string waiting = inputs.Waiting(); !waiting.empty()) LogInfo(kComponent, "for 5 s: ", waiting);
-    }
-    if (now < next_diagnostics) continue;
-    next_diagnostics = now + diagnostics_period;
-    const CheckpointWriter::Stats written = checkpoint_writer ? checkpoint_writer->stats() : CheckpointWriter::Stats{};
-    const std::string& checkpoint_problem = written.problem.empty() ? loaded.problem : written.problem;
-    if (written.failures > failures_logged) {
-      failures_logged = written.failures;
-      LogWarn(kComponent, "checkpoint not written (", written.failures, " times): ", written.problem);
-    }
-    dds::DiagnosticValues v;
-    v.Add("steps", counters.steps)
-        .Add("steps_with_image", counters.with_image)
-        .Add("steps_failed", counters.failed_steps)
-        .Add("hypotheses_late", inputs.late_hypotheses())
-        .Add("inputs_replayed", inputs.replayed_inputs())
-        .Add("inputs_waiting", inputs.Waiting())
-        .Add("images_bad", bad_images)
-        .Add("images_unused", inputs.unused_images())
-        .Add("targets", counters.targets)
-        .Add("targets_harvest", counters.decisions[1])
-        .Add("targets_discard", counters.decisions[2])
-        .Add("targets_leave", counters.decisions[3])
-        .Add("motion_from_flow", flow_used)
-        .Add("motion_from_odometry", odometry_used)
-        .Add("odometry_rejected", odometry_rejected)
-        .Add("motion_predicted", predicted)
-        .Add("flow_failed", flow_failed)
-        .Add("flow_last_failure", last_flow_failure)
-        .Add("flow_patches", flow_patches)
-        .Add("flow_tracked", flow_tracked)
-        .Add("flow_inliers", flow_inliers)
-        .Add("flow_sigma_mm", flow_sigma_mm)
-        .Add("flow_minus_odometry_mm", flow_vs_odometry_mm)
-        .Add("hypotheses_transfer_ms", hypotheses_transfer_ms)
-        .Add("step_ms", step_ms)
-        .Add("trigger_to_target_ms", trigger_to_target_ms)
-        .Add("checkpoint_file", checkpoint_path)
-        .Add("checkpoint_restored", static_cast<uint64_t>(restored))
-        .Add("checkpoint_problem", checkpoint_problem)
-        .Add("checkpoint_write_failures", written.failures)
-        .Add("checkpoint_writes_replaced", written.replaced)
-        .Add("checkpoint_write_ms", written.write_ms)
-        .Add("targets_republished", static_cast<uint64_t>(republish.size()));
-    const bool warn = counters.failed_steps > 0 || !checkpoint_problem.empty();
-    diagnostics.Publish(WallClockNow(), warn ? dds::Health::kWarn : dds::Health::kOk, "tracking", v);
-  }
-  lock.unlock();
-  if (!dds::AwaitAcknowledgments(kNsPerSecond, progress_publisher, targets_writer, tracks_writer)) {
-    LogWarn(kComponent, "a reader had not acknowledged every progress, target or track within 1 s of the end");
-  }
-  return 0;
+  TrackerNode node(config, config_path, rig, options);
+  return node.Run();
 }
 
 }  // namespace
