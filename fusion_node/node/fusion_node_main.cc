@@ -149,6 +149,167 @@ void PublishDiagnostics(const TileSynchroniser& sync, Figures& f, dds::Diagnosti
   f.last_missing.clear();
 }
 
+using TileMsg = topics::GroundTiles::PubSubType::type;
+using TriggerMsg = topics::Triggers::PubSubType::type;
+using CalibrationMsg = topics::Calibration::PubSubType::type;
+
+// The node: the synchroniser and the hypothesis finder wired to DDS, the state file and the
+// clocks. Every member is under `mutex_` once the readers exist.
+class FusionNode {
+ public:
+  FusionNode(const config::FusionNodeConfig& config, const config::Rig& rig, const SyncOptions& sync_options,
+             const HypothesisOptions& hypothesis_options)
+      : config_(config),
+        sync_options_(sync_options),
+        image_period_(config.ground_image_rate_hz() > 0 ? FromSeconds(1 / config.ground_image_rate_hz()) : -1),
+        sync_(sync_options),
+        finder_(hypothesis_options, ToGroundGrid(rig.ground_region())),
+        participant_(config.dds().domain_id(), "fusion_node"),
+        hypotheses_writer_(participant_),
+        image_writer_(participant_),
+        diagnostics_(participant_, "fusion_node", "central"),
+        progress_publisher_(participant_, "fusion_node"),
+        image_schedule_(image_period_),
+        // What a restart needs (fusion_node/README.md, "Crash survival").
+        state_(Resume(config, sync_options.camera_ids, &sync_, &image_schedule_, &progress_)) {}
+
+  int Run() {
+    MakeReaders();
+    if (config_.pacing() == config::LOCKSTEP && !WaitForPeers()) return 0;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      progress_publisher_.Publish(progress_);
+    }
+    LogInfo(kComponent, "started: ", sync_options_.camera_ids.size(), " cameras, tiles on a grid of ",
+            sync_options_.region.width_px, "x", sync_options_.region.height_px, " px");
+    MainLoop();
+    if (!dds::AwaitAcknowledgments(kNsPerSecond, progress_publisher_, hypotheses_writer_, image_writer_)) {
+      LogWarn(kComponent, "a reader had not acknowledged every progress, hypothesis or image within 1 s of the end");
+    }
+    return 0;
+  }
+
+ private:
+  void MakeReaders() {
+    // Lockstep: the camera writers' history for a restart; realtime: best effort, no repairs.
+    const char* tiles_profile = config_.pacing() == config::LOCKSTEP ? topics::GroundTilesForFusion::kProfile
+                                                                     : topics::GroundTiles::kProfile;
+    tiles_.emplace(
+        participant_,
+        [this](const TileMsg& msg, const dds::fdds::SampleInfo& info) {
+          GroundTile tile = FromMsg(msg);  // copies the sample's bytes: the synchroniser keeps the tile
+          std::lock_guard<std::mutex> lock(mutex_);
+          figures_.tile_transfer_ms.Add(
+              ToSeconds(info.reception_timestamp.to_ns() - info.source_timestamp.to_ns()) * 1e3);
+          Publish(sync_.Add(std::move(tile), MonotonicNow()));
+          sleep_.WakeIfSooner(sync_.NextPoll());
+        },
+        tiles_profile);
+    triggers_.emplace(participant_, [this](const TriggerMsg& msg, const dds::fdds::SampleInfo&) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      Publish(sync_.Expect(FromMsgTime(msg.header().stamp()), msg.camera_ids()));
+    });
+    calibration_.emplace(participant_,
+                         [this](const CalibrationMsg& msg, const dds::fdds::SampleInfo&) { OnCalibration(msg); });
+  }
+
+  void OnCalibration(const CalibrationMsg& msg) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const auto& c : msg.cameras()) {
+      sync_.AcceptCalibrationVersion(c.camera_id(), msg.version());
+      if (msg.version() != 0) state_.calibrations[c.camera_id()].insert(msg.version());
+    }
+    LogInfo(kComponent, "accepting calibration version ", msg.version());
+    progress_.calibration_version = std::max(progress_.calibration_version, msg.version());
+    SaveRunState();
+    progress_publisher_.Publish(progress_);
+  }
+
+  bool WaitForPeers() {
+    const int cameras = static_cast<int>(sync_options_.camera_ids.size());
+    return dds::WaitUntilMatched(
+        [&] {
+          return tiles_->MatchedWriters() >= cameras && triggers_->MatchedWriters() >= 1 &&
+                 hypotheses_writer_.MatchedReaders() >= 1 &&
+                 (image_period_ <= 0 || image_writer_.MatchedReaders() >= 1);
+        },
+        kComponent, "every camera's tile writer, the trigger source and the tracker's readers (lockstep)");
+  }
+
+  void SaveRunState() { SaveState(config_, sync_options_.camera_ids, progress_, image_schedule_, &state_, &state_log_); }
+
+  // Under `mutex_`: fuses the ready instants and publishes them.
+  void Publish(std::vector<Instant> ready) {
+    for (const Instant& instant : ready) {
+      const TimeNs t0 = MonotonicNow();
+      FusionResult result = finder_.Find(instant);
+      // The image first: the tracker steps on the hypotheses, waiting for their instant's image when
+      // they say it was sent.
+      const bool send_image = image_schedule_.Take(instant.stamp_ns, !result.fused_image.empty());
+      if (send_image) WriteImage(result.fused_image, instant.stamp_ns, image_writer_, &image_msg_);
+      hypotheses_writer_.Write(ToMsg(ToContract(result, instant, send_image)));
+      progress_.stamp_ns = instant.stamp_ns;
+      ++progress_.outputs;
+      // Saved once the instant is out: a kill just before the save sends it again, the same
+      // bytes, which the tracker drops as a duplicate; a save before the writes could lose it.
+      SaveRunState();
+      progress_publisher_.Publish(progress_);
+      figures_.Add(instant, result, t0);
+    }
+    const uint64_t dropped = sync_.counters().dropped();
+    uint64_t held = 0;
+    if (dropped > dropped_logged_ && drop_log_.Allow(MonotonicNow(), &held)) {
+      LogWarn(kComponent, "tile dropped: ", sync_.last_problem(), " (", dropped - dropped_logged_, " since last report)");
+      dropped_logged_ = dropped;
+    }
+  }
+
+  // Instants whose wait ran out are fused from here, woken at the wait's end, for the
+  // diagnostics, or to look at the shutdown flag (a signal cannot wake the sleep).
+  void MainLoop() {
+    const TimeNs diagnostics_period = FromSeconds(1 / config_.diagnostics_rate_hz());
+    TimeNs next_diagnostics = MonotonicNow();
+    std::unique_lock<std::mutex> lock(mutex_);
+    while (!WaitForShutdown(std::chrono::nanoseconds(0))) {
+      TimeNs until = std::min(next_diagnostics, MonotonicNow() + kShutdownCheck);
+      if (const std::optional<TimeNs> due = sync_.NextPoll()) until = std::min(until, *due);
+      sleep_.Until(lock, until);
+      Publish(sync_.Poll(MonotonicNow()));
+      const TimeNs now = MonotonicNow();
+      if (now < next_diagnostics) continue;
+      next_diagnostics = now + diagnostics_period;
+      PublishDiagnostics(sync_, figures_, diagnostics_);
+    }
+  }
+
+  const config::FusionNodeConfig& config_;
+  const SyncOptions& sync_options_;
+  const TimeNs image_period_;  // of the fused image; <= 0: none is sent
+  std::mutex mutex_;           // everything below, once the readers exist
+  TileSynchroniser sync_;
+  // The main loop sleeps until its next deadline (issue 36: a 1 ms poll costs CPU at every
+  // wake-up); a tile whose instant brings the wait's end forward wakes it.
+  DeadlineSleep sleep_;
+  HypothesisFinder finder_;
+  Figures figures_;
+  Throttle drop_log_{kNsPerSecond};
+  uint64_t dropped_logged_ = 0;
+  dds::Participant participant_;
+  dds::Writer<topics::Hypotheses> hypotheses_writer_;
+  dds::Writer<topics::GroundImage> image_writer_;
+  dds::DiagnosticsPublisher diagnostics_;
+  dds::ProgressPublisher progress_publisher_;
+  NodeProgress progress_;
+  ImageSchedule image_schedule_;
+  RunState state_;
+  Throttle state_log_{kNsPerSecond};
+  sensor_msgs::msg::Image image_msg_;  // reused from one instant to the next (WriteImage)
+  // Last: destroyed first, so that no callback runs on members already gone.
+  std::optional<dds::Reader<topics::GroundTiles>> tiles_;
+  std::optional<dds::Reader<topics::Triggers>> triggers_;
+  std::optional<dds::Reader<topics::Calibration>> calibration_;
+};
+
 int Run(const std::string& config_path) {
   // OpenCV's own threads off (as tracker_node): a TBB worker beside the fusing thread cost ~5% of
   // the process in hand-over and spinning, for resizes of a few hundred microseconds (issue 36, perf
@@ -157,127 +318,11 @@ int Run(const std::string& config_path) {
   const auto config = LoadConfig<config::FusionNodeConfig>(config_path);
   const config::Rig rig = LoadRig(ResolveConfigPath(config_path, config.rig_file()));
   dds::LoadProfiles(config.dds(), config_path);
-
   const SyncOptions sync_options = ToSyncOptions(config, rig);
   HypothesisOptions hypothesis_options = ToHypothesisOptions(config.hypotheses());
   hypothesis_options.fused_image = config.ground_image_rate_hz() > 0;
-
-  std::mutex mutex;  // the synchroniser, the finder and the figures below
-  TileSynchroniser sync(sync_options);
-  // The main loop sleeps until its next deadline (issue 36: a 1 ms poll costs CPU at every
-  // wake-up); a tile whose instant brings the wait's end forward wakes it.
-  DeadlineSleep sleep;
-  HypothesisFinder finder(hypothesis_options, ToGroundGrid(rig.ground_region()));
-  Figures figures;
-  Throttle drop_log(kNsPerSecond);
-  uint64_t dropped_logged = 0;
-
-  dds::Participant participant(config.dds().domain_id(), "fusion_node");
-  dds::Writer<topics::Hypotheses> hypotheses_writer(participant);
-  dds::Writer<topics::GroundImage> image_writer(participant);
-  dds::DiagnosticsPublisher diagnostics(participant, "fusion_node", "central");
-  dds::ProgressPublisher progress_publisher(participant, "fusion_node");
-  NodeProgress progress;  // under `mutex`
-  const TimeNs image_period = config.ground_image_rate_hz() > 0 ? FromSeconds(1 / config.ground_image_rate_hz()) : -1;
-  ImageSchedule image_schedule(image_period);
-  // What a restart needs (fusion_node/README.md, "Crash survival"), under `mutex`.
-  RunState state = Resume(config, sync_options.camera_ids, &sync, &image_schedule, &progress);
-  Throttle state_log(kNsPerSecond);
-  auto save_state = [&] { SaveState(config, sync_options.camera_ids, progress, image_schedule, &state, &state_log); };
-
-  // Under `mutex`: fuses the ready instants and publishes them.
-  sensor_msgs::msg::Image image_msg;  // under `mutex`
-  auto publish = [&](std::vector<Instant> ready) {
-    for (const Instant& instant : ready) {
-      const TimeNs t0 = MonotonicNow();
-      FusionResult result = finder.Find(instant);
-      // The image first: the tracker steps on the hypotheses, waiting for their instant's image when
-      // they say it was sent.
-      const bool send_image = image_schedule.Take(instant.stamp_ns, !result.fused_image.empty());
-      if (send_image) WriteImage(result.fused_image, instant.stamp_ns, image_writer, &image_msg);
-      hypotheses_writer.Write(ToMsg(ToContract(result, instant, send_image)));
-      progress.stamp_ns = instant.stamp_ns;
-      ++progress.outputs;
-      // Saved once the instant is out: a kill just before the save sends it again, the same
-      // bytes, which the tracker drops as a duplicate; a save before the writes could lose it.
-      save_state();
-      progress_publisher.Publish(progress);
-      figures.Add(instant, result, t0);
-    }
-    const uint64_t dropped = sync.counters().dropped();
-    uint64_t held = 0;
-    if (dropped > dropped_logged && drop_log.Allow(MonotonicNow(), &held)) {
-      LogWarn(kComponent, "tile dropped: ", sync.last_problem(), " (", dropped - dropped_logged, " since last report)");
-      dropped_logged = dropped;
-    }
-  };
-
-  // Lockstep: the camera writers' history for a restart; realtime: best effort, no repairs.
-  const char* tiles_profile = config.pacing() == config::LOCKSTEP ? topics::GroundTilesForFusion::kProfile
-                                                                  : topics::GroundTiles::kProfile;
-  dds::Reader<topics::GroundTiles> tiles(
-      participant,
-      [&](const auto& msg, const auto& info) {
-        GroundTile tile = FromMsg(msg);  // copies the sample's bytes: the synchroniser keeps the tile
-        std::lock_guard<std::mutex> lock(mutex);
-        figures.tile_transfer_ms.Add(ToSeconds(info.reception_timestamp.to_ns() - info.source_timestamp.to_ns()) *
-                                     1e3);
-        publish(sync.Add(std::move(tile), MonotonicNow()));
-        sleep.WakeIfSooner(sync.NextPoll());
-      },
-      tiles_profile);
-  dds::Reader<topics::Triggers> triggers(participant, [&](const auto& msg, const auto&) {
-    std::lock_guard<std::mutex> lock(mutex);
-    publish(sync.Expect(FromMsgTime(msg.header().stamp()), msg.camera_ids()));
-  });
-  dds::Reader<topics::Calibration> calibration(participant, [&](const auto& msg, const auto&) {
-    std::lock_guard<std::mutex> lock(mutex);
-    for (const auto& c : msg.cameras()) {
-      sync.AcceptCalibrationVersion(c.camera_id(), msg.version());
-      if (msg.version() != 0) state.calibrations[c.camera_id()].insert(msg.version());
-    }
-    LogInfo(kComponent, "accepting calibration version ", msg.version());
-    progress.calibration_version = std::max(progress.calibration_version, msg.version());
-    save_state();
-    progress_publisher.Publish(progress);
-  });
-  const int cameras = static_cast<int>(sync_options.camera_ids.size());
-  if (config.pacing() == config::LOCKSTEP &&
-      !dds::WaitUntilMatched(
-          [&] {
-            return tiles.MatchedWriters() >= cameras && triggers.MatchedWriters() >= 1 &&
-                   hypotheses_writer.MatchedReaders() >= 1 && (image_period <= 0 || image_writer.MatchedReaders() >= 1);
-          },
-          kComponent, "every camera's tile writer, the trigger source and the tracker's readers (lockstep)")) {
-    return 0;
-  }
-  {
-    std::lock_guard<std::mutex> lock(mutex);
-    progress_publisher.Publish(progress);
-  }
-
-  LogInfo(kComponent, "started: ", sync_options.camera_ids.size(), " cameras, tiles on a grid of ",
-          sync_options.region.width_px, "x", sync_options.region.height_px, " px");
-  const TimeNs diagnostics_period = FromSeconds(1 / config.diagnostics_rate_hz());
-  TimeNs next_diagnostics = MonotonicNow();
-  // Instants whose wait ran out are fused from here, woken at the wait's end, for the
-  // diagnostics, or to look at the shutdown flag (a signal cannot wake the sleep).
-  std::unique_lock<std::mutex> lock(mutex);
-  while (!WaitForShutdown(std::chrono::nanoseconds(0))) {
-    TimeNs until = std::min(next_diagnostics, MonotonicNow() + kShutdownCheck);
-    if (const std::optional<TimeNs> due = sync.NextPoll()) until = std::min(until, *due);
-    sleep.Until(lock, until);
-    publish(sync.Poll(MonotonicNow()));
-    const TimeNs now = MonotonicNow();
-    if (now < next_diagnostics) continue;
-    next_diagnostics = now + diagnostics_period;
-    PublishDiagnostics(sync, figures, diagnostics);
-  }
-  lock.unlock();
-  if (!dds::AwaitAcknowledgments(kNsPerSecond, progress_publisher, hypotheses_writer, image_writer)) {
-    LogWarn(kComponent, "a reader had not acknowledged every progress, hypothesis or image within 1 s of the end");
-  }
-  return 0;
+  FusionNode node(config, rig, sync_options, hypothesis_options);
+  return node.Run();
 }
 
 }  // namespace
