@@ -65,4 +65,11 @@ fdds::Topic* Participant::GetTopic(const std::string& name, const fdds::TypeSupp
   return topic;
 }
 
+bool AcknowledgedWithin(fdds::DataWriter* writer, int64_t timeout_ns) {
+  timeout_ns = std::max<int64_t>(0, timeout_ns);
+  const eprosima::fastrtps::Duration_t timeout(static_cast<int32_t>(timeout_ns / 1'000'000'000),
+                                               static_cast<uint32_t>(timeout_ns % 1'000'000'000));
+  return writer->wait_for_acknowledgments(timeout) == ReturnCode_t::RETCODE_OK;
+}
+
 }  // namespace asparagus::dds

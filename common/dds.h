@@ -92,6 +92,10 @@ class CheckedPubSubType : public PubSubType {
   }
 };
 
+// Waits, at most `timeout_ns` (a negative one counts as 0), until every reliable reader of `writer`
+// has acknowledged all it wrote; false on timeout.
+bool AcknowledgedWithin(fdds::DataWriter* writer, int64_t timeout_ns);
+
 // Writer of one topic. `TopicT` is a descriptor from common/topics.h (type, name, QoS profile).
 template <class TopicT>
 class Writer {
@@ -123,12 +127,7 @@ class Writer {
   // Waits, at most `timeout_ns`, until every reliable reader has acknowledged all that was
   // written; false on timeout. A process calls it before it ends: a reader that lost a datagram
   // gets it again only from a writer that still lives.
-  bool WaitForAcknowledgments(int64_t timeout_ns) {
-    timeout_ns = std::max<int64_t>(0, timeout_ns);
-    const eprosima::fastrtps::Duration_t timeout(static_cast<int32_t>(timeout_ns / 1'000'000'000),
-                                                 static_cast<uint32_t>(timeout_ns % 1'000'000'000));
-    return writer_->wait_for_acknowledgments(timeout) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK;
-  }
+  bool WaitForAcknowledgments(int64_t timeout_ns) { return AcknowledgedWithin(writer_, timeout_ns); }
   fdds::DataWriter* get() const { return writer_; }
 
  private:
@@ -146,6 +145,17 @@ bool AwaitAcknowledgments(int64_t timeout_ns, Writers&... writers) {
   auto left = [&] { return std::chrono::nanoseconds(deadline - std::chrono::steady_clock::now()).count(); };
   bool all = true;
   ((all = writers.WaitForAcknowledgments(left()) && all), ...);  // the comma: one after the other
+  return all;
+}
+
+// The same for writers known only at run time: `writers` holds pointers (or smart pointers) to them.
+template <class Range>
+bool AwaitAcknowledgmentsOfEach(int64_t timeout_ns, const Range& writers) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::nanoseconds(timeout_ns);
+  bool all = true;
+  for (const auto& w : writers) {
+    all = w->WaitForAcknowledgments(std::chrono::nanoseconds(deadline - std::chrono::steady_clock::now()).count()) && all;
+  }
   return all;
 }
 

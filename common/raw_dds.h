@@ -101,6 +101,8 @@ class RawWriter {
   // it is shorter than its header.
   bool Write(const uint8_t* bytes, size_t size);
   int MatchedReaders() const;
+  // As Writer::WaitForAcknowledgments.
+  bool WaitForAcknowledgments(int64_t timeout_ns) { return AcknowledgedWithin(writer_, timeout_ns); }
   fdds::DataWriter* get() const { return writer_; }
 
  private:

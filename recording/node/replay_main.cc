@@ -28,6 +28,10 @@
 namespace asparagus::recording {
 namespace {
 
+// How long the end waits, for all writers together, for reliable readers to acknowledge what is in
+// flight (a reader that lost a datagram gets it again only from a writer that still lives).
+constexpr TimeNs kAcknowledgmentWaitNs = 5 * kNsPerSecond;
+
 constexpr const char* kUsage =
     "usage: replay FILE.mcap... --profiles A.xml,B.xml [--domain N] [--rate X] [--loop]\n"
     "              [--start-offset S] [--topics LIST] [--wait-for-readers S] [--recover]\n"
@@ -320,7 +324,12 @@ int Run(const Args& args) {
     throw BadFile(std::string("during the replay: ") + e.what());
   }
   // Reliable readers get what is in flight before the writers go.
-  for (const auto& [key, w] : writers) w->get()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(2, 0));
+  std::vector<dds::RawWriter*> ending;
+  for (const auto& [key, w] : writers) ending.push_back(w.get());
+  if (!dds::AwaitAcknowledgmentsOfEach(kAcknowledgmentWaitNs, ending)) {
+    std::fprintf(stderr, "replay: a reader had not acknowledged every message within %.0f s of the end\n",
+                 ToSeconds(kAcknowledgmentWaitNs));
+  }
   std::set<std::string> topic_names;
   for (const auto& [key, w] : writers) topic_names.insert(key.first);
   std::printf("replay: %llu messages on %zu topics (%zu writers), %llu skipped, %d pass(es)%s; %llu refused by the middleware\n",
