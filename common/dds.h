@@ -28,6 +28,7 @@
 
 #include "common/config/dds.pb.h"
 #include "common/log.h"
+#include "common/time.h"
 
 namespace asparagus::dds {
 
@@ -146,6 +147,15 @@ bool AwaitAcknowledgments(int64_t timeout_ns, Writers&... writers) {
   bool all = true;
   ((all = writers.WaitForAcknowledgments(left()) && all), ...);  // the comma: one after the other
   return all;
+}
+
+// At the end of a node's run: AwaitAcknowledgments within a second, and a warning from `component`
+// naming `what` ("progress, target or track") when some reader had not acknowledged everything.
+template <class... Writers>
+void AwaitAcknowledgmentsAtTheEnd(const char* component, const char* what, Writers&... writers) {
+  if (!AwaitAcknowledgments(kNsPerSecond, writers...)) {
+    LogWarn(component, "a reader had not acknowledged every ", what, " within 1 s of the end");
+  }
 }
 
 // The same for writers known only at run time: `writers` holds pointers (or smart pointers) to them.

@@ -176,16 +176,9 @@ class FusionNode {
   int Run() {
     MakeReaders();
     if (config_.pacing() == config::LOCKSTEP && !WaitForPeers()) return 0;
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      progress_publisher_.Publish(progress_);
-    }
-    LogInfo(kComponent, "started: ", sync_options_.camera_ids.size(), " cameras, tiles on a grid of ",
-            sync_options_.region.width_px, "x", sync_options_.region.height_px, " px");
     MainLoop();
-    if (!dds::AwaitAcknowledgments(kNsPerSecond, progress_publisher_, hypotheses_writer_, image_writer_)) {
-      LogWarn(kComponent, "a reader had not acknowledged every progress, hypothesis or image within 1 s of the end");
-    }
+    dds::AwaitAcknowledgmentsAtTheEnd(kComponent, "progress, hypothesis or image", progress_publisher_,
+                                      hypotheses_writer_, image_writer_);
     return 0;
   }
 
@@ -264,12 +257,15 @@ class FusionNode {
     }
   }
 
-  // Instants whose wait ran out are fused from here, woken at the wait's end, for the
-  // diagnostics, or to look at the shutdown flag (a signal cannot wake the sleep).
+  // From the first progress on, instants whose wait ran out are fused here, woken at the wait's
+  // end, for the diagnostics, or to look at the shutdown flag (a signal cannot wake the sleep).
   void MainLoop() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    progress_publisher_.Publish(progress_);
+    LogInfo(kComponent, "started: ", sync_options_.camera_ids.size(), " cameras, tiles on a grid of ",
+            sync_options_.region.width_px, "x", sync_options_.region.height_px, " px");
     const TimeNs diagnostics_period = FromSeconds(1 / config_.diagnostics_rate_hz());
     TimeNs next_diagnostics = MonotonicNow();
-    std::unique_lock<std::mutex> lock(mutex_);
     while (!WaitForShutdown(std::chrono::nanoseconds(0))) {
       TimeNs until = std::min(next_diagnostics, MonotonicNow() + kShutdownCheck);
       if (const std::optional<TimeNs> due = sync_.NextPoll()) until = std::min(until, *due);

@@ -113,16 +113,9 @@ class TrackerNode {
     RestoreCheckpoint();
     MakeReaders();
     if (config_.pacing() == config::LOCKSTEP && !WaitForWriters()) return 0;
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      progress_publisher_.Publish(progress_);
-    }
-    LogInfo(kComponent, "started: harvest window ", options_.rig.harvest_min_m, "-", options_.rig.harvest_max_m,
-            " m, cutter at x = ", options_.rig.cutter_x_m, " m");
     MainLoop();
-    if (!dds::AwaitAcknowledgments(kNsPerSecond, progress_publisher_, targets_writer_, tracks_writer_)) {
-      LogWarn(kComponent, "a reader had not acknowledged every progress, target or track within 1 s of the end");
-    }
+    dds::AwaitAcknowledgmentsAtTheEnd(kComponent, "progress, target or track", progress_publisher_, targets_writer_,
+                                      tracks_writer_);
     return 0;
   }
 
@@ -243,13 +236,16 @@ class TrackerNode {
     progress_publisher_.Publish(progress_);
   }
 
-  // Steps the instants whose image wait ran out, says why a stalled run waits, and publishes the
-  // diagnostics, until shutdown.
+  // From the first progress on: steps the instants whose image wait ran out, says why a stalled run
+  // waits, and publishes the diagnostics, until shutdown.
   void MainLoop() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    progress_publisher_.Publish(progress_);
+    LogInfo(kComponent, "started: harvest window ", options_.rig.harvest_min_m, "-", options_.rig.harvest_max_m,
+            " m, cutter at x = ", options_.rig.cutter_x_m, " m");
     const TimeNs diagnostics_period = FromSeconds(1 / config_.diagnostics_rate_hz());
     TimeNs next_diagnostics = MonotonicNow();
     last_step_seen_ = MonotonicNow();
-    std::unique_lock<std::mutex> lock(mutex_);
     while (!WaitForShutdown(std::chrono::nanoseconds(0))) {
       // Until the image wait's end, the diagnostics, or the shutdown flag's next look (a signal
       // cannot wake the sleep), whichever comes first.
@@ -285,36 +281,39 @@ class TrackerNode {
       failures_logged_ = written.failures;
       LogWarn(kComponent, "checkpoint not written (", written.failures, " times): ", written.problem);
     }
-    const StepCounters& c = statistics_.counters();
-    const MotionCounters& m = statistics_.motion();
-    const StepFigures& f = statistics_.figures();
+    const StepCounters& counters = statistics_.counters();
+    const uint64_t bad_images = statistics_.bad_images();
+    const auto& [flow_used, odometry_used, odometry_rejected, predicted, flow_failed, last_flow_failure] =
+        statistics_.motion();
+    const auto& [hypotheses_transfer_ms, step_ms, trigger_to_target_ms, flow_patches, flow_tracked, flow_inliers,
+                 flow_sigma_mm, flow_minus_odometry_mm] = statistics_.figures();
     dds::DiagnosticValues v;
-    v.Add("steps", c.steps)
-        .Add("steps_with_image", c.with_image)
-        .Add("steps_failed", c.failed_steps)
+    v.Add("steps", counters.steps)
+        .Add("steps_with_image", counters.with_image)
+        .Add("steps_failed", counters.failed_steps)
         .Add("hypotheses_late", inputs_.late_hypotheses())
         .Add("inputs_replayed", inputs_.replayed_inputs())
         .Add("inputs_waiting", inputs_.Waiting())
-        .Add("images_bad", statistics_.bad_images())
+        .Add("images_bad", bad_images)
         .Add("images_unused", inputs_.unused_images())
-        .Add("targets", c.targets)
-        .Add("targets_harvest", c.decisions[1])
-        .Add("targets_discard", c.decisions[2])
-        .Add("targets_leave", c.decisions[3])
-        .Add("motion_from_flow", m.flow_used)
-        .Add("motion_from_odometry", m.odometry_used)
-        .Add("odometry_rejected", m.odometry_rejected)
-        .Add("motion_predicted", m.predicted)
-        .Add("flow_failed", m.flow_failed)
-        .Add("flow_last_failure", m.last_flow_failure)
-        .Add("flow_patches", f.flow_patches)
-        .Add("flow_tracked", f.flow_tracked)
-        .Add("flow_inliers", f.flow_inliers)
-        .Add("flow_sigma_mm", f.flow_sigma_mm)
-        .Add("flow_minus_odometry_mm", f.flow_minus_odometry_mm)
-        .Add("hypotheses_transfer_ms", f.hypotheses_transfer_ms)
-        .Add("step_ms", f.step_ms)
-        .Add("trigger_to_target_ms", f.trigger_to_target_ms)
+        .Add("targets", counters.targets)
+        .Add("targets_harvest", counters.decisions[1])
+        .Add("targets_discard", counters.decisions[2])
+        .Add("targets_leave", counters.decisions[3])
+        .Add("motion_from_flow", flow_used)
+        .Add("motion_from_odometry", odometry_used)
+        .Add("odometry_rejected", odometry_rejected)
+        .Add("motion_predicted", predicted)
+        .Add("flow_failed", flow_failed)
+        .Add("flow_last_failure", last_flow_failure)
+        .Add("flow_patches", flow_patches)
+        .Add("flow_tracked", flow_tracked)
+        .Add("flow_inliers", flow_inliers)
+        .Add("flow_sigma_mm", flow_sigma_mm)
+        .Add("flow_minus_odometry_mm", flow_minus_odometry_mm)
+        .Add("hypotheses_transfer_ms", hypotheses_transfer_ms)
+        .Add("step_ms", step_ms)
+        .Add("trigger_to_target_ms", trigger_to_target_ms)
         .Add("checkpoint_file", checkpoint_path_)
         .Add("checkpoint_restored", static_cast<uint64_t>(restored_))
         .Add("checkpoint_problem", checkpoint_problem)
@@ -322,7 +321,7 @@ class TrackerNode {
         .Add("checkpoint_writes_replaced", written.replaced)
         .Add("checkpoint_write_ms", written.write_ms)
         .Add("targets_republished", republished_);
-    const bool warn = c.failed_steps > 0 || !checkpoint_problem.empty();
+    const bool warn = counters.failed_steps > 0 || !checkpoint_problem.empty();
     diagnostics_.Publish(WallClockNow(), warn ? dds::Health::kWarn : dds::Health::kOk, "tracking", v);
   }
 
@@ -336,13 +335,13 @@ class TrackerNode {
   // lockstep step); a callback whose instant brings the image wait's end forward wakes it.
   DeadlineSleep sleep_;
   StepStatistics statistics_;
+  NodeProgress progress_;
   Throttle warn_log_{kNsPerSecond};
   dds::Participant participant_;
   dds::Writer<topics::Tracks> tracks_writer_;
   dds::Writer<topics::HarvestTargets> targets_writer_;
   dds::DiagnosticsPublisher diagnostics_;
   dds::ProgressPublisher progress_publisher_;
-  NodeProgress progress_;
   const std::string checkpoint_path_;
   LoadedCheckpoint loaded_;
   bool restored_ = false;
