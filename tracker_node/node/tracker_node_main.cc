@@ -4,11 +4,10 @@
 // each decision once (rt/asparagus/harvest_targets).
 #include <algorithm>
 #include <chrono>
-#include <cmath>
-#include <cstdio>
-#include <cstring>
-#include <map>
 #include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
 
 #include <opencv2/core/utility.hpp>
 
@@ -22,7 +21,6 @@
 #include "common/node_main.h"
 #include "common/progress.h"
 #include "common/rig.h"
-#include "common/stats.h"
 #include "common/topics.h"
 #include "tracker_node/node/checkpoint_file.h"
 #include "tracker_node/step_inputs.h"
