@@ -61,6 +61,7 @@ SimRun RunSimulation(const SimRunOptions& o) {
   so.seed = o.seed;
   so.rig.width_px = o.width_px;
   so.rig.height_px = o.height_px;
+  so.rig.num_cameras = o.num_cameras;
   so.num_frames = static_cast<int64_t>(o.num_frames) * o.frame_stride;
   so.motion.speed_mps = o.speed_mps;
   so.render.threads = o.render_threads;

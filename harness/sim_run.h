@@ -30,6 +30,8 @@ struct SimRunOptions {
   // Camera image size (the simulator fits the focal length to it) and sequence length.
   int width_px = 1024;
   int height_px = 768;
+  // Cameras of the simulator's default rig (sim::RigOptions::num_cameras).
+  int num_cameras = 3;
   int num_frames = 12;
   // Renders every `frame_stride`-th trigger instant only (more bed, fewer renders).
   int frame_stride = 1;

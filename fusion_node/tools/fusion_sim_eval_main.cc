@@ -28,7 +28,7 @@ namespace {
 
 // --help prints it; a bad option exits 2 naming it.
 constexpr char kUsage[] =
-    "usage: fusion_sim_eval [--preset lab|farm] [--seed S] [--frames N] [--resolution WxH]\n"
+    "usage: fusion_sim_eval [--preset lab|farm] [--seed S] [--frames N] [--resolution WxH] [--cameras N]\n"
     "                       [--method LEARNED|CHROMA|LABELS] [--withhold CAMERA_INDEX] [--speed MPS] [--stride K]\n"
     "                       [--config fusion_node.pbtxt] [--model learned.pbtxt] [--seeds FIRST-LAST]\n"
     "                       [--verbose 1-9] [--dump DIR] [--calibration FILE] [--tile-cache DIR]\n"
@@ -38,8 +38,8 @@ constexpr char kUsage[] =
     "             spear's lines' miss of its base, 5 the arms along each miss and clutter hypothesis,\n"
     "             6 the base error of each core upright spear found within 5 mm (BASE frame obj dx_mm\n"
     "             dy_mm x_m y_m height_m arms cameras_seeing); 7 a GAP line per hypothesis: its nearest\n"
-    "             standing spear (mm), whether it is on clutter, and per arm how far its base lies past\n"
-    "             the arm's near end (past, mm); 8 a STEM line per leaning spear found within 5 mm: its\n"
+    "             standing spear (mm), whether it is on clutter, its height, stem length and lower-bound\n"
+    "             flag, and per arm how far its base lies past the arm's near end (past, mm); 8 a STEM line per leaning spear found within 5 mm: its\n"
     "             true and measured stem length and the sigma the tracker weighs it by; 9 a LEN line\n"
     "             per standing spear found within 5 mm, in every frame (the tracker's samples): true and\n"
     "             measured stem length, sigma, lower bound, and per arm its height, flags, far end and\n"
@@ -50,8 +50,8 @@ constexpr char kUsage[] =
     "  --calibration FILE  (calib_node's state file) makes camera_node warp with its camera poses\n"
     "             instead of the true ones\n"
     "  --dump DIR writes every tile as DIR/<frame>_<camera>_<origin x>_<origin y>.png\n"
-    "  --tile-cache DIR  keeps each run's tiles in DIR (one file per preset, seed, resolution, frames,\n"
-    "             stride, speed, map, model and calibration file) and fuses those of a file already\n"
+    "  --tile-cache DIR  keeps each run's tiles in DIR (one file per preset, seed, cameras, resolution,\n"
+    "             frames, stride, speed, map, model and calibration file) and fuses those of a file already\n"
     "             there instead of rendering again: for measuring fusion changes. Nothing checks that\n"
     "             the simulator, camera_node or the model and calibration files (known by path) are\n"
     "             those that wrote the file; empty DIR when any changes.\n";
@@ -209,7 +209,7 @@ struct EvalArgs {
 
 const CommandSpec kSpec{{"--preset", "--seed", "--frames", "--stride", "--speed", "--resolution", "--method",
                          "--withhold", "--config", "--model", "--verbose", "--dump", "--tile-cache", "--calibration",
-                         "--seeds"}};
+                         "--seeds", "--cameras"}};
 
 // --method: the map's method, or the simulator's labels.
 void ParseMethod(const std::string& v, harness::SimRunOptions* o) {
@@ -227,6 +227,7 @@ EvalArgs ParseArgs(const CommandLine& c) {
   o.num_frames = static_cast<int>(c.Integer("--frames", o.num_frames));
   o.frame_stride = static_cast<int>(c.Integer("--stride", o.frame_stride));
   o.speed_mps = c.Number("--speed", o.speed_mps);
+  o.num_cameras = static_cast<int>(c.Integer("--cameras", o.num_cameras, 1));
   const std::string resolution = c.Text("--resolution");
   if (!resolution.empty() && std::sscanf(resolution.c_str(), "%dx%d", &o.width_px, &o.height_px) != 2)
     throw UsageError("--resolution needs WxH, got '" + resolution + "'");
@@ -362,8 +363,9 @@ void PrintGaps(const harness::SimFrame& fr) {
       if (harness::Standing(v.object->kind) && d < nearest) nearest = d, spear = &v;
       on_clutter = on_clutter || (!harness::Standing(v.object->kind) && harness::OnClutter(fr, v, h));
     }
-    std::printf("GAP %lld %s %.1f clut %d n %zu h %.3f", static_cast<long long>(fr.index),
-                spear ? sim::Name(spear->object->kind) : "none", nearest * 1e3, on_clutter, h.arms.size(), h.height_m);
+    std::printf("GAP %lld %s %.1f clut %d n %zu h %.3f stem %.3f lb %d", static_cast<long long>(fr.index),
+                spear ? sim::Name(spear->object->kind) : "none", nearest * 1e3, on_clutter, h.arms.size(), h.height_m,
+                h.stem_length_m, h.stem_length_is_lower_bound);
     for (int ai : h.arms) {
       const Arm& a = fr.result.arms[ai];
       const double past = (h.base_rig - a.centroid_m).dot(a.axis) - a.near_m;
@@ -442,7 +444,7 @@ int Run(EvalArgs a) {
   o.model = &model;
   // Everything but the seed that the tiles depend on (the fusion config does not).
   std::ostringstream sim_key;
-  sim_key << "preset " << o.preset << " " << o.width_px << "x" << o.height_px << " frames " << o.num_frames << " stride "
+  sim_key << "preset " << o.preset << " cameras " << o.num_cameras << " " << o.width_px << "x" << o.height_px << " frames " << o.num_frames << " stride "
           << o.frame_stride << " speed " << o.speed_mps << " method " << static_cast<int>(o.method) << " labels "
           << o.label_maps << " model " << a.model_path << " calibration " << a.calibration_path;
   if (a.first_seed >= 0) {
