@@ -194,6 +194,7 @@ Rays MeasureHeight(const Scene& s, const ArmSet& set, const Eigen::Vector2d& mu,
     const Eigen::Vector3d dir = (Eigen::Vector3d(far.x(), far.y(), 0) - cam).normalized();
     r.projections.push_back(Eigen::Matrix3d::Identity() - dir * dir.transpose());
     r.cameras.push_back(cam);
+    r.directions.push_back(dir);
   }
   // An arm merged with a farther spear's on the same ray only gets longer, and its ray then
   // misses the apex the others meet at: drop the tallest estimate until the rays agree.
@@ -208,7 +209,18 @@ Rays MeasureHeight(const Scene& s, const ArmSet& set, const Eigen::Vector2d& mu,
     }
     return Eigen::Vector3d(A.ldlt().solve(rhs));
   };
+  // Rays at a small angle meet anywhere along a long stretch (two cameras at one place: along
+  // the whole ray), which the least squares turns into an apex far off the spear.
+  const double min_sin = std::sin(o.min_crossing_angle_rad());
+  auto place_apex = [&]() {
+    for (size_t i = 0; i < r.keep.size(); ++i)
+      for (size_t j = i + 1; j < r.keep.size(); ++j)
+        if (r.directions[r.keep[i]].cross(r.directions[r.keep[j]]).norm() >= min_sin) return true;
+    return false;
+  };
   while (r.keep.size() >= 2) {
+    r.apex = place_apex();
+    if (!r.apex) break;
     h->tip_rig = triangulate();
     double worst = 0;
     for (int i : r.keep) worst = std::max(worst, (r.projections[i] * (h->tip_rig - r.cameras[i])).norm());
@@ -254,7 +266,7 @@ bool MeasureStem(const Scene& s, const Rays& r, const Eigen::Matrix2d& cov, bool
   const Eigen::Vector3d base3(mu.x(), mu.y(), 0);
   double stem_variance = h->height_variance_m2;
   const int kh = static_cast<int>(r.keep.size());
-  if (kh >= 2) {
+  if (kh >= 2 && r.apex) {
     // The apex's covariance from its rays: a far end off by the length error moves its ray, at
     // the apex's height, by that error times (z - h) / z. Per-camera similar triangles disagree
     // on a leaning spear however well its rays meet, so their spread does not enter here.
@@ -274,8 +286,9 @@ bool MeasureStem(const Scene& s, const Rays& r, const Eigen::Matrix2d& cov, bool
     // Rays too close to parallel to place the apex: the similar triangles' variance stands.
     if (std::isfinite(v) && v > 0) stem_variance = v;
   } else {
-    // One ray: the apex straight above the base, at the similar-triangles height; a lean
-    // along the ray, which it cannot see, changes that height by about h lean (z - h) / d.
+    // One ray (or rays from one place): the apex straight above the base, at the
+    // similar-triangles height; a lean along the ray, which it cannot see, changes that height
+    // by about h lean (z - h) / d.
     h->tip_rig = Eigen::Vector3d(mu.x(), mu.y(), h->height_m);
     const Eigen::Vector3d& cam = r.cameras[r.keep[0]];  // the camera the height came from
     const double d = std::max((mu - cam.head<2>()).norm(), 0.05);

@@ -69,11 +69,15 @@ Eigen::Matrix2d BaseCovariance(const BaseFit& fit, const ArmsAtBase& m);
 struct Rays {
   std::vector<double> heights, weights;  // per arm counted
   std::vector<Eigen::Matrix3d> projections;  // onto the plane across each far-end ray
-  std::vector<Eigen::Vector3d> cameras;
+  std::vector<Eigen::Vector3d> cameras, directions;  // each far-end ray's camera and unit direction
   std::vector<int> keep;  // those that agree
   bool all_cut = true, any_clean = false;
+  // Two of the kept rays meet at min_crossing_angle_rad or more, so they place the apex
+  // (tip_rig); rays from one place (two cameras side by side) meet anywhere along their length.
+  bool apex = false;
 };
-// Sets h->tip_rig (two rays or more), height_m, height_variance_m2, stem_length_is_lower_bound.
+// Sets h->tip_rig (rays that place an apex), height_m, height_variance_m2,
+// stem_length_is_lower_bound.
 Rays MeasureHeight(const Scene& s, const ArmSet& set, const Eigen::Vector2d& base, const std::vector<double>& lengths,
                    Hypothesis* h);
 

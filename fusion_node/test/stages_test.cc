@@ -215,6 +215,36 @@ TEST_F(CandidateTest, OneRayPutsTheApexAboveTheBaseAndAddsTheLean) {
   EXPECT_NEAR(h.stem_length_variance_m2, dh * dh + lean * lean, 1e-15);
 }
 
+// Two cameras at one place (the simulator's 8-camera rig had cam6 on cam0 and cam7 on cam1) see
+// the spear along one ray, which places no apex: the apex straight above the base at the
+// similar-triangles height, as from one ray, with the two heights' variance 1 / (2 w) plus the
+// lean's. (Triangulated, the rays met anywhere along their length: stems of 0.67-1.06 m.)
+TEST_F(CandidateTest, RaysFromOnePlacePutTheApexAboveTheBase) {
+  instant_.tiles.push_back(instant_.tiles[0]);
+  instant_.tiles[3].camera_id = "cam3";
+  arms_.push_back(arms_[0]);
+  arms_[3].camera = 3;
+  const Scene s = MakeScene();
+  Hypothesis h;
+  h.base_rig = base_;
+  const Rays rays = MeasureHeight(s, {{0, 3}, false}, base_, {0.25, 0.25}, &h);
+  EXPECT_EQ(rays.keep.size(), 2u);
+  EXPECT_FALSE(rays.apex);
+  ASSERT_TRUE(MeasureStem(s, rays, Eigen::Matrix2d::Identity() * 1e-6, false, false, &h));
+  const double dh = 0.6 * 0.5 / (0.75 * 0.75) * o_.arm_length_error_m();
+  const double lean = 0.2 * o_.stem_lean_sigma_rad() * 0.4 / 0.5;
+  EXPECT_NEAR(h.height_m, 0.2, 1e-12);
+  EXPECT_NEAR((h.tip_rig - Eigen::Vector3d(base_.x(), base_.y(), 0.2)).norm(), 0, 1e-12);
+  EXPECT_NEAR(h.stem_length_m, 0.2, 1e-12);
+  EXPECT_NEAR(h.stem_length_variance_m2, dh * dh / 2 + lean * lean, 1e-15);
+  // With a third camera's ray the three place the apex on the spear.
+  Hypothesis three;
+  three.base_rig = base_;
+  const Rays with_third = MeasureHeight(s, {{0, 3, 1}, false}, base_, {0.25, 0.25, 0.25}, &three);
+  EXPECT_TRUE(with_third.apex);
+  EXPECT_NEAR((three.tip_rig - Eigen::Vector3d(base_.x(), base_.y(), 0.2)).norm(), 0, 1e-9);
+}
+
 // The arms measured at the true base: each 0.25 m from it to its far end, the mean S of their
 // scores, spear cells at the base (painted in camera 0's tile); 3 cm past the near ends (beyond
 // base_after_near_m, 2 cm) the base is no arm's.
