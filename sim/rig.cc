@@ -30,9 +30,12 @@ config::Rig DefaultRig(const RigOptions& o) {
   const std::string problems = o.Problems();
   if (!problems.empty()) throw std::invalid_argument("sim::DefaultRig: " + problems);
 
+  // An arc longer than the circle would put cameras on each other (8 at 60 deg: cam6 on cam0,
+  // cam7 on cam1, their rays one line), so N * step beyond 360 deg shares the circle evenly.
+  const double step_deg = std::min(o.arc_step_deg, 360.0 / o.num_cameras);
   std::vector<Pose3> poses;
   for (int i = 0; i < o.num_cameras; ++i) {
-    const double az = (o.arc_center_deg + (i - 0.5 * (o.num_cameras - 1)) * o.arc_step_deg) * M_PI / 180;
+    const double az = (o.arc_center_deg + (i - 0.5 * (o.num_cameras - 1)) * step_deg) * M_PI / 180;
     const Eigen::Vector3d eye(o.arc_radius_m * std::cos(az), o.arc_radius_m * std::sin(az), o.camera_height_m);
     poses.push_back(LookAt(eye, Eigen::Vector3d::Zero()));
   }

@@ -19,6 +19,8 @@ struct RigOptions {
   double arc_radius_m = 0.45;
   // Azimuth (rig frame, from +x toward +y) of the middle of the arc, and between neighbouring
   // cameras: the viewing directions of neighbours differ by this much (the paper: 30-90 deg).
+  // More cameras than the circle holds at this step (num_cameras * arc_step_deg > 360) stand
+  // 360 / num_cameras apart instead, none on another.
   double arc_center_deg = -90;
   double arc_step_deg = 60;
   // Lens distortion k1, k2, p1, p2, k3 (the same lens on every camera).

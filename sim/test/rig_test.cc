@@ -47,6 +47,34 @@ TEST(DefaultRig, CamerasOnAnArcSixtyDegreesApartAt0_6m) {
   EXPECT_NEAR(std::remainder(azimuths[2] - azimuths[1], 360), 60, 1e-9);
 }
 
+// Eight cameras at the default 60 deg step would take 420 deg: cam6 stood on cam0 and cam7 on cam1.
+// They share the circle instead, 45 deg apart from -247.5 deg (the arc still centred on -90 deg),
+// each looking at the origin; six (360 deg) keep the 60 deg step.
+TEST(DefaultRig, MoreCamerasThanTheArcHoldsShareTheCircle) {
+  RigOptions o;
+  o.num_cameras = 8;
+  o.width_px = 640;
+  o.height_px = 480;
+  const config::Rig rig = DefaultRig(o);
+  ASSERT_EQ(rig.camera_size(), 8);
+  for (int i = 0; i < 8; ++i) {
+    const Eigen::Vector3d p = ToPose(rig.camera(i).t_rig_cam()).translation();
+    const double az = (-247.5 + 45 * i) * M_PI / 180;
+    EXPECT_NEAR((p - Eigen::Vector3d(0.45 * std::cos(az), 0.45 * std::sin(az), 0.6)).norm(), 0, 1e-12) << i;
+    for (int j = 0; j < i; ++j) {
+      // Neighbours on a 0.45 m circle 45 deg apart: 2 * 0.45 * sin(22.5 deg) = 0.344 m.
+      EXPECT_GT((p - ToPose(rig.camera(j).t_rig_cam()).translation()).norm(), 0.344) << i << " " << j;
+    }
+  }
+  o.num_cameras = 6;
+  const config::Rig six = DefaultRig(o);
+  for (int i = 0; i < 6; ++i) {
+    const double az = (-240 + 60 * i) * M_PI / 180;
+    const Eigen::Vector3d p = ToPose(six.camera(i).t_rig_cam()).translation();
+    EXPECT_NEAR((p - Eigen::Vector3d(0.45 * std::cos(az), 0.45 * std::sin(az), 0.6)).norm(), 0, 1e-12) << i;
+  }
+}
+
 // Every camera sees the central 60% of the region (of each side), most of the region is seen by all
 // three, and every point of it by at least one.
 TEST(DefaultRig, CamerasCoverTheGroundRegion) {
