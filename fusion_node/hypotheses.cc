@@ -61,7 +61,8 @@ HypothesisFinder::HypothesisFinder(HypothesisFinder&&) noexcept = default;
 HypothesisFinder& HypothesisFinder::operator=(HypothesisFinder&&) noexcept = default;
 HypothesisFinder::~HypothesisFinder() = default;
 
-// A hypothesis has 2-3 arms: a scan of the foot's height is cheap and needs no convexity.
+// A hypothesis has 2-3 arms (one per camera with more): a scan of the foot's height is cheap and
+// needs no convexity.
 double NearEndMisfit(const std::vector<Arm>& arms, const std::vector<int>& set, int k, const Eigen::Vector2d& x,
                      const config::FusionHypotheses& o) {
   constexpr int kSteps = 30;  // 1 mm of foot height at the default 3 cm
@@ -101,7 +102,7 @@ FusionResult HypothesisFinder::Find(const Instant& instant) {
   if (crossings.empty()) return result;
   const internal::Scene scene{instant, result.arms, o, segmenter_->seen(), std::sin(o.min_crossing_angle_rad()),
                               instant.degraded()};
-  result.hypotheses = internal::SelectHypotheses(result.arms, region_, internal::ListCandidates(scene, crossings));
+  result.hypotheses = internal::SelectHypotheses(scene, region_, internal::ListCandidates(scene, crossings));
   return result;
 }
 

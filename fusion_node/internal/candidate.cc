@@ -45,10 +45,11 @@ bool PlaceBase(const Scene& s, const ArmSet& set, BaseFit* fit) {
   // Lines that do not meet within their variances (one arm merged with another spear's) pull
   // the base off: such a triangle ranks as a pair, so that the pair of its two good arms wins
   // when there is one; it stays a candidate, so its arms form no ghost elsewhere.
+  // k lines meeting at a fitted point leave k - 2 degrees of freedom: the bound per degree.
   if (k_own >= 3) {
     double chi2 = 0;
     for (int i = 0; i < k_own; ++i) chi2 += LineChi2(arms[set.arms[i]], mu, s.o);
-    fit->spread = chi2 > s.o.max_line_chi2();
+    fit->spread = chi2 > s.o.max_line_chi2() * (k_own - 2);
   }
   return true;
 }
@@ -340,6 +341,7 @@ bool Evaluate(const Scene& s, const ArmSet& set, Candidate* out) {
   h.arms = set.arms;
   for (int a : set.arms) h.camera_ids.push_back(s.instant.tiles[s.arms[a].camera].camera_id);
   out->set = set;
+  out->spread = fit.spread;
   out->rank = Rank(o, set, fit.spread, window, max_var, m.rank_score);
   return true;
 }

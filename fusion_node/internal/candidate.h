@@ -39,7 +39,7 @@ struct BaseFit {
   std::vector<Eigen::Vector2d> corners;  // the crossings of pairs of own lines
   Eigen::Vector2d corner_mean = Eigen::Vector2d::Zero();  // paper eq. 1
   Eigen::Vector2d base = Eigen::Vector2d::Zero();  // the lines' weighted least-squares meeting point
-  bool spread = false;  // three lines not meeting within max_line_chi2 there
+  bool spread = false;  // k >= 3 lines not meeting within (k - 2) max_line_chi2 there
 };
 // False when too few pairs of lines cross (two need one corner, three two).
 bool PlaceBase(const Scene& s, const ArmSet& set, BaseFit* fit);
@@ -95,6 +95,7 @@ struct Candidate {
   ArmSet set;
   Hypothesis h;
   double rank = 0;
+  bool spread = false;  // BaseFit::spread
 };
 
 // Stage 8: more arms first (a merged arm counts half, a window line's pair below every other

@@ -59,7 +59,44 @@ void AddPairs(const Scene& s, const Crossings& c, std::vector<Candidate>* out) {
   }
 }
 
+// Arms that serve a hypothesis: its own, the blobs they were split from and the lines split
+// from them (a split blob's two lines exclude the whole blob's line, not each other).
+void MarkUsed(const std::vector<Arm>& arms, const std::vector<std::vector<int>>& parts, const Candidate& c,
+              std::vector<bool>* used) {
+  for (int i = 0; i < c.set.own(); ++i) {
+    const int a = c.set.arms[i];
+    (*used)[a] = true;
+    if (arms[a].split_from >= 0) (*used)[arms[a].split_from] = true;
+    for (int part : parts[a]) (*used)[part] = true;
+  }
+}
+
 }  // namespace
+
+void GrowTriangle(const Scene& s, const std::vector<bool>& used, Candidate* c) {
+  const std::vector<Arm>& arms = s.arms;
+  if (c->set.merged || c->set.own() != 3) return;
+  std::vector<bool> has_camera(s.instant.tiles.size(), false);
+  for (int a : c->set.arms) has_camera[arms[a].camera] = true;
+  // The free arms whose line passes the base within its variance there, nearest first.
+  std::vector<std::pair<double, int>> order;
+  for (int x = 0; x < static_cast<int>(arms.size()); ++x) {
+    const Arm& a = arms[x];
+    if (!a.usable || a.window || has_camera[a.camera] || used[x] || (a.split_from >= 0 && used[a.split_from])) continue;
+    const double chi2 = LineChi2(a, c->h.base_rig, s.o);
+    if (chi2 <= s.o.max_line_chi2() && OnArm(a, c->h.base_rig, s.o)) order.emplace_back(chi2, x);
+  }
+  std::sort(order.begin(), order.end());
+  for (const auto& [chi2, x] : order) {
+    if (has_camera[arms[x].camera]) continue;
+    ArmSet set = c->set;
+    set.arms.push_back(x);
+    Candidate grown;
+    if (!Evaluate(s, set, &grown) || grown.spread) continue;
+    *c = std::move(grown);
+    has_camera[arms[x].camera] = true;
+  }
+}
 
 std::vector<Candidate> ListCandidates(const Scene& s, const Crossings& c) {
   std::vector<Candidate> candidates;
@@ -74,8 +111,8 @@ std::vector<Candidate> ListCandidates(const Scene& s, const Crossings& c) {
   return candidates;
 }
 
-std::vector<Hypothesis> SelectHypotheses(const std::vector<Arm>& arms, const GroundGrid& region,
-                                         std::vector<Candidate> candidates) {
+std::vector<Hypothesis> SelectHypotheses(const Scene& s, const GroundGrid& region, std::vector<Candidate> candidates) {
+  const std::vector<Arm>& arms = s.arms;
   const int na = static_cast<int>(arms.size());
   std::vector<bool> used(na, false);
   std::vector<std::vector<int>> parts(na);
@@ -90,12 +127,8 @@ std::vector<Hypothesis> SelectHypotheses(const std::vector<Arm>& arms, const Gro
     if (std::any_of(set.begin(), set.begin() + k_own, [&](int a) { return used[a]; })) continue;
     if (c.set.merged && used_merged[set.back()]) continue;
     if (c.set.merged) used_merged[set.back()] = true;
-    for (int i = 0; i < k_own; ++i) {
-      const int a = set[i];
-      used[a] = true;
-      if (arms[a].split_from >= 0) used[arms[a].split_from] = true;
-      for (int part : parts[a]) used[part] = true;
-    }
+    GrowTriangle(s, used, &c);
+    MarkUsed(arms, parts, c, &used);
     // A spear standing in the tiles' margin beyond the region keeps its arms from serving
     // another hypothesis; it is not reported, as spears are sought inside the region.
     if (!region.Contains(c.h.base_rig)) continue;

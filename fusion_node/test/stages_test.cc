@@ -152,9 +152,13 @@ TEST(CrossingsTest, ArmsCrossWhereBothNearEndsAre) {
 // there, measure the height and put the apex straight above it.
 class CandidateTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    for (int i = 0; i < 3; ++i) {
-      const double angle = 2 * M_PI * i / 3;
+  void SetUp() override { Ring(3); }
+  // `n` cameras evenly around the spear, each 0.5 m from it with a 0.25 m arm.
+  void Ring(int n) {
+    instant_.tiles.clear();
+    arms_.clear();
+    for (int i = 0; i < n; ++i) {
+      const double angle = 2 * M_PI * i / n;
       const Eigen::Vector2d out(std::cos(angle), std::sin(angle));
       const Eigen::Vector3d camera(base_.x() - 0.5 * out.x(), base_.y() - 0.5 * out.y(), 0.6);
       GroundTile tile = EmptyTile(10, 10, camera);
@@ -269,6 +273,28 @@ TEST_F(CandidateTest, ArmsAreMeasuredFromTheBase) {
   EXPECT_FALSE(MeasureArms(MakeScene(), {{0, 1, 2}, false}, base_ + 0.03 * arms_[0].axis, &past));
 }
 
+// Six cameras around one spear (a rig of more than three): a triangle takes three arms, and the
+// other three made a second hypothesis at the same base (two targets for one spear). The triangle
+// taken grows by the other cameras' arms: one hypothesis of all six, at the base, 0.2 m tall.
+TEST_F(CandidateTest, ATriangleTakesTheOtherCamerasArmsAtItsBase) {
+  Ring(6);
+  for (GroundTile& tile : instant_.tiles) {
+    tile = EmptyTile(50, 50, tile.camera_position_rig);
+    Paint(tile, 10, 11, 20, 21, 255);  // the pixel at the base (0.01, 0.02)
+  }
+  const Scene s = MakeScene();
+  GroundGrid region;
+  region.origin_x_m = region.origin_y_m = -0.5;
+  region.resolution_m_per_px = 0.001;
+  region.width_px = region.height_px = 1000;
+  const std::vector<Hypothesis> chosen = SelectHypotheses(s, region, ListCandidates(s, FindCrossings(arms_, 6, o_)));
+  ASSERT_EQ(chosen.size(), 1u);
+  EXPECT_EQ(chosen[0].arms.size(), 6u);
+  EXPECT_NEAR((chosen[0].base_rig - base_).norm(), 0, 1e-9);
+  EXPECT_NEAR(chosen[0].height_m, 0.2, 1e-9);
+  EXPECT_NEAR(chosen[0].stem_length_m, 0.2, 1e-9);
+}
+
 // Eq. 2: the lines' covariance plus mean S times the Steiner ellipse, 2/3 of the corners' scatter:
 // corners (0, 0), (3, 0), (0, 3) mm scatter [6 -3; -3 6] mm^2 about their mean; with S 0.3 and the
 // lines' 1 mm^2 each way that is [2.2 -0.6; -0.6 2.2] mm^2. Two corners: the lines' alone.
@@ -314,8 +340,11 @@ TEST(SelectTest, EachArmServesOneHypothesis) {
     c.h.base_rig = Eigen::Vector2d(x, 0);
     return c;
   };
+  const Instant instant;
+  const config::FusionHypotheses o;
+  const std::map<std::string, SeenCells> seen;
   const std::vector<Hypothesis> chosen = SelectHypotheses(
-      arms, region, {candidate({3, 2}, 9), candidate({0, 1}, 0.1), candidate({1, 2}, 0.2), candidate({4, 5}, 0.3),
+      Scene{instant, arms, o, seen, std::sin(o.min_crossing_angle_rad()), false}, region, {candidate({3, 2}, 9), candidate({0, 1}, 0.1), candidate({1, 2}, 0.2), candidate({4, 5}, 0.3),
                      candidate({5, 6}, 0.4)});
   ASSERT_EQ(chosen.size(), 2u);
   EXPECT_EQ(chosen[0].base_rig.x(), 0.1);
