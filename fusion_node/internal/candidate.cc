@@ -148,7 +148,10 @@ bool PassesGates(const Scene& s, const ArmSet& set, const BaseFit& fit, const Ar
   if (k == 2 && !s.degraded && std::min(arms[set.arms[0]].solidity, arms[set.arms[1]].solidity) < o.min_pair_solidity())
     return false;
   if (!m.on_blob || (m.score >= o.max_score() && !oversize)) return false;
-  *t = std::abs(m.mean_length - o.arm_length_mean_m()) / (o.arm_length_sigma_m() / std::sqrt(m.sized));
+  // One spear's arms all follow its height, so more than a triangle's three (a grown triangle)
+  // make its mean length no more certain: a grown set is held to its triangle's t.
+  const int independent = std::min(m.sized, 3);
+  *t = std::abs(m.mean_length - o.arm_length_mean_m()) / (o.arm_length_sigma_m() / std::sqrt(independent));
   return !(*t >= o.max_length_t() && !oversize);
 }
 

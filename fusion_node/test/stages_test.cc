@@ -295,6 +295,24 @@ TEST_F(CandidateTest, ATriangleTakesTheOtherCamerasArmsAtItsBase) {
   EXPECT_NEAR(chosen[0].stem_length_m, 0.2, 1e-9);
 }
 
+// The six arms of one spear all follow its 0.2 m height: their mean length is no more certain
+// than a triangle's, so t is the triangle's, |l - mu_l| / (sigma_l / sqrt(3)), not sqrt(6)'s.
+TEST_F(CandidateTest, AGrownSetIsHeldToItsTrianglesT) {
+  Ring(6);
+  instant_.tiles[0] = EmptyTile(50, 50, instant_.tiles[0].camera_position_rig);
+  Paint(instant_.tiles[0], 10, 11, 20, 21, 255);  // the pixel at the base (0.01, 0.02)
+  const Scene s = MakeScene();
+  const ArmSet six{{0, 1, 2, 3, 4, 5}, false};
+  BaseFit fit;
+  ASSERT_TRUE(PlaceBase(s, six, &fit));
+  ArmsAtBase m;
+  ASSERT_TRUE(MeasureArms(s, six, fit.base, &m));
+  EXPECT_EQ(m.sized, 6);
+  double t = 0;
+  EXPECT_TRUE(PassesGates(s, six, fit, m, &t));
+  EXPECT_NEAR(t, std::abs(0.25 - o_.arm_length_mean_m()) * std::sqrt(3.0) / o_.arm_length_sigma_m(), 1e-12);
+}
+
 // Eq. 2: the lines' covariance plus mean S times the Steiner ellipse, 2/3 of the corners' scatter:
 // corners (0, 0), (3, 0), (0, 3) mm scatter [6 -3; -3 6] mm^2 about their mean; with S 0.3 and the
 // lines' 1 mm^2 each way that is [2.2 -0.6; -0.6 2.2] mm^2. Two corners: the lines' alone.
