@@ -39,7 +39,7 @@ struct BaseFit {
   std::vector<Eigen::Vector2d> corners;  // the crossings of pairs of own lines
   Eigen::Vector2d corner_mean = Eigen::Vector2d::Zero();  // paper eq. 1
   Eigen::Vector2d base = Eigen::Vector2d::Zero();  // the lines' weighted least-squares meeting point
-  bool spread = false;  // three lines not meeting within max_line_chi2 there
+  bool spread = false;  // k >= 3 lines not meeting within (k - 2) max_line_chi2 there
 };
 // False when too few pairs of lines cross (two need one corner, three two).
 bool PlaceBase(const Scene& s, const ArmSet& set, BaseFit* fit);
@@ -69,11 +69,15 @@ Eigen::Matrix2d BaseCovariance(const BaseFit& fit, const ArmsAtBase& m);
 struct Rays {
   std::vector<double> heights, weights;  // per arm counted
   std::vector<Eigen::Matrix3d> projections;  // onto the plane across each far-end ray
-  std::vector<Eigen::Vector3d> cameras;
+  std::vector<Eigen::Vector3d> cameras, directions;  // each far-end ray's camera and unit direction
   std::vector<int> keep;  // those that agree
   bool all_cut = true, any_clean = false;
+  // Two of the kept rays meet at min_crossing_angle_rad or more, so they place the apex
+  // (tip_rig); rays from one place (two cameras side by side) meet anywhere along their length.
+  bool apex = false;
 };
-// Sets h->tip_rig (two rays or more), height_m, height_variance_m2, stem_length_is_lower_bound.
+// Sets h->tip_rig (rays that place an apex), height_m, height_variance_m2,
+// stem_length_is_lower_bound.
 Rays MeasureHeight(const Scene& s, const ArmSet& set, const Eigen::Vector2d& base, const std::vector<double>& lengths,
                    Hypothesis* h);
 
@@ -91,6 +95,7 @@ struct Candidate {
   ArmSet set;
   Hypothesis h;
   double rank = 0;
+  bool spread = false;  // BaseFit::spread
 };
 
 // Stage 8: more arms first (a merged arm counts half, a window line's pair below every other

@@ -152,9 +152,13 @@ TEST(CrossingsTest, ArmsCrossWhereBothNearEndsAre) {
 // there, measure the height and put the apex straight above it.
 class CandidateTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    for (int i = 0; i < 3; ++i) {
-      const double angle = 2 * M_PI * i / 3;
+  void SetUp() override { Ring(3); }
+  // `n` cameras evenly around the spear, each 0.5 m from it with a 0.25 m arm.
+  void Ring(int n) {
+    instant_.tiles.clear();
+    arms_.clear();
+    for (int i = 0; i < n; ++i) {
+      const double angle = 2 * M_PI * i / n;
       const Eigen::Vector2d out(std::cos(angle), std::sin(angle));
       const Eigen::Vector3d camera(base_.x() - 0.5 * out.x(), base_.y() - 0.5 * out.y(), 0.6);
       GroundTile tile = EmptyTile(10, 10, camera);
@@ -215,6 +219,36 @@ TEST_F(CandidateTest, OneRayPutsTheApexAboveTheBaseAndAddsTheLean) {
   EXPECT_NEAR(h.stem_length_variance_m2, dh * dh + lean * lean, 1e-15);
 }
 
+// Two cameras at one place (the simulator's 8-camera rig had cam6 on cam0 and cam7 on cam1) see
+// the spear along one ray, which places no apex: the apex straight above the base at the
+// similar-triangles height, as from one ray, with the two heights' variance 1 / (2 w) plus the
+// lean's. (Triangulated, the rays met anywhere along their length: stems of 0.67-1.06 m.)
+TEST_F(CandidateTest, RaysFromOnePlacePutTheApexAboveTheBase) {
+  instant_.tiles.push_back(instant_.tiles[0]);
+  instant_.tiles[3].camera_id = "cam3";
+  arms_.push_back(arms_[0]);
+  arms_[3].camera = 3;
+  const Scene s = MakeScene();
+  Hypothesis h;
+  h.base_rig = base_;
+  const Rays rays = MeasureHeight(s, {{0, 3}, false}, base_, {0.25, 0.25}, &h);
+  EXPECT_EQ(rays.keep.size(), 2u);
+  EXPECT_FALSE(rays.apex);
+  ASSERT_TRUE(MeasureStem(s, rays, Eigen::Matrix2d::Identity() * 1e-6, false, false, &h));
+  const double dh = 0.6 * 0.5 / (0.75 * 0.75) * o_.arm_length_error_m();
+  const double lean = 0.2 * o_.stem_lean_sigma_rad() * 0.4 / 0.5;
+  EXPECT_NEAR(h.height_m, 0.2, 1e-12);
+  EXPECT_NEAR((h.tip_rig - Eigen::Vector3d(base_.x(), base_.y(), 0.2)).norm(), 0, 1e-12);
+  EXPECT_NEAR(h.stem_length_m, 0.2, 1e-12);
+  EXPECT_NEAR(h.stem_length_variance_m2, dh * dh / 2 + lean * lean, 1e-15);
+  // With a third camera's ray the three place the apex on the spear.
+  Hypothesis three;
+  three.base_rig = base_;
+  const Rays with_third = MeasureHeight(s, {{0, 3, 1}, false}, base_, {0.25, 0.25, 0.25}, &three);
+  EXPECT_TRUE(with_third.apex);
+  EXPECT_NEAR((three.tip_rig - Eigen::Vector3d(base_.x(), base_.y(), 0.2)).norm(), 0, 1e-9);
+}
+
 // The arms measured at the true base: each 0.25 m from it to its far end, the mean S of their
 // scores, spear cells at the base (painted in camera 0's tile); 3 cm past the near ends (beyond
 // base_after_near_m, 2 cm) the base is no arm's.
@@ -237,6 +271,46 @@ TEST_F(CandidateTest, ArmsAreMeasuredFromTheBase) {
   EXPECT_NEAR(t, std::abs(0.25 - o_.arm_length_mean_m()) * std::sqrt(3.0) / o_.arm_length_sigma_m(), 1e-12);
   ArmsAtBase past;
   EXPECT_FALSE(MeasureArms(MakeScene(), {{0, 1, 2}, false}, base_ + 0.03 * arms_[0].axis, &past));
+}
+
+// Six cameras around one spear (a rig of more than three): a triangle takes three arms, and the
+// other three made a second hypothesis at the same base (two targets for one spear). The triangle
+// taken grows by the other cameras' arms: one hypothesis of all six, at the base, 0.2 m tall.
+TEST_F(CandidateTest, ATriangleTakesTheOtherCamerasArmsAtItsBase) {
+  Ring(6);
+  for (GroundTile& tile : instant_.tiles) {
+    tile = EmptyTile(50, 50, tile.camera_position_rig);
+    Paint(tile, 10, 11, 20, 21, 255);  // the pixel at the base (0.01, 0.02)
+  }
+  const Scene s = MakeScene();
+  GroundGrid region;
+  region.origin_x_m = region.origin_y_m = -0.5;
+  region.resolution_m_per_px = 0.001;
+  region.width_px = region.height_px = 1000;
+  const std::vector<Hypothesis> chosen = SelectHypotheses(s, region, ListCandidates(s, FindCrossings(arms_, 6, o_)));
+  ASSERT_EQ(chosen.size(), 1u);
+  EXPECT_EQ(chosen[0].arms.size(), 6u);
+  EXPECT_NEAR((chosen[0].base_rig - base_).norm(), 0, 1e-9);
+  EXPECT_NEAR(chosen[0].height_m, 0.2, 1e-9);
+  EXPECT_NEAR(chosen[0].stem_length_m, 0.2, 1e-9);
+}
+
+// The six arms of one spear all follow its 0.2 m height: their mean length is no more certain
+// than a triangle's, so t is the triangle's, |l - mu_l| / (sigma_l / sqrt(3)), not sqrt(6)'s.
+TEST_F(CandidateTest, AGrownSetIsHeldToItsTrianglesT) {
+  Ring(6);
+  instant_.tiles[0] = EmptyTile(50, 50, instant_.tiles[0].camera_position_rig);
+  Paint(instant_.tiles[0], 10, 11, 20, 21, 255);  // the pixel at the base (0.01, 0.02)
+  const Scene s = MakeScene();
+  const ArmSet six{{0, 1, 2, 3, 4, 5}, false};
+  BaseFit fit;
+  ASSERT_TRUE(PlaceBase(s, six, &fit));
+  ArmsAtBase m;
+  ASSERT_TRUE(MeasureArms(s, six, fit.base, &m));
+  EXPECT_EQ(m.sized, 6);
+  double t = 0;
+  EXPECT_TRUE(PassesGates(s, six, fit, m, &t));
+  EXPECT_NEAR(t, std::abs(0.25 - o_.arm_length_mean_m()) * std::sqrt(3.0) / o_.arm_length_sigma_m(), 1e-12);
 }
 
 // Eq. 2: the lines' covariance plus mean S times the Steiner ellipse, 2/3 of the corners' scatter:
@@ -284,8 +358,11 @@ TEST(SelectTest, EachArmServesOneHypothesis) {
     c.h.base_rig = Eigen::Vector2d(x, 0);
     return c;
   };
+  const Instant instant;
+  const config::FusionHypotheses o;
+  const std::map<std::string, SeenCells> seen;
   const std::vector<Hypothesis> chosen = SelectHypotheses(
-      arms, region, {candidate({3, 2}, 9), candidate({0, 1}, 0.1), candidate({1, 2}, 0.2), candidate({4, 5}, 0.3),
+      Scene{instant, arms, o, seen, std::sin(o.min_crossing_angle_rad()), false}, region, {candidate({3, 2}, 9), candidate({0, 1}, 0.1), candidate({1, 2}, 0.2), candidate({4, 5}, 0.3),
                      candidate({5, 6}, 0.4)});
   ASSERT_EQ(chosen.size(), 2u);
   EXPECT_EQ(chosen[0].base_rig.x(), 0.1);
