@@ -133,7 +133,8 @@ LoadedCheckpoint RestoreTracker(const std::string& path, double max_age_s, TimeN
   return loaded;
 }
 
-CheckpointWriter::CheckpointWriter(std::string path) : path_(std::move(path)), thread_([this] { Loop(); }) {}
+CheckpointWriter::CheckpointWriter(std::string path, std::chrono::nanoseconds min_interval)
+    : path_(std::move(path)), min_interval_(min_interval), thread_([this] { Loop(); }) {}
 
 CheckpointWriter::~CheckpointWriter() {
   {
@@ -155,7 +156,10 @@ void CheckpointWriter::Submit(proto::NodeCheckpoint checkpoint) {
 
 void CheckpointWriter::Flush() {
   std::unique_lock<std::mutex> lock(mutex_);
+  ++flushing_;
+  changed_.notify_all();
   changed_.wait(lock, [&] { return !pending_ && !writing_; });
+  --flushing_;
 }
 
 CheckpointWriter::Stats CheckpointWriter::stats() const {
@@ -166,14 +170,17 @@ CheckpointWriter::Stats CheckpointWriter::stats() const {
 void CheckpointWriter::Loop() {
   std::string buffer;
   std::unique_lock<std::mutex> lock(mutex_);
+  auto next_write = std::chrono::steady_clock::now();
   while (true) {
     changed_.wait(lock, [&] { return pending_ || stop_; });
     if (!pending_) return;  // stopped, and everything is written
+    changed_.wait_until(lock, next_write, [&] { return stop_ || flushing_ > 0; });
     const proto::NodeCheckpoint checkpoint = std::move(*pending_);
     pending_.reset();
     writing_ = true;
     lock.unlock();
     const auto t0 = std::chrono::steady_clock::now();
+    next_write = t0 + min_interval_;
     const std::string problem = WriteCheckpoint(path_, checkpoint, &buffer);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     lock.lock();

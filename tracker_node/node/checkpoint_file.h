@@ -6,6 +6,7 @@
 // Protobuf). A file cut short or of another kind is told apart from a valid one.
 #pragma once
 
+#include <chrono>
 #include <condition_variable>
 #include <mutex>
 #include <optional>
@@ -47,11 +48,13 @@ LoadedCheckpoint RestoreTracker(const std::string& path, double max_age_s, TimeN
 
 // Writes checkpoints to `path` on a thread of its own, so that a step does not wait for the disk
 // (0.6-15 ms a write). A checkpoint submitted while the thread has not begun the one before
-// replaces it: the file holds the newest, one write behind at most. Destruction writes the last
-// one submitted.
+// replaces it: the file holds the newest, one write behind at most. Writes begin at least
+// `min_interval` apart (a write copies the ~0.8 MB checkpoint into the page cache: a quarter of
+// tracker_node's CPU when written after every instant at 55 Hz); Flush and destruction write the
+// last one submitted at once.
 class CheckpointWriter {
  public:
-  explicit CheckpointWriter(std::string path);
+  explicit CheckpointWriter(std::string path, std::chrono::nanoseconds min_interval = std::chrono::nanoseconds(0));
   ~CheckpointWriter();
   CheckpointWriter(const CheckpointWriter&) = delete;
   CheckpointWriter& operator=(const CheckpointWriter&) = delete;
@@ -71,10 +74,12 @@ class CheckpointWriter {
   void Loop();
 
   const std::string path_;
+  const std::chrono::nanoseconds min_interval_;
   mutable std::mutex mutex_;
   std::condition_variable changed_;
   std::optional<proto::NodeCheckpoint> pending_;
   bool writing_ = false, stop_ = false;
+  int flushing_ = 0;  // callers in Flush: the next write does not wait for min_interval_
   Stats stats_;
   std::thread thread_;  // last: starts once the members above exist
 };

@@ -182,6 +182,33 @@ TEST(CheckpointWriterTest, TheFileHoldsTheNewestSubmittedAndEveryOneIsWrittenOrR
   EXPECT_EQ(stats.failures, 0u);
 }
 
+// 50 checkpoints submitted at once with a 10 s interval: the first is written, the next 48 are
+// replaced while the interval runs, and Flush writes the last without waiting for it.
+TEST(CheckpointWriterTest, WritesBeginAnIntervalApartAndFlushWritesTheNewestAtOnce) {
+  testing::TempDir dir;
+  const std::string path = dir.path() + "/tracker.checkpoint";
+  CheckpointWriter writer(path, std::chrono::seconds(10));
+  proto::NodeCheckpoint first = Sample();
+  first.set_steps(1);
+  writer.Submit(std::move(first));
+  writer.Flush();
+  for (int k = 2; k <= 50; ++k) {
+    proto::NodeCheckpoint c = Sample();
+    c.set_steps(k);
+    writer.Submit(std::move(c));
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  writer.Flush();
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(5));
+  std::string problem;
+  const auto back = ReadCheckpoint(path, &problem);
+  ASSERT_TRUE(back) << problem;
+  EXPECT_EQ(back->steps(), 50u);
+  const CheckpointWriter::Stats stats = writer.stats();
+  EXPECT_EQ(stats.written, 2u);
+  EXPECT_EQ(stats.replaced, 48u);
+}
+
 TEST(CheckpointWriterTest, AFailedWriteIsCountedAndNamedAndTheNextOneThatSucceedsClearsIt) {
   testing::TempDir dir;
   const std::string path = dir.path() + "/tracker.checkpoint";

@@ -138,7 +138,7 @@ class TrackerNode {
     } else {
       LogInfo(kComponent, "no checkpoint ", checkpoint_path_, ": starting empty");
     }
-    checkpoint_writer_.emplace(checkpoint_path_);
+    checkpoint_writer_.emplace(checkpoint_path_, std::chrono::nanoseconds(FromSeconds(config_.checkpoint_min_interval_s())));
     republished_ = republish.size();
     for (const HarvestTarget& t : republish) targets_writer_.Write(ToMsg(t));
   }
