@@ -124,4 +124,17 @@ std::string LockstepGate::Waiting(TimeNs stamp_ns) const {
   return Join(all);
 }
 
+void CalibrationFollower::OnCalibratorProgress(uint32_t published_version) {
+  heard_ = true;
+  published_ = std::max(published_, published_version);
+}
+
+void CalibrationFollower::OnHeld(uint32_t version) { held_ = std::max(held_, version); }
+
+std::string CalibrationFollower::Waiting() const {
+  if (!heard_) return calibrator_ + "'s progress (the calibration it published)";
+  if (held_ < published_) return "calibration version " + std::to_string(published_) + " from " + calibrator_;
+  return "";
+}
+
 }  // namespace asparagus

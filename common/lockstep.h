@@ -77,4 +77,27 @@ class LockstepGate {
   std::map<uint32_t, TimeNs> calibrations_;  // version -> apply_from
 };
 
+// Lockstep, in a calibration user (a camera node): may the frame in hand be processed? The trigger
+// source fires a trigger only once every user holds its calibration, but a user restarted after a
+// crash gets the trigger released before it started, and starts from the nominal calibration. So
+// a frame waits until the calibrator has been heard and its published version is held.
+class CalibrationFollower {
+ public:
+  explicit CalibrationFollower(std::string calibrator) : calibrator_(std::move(calibrator)) {}
+
+  // The calibrator's progress: its calibration_version is the newest it published.
+  void OnCalibratorProgress(uint32_t published_version);
+  // A calibration is held (its warp built).
+  void OnHeld(uint32_t version);
+
+  bool MayProcess() const { return heard_ && held_ >= published_; }
+  // What MayProcess waits for ("" when nothing).
+  std::string Waiting() const;
+
+ private:
+  std::string calibrator_;
+  bool heard_ = false;
+  uint32_t published_ = 0, held_ = 0;
+};
+
 }  // namespace asparagus

@@ -164,7 +164,7 @@ for id in $ids; do
     -e "s|^classifier_file: .*|classifier_file: \"$top/camera_node/models/learned_field.pbtxt\"|" \
     -e "s|^diagnostics_rate_hz: .*|diagnostics_rate_hz: 2|" -e "s|^features_rate_hz: .*|features_rate_hz: 5|" \
     "$top/deploy/config/camera_node.pbtxt" > "$cfg/camera_node-$id.pbtxt"
-  [ "$pace" = realtime ] || echo "pacing: LOCKSTEP" >> "$cfg/camera_node-$id.pbtxt"
+  [ "$pace" = realtime ] || printf 'pacing: LOCKSTEP\ncalibrator_node: "calib_node"\n' >> "$cfg/camera_node-$id.pbtxt"
   listen_on_udp "$cfg/camera_node-$id.pbtxt"
   supervised+="process { name: \"camera_node/$id\" argv: [\"$bin/camera_node\", \"$cfg/camera_node-$id.pbtxt\"] restart: true log_file: \"$out/logs/camera_node-$id.log\" wait_for_file: \"$out/cameras.ready\" }
 "

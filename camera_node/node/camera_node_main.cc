@@ -5,6 +5,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include <atomic>
+#include <chrono>
+#include <condition_variable>
 #include <cstring>
 #include <cstdio>
 #include <filesystem>
@@ -25,6 +27,7 @@
 #include "common/contract_msgs.h"
 #include "common/dds.h"
 #include "common/diagnostics.h"
+#include "common/lockstep.h"
 #include "common/log.h"
 #include "common/msg_conversions.h"
 #include "common/node_main.h"
@@ -126,10 +129,25 @@ int Run(const std::string& config_path) {
   dds::ProgressPublisher progress_publisher(participant, "camera_node/" + id);
   std::mutex progress_mutex;
   NodeProgress progress;  // calibration_version: the newest warp built; outputs: features sent
+  // Lockstep: a frame waits for the calibration the calibrator published. Its own mutex: a
+  // progress published under progress_mutex is delivered to this process's progress reader on the
+  // publishing thread, under the reader's lock, which that reader's callback holds too.
+  std::optional<CalibrationFollower> follower;
+  if (lockstep && !setup.node.calibrator_node().empty()) follower.emplace(setup.node.calibrator_node());
+  std::mutex follower_mutex;
+  std::condition_variable calibration_changed;
   auto publish_progress = [&](const std::function<void(NodeProgress&)>& update) {
-    std::lock_guard<std::mutex> lock(progress_mutex);
-    update(progress);
-    progress_publisher.Publish(progress);
+    uint32_t held = 0;
+    {
+      std::lock_guard<std::mutex> lock(progress_mutex);
+      update(progress);
+      progress_publisher.Publish(progress);
+      held = progress.calibration_version;
+    }
+    if (!follower) return;
+    std::lock_guard<std::mutex> lock(follower_mutex);
+    follower->OnHeld(held);
+    calibration_changed.notify_all();
   };
 
   // A new calibration: its warp maps are built off the frame loop (in lockstep before the node
@@ -155,6 +173,30 @@ int Run(const std::string& config_path) {
     if (lockstep) return build_warp(*cal, apply_from);
     warp_builder.Post([&, cal = *cal, apply_from] { build_warp(cal, apply_from); });
   });
+
+  std::optional<dds::Reader<topics::Progress>> calibrator_progress;
+  if (follower) {
+    calibrator_progress.emplace(participant, [&](const auto& msg, const auto&) {
+      if (msg.node() != setup.node.calibrator_node()) return;
+      std::lock_guard<std::mutex> lock(follower_mutex);
+      follower->OnCalibratorProgress(msg.calibration_version());
+      calibration_changed.notify_all();
+    });
+  }
+  // False on a shutdown.
+  auto await_calibration = [&] {
+    std::unique_lock<std::mutex> lock(follower_mutex);
+    TimeNs next_note = MonotonicNow() + 10 * kNsPerSecond;
+    while (follower && !follower->MayProcess()) {
+      if (ShutdownRequested()) return false;
+      calibration_changed.wait_for(lock, std::chrono::milliseconds(100));
+      if (MonotonicNow() >= next_note) {
+        next_note += 10 * kNsPerSecond;
+        LogInfo(kComponent, id, ": a frame waits for ", follower->Waiting());
+      }
+    }
+    return true;
+  };
 
   LatestJobWorker feature_worker;
   const config::CalibFeatureOptions& feature_options = setup.node.features();
@@ -200,6 +242,7 @@ int Run(const std::string& config_path) {
   while (!ShutdownRequested()) {
     std::optional<Frame> frame = source->Next(FromSeconds(0.1));
     const CaptureStatus status = source->Status();
+    if (frame && !await_calibration()) break;
     if (frame) {
       const TimeNs t0 = MonotonicNow();
       capture_ms.Add(ToSeconds(WallClockNow() - frame->trigger_stamp_ns) * 1e3);

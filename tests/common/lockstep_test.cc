@@ -122,5 +122,32 @@ TEST(LockstepGateTest, OptionsWithoutCalibrationOrOdometry) {
   EXPECT_THROW(LockstepGate{o}, std::invalid_argument);
 }
 
+// A camera restarted after calibration 2 was published: its first frame waits for calib_node's
+// progress, then for version 2, though the progress came before the calibration.
+TEST(CalibrationFollowerTest, ARestartedUserWaitsForTheCalibrationPublished) {
+  CalibrationFollower f("calib_node");
+  EXPECT_FALSE(f.MayProcess());
+  EXPECT_EQ(f.Waiting(), "calib_node's progress (the calibration it published)");
+  f.OnCalibratorProgress(2);
+  EXPECT_FALSE(f.MayProcess());
+  EXPECT_EQ(f.Waiting(), "calibration version 2 from calib_node");
+  f.OnHeld(1);
+  EXPECT_FALSE(f.MayProcess());
+  f.OnHeld(2);
+  EXPECT_TRUE(f.MayProcess());
+  EXPECT_EQ(f.Waiting(), "");
+  f.OnCalibratorProgress(1);  // an older progress, received late
+  EXPECT_TRUE(f.MayProcess());
+  f.OnCalibratorProgress(3);
+  EXPECT_FALSE(f.MayProcess());
+}
+
+// Before any calibration (version 0, the nominal one) the calibrator's first progress suffices.
+TEST(CalibrationFollowerTest, TheNominalCalibrationNeedsOnlyTheCalibratorHeard) {
+  CalibrationFollower f("calib_node");
+  f.OnCalibratorProgress(0);
+  EXPECT_TRUE(f.MayProcess());
+}
+
 }  // namespace
 }  // namespace asparagus

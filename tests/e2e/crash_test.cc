@@ -211,16 +211,12 @@ TEST_F(CrashTest, FusionKilledAtARandomInstantLosesAndRepeatsNoInstant) {
 // times out and gets the newest released trigger (the one it may not have finished); the camera's
 // calibration comes again from the calibration topic's history. Killed at an instant fusion has
 // published (its state file is the clock).
-// DISABLED: the killed run stalls now and then: 2 of 9 runs before b9767a3, 1 of 38 after
-// (ASPARAGUS_CRASH_SEED=430970989, killed 22 ms after instant 45; the same seed then passed 8 of 8).
-// multihost_test's camera kill, over UDP only, has not stalled (13 of 13). A stall seen with
-// sim_serve's wait log (ASPARAGUS_CRASH_SEED=150812664, killed after instant 34): calib_node
-// published calibration 1 after the kill; cam0, cam2 and fusion took it, the restarted cam1 never
-// did (the gate waited for "camera_node/cam1 to take calibration version 1") while its tiles still
-// reached fusion. So the successor received nothing from calib_node over shared memory: the
-// suspect is Fast DDS 2.9's handling of a dead participant's port (not shown). Run it with
-// --gtest_also_run_disabled_tests.
-TEST_F(CrashTest, DISABLED_CameraKilledAtARandomInstantLosesNoTile) {
+// It stalled 3 of 47 runs while the cameras listened on shared memory: the restarted camera never
+// took calib_node's new calibration (ASPARAGUS_CRASH_SEED=150812664). Listening on UDP
+// (deploy/dds/single_host_udp_in.xml), 0 of 20 stalled, but 2 of them ended with a target 0.03-0.06
+// mm off: the successor warped its first frame before the calibration came. With the wait for it
+// (calibrator_node, common/lockstep.h CalibrationFollower) 14 of 14 passed.
+TEST_F(CrashTest, CameraKilledAtARandomInstantLosesNoTile) {
   const std::vector<std::string> cameras = Cameras(dir_->path() + "/plain/config/rig.pbtxt");
   ASSERT_GE(cameras.size(), 2u);
   const std::string id = cameras[1];
