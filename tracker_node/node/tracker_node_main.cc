@@ -156,12 +156,18 @@ class TrackerNode {
       inputs_.AddOdometry(FromMsgTime(msg.header().stamp()), FromMsg(msg), sequence, &ready);
       StepAll(std::move(ready));
     });
+    // It does not wait for mutex_: a step publishes the tracker's own progress under mutex_, and
+    // Fast DDS delivers that to this reader on the publishing thread, under the reader's lock, which
+    // this callback holds. So it leaves the odometry's progress for mutex_'s holder (StepAll) or the
+    // main loop's next wake (at most kShutdownCheck later).
     progress_reader_.emplace(participant_, [this](const ProgressMsg& msg, const dds::fdds::SampleInfo&) {
       if (msg.node() != config_.odometry_node()) return;
-      std::lock_guard<std::mutex> lock(mutex_);
-      std::vector<StepInput> ready;
-      inputs_.OdometryPublishedThrough(FromMsgTime(msg.header().stamp()), msg.outputs(), &ready);
-      StepAll(std::move(ready));
+      {
+        std::lock_guard<std::mutex> stash(odometry_progress_mutex_);
+        odometry_progress_ = OdometryProgress{FromMsgTime(msg.header().stamp()), msg.outputs()};
+      }
+      std::unique_lock<std::mutex> lock(mutex_, std::try_to_lock);
+      if (lock.owns_lock()) StepAll({});
     });
   }
 
@@ -200,7 +206,14 @@ class TrackerNode {
         kComponent, "the writers of hypotheses, ground images and odometry (lockstep)");
   }
 
+  // Under mutex_: `ready`, then what the odometry's progress left by the progress reader makes ready.
   void StepAll(std::vector<StepInput> ready) {
+    std::optional<OdometryProgress> odometry;
+    {
+      std::lock_guard<std::mutex> stash(odometry_progress_mutex_);
+      odometry.swap(odometry_progress_);
+    }
+    if (odometry) inputs_.OdometryPublishedThrough(odometry->stamp, odometry->samples, &ready);
     for (const StepInput& input : ready) Step(input);
   }
 
@@ -326,6 +339,12 @@ class TrackerNode {
   const config::TrackerNodeConfig& config_;
   const TrackerOptions& options_;
   const GroundGrid region_;
+  struct OdometryProgress {
+    TimeNs stamp;
+    uint64_t samples;
+  };
+  std::mutex odometry_progress_mutex_;  // the newest progress of the odometry source, not yet taken
+  std::optional<OdometryProgress> odometry_progress_;
   std::mutex mutex_;  // everything below, once the readers exist
   Tracker tracker_;
   StepInputs inputs_;
