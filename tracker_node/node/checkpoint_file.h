@@ -48,10 +48,11 @@ LoadedCheckpoint RestoreTracker(const std::string& path, double max_age_s, TimeN
 
 // Writes checkpoints to `path` on a thread of its own, so that a step does not wait for the disk
 // (0.6-15 ms a write). A checkpoint submitted while the thread has not begun the one before
-// replaces it: the file holds the newest, one write behind at most. Writes begin at least
-// `min_interval` apart (a write copies the ~0.8 MB checkpoint into the page cache: a quarter of
-// tracker_node's CPU when written after every instant at 55 Hz); Flush and destruction write the
-// last one submitted at once.
+// replaces it: the file holds the newest, at most one write and `min_interval` behind. Writes begin
+// at least `min_interval` apart: each copies the ~0.8 MB checkpoint into the page cache (0.05 s in
+// place of every instant saved 0.26 ms of tracker_node's 3.9 ms CPU per instant at 55 Hz;
+// tracker_node/README.md).
+// Flush and destruction write the last one submitted at once.
 class CheckpointWriter {
  public:
   explicit CheckpointWriter(std::string path, std::chrono::nanoseconds min_interval = std::chrono::nanoseconds(0));

@@ -138,7 +138,10 @@ class TrackerNode {
     } else {
       LogInfo(kComponent, "no checkpoint ", checkpoint_path_, ": starting empty");
     }
-    checkpoint_writer_.emplace(checkpoint_path_, std::chrono::nanoseconds(FromSeconds(config_.checkpoint_min_interval_s())));
+    // Lockstep writes after every instant: however fast it runs, a restart finds every instant since
+    // the file's in the writers' history.
+    const double interval_s = config_.pacing() == config::LOCKSTEP ? 0 : config_.checkpoint_min_interval_s();
+    checkpoint_writer_.emplace(checkpoint_path_, std::chrono::nanoseconds(FromSeconds(interval_s)));
     republished_ = republish.size();
     for (const HarvestTarget& t : republish) targets_writer_.Write(ToMsg(t));
   }
