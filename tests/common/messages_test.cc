@@ -5,7 +5,9 @@
 #include <algorithm>
 
 #include <chrono>
+#include <map>
 #include <mutex>
+#include <string>
 #include <vector>
 
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
@@ -315,31 +317,46 @@ TEST(MessagesTest, DiagnosticValuesOfAWindowOfSamples) {
 }
 
 // Every report carries the process's CPU time (cpu_s), growing with the work done between reports.
+// Each report is published again until it arrives: the reader may have matched the writer before
+// the writer has matched it (a lost first report failed this test on a loaded machine).
 TEST(MessagesTest, EveryDiagnosticsReportCarriesTheProcessCpu) {
   LoadSourceProfiles();
   const uint32_t domain = TestDomainId();
   dds::Participant participant(domain, "diagnostics_cpu");
   std::mutex mutex;
-  std::vector<double> cpu_s;
+  std::map<std::string, double> cpu_s;  // of the last report received with each message
   dds::Reader<topics::Diagnostics> reader(participant, [&](const auto& array, const auto&) {
-    const auto& values = array.status().at(0).values();
-    ASSERT_FALSE(values.empty());
-    EXPECT_EQ(values.back().key(), "cpu_s");
+    const auto& status = array.status().at(0);
+    ASSERT_FALSE(status.values().empty());
+    EXPECT_EQ(status.values().back().key(), "cpu_s");
     std::lock_guard<std::mutex> lock(mutex);
-    cpu_s.push_back(std::stod(values.back().value()));
+    cpu_s[status.message()] = std::stod(status.values().back().value());
   });
   dds::DiagnosticsPublisher publisher(participant, "test_node", "");
   ASSERT_TRUE(WaitUntil([&] { return reader.MatchedWriters() > 0; }, 10s));
-  publisher.Publish(WallClockNow(), dds::Health::kOk, "first", dds::DiagnosticValues().Add("k", int64_t{1}));
+  auto publish_until_received = [&](const std::string& message) {
+    return WaitUntil(
+        [&] {
+          publisher.Publish(WallClockNow(), dds::Health::kOk, message, dds::DiagnosticValues().Add("k", int64_t{1}));
+          std::lock_guard<std::mutex> lock(mutex);
+          return cpu_s.count(message) > 0;
+        },
+        10s, std::chrono::milliseconds(100));
+  };
+  ASSERT_TRUE(publish_until_received("first"));
+  double first = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    first = cpu_s.at("first");
+  }
   const TimeNs burn_until_cpu = ProcessCpuNow() + FromSeconds(0.2);
   volatile double x = 0;
   while (ProcessCpuNow() < burn_until_cpu) x = x + 1;
-  publisher.Publish(WallClockNow(), dds::Health::kOk, "second", dds::DiagnosticValues());
-  ASSERT_TRUE(WaitUntil([&] { std::lock_guard<std::mutex> lock(mutex); return cpu_s.size() == 2; }, 10s));
+  ASSERT_TRUE(publish_until_received("second"));
   std::lock_guard<std::mutex> lock(mutex);
-  EXPECT_GT(cpu_s[0], 0);
-  EXPECT_GE(cpu_s[1] - cpu_s[0], 0.2);
-  EXPECT_LT(cpu_s[1] - cpu_s[0], 5.0);
+  EXPECT_GT(first, 0);
+  EXPECT_GE(cpu_s.at("second") - first, 0.2);
+  EXPECT_LT(cpu_s.at("second") - first, 5.0);
 }
 
 // A step of the wall clock between two reports (the stamp is the wall clock) turns the second into
