@@ -209,13 +209,10 @@ TEST_F(CrashTest, FusionKilledAtARandomInstantLosesAndRepeatsNoInstant) {
 
 // A camera node has no state: its successor takes the camera over once the dead client's heartbeat
 // times out and gets the newest released trigger (the one it may not have finished); the camera's
-// calibration comes again from the calibration topic's history. Killed at an instant fusion has
-// published (its state file is the clock).
-// It stalled 3 of 47 runs while the cameras listened on shared memory: the restarted camera never
-// took calib_node's new calibration (ASPARAGUS_CRASH_SEED=150812664). Listening on UDP
-// (deploy/dds/single_host_udp_in.xml), 0 of 20 stalled, but 2 of them ended with a target 0.03-0.06
-// mm off: the successor warped its first frame before the calibration came. With the wait for it
-// (calibrator_node, common/lockstep.h CalibrationFollower) 14 of 14 passed.
+// calibration comes again from the calibration topic's history (received over UDP,
+// deploy/dds/single_host_udp_in.xml), and its first frame waits for it (calibrator_node,
+// common/lockstep.h CalibrationFollower). Killed at an instant fusion has published (its state file
+// is the clock).
 TEST_F(CrashTest, CameraKilledAtARandomInstantLosesNoTile) {
   const std::vector<std::string> cameras = Cameras(dir_->path() + "/plain/config/rig.pbtxt");
   ASSERT_GE(cameras.size(), 2u);

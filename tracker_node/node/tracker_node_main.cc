@@ -238,9 +238,10 @@ class TrackerNode {
     progress_.stamp_ns = input.stamp;
     ++progress_.inputs;
     progress_.outputs = statistics_.counters().targets;
-    // Handed over before the targets go out, written just after: a node killed before the write
-    // lands restores the checkpoint before and steps this instant again (the writers' history
-    // resends it), and its targets go out again with the same ids, which the consumer drops.
+    // Handed over before the targets go out, written after (at most checkpoint_min_interval_s
+    // later): a node killed before the write lands restores an older checkpoint and steps the
+    // instants since again (the writers' history resends them), and their targets go out again
+    // with the same ids, which the consumer drops.
     if (checkpoint_writer_) checkpoint_writer_->Submit(MakeCheckpoint(tracker_, statistics_, progress_, decided));
     for (const HarvestTarget& t : decided) {
       targets_writer_.Write(ToMsg(t));
