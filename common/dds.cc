@@ -23,15 +23,21 @@ void LoadProfiles(const config::Dds& dds, const std::string& config_path) {
 
 std::string SourceQosProfilesFile() { return ASPARAGUS_SOURCE_DIR "/deploy/dds/qos.xml"; }
 
-Participant::Participant(uint32_t domain_id, const std::string& name, fdds::DomainParticipantListener* listener) {
-  auto* factory = fdds::DomainParticipantFactory::get_instance();
+fdds::DomainParticipantQos ProfileParticipantQos() {
   // The transport file's profile, by name: the factory's default QoS does not follow files loaded
   // after its first use, and would silently fall back to the built-in transports.
   fdds::DomainParticipantQos qos;
-  if (factory->get_participant_qos_from_profile(kParticipantProfile, qos) != ReturnCode_t::RETCODE_OK) {
+  if (fdds::DomainParticipantFactory::get_instance()->get_participant_qos_from_profile(kParticipantProfile, qos) !=
+      ReturnCode_t::RETCODE_OK) {
     throw DdsError(std::string("no participant profile '") + kParticipantProfile +
                    "' in the loaded Fast DDS XML files (load a transport file of deploy/dds/)");
   }
+  return qos;
+}
+
+Participant::Participant(uint32_t domain_id, const std::string& name, fdds::DomainParticipantQos qos,
+                         fdds::DomainParticipantListener* listener) {
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
   qos.name(name);
   // Only discovery reaches the listener: every status goes to the entity's own listener.
   participant_ = factory->create_participant(domain_id, qos, listener, fdds::StatusMask::none());

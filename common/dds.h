@@ -52,13 +52,20 @@ void LoadProfiles(const config::Dds& dds, const std::string& config_path);
 // deploy/dds/qos.xml of the source tree, for tests.
 std::string SourceQosProfilesFile();
 
+// The participant profile kParticipantProfile of the loaded XML files (a transport file); throws
+// DdsError when none is loaded.
+fdds::DomainParticipantQos ProfileParticipantQos();
+
 // A DomainParticipant with one publisher and one subscriber; deletes every entity it created.
 class Participant {
  public:
-  // Joins `domain_id` (0..232) with the participant profile kParticipantProfile of the loaded XML
-  // files (a transport file); throws DdsError when none is loaded. `listener` (kept by the caller,
+  // Joins `domain_id` (0..232) with ProfileParticipantQos(). `listener` (kept by the caller,
   // outliving the participant) hears discovery from the start, e.g. a WriterDiscovery.
-  Participant(uint32_t domain_id, const std::string& name, fdds::DomainParticipantListener* listener = nullptr);
+  Participant(uint32_t domain_id, const std::string& name, fdds::DomainParticipantListener* listener = nullptr)
+      : Participant(domain_id, name, ProfileParticipantQos(), listener) {}
+  // With `qos` instead (a test's transport that loses datagrams, say).
+  Participant(uint32_t domain_id, const std::string& name, fdds::DomainParticipantQos qos,
+              fdds::DomainParticipantListener* listener = nullptr);
   ~Participant();
   Participant(const Participant&) = delete;
   Participant& operator=(const Participant&) = delete;

@@ -56,8 +56,9 @@ struct OdometryForTracker : Odometry {
 };
 // The tiles in lockstep: camera_node's writer keeps its history (GroundTilesLockstep) for
 // fusion_node's reader (GroundTilesForFusion), so that a restarted fusion gets the tiles of the
-// instant it had not finished. In realtime both keep GroundTiles' best-effort profile: a late tile
-// is worthless, and repairs would hold the others back. The processes pick by pacing.
+// instant it had not finished. In realtime both keep GroundTiles' profile, which the transport file
+// defines: best effort over shared memory, reliable between computers (a tile spans ~130 datagrams
+// there). The processes pick by pacing.
 struct GroundTilesLockstep : GroundTiles {
   static constexpr const char* kProfile = "ground_tiles_lockstep";
 };

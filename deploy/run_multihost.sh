@@ -46,6 +46,7 @@ record_frames=""
 replay_frames=""
 replay_topics=""
 loss_percent=0
+mtu=9000
 
 usage() {
   cat <<USAGE
@@ -84,6 +85,8 @@ usage: deploy/run_multihost.sh [options]
   --loss-percent P      the switch drops P % of the IPv4 packets it forwards between hosts (every
                         Ethernet frame alike, 0-100 in steps of 0.1; nftables, Debian's nftables);
                         the count dropped goes to logs/loss.txt. Not with --single-host
+  --mtu N               MTU of the hosts' network, 1280-9000 (default $mtu: jumbo frames, which
+                        multi_host_udp.xml's 8900-byte datagrams need to travel unfragmented)
   --out DIR             configs per host, logs, summary.txt, evaluation.json, bed.png
                         (default out/multihost)
 USAGE
@@ -112,6 +115,7 @@ while [ $# -gt 0 ]; do
     --record-frames) record_frames=$2; shift 2 ;;
     --replay-frames) replay_frames=$2; shift 2 ;;
     --loss-percent) loss_percent=$2; shift 2 ;;
+    --mtu) mtu=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
     --help|-h) usage; exit 0 ;;
     *) usage >&2; die "unknown option $1" ;;
@@ -121,6 +125,7 @@ case "$resolution" in *x*) ;; *) die "--resolution must be WxH, got '$resolution
 case "$discovery" in multicast|server) ;; *) die "--discovery must be multicast or server, got '$discovery'" ;; esac
 case "$pace" in realtime|lockstep) ;; *) die "--pace must be realtime or lockstep, got '$pace'" ;; esac
 case "$cameras" in [1-9]|[1-8][0-9]) ;; *) die "--cameras must be 1..89, got '$cameras'" ;; esac
+[[ "$mtu" =~ ^[0-9]{4}$ ]] && [ "$mtu" -ge 1280 ] && [ "$mtu" -le 9000 ] || die "--mtu must be 1280-9000, got '$mtu'"
 [[ "$loss_percent" =~ ^[0-9]{1,3}(\.[0-9])?$ ]] || die "--loss-percent must be 0-100 in steps of 0.1, got '$loss_percent'"
 loss_permille=$((10#${loss_percent%.*} * 10 + 10#$([[ "$loss_percent" == *.* ]] && echo "${loss_percent#*.}" || echo 0)))
 [ "$loss_permille" -le 1000 ] || die "--loss-percent must be 0-100, got '$loss_percent'"
@@ -218,10 +223,10 @@ add_ns() {
   ip -n "$1" link set lo up
   ip -n "$1" link set lo multicast on
 }
-# veth NS_A IF_A NS_B IF_B: a cable between two namespaces (created inside them: nothing appears in
-# this namespace, not even for a moment).
+# veth NS_A IF_A NS_B IF_B [MTU]: a cable between two namespaces (created inside them: nothing
+# appears in this namespace, not even for a moment).
 veth() {
-  ip link add "$2" netns "$1" type veth peer name "$4" netns "$3"
+  ip link add "$2" mtu "${5:-1500}" netns "$1" type veth peer name "$4" mtu "${5:-1500}" netns "$3"
   ip -n "$1" link set "$2" up
   ip -n "$3" link set "$4" up
 }
@@ -248,7 +253,7 @@ if [ "$single_host" -eq 1 ]; then
   first_camera=127.0.0.2
 else
   add_ns "$ns_switch"
-  ip -n "$ns_switch" link add br0 type bridge
+  ip -n "$ns_switch" link add br0 mtu "$mtu" type bridge
   ip -n "$ns_switch" link set br0 up
   # A noisy network: the switch drops a share of the frames it forwards, each by chance.
   if [ "$loss_permille" -gt 0 ]; then
@@ -263,7 +268,7 @@ NFT
   fi
   add_ns "$ns_cameras"
   add_ns "$ns_central"
-  veth "$ns_central" eth0 "$ns_switch" p-central
+  veth "$ns_central" eth0 "$ns_switch" p-central "$mtu"
   ip -n "$ns_switch" link set p-central master br0
   ip -n "$ns_central" addr add "$central_address/24" dev eth0
   ip -n "$ns_central" route add 224.0.0.0/4 dev eth0
@@ -271,7 +276,7 @@ NFT
   for ((i = 0; i < cameras; i++)); do
     ns=$(ns_host $i)
     add_ns "$ns"
-    veth "$ns" eth0 "$ns_switch" "p-cam$i"
+    veth "$ns" eth0 "$ns_switch" "p-cam$i" "$mtu"
     ip -n "$ns_switch" link set "p-cam$i" master br0
     ip -n "$ns" addr add "$(host_address $i)/24" dev eth0
     ip -n "$ns" route add 224.0.0.0/4 dev eth0
@@ -285,7 +290,7 @@ NFT
   first_camera=$(camera_address 0)
   if [ -n "$replay" ]; then
     add_ns "$ns_replay"
-    veth "$ns_replay" eth0 "$ns_switch" p-replay
+    veth "$ns_replay" eth0 "$ns_switch" p-replay "$mtu"
     ip -n "$ns_switch" link set p-replay master br0
     ip -n "$ns_replay" addr add "$replay_address/24" dev eth0
     ip -n "$ns_replay" route add 224.0.0.0/4 dev eth0
@@ -293,7 +298,7 @@ NFT
   fi
   if [ "$pace" = lockstep ] && [ -z "$replay" ]; then
     # The trigger generator hears every host's progress over the vehicle's network.
-    veth "$ns_cameras" eth0 "$ns_switch" p-trigger
+    veth "$ns_cameras" eth0 "$ns_switch" p-trigger "$mtu"
     ip -n "$ns_switch" link set p-trigger master br0
     ip -n "$ns_cameras" addr add "$trigger_address/24" dev eth0
     ip -n "$ns_cameras" route add 224.0.0.0/4 dev eth0

@@ -6,7 +6,7 @@
 //   durability      volatile | transient_local | transient | persistent
 //   history         keep_last | keep_all
 //   history_depth   2
-//   qos_profile     ground_tiles   (the profile of deploy/dds/qos.xml; absent for unknown topics)
+//   qos_profile     ground_tiles   (the writer profile in the loaded XML; absent for unknown topics)
 //   writer          1              (which writer of the topic, in the order they first sent; absent
 //                                  for the first, 0)
 #pragma once

@@ -32,6 +32,11 @@ target_link_libraries(raw_dds_test PRIVATE asparagus_test_support asparagus_idl_
 asparagus_warnings(raw_dds_test)
 gtest_discover_tests(raw_dds_test PROPERTIES TIMEOUT 120)
 
+add_executable(tile_loss_test common/tile_loss_test.cc)
+target_link_libraries(tile_loss_test PRIVATE asparagus_test_support GTest::gtest_main)
+asparagus_warnings(tile_loss_test)
+gtest_discover_tests(tile_loss_test PROPERTIES TIMEOUT 120)
+
 add_executable(config_check_test common/config_check_test.cc)
 target_link_libraries(config_check_test PRIVATE GTest::gtest_main)
 target_compile_definitions(config_check_test PRIVATE ASPARAGUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

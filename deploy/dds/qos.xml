@@ -14,27 +14,9 @@
         <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
       </times>
     </data_writer>
-    <!-- camera_node -> fusion_node, 55 Hz per camera, ~0.3-1 MB each: a late tile is worthless -->
-    <data_writer profile_name="ground_tiles">
-      <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>2</depth></historyQos>
-      </topic>
-      <qos>
-        <reliability><kind>BEST_EFFORT</kind></reliability>
-        <durability><kind>VOLATILE</kind></durability>
-      </qos>
-      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
-    </data_writer>
-    <data_reader profile_name="ground_tiles">
-      <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>2</depth></historyQos>
-      </topic>
-      <qos>
-        <reliability><kind>BEST_EFFORT</kind></reliability>
-        <durability><kind>VOLATILE</kind></durability>
-      </qos>
-      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
-    </data_reader>
+    <!-- camera_node -> fusion_node in realtime (profile "ground_tiles"): in the transport files, as
+         its reliability depends on the link (best effort over shared memory, reliable between
+         computers) -->
     <!-- camera_node's writer in lockstep (topics::GroundTilesLockstep): keeps its last 8 tiles for
          fusion's reader below and a recorder (reliable, as the writer offers), which may fall some
          instants behind on a busy computer and is repaired from here; every other reader stays best

@@ -184,7 +184,7 @@ class FusionNode {
 
  private:
   void MakeReaders() {
-    // Lockstep: the camera writers' history for a restart; realtime: best effort, no repairs.
+    // Lockstep: the camera writers' history for a restart; realtime: the transport file's tiles.
     const char* tiles_profile = config_.pacing() == config::LOCKSTEP ? topics::GroundTilesForFusion::kProfile
                                                                      : topics::GroundTiles::kProfile;
     tiles_.emplace(

@@ -134,6 +134,19 @@ TEST_F(MultiHostTest, HostsWithADiscoveryServerGiveTheSingleHostTargets) {
   ExpectSameTargets(RunScript(Options() + " --discovery server", *dir_ / "server"));
 }
 
+// A switch that drops 5 % of the Ethernet frames it forwards (issue 34 item 3): every tile is
+// repaired fragment by fragment (multi_host_udp.xml). With 64 KB datagrams at MTU 1500 (the profile
+// before jumbo frames) this run never finished (docs/notes/network.md).
+TEST_F(MultiHostTest, HostsOverANetworkThatLosesFivePercentOfItsFramesGiveTheSingleHostTargets) {
+  const ScriptRun lossy = RunScript(Options() + " --loss-percent 5", *dir_ / "loss5");
+  ExpectSameTargets(lossy);
+  // The switch did drop frames: its counter is in logs/loss.txt ("counter packets N bytes M").
+  const std::string counter = FileText(*dir_ / "loss5" / "logs" / "loss.txt");
+  const size_t at = counter.find("packets ");
+  ASSERT_NE(at, std::string::npos) << counter;
+  EXPECT_GT(std::stol(counter.substr(at + 8)), 500) << counter;
+}
+
 // The number of instants fusion publishes before a test kills a process: random, or repeated with
 // ASPARAGUS_CRASH_SEED=N.
 uint64_t KillAfter(const std::string& victim) {
