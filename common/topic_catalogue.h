@@ -13,7 +13,7 @@ struct CatalogueTopic {
   std::string name;         // "rt/asparagus/ground_tiles"
   std::string dds_type;     // the type's name on the wire: "asparagus_msgs::msg::dds_::GroundTile_"
   std::string idl_type;     // its name in the IDL: "asparagus_msgs::msg::GroundTile"
-  std::string qos_profile;  // writer and reader profile of deploy/dds/qos.xml: "ground_tiles"
+  std::string qos_profile;  // writer and reader profile of deploy/dds/ (qos.xml, or the transport file): "ground_tiles"
   // The IDL that defines idl_type, self-contained and without preprocessor lines (MCAP `omgidl`).
   std::string idl_schema;
 };

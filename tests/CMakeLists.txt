@@ -27,7 +27,7 @@ target_link_libraries(messages_test PRIVATE asparagus_test_support GTest::gtest_
 asparagus_warnings(messages_test)
 gtest_discover_tests(messages_test PROPERTIES TIMEOUT 120)
 
-add_executable(raw_dds_test common/raw_dds_test.cc)
+add_executable(raw_dds_test common/raw_dds_test.cc common/topic_table_test.cc)
 target_link_libraries(raw_dds_test PRIVATE asparagus_test_support asparagus_idl_schemas GTest::gtest_main)
 asparagus_warnings(raw_dds_test)
 gtest_discover_tests(raw_dds_test PROPERTIES TIMEOUT 120)
