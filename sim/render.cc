@@ -172,6 +172,19 @@ struct CameraData {
   std::vector<float> nx, ny;  // undistorted normalised coordinates of each pixel centre
 };
 
+// What every pixel of one camera's frame shares while it is shaded.
+struct ShadeView {
+  ShadeView(const CameraData& c, const FrameLight& l) : cam(c), light(l) {}
+  const CameraData& cam;
+  const FrameLight& light;
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  // T_field_cam's rotation
+  Vector3d o = Vector3d::Zero();                    // and the camera centre, field frame
+  std::optional<Pose3> T_field_board;               // the board's pose, when the frame has one
+  Vector3d board_n = Vector3d(0, 0, 1), board_o = Vector3d::Zero();
+  double exposure = 0, vig_power = 0, pixel_angle = 0;
+  uint64_t noise_base = 0;
+};
+
 void ForRows(int rows, int threads, const std::function<void(int)>& body) {
   if (threads <= 1) {
     for (int r = 0; r < rows; ++r) body(r);
@@ -258,9 +271,18 @@ struct Renderer::Impl {
       : scene(s), options(o), soil(s.options.soil, s.seed) {}
 
   FrameLight Light(const FrameState& frame) const;
+  // One camera's rows of tiles `row_tile`: each pixel's colour (supersampled near an object),
+  // exposed into `raw`, and its object's label (when `labels` is not empty).
   void Shade(const CameraData& cam, const Pose3& T_field_cam, const FrameLight& light,
              const std::vector<Candidate>& candidates, const FrameState& frame, int camera, int row_tile,
              const std::vector<std::vector<int>>& tiles, int tiles_x, cv::Mat& raw, cv::Mat& labels) const;
+  // Shade's stages.
+  ShadeView View(const CameraData& cam, const Pose3& T_field_cam, const FrameLight& light, const FrameState& frame,
+                 int camera) const;
+  Hit Trace(const ShadeView& view, const std::vector<int>& here, const Vector3d& d) const;
+  bool NearAnObject(const ShadeView& view, const std::vector<int>& here, const Vector3d& d) const;
+  void Supersample(const ShadeView& view, const std::vector<int>& here, int u, int v, float rgb[3]) const;
+  void Expose(const ShadeView& view, const float rgb[3], int u, int v, cv::Mat& raw) const;
   void Radiance(const Vector3d& o, const Vector3d& d, const Hit& hit, const FrameLight& light,
                 const std::optional<Pose3>& T_field_board, float out[3]) const;
   void Ground(const Vector3d& o, const Vector3d& d, const FrameLight& light, float out[3]) const;
@@ -563,31 +585,152 @@ void Renderer::Impl::Radiance(const Vector3d& o, const Vector3d& d, const Hit& h
   for (int c = 0; c < 3; ++c) out[c] = albedo[c] * e[c] + spec[c];
 }
 
+ShadeView Renderer::Impl::View(const CameraData& cam, const Pose3& T_field_cam, const FrameLight& light,
+                               const FrameState& frame, int camera) const {
+  ShadeView view(cam, light);
+  view.R = T_field_cam.linear();
+  view.o = T_field_cam.translation();
+  const bool unlit = options.lighting.unlit;
+  const SensorOptions& S = options.sensor;
+  const double jitter = 1 + S.exposure_jitter * HashNormal(Hash(options.noise_seed, 0x657870ull, frame.index, camera));
+  view.exposure = 255 * S.exposure * (unlit ? 1 : jitter);
+  view.vig_power = unlit ? 0 : 2 * options.lighting.vignetting;  // cos^4 = (1 / (1 + r^2))^2
+  if (frame.T_rig_board) {
+    view.T_field_board = frame.T_field_rig * *frame.T_rig_board;
+    view.board_n = view.T_field_board->linear().col(2);
+    view.board_o = view.T_field_board->translation();
+  }
+  view.noise_base = Hash(options.noise_seed, 0x6e6f697365ull, frame.index, camera);
+  // Angle subtended by one pixel (the largest, at the image centre).
+  view.pixel_angle = 1.0 / std::min(cam.model.fx_px, cam.model.fy_px);
+  return view;
+}
+
+Hit Renderer::Impl::Trace(const ShadeView& view, const std::vector<int>& here, const Vector3d& d) const {
+  const Vector3d& o = view.o;
+  Hit hit;
+  if (d.z() < 0) hit.t = -o.z() / d.z();  // the ground bounds every hit
+  for (int obj : here) {
+    if (obj < 0) {
+      const double dn = d.dot(view.board_n);
+      if (std::abs(dn) < 1e-12) continue;
+      const double t = (view.board_o - o).dot(view.board_n) / dn;
+      if (t <= 0 || t >= hit.t) continue;
+      const Vector3d q = view.T_field_board->inverse() * (o + t * d);
+      const Board& b = *options.board;
+      if (q.x() < -2 * b.square_m || q.y() < -2 * b.square_m || q.x() > (b.inner_cols + 1) * b.square_m ||
+          q.y() > (b.inner_rows + 1) * b.square_m) {
+        continue;
+      }
+      hit.t = t;
+      hit.board = true;
+      hit.prim = -1;
+      hit.normal = view.board_n;
+      continue;
+    }
+    for (int pi = object_prims[obj].first; pi < object_prims[obj].second; ++pi) Intersect(prims[pi], o, d, pi, hit);
+  }
+  if (!hit.board && hit.prim < 0) hit.t = kNoHit;  // ground
+  return hit;
+}
+
+bool Renderer::Impl::NearAnObject(const ShadeView& view, const std::vector<int>& here, const Vector3d& d) const {
+  const double reach = d.z() < 0 ? -view.o.z() / d.z() * d.norm() : 10.0;
+  const double grow = reach * view.pixel_angle;
+  for (int obj : here) {
+    if (obj < 0) return true;
+    Hit probe;
+    for (int pi = object_prims[obj].first; pi < object_prims[obj].second && probe.prim < 0; ++pi) {
+      Prim g = prims[pi];
+      g.p0 -= grow * g.a;
+      g.length += 2 * grow;
+      g.r0 += grow * (1 + std::abs(g.slope));
+      g.cap0 = g.cap1 = true;
+      Intersect(g, view.o, d, pi, probe);
+    }
+    if (probe.prim >= 0) return true;
+  }
+  return false;
+}
+
+void Renderer::Impl::Supersample(const ShadeView& view, const std::vector<int>& here, int u, int v,
+                                 float rgb[3]) const {
+  const CameraData& cam = view.cam;
+  const int W = cam.model.width_px, H = cam.model.height_px, n = options.aa_per_axis;
+  const size_t idx = static_cast<size_t>(v) * W + u;
+  const double x = cam.nx[idx], y = cam.ny[idx];
+  // Local Jacobian of the undistorted coordinates, for sub-pixel rays.
+  const size_t il = u > 0 ? idx - 1 : idx, ir = u + 1 < W ? idx + 1 : idx;
+  const size_t iu = v > 0 ? idx - W : idx, id = v + 1 < H ? idx + W : idx;
+  const double sx = (ir - il) ? 1.0 / static_cast<double>(ir - il) : 0;
+  const double sy = (id - iu) ? static_cast<double>(W) / static_cast<double>(id - iu) : 0;
+  const double jxu = (cam.nx[ir] - cam.nx[il]) * sx, jyu = (cam.ny[ir] - cam.ny[il]) * sx;
+  const double jxv = (cam.nx[id] - cam.nx[iu]) * sy, jyv = (cam.ny[id] - cam.ny[iu]) * sy;
+  float ground[3];
+  bool have_ground = false;
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < n; ++i) {
+      const double du = (i + 0.5) / n - 0.5, dv = (j + 0.5) / n - 0.5;
+      const Vector3d d = view.R * Vector3d(x + jxu * du + jxv * dv, y + jyu * du + jyv * dv, 1);
+      const Hit hit = Trace(view, here, d);
+      float s[3];
+      if (hit.prim < 0 && !hit.board) {
+        // One soil sample per pixel: the soil is smooth at the pixel scale.
+        if (!have_ground) {
+          Ground(view.o, view.R * Vector3d(x, y, 1), view.light, ground);
+          have_ground = true;
+        }
+        for (int c = 0; c < 3; ++c) s[c] = ground[c];
+      } else {
+        Radiance(view.o, d, hit, view.light, view.T_field_board, s);
+      }
+      for (int c = 0; c < 3; ++c) rgb[c] += s[c];
+    }
+  }
+  for (int c = 0; c < 3; ++c) rgb[c] /= static_cast<float>(n * n);
+}
+
+void Renderer::Impl::Expose(const ShadeView& view, const float rgb[3], int u, int v, cv::Mat& raw) const {
+  const CameraData& cam = view.cam;
+  const SensorOptions& S = options.sensor;
+  const size_t idx = static_cast<size_t>(v) * cam.model.width_px + u;
+  const double x = cam.nx[idx], y = cam.ny[idx];
+  const double vig = view.vig_power > 0 ? std::pow(1 / (1 + x * x + y * y), view.vig_power) : 1.0;
+  const bool srgb = S.encoding == SensorOptions::Encoding::kSrgb;
+  auto sample = [&](double value, int channel) -> uint8_t {
+    double dn = value * view.exposure * vig;
+    if (S.noise) {
+      const double var = std::max(0.0, dn) * S.dn_per_electron + S.read_noise_dn * S.read_noise_dn;
+      dn += std::sqrt(var) * HashNormal(Hash(view.noise_base, idx * 4 + channel));
+    }
+    if (srgb) dn = 255 * SrgbEncode(dn / 255);  // clamps to [0, 255]
+    return static_cast<uint8_t>(std::clamp(std::lround(dn), 0L, 255L));
+  };
+  switch (cam.format) {
+    case config::BAYER_RG8: {
+      const int c = (v % 2 == 0) ? (u % 2 == 0 ? 0 : 1) : (u % 2 == 0 ? 1 : 2);
+      raw.at<uint8_t>(v, u) = sample(rgb[c] * S.channel_gain[c], c);
+      break;
+    }
+    case config::RGB8: {
+      cv::Vec3b& px = raw.at<cv::Vec3b>(v, u);
+      for (int c = 0; c < 3; ++c) px[c] = sample(rgb[c] * S.channel_gain[c], c);
+      break;
+    }
+    default: {
+      const double lum = 0.299 * rgb[0] * S.channel_gain[0] + 0.587 * rgb[1] * S.channel_gain[1] +
+                         0.114 * rgb[2] * S.channel_gain[2];
+      raw.at<uint8_t>(v, u) = sample(lum, 3);
+    }
+  }
+}
+
 void Renderer::Impl::Shade(const CameraData& cam, const Pose3& T_field_cam, const FrameLight& light,
                            const std::vector<Candidate>& candidates, const FrameState& frame, int camera,
                            int row_tile, const std::vector<std::vector<int>>& tiles, int tiles_x, cv::Mat& raw,
                            cv::Mat& labels) const {
   const int W = cam.model.width_px, H = cam.model.height_px;
-  const Eigen::Matrix3d R = T_field_cam.linear();
-  const Vector3d o = T_field_cam.translation();
-  const int n = options.aa_per_axis;
-  const bool unlit = options.lighting.unlit;
-  const SensorOptions& S = options.sensor;
-  const double jitter = 1 + S.exposure_jitter * HashNormal(Hash(options.noise_seed, 0x657870ull, frame.index, camera));
-  const double exposure = 255 * S.exposure * (unlit ? 1 : jitter);
-  const double vig_power = unlit ? 0 : 2 * options.lighting.vignetting;  // cos^4 = (1 / (1 + r^2))^2
-  const std::optional<Pose3> T_field_board =
-      frame.T_rig_board ? std::optional<Pose3>(frame.T_field_rig * *frame.T_rig_board) : std::nullopt;
-  Vector3d board_n(0, 0, 1), board_o(0, 0, 0);
-  if (T_field_board) {
-    board_n = T_field_board->linear().col(2);
-    board_o = T_field_board->translation();
-  }
-  const uint64_t noise_base = Hash(options.noise_seed, 0x6e6f697365ull, frame.index, camera);
-  const bool srgb = S.encoding == SensorOptions::Encoding::kSrgb;
-  // Angle subtended by one pixel (the largest, at the image centre).
-  const double pixel_angle = 1.0 / std::min(cam.model.fx_px, cam.model.fy_px);
-
+  const ShadeView view = View(cam, T_field_cam, light, frame, camera);
   std::vector<int> here;
   for (int tx = 0; tx < tiles_x; ++tx) {
     const std::vector<int>& tile = tiles[row_tile * tiles_x + tx];
@@ -599,128 +742,23 @@ void Renderer::Impl::Shade(const CameraData& cam, const Pose3& T_field_cam, cons
           if (u >= c.u0 && u <= c.u1 && v >= c.v0 && v <= c.v1) here.push_back(c.object);
         }
         const size_t idx = static_cast<size_t>(v) * W + u;
-        const double x = cam.nx[idx], y = cam.ny[idx];
-        auto trace = [&](const Vector3d& d) {
-          Hit hit;
-          if (d.z() < 0) hit.t = -o.z() / d.z();  // the ground bounds every hit
-          for (int obj : here) {
-            if (obj < 0) {
-              const double dn = d.dot(board_n);
-              if (std::abs(dn) < 1e-12) continue;
-              const double t = (board_o - o).dot(board_n) / dn;
-              if (t <= 0 || t >= hit.t) continue;
-              const Vector3d q = T_field_board->inverse() * (o + t * d);
-              const Board& b = *options.board;
-              if (q.x() < -2 * b.square_m || q.y() < -2 * b.square_m || q.x() > (b.inner_cols + 1) * b.square_m ||
-                  q.y() > (b.inner_rows + 1) * b.square_m) {
-                continue;
-              }
-              hit.t = t;
-              hit.board = true;
-              hit.prim = -1;
-              hit.normal = board_n;
-              continue;
-            }
-            for (int pi = object_prims[obj].first; pi < object_prims[obj].second; ++pi) Intersect(prims[pi], o, d, pi, hit);
-          }
-          if (!hit.board && hit.prim < 0) hit.t = kNoHit;  // ground
-          return hit;
-        };
+        const Vector3d centre = view.R * Vector3d(cam.nx[idx], cam.ny[idx], 1);
+        // Supersample only where a ray of this pixel may touch an object: the centre ray against
+        // the primitives grown by the pixel's footprint (a little more than half its diagonal).
+        if (!here.empty() && !NearAnObject(view, here, centre)) here.clear();
         float rgb[3] = {0, 0, 0};
         uint16_t label = 0;
-        if (!here.empty()) {
-          // Supersample only where a ray of this pixel may touch an object: the centre ray against
-          // the primitives grown by the pixel's footprint (a little more than half its diagonal).
-          const Vector3d d = R * Vector3d(x, y, 1);
-          const double reach = d.z() < 0 ? -o.z() / d.z() * d.norm() : 10.0;
-          const double grow = reach * pixel_angle;
-          bool near = false;
-          for (int obj : here) {
-            if (obj < 0) {
-              near = true;
-              break;
-            }
-            Hit probe;
-            for (int pi = object_prims[obj].first; pi < object_prims[obj].second && probe.prim < 0; ++pi) {
-              Prim g = prims[pi];
-              g.p0 -= grow * g.a;
-              g.length += 2 * grow;
-              g.r0 += grow * (1 + std::abs(g.slope));
-              g.cap0 = g.cap1 = true;
-              Intersect(g, o, d, pi, probe);
-            }
-            if (probe.prim >= 0) {
-              near = true;
-              break;
-            }
-          }
-          if (!near) here.clear();
-        }
         if (here.empty()) {
-          Ground(o, R * Vector3d(x, y, 1), light, rgb);
+          Ground(view.o, centre, light, rgb);
         } else {
-          // Local Jacobian of the undistorted coordinates, for sub-pixel rays.
-          const size_t il = u > 0 ? idx - 1 : idx, ir = u + 1 < W ? idx + 1 : idx;
-          const size_t iu = v > 0 ? idx - W : idx, id = v + 1 < H ? idx + W : idx;
-          const double sx = (ir - il) ? 1.0 / static_cast<double>(ir - il) : 0;
-          const double sy = (id - iu) ? static_cast<double>(W) / static_cast<double>(id - iu) : 0;
-          const double jxu = (cam.nx[ir] - cam.nx[il]) * sx, jyu = (cam.ny[ir] - cam.ny[il]) * sx;
-          const double jxv = (cam.nx[id] - cam.nx[iu]) * sy, jyv = (cam.ny[id] - cam.ny[iu]) * sy;
-          float ground[3];
-          bool have_ground = false;
-          for (int j = 0; j < n; ++j) {
-            for (int i = 0; i < n; ++i) {
-              const double du = (i + 0.5) / n - 0.5, dv = (j + 0.5) / n - 0.5;
-              const Vector3d d = R * Vector3d(x + jxu * du + jxv * dv, y + jyu * du + jyv * dv, 1);
-              const Hit hit = trace(d);
-              float s[3];
-              if (hit.prim < 0 && !hit.board) {
-                // One soil sample per pixel: the soil is smooth at the pixel scale.
-                if (!have_ground) {
-                  Ground(o, R * Vector3d(x, y, 1), light, ground);
-                  have_ground = true;
-                }
-                for (int c = 0; c < 3; ++c) s[c] = ground[c];
-              } else {
-                Radiance(o, d, hit, light, T_field_board, s);
-              }
-              for (int c = 0; c < 3; ++c) rgb[c] += s[c];
-            }
-          }
-          for (int c = 0; c < 3; ++c) rgb[c] /= static_cast<float>(n * n);
+          Supersample(view, here, u, v, rgb);
           if (!labels.empty()) {
-            const Hit hit = trace(R * Vector3d(x, y, 1));
+            const Hit hit = Trace(view, here, centre);
             if (hit.prim >= 0) label = scene.objects[prims[hit.prim].object].id;
           }
         }
         if (!labels.empty()) labels.at<uint16_t>(v, u) = label;
-        const double vig = vig_power > 0 ? std::pow(1 / (1 + x * x + y * y), vig_power) : 1.0;
-        auto sample = [&](double value, int channel) -> uint8_t {
-          double dn = value * exposure * vig;
-          if (S.noise) {
-            const double var = std::max(0.0, dn) * S.dn_per_electron + S.read_noise_dn * S.read_noise_dn;
-            dn += std::sqrt(var) * HashNormal(Hash(noise_base, idx * 4 + channel));
-          }
-          if (srgb) dn = 255 * SrgbEncode(dn / 255);  // clamps to [0, 255]
-          return static_cast<uint8_t>(std::clamp(std::lround(dn), 0L, 255L));
-        };
-        switch (cam.format) {
-          case config::BAYER_RG8: {
-            const int c = (v % 2 == 0) ? (u % 2 == 0 ? 0 : 1) : (u % 2 == 0 ? 1 : 2);
-            raw.at<uint8_t>(v, u) = sample(rgb[c] * S.channel_gain[c], c);
-            break;
-          }
-          case config::RGB8: {
-            cv::Vec3b& px = raw.at<cv::Vec3b>(v, u);
-            for (int c = 0; c < 3; ++c) px[c] = sample(rgb[c] * S.channel_gain[c], c);
-            break;
-          }
-          default: {
-            const double lum = 0.299 * rgb[0] * S.channel_gain[0] + 0.587 * rgb[1] * S.channel_gain[1] +
-                               0.114 * rgb[2] * S.channel_gain[2];
-            raw.at<uint8_t>(v, u) = sample(lum, 3);
-          }
-        }
+        Expose(view, rgb, u, v, raw);
       }
     }
   }
