@@ -22,6 +22,7 @@
 #include <map>
 #include <set>
 #include <mutex>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -265,27 +266,115 @@ std::string CpuPer(const Observed& o, const std::string& node, const std::string
   return text;
 }
 
-int Run(const Args& args) {
-  const sim::Dataset dataset = sim::ReadDataset(args.dataset);
-  if (dataset.truth.object_size() == 0) throw std::runtime_error(args.dataset + ": the dataset has no ground truth");
-  const config::Rig& rig = dataset.rig;
-  dds::LoadProfiles(args.profiles);
-  dds::Participant participant(args.domain, "monitor");
-  Observed o;
-  std::optional<sim::TriggerSchedule> schedule;
-  std::mutex schedule_mutex;
-  auto frame_of = [&](TimeNs stamp, int64_t* trigger) -> std::optional<int64_t> {
-    std::lock_guard<std::mutex> lock(schedule_mutex);
-    if (!schedule) return std::nullopt;
-    *trigger = schedule->Trigger(stamp);
-    if (*trigger < 0 || *trigger >= schedule->triggers()) return std::nullopt;
-    return FrameOf(*schedule, *trigger);
-  };
+// The trigger schedule, once known, shared with the readers' threads: in lockstep the dataset's
+// own stamps from the start, in realtime sim_serve's stamps file once the cameras start.
+class SharedSchedule {
+ public:
+  void Set(sim::TriggerSchedule s) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    schedule_ = std::move(s);
+  }
+  bool Known() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return schedule_.has_value();
+  }
+  // The dataset frame the trigger at `stamp` shows, the trigger in *trigger; none before the
+  // schedule is known or outside it.
+  std::optional<int64_t> FrameAt(TimeNs stamp, int64_t* trigger) const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!schedule_) return std::nullopt;
+    *trigger = schedule_->Trigger(stamp);
+    if (*trigger < 0 || *trigger >= schedule_->triggers()) return std::nullopt;
+    return FrameOf(*schedule_, *trigger);
+  }
+  // Once Known().
+  const sim::TriggerSchedule& Get() const { return *schedule_; }
 
-  dds::Reader<topics::HarvestTargets> targets(participant, [&](const auto& m, const auto&) {
-    const HarvestTarget target = FromMsg(m);
+ private:
+  mutable std::mutex mutex_;
+  std::optional<sim::TriggerSchedule> schedule_;
+};
+
+// Lockstep triggers carry the dataset's own stamps, one lap.
+sim::TriggerSchedule LockstepSchedule(const sim::Dataset& dataset) {
+  sim::TriggerSchedule s;
+  s.lockstep = true;
+  for (const sim::DatasetRow& r : dataset.rows) {
+    s.frame_indices.push_back(r.frame_index);
+    s.stamps.push_back(r.trigger_stamp_ns);
+  }
+  s.first_stamp_ns = s.stamps.front();
+  s.period_ns = FromSeconds(1 / dataset.rig.trigger_rate_hz());
+  return s;
+}
+
+// The readers of the pipeline's outputs, each filling `o` on the middleware's thread.
+struct Subscriptions {
+  Subscriptions(dds::Participant& participant, const config::Rig& rig, const SharedSchedule& schedule, Observed& o)
+      : targets(participant, [&schedule, &o](const auto& m, const auto&) { OnTarget(FromMsg(m), schedule, o); }),
+        hypotheses(participant,
+                   [&rig, &schedule, &o](const auto& m, const auto&) {
+                     const TimeNs stamp = FromMsgTime(m.header().stamp());
+                     int64_t k = 0;
+                     const auto frame = schedule.FrameAt(stamp, &k);
+                     if (!frame) return;
+                     std::lock_guard<std::mutex> lock(o.mutex);
+                     auto& points = o.hypotheses_rig[*frame];
+                     for (const auto& h : m.hypotheses()) points.emplace_back(h.base_rig().x(), h.base_rig().y());
+                     o.hypotheses += m.hypotheses().size();
+                     ++o.instants;
+                     if (o.first_trigger < 0) o.first_trigger = k;
+                     if (o.first_full_trigger < 0 && static_cast<int>(m.camera_ids().size()) == rig.camera_size()) {
+                       o.first_full_trigger = k;
+                     }
+                     o.last_trigger = std::max(o.last_trigger, k);
+                     o.trigger_to_hypotheses_ms.Add(ToSeconds(WallClockNow() - stamp) * 1e3);
+                   }),
+        tracks(participant,
+               [&schedule, &o](const auto& m, const auto&) {
+                 int64_t k = 0;
+                 const auto frame = schedule.FrameAt(FromMsgTime(m.header().stamp()), &k);
+                 if (!frame) return;
+                 std::lock_guard<std::mutex> lock(o.mutex);
+                 o.tracker_T_field_rig[*frame] = FromMsgPose(m.T_field_rig());
+                 for (const auto& t : m.tracks()) {
+                   const auto& c = t.base_covariance();
+                   Eigen::Matrix2d cov;
+                   cov << c[0], c[1], c[2], c[3];
+                   o.tracks[t.id()] = {{t.base_field().x(), t.base_field().y()}, cov, *frame};
+                 }
+               }),
+        images(participant,
+               [&schedule, &o](const auto& m, const auto&) {
+                 int64_t k = 0;
+                 const auto frame = schedule.FrameAt(FromMsgTime(m.header().stamp()), &k);
+                 if (!frame) return;
+                 std::lock_guard<std::mutex> lock(o.mutex);
+                 // Every 10th image is enough for the picture (the rig moves ~30 mm per frame over a 1 m view).
+                 if (k < o.last_image_trigger + 10) return;
+                 o.last_image_trigger = k;
+                 o.images.emplace_back(*frame, cv::Mat(static_cast<int>(m.height()), static_cast<int>(m.width()),
+                                                       CV_8UC1, const_cast<uint8_t*>(m.data().data()))
+                                                   .clone());
+               }),
+        progress(participant,
+                 [&o](const auto& m, const auto&) {
+                   if (m.node() != "tracker_node") return;
+                   std::lock_guard<std::mutex> lock(o.mutex);
+                   o.tracker = dds::FromMsg(m);
+                 }),
+        diagnostics(participant, [&o](const auto& m, const auto&) {
+          std::lock_guard<std::mutex> lock(o.mutex);
+          for (const auto& s : m.status()) {
+            o.node_messages[s.name()] = s.message();
+            for (const auto& kv : s.values()) o.node_figures[s.name()][kv.key()] = kv.value();
+            if (!o.first_figures.count(s.name())) o.first_figures[s.name()] = o.node_figures[s.name()];
+          }
+        }) {}
+
+  static void OnTarget(const HarvestTarget& target, const SharedSchedule& schedule, Observed& o) {
     int64_t k = 0;
-    const auto frame = frame_of(target.trigger_stamp_ns, &k);
+    const auto frame = schedule.FrameAt(target.trigger_stamp_ns, &k);
     if (!frame) return;
     Target t;
     t.track_id = target.track_id;
@@ -303,156 +392,125 @@ int Run(const Args& args) {
     }
     o.targets.push_back(t);
     o.trigger_to_target_ms.Add(ToSeconds(WallClockNow() - stamp) * 1e3);
-  });
-  dds::Reader<topics::Hypotheses> hypotheses(participant, [&](const auto& m, const auto&) {
-    const TimeNs stamp = FromMsgTime(m.header().stamp());
-    int64_t k = 0;
-    const auto frame = frame_of(stamp, &k);
-    if (!frame) return;
-    std::lock_guard<std::mutex> lock(o.mutex);
-    auto& points = o.hypotheses_rig[*frame];
-    for (const auto& h : m.hypotheses()) points.emplace_back(h.base_rig().x(), h.base_rig().y());
-    o.hypotheses += m.hypotheses().size();
-    ++o.instants;
-    if (o.first_trigger < 0) o.first_trigger = k;
-    if (o.first_full_trigger < 0 && static_cast<int>(m.camera_ids().size()) == rig.camera_size()) o.first_full_trigger = k;
-    o.last_trigger = std::max(o.last_trigger, k);
-    o.trigger_to_hypotheses_ms.Add(ToSeconds(WallClockNow() - stamp) * 1e3);
-  });
-  dds::Reader<topics::Tracks> tracks(participant, [&](const auto& m, const auto&) {
-    int64_t k = 0;
-    const auto frame = frame_of(FromMsgTime(m.header().stamp()), &k);
-    if (!frame) return;
-    std::lock_guard<std::mutex> lock(o.mutex);
-    o.tracker_T_field_rig[*frame] = FromMsgPose(m.T_field_rig());
-    for (const auto& t : m.tracks()) {
-      const auto& c = t.base_covariance();
-      Eigen::Matrix2d cov;
-      cov << c[0], c[1], c[2], c[3];
-      o.tracks[t.id()] = {{t.base_field().x(), t.base_field().y()}, cov, *frame};
-    }
-  });
-  dds::Reader<topics::GroundImage> images(participant, [&](const auto& m, const auto&) {
-    int64_t k = 0;
-    const auto frame = frame_of(FromMsgTime(m.header().stamp()), &k);
-    if (!frame) return;
-    std::lock_guard<std::mutex> lock(o.mutex);
-    // Every 10th image is enough for the picture (the rig moves ~30 mm per frame over a 1 m view).
-    if (k < o.last_image_trigger + 10) return;
-    o.last_image_trigger = k;
-    o.images.emplace_back(*frame, cv::Mat(static_cast<int>(m.height()), static_cast<int>(m.width()), CV_8UC1,
-                                          const_cast<uint8_t*>(m.data().data())).clone());
-  });
-  dds::Reader<topics::Progress> progress(participant, [&](const auto& m, const auto&) {
-    if (m.node() != "tracker_node") return;
-    std::lock_guard<std::mutex> lock(o.mutex);
-    o.tracker = dds::FromMsg(m);
-  });
-  dds::Reader<topics::Diagnostics> diagnostics(participant, [&](const auto& m, const auto&) {
-    std::lock_guard<std::mutex> lock(o.mutex);
-    for (const auto& s : m.status()) {
-      o.node_messages[s.name()] = s.message();
-      for (const auto& kv : s.values()) o.node_figures[s.name()][kv.key()] = kv.value();
-      if (!o.first_figures.count(s.name())) o.first_figures[s.name()] = o.node_figures[s.name()];
-    }
-  });
+  }
 
-  if (args.lockstep) {
-    // Lockstep triggers carry the dataset's own stamps, one lap.
-    sim::TriggerSchedule s;
-    s.lockstep = true;
-    for (const sim::DatasetRow& r : dataset.rows) {
-      s.frame_indices.push_back(r.frame_index);
-      s.stamps.push_back(r.trigger_stamp_ns);
-    }
-    s.first_stamp_ns = s.stamps.front();
-    s.period_ns = FromSeconds(1 / rig.trigger_rate_hz());
-    std::lock_guard<std::mutex> lock(schedule_mutex);
-    schedule = s;
-  }
-  if (args.lockstep &&
-      !dds::WaitUntilMatched(
-          [&] { return targets.MatchedWriters() >= 1 && hypotheses.MatchedWriters() >= 1 && tracks.MatchedWriters() >= 1; },
-          kComponent, "the tracker's and fusion's writers (lockstep)")) {
-    return 130;
-  }
-  dds::ProgressPublisher monitor_progress(participant, "monitor");
-  monitor_progress.Publish(NodeProgress{});
+  dds::Reader<topics::HarvestTargets> targets;
+  dds::Reader<topics::Hypotheses> hypotheses;
+  dds::Reader<topics::Tracks> tracks;
+  dds::Reader<topics::GroundImage> images;
+  dds::Reader<topics::Progress> progress;
+  dds::Reader<topics::Diagnostics> diagnostics;
+};
 
-  const TimeNs start = MonotonicNow();
-  const TimeNs deadline = start + FromSeconds(args.timeout_s);
-  LogInfo(kComponent, "waiting for the cameras to start (", args.stamps, ")");
-  while (!schedule) {
-    if (ShutdownRequested()) return 130;
-    if (MonotonicNow() > deadline) throw std::runtime_error("no camera started within the timeout");
-    if (auto s = sim::ReadTriggerSchedule(args.stamps)) {
-      std::lock_guard<std::mutex> lock(schedule_mutex);
-      schedule = s;
-    }
-    WaitForShutdown(std::chrono::milliseconds(20));
+// Whether the run is over (the caller holds o.mutex): in lockstep every instant stepped, every
+// target in and the trigger source's last report; in realtime the last instant in (plus a
+// moment for its decisions), or the data ended a while ago.
+bool RunIsOver(const sim::TriggerSchedule& schedule, const Observed& o, TimeNs now_wall) {
+  if (schedule.lockstep) {
+    const bool source_done = Figure(o, "sim_serve", "triggers_fired") == std::to_string(schedule.triggers());
+    return o.tracker.stamp_ns >= schedule.Stamp(schedule.triggers() - 1) && o.targets.size() >= o.tracker.outputs &&
+           source_done;
   }
-  const double duration_s = ToSeconds(schedule->triggers() * schedule->period_ns);
-  std::printf("Running the pipeline over %lld frames (%.1f s of bed at %.0f Hz)\n",
-              static_cast<long long>(schedule->triggers()), duration_s, 1e9 / schedule->period_ns);
+  const TimeNs end_of_data = schedule.first_stamp_ns + schedule.triggers() * schedule.period_ns;
+  const bool all_in = o.last_trigger >= schedule.triggers() - 1;
+  return (all_in && now_wall > end_of_data + FromSeconds(0.5)) || now_wall > end_of_data + FromSeconds(5);
+}
+
+void PrintProgress(const sim::TriggerSchedule& schedule, const Observed& o, TimeNs start) {
+  int d[4] = {0, 0, 0, 0};
+  for (const Target& t : o.targets) ++d[t.decision & 3];
+  std::printf("  t = %4.1f s  instants %4llu / %lld  hypotheses %6llu  tracks %4zu  targets %3zu (harvest %d, "
+              "discard %d, leave %d)\n",
+              ToSeconds(MonotonicNow() - start), static_cast<unsigned long long>(o.instants),
+              static_cast<long long>(schedule.triggers()), static_cast<unsigned long long>(o.hypotheses),
+              o.tracks.size(), o.targets.size(), d[1], d[2], d[3]);
   std::fflush(stdout);
-  const TimeNs end_of_data = schedule->first_stamp_ns + schedule->triggers() * schedule->period_ns;
-  const TimeNs last_stamp = schedule->Stamp(schedule->triggers() - 1);
+}
+
+// Until the run is over, interrupted, or (lockstep) without a new instant at the tracker for the
+// timeout: in lockstep a slow instant (a calibration solve on a loaded machine took 380 s) is no
+// reason to stop, only a run that makes no progress. Prints progress each second.
+void WaitForTheEnd(const Args& args, const sim::TriggerSchedule& schedule, Observed& o, TimeNs start) {
   TimeNs last_progress = 0;
-  // In lockstep a slow instant (a calibration solve on a loaded machine took 380 s) is no reason
-  // to stop: only a run that makes no progress for the timeout is cut.
   uint64_t last_inputs = 0;
   TimeNs deadline_from = start;
   while (!ShutdownRequested()) {
     WaitForShutdown(std::chrono::milliseconds(50));
-    const TimeNs now_wall = WallClockNow();
     std::lock_guard<std::mutex> lock(o.mutex);
-    if (schedule->lockstep) {
-      // Every instant stepped, every target in, and the trigger source's last report.
-      const bool source_done = Figure(o, "sim_serve", "triggers_fired") == std::to_string(schedule->triggers());
-      if (o.tracker.stamp_ns >= last_stamp && o.targets.size() >= o.tracker.outputs && source_done) break;
-    } else {
-      const bool all_in = o.last_trigger >= schedule->triggers() - 1;
-      // The run is over when the last instant is in (plus a moment for its decisions), or when the
-      // data ended a while ago.
-      if ((all_in && now_wall > end_of_data + FromSeconds(0.5)) || now_wall > end_of_data + FromSeconds(5)) break;
-    }
-    if (schedule->lockstep && o.tracker.inputs != last_inputs) {
+    if (RunIsOver(schedule, o, WallClockNow())) break;
+    if (schedule.lockstep && o.tracker.inputs != last_inputs) {
       last_inputs = o.tracker.inputs;
       deadline_from = MonotonicNow();
     }
     if (MonotonicNow() > deadline_from + FromSeconds(args.timeout_s)) break;
     if (MonotonicNow() - last_progress > kNsPerSecond) {
       last_progress = MonotonicNow();
-      int d[4] = {0, 0, 0, 0};
-      for (const Target& t : o.targets) ++d[t.decision & 3];
-      std::printf("  t = %4.1f s  instants %4llu / %lld  hypotheses %6llu  tracks %4zu  targets %3zu (harvest %d, "
-                  "discard %d, leave %d)\n",
-                  ToSeconds(MonotonicNow() - start), static_cast<unsigned long long>(o.instants),
-                  static_cast<long long>(schedule->triggers()), static_cast<unsigned long long>(o.hypotheses),
-                  o.tracks.size(), o.targets.size(), d[1], d[2], d[3]);
-      std::fflush(stdout);
+      PrintProgress(schedule, o, start);
     }
   }
+}
 
-  std::lock_guard<std::mutex> lock(o.mutex);
-  if (o.instants == 0 && ShutdownRequested()) {
-    std::printf("Interrupted before the first hypotheses.\n");
-    return 130;
-  }
-  if (o.instants == 0) throw std::runtime_error("no hypotheses were received: the pipeline did not run");
-  const Options options = RunOptions(rig);
+// The run's targets against the truth (the caller holds o.mutex).
+Evaluation EvaluateRun(const Args& args, const sim::Dataset& dataset, const sim::TriggerSchedule& schedule,
+                       const Observed& o) {
+  const Options options = RunOptions(dataset.rig);
   // Trigger 0 waits for every camera (sim_serve --start-together), so the run counts from its first instant.
-  const int64_t first_frame = FrameOf(*schedule, o.first_trigger);
-  const int64_t last_frame = schedule->frame_indices[static_cast<size_t>(std::min(o.last_trigger, schedule->triggers() - 1))];
+  const int64_t first_frame = FrameOf(schedule, o.first_trigger);
+  const int64_t last_frame = schedule.frame_indices[static_cast<size_t>(std::min(o.last_trigger, schedule.triggers() - 1))];
   Evaluation result = Evaluate(dataset.truth, o.targets, options, first_frame, last_frame);
   // In lockstep every instant reaches the tracker; the monitor's own reader of the best-effort
   // hypotheses may have missed the first ones.
-  result.set_instants(static_cast<int32_t>(schedule->lockstep ? o.tracker.inputs : o.instants));
-  result.set_triggers(static_cast<int32_t>(schedule->triggers()));
-  result.set_pacing(schedule->lockstep ? "lockstep" : "realtime");
+  result.set_instants(static_cast<int32_t>(schedule.lockstep ? o.tracker.inputs : o.instants));
+  result.set_triggers(static_cast<int32_t>(schedule.triggers()));
+  result.set_pacing(schedule.lockstep ? "lockstep" : "realtime");
   result.set_dataset(args.dataset);
-  if (schedule->lockstep) result.set_lockstep_stalls(std::atoi(Figure(o, "sim_serve", "lockstep_stalls").c_str()));
+  if (schedule.lockstep) result.set_lockstep_stalls(std::atoi(Figure(o, "sim_serve", "lockstep_stalls").c_str()));
+  return result;
+}
 
+// One node's line of the summary: its status and the figures of its diagnostics that matter.
+std::string NodeLine(const Observed& o, const std::string& name, bool lockstep) {
+  std::ostringstream s;
+  s << "  " << name << " [" << o.node_messages.at(name) << "]";
+  if (name.rfind("camera_node", 0) == 0) {
+    // In lockstep the stamps are the dataset's, so rates and latencies against the wall clock mean nothing.
+    if (!lockstep) s << ": " << Figure(o, name, "frame_rate_hz") << " Hz,";
+    s << " tiles " << Figure(o, name, "tiles_published") << ", dropped " << Figure(o, name, "frames_dropped")
+      << ", incomplete " << Figure(o, name, "incomplete_buffers") << ", late " << Figure(o, name, "frames_late")
+      << ", process p50 " << Figure(o, name, "process_ms_p50") << " ms / p99 " << Figure(o, name, "process_ms_p99") << " ms";
+    if (!lockstep) s << ", trigger->tile p50 " << Figure(o, name, "trigger_to_tile_ms_p50") << " ms";
+    s << ", calibration v" << Figure(o, name, "calibration_version") << CpuPer(o, name, "tiles_published", "tile");
+  } else if (name == "fusion_node") {
+    s << ": instants " << Figure(o, name, "instants") << " (degraded " << Figure(o, name, "instants_degraded")
+      << "), tiles dropped " << Figure(o, name, "tiles_dropped") << " (late " << Figure(o, name, "tiles_late") << ")";
+    if (!lockstep) s << ", wait " << Figure(o, name, "sync_wait_ms") << " ms";
+    s << ", fuse p50 " << Figure(o, name, "fuse_ms_p50") << " ms / p99 " << Figure(o, name, "fuse_ms_p99") << " ms"
+      << CpuPer(o, name, "instants", "instant");
+  } else if (name == "tracker_node") {
+    s << ": steps " << Figure(o, name, "steps") << " (" << Figure(o, name, "steps_with_image")
+      << " with image), targets " << Figure(o, name, "targets") << ", step p50 " << Figure(o, name, "step_ms_p50")
+      << " ms / p99 " << Figure(o, name, "step_ms_p99") << " ms; motion from flow " << Figure(o, name, "motion_from_flow")
+      << ", odometry " << Figure(o, name, "motion_from_odometry") << " (rejected " << Figure(o, name, "odometry_rejected") << "), predicted " << Figure(o, name, "motion_predicted")
+      << "; flow failed " << Figure(o, name, "flow_failed") << ", inliers p50 " << Figure(o, name, "flow_inliers_p50")
+      << " of " << Figure(o, name, "flow_patches_p50") << " patches, sigma p50 " << Figure(o, name, "flow_sigma_mm_p50")
+      << " mm, flow - odometry p50 " << Figure(o, name, "flow_minus_odometry_mm_p50") << " mm"
+      << "; checkpoint write (its own thread) p50 " << Figure(o, name, "checkpoint_write_ms_p50") << " ms / p99 "
+      << Figure(o, name, "checkpoint_write_ms_p99") << " ms, superseded before written "
+      << Figure(o, name, "checkpoint_writes_replaced") << ", restored " << Figure(o, name, "checkpoint_restored")
+      << ", inputs replayed " << Figure(o, name, "inputs_replayed") << ", targets sent again "
+      << Figure(o, name, "targets_republished") << " (received again, dropped: " << o.targets_received_again << ")"
+      << CpuPer(o, name, "steps", "step");
+  } else {
+    for (const auto& [k, v] : o.node_figures.at(name)) s << " " << k << "=" << v;
+    if (name == "sim_serve") s << CpuPer(o, name, "triggers_fired", "trigger");
+  }
+  s << "\n";
+  return s.str();
+}
+
+// The summary's lines on the bed and the pacing.
+std::string RunHeader(const Args& args, const sim::Dataset& dataset, const Observed& o, const Evaluation& result,
+                      bool lockstep) {
   std::ostringstream s;
   char line[512];
   s << "\n=== asparagus-perception: run summary ===\n";
@@ -460,11 +518,11 @@ int Run(const Args& args) {
                 "Bed: %s (preset %s, seed %llu), %d cameras, %lld frames processed of %lld (all cameras from frame "
                 "%lld)\n",
                 args.dataset.c_str(), dataset.truth.preset().c_str(),
-                static_cast<unsigned long long>(dataset.truth.seed()), rig.camera_size(),
+                static_cast<unsigned long long>(dataset.truth.seed()), dataset.rig.camera_size(),
                 static_cast<long long>(result.instants()), static_cast<long long>(result.triggers()),
                 static_cast<long long>(o.first_full_trigger));
   s << line;
-  if (schedule->lockstep) {
+  if (lockstep) {
     std::snprintf(line, sizeof line,
                   "Pacing: lockstep (each trigger fired once every process had finished the one before; %lld "
                   "stall(s))\n",
@@ -484,66 +542,88 @@ int Run(const Args& args) {
     std::snprintf(line, sizeof line, "Pacing: realtime (the cameras triggered on the wall clock)\n");
   }
   s << line;
+  return s.str();
+}
+
+// summary.txt: the bed and pacing, the decisions, the latencies (realtime), each node's line.
+std::string Summary(const Args& args, const sim::Dataset& dataset, const Observed& o, const Evaluation& result,
+                    bool lockstep) {
+  std::ostringstream s;
+  char line[512];
+  s << RunHeader(args, dataset, o, result, lockstep);
   std::snprintf(line, sizeof line, "Spears that crossed the view: %d standing, %d lying spears and weeds\n",
                 result.expected_standing(), result.expected_never());
   s << line << "\nDecisions against the truth (spears that crossed the whole view):\n" << Table(result);
-  if (schedule->lockstep) {
+  if (lockstep) {
     std::snprintf(line, sizeof line, "\nLatency: not measured in lockstep pacing (the stamps are the dataset's)\n");
   } else {
     std::snprintf(line, sizeof line,
-                "\nLatency from the camera trigger (wall clock, this machine):\n"
-                "  to hypotheses on the wire: p50 %.1f ms, p99 %.1f ms, max %.1f ms\n"
-                "  to harvest targets:        p50 %.1f ms, p99 %.1f ms, max %.1f ms (from the trigger of the deciding "
-                "frame)\n",
-                o.trigger_to_hypotheses_ms.Quantile(0.5), o.trigger_to_hypotheses_ms.Quantile(0.99),
-                o.trigger_to_hypotheses_ms.Max(), o.trigger_to_target_ms.Quantile(0.5),
-                o.trigger_to_target_ms.Quantile(0.99), o.trigger_to_target_ms.Max());
+                  "\nLatency from the camera trigger (wall clock, this machine):\n"
+                  "  to hypotheses on the wire: p50 %.1f ms, p99 %.1f ms, max %.1f ms\n"
+                  "  to harvest targets:        p50 %.1f ms, p99 %.1f ms, max %.1f ms (from the trigger of the deciding "
+                  "frame)\n",
+                  o.trigger_to_hypotheses_ms.Quantile(0.5), o.trigger_to_hypotheses_ms.Quantile(0.99),
+                  o.trigger_to_hypotheses_ms.Max(), o.trigger_to_target_ms.Quantile(0.5),
+                  o.trigger_to_target_ms.Quantile(0.99), o.trigger_to_target_ms.Max());
   }
   s << line;
-  if (!schedule->lockstep) s << StageBudget(o);
+  if (!lockstep) s << StageBudget(o);
   s << "\nNodes:\n";
-  for (const auto& [name, figures] : o.node_figures) {
-    s << "  " << name << " [" << o.node_messages[name] << "]";
-    if (name.rfind("camera_node", 0) == 0) {
-      // In lockstep the stamps are the dataset's, so rates and latencies against the wall clock mean nothing.
-      if (!schedule->lockstep) s << ": " << Figure(o, name, "frame_rate_hz") << " Hz,";
-      s << " tiles " << Figure(o, name, "tiles_published") << ", dropped " << Figure(o, name, "frames_dropped")
-        << ", incomplete " << Figure(o, name, "incomplete_buffers") << ", late " << Figure(o, name, "frames_late")
-        << ", process p50 " << Figure(o, name, "process_ms_p50") << " ms / p99 " << Figure(o, name, "process_ms_p99") << " ms";
-      if (!schedule->lockstep) s << ", trigger->tile p50 " << Figure(o, name, "trigger_to_tile_ms_p50") << " ms";
-      s << ", calibration v" << Figure(o, name, "calibration_version") << CpuPer(o, name, "tiles_published", "tile");
-    } else if (name == "fusion_node") {
-      s << ": instants " << Figure(o, name, "instants") << " (degraded " << Figure(o, name, "instants_degraded")
-        << "), tiles dropped " << Figure(o, name, "tiles_dropped") << " (late " << Figure(o, name, "tiles_late") << ")";
-      if (!schedule->lockstep) s << ", wait " << Figure(o, name, "sync_wait_ms") << " ms";
-      s << ", fuse p50 " << Figure(o, name, "fuse_ms_p50") << " ms / p99 " << Figure(o, name, "fuse_ms_p99") << " ms"
-        << CpuPer(o, name, "instants", "instant");
-    } else if (name == "tracker_node") {
-      s << ": steps " << Figure(o, name, "steps") << " (" << Figure(o, name, "steps_with_image")
-        << " with image), targets " << Figure(o, name, "targets") << ", step p50 " << Figure(o, name, "step_ms_p50")
-        << " ms / p99 " << Figure(o, name, "step_ms_p99") << " ms; motion from flow " << Figure(o, name, "motion_from_flow")
-        << ", odometry " << Figure(o, name, "motion_from_odometry") << " (rejected " << Figure(o, name, "odometry_rejected") << "), predicted " << Figure(o, name, "motion_predicted")
-        << "; flow failed " << Figure(o, name, "flow_failed") << ", inliers p50 " << Figure(o, name, "flow_inliers_p50")
-        << " of " << Figure(o, name, "flow_patches_p50") << " patches, sigma p50 " << Figure(o, name, "flow_sigma_mm_p50")
-        << " mm, flow - odometry p50 " << Figure(o, name, "flow_minus_odometry_mm_p50") << " mm"
-        << "; checkpoint write (its own thread) p50 " << Figure(o, name, "checkpoint_write_ms_p50") << " ms / p99 "
-        << Figure(o, name, "checkpoint_write_ms_p99") << " ms, superseded before written "
-        << Figure(o, name, "checkpoint_writes_replaced") << ", restored " << Figure(o, name, "checkpoint_restored")
-        << ", inputs replayed " << Figure(o, name, "inputs_replayed") << ", targets sent again "
-        << Figure(o, name, "targets_republished") << " (received again, dropped: " << o.targets_received_again << ")"
-        << CpuPer(o, name, "steps", "step");
-    } else {
-      for (const auto& [k, v] : figures) s << " " << k << "=" << v;
-      if (name == "sim_serve") s << CpuPer(o, name, "triggers_fired", "trigger");
-    }
-    s << "\n";
+  for (const auto& [name, figures] : o.node_figures) s << NodeLine(o, name, lockstep);
+  return s.str();
+}
+
+int Run(const Args& args) {
+  const sim::Dataset dataset = sim::ReadDataset(args.dataset);
+  if (dataset.truth.object_size() == 0) throw std::runtime_error(args.dataset + ": the dataset has no ground truth");
+  dds::LoadProfiles(args.profiles);
+  dds::Participant participant(args.domain, "monitor");
+  Observed o;
+  SharedSchedule schedule;
+  const Subscriptions readers(participant, dataset.rig, schedule, o);
+  if (args.lockstep) schedule.Set(LockstepSchedule(dataset));
+  if (args.lockstep &&
+      !dds::WaitUntilMatched(
+          [&] {
+            return readers.targets.MatchedWriters() >= 1 && readers.hypotheses.MatchedWriters() >= 1 &&
+                   readers.tracks.MatchedWriters() >= 1;
+          },
+          kComponent, "the tracker's and fusion's writers (lockstep)")) {
+    return 130;
   }
+  dds::ProgressPublisher monitor_progress(participant, "monitor");
+  monitor_progress.Publish(NodeProgress{});
+
+  const TimeNs start = MonotonicNow();
+  const TimeNs deadline = start + FromSeconds(args.timeout_s);
+  LogInfo(kComponent, "waiting for the cameras to start (", args.stamps, ")");
+  while (!schedule.Known()) {
+    if (ShutdownRequested()) return 130;
+    if (MonotonicNow() > deadline) throw std::runtime_error("no camera started within the timeout");
+    if (auto s = sim::ReadTriggerSchedule(args.stamps)) schedule.Set(*s);
+    WaitForShutdown(std::chrono::milliseconds(20));
+  }
+  const sim::TriggerSchedule& run = schedule.Get();
+  const double duration_s = ToSeconds(run.triggers() * run.period_ns);
+  std::printf("Running the pipeline over %lld frames (%.1f s of bed at %.0f Hz)\n",
+              static_cast<long long>(run.triggers()), duration_s, 1e9 / run.period_ns);
+  std::fflush(stdout);
+  WaitForTheEnd(args, run, o, start);
+
+  std::lock_guard<std::mutex> lock(o.mutex);
+  if (o.instants == 0 && ShutdownRequested()) {
+    std::printf("Interrupted before the first hypotheses.\n");
+    return 130;
+  }
+  if (o.instants == 0) throw std::runtime_error("no hypotheses were received: the pipeline did not run");
+  const Evaluation result = EvaluateRun(args, dataset, run, o);
+  const std::string summary = Summary(args, dataset, o, result, run.lockstep);
   std::filesystem::create_directories(args.out);
-  std::printf("%s", s.str().c_str());
-  std::ofstream(args.out + "/summary.txt") << s.str();
+  std::printf("%s", summary.c_str());
+  std::ofstream(args.out + "/summary.txt") << summary;
   std::ofstream(args.out + "/evaluation.json") << ToJson(result) << "\n";
   WriteTargets(args.out + "/targets.csv", o.targets);
-  DrawBed(dataset, *schedule, o, args.out + "/bed.png");
+  DrawBed(dataset, run, o, args.out + "/bed.png");
   std::printf("\nWrote %s/summary.txt, evaluation.json, targets.csv and bed.png\n", args.out.c_str());
   return 0;
 }
