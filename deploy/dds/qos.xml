@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!-- QoS of every topic of the system, one writer and one reader profile per topic, named as in
-     common/topics.h. Loaded together with one transport file (single_host.xml, multi_host_udp.xml or
-     discovery_server.xml). idl/README.md documents the topics.
+     common/topics.h, but for the realtime tiles' (in each transport file). Loaded together with one
+     transport file (single_host.xml, multi_host_udp.xml or discovery_server.xml). idl/README.md documents the topics.
      Every reliable writer sends a heartbeat each 50 ms (the library's default is 3 s): a reader
      that lost a datagram asks for it again only after a heartbeat, and a target or an instant
      repaired 3 s late is lost to the harvester and stalls a lockstep run. -->
