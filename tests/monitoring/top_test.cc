@@ -84,13 +84,15 @@ TEST_F(TopTest, OnceNamesASampleThatDoesNotDecodeAndANodeThatLeft) {
   dds::RawWriter writer(participant, d->name, d->dds_type, dds::WriterProfileQos(participant, d->qos_profile));
   auto node = std::make_unique<FakeNode>(domain_, "tracker_node");
   const std::vector<uint8_t> bad = {0, 1, 0, 0, 9, 0, 0, 0};  // a stamp cut short
-  ChildProcess top({kTop, "--profiles", kProfiles, "--domain", std::to_string(domain_), "--once", "--wait-s", "3"},
+  // A window of 8 s: top must see the node and then its leaving within it, after its own start and
+  // discovery, which took more than 2 s on a loaded machine (3 s failed there).
+  ChildProcess top({kTop, "--profiles", kProfiles, "--domain", std::to_string(domain_), "--once", "--wait-s", "8"},
                    dir_.path() + "/top.log");
   ASSERT_TRUE(WaitUntil([&] { return writer.MatchedReaders() >= 1; }, seconds(10)));
   writer.Write(bad.data(), bad.size());
-  for (int i = 0; i < 10; ++i) {
+  for (int i = 0; i < 5; ++i) {
     node->Report(dds::Health::kOk, "tracking", {});
-    std::this_thread::sleep_for(milliseconds(100));  // reports at 10 Hz for 1 s, then it leaves
+    std::this_thread::sleep_for(milliseconds(100));  // reports at 10 Hz for 0.5 s, then it leaves
   }
   node.reset();  // leaves: its writers are removed from discovery at once
   int status = -1;
