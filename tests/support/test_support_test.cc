@@ -24,7 +24,7 @@ TEST(PidOfTest, FindsTheProgramByItsWholePathOrItsLastComponentsWithItsFirstArgu
   EXPECT_EQ(PidOf("bin/sleep", {argument}), child.pid());
   EXPECT_EQ(PidOf("leep", {argument}), -1);  // not a whole path component
   EXPECT_EQ(PidOf("/usr/bin/sleep", {argument}), -1);  // another whole path
-  EXPECT_EQ(PidOf("sleep", {"60"}), -1);  // another argument
+  EXPECT_EQ(PidOf("sleep", {argument + "1"}), -1);  // another argument (no other process has it)
   EXPECT_EQ(PidOf("sleep", {argument.substr(1)}), -1);
   EXPECT_EQ(PidOf("sleep", {argument, "1"}), -1);  // more arguments than it has
   child.Stop();
