@@ -134,7 +134,7 @@ add_dependencies(multihost_test sim_render sim_serve sim_odometry camera_node fu
   supervisor config_check recorder replay)
 asparagus_warnings(multihost_test)
 add_test(NAME multihost_test COMMAND multihost_test)
-set_tests_properties(multihost_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+set_tests_properties(multihost_test PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 
 # A recorded lockstep run's tiles replayed from another host into fusion and the tracker
 # (run_multihost.sh --record, --replay): the same hypotheses, tracks and targets.

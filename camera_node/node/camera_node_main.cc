@@ -163,7 +163,9 @@ class CameraNode {
               r.error ? ", stopped: " + *r.error : "");
     }
     // Closing a camera that stopped answering can take Aravis about 12 s; the process is ending, so
-    // the source is left to the operating system and the DDS entities are deleted cleanly.
+    // the source is left to the operating system and the DDS entities are deleted cleanly. The
+    // trigger reader, which releases frames of the source, goes first.
+    triggers_.reset();
     (void)source_.release();
     if (!dds::AwaitAcknowledgments(kNsPerSecond, progress_publisher_, tiles_, features_)) {
       LogWarn(kComponent, id_, ": a reader had not acknowledged every progress, tile or feature within 1 s of the end");

@@ -16,7 +16,6 @@
              loses one fragment, which the reliable writer sends again, not a whole 64 KB datagram
              (44 frames at MTU 1500). The network needs jumbo frames (deploy/README.md) -->
         <maxMessageSize>8900</maxMessageSize>
-        <maxMessageSize>8900</maxMessageSize>
       </transport_descriptor>
     </transport_descriptors>
     <participant profile_name="asparagus_participant" is_default_profile="true">

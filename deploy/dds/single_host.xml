@@ -27,7 +27,7 @@
         <useBuiltinTransports>false</useBuiltinTransports>
       </rtps>
     </participant>
-    <!-- camera_node -> fusion_node in realtime, 55 Hz per camera, ~0.3-1 MB each: best effort, as
+    <!-- camera_node -> fusion_node in realtime, 55 Hz per camera, ~1.1 MB each: best effort, as
          shared memory loses nothing and a late tile is worthless (multi_host_udp.xml has the
          network's) -->
     <data_writer profile_name="ground_tiles">

@@ -58,10 +58,16 @@ void LoadNetworkProfiles() {
   ASSERT_TRUE(loaded);
 }
 
+// What the test transport saw of the DATA_FRAG datagrams.
+struct Drops {
+  std::atomic<int> dropped{0};
+  std::atomic<uint32_t> longest{0};  // bytes of the longest datagram
+};
+
 // The profile's participant with its UDP transport replaced by the test transport of the same
 // datagram size and buffers, which drops each DATA_FRAG datagram with probability `drop`
-// (drawn from a fixed seed), counting them in `*dropped`.
-dds::fdds::DomainParticipantQos LossyQos(double drop, std::atomic<int>* dropped) {
+// (drawn from a fixed seed).
+dds::fdds::DomainParticipantQos LossyQos(double drop, Drops* drops) {
   dds::fdds::DomainParticipantQos qos = dds::ProfileParticipantQos();
   const auto* udp = dynamic_cast<const rtps::UDPv4TransportDescriptor*>(qos.transport().user_transports.at(0).get());
   EXPECT_NE(udp, nullptr);
@@ -71,10 +77,11 @@ dds::fdds::DomainParticipantQos LossyQos(double drop, std::atomic<int>* dropped)
   lossy->receiveBufferSize = udp->receiveBufferSize;
   auto rng = std::make_shared<std::mt19937>(7);
   auto mutex = std::make_shared<std::mutex>();
-  lossy->drop_data_frag_messages_filter_ = [=](eprosima::fastrtps::rtps::CDRMessage_t&) {
+  lossy->drop_data_frag_messages_filter_ = [=](eprosima::fastrtps::rtps::CDRMessage_t& message) {
     std::lock_guard<std::mutex> lock(*mutex);
+    drops->longest = std::max(drops->longest.load(), message.length);
     if (std::uniform_real_distribution<double>(0, 1)(*rng) >= drop) return false;
-    dropped->fetch_add(1);
+    drops->dropped.fetch_add(1);
     return true;
   };
   qos.transport().user_transports = {lossy};
@@ -98,9 +105,9 @@ struct Delivery {
 
 // Writes `count` tiles from a lossy participant, each once the one before has arrived or 1 s has
 // passed; the reader checks every byte.
-Delivery Send(const char* profile, double drop, int count, std::atomic<int>* dropped) {
+Delivery Send(const char* profile, double drop, int count, Drops* drops) {
   const uint32_t domain = TestDomainId();
-  dds::Participant camera(domain, "tile_loss_camera", LossyQos(drop, dropped));
+  dds::Participant camera(domain, "tile_loss_camera", LossyQos(drop, drops));
   dds::Participant fusion(domain, "tile_loss_fusion");
   std::mutex mutex;
   Delivery d;
@@ -140,13 +147,15 @@ double Median(std::vector<double> v) {
 // 10 % of the datagrams lost: every tile still arrives whole, repaired fragment by fragment.
 TEST(TileLossTest, EveryTileArrivesWholeWhenATenthOfItsDatagramsIsLost) {
   LoadNetworkProfiles();
-  std::atomic<int> dropped{0};
-  const Delivery d = Send(topics::GroundTiles::kProfile, 0.10, 20, &dropped);
+  Drops drops;
+  const Delivery d = Send(topics::GroundTiles::kProfile, 0.10, 20, &drops);
   EXPECT_EQ(d.whole, 20);
-  // 20 tiles of ~136 datagrams of 8900 bytes each, some sent more than once (repairs, and one
-  // copy per address of the reader): at least one dropped per tile.
-  EXPECT_GT(dropped.load(), 20);
-  std::cout << "tiles whole " << d.whole << " of 20, datagrams dropped " << dropped.load()
+  // The profile's datagrams (multi_host_udp.xml's maxMessageSize), ~136 per tile: at least one
+  // dropped per tile.
+  EXPECT_GT(drops.longest.load(), 8000u);
+  EXPECT_LE(drops.longest.load(), 8900u);
+  EXPECT_GT(drops.dropped.load(), 20);
+  std::cout << "tiles whole " << d.whole << " of 20, datagrams dropped " << drops.dropped.load()
             << ", latency p50 " << Median(d.latency_ms) << " ms, max "
             << (d.latency_ms.empty() ? 0 : *std::max_element(d.latency_ms.begin(), d.latency_ms.end())) << " ms\n";
 }
@@ -155,10 +164,11 @@ TEST(TileLossTest, EveryTileArrivesWholeWhenATenthOfItsDatagramsIsLost) {
 // ~136 fragments reaches the reader).
 TEST(TileLossTest, BestEffortTilesAreLostToTheSameLoss) {
   LoadNetworkProfiles();
-  std::atomic<int> dropped{0};
-  const Delivery d = Send("ground_tiles_best_effort", 0.10, 5, &dropped);
+  Drops drops;
+  const Delivery d = Send("ground_tiles_best_effort", 0.10, 5, &drops);
   EXPECT_EQ(d.whole, 0);
-  EXPECT_GT(dropped.load(), 5);
+  EXPECT_LE(drops.longest.load(), 8900u);
+  EXPECT_GT(drops.dropped.load(), 5);
 }
 
 }  // namespace

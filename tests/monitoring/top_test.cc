@@ -90,9 +90,9 @@ TEST_F(TopTest, OnceNamesASampleThatDoesNotDecodeAndANodeThatLeft) {
                    dir_.path() + "/top.log");
   ASSERT_TRUE(WaitUntil([&] { return writer.MatchedReaders() >= 1; }, seconds(10)));
   writer.Write(bad.data(), bad.size());
-  for (int i = 0; i < 5; ++i) {
+  for (int i = 0; i < 10; ++i) {
     node->Report(dds::Health::kOk, "tracking", {});
-    std::this_thread::sleep_for(milliseconds(100));  // reports at 10 Hz for 0.5 s, then it leaves
+    std::this_thread::sleep_for(milliseconds(100));  // reports at 10 Hz for 1 s, then it leaves
   }
   node.reset();  // leaves: its writers are removed from discovery at once
   int status = -1;

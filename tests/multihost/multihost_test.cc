@@ -134,9 +134,11 @@ TEST_F(MultiHostTest, HostsWithADiscoveryServerGiveTheSingleHostTargets) {
   ExpectSameTargets(RunScript(Options() + " --discovery server", *dir_ / "server"));
 }
 
-// A switch that drops 5 % of the Ethernet frames it forwards (issue 34 item 3): every tile is
-// repaired fragment by fragment (multi_host_udp.xml). With 64 KB datagrams at MTU 1500 (the profile
-// before jumbo frames) this run never finished (docs/notes/network.md).
+// A switch that drops 5 % of the Ethernet frames it forwards (issue 34 item 3). In lockstep the tiles
+// are reliable (qos.xml's ground_tiles_lockstep); what this tests is multi_host_udp.xml's 8900-byte
+// datagrams at MTU 9000, which lose one fragment per lost frame: with 64 KB datagrams at MTU 1500
+// (before df87541) this run never finished (docs/notes/network.md). tile_loss_test covers the
+// realtime profile.
 TEST_F(MultiHostTest, HostsOverANetworkThatLosesFivePercentOfItsFramesGiveTheSingleHostTargets) {
   const ScriptRun lossy = RunScript(Options() + " --loss-percent 5", *dir_ / "loss5");
   ExpectSameTargets(lossy);
@@ -144,7 +146,7 @@ TEST_F(MultiHostTest, HostsOverANetworkThatLosesFivePercentOfItsFramesGiveTheSin
   const std::string counter = FileText(*dir_ / "loss5" / "logs" / "loss.txt");
   const size_t at = counter.find("packets ");
   ASSERT_NE(at, std::string::npos) << counter;
-  EXPECT_GT(std::stol(counter.substr(at + 8)), 500) << counter;
+  EXPECT_GT(std::strtol(counter.c_str() + at + 8, nullptr, 10), 500) << counter;
 }
 
 // The number of instants fusion publishes before a test kills a process: random, or repeated with
