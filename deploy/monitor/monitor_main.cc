@@ -295,6 +295,17 @@ class SharedSchedule {
   std::optional<sim::TriggerSchedule> schedule_;
 };
 
+// Runs `record(frame, trigger)` under o.mutex when `stamp` is a trigger of the schedule: the
+// dataset frame it shows and its index.
+template <class Record>
+void AtTrigger(const SharedSchedule& schedule, Observed& o, TimeNs stamp, Record record) {
+  int64_t trigger = 0;
+  const std::optional<int64_t> frame = schedule.FrameAt(stamp, &trigger);
+  if (!frame) return;
+  std::lock_guard<std::mutex> lock(o.mutex);
+  record(*frame, trigger);
+}
+
 // Lockstep triggers carry the dataset's own stamps, one lap.
 sim::TriggerSchedule LockstepSchedule(const sim::Dataset& dataset) {
   sim::TriggerSchedule s;
@@ -315,47 +326,41 @@ struct Subscriptions {
         hypotheses(participant,
                    [&rig, &schedule, &o](const auto& m, const auto&) {
                      const TimeNs stamp = FromMsgTime(m.header().stamp());
-                     int64_t k = 0;
-                     const auto frame = schedule.FrameAt(stamp, &k);
-                     if (!frame) return;
-                     std::lock_guard<std::mutex> lock(o.mutex);
-                     auto& points = o.hypotheses_rig[*frame];
-                     for (const auto& h : m.hypotheses()) points.emplace_back(h.base_rig().x(), h.base_rig().y());
-                     o.hypotheses += m.hypotheses().size();
-                     ++o.instants;
-                     if (o.first_trigger < 0) o.first_trigger = k;
-                     if (o.first_full_trigger < 0 && static_cast<int>(m.camera_ids().size()) == rig.camera_size()) {
-                       o.first_full_trigger = k;
-                     }
-                     o.last_trigger = std::max(o.last_trigger, k);
-                     o.trigger_to_hypotheses_ms.Add(ToSeconds(WallClockNow() - stamp) * 1e3);
+                     AtTrigger(schedule, o, stamp, [&](int64_t frame, int64_t k) {
+                       auto& points = o.hypotheses_rig[frame];
+                       for (const auto& h : m.hypotheses()) points.emplace_back(h.base_rig().x(), h.base_rig().y());
+                       o.hypotheses += m.hypotheses().size();
+                       ++o.instants;
+                       if (o.first_trigger < 0) o.first_trigger = k;
+                       if (o.first_full_trigger < 0 && static_cast<int>(m.camera_ids().size()) == rig.camera_size()) {
+                         o.first_full_trigger = k;
+                       }
+                       o.last_trigger = std::max(o.last_trigger, k);
+                       o.trigger_to_hypotheses_ms.Add(ToSeconds(WallClockNow() - stamp) * 1e3);
+                     });
                    }),
         tracks(participant,
                [&schedule, &o](const auto& m, const auto&) {
-                 int64_t k = 0;
-                 const auto frame = schedule.FrameAt(FromMsgTime(m.header().stamp()), &k);
-                 if (!frame) return;
-                 std::lock_guard<std::mutex> lock(o.mutex);
-                 o.tracker_T_field_rig[*frame] = FromMsgPose(m.T_field_rig());
-                 for (const auto& t : m.tracks()) {
-                   const auto& c = t.base_covariance();
-                   Eigen::Matrix2d cov;
-                   cov << c[0], c[1], c[2], c[3];
-                   o.tracks[t.id()] = {{t.base_field().x(), t.base_field().y()}, cov, *frame};
-                 }
+                 AtTrigger(schedule, o, FromMsgTime(m.header().stamp()), [&](int64_t frame, int64_t) {
+                   o.tracker_T_field_rig[frame] = FromMsgPose(m.T_field_rig());
+                   for (const auto& t : m.tracks()) {
+                     const auto& c = t.base_covariance();
+                     Eigen::Matrix2d cov;
+                     cov << c[0], c[1], c[2], c[3];
+                     o.tracks[t.id()] = {{t.base_field().x(), t.base_field().y()}, cov, frame};
+                   }
+                 });
                }),
         images(participant,
                [&schedule, &o](const auto& m, const auto&) {
-                 int64_t k = 0;
-                 const auto frame = schedule.FrameAt(FromMsgTime(m.header().stamp()), &k);
-                 if (!frame) return;
-                 std::lock_guard<std::mutex> lock(o.mutex);
-                 // Every 10th image is enough for the picture (the rig moves ~30 mm per frame over a 1 m view).
-                 if (k < o.last_image_trigger + 10) return;
-                 o.last_image_trigger = k;
-                 o.images.emplace_back(*frame, cv::Mat(static_cast<int>(m.height()), static_cast<int>(m.width()),
-                                                       CV_8UC1, const_cast<uint8_t*>(m.data().data()))
-                                                   .clone());
+                 AtTrigger(schedule, o, FromMsgTime(m.header().stamp()), [&](int64_t frame, int64_t k) {
+                   // Every 10th image is enough for the picture (the rig moves ~30 mm per frame over a 1 m view).
+                   if (k < o.last_image_trigger + 10) return;
+                   o.last_image_trigger = k;
+                   o.images.emplace_back(frame, cv::Mat(static_cast<int>(m.height()), static_cast<int>(m.width()),
+                                                        CV_8UC1, const_cast<uint8_t*>(m.data().data()))
+                                                    .clone());
+                 });
                }),
         progress(participant,
                  [&o](const auto& m, const auto&) {
@@ -373,25 +378,23 @@ struct Subscriptions {
         }) {}
 
   static void OnTarget(const HarvestTarget& target, const SharedSchedule& schedule, Observed& o) {
-    int64_t k = 0;
-    const auto frame = schedule.FrameAt(target.trigger_stamp_ns, &k);
-    if (!frame) return;
-    Target t;
-    t.track_id = target.track_id;
-    t.decision = static_cast<int>(target.decision);
-    t.cut_point_rig = target.cut_point_rig;
-    t.stem_length_m = target.stem_length_m;
-    t.frame_index = *frame;
-    t.uncertain = target.uncertain;
-    t.reachable = target.reachable;
     const TimeNs stamp = target.trigger_stamp_ns;
-    std::lock_guard<std::mutex> lock(o.mutex);
-    if (!o.target_keys.insert({t.track_id, stamp}).second) {
-      ++o.targets_received_again;
-      return;
-    }
-    o.targets.push_back(t);
-    o.trigger_to_target_ms.Add(ToSeconds(WallClockNow() - stamp) * 1e3);
+    AtTrigger(schedule, o, stamp, [&](int64_t frame, int64_t) {
+      Target t;
+      t.track_id = target.track_id;
+      t.decision = static_cast<int>(target.decision);
+      t.cut_point_rig = target.cut_point_rig;
+      t.stem_length_m = target.stem_length_m;
+      t.frame_index = frame;
+      t.uncertain = target.uncertain;
+      t.reachable = target.reachable;
+      if (!o.target_keys.insert({t.track_id, stamp}).second) {
+        ++o.targets_received_again;
+        return;
+      }
+      o.targets.push_back(t);
+      o.trigger_to_target_ms.Add(ToSeconds(WallClockNow() - stamp) * 1e3);
+    });
   }
 
   dds::Reader<topics::HarvestTargets> targets;
