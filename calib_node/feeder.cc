@@ -65,7 +65,9 @@ Feeder::Feeder(const config::CalibNodeConfig& config, const config::Rig& rig, co
       assembler_(std::make_unique<InstantAssembler>(cameras_.ids, config.pacing(), FromSeconds(config.instant_wait_s()),
                                                     static_cast<int>(config.max_pending_instants()))),
       queue_(config.max_queued_instants()),
-      limit_(MinFeedInterval(config)) {
+      limit_(MinFeedInterval(config), calibrator.current().version > 0
+                                          ? std::optional<TimeNs>(calibrator.current().stamp_ns)
+                                          : std::nullopt) {
   Snapshot(calibrator);
   progress_.calibration_version = status_.version;
   progress_.outputs = published_at_start ? 1 : 0;

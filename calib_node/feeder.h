@@ -48,7 +48,10 @@ TimeNs MinFeedInterval(const config::CalibNodeConfig& config);
 
 class FeedLimit {
  public:
-  explicit FeedLimit(TimeNs min_interval_ns) : min_interval_ns_(min_interval_ns) {}
+  // `last_fed`: the last instant of a persisted calibration, so that a restarted node skips what its
+  // predecessor fed (the writers' history delivers it again) and admits what the predecessor would.
+  explicit FeedLimit(TimeNs min_interval_ns, std::optional<TimeNs> last_fed = std::nullopt)
+      : min_interval_ns_(min_interval_ns), last_fed_(last_fed) {}
   // True (and the stamp is the last fed) unless it follows the last fed by less than the interval.
   bool Admit(TimeNs stamp_ns);
 
@@ -95,8 +98,9 @@ double WorstEpipolarPx(const SolveStatus& status);
 
 class Feeder {
  public:
-  // `calibrator`: as it starts (its version is the progress's first); `published_at_start`: its
-  // persisted calibration was published (the first output).
+  // `calibrator`: as it starts (its version is the progress's first; the instants up to a persisted
+  // calibration's stamp went into it and are skipped); `published_at_start`: its persisted
+  // calibration was published (the first output).
   Feeder(const config::CalibNodeConfig& config, const config::Rig& rig, const Calibrator& calibrator,
          bool published_at_start);
   ~Feeder();

@@ -85,6 +85,29 @@ TEST(FeedLimitTest, MinFeedIntervalAndSkipsByTriggerStamp) {
   EXPECT_TRUE(limit.Admit(900 * kMs));
 }
 
+// A node restarted from a calibration persisted at 1 s: its writers' history delivers the instants
+// before it again, and the next admitted one is the one its predecessor would have fed.
+TEST(FeederTest, ARestartFromAPersistedCalibrationSkipsTheInstantsItHolds) {
+  const config::Rig rig = test::TrueRig();
+  Calibration persisted = NominalCalibration(rig);
+  persisted.version = 3;
+  persisted.stamp_ns = 1000 * kMs;
+  const Calibrator calibrator(rig, test::TestSolveOptions(), persisted);
+  config::CalibNodeConfig config = NodeConfig();  // 225 ms between fed instants at least
+  config.set_max_queued_instants(8);
+  Feeder feeder(config, rig, calibrator, true);
+  for (TimeNs t : {800, 1000, 1200, 1300}) {
+    for (const char* cam : {"cam0", "cam1", "cam2"}) feeder.Add(Features(cam, t * kMs), 0);
+  }
+  InstantFeatures instant;
+  EXPECT_FALSE(feeder.Take(&instant));  // 800 ms: in the persisted calibration
+  EXPECT_FALSE(feeder.Take(&instant));  // 1000 ms: its last instant
+  EXPECT_FALSE(feeder.Take(&instant));  // 1200 ms: 200 ms after it
+  EXPECT_TRUE(feeder.Take(&instant));
+  EXPECT_EQ(instant.stamp_ns, 1300 * kMs);
+  EXPECT_EQ(feeder.status().instants_skipped, 3u);
+}
+
 TEST(StatusTest, HealthAndMessage) {
   SolveStatus s;
   s.calibrator.state = "calibrating";
