@@ -34,8 +34,10 @@
     </participant>
     <!-- camera_node -> fusion_node in realtime, 55 Hz per camera, ~0.3-1 MB each. Reliable, as a
          tile spans about 130 datagrams and a network that loses 1 % of its frames would lose most
-         tiles; a reader asks for its missing fragments at once (heartbeat 3 ms, no response
-         delays), so a repair takes a few ms, within fusion's wait. The writer keeps only the
+         tiles. The writer heartbeats every 3 ms and answers a NACK at once; the reader answers a
+         heartbeat after 4 ms, once the fragments still in flight are in (answering at once, it
+         asked for them: each tile went 3.3 times, tile_loss_test), so a repair takes ~10 ms, within
+         fusion's wait. The writer keeps only the
          last 2 tiles: an older one is given up, never waited for. The reader's history is shared
          by every camera's writer (unkeyed topic): 2 for each of up to 8 -->
     <data_writer profile_name="ground_tiles">
@@ -61,7 +63,7 @@
         <durability><kind>VOLATILE</kind></durability>
       </qos>
       <times>
-        <heartbeatResponseDelay><sec>0</sec><nanosec>0</nanosec></heartbeatResponseDelay>
+        <heartbeatResponseDelay><sec>0</sec><nanosec>4000000</nanosec></heartbeatResponseDelay>
       </times>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_reader>

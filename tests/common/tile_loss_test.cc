@@ -60,6 +60,7 @@ void LoadNetworkProfiles() {
 
 // What the test transport saw of the DATA_FRAG datagrams.
 struct Drops {
+  std::atomic<int> sent{0};  // dropped ones included
   std::atomic<int> dropped{0};
   std::atomic<uint32_t> longest{0};  // bytes of the longest datagram
 };
@@ -80,6 +81,7 @@ dds::fdds::DomainParticipantQos LossyQos(double drop, Drops* drops) {
   lossy->drop_data_frag_messages_filter_ = [=](eprosima::fastrtps::rtps::CDRMessage_t& message) {
     std::lock_guard<std::mutex> lock(*mutex);
     drops->longest = std::max(drops->longest.load(), message.length);
+    drops->sent.fetch_add(1);
     if (std::uniform_real_distribution<double>(0, 1)(*rng) >= drop) return false;
     drops->dropped.fetch_add(1);
     return true;
@@ -158,6 +160,24 @@ TEST(TileLossTest, EveryTileArrivesWholeWhenATenthOfItsDatagramsIsLost) {
   std::cout << "tiles whole " << d.whole << " of 20, datagrams dropped " << drops.dropped.load()
             << ", latency p50 " << Median(d.latency_ms) << " ms, max "
             << (d.latency_ms.empty() ? 0 : *std::max_element(d.latency_ms.begin(), d.latency_ms.end())) << " ms\n";
+}
+
+// Without loss each fragment goes about once: the reader answers a heartbeat only once the
+// fragments in flight are in (heartbeatResponseDelay 4 ms: 150-190 datagrams per tile measured).
+// Answering at once, it asked for them again: 200-450 per tile in 6 runs, 2.7 times its fragments at
+// the median.
+TEST(TileLossTest, WithoutLossAFragmentIsNotSentAgain) {
+  LoadNetworkProfiles();
+  Drops drops;
+  const Delivery d = Send(topics::GroundTiles::kProfile, 0, 20, &drops);
+  EXPECT_EQ(d.whole, 20);
+  EXPECT_EQ(drops.dropped.load(), 0);
+  const int fragments = 1200000 / 8800 + 1;  // of a tile, in the profile's datagrams (headers aside)
+  const double per_tile = drops.sent.load() / 20.0;
+  EXPECT_GE(per_tile, fragments);
+  EXPECT_LT(per_tile, 2 * fragments);
+  std::cout << "datagrams per tile " << per_tile << " for ~" << fragments << " fragments, latency p50 "
+            << Median(d.latency_ms) << " ms\n";
 }
 
 // The guard: the same loss without repairs loses every tile (one survives only when each of its
