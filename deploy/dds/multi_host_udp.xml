@@ -36,7 +36,7 @@
          tile spans about 130 datagrams and a network that loses 1 % of its frames would lose most
          tiles. The writer heartbeats every 3 ms and answers a NACK at once; the reader answers a
          heartbeat after 4 ms, once the fragments still in flight are in (answering at once, it
-         asked for them: each tile went 3.3 times, tile_loss_test), so a repair takes ~10 ms, within
+         asked for them: each tile went 2.7 times, tile_loss_test), so a repair takes ~10 ms, within
          fusion's wait. The writer keeps only the
          last 2 tiles: an older one is given up, never waited for. The reader's history is shared
          by every camera's writer (unkeyed topic): 2 for each of up to 8 -->
