@@ -46,6 +46,7 @@ record_frames=""
 replay_frames=""
 replay_topics=""
 loss_percent=0
+link_mbit=0
 mtu=9000
 
 usage() {
@@ -85,6 +86,11 @@ usage: deploy/run_multihost.sh [options]
   --loss-percent P      the switch drops P % of the IPv4 packets it forwards between hosts (every
                         Ethernet frame alike, 0-100 in steps of 0.1; nftables, Debian's nftables);
                         the count dropped goes to logs/loss.txt. Not with --single-host
+  --link-mbit N         each host's cable carries at most N Mbit/s each way (1000: Gigabit
+                        Ethernet): tiles sent together queue behind each other, as on a real
+                        link (tc's tbf; the queue holds 50 ms of the rate, then drops; each
+                        queue's counts go to logs/links.txt). The cameras' own GigE cables are
+                        not limited. Not with --single-host
   --mtu N               MTU of the hosts' network, 1280-9000 (default $mtu: jumbo frames, which
                         multi_host_udp.xml's 8900-byte datagrams need to travel unfragmented)
   --out DIR             configs per host, logs, summary.txt, evaluation.json, bed.png
@@ -115,6 +121,7 @@ while [ $# -gt 0 ]; do
     --record-frames) record_frames=$2; shift 2 ;;
     --replay-frames) replay_frames=$2; shift 2 ;;
     --loss-percent) loss_percent=$2; shift 2 ;;
+    --link-mbit) link_mbit=$2; shift 2 ;;
     --mtu) mtu=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
     --help|-h) usage; exit 0 ;;
@@ -131,6 +138,8 @@ loss_permille=$((10#${loss_percent%.*} * 10 + 10#$([[ "$loss_percent" == *.* ]] 
 [ "$loss_permille" -le 1000 ] || die "--loss-percent must be 0-100, got '$loss_percent'"
 [ "$loss_permille" -eq 0 ] || [ "$single_host" -eq 0 ] || die "--loss-percent needs the hosts' network (not --single-host)"
 command -v nft >/dev/null || [ "$loss_permille" -eq 0 ] || die "--loss-percent needs nft (apt-get install nftables)"
+[[ "$link_mbit" =~ ^[0-9]{1,6}$ ]] && [ "$link_mbit" -le 100000 ] || die "--link-mbit must be 1-100000 Mbit/s, got '$link_mbit'"
+[ "$link_mbit" -eq 0 ] || [ "$single_host" -eq 0 ] || die "--link-mbit needs the hosts' network (not --single-host)"
 if [ -n "$replay" ]; then
   [ "$pace" = lockstep ] || die "--replay needs --pace lockstep"
   [ -z "$record" ] || die "--replay and --record do not go together (the replay records the outputs)"
@@ -207,6 +216,9 @@ cleanup() {
   for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
   for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null || true; done
   [ "$loss_permille" -eq 0 ] || ip netns exec "$ns_switch" nft list table bridge loss > "$out/logs/loss.txt" 2>&1 || true
+  if [ "$link_mbit" -gt 0 ]; then  # each cable's queue: bytes sent, dropped, its backlog
+    for ns in "${namespaces[@]}"; do echo "== $ns"; tc -s -n "$ns" qdisc show 2>&1 | grep -A2 tbf; done > "$out/logs/links.txt" 2>&1 || true
+  fi
   for ns in "${namespaces[@]}"; do ip netns del "$ns" 2>/dev/null || true; done
   # On kernels where net.core.[rw]mem_max are not per namespace, raising them inside changed this
   # namespace's values: put them back.
@@ -229,6 +241,15 @@ veth() {
   ip link add "$2" mtu "${5:-1500}" netns "$1" type veth peer name "$4" mtu "${5:-1500}" netns "$3"
   ip -n "$1" link set "$2" up
   ip -n "$3" link set "$4" up
+}
+# cable NS_A IF_A NS_B IF_B: a host's cable to the switch, both directions at --link-mbit when set
+# (a burst of 1 ms of the rate, at least two frames; a queue of 50 ms).
+cable() {
+  veth "$@" "$mtu"
+  [ "$link_mbit" -gt 0 ] || return 0
+  local burst=$((link_mbit * 125 > 2 * mtu ? link_mbit * 125 : 2 * mtu))
+  tc -n "$1" qdisc add dev "$2" root tbf rate "${link_mbit}mbit" burst "$burst" latency 50ms
+  tc -n "$3" qdisc add dev "$4" root tbf rate "${link_mbit}mbit" burst "$burst" latency 50ms
 }
 # The UDP socket limits deploy/sysctl/90-asparagus-dds.conf sets on each onboard computer: the
 # profile asks for 4 MB buffers, the kernel caps them at net.core.[rw]mem_max. Recent kernels give
@@ -268,7 +289,7 @@ NFT
   fi
   add_ns "$ns_cameras"
   add_ns "$ns_central"
-  veth "$ns_central" eth0 "$ns_switch" p-central "$mtu"
+  cable "$ns_central" eth0 "$ns_switch" p-central
   ip -n "$ns_switch" link set p-central master br0
   ip -n "$ns_central" addr add "$central_address/24" dev eth0
   ip -n "$ns_central" route add 224.0.0.0/4 dev eth0
@@ -276,7 +297,7 @@ NFT
   for ((i = 0; i < cameras; i++)); do
     ns=$(ns_host $i)
     add_ns "$ns"
-    veth "$ns" eth0 "$ns_switch" "p-cam$i" "$mtu"
+    cable "$ns" eth0 "$ns_switch" "p-cam$i"
     ip -n "$ns_switch" link set "p-cam$i" master br0
     ip -n "$ns" addr add "$(host_address $i)/24" dev eth0
     ip -n "$ns" route add 224.0.0.0/4 dev eth0
@@ -290,7 +311,7 @@ NFT
   first_camera=$(camera_address 0)
   if [ -n "$replay" ]; then
     add_ns "$ns_replay"
-    veth "$ns_replay" eth0 "$ns_switch" p-replay "$mtu"
+    cable "$ns_replay" eth0 "$ns_switch" p-replay
     ip -n "$ns_switch" link set p-replay master br0
     ip -n "$ns_replay" addr add "$replay_address/24" dev eth0
     ip -n "$ns_replay" route add 224.0.0.0/4 dev eth0
@@ -298,7 +319,7 @@ NFT
   fi
   if [ "$pace" = lockstep ] && [ -z "$replay" ]; then
     # The trigger generator hears every host's progress over the vehicle's network.
-    veth "$ns_cameras" eth0 "$ns_switch" p-trigger "$mtu"
+    cable "$ns_cameras" eth0 "$ns_switch" p-trigger
     ip -n "$ns_switch" link set p-trigger master br0
     ip -n "$ns_cameras" addr add "$trigger_address/24" dev eth0
     ip -n "$ns_cameras" route add 224.0.0.0/4 dev eth0

@@ -149,6 +149,20 @@ TEST_F(MultiHostTest, HostsOverANetworkThatLosesFivePercentOfItsFramesGiveTheSin
   EXPECT_GT(std::strtol(counter.c_str() + at + 8, nullptr, 10), 500) << counter;
 }
 
+// Gigabit cables (--link-mbit 1000): an instant's three tiles (3.4 MB) queue behind each other for
+// ~27 ms into the central host; in lockstep the targets are still the single host's.
+TEST_F(MultiHostTest, HostsBehindGigabitCablesGiveTheSingleHostTargets) {
+  const ScriptRun limited = RunScript(Options() + " --link-mbit 1000", *dir_ / "gigabit");
+  ExpectSameTargets(limited);
+  // The central host's cable did hold frames back: its queue's "overlimits N" in logs/links.txt.
+  const std::string links = FileText(*dir_ / "gigabit" / "logs" / "links.txt");
+  const size_t port = links.find("dev p-central");
+  ASSERT_NE(port, std::string::npos) << links;
+  const size_t at = links.find("overlimits ", port);
+  ASSERT_NE(at, std::string::npos) << links;
+  EXPECT_GT(std::strtol(links.c_str() + at + 11, nullptr, 10), 1000) << links;
+}
+
 // The number of instants fusion publishes before a test kills a process: random, or repeated with
 // ASPARAGUS_CRASH_SEED=N.
 uint64_t KillAfter(const std::string& victim) {
