@@ -1,6 +1,7 @@
 #include "common/contract_msgs.h"
 
 #include <cstring>
+#include <stdexcept>
 
 #include "common/msg_conversions.h"
 
@@ -13,6 +14,13 @@ Eigen::Matrix2d FromArray(const std::array<double, 4>& a) {
   Eigen::Matrix2d m;
   m << a[0], a[1], a[2], a[3];
   return m;
+}
+
+std_msgs::msg::Header Header(TimeNs stamp_ns, const char* frame_id) {
+  std_msgs::msg::Header h;
+  h.stamp(ToMsgTime(stamp_ns));
+  h.frame_id(frame_id);
+  return h;
 }
 
 geometry_msgs::msg::Point Point2(const Eigen::Vector2d& p) { return ToMsgPoint({p.x(), p.y(), 0}); }
@@ -82,8 +90,7 @@ asparagus_msgs::msg::GroundTile ToMsg(const GroundTile& tile) {
 
 void ToMsg(const GroundTile& tile, asparagus_msgs::msg::GroundTile* out) {
   asparagus_msgs::msg::GroundTile& m = *out;
-  m.header().stamp(ToMsgTime(tile.trigger_stamp_ns));
-  m.header().frame_id("rig");
+  m.header(Header(tile.trigger_stamp_ns, "rig"));
   m.camera_id(tile.camera_id);
   m.frame_index(tile.frame_index);
   m.calibration_version(tile.calibration_version);
@@ -133,8 +140,7 @@ GroundTile FromMsg(const asparagus_msgs::msg::GroundTile& m) {
 
 asparagus_msgs::msg::HypothesisArray ToMsg(const HypothesisArray& a) {
   asparagus_msgs::msg::HypothesisArray m;
-  m.header().stamp(ToMsgTime(a.trigger_stamp_ns));
-  m.header().frame_id("rig");
+  m.header(Header(a.trigger_stamp_ns, "rig"));
   m.calibration_version(a.calibration_version);
   m.camera_ids(a.camera_ids);
   for (const Hypothesis& h : a.hypotheses) m.hypotheses().push_back(ToMsg(h));
@@ -154,8 +160,7 @@ HypothesisArray FromMsg(const asparagus_msgs::msg::HypothesisArray& m) {
 
 asparagus_msgs::msg::HarvestTarget ToMsg(const HarvestTarget& t) {
   asparagus_msgs::msg::HarvestTarget m;
-  m.header().stamp(ToMsgTime(t.trigger_stamp_ns));
-  m.header().frame_id("rig");
+  m.header(Header(t.trigger_stamp_ns, "rig"));
   m.track_id(t.track_id);
   m.decision(static_cast<uint8_t>(t.decision));
   m.cut_point_rig(ToMsgPoint(t.cut_point_rig));
@@ -189,8 +194,7 @@ HarvestTarget FromMsg(const asparagus_msgs::msg::HarvestTarget& m) {
 
 asparagus_msgs::msg::TrackArray ToMsg(const TrackArray& a) {
   asparagus_msgs::msg::TrackArray m;
-  m.header().stamp(ToMsgTime(a.trigger_stamp_ns));
-  m.header().frame_id("field");
+  m.header(Header(a.trigger_stamp_ns, "field"));
   m.T_field_rig(ToMsgPose(a.T_field_rig));
   for (const Track& t : a.tracks) m.tracks().push_back(ToMsg(t));
   return m;
@@ -202,6 +206,62 @@ TrackArray FromMsg(const asparagus_msgs::msg::TrackArray& m) {
   a.T_field_rig = FromMsgPose(m.T_field_rig());
   for (const auto& t : m.tracks()) a.tracks.push_back(FromMsg(t));
   return a;
+}
+
+geometry_msgs::msg::TwistWithCovarianceStamped ToMsg(const Odometry& o) {
+  geometry_msgs::msg::TwistWithCovarianceStamped m;
+  m.header(Header(o.stamp_ns, "rig"));
+  m.twist().twist().linear().x(o.velocity_rig_m_s.x());
+  m.twist().twist().linear().y(o.velocity_rig_m_s.y());
+  m.twist().twist().angular().z(o.yaw_rate_rad_s);
+  std::array<double, 36>& c = m.twist().covariance();
+  c[0] = o.velocity_covariance_m2_s2(0, 0);
+  c[1] = o.velocity_covariance_m2_s2(0, 1);
+  c[6] = o.velocity_covariance_m2_s2(1, 0);
+  c[7] = o.velocity_covariance_m2_s2(1, 1);
+  c[35] = o.yaw_rate_variance_rad2_s2;
+  return m;
+}
+
+Odometry FromMsg(const geometry_msgs::msg::TwistWithCovarianceStamped& m) {
+  Odometry o;
+  o.stamp_ns = FromMsgTime(m.header().stamp());
+  o.velocity_rig_m_s = {m.twist().twist().linear().x(), m.twist().twist().linear().y()};
+  const std::array<double, 36>& c = m.twist().covariance();
+  o.velocity_covariance_m2_s2 << c[0], c[1], c[6], c[7];
+  o.yaw_rate_rad_s = m.twist().twist().angular().z();
+  o.yaw_rate_variance_rad2_s2 = c[35];
+  return o;
+}
+
+void ToMsg(const GroundImage& g, sensor_msgs::msg::Image* out) {
+  const cv::Mat& image = g.image;
+  if (image.type() != CV_8UC1) throw std::invalid_argument("ToMsg: a ground image must be CV_8UC1");
+  sensor_msgs::msg::Image& m = *out;
+  m.header(Header(g.trigger_stamp_ns, "rig"));
+  m.height(static_cast<uint32_t>(image.rows));
+  m.width(static_cast<uint32_t>(image.cols));
+  m.encoding("mono8");
+  m.is_bigendian(0);
+  m.step(static_cast<uint32_t>(image.cols));
+  // resize keeps the capacity: no 0.8 MB allocation and zero-fill per image once sized.
+  m.data().resize(image.total());
+  for (int r = 0; r < image.rows; ++r) std::memcpy(m.data().data() + r * image.cols, image.ptr(r), image.cols);
+}
+
+std::optional<GroundImage> FromMsg(const sensor_msgs::msg::Image& m, const GroundGrid& region) {
+  if (m.encoding() != "mono8" || m.width() != static_cast<uint32_t>(region.width_px) ||
+      m.height() != static_cast<uint32_t>(region.height_px) || m.step() != m.width() ||
+      m.data().size() != static_cast<size_t>(m.step()) * m.height()) {
+    return std::nullopt;
+  }
+  GroundImage g;
+  g.trigger_stamp_ns = FromMsgTime(m.header().stamp());
+  g.grid = region;
+  g.image = cv::Mat(static_cast<int>(m.height()), static_cast<int>(m.width()), CV_8UC1,
+                    const_cast<uint8_t*>(m.data().data()))
+                .clone();
+  return g;
 }
 
 }  // namespace asparagus

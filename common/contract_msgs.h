@@ -2,14 +2,20 @@
 // executables and tools convert with these, the libraries never see a message.
 #pragma once
 
+#include <optional>
+
 #include "asparagus_msgs/msg/GroundTile.h"
 #include "asparagus_msgs/msg/HarvestTarget.h"
 #include "asparagus_msgs/msg/HypothesisArray.h"
 #include "asparagus_msgs/msg/TrackArray.h"
+#include "common/ground_image.h"
 #include "common/ground_tile.h"
 #include "common/harvest_target.h"
 #include "common/hypothesis.h"
+#include "common/odometry.h"
 #include "common/track.h"
+#include "geometry_msgs/msg/TwistWithCovarianceStamped.h"
+#include "sensor_msgs/msg/Image.h"
 
 namespace asparagus {
 
@@ -28,5 +34,20 @@ HarvestTarget FromMsg(const asparagus_msgs::msg::HarvestTarget& msg);
 
 asparagus_msgs::msg::TrackArray ToMsg(const TrackArray& tracks);
 TrackArray FromMsg(const asparagus_msgs::msg::TrackArray& msg);
+
+// The twist's linear x and y, its angular z and their covariance (row-major 6x6 over x, y, z and
+// the rotations about x, y, z). What a rig on the ground does not measure (linear z, the rates
+// about x and y) goes out as 0 with covariance 0 and is not read.
+geometry_msgs::msg::TwistWithCovarianceStamped ToMsg(const Odometry& odometry);
+Odometry FromMsg(const geometry_msgs::msg::TwistWithCovarianceStamped& msg);
+
+// The image as mono8, one byte per pixel, rows unpadded, into *msg, reusing its buffer: the frame
+// path's (no allocation once it is sized). The grid is not sent. Throws std::invalid_argument for
+// an image that is not CV_8UC1.
+void ToMsg(const GroundImage& image, sensor_msgs::msg::Image* msg);
+// The image on `region` (the reader's rig config's ground region), its pixels copied; nullopt when
+// it cannot be that: an encoding other than mono8, a width or height other than the region's,
+// padded rows (step other than width), or data of another length than step x height.
+std::optional<GroundImage> FromMsg(const sensor_msgs::msg::Image& msg, const GroundGrid& region);
 
 }  // namespace asparagus

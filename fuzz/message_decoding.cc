@@ -83,6 +83,10 @@ void Handle(const asparagus_msgs::msg::RigCalibration& m) {
   }
 }
 
+// tracker_node's odometry and ground image: the converter alone.
+void Handle(const geometry_msgs::msg::TwistWithCovarianceStamped& m) { FromMsg(m); }
+void Handle(const sensor_msgs::msg::Image& m) { FromMsg(m, ToGroundGrid(Config().rig.ground_region())); }
+
 // calib_node: the encoding's checks before the bytes are read, then the features'.
 void Handle(const asparagus_msgs::msg::CalibFeatures& m) {
   const calib::DescriptorEncoding encoding{m.descriptor_type(), m.descriptor_bytes(), m.keypoints().size(),
@@ -91,8 +95,7 @@ void Handle(const asparagus_msgs::msg::CalibFeatures& m) {
   calib::CheckFeatures(FromMsg(m), Config().cameras);
 }
 
-// Topics whose converter lives in an executable (odometry and the ground image: tracker_node;
-// diagnostics: the monitor): the decoding alone.
+// Topics whose converter lives in an executable (diagnostics: the monitor): the decoding alone.
 template <class Message>
 void Handle(const Message&) {}
 

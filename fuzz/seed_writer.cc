@@ -1,9 +1,9 @@
 // Writes the binary seeds of fuzz/corpus/: for msg_fuzzer and ground_tile_fuzzer one valid sample
-// of each topic, made with the converters from contracts that pass the shipped configuration's
-// checks, serialized as Fast DDS sends it; for mcap_fuzzer small recordings by our writer; for
-// calib_state_fuzzer a state file as calib_node persists it; for frame_recording_fuzzer frame
-// recordings as camera_node writes them and one recorded frame message. The other seeds are
-// written by hand.
+// of each topic but the ground image (too large) and the diagnostics, made with the converters from
+// contracts that pass the shipped configuration's checks, serialized as Fast DDS sends it; for
+// mcap_fuzzer small recordings by our writer; for calib_state_fuzzer a state file as calib_node
+// persists it; for frame_recording_fuzzer frame recordings as camera_node writes them and one
+// recorded frame message. The other seeds are written by hand.
 //   build/fuzz/bin/seed_writer fuzz/corpus
 #include <fastdds/rtps/common/SerializedPayload.h>
 
@@ -186,6 +186,11 @@ int main(int argc, char** argv) {
   tracks.tracks[1].state = TrackState::kConfirmed;
   Write<topics::Tracks>(msgs, "tracks.cdr", ToMsg(tracks), true);
   Write<topics::Calibration>(msgs, "calibration.cdr", Calibration(rig), true);
+  Odometry odometry;
+  odometry.stamp_ns = target.trigger_stamp_ns - 5'000'000;
+  odometry.velocity_rig_m_s = {0.5, 0.002};
+  odometry.yaw_rate_variance_rad2_s2 = 1e-4;
+  Write<topics::Odometry>(msgs, "odometry.cdr", ToMsg(odometry), true);
   Write<topics::CalibFeatures>(msgs, "calib_features.cdr", ToMsg(Features(rig.camera(1))), true);
   asparagus_msgs::msg::Trigger trigger;
   trigger.header().stamp(ToMsgTime(target.trigger_stamp_ns));

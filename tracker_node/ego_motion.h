@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "common/geometry.h"
+#include "common/ground_image.h"
 #include "tracker_node/tracker_node_config.pb.h"
 
 namespace asparagus::tracker {
@@ -28,12 +29,6 @@ namespace asparagus::tracker {
 // Empty when `options` is usable, otherwise every problem, one per line: the schema's rules
 // (CheckConfigRules; unset fields take their defaults) and the one it cannot state, an odd window.
 std::string EgoMotionProblems(const config::EgoMotionConfig& options);
-
-// A fused ground image (CV_8UC1) and the ground rectangle it samples (rig frame).
-struct GroundImage {
-  cv::Mat image;
-  GroundGrid grid;
-};
 
 // Translation of the rig between two instants, expressed in the earlier rig frame, metres, with
 // its 2x2 covariance, m^2.
@@ -105,15 +100,6 @@ class FlowEgoMotion {
   GroundGrid previous_grid_;
   bool have_previous_ = false;
   GroundImage previous_image_;  // a copy: the caller's buffer may be reused
-};
-
-// Rig velocity from odometry (rig frame), m/s, and its covariance, (m/s)^2; yaw rate about z,
-// rad/s, and its variance.
-struct Odometry {
-  Eigen::Vector2d velocity_m_s = Eigen::Vector2d::Zero();
-  Eigen::Matrix2d velocity_covariance = Eigen::Matrix2d::Identity() * 1e-4;
-  double yaw_rate_rad_s = 0;
-  double yaw_rate_variance = 0;
 };
 
 // Inverse-covariance fusion of two estimates of the same motion.

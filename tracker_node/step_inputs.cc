@@ -41,7 +41,8 @@ void StepInputs::AddHypotheses(TimeNs stamp, std::vector<Hypothesis> hypotheses,
   Collect(std::move(joined), ready);
 }
 
-void StepInputs::AddImage(TimeNs stamp, GroundImage image, TimeNs now, std::vector<StepInput>* ready) {
+void StepInputs::AddImage(GroundImage image, TimeNs now, std::vector<StepInput>* ready) {
+  const TimeNs stamp = image.trigger_stamp_ns;
   if (Replayed(stamp)) return;
   StampJoiner<Part>::Ready joined;
   Part part;
@@ -56,11 +57,11 @@ bool StepInputs::Replayed(TimeNs stamp) {
   return replayed;
 }
 
-void StepInputs::AddOdometry(TimeNs stamp, const Odometry& odometry, uint64_t sequence,
-                             std::vector<StepInput>* ready) {
+void StepInputs::AddOdometry(const Odometry& odometry, uint64_t sequence, std::vector<StepInput>* ready) {
   odometry_received_ = std::max(odometry_received_, sequence);
-  if (odometry_.empty() || stamp > odometry_.back().first) {  // one not newer than the last is dropped
-    odometry_.emplace_back(stamp, odometry);
+  // One not newer than the last is dropped.
+  if (odometry_.empty() || odometry.stamp_ns > odometry_.back().stamp_ns) {
+    odometry_.push_back(odometry);
     while (odometry_.size() > kOdometryKept) odometry_.pop_front();
   }
   Release(ready);
@@ -119,9 +120,9 @@ std::string StepInputs::Waiting() const {
 
 std::optional<Odometry> StepInputs::OdometryAt(TimeNs stamp) const {
   for (auto it = odometry_.rbegin(); it != odometry_.rend(); ++it) {
-    if (it->first > stamp) continue;
-    if (stamp - it->first > FromSeconds(config_.odometry_max_age_s())) return std::nullopt;
-    return it->second;
+    if (it->stamp_ns > stamp) continue;
+    if (stamp - it->stamp_ns > FromSeconds(config_.odometry_max_age_s())) return std::nullopt;
+    return *it;
   }
   return std::nullopt;
 }

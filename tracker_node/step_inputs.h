@@ -7,7 +7,6 @@
 #include <deque>
 #include <optional>
 #include <string>
-#include <utility>
 #include <vector>
 
 #include "common/stamp_joiner.h"
@@ -29,11 +28,12 @@ class StepInputs {
   // Each appends the instants that become ready to step to *ready, oldest first.
   void AddHypotheses(TimeNs stamp, std::vector<Hypothesis> hypotheses, bool image_published, TimeNs now,
                      std::vector<StepInput>* ready);
-  void AddImage(TimeNs stamp, GroundImage image, TimeNs now, std::vector<StepInput>* ready);
-  // `sequence`: the sample's number in its writer's stream (1, 2, ...: DDS's sequence number), so
-  // that a tracker restarted mid-run, which never saw the first samples, still knows when every
-  // sample the source reports published has arrived.
-  void AddOdometry(TimeNs stamp, const Odometry& odometry, uint64_t sequence, std::vector<StepInput>* ready);
+  // The image's instant is its trigger_stamp_ns.
+  void AddImage(GroundImage image, TimeNs now, std::vector<StepInput>* ready);
+  // The sample's instant is its stamp_ns. `sequence`: the sample's number in its writer's stream
+  // (1, 2, ...: DDS's sequence number), so that a tracker restarted mid-run, which never saw the
+  // first samples, still knows when every sample the source reports published has arrived.
+  void AddOdometry(const Odometry& odometry, uint64_t sequence, std::vector<StepInput>* ready);
   // The odometry source's progress: everything up to `stamp` published, `samples` in all.
   void OdometryPublishedThrough(TimeNs stamp, uint64_t samples, std::vector<StepInput>* ready);
   // REALTIME: the instants whose image wait ran out.
@@ -69,7 +69,7 @@ class StepInputs {
   config::TrackerNodeConfig config_;
   StampJoiner<Part> joiner_;
   std::deque<StepInput> held_;  // joined, waiting for the odometry (LOCKSTEP)
-  std::deque<std::pair<TimeNs, Odometry>> odometry_;  // by stamp, the last few
+  std::deque<Odometry> odometry_;  // by stamp, the last few
   std::optional<TimeNs> odometry_through_;
   uint64_t odometry_published_ = 0, odometry_received_ = 0;  // the latter: the highest sequence
   uint64_t late_hypotheses_ = 0, unused_images_ = 0, replayed_inputs_ = 0;

@@ -31,7 +31,7 @@ void StepStatistics::RecordFlow(const StepInput& input, const FlowResult& flow) 
     // The flow's motion is since the previous image; the odometry's over the same time.
     if (input.odometry && last_image_stamp_) {
       const double dt = ToSeconds(input.stamp - *last_image_stamp_);
-      figures_.flow_minus_odometry_mm.Add(1e3 * (flow.motion.translation_m - input.odometry->velocity_m_s * dt).norm());
+      figures_.flow_minus_odometry_mm.Add(1e3 * (flow.motion.translation_m - input.odometry->velocity_rig_m_s * dt).norm());
     }
   } else {
     ++motion_.flow_failed;

@@ -118,8 +118,8 @@ EgoMotion Tracker::EstimateMotion(const StepInput& input, double dt) {
   std::optional<PlanarMotion> odometry;
   if (input.odometry) {
     PlanarMotion o;
-    o.translation_m = input.odometry->velocity_m_s * dt;
-    o.covariance_m2 = input.odometry->velocity_covariance * dt * dt + Eigen::Matrix2d::Identity() * floor2;
+    o.translation_m = input.odometry->velocity_rig_m_s * dt;
+    o.covariance_m2 = input.odometry->velocity_covariance_m2_s2 * dt * dt + Eigen::Matrix2d::Identity() * floor2;
     odometry = o;
   }
 
@@ -228,7 +228,8 @@ void Tracker::CheckInput(const StepInput& input) const {
       throw std::invalid_argument("Tracker::Step: hypothesis " + std::to_string(i) + ": " + problem);
     }
   }
-  if (input.odometry && (!input.odometry->velocity_m_s.allFinite() || !input.odometry->velocity_covariance.allFinite() ||
+  if (input.odometry && (!input.odometry->velocity_rig_m_s.allFinite() ||
+                         !input.odometry->velocity_covariance_m2_s2.allFinite() ||
                          !std::isfinite(input.odometry->yaw_rate_rad_s))) {
     throw std::invalid_argument("Tracker::Step: odometry has non-finite values");
   }

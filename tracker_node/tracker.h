@@ -14,6 +14,7 @@
 #include "common/geometry.h"
 #include "common/harvest_target.h"
 #include "common/hypothesis.h"
+#include "common/odometry.h"
 #include "common/time.h"
 #include "common/track.h"
 #include "tracker_node/ego_motion.h"

@@ -7,7 +7,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 #include <mutex>
 
 #include "common/config.h"
@@ -46,23 +45,6 @@ HypothesisArray ToContract(const FusionResult& result, const Instant& instant, b
   a.hypotheses.assign(result.hypotheses.begin(), result.hypotheses.end());
   a.ground_image_published = image_published;
   return a;
-}
-
-// Through a message kept from one instant to the next: its pixels keep their capacity (no 0.8 MB
-// allocation and zero-fill per image).
-void WriteImage(const cv::Mat& image, TimeNs stamp, dds::Writer<topics::GroundImage>& writer,
-                sensor_msgs::msg::Image* kept) {
-  sensor_msgs::msg::Image& m = *kept;
-  m.header().stamp(ToMsgTime(stamp));
-  m.header().frame_id("rig");
-  m.height(static_cast<uint32_t>(image.rows));
-  m.width(static_cast<uint32_t>(image.cols));
-  m.encoding("mono8");
-  m.is_bigendian(0);
-  m.step(static_cast<uint32_t>(image.cols));
-  m.data().resize(image.total());
-  for (int r = 0; r < image.rows; ++r) std::memcpy(m.data().data() + r * image.cols, image.ptr(r), image.cols);
-  writer.Write(m);
 }
 
 // What the node reports in its diagnostics besides the synchroniser's counters.
@@ -163,7 +145,8 @@ class FusionNode {
         sync_options_(sync_options),
         image_period_(config.ground_image_rate_hz() > 0 ? FromSeconds(1 / config.ground_image_rate_hz()) : -1),
         sync_(sync_options),
-        finder_(hypothesis_options, ToGroundGrid(rig.ground_region())),
+        region_(ToGroundGrid(rig.ground_region())),
+        finder_(hypothesis_options, region_),
         participant_(config.dds().domain_id(), "fusion_node"),
         hypotheses_writer_(participant_),
         image_writer_(participant_),
@@ -239,7 +222,11 @@ class FusionNode {
       // The image first: the tracker steps on the hypotheses, waiting for their instant's image when
       // they say it was sent.
       const bool send_image = image_schedule_.Take(instant.stamp_ns, !result.fused_image.empty());
-      if (send_image) WriteImage(result.fused_image, instant.stamp_ns, image_writer_, &image_msg_);
+      if (send_image) {
+        // Through the message kept from one instant to the next: its pixels keep their capacity.
+        ToMsg(GroundImage{result.fused_image, region_, instant.stamp_ns}, &image_msg_);
+        image_writer_.Write(image_msg_);
+      }
       hypotheses_writer_.Write(ToMsg(ToContract(result, instant, send_image)));
       progress_.stamp_ns = instant.stamp_ns;
       ++progress_.outputs;
@@ -286,6 +273,7 @@ class FusionNode {
   // The main loop sleeps until its next deadline (issue 36: a 1 ms poll costs CPU at every
   // wake-up); a tile whose instant brings the wait's end forward wakes it.
   DeadlineSleep sleep_;
+  const GroundGrid region_;  // the rig's ground region: the fused image's grid
   HypothesisFinder finder_;
   Figures figures_;
   Throttle drop_log_{kNsPerSecond};
@@ -299,7 +287,7 @@ class FusionNode {
   ImageSchedule image_schedule_;
   RunState state_;
   Throttle state_log_{kNsPerSecond};
-  sensor_msgs::msg::Image image_msg_;  // reused from one instant to the next (WriteImage)
+  sensor_msgs::msg::Image image_msg_;  // reused from one instant to the next (Publish)
   // Last: destroyed first, so that no callback runs on members already gone.
   std::optional<dds::Reader<topics::GroundTiles>> tiles_;
   std::optional<dds::Reader<topics::Triggers>> triggers_;

@@ -15,6 +15,7 @@
 
 #include "common/command_line.h"
 #include "common/config.h"
+#include "common/contract_msgs.h"
 #include "common/dds.h"
 #include "common/msg_conversions.h"
 #include "common/node_main.h"
@@ -80,18 +81,16 @@ Args ParseArgs(const CommandLine& c) {
   return a;
 }
 
-geometry_msgs::msg::TwistWithCovarianceStamped ToMsg(const OdometrySample& s, TimeNs stamp) {
-  geometry_msgs::msg::TwistWithCovarianceStamped m;
-  m.header().stamp(ToMsgTime(stamp));
-  m.header().frame_id("rig");
-  m.twist().twist().linear().x(s.velocity_m_s.x());
-  m.twist().twist().linear().y(s.velocity_m_s.y());
-  m.twist().twist().angular().z(s.yaw_rate_rad_s);
-  m.twist().covariance()[0] = s.velocity_variance;
-  m.twist().covariance()[7] = s.velocity_variance;
-  m.twist().covariance()[14] = s.velocity_variance;
-  m.twist().covariance()[35] = 1e-4;
-  return m;
+// What the encoder reports of sample `s`, stamped `stamp` (its own, or moved onto the served
+// lap's timeline).
+Odometry Reading(const OdometrySample& s, TimeNs stamp) {
+  Odometry o;
+  o.stamp_ns = stamp;
+  o.velocity_rig_m_s = s.velocity_m_s;
+  o.velocity_covariance_m2_s2 = Eigen::Matrix2d::Identity() * s.velocity_variance;
+  o.yaw_rate_rad_s = s.yaw_rate_rad_s;
+  o.yaw_rate_variance_rad2_s2 = 1e-4;  // a claimed 0.01 rad/s (the model adds no yaw error)
+  return o;
 }
 
 // Lap after lap of the schedule, each sample at its arrival on the wall clock.
@@ -105,7 +104,7 @@ void PublishRealtime(const std::vector<OdometrySample>& samples, const TriggerSc
       const TimeNs wait = s.arrival_ns + offset - WallClockNow();
       if (wait < 0) continue;
       if (WaitForShutdown(std::chrono::nanoseconds(wait))) return;
-      writer.Write(ToMsg(s, s.stamp_ns + offset));
+      writer.Write(ToMsg(Reading(s, s.stamp_ns + offset)));
     }
   }
 }
@@ -121,7 +120,7 @@ void PublishLockstep(const std::vector<OdometrySample>& samples, dds::Participan
     const TimeNs stamp = FromMsgTime(msg.header().stamp());
     std::lock_guard<std::mutex> lock(mutex);
     for (; next < samples.size() && samples[next].arrival_ns <= stamp; ++next) {
-      writer.Write(ToMsg(samples[next], samples[next].stamp_ns));
+      writer.Write(ToMsg(Reading(samples[next], samples[next].stamp_ns)));
       ++state.outputs;
     }
     state.stamp_ns = std::max(state.stamp_ns, stamp);

@@ -51,7 +51,7 @@ void BM_TrackerStep(benchmark::State& state) {
   // 30 of the 50 seen per step; nothing moves (zero odometry), so the step's work stays the same.
   in.hypotheses.resize(30);
   Odometry still;
-  still.velocity_m_s.setZero();
+  still.velocity_rig_m_s.setZero();
   in.odometry = still;
   size_t live = 0;
   for (auto _ : state) {

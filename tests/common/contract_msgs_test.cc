@@ -3,7 +3,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
 
 namespace asparagus {
 namespace {
@@ -139,6 +144,110 @@ TEST(ContractMsgsTest, TrackArrayRoundTripsEveryField) {
   EXPECT_EQ(b.associated_frames, 12);
   EXPECT_EQ(b.missed_frames, 2);
   EXPECT_EQ(b.decision, Decision::kHarvest);
+}
+
+TEST(ContractMsgsTest, OdometryRoundTripsEveryField) {
+  Odometry o;
+  o.stamp_ns = 1'700'000'000'005'000'000;
+  o.velocity_rig_m_s = {0.52, -0.013};
+  o.velocity_covariance_m2_s2 << 1e-4, 2e-6, 3e-6, 4e-4;
+  o.yaw_rate_rad_s = 0.021;
+  o.yaw_rate_variance_rad2_s2 = 5e-5;
+  const geometry_msgs::msg::TwistWithCovarianceStamped m = ToMsg(o);
+  EXPECT_EQ(m.header().frame_id(), "rig");
+  // ROS 2's layout: row-major 6x6 over x, y, z and the rotations about x, y, z.
+  EXPECT_EQ(m.twist().covariance()[1], 2e-6);
+  EXPECT_EQ(m.twist().covariance()[6], 3e-6);
+  EXPECT_EQ(m.twist().covariance()[35], 5e-5);
+  // What a rig on the ground does not measure: 0, and 0 covariance.
+  EXPECT_EQ(m.twist().twist().linear().z(), 0);
+  EXPECT_EQ(m.twist().twist().angular().x(), 0);
+  EXPECT_EQ(m.twist().covariance()[14], 0);
+  const Odometry back = FromMsg(m);
+  EXPECT_EQ(back.stamp_ns, o.stamp_ns);
+  EXPECT_EQ(back.velocity_rig_m_s, o.velocity_rig_m_s);
+  EXPECT_EQ(back.velocity_covariance_m2_s2, o.velocity_covariance_m2_s2);
+  EXPECT_EQ(back.yaw_rate_rad_s, 0.021);
+  EXPECT_EQ(back.yaw_rate_variance_rad2_s2, 5e-5);
+}
+
+// A 7 x 5 region at 1 mm, and an image of it whose pixels are 7 * index.
+GroundGrid Region() { return {-0.53, -0.41, 0.001, 7, 5}; }
+
+GroundImage Image() {
+  GroundImage g;
+  g.grid = Region();
+  g.trigger_stamp_ns = 1'700'000'000'018'000'000;
+  g.image = cv::Mat(5, 7, CV_8UC1);
+  for (int i = 0; i < 35; ++i) g.image.data[i] = static_cast<uint8_t>(7 * i);
+  return g;
+}
+
+TEST(ContractMsgsTest, GroundImageRoundTripsIntoAKeptMessage) {
+  sensor_msgs::msg::Image m;
+  ToMsg(Image(), &m);
+  EXPECT_EQ(m.header().frame_id(), "rig");
+  EXPECT_EQ(m.encoding(), "mono8");
+  EXPECT_EQ(m.width(), 7u);
+  EXPECT_EQ(m.height(), 5u);
+  EXPECT_EQ(m.step(), 7u);
+  EXPECT_EQ(m.is_bigendian(), 0);
+  const std::optional<GroundImage> back = FromMsg(m, Region());
+  ASSERT_TRUE(back);
+  EXPECT_EQ(back->trigger_stamp_ns, 1'700'000'000'018'000'000);
+  EXPECT_EQ(back->grid.origin_x_m, -0.53);
+  EXPECT_EQ(back->grid.width_px, 7);
+  ASSERT_EQ(back->image.size(), cv::Size(7, 5));
+  ASSERT_EQ(back->image.type(), CV_8UC1);
+  EXPECT_EQ(0, std::memcmp(back->image.data, Image().image.data, 35));
+  // The pixels are copied: the message's buffer may be reused.
+  m.data()[0] = 99;
+  EXPECT_EQ(back->image.at<uint8_t>(0, 0), 0);
+  // The next image into the same message keeps its buffer.
+  const uint8_t* buffer = m.data().data();
+  GroundImage next = Image();
+  next.image.setTo(3);
+  ToMsg(next, &m);
+  EXPECT_EQ(m.data().data(), buffer);
+  EXPECT_EQ(m.data()[34], 3);
+  // A view into a wider image (rows not contiguous) goes out unpadded.
+  cv::Mat wide(5, 9, CV_8UC1, cv::Scalar(1));
+  wide.colRange(0, 7).setTo(5);
+  next.image = wide.colRange(0, 7);
+  ToMsg(next, &m);
+  EXPECT_EQ(m.step(), 7u);
+  EXPECT_EQ(m.data().size(), 35u);
+  EXPECT_EQ(std::count(m.data().begin(), m.data().end(), 5), 35);
+  next.image = cv::Mat(5, 7, CV_8UC3);
+  EXPECT_THROW(ToMsg(next, &m), std::invalid_argument);
+}
+
+TEST(ContractMsgsTest, GroundImageThatIsNotTheRegionsIsRefused) {
+  sensor_msgs::msg::Image good;
+  ToMsg(Image(), &good);
+  sensor_msgs::msg::Image m = good;
+  m.encoding("rgb8");
+  EXPECT_FALSE(FromMsg(m, Region())) << "encoding";
+  m = good;
+  m.encoding("mono16");
+  EXPECT_FALSE(FromMsg(m, Region())) << "encoding";
+  GroundGrid wider = Region();
+  wider.width_px = 8;
+  EXPECT_FALSE(FromMsg(good, wider)) << "width";
+  GroundGrid taller = Region();
+  taller.height_px = 6;
+  EXPECT_FALSE(FromMsg(good, taller)) << "height";
+  m = good;  // padded rows: 8 bytes a row, 7 pixels
+  m.step(8);
+  m.data().resize(40);
+  EXPECT_FALSE(FromMsg(m, Region())) << "step";
+  m = good;
+  m.data().pop_back();
+  EXPECT_FALSE(FromMsg(m, Region())) << "data short";
+  m = good;
+  m.data().push_back(0);
+  EXPECT_FALSE(FromMsg(m, Region())) << "data long";
+  EXPECT_TRUE(FromMsg(good, Region()));
 }
 
 }  // namespace

@@ -35,30 +35,6 @@ constexpr const char* kComponent = "tracker_node";
 // How often the main loop looks at the shutdown flag when nothing else is due.
 constexpr TimeNs kShutdownCheck = 20'000'000;
 
-std::optional<GroundImage> FromMsg(const sensor_msgs::msg::Image& m, const GroundGrid& region) {
-  if (m.encoding() != "mono8" || m.width() != static_cast<uint32_t>(region.width_px) ||
-      m.height() != static_cast<uint32_t>(region.height_px) || m.step() != m.width() ||
-      m.data().size() != static_cast<size_t>(m.step()) * m.height()) {
-    return std::nullopt;
-  }
-  GroundImage g;
-  g.grid = region;
-  g.image = cv::Mat(static_cast<int>(m.height()), static_cast<int>(m.width()), CV_8UC1,
-                    const_cast<uint8_t*>(m.data().data()))
-                .clone();
-  return g;
-}
-
-Odometry FromMsg(const geometry_msgs::msg::TwistWithCovarianceStamped& m) {
-  Odometry o;
-  o.velocity_m_s = {m.twist().twist().linear().x(), m.twist().twist().linear().y()};
-  const auto& c = m.twist().covariance();
-  o.velocity_covariance << c[0], c[1], c[6], c[7];
-  o.yaw_rate_rad_s = m.twist().twist().angular().z();
-  o.yaw_rate_variance = c[35];
-  return o;
-}
-
 // A checkpoint of the node: the tracker, the counters, the progress and the step's targets.
 proto::NodeCheckpoint MakeCheckpoint(const Tracker& tracker, const StepStatistics& statistics,
                                      const NodeProgress& progress, const std::vector<HarvestTarget>& step_targets) {
@@ -156,7 +132,7 @@ class TrackerNode {
       std::lock_guard<std::mutex> lock(mutex_);
       std::vector<StepInput> ready;
       const uint64_t sequence = static_cast<uint64_t>(info.sample_identity.sequence_number().to64long());
-      inputs_.AddOdometry(FromMsgTime(msg.header().stamp()), FromMsg(msg), sequence, &ready);
+      inputs_.AddOdometry(FromMsg(msg), sequence, &ready);
       StepAll(std::move(ready));
     });
     // It does not wait for mutex_: a step publishes the tracker's own progress under mutex_, and
@@ -175,7 +151,6 @@ class TrackerNode {
   }
 
   void OnImage(const ImageMsg& msg) {
-    const TimeNs stamp = FromMsgTime(msg.header().stamp());
     std::optional<GroundImage> image = FromMsg(msg, region_);
     std::lock_guard<std::mutex> lock(mutex_);
     if (!image) {
@@ -183,7 +158,7 @@ class TrackerNode {
       return;
     }
     std::vector<StepInput> ready;
-    inputs_.AddImage(stamp, std::move(*image), MonotonicNow(), &ready);
+    inputs_.AddImage(std::move(*image), MonotonicNow(), &ready);
     StepAll(std::move(ready));
     sleep_.WakeIfSooner(inputs_.NextPoll());
   }

@@ -114,7 +114,7 @@ std::vector<StepInput> Inputs(const Scenario& scenario) {
     if (scenario.Dropped(k)) continue;
     testing::ScenarioFrame f = scenario.Frame(k);
     if (k % 9 == 4) f.input.ground.reset();  // an image lost now and then
-    if (k >= 40 && k < 55 && f.input.odometry) f.input.odometry->velocity_m_s *= 1.15;  // slipping
+    if (k >= 40 && k < 55 && f.input.odometry) f.input.odometry->velocity_rig_m_s *= 1.15;  // slipping
     inputs.push_back(std::move(f.input));
   }
   return inputs;

@@ -180,8 +180,8 @@ ScenarioFrame Scenario::Frame(int index) const {
   }
   if (options_.odometry) {
     Odometry o;
-    o.velocity_m_s = f.velocity_rig_m_s + options_.odometry_sigma_m_s * Eigen::Vector2d(n01(rng), n01(rng));
-    o.velocity_covariance = Eigen::Matrix2d::Identity() * options_.odometry_sigma_m_s * options_.odometry_sigma_m_s;
+    o.velocity_rig_m_s = f.velocity_rig_m_s + options_.odometry_sigma_m_s * Eigen::Vector2d(n01(rng), n01(rng));
+    o.velocity_covariance_m2_s2 = Eigen::Matrix2d::Identity() * options_.odometry_sigma_m_s * options_.odometry_sigma_m_s;
     f.input.odometry = o;
   }
   if (options_.ground_images) {

@@ -88,11 +88,11 @@ TEST_P(SimTruthTest, DecisionsMatchTheHarvestClasses) {
     }
     // Wheel odometry: distance over the last interval, rig frame, 1 cm/s noise.
     Odometry odo;
-    odo.velocity_m_s = (previous.inverse() * f.T_field_rig).translation().head<2>() / dt +
+    odo.velocity_rig_m_s = (previous.inverse() * f.T_field_rig).translation().head<2>() / dt +
                        0.01 * Eigen::Vector2d(n01(rng), n01(rng));
-    odo.velocity_covariance = Eigen::Matrix2d::Identity() * 1e-4;
+    odo.velocity_covariance_m2_s2 = Eigen::Matrix2d::Identity() * 1e-4;
     previous = f.T_field_rig;
-    if (f.index == 0) odo.velocity_m_s = Eigen::Vector2d(c.speed_mps, 0);
+    if (f.index == 0) odo.velocity_rig_m_s = Eigen::Vector2d(c.speed_mps, 0);
     in.odometry = odo;
     if (!any) continue;  // every camera dropped it: nothing reaches the tracker
     const StepResult r = tracker.Step(in);

@@ -15,15 +15,18 @@ config::TrackerNodeConfig Options(config::Pacing pacing, bool wait_for_odometry 
 
 std::vector<Hypothesis> One() { return std::vector<Hypothesis>(1); }
 
-GroundImage Image() {
+GroundImage Image(TimeNs stamp) {
   GroundImage g;
+  g.trigger_stamp_ns = stamp;
   g.image = cv::Mat(8, 8, CV_8UC1, cv::Scalar(7));
   return g;
 }
 
-Odometry Speed(double v) {
+// Measured at `stamp`, `v` m/s along x.
+Odometry Speed(TimeNs stamp, double v) {
   Odometry o;
-  o.velocity_m_s = {v, 0};
+  o.stamp_ns = stamp;
+  o.velocity_rig_m_s = {v, 0};
   return o;
 }
 
@@ -37,7 +40,7 @@ TEST(StepInputsTest, HypothesesWithoutAnImageGoAtOnceWithOneTheyWaitForIt) {
   EXPECT_FALSE(in.NextPoll()) << "lockstep: nothing to poll for";
   in.Poll(1'000'000'000, &ready);
   EXPECT_EQ(ready.size(), 1u) << "lockstep waits for the image";
-  in.AddImage(20, Image(), 0, &ready);
+  in.AddImage(Image(20), 0, &ready);
   ASSERT_EQ(ready.size(), 2u);
   ASSERT_TRUE(ready[1].ground);
   EXPECT_EQ(ready[1].ground->image.at<uint8_t>(0, 0), 7);
@@ -46,7 +49,7 @@ TEST(StepInputsTest, HypothesesWithoutAnImageGoAtOnceWithOneTheyWaitForIt) {
 TEST(StepInputsTest, RealtimeStepsWithoutTheImageOnceItsWaitRanOut) {
   StepInputs in(Options(config::REALTIME));
   std::vector<StepInput> ready;
-  in.AddImage(10, Image(), 0, &ready);  // the image first, as fusion sends it
+  in.AddImage(Image(10), 0, &ready);  // the image first, as fusion sends it
   in.AddHypotheses(10, One(), true, 1, &ready);
   ASSERT_EQ(ready.size(), 1u);
   EXPECT_TRUE(ready[0].ground);
@@ -61,21 +64,21 @@ TEST(StepInputsTest, RealtimeStepsWithoutTheImageOnceItsWaitRanOut) {
   EXPECT_FALSE(in.NextPoll());
   in.AddHypotheses(20, One(), true, 0, &ready);
   EXPECT_EQ(in.late_hypotheses(), 1u);
-  in.AddImage(20, Image(), 0, &ready);
+  in.AddImage(Image(20), 0, &ready);
   EXPECT_EQ(in.unused_images(), 1u);
 }
 
 TEST(StepInputsTest, TheOdometryAtAnInstantIsTheNewestNotAfterIt) {
   StepInputs in(Options(config::REALTIME));
   std::vector<StepInput> ready;
-  in.AddOdometry(100, Speed(1), 1, &ready);
-  in.AddOdometry(200, Speed(2), 2, &ready);
-  in.AddOdometry(300, Speed(3), 3, &ready);
-  in.AddOdometry(250, Speed(9), 4, &ready);  // older than the last: dropped
+  in.AddOdometry(Speed(100, 1), 1, &ready);
+  in.AddOdometry(Speed(200, 2), 2, &ready);
+  in.AddOdometry(Speed(300, 3), 3, &ready);
+  in.AddOdometry(Speed(250, 9), 4, &ready);  // older than the last: dropped
   in.AddHypotheses(250, One(), false, 0, &ready);
   ASSERT_EQ(ready.size(), 1u);
   ASSERT_TRUE(ready[0].odometry);
-  EXPECT_EQ(ready[0].odometry->velocity_m_s.x(), 2);
+  EXPECT_EQ(ready[0].odometry->velocity_rig_m_s.x(), 2);
   // Older than the maximum age: none.
   in.AddHypotheses(300 + 200'000'001, One(), false, 0, &ready);
   ASSERT_EQ(ready.size(), 2u);
@@ -88,17 +91,17 @@ TEST(StepInputsTest, LockstepWaitsForTheOdometrySourcesProgress) {
   in.AddHypotheses(10, One(), false, 0, &ready);
   in.AddHypotheses(20, One(), false, 0, &ready);
   EXPECT_TRUE(ready.empty());
-  in.AddOdometry(15, Speed(1.5), 1, &ready);
+  in.AddOdometry(Speed(15, 1.5), 1, &ready);
   in.OdometryPublishedThrough(10, 1, &ready);
   ASSERT_EQ(ready.size(), 1u);
   EXPECT_FALSE(ready[0].odometry) << "the sample at 15 is after the instant at 10";
   // The source published a second sample by 20: the instant waits for it too.
   in.OdometryPublishedThrough(20, 2, &ready);
   ASSERT_EQ(ready.size(), 1u);
-  in.AddOdometry(18, Speed(1.8), 2, &ready);
+  in.AddOdometry(Speed(18, 1.8), 2, &ready);
   ASSERT_EQ(ready.size(), 2u);
   ASSERT_TRUE(ready[1].odometry);
-  EXPECT_EQ(ready[1].odometry->velocity_m_s.x(), 1.8);
+  EXPECT_EQ(ready[1].odometry->velocity_rig_m_s.x(), 1.8);
 }
 
 TEST(StepInputsTest, AnOptionThatBreaksItsRuleIsNamed) {
@@ -124,22 +127,22 @@ TEST(StepInputsTest, ARestartedTrackerSkipsWhatItSteppedAndCountsOdometryBySeque
   in.SkipThrough(20);
   std::vector<StepInput> ready;
   in.AddHypotheses(10, One(), true, 0, &ready);
-  in.AddImage(20, Image(), 0, &ready);
+  in.AddImage(Image(20), 0, &ready);
   in.AddHypotheses(20, One(), true, 0, &ready);
   EXPECT_EQ(in.replayed_inputs(), 3u);
   EXPECT_EQ(in.late_hypotheses(), 0u);
   in.AddHypotheses(30, One(), true, 0, &ready);
-  in.AddImage(30, Image(), 0, &ready);
+  in.AddImage(Image(30), 0, &ready);
   // The source published 40 samples through 30; the restarted tracker receives the last few.
   in.OdometryPublishedThrough(30, 40, &ready);
-  in.AddOdometry(25, Speed(2.5), 39, &ready);
+  in.AddOdometry(Speed(25, 2.5), 39, &ready);
   EXPECT_TRUE(ready.empty()) << "sample 40 is still on its way";
-  in.AddOdometry(29, Speed(2.9), 40, &ready);
+  in.AddOdometry(Speed(29, 2.9), 40, &ready);
   ASSERT_EQ(ready.size(), 1u);
   EXPECT_EQ(ready[0].stamp, 30);
   ASSERT_TRUE(ready[0].ground);
   ASSERT_TRUE(ready[0].odometry);
-  EXPECT_EQ(ready[0].odometry->velocity_m_s.x(), 2.9);
+  EXPECT_EQ(ready[0].odometry->velocity_rig_m_s.x(), 2.9);
 }
 
 }  // namespace

@@ -15,7 +15,7 @@ StepInput WithImage(int64_t stamp_ms, double v_m_s) {
   in.stamp = stamp_ms * kMs;
   in.ground.emplace();
   in.odometry.emplace();
-  in.odometry->velocity_m_s = {v_m_s, 0};
+  in.odometry->velocity_rig_m_s = {v_m_s, 0};
   return in;
 }
 

@@ -349,7 +349,7 @@ TEST(TrackerTest, ASlippingWheelIsLeftOutOfTheSteps) {
     for (int k = 0; k < scenario.frames(); ++k) {
       testing::ScenarioFrame f = scenario.Frame(k);
       const bool slipping = k >= 40 && k < 70;
-      if (slipping) f.input.odometry->velocity_m_s *= slip;
+      if (slipping) f.input.odometry->velocity_rig_m_s *= slip;
       const StepResult r = tracker.Step(f.input);
       // The gate's window still holds slipping steps for 10 steps after the slip.
       const bool in_window = k >= 40 && k < 70 + static_cast<int>(o.ego_motion.odometry_gate_steps());
