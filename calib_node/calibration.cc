@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <set>
+#include <stdexcept>
 
 #include <google/protobuf/text_format.h>
 
@@ -28,6 +29,28 @@ Calibration NominalCalibration(const config::Rig& rig) {
     pose.T_rig_cam = ToPose(camera.t_rig_cam());
     out.cameras.push_back(pose);
   }
+  return out;
+}
+
+RigCalibration ToRigCalibration(const Calibration& c, const config::Rig& rig, TimeNs apply_from_ns) {
+  RigCalibration out;
+  out.version = c.version;
+  out.stamp_ns = c.stamp_ns;
+  out.apply_from_ns = apply_from_ns;
+  for (const config::Camera& camera : rig.camera()) {
+    const CameraPose* pose = c.Find(camera.id());
+    if (pose == nullptr) throw std::invalid_argument("ToRigCalibration: no pose of rig camera '" + camera.id() + "'");
+    CameraCalibration cal;
+    cal.camera_id = camera.id();
+    cal.model = ToCameraModel(camera);
+    cal.T_rig_cam = pose->T_rig_cam;
+    cal.calibration_version = c.version;
+    cal.reprojection_rms_px = pose->reprojection_rms_px;
+    out.cameras.push_back(cal);
+  }
+  out.ground_plane_rig = {c.ground_plane.a, c.ground_plane.b, c.ground_plane.c, c.quality.plane_residual_mm * 1e-3,
+                          static_cast<uint32_t>(c.quality.ground_points)};
+  out.reprojection_rms_px = c.quality.reprojection_rms_px;
   return out;
 }
 

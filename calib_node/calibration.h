@@ -12,6 +12,7 @@
 
 #include "common/config/rig.pb.h"
 #include "common/geometry.h"
+#include "common/rig_calibration.h"
 #include "common/time.h"
 
 namespace asparagus::calib {
@@ -65,6 +66,11 @@ struct Calibration {
 
 // Version 0: the rig config's nominal poses, ground z = 0, no quality figures.
 Calibration NominalCalibration(const config::Rig& rig);
+
+// The contract calib_node publishes: every rig camera, in the rig's order, with the intrinsics of
+// the rig config (calib_node calibrates extrinsics only) and `c`'s pose; `apply_from_ns`: the first
+// trigger instant it applies to. Throws std::invalid_argument when `c` has no pose for a rig camera.
+RigCalibration ToRigCalibration(const Calibration& c, const config::Rig& rig, TimeNs apply_from_ns);
 
 // Text format (calib_node/calibration.proto, message asparagus.calib.Calibration).
 std::string SaveCalibration(const Calibration& calibration);

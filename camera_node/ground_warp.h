@@ -17,17 +17,9 @@
 #include <vector>
 
 #include "common/geometry.h"
+#include "common/rig_calibration.h"
 
 namespace asparagus::camera {
-
-// One camera's calibration as the warp uses it.
-struct CameraCalibration {
-  std::string camera_id;
-  CameraModel model;  // full-resolution pixels of the raw frame
-  Pose3 T_rig_cam;    // camera pose in the rig frame; rig z = 0 is the ground
-  // 0: the nominal calibration of the rig config; otherwise the RigCalibration version.
-  uint32_t calibration_version = 0;
-};
 
 class GroundWarp {
  public:

@@ -6,11 +6,11 @@ asparagus_proto_library(asparagus_config_proto config/options.proto config/rig.p
 
 add_library(asparagus_common STATIC clock_jump.cc command_line.cc config.cc deadline_sleep.cc endpoint_qos.cc geometry.cc
   lockstep.cc log.cc node_main.cc rig.cc state_file.cc stats.cc time.cc worker.cc)
-# The contracts (ground_tile.h, ground_image.h, hypothesis.h, track.h, harvest_target.h, odometry.h)
-# and stamp_joiner.h are header-only.
+# The contracts (ground_tile.h, ground_image.h, hypothesis.h, track.h, harvest_target.h, odometry.h,
+# rig_calibration.h) and stamp_joiner.h are header-only.
 asparagus_headers(asparagus_common PUBLIC clock_jump.h command_line.h config.h deadline_sleep.h endpoint_qos.h geometry.h
   ground_image.h ground_tile.h harvest_target.h hypothesis.h lockstep.h log.h node_main.h odometry.h rig.h
-  stamp_joiner.h state_file.h stats.h time.h track.h worker.h)
+  rig_calibration.h stamp_joiner.h state_file.h stats.h time.h track.h worker.h)
 target_link_libraries(asparagus_common PUBLIC asparagus_config_proto Eigen3::Eigen Threads::Threads)
 asparagus_warnings(asparagus_common)
 

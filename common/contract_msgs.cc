@@ -1,5 +1,6 @@
 #include "common/contract_msgs.h"
 
+#include <cmath>
 #include <cstring>
 #include <stdexcept>
 
@@ -78,6 +79,54 @@ Track FromMsg(const asparagus_msgs::msg::Track& m) {
   t.missed_frames = static_cast<int>(m.missed_frames());
   t.decision = static_cast<Decision>(m.decision());
   return t;
+}
+
+// Throws std::invalid_argument on a focal length or size no camera has, naming the camera.
+CameraModel ToCameraModel(const asparagus_msgs::msg::CameraCalibration& c) {
+  const bool finite = std::isfinite(c.fx_px()) && std::isfinite(c.fy_px()) && std::isfinite(c.cx_px()) &&
+                      std::isfinite(c.cy_px());
+  if (!finite || c.fx_px() <= 0 || c.fy_px() <= 0 || c.width_px() == 0 || c.height_px() == 0) {
+    throw std::invalid_argument("calibration of camera '" + c.camera_id() + "' has a bad focal length or size");
+  }
+  CameraModel m;
+  m.width_px = static_cast<int>(c.width_px());
+  m.height_px = static_cast<int>(c.height_px());
+  m.fx_px = c.fx_px();
+  m.fy_px = c.fy_px();
+  m.cx_px = c.cx_px();
+  m.cy_px = c.cy_px();
+  for (int i = 0; i < 5; ++i) {
+    if (!std::isfinite(c.distortion()[i])) {
+      throw std::invalid_argument("calibration of camera '" + c.camera_id() + "' has a non-finite distortion");
+    }
+    m.distortion[i] = c.distortion()[i];
+  }
+  return m;
+}
+
+asparagus_msgs::msg::CameraCalibration ToMsg(const CameraCalibration& c) {
+  asparagus_msgs::msg::CameraCalibration m;
+  m.camera_id(c.camera_id);
+  m.width_px(static_cast<uint32_t>(c.model.width_px));
+  m.height_px(static_cast<uint32_t>(c.model.height_px));
+  m.fx_px(c.model.fx_px);
+  m.fy_px(c.model.fy_px);
+  m.cx_px(c.model.cx_px);
+  m.cy_px(c.model.cy_px);
+  for (size_t i = 0; i < 5; ++i) m.distortion()[i] = c.model.distortion[i];
+  m.T_rig_cam(ToMsgPose(c.T_rig_cam));
+  m.reprojection_rms_px(c.reprojection_rms_px);
+  return m;
+}
+
+CameraCalibration FromMsg(const asparagus_msgs::msg::CameraCalibration& m, uint32_t version) {
+  CameraCalibration c;
+  c.camera_id = m.camera_id();
+  c.model = ToCameraModel(m);
+  c.T_rig_cam = FromMsgPose(m.T_rig_cam());
+  c.calibration_version = version;
+  c.reprojection_rms_px = m.reprojection_rms_px();
+  return c;
 }
 
 }  // namespace
@@ -262,6 +311,35 @@ std::optional<GroundImage> FromMsg(const sensor_msgs::msg::Image& m, const Groun
                     const_cast<uint8_t*>(m.data().data()))
                 .clone();
   return g;
+}
+
+asparagus_msgs::msg::RigCalibration ToMsg(const RigCalibration& c) {
+  asparagus_msgs::msg::RigCalibration m;
+  m.header(Header(c.stamp_ns, "rig"));
+  m.version(c.version);
+  m.apply_from(ToMsgTime(c.apply_from_ns));
+  for (const CameraCalibration& camera : c.cameras) m.cameras().push_back(ToMsg(camera));
+  m.ground_plane().frame_id("rig");
+  m.ground_plane().a(c.ground_plane_rig.a);
+  m.ground_plane().b(c.ground_plane_rig.b);
+  m.ground_plane().c(c.ground_plane_rig.c_m);
+  m.ground_plane().residual_rms_m(c.ground_plane_rig.residual_rms_m);
+  m.ground_plane().points_used(c.ground_plane_rig.points_used);
+  m.reprojection_rms_px(c.reprojection_rms_px);
+  return m;
+}
+
+RigCalibration FromMsg(const asparagus_msgs::msg::RigCalibration& m) {
+  RigCalibration c;
+  c.version = m.version();
+  c.stamp_ns = FromMsgTime(m.header().stamp());
+  c.apply_from_ns = FromMsgTime(m.apply_from());
+  c.cameras.reserve(m.cameras().size());
+  for (const auto& camera : m.cameras()) c.cameras.push_back(FromMsg(camera, m.version()));
+  c.ground_plane_rig = {m.ground_plane().a(), m.ground_plane().b(), m.ground_plane().c(),
+                        m.ground_plane().residual_rms_m(), m.ground_plane().points_used()};
+  c.reprojection_rms_px = m.reprojection_rms_px();
+  return c;
 }
 
 }  // namespace asparagus

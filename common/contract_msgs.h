@@ -7,12 +7,14 @@
 #include "asparagus_msgs/msg/GroundTile.h"
 #include "asparagus_msgs/msg/HarvestTarget.h"
 #include "asparagus_msgs/msg/HypothesisArray.h"
+#include "asparagus_msgs/msg/RigCalibration.h"
 #include "asparagus_msgs/msg/TrackArray.h"
 #include "common/ground_image.h"
 #include "common/ground_tile.h"
 #include "common/harvest_target.h"
 #include "common/hypothesis.h"
 #include "common/odometry.h"
+#include "common/rig_calibration.h"
 #include "common/track.h"
 #include "geometry_msgs/msg/TwistWithCovarianceStamped.h"
 #include "sensor_msgs/msg/Image.h"
@@ -49,5 +51,12 @@ void ToMsg(const GroundImage& image, sensor_msgs::msg::Image* msg);
 // it cannot be that: an encoding other than mono8, a width or height other than the region's,
 // padded rows (step other than width), or data of another length than step x height.
 std::optional<GroundImage> FromMsg(const sensor_msgs::msg::Image& msg, const GroundGrid& region);
+
+asparagus_msgs::msg::RigCalibration ToMsg(const RigCalibration& calibration);
+// Every camera of the message (an id the message repeats comes out twice, and Find gives the
+// first). Throws std::invalid_argument naming the camera for a focal length that is not finite
+// and > 0, a principal point or distortion coefficient that is not finite, or a width or height
+// of 0: the calibration as a whole is malformed.
+RigCalibration FromMsg(const asparagus_msgs::msg::RigCalibration& msg);
 
 }  // namespace asparagus

@@ -1,8 +1,5 @@
 #include "common/msg_conversions.h"
 
-#include <cmath>
-#include <stdexcept>
-
 namespace asparagus {
 
 builtin_interfaces::msg::Time ToMsgTime(TimeNs t) {
@@ -54,27 +51,5 @@ geometry_msgs::msg::Point ToMsgPoint(const Eigen::Vector3d& p) {
 }
 
 Eigen::Vector3d FromMsgPoint(const geometry_msgs::msg::Point& p) { return {p.x(), p.y(), p.z()}; }
-
-CameraModel ToCameraModel(const asparagus_msgs::msg::CameraCalibration& c) {
-  const bool finite = std::isfinite(c.fx_px()) && std::isfinite(c.fy_px()) && std::isfinite(c.cx_px()) &&
-                      std::isfinite(c.cy_px());
-  if (!finite || c.fx_px() <= 0 || c.fy_px() <= 0 || c.width_px() == 0 || c.height_px() == 0) {
-    throw std::invalid_argument("calibration of camera '" + c.camera_id() + "' has a bad focal length or size");
-  }
-  CameraModel m;
-  m.width_px = static_cast<int>(c.width_px());
-  m.height_px = static_cast<int>(c.height_px());
-  m.fx_px = c.fx_px();
-  m.fy_px = c.fy_px();
-  m.cx_px = c.cx_px();
-  m.cy_px = c.cy_px();
-  for (int i = 0; i < 5; ++i) {
-    if (!std::isfinite(c.distortion()[i])) {
-      throw std::invalid_argument("calibration of camera '" + c.camera_id() + "' has a non-finite distortion");
-    }
-    m.distortion[i] = c.distortion()[i];
-  }
-  return m;
-}
 
 }  // namespace asparagus

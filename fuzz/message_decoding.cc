@@ -76,12 +76,7 @@ void Handle(const asparagus_msgs::msg::TrackArray& m) { ToMsg(FromMsg(m)); }
 void Handle(const asparagus_msgs::msg::Progress& m) { dds::FromMsg(m); }
 
 // camera_node and fusion_node: every camera's model and pose.
-void Handle(const asparagus_msgs::msg::RigCalibration& m) {
-  for (const auto& c : m.cameras()) {
-    ToCameraModel(c);
-    FromMsgPose(c.T_rig_cam());
-  }
-}
+void Handle(const asparagus_msgs::msg::RigCalibration& m) { FromMsg(m); }
 
 // tracker_node's odometry and ground image: the converter alone.
 void Handle(const geometry_msgs::msg::TwistWithCovarianceStamped& m) { FromMsg(m); }

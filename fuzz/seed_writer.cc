@@ -74,22 +74,11 @@ HypothesisArray Hypotheses() {
   return a;
 }
 
-asparagus_msgs::msg::RigCalibration Calibration(const config::Rig& rig) {
-  asparagus_msgs::msg::RigCalibration m;
-  m.version(3);
-  for (const config::Camera& c : rig.camera()) {
-    asparagus_msgs::msg::CameraCalibration mc;
-    mc.camera_id(c.id());
-    mc.width_px(c.width_px());
-    mc.height_px(c.height_px());
-    mc.fx_px(c.intrinsics().fx_px());
-    mc.fy_px(c.intrinsics().fy_px());
-    mc.cx_px(c.intrinsics().cx_px());
-    mc.cy_px(c.intrinsics().cy_px());
-    mc.T_rig_cam(ToMsgPose(ToPose(c.t_rig_cam())));
-    m.cameras().push_back(mc);
-  }
-  return m;
+// Version 3 of the rig's nominal poses, as calib_node would publish it.
+RigCalibration Calibration(const config::Rig& rig) {
+  calib::Calibration c = calib::NominalCalibration(rig);
+  c.version = 3;
+  return calib::ToRigCalibration(c, rig, 0);
 }
 
 CameraFeatures Features(const config::Camera& camera) {
@@ -185,7 +174,7 @@ int main(int argc, char** argv) {
   tracks.tracks[1].id = 5;
   tracks.tracks[1].state = TrackState::kConfirmed;
   Write<topics::Tracks>(msgs, "tracks.cdr", ToMsg(tracks), true);
-  Write<topics::Calibration>(msgs, "calibration.cdr", Calibration(rig), true);
+  Write<topics::Calibration>(msgs, "calibration.cdr", ToMsg(Calibration(rig)), true);
   Odometry odometry;
   odometry.stamp_ns = target.trigger_stamp_ns - 5'000'000;
   odometry.velocity_rig_m_s = {0.5, 0.002};

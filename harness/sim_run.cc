@@ -85,7 +85,7 @@ SimRun RunSimulation(const SimRunOptions& o) {
       throw std::invalid_argument("warp_T_rig_cam: the rig has no camera '" + id + "'");
   }
   for (const auto& c : rig.camera()) {
-    camera::CameraCalibration calibration = camera::NominalCalibration(rig, c.id());
+    CameraCalibration calibration = camera::NominalCalibration(rig, c.id());
     if (const auto it = o.warp_T_rig_cam.find(c.id()); it != o.warp_T_rig_cam.end()) calibration.T_rig_cam = it->second;
     pipelines.push_back(std::make_unique<camera::CameraPipeline>(
         camera::ProbabilityMapper(o.method, config::MapOptions(), o.model),

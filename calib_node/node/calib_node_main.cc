@@ -22,11 +22,11 @@
 #include "calib_node/feeder.h"
 #include "calib_node/node/state_file.h"
 #include "common/config.h"
+#include "common/contract_msgs.h"
 #include "common/dds.h"
 #include "common/diagnostics.h"
 #include "common/feature_msgs.h"
 #include "common/log.h"
-#include "common/msg_conversions.h"
 #include "common/node_main.h"
 #include "common/progress.h"
 #include "common/rig.h"
@@ -36,39 +36,6 @@ namespace asparagus::calib {
 namespace {
 
 constexpr const char* kComponent = "calib_node";
-
-// Every camera's intrinsics come from the rig config (calib_node calibrates extrinsics only).
-// `apply_from`: the first trigger instant it applies to.
-asparagus_msgs::msg::RigCalibration ToMsg(const Calibration& c, const config::Rig& rig, TimeNs apply_from) {
-  asparagus_msgs::msg::RigCalibration m;
-  m.header().stamp(ToMsgTime(c.stamp_ns));
-  m.header().frame_id("rig");
-  m.version(c.version);
-  m.apply_from(ToMsgTime(apply_from));
-  for (const config::Camera& camera : rig.camera()) {
-    const CameraPose* pose = c.Find(camera.id());
-    asparagus_msgs::msg::CameraCalibration mc;
-    mc.camera_id(camera.id());
-    mc.width_px(camera.width_px());
-    mc.height_px(camera.height_px());
-    mc.fx_px(camera.intrinsics().fx_px());
-    mc.fy_px(camera.intrinsics().fy_px());
-    mc.cx_px(camera.intrinsics().cx_px());
-    mc.cy_px(camera.intrinsics().cy_px());
-    for (int i = 0; i < 5; ++i) mc.distortion()[static_cast<size_t>(i)] = camera.intrinsics().distortion(i);
-    mc.T_rig_cam(ToMsgPose(pose->T_rig_cam));
-    mc.reprojection_rms_px(pose->reprojection_rms_px);
-    m.cameras().push_back(mc);
-  }
-  m.ground_plane().frame_id("rig");
-  m.ground_plane().a(c.ground_plane.a);
-  m.ground_plane().b(c.ground_plane.b);
-  m.ground_plane().c(c.ground_plane.c);
-  m.ground_plane().residual_rms_m(c.quality.plane_residual_mm * 1e-3);
-  m.ground_plane().points_used(static_cast<uint32_t>(c.quality.ground_points));
-  m.reprojection_rms_px(c.quality.reprojection_rms_px);
-  return m;
-}
 
 DescriptorEncoding EncodingOf(const asparagus_msgs::msg::CalibFeatures& m) {
   return {m.descriptor_type(), m.descriptor_bytes(), m.keypoints().size(), m.descriptors().size()};
@@ -149,7 +116,8 @@ void RunSolves(const Outputs& out, Shared* shared, Feeder* feeder, Calibrator* c
     const double solve_ms = ToSeconds(MonotonicNow() - t0) * 1e3;
     std::string persist_problem;
     if (update.kind == Update::Kind::kAccepted) {
-      out.calibrations.Write(ToMsg(calibrator->current(), out.rig, instant.stamp_ns + out.apply_delay_ns));
+      out.calibrations.Write(
+          ToMsg(ToRigCalibration(calibrator->current(), out.rig, instant.stamp_ns + out.apply_delay_ns)));
       LogInfo(kComponent, "published ", update.message, " (solve ", solve_ms, " ms)");
       persist_problem = Persist(out.state_file, calibrator->current());
       if (!persist_problem.empty()) LogError(kComponent, "calibration not persisted: ", persist_problem);
@@ -212,7 +180,7 @@ int Run(const std::string& config_path) {
   dds::DiagnosticsPublisher diagnostics(participant, "calib_node", "central");
   dds::ProgressPublisher progress_publisher(participant, "calib_node");
   if (persisted) {
-    calibration_writer.Write(ToMsg(*persisted, rig, 0));
+    calibration_writer.Write(ToMsg(ToRigCalibration(*persisted, rig, 0)));
     LogInfo(kComponent, "published the persisted calibration version ", persisted->version, " from ", state_file);
   } else if (state_problem.empty()) {
     LogInfo(kComponent, "no state file ", state_file, ": calibrating from the nominal calibration (not published)");

@@ -4,6 +4,9 @@
 
 #include <Eigen/Geometry>
 
+#include <stdexcept>
+#include <utility>
+
 #include "calib_node/test/synthetic.h"
 
 namespace asparagus::calib {
@@ -50,6 +53,39 @@ TEST(CalibrationTest, LoadNamesAnUnknownCameraAndBadText) {
   const auto garbage = LoadCalibration("version: x", "state.pbtxt", rig);
   ASSERT_FALSE(garbage.ok());
   EXPECT_NE(garbage.reason().find("state.pbtxt:1"), std::string::npos) << garbage.reason();
+}
+
+TEST(CalibrationTest, TheContractHasTheRigsIntrinsicsAndTheCalibrationsPoses) {
+  const config::Rig rig = test::TrueRig();
+  Calibration c = NominalCalibration(rig);
+  c.version = 4;
+  c.stamp_ns = 1'700'000'000'000'000'000;
+  c.cameras[1].T_rig_cam.translation() << 0.11, -0.02, 0.63;
+  c.cameras[1].reprojection_rms_px = 0.37;
+  std::swap(c.cameras[0], c.cameras[2]);  // the contract takes the rig's order
+  c.ground_plane = {0.001, -0.002, 0.0005};
+  c.quality = {0.41, 0.62, 5000, 4800};
+  const RigCalibration r = ToRigCalibration(c, rig, c.stamp_ns + 36'000'000);
+  EXPECT_EQ(r.version, 4u);
+  EXPECT_EQ(r.stamp_ns, c.stamp_ns);
+  EXPECT_EQ(r.apply_from_ns, c.stamp_ns + 36'000'000);
+  ASSERT_EQ(r.cameras.size(), 3u);
+  for (int i = 0; i < 3; ++i) {
+    const CameraCalibration& camera = r.cameras[static_cast<size_t>(i)];
+    EXPECT_EQ(camera.camera_id, rig.camera(i).id());
+    EXPECT_EQ(camera.model.fx_px, rig.camera(i).intrinsics().fx_px());
+    EXPECT_EQ(camera.model.distortion[0], rig.camera(i).intrinsics().distortion(0));
+    EXPECT_EQ(camera.calibration_version, 4u);
+  }
+  EXPECT_TRUE(r.cameras[1].T_rig_cam.isApprox(c.cameras[1].T_rig_cam, 1e-15));
+  EXPECT_EQ(r.cameras[1].reprojection_rms_px, 0.37);
+  EXPECT_EQ(r.ground_plane_rig.b, -0.002);
+  EXPECT_EQ(r.ground_plane_rig.c_m, 0.0005);
+  EXPECT_DOUBLE_EQ(r.ground_plane_rig.residual_rms_m, 0.00062);
+  EXPECT_EQ(r.ground_plane_rig.points_used, 4800u);
+  EXPECT_EQ(r.reprojection_rms_px, 0.41);
+  c.cameras.pop_back();
+  EXPECT_THROW(ToRigCalibration(c, rig, 0), std::invalid_argument);
 }
 
 // The mean the calibrator publishes over its last solves: halfway between two calibrations.

@@ -71,20 +71,6 @@ Setup LoadSetup(const std::string& path) {
   return s;
 }
 
-// The calibration of this camera in a RigCalibration message; nullopt when the message has none.
-std::optional<CameraCalibration> FromMsg(const asparagus_msgs::msg::RigCalibration& msg, const std::string& id) {
-  for (const auto& c : msg.cameras()) {
-    if (c.camera_id() != id) continue;
-    CameraCalibration cal;
-    cal.camera_id = id;
-    cal.model = ToCameraModel(c);
-    cal.T_rig_cam = FromMsgPose(c.T_rig_cam());
-    cal.calibration_version = msg.version();
-    return cal;
-  }
-  return std::nullopt;
-}
-
 // The recorder of the frames when the config asks for one (record_frames), else null.
 std::unique_ptr<FrameRecorder> OpenFrameRecorder(const Setup& setup, const std::string& config_path) {
   if (!setup.node.has_record_frames()) return nullptr;
@@ -211,17 +197,19 @@ class CameraNode {
   }
 
   // A new calibration: its warp maps are built off the frame loop (in lockstep before the node
-  // reports having it) and taken from the frame its calibration applies to.
+  // reports having it) and taken from the frame its calibration applies to. A malformed one throws
+  // before it is taken (dds::Reader logs it).
   void OnCalibration(const asparagus_msgs::msg::RigCalibration& msg) {
     if (msg.version() <= newest_version_.load()) return;
-    std::optional<CameraCalibration> cal = FromMsg(msg, id_);
-    if (!cal) {
+    const RigCalibration calibration = FromMsg(msg);
+    const CameraCalibration* cal = calibration.Find(id_);
+    if (cal == nullptr) {
       rejected_calibrations_ += 1;
-      LogWarn(kComponent, "calibration version ", msg.version(), " has no camera '", id_, "': ignored");
+      LogWarn(kComponent, "calibration version ", calibration.version, " has no camera '", id_, "': ignored");
       return;
     }
-    newest_version_ = msg.version();
-    const TimeNs apply_from = FromMsgTime(msg.apply_from());
+    newest_version_ = calibration.version;
+    const TimeNs apply_from = calibration.apply_from_ns;
     if (lockstep_) return BuildWarp(*cal, apply_from);
     warp_builder_.Post([this, cal = *cal, apply_from] { BuildWarp(cal, apply_from); });
   }

@@ -189,14 +189,17 @@ class FusionNode {
                          [this](const CalibrationMsg& msg, const dds::fdds::SampleInfo&) { OnCalibration(msg); });
   }
 
+  // A malformed calibration throws before anything is accepted (dds::Reader logs it).
   void OnCalibration(const CalibrationMsg& msg) {
+    const RigCalibration calibration = FromMsg(msg);
+    const uint32_t version = calibration.version;
     std::lock_guard<std::mutex> lock(mutex_);
-    for (const auto& c : msg.cameras()) {
-      sync_.AcceptCalibrationVersion(c.camera_id(), msg.version());
-      if (msg.version() != 0) state_.calibrations[c.camera_id()].insert(msg.version());
+    for (const CameraCalibration& c : calibration.cameras) {
+      sync_.AcceptCalibrationVersion(c.camera_id, version);
+      if (version != 0) state_.calibrations[c.camera_id].insert(version);
     }
-    LogInfo(kComponent, "accepting calibration version ", msg.version());
-    progress_.calibration_version = std::max(progress_.calibration_version, msg.version());
+    LogInfo(kComponent, "accepting calibration version ", version);
+    progress_.calibration_version = std::max(progress_.calibration_version, version);
     SaveRunState();
     progress_publisher_.Publish(progress_);
   }

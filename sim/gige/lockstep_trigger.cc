@@ -5,6 +5,7 @@
 #include <condition_variable>
 #include <mutex>
 
+#include "common/contract_msgs.h"
 #include "common/diagnostics.h"
 #include "common/lockstep.h"
 #include "common/log.h"
@@ -51,8 +52,11 @@ class Driver {
                     changed_.notify_all();
                   }),
         calibrations_(participant_, [this](const auto& msg, const auto&) {
+          // A malformed one throws here (dds::Reader logs it): the nodes drop it too, so none
+          // would ever hold it.
+          const RigCalibration calibration = FromMsg(msg);
           std::lock_guard<std::mutex> lock(mutex_);
-          gate_.OnCalibration(msg.version(), FromMsgTime(msg.apply_from()));
+          gate_.OnCalibration(calibration.version, calibration.apply_from_ns);
           changed_.notify_all();
         }) {}
 

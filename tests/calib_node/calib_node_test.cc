@@ -23,6 +23,7 @@
 #include "calib_node/calibration.h"
 #include "calib_node/test/rendered.h"
 #include "calib_node/test/synthetic.h"
+#include "common/contract_msgs.h"
 #include "common/dds.h"
 #include "common/feature_msgs.h"
 #include "common/msg_conversions.h"
@@ -74,18 +75,21 @@ const calib::test::Rendered& LabFeatures() {
   return r;
 }
 
-calib::Calibration FromMsg(const asparagus_msgs::msg::RigCalibration& m) {
+// A received calibration's poses and ground plane as the library's type, to compare with the truth
+// and the state file.
+calib::Calibration ToLibraryCalibration(const asparagus_msgs::msg::RigCalibration& m) {
+  const RigCalibration r = FromMsg(m);
   calib::Calibration c;
-  c.version = m.version();
-  c.stamp_ns = FromMsgTime(m.header().stamp());
-  for (const auto& mc : m.cameras()) {
+  c.version = r.version;
+  c.stamp_ns = r.stamp_ns;
+  for (const CameraCalibration& camera : r.cameras) {
     calib::CameraPose p;
-    p.camera_id = mc.camera_id();
-    p.T_rig_cam = FromMsgPose(mc.T_rig_cam());
-    p.reprojection_rms_px = mc.reprojection_rms_px();
+    p.camera_id = camera.camera_id;
+    p.T_rig_cam = camera.T_rig_cam;
+    p.reprojection_rms_px = camera.reprojection_rms_px;
     c.cameras.push_back(p);
   }
-  c.ground_plane = {m.ground_plane().a(), m.ground_plane().b(), m.ground_plane().c()};
+  c.ground_plane = {r.ground_plane_rig.a, r.ground_plane_rig.b, r.ground_plane_rig.c_m};
   return c;
 }
 
@@ -270,7 +274,7 @@ TEST_F(CalibNodeTest, FirstCalibrationIsPublishedPersistedAndRepublishedAfterRes
   // Against the simulator truth, with issue 7's limits (measured in calib_sim_test for this start,
   // seed 3, version 1 (one solve): 0.59 mm, 0.068 deg, 0.060 deg, 0.43 mm; the node runs the same
   // library on the same features).
-  const calib::Calibration got = FromMsg(*first);
+  const calib::Calibration got = ToLibraryCalibration(*first);
   const calib::test::Errors e = calib::test::Compare(got, features.truth);
   std::printf("calib_node version 1: position %.3f mm, rotation %.4f deg, ground normal %.4f deg, height %.3f mm, "
               "reprojection %.3f px\n",
@@ -319,7 +323,7 @@ TEST_F(CalibNodeTest, FirstCalibrationIsPublishedPersistedAndRepublishedAfterRes
   std::lock_guard<std::mutex> lock(late_mutex);
   ASSERT_EQ(late_received.size(), 1u);
   EXPECT_EQ(late_received[0].version(), 1u);
-  ExpectSamePoses(FromMsg(late_received[0]), got, 1e-9);
+  ExpectSamePoses(ToLibraryCalibration(late_received[0]), got, 1e-9);
 }
 
 TEST_F(CalibNodeTest, SilentCameraGivesNoVersionAndAReasonMalformedFeaturesAreCounted) {

@@ -5,10 +5,15 @@
 
 #include <algorithm>
 #include <cstring>
+#include <functional>
+#include <limits>
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include <Eigen/Geometry>
 
 namespace asparagus {
 namespace {
@@ -248,6 +253,94 @@ TEST(ContractMsgsTest, GroundImageThatIsNotTheRegionsIsRefused) {
   m.data().push_back(0);
   EXPECT_FALSE(FromMsg(m, Region())) << "data long";
   EXPECT_TRUE(FromMsg(good, Region()));
+}
+
+RigCalibration Calibration() {
+  RigCalibration r;
+  r.version = 6;
+  r.stamp_ns = 1'700'000'000'000'000'000;
+  r.apply_from_ns = 1'700'000'000'036'000'000;
+  for (const char* id : {"cam0", "cam1"}) {
+    CameraCalibration c;
+    c.camera_id = id;
+    c.model = {2048, 1536, 1400.5, 1401.25, 1020.75, 770.5, {-0.21, 0.07, 0.0008, -0.0005, 0.01}};
+    c.T_rig_cam = Pose3(Eigen::AngleAxisd(0.3, Eigen::Vector3d(0.6, 0.8, 0)));
+    c.T_rig_cam.translation() << 0.12, -0.3, 0.61;
+    c.calibration_version = 6;
+    c.reprojection_rms_px = 0.31;
+    r.cameras.push_back(c);
+  }
+  r.cameras[1].model.fx_px = 1399;
+  r.ground_plane_rig = {0.001, -0.002, 0.0004, 0.0006, 4800};
+  r.reprojection_rms_px = 0.29;
+  return r;
+}
+
+TEST(ContractMsgsTest, RigCalibrationRoundTripsEveryField) {
+  const RigCalibration r = Calibration();
+  const asparagus_msgs::msg::RigCalibration m = ToMsg(r);
+  EXPECT_EQ(m.header().frame_id(), "rig");
+  EXPECT_EQ(m.ground_plane().frame_id(), "rig");
+  const RigCalibration back = FromMsg(m);
+  EXPECT_EQ(back.version, 6u);
+  EXPECT_EQ(back.stamp_ns, r.stamp_ns);
+  EXPECT_EQ(back.apply_from_ns, r.apply_from_ns);
+  ASSERT_EQ(back.cameras.size(), 2u);
+  for (size_t i = 0; i < 2; ++i) {
+    const CameraCalibration& a = r.cameras[i];
+    const CameraCalibration& b = back.cameras[i];
+    EXPECT_EQ(b.camera_id, a.camera_id);
+    EXPECT_EQ(b.model.width_px, 2048);
+    EXPECT_EQ(b.model.height_px, 1536);
+    EXPECT_EQ(b.model.fx_px, a.model.fx_px);
+    EXPECT_EQ(b.model.fy_px, 1401.25);
+    EXPECT_EQ(b.model.cx_px, 1020.75);
+    EXPECT_EQ(b.model.cy_px, 770.5);
+    EXPECT_EQ(b.model.distortion, a.model.distortion);
+    EXPECT_TRUE(b.T_rig_cam.isApprox(a.T_rig_cam, 1e-15));
+    EXPECT_EQ(b.calibration_version, 6u);
+    EXPECT_EQ(b.reprojection_rms_px, 0.31);
+  }
+  EXPECT_EQ(back.cameras[1].model.fx_px, 1399);
+  EXPECT_EQ(back.ground_plane_rig.a, 0.001);
+  EXPECT_EQ(back.ground_plane_rig.b, -0.002);
+  EXPECT_EQ(back.ground_plane_rig.c_m, 0.0004);
+  EXPECT_EQ(back.ground_plane_rig.residual_rms_m, 0.0006);
+  EXPECT_EQ(back.ground_plane_rig.points_used, 4800u);
+  EXPECT_EQ(back.reprojection_rms_px, 0.29);
+  ASSERT_NE(back.Find("cam1"), nullptr);
+  EXPECT_EQ(back.Find("cam1")->model.fx_px, 1399);
+}
+
+TEST(ContractMsgsTest, RigCalibrationWithoutTheCameraGivesNoneForIt) {
+  const RigCalibration back = FromMsg(ToMsg(Calibration()));
+  EXPECT_EQ(back.Find("cam2"), nullptr);
+  EXPECT_EQ(FromMsg(asparagus_msgs::msg::RigCalibration()).Find("cam0"), nullptr) << "no camera at all";
+}
+
+// Each bad camera value: the whole calibration is refused, naming the camera.
+TEST(ContractMsgsTest, RigCalibrationWithABadCameraIsRefusedNamingIt) {
+  const asparagus_msgs::msg::RigCalibration good = ToMsg(Calibration());
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const std::vector<std::pair<const char*, std::function<void(asparagus_msgs::msg::CameraCalibration&)>>> bad = {
+      {"bad focal length or size", [](auto& c) { c.fx_px(0); }},
+      {"bad focal length or size", [](auto& c) { c.fy_px(-1400); }},
+      {"bad focal length or size", [&](auto& c) { c.fx_px(nan); }},
+      {"bad focal length or size", [&](auto& c) { c.cy_px(nan); }},
+      {"bad focal length or size", [](auto& c) { c.width_px(0); }},
+      {"bad focal length or size", [](auto& c) { c.height_px(0); }},
+      {"non-finite distortion", [](auto& c) { c.distortion()[4] = std::numeric_limits<double>::infinity(); }},
+  };
+  for (const auto& [reason, spoil] : bad) {
+    asparagus_msgs::msg::RigCalibration m = good;
+    spoil(m.cameras()[1]);
+    try {
+      FromMsg(m);
+      ADD_FAILURE() << "accepted: " << reason;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_EQ(std::string(e.what()), std::string("calibration of camera 'cam1' has a ") + reason);
+    }
+  }
 }
 
 }  // namespace
