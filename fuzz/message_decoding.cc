@@ -76,12 +76,11 @@ void Handle(const asparagus_msgs::msg::TrackArray& m) { ToMsg(FromMsg(m)); }
 void Handle(const asparagus_msgs::msg::Progress& m) { dds::FromMsg(m); }
 
 // camera_node and fusion_node: every camera's model and pose.
-void Handle(const asparagus_msgs::msg::RigCalibration& m) {
-  for (const auto& c : m.cameras()) {
-    ToCameraModel(c);
-    FromMsgPose(c.T_rig_cam());
-  }
-}
+void Handle(const asparagus_msgs::msg::RigCalibration& m) { FromMsg(m); }
+
+// tracker_node's odometry and ground image: the converter alone.
+void Handle(const geometry_msgs::msg::TwistWithCovarianceStamped& m) { FromMsg(m); }
+void Handle(const sensor_msgs::msg::Image& m) { FromMsg(m, ToGroundGrid(Config().rig.ground_region())); }
 
 // calib_node: the encoding's checks before the bytes are read, then the features'.
 void Handle(const asparagus_msgs::msg::CalibFeatures& m) {
@@ -91,8 +90,7 @@ void Handle(const asparagus_msgs::msg::CalibFeatures& m) {
   calib::CheckFeatures(FromMsg(m), Config().cameras);
 }
 
-// Topics whose converter lives in an executable (odometry and the ground image: tracker_node;
-// diagnostics: the monitor): the decoding alone.
+// Topics whose converter lives in an executable (diagnostics: the monitor): the decoding alone.
 template <class Message>
 void Handle(const Message&) {}
 
