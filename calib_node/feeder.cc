@@ -31,9 +31,11 @@ TimeNs MinFeedInterval(const config::CalibNodeConfig& config) {
                      (config.solve_rate_hz() * std::max(1u, config.solve().instants_per_solve())));
 }
 
-bool FeedLimit::Admit(TimeNs stamp_ns) {
-  if (last_fed_ && stamp_ns - *last_fed_ < min_interval_ns_) return false;
+bool FeedLimit::Admit(TimeNs stamp_ns, bool redelivered) {
+  const bool afresh = resuming_ && !redelivered && stamp_ns < *last_fed_;
+  if (!afresh && last_fed_ && stamp_ns - *last_fed_ < min_interval_ns_) return false;
   last_fed_ = stamp_ns;
+  resuming_ = false;
   return true;
 }
 
@@ -83,9 +85,10 @@ Feeder::Arrival Feeder::Refuse(std::string problem) {
   return Arrival::kRefused;
 }
 
-Feeder::Arrival Feeder::Add(CameraFeatures features, TimeNs now) {
+Feeder::Arrival Feeder::Add(CameraFeatures features, TimeNs now, bool redelivered) {
   std::string problem = CheckFeatures(features, cameras_);
   if (!problem.empty()) return Refuse(std::move(problem));
+  if (redelivered) redelivered_.insert(features.stamp_ns);
   std::vector<InstantFeatures> ready;
   const InstantAssembler::Added added = assembler_->Add(std::move(features), now, &ready);
   Queue(std::move(ready));
@@ -119,7 +122,9 @@ void Feeder::Queue(std::vector<InstantFeatures> ready) {
 
 bool Feeder::Take(InstantFeatures* instant) {
   *instant = *queue_.Pop();
-  if (limit_.Admit(instant->stamp_ns)) return true;
+  const bool redelivered = redelivered_.count(instant->stamp_ns) > 0;
+  redelivered_.erase(redelivered_.begin(), redelivered_.upper_bound(instant->stamp_ns));
+  if (limit_.Admit(instant->stamp_ns, redelivered)) return true;
   ++status_.instants_skipped;
   progress_.stamp_ns = instant->stamp_ns;
   progress_.inputs += instant->cameras.size();

@@ -9,6 +9,7 @@
 #include <deque>
 #include <memory>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -48,16 +49,20 @@ TimeNs MinFeedInterval(const config::CalibNodeConfig& config);
 
 class FeedLimit {
  public:
-  // `last_fed`: the last instant of a persisted calibration, so that a restarted node skips what its
-  // predecessor fed (the writers' history delivers it again) and admits what the predecessor would.
-  explicit FeedLimit(TimeNs min_interval_ns, std::optional<TimeNs> last_fed = std::nullopt)
-      : min_interval_ns_(min_interval_ns), last_fed_(last_fed) {}
+  // `resume_from`: the last instant of a persisted calibration. A restarted node then skips what its
+  // predecessor fed, which the writers' history delivers again, and admits what the predecessor
+  // would have; an instant that was not redelivered and is older than `resume_from` (another drive
+  // on the same clock, a clock set back) starts the limit afresh.
+  explicit FeedLimit(TimeNs min_interval_ns, std::optional<TimeNs> resume_from = std::nullopt)
+      : min_interval_ns_(min_interval_ns), last_fed_(resume_from), resuming_(resume_from.has_value()) {}
   // True (and the stamp is the last fed) unless it follows the last fed by less than the interval.
-  bool Admit(TimeNs stamp_ns);
+  // `redelivered`: its features were written before this process started.
+  bool Admit(TimeNs stamp_ns, bool redelivered = false);
 
  private:
   TimeNs min_interval_ns_;
   std::optional<TimeNs> last_fed_;
+  bool resuming_;  // no instant admitted since the start from a persisted calibration
 };
 
 // The counters of the features' path, for the diagnostics.
@@ -98,9 +103,9 @@ double WorstEpipolarPx(const SolveStatus& status);
 
 class Feeder {
  public:
-  // `calibrator`: as it starts (its version is the progress's first; the instants up to a persisted
-  // calibration's stamp went into it and are skipped); `published_at_start`: its persisted
-  // calibration was published (the first output).
+  // `calibrator`: as it starts (its version is the progress's first; the feed limit resumes from a
+  // persisted calibration's stamp: FeedLimit); `published_at_start`: its persisted calibration was
+  // published (the first output).
   Feeder(const config::CalibNodeConfig& config, const config::Rig& rig, const Calibrator& calibrator,
          bool published_at_start);
   ~Feeder();
@@ -112,8 +117,9 @@ class Feeder {
   // A features message refused before conversion (CheckEncoding's problem).
   Arrival Refuse(std::string problem);
   // A camera's features: checked, then joined by trigger stamp; complete instants (and, REALTIME,
-  // those whose wait ran out) queue for the solve.
-  Arrival Add(CameraFeatures features, TimeNs now);
+  // those whose wait ran out) queue for the solve. `redelivered`: written before this process
+  // started (the writers' history), which the feed limit's resumption needs to know.
+  Arrival Add(CameraFeatures features, TimeNs now, bool redelivered = false);
   // Releases the instants whose wait ran out (REALTIME).
   void Poll(TimeNs now);
 
@@ -139,6 +145,7 @@ class Feeder {
   std::unique_ptr<InstantAssembler> assembler_;
   InstantQueue queue_;
   FeedLimit limit_;
+  std::set<TimeNs> redelivered_;  // stamps of redelivered features not yet taken
   FeatureCounters counters_;
   SolveStatus status_;
   NodeProgress progress_;

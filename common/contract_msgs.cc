@@ -17,6 +17,8 @@ Eigen::Matrix2d FromArray(const std::array<double, 4>& a) {
   return m;
 }
 
+constexpr double kUnmeasuredVariance = 1e6;
+
 std_msgs::msg::Header Header(TimeNs stamp_ns, const char* frame_id) {
   std_msgs::msg::Header h;
   h.stamp(ToMsgTime(stamp_ns));
@@ -269,6 +271,9 @@ geometry_msgs::msg::TwistWithCovarianceStamped ToMsg(const Odometry& o) {
   c[6] = o.velocity_covariance_m2_s2(1, 0);
   c[7] = o.velocity_covariance_m2_s2(1, 1);
   c[35] = o.yaw_rate_variance_rad2_s2;
+  // Linear z and the rates about x and y are not measured: a variance no filter trusts (ROS's
+  // convention for an unmeasured axis).
+  c[14] = c[21] = c[28] = kUnmeasuredVariance;
   return m;
 }
 

@@ -39,7 +39,7 @@ TrackArray FromMsg(const asparagus_msgs::msg::TrackArray& msg);
 
 // The twist's linear x and y, its angular z and their covariance (row-major 6x6 over x, y, z and
 // the rotations about x, y, z). What a rig on the ground does not measure (linear z, the rates
-// about x and y) goes out as 0 with covariance 0 and is not read.
+// about x and y) goes out as 0 with variance 1e6 and is not read.
 geometry_msgs::msg::TwistWithCovarianceStamped ToMsg(const Odometry& odometry);
 Odometry FromMsg(const geometry_msgs::msg::TwistWithCovarianceStamped& msg);
 

@@ -87,7 +87,7 @@ usage: deploy/run_multihost.sh [options]
                         Ethernet frame alike, 0-100 in steps of 0.1; nftables, Debian's nftables);
                         the count dropped goes to logs/loss.txt. Not with --single-host
   --link-mbit N         each host's cable carries at most N Mbit/s each way (1000: Gigabit
-                        Ethernet): tiles sent together queue behind each other, as on a real
+                        Ethernet; default 0: unlimited): tiles sent together queue, as on a real
                         link (tc's tbf; the queue holds 50 ms of the rate, then drops; each
                         queue's counts go to logs/links.txt). The cameras' own GigE cables are
                         not limited. Not with --single-host
@@ -138,7 +138,9 @@ loss_permille=$((10#${loss_percent%.*} * 10 + 10#$([[ "$loss_percent" == *.* ]] 
 [ "$loss_permille" -le 1000 ] || die "--loss-percent must be 0-100, got '$loss_percent'"
 [ "$loss_permille" -eq 0 ] || [ "$single_host" -eq 0 ] || die "--loss-percent needs the hosts' network (not --single-host)"
 command -v nft >/dev/null || [ "$loss_permille" -eq 0 ] || die "--loss-percent needs nft (apt-get install nftables)"
-[[ "$link_mbit" =~ ^[0-9]{1,6}$ ]] && [ "$link_mbit" -le 100000 ] || die "--link-mbit must be 1-100000 Mbit/s, got '$link_mbit'"
+[[ "$link_mbit" =~ ^[0-9]{1,6}$ ]] && [ "$((10#$link_mbit))" -le 100000 ] ||
+  die "--link-mbit must be 0 (unlimited) to 100000 Mbit/s, got '$link_mbit'"
+link_mbit=$((10#$link_mbit))
 [ "$link_mbit" -eq 0 ] || [ "$single_host" -eq 0 ] || die "--link-mbit needs the hosts' network (not --single-host)"
 if [ -n "$replay" ]; then
   [ "$pace" = lockstep ] || die "--replay needs --pace lockstep"

@@ -207,13 +207,17 @@ int Run(const std::string& config_path) {
   }};
 
   Throttle drop_log(kNsPerSecond);
-  dds::Reader<topics::CalibFeatures> features(participant, [&](const auto& msg, const auto&) {
+  // Features written before this start come from the writers' history (a restart): see FeedLimit.
+  const TimeNs started_ns = WallClockNow();
+  dds::Reader<topics::CalibFeatures> features(participant, [&](const auto& msg, const auto& info) {
+    const bool redelivered = info.source_timestamp.to_ns() < started_ns;
     const std::string encoding_problem = CheckEncoding(msg.camera_id(), EncodingOf(msg), cameras);
     std::string problem;
     {
       std::lock_guard<std::mutex> lock(mutex);
       const Feeder::Arrival arrival =
-          encoding_problem.empty() ? feeder.Add(FromMsg(msg), MonotonicNow()) : feeder.Refuse(encoding_problem);
+          encoding_problem.empty() ? feeder.Add(FromMsg(msg), MonotonicNow(), redelivered)
+                                   : feeder.Refuse(encoding_problem);
       if (arrival != Feeder::Arrival::kJoined) progress_publisher.Publish(feeder.progress());
       if (arrival == Feeder::Arrival::kRefused) problem = feeder.counters().last_dropped_reason;
       if (feeder.HasQueued()) shared.queued.notify_one();

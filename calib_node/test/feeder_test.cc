@@ -87,7 +87,7 @@ TEST(FeedLimitTest, MinFeedIntervalAndSkipsByTriggerStamp) {
 
 // A node restarted from a calibration persisted at 1 s: its writers' history delivers the instants
 // before it again, and the next admitted one is the one its predecessor would have fed.
-TEST(FeederTest, ARestartFromAPersistedCalibrationSkipsTheInstantsItHolds) {
+TEST(FeederTest, ARestartFromAPersistedCalibrationSkipsTheRedeliveredInstantsItHolds) {
   const config::Rig rig = test::TrueRig();
   Calibration persisted = NominalCalibration(rig);
   persisted.version = 3;
@@ -96,16 +96,40 @@ TEST(FeederTest, ARestartFromAPersistedCalibrationSkipsTheInstantsItHolds) {
   config::CalibNodeConfig config = NodeConfig();  // 225 ms between fed instants at least
   config.set_max_queued_instants(8);
   Feeder feeder(config, rig, calibrator, true);
-  for (TimeNs t : {800, 1000, 1200, 1300}) {
-    for (const char* cam : {"cam0", "cam1", "cam2"}) feeder.Add(Features(cam, t * kMs), 0);
+  for (TimeNs t : {800, 1000, 1200}) {
+    for (const char* cam : {"cam0", "cam1", "cam2"}) feeder.Add(Features(cam, t * kMs), 0, true);
   }
+  for (const char* cam : {"cam0", "cam1", "cam2"}) feeder.Add(Features(cam, 1300 * kMs), 0, false);
   InstantFeatures instant;
   EXPECT_FALSE(feeder.Take(&instant));  // 800 ms: in the persisted calibration
   EXPECT_FALSE(feeder.Take(&instant));  // 1000 ms: its last instant
-  EXPECT_FALSE(feeder.Take(&instant));  // 1200 ms: 200 ms after it
+  EXPECT_FALSE(feeder.Take(&instant));  // 1200 ms: 200 ms after it, as the predecessor skipped it
   EXPECT_TRUE(feeder.Take(&instant));
   EXPECT_EQ(instant.stamp_ns, 1300 * kMs);
   EXPECT_EQ(feeder.status().instants_skipped, 3u);
+}
+
+// The same persisted calibration, then a drive whose instants are all new (written after the start)
+// and older than it (the same clock as the earlier drive, or a clock set back): fed as from a fresh
+// start, the feed interval counting from the first.
+TEST(FeederTest, NewInstantsOlderThanAPersistedCalibrationAreFed) {
+  const config::Rig rig = test::TrueRig();
+  Calibration persisted = NominalCalibration(rig);
+  persisted.version = 3;
+  persisted.stamp_ns = 5000 * kMs;
+  const Calibrator calibrator(rig, test::TestSolveOptions(), persisted);
+  config::CalibNodeConfig config = NodeConfig();
+  config.set_max_queued_instants(8);
+  Feeder feeder(config, rig, calibrator, true);
+  for (TimeNs t : {200, 300, 500}) {
+    for (const char* cam : {"cam0", "cam1", "cam2"}) feeder.Add(Features(cam, t * kMs), 0);
+  }
+  InstantFeatures instant;
+  ASSERT_TRUE(feeder.Take(&instant));
+  EXPECT_EQ(instant.stamp_ns, 200 * kMs);
+  EXPECT_FALSE(feeder.Take(&instant));  // 100 ms after the last fed
+  ASSERT_TRUE(feeder.Take(&instant));
+  EXPECT_EQ(instant.stamp_ns, 500 * kMs);
 }
 
 TEST(StatusTest, HealthAndMessage) {

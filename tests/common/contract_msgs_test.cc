@@ -164,10 +164,13 @@ TEST(ContractMsgsTest, OdometryRoundTripsEveryField) {
   EXPECT_EQ(m.twist().covariance()[1], 2e-6);
   EXPECT_EQ(m.twist().covariance()[6], 3e-6);
   EXPECT_EQ(m.twist().covariance()[35], 5e-5);
-  // What a rig on the ground does not measure: 0, and 0 covariance.
+  // What a rig on the ground does not measure: 0, with a variance no filter trusts.
   EXPECT_EQ(m.twist().twist().linear().z(), 0);
   EXPECT_EQ(m.twist().twist().angular().x(), 0);
-  EXPECT_EQ(m.twist().covariance()[14], 0);
+  EXPECT_EQ(m.twist().covariance()[14], 1e6);
+  EXPECT_EQ(m.twist().covariance()[21], 1e6);
+  EXPECT_EQ(m.twist().covariance()[28], 1e6);
+  EXPECT_EQ(m.twist().covariance()[2], 0);
   const Odometry back = FromMsg(m);
   EXPECT_EQ(back.stamp_ns, o.stamp_ns);
   EXPECT_EQ(back.velocity_rig_m_s, o.velocity_rig_m_s);
