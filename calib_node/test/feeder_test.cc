@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
 
 #include "calib_node/feature_check.h"
 #include "calib_node/test/synthetic.h"
@@ -85,17 +86,24 @@ TEST(FeedLimitTest, MinFeedIntervalAndSkipsByTriggerStamp) {
   EXPECT_TRUE(limit.Admit(900 * kMs));
 }
 
-// A node restarted from a calibration persisted at 1 s: its writers' history delivers the instants
-// before it again, and the next admitted one is the one its predecessor would have fed.
-TEST(FeederTest, ARestartFromAPersistedCalibrationSkipsTheRedeliveredInstantsItHolds) {
+// A feeder started from a calibration (version 3) persisted at `stamp_ns`; 225 ms between fed
+// instants at least, 8 queued.
+std::unique_ptr<Feeder> FeederPersistedAt(TimeNs stamp_ns) {
   const config::Rig rig = test::TrueRig();
   Calibration persisted = NominalCalibration(rig);
   persisted.version = 3;
-  persisted.stamp_ns = 1000 * kMs;
+  persisted.stamp_ns = stamp_ns;
   const Calibrator calibrator(rig, test::TestSolveOptions(), persisted);
-  config::CalibNodeConfig config = NodeConfig();  // 225 ms between fed instants at least
+  config::CalibNodeConfig config = NodeConfig();
   config.set_max_queued_instants(8);
-  Feeder feeder(config, rig, calibrator, true);
+  return std::make_unique<Feeder>(config, rig, calibrator, true);
+}
+
+// A node restarted from a calibration persisted at 1 s: its writers' history delivers the instants
+// before it again, and the next admitted one is the one its predecessor would have fed.
+TEST(FeederTest, ARestartFromAPersistedCalibrationSkipsTheRedeliveredInstantsItHolds) {
+  std::unique_ptr<Feeder> restarted = FeederPersistedAt(1000 * kMs);
+  Feeder& feeder = *restarted;
   for (TimeNs t : {800, 1000, 1200}) {
     for (const char* cam : {"cam0", "cam1", "cam2"}) feeder.Add(Features(cam, t * kMs), 0, true);
   }
@@ -113,14 +121,8 @@ TEST(FeederTest, ARestartFromAPersistedCalibrationSkipsTheRedeliveredInstantsItH
 // and older than it (the same clock as the earlier drive, or a clock set back): fed as from a fresh
 // start, the feed interval counting from the first.
 TEST(FeederTest, NewInstantsOlderThanAPersistedCalibrationAreFed) {
-  const config::Rig rig = test::TrueRig();
-  Calibration persisted = NominalCalibration(rig);
-  persisted.version = 3;
-  persisted.stamp_ns = 5000 * kMs;
-  const Calibrator calibrator(rig, test::TestSolveOptions(), persisted);
-  config::CalibNodeConfig config = NodeConfig();
-  config.set_max_queued_instants(8);
-  Feeder feeder(config, rig, calibrator, true);
+  std::unique_ptr<Feeder> restarted = FeederPersistedAt(5000 * kMs);
+  Feeder& feeder = *restarted;
   for (TimeNs t : {200, 300, 500}) {
     for (const char* cam : {"cam0", "cam1", "cam2"}) feeder.Add(Features(cam, t * kMs), 0);
   }
