@@ -145,13 +145,14 @@ if [ "$pace" = lockstep ]; then
   for f in "$cfg"/fusion_node.pbtxt "$cfg"/tracker_node.pbtxt "$cfg"/calib_node.pbtxt; do echo "pacing: LOCKSTEP" >> "$f"; done
 fi
 [ "$odometry" = off ] || echo "odometry_node: \"sim_odometry\"" >> "$cfg/tracker_node.pbtxt"
-# A process restarted after a crash must receive again: the tracker, the cameras and, in lockstep,
-# fusion listen on UDP and send over shared memory (deploy/dds/single_host_udp_in.xml says why). In
-# realtime fusion listens on shared memory, the tiles' fastest path.
+# A process restarted after a crash must receive again: the tracker, the cameras, calib_node and, in
+# lockstep, fusion listen on UDP and send over shared memory (deploy/dds/single_host_udp_in.xml says
+# why). In realtime fusion listens on shared memory, the tiles' fastest path.
 listen_on_udp() { sed -i "s|$top/deploy/dds/single_host.xml|$top/deploy/dds/single_host_udp_in.xml|" "$1"; }
 # A restarted tracker goes on from its checkpoint (tracker_node/README.md).
 echo "checkpoint_file: \"$out/state/tracker.checkpoint\"" >> "$cfg/tracker_node.pbtxt"
 listen_on_udp "$cfg/tracker_node.pbtxt"
+listen_on_udp "$cfg/calib_node.pbtxt"
 # A restarted fusion_node skips the instants it published (fusion_node/README.md, "Crash survival");
 # a lockstep run may wait on a solve for minutes, hence the state's age.
 echo "state_file: \"$out/state/fusion.state\"" >> "$cfg/fusion_node.pbtxt"
