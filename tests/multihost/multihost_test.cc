@@ -134,6 +134,14 @@ TEST_F(MultiHostTest, HostsWithADiscoveryServerGiveTheSingleHostTargets) {
   ExpectSameTargets(RunScript(Options() + " --discovery server", *dir_ / "server"));
 }
 
+// The number after the first `key` that follows `anchor` in a tool's log; -1 when there is none.
+long CountAfter(const std::string& text, const std::string& anchor, const std::string& key) {
+  const size_t from = text.find(anchor);
+  if (from == std::string::npos) return -1;
+  const size_t at = text.find(key, from);
+  return at == std::string::npos ? -1 : std::strtol(text.c_str() + at + key.size(), nullptr, 10);
+}
+
 // A switch that drops 5 % of the Ethernet frames it forwards (issue 34 item 3). In lockstep the tiles
 // are reliable (qos.xml's ground_tiles_lockstep); what this tests is multi_host_udp.xml's 8900-byte
 // datagrams at MTU 9000, which lose one fragment per lost frame: with 64 KB datagrams at MTU 1500
@@ -144,9 +152,7 @@ TEST_F(MultiHostTest, HostsOverANetworkThatLosesFivePercentOfItsFramesGiveTheSin
   ExpectSameTargets(lossy);
   // The switch did drop frames: its counter is in logs/loss.txt ("counter packets N bytes M").
   const std::string counter = FileText(*dir_ / "loss5" / "logs" / "loss.txt");
-  const size_t at = counter.find("packets ");
-  ASSERT_NE(at, std::string::npos) << counter;
-  EXPECT_GT(std::strtol(counter.c_str() + at + 8, nullptr, 10), 500) << counter;
+  EXPECT_GT(CountAfter(counter, "", "packets "), 500) << counter;
 }
 
 // Gigabit cables (--link-mbit 1000): an instant's three tiles (3.4 MB) queue behind each other for
@@ -156,11 +162,7 @@ TEST_F(MultiHostTest, HostsBehindGigabitCablesGiveTheSingleHostTargets) {
   ExpectSameTargets(limited);
   // The central host's cable did hold frames back: its queue's "overlimits N" in logs/links.txt.
   const std::string links = FileText(*dir_ / "gigabit" / "logs" / "links.txt");
-  const size_t port = links.find("dev p-central");
-  ASSERT_NE(port, std::string::npos) << links;
-  const size_t at = links.find("overlimits ", port);
-  ASSERT_NE(at, std::string::npos) << links;
-  EXPECT_GT(std::strtol(links.c_str() + at + 11, nullptr, 10), 1000) << links;
+  EXPECT_GT(CountAfter(links, "dev p-central", "overlimits "), 1000) << links;
 }
 
 // The number of instants fusion publishes before a test kills a process: random, or repeated with
