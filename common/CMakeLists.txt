@@ -11,7 +11,8 @@ add_library(asparagus_common STATIC clock_jump.cc command_line.cc config.cc dead
 asparagus_headers(asparagus_common PUBLIC clock_jump.h command_line.h config.h deadline_sleep.h endpoint_qos.h geometry.h
   ground_image.h ground_tile.h harvest_target.h hypothesis.h lockstep.h log.h node_main.h odometry.h rig.h
   rig_calibration.h stamp_joiner.h state_file.h stats.h time.h track.h worker.h)
-target_link_libraries(asparagus_common PUBLIC asparagus_config_proto Eigen3::Eigen Threads::Threads)
+# ground_tile.h and ground_image.h hold their cells in a cv::Mat.
+target_link_libraries(asparagus_common PUBLIC asparagus_config_proto Eigen3::Eigen Threads::Threads opencv_core)
 asparagus_warnings(asparagus_common)
 
 # asparagus_dds: DDS helpers and message conversions, for node executables and tests only;

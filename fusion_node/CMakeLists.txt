@@ -5,14 +5,14 @@ asparagus_proto_library(fusion_state_proto fusion_state.proto)
 # asparagus_fusion: tile synchronisation and hypothesis generation (issue 5, paper procedure 3).
 # hypotheses.h is the API; internal/ holds its stages, one file each (seen by the library and, through
 # asparagus_fusion_internal, by its tests only).
-add_library(asparagus_fusion STATIC tile_sync.cc hypotheses.cc run_state.cc
+add_library(asparagus_fusion STATIC tile_sync.cc hypotheses.cc run_state.cc stage_figures.cc
   internal/arm_fit.cc internal/candidate.cc internal/crossings.cc internal/lines.cc internal/seen_cells.cc
   internal/segment.cc internal/select.cc internal/window.cc)
 # One translation unit, so that the stages inline into each other as they did in one file.
 set_target_properties(asparagus_fusion PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
 target_link_libraries(asparagus_fusion PUBLIC asparagus_common fusion_node_config_proto fusion_state_proto
   opencv_core opencv_imgproc)
-asparagus_headers(asparagus_fusion PUBLIC fusion_types.h hypotheses.h run_state.h tile_sync.h)
+asparagus_headers(asparagus_fusion PUBLIC fusion_types.h hypotheses.h run_state.h stage_figures.h tile_sync.h)
 asparagus_warnings(asparagus_fusion)
 add_library(asparagus_fusion_internal INTERFACE)
 asparagus_headers(asparagus_fusion_internal PUBLIC internal/arm_fit.h internal/candidate.h internal/crossings.h
@@ -26,7 +26,8 @@ target_link_libraries(asparagus_fusion_test_scene PUBLIC asparagus_fusion)
 asparagus_headers(asparagus_fusion_test_scene PUBLIC test/ray_scene.h)
 asparagus_warnings(asparagus_fusion_test_scene)
 
-add_executable(fusion_test test/tile_sync_test.cc test/hypotheses_test.cc test/stages_test.cc test/run_state_test.cc)
+add_executable(fusion_test test/tile_sync_test.cc test/hypotheses_test.cc test/stages_test.cc test/run_state_test.cc
+  test/stage_figures_test.cc)
 target_link_libraries(fusion_test PRIVATE asparagus_fusion_test_scene asparagus_fusion_internal GTest::gtest_main)
 asparagus_warnings(fusion_test)
 gtest_discover_tests(fusion_test)

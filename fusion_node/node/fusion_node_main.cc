@@ -25,6 +25,7 @@
 #include "fusion_node/hypotheses.h"
 #include "fusion_node/node/state_file.h"
 #include "fusion_node/run_state.h"
+#include "fusion_node/stage_figures.h"
 #include "fusion_node/tile_sync.h"
 
 namespace asparagus::fusion {
@@ -46,28 +47,6 @@ HypothesisArray ToContract(const FusionResult& result, const Instant& instant, b
   a.ground_image_published = image_published;
   return a;
 }
-
-// What the node reports in its diagnostics besides the synchroniser's counters.
-struct Figures {
-  // The stages (issue 36's budget): a tile's DDS transfer (its source stamp to its reception), the
-  // wait from an instant's first tile to its fusion, the fusion; and trigger to hypotheses written.
-  RecentPercentiles tile_transfer_ms{2048}, wait_ms{2048}, fuse_ms{2048}, trigger_to_hypotheses_ms{2048};
-  uint64_t instants = 0, hypotheses = 0, degraded = 0;
-  std::string last_missing;  // the cameras missing from the last degraded instant since the last report
-
-  void Add(const Instant& instant, const FusionResult& result, TimeNs fuse_start) {
-    fuse_ms.Add(ToSeconds(MonotonicNow() - fuse_start) * 1e3);
-    if (instant.first_tile_ns > 0) wait_ms.Add(ToSeconds(fuse_start - instant.first_tile_ns) * 1e3);
-    trigger_to_hypotheses_ms.Add(ToSeconds(WallClockNow() - instant.stamp_ns) * 1e3);
-    ++instants;
-    hypotheses += result.hypotheses.size();
-    if (instant.degraded()) {
-      ++degraded;
-      last_missing.clear();
-      for (const auto& id : instant.missing_cameras) last_missing += (last_missing.empty() ? "" : ",") + id;
-    }
-  }
-};
 
 // A restarted node's run state taken back: the instants it published are skipped when their tiles
 // come again, the calibrations it accepted still hold, and its image schedule and progress go on.
@@ -104,7 +83,7 @@ void SaveState(const config::FusionNodeConfig& config, const std::vector<std::st
   if (!problem.empty() && log->Allow(MonotonicNow(), &held)) LogWarn(kComponent, "state not saved: ", problem);
 }
 
-void PublishDiagnostics(const TileSynchroniser& sync, Figures& f, dds::DiagnosticsPublisher& diagnostics) {
+void PublishDiagnostics(const TileSynchroniser& sync, StageFigures& f, dds::DiagnosticsPublisher& diagnostics) {
   const SyncCounters& c = sync.counters();
   dds::DiagnosticValues v;
   v.Add("instants", f.instants)
@@ -220,8 +199,9 @@ class FusionNode {
   // Under `mutex_`: fuses the ready instants and publishes them.
   void Publish(std::vector<Instant> ready) {
     for (const Instant& instant : ready) {
-      const TimeNs t0 = MonotonicNow();
+      const TimeNs fuse_start = MonotonicNow();
       FusionResult result = finder_.Find(instant);
+      const TimeNs fuse_end = MonotonicNow();
       // The image first: the tracker steps on the hypotheses, waiting for their instant's image when
       // they say it was sent.
       const bool send_image = image_schedule_.Take(instant.stamp_ns, !result.fused_image.empty());
@@ -237,7 +217,7 @@ class FusionNode {
       // bytes, which the tracker drops as a duplicate; a save before the writes could lose it.
       SaveRunState();
       progress_publisher_.Publish(progress_);
-      figures_.Add(instant, result, t0);
+      figures_.AddInstant(instant, result, fuse_start, fuse_end, WallClockNow());
     }
     const uint64_t dropped = sync_.counters().dropped();
     uint64_t held = 0;
@@ -278,7 +258,7 @@ class FusionNode {
   DeadlineSleep sleep_;
   const GroundGrid region_;  // the rig's ground region: the fused image's grid
   HypothesisFinder finder_;
-  Figures figures_;
+  StageFigures figures_;
   Throttle drop_log_{kNsPerSecond};
   uint64_t dropped_logged_ = 0;
   dds::Participant participant_;

@@ -15,6 +15,7 @@
 #include <set>
 
 #include "common/command_line.h"
+#include "common/contract_msgs.h"
 #include "common/dds.h"
 #include "common/msg_conversions.h"
 #include "common/node_main.h"
@@ -165,10 +166,11 @@ MessageFacts Facts(const ReplayMessage& m) {
     f.stamp = FromMsgTime(p.header().stamp());
     f.progress_node = p.node();
   } else if (m.topic == topics::Calibration::kName) {
-    asparagus_msgs::msg::RigCalibration c;
-    read = Decode(m, c);
-    f.calibration_version = c.version();
-    f.calibration_apply_from_ns = FromMsgTime(c.apply_from());
+    asparagus_msgs::msg::RigCalibration msg;
+    read = Decode(m, msg);
+    const RigCalibration c = FromMsg(msg);
+    f.calibration_version = c.version;
+    f.calibration_apply_from_ns = c.apply_from_ns;
   } else if (IsInstantTopic(m.topic) || m.topic == topics::Odometry::kName) {
     std_msgs::msg::Header h;  // the first field of every type of the system
     read = Decode(m, h);
