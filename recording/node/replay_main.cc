@@ -13,6 +13,7 @@
 #include <memory>
 #include <mutex>
 #include <set>
+#include <stdexcept>
 
 #include "common/command_line.h"
 #include "common/contract_msgs.h"
@@ -168,9 +169,15 @@ MessageFacts Facts(const ReplayMessage& m) {
   } else if (m.topic == topics::Calibration::kName) {
     asparagus_msgs::msg::RigCalibration msg;
     read = Decode(m, msg);
-    const RigCalibration c = FromMsg(msg);
-    f.calibration_version = c.version;
-    f.calibration_apply_from_ns = c.apply_from_ns;
+    // Refused here as every node refuses it: otherwise the schedule would wait for a version that
+    // no node will hold.
+    try {
+      const RigCalibration c = FromMsg(msg);
+      f.calibration_version = c.version;
+      f.calibration_apply_from_ns = c.apply_from_ns;
+    } catch (const std::invalid_argument& e) {
+      if (read) throw BadFile(m.topic + ": the message of log time " + std::to_string(m.message.log_time_ns) + ": " + e.what());
+    }
   } else if (IsInstantTopic(m.topic) || m.topic == topics::Odometry::kName) {
     std_msgs::msg::Header h;  // the first field of every type of the system
     read = Decode(m, h);

@@ -485,6 +485,36 @@ TEST_F(RecordingTest, BadFilesAreErrorsNamingTheOffsetAndReason) {
   EXPECT_NE(f.output.find("missing.mcap: cannot open: No such file or directory"), std::string::npos) << f.output;
 }
 
+// A recorded calibration that every node refuses (a camera with no focal length) stops a lockstep
+// replay before anything is published: its schedule would wait for a version no node holds.
+TEST(ReplayLockstepTest, AMalformedCalibrationIsAnErrorNamingItsLogTime) {
+  TempDir dir;
+  const std::string path = dir.path() + "/calibration.mcap";
+  const uint64_t t = 1'700'000'000'000'000'000ull;
+  {
+    recording::FileSink sink(path);
+    mcap::Writer w(sink);
+    recording::ChannelInfo info;
+    info.dds_type = topics::Calibration::PubSubType().getName();
+    info.qos.reliability = EndpointQos::Reliability::kReliable;
+    info.qos.durability = EndpointQos::Durability::kTransientLocal;
+    const uint16_t channel = w.AddChannel(0, topics::Calibration::kName, "cdr", recording::ToMetadata(info));
+    Fields f;
+    asparagus_msgs::msg::RigCalibration calibration = testing::MakeCalibration(1, f);
+    calibration.cameras()[0].fx_px(0);
+    const std::vector<uint8_t> bytes = testing::Serialize<topics::Calibration>(calibration);
+    w.Write(mcap::Message{channel, 0, t, t, bytes.data(), bytes.size()});
+    w.Close();
+  }
+  const Finished f = RunToEnd({REPLAY_BINARY, path, "--domain", std::to_string(testing::TestDomainId()), "--profiles",
+                               kProfiles, "--pace", "lockstep"});
+  EXPECT_EQ(f.exit_code, 2) << f.output;
+  EXPECT_NE(f.output.find("rt/asparagus/calibration: the message of log time " + std::to_string(t) +
+                          ": calibration of camera 'cam0' has a bad focal length or size"),
+            std::string::npos)
+      << f.output;
+}
+
 TEST(RecordingCommandsTest, HelpAndBadOptions) {
   for (const char* binary : {RECORDER_BINARY, REPLAY_BINARY}) {
     Finished f = RunToEnd({binary, "--help"});
