@@ -247,6 +247,11 @@ Figures Evaluate(const SimRun& run, const EvaluateOptions& eo) {
         const bool upright = obj.kind == sim::ObjectKind::kUprightSpear;
         (upright ? f.upright_cases : f.leaning_cases) += 1;
         if (d <= 0.002) (upright ? f.upright_within_2mm : f.leaning_within_2mm) += 1;
+        if (obj.clump_id != 0) {
+          ++f.clump_cases;
+          f.clump_within_2mm += d <= 0.002;
+          f.clump_within_5mm += d <= 0.005;
+        }
         if (upright && close[&obj - objects.data()]) {
           ++f.upright_close_cases;
           f.upright_close_within_2mm += d <= 0.002;
@@ -298,6 +303,9 @@ Figures Pool(const std::vector<Figures>& runs) {
     p.leaning_within_2mm += f.leaning_within_2mm;
     p.leaning_within_5mm += f.leaning_within_5mm;
     p.stem_length_cases += f.stem_length_cases;
+    p.clump_cases += f.clump_cases;
+    p.clump_within_2mm += f.clump_within_2mm;
+    p.clump_within_5mm += f.clump_within_5mm;
     stem_se += f.stem_length_rmse_m * f.stem_length_rmse_m * f.stem_length_cases;
     p.clutter_cases += f.clutter_cases;
     p.clutter_with_hypothesis += f.clutter_with_hypothesis;
@@ -317,7 +325,7 @@ std::string Figures::Summary() const {
                 "upright seen by >=2 cameras: %d object-frames, within 2 mm %d (%.1f%%), within 5 mm %d "
                 "(%.1f%%) (another spear within %.0f cm: %d, within 2 mm %d), base RMSE %.2f mm; "
                 "height RMSE %.2f mm (%d); leaning: %d, within 2 mm %d (%.1f%%), 5 mm %d (%.1f%%), stem "
-                "length RMSE %.2f mm (%d); clutter: %d object-frames, with a hypothesis %d (%.2f%%); "
+                "length RMSE %.2f mm (%d); in clumps: %d, within 2 mm %d, 5 mm %d; clutter: %d object-frames, with a hypothesis %d (%.2f%%); "
                 "hypotheses %d, > 1 cm from any standing spear %d",
                 upright_cases, upright_within_2mm, 100.0 * UprightRate(), upright_within_5mm,
                 upright_cases ? 100.0 * upright_within_5mm / upright_cases : 0.0, kCloseSpearM * 100,
@@ -325,7 +333,7 @@ std::string Figures::Summary() const {
                 height_cases, leaning_cases, leaning_within_2mm,
                 leaning_cases ? 100.0 * leaning_within_2mm / leaning_cases : 0.0, leaning_within_5mm,
                 leaning_cases ? 100.0 * leaning_within_5mm / leaning_cases : 0.0, stem_length_rmse_m * 1e3,
-                stem_length_cases, clutter_cases, clutter_with_hypothesis, 100.0 * ClutterRate(), hypotheses,
+                stem_length_cases, clump_cases, clump_within_2mm, clump_within_5mm, clutter_cases, clutter_with_hypothesis, 100.0 * ClutterRate(), hypotheses,
                 false_hypotheses);
   return s;
 }

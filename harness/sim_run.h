@@ -116,6 +116,11 @@ struct Figures {
   int leaning_within_5mm = 0;
   double stem_length_rmse_m = 0;
   int stem_length_cases = 0;
+  // Of the upright and leaning ones, the spears of a clump (the simulator's clump_id: 2-4 spears
+  // within 2.5 cm of a centre, leaning 2-15 deg outward): found within 2 / 5 mm.
+  int clump_cases = 0;
+  int clump_within_2mm = 0;
+  int clump_within_5mm = 0;
   // Lying spears, weeds and fern stalks in the region: object-frames, and those with a
   // hypothesis on them (within 2 cm of their body) that no standing spear explains (none within
   // 1 cm of the hypothesis).

@@ -129,6 +129,12 @@ TEST(FusionSimTruth, FarmFiguresAndClutter) {
   // 25.9 cm, held as loosely as a bound.
   EXPECT_GE(core.upright_within_2mm, 0.55 * core.upright_cases);
   EXPECT_LT(core.height_rmse_m, 0.0095);
+  // Spears of clumps (2-4 within 2.5 cm of a centre): measured 7 of 29 object-frames within 2 mm,
+  // 12 within 5 mm, far from the goal. A perfect map gives about as few (farm tuning seed 2,
+  // 640x480, 300 frames: 115 of 760 against 106): two or three spears of a clump are one blob in
+  // most cameras, so the loss is the geometry's, not the map's.
+  EXPECT_GE(core.clump_cases, 25);
+  EXPECT_GE(core.clump_within_2mm, 6);
   EXPECT_LE(all.false_hypotheses, 6);
 }
 
