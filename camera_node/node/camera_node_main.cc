@@ -14,6 +14,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <stdexcept>
 
 #include "common/feature_msgs.h"
 #include "camera_node/camera_pipeline.h"
@@ -198,10 +199,16 @@ class CameraNode {
 
   // A new calibration: its warp maps are built off the frame loop (in lockstep before the node
   // reports having it) and taken from the frame its calibration applies to. A malformed one throws
-  // before it is taken (dds::Reader logs it).
+  // before it is taken: counted, and dds::Reader logs it.
   void OnCalibration(const asparagus_msgs::msg::RigCalibration& msg) {
     if (msg.version() <= newest_version_.load()) return;
-    const RigCalibration calibration = FromMsg(msg);
+    RigCalibration calibration;
+    try {
+      calibration = FromMsg(msg);
+    } catch (const std::invalid_argument&) {
+      rejected_calibrations_ += 1;
+      throw;
+    }
     const CameraCalibration* cal = calibration.Find(id_);
     if (cal == nullptr) {
       rejected_calibrations_ += 1;

@@ -12,6 +12,7 @@
 #include <mutex>
 
 #include "camera_node/camera_pipeline.h"
+#include "common/contract_msgs.h"
 #include "common/dds.h"
 #include "common/msg_conversions.h"
 #include "common/rig.h"
@@ -84,6 +85,7 @@ struct Received {
   std::atomic<TimeNs> last_stamp{0};
   std::atomic<uint64_t> reconnects{0};
   std::atomic<bool> reconnecting{false};
+  std::atomic<uint64_t> calibrations_rejected{0};
 };
 
 class CameraNodeTest : public ::testing::Test {
@@ -105,6 +107,7 @@ class CameraNodeTest : public ::testing::Test {
         for (const auto& kv : status.values()) {
           if (kv.key() == "reconnects") got_.reconnects = std::stoull(kv.value());
           if (kv.key() == "source_state") got_.reconnecting = kv.value() == "reconnecting";
+          if (kv.key() == "calibrations_rejected") got_.calibrations_rejected = std::stoull(kv.value());
         }
       }
     });
@@ -197,6 +200,34 @@ TEST_F(CameraNodeTest, NodeReconnectsWhenTheCameraDisappears) {
   server_->StartCamera(0);
   ASSERT_TRUE(WaitUntil([&] { return got_.count >= before + 10; }, 60s)) << "tiles did not resume";
   EXPECT_TRUE(WaitUntil([&] { return got_.reconnects >= 1; }, 10s)) << "reconnect not counted";
+  EXPECT_TRUE(node_->Running());
+}
+
+// Calibrations the node cannot use (none of its camera; its camera without a focal length) are
+// counted in its diagnostics, and its tiles go on with the calibration it holds.
+TEST_F(CameraNodeTest, CalibrationsItCannotUseAreCountedAndTheTilesGoOn) {
+  StartCamera();
+  ASSERT_TRUE(WaitUntil([&] { return got_.count >= 5; }, 30s)) << got_.count << " tiles";
+  dds::Writer<topics::Calibration> writer(*participant_);
+  ASSERT_TRUE(WaitUntil([&] { return writer.MatchedReaders() > 0; }, 20s)) << "camera_node's calibration reader";
+  RigCalibration other;
+  other.version = 1;
+  other.cameras = {camera::NominalCalibration(LabBed().simulation.rig, "cam0")};
+  other.cameras[0].camera_id = "cam9";
+  writer.Write(ToMsg(other));
+  ASSERT_TRUE(WaitUntil([&] { return got_.calibrations_rejected >= 1; }, 20s)) << "a calibration without cam0";
+  RigCalibration malformed = other;
+  malformed.version = 2;
+  malformed.cameras[0].camera_id = "cam0";
+  asparagus_msgs::msg::RigCalibration msg = ToMsg(malformed);
+  msg.cameras()[0].fx_px(0);
+  writer.Write(msg);
+  ASSERT_TRUE(WaitUntil([&] { return got_.calibrations_rejected >= 2; }, 20s)) << "cam0 without a focal length";
+  const int before = got_.count;
+  ASSERT_TRUE(WaitUntil([&] { return got_.count >= before + 5; }, 30s)) << "tiles did not go on";
+  std::lock_guard<std::mutex> lock(got_.mutex);
+  EXPECT_EQ(got_.by_stamp.rbegin()->second.calibration_version(), 0u);
+  EXPECT_EQ(got_.calibrations_rejected, 2u);
   EXPECT_TRUE(node_->Running());
 }
 
