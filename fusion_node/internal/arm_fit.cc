@@ -44,23 +44,34 @@ bool FollowTip(const GroundTile& tile, const config::FusionHypotheses& o, double
   const cv::Mat& p = tile.probability;
   const Eigen::Vector2d normal(-arm->axis.y(), arm->axis.x());
   const int max_gap = static_cast<int>(std::lround(o.tip_max_gap_m() / res));
-  bool outside = false;
+  auto in_tile = [&](const Eigen::Vector2d& x) {
+    const Eigen::Vector2i px = tile.grid.NearestPixel(x);
+    return px.x() >= 1 && px.y() >= 1 && px.x() < p.cols - 1 && px.y() < p.rows - 1;
+  };
   auto level = [&](const Eigen::Vector2d& x) {
     const Eigen::Vector2i px = tile.grid.NearestPixel(x);
-    const int u = px.x(), v = px.y();
-    if (u < 1 || v < 1 || u >= p.cols - 1 || v >= p.rows - 1) {
-      outside = true;
-      return 0;
-    }
-    return static_cast<int>(p.at<uint8_t>(v, u));
+    return static_cast<int>(p.at<uint8_t>(px.y(), px.x()));
   };
   const double level_sum = 3 * threshold_fraction * tile.working_threshold;
+  // The head lies within the stem's width, not always on the fitted line (a long arm's head was
+  // 2-3 px beside it): three samples centred anywhere across that width. The band's ends outside
+  // the tile cut the walk; the samples beside the line are read only where the line's fail.
+  const double length = arm->far_m - arm->near_m;
+  const double half_width = length > 0 ? 0.5 * arm->area_m2 / length : 0;
+  const int reach = std::max(0, static_cast<int>(std::lround(half_width / res)) - 1);
+  const Eigen::Vector2d band = (reach + 1) * res * normal;
+  auto three = [&](const Eigen::Vector2d& c) { return level(c) + level(c + res * normal) + level(c - res * normal); };
+  bool outside = false;
   double last = arm->far_m;
   int gap = 0;
   for (double s = arm->far_m; gap <= max_gap; s += res) {
     const Eigen::Vector2d x = arm->centroid_m + s * arm->axis;
-    const int sum = level(x) + level(x + res * normal) + level(x - res * normal);
+    outside = !in_tile(x + band) || !in_tile(x - band);
     if (outside) break;
+    int sum = three(x);
+    for (int j = 1; j <= reach && sum < level_sum; ++j) {
+      sum = std::max({sum, three(x + (j * res) * normal), three(x - (j * res) * normal)});
+    }
     if (sum >= level_sum) {
       last = s + 0.5 * res;
       gap = 0;

@@ -77,9 +77,10 @@ void DirectionWithPrior(const Eigen::Vector2d& nadir, const config::FusionHypoth
 
 // Moves the arm's far end out along its line while the tile's level there stays at or above
 // `threshold_fraction` of its working threshold: the head and apex are marked more weakly than the
-// stem. Samples every pixel on the line and one pixel either side (the line is sub-pixel, the apex
-// narrow), bridging gaps up to tip_max_gap_m; returns whether the walk ran into the tile's edge
-// (the arm is then cut off).
+// stem. Samples every pixel along the line, three pixels across (the apex is narrow) centred on the
+// line or anywhere across the arm's mean width (area over length: the head can lie beside a long
+// arm's line), bridging gaps up to tip_max_gap_m; returns whether the walk, that band included, ran
+// into the tile's edge (the arm is then cut off).
 bool FollowTip(const GroundTile& tile, const config::FusionHypotheses& o, double threshold_fraction, Arm* arm);
 
 // An arm's extent and direction are set: walks its tip, then its width, solidity and the per-arm

@@ -131,6 +131,24 @@ TEST(FollowTipTest, TheWalkFollowsAWeakHeadAndBridgesSmallGaps) {
   }
 }
 
+// The map marks a head off the fitted line (farm seed 2 at 960x720: 2-3 px to the side of a
+// long arm's line, 100-135 of the threshold 217, over 5 cm of ground): a 3 px head at 120, 4 px
+// beside the line of an 11 px wide bar, is followed to its end (pixel 179); 9 px beside it,
+// outside the stem's width, it is not, and the walk stops at the bar's end.
+TEST(FollowTipTest, TheWalkFindsAHeadBesideTheLineWithinTheStemsWidth) {
+  const config::FusionHypotheses o = PlainOptions();
+  Arm arm = ArmFrom(0, {-0.5, 0.05, 0.6}, {0.0498, 0.05}, {1, 0}, 0.1004);
+  arm.area_m2 = 0.1004 * 0.011;
+  for (const auto& [offset, end_m] : {std::pair{4, 0.1795}, std::pair{9, 0.1505}}) {
+    GroundTile tile = EmptyTile(300, 100, {-0.5, 0.05, 0.6});
+    Paint(tile, 50, 151, 45, 56, 255);
+    Paint(tile, 151, 180, 49 + offset, 52 + offset, 120);
+    Arm walked = arm;
+    EXPECT_FALSE(FollowTip(tile, o, 0.53, &walked)) << offset;
+    EXPECT_NEAR(walked.centroid_m.x() + walked.far_m, end_m, 0.0005) << offset;
+  }
+}
+
 // Arms of two cameras along x and y whose near ends are at the origin cross there; a second arm
 // of camera 1 crosses arm 0's line 0.35 m past its near end, where no base can be.
 TEST(CrossingsTest, ArmsCrossWhereBothNearEndsAre) {
