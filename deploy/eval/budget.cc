@@ -76,16 +76,30 @@ class Attribution {
     return p_rig.x() >= x_min_ && p_rig.x() <= x_max_ && p_rig.y() >= y_min_ && p_rig.y() <= y_max_;
   }
   // Whether every frame that showed the base in the region, up to `frame` (-1: the whole run), had
-  // the tip outside it: the system never saw the whole arm before it decided.
+  // every camera's arm of the spear end beyond the tiles (the region and its tile margin): the
+  // system never saw a whole arm before it decided. An arm ends at the tip's shadow from its
+  // camera on the rig's ground (z = 0); a tip at or above a camera casts none on the ground.
   bool ArmAlwaysCut(const sim::truth::Object& o, int64_t frame) const {
     bool seen = false;
     for (int64_t f = first_; f <= (frame >= 0 ? frame : last_); ++f) {
       const Pose3 rig_field = Pose(f).inverse();
       if (!Inside(rig_field * Vec(o.base_field_m()))) continue;
-      if (Inside(rig_field * Vec(o.tip_field_m()))) return false;
+      if (AnArmEndsInATile(rig_field * Vec(o.tip_field_m()))) return false;
       seen = true;
     }
     return seen;
+  }
+  bool AnArmEndsInATile(const Eigen::Vector3d& tip_rig) const {
+    const double m = options_.tile_margin_m;
+    auto in_tiles = [&](const Eigen::Vector3d& p) {
+      return p.x() >= x_min_ - m && p.x() <= x_max_ + m && p.y() >= y_min_ - m && p.y() <= y_max_ + m;
+    };
+    if (options_.camera_positions_rig.empty()) return in_tiles(tip_rig);
+    for (const Eigen::Vector3d& c : options_.camera_positions_rig) {
+      if (tip_rig.z() >= c.z()) continue;
+      if (in_tiles(c + (tip_rig - c) * (c.z() / (c.z() - tip_rig.z())))) return true;
+    }
+    return false;
   }
   double TiltDeg(int64_t frame) const {
     return std::acos(std::clamp(Pose(frame).linear()(2, 2), -1.0, 1.0)) / kDeg;

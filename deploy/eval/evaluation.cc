@@ -130,6 +130,11 @@ Options RunOptions(const config::Rig& rig) {
   options.cut_height_m = rig.cutter().cut_height_m();
   options.harvest_min_m = rig.harvest_window().min_height_m();
   options.harvest_max_m = rig.harvest_window().max_height_m();
+  options.tile_margin_m = rig.ground_region().tile_margin_m();
+  for (const config::Camera& c : rig.camera()) {
+    const config::Vector3& t = c.t_rig_cam().translation_m();
+    options.camera_positions_rig.emplace_back(t.x(), t.y(), t.z());
+  }
   return options;
 }
 

@@ -35,6 +35,11 @@ struct Options {
   double match_radius_m = 0.015;  // a target farther than this from every base matches none
   double boundary_margin_m = 0.005;  // "more than 5 mm from a boundary"
   double view_margin_m = 0.03;    // a spear counts as expected when it crossed the region this far inside
+  // The cameras' positions (rig frame) and how far the tiles reach beyond the region, for the error
+  // budget's "arm cut by the edge of sight"; no cameras: each arm is taken to end at its tip's
+  // own position (a camera far above).
+  std::vector<Eigen::Vector3d> camera_positions_rig;
+  double tile_margin_m = 0;
 };
 
 // The options of a run on `rig` (its ground region, cutter and harvest window).

@@ -169,6 +169,34 @@ TEST(BudgetTest, EachErrorGoesToItsKnownCause) {
   EXPECT_NE(list.find("| 0 | 5 | stem length +30.0 mm | lean > 10 deg |"), std::string::npos) << list;
 }
 
+// A 39.6 cm upright spear 23 cm off the row, every camera on the other side of it (the lab rig's
+// three at 0.6 m): each arm's end, the tip's shadow, lies 0.6-1.1 m beyond the tiles (the region
+// and its 0.1 m margin) in every frame, so its wrong class is the edge of sight's. A fourth camera
+// across the row casts its arm back over the region: the spear's whole arm was seen.
+TEST(BudgetTest, ATallSpearWhoseEveryArmEndsBeyondTheTilesIsTheEdgeOfSights) {
+  sim::truth::Truth truth = MakeTruth();
+  truth.clear_object();
+  AddObject(&truth, 1, 2.0, 0.23, 0.396, 0, sim::truth::DISCARD);
+  Evaluation e;
+  e.set_first_frame(0);
+  e.set_last_frame(kFrames - 1);
+  CrossedObject* x = e.add_crossed();
+  x->set_object(1);
+  x->set_truth("discard");
+  x->set_decision("harvest");
+  Options o = RegionOptions();
+  o.tile_margin_m = 0.1;
+  o.camera_positions_rig = {{-0.39, -0.225, 0.6}, {0, -0.45, 0.6}, {0.39, -0.225, 0.6}};
+  Budget b;
+  AddRun(e, truth, {}, o, BudgetOptions{}, &b);
+  EXPECT_EQ(Row(b, Cause::kEdgeOfSight).decisions, 1);
+  o.camera_positions_rig.push_back({0, 0.45, 0.6});
+  Budget across;
+  AddRun(e, truth, {}, o, BudgetOptions{}, &across);
+  EXPECT_EQ(Row(across, Cause::kEdgeOfSight).decisions, 0);
+  EXPECT_EQ(Row(across, Cause::kOther).decisions, 1);
+}
+
 TEST(BudgetTest, BumpThresholdAboveTheTiltLeavesTheBumpUnexplained) {
   Budget b;
   BudgetOptions options;
