@@ -13,10 +13,12 @@ namespace asparagus::fusion {
 
 struct StageFigures {
   // A tile's DDS transfer (its source stamp to its reception), the wait from an instant's first
-  // tile to its fusion, the fusion, and trigger to hypotheses written; in ms.
+  // tile to its fusion, the fusion (Find alone), and trigger to hypotheses written; in ms.
   RecentPercentiles tile_transfer_ms{2048}, wait_ms{2048}, fuse_ms{2048}, trigger_to_hypotheses_ms{2048};
   uint64_t instants = 0, hypotheses = 0, degraded = 0;
-  std::string last_missing;  // the cameras missing from the last degraded instant, comma-separated
+  // The cameras missing from the last degraded instant, comma-separated; the node clears it at
+  // each report.
+  std::string last_missing;
 
   // `fuse_start_ns`, `fuse_end_ns`: the monotonic clock of Instant::first_tile_ns; `written_ns`:
   // the wall clock of the instant's trigger stamp, when its hypotheses were written.

@@ -19,7 +19,7 @@ enum class Cause {
   kNeighbour,     // a clump member, or another standing spear's base within the radius
   kStrongLean,    // lean > strong_lean_deg
   kLean,          // lean in [lean_deg, strong_lean_deg]
-  kEdgeOfSight,   // the tip outside the region in every frame that showed the base, up to the decision
+  kEdgeOfSight,   // every camera's arm ending beyond the tiles in every frame that showed the base, up to the decision
   kBump,          // the rig's tilt at the decision above bump_tilt_deg
   kOther,         // none of the above: map miss, association (not explained by the truth)
 };

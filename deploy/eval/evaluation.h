@@ -42,7 +42,7 @@ struct Options {
   double tile_margin_m = 0;
 };
 
-// The options of a run on `rig` (its ground region, cutter and harvest window).
+// The options of a run on `rig` (its ground region and tile margin, cameras, cutter and harvest window).
 Options RunOptions(const config::Rig& rig);
 
 // Whether the object's true length is more than the margin from both limits of the harvest window.
