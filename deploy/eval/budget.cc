@@ -72,8 +72,10 @@ class Attribution {
     }
     return false;
   }
-  bool Inside(const Eigen::Vector3d& p_rig) const {
-    return p_rig.x() >= x_min_ && p_rig.x() <= x_max_ && p_rig.y() >= y_min_ && p_rig.y() <= y_max_;
+  // Within the region grown by `margin_m` on every side.
+  bool Inside(const Eigen::Vector3d& p_rig, double margin_m = 0) const {
+    return p_rig.x() >= x_min_ - margin_m && p_rig.x() <= x_max_ + margin_m && p_rig.y() >= y_min_ - margin_m &&
+           p_rig.y() <= y_max_ + margin_m;
   }
   // Whether every frame that showed the base in the region, up to `frame` (-1: the whole run), had
   // every camera's arm of the spear end beyond the tiles (the region and its tile margin): the
@@ -91,13 +93,10 @@ class Attribution {
   }
   bool AnArmEndsInATile(const Eigen::Vector3d& tip_rig) const {
     const double m = options_.tile_margin_m;
-    auto in_tiles = [&](const Eigen::Vector3d& p) {
-      return p.x() >= x_min_ - m && p.x() <= x_max_ + m && p.y() >= y_min_ - m && p.y() <= y_max_ + m;
-    };
-    if (options_.camera_positions_rig.empty()) return in_tiles(tip_rig);
+    if (options_.camera_positions_rig.empty()) return Inside(tip_rig, m);
     for (const Eigen::Vector3d& c : options_.camera_positions_rig) {
       if (tip_rig.z() >= c.z()) continue;
-      if (in_tiles(c + (tip_rig - c) * (c.z() / (c.z() - tip_rig.z())))) return true;
+      if (Inside(c + (tip_rig - c) * (c.z() / (c.z() - tip_rig.z())), m)) return true;
     }
     return false;
   }

@@ -171,12 +171,14 @@ MessageFacts Facts(const ReplayMessage& m) {
     read = Decode(m, msg);
     // Refused here as every node refuses it: otherwise the schedule would wait for a version that
     // no node will hold.
-    try {
-      const RigCalibration c = FromMsg(msg);
-      f.calibration_version = c.version;
-      f.calibration_apply_from_ns = c.apply_from_ns;
-    } catch (const std::invalid_argument& e) {
-      if (read) throw BadFile(m.topic + ": the message of log time " + std::to_string(m.message.log_time_ns) + ": " + e.what());
+    if (read) {
+      try {
+        const RigCalibration c = FromMsg(msg);
+        f.calibration_version = c.version;
+        f.calibration_apply_from_ns = c.apply_from_ns;
+      } catch (const std::invalid_argument& e) {
+        throw BadFile(m.topic + ": the message of log time " + std::to_string(m.message.log_time_ns) + ": " + e.what());
+      }
     }
   } else if (IsInstantTopic(m.topic) || m.topic == topics::Odometry::kName) {
     std_msgs::msg::Header h;  // the first field of every type of the system
